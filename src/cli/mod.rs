@@ -1,0 +1,4 @@
+//! Command-line interface: raw flags (clap) → validated configuration → command.
+pub mod args;
+pub mod orbit;
+pub mod output;

@@ -1,0 +1,137 @@
+//! `shallowbox orbit`: the impact sequence of one grain as CSV.
+use super::args::DriveArgs;
+use super::output::Sink;
+use crate::error::{check_range, Error, Result};
+use crate::impact::Solver;
+use crate::map::{Bouncer, Event};
+use crate::time::PhaseTime;
+use crate::with_solver;
+use clap::Args;
+use std::io::Write;
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Args)]
+pub struct OrbitArgs {
+    #[command(flatten)]
+    pub drive: DriveArgs,
+    /// Centre height above the box's mid-plane at t = 0 (σ).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub z0: f64,
+    /// Lab-frame velocity at t = 0 (√(gσ)).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub v0: f64,
+    /// Impacts discarded before recording.
+    #[arg(long, default_value_t = 0)]
+    pub skip: u64,
+    /// Impacts recorded.
+    #[arg(long, default_value_t = 100)]
+    pub impacts: u64,
+    /// Output CSV (default stdout); written to FILE.partial and renamed when complete.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+pub const HEADER: &str = "n,t,phase,wall,z,v_in,v_out,wall_v";
+
+pub fn run(a: &OrbitArgs) -> Result<()> {
+    let setup = a.drive.setup()?;
+    if a.impacts == 0 {
+        return Err(Error::range("--impacts", 0, "[1, 2^64)"));
+    }
+    check_range("--v0", a.v0, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+    check_range("--z0", a.z0, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+    let any = setup.solver();
+    let mut sink = Sink::open(a.out.as_deref())?;
+    let note = with_solver!(&any, s => write_orbit(s.clone(), setup.rn, a, sink.writer()))?;
+    sink.finish()?;
+    if let Some(n) = note {
+        eprintln!("{n}");
+    }
+    Ok(())
+}
+
+/// Stream the orbit; returns a note for stderr when the grain ends stuck or idle.
+fn write_orbit<S: Solver>(
+    s: S,
+    rn: f64,
+    a: &OrbitArgs,
+    w: &mut dyn Write,
+) -> Result<Option<String>> {
+    let d = s.column().d;
+    let off = s.wall_offset(0.0);
+    let (lo, hi) = (off - d, off + d);
+    if !(a.z0 >= lo && a.z0 <= hi) {
+        return Err(Error::range(
+            "--z0",
+            a.z0,
+            &format!("[{lo}, {hi}] (the centre must fit between the walls at t = 0)"),
+        ));
+    }
+    let st = s.state_at(PhaseTime::ZERO, a.z0, a.v0);
+    let period = s.period();
+    let mut b = Bouncer::new(s, rn, st);
+    let io = |e: std::io::Error| Error::io("output", e);
+    writeln!(w, "{HEADER}").map_err(io)?;
+    let mut n: u64 = 0;
+    let end = a.skip.saturating_add(a.impacts);
+    let mut note = None;
+    let fmt_t = |t: &PhaseTime| -> (f64, String) {
+        if period.is_finite() {
+            (t.periods(period), format!("{}", t.phase(period)))
+        } else {
+            (t.tau, String::new())
+        }
+    };
+    while n < end {
+        let Some(ev) = b.next() else { break };
+        let (t, side, tag, v_in, v_out, wall_v) = match ev {
+            Event::Impact {
+                side,
+                t,
+                u_in,
+                u_out,
+                wall_v,
+            } => {
+                n += 1;
+                let base = b.solver.wall_velocity(t.tau);
+                (t, side, "", u_in + base, u_out + base, wall_v)
+            }
+            Event::Stick { side, t }
+            | Event::Release { side, t }
+            | Event::StuckForever { side, t } => {
+                let tag = match ev {
+                    Event::Stick { .. } => "_stick",
+                    Event::Release { .. } => "_release",
+                    _ => "_stuck_forever",
+                };
+                let wv = b.solver.wall_velocity(t.tau);
+                (t, side, tag, wv, wv, wv)
+            }
+            Event::Idle { t, periods } => {
+                note = Some(format!(
+                    "note: no impact for {periods} periods after t = {}; stopping",
+                    t.periods(period)
+                ));
+                break;
+            }
+        };
+        if let Event::StuckForever { side, .. } = ev {
+            note = Some(format!("note: the grain rides the {} wall for good (it never pushes the grain off); stopping after {n} impacts", side.name()));
+        }
+        if n <= a.skip {
+            continue;
+        }
+        let z = side.normal() * -d + b.solver.wall_offset(t.tau);
+        let (tp, ph) = fmt_t(&t);
+        writeln!(
+            w,
+            "{n},{tp},{ph},{}{tag},{z},{v_in},{v_out},{wall_v}",
+            side.name()
+        )
+        .map_err(io)?;
+        if note.is_some() {
+            break;
+        }
+    }
+    Ok(note)
+}

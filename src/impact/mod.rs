@@ -1,0 +1,159 @@
+//! Exact wall-impact times of a grain's vertical motion, one solver per wall motion.
+//!
+//! The state is kept in the frame of the walls: y = z − Aα(t) ∈ [−d, d] with d = (h − σ)/2 and
+//! u = v − Aα'(t). Both walls move together, so an impact is y = ±d and the rule
+//! v′ = W − r(v − W) becomes u′ = −r u exactly.
+pub mod parabolic;
+pub mod quadratic;
+pub mod sawtooth;
+pub mod sine;
+
+pub use parabolic::ParabolicSolver;
+pub use sawtooth::SawtoothSolver;
+pub use sine::SineSolver;
+
+use crate::time::PhaseTime;
+use crate::wall::Side;
+
+/// The column a grain centre moves in: half-gap d = (h − σ)/2 and gravity g (both ≥ 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Column {
+    pub d: f64,
+    pub g: f64,
+}
+
+impl Column {
+    /// From the box's inner height h (σ) and gravity g (units of g).
+    pub fn new(h: f64, g: f64) -> Self {
+        Column {
+            d: 0.5 * (h - 1.0),
+            g,
+        }
+    }
+}
+
+/// A grain's vertical state in the wall frame at time `t`; `piece` is the solver's piece holding t.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VState {
+    pub t: PhaseTime,
+    pub piece: usize,
+    pub y: f64,
+    pub u: f64,
+}
+
+/// How a flight ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Flight {
+    /// Reached `side` (the state now sits on it, y = ±d, u = incoming relative velocity).
+    Impact { side: Side, u_in: f64 },
+    /// No impact within the window; the state was advanced to its end.
+    Horizon,
+}
+
+/// A wall motion together with the column, ready to answer "when is the next impact".
+///
+/// Time is cut into pieces on which the relative acceleration y″ = −g − Aα″ keeps one sign
+/// (parabolic arcs; the sine's stretches between the inflection points cos ωτ = 1/Γ), so on
+/// each piece one wall's gap is convex and the other's concave, and each has at most one first
+/// root that a monotone iteration finds without skipping.
+pub trait Solver: Send + Sync + Clone {
+    fn period(&self) -> f64;
+    fn column(&self) -> Column;
+    /// Wall displacement A α(τ).
+    fn wall_offset(&self, tau: f64) -> f64;
+    /// Wall velocity A α′(τ).
+    fn wall_velocity(&self, tau: f64) -> f64;
+    /// Extra wall velocity at a hit beyond `wall_velocity` (sawtooth: ±V₀; otherwise 0).
+    fn kick(&self, side: Side) -> f64;
+    /// Number of pieces per period.
+    fn n_pieces(&self) -> usize;
+    /// Start τ of piece k ∈ [0, n_pieces]; piece n_pieces starts at T.
+    fn piece_start(&self, k: usize) -> f64;
+    /// The piece holding τ ∈ [0, T).
+    fn piece_of(&self, tau: f64) -> usize;
+    /// Sign of y″ on piece k: +1 pushes the grain up in the wall frame, −1 down, 0 none.
+    fn piece_sign(&self, k: usize) -> i8;
+    /// Relative acceleration y″ at τ in piece k.
+    fn rel_accel(&self, piece: usize, tau: f64) -> f64;
+    /// Fly from `st` until the first impact or until `horizon` has elapsed, whichever is first.
+    fn flight(&self, st: &mut VState, horizon: f64) -> Flight;
+    /// Free flight by `dt` ≥ 0, ignoring the walls.
+    fn advance(&self, st: &mut VState, dt: f64);
+
+    /// Wall-frame state of a grain at lab height z (above the box's mid-plane) and velocity v.
+    fn state_at(&self, t: PhaseTime, z: f64, v: f64) -> VState {
+        VState {
+            t,
+            piece: self.piece_of(t.tau),
+            y: z - self.wall_offset(t.tau),
+            u: v - self.wall_velocity(t.tau),
+        }
+    }
+    /// Lab-frame height and velocity of a state.
+    fn lab(&self, st: &VState) -> (f64, f64) {
+        (
+            st.y + self.wall_offset(st.t.tau),
+            st.u + self.wall_velocity(st.t.tau),
+        )
+    }
+    /// The next instant after piece `k` at which a grain resting on `side` is pulled off it:
+    /// the start of the first following piece whose y″ points away from that wall. `None` if the
+    /// wall never lets go (e.g. the bottom with Γ ≤ 1).
+    fn release_after(&self, side: Side, t: PhaseTime, k: usize) -> Option<(PhaseTime, usize)> {
+        let np = self.n_pieces();
+        let leaving: i8 = if side == Side::Bottom { 1 } else { -1 };
+        let period = self.period();
+        for step in 1..=np {
+            let j = (k + step) % np;
+            if self.piece_sign(j) == leaving {
+                let wraps = k + step >= np;
+                let n = t.n + if wraps { 1 } else { 0 };
+                if !period.is_finite() {
+                    return None;
+                }
+                return Some((
+                    PhaseTime {
+                        n,
+                        tau: self.piece_start(j),
+                    },
+                    j,
+                ));
+            }
+        }
+        None
+    }
+}
+
+/// Move `st` to the start of the next piece (wrapping into the next period).
+#[inline]
+pub(crate) fn next_piece<S: Solver + ?Sized>(s: &S, st: &mut VState) {
+    let k = st.piece + 1;
+    if k >= s.n_pieces() {
+        st.piece = 0;
+        st.t.tau = 0.0;
+        st.t.n += 1;
+    } else {
+        st.piece = k;
+        st.t.tau = s.piece_start(k);
+    }
+}
+
+/// Runtime choice of drive, dispatched once into generic code (see [`with_solver!`]).
+#[derive(Debug, Clone)]
+pub enum AnySolver {
+    Sine(SineSolver),
+    Parabolic(ParabolicSolver),
+    Sawtooth(SawtoothSolver),
+}
+
+/// `with_solver!(any, s => expr)` evaluates `expr` with `s` bound to the concrete solver.
+#[macro_export]
+macro_rules! with_solver {
+    ($any:expr, $s:ident => $body:expr) => {
+        match $any {
+            $crate::impact::AnySolver::Sine($s) => $body,
+            $crate::impact::AnySolver::Parabolic($s) => $body,
+            $crate::impact::AnySolver::Sawtooth($s) => $body,
+        }
+    };
+}

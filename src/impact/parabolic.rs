@@ -1,0 +1,147 @@
+//! Impacts under the piecewise-parabolic drive: on each arc y″ is constant, so each wall's gap is
+//! a quadratic in time and its first root is closed-form.
+use super::quadratic::first_contact;
+use super::{next_piece, Column, Flight, Solver, VState};
+use crate::wall::{Parabolic, Side, WallMotion};
+
+#[derive(Debug, Clone)]
+pub struct ParabolicSolver {
+    pub wall: Parabolic,
+    col: Column,
+    /// y″ = −g − Aα″ on each arc.
+    rel: [f64; 4],
+    bounds: [f64; 5],
+}
+
+impl ParabolicSolver {
+    pub fn new(wall: Parabolic, col: Column) -> Self {
+        let rel = std::array::from_fn(|k| -col.g - wall.arc_accel(k));
+        ParabolicSolver {
+            wall,
+            col,
+            rel,
+            bounds: *wall.bounds(),
+        }
+    }
+}
+
+impl Solver for ParabolicSolver {
+    fn period(&self) -> f64 {
+        self.bounds[4]
+    }
+    fn column(&self) -> Column {
+        self.col
+    }
+    fn wall_offset(&self, tau: f64) -> f64 {
+        self.wall.offset(tau)
+    }
+    fn wall_velocity(&self, tau: f64) -> f64 {
+        self.wall.velocity(tau)
+    }
+    fn kick(&self, _side: Side) -> f64 {
+        0.0
+    }
+    fn n_pieces(&self) -> usize {
+        4
+    }
+    fn piece_start(&self, k: usize) -> f64 {
+        self.bounds[k]
+    }
+    fn piece_of(&self, tau: f64) -> usize {
+        self.wall.arc_of(tau)
+    }
+    fn piece_sign(&self, k: usize) -> i8 {
+        let a = self.rel[k];
+        if a > 0.0 {
+            1
+        } else if a < 0.0 {
+            -1
+        } else {
+            0
+        }
+    }
+    fn rel_accel(&self, piece: usize, _tau: f64) -> f64 {
+        self.rel[piece]
+    }
+
+    #[inline]
+    fn flight(&self, st: &mut VState, horizon: f64) -> Flight {
+        let d = self.col.d;
+        let mut left = horizon;
+        loop {
+            let k = st.piece;
+            let a = self.rel[k];
+            let end = self.bounds[k + 1];
+            let span = (end - st.t.tau).max(0.0);
+            let s_max = if span < left { span } else { left };
+            let (y, u) = (st.y, st.u);
+            // a wall is out of reach on this arc when the grain moves away from it and is
+            // accelerated away from it: prune it without a square root
+            let sb = if u < 0.0 || a < 0.0 {
+                first_contact(y + d, u, a, s_max)
+            } else {
+                None
+            };
+            let stop = if u > 0.0 || a > 0.0 {
+                first_contact(d - y, -u, -a, s_max)
+            } else {
+                None
+            };
+            let hit = match (sb, stop) {
+                (Some(b), Some(t)) => Some(if t < b {
+                    (t, Side::Top)
+                } else {
+                    (b, Side::Bottom)
+                }),
+                (Some(b), None) => Some((b, Side::Bottom)),
+                (None, Some(t)) => Some((t, Side::Top)),
+                (None, None) => None,
+            };
+            if let Some((s, side)) = hit {
+                let u_in = u + a * s;
+                st.y = if side == Side::Bottom { -d } else { d };
+                st.u = u_in;
+                if s >= span {
+                    next_piece(self, st);
+                } else {
+                    st.t.tau += s;
+                }
+                return Flight::Impact { side, u_in };
+            }
+            st.y = (y + s_max * (u + 0.5 * a * s_max)).clamp(-d, d);
+            st.u = u + a * s_max;
+            if s_max >= span {
+                next_piece(self, st);
+                left -= span;
+                if left <= 0.0 {
+                    return Flight::Horizon;
+                }
+            } else {
+                st.t.tau += s_max;
+                return Flight::Horizon;
+            }
+        }
+    }
+
+    fn advance(&self, st: &mut VState, dt: f64) {
+        let mut left = dt;
+        loop {
+            let k = st.piece;
+            let a = self.rel[k];
+            let span = self.bounds[k + 1] - st.t.tau;
+            let s = if span < left { span } else { left };
+            st.y += s * (st.u + 0.5 * a * s);
+            st.u += a * s;
+            if s >= span {
+                next_piece(self, st);
+                left -= span;
+                if left <= 0.0 {
+                    return;
+                }
+            } else {
+                st.t.tau += s;
+                return;
+            }
+        }
+    }
+}

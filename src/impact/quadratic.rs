@@ -1,0 +1,69 @@
+//! Earliest contact of a gap that is quadratic in time, without cancellation.
+
+/// Smallest s ∈ (0, s_max] at which the gap g(s) = g0 + v s + a s²/2 closes while approaching or
+/// grazing, starting from a gap g0 ≥ 0 (a negative g0 from round-off counts as 0).
+///
+/// A closed gap that is already approaching (g0 ≤ 0, v < 0) returns `Some(0.0)`; a gap that is
+/// closed and leaving (g0 = 0, v > 0) skips the root at s = 0: the contact just left never counts.
+// Roots of a s²/2 + v s + g0 with q = −(v + sgn(v)√D)/2 (Numerical Recipes §5.6):
+// for v < 0 the first positive root is 2g0/(√D − v); for v ≥ 0 and a < 0 it is −(v + √D)/a.
+#[inline]
+pub fn first_contact(g0: f64, v: f64, a: f64, s_max: f64) -> Option<f64> {
+    let g0 = if g0 > 0.0 { g0 } else { 0.0 };
+    if v < 0.0 {
+        if g0 == 0.0 {
+            return Some(0.0);
+        }
+        let disc = v * v - 2.0 * a * g0;
+        if disc < 0.0 {
+            return None;
+        }
+        let s = 2.0 * g0 / (disc.sqrt() - v);
+        return if s <= s_max { Some(s) } else { None };
+    }
+    if a < 0.0 {
+        let disc = v * v - 2.0 * a * g0;
+        let s = -(v + disc.sqrt()) / a;
+        return if s <= s_max { Some(s) } else { None };
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn simple_roots() {
+        // falling from 1 with v = 0, a = -2: s = 1
+        assert!((first_contact(1.0, 0.0, -2.0, 10.0).unwrap() - 1.0).abs() < 1e-15);
+        // constant approach
+        assert!((first_contact(1.0, -0.5, 0.0, 10.0).unwrap() - 2.0).abs() < 1e-15);
+        // accelerating away, moving away: never
+        assert_eq!(first_contact(1.0, 1.0, 1.0, 1e9), None);
+        // just left (g0 = 0, v > 0), pulled back: the later root only
+        assert!((first_contact(0.0, 1.0, -2.0, 10.0).unwrap() - 1.0).abs() < 1e-15);
+        // window too short
+        assert_eq!(first_contact(1.0, 0.0, -2.0, 0.999), None);
+    }
+
+    #[test]
+    fn leading_coefficient_tiny_and_cancellation() {
+        // a = 1e-20: the root is −g0/v to full precision, not lost to cancellation
+        let s = first_contact(1.0, -1e-3, 1e-20, 1e9).unwrap();
+        assert!((s - 1e3).abs() < 1e-9, "{s}");
+        // tiny gap, fast approach: relative precision kept
+        let s = first_contact(1e-14, -10.0, -1.0, 1.0).unwrap();
+        assert!((s / 1e-15 - 1.0).abs() < 1e-12, "{s}");
+    }
+
+    #[test]
+    fn grazing_hit_and_miss() {
+        // convex gap, minimum value g0 - v²/(2a) = ±1e-9
+        let v: f64 = -1.0;
+        let a = 1.0;
+        let tang = v * v / (2.0 * a);
+        assert!(first_contact(tang - 1e-9, v, a, 10.0).is_some());
+        assert!(first_contact(tang + 1e-9, v, a, 10.0).is_none());
+    }
+}

@@ -1,0 +1,329 @@
+//! Impacts under the sine drive α = cos ωτ.
+//!
+//! Guarantee (why no root is skipped): y″(s) = −g + Aω² cos ω(τ₀+s) changes sign only at the
+//! inflection phases cos ωτ = g/(Aω²), which are the piece boundaries. On a piece the bottom gap
+//! y + d and the top gap d − y are one convex and one concave. A concave gap that is ≥ 0 at the
+//! piece start has a root in the piece iff it is ≤ 0 at the piece end, and Newton's method started
+//! at the right end decreases monotonically onto the first root (the tangent lies above the gap).
+//! A convex gap's tangent at any point lies below the gap on the whole piece, so Newton from the
+//! left increases monotonically onto the first root, and stops with "no root" as soon as the
+//! tangent's zero lies beyond the window or the slope turns non-negative. Iterations stop when
+//! the monotone sequence stops moving, i.e. at full double precision. The contact just left is
+//! never returned: a convex gap leaving its wall has slope > 0; a concave one is entered from
+//! the right, where only the later root is met.
+use super::{next_piece, Column, Flight, Solver, VState};
+use crate::wall::{Side, Sine, WallMotion};
+
+/// Cap on Newton steps per root; the monotone iterations converge in ~5 except at tangency,
+/// where they halve the distance each step.
+const MAX_NEWTON: usize = 200;
+
+#[derive(Debug, Clone)]
+pub struct SineSolver {
+    pub wall: Sine,
+    col: Column,
+    amp: f64,
+    omega: f64,
+    period: f64,
+    np: usize,
+    starts: [f64; 4],
+    signs: [i8; 3],
+    /// (cos, sin) of ω·starts[k].
+    cs: [(f64, f64); 4],
+}
+
+impl SineSolver {
+    pub fn new(wall: Sine, col: Column) -> Self {
+        let (amp, omega) = (wall.amp, wall.omega);
+        let period = wall.period();
+        let m = amp * omega * omega;
+        let (np, starts, signs) = if m > col.g {
+            let tc = (col.g / m).acos() / omega;
+            (3, [0.0, tc, period - tc, period], [1, -1, 1])
+        } else {
+            let sign = if col.g > 0.0 { -1 } else { 0 };
+            (1, [0.0, period, period, period], [sign, sign, sign])
+        };
+        let cs = std::array::from_fn(|k| {
+            let (s, c) = (omega * starts[k]).sin_cos();
+            (c, s)
+        });
+        SineSolver {
+            wall,
+            col,
+            amp,
+            omega,
+            period,
+            np,
+            starts,
+            signs,
+            cs,
+        }
+    }
+
+    /// (y, u, y″) after s from (y0, u0) at a phase with cos = c0, sin = s0.
+    #[inline(always)]
+    fn eval(&self, c0: f64, s0: f64, y0: f64, u0: f64, s: f64) -> (f64, f64, f64) {
+        let g = self.col.g;
+        let phi = self.omega * s;
+        let (sp, cp) = phi.sin_cos();
+        // cos φ − 1 and sin φ − φ without cancellation for small φ
+        let cm1 = if cp > 0.0 {
+            -sp * sp / (1.0 + cp)
+        } else {
+            cp - 1.0
+        };
+        let smx = sin_minus_x(phi, sp);
+        let y = y0 + s * (u0 - 0.5 * g * s) - self.amp * (c0 * cm1 - s0 * smx);
+        let u = u0 - g * s + self.amp * self.omega * (s0 * cm1 + c0 * sp);
+        let a = -g + self.amp * self.omega * self.omega * (c0 * cp - s0 * sp);
+        (y, u, a)
+    }
+
+    #[inline(always)]
+    fn phase_cs(&self, st: &VState) -> (f64, f64) {
+        if st.t.tau == self.starts[st.piece] {
+            self.cs[st.piece]
+        } else {
+            let (s, c) = (self.omega * st.t.tau).sin_cos();
+            (c, s)
+        }
+    }
+}
+
+/// sin φ − φ, by its Taylor series for |φ| < 1 (terms to φ²¹: relative error < 1e-18).
+#[inline(always)]
+fn sin_minus_x(phi: f64, sin_phi: f64) -> f64 {
+    if phi.abs() >= 1.0 {
+        return sin_phi - phi;
+    }
+    let x2 = phi * phi;
+    // −x³/3! + x⁵/5! − … + x²¹/21!
+    let mut p = 1.0 / 51_090_942_171_709_440_000.0; // 1/21!
+    p = p * x2 - 1.0 / 121_645_100_408_832_000.0; // 1/19!
+    p = p * x2 + 1.0 / 355_687_428_096_000.0; // 1/17!
+    p = p * x2 - 1.0 / 1_307_674_368_000.0; // 1/15!
+    p = p * x2 + 1.0 / 6_227_020_800.0; // 1/13!
+    p = p * x2 - 1.0 / 39_916_800.0; // 1/11!
+    p = p * x2 + 1.0 / 362_880.0; // 1/9!
+    p = p * x2 - 1.0 / 5_040.0; // 1/7!
+    p = p * x2 + 1.0 / 120.0; // 1/5!
+    p = p * x2 - 1.0 / 6.0; // 1/3!
+    p * x2 * phi
+}
+
+/// Gap to `side` and its slope, from wall-frame y and u.
+#[inline(always)]
+fn gap(side: Side, d: f64, y: f64, u: f64) -> (f64, f64) {
+    match side {
+        Side::Bottom => (y + d, u),
+        Side::Top => (d - y, -u),
+    }
+}
+
+impl Solver for SineSolver {
+    fn period(&self) -> f64 {
+        self.period
+    }
+    fn column(&self) -> Column {
+        self.col
+    }
+    fn wall_offset(&self, tau: f64) -> f64 {
+        self.wall.offset(tau)
+    }
+    fn wall_velocity(&self, tau: f64) -> f64 {
+        self.wall.velocity(tau)
+    }
+    fn kick(&self, _side: Side) -> f64 {
+        0.0
+    }
+    fn n_pieces(&self) -> usize {
+        self.np
+    }
+    fn piece_start(&self, k: usize) -> f64 {
+        self.starts[k]
+    }
+    fn piece_of(&self, tau: f64) -> usize {
+        if self.np == 1 {
+            0
+        } else if tau < self.starts[1] {
+            0
+        } else if tau < self.starts[2] {
+            1
+        } else {
+            2
+        }
+    }
+    fn piece_sign(&self, k: usize) -> i8 {
+        self.signs[k]
+    }
+    fn rel_accel(&self, _piece: usize, tau: f64) -> f64 {
+        -self.col.g - self.wall.accel(tau)
+    }
+
+    fn flight(&self, st: &mut VState, horizon: f64) -> Flight {
+        let d = self.col.d;
+        let mut left = horizon;
+        loop {
+            let k = st.piece;
+            let span = (self.starts[k + 1] - st.t.tau).max(0.0);
+            let s_max = if span < left { span } else { left };
+            let (c0, s0) = self.phase_cs(st);
+            let (y0, u0) = (st.y, st.u);
+            let (ye, ue, _) = self.eval(c0, s0, y0, u0, s_max);
+            let (convex, concave) = if self.signs[k] >= 0 {
+                (Side::Bottom, Side::Top)
+            } else {
+                (Side::Top, Side::Bottom)
+            };
+            let mut hit: Option<(f64, Side, f64)> = None;
+
+            // concave gap: a root iff the gap is closed at the window's end; Newton from the right
+            let (ge, gpe) = gap(concave, d, ye, ue);
+            if ge <= 0.0 {
+                let (mut s, mut gs, mut gps, mut us) = (s_max, ge, gpe, ue);
+                for _ in 0..MAX_NEWTON {
+                    if gs == 0.0 || gps >= 0.0 {
+                        break;
+                    }
+                    let sn = s - gs / gps;
+                    if !(sn < s) {
+                        break;
+                    }
+                    let sn = sn.max(0.0);
+                    let (yn, un, _) = self.eval(c0, s0, y0, u0, sn);
+                    let (gn, gpn) = gap(concave, d, yn, un);
+                    s = sn;
+                    us = un;
+                    if gn > 0.0 {
+                        break; // crossed the root by round-off: s is the root to rounding
+                    }
+                    gs = gn;
+                    gps = gpn;
+                }
+                hit = Some((s, concave, us));
+            }
+
+            // convex gap: Newton from the left, never past the first root
+            let lim = hit.map_or(s_max, |h| h.0);
+            let (mut gs, mut gps) = gap(convex, d, y0, u0);
+            if gs <= 0.0 {
+                if gps < 0.0 {
+                    hit = Some((0.0, convex, u0));
+                }
+            } else if gps < 0.0 {
+                let mut s = 0.0;
+                for it in 0..MAX_NEWTON {
+                    let sn = s - gs / gps;
+                    if sn > lim {
+                        break;
+                    }
+                    if !(sn > s) || it + 1 == MAX_NEWTON {
+                        let (_, us, _) = self.eval(c0, s0, y0, u0, s);
+                        hit = Some((s, convex, us));
+                        break;
+                    }
+                    let (yn, un, _) = self.eval(c0, s0, y0, u0, sn);
+                    let (gn, gpn) = gap(convex, d, yn, un);
+                    s = sn;
+                    if gn <= 0.0 {
+                        hit = Some((s, convex, un));
+                        break;
+                    }
+                    if gpn >= 0.0 {
+                        break; // passed the minimum above the wall: a near miss
+                    }
+                    gs = gn;
+                    gps = gpn;
+                }
+            }
+
+            if let Some((s, side, u_in)) = hit {
+                st.y = if side == Side::Bottom { -d } else { d };
+                st.u = u_in;
+                if s >= span {
+                    next_piece(self, st);
+                } else {
+                    st.t.tau += s;
+                }
+                return Flight::Impact { side, u_in };
+            }
+            st.y = ye.clamp(-d, d);
+            st.u = ue;
+            if s_max >= span {
+                next_piece(self, st);
+                left -= span;
+                if left <= 0.0 {
+                    return Flight::Horizon;
+                }
+            } else {
+                st.t.tau += s_max;
+                return Flight::Horizon;
+            }
+        }
+    }
+
+    fn advance(&self, st: &mut VState, dt: f64) {
+        let mut left = dt;
+        loop {
+            let k = st.piece;
+            let span = (self.starts[k + 1] - st.t.tau).max(0.0);
+            let s = if span < left { span } else { left };
+            let (c0, s0) = self.phase_cs(st);
+            let (y, u, _) = self.eval(c0, s0, st.y, st.u, s);
+            st.y = y;
+            st.u = u;
+            if s >= span {
+                next_piece(self, st);
+                left -= span;
+                if left <= 0.0 {
+                    return;
+                }
+            } else {
+                st.t.tau += s;
+                return;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sin_minus_x_series_matches_direct_where_direct_is_accurate() {
+        for &x in &[0.999f64, 0.7, 0.5, 0.3] {
+            let direct = x.sin() - x;
+            assert!((sin_minus_x(x, x.sin()) - direct).abs() < 1e-15 * direct.abs() * 10.0);
+        }
+        // tiny argument: −x³/6 to full relative precision
+        let x = 1e-6;
+        assert!((sin_minus_x(x, x.sin()) / (-x * x * x / 6.0) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn pieces_at_inflections() {
+        let s = SineSolver::new(
+            Sine {
+                amp: 0.3,
+                omega: 8.0,
+            },
+            Column::new(1.82, 1.0),
+        );
+        let gamma: f64 = 0.3 * 64.0;
+        let tc = (1.0 / gamma).acos() / 8.0;
+        assert!((s.piece_start(1) - tc).abs() < 1e-15);
+        // y″ changes sign at the boundaries
+        assert!(s.rel_accel(0, tc - 1e-9) > 0.0 && s.rel_accel(1, tc + 1e-9) < 0.0);
+        let low = SineSolver::new(
+            Sine {
+                amp: 0.01,
+                omega: 8.0,
+            },
+            Column::new(1.82, 1.0),
+        );
+        assert_eq!(low.n_pieces(), 1);
+        assert_eq!(low.piece_sign(0), -1);
+    }
+}

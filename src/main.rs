@@ -1,0 +1,31 @@
+use clap::{Parser, Subcommand};
+use shallowbox::cli;
+use std::process::ExitCode;
+
+/// Grains in a vertically vibrated shallow box: exact single-grain bounce maps.
+#[derive(Parser)]
+#[command(name = "shallowbox", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Impact sequence of one grain (CSV: n,t,phase,wall,z,v_in,v_out,wall_v).
+    Orbit(cli::orbit::OrbitArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let r = match &cli.cmd {
+        Cmd::Orbit(a) => cli::orbit::run(a),
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,324 @@
+//! Drive parameters: any two of A, ω, Γ = Aω²/g, ζ = Aω/√(gσ) fix the drive (MODEL.md).
+//! Γ and ζ are always taken with the unit g (not the `--gravity` value).
+use crate::error::{check_range, Error, Result};
+use crate::impact::{AnySolver, Column, ParabolicSolver, SawtoothSolver, SineSolver};
+use crate::wall::{Parabolic, Sawtooth, Sine};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Hash)]
+#[serde(rename_all = "lowercase")]
+pub enum Profile {
+    Sine,
+    Parabolic,
+    Sawtooth,
+}
+
+impl Profile {
+    pub fn name(self) -> &'static str {
+        match self {
+            Profile::Sine => "sine",
+            Profile::Parabolic => "parabolic",
+            Profile::Sawtooth => "sawtooth",
+        }
+    }
+}
+
+/// The four ways to give the drive; exactly two of them must be set.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DriveInput {
+    pub amp: Option<f64>,
+    pub omega: Option<f64>,
+    pub gamma: Option<f64>,
+    pub zeta: Option<f64>,
+}
+
+/// Field names used in error messages (flags for the CLI, keys for spec files).
+#[derive(Debug, Clone, Copy)]
+pub struct Names {
+    pub amp: &'static str,
+    pub omega: &'static str,
+    pub gamma: &'static str,
+    pub zeta: &'static str,
+    pub beta: &'static str,
+    pub rn: &'static str,
+    pub height: &'static str,
+    pub gravity: &'static str,
+    pub v0_wall: &'static str,
+}
+
+pub const FLAG_NAMES: Names = Names {
+    amp: "--amp",
+    omega: "--omega",
+    gamma: "--gamma",
+    zeta: "--zeta",
+    beta: "--beta",
+    rn: "--rn",
+    height: "--height",
+    gravity: "--gravity",
+    v0_wall: "--v0-wall",
+};
+
+pub const KEY_NAMES: Names = Names {
+    amp: "amp",
+    omega: "omega",
+    gamma: "gamma",
+    zeta: "zeta",
+    beta: "beta",
+    rn: "rn",
+    height: "height",
+    gravity: "gravity",
+    v0_wall: "v0_wall",
+};
+
+impl DriveInput {
+    /// Amplitude A (σ) and angular frequency ω (√(g/σ)) from exactly two of A, ω, Γ, ζ.
+    pub fn resolve(&self, n: &Names) -> Result<(f64, f64)> {
+        let given: Vec<&str> = [
+            (self.amp, n.amp),
+            (self.omega, n.omega),
+            (self.gamma, n.gamma),
+            (self.zeta, n.zeta),
+        ]
+        .iter()
+        .filter(|(v, _)| v.is_some())
+        .map(|(_, k)| *k)
+        .collect();
+        if given.len() != 2 {
+            let got = if given.is_empty() {
+                "none".to_string()
+            } else {
+                given.join(", ")
+            };
+            return Err(Error::invalid(
+                &format!("{} {} {} {}", n.amp, n.omega, n.gamma, n.zeta),
+                format!("give exactly two of them to fix the drive (got {got})"),
+            ));
+        }
+        let pos = |v: f64, k: &str| check_range(k, v, 0.0, true, f64::INFINITY, true);
+        let nonneg = |v: f64, k: &str| check_range(k, v, 0.0, false, f64::INFINITY, true);
+        let (a, w) = match (self.amp, self.omega, self.gamma, self.zeta) {
+            (Some(a), Some(w), None, None) => (nonneg(a, n.amp)?, pos(w, n.omega)?),
+            (Some(a), None, Some(g), None) => {
+                let a = pos(a, n.amp)?;
+                (a, (pos(g, n.gamma)? / a).sqrt())
+            }
+            (Some(a), None, None, Some(z)) => {
+                let a = pos(a, n.amp)?;
+                (a, pos(z, n.zeta)? / a)
+            }
+            (None, Some(w), Some(g), None) => {
+                let w = pos(w, n.omega)?;
+                (nonneg(g, n.gamma)? / (w * w), w)
+            }
+            (None, Some(w), None, Some(z)) => {
+                let w = pos(w, n.omega)?;
+                (nonneg(z, n.zeta)? / w, w)
+            }
+            (None, None, Some(g), Some(z)) => {
+                let g = pos(g, n.gamma)?;
+                let z = pos(z, n.zeta)?;
+                (z * z / g, g / z)
+            }
+            _ => unreachable!("exactly two are set"),
+        };
+        if !(a.is_finite() && w.is_finite() && w > 0.0) {
+            return Err(Error::invalid(
+                n.omega,
+                "the drive gives no finite positive frequency",
+            ));
+        }
+        Ok((a, w))
+    }
+}
+
+/// A complete single-column setup: profile, drive, box height, gravity, normal restitution.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Setup {
+    pub profile: Profile,
+    pub amp: f64,
+    pub omega: f64,
+    pub beta: f64,
+    pub v0_wall: f64,
+    pub height: f64,
+    pub gravity: f64,
+    pub rn: f64,
+}
+
+impl Setup {
+    /// Validated setup. `drive` is ignored for the sawtooth, `v0_wall` for the others.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        profile: Profile,
+        drive: DriveInput,
+        beta: Option<f64>,
+        v0_wall: Option<f64>,
+        height: f64,
+        gravity: f64,
+        rn: f64,
+        n: &Names,
+    ) -> Result<Setup> {
+        check_range(n.height, height, 1.0, true, f64::INFINITY, true)?;
+        check_range(n.gravity, gravity, 0.0, false, f64::INFINITY, true)?;
+        check_range(n.rn, rn, 0.0, false, 1.0, false)?;
+        let (mut amp, mut omega, mut b, mut v0) = (0.0, 1.0, 0.5, 0.0);
+        match profile {
+            Profile::Sawtooth => {
+                v0 = check_range(
+                    n.v0_wall,
+                    v0_wall.unwrap_or(1.0),
+                    0.0,
+                    false,
+                    f64::INFINITY,
+                    true,
+                )?;
+                if drive != DriveInput::default() {
+                    return Err(Error::invalid(n.amp, "the sawtooth takes no drive amplitude or frequency; give its wall speed with --v0-wall"));
+                }
+            }
+            _ => {
+                (amp, omega) = drive.resolve(n)?;
+                if profile == Profile::Parabolic {
+                    b = check_range(n.beta, beta.unwrap_or(0.5), 0.0, true, 1.0, true)?;
+                } else if let Some(x) = beta {
+                    if x != 0.5 {
+                        return Err(Error::invalid(
+                            n.beta,
+                            "the asymmetry applies to the parabolic profile only",
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(Setup {
+            profile,
+            amp,
+            omega,
+            beta: b,
+            v0_wall: v0,
+            height,
+            gravity,
+            rn,
+        })
+    }
+
+    pub fn column(&self) -> Column {
+        Column::new(self.height, self.gravity)
+    }
+
+    /// Period T in internal units (infinite for the sawtooth).
+    pub fn period(&self) -> f64 {
+        match self.profile {
+            Profile::Sawtooth => f64::INFINITY,
+            _ => 2.0 * std::f64::consts::PI / self.omega,
+        }
+    }
+
+    pub fn gamma(&self) -> f64 {
+        self.amp * self.omega * self.omega
+    }
+
+    pub fn zeta(&self) -> f64 {
+        self.amp * self.omega
+    }
+
+    pub fn solver(&self) -> AnySolver {
+        let col = self.column();
+        match self.profile {
+            Profile::Sine => AnySolver::Sine(SineSolver::new(
+                Sine {
+                    amp: self.amp,
+                    omega: self.omega,
+                },
+                col,
+            )),
+            Profile::Parabolic => AnySolver::Parabolic(ParabolicSolver::new(
+                Parabolic::new(self.amp, self.omega, self.beta),
+                col,
+            )),
+            Profile::Sawtooth => {
+                AnySolver::Sawtooth(SawtoothSolver::new(Sawtooth { v0: self.v0_wall }, col))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn any_two_fix_the_drive() {
+        let (a, w) = (0.29, 10.0);
+        let (g, z) = (a * w * w, a * w);
+        let n = &FLAG_NAMES;
+        let cases = [
+            DriveInput {
+                amp: Some(a),
+                omega: Some(w),
+                ..Default::default()
+            },
+            DriveInput {
+                amp: Some(a),
+                gamma: Some(g),
+                ..Default::default()
+            },
+            DriveInput {
+                amp: Some(a),
+                zeta: Some(z),
+                ..Default::default()
+            },
+            DriveInput {
+                omega: Some(w),
+                gamma: Some(g),
+                ..Default::default()
+            },
+            DriveInput {
+                omega: Some(w),
+                zeta: Some(z),
+                ..Default::default()
+            },
+            DriveInput {
+                gamma: Some(g),
+                zeta: Some(z),
+                ..Default::default()
+            },
+        ];
+        for c in cases {
+            let (a2, w2) = c.resolve(n).unwrap();
+            assert!((a2 - a).abs() < 1e-14 && (w2 - w).abs() < 1e-13, "{c:?}");
+        }
+        let three = DriveInput {
+            amp: Some(a),
+            omega: Some(w),
+            gamma: Some(g),
+            zeta: None,
+        };
+        assert!(three.resolve(n).is_err());
+        assert!(DriveInput {
+            amp: Some(a),
+            ..Default::default()
+        }
+        .resolve(n)
+        .is_err());
+        assert!(DriveInput {
+            amp: Some(-0.1),
+            omega: Some(w),
+            ..Default::default()
+        }
+        .resolve(n)
+        .is_err());
+        assert!(DriveInput {
+            amp: Some(0.1),
+            omega: Some(0.0),
+            ..Default::default()
+        }
+        .resolve(n)
+        .is_err());
+        assert!(DriveInput {
+            amp: Some(f64::NAN),
+            omega: Some(1.0),
+            ..Default::default()
+        }
+        .resolve(n)
+        .is_err());
+    }
+}
