@@ -117,57 +117,101 @@ impl<S: Solver> Bouncer<S> {
         }
     }
 
-    /// After a rebound with `u_out` from `side`: if the relative acceleration pushes the grain
-    /// back and the geometric series of rebounds ends within the window and the current piece,
-    /// queue the stick (and the release, or "for good").
     fn check_chatter(&mut self, side: Side, u_out: f64) {
-        let s = &self.solver;
-        let st = self.state;
-        let a = s.rel_accel(st.piece, st.t.tau);
-        let toward = a * side.normal() < 0.0;
-        if !toward {
-            return;
-        }
-        // flights 2u/|a|, speeds shrinking by r_n: total 2u/(|a|(1 − r_n)) (exact for constant a)
-        let delta = if u_out == 0.0 {
-            0.0
-        } else if self.rn < 1.0 {
-            2.0 * u_out.abs() / (a.abs() * (1.0 - self.rn))
-        } else {
-            return;
-        };
-        let p = s.period();
-        let scale = if p.is_finite() { p } else { 1.0 };
-        let span = s.piece_start(st.piece + 1) - st.t.tau;
-        if !(delta <= self.chatter_window * scale && delta <= span) {
-            return;
-        }
-        let mut t_stick = st.t;
-        t_stick.tau += delta;
-        let d = s.column().d;
-        let y = if side == Side::Bottom { -d } else { d };
-        self.pending[0] = Some(Event::Stick { side, t: t_stick });
-        match s.release_after(side, t_stick, st.piece) {
-            Some((t_rel, piece)) => {
-                self.pending[1] = Some(Event::Release { side, t: t_rel });
-                self.state = VState {
-                    t: t_rel,
-                    piece,
-                    y,
-                    u: 0.0,
-                };
+        if let Some(plan) = plan_stick(
+            &self.solver,
+            self.rn,
+            self.chatter_window,
+            &self.state,
+            side,
+            u_out,
+        ) {
+            self.pending[0] = Some(Event::Stick {
+                side,
+                t: plan.stick,
+            });
+            match plan.release {
+                Some(t_rel) => self.pending[1] = Some(Event::Release { side, t: t_rel }),
+                None => {
+                    self.pending[1] = Some(Event::StuckForever {
+                        side,
+                        t: plan.stick,
+                    })
+                }
             }
-            None => {
-                self.pending[1] = Some(Event::StuckForever { side, t: t_stick });
-                self.state = VState {
-                    t: t_stick,
-                    piece: st.piece,
-                    y,
-                    u: 0.0,
-                };
-            }
+            self.state = plan.state;
         }
     }
+}
+
+/// Where chattering ends: the grain sticks at `stick`, rides the wall and leaves at `release`
+/// (`None`: never) in `state` (on the wall, zero relative velocity).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StickPlan {
+    pub side: Side,
+    pub stick: PhaseTime,
+    pub release: Option<PhaseTime>,
+    pub state: VState,
+}
+
+/// After a rebound with relative velocity `u_out` from `side` (state `st` on that wall): if the
+/// relative acceleration pushes the grain back and the geometric series of rebounds ends within
+/// `window` periods and inside the current piece, the plan of the stuck motion that replaces it.
+/// Flights are 2u/|a| with speeds shrinking by r_n, so they end after 2u/(|a|(1 − r_n)): exact on
+/// a parabolic arc (constant a), O(window²) on the sine.
+pub fn plan_stick<S: Solver>(
+    s: &S,
+    rn: f64,
+    window: f64,
+    st: &VState,
+    side: Side,
+    u_out: f64,
+) -> Option<StickPlan> {
+    let a = s.rel_accel(st.piece, st.t.tau);
+    if a * side.normal() >= 0.0 {
+        return None;
+    }
+    let delta = if u_out == 0.0 {
+        0.0
+    } else if rn < 1.0 {
+        2.0 * u_out.abs() / (a.abs() * (1.0 - rn))
+    } else {
+        return None;
+    };
+    let p = s.period();
+    let scale = if p.is_finite() { p } else { 1.0 };
+    let span = s.piece_start(st.piece + 1) - st.t.tau;
+    if !(delta <= window * scale && delta <= span) {
+        return None;
+    }
+    let mut stick = st.t;
+    stick.tau += delta;
+    let d = s.column().d;
+    let y = if side == Side::Bottom { -d } else { d };
+    Some(match s.release_after(side, stick, st.piece) {
+        Some((t_rel, piece)) => StickPlan {
+            side,
+            stick,
+            release: Some(t_rel),
+            state: VState {
+                t: t_rel,
+                piece,
+                y,
+                u: 0.0,
+            },
+        },
+        None => StickPlan {
+            side,
+            stick,
+            release: None,
+            state: VState {
+                t: stick,
+                piece: st.piece,
+                y,
+                u: 0.0,
+            },
+        },
+    })
 }
 
 impl<S: Solver> Iterator for Bouncer<S> {

@@ -1,3 +1,3 @@
 //! The single-grain bounce map: impact-to-impact iteration with exact sticking.
 pub mod bounce;
-pub use bounce::{Bouncer, Event};
+pub use bounce::{plan_stick, Bouncer, Event, StickPlan};
