@@ -5,6 +5,7 @@ pub mod error;
 pub mod impact;
 pub mod kernel;
 pub mod map;
+pub mod render;
 pub mod time;
 pub mod units;
 pub mod wall;

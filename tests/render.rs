@@ -1,0 +1,602 @@
+//! Figures: each renderer writes a PNG of the expected size with real content and text, fails
+//! with an error (not a panic) on an unwritable path, and skips non-finite data.
+//! The PNGs are decoded by a small inflate below (no image crate among our dependencies).
+use shallowbox::error::Error;
+use shallowbox::render::*;
+use std::path::{Path, PathBuf};
+
+/// A fresh directory under the system temp dir; kept if SHALLOWBOX_KEEP_PNG is set.
+struct TempDir(PathBuf);
+impl TempDir {
+    fn new(name: &str) -> Self {
+        let p = std::env::temp_dir().join(format!("shallowbox-render-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).unwrap();
+        TempDir(p)
+    }
+    fn file(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+}
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        if std::env::var_os("SHALLOWBOX_KEEP_PNG").is_none() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+// ---- minimal PNG decoder (8-bit RGB, as plotters' bitmap backend writes) -------------------
+
+struct Bits<'a> {
+    d: &'a [u8],
+    pos: usize,
+}
+impl Bits<'_> {
+    fn bit(&mut self) -> u32 {
+        let b = (self.d[self.pos >> 3] >> (self.pos & 7)) & 1;
+        self.pos += 1;
+        b as u32
+    }
+    fn bits(&mut self, n: u32) -> u32 {
+        (0..n).fold(0, |v, i| v | (self.bit() << i))
+    }
+}
+
+struct Huffman {
+    count: [u16; 16],
+    symbol: Vec<u16>,
+}
+impl Huffman {
+    fn new(lengths: &[u8]) -> Self {
+        let mut count = [0u16; 16];
+        for &l in lengths {
+            count[l as usize] += 1;
+        }
+        count[0] = 0;
+        let mut offs = [0u16; 16];
+        for l in 1..15 {
+            offs[l + 1] = offs[l] + count[l];
+        }
+        let mut symbol = vec![0u16; lengths.len()];
+        for (s, &l) in lengths.iter().enumerate() {
+            if l != 0 {
+                symbol[offs[l as usize] as usize] = s as u16;
+                offs[l as usize] += 1;
+            }
+        }
+        Huffman { count, symbol }
+    }
+    // Canonical decoding as in zlib's puff.c.
+    fn decode(&self, b: &mut Bits) -> u16 {
+        let (mut code, mut first, mut index) = (0i32, 0i32, 0i32);
+        for len in 1..16 {
+            code |= b.bit() as i32;
+            let count = self.count[len] as i32;
+            if code - count < first {
+                return self.symbol[(index + code - first) as usize];
+            }
+            index += count;
+            first = (first + count) << 1;
+            code <<= 1;
+        }
+        panic!("bad Huffman code");
+    }
+}
+
+const LBASE: [u16; 29] =
+    [3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 15, 17, 19, 23, 27, 31, 35, 43, 51, 59, 67, 83, 99, 115, 131, 163, 195, 227, 258];
+const LEXT: [u8; 29] = [0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 0];
+const DBASE: [u16; 30] = [
+    1, 2, 3, 4, 5, 7, 9, 13, 17, 25, 33, 49, 65, 97, 129, 193, 257, 385, 513, 769, 1025, 1537, 2049, 3073, 4097, 6145,
+    8193, 12289, 16385, 24577,
+];
+const DEXT: [u8; 30] =
+    [0, 0, 0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7, 8, 8, 9, 9, 10, 10, 11, 11, 12, 12, 13, 13];
+
+/// RFC 1950/1951 zlib stream → bytes.
+fn inflate(zlib: &[u8]) -> Vec<u8> {
+    let mut b = Bits { d: &zlib[2..], pos: 0 };
+    let mut out = Vec::new();
+    loop {
+        let last = b.bit();
+        match b.bits(2) {
+            0 => {
+                b.pos = (b.pos + 7) & !7;
+                let i = b.pos >> 3;
+                let len = u16::from_le_bytes([b.d[i], b.d[i + 1]]) as usize;
+                out.extend_from_slice(&b.d[i + 4..i + 4 + len]);
+                b.pos += (4 + len) * 8;
+            }
+            t @ (1 | 2) => {
+                let (lit, dist) = if t == 1 {
+                    let mut l = [8u8; 288];
+                    l[144..256].fill(9);
+                    l[256..280].fill(7);
+                    (Huffman::new(&l), Huffman::new(&[5u8; 30]))
+                } else {
+                    let hlit = b.bits(5) as usize + 257;
+                    let hdist = b.bits(5) as usize + 1;
+                    let hclen = b.bits(4) as usize + 4;
+                    const ORDER: [usize; 19] = [16, 17, 18, 0, 8, 7, 9, 6, 10, 5, 11, 4, 12, 3, 13, 2, 14, 1, 15];
+                    let mut cl = [0u8; 19];
+                    for &o in ORDER.iter().take(hclen) {
+                        cl[o] = b.bits(3) as u8;
+                    }
+                    let clh = Huffman::new(&cl);
+                    let mut lens = Vec::with_capacity(hlit + hdist);
+                    while lens.len() < hlit + hdist {
+                        match clh.decode(&mut b) {
+                            s @ 0..=15 => lens.push(s as u8),
+                            16 => {
+                                let prev = *lens.last().unwrap();
+                                let n = 3 + b.bits(2);
+                                lens.extend(std::iter::repeat_n(prev, n as usize));
+                            }
+                            17 => {
+                                let n = 3 + b.bits(3);
+                                lens.extend(std::iter::repeat_n(0, n as usize));
+                            }
+                            _ => {
+                                let n = 11 + b.bits(7);
+                                lens.extend(std::iter::repeat_n(0, n as usize));
+                            }
+                        }
+                    }
+                    (Huffman::new(&lens[..hlit]), Huffman::new(&lens[hlit..]))
+                };
+                loop {
+                    let s = lit.decode(&mut b) as usize;
+                    if s < 256 {
+                        out.push(s as u8);
+                    } else if s == 256 {
+                        break;
+                    } else {
+                        let s = s - 257;
+                        let len = LBASE[s] as usize + b.bits(LEXT[s] as u32) as usize;
+                        let d = dist.decode(&mut b) as usize;
+                        let back = DBASE[d] as usize + b.bits(DEXT[d] as u32) as usize;
+                        let start = out.len() - back;
+                        for k in 0..len {
+                            out.push(out[start + k]);
+                        }
+                    }
+                }
+            }
+            _ => panic!("invalid deflate block type"),
+        }
+        if last == 1 {
+            return out;
+        }
+    }
+}
+
+struct Image {
+    w: usize,
+    h: usize,
+    rgb: Vec<u8>,
+}
+impl Image {
+    fn px(&self, x: usize, y: usize) -> [u8; 3] {
+        let i = 3 * (y * self.w + x);
+        [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]]
+    }
+    fn distinct_colours(&self) -> usize {
+        let mut s: Vec<[u8; 3]> = self.rgb.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+        s.sort_unstable();
+        s.dedup();
+        s.len()
+    }
+    /// Pixels darker than mid-gray in the rectangle [x0, x1) × [y0, y1).
+    fn dark_in(&self, x0: usize, x1: usize, y0: usize, y1: usize) -> usize {
+        (y0..y1)
+            .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+            .filter(|&(x, y)| self.px(x, y).iter().all(|&c| c < 100))
+            .count()
+    }
+}
+
+/// Decode `path`: PNG signature, IHDR (8-bit RGB), IDAT → unfiltered pixels.
+fn decode_png(path: &Path) -> Image {
+    let d = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert_eq!(&d[..8], b"\x89PNG\r\n\x1a\n", "PNG signature");
+    assert_eq!(&d[12..16], b"IHDR");
+    let be = |i: usize| u32::from_be_bytes([d[i], d[i + 1], d[i + 2], d[i + 3]]) as usize;
+    let (w, h) = (be(16), be(20));
+    assert_eq!((d[24], d[25]), (8, 2), "8-bit RGB");
+    let mut z = Vec::new();
+    let mut i = 8;
+    while i < d.len() {
+        let len = be(i);
+        if &d[i + 4..i + 8] == b"IDAT" {
+            z.extend_from_slice(&d[i + 8..i + 8 + len]);
+        }
+        i += 12 + len;
+    }
+    let raw = inflate(&z);
+    let stride = 3 * w;
+    assert_eq!(raw.len(), h * (stride + 1), "image data length");
+    let mut rgb = vec![0u8; h * stride];
+    for y in 0..h {
+        let f = raw[y * (stride + 1)];
+        let line = &raw[y * (stride + 1) + 1..(y + 1) * (stride + 1)];
+        for x in 0..stride {
+            let a = if x >= 3 { rgb[y * stride + x - 3] as i32 } else { 0 };
+            let b = if y > 0 { rgb[(y - 1) * stride + x] as i32 } else { 0 };
+            let c = if x >= 3 && y > 0 { rgb[(y - 1) * stride + x - 3] as i32 } else { 0 };
+            let pred = match f {
+                0 => 0,
+                1 => a,
+                2 => b,
+                3 => (a + b) / 2,
+                4 => {
+                    let p = a + b - c;
+                    let (pa, pb, pc) = ((p - a).abs(), (p - b).abs(), (p - c).abs());
+                    if pa <= pb && pa <= pc {
+                        a
+                    } else if pb <= pc {
+                        b
+                    } else {
+                        c
+                    }
+                }
+                _ => panic!("bad PNG filter {f}"),
+            };
+            rgb[y * stride + x] = (line[x] as i32 + pred) as u8;
+        }
+    }
+    Image { w, h, rgb }
+}
+
+/// The checks every figure passes: exists, decodes, has the size, is not blank, no partial left.
+fn check_png(path: &Path, w: usize, h: usize) -> Image {
+    let img = decode_png(path);
+    assert_eq!((img.w, img.h), (w, h), "{}", path.display());
+    assert!(img.distinct_colours() > 5, "{}: nearly one colour", path.display());
+    let partial = format!("{}.partial.png", path.display());
+    assert!(!Path::new(&partial).exists(), "staging file left behind");
+    img
+}
+
+/// The title is centred in the top ~50 px: text pixels there prove the bundled font rendered.
+fn assert_title_text(img: &Image) {
+    let dark = img.dark_in(img.w / 4, 3 * img.w / 4, 0, 45);
+    assert!(dark > 200, "only {dark} dark pixels in the title band");
+}
+
+// ---- fixtures ---------------------------------------------------------------------------
+
+fn paper_palette() -> Vec<Category> {
+    vec![
+        Category { color: [220, 30, 30], label: "bottom_T".into() },
+        Category { color: [30, 60, 220], label: "both_T".into() },
+        Category { color: [20, 160, 40], label: "both_2T".into() },
+        Category { color: [255, 255, 255], label: "other".into() },
+    ]
+}
+
+/// A synthetic A–ζ regime map with bands and a no-data corner.
+fn regime_cells(nx: usize, ny: usize) -> Vec<u8> {
+    let mut c = vec![0u8; nx * ny];
+    for iy in 0..ny {
+        for ix in 0..nx {
+            let (u, v) = (ix as f64 / nx as f64, iy as f64 / ny as f64);
+            c[iy * nx + ix] = if u > 0.9 && v > 0.9 {
+                NO_DATA
+            } else if (u * 3.0 + (v * 7.0).sin()) < 1.0 {
+                0
+            } else if u + 0.3 * v < 1.2 && (u * 11.0 + v * 5.0).sin() > -0.3 {
+                1
+            } else if v < 0.4 {
+                2
+            } else {
+                3
+            };
+        }
+    }
+    c
+}
+
+fn a_axis() -> Axis {
+    Axis::new("A (σ)", 0.0, 0.5)
+}
+fn zeta_axis() -> Axis {
+    Axis::new("ζ", 0.5, 5.0)
+}
+
+// ---- tests ------------------------------------------------------------------------------
+
+#[test]
+fn categorical_map_writes_a_regime_map_with_legend_and_title() {
+    let dir = TempDir::new("cat");
+    let p = dir.file("regime_map.png");
+    let cells = regime_cells(200, 150);
+    categorical_map(
+        &p,
+        "Regimes, sine wall (r_n = 0.8, h = 1.8σ)",
+        &a_axis(),
+        &zeta_axis(),
+        200,
+        150,
+        &cells,
+        &paper_palette(),
+    )
+    .unwrap();
+    let img = check_png(&p, 1000, 700);
+    assert_title_text(&img);
+    // The map's colours are in the image.
+    let red = img.rgb.chunks(3).filter(|c| c == &[220, 30, 30]).count();
+    assert!(red > 10_000, "red cells: {red}");
+}
+
+#[test]
+fn categorical_map_of_2000_by_2000_cells_renders() {
+    let dir = TempDir::new("cat-big");
+    let p = dir.file("big.png");
+    let cells = regime_cells(2000, 2000);
+    categorical_map(&p, "2000 × 2000 cells", &a_axis(), &zeta_axis(), 2000, 2000, &cells, &paper_palette()).unwrap();
+    check_png(&p, 1000, 700);
+}
+
+#[test]
+fn categorical_map_rejects_bad_input() {
+    let dir = TempDir::new("cat-bad");
+    let p = dir.file("bad.png");
+    let pal = paper_palette();
+    let e = categorical_map(&p, "t", &a_axis(), &zeta_axis(), 3, 3, &[0; 8], &pal).unwrap_err();
+    assert!(matches!(e, Error::Invalid { .. }), "{e}");
+    let e = categorical_map(&p, "t", &a_axis(), &zeta_axis(), 1, 1, &[7], &pal).unwrap_err();
+    assert!(matches!(e, Error::OutOfRange { .. }), "{e}");
+    let flat = Axis::new("A (σ)", 1.0, 1.0);
+    assert!(categorical_map(&p, "t", &flat, &zeta_axis(), 1, 1, &[0], &pal).is_err());
+    assert!(!p.exists());
+}
+
+#[test]
+fn categorical_panels_make_a_three_by_three_grid() {
+    let dir = TempDir::new("cat-panels");
+    let p = dir.file("beta_maps.png");
+    let panels: Vec<CatPanel> = (1..=9)
+        .map(|k| CatPanel {
+            title: format!("β = 0.{k}"),
+            x: a_axis(),
+            y: zeta_axis(),
+            nx: 120,
+            ny: 100,
+            cells: regime_cells(120, 100).into_iter().map(|c| if c == 1 && k % 3 == 0 { 2 } else { c }).collect(),
+        })
+        .collect();
+    categorical_panels(&p, "Regime maps for β = 0.1 … 0.9", &panels, 3, &paper_palette()).unwrap();
+    let img = check_png(&p, 3 * 470 + 260, 60 + 3 * 430);
+    assert_title_text(&img);
+    assert!(categorical_panels(&p, "t", &[], 3, &paper_palette()).is_err());
+    assert!(categorical_panels(&p, "t", &panels, 0, &paper_palette()).is_err());
+}
+
+fn bifurcation_series(n: usize) -> Vec<Series> {
+    // A logistic-map cascade as a stand-in for post-impact velocities against A.
+    let mut sine = Vec::with_capacity(n);
+    let mut para = Vec::with_capacity(n);
+    let per = 200;
+    for i in 0..n / per {
+        let a = 0.5 * i as f64 / (n / per) as f64;
+        let r = 2.8 + 1.2 * a / 0.5;
+        let mut x = 0.3;
+        for k in 0..2 * per {
+            x = r * x * (1.0 - x);
+            if k >= per {
+                if k % 2 == 0 {
+                    sine.push((a, 4.0 * x));
+                } else {
+                    para.push((a, 4.0 * x * 0.9 - 0.2));
+                }
+            }
+        }
+    }
+    vec![
+        Series { label: "sine".into(), color: [220, 30, 30], points: sine, style: Style::Points },
+        Series { label: "parabolic β = ½".into(), color: [30, 60, 220], points: para, style: Style::Points },
+    ]
+}
+
+#[test]
+fn xy_plot_draws_a_million_points_and_skips_non_finite() {
+    let dir = TempDir::new("xy-big");
+    let p = dir.file("bifurcation.png");
+    let mut series = bifurcation_series(1_000_000);
+    series[0].points.extend([(f64::NAN, 1.0), (0.2, f64::INFINITY), (f64::NEG_INFINITY, f64::NAN)]);
+    let t = std::time::Instant::now();
+    xy_plot(&p, "Post-impact velocity at the bottom wall", &a_axis(), &Axis::new("v_out (√(gσ))", -0.5, 4.2), &series)
+        .unwrap();
+    let secs = t.elapsed().as_secs_f64();
+    let img = check_png(&p, 1000, 700);
+    assert_title_text(&img);
+    assert!(secs < 20.0, "10⁶ points took {secs:.1} s");
+}
+
+#[test]
+fn xy_plot_lines_points_and_error_bars() {
+    let dir = TempDir::new("xy");
+    let p = dir.file("contrast.png");
+    let xs: Vec<f64> = (0..12).map(|i| 0.1 + i as f64 * 0.15).collect();
+    let mk = |beta: f64, c: [u8; 3]| {
+        let pts: Vec<(f64, f64)> =
+            xs.iter().map(|&n| (n, 0.9 / (1.0 + (-(n - 0.9 - (beta - 0.5).abs()) * 6.0).exp()))).collect();
+        let err = pts.iter().map(|p| 0.02 + 0.03 * p.1).collect();
+        Series { label: format!("β = {beta}"), color: c, points: pts, style: Style::PointsWithErrors(err) }
+    };
+    let mut series = vec![mk(0.22, [220, 30, 30]), mk(0.5, [30, 60, 220]), mk(0.78, [20, 160, 40])];
+    series.push(Series {
+        label: "fit".into(),
+        color: [90, 90, 90],
+        points: (0..200)
+            .map(|i| {
+                let n = i as f64 * 0.01;
+                (n, 0.5 + 0.6 * (n - 1.0))
+            })
+            .chain([(f64::NAN, 0.0), (1.0, 0.1), (1.5, 0.2)])
+            .collect(),
+        style: Style::Line,
+    });
+    series.push(Series {
+        label: "guide".into(),
+        color: [200, 120, 0],
+        points: vec![(0.2, 0.8), (1.0, 0.85), (1.8, 0.9)],
+        style: Style::LineWithPoints,
+    });
+    xy_plot(
+        &p,
+        "Density contrast at ω̃ = 3",
+        &Axis::new("N / N_monolayer", 0.0, 2.0),
+        &Axis::new("contrast c", 0.0, 1.0),
+        &series,
+    )
+    .unwrap();
+    let img = check_png(&p, 1000, 700);
+    assert_title_text(&img);
+
+    // Mismatched error bars are an error.
+    let bad = Series {
+        label: String::new(),
+        color: [0, 0, 0],
+        points: vec![(0.0, 0.0)],
+        style: Style::PointsWithErrors(vec![]),
+    };
+    let e = xy_plot(&p, "t", &a_axis(), &a_axis(), &[bad]).unwrap_err();
+    assert!(matches!(e, Error::Invalid { .. }), "{e}");
+
+    // Without labels there is no legend and the figure is 900 px wide.
+    let q = dir.file("nolegend.png");
+    let plain =
+        Series { label: String::new(), color: [0, 0, 0], points: vec![(0.1, 0.1), (0.4, 0.3)], style: Style::Line };
+    xy_plot(&q, "No legend", &a_axis(), &a_axis(), &[plain]).unwrap();
+    check_png(&q, 900, 700);
+}
+
+#[test]
+fn xy_panels_share_one_legend() {
+    let dir = TempDir::new("xy-panels");
+    let p = dir.file("traces.png");
+    let panels: Vec<XyPanel> = [0.1, 0.5, 0.9]
+        .iter()
+        .map(|&beta| {
+            let t: Vec<f64> = (0..400).map(|i| i as f64 * 0.01).collect();
+            let wall = |off: f64| t.iter().map(|&t| (t, off + 0.3 * (std::f64::consts::TAU * t).sin())).collect();
+            let grain = t
+                .iter()
+                .map(|&t| {
+                    (t, -0.5 + 1.4 * ((t * (1.0 + beta)).fract() * (1.0 - (t * (1.0 + beta)).fract())) * 4.0 * 0.5)
+                })
+                .collect();
+            XyPanel {
+                title: format!("β = {beta}"),
+                x: Axis::new("t (T)", 0.0, 4.0),
+                y: Axis::new("z (σ)", -1.4, 1.4),
+                series: vec![
+                    Series { label: "bottom wall".into(), color: [0, 0, 0], points: wall(-0.9), style: Style::Line },
+                    Series { label: "top wall".into(), color: [120, 120, 120], points: wall(0.9), style: Style::Line },
+                    Series { label: "grain".into(), color: [220, 30, 30], points: grain, style: Style::Line },
+                ],
+            }
+        })
+        .collect();
+    xy_panels(&p, "Trajectories, Γ = 18.56, ζ = 2.32", &panels, 3).unwrap();
+    let img = check_png(&p, 3 * 540 + 260, 60 + 440);
+    assert_title_text(&img);
+    assert!(xy_panels(&p, "t", &[], 2).is_err());
+}
+
+#[test]
+fn heatmap_with_colour_bar_and_missing_cells() {
+    let dir = TempDir::new("heat");
+    let p = dir.file("contrast_map.png");
+    let (nx, ny) = (9, 12);
+    let values: Vec<f64> = (0..nx * ny)
+        .map(|k| {
+            let (ix, iy) = (k % nx, k / nx);
+            if ix == 4 && iy == 11 {
+                f64::NAN
+            } else {
+                let beta = (ix as f64 + 0.5) / nx as f64;
+                let n = 0.2 + 1.6 * (iy as f64 + 0.5) / ny as f64;
+                0.9 / (1.0 + (-(n - 1.1 + (beta - 0.5).abs()) * 5.0).exp())
+            }
+        })
+        .collect();
+    heatmap(
+        &p,
+        "Contrast c at ω̃ = 3",
+        &Axis::new("β", 0.0, 1.0),
+        &Axis::new("N / N_monolayer", 0.2, 1.8),
+        nx,
+        ny,
+        &values,
+        "contrast c",
+        0.0,
+        1.0,
+    )
+    .unwrap();
+    let img = check_png(&p, 1000, 700);
+    assert_title_text(&img);
+    assert!(heatmap(&p, "t", &a_axis(), &a_axis(), 2, 2, &[0.0; 4], "c", 1.0, 0.0).is_err());
+    let big = dir.file("big.png");
+    let v: Vec<f64> = (0..2000 * 2000).map(|k| (k % 2000) as f64 / 2000.0).collect();
+    heatmap(&big, "2000 × 2000 cells", &a_axis(), &a_axis(), 2000, 2000, &v, "c", 0.0, 1.0).unwrap();
+    check_png(&big, 1000, 700);
+}
+
+#[test]
+fn top_view_of_the_fig5_box_is_wide_and_to_scale() {
+    let dir = TempDir::new("top");
+    let p = dir.file("snapshot.png");
+    let (lx, ly) = (90.01, 4.65);
+    // 410 grains: a dense cluster around x = 45 and a dilute gas (seeded LCG, no overlap check).
+    let mut s = 12345u64;
+    let mut rnd = || {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut discs = Vec::new();
+    for i in 0..410 {
+        let (x, y) = if i < 300 { (30.0 + 30.0 * rnd(), ly * rnd()) } else { (lx * rnd(), ly * rnd()) };
+        discs.push((x, y, rnd() < 0.5));
+    }
+    discs.push((f64::NAN, 1.0, true));
+    discs.push((89.8, 0.1, false)); // crosses both seams
+    top_view(&p, "β = 0.1, t = 2000 T", lx, ly, &discs).unwrap();
+    let img = decode_png(&p);
+    assert!(img.w >= 1800 && img.h < img.w / 5, "{} × {}", img.w, img.h);
+    assert!(img.distinct_colours() > 3);
+    let black = img.rgb.chunks(3).filter(|c| c == &[0, 0, 0]).count();
+    assert!(black > 20_000, "black disc pixels: {black}");
+    // Title band at the top left has text.
+    assert!(img.dark_in(0, img.w / 3, 0, 45) > 200);
+
+    let sq = dir.file("square.png");
+    top_view(&sq, "Sawtooth scene", 40.0, 40.0, &[(20.0, 20.0, true), (0.2, 39.9, false)]).unwrap();
+    let img = decode_png(&sq);
+    assert!(img.w > 800 && img.h > 800 && img.w.abs_diff(img.h) < 150, "{} × {}", img.w, img.h);
+    assert!(top_view(&sq, "t", 0.0, 4.0, &[]).is_err());
+}
+
+#[test]
+fn unwritable_path_is_an_io_error_not_a_panic() {
+    let p = Path::new("/nonexistent-shallowbox-dir/sub/fig.png");
+    let a = a_axis();
+    let e = categorical_map(p, "t", &a, &a, 1, 1, &[0], &paper_palette()).unwrap_err();
+    assert!(matches!(e, Error::Io { .. }), "{e}");
+    let panel = CatPanel { title: "p".into(), x: a.clone(), y: a.clone(), nx: 1, ny: 1, cells: vec![0] };
+    assert!(matches!(categorical_panels(p, "t", &[panel], 1, &paper_palette()), Err(Error::Io { .. })));
+    let s = Series { label: "s".into(), color: [0, 0, 0], points: vec![(0.1, 0.1)], style: Style::Points };
+    assert!(matches!(xy_plot(p, "t", &a, &a, std::slice::from_ref(&s)), Err(Error::Io { .. })));
+    let xp = XyPanel { title: "p".into(), x: a.clone(), y: a.clone(), series: vec![s] };
+    assert!(matches!(xy_panels(p, "t", &[xp], 1), Err(Error::Io { .. })));
+    assert!(matches!(heatmap(p, "t", &a, &a, 1, 1, &[0.5], "c", 0.0, 1.0), Err(Error::Io { .. })));
+    assert!(matches!(top_view(p, "t", 10.0, 4.0, &[(1.0, 1.0, true)]), Err(Error::Io { .. })));
+}
+
+#[test]
+fn init_fonts_is_idempotent() {
+    init_fonts();
+    init_fonts();
+}
