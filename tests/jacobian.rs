@@ -1,0 +1,387 @@
+//! The impact map's exact Jacobian against finite differences of the real solvers, the
+//! determinant (sum) rule, Lyapunov exponents and stability multipliers (MODEL.md exact checks).
+use shallowbox::impact::{Column, Flight, ParabolicSolver, SineSolver, Solver, VState};
+use shallowbox::map::jacobian::{
+    cycle_product, impact_jacobian, lyapunov_of, lyapunov_run, multipliers, ImpactPoint,
+    LyapunovRun,
+};
+use shallowbox::map::{Bouncer, Event};
+use shallowbox::time::PhaseTime;
+use shallowbox::wall::{Parabolic, Side, Sine};
+
+fn sine(amp: f64, omega: f64, h: f64) -> SineSolver {
+    SineSolver::new(Sine { amp, omega }, Column::new(h, 1.0))
+}
+fn parab(amp: f64, omega: f64, beta: f64, h: f64) -> ParabolicSolver {
+    ParabolicSolver::new(Parabolic::new(amp, omega, beta), Column::new(h, 1.0))
+}
+
+/// A grain at rest-ish mid-box at t = 0 (lab height z0 above the box's mid-plane, velocity v0).
+fn bouncer<S: Solver>(s: S, rn: f64, z0: f64, v0: f64) -> Bouncer<S> {
+    let st = s.state_at(PhaseTime::ZERO, s.wall_offset(0.0) + z0, v0);
+    Bouncer::new(s, rn, st)
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Hit {
+    side: Side,
+    t: PhaseTime,
+    u_in: f64,
+    u_out: f64,
+}
+
+/// Up to `n` consecutive impacts with no stick in between (stops at the first stick or end).
+fn impacts<S: Solver>(b: &mut Bouncer<S>, n: usize) -> Vec<Hit> {
+    let mut v = Vec::with_capacity(n);
+    while v.len() < n {
+        match b.next() {
+            Some(Event::Impact {
+                side,
+                t,
+                u_in,
+                u_out,
+                ..
+            }) => v.push(Hit {
+                side,
+                t,
+                u_in,
+                u_out,
+            }),
+            _ => break,
+        }
+    }
+    v
+}
+
+fn skip<S: Solver>(b: &mut Bouncer<S>, n: usize) {
+    for _ in 0..n {
+        if b.next_impact().is_none() {
+            return;
+        }
+    }
+}
+
+/// `t + dt` for a small dt of either sign.
+fn shift(t: PhaseTime, dt: f64, period: f64) -> PhaseTime {
+    let mut tau = t.tau + dt;
+    let mut n = t.n;
+    if tau < 0.0 {
+        tau += period;
+        n -= 1;
+    } else if tau >= period {
+        tau -= period;
+        n += 1;
+    }
+    PhaseTime { n, tau }
+}
+
+/// Leave `side` at `t` with lab velocity `v` (the grain on the wall) and fly to the next impact,
+/// rebounding there: the impact and the solver's piece holding it.
+fn fly<S: Solver>(s: &S, rn: f64, side: Side, t: PhaseTime, v: f64) -> (Hit, usize) {
+    let d = s.column().d;
+    let on_wall = if side == Side::Bottom { -d } else { d };
+    let mut st: VState = s.state_at(t, on_wall + s.wall_offset(t.tau), v);
+    st.y = on_wall; // exactly on the wall (z − Aα may round off by an ulp)
+    loop {
+        if let Flight::Impact { side, u_in } = s.flight(&mut st, s.period()) {
+            let hit = Hit {
+                side,
+                t: st.t,
+                u_in,
+                u_out: -rn * u_in,
+            };
+            return (hit, st.piece);
+        }
+    }
+}
+
+/// Lab velocity just after a hit.
+fn v_out<S: Solver>(s: &S, h: &Hit) -> f64 {
+    h.u_out + s.wall_velocity(h.t.tau)
+}
+
+fn point<S: Solver>(s: &S, h: &Hit, origin: &PhaseTime) -> ImpactPoint {
+    ImpactPoint::from_impact(s, h.side, &h.t, h.u_in, h.u_out, origin)
+}
+
+/// Max |J_fd − J| / max|J| over the checked pairs of `orbit`, and the (from, to) sides seen.
+/// `h`: relative step (see the comment at its use).
+fn fd_check<S: Solver>(s: &S, rn: f64, orbit: &[Hit], h: f64, seen: &mut Vec<(Side, Side)>) -> (f64, usize) {
+    let period = s.period();
+    let g = s.column().g;
+    let mut worst = 0.0f64;
+    let mut checked = 0;
+    for w in orbit.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        // grazing arrivals make J (∝ 1/u_in) and its derivatives blow up: FD is meaningless there
+        if b.u_in.abs() < 0.05 || a.u_out.abs() < 1e-3 {
+            continue;
+        }
+        let pa = point(s, &a, &a.t);
+        let pb = point(s, &b, &a.t);
+        let j = impact_jacobian(&pa, &pb, g, rn);
+        let v0 = pa.v_out;
+        // the unperturbed re-flight reproduces the orbit's next impact
+        let (h0, piece0) = fly(s, rn, a.side, a.t, v0);
+        assert_eq!(h0.side, b.side);
+        assert!(h0.t.since(&b.t, period).abs() < 1e-12);
+        // h = 1e-7 (T ≈ 0.1–0.8): central-difference truncation h²|f‴|/6 stays below 1e-8|J| even
+        // on strongly expanding flights (|J| ~ 1e3 gives |f‴| ~ |J|³a²/D² ~ 1e8; at h = 1e-6 that
+        // is a measured 9e-6 |J|), and round-off ε|f|/h ≈ 1e-9 is far below 1e-6 |J| too.
+        // In the tall one-wall box y ≈ ±500 carries ulp 1e-13, so there h = 1e-6 (|J| ~ 1).
+        let ht = h;
+        let hv = h * v0.abs().max(1.0);
+        let mut col = [[0.0; 2]; 2];
+        let mut ok = true;
+        for (jcol, (dt, dv)) in [(ht, 0.0), (0.0, hv)].into_iter().enumerate() {
+            let mut out = [[0.0; 2]; 2];
+            for (k, sg) in [1.0, -1.0].into_iter().enumerate() {
+                let tk = shift(a.t, sg * dt, period);
+                let (h1, piece1) = fly(s, rn, a.side, tk, v0 + sg * dv);
+                // a parabolic joint within h of either end makes the FD only O(h) accurate
+                if h1.side != b.side || piece1 != piece0 || s.piece_of(tk.tau) != s.piece_of(a.t.tau) {
+                    ok = false; // the perturbation changes the branch of the map (another wall or arc)
+                }
+                out[k] = [h1.t.since(&a.t, period), v_out(s, &h1)];
+            }
+            let hh = if jcol == 0 { ht } else { hv };
+            for i in 0..2 {
+                col[i][jcol] = (out[0][i] - out[1][i]) / (2.0 * hh);
+            }
+        }
+        if !ok {
+            continue;
+        }
+        let scale = j.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+        let err = (0..2)
+            .flat_map(|i| (0..2).map(move |k| (i, k)))
+            .fold(0.0f64, |m, (i, k)| m.max((col[i][k] - j[i][k]).abs()));
+        if err / scale > 1e-6 {
+            println!("  worst-case flight {:?}→{:?} u_out {:.3e} u_in' {:.3e} s {:.3e} |J| {scale:.3e} err {:.2e} tau_k/T {:.9} tau_k+1/T {:.9}\n  J {j:?}\n  fd {col:?}", a.side, b.side, a.u_out, b.u_in, pb.t, err / scale, a.t.tau / period, b.t.tau / period);
+        }
+        worst = worst.max(err / scale);
+        checked += 1;
+        if !seen.contains(&(a.side, b.side)) {
+            seen.push((a.side, b.side));
+        }
+    }
+    (worst, checked)
+}
+
+
+/// Smallest m ≤ 64 such that the last `hits` repeat after m impacts (same wall, phase and
+/// velocity to `tol`): (impacts per cycle, cycle length in periods).
+fn find_cycle<S: Solver>(s: &S, hits: &[Hit], tol: f64) -> Option<(usize, i64)> {
+    let period = s.period();
+    let n = hits.len();
+    'm: for m in 1..=64.min(n / 3) {
+        for i in n - 2 * m..n - m {
+            let (a, b) = (&hits[i], &hits[i + m]);
+            let dphase = b.t.since(&a.t, period) / period;
+            if a.side != b.side
+                || (dphase - dphase.round()).abs() > tol
+                || (a.u_out - b.u_out).abs() > tol
+            {
+                continue 'm;
+            }
+        }
+        let p = (hits[n - 1].t.since(&hits[n - 1 - m].t, period) / period).round() as i64;
+        return Some((m, p));
+    }
+    None
+}
+
+/// Multipliers of the cycle ending at the last hit (m impacts per cycle).
+fn cycle_mult<S: Solver>(s: &S, rn: f64, hits: &[Hit], m: usize) -> [(f64, f64); 2] {
+    let n = hits.len();
+    let origin = hits[n - 1 - m].t;
+    let pts: Vec<ImpactPoint> = hits[n - 1 - m..].iter().map(|h| point(s, h, &origin)).collect();
+    multipliers(cycle_product(&pts, s.column().g, rn))
+}
+
+
+
+
+
+/// Newton on the cycle map: from (t0, v0) leaving `side0`, the walls `sides` are hit in turn and
+/// the grain is back after `p` periods. Returns the fixed point's hits (start included) once the
+/// residual is below 1e-12. The derivative is the product of the exact Jacobians.
+fn newton_cycle<S: Solver>(
+    s: &S,
+    rn: f64,
+    side0: Side,
+    mut t0: PhaseTime,
+    mut v0: f64,
+    sides: &[Side],
+    p: i64,
+) -> Option<Vec<Hit>> {
+    let period = s.period();
+    let g = s.column().g;
+    for _ in 0..40 {
+        let w0 = s.wall_velocity(t0.tau);
+        let mut hits = vec![Hit {
+            side: side0,
+            t: t0,
+            u_in: -(v0 - w0) / rn,
+            u_out: v0 - w0,
+        }];
+        let (mut side, mut t, mut v) = (side0, t0, v0);
+        for &want in sides {
+            let (h, _) = fly(s, rn, side, t, v);
+            if h.side != want {
+                return None;
+            }
+            (side, t, v) = (h.side, h.t, v_out(s, &h));
+            hits.push(h);
+        }
+        let f = [t.since(&t0, period) - p as f64 * period, v - v0];
+        if f[0].abs() < 1e-12 && f[1].abs() < 1e-12 {
+            return Some(hits);
+        }
+        let pts: Vec<ImpactPoint> = hits.iter().map(|h| point(s, h, &t0)).collect();
+        let mut m = cycle_product(&pts, g, rn);
+        m[0][0] -= 1.0;
+        m[1][1] -= 1.0;
+        let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+        let dt = -(m[1][1] * f[0] - m[0][1] * f[1]) / det;
+        let dv = -(-m[1][0] * f[0] + m[0][0] * f[1]) / det;
+        t0 = shift(t0, dt, period);
+        v0 += dv;
+    }
+    None
+}
+
+fn hits_mult<S: Solver>(s: &S, rn: f64, hits: &[Hit]) -> [(f64, f64); 2] {
+    let pts: Vec<ImpactPoint> = hits.iter().map(|h| point(s, h, &hits[0].t)).collect();
+    multipliers(cycle_product(&pts, s.column().g, rn))
+}
+
+fn modulus(m: (f64, f64)) -> f64 {
+    m.0.hypot(m.1)
+}
+
+#[test]
+fn jacobian_matches_central_differences_of_the_solvers() {
+    let rn = 0.8;
+    let mut seen = Vec::new();
+    let mut worst = 0.0f64;
+    let mut total = 0;
+    let mut run = |name: &str, worst: &mut f64, res: (f64, usize)| {
+        println!("FD {name}: max rel. discrepancy {:.2e} over {} flights", res.0, res.1);
+        assert!(res.1 >= 100, "{name}: only {} flights checked", res.1);
+        *worst = worst.max(res.0);
+        total += res.1;
+    };
+    // sine: period-1 BT, the TBT orbit (a top→top flight), chaotic/irregular points, one wall
+    for &(amp, omega, h) in &[(0.06, 8.0, 1.82), (0.42, 8.0, 1.82), (0.04, 8.0, 1.8), (0.03, 20.0, 1.8), (0.3, 8.0, 1.82)] {
+        let s = sine(amp, omega, h);
+        let mut b = bouncer(s.clone(), rn, 0.1, 0.0);
+        skip(&mut b, 500);
+        let orbit = impacts(&mut b, 400);
+        run(&format!("sine A={amp} ω={omega} h={h}"), &mut worst, fd_check(&s, rn, &orbit, 1e-7, &mut seen));
+    }
+    // one bottom wall (h = 1000): the high-bounce orbit, Γ = 0.8, started on it
+    {
+        let s = sine(0.8 / 64.0, 8.0, 1000.0);
+        let (t0, v0, _) = high_bounce(0.8 / 64.0, 8.0, 0.8).unwrap();
+        let d = s.column().d;
+        let st = s.state_at(t0, -d + s.wall_offset(t0.tau), v0);
+        let mut b = Bouncer::new(s.clone(), rn, st);
+        let orbit = impacts(&mut b, 200);
+        run("sine one wall Γ=0.8", &mut worst, fd_check(&s, rn, &orbit, 1e-6, &mut seen));
+    }
+    for &beta in &[0.2, 0.5, 0.8] {
+        for &(amp, omega, h) in &[(0.1, 20.0, 1.8), (0.3, 8.0, 1.82), (0.15, 20.0, 1.8), (0.05, 40.0, 1.8)] {
+            let s = parab(amp, omega, beta, h);
+            let mut b = bouncer(s.clone(), rn, 0.1, 0.0);
+            skip(&mut b, 500);
+            let orbit = impacts(&mut b, 400);
+            run(&format!("parabolic β={beta} A={amp} ω={omega}"), &mut worst, fd_check(&s, rn, &orbit, 1e-7, &mut seen));
+        }
+    }
+    println!("FD overall: {worst:.2e} over {total} flights, kinds {seen:?}");
+    for kind in [(Side::Bottom, Side::Top), (Side::Top, Side::Bottom), (Side::Bottom, Side::Bottom), (Side::Top, Side::Top)] {
+        assert!(seen.contains(&kind), "no {kind:?} flight checked");
+    }
+    // central differences with h = 1e-6 leave ~1e-9 (round-off) + ~1e-10 (truncation)
+    assert!(worst < 1e-6, "max relative FD discrepancy {worst:e}");
+}
+
+/// One bottom wall, sine: the period-1 high bounce (flight time T, v = ±gT/2) leaves at phase φ
+/// with sin φ = −π(1−r)/(Γ(1+r)), cos φ > 0 (the other root has a > 0 and is always unstable).
+/// Returns (take-off time, lab velocity after the impact, its ImpactPoint pair one period apart).
+fn high_bounce(amp: f64, omega: f64, r: f64) -> Option<(PhaseTime, f64, [ImpactPoint; 2])> {
+    let gamma = amp * omega * omega;
+    let period = 2.0 * std::f64::consts::PI / omega;
+    let sn = -std::f64::consts::PI * (1.0 - r) / (gamma * (1.0 + r));
+    if sn.abs() > 1.0 {
+        return None;
+    }
+    let cs = (1.0 - sn * sn).sqrt();
+    let phi = sn.atan2(cs) + 2.0 * std::f64::consts::PI; // in (3π/2, 2π]
+    let tau = (phi / omega) % period;
+    let v = 0.5 * period;
+    let p = ImpactPoint {
+        t: 0.0,
+        side: Side::Bottom,
+        v_out: v,
+        v_in: -v,
+        wall_v: -amp * omega * sn,
+        wall_a: -amp * omega * omega * cs,
+    };
+    Some((PhaseTime { n: 0, tau }, v, [p, ImpactPoint { t: period, ..p }]))
+}
+
+#[test]
+fn one_wall_high_bounce_stability_window() {
+    let (r, omega) = (0.8f64, 8.0);
+    let k = std::f64::consts::PI * (1.0 - r) / (1.0 + r);
+    let lo = k; // 0.3491
+    let hi = (k * k + (2.0 * (1.0 + r * r) / (1.0 + r).powi(2)).powi(2)).sqrt(); // 1.0708
+    assert!((lo - 0.3491).abs() < 1e-4 && (hi - 1.0708).abs() < 1e-4);
+    let mult = |gamma: f64| {
+        let (_, _, [a, b]) = high_bounce(gamma / (omega * omega), omega, r).unwrap();
+        multipliers(impact_jacobian(&a, &b, 1.0, r))
+    };
+    for &gamma in &[lo * 1.001, 0.4, 0.6, 0.8, 1.0, 1.06, hi * 0.999] {
+        let m = mult(gamma);
+        println!("one wall Γ={gamma:.4}: μ = {m:?}");
+        assert!(modulus(m[0]) < 1.0 && modulus(m[1]) < 1.0, "Γ={gamma}: {m:?}");
+        // det = r² exactly on a one-wall period-1 orbit
+        let det = m[0].0 * m[1].0 + m[0].1 * m[0].1;
+        assert!((det - r * r).abs() < 1e-12);
+    }
+    // the edges: a multiplier through +1 at Γ = π(1−r)/(1+r), through −1 at the upper bound
+    // (the pair is complex, |μ| = r, until Γ cos φ < ((1−r)/(1+r))², i.e. within 6e-4 of lo)
+    let m = mult(lo * (1.0 + 1e-5));
+    println!("one wall Γ=lo(1+1e-5): μ = {m:?}");
+    assert!(m[0].1 == 0.0 && m[0].0 > 0.95 && m[0].0 < 1.0, "{m:?}");
+    assert!(high_bounce(lo * 0.999 / (omega * omega), omega, r).is_none());
+    let m = mult(hi * (1.0 - 1e-4));
+    println!("one wall Γ=hi(1−1e-4): μ = {m:?}");
+    assert!(m[0].1 == 0.0 && m[0].0 < -0.995 && m[0].0 > -1.0, "{m:?}");
+    for &gamma in &[hi * 1.001, 1.1, 1.3] {
+        let m = mult(gamma);
+        println!("one wall Γ={gamma:.4}: μ = {m:?}");
+        assert!(m[0].1 == 0.0 && m[0].0 < -1.0, "Γ={gamma}: {m:?}");
+    }
+    // the solver agrees: started slightly off the orbit at Γ = 0.8 it converges onto it, at
+    // Γ = 1.1 it leaves it
+    for &(gamma, stable) in &[(0.8, true), (1.1, false)] {
+        let amp = gamma / (omega * omega);
+        let s = sine(amp, omega, 1000.0);
+        let (t0, v0, _) = high_bounce(amp, omega, r).unwrap();
+        let d = s.column().d;
+        let st = s.state_at(t0, -d + s.wall_offset(t0.tau), v0 + 1e-6);
+        let mut b = Bouncer::new(s.clone(), r, st);
+        let hits = impacts(&mut b, 300);
+        let last = hits.last().unwrap();
+        let dev = (v_out(&s, last) - v0).abs();
+        println!("one wall Γ={gamma}: |v − gT/2| after {} impacts = {dev:e}", hits.len());
+        if stable {
+            assert!(hits.len() == 300 && dev < 1e-10, "{dev}");
+        } else {
+            assert!(hits.len() < 300 || dev > 1e-3, "{dev}");
+        }
+    }
+}
