@@ -1,0 +1,84 @@
+//! The impact solvers against an independent slow method (tests/common: dense sampling made
+//! rigorous by a curvature bound, then bisection) on thousands of seeded random states per
+//! drive: same outcome, same wall, same time to 1e-12 relative.
+mod common;
+
+use common::{check, parabolic_case, run_case, sine_case, Drive, Tally};
+
+// (A, ω, h, g): Γ from 0.64 (one piece) to 40, the paper's box, a taller box, no gravity
+const SINE_CASES: [(f64, f64, f64, f64); 6] = [
+    (0.3, 8.0, 1.82, 1.0),
+    (0.05, 8.0, 1.82, 1.0),
+    (0.01, 8.0, 1.82, 1.0),
+    (1.0, 3.0, 1.95, 1.0),
+    (0.1, 20.0, 1.5, 1.0),
+    (0.2, 8.0, 1.8, 0.0),
+];
+
+#[test]
+fn sine_solver_matches_reference() {
+    let mut total = Tally::default();
+    for (i, &(amp, omega, h, g)) in SINE_CASES.iter().enumerate() {
+        let (s, c) = sine_case(amp, omega, h, g);
+        let t = run_case(&s, &c, 0x5EED_0000 + i as u64, 1500, 150, 10);
+        check(&format!("sine A={amp} ω={omega} h={h} g={g}"), &t, 1000);
+        total.impacts += t.impacts;
+        total.max_rel = total.max_rel.max(t.max_rel);
+        total.max_rel_well = total.max_rel_well.max(t.max_rel_well);
+    }
+    println!("sine total: {} impacts, max rel. time error {:.2e}, well-conditioned {:.2e}", total.impacts, total.max_rel, total.max_rel_well);
+    assert!(total.impacts >= 2000);
+    assert!(total.max_rel_well <= 1e-12);
+}
+
+// (A, ω, β, h, g)
+const PARABOLIC_CASES: [(f64, f64, f64, f64, f64); 9] = [
+    (0.3, 8.0, 0.5, 1.82, 1.0),
+    (0.3, 8.0, 0.1, 1.82, 1.0),
+    (0.3, 8.0, 0.9, 1.82, 1.0),
+    (0.05, 8.0, 0.1, 1.82, 1.0),
+    (0.05, 8.0, 0.5, 1.82, 1.0),
+    (0.01, 8.0, 0.9, 1.82, 1.0),
+    (1.0, 3.0, 0.3, 1.95, 1.0),
+    (0.1, 15.0, 0.75, 1.5, 1.0),
+    (0.2, 8.0, 0.22, 1.8, 0.0),
+];
+
+#[test]
+fn parabolic_solver_matches_reference() {
+    let mut total = Tally::default();
+    for (i, &(amp, omega, beta, h, g)) in PARABOLIC_CASES.iter().enumerate() {
+        let (s, c) = parabolic_case(amp, omega, beta, h, g);
+        let t = run_case(&s, &c, 0xBEEF_0000 + i as u64, 1200, 120, 10);
+        check(&format!("parabolic A={amp} ω={omega} β={beta} h={h} g={g}"), &t, 1000);
+        total.impacts += t.impacts;
+        total.max_rel = total.max_rel.max(t.max_rel);
+        total.max_rel_well = total.max_rel_well.max(t.max_rel_well);
+    }
+    println!("parabolic total: {} impacts, max rel. time error {:.2e}, well-conditioned {:.2e}", total.impacts, total.max_rel, total.max_rel_well);
+    assert!(total.impacts >= 2000);
+    assert!(total.max_rel_well <= 1e-12);
+}
+
+/// The reference itself, where the answer is closed-form: fixed walls (A = 0), free fall.
+#[test]
+fn reference_matches_free_fall_between_fixed_walls() {
+    use common::{Problem, RefOutcome, Wall};
+    let d = 0.41;
+    for &(z0, v0, wall) in &[(0.0, 0.0, Wall::Bottom), (0.2, -1.5, Wall::Bottom), (-0.3, 2.0, Wall::Top), (-0.41, 0.5, Wall::Bottom)] {
+        let p = Problem { drive: Drive::Sine { amp: 0.0, omega: 8.0 }, d, g: 1.0, t0: 0.3, z0, v0 };
+        let leaving = if z0 == -d { Some(Wall::Bottom) } else { None };
+        // z0 + v0 s − s²/2 = −d  →  s = v0 + √(v0² + 2(z0 + d));  = d: s = v0 − √(v0² − 2(d − z0))
+        let want = match wall {
+            Wall::Bottom => v0 + (v0 * v0 + 2.0 * (z0 + d)).sqrt(),
+            Wall::Top => v0 - (v0 * v0 - 2.0 * (d - z0)).sqrt(),
+        };
+        match p.first_impact(10.0, leaving) {
+            RefOutcome::Hit { wall: w, s, .. } => {
+                assert_eq!(w, wall);
+                assert!((s - want).abs() <= 1e-14 * want, "{s} vs {want}");
+            }
+            o => panic!("{o:?}"),
+        }
+    }
+}
