@@ -106,7 +106,13 @@ fn point<S: Solver>(s: &S, h: &Hit, origin: &PhaseTime) -> ImpactPoint {
 
 /// Max |J_fd − J| / max|J| over the checked pairs of `orbit`, and the (from, to) sides seen.
 /// `h`: relative step (see the comment at its use).
-fn fd_check<S: Solver>(s: &S, rn: f64, orbit: &[Hit], h: f64, seen: &mut Vec<(Side, Side)>) -> (f64, usize) {
+fn fd_check<S: Solver>(
+    s: &S,
+    rn: f64,
+    orbit: &[Hit],
+    h: f64,
+    seen: &mut Vec<(Side, Side)>,
+) -> (f64, usize) {
     let period = s.period();
     let g = s.column().g;
     let mut worst = 0.0f64;
@@ -139,7 +145,10 @@ fn fd_check<S: Solver>(s: &S, rn: f64, orbit: &[Hit], h: f64, seen: &mut Vec<(Si
                 let tk = shift(a.t, sg * dt, period);
                 let (h1, piece1) = fly(s, rn, a.side, tk, v0 + sg * dv);
                 // a parabolic joint within h of either end makes the FD only O(h) accurate
-                if h1.side != b.side || piece1 != piece0 || s.piece_of(tk.tau) != s.piece_of(a.t.tau) {
+                if h1.side != b.side
+                    || piece1 != piece0
+                    || s.piece_of(tk.tau) != s.piece_of(a.t.tau)
+                {
                     ok = false; // the perturbation changes the branch of the map (another wall or arc)
                 }
                 out[k] = [h1.t.since(&a.t, period), v_out(s, &h1)];
@@ -168,7 +177,6 @@ fn fd_check<S: Solver>(s: &S, rn: f64, orbit: &[Hit], h: f64, seen: &mut Vec<(Si
     (worst, checked)
 }
 
-
 /// Smallest m ≤ 64 such that the last `hits` repeat after m impacts (same wall, phase and
 /// velocity to `tol`): (impacts per cycle, cycle length in periods).
 fn find_cycle<S: Solver>(s: &S, hits: &[Hit], tol: f64) -> Option<(usize, i64)> {
@@ -195,13 +203,12 @@ fn find_cycle<S: Solver>(s: &S, hits: &[Hit], tol: f64) -> Option<(usize, i64)> 
 fn cycle_mult<S: Solver>(s: &S, rn: f64, hits: &[Hit], m: usize) -> [(f64, f64); 2] {
     let n = hits.len();
     let origin = hits[n - 1 - m].t;
-    let pts: Vec<ImpactPoint> = hits[n - 1 - m..].iter().map(|h| point(s, h, &origin)).collect();
+    let pts: Vec<ImpactPoint> = hits[n - 1 - m..]
+        .iter()
+        .map(|h| point(s, h, &origin))
+        .collect();
     multipliers(cycle_product(&pts, s.column().g, rn))
 }
-
-
-
-
 
 /// Newton on the cycle map: from (t0, v0) leaving `side0`, the walls `sides` are hit in turn and
 /// the grain is back after `p` periods. Returns the fixed point's hits (start included) once the
@@ -267,18 +274,31 @@ fn jacobian_matches_central_differences_of_the_solvers() {
     let mut worst = 0.0f64;
     let mut total = 0;
     let mut run = |name: &str, worst: &mut f64, res: (f64, usize)| {
-        println!("FD {name}: max rel. discrepancy {:.2e} over {} flights", res.0, res.1);
+        println!(
+            "FD {name}: max rel. discrepancy {:.2e} over {} flights",
+            res.0, res.1
+        );
         assert!(res.1 >= 100, "{name}: only {} flights checked", res.1);
         *worst = worst.max(res.0);
         total += res.1;
     };
     // sine: period-1 BT, the TBT orbit (a top→top flight), chaotic/irregular points, one wall
-    for &(amp, omega, h) in &[(0.06, 8.0, 1.82), (0.42, 8.0, 1.82), (0.04, 8.0, 1.8), (0.03, 20.0, 1.8), (0.3, 8.0, 1.82)] {
+    for &(amp, omega, h) in &[
+        (0.06, 8.0, 1.82),
+        (0.42, 8.0, 1.82),
+        (0.04, 8.0, 1.8),
+        (0.03, 20.0, 1.8),
+        (0.3, 8.0, 1.82),
+    ] {
         let s = sine(amp, omega, h);
         let mut b = bouncer(s.clone(), rn, 0.1, 0.0);
         skip(&mut b, 500);
         let orbit = impacts(&mut b, 400);
-        run(&format!("sine A={amp} ω={omega} h={h}"), &mut worst, fd_check(&s, rn, &orbit, 1e-7, &mut seen));
+        run(
+            &format!("sine A={amp} ω={omega} h={h}"),
+            &mut worst,
+            fd_check(&s, rn, &orbit, 1e-7, &mut seen),
+        );
     }
     // one bottom wall (h = 1000): the high-bounce orbit, Γ = 0.8, started on it
     {
@@ -288,19 +308,37 @@ fn jacobian_matches_central_differences_of_the_solvers() {
         let st = s.state_at(t0, -d + s.wall_offset(t0.tau), v0);
         let mut b = Bouncer::new(s.clone(), rn, st);
         let orbit = impacts(&mut b, 200);
-        run("sine one wall Γ=0.8", &mut worst, fd_check(&s, rn, &orbit, 1e-6, &mut seen));
+        run(
+            "sine one wall Γ=0.8",
+            &mut worst,
+            fd_check(&s, rn, &orbit, 1e-6, &mut seen),
+        );
     }
     for &beta in &[0.2, 0.5, 0.8] {
-        for &(amp, omega, h) in &[(0.1, 20.0, 1.8), (0.3, 8.0, 1.82), (0.15, 20.0, 1.8), (0.05, 40.0, 1.8)] {
+        for &(amp, omega, h) in &[
+            (0.1, 20.0, 1.8),
+            (0.3, 8.0, 1.82),
+            (0.15, 20.0, 1.8),
+            (0.05, 40.0, 1.8),
+        ] {
             let s = parab(amp, omega, beta, h);
             let mut b = bouncer(s.clone(), rn, 0.1, 0.0);
             skip(&mut b, 500);
             let orbit = impacts(&mut b, 400);
-            run(&format!("parabolic β={beta} A={amp} ω={omega}"), &mut worst, fd_check(&s, rn, &orbit, 1e-7, &mut seen));
+            run(
+                &format!("parabolic β={beta} A={amp} ω={omega}"),
+                &mut worst,
+                fd_check(&s, rn, &orbit, 1e-7, &mut seen),
+            );
         }
     }
     println!("FD overall: {worst:.2e} over {total} flights, kinds {seen:?}");
-    for kind in [(Side::Bottom, Side::Top), (Side::Top, Side::Bottom), (Side::Bottom, Side::Bottom), (Side::Top, Side::Top)] {
+    for kind in [
+        (Side::Bottom, Side::Top),
+        (Side::Top, Side::Bottom),
+        (Side::Bottom, Side::Bottom),
+        (Side::Top, Side::Top),
+    ] {
         assert!(seen.contains(&kind), "no {kind:?} flight checked");
     }
     // central differences with h = 1e-6 leave ~1e-9 (round-off) + ~1e-10 (truncation)
@@ -329,7 +367,11 @@ fn high_bounce(amp: f64, omega: f64, r: f64) -> Option<(PhaseTime, f64, [ImpactP
         wall_v: -amp * omega * sn,
         wall_a: -amp * omega * omega * cs,
     };
-    Some((PhaseTime { n: 0, tau }, v, [p, ImpactPoint { t: period, ..p }]))
+    Some((
+        PhaseTime { n: 0, tau },
+        v,
+        [p, ImpactPoint { t: period, ..p }],
+    ))
 }
 
 #[test]
@@ -346,7 +388,10 @@ fn one_wall_high_bounce_stability_window() {
     for &gamma in &[lo * 1.001, 0.4, 0.6, 0.8, 1.0, 1.06, hi * 0.999] {
         let m = mult(gamma);
         println!("one wall Γ={gamma:.4}: μ = {m:?}");
-        assert!(modulus(m[0]) < 1.0 && modulus(m[1]) < 1.0, "Γ={gamma}: {m:?}");
+        assert!(
+            modulus(m[0]) < 1.0 && modulus(m[1]) < 1.0,
+            "Γ={gamma}: {m:?}"
+        );
         // det = r² exactly on a one-wall period-1 orbit
         let det = m[0].0 * m[1].0 + m[0].1 * m[0].1;
         assert!((det - r * r).abs() < 1e-12);
@@ -377,11 +422,231 @@ fn one_wall_high_bounce_stability_window() {
         let hits = impacts(&mut b, 300);
         let last = hits.last().unwrap();
         let dev = (v_out(&s, last) - v0).abs();
-        println!("one wall Γ={gamma}: |v − gT/2| after {} impacts = {dev:e}", hits.len());
+        println!(
+            "one wall Γ={gamma}: |v − gT/2| after {} impacts = {dev:e}",
+            hits.len()
+        );
         if stable {
             assert!(hits.len() == 300 && dev < 1e-10, "{dev}");
         } else {
             assert!(hits.len() < 300 || dev > 1e-3, "{dev}");
         }
     }
+}
+
+/// Σ ln|det J| over `n` steps (by the Lyapunov accumulator) against the telescoped exact value
+/// 2n ln r + ln|u_in,first / u_in,last|; returns (λ₁, λ₂, error of λ₁+λ₂ after removing the
+/// boundary term, the boundary term /n).
+fn sum_rule<S: Solver>(b: &mut Bouncer<S>, rn: f64, n: u64) -> (f64, f64, f64, f64) {
+    let mut twin = b.clone();
+    let g = b.solver.column().g;
+    let mut lyap = shallowbox::map::jacobian::Lyapunov::new();
+    let hits = impacts(b, n as usize + 1);
+    assert_eq!(hits.len() as u64, n + 1, "the orbit sticks");
+    for w in hits.windows(2) {
+        let a = point(&b.solver, &w[0], &w[0].t);
+        let c = point(&b.solver, &w[1], &w[0].t);
+        lyap.push(impact_jacobian(&a, &c, g, rn));
+    }
+    let (l1, l2) = lyap.exponents_per_impact();
+    let boundary = (hits[0].u_in / hits[n as usize].u_in).abs().ln() / n as f64;
+    let err = (l1 + l2) - 2.0 * rn.ln() - boundary;
+    // lyapunov_of drives the same orbit to the same numbers
+    let (m1, m2) = lyapunov_of(&mut twin, n).unwrap();
+    assert!((m1 - l1).abs() < 1e-12 && (m2 - l2).abs() < 1e-12);
+    (l1, l2, err, boundary)
+}
+
+#[test]
+fn exponents_sum_to_two_ln_rn_per_impact() {
+    let rn = 0.8;
+    let n = 1_000_000;
+    let mut cases: Vec<(String, (f64, f64, f64, f64))> = Vec::new();
+    {
+        let mut b = bouncer(parab(0.3, 10.0, 0.1, 1.8), rn, 0.1, 0.0);
+        skip(&mut b, 2000);
+        cases.push((
+            "parabolic β=0.1 A=0.3 ζ=3 (chaotic)".into(),
+            sum_rule(&mut b, rn, n),
+        ));
+    }
+    {
+        let mut b = bouncer(parab(0.3, 20.0 / 3.0, 0.1, 1.8), rn, 0.1, 0.0);
+        skip(&mut b, 2000);
+        cases.push((
+            "parabolic β=0.1 A=0.3 ζ=2 (chaotic)".into(),
+            sum_rule(&mut b, rn, n),
+        ));
+    }
+    {
+        let mut b = bouncer(parab(0.15, 20.0, 0.9, 1.8), rn, 0.1, 0.0);
+        skip(&mut b, 2000);
+        cases.push((
+            "parabolic β=0.9 A=0.15 ζ=3 (regular)".into(),
+            sum_rule(&mut b, rn, n),
+        ));
+    }
+    {
+        let mut b = bouncer(sine(0.06, 8.0, 1.82), rn, 0.1, 0.0);
+        skip(&mut b, 2000);
+        cases.push((
+            "sine A=0.06 ω=8 (period 1)".into(),
+            sum_rule(&mut b, rn, 100_000),
+        ));
+    }
+    for (name, (l1, l2, err, boundary)) in &cases {
+        println!(
+            "sum rule {name}: λ = ({l1:.6}, {l2:.6}), λ₁+λ₂ − 2 ln r = {:.3e}, minus boundary term {err:.3e}",
+            l1 + l2 - 2.0 * rn.ln()
+        );
+        // Σ ln|det J| telescopes exactly; what is left is round-off in the entries (~1e-16|J|²/|det| per step)
+        assert!(err.abs() < 1e-10, "{name}: {err:e}");
+        assert!((l1 + l2 - 2.0 * rn.ln()).abs() <= boundary.abs() + 1e-10);
+        assert!(boundary.abs() < 1e-4);
+    }
+}
+
+#[test]
+fn chaotic_point_has_positive_largest_exponent() {
+    // parabolic β = 0.1 (far from ½), A = 0.3σ, ζ = 3 (ω̃ = 10), h = 1.8σ, r_n = 0.8: chosen
+    // from a scan of A ∈ {0.05 … 0.3}, ζ ∈ {1 … 5} at β ∈ {0.1, 0.2, 0.8, 0.9} as a point with
+    // λ₁ > 0 that does not stick within 10⁶ impacts (at A = 0.1 the chaos is transient and ends
+    // sticking after a few 10⁴ impacts)
+    let rn = 0.8;
+    let s = parab(0.3, 10.0, 0.1, 1.8);
+    let mut b = bouncer(s.clone(), rn, 0.1, 0.0);
+    skip(&mut b, 2000);
+    let start = b.clone();
+    let LyapunovRun::Smooth(l) = lyapunov_run(&mut b, 200_000) else {
+        panic!("the orbit sticks")
+    };
+    let (l1, l2) = l.exponents_per_impact();
+    let (p1, _) = l.exponents_per_period().unwrap();
+    println!(
+        "chaotic: λ per impact ({l1:.4}, {l2:.4}), λ₁ per period {p1:.4}, {:.3} impacts per period",
+        l.steps() as f64 / l.periods()
+    );
+    assert!(l1 > 0.2, "λ₁ = {l1}");
+    assert!(p1 > 0.0);
+    // convergence: the second half of a twice-longer window gives the same λ₁ to 1%
+    let mut b2 = b.clone();
+    let (l1b, _) = lyapunov_of(&mut b2, 200_000).unwrap();
+    assert!((l1b - l1).abs() < 0.01 * l1, "{l1} vs {l1b}");
+    // independent check: separation of twin trajectories of the real solver, renormalised at
+    // every impact (ε = 1e-8), not using the Jacobian at all
+    let mut b = start;
+    let orbit = impacts(&mut b, 20_001);
+    let period = s.period();
+    let (mut e, eps) = ([0.6f64, 0.8f64], 1e-8);
+    let (mut sum, mut steps) = (0.0, 0);
+    for w in orbit.windows(2) {
+        let (a, c) = (w[0], w[1]);
+        let (h1, _) = fly(
+            &s,
+            rn,
+            a.side,
+            shift(a.t, eps * e[0], period),
+            v_out(&s, &a) + eps * e[1],
+        );
+        if h1.side != c.side {
+            e = [0.6, 0.8]; // the twin took another branch: restart the direction
+            continue;
+        }
+        let dv = [
+            h1.t.since(&c.t, period) / eps,
+            (v_out(&s, &h1) - v_out(&s, &c)) / eps,
+        ];
+        let norm = dv[0].hypot(dv[1]);
+        sum += norm.ln();
+        steps += 1;
+        e = [dv[0] / norm, dv[1] / norm];
+    }
+    let twin = sum / steps as f64;
+    println!("chaotic: twin-trajectory λ₁ = {twin:.4} over {steps} steps");
+    // 20000 steps of a chaotic orbit: statistical spread of a few percent
+    assert!(
+        steps > 19_000 && (twin - l1).abs() < 0.05 * l1,
+        "{twin} vs {l1}"
+    );
+}
+
+#[test]
+fn period_one_orbit_is_stable() {
+    // sine, A = 0.06σ, ω̃ = 8, h = 1.82σ, r_n = 0.8: one hit per wall per period (both_T)
+    let rn = 0.8;
+    let s = sine(0.06, 8.0, 1.82);
+    let mut b = bouncer(s.clone(), rn, 0.1, 0.0);
+    skip(&mut b, 5000);
+    let hits = impacts(&mut b, 200);
+    let (m, p) = find_cycle(&s, &hits, 1e-10).expect("no cycle");
+    assert_eq!((m, p), (2, 1));
+    let mu = cycle_mult(&s, rn, &hits, m);
+    let l1 = lyapunov_of(&mut b, 10_000).unwrap().0;
+    println!("period 1: μ = {mu:?}, λ₁ = {l1:.6} per impact");
+    assert!(modulus(mu[0]) < 1.0 && modulus(mu[1]) < 1.0);
+    assert!(l1 < 0.0);
+    // λ₁ per impact = ln|μ₁| / (impacts per cycle), to O(1/n) from the start direction
+    assert!((l1 - modulus(mu[0]).ln() / m as f64).abs() < 1e-3);
+}
+
+#[test]
+fn period_doubling_along_amplitude() {
+    // sine, ω̃ = 8, r_n = 0.8, h = 1.82σ: the period-1 orbit hitting top, bottom, top per period
+    // (found by scanning A in steps of 0.005) loses stability through μ = −1 near A = 0.4242σ
+    let rn = 0.8;
+    let s = sine(0.420, 8.0, 1.82);
+    let mut b = bouncer(s.clone(), rn, 0.1, 0.0);
+    skip(&mut b, 20_000);
+    let hits = impacts(&mut b, 400);
+    let (m, p) = find_cycle(&s, &hits, 1e-10).expect("no cycle at A = 0.420");
+    assert_eq!((m, p), (3, 1));
+    let mu = cycle_mult(&s, rn, &hits, m);
+    println!("PD: A = 0.420 attractor period 1, {m} impacts, μ = {mu:?}");
+    assert!(mu[0].1 == 0.0 && mu[0].0 > -1.0 && mu[0].0 < -0.9, "{mu:?}");
+    assert!(modulus(mu[1]) < 1.0);
+    // continue the period-1 orbit past the bifurcation by Newton on the cycle map
+    let n = hits.len();
+    let start = hits[n - 1 - m];
+    let sides: Vec<Side> = hits[n - m..].iter().map(|h| h.side).collect();
+    let (mut t0, mut v0) = (start.t, v_out(&s, &start));
+    let mut branch = Vec::new();
+    for i in 0..=60 {
+        let amp = 0.420 + 1e-4 * i as f64;
+        let si = sine(amp, 8.0, 1.82);
+        let cyc = newton_cycle(&si, rn, start.side, t0, v0, &sides, p).expect("Newton failed");
+        (t0, v0) = (cyc[0].t, v_out(&si, &cyc[0]));
+        branch.push((amp, hits_mult(&si, rn, &cyc)[0].0));
+    }
+    // the Newton fixed point at A = 0.420 is the attractor's cycle
+    assert!((branch[0].1 - mu[0].0).abs() < 1e-8);
+    let cross = branch
+        .windows(2)
+        .find(|w| w[0].1 > -1.0 && w[1].1 <= -1.0)
+        .expect("no crossing");
+    let a_pd =
+        cross[0].0 + (cross[1].0 - cross[0].0) * (-1.0 - cross[0].1) / (cross[1].1 - cross[0].1);
+    println!(
+        "PD: period-1 multiplier crosses −1 at A ≈ {a_pd:.5} ({:.4} → {:.4})",
+        cross[0].1, cross[1].1
+    );
+    assert!(a_pd > 0.4243 && a_pd < 0.4247);
+    let last = branch.last().unwrap();
+    println!(
+        "PD: A = {:.4}: unstable period-1 multiplier {:.4}",
+        last.0, last.1
+    );
+    assert!(last.1 < -1.01);
+    // past it the attractor is the period-2 orbit, its multiplier just below +1
+    let s = sine(0.426, 8.0, 1.82);
+    let mut b = bouncer(s.clone(), rn, 0.1, 0.0);
+    skip(&mut b, 20_000);
+    let hits = impacts(&mut b, 400);
+    let (m2, p2) = find_cycle(&s, &hits, 1e-10).expect("no cycle at A = 0.426");
+    let mu2 = cycle_mult(&s, rn, &hits, m2);
+    println!("PD: A = 0.426 attractor {m2} impacts, {p2} periods, μ = {mu2:?}");
+    assert_eq!((m2, p2), (6, 2));
+    assert!(
+        mu2[0].1 == 0.0 && mu2[0].0 > 0.8 && mu2[0].0 < 1.0,
+        "{mu2:?}"
+    );
 }

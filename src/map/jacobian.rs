@@ -206,7 +206,11 @@ pub enum LyapunovRun {
     /// The grain stuck to `side` at `t` after `steps` Jacobians: the stick-and-release map sends a
     /// whole neighbourhood to the release point (both exponents −∞, a superstable orbit or a
     /// stuck state), so no finite exponents are reported.
-    Sticks { side: Side, t: PhaseTime, steps: u64 },
+    Sticks {
+        side: Side,
+        t: PhaseTime,
+        steps: u64,
+    },
     /// The grain rides a wall for good or stopped hitting walls (no gravity) after `steps`.
     Ended { steps: u64 },
 }
