@@ -1,13 +1,15 @@
 //! The impact map's exact Jacobian against finite differences of the real solvers, the
 //! determinant (sum) rule, Lyapunov exponents and stability multipliers (MODEL.md exact checks).
-use shallowbox::impact::{Column, Flight, ParabolicSolver, SineSolver, Solver, VState};
+use shallowbox::impact::{
+    Column, Flight, ParabolicSolver, SawtoothSolver, SineSolver, Solver, VState,
+};
 use shallowbox::map::jacobian::{
     cycle_product, impact_jacobian, lyapunov_of, lyapunov_run, multipliers, ImpactPoint,
     LyapunovRun,
 };
 use shallowbox::map::{Bouncer, Event};
 use shallowbox::time::PhaseTime;
-use shallowbox::wall::{Parabolic, Side, Sine};
+use shallowbox::wall::{Parabolic, Sawtooth, Side, Sine};
 
 fn sine(amp: f64, omega: f64, h: f64) -> SineSolver {
     SineSolver::new(Sine { amp, omega }, Column::new(h, 1.0))
@@ -649,4 +651,16 @@ fn period_doubling_along_amplitude() {
         mu2[0].1 == 0.0 && mu2[0].0 > 0.8 && mu2[0].0 < 1.0,
         "{mu2:?}"
     );
+}
+
+#[test]
+fn sawtooth_fixed_walls_give_a_neutral_time_direction() {
+    // g = 0, fixed walls kicked at V₀: J = [[1, −s/v], [0, −r]], exponents (0, ln r)
+    let rn = 0.8;
+    let s = SawtoothSolver::new(Sawtooth { v0: 1.0 }, Column::new(1.9, 0.0));
+    let mut b = bouncer(s, rn, 0.1, 0.3);
+    skip(&mut b, 200);
+    let (l1, l2) = lyapunov_of(&mut b, 10_000).unwrap();
+    println!("sawtooth: λ = ({l1:e}, {l2:.6})");
+    assert!(l1.abs() < 1e-3 && (l2 - rn.ln()).abs() < 1e-3);
 }

@@ -217,6 +217,9 @@ pub enum LyapunovRun {
 
 /// Drive `b` through `impacts` map steps (impacts + 1 impacts, starting wherever the caller's
 /// transient left it) accumulating the exponents; stops at the first stick (see [`LyapunovRun`]).
+/// Flight durations are recorded in box periods (sawtooth: internal time units). The sawtooth's
+/// fixed walls make the time direction neutral: its exponents are (0, ln r_n), summing to ln r_n,
+/// not MODEL.md's 2 ln r_n for moving walls.
 pub fn lyapunov_run<S: Solver>(b: &mut Bouncer<S>, impacts: u64) -> LyapunovRun {
     let g = b.solver.column().g;
     let period = b.solver.period();
