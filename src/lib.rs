@@ -1,6 +1,7 @@
 //! shallowbox: grains in a vertically vibrated shallow box. Units: σ, m, g; times in √(σ/g)
 //! internally, reported in box periods T = 2π/ω.
 pub mod cli;
+pub mod edmd;
 pub mod error;
 pub mod impact;
 pub mod kernel;

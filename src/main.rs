@@ -14,12 +14,15 @@ struct Cli {
 enum Cmd {
     /// Impact sequence of one grain (CSV: n,t,phase,wall,z,v_in,v_out,wall_v).
     Orbit(cli::orbit::OrbitArgs),
+    /// Many-grain event-driven MD of a scene file (progress bar, checkpoints, --resume).
+    Edmd(cli::edmd::EdmdArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match &cli.cmd {
         Cmd::Orbit(a) => cli::orbit::run(a),
+        Cmd::Edmd(a) => cli::edmd::run(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

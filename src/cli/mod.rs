@@ -1,4 +1,5 @@
 //! Command-line interface: raw flags (clap) → validated configuration → command.
 pub mod args;
+pub mod edmd;
 pub mod orbit;
 pub mod output;

@@ -1,0 +1,51 @@
+//! `shallowbox edmd SCENE.toml`: run a many-grain scene (EDMD) with progress, checkpoints and
+//! exact resume.
+use crate::edmd::run::{run_scene, RunOpts};
+use crate::error::Result;
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Args)]
+pub struct EdmdArgs {
+    /// Scene file (TOML; see maps/fig5_*.toml).
+    pub scene: PathBuf,
+    /// Continue from OUT/checkpoint.bin (bit-for-bit the same run as an unbroken one).
+    #[arg(long)]
+    pub resume: bool,
+    /// Output directory (default results/edmd/<scene name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+pub fn run(a: &EdmdArgs) -> Result<()> {
+    let out = a.out.clone().unwrap_or_else(|| {
+        let stem = a
+            .scene
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| "scene".into());
+        PathBuf::from("results/edmd").join(stem)
+    });
+    let s = run_scene(
+        &a.scene,
+        &RunOpts {
+            out: out.clone(),
+            resume: a.resume,
+            progress: !a.quiet,
+            stop_after: None,
+        },
+    )?;
+    eprintln!(
+        "{} samples, {} events ({:.2} M events/s this run), <c> = {:.4} over {} samples after warm-up; outputs in {}",
+        s.samples,
+        s.events,
+        s.events_per_second / 1e6,
+        s.mean_contrast,
+        s.averaged_samples,
+        out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,143 @@
+//! Initial state: N grains without overlap (seeded random sequential addition, falling back to
+//! a two-level checkerboard lattice at high density), Gaussian velocities and spins.
+use super::cells::{Cells, NONE};
+use crate::error::{Error, Result};
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// Contact distance with a margin, so no pair starts touching.
+const CLEAR: f64 = 1.0 + 1e-9;
+
+/// Lab positions (x ∈ [0, lx), y ∈ [0, ly), z relative to the box mid-plane at t = 0, whose
+/// walls are displaced by `offset0`) of `n` grains whose centres move in [−d, d] + offset0.
+pub fn place(n: usize, lx: f64, ly: f64, d: f64, offset0: f64, seed: u64) -> Result<Vec<[f64; 3]>> {
+    // volume bound: N π/6 ≤ 0.7405 of the box volume (close packing)
+    let h = 2.0 * d + 1.0;
+    let cap = (0.7405 * lx * ly * h / (std::f64::consts::PI / 6.0)).floor() as usize;
+    if n > cap {
+        return Err(Error::range(
+            "grains.n",
+            n,
+            &format!("[1, {cap}] (the box {lx}σ × {ly}σ × {h}σ cannot hold more hard spheres than close packing allows)"),
+        ));
+    }
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let dz = d - 1e-9;
+    if let Some(r) = rsa(n, lx, ly, dz, &mut rng) {
+        return Ok(r.into_iter().map(|p| [p[0], p[1], p[2] + offset0]).collect());
+    }
+    match lattice(n, lx, ly, dz, &mut rng) {
+        Some(r) => Ok(r.into_iter().map(|p| [p[0], p[1], p[2] + offset0]).collect()),
+        None => Err(Error::invalid(
+            "grains.n",
+            format!(
+                "could not place {n} grains without overlap in {lx}σ × {ly}σ with h = {h}σ \
+                 (random addition and the two-level lattice both failed; areal density {:.3}/σ²): \
+                 lower grains.n or enlarge the box",
+                n as f64 / (lx * ly)
+            ),
+        )),
+    }
+}
+
+fn rsa(n: usize, lx: f64, ly: f64, dz: f64, rng: &mut Xoshiro256PlusPlus) -> Option<Vec<[f64; 3]>> {
+    let mut cells = Cells::new(lx, ly, n);
+    let mut r: Vec<[f64; 3]> = Vec::with_capacity(n);
+    let max_tries = 2000 * n as u64 + 100_000;
+    let mut tries = 0u64;
+    while r.len() < n {
+        tries += 1;
+        if tries > max_tries {
+            return None;
+        }
+        let p = [
+            rng.random::<f64>() * lx,
+            rng.random::<f64>() * ly,
+            (2.0 * rng.random::<f64>() - 1.0) * dz,
+        ];
+        let (cx, cy) = cells.coords_of(p[0], p[1]);
+        let mut ok = true;
+        'scan: for oy in -1i64..=1 {
+            for ox in -1i64..=1 {
+                let ux = (cx as i64 + ox).rem_euclid(cells.nx as i64) as u32;
+                let uy = (cy as i64 + oy).rem_euclid(cells.ny as i64) as u32;
+                let mut j = cells.head(cells.index(ux, uy));
+                while j != NONE {
+                    let q = r[j as usize];
+                    let mut dx = p[0] - q[0];
+                    let mut dy = p[1] - q[1];
+                    dx -= lx * (dx / lx).round();
+                    dy -= ly * (dy / ly).round();
+                    let dzz = p[2] - q[2];
+                    if dx * dx + dy * dy + dzz * dzz < CLEAR * CLEAR {
+                        ok = false;
+                        break 'scan;
+                    }
+                    j = cells.next(j);
+                }
+            }
+        }
+        if ok {
+            let c = cells.index(cx, cy);
+            cells.insert(r.len() as u32, c);
+            r.push(p);
+        }
+    }
+    Some(r)
+}
+
+/// Checkerboard sites on an even nx × ny lattice, alternating z = ±dz; N random sites.
+fn lattice(n: usize, lx: f64, ly: f64, dz: f64, rng: &mut Xoshiro256PlusPlus) -> Option<Vec<[f64; 3]>> {
+    let mut best: Option<(usize, usize)> = None;
+    let (mx, my) = ((2.0 * lx) as usize + 2, (2.0 * ly) as usize + 2);
+    for ny in (2..=my).step_by(2) {
+        for nx in (2..=mx).step_by(2) {
+            let (ax, ay) = (lx / nx as f64, ly / ny as f64);
+            let same = (2.0 * ax).min(2.0 * ay).min((ax * ax + ay * ay).sqrt());
+            let m = ax.min(ay);
+            let other = (m * m + 4.0 * dz * dz).sqrt();
+            if same >= CLEAR && other >= CLEAR && nx * ny >= n {
+                let better = match best {
+                    None => true,
+                    Some((bx, by)) => nx * ny < bx * by,
+                };
+                if better {
+                    best = Some((nx, ny));
+                }
+            }
+        }
+    }
+    let (nx, ny) = best?;
+    let mut sites: Vec<usize> = (0..nx * ny).collect();
+    // Fisher–Yates, first n
+    for k in 0..n {
+        let j = k + (rng.random::<f64>() * (sites.len() - k) as f64) as usize;
+        let last = sites.len() - 1;
+        sites.swap(k, j.min(last));
+    }
+    let (ax, ay) = (lx / nx as f64, ly / ny as f64);
+    Some(
+        sites[..n]
+            .iter()
+            .map(|&s| {
+                let (ix, iy) = (s % nx, s / nx);
+                let z = if (ix + iy) % 2 == 0 { -dz } else { dz };
+                [(ix as f64 + 0.5) * ax, (iy as f64 + 0.5) * ay, z]
+            })
+            .collect(),
+    )
+}
+
+/// Gaussian vectors with rms `scale` per component, seeded (stream independent of `place`).
+pub fn gaussian(n: usize, scale: f64, seed: u64) -> Vec<[f64; 3]> {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mut normal = || {
+        // Box–Muller
+        let u1 = 1.0 - rng.random::<f64>();
+        let u2 = rng.random::<f64>();
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    };
+    (0..n)
+        .map(|_| [scale * normal(), scale * normal(), scale * normal()])
+        .collect()
+}

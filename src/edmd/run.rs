@@ -1,0 +1,425 @@
+//! Running a scene: samples (CSV), snapshots (PNG), extended-XYZ frames, atomic checkpoints
+//! and exact resume. All outputs are functions of the state at sample instants, which sampling
+//! never changes, so a resumed run writes the same files as an unbroken one.
+use super::checkpoint::{self, Dec, Enc};
+use super::observe::{contrast, energies, n_strips, strip_profile};
+use super::scene::Scene;
+use super::state::Mode;
+use super::system::System;
+use crate::cli::output::write_atomic;
+use crate::error::{Error, Result};
+use crate::impact::Solver;
+use crate::render;
+use crate::time::PhaseTime;
+use crate::with_solver;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// How to run.
+#[derive(Debug, Clone)]
+pub struct RunOpts {
+    pub out: PathBuf,
+    pub resume: bool,
+    pub progress: bool,
+    /// stop (as if killed) after this many samples of this invocation (tests)
+    pub stop_after: Option<u64>,
+}
+
+/// One CSV row.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Row {
+    pub k: u64,
+    pub t: f64,
+    pub events: u64,
+    pub pair: u64,
+    pub wall: u64,
+    pub e_h: f64,
+    pub e_v: f64,
+    pub e_rot: f64,
+    pub riding: u64,
+    pub n_max: f64,
+    pub n_min: f64,
+    pub contrast: f64,
+}
+
+const ROW_F64: usize = 12;
+
+impl Row {
+    fn to_f64(self) -> [f64; ROW_F64] {
+        [
+            self.k as f64,
+            self.t,
+            self.events as f64,
+            self.pair as f64,
+            self.wall as f64,
+            self.e_h,
+            self.e_v,
+            self.e_rot,
+            self.riding as f64,
+            self.n_max,
+            self.n_min,
+            self.contrast,
+        ]
+    }
+    fn from_f64(a: &[f64]) -> Row {
+        Row {
+            k: a[0] as u64,
+            t: a[1],
+            events: a[2] as u64,
+            pair: a[3] as u64,
+            wall: a[4] as u64,
+            e_h: a[5],
+            e_v: a[6],
+            e_rot: a[7],
+            riding: a[8] as u64,
+            n_max: a[9],
+            n_min: a[10],
+            contrast: a[11],
+        }
+    }
+}
+
+pub const CSV_HEADER: &str =
+    "sample,t_periods,events,pair_collisions,wall_impacts,e_horizontal,e_vertical,e_rotational,riding,n_max,n_min,contrast";
+
+/// What a run reports at its end.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    pub samples: u64,
+    pub events: u64,
+    pub seconds: f64,
+    pub events_per_second: f64,
+    pub mean_contrast: f64,
+    pub averaged_samples: u64,
+    pub finished: bool,
+}
+
+/// Run state carried across checkpoints besides the system.
+struct Acc {
+    next: u64,
+    rows: Vec<Row>,
+    profile_sum: Vec<f64>,
+    n_avg: u64,
+    contrast_sum: f64,
+}
+
+/// Run the scene in `path`, writing into `opts.out`.
+pub fn run_scene(path: &Path, opts: &RunOpts) -> Result<Summary> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))?;
+    let sc = Scene::from_toml(&text, &path.display().to_string())?;
+    let st = super::start(&sc)?;
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "scene".into());
+    with_solver!(st.solver, s => {
+        let sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        drive(sys, &sc, &text, &name, opts)
+    })
+}
+
+fn sample_time(k: u64, spp: u64, period: f64, unit: f64) -> PhaseTime {
+    if period.is_finite() {
+        PhaseTime {
+            n: (k / spp) as i64,
+            tau: (k % spp) as f64 * period / spp as f64,
+        }
+    } else {
+        PhaseTime {
+            n: 0,
+            tau: k as f64 * unit / spp as f64,
+        }
+    }
+}
+
+fn drive<S: Solver>(
+    mut sys: System<S>,
+    sc: &Scene,
+    text: &str,
+    name: &str,
+    opts: &RunOpts,
+) -> Result<Summary> {
+    let out = &opts.out;
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out.display(), e))?;
+    let r = &sc.run;
+    let period = sys.cfg.period;
+    let unit = if period.is_finite() { period } else { 1.0 };
+    let spp = r.samples_per_period as u64;
+    let total = (r.periods * spp as f64).round() as u64;
+    let ns = n_strips(sc.bx.lx, r.strip_width);
+    let ckpt = out.join("checkpoint.bin");
+    let mut acc = Acc {
+        next: 0,
+        rows: vec![],
+        profile_sum: vec![0.0; ns],
+        n_avg: 0,
+        contrast_sum: 0.0,
+    };
+    if opts.resume && ckpt.exists() {
+        let bytes = std::fs::read(&ckpt).map_err(|e| Error::io(ckpt.display(), e))?;
+        let mut d = Dec::new(&bytes, &ckpt.display().to_string());
+        checkpoint::decode(&mut sys, text, &mut d)?;
+        acc = decode_acc(&mut d, ns)?;
+    }
+    let bar = if opts.progress {
+        let b = indicatif::ProgressBar::new(total);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:30}] {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+        );
+        b.set_position(acc.next.min(total));
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let clock = Instant::now();
+    let ev0 = sys.counts.events;
+    let mut done_here = 0u64;
+    let xyz_dir = out.join("xyz");
+    while acc.next <= total {
+        let k = acc.next;
+        let t = sample_time(k, spp, period, unit);
+        sys.run_until(t, u64::MAX);
+        let tp = t.periods(period);
+        let snap = sys.snapshot(t);
+        let xs: Vec<f64> = snap.iter().map(|s| s.0[0]).collect();
+        let prof = strip_profile(&xs, sc.bx.lx, sc.bx.ly, ns);
+        let c = contrast(&prof);
+        let v: Vec<[f64; 3]> = snap.iter().map(|s| s.1).collect();
+        let w: Vec<[f64; 3]> = snap.iter().map(|s| s.2).collect();
+        let e = energies(&v, &w);
+        let cn = &sys.counts;
+        let row = Row {
+            k,
+            t: tp,
+            events: cn.events,
+            pair: cn.pair,
+            wall: cn.wall_bottom + cn.wall_top,
+            e_h: e.horizontal,
+            e_v: e.vertical,
+            e_rot: e.rotational,
+            riding: sys.grains.iter().filter(|g| g.mode != Mode::Free).count() as u64,
+            n_max: prof.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+            n_min: prof.iter().cloned().fold(f64::INFINITY, f64::min),
+            contrast: c,
+        };
+        acc.rows.push(row);
+        if tp >= r.warmup {
+            for (a, b) in acc.profile_sum.iter_mut().zip(&prof) {
+                *a += b;
+            }
+            acc.n_avg += 1;
+            acc.contrast_sum += c;
+        }
+        let last = k == total;
+        let every = |m: u32| (m > 0 && k % m as u64 == 0) || last;
+        if every(r.snapshot_every) {
+            let off = sys.wall_offset(t);
+            let discs: Vec<(f64, f64, bool)> =
+                snap.iter().map(|s| (s.0[0], s.0[1], s.0[2] < off)).collect();
+            let title = format!("{name}: N = {}, t = {tp:.2} T, c = {c:.3}", sys.n());
+            render::top_view(&out.join(format!("top_{k:06}.png")), &title, sc.bx.lx, sc.bx.ly, &discs)?;
+        }
+        if every(r.xyz_every) {
+            std::fs::create_dir_all(&xyz_dir).map_err(|e| Error::io(xyz_dir.display(), e))?;
+            let amp = with_amp(sc);
+            write_atomic(
+                &xyz_dir.join(format!("frame_{k:06}.xyz")),
+                xyz_frame(&snap, sc.bx.lx, sc.bx.ly, sc.bx.height + 2.0 * amp, tp).as_bytes(),
+            )?;
+        }
+        acc.next += 1;
+        done_here += 1;
+        let secs = clock.elapsed().as_secs_f64().max(1e-9);
+        let rate = (sys.counts.events - ev0) as f64 / secs;
+        let mean = if acc.n_avg > 0 {
+            format!("{:.3}", acc.contrast_sum / acc.n_avg as f64)
+        } else {
+            "(warm-up)".into()
+        };
+        bar.set_position(k.min(total));
+        bar.set_message(format!(
+            "{tp:.1}/{} T  {:.2} M events/s  c = {c:.3}  <c> = {mean}",
+            r.periods,
+            rate / 1e6
+        ));
+        let stop = opts.stop_after.is_some_and(|m| done_here >= m);
+        if (r.checkpoint_every > 0 && k % r.checkpoint_every as u64 == 0) || last || stop {
+            write_tables(out, &acc, ns, sc)?;
+            let mut e = Enc::default();
+            checkpoint::encode(&sys, text, &mut e);
+            encode_acc(&acc, &mut e);
+            write_atomic(&ckpt, &e.0)?;
+        }
+        if stop && !last {
+            bar.abandon();
+            return Ok(summary(&sys, &acc, ev0, clock, false));
+        }
+    }
+    bar.finish();
+    write_contrast_plot(out, &acc, name, sc)?;
+    let s = summary(&sys, &acc, ev0, clock, true);
+    write_summary(out, &sys, &s, sc)?;
+    Ok(s)
+}
+
+fn with_amp(sc: &Scene) -> f64 {
+    sc.setup().map(|s| s.amp).unwrap_or(0.0)
+}
+
+fn summary<S: Solver>(sys: &System<S>, acc: &Acc, ev0: u64, clock: Instant, finished: bool) -> Summary {
+    let secs = clock.elapsed().as_secs_f64();
+    let ev = sys.counts.events - ev0;
+    Summary {
+        samples: acc.rows.len() as u64,
+        events: sys.counts.events,
+        seconds: secs,
+        events_per_second: ev as f64 / secs.max(1e-9),
+        mean_contrast: if acc.n_avg > 0 {
+            acc.contrast_sum / acc.n_avg as f64
+        } else {
+            f64::NAN
+        },
+        averaged_samples: acc.n_avg,
+        finished,
+    }
+}
+
+/// An extended-XYZ frame (OVITO: species, positions, velocities, spins, radius).
+pub fn xyz_frame(snap: &[([f64; 3], [f64; 3], [f64; 3])], lx: f64, ly: f64, hz: f64, t: f64) -> String {
+    let mut s = String::with_capacity(snap.len() * 120 + 300);
+    let _ = writeln!(s, "{}", snap.len());
+    let _ = writeln!(
+        s,
+        "Lattice=\"{lx} 0.0 0.0 0.0 {ly} 0.0 0.0 0.0 {hz}\" Origin=\"0.0 0.0 {}\" \
+         Properties=species:S:1:pos:R:3:velo:R:3:omega:R:3:radius:R:1 Time={t} pbc=\"T T F\"",
+        -0.5 * hz
+    );
+    for (r, v, w) in snap {
+        let _ = writeln!(
+            s,
+            "G {} {} {} {} {} {} {} {} {} 0.5",
+            r[0], r[1], r[2], v[0], v[1], v[2], w[0], w[1], w[2]
+        );
+    }
+    s
+}
+
+fn write_tables(out: &Path, acc: &Acc, ns: usize, sc: &Scene) -> Result<()> {
+    let mut s = String::with_capacity(acc.rows.len() * 160);
+    let _ = writeln!(s, "{CSV_HEADER}");
+    for r in &acc.rows {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{},{},{},{},{}",
+            r.k, r.t, r.events, r.pair, r.wall, r.e_h, r.e_v, r.e_rot, r.riding, r.n_max, r.n_min, r.contrast
+        );
+    }
+    write_atomic(&out.join("timeseries.csv"), s.as_bytes())?;
+    let w = sc.bx.lx / ns as f64;
+    let mut p = String::from("x_center,area_density\n");
+    for (k, v) in acc.profile_sum.iter().enumerate() {
+        let mean = if acc.n_avg > 0 { v / acc.n_avg as f64 } else { f64::NAN };
+        let _ = writeln!(p, "{},{}", (k as f64 + 0.5) * w, mean);
+    }
+    write_atomic(&out.join("profile.csv"), p.as_bytes())
+}
+
+fn write_contrast_plot(out: &Path, acc: &Acc, name: &str, sc: &Scene) -> Result<()> {
+    let pts: Vec<(f64, f64)> = acc.rows.iter().map(|r| (r.t, r.contrast)).collect();
+    let tmax = pts.last().map_or(1.0, |p| p.0).max(1e-9);
+    let series = [render::Series {
+        label: String::new(),
+        color: [20, 60, 160],
+        points: pts,
+        style: render::Style::Line,
+    }];
+    render::xy_plot(
+        &out.join("contrast.png"),
+        &format!("{name}: contrast c(t), N = {}, strips {} σ", sc.grains.n, sc.run.strip_width),
+        &render::Axis::new("t (periods)", 0.0, tmax),
+        &render::Axis::new("c", 0.0, 1.0),
+        &series,
+    )
+}
+
+fn write_summary<S: Solver>(out: &Path, sys: &System<S>, s: &Summary, sc: &Scene) -> Result<()> {
+    let c = &sys.counts;
+    let j = serde_json::json!({
+        "n": sc.grains.n,
+        "n_over_n_monolayer": sc.grains.n as f64 / (1.054 * sc.bx.lx * sc.bx.ly),
+        "periods": sc.run.periods,
+        "warmup": sc.run.warmup,
+        "mean_contrast": s.mean_contrast,
+        "averaged_samples": s.averaged_samples,
+        "events": c.events,
+        "seconds_this_invocation": s.seconds,
+        "events_per_second": s.events_per_second,
+        "pair_collisions": c.pair,
+        "pair_stick": c.pair_stick,
+        "pair_slide": c.pair_slide,
+        "pair_tc_elastic": c.pair_tc,
+        "pair_graze": c.pair_graze,
+        "wall_bottom": c.wall_bottom,
+        "wall_top": c.wall_top,
+        "wall_stick": c.wall_stick,
+        "wall_slide": c.wall_slide,
+        "ride": c.ride,
+        "release": c.release,
+        "cell_crossings": c.cross,
+        "horizon_rechecks": c.horizon,
+        "stale": c.stale,
+        "search_rechecks": c.recheck,
+        "max_overlap_at_collision": c.max_overlap,
+    });
+    let text = serde_json::to_string_pretty(&j).unwrap_or_default();
+    write_atomic(&out.join("summary.json"), text.as_bytes())
+}
+
+fn encode_acc(a: &Acc, e: &mut Enc) {
+    e.u64(a.next);
+    e.u64(a.rows.len() as u64);
+    for r in &a.rows {
+        for x in r.to_f64() {
+            e.f64(x);
+        }
+    }
+    e.u64(a.profile_sum.len() as u64);
+    for &x in &a.profile_sum {
+        e.f64(x);
+    }
+    e.u64(a.n_avg);
+    e.f64(a.contrast_sum);
+}
+
+fn decode_acc(d: &mut Dec, ns: usize) -> Result<Acc> {
+    let next = d.u64()?;
+    let nr = d.u64()? as usize;
+    let mut rows = Vec::with_capacity(nr);
+    for _ in 0..nr {
+        let mut a = [0.0; ROW_F64];
+        for x in &mut a {
+            *x = d.f64()?;
+        }
+        rows.push(Row::from_f64(&a));
+    }
+    let np = d.u64()? as usize;
+    if np != ns {
+        return Err(Error::invalid("checkpoint", "strip count differs from the scene"));
+    }
+    let mut profile_sum = vec![0.0; np];
+    for x in &mut profile_sum {
+        *x = d.f64()?;
+    }
+    Ok(Acc {
+        next,
+        rows,
+        profile_sum,
+        n_avg: d.u64()?,
+        contrast_sum: d.f64()?,
+    })
+}

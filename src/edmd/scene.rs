@@ -1,0 +1,240 @@
+//! Scene files (TOML) for the EDMD: box, drive, grains, materials, run settings. Unknown keys
+//! are rejected naming the key; every range error names `table.key`.
+use crate::error::{check_range, Error, Result};
+use crate::kernel::Material;
+use crate::units::{DriveInput, Names, Profile, Setup};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    #[serde(rename = "box")]
+    pub bx: BoxSpec,
+    pub drive: DriveSpec,
+    pub grains: GrainSpec,
+    pub grain_grain: Material,
+    pub grain_wall: Material,
+    #[serde(default)]
+    pub run: RunSpec,
+}
+
+/// Periodic box Lx × Ly (σ) between walls a height h apart; gravity in units of g.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxSpec {
+    pub lx: f64,
+    pub ly: f64,
+    pub height: f64,
+    #[serde(default = "one")]
+    pub gravity: f64,
+}
+
+/// Wall motion; give exactly two of amp, omega, gamma, zeta (sawtooth: v0_wall instead).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriveSpec {
+    pub profile: Profile,
+    pub beta: Option<f64>,
+    pub amp: Option<f64>,
+    pub omega: Option<f64>,
+    pub gamma: Option<f64>,
+    pub zeta: Option<f64>,
+    pub v0_wall: Option<f64>,
+}
+
+/// N grains placed without overlap from `seed`; Gaussian velocities with rms `init_speed` per
+/// component (√(gσ)) and spins with rms `init_spin` per component (√(g/σ)).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GrainSpec {
+    pub n: usize,
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default = "one")]
+    pub init_speed: f64,
+    #[serde(default)]
+    pub init_spin: f64,
+}
+
+/// Run length and outputs. Times in box periods (sawtooth: internal time units).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// Simulated time.
+    pub periods: f64,
+    /// Time before the contrast and profile averages start.
+    pub warmup: f64,
+    /// Samples (CSV rows) per period.
+    pub samples_per_period: u32,
+    /// Samples between top-view PNG snapshots (0: only the last sample).
+    pub snapshot_every: u32,
+    /// Samples between extended-XYZ frames (0: only the last sample).
+    pub xyz_every: u32,
+    /// Samples between checkpoints (0: none).
+    pub checkpoint_every: u32,
+    /// Strip width along x for the density profile (σ); the box holds round(Lx/w) equal strips.
+    pub strip_width: f64,
+    /// TC model: a pair collision within `tc` periods of either grain's last pair collision is
+    /// elastic and smooth (r_n = 1, no friction).
+    pub tc: f64,
+    /// Floor chatter: a rebound whose remaining impact series ends within this many periods is
+    /// replaced by riding the wall (as `map::Bouncer`).
+    pub chatter_window: f64,
+}
+
+impl Default for RunSpec {
+    fn default() -> Self {
+        RunSpec {
+            periods: 100.0,
+            warmup: 20.0,
+            samples_per_period: 1,
+            snapshot_every: 0,
+            xyz_every: 0,
+            checkpoint_every: 10,
+            strip_width: 1.0,
+            tc: 1e-5,
+            chatter_window: crate::map::bounce::CHATTER_WINDOW,
+        }
+    }
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// Field names for the drive as they appear in scene files.
+pub const SCENE_NAMES: Names = Names {
+    amp: "drive.amp",
+    omega: "drive.omega",
+    gamma: "drive.gamma",
+    zeta: "drive.zeta",
+    beta: "drive.beta",
+    rn: "grain_wall.rn",
+    height: "box.height",
+    gravity: "box.gravity",
+    v0_wall: "drive.v0_wall",
+};
+
+/// Check a material's coefficients; `table` names it in errors.
+pub fn check_material(table: &str, m: &Material) -> Result<()> {
+    check_range(&format!("{table}.rn"), m.rn, 0.0, false, 1.0, false)?;
+    check_range(&format!("{table}.rt"), m.rt, -1.0, false, 1.0, false)?;
+    check_range(&format!("{table}.mu_s"), m.mu_s, 0.0, false, f64::INFINITY, true)?;
+    check_range(&format!("{table}.mu_d"), m.mu_d, 0.0, false, m.mu_s, false).map_err(|e| {
+        if m.mu_d.is_finite() && m.mu_d > m.mu_s {
+            Error::invalid(
+                &format!("{table}.mu_d"),
+                format!("{} exceeds mu_s = {}: allowed [0, mu_s]", m.mu_d, m.mu_s),
+            )
+        } else {
+            e
+        }
+    })?;
+    Ok(())
+}
+
+impl Scene {
+    /// Parse and validate a scene from TOML text; `origin` names the source in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Scene> {
+        let sc: Scene = toml::from_str(text).map_err(|e| {
+            Error::invalid(origin, e.message().to_string() + &span_note(text, e.span()))
+        })?;
+        sc.validate()?;
+        Ok(sc)
+    }
+
+    pub fn load(path: &Path) -> Result<Scene> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))?;
+        Scene::from_toml(&text, &path.display().to_string())
+    }
+
+    /// The drive and column as the core's `Setup` (validated).
+    pub fn setup(&self) -> Result<Setup> {
+        let d = &self.drive;
+        Setup::new(
+            d.profile,
+            DriveInput {
+                amp: d.amp,
+                omega: d.omega,
+                gamma: d.gamma,
+                zeta: d.zeta,
+            },
+            d.beta,
+            d.v0_wall,
+            self.bx.height,
+            self.bx.gravity,
+            self.grain_wall.rn,
+            &SCENE_NAMES,
+        )
+    }
+
+    /// Period T (internal units), or 1 for the sawtooth: the unit reported times are given in.
+    pub fn time_unit(&self) -> Result<f64> {
+        let p = self.setup()?.period();
+        Ok(if p.is_finite() { p } else { 1.0 })
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        let b = &self.bx;
+        check_range("box.lx", b.lx, 3.0, false, f64::INFINITY, true)
+            .map_err(|e| with_note(e, "at least 3σ: the cell grid needs 3 cells of ≥ σ"))?;
+        check_range("box.ly", b.ly, 3.0, false, f64::INFINITY, true)
+            .map_err(|e| with_note(e, "at least 3σ: the cell grid needs 3 cells of ≥ σ"))?;
+        check_range("box.height", b.height, 1.0, true, 2.0, true).map_err(|e| {
+            with_note(
+                e,
+                "the EDMD needs 1σ < h < 2σ (a monolayer: no grain fits above another, so 2D cells in x, y suffice)",
+            )
+        })?;
+        self.setup()?;
+        check_material("grain_grain", &self.grain_grain)?;
+        check_material("grain_wall", &self.grain_wall)?;
+        let g = &self.grains;
+        if g.n == 0 {
+            return Err(Error::range("grains.n", 0, "[1, capacity of the box]"));
+        }
+        check_range("grains.init_speed", g.init_speed, 0.0, false, f64::INFINITY, true)?;
+        check_range("grains.init_spin", g.init_spin, 0.0, false, f64::INFINITY, true)?;
+        let r = &self.run;
+        check_range("run.periods", r.periods, 0.0, true, 1e9, false)?;
+        check_range("run.warmup", r.warmup, 0.0, false, r.periods, true)
+            .map_err(|e| with_note(e, "the warm-up must end before run.periods"))?;
+        if r.samples_per_period == 0 || r.samples_per_period > 100_000 {
+            return Err(Error::range(
+                "run.samples_per_period",
+                r.samples_per_period,
+                "[1, 100000]",
+            ));
+        }
+        check_range("run.strip_width", r.strip_width, 0.0, true, b.lx, false)?;
+        check_range("run.tc", r.tc, 0.0, false, 1.0, false)?;
+        check_range("run.chatter_window", r.chatter_window, 0.0, false, 0.01, false)?;
+        Ok(())
+    }
+}
+
+fn with_note(e: Error, note: &str) -> Error {
+    match e {
+        Error::OutOfRange {
+            field,
+            value,
+            allowed,
+        } => Error::OutOfRange {
+            field,
+            value,
+            allowed: format!("{allowed} ({note})"),
+        },
+        other => other,
+    }
+}
+
+fn span_note(text: &str, span: Option<std::ops::Range<usize>>) -> String {
+    match span {
+        Some(s) if s.start <= text.len() => {
+            let line = text[..s.start].matches('\n').count() + 1;
+            format!(" (line {line}: `{}`)", text[s.start..s.end.min(text.len())].trim())
+        }
+        _ => String::new(),
+    }
+}

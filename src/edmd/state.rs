@@ -1,0 +1,78 @@
+//! Per-grain state (particle-local time) and per-grain predictions.
+use crate::impact::VState;
+use crate::time::PhaseTime;
+use crate::wall::Side;
+
+/// How the grain moves vertically between events.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Free flight under gravity (lab parabola).
+    Free,
+    /// Riding a wall after its chatter collapsed (centre at ±d in the wall frame). Horizontal
+    /// velocity and spin are frozen while riding: the friction of the chatter is applied
+    /// impact by impact up to the last resolved rebound, none after.
+    Ride(Side),
+}
+
+/// A grain at its own time `t`: centre r (x, y in the frame of its cell — add `wrap`·L to get
+/// the coordinate it was last synchronised in; z lab, above the box's mid-plane), velocity v
+/// (lab), spin w.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grain {
+    pub t: PhaseTime,
+    pub r: [f64; 3],
+    pub v: [f64; 3],
+    pub w: [f64; 3],
+    /// periodic crossings since the last synchronisation, per horizontal axis
+    pub wrap: [i32; 2],
+    pub cell: [u32; 2],
+    pub mode: Mode,
+    /// incremented whenever the trajectory changes (lazy invalidation of partners' events)
+    pub stamp: u64,
+    /// time of its last dissipative-or-not pair collision (TC model)
+    pub last_pair: PhaseTime,
+}
+
+/// The wall-side event a grain has pending.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WallKind {
+    Impact(Side),
+    /// No impact within the search window: re-check from the cached state.
+    Horizon,
+    /// A riding grain is let go by the wall.
+    Release,
+    /// Riding for good (the wall never lets go): no wall event.
+    Never,
+}
+
+/// Which of its predictions sits in the queue for the grain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Next {
+    Wall,
+    Pair,
+    /// Cell crossing: axis 0 (x) or 1 (y), direction +1 or −1.
+    Cross(u8, i8),
+}
+
+/// Cached predictions of one grain (valid while its stamp is unchanged).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pred {
+    /// vertical state in the wall frame, at its own time (≥ the grain's `t`)
+    pub vs: VState,
+    pub wall_t: PhaseTime,
+    pub wall_kind: WallKind,
+    /// vertical state at `wall_t` (on the wall for an impact, with u = incoming velocity)
+    pub wall_state: VState,
+    pub pair_t: PhaseTime,
+    /// partner, or `NONE` for a re-check of an undecided search
+    pub partner: u32,
+    pub partner_stamp: u64,
+    pub cross_t: PhaseTime,
+    pub cross: (u8, i8),
+    pub next: Next,
+}
+
+pub const NEVER: PhaseTime = PhaseTime {
+    n: i64::MAX,
+    tau: f64::INFINITY,
+};

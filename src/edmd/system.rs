@@ -1,0 +1,723 @@
+//! The event loop: grains with particle-local times, one queued event per grain, stale events
+//! dropped by per-grain stamps. Generic over the wall solver (dispatched once by the caller).
+use super::cells::{Cells, NONE};
+use super::predict::{free_riding, linear, Search};
+use super::queue::{EventQueue, Key};
+use super::state::{Grain, Mode, Next, Pred, WallKind, NEVER};
+use crate::impact::{Flight, Solver, VState};
+use crate::kernel::{collide_pair, collide_wall, wall_rebound_1d, Material, Tangential, V3};
+use crate::map::plan_stick;
+use crate::time::PhaseTime;
+use crate::wall::Side;
+
+/// Constants of a run, in internal units (σ, m, √(σ/g)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Config {
+    pub lx: f64,
+    pub ly: f64,
+    /// gravity (units of g)
+    pub g: f64,
+    /// half-gap of a centre, (h − 1)/2
+    pub d: f64,
+    /// wall period T (∞ for the sawtooth)
+    pub period: f64,
+    /// search window of a wall flight: T, or 1 without period (as `map::Bouncer`)
+    pub horizon: f64,
+    /// TC-model duration (internal units)
+    pub tc: f64,
+    /// chattering window in periods (as `map::Bouncer::chatter_window`)
+    pub chatter_window: f64,
+    pub gg: Material,
+    pub gw: Material,
+}
+
+/// Event and collision counters.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Counts {
+    /// every event taken from the queue, including cell crossings, re-checks and stale ones
+    pub events: u64,
+    pub pair: u64,
+    pub pair_stick: u64,
+    pub pair_slide: u64,
+    /// pair collisions made elastic by the TC model
+    pub pair_tc: u64,
+    /// predicted contacts found not approaching (no impulse)
+    pub pair_graze: u64,
+    pub wall_bottom: u64,
+    pub wall_top: u64,
+    pub wall_stick: u64,
+    pub wall_slide: u64,
+    /// chatter series replaced by riding
+    pub ride: u64,
+    pub release: u64,
+    pub cross: u64,
+    pub horizon: u64,
+    pub stale: u64,
+    pub recheck: u64,
+    /// largest overlap 1 − |r_ij| met at a pair collision (σ)
+    pub max_overlap: f64,
+}
+
+/// One wall impact, for comparison with the single-grain map.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WallHit {
+    pub grain: u32,
+    pub side: Side,
+    pub t: PhaseTime,
+    pub u_in: f64,
+    pub u_out: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct System<S: Solver> {
+    pub solver: S,
+    pub cfg: Config,
+    pub grains: Vec<Grain>,
+    pub preds: Vec<Pred>,
+    pub cells: Cells,
+    pub queue: EventQueue,
+    /// time of the last event taken
+    pub now: PhaseTime,
+    pub counts: Counts,
+    /// bound on |g + Aα″| (free–riding searches)
+    m_z: f64,
+    /// wall impacts are appended here when set
+    pub wall_log: Option<Vec<WallHit>>,
+}
+
+/// Which cells to scan when predicting a grain's pair events.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Scan {
+    All,
+    /// only the column/row entered by a crossing along `axis` in direction `dir`
+    Edge(u8, i8),
+}
+
+#[inline(always)]
+fn earlier(a: PhaseTime, b: PhaseTime) -> bool {
+    a.n < b.n || (a.n == b.n && a.tau < b.tau)
+}
+
+#[inline(always)]
+fn after(t: PhaseTime, dt: f64, period: f64) -> PhaseTime {
+    let mut r = t;
+    r.advance(dt, period);
+    r
+}
+
+impl<S: Solver> System<S> {
+    /// A system of grains at time 0 from lab positions (x ∈ [0, lx), y ∈ [0, ly), z),
+    /// velocities and spins; builds cells, predictions and the queue.
+    pub fn new(solver: S, cfg: Config, r: &[[f64; 3]], v: &[[f64; 3]], w: &[[f64; 3]]) -> Self {
+        let n = r.len();
+        let cells = Cells::new(cfg.lx, cfg.ly, n);
+        let t0 = PhaseTime::ZERO;
+        let mut grains = Vec::with_capacity(n);
+        let mut preds = Vec::with_capacity(n);
+        for k in 0..n {
+            let (cx, cy) = cells.coords_of(r[k][0], r[k][1]);
+            grains.push(Grain {
+                t: t0,
+                r: r[k],
+                v: v[k],
+                w: w[k],
+                wrap: [0, 0],
+                cell: [cx, cy],
+                mode: Mode::Free,
+                stamp: 0,
+                last_pair: PhaseTime {
+                    n: i64::MIN / 2,
+                    tau: 0.0,
+                },
+            });
+            let vs = solver.state_at(t0, r[k][2], v[k][2]);
+            preds.push(Pred {
+                vs,
+                wall_t: NEVER,
+                wall_kind: WallKind::Never,
+                wall_state: vs,
+                pair_t: NEVER,
+                partner: NONE,
+                partner_stamp: 0,
+                cross_t: NEVER,
+                cross: (0, 1),
+                next: Next::Wall,
+            });
+        }
+        let m_z = accel_bound(&solver);
+        let mut sys = System {
+            solver,
+            cfg,
+            grains,
+            preds,
+            cells,
+            queue: EventQueue::new(n),
+            now: t0,
+            counts: Counts::default(),
+            m_z,
+            wall_log: None,
+        };
+        sys.rebuild();
+        sys
+    }
+
+    /// Rebuild the cell lists from the grains' cells and every prediction from the grains'
+    /// states (deterministic: the result does not depend on the history of the lists).
+    pub fn rebuild(&mut self) {
+        let n = self.grains.len();
+        self.cells = Cells::new(self.cfg.lx, self.cfg.ly, n);
+        for i in 0..n {
+            let [cx, cy] = self.grains[i].cell;
+            let c = self.cells.index(cx, cy);
+            self.cells.insert(i as u32, c);
+        }
+        for i in 0..n {
+            if self.grains[i].mode == Mode::Free {
+                self.compute_wall(i);
+            }
+        }
+        let now = self.now;
+        for i in 0..n {
+            self.predict(i, now, Scan::All, NONE);
+        }
+    }
+
+    /// Rebuild the queue only, from the stored predictions (after loading a checkpoint).
+    pub fn rebuild_queue_from_preds(&mut self) {
+        let n = self.grains.len();
+        self.cells = Cells::new(self.cfg.lx, self.cfg.ly, n);
+        for i in 0..n {
+            let [cx, cy] = self.grains[i].cell;
+            let c = self.cells.index(cx, cy);
+            self.cells.insert(i as u32, c);
+        }
+        self.queue = EventQueue::new(n);
+        for i in 0..n {
+            let p = &self.preds[i];
+            let t = match p.next {
+                Next::Wall => p.wall_t,
+                Next::Pair => p.pair_t,
+                Next::Cross(..) => p.cross_t,
+            };
+            self.queue.update(i as u32, Key::of(t));
+        }
+    }
+
+    pub fn n(&self) -> usize {
+        self.grains.len()
+    }
+
+    /// Centre (x, y in the cell frame, z lab) and velocity of grain `i` at time `t` ≥ its own.
+    #[inline(always)]
+    pub fn pos_at(&self, i: usize, t: PhaseTime) -> ([f64; 3], [f64; 3]) {
+        let gr = &self.grains[i];
+        let s = t.since(&gr.t, self.cfg.period);
+        let x = gr.r[0] + gr.v[0] * s - gr.wrap[0] as f64 * self.cfg.lx;
+        let y = gr.r[1] + gr.v[1] * s - gr.wrap[1] as f64 * self.cfg.ly;
+        let (z, vz) = match gr.mode {
+            Mode::Free => {
+                let g = self.cfg.g;
+                (gr.r[2] + s * (gr.v[2] - 0.5 * g * s), gr.v[2] - g * s)
+            }
+            Mode::Ride(side) => (
+                self.side_y(side) + self.solver.wall_offset(t.tau),
+                self.solver.wall_velocity(t.tau),
+            ),
+        };
+        ([x, y, z], [gr.v[0], gr.v[1], vz])
+    }
+
+    #[inline(always)]
+    fn side_y(&self, side: Side) -> f64 {
+        -side.normal() * self.cfg.d
+    }
+
+    /// Move grain `i`'s own time to `t`.
+    fn sync(&mut self, i: usize, t: PhaseTime) {
+        let (r, v) = self.pos_at(i, t);
+        let gr = &mut self.grains[i];
+        gr.r = r;
+        gr.v = v;
+        gr.wrap = [0, 0];
+        gr.t = t;
+    }
+
+    /// Predict the next wall event of a free grain from its vertical state.
+    fn compute_wall(&mut self, i: usize) {
+        let p = &mut self.preds[i];
+        let mut st = p.vs;
+        let kind = match self.solver.flight(&mut st, self.cfg.horizon) {
+            Flight::Impact { side, .. } => WallKind::Impact(side),
+            Flight::Horizon => WallKind::Horizon,
+        };
+        p.wall_t = st.t;
+        p.wall_kind = kind;
+        p.wall_state = st;
+    }
+
+    /// Recompute grain `i`'s pair and crossing predictions and its queue entry. `exclude`: a
+    /// partner it just collided with (a zero-time re-collision with it is round-off).
+    fn predict(&mut self, i: usize, now: PhaseTime, scan: Scan, exclude: u32) {
+        let (mut best_t, mut best_j) = match scan {
+            Scan::All => (NEVER, NONE),
+            Scan::Edge(..) => (self.preds[i].pair_t, self.preds[i].partner),
+        };
+        let [cx, cy] = self.grains[i].cell;
+        let (nx, ny) = (self.cells.nx as i64, self.cells.ny as i64);
+        let (ri, vi) = self.pos_at(i, now);
+        let visit = |dx: i64, dy: i64, sys: &Self, best_t: &mut PhaseTime, best_j: &mut u32| {
+            let (mut ux, mut uy) = (cx as i64 + dx, cy as i64 + dy);
+            let mut shift = [0.0, 0.0];
+            if ux < 0 {
+                ux += nx;
+                shift[0] = -sys.cfg.lx;
+            } else if ux >= nx {
+                ux -= nx;
+                shift[0] = sys.cfg.lx;
+            }
+            if uy < 0 {
+                uy += ny;
+                shift[1] = -sys.cfg.ly;
+            } else if uy >= ny {
+                uy -= ny;
+                shift[1] = sys.cfg.ly;
+            }
+            let c = sys.cells.index(ux as u32, uy as u32);
+            let mut j = sys.cells.head(c);
+            while j != NONE {
+                if j as usize != i {
+                    if let Some((t, recheck)) =
+                        sys.pair_time(i, j as usize, ri, vi, shift, now, j == exclude)
+                    {
+                        // a re-check of an undecided search is a partner-less pair event
+                        let jj = if recheck { NONE } else { j };
+                        if earlier(t, *best_t) || (t == *best_t && jj < *best_j) {
+                            *best_t = t;
+                            *best_j = jj;
+                        }
+                    }
+                }
+                j = sys.cells.next(j);
+            }
+        };
+        match scan {
+            Scan::All => {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        visit(dx, dy, self, &mut best_t, &mut best_j);
+                    }
+                }
+            }
+            Scan::Edge(axis, dir) => {
+                for o in -1..=1 {
+                    let (dx, dy) = if axis == 0 {
+                        (dir as i64, o)
+                    } else {
+                        (o, dir as i64)
+                    };
+                    visit(dx, dy, self, &mut best_t, &mut best_j);
+                }
+            }
+        }
+        let (cross_t, cross) = self.crossing(i, now);
+        let p = &mut self.preds[i];
+        p.pair_t = best_t;
+        p.partner = best_j;
+        p.partner_stamp = if best_j == NONE {
+            0
+        } else {
+            self.grains[best_j as usize].stamp
+        };
+        p.cross_t = cross_t;
+        p.cross = cross;
+        let (mut t, mut next) = (p.wall_t, Next::Wall);
+        if earlier(best_t, t) {
+            t = best_t;
+            next = Next::Pair;
+        }
+        if earlier(cross_t, t) {
+            t = cross_t;
+            next = Next::Cross(cross.0, cross.1);
+        }
+        p.next = next;
+        self.queue.update(i as u32, Key::of(t));
+    }
+
+    /// Contact time of grains i (at `ri`, `vi` at `now`) and j (image shifted by `shift`).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn pair_time(
+        &self,
+        i: usize,
+        j: usize,
+        ri: [f64; 3],
+        vi: [f64; 3],
+        shift: [f64; 2],
+        now: PhaseTime,
+        just_collided: bool,
+    ) -> Option<(PhaseTime, bool)> {
+        let (rj, vj) = self.pos_at(j, now);
+        let dr = [ri[0] - rj[0] - shift[0], ri[1] - rj[1] - shift[1], ri[2] - rj[2]];
+        let dv = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+        let (mi, mj) = (self.grains[i].mode, self.grains[j].mode);
+        let s = match (mi, mj) {
+            (Mode::Free, Mode::Ride(side)) | (Mode::Ride(side), Mode::Free) => {
+                // F − R with F the free one
+                let (f, r, sg) = if mi == Mode::Free {
+                    (i, j, 1.0)
+                } else {
+                    (j, i, -1.0)
+                };
+                let (zf, vf) = if f == i { (ri[2], vi[2]) } else { (rj[2], vj[2]) };
+                let end = if earlier(self.preds[f].wall_t, self.preds[r].wall_t) {
+                    self.preds[f].wall_t
+                } else {
+                    self.preds[r].wall_t
+                };
+                let window = end.since(&now, self.cfg.period).min(self.cfg.horizon);
+                match free_riding(
+                    &self.solver,
+                    [sg * dr[0], sg * dr[1]],
+                    [sg * dv[0], sg * dv[1]],
+                    zf,
+                    vf,
+                    self.cfg.g,
+                    self.side_y(side),
+                    now.tau,
+                    self.cfg.period,
+                    self.m_z,
+                    self.cfg.d,
+                    window.max(0.0),
+                ) {
+                    Search::Contact(s) => Some(s),
+                    Search::None => None,
+                    Search::Recheck(s) => return Some((after(now, s, self.cfg.period), true)),
+                }
+            }
+            _ => linear(dr, dv),
+        }?;
+        if just_collided && s == 0.0 {
+            return None;
+        }
+        Some((after(now, s, self.cfg.period), false))
+    }
+
+    /// Next cell crossing of grain i after `now`: (time, (axis, direction)).
+    fn crossing(&self, i: usize, now: PhaseTime) -> (PhaseTime, (u8, i8)) {
+        let gr = &self.grains[i];
+        let p = self.cfg.period;
+        let ds = now.since(&gr.t, p).max(0.0);
+        let mut best = (f64::INFINITY, (0u8, 1i8));
+        for axis in 0..2 {
+            let (w, l) = if axis == 0 {
+                (self.cells.wx, self.cfg.lx)
+            } else {
+                (self.cells.wy, self.cfg.ly)
+            };
+            let v = gr.v[axis];
+            let x0 = gr.r[axis] - gr.wrap[axis] as f64 * l;
+            let c = gr.cell[axis] as f64;
+            let (s, dir) = if v > 0.0 {
+                (((c + 1.0) * w - x0) / v, 1i8)
+            } else if v < 0.0 {
+                ((c * w - x0) / v, -1i8)
+            } else {
+                continue;
+            };
+            let s = s.max(ds);
+            if s < best.0 {
+                best = (s, (axis as u8, dir));
+            }
+        }
+        if best.0.is_finite() {
+            (after(gr.t, best.0, p), best.1)
+        } else {
+            (NEVER, best.1)
+        }
+    }
+
+    /// Process the next event if it is not later than `until`; false if none is.
+    #[inline]
+    pub fn step(&mut self, until: PhaseTime) -> bool {
+        let (i, key) = self.queue.peek();
+        let t = key.time();
+        if earlier(until, t) || key.n == i64::MAX {
+            return false;
+        }
+        let i = i as usize;
+        self.now = t;
+        self.counts.events += 1;
+        match self.preds[i].next {
+            Next::Wall => match self.preds[i].wall_kind {
+                WallKind::Impact(side) => self.wall_impact(i, side),
+                WallKind::Horizon => {
+                    self.counts.horizon += 1;
+                    self.preds[i].vs = self.preds[i].wall_state;
+                    self.compute_wall(i);
+                    self.predict(i, t, Scan::All, NONE);
+                }
+                WallKind::Release => self.release(i),
+                WallKind::Never => unreachable!("a Never wall event is never queued first"),
+            },
+            Next::Pair => {
+                let j = self.preds[i].partner;
+                if j == NONE {
+                    self.counts.recheck += 1;
+                    self.predict(i, t, Scan::All, NONE);
+                } else if self.grains[j as usize].stamp != self.preds[i].partner_stamp {
+                    self.counts.stale += 1;
+                    self.predict(i, t, Scan::All, NONE);
+                } else {
+                    self.pair_collision(i, j as usize, t);
+                }
+            }
+            Next::Cross(axis, dir) => self.cross(i, axis, dir, t),
+        }
+        true
+    }
+
+    /// Run until the next event would be later than `until` (or `max_events` were taken).
+    pub fn run_until(&mut self, until: PhaseTime, max_events: u64) -> u64 {
+        let mut k = 0;
+        while k < max_events && self.step(until) {
+            k += 1;
+        }
+        k
+    }
+
+    fn cross(&mut self, i: usize, axis: u8, dir: i8, t: PhaseTime) {
+        self.counts.cross += 1;
+        let a = axis as usize;
+        let n = if a == 0 { self.cells.nx } else { self.cells.ny } as i64;
+        let old = self.cells.index(self.grains[i].cell[0], self.grains[i].cell[1]);
+        let gr = &mut self.grains[i];
+        let mut c = gr.cell[a] as i64 + dir as i64;
+        if c < 0 {
+            c += n;
+            gr.wrap[a] -= 1;
+        } else if c >= n {
+            c -= n;
+            gr.wrap[a] += 1;
+        }
+        gr.cell[a] = c as u32;
+        let new = self.cells.index(gr.cell[0], gr.cell[1]);
+        self.cells.remove(i as u32, old);
+        self.cells.insert(i as u32, new);
+        self.predict(i, t, Scan::Edge(axis, dir), NONE);
+    }
+
+    fn wall_impact(&mut self, i: usize, side: Side) {
+        let ws = self.preds[i].wall_state;
+        let t = ws.t;
+        self.sync(i, t);
+        let u_in = ws.u;
+        let kick = self.solver.kick(side);
+        let gw = self.cfg.gw;
+        let gr = &mut self.grains[i];
+        let n = V3::new(0.0, 0.0, side.normal());
+        let v = V3::new(gr.v[0], gr.v[1], u_in);
+        let u_out = match collide_wall(v, V3::from(gr.w), kick, n, &gw) {
+            Some((v2, w2, branch)) => {
+                gr.v[0] = v2.x;
+                gr.v[1] = v2.y;
+                gr.w = [w2.x, w2.y, w2.z];
+                match branch {
+                    Tangential::Stick => self.counts.wall_stick += 1,
+                    Tangential::Slide => self.counts.wall_slide += 1,
+                }
+                // the normal part is the 1D rule exactly (bit for bit with map::Bouncer)
+                wall_rebound_1d(u_in, kick, gw.rn)
+            }
+            None => kick,
+        };
+        match side {
+            Side::Bottom => self.counts.wall_bottom += 1,
+            Side::Top => self.counts.wall_top += 1,
+        }
+        let mut vs = ws;
+        vs.u = u_out;
+        let (z, vz) = self.solver.lab(&vs);
+        gr.r[2] = z;
+        gr.v[2] = vz;
+        gr.stamp += 1;
+        if let Some(log) = self.wall_log.as_mut() {
+            log.push(WallHit {
+                grain: i as u32,
+                side,
+                t,
+                u_in,
+                u_out,
+            });
+        }
+        self.preds[i].vs = vs;
+        let plan = if kick == 0.0 {
+            plan_stick(&self.solver, gw.rn, self.cfg.chatter_window, &vs, side, u_out)
+        } else {
+            None
+        };
+        match plan {
+            Some(plan) => {
+                self.counts.ride += 1;
+                self.grains[i].mode = Mode::Ride(side);
+                self.grains[i].v[2] = self.solver.wall_velocity(t.tau);
+                let p = &mut self.preds[i];
+                p.wall_state = plan.state;
+                match plan.release {
+                    Some(tr) => {
+                        p.wall_t = tr;
+                        p.wall_kind = WallKind::Release;
+                    }
+                    None => {
+                        p.wall_t = NEVER;
+                        p.wall_kind = WallKind::Never;
+                    }
+                }
+            }
+            None => self.compute_wall(i),
+        }
+        self.predict(i, t, Scan::All, NONE);
+    }
+
+    fn release(&mut self, i: usize) {
+        self.counts.release += 1;
+        let st = self.preds[i].wall_state;
+        self.sync(i, st.t);
+        let (z, vz) = self.solver.lab(&st);
+        let gr = &mut self.grains[i];
+        gr.mode = Mode::Free;
+        gr.r[2] = z;
+        gr.v[2] = vz;
+        gr.stamp += 1;
+        self.preds[i].vs = st;
+        self.compute_wall(i);
+        self.predict(i, st.t, Scan::All, NONE);
+    }
+
+    fn pair_collision(&mut self, i: usize, j: usize, t: PhaseTime) {
+        self.sync(i, t);
+        self.sync(j, t);
+        let (gi, gj) = (self.grains[i], self.grains[j]);
+        let mut dr = [gi.r[0] - gj.r[0], gi.r[1] - gj.r[1], gi.r[2] - gj.r[2]];
+        dr[0] -= self.cfg.lx * (dr[0] / self.cfg.lx).round();
+        dr[1] -= self.cfg.ly * (dr[1] / self.cfg.ly).round();
+        let dist = (dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2]).sqrt();
+        let ov = 1.0 - dist;
+        if ov > self.counts.max_overlap {
+            self.counts.max_overlap = ov;
+        }
+        let n = V3::new(dr[0] / dist, dr[1] / dist, dr[2] / dist);
+        let p = self.cfg.period;
+        let tc = self.cfg.tc > 0.0
+            && (t.since(&gi.last_pair, p) < self.cfg.tc || t.since(&gj.last_pair, p) < self.cfg.tc);
+        let mat = if tc {
+            Material::smooth(1.0)
+        } else {
+            self.cfg.gg
+        };
+        match collide_pair(
+            V3::from(gi.v),
+            V3::from(gi.w),
+            V3::from(gj.v),
+            V3::from(gj.w),
+            n,
+            &mat,
+        ) {
+            Some(o) => {
+                self.counts.pair += 1;
+                if tc {
+                    self.counts.pair_tc += 1;
+                } else {
+                    match o.branch {
+                        Tangential::Stick => self.counts.pair_stick += 1,
+                        Tangential::Slide => self.counts.pair_slide += 1,
+                    }
+                }
+                let a = &mut self.grains[i];
+                a.v = [o.v1.x, o.v1.y, o.v1.z];
+                a.w = [o.w1.x, o.w1.y, o.w1.z];
+                a.last_pair = t;
+                let b = &mut self.grains[j];
+                b.v = [o.v2.x, o.v2.y, o.v2.z];
+                b.w = [o.w2.x, o.w2.y, o.w2.z];
+                b.last_pair = t;
+            }
+            None => self.counts.pair_graze += 1,
+        }
+        for k in [i, j] {
+            let gr = &mut self.grains[k];
+            gr.mode = Mode::Free;
+            gr.stamp += 1;
+            self.preds[k].vs = self.solver.state_at(t, gr.r[2], gr.v[2]);
+        }
+        self.compute_wall(i);
+        self.compute_wall(j);
+        self.predict(i, t, Scan::All, j as u32);
+        self.predict(j, t, Scan::All, i as u32);
+    }
+
+    /// Lab centres (x ∈ [0, lx), y ∈ [0, ly), z), velocities and spins at time `t` (≥ every
+    /// grain's own time), without changing the state.
+    pub fn snapshot(&self, t: PhaseTime) -> Vec<([f64; 3], [f64; 3], [f64; 3])> {
+        (0..self.n())
+            .map(|i| {
+                let (mut r, v) = self.pos_at(i, t);
+                r[0] = r[0].rem_euclid(self.cfg.lx);
+                r[1] = r[1].rem_euclid(self.cfg.ly);
+                if r[0] >= self.cfg.lx {
+                    r[0] = 0.0;
+                }
+                if r[1] >= self.cfg.ly {
+                    r[1] = 0.0;
+                }
+                (r, v, self.grains[i].w)
+            })
+            .collect()
+    }
+
+    /// Wall displacement Aα at `t`.
+    pub fn wall_offset(&self, t: PhaseTime) -> f64 {
+        self.solver.wall_offset(t.tau)
+    }
+
+    /// Largest overlap between any two grains at `t` (σ; ≤ 0 when none overlap), by cells.
+    pub fn max_overlap_at(&self, t: PhaseTime) -> f64 {
+        let snap = self.snapshot(t);
+        let mut worst = f64::NEG_INFINITY;
+        for i in 0..self.n() {
+            for j in (i + 1)..self.n() {
+                let (a, b) = (snap[i].0, snap[j].0);
+                let mut d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+                d[0] -= self.cfg.lx * (d[0] / self.cfg.lx).round();
+                d[1] -= self.cfg.ly * (d[1] / self.cfg.ly).round();
+                let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                if r2 < 1.0 {
+                    worst = worst.max(1.0 - r2.sqrt());
+                }
+            }
+        }
+        worst
+    }
+}
+
+/// Bound on |y″| = |g + Aα″| over a period, sampled at the piece starts and 256 phases (exact
+/// for the sine, whose extremes are at τ = 0, T/2, and for the piecewise-constant parabolic).
+fn accel_bound<S: Solver>(s: &S) -> f64 {
+    let p = s.period();
+    let mut m: f64 = s.column().g;
+    if p.is_finite() {
+        for k in 0..256 {
+            let tau = p * k as f64 / 256.0;
+            m = m.max(s.rel_accel(s.piece_of(tau), tau).abs());
+        }
+        for k in 0..s.n_pieces() {
+            let tau = s.piece_start(k);
+            m = m.max(s.rel_accel(k, tau).abs());
+        }
+    }
+    m * (1.0 + 1e-9)
+}
+
+/// Largest |u| of a vertical state (diagnostics).
+pub fn vstate_speed(st: &VState) -> f64 {
+    st.u.abs()
+}
