@@ -23,6 +23,16 @@ impl ParabolicSolver {
             bounds: *wall.bounds(),
         }
     }
+
+    /// Advance the clock by `s` < the time left on the current arc. A sum that rounds onto the
+    /// arc's end belongs to the next arc: `piece` stays the arc holding `tau`, and `tau` < T.
+    #[inline]
+    fn step_within(&self, st: &mut VState, s: f64) {
+        st.t.tau += s;
+        if st.t.tau >= self.bounds[st.piece + 1] {
+            next_piece(self, st);
+        }
+    }
 }
 
 impl Solver for ParabolicSolver {
@@ -104,7 +114,7 @@ impl Solver for ParabolicSolver {
                 if s >= span {
                     next_piece(self, st);
                 } else {
-                    st.t.tau += s;
+                    self.step_within(st, s);
                 }
                 return Flight::Impact { side, u_in };
             }
@@ -117,7 +127,7 @@ impl Solver for ParabolicSolver {
                     return Flight::Horizon;
                 }
             } else {
-                st.t.tau += s_max;
+                self.step_within(st, s_max);
                 return Flight::Horizon;
             }
         }
@@ -139,7 +149,7 @@ impl Solver for ParabolicSolver {
                     return;
                 }
             } else {
-                st.t.tau += s;
+                self.step_within(st, s);
                 return;
             }
         }
