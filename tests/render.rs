@@ -367,7 +367,7 @@ fn categorical_panels_make_a_three_by_three_grid() {
         })
         .collect();
     categorical_panels(&p, "Regime maps for β = 0.1 … 0.9", &panels, 3, &paper_palette()).unwrap();
-    let img = check_png(&p, 3 * 470 + 260, 60 + 3 * 430);
+    let img = check_png(&p, 3 * 470 + 260, 52 + 3 * 430);
     assert_title_text(&img);
     assert!(categorical_panels(&p, "t", &[], 3, &paper_palette()).is_err());
     assert!(categorical_panels(&p, "t", &panels, 0, &paper_palette()).is_err());
@@ -420,8 +420,10 @@ fn xy_plot_lines_points_and_error_bars() {
     let p = dir.file("contrast.png");
     let xs: Vec<f64> = (0..12).map(|i| 0.1 + i as f64 * 0.15).collect();
     let mk = |beta: f64, c: [u8; 3]| {
-        let pts: Vec<(f64, f64)> =
-            xs.iter().map(|&n| (n, 0.9 / (1.0 + (-(n - 0.9 - (beta - 0.5).abs()) * 6.0).exp()))).collect();
+        let pts: Vec<(f64, f64)> = xs
+            .iter()
+            .map(|&n| (n, 0.9 / (1.0 + (-(n - 0.9 - (beta - 0.5).abs() + 0.3 * (beta - 0.5)) * 6.0).exp())))
+            .collect();
         let err = pts.iter().map(|p| 0.02 + 0.03 * p.1).collect();
         Series { label: format!("β = {beta}"), color: c, points: pts, style: Style::PointsWithErrors(err) }
     };
@@ -501,7 +503,7 @@ fn xy_panels_share_one_legend() {
         })
         .collect();
     xy_panels(&p, "Trajectories, Γ = 18.56, ζ = 2.32", &panels, 3).unwrap();
-    let img = check_png(&p, 3 * 540 + 260, 60 + 440);
+    let img = check_png(&p, 3 * 540 + 260, 52 + 440);
     assert_title_text(&img);
     assert!(xy_panels(&p, "t", &[], 2).is_err());
 }

@@ -1,10 +1,10 @@
-//! Shared plumbing: atomic PNG output, text sizes, axes, and per-pixel raster filling.
-use super::{init_fonts, Axis, FONT};
+//! Shared plumbing: atomic PNG output, sizes, plot margins, axes with ticks, raster filling.
+use super::text::{self, Font, H, V};
+use super::{init_fonts, Axis};
 use crate::cli::output::partial_path;
 use crate::error::{Error, Result};
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
-use plotters::style::FontStyle;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
@@ -15,8 +15,10 @@ pub(crate) type DrawResult = std::result::Result<(), DrawErr>;
 
 /// Light gray of "no data" cells.
 pub(crate) const NO_DATA_GRAY: RGBColor = RGBColor(215, 215, 215);
+const GRID: RGBColor = RGBColor(228, 228, 228);
+const TICK_LEN: i32 = 6;
 
-/// Font sizes in pixels: title, axis label, tick labels, legend.
+/// Em sizes in pixels: title, axis label, tick labels, legend.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Sizes {
     pub title: u32,
@@ -25,18 +27,10 @@ pub(crate) struct Sizes {
     pub legend: u32,
 }
 
-/// A one-panel figure (~900 × 700 px).
-pub(crate) const SINGLE: Sizes = Sizes { title: 28, label: 22, tick: 18, legend: 19 };
-/// Sub-panels of a grid figure (panel titles, axes); the figure title uses `SINGLE.title`.
-pub(crate) const PANEL: Sizes = Sizes { title: 21, label: 18, tick: 15, legend: 19 };
-
-pub(crate) fn text(size: u32) -> TextStyle<'static> {
-    TextStyle::from((FONT, size).into_font())
-}
-
-pub(crate) fn bold(size: u32) -> TextStyle<'static> {
-    TextStyle::from((FONT, size, FontStyle::Bold).into_font())
-}
+/// A one-panel figure (~1000 × 700 px); also the figure title and legend of a panel grid.
+pub(crate) const SINGLE: Sizes = Sizes { title: 25, label: 21, tick: 18, legend: 18 };
+/// Sub-panels of a grid figure.
+pub(crate) const PANEL: Sizes = Sizes { title: 20, label: 18, tick: 16, legend: 18 };
 
 /// The temporary the PNG is encoded into before the rename; it keeps a `.png` ending because
 /// the encoder picks the format from the extension.
@@ -70,88 +64,165 @@ where
     }
 }
 
-/// Pixel sizes of the label areas around a plot.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Frame {
-    pub caption: bool,
-    pub x_label_area: u32,
-    pub y_label_area: u32,
-    pub margin: u32,
+/// Draw a figure title centred at the top of `root` and return the area below it.
+pub(crate) fn titled<'a>(root: &Area<'a>, title: &str, s: Sizes) -> std::result::Result<Area<'a>, DrawErr> {
+    let f = Font::bold(s.title);
+    let h = title_height(s);
+    if !title.is_empty() {
+        let (w, _) = root.dim_in_pixel();
+        text::draw(root, title, (w as i32 / 2, 14), f, H::Center, V::Top, true)?;
+    }
+    Ok(root.split_vertically(h).1)
 }
 
-impl Frame {
-    pub(crate) fn for_sizes(s: Sizes) -> Self {
-        Frame {
-            caption: true,
-            x_label_area: s.tick + s.label + 22,
-            y_label_area: s.tick * 4 + s.label + 10,
-            margin: 14,
+pub(crate) fn title_height(s: Sizes) -> u32 {
+    (Font::bold(s.title).cap() + Font::bold(s.title).descent()) as u32 + 28
+}
+
+/// "Nice" tick positions (steps 1, 2, 5 × 10ᵏ) inside [min, max], at most about `target` steps.
+pub(crate) struct Ticks {
+    pub values: Vec<f64>,
+    decimals: usize,
+}
+
+impl Ticks {
+    pub(crate) fn new(min: f64, max: f64, target: usize) -> Ticks {
+        let span = max - min;
+        let raw = span / target.max(1) as f64;
+        let mag = 10f64.powf(raw.log10().floor());
+        let step =
+            [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * mag).find(|&st| st >= raw * (1.0 - 1e-9)).unwrap_or(10.0 * mag);
+        let first = (min / step - 1e-9).ceil() as i64;
+        let last = (max / step + 1e-9).floor() as i64;
+        let values = (first..=last).map(|k| k as f64 * step).collect();
+        let decimals = (-(step.log10() + 1e-9).floor()).max(0.0) as usize;
+        Ticks { values, decimals }
+    }
+    pub(crate) fn label(&self, v: f64) -> String {
+        let s = format!("{:.*}", self.decimals.min(10), v);
+        match s.strip_prefix('-') {
+            // "-0.0" → "0.0"; otherwise a typographic minus sign.
+            Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+            Some(rest) => format!("\u{2212}{rest}"),
+            None => s,
         }
     }
+    fn max_width(&self, f: Font) -> f64 {
+        self.values.iter().map(|&v| f.width(&self.label(v))).fold(0.0, f64::max)
+    }
 }
 
-/// Build a Cartesian chart over `x` × `y` in `area` with a caption.
+fn x_ticks(x: &Axis, plot_w: f64) -> Ticks {
+    Ticks::new(x.min, x.max, ((plot_w / 100.0) as usize).clamp(3, 10))
+}
+fn y_ticks(y: &Axis, plot_h: f64) -> Ticks {
+    Ticks::new(y.min, y.max, ((plot_h / 50.0) as usize).clamp(3, 10))
+}
+
+/// Pixels between a plot and the edges of its area: room for title, ticks and axis labels.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Margins {
+    pub left: u32,
+    pub right: u32,
+    pub top: u32,
+    pub bottom: u32,
+}
+
+impl Margins {
+    /// Margins for axes `x`, `y` in an area of `area` pixels (with a panel title if `title`).
+    pub(crate) fn new(x: &Axis, y: &Axis, s: Sizes, title: bool, area: (u32, u32)) -> Margins {
+        let (tf, lf) = (Font::regular(s.tick), Font::regular(s.label));
+        let top = if title { title_height(s) } else { 16 };
+        let bottom = (TICK_LEN as f64 + 8.0 + tf.cap() + 16.0 + lf.cap() + lf.descent() + 16.0) as u32;
+        let yt = y_ticks(y, area.1.saturating_sub(top + bottom) as f64);
+        let left = (10.0 + lf.cap() + lf.descent() + 12.0 + yt.max_width(tf) + 8.0 + TICK_LEN as f64) as u32;
+        let xt = x_ticks(x, area.0.saturating_sub(left + 20) as f64);
+        let last = xt.values.last().map_or(0.0, |&v| tf.width(&xt.label(v)) / 2.0);
+        Margins { left, right: (last as u32 + 10).max(20), top, bottom }
+    }
+}
+
+/// A Cartesian chart over `x` × `y` inside `area`, with the given margins.
 pub(crate) fn chart<'a, 'b>(
     area: &'a Area<'b>,
-    title: &str,
     x: &Axis,
     y: &Axis,
-    s: Sizes,
-    f: Frame,
+    m: Margins,
 ) -> std::result::Result<Chart<'a, 'b>, DrawErr> {
-    let mut b = ChartBuilder::on(area);
-    if f.caption && !title.is_empty() {
-        b.caption(title, bold(s.title));
-    }
-    b.margin(f.margin)
-        .margin_right(f.margin + s.tick) // room for the last x tick label
-        .x_label_area_size(f.x_label_area)
-        .y_label_area_size(f.y_label_area)
+    ChartBuilder::on(area)
+        .margin_left(m.left)
+        .margin_right(m.right)
+        .margin_top(m.top)
+        .margin_bottom(m.bottom)
         .build_cartesian_2d(x.min..x.max, y.min..y.max)
 }
 
-/// Draw axes, ticks and the axis labels; `grid` adds light gray grid lines.
-pub(crate) fn axes(chart: &mut Chart, x: &Axis, y: &Axis, s: Sizes, grid: bool) -> DrawResult {
-    let grid_color = RGBColor(225, 225, 225);
-    let (xspan, yspan) = (x.max - x.min, y.max - y.min);
-    let xfmt = |v: &f64| tick(*v, xspan);
-    let yfmt = |v: &f64| tick(*v, yspan);
-    let mut mesh = chart.configure_mesh();
-    mesh.x_desc(x.label.as_str())
-        .y_desc(y.label.as_str())
-        .label_style(text(s.tick))
-        .axis_desc_style(text(s.label))
-        .x_labels(7)
-        .y_labels(7)
-        .x_label_formatter(&xfmt)
-        .y_label_formatter(&yfmt)
-        .axis_style(BLACK.stroke_width(1))
-        .light_line_style(TRANSPARENT);
-    if grid {
-        mesh.bold_line_style(grid_color.stroke_width(1));
-    } else {
-        mesh.disable_mesh();
+/// Light grid lines at the tick positions (drawn before the data).
+pub(crate) fn grid(root: &Area, chart: &Chart, x: &Axis, y: &Axis) -> DrawResult {
+    let (xr, yr) = chart.plotting_area().get_pixel_range();
+    for &v in &x_ticks(x, (xr.end - xr.start) as f64).values {
+        let (px, _) = chart.backend_coord(&(v, y.min));
+        root.draw(&PathElement::new(vec![(px, yr.start), (px, yr.end - 1)], GRID.stroke_width(1)))?;
     }
-    mesh.draw()?;
-    outline(chart)
+    for &v in &y_ticks(y, (yr.end - yr.start) as f64).values {
+        let (_, py) = chart.backend_coord(&(x.min, v));
+        root.draw(&PathElement::new(vec![(xr.start, py), (xr.end - 1, py)], GRID.stroke_width(1)))?;
+    }
+    Ok(())
 }
 
-/// A black frame around the plotting area.
-pub(crate) fn outline(chart: &Chart) -> DrawResult {
-    let area = chart.plotting_area().strip_coord_spec();
-    let (w, h) = area.dim_in_pixel();
-    area.draw(&Rectangle::new([(0, 0), (w as i32 - 1, h as i32 - 1)], BLACK.stroke_width(1)))
+/// Frame, outward ticks, tick labels, axis labels and the panel title (if not empty).
+pub(crate) fn frame(root: &Area, chart: &Chart, x: &Axis, y: &Axis, s: Sizes, title: &str) -> DrawResult {
+    let (xr, yr) = chart.plotting_area().get_pixel_range();
+    let (x0, x1, y0, y1) = (xr.start, xr.end - 1, yr.start, yr.end - 1);
+    root.draw(&Rectangle::new([(x0, y0), (x1, y1)], BLACK.stroke_width(1)))?;
+    let (tf, lf) = (Font::regular(s.tick), Font::regular(s.label));
+    let xt = x_ticks(x, (x1 - x0) as f64);
+    for &v in &xt.values {
+        let (px, _) = chart.backend_coord(&(v, y.min));
+        root.draw(&PathElement::new(vec![(px, y1), (px, y1 + TICK_LEN)], BLACK.stroke_width(1)))?;
+        text::draw(root, &xt.label(v), (px, y1 + TICK_LEN + 8), tf, H::Center, V::Top, true)?;
+    }
+    let label_top = y1 + TICK_LEN + 8 + (tf.cap() + 16.0) as i32;
+    text::draw(root, &x.label, ((x0 + x1) / 2, label_top), lf, H::Center, V::Top, true)?;
+    let yt = y_ticks(y, (y1 - y0) as f64);
+    for &v in &yt.values {
+        let (_, py) = chart.backend_coord(&(x.min, v));
+        root.draw(&PathElement::new(vec![(x0 - TICK_LEN, py), (x0, py)], BLACK.stroke_width(1)))?;
+        text::draw(root, &yt.label(v), (x0 - TICK_LEN - 8, py), tf, H::Right, V::Middle, true)?;
+    }
+    // Rotated label: its descender side faces the tick labels.
+    let base_x = x0 - TICK_LEN - 8 - yt.max_width(tf) as i32 - 12 - lf.descent() as i32;
+    text::draw(root, &y.label, (base_x, (y0 + y1) / 2), lf, H::Center, V::Baseline, false)?;
+    if !title.is_empty() {
+        let f = Font::bold(s.title);
+        let top = y0 - title_height(s) as i32 + 14;
+        text::draw(root, title, ((x0 + x1) / 2, top), f, H::Center, V::Top, true)?;
+    }
+    Ok(())
 }
 
-/// Tick label with as many decimals as the axis span needs (no "0.30000000000000004").
-pub(crate) fn tick(v: f64, span: f64) -> String {
-    let step = span.abs() / 7.0;
-    let decimals = if step >= 1.0 || step <= 0.0 || !step.is_finite() { 0 } else { (-step.log10().floor()) as usize };
-    let mut s = format!("{:.*}", decimals.min(8), v);
-    if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
-        s.remove(0); // "-0.0" → "0.0"
+/// A vertical axis on the right of the pixel rectangle (a colour bar): ticks, labels, title.
+pub(crate) fn right_axis(root: &Area, rect: (Range<i32>, Range<i32>), z: &Axis, s: Sizes) -> DrawResult {
+    let (xr, yr) = rect;
+    let (x0, x1, y0, y1) = (xr.start, xr.end - 1, yr.start, yr.end - 1);
+    root.draw(&Rectangle::new([(x0, y0), (x1, y1)], BLACK.stroke_width(1)))?;
+    let (tf, lf) = (Font::regular(s.tick), Font::regular(s.label));
+    let zt = y_ticks(z, (y1 - y0) as f64);
+    let to_px = |v: f64| y1 - ((v - z.min) / (z.max - z.min) * (y1 - y0) as f64).round() as i32;
+    for &v in &zt.values {
+        let py = to_px(v);
+        root.draw(&PathElement::new(vec![(x1, py), (x1 + TICK_LEN, py)], BLACK.stroke_width(1)))?;
+        text::draw(root, &zt.label(v), (x1 + TICK_LEN + 6, py), tf, H::Left, V::Middle, true)?;
     }
-    s
+    let base_x = x1 + TICK_LEN + 6 + zt.max_width(tf) as i32 + 12 + lf.cap() as i32;
+    text::draw(root, &z.label, (base_x, (y0 + y1) / 2), lf, H::Center, V::Baseline, false)
+}
+
+/// Width `right_axis` needs right of the bar.
+pub(crate) fn right_axis_width(z: &Axis, s: Sizes, bar_h: f64) -> u32 {
+    let (tf, lf) = (Font::regular(s.tick), Font::regular(s.label));
+    (TICK_LEN as f64 + 6.0 + y_ticks(z, bar_h).max_width(tf) + 12.0 + lf.cap() + lf.descent() + 10.0) as u32
 }
 
 /// Colour every pixel of `pixels` (absolute backend pixel ranges) with `color(u, v)`, where

@@ -1,5 +1,5 @@
 //! Categorical rasters (regime maps), single or as a grid of panels with one shared legend.
-use super::canvas::{self, Area, Frame, Sizes, NO_DATA_GRAY, PANEL, SINGLE};
+use super::canvas::{self, Area, Margins, Sizes, NO_DATA_GRAY, PANEL, SINGLE};
 use super::legend::{self, Entry, Mark};
 use super::Axis;
 use crate::error::{Error, Result};
@@ -45,15 +45,12 @@ pub fn categorical_map(
     let panel = CatPanel { title: String::new(), x: x.clone(), y: y.clone(), nx, ny, cells: Vec::new() };
     check(&panel, cells, palette, "")?;
     let entries = entries(palette, &present(cells));
-    let legend_w = legend::probe_width(&entries, None);
-    let (width, map_w) = legend::single_layout(legend_w);
+    let (width, map_w) = legend::single_layout(legend::width(&entries, SINGLE.legend) + 10);
     canvas::render(path, (width, 700), |root| {
-        let body = root.titled(title, canvas::bold(SINGLE.title))?;
-        let (left, right) = body.split_horizontally(map_w);
-        let mut f = Frame::for_sizes(SINGLE);
-        f.caption = false;
-        let top = draw_panel(root, &left, "", x, y, nx, ny, cells, palette, SINGLE, f)?;
-        legend::draw(&right, &entries, None, SINGLE.legend, (0, top))
+        let body = canvas::titled(root, title, SINGLE)?;
+        let (left, _) = body.split_horizontally(map_w);
+        let top = draw_panel(root, &left, "", x, y, nx, ny, cells, palette, SINGLE)?;
+        legend::draw(root, &entries, SINGLE.legend, (map_w as i32, top))
     })
 }
 
@@ -80,25 +77,21 @@ pub fn categorical_panels(
         }
     }
     let entries = entries(palette, &seen);
-    let legend_w = legend::panel_column(legend::probe_width(&entries, None));
+    let legend_w = legend::panel_column(legend::width(&entries, SINGLE.legend) + 10);
     let cols = cols.min(panels.len());
     let rows = panels.len().div_ceil(cols);
     let (pw, ph) = (470u32, 430u32);
-    let title_h = 60u32;
-    let size = (cols as u32 * pw + legend_w, title_h + rows as u32 * ph);
+    let grid_w = cols as u32 * pw;
+    let size = (grid_w + legend_w, canvas::title_height(SINGLE) + rows as u32 * ph);
     canvas::render(path, size, |root| {
-        let body = root.titled(title, canvas::bold(SINGLE.title))?;
-        let (grid, right) = body.split_horizontally(cols as u32 * pw);
-        let cells_areas = grid.split_evenly((rows, cols));
-        let f = Frame::for_sizes(PANEL);
-        let mut top = 0;
-        for (p, area) in panels.iter().zip(cells_areas.iter()) {
-            let t = draw_panel(root, area, &p.title, &p.x, &p.y, p.nx, p.ny, &p.cells, palette, PANEL, f)?;
-            if top == 0 {
-                top = t;
-            }
+        let body = canvas::titled(root, title, SINGLE)?;
+        let (grid, _) = body.split_horizontally(grid_w);
+        let mut top = None;
+        for (p, area) in panels.iter().zip(grid.split_evenly((rows, cols)).iter()) {
+            let t = draw_panel(root, area, &p.title, &p.x, &p.y, p.nx, p.ny, &p.cells, palette, PANEL)?;
+            top.get_or_insert(t);
         }
-        legend::draw(&right, &entries, None, SINGLE.legend, (0, top))
+        legend::draw(root, &entries, SINGLE.legend, (grid_w as i32, top.unwrap_or(0)))
     })
 }
 
@@ -144,8 +137,7 @@ fn entries(palette: &[Category], seen: &[bool; 256]) -> Vec<Entry> {
     out
 }
 
-/// Draw one raster with axes into `area`; returns the plot's top edge in `area`'s pixels
-/// (where the legend starts).
+/// Draw one raster with axes into `area`; returns the plot's top edge (absolute pixels).
 #[allow(clippy::too_many_arguments)]
 fn draw_panel(
     root: &Area,
@@ -158,16 +150,15 @@ fn draw_panel(
     cells: &[u8],
     palette: &[Category],
     s: Sizes,
-    f: Frame,
 ) -> std::result::Result<i32, canvas::DrawErr> {
-    let mut chart = canvas::chart(area, title, x, y, s, f)?;
+    let m = Margins::new(x, y, s, !title.is_empty(), area.dim_in_pixel());
+    let chart = canvas::chart(area, x, y, m)?;
     let pixels = chart.plotting_area().get_pixel_range();
-    let top = pixels.1.start - area.get_pixel_range().1.start;
     let colors: Vec<RGBColor> = palette.iter().map(|c| canvas::rgb(c.color)).collect();
-    canvas::fill_raster(root, pixels, |u, v| {
+    canvas::fill_raster(root, pixels.clone(), |u, v| {
         let c = cells[canvas::cell(v, ny) * nx + canvas::cell(u, nx)];
         colors.get(c as usize).copied().unwrap_or(NO_DATA_GRAY)
     })?;
-    canvas::axes(&mut chart, x, y, s, false)?;
-    Ok(top)
+    canvas::frame(root, &chart, x, y, s, title)?;
+    Ok(pixels.1.start)
 }

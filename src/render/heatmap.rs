@@ -1,5 +1,5 @@
 //! Continuous heat map (viridis) with a colour bar, e.g. the contrast c over the β – N plane.
-use super::canvas::{self, Frame, NO_DATA_GRAY, SINGLE};
+use super::canvas::{self, Margins, NO_DATA_GRAY, SINGLE};
 use super::legend::{self, Entry, Mark};
 use super::Axis;
 use crate::error::{Error, Result};
@@ -34,50 +34,28 @@ pub fn heatmap(
         ));
     }
     let any_missing = values.iter().any(|v| !v.is_finite());
-    let (map_w, bar_w, h) = (810u32, 190u32, 700u32);
     let z = Axis::new(zlabel, zmin, zmax);
-    canvas::render(path, (map_w + bar_w, h), |root| {
-        let body = root.titled(title, canvas::bold(SINGLE.title))?;
-        let (left, right) = body.split_horizontally(map_w);
-        let mut f = Frame::for_sizes(SINGLE);
-        f.caption = false;
-        let mut chart = canvas::chart(&left, "", x, y, SINGLE, f)?;
+    let bar_w = 30;
+    canvas::render(path, (1000, 700), |root| {
+        let body = canvas::titled(root, title, SINGLE)?;
+        let (bw, bh) = body.dim_in_pixel();
+        let map_w = bw - bar_w - canvas::right_axis_width(&z, SINGLE, bh as f64 * 0.8) - 14;
+        let (left, _) = body.split_horizontally(map_w);
+        let m = Margins::new(x, y, SINGLE, false, left.dim_in_pixel());
+        let chart = canvas::chart(&left, x, y, m)?;
         let pixels = chart.plotting_area().get_pixel_range();
         canvas::fill_raster(root, pixels.clone(), |u, v| {
-            let c = values[canvas::cell(v, ny) * nx + canvas::cell(u, nx)];
-            color(c, zmin, zmax)
+            color(values[canvas::cell(v, ny) * nx + canvas::cell(u, nx)], zmin, zmax)
         })?;
-        canvas::axes(&mut chart, x, y, SINGLE, false)?;
-
+        canvas::frame(root, &chart, x, y, SINGLE, "")?;
         // Colour bar: same vertical extent as the plot.
-        let body_top = body.get_pixel_range().1.start;
-        let top = (pixels.1.start - body_top) as u32;
-        let bottom = (body.get_pixel_range().1.end - pixels.1.end) as u32;
-        let mut bar = ChartBuilder::on(&right)
-            .margin_top(top)
-            .margin_bottom(bottom)
-            .margin_left(6)
-            .margin_right(6)
-            .set_label_area_size(LabelAreaPosition::Right, SINGLE.tick * 4 + SINGLE.label + 24)
-            .build_cartesian_2d(0.0..1.0, zmin..zmax)?;
-        let bar_pixels = bar.plotting_area().get_pixel_range();
-        let bar_pixels = (bar_pixels.0.start..bar_pixels.0.start + 30, bar_pixels.1);
-        canvas::fill_raster(root, bar_pixels.clone(), |_, v| color(zmin + v * (zmax - zmin), zmin, zmax))?;
-        bar.configure_mesh()
-            .disable_mesh()
-            .disable_x_axis()
-            .y_desc(zlabel)
-            .y_labels(7)
-            .y_label_formatter(&|v| canvas::tick(*v, z.max - z.min))
-            .label_style(canvas::text(SINGLE.tick))
-            .axis_desc_style(canvas::text(SINGLE.label))
-            .draw()?;
-        let (bx, by) = (bar_pixels.0, bar_pixels.1);
-        root.draw(&Rectangle::new([(bx.start, by.start), (bx.end, by.end - 1)], BLACK.stroke_width(1)))?;
+        let bx = map_w as i32 + 4;
+        let bar = (bx..bx + bar_w as i32, pixels.1.clone());
+        canvas::fill_raster(root, bar.clone(), |_, v| color(zmin + v * (zmax - zmin), zmin, zmax))?;
+        canvas::right_axis(root, bar, &z, SINGLE)?;
         if any_missing {
-            let entries = [Entry { label: "no data".into(), color: NO_DATA_GRAY, mark: Mark::Swatch }];
-            let y0 = (pixels.1.end - body_top) + 14;
-            legend::draw(&right, &entries, None, SINGLE.tick, (-6, y0))?;
+            let entry = Entry { label: "no data".into(), color: NO_DATA_GRAY, mark: Mark::Swatch };
+            legend::draw(root, &[entry], SINGLE.tick, (bx - 12, pixels.1.end + 12))?;
         }
         Ok(())
     })

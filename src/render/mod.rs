@@ -4,6 +4,8 @@ mod canvas;
 mod categorical;
 mod heatmap;
 mod legend;
+mod paint;
+mod text;
 mod top_view;
 mod xy;
 

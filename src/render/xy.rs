@@ -1,9 +1,11 @@
 //! x–y figures: scatter (fast 1-px points for 10⁵–10⁶ points), lines, error bars; panel grids.
-use super::canvas::{self, Area, Chart, DrawResult, Frame, Sizes, PANEL, SINGLE};
+use super::canvas::{self, Area, DrawResult, Margins, Sizes, PANEL, SINGLE};
 use super::legend::{self, Entry, Mark};
+use super::paint::{Coverage, Mapper};
 use super::Axis;
 use crate::error::{Error, Result};
 use plotters::prelude::*;
+use std::ops::Range;
 use std::path::Path;
 
 /// How a series is drawn.
@@ -45,15 +47,16 @@ pub fn xy_plot(path: &Path, title: &str, x: &Axis, y: &Axis, series: &[Series]) 
     y.check("y")?;
     check_series(series, "")?;
     let entries = entries(series.iter());
-    let legend_w = if entries.is_empty() { 0 } else { legend::probe_width(&entries, None) };
-    let (width, plot_w) = if entries.is_empty() { (900, 900) } else { legend::single_layout(legend_w) };
+    let (width, plot_w) = if entries.is_empty() {
+        (900, 900)
+    } else {
+        legend::single_layout(legend::width(&entries, SINGLE.legend) + 10)
+    };
     canvas::render(path, (width, 700), |root| {
-        let body = root.titled(title, canvas::bold(SINGLE.title))?;
-        let (left, right) = body.split_horizontally(plot_w);
-        let mut f = Frame::for_sizes(SINGLE);
-        f.caption = false;
-        let top = draw_panel(root, &left, "", x, y, series, SINGLE, f)?;
-        legend::draw(&right, &entries, None, SINGLE.legend, (0, top))
+        let body = canvas::titled(root, title, SINGLE)?;
+        let (left, _) = body.split_horizontally(plot_w);
+        let top = draw_panel(root, &left, "", x, y, series, SINGLE)?;
+        legend::draw(root, &entries, SINGLE.legend, (plot_w as i32, top))
     })
 }
 
@@ -72,22 +75,22 @@ pub fn xy_panels(path: &Path, title: &str, panels: &[XyPanel], cols: usize) -> R
         check_series(&p.series, &format!("panels[{i}]."))?;
     }
     let entries = entries(panels.iter().flat_map(|p| p.series.iter()));
-    let legend_w = if entries.is_empty() { 0 } else { legend::panel_column(legend::probe_width(&entries, None)) };
+    let legend_w =
+        if entries.is_empty() { 0 } else { legend::panel_column(legend::width(&entries, SINGLE.legend) + 10) };
     let cols = cols.min(panels.len());
     let rows = panels.len().div_ceil(cols);
-    let (pw, ph, title_h) = (540u32, 440u32, 60u32);
-    let size = (cols as u32 * pw + legend_w, title_h + rows as u32 * ph);
+    let (pw, ph) = (540u32, 440u32);
+    let grid_w = cols as u32 * pw;
+    let size = (grid_w + legend_w, canvas::title_height(SINGLE) + rows as u32 * ph);
     canvas::render(path, size, |root| {
-        let body = root.titled(title, canvas::bold(SINGLE.title))?;
-        let (grid, right) = body.split_horizontally(cols as u32 * pw);
-        let areas = grid.split_evenly((rows, cols));
-        let f = Frame::for_sizes(PANEL);
+        let body = canvas::titled(root, title, SINGLE)?;
+        let (grid, _) = body.split_horizontally(grid_w);
         let mut top = None;
-        for (p, area) in panels.iter().zip(areas.iter()) {
-            let t = draw_panel(root, area, &p.title, &p.x, &p.y, &p.series, PANEL, f)?;
+        for (p, area) in panels.iter().zip(grid.split_evenly((rows, cols)).iter()) {
+            let t = draw_panel(root, area, &p.title, &p.x, &p.y, &p.series, PANEL)?;
             top.get_or_insert(t);
         }
-        legend::draw(&right, &entries, None, SINGLE.legend, (0, top.unwrap_or(0)))
+        legend::draw(root, &entries, SINGLE.legend, (grid_w as i32, top.unwrap_or(0)))
     })
 }
 
@@ -123,8 +126,7 @@ fn entries<'a>(series: impl Iterator<Item = &'a Series>) -> Vec<Entry> {
     out
 }
 
-/// Draw one panel into `area`; returns the plot's top edge in `area`'s pixels.
-#[allow(clippy::too_many_arguments)]
+/// Draw one panel into `area`; returns the plot's top edge (absolute pixels).
 fn draw_panel(
     root: &Area,
     area: &Area,
@@ -133,34 +135,47 @@ fn draw_panel(
     y: &Axis,
     series: &[Series],
     s: Sizes,
-    f: Frame,
 ) -> std::result::Result<i32, canvas::DrawErr> {
-    let mut chart = canvas::chart(area, title, x, y, s, f)?;
-    let top = chart.plotting_area().get_pixel_range().1.start - area.get_pixel_range().1.start;
-    canvas::axes(&mut chart, x, y, s, true)?;
-    let b = Bounds { x, y };
+    let m = Margins::new(x, y, s, !title.is_empty(), area.dim_in_pixel());
+    let chart = canvas::chart(area, x, y, m)?;
+    let rect = chart.plotting_area().get_pixel_range();
+    canvas::grid(root, &chart, x, y)?;
+    let b = Bounds { x, y, map: Mapper::new(&chart, (x.min, x.max), (y.min, y.max)) };
+    let mut cov = Coverage::new(&rect);
     for ser in series {
         let c = canvas::rgb(ser.color);
+        let pts = &ser.points;
         match &ser.style {
-            Style::Points => points(root, &chart, &b, &ser.points, c)?,
-            Style::Line => lines(&mut chart, &b, &ser.points, c)?,
+            Style::Points => {
+                let n = pts.iter().filter(|&&p| b.inside(p)).count();
+                if n > DENSE {
+                    dense_points(root, &rect, &b, pts, c, n)?;
+                } else {
+                    markers(&mut cov, &b, pts, if n <= 300 { 4.5 } else { 3.0 });
+                }
+            }
+            Style::Line => polyline(&mut cov, &b, pts, LINE_W),
             Style::LineWithPoints => {
-                lines(&mut chart, &b, &ser.points, c)?;
-                discs(&mut chart, &b, &ser.points, c, 4)?;
+                polyline(&mut cov, &b, pts, LINE_W);
+                markers(&mut cov, &b, pts, 4.5);
             }
             Style::PointsWithErrors(e) => {
-                error_bars(&mut chart, &b, &ser.points, e, c)?;
-                discs(&mut chart, &b, &ser.points, c, 4)?;
+                error_bars(&mut cov, &b, pts, e);
+                markers(&mut cov, &b, pts, 4.5);
             }
         }
+        cov.paint(root, c)?;
     }
-    canvas::outline(&chart)?;
-    Ok(top)
+    canvas::frame(root, &chart, x, y, s, title)?;
+    Ok(rect.1.start)
 }
+
+const LINE_W: f64 = 2.2;
 
 struct Bounds<'a> {
     x: &'a Axis,
     y: &'a Axis,
+    map: Mapper,
 }
 
 impl Bounds<'_> {
@@ -169,24 +184,23 @@ impl Bounds<'_> {
     }
 }
 
-fn points(root: &Area, chart: &Chart, b: &Bounds, pts: &[(f64, f64)], c: RGBColor) -> DrawResult {
-    let n = pts.iter().filter(|&&p| b.inside(p)).count();
-    if n <= DENSE {
-        let r = if n <= 300 { 4 } else { 3 };
-        for &p in pts.iter().filter(|&&p| b.inside(p)) {
-            chart.plotting_area().draw(&Circle::new(p, r, c.filled()))?;
-        }
-        return Ok(());
-    }
-    // Dense: 2 × 2 blocks up to 10⁵ points, single pixels beyond.
+/// 2 × 2 blocks up to 10⁵ points, single pixels beyond (bifurcation diagrams).
+fn dense_points(
+    root: &Area,
+    rect: &(Range<i32>, Range<i32>),
+    b: &Bounds,
+    pts: &[(f64, f64)],
+    c: RGBColor,
+    n: usize,
+) -> DrawResult {
     let block = if n <= 100_000 { 2 } else { 1 };
-    let (xr, yr) = chart.plotting_area().get_pixel_range();
     for &p in pts.iter().filter(|&&p| b.inside(p)) {
-        let (px, py) = chart.backend_coord(&p);
+        let (fx, fy) = b.map.px(p);
+        let (px, py) = ((fx - block as f64 / 2.0).round() as i32, (fy - block as f64 / 2.0).round() as i32);
         for dy in 0..block {
             for dx in 0..block {
                 let q = (px + dx, py + dy);
-                if xr.contains(&q.0) && yr.contains(&q.1) {
+                if rect.0.contains(&q.0) && rect.1.contains(&q.1) {
                     root.draw_pixel(q, &c)?;
                 }
             }
@@ -195,39 +209,19 @@ fn points(root: &Area, chart: &Chart, b: &Bounds, pts: &[(f64, f64)], c: RGBColo
     Ok(())
 }
 
-fn discs(chart: &mut Chart, b: &Bounds, pts: &[(f64, f64)], c: RGBColor, r: i32) -> DrawResult {
+fn markers(cov: &mut Coverage, b: &Bounds, pts: &[(f64, f64)], r: f64) {
     for &p in pts.iter().filter(|&&p| b.inside(p)) {
-        chart.plotting_area().draw(&Circle::new(p, r, c.filled()))?;
+        cov.disc(b.map.px(p), r);
     }
-    Ok(())
 }
 
-/// Polylines of `pts` clipped to the axes; a non-finite point breaks the line.
-fn lines(chart: &mut Chart, b: &Bounds, pts: &[(f64, f64)], c: RGBColor) -> DrawResult {
-    let style = c.stroke_width(2);
-    let mut run: Vec<(f64, f64)> = Vec::new();
+/// Polyline of `pts` clipped to the axes; a non-finite point breaks the line.
+fn polyline(cov: &mut Coverage, b: &Bounds, pts: &[(f64, f64)], width: f64) {
     for w in pts.windows(2) {
-        let seg = clip(w[0], w[1], b);
-        match seg {
-            Some((p, q)) => {
-                if run.last() != Some(&p) {
-                    flush(chart, &mut run, style)?;
-                    run.push(p);
-                }
-                run.push(q);
-            }
-            None => flush(chart, &mut run, style)?,
+        if let Some((p, q)) = clip(w[0], w[1], b) {
+            cov.segment(b.map.px(p), b.map.px(q), width);
         }
     }
-    flush(chart, &mut run, style)
-}
-
-fn flush(chart: &mut Chart, run: &mut Vec<(f64, f64)>, style: ShapeStyle) -> DrawResult {
-    if run.len() >= 2 {
-        chart.plotting_area().draw(&PathElement::new(std::mem::take(run), style))?;
-    }
-    run.clear();
-    Ok(())
 }
 
 /// Liang–Barsky clipping of the segment p–q to the axis rectangle; None if outside or not finite.
@@ -254,36 +248,22 @@ fn clip(p: (f64, f64), q: (f64, f64), b: &Bounds) -> Option<((f64, f64), (f64, f
     if t0 > t1 {
         return None;
     }
-    let at = |t: f64| {
-        if t == 0.0 {
-            p
-        } else if t == 1.0 {
-            q
-        } else {
-            (p.0 + t * dx, p.1 + t * dy)
-        }
-    };
-    Some((at(t0), at(t1)))
+    Some(((p.0 + t0 * dx, p.1 + t0 * dy), (p.0 + t1 * dx, p.1 + t1 * dy)))
 }
 
-fn error_bars(chart: &mut Chart, b: &Bounds, pts: &[(f64, f64)], err: &[f64], c: RGBColor) -> DrawResult {
-    let style = c.stroke_width(2);
+/// Vertical bars of half-width `err` (data units) with caps where a bar ends inside the axes.
+fn error_bars(cov: &mut Coverage, b: &Bounds, pts: &[(f64, f64)], err: &[f64]) {
     for (&(px, py), &e) in pts.iter().zip(err) {
         if !b.inside((px, py)) || !e.is_finite() || e <= 0.0 {
             continue;
         }
-        let lo = (py - e).max(b.y.min);
-        let hi = (py + e).min(b.y.max);
-        chart.plotting_area().draw(&PathElement::new(vec![(px, lo), (px, hi)], style))?;
-        let area = chart.plotting_area();
-        for (yy, shown) in [(lo, py - e >= b.y.min), (hi, py + e <= b.y.max)] {
+        let lo = b.map.px((px, (py - e).max(b.y.min)));
+        let hi = b.map.px((px, (py + e).min(b.y.max)));
+        cov.segment(lo, hi, 1.8);
+        for (end, shown) in [(lo, py - e >= b.y.min), (hi, py + e <= b.y.max)] {
             if shown {
-                let (cx, cy) = chart.backend_coord(&(px, yy));
-                let root = area.strip_coord_spec();
-                let (ox, oy) = (area.get_pixel_range().0.start, area.get_pixel_range().1.start);
-                root.draw(&PathElement::new(vec![(cx - 5 - ox, cy - oy), (cx + 5 - ox, cy - oy)], style))?;
+                cov.segment((end.0 - 5.0, end.1), (end.0 + 5.0, end.1), 1.8);
             }
         }
     }
-    Ok(())
 }
