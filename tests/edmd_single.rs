@@ -1,0 +1,91 @@
+//! One grain with no horizontal velocity and no spin: the EDMD's wall impacts are the single-grain
+//! map's (`map::Bouncer`), bit for bit, for the sine and the parabolic drive, including chatter
+//! replaced by riding the wall (the 1D map as the exact special case of the 3D engine).
+use shallowbox::edmd::{Config, System};
+use shallowbox::impact::{Column, ParabolicSolver, Solver, SineSolver};
+use shallowbox::kernel::Material;
+use shallowbox::map::{Bouncer, Event};
+use shallowbox::time::PhaseTime;
+use shallowbox::wall::{Parabolic, Sine};
+
+fn cfg<S: Solver>(s: &S, rn: f64) -> Config {
+    let m = Material {
+        rn,
+        rt: 0.5,
+        mu_s: 0.3,
+        mu_d: 0.2,
+    };
+    Config {
+        lx: 3.0,
+        ly: 3.0,
+        g: s.column().g,
+        d: s.column().d,
+        period: s.period(),
+        horizon: s.period(),
+        tc: 0.0,
+        chatter_window: shallowbox::map::bounce::CHATTER_WINDOW,
+        gg: m,
+        gw: m,
+    }
+}
+
+/// Compare the first `n` impacts; returns how many chatter-to-riding switches occurred.
+fn compare<S: Solver>(s: S, rn: f64, z0: f64, v0: f64, n: usize) -> u64 {
+    let c = cfg(&s, rn);
+    let mut sys = System::new(s.clone(), c, &[[1.5, 1.5, z0]], &[[0.0, 0.0, v0]], &[[0.0; 3]]);
+    sys.wall_log = Some(Vec::new());
+    let st = s.state_at(PhaseTime::ZERO, z0, v0);
+    let mut b = Bouncer::new(s, rn, st);
+    let mut hits = Vec::with_capacity(n);
+    while hits.len() < n {
+        match b.next() {
+            Some(Event::Impact { side, t, u_in, u_out, .. }) => hits.push((side, t, u_in, u_out)),
+            Some(Event::StuckForever { .. }) | Some(Event::Idle { .. }) | None => break,
+            _ => {}
+        }
+    }
+    let far = PhaseTime { n: i64::MAX / 4, tau: 0.0 };
+    while sys.wall_log.as_ref().unwrap().len() < hits.len() {
+        assert!(sys.step(far), "EDMD ran out of events");
+    }
+    let log = sys.wall_log.as_ref().unwrap();
+    for (k, (h, e)) in hits.iter().zip(log.iter()).enumerate() {
+        assert_eq!(e.side, h.0, "impact {k}");
+        assert_eq!(e.t, h.1, "impact {k}: time");
+        assert_eq!(e.u_in.to_bits(), h.2.to_bits(), "impact {k}: u_in");
+        assert_eq!(e.u_out.to_bits(), h.3.to_bits(), "impact {k}: u_out");
+    }
+    // no horizontal motion or spin appeared
+    let g = &sys.grains[0];
+    assert_eq!((g.v[0], g.v[1], g.w), (0.0, 0.0, [0.0; 3]));
+    sys.counts.ride
+}
+
+#[test]
+fn sine_high_bounce_matches_the_map() {
+    let s = SineSolver::new(Sine { amp: 0.3, omega: 8.0 }, Column::new(1.82, 1.0));
+    compare(s, 0.8, 0.0, 0.0, 20_000);
+}
+
+#[test]
+fn sine_with_sticking_matches_the_map() {
+    // Γ = 2.5 on the floor: chatter collapses into riding and release every period
+    let s = SineSolver::new(Sine { amp: 0.025, omega: 10.0 }, Column::new(1.82, 1.0));
+    let rides = compare(s, 0.5, -0.3, 0.0, 5_000);
+    assert!(rides > 10, "riding exercised: {rides}");
+}
+
+#[test]
+fn parabolic_matches_the_map() {
+    for beta in [0.1, 0.5, 0.75] {
+        let s = ParabolicSolver::new(Parabolic::new(0.29, 10.0, beta), Column::new(1.8, 1.0));
+        compare(s, 0.91, 0.1, 0.5, 20_000);
+    }
+}
+
+#[test]
+fn parabolic_with_sticking_matches_the_map() {
+    let s = ParabolicSolver::new(Parabolic::new(0.03, 10.0, 0.3), Column::new(1.8, 1.0));
+    let rides = compare(s, 0.5, 0.0, 0.0, 5_000);
+    assert!(rides > 10, "riding exercised: {rides}");
+}
