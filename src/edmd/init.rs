@@ -11,9 +11,8 @@ const CLEAR: f64 = 1.0 + 1e-9;
 /// Lab positions (x ∈ [0, lx), y ∈ [0, ly), z relative to the box mid-plane at t = 0, whose
 /// walls are displaced by `offset0`) of `n` grains whose centres move in [−d, d] + offset0.
 pub fn place(n: usize, lx: f64, ly: f64, d: f64, offset0: f64, seed: u64) -> Result<Vec<[f64; 3]>> {
-    // volume bound: N π/6 ≤ 0.7405 of the box volume (close packing)
     let h = 2.0 * d + 1.0;
-    let cap = (0.7405 * lx * ly * h / (std::f64::consts::PI / 6.0)).floor() as usize;
+    let cap = capacity_bound(lx, ly, d);
     if n > cap {
         return Err(Error::range(
             "grains.n",
@@ -38,6 +37,12 @@ pub fn place(n: usize, lx: f64, ly: f64, d: f64, offset0: f64, seed: u64) -> Res
             ),
         )),
     }
+}
+
+/// Upper bound on the grain count: N π/6 ≤ 0.7405 × the box volume (close packing).
+pub fn capacity_bound(lx: f64, ly: f64, d: f64) -> usize {
+    let h = 2.0 * d + 1.0;
+    (0.7405 * lx * ly * h / (std::f64::consts::PI / 6.0)).floor() as usize
 }
 
 fn rsa(n: usize, lx: f64, ly: f64, dz: f64, rng: &mut Xoshiro256PlusPlus) -> Option<Vec<[f64; 3]>> {

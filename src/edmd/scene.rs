@@ -194,6 +194,14 @@ impl Scene {
         if g.n == 0 {
             return Err(Error::range("grains.n", 0, "[1, capacity of the box]"));
         }
+        let cap = super::init::capacity_bound(b.lx, b.ly, 0.5 * (b.height - 1.0));
+        if g.n > cap {
+            return Err(Error::range(
+                "grains.n",
+                g.n,
+                &format!("[1, {cap}] (more hard spheres than close packing fits in {}σ × {}σ × {}σ)", b.lx, b.ly, b.height),
+            ));
+        }
         check_range("grains.init_speed", g.init_speed, 0.0, false, f64::INFINITY, true)?;
         check_range("grains.init_spin", g.init_spin, 0.0, false, f64::INFINITY, true)?;
         let r = &self.run;

@@ -1,0 +1,155 @@
+//! Scene files: bad ones rejected naming the key; checkpoint/resume gives the same run bit for
+//! bit as an unbroken one.
+use shallowbox::edmd::run::{run_scene, RunOpts};
+use shallowbox::edmd::Scene;
+use std::path::{Path, PathBuf};
+
+const GOOD: &str = r#"
+[box]
+lx = 20.0
+ly = 4.65
+height = 1.8
+
+[drive]
+profile = "parabolic"
+beta = 0.25
+omega = 10.0
+amp = 0.29
+
+[grains]
+n = 80
+seed = 3
+
+[grain_grain]
+rn = 0.91
+rt = 0.91
+mu_s = 0.17
+mu_d = 0.10
+
+[grain_wall]
+rn = 0.91
+rt = 0.91
+mu_s = 0.17
+mu_d = 0.10
+
+[run]
+periods = 12.0
+warmup = 2.0
+samples_per_period = 2
+snapshot_every = 0
+xyz_every = 8
+checkpoint_every = 3
+strip_width = 1.0
+tc = 1e-5
+chatter_window = 1e-9
+"#;
+
+fn err_of(text: &str) -> String {
+    Scene::from_toml(text, "scene.toml").unwrap_err().to_string()
+}
+
+#[test]
+fn good_scene_parses() {
+    Scene::from_toml(GOOD, "good").unwrap();
+}
+
+#[test]
+fn bad_scenes_name_the_key() {
+    let cases: &[(&str, &str, &str)] = &[
+        ("height = 1.8", "height = 1.8\nwidth = 3.0", "width"),
+        ("height = 1.8", "height = 2.2", "box.height"),
+        ("height = 1.8", "height = 1.0", "box.height"),
+        ("lx = 20.0", "lx = 2.0", "box.lx"),
+        ("beta = 0.25", "beta = 1.5", "drive.beta"),
+        ("amp = 0.29", "amp = 0.29\ngamma = 3.0", "drive.amp"),
+        ("n = 80", "n = 0", "grains.n"),
+        ("n = 80", "n = 5000", "grains.n"),
+        ("seed = 3", "seed = 3\ncolour = 1", "colour"),
+        ("mu_d = 0.10\n\n[grain_wall]", "mu_d = 0.30\n\n[grain_wall]", "grain_grain.mu_d"),
+        ("[grain_wall]\nrn = 0.91", "[grain_wall]\nrn = 1.5", "grain_wall.rn"),
+        ("tc = 1e-5", "tc = -1.0", "run.tc"),
+        ("warmup = 2.0", "warmup = 20.0", "run.warmup"),
+        ("strip_width = 1.0", "strip_width = 0.0", "run.strip_width"),
+        ("[run]", "[runn]", "runn"),
+    ];
+    for (from, to, key) in cases {
+        assert!(GOOD.contains(from), "{from}");
+        let e = err_of(&GOOD.replacen(from, to, 1));
+        assert!(e.contains(key), "{to:?}: error does not name {key}: {e}");
+    }
+    let e = err_of(&GOOD.replacen("height = 1.8", "height = 2.2", 1));
+    assert!(e.contains("1σ < h < 2σ"), "{e}");
+}
+
+#[test]
+fn too_many_grains_is_a_clear_error() {
+    // fits the volume bound but not a non-overlapping placement
+    let sc = Scene::from_toml(&GOOD.replacen("n = 80", "n = 190", 1), "s").unwrap();
+    let e = match shallowbox::edmd::start(&sc) {
+        Err(e) => e.to_string(),
+        Ok(_) => String::new(),
+    };
+    assert!(e.contains("grains.n"), "{e}");
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("shallowbox_edmd_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v = vec![];
+    for sub in [dir.to_path_buf(), dir.join("xyz")] {
+        let Ok(rd) = std::fs::read_dir(&sub) else { continue };
+        for e in rd {
+            let p = e.unwrap().path();
+            if p.is_file() {
+                let name = p.strip_prefix(dir).unwrap().display().to_string();
+                if name == "summary.json" {
+                    continue; // holds wall-clock timings
+                }
+                v.push((name, std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    v.sort();
+    v
+}
+
+#[test]
+fn resume_is_bit_for_bit() {
+    let root = tmp("resume");
+    let scene = root.join("scene.toml");
+    std::fs::write(&scene, GOOD).unwrap();
+    let (a, b) = (root.join("a"), root.join("b"));
+    let opts = |out: &Path, resume: bool, stop: Option<u64>| RunOpts {
+        out: out.to_path_buf(),
+        resume,
+        progress: false,
+        stop_after: stop,
+    };
+    let full = run_scene(&scene, &opts(&a, false, None)).unwrap();
+    assert!(full.finished);
+    // "killed" after 7 samples (checkpoint written there), then twice more
+    let s1 = run_scene(&scene, &opts(&b, false, Some(7))).unwrap();
+    assert!(!s1.finished);
+    let s2 = run_scene(&scene, &opts(&b, true, Some(5))).unwrap();
+    assert!(!s2.finished);
+    let s3 = run_scene(&scene, &opts(&b, true, None)).unwrap();
+    assert!(s3.finished);
+    assert_eq!(s3.events, full.events);
+    assert_eq!(s3.mean_contrast.to_bits(), full.mean_contrast.to_bits());
+    let (fa, fb) = (files(&a), files(&b));
+    assert_eq!(fa.iter().map(|f| &f.0).collect::<Vec<_>>(), fb.iter().map(|f| &f.0).collect::<Vec<_>>());
+    for (x, y) in fa.iter().zip(&fb) {
+        assert!(x.1 == y.1, "{} differs after resume", x.0);
+    }
+    assert!(fa.iter().any(|f| f.0 == "timeseries.csv") && fa.iter().any(|f| f.0.starts_with("xyz")));
+    // a checkpoint from another scene is refused
+    std::fs::write(&scene, GOOD.replacen("seed = 3", "seed = 4", 1)).unwrap();
+    let e = run_scene(&scene, &opts(&b, true, None)).unwrap_err().to_string();
+    assert!(e.contains("different scene"), "{e}");
+    let _ = std::fs::remove_dir_all(&root);
+}
