@@ -11,6 +11,7 @@
 //! the monotone sequence stops moving, i.e. at full double precision. The contact just left is
 //! never returned: a convex gap leaving its wall has slope > 0; a concave one is entered from
 //! the right, where only the later root is met.
+use super::quadratic::first_contact;
 use super::{next_piece, Column, Flight, Solver, VState};
 use crate::wall::{Side, Sine, WallMotion};
 
@@ -30,6 +31,8 @@ pub struct SineSolver {
     signs: [i8; 3],
     /// (cos, sin) of ω·starts[k].
     cs: [(f64, f64); 4],
+    /// Step below which the monotone iteration is taken as converged (1e-9/ω).
+    accept: f64,
 }
 
 impl SineSolver {
@@ -48,33 +51,20 @@ impl SineSolver {
             let (s, c) = (omega * starts[k]).sin_cos();
             (c, s)
         });
-        SineSolver {
-            wall,
-            col,
-            amp,
-            omega,
-            period,
-            np,
-            starts,
-            signs,
-            cs,
-        }
+        SineSolver { wall, col, amp, omega, period, np, starts, signs, cs, accept: 1e-9 / omega }
     }
 
-    /// (y, u, y″) after s from (y0, u0) at a phase with cos = c0, sin = s0.
+    /// (y − y0, u, y″) after s from (y0, u0) at a phase with cos = c0, sin = s0. The
+    /// displacement is accurate to relative precision however small (tiny hops off a wall).
     #[inline(always)]
-    fn eval(&self, c0: f64, s0: f64, y0: f64, u0: f64, s: f64) -> (f64, f64, f64) {
+    fn eval(&self, c0: f64, s0: f64, u0: f64, s: f64) -> (f64, f64, f64) {
         let g = self.col.g;
         let phi = self.omega * s;
         let (sp, cp) = phi.sin_cos();
         // cos φ − 1 and sin φ − φ without cancellation for small φ
-        let cm1 = if cp > 0.0 {
-            -sp * sp / (1.0 + cp)
-        } else {
-            cp - 1.0
-        };
+        let cm1 = if cp > 0.0 { -sp * sp / (1.0 + cp) } else { cp - 1.0 };
         let smx = sin_minus_x(phi, sp);
-        let y = y0 + s * (u0 - 0.5 * g * s) - self.amp * (c0 * cm1 - s0 * smx);
+        let y = s * (u0 - 0.5 * g * s) - self.amp * (c0 * cm1 - s0 * smx);
         let u = u0 - g * s + self.amp * self.omega * (s0 * cm1 + c0 * sp);
         let a = -g + self.amp * self.omega * self.omega * (c0 * cp - s0 * sp);
         (y, u, a)
@@ -112,12 +102,30 @@ fn sin_minus_x(phi: f64, sin_phi: f64) -> f64 {
     p * x2 * phi
 }
 
-/// Gap to `side` and its slope, from wall-frame y and u.
+/// Step δ to the nearer root of G + G′δ + ½G″δ² (Newton's step when that has no real root).
 #[inline(always)]
-fn gap(side: Side, d: f64, y: f64, u: f64) -> (f64, f64) {
+fn local_step(g: f64, gp: f64, gpp: f64) -> f64 {
+    let disc = gp * gp - 2.0 * gpp * g;
+    if disc >= 0.0 {
+        let q = gp + if gp >= 0.0 { disc.sqrt() } else { -disc.sqrt() };
+        if q != 0.0 {
+            return -2.0 * g / q;
+        }
+    }
+    if gp != 0.0 {
+        -g / gp
+    } else {
+        0.0
+    }
+}
+
+/// Gap to `side` and its slope, from the gaps (bottom, top) at the start and the displacement dy:
+/// a grain on a wall has a start gap of exactly 0, so its gaps keep full relative precision.
+#[inline(always)]
+fn gap(side: Side, g0: (f64, f64), dy: f64, u: f64) -> (f64, f64) {
     match side {
-        Side::Bottom => (y + d, u),
-        Side::Top => (d - y, -u),
+        Side::Bottom => (g0.0 + dy, u),
+        Side::Top => (g0.1 - dy, -u),
     }
 }
 
@@ -170,61 +178,95 @@ impl Solver for SineSolver {
             let s_max = if span < left { span } else { left };
             let (c0, s0) = self.phase_cs(st);
             let (y0, u0) = (st.y, st.u);
-            let (ye, ue, _) = self.eval(c0, s0, y0, u0, s_max);
-            let (convex, concave) = if self.signs[k] >= 0 {
-                (Side::Bottom, Side::Top)
-            } else {
-                (Side::Top, Side::Bottom)
-            };
+            let g0s = (y0 + d, d - y0);
+            let (dye, ue, ae) = self.eval(c0, s0, u0, s_max);
+            let ye = y0 + dye;
+            let (convex, concave) =
+                if self.signs[k] >= 0 { (Side::Bottom, Side::Top) } else { (Side::Top, Side::Bottom) };
             let mut hit: Option<(f64, Side, f64)> = None;
 
-            // concave gap: a root iff the gap is closed at the window's end; Newton from the right
-            let (ge, gpe) = gap(concave, d, ye, ue);
+            // The gap's curvature G″ = ±y″ is unimodal on a piece, so its bounds over any
+            // sub-interval sit at the sub-interval's ends: quadratic models with those bounds
+            // are rigorous lower (convex) / upper (concave) bounds of the gap, and stepping to
+            // their roots is monotone and never passes the first root (Newton is the m = 0 case).
+            let a0 = -self.col.g + self.amp * self.omega * self.omega * c0;
+            let (ge, _) = gap(concave, g0s, dye, ue);
+            let curv = |side: Side, a: f64| if side == Side::Bottom { a } else { -a };
+
+            // concave gap: a root iff the gap is closed at the window's end. Its superlevel set
+            // {G ≥ 0} is an interval from the start, so the sign of G tells on which side of the
+            // root any point lies: a sign bracket [lo, hi] with local-curvature (Halley-type)
+            // steps, bisection when a step leaves the bracket.
             if ge <= 0.0 {
-                let (mut s, mut gs, mut gps, mut us) = (s_max, ge, gpe, ue);
-                for _ in 0..MAX_NEWTON {
-                    if gs == 0.0 || gps >= 0.0 {
-                        break;
-                    }
-                    let sn = s - gs / gps;
-                    if !(sn < s) {
-                        break;
-                    }
-                    let sn = sn.max(0.0);
-                    let (yn, un, _) = self.eval(c0, s0, y0, u0, sn);
-                    let (gn, gpn) = gap(concave, d, yn, un);
-                    s = sn;
-                    us = un;
-                    if gn > 0.0 {
-                        break; // crossed the root by round-off: s is the root to rounding
-                    }
-                    gs = gn;
-                    gps = gpn;
+                let (g0, gp0) = gap(concave, g0s, 0.0, u0);
+                let (mut lo, mut hi, mut u_hi) = (0.0, s_max, ue);
+                // first candidate: the start's Taylor model; then from the last evaluated point
+                let (mut p, mut gp_, mut gpp, mut gppp) = (0.0, g0, gp0, curv(concave, a0));
+                let mut best = None;
+                if ge == 0.0 {
+                    best = Some((s_max, ue));
                 }
+                for _ in 0..MAX_NEWTON {
+                    if best.is_some() {
+                        break;
+                    }
+                    let step = local_step(gp_, gpp, gppp);
+                    let mut sn = p + step;
+                    if !(sn > lo && sn < hi) {
+                        sn = 0.5 * (lo + hi);
+                    }
+                    let (yn, un, an) = self.eval(c0, s0, u0, sn);
+                    let (gn, gpn) = gap(concave, g0s, yn, un);
+                    if gn <= 0.0 {
+                        hi = sn;
+                        u_hi = un;
+                    } else {
+                        lo = sn;
+                    }
+                    let cn = curv(concave, an);
+                    let e = local_step(gn, gpn, cn);
+                    if gn == 0.0 || e.abs() <= self.accept || !(hi - lo > 4.0 * f64::EPSILON * hi) {
+                        // converged: the step after e is O(e³) below an ulp, so take e
+                        // unevaluated, u corrected to first order
+                        let sr = (sn + e).clamp(lo, hi);
+                        best = Some((sr, un + curv(concave, cn) * (sr - sn)));
+                    }
+                    (p, gp_, gpp, gppp) = (sn, gn, gpn, cn);
+                }
+                let (s, us) = best.unwrap_or((hi, u_hi));
                 hit = Some((s, concave, us));
             }
 
-            // convex gap: Newton from the left, never past the first root
+            // convex gap: step rightwards on the lower bound, never past the first root
             let lim = hit.map_or(s_max, |h| h.0);
-            let (mut gs, mut gps) = gap(convex, d, y0, u0);
+            let (mut gs, mut gps) = gap(convex, g0s, 0.0, u0);
             if gs <= 0.0 {
                 if gps < 0.0 {
                     hit = Some((0.0, convex, u0));
                 }
             } else if gps < 0.0 {
+                let c_hi = curv(convex, ae);
+                let mut cs = curv(convex, a0);
                 let mut s = 0.0;
                 for it in 0..MAX_NEWTON {
-                    let sn = s - gs / gps;
-                    if sn > lim {
+                    // G(s+e) ≥ G(s) + G′e + ½ m e², m = min curvature on [s, s_max] ≥ 0
+                    let m = if c_hi < cs { c_hi } else { cs };
+                    let m = if m > 0.0 { m } else { 0.0 };
+                    let Some(e) = first_contact(gs, gps, m, lim - s) else { break };
+                    let sn = s + e;
+                    if e <= self.accept && e < lim - s {
+                        // converged (next step O(e²/τ) < one ulp); u(s + e) = u(s) + y″e to O(e²)
+                        let u_s = if convex == Side::Bottom { gps } else { -gps };
+                        hit = Some((sn, convex, u_s + curv(convex, cs) * e));
                         break;
                     }
                     if !(sn > s) || it + 1 == MAX_NEWTON {
-                        let (_, us, _) = self.eval(c0, s0, y0, u0, s);
+                        let (_, us, _) = self.eval(c0, s0, u0, s);
                         hit = Some((s, convex, us));
                         break;
                     }
-                    let (yn, un, _) = self.eval(c0, s0, y0, u0, sn);
-                    let (gn, gpn) = gap(convex, d, yn, un);
+                    let (yn, un, an) = self.eval(c0, s0, u0, sn);
+                    let (gn, gpn) = gap(convex, g0s, yn, un);
                     s = sn;
                     if gn <= 0.0 {
                         hit = Some((s, convex, un));
@@ -235,14 +277,16 @@ impl Solver for SineSolver {
                     }
                     gs = gn;
                     gps = gpn;
+                    cs = curv(convex, an);
                 }
             }
 
             if let Some((s, side, u_in)) = hit {
                 st.y = if side == Side::Bottom { -d } else { d };
                 st.u = u_in;
-                if s >= span {
-                    next_piece(self, st);
+                let end = self.piece_start(k + 1);
+                if s >= span || st.t.tau + s >= end {
+                    next_piece(self, st); // on the joint (also when τ + s rounds onto it)
                 } else {
                     st.t.tau += s;
                 }
@@ -258,6 +302,9 @@ impl Solver for SineSolver {
                 }
             } else {
                 st.t.tau += s_max;
+                if st.t.tau >= self.starts[k + 1] {
+                    next_piece(self, st);
+                }
                 return Flight::Horizon;
             }
         }
@@ -270,8 +317,8 @@ impl Solver for SineSolver {
             let span = (self.starts[k + 1] - st.t.tau).max(0.0);
             let s = if span < left { span } else { left };
             let (c0, s0) = self.phase_cs(st);
-            let (y, u, _) = self.eval(c0, s0, st.y, st.u, s);
-            st.y = y;
+            let (dy, u, _) = self.eval(c0, s0, st.u, s);
+            st.y += dy;
             st.u = u;
             if s >= span {
                 next_piece(self, st);
@@ -281,6 +328,9 @@ impl Solver for SineSolver {
                 }
             } else {
                 st.t.tau += s;
+                if st.t.tau >= self.starts[k + 1] {
+                    next_piece(self, st);
+                }
                 return;
             }
         }
@@ -304,25 +354,13 @@ mod tests {
 
     #[test]
     fn pieces_at_inflections() {
-        let s = SineSolver::new(
-            Sine {
-                amp: 0.3,
-                omega: 8.0,
-            },
-            Column::new(1.82, 1.0),
-        );
+        let s = SineSolver::new(Sine { amp: 0.3, omega: 8.0 }, Column::new(1.82, 1.0));
         let gamma: f64 = 0.3 * 64.0;
         let tc = (1.0 / gamma).acos() / 8.0;
         assert!((s.piece_start(1) - tc).abs() < 1e-15);
         // y″ changes sign at the boundaries
         assert!(s.rel_accel(0, tc - 1e-9) > 0.0 && s.rel_accel(1, tc + 1e-9) < 0.0);
-        let low = SineSolver::new(
-            Sine {
-                amp: 0.01,
-                omega: 8.0,
-            },
-            Column::new(1.82, 1.0),
-        );
+        let low = SineSolver::new(Sine { amp: 0.01, omega: 8.0 }, Column::new(1.82, 1.0));
         assert_eq!(low.n_pieces(), 1);
         assert_eq!(low.piece_sign(0), -1);
     }

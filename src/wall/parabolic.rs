@@ -25,14 +25,7 @@ impl Parabolic {
         let lu = (1.0 - beta) * t;
         let a_d = 8.0 * amp / (ld * ld);
         let a_u = 8.0 * amp / (lu * lu);
-        Parabolic {
-            amp,
-            omega,
-            beta,
-            period: t,
-            bounds,
-            acc: [-a_d, a_d, a_u, -a_u],
-        }
+        Parabolic { amp, omega, beta, period: t, bounds, acc: [-a_d, a_d, a_u, -a_u] }
     }
     /// Arc starts τ_0 = 0 < τ_1 < τ_2 = βT < τ_3 < τ_4 = T.
     #[inline]
@@ -133,16 +126,17 @@ mod tests {
             for i in 0..=1000 {
                 let tau = t * i as f64 / 1000.0 * 0.999_999;
                 let a = p.offset(tau) / 0.3;
-                assert!(
-                    (a - alpha_paper(tau, beta, t)).abs() < 1e-12,
-                    "β={beta} τ={tau}"
-                );
+                assert!((a - alpha_paper(tau, beta, t)).abs() < 1e-12, "β={beta} τ={tau}");
             }
             // continuity of position and velocity across the joints, both sides
             for &j in &p.bounds()[1..4] {
+                // across [j − e, j + e] a continuous position moves by at most 2e·max|v| and a
+                // continuous velocity by 2e·max|a|; a jump would exceed that by far
                 let e = 1e-9 * t;
-                assert!((p.offset(j - e) - p.offset(j + e)).abs() < 1e-8);
-                assert!((p.velocity(j - e) - p.velocity(j + e)).abs() < 1e-6);
+                let vmax = p.velocity(j - e).abs().max(p.velocity(j + e).abs());
+                assert!((p.offset(j - e) - p.offset(j + e)).abs() <= 2.0 * e * vmax * 1.001 + 1e-14, "β={beta}");
+                let dv = (p.velocity(j - e) - p.velocity(j + e)).abs();
+                assert!(dv <= 2.0 * e * p.accel_bound() * 1.001 + 1e-12, "β={beta} Δv={dv}");
             }
             assert!((p.offset(0.0) - 0.3).abs() < 1e-15);
             assert!((p.offset(beta * t) + 0.3).abs() < 1e-12);
