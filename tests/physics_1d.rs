@@ -1,0 +1,262 @@
+//! Physics of the single-grain map against exact results (MODEL.md "Exact checks"): elastic
+//! conservation, the no-gravity period-1 orbit, long-run phase keeping, β = ½ versus the sine,
+//! and the sawtooth's geometric approach to u*.
+mod common;
+
+use common::Drive;
+use shallowbox::impact::{Column, ParabolicSolver, SawtoothSolver, SineSolver, Solver, VState};
+use shallowbox::map::{Bouncer, Event};
+use shallowbox::time::PhaseTime;
+use shallowbox::wall::{Parabolic, Sawtooth, Side, Sine};
+use std::f64::consts::PI;
+
+/// One impact as the map reports it, with lab velocities from MODEL.md's wall formulas.
+#[derive(Debug, Clone, Copy)]
+struct Hit {
+    side: Side,
+    t: PhaseTime,
+    u_in: f64,
+    u_out: f64,
+}
+
+fn next_hit<S: Solver>(b: &mut Bouncer<S>) -> Option<Hit> {
+    match b.next_impact()? {
+        Event::Impact { side, t, u_in, u_out, .. } => Some(Hit { side, t, u_in, u_out }),
+        _ => unreachable!(),
+    }
+}
+
+fn drop_at_midplane<S: Solver>(s: S, rn: f64) -> Bouncer<S> {
+    let st = s.state_at(PhaseTime::ZERO, 0.0, 0.0);
+    Bouncer::new(s, rn, st)
+}
+
+// ---------------------------------------------------------------- r_n = 1
+
+/// r_n = 1 for 10⁵ impacts: |u_out| = |u_in| at every impact, and between impacts the lab
+/// flight z(s) = z₀ + v₀s − gs²/2 holds, so ½v² + gz is the same at both ends of each flight.
+/// Lab values are rebuilt from y = ±d and MODEL.md's wall position and velocity at the impact
+/// times. Tolerances: every quantity is O(1) (|v| ≲ 10, |z| < 1) and computed in a few
+/// operations from O(1) terms, so round-off is a few 1e-16; 1e-12 leaves room and still fails
+/// for any real slip (a wrong root moves E by O(|u|·Δt)).
+fn elastic_run<S: Solver>(s: S, drive: Drive, n: usize) -> (f64, f64) {
+    let d = s.column().d;
+    let g = s.column().g;
+    let period = s.period();
+    let mut b = drop_at_midplane(s, 1.0);
+    let lab = |h: &Hit, u: f64| {
+        let (w, wv) = drive.wall(h.t.tau);
+        let z = if h.side == Side::Bottom { -d + w } else { d + w };
+        (z, u + wv)
+    };
+    let mut prev = next_hit(&mut b).expect("first impact");
+    let (mut max_de, mut max_dz) = (0.0f64, 0.0f64);
+    for k in 0..n {
+        let h = next_hit(&mut b).unwrap_or_else(|| panic!("elastic run ended at {k}"));
+        assert_eq!(h.u_out.abs(), h.u_in.abs(), "impact {k}: {h:?}");
+        assert!(h.u_in * h.side.normal() < 0.0, "impact {k}: not approaching {h:?}");
+        let (z0, v0) = lab(&prev, prev.u_out);
+        let (z1, v1) = lab(&h, h.u_in);
+        let e0 = 0.5 * v0 * v0 + g * z0;
+        let e1 = 0.5 * v1 * v1 + g * z1;
+        let de = (e1 - e0).abs();
+        let scale = 1.0 + 0.5 * v0 * v0;
+        assert!(de <= 1e-12 * scale, "flight {k}: energy {e0} → {e1}\n{prev:?}\n{h:?}");
+        // and the flight itself: z₁ = z₀ + v₀s − gs²/2, v₁ = v₀ − gs
+        let sft = h.t.since(&prev.t, period);
+        let dz = (z0 + v0 * sft - 0.5 * g * sft * sft - z1).abs();
+        let dv = (v0 - g * sft - v1).abs();
+        assert!(dz <= 1e-12 * (1.0 + v0.abs() * sft) && dv <= 1e-12 * (1.0 + v0.abs()), "flight {k}: Δz {dz:e} Δv {dv:e}");
+        max_de = max_de.max(de / scale);
+        max_dz = max_dz.max(dz);
+        prev = h;
+    }
+    (max_de, max_dz)
+}
+
+#[test]
+fn elastic_grain_keeps_speed_and_flight_energy_over_1e5_impacts() {
+    let (amp, omega) = (0.1, 8.0);
+    let s = SineSolver::new(Sine { amp, omega }, Column::new(1.82, 1.0));
+    let (de, dz) = elastic_run(s, Drive::Sine { amp, omega }, 100_000);
+    println!("sine: max relative energy change per flight {de:.2e}, max flight Δz {dz:.2e}");
+    for &beta in &[0.5, 0.3] {
+        let s = ParabolicSolver::new(Parabolic::new(amp, omega, beta), Column::new(1.82, 1.0));
+        let (de, dz) = elastic_run(s, Drive::Parabolic { amp, omega, beta }, 100_000);
+        println!("parabolic β={beta}: max relative energy change per flight {de:.2e}, max flight Δz {dz:.2e}");
+    }
+}
+
+// ---------------------------------------------------------------- no gravity, period 1
+
+/// MODEL.md: two walls, g = 0, sine, full gap D = h − σ, K = (1 + r)/(1 − r). The symmetric
+/// period-1 orbit has lab speed u = K A ω cos ψ after each impact, with π K A cos ψ + 2 A sin ψ
+/// = D (flight T/2 covers D − 2A sin ψ at speed u), bottom impacts at phase ωt = ψ − π/2.
+/// It exists for A ≥ D/√(π²K² + 4); the larger u attracts.
+#[test]
+fn no_gravity_period_one_orbit_exact() {
+    let (rn, omega, h, amp) = (0.8f64, 8.0f64, 1.8f64, 0.0564f64);
+    let k = (1.0 + rn) / (1.0 - rn);
+    let dd = h - 1.0;
+    let r = (PI * PI * k * k + 4.0).sqrt();
+    let a_min = dd / r;
+    assert!((a_min - 0.028224).abs() < 5e-7, "A_min = {a_min}");
+    // π K A cos ψ + 2 A sin ψ = A r cos(ψ − χ), tan χ = 2/(πK)
+    let chi = 2.0f64.atan2(PI * k);
+    let c = (dd / (amp * r)).acos();
+    let psi = [chi + c, chi - c].into_iter().max_by(|a, b| a.cos().total_cmp(&b.cos())).unwrap();
+    assert!((PI * k * amp * psi.cos() + 2.0 * amp * psi.sin() - dd).abs() < 1e-15);
+    let u = k * amp * omega * psi.cos();
+    assert!((u - 2.27511).abs() < 5e-6, "u = {u}");
+
+    let s = SineSolver::new(Sine { amp, omega }, Column::new(h, 0.0));
+    let drive = Drive::Sine { amp, omega };
+    let period = 2.0 * PI / omega;
+    let d = s.column().d;
+    let tb = (psi - 0.5 * PI).rem_euclid(2.0 * PI) / omega;
+    let (_, wb) = drive.wall(tb);
+    assert!((wb - amp * omega * psi.cos()).abs() < 1e-15);
+
+    // on the orbit from the start: every impact leaves with lab speed u, top half a period later
+    let st = VState { t: PhaseTime { n: 0, tau: tb }, piece: s.piece_of(tb), y: -d, u: u - wb };
+    let mut b = Bouncer::new(s.clone(), rn, st);
+    let mut max_dev = 0.0f64;
+    for i in 0..2000 {
+        let hgt = next_hit(&mut b).expect("impact");
+        let want_side = if i % 2 == 0 { Side::Top } else { Side::Bottom };
+        assert_eq!(hgt.side, want_side, "impact {i}");
+        let (_, wv) = drive.wall(hgt.t.tau);
+        let v_out = hgt.u_out + wv;
+        let v_in = hgt.u_in + wv;
+        let sign = hgt.side.normal();
+        max_dev = max_dev.max((v_out - sign * u).abs()).max((v_in + sign * u).abs());
+        // phases: bottom at ψ − π/2, top half a period later
+        let ph = (tb / period + if want_side == Side::Top { 0.5 } else { 0.0 }).fract();
+        let dph = (hgt.t.phase(period) - ph + 0.5).rem_euclid(1.0) - 0.5;
+        assert!(dph.abs() < 1e-10, "impact {i}: phase {} want {ph}", hgt.t.phase(period));
+        // and the flight lasts T/2
+        assert_eq!(hgt.t.n, ((i + 1) as f64 * 0.5 + tb / period).floor() as i64, "impact {i}");
+    }
+    println!("no-gravity period-1 orbit: u = {u:.12}, A_min = {a_min:.8}, max |v − u| over 2000 impacts {max_dev:.2e}");
+    assert!(max_dev < 1e-10, "max deviation {max_dev:e}");
+
+    // it attracts: from 5% too fast, off phase, the speeds converge onto u
+    let st = VState { t: PhaseTime { n: 0, tau: tb + 0.01 }, piece: s.piece_of(tb + 0.01), y: -d, u: 1.05 * u - wb };
+    let mut b = Bouncer::new(s, rn, st);
+    let mut last = 0.0;
+    for _ in 0..3000 {
+        let hgt = next_hit(&mut b).expect("impact");
+        let (_, wv) = drive.wall(hgt.t.tau);
+        last = (hgt.u_out + wv).abs();
+    }
+    assert!((last - u).abs() < 1e-10, "converged to {last}, want {u}");
+}
+
+// ---------------------------------------------------------------- long runs
+
+/// The state after `n` impacts: the last impact at each wall, as (phase, lab v_out).
+fn steady<S: Solver>(b: &mut Bouncer<S>, n: u64) -> [(f64, f64); 2] {
+    let period = b.solver.period();
+    let mut out = [(f64::NAN, f64::NAN); 2];
+    for _ in 0..n {
+        let h = next_hit(b).expect("the grain stopped bouncing");
+        let v = h.u_out + b.solver.wall_velocity(h.t.tau);
+        out[(h.side == Side::Top) as usize] = (h.t.phase(period), v);
+    }
+    out
+}
+
+fn long_run<S: Solver>(s: S, name: &str, n: u64) {
+    let mut b = drop_at_midplane(s, 0.8);
+    let early = steady(&mut b, 1000);
+    let late = steady(&mut b, n - 1000);
+    println!("{name}: after 1e3 {early:?}, after {n:e} {late:?}");
+    for w in 0..2 {
+        assert!(early[w].0.is_finite(), "{name}: a wall never hit");
+        let dph = (late[w].0 - early[w].0).abs();
+        let dv = (late[w].1 - early[w].1).abs();
+        assert!(dph <= 1e-12 && dv <= 1e-12 * early[w].1.abs(), "{name}: wall {w} drifted: phase {dph:e}, v {dv:e}");
+    }
+}
+
+/// 10⁸ impacts on the parabolic β = ½ period-1 (top + bottom) orbit at A = 0.1, ω = 8,
+/// r_n = 0.8, h = 1.82: the same phases and velocities as after 10³, to 1e-12.
+#[test]
+fn parabolic_period_one_orbit_unchanged_after_1e8_impacts() {
+    let s = ParabolicSolver::new(Parabolic::new(0.1, 8.0, 0.5), Column::new(1.82, 1.0));
+    let t0 = std::time::Instant::now();
+    long_run(s, "parabolic β=0.5 A=0.1", 100_000_000);
+    println!("  ({:.1} s)", t0.elapsed().as_secs_f64());
+}
+
+/// The same on the sine at 10⁷ impacts (the sine solver is slower; 10⁸ is the ignored test below).
+#[test]
+fn sine_period_one_orbit_unchanged_after_1e7_impacts() {
+    let s = SineSolver::new(Sine { amp: 0.1, omega: 8.0 }, Column::new(1.82, 1.0));
+    long_run(s, "sine A=0.1", 10_000_000);
+}
+
+#[test]
+#[ignore = "10⁸ sine impacts take ~30 s; run with --ignored"]
+fn sine_period_one_orbit_unchanged_after_1e8_impacts() {
+    let s = SineSolver::new(Sine { amp: 0.1, omega: 8.0 }, Column::new(1.82, 1.0));
+    long_run(s, "sine A=0.1", 100_000_000);
+}
+
+// ---------------------------------------------------------------- β = ½ versus sine
+
+/// Steady bounce velocities (lab v_out at the bottom and at the top after 5000 impacts from a
+/// grain dropped at the mid-plane at t = 0), and whether they repeat impact to impact.
+fn bounce_velocities<S: Solver>(s: S) -> ([f64; 2], f64) {
+    let mut b = drop_at_midplane(s, 0.8);
+    let a = steady(&mut b, 5000);
+    let c = steady(&mut b, 2);
+    let spread = (a[0].1 - c[0].1).abs().max((a[1].1 - c[1].1).abs());
+    ([a[0].1, a[1].1], spread)
+}
+
+/// Paper: β = ½ and the sine give "almost exactly the same" bounce velocities up to about
+/// A = 0.2 (ω̃ = 8, r_n = 0.8, h = 1.82): within 1% at A = 0.1, more than 10% apart at A = 0.3.
+#[test]
+fn beta_half_matches_sine_at_small_amplitude_only() {
+    let (omega, h) = (8.0, 1.82);
+    let mut rel = [0.0f64; 2];
+    for (i, &amp) in [0.1, 0.3].iter().enumerate() {
+        let (vs, ss) = bounce_velocities(SineSolver::new(Sine { amp, omega }, Column::new(h, 1.0)));
+        let (vp, sp) = bounce_velocities(ParabolicSolver::new(Parabolic::new(amp, omega, 0.5), Column::new(h, 1.0)));
+        // both are period-1 two-wall orbits here, so "the" velocities are well defined
+        assert!(ss < 1e-9 && sp < 1e-9, "A={amp}: not period 1 (spread {ss:e}, {sp:e})");
+        let r = [(vp[0] - vs[0]).abs() / vs[0].abs(), (vp[1] - vs[1]).abs() / vs[1].abs()];
+        println!("A={amp}: sine bottom {:.6} top {:.6}; parabolic β=0.5 bottom {:.6} top {:.6}; relative differences {:.4} {:.4}", vs[0], vs[1], vp[0], vp[1], r[0], r[1]);
+        rel[i] = r[0].max(r[1]);
+        if i == 0 {
+            assert!(r[0] < 0.01 && r[1] < 0.01, "A=0.1: {r:?}");
+        } else {
+            assert!(r[0] > 0.10 && r[1] > 0.10, "A=0.3: {r:?}");
+        }
+    }
+}
+
+// ---------------------------------------------------------------- sawtooth
+
+/// Sawtooth, g = 0: at every hit the wall approaches at V₀, so |v′| = r|v| + (1 + r)V₀ and
+/// u_k − u* = r^k (u₀ − u*), u* = (1 + r)V₀/(1 − r) (MODEL.md).
+#[test]
+fn sawtooth_speeds_converge_geometrically() {
+    for &(rn, v0w, u0) in &[(0.7, 1.0, 0.3), (0.999, 1.0, 0.5), (0.5, 2.5, 20.0), (0.0, 1.0, 0.1)] {
+        let s = SawtoothSolver::new(Sawtooth { v0: v0w }, Column::new(1.9, 0.0));
+        let ustar = (1.0 + rn) * v0w / (1.0 - rn);
+        let st = s.state_at(PhaseTime::ZERO, 0.0, u0);
+        let mut b = Bouncer::new(s, rn, st);
+        let mut rk = 1.0;
+        for k in 1..=300 {
+            let h = next_hit(&mut b).expect("impact");
+            rk *= rn;
+            let want = ustar + rk * (u0 - ustar);
+            let got = h.u_out.abs();
+            assert!((got - want).abs() <= 1e-12 * want, "r={rn} k={k}: {got} vs {want}");
+            assert_eq!(h.u_out.signum(), h.side.normal(), "leaves into the box");
+            assert!((h.u_in.abs() - (ustar + rk / rn * (u0 - ustar))).abs() <= 1e-12 * want || rn == 0.0);
+        }
+    }
+}
