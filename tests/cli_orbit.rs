@@ -57,10 +57,8 @@ fn parse(csv: &str) -> Vec<Row> {
         .collect()
 }
 
-const GOOD: [&str; 12] = [
-    "--profile", "parabolic", "--beta", "0.3", "--amp", "0.1", "--omega", "8", "--rn", "0.8",
-    "--impacts", "50",
-];
+const GOOD: [&str; 12] =
+    ["--profile", "parabolic", "--beta", "0.3", "--amp", "0.1", "--omega", "8", "--rn", "0.8", "--impacts", "50"];
 
 #[test]
 fn good_run_writes_the_documented_csv() {
@@ -126,7 +124,22 @@ fn good_runs_of_every_profile_and_drive_form() {
     for args in [
         &["--profile", "sine", "--gamma", "3.0", "--omega", "8", "--impacts", "20"][..],
         &["--profile", "parabolic", "--zeta", "2.9", "--amp", "0.29", "--impacts", "20"],
-        &["--profile", "sine", "--gamma", "6.4", "--zeta", "0.8", "--height", "2.5", "--z0", "0.3", "--v0", "-1", "--impacts", "20"],
+        &[
+            "--profile",
+            "sine",
+            "--gamma",
+            "6.4",
+            "--zeta",
+            "0.8",
+            "--height",
+            "2.5",
+            "--z0",
+            "0.3",
+            "--v0",
+            "-1",
+            "--impacts",
+            "20",
+        ],
         &["--profile", "sawtooth", "--gravity", "0", "--v0-wall", "1", "--v0", "0.5", "--rn", "0.9", "--impacts", "20"],
     ] {
         let out = orbit(args);

@@ -192,7 +192,6 @@ fn root_exactly_on_arc_boundary_parabolic() {
 
 /// The sine's pieces end at the inflections tc, T − tc and at T: a root exactly there.
 #[test]
-#[ignore = "sine solver leaves piece = previous piece when the impact time rounds onto a boundary; fix pending"]
 fn root_exactly_on_piece_boundary_sine() {
     let (amp, omega) = (0.3, 8.0);
     let s = sine(amp, omega);

@@ -66,7 +66,10 @@ fn elastic_run<S: Solver>(s: S, drive: Drive, n: usize) -> (f64, f64) {
         let sft = h.t.since(&prev.t, period);
         let dz = (z0 + v0 * sft - 0.5 * g * sft * sft - z1).abs();
         let dv = (v0 - g * sft - v1).abs();
-        assert!(dz <= 1e-12 * (1.0 + v0.abs() * sft) && dv <= 1e-12 * (1.0 + v0.abs()), "flight {k}: Δz {dz:e} Δv {dv:e}");
+        assert!(
+            dz <= 1e-12 * (1.0 + v0.abs() * sft) && dv <= 1e-12 * (1.0 + v0.abs()),
+            "flight {k}: Δz {dz:e} Δv {dv:e}"
+        );
         max_de = max_de.max(de / scale);
         max_dz = max_dz.max(dz);
         prev = h;

@@ -26,7 +26,10 @@ fn sine_solver_matches_reference() {
         total.max_rel = total.max_rel.max(t.max_rel);
         total.max_rel_well = total.max_rel_well.max(t.max_rel_well);
     }
-    println!("sine total: {} impacts, max rel. time error {:.2e}, well-conditioned {:.2e}", total.impacts, total.max_rel, total.max_rel_well);
+    println!(
+        "sine total: {} impacts, max rel. time error {:.2e}, well-conditioned {:.2e}",
+        total.impacts, total.max_rel, total.max_rel_well
+    );
     assert!(total.impacts >= 2000);
     assert!(total.max_rel_well <= 1e-12);
 }
@@ -55,7 +58,10 @@ fn parabolic_solver_matches_reference() {
         total.max_rel = total.max_rel.max(t.max_rel);
         total.max_rel_well = total.max_rel_well.max(t.max_rel_well);
     }
-    println!("parabolic total: {} impacts, max rel. time error {:.2e}, well-conditioned {:.2e}", total.impacts, total.max_rel, total.max_rel_well);
+    println!(
+        "parabolic total: {} impacts, max rel. time error {:.2e}, well-conditioned {:.2e}",
+        total.impacts, total.max_rel, total.max_rel_well
+    );
     assert!(total.impacts >= 2000);
     assert!(total.max_rel_well <= 1e-12);
 }
@@ -65,7 +71,9 @@ fn parabolic_solver_matches_reference() {
 fn reference_matches_free_fall_between_fixed_walls() {
     use common::{Problem, RefOutcome, Wall};
     let d = 0.41;
-    for &(z0, v0, wall) in &[(0.0, 0.0, Wall::Bottom), (0.2, -1.5, Wall::Bottom), (-0.3, 2.0, Wall::Top), (-0.41, 0.5, Wall::Bottom)] {
+    for &(z0, v0, wall) in
+        &[(0.0, 0.0, Wall::Bottom), (0.2, -1.5, Wall::Bottom), (-0.3, 2.0, Wall::Top), (-0.41, 0.5, Wall::Bottom)]
+    {
         let p = Problem { drive: Drive::Sine { amp: 0.0, omega: 8.0 }, d, g: 1.0, t0: 0.3, z0, v0 };
         let leaving = if z0 == -d { Some(Wall::Bottom) } else { None };
         // z0 + v0 s − s²/2 = −d  →  s = v0 + √(v0² + 2(z0 + d));  = d: s = v0 − √(v0² − 2(d − z0))

@@ -51,10 +51,7 @@ impl Drive {
                 let (a, da) = if tau <= b / 2.0 {
                     ((b * b - 4.0 * tau * tau) / (b * b), -8.0 * tau / (b * b))
                 } else if tau <= b {
-                    (
-                        (2.0 * tau - b) * (2.0 * tau - 3.0 * b) / (b * b),
-                        (8.0 * tau - 8.0 * b) / (b * b),
-                    )
+                    ((2.0 * tau - b) * (2.0 * tau - 3.0 * b) / (b * b), (8.0 * tau - 8.0 * b) / (b * b))
                 } else if tau <= (1.0 + beta) * tp / 2.0 {
                     let (p, q) = (2.0 * tau + (1.0 - 3.0 * beta) * tp, 2.0 * tau - (1.0 + beta) * tp);
                     (p * q / (c * c), (2.0 * q + 2.0 * p) / (c * c))
@@ -295,20 +292,14 @@ pub fn compare<S: Solver>(
     let t0 = st.t;
     // lab values from MODEL.md's wall formulas (the crate's own are not used by the reference)
     let (w, wv) = c.drive.wall(t0.tau);
-    let p = Problem {
-        drive: c.drive,
-        d,
-        g: c.g,
-        t0: t0.tau,
-        z0: st.y + w,
-        v0: st.u + wv,
-    };
+    let p = Problem { drive: c.drive, d, g: c.g, t0: t0.tau, z0: st.y + w, v0: st.u + wv };
     let want = p.first_impact(horizon, leaving);
     let before = *st;
     let got = s.flight(st, horizon);
     let elapsed = st.t.since(&t0, period);
     tally.flights += 1;
-    let ctx = || format!("{c:?}\nstart {before:?} horizon {horizon}\nref {want:?}\ngot {got:?} after {elapsed} → {st:?}");
+    let ctx =
+        || format!("{c:?}\nstart {before:?} horizon {horizon}\nref {want:?}\ngot {got:?} after {elapsed} → {st:?}");
     match (want, got) {
         (RefOutcome::Ambiguous, _) => {
             tally.ambiguous += 1;
@@ -345,7 +336,11 @@ pub fn compare<S: Solver>(
             let v = p.v0 - c.g * elapsed;
             let tol = 1e-12 * p.scale(elapsed);
             assert!((st.y + w1 - z).abs() <= tol, "z at horizon\n{}", ctx());
-            assert!((st.u + wv1 - v).abs() <= 1e-12 * (1.0 + v.abs() + p.curvature_bound() * elapsed), "v at horizon\n{}", ctx());
+            assert!(
+                (st.u + wv1 - v).abs() <= 1e-12 * (1.0 + v.abs() + p.curvature_bound() * elapsed),
+                "v at horizon\n{}",
+                ctx()
+            );
             tally.horizons += 1;
         }
         // a contact within rounding of the horizon may fall on either side of it
@@ -418,12 +413,8 @@ pub fn check(name: &str, t: &Tally, min_impacts: usize) {
     assert!(t.ambiguous * 100 <= t.flights, "{name}: too many undecidable states");
 }
 
-
 pub fn sine_case(amp: f64, omega: f64, h: f64, g: f64) -> (SineSolver, Case) {
-    (
-        SineSolver::new(Sine { amp, omega }, Column::new(h, g)),
-        Case { drive: Drive::Sine { amp, omega }, h, g },
-    )
+    (SineSolver::new(Sine { amp, omega }, Column::new(h, g)), Case { drive: Drive::Sine { amp, omega }, h, g })
 }
 
 pub fn parabolic_case(amp: f64, omega: f64, beta: f64, h: f64, g: f64) -> (ParabolicSolver, Case) {
@@ -432,4 +423,3 @@ pub fn parabolic_case(amp: f64, omega: f64, beta: f64, h: f64, g: f64) -> (Parab
         Case { drive: Drive::Parabolic { amp, omega, beta }, h, g },
     )
 }
-
