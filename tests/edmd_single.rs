@@ -2,19 +2,14 @@
 //! map's (`map::Bouncer`), bit for bit, for the sine and the parabolic drive, including chatter
 //! replaced by riding the wall (the 1D map as the exact special case of the 3D engine).
 use shallowbox::edmd::{Config, System};
-use shallowbox::impact::{Column, ParabolicSolver, Solver, SineSolver};
+use shallowbox::impact::{Column, ParabolicSolver, SineSolver, Solver};
 use shallowbox::kernel::Material;
 use shallowbox::map::{Bouncer, Event};
 use shallowbox::time::PhaseTime;
 use shallowbox::wall::{Parabolic, Sine};
 
 fn cfg<S: Solver>(s: &S, rn: f64) -> Config {
-    let m = Material {
-        rn,
-        rt: 0.5,
-        mu_s: 0.3,
-        mu_d: 0.2,
-    };
+    let m = Material { rn, rt: 0.5, mu_s: 0.3, mu_d: 0.2 };
     Config {
         lx: 3.0,
         ly: 3.0,
@@ -24,6 +19,7 @@ fn cfg<S: Solver>(s: &S, rn: f64) -> Config {
         horizon: s.period(),
         tc: 0.0,
         chatter_window: shallowbox::map::bounce::CHATTER_WINDOW,
+        press_speed: 0.01,
         gg: m,
         gw: m,
     }

@@ -55,11 +55,7 @@ pub struct Dec<'a> {
 
 impl<'a> Dec<'a> {
     pub fn new(b: &'a [u8], what: &str) -> Self {
-        Dec {
-            b,
-            at: 0,
-            what: what.to_string(),
-        }
+        Dec { b, at: 0, what: what.to_string() }
     }
     fn bad(&self) -> Error {
         Error::invalid(&self.what, "truncated or corrupt checkpoint")
@@ -82,18 +78,10 @@ impl<'a> Dec<'a> {
         Ok(s)
     }
     pub fn t(&mut self) -> Result<PhaseTime> {
-        Ok(PhaseTime {
-            n: self.i64()?,
-            tau: self.f64()?,
-        })
+        Ok(PhaseTime { n: self.i64()?, tau: self.f64()? })
     }
     fn vs(&mut self) -> Result<VState> {
-        Ok(VState {
-            t: self.t()?,
-            piece: self.u64()? as usize,
-            y: self.f64()?,
-            u: self.f64()?,
-        })
+        Ok(VState { t: self.t()?, piece: self.u64()? as usize, y: self.f64()?, u: self.f64()? })
     }
     fn a3(&mut self) -> Result<[f64; 3]> {
         Ok([self.f64()?, self.f64()?, self.f64()?])
@@ -115,7 +103,7 @@ fn side_of(c: u64) -> Side {
     }
 }
 
-fn counts_fields(c: &mut Counts) -> [&mut u64; 16] {
+fn counts_fields(c: &mut Counts) -> [&mut u64; 17] {
     [
         &mut c.events,
         &mut c.pair,
@@ -123,6 +111,7 @@ fn counts_fields(c: &mut Counts) -> [&mut u64; 16] {
         &mut c.pair_slide,
         &mut c.pair_tc,
         &mut c.pair_graze,
+        &mut c.pair_pressed,
         &mut c.wall_bottom,
         &mut c.wall_top,
         &mut c.wall_stick,
@@ -246,18 +235,7 @@ pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> 
             _ => Next::Cross(cross.0, cross.1),
         };
         sys.grains[k] = g;
-        sys.preds[k] = Pred {
-            vs,
-            wall_t,
-            wall_kind,
-            wall_state,
-            pair_t,
-            partner,
-            partner_stamp,
-            cross_t,
-            cross,
-            next,
-        };
+        sys.preds[k] = Pred { vs, wall_t, wall_kind, wall_state, pair_t, partner, partner_stamp, cross_t, cross, next };
     }
     sys.rebuild_queue_from_preds();
     Ok(())

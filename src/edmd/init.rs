@@ -17,7 +17,9 @@ pub fn place(n: usize, lx: f64, ly: f64, d: f64, offset0: f64, seed: u64) -> Res
         return Err(Error::range(
             "grains.n",
             n,
-            &format!("[1, {cap}] (the box {lx}σ × {ly}σ × {h}σ cannot hold more hard spheres than close packing allows)"),
+            &format!(
+                "[1, {cap}] (the box {lx}σ × {ly}σ × {h}σ cannot hold more hard spheres than close packing allows)"
+            ),
         ));
     }
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
@@ -55,11 +57,7 @@ fn rsa(n: usize, lx: f64, ly: f64, dz: f64, rng: &mut Xoshiro256PlusPlus) -> Opt
         if tries > max_tries {
             return None;
         }
-        let p = [
-            rng.random::<f64>() * lx,
-            rng.random::<f64>() * ly,
-            (2.0 * rng.random::<f64>() - 1.0) * dz,
-        ];
+        let p = [rng.random::<f64>() * lx, rng.random::<f64>() * ly, (2.0 * rng.random::<f64>() - 1.0) * dz];
         let (cx, cy) = cells.coords_of(p[0], p[1]);
         let mut ok = true;
         'scan: for oy in -1i64..=1 {
@@ -142,7 +140,5 @@ pub fn gaussian(n: usize, scale: f64, seed: u64) -> Vec<[f64; 3]> {
         let u2 = rng.random::<f64>();
         (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
     };
-    (0..n)
-        .map(|_| [scale * normal(), scale * normal(), scale * normal()])
-        .collect()
+    (0..n).map(|_| [scale * normal(), scale * normal(), scale * normal()]).collect()
 }

@@ -47,6 +47,7 @@ pub fn start(sc: &Scene) -> Result<Start> {
         horizon: unit,
         tc: sc.run.tc * unit,
         chatter_window: sc.run.chatter_window,
+        press_speed: sc.run.press_speed,
         gg: sc.grain_grain,
         gw: sc.grain_wall,
     };
@@ -55,11 +56,5 @@ pub fn start(sc: &Scene) -> Result<Start> {
     let r = init::place(g.n, sc.bx.lx, sc.bx.ly, d, off0, g.seed)?;
     let v = init::gaussian(g.n, g.init_speed, g.seed ^ 0x9E37_79B9_7F4A_7C15);
     let w = init::gaussian(g.n, g.init_spin, g.seed ^ 0xD1B5_4A32_D192_ED03);
-    Ok(Start {
-        solver,
-        cfg,
-        r,
-        v,
-        w,
-    })
+    Ok(Start { solver, cfg, r, v, w })
 }

@@ -35,17 +35,18 @@ pub enum Search {
     Recheck(f64),
 }
 
-const MAX_STEPS: usize = 100;
+const MAX_STEPS: usize = 1000;
 
 /// Contact time of a free grain F with a grain R riding a wall.
 ///
-/// At s = 0 (instant `tau0` of the wall's period `period`): horizontal separation `dh`
-/// (F − R), relative horizontal velocity `dvh`; F's lab height `zf` and vertical velocity `vf`
-/// under gravity `g`; R's centre sits at `yr` in the wall frame. `m_z` bounds |g + Aα″|, `d`
-/// the half-gap. Searches s ∈ [0, window].
+/// At s = 0 (phase `tau0` of the wall's period): horizontal separation `dh` (F − R), relative
+/// horizontal velocity `dvh`; F's lab height `zf` and vertical velocity `vf` under gravity `g`;
+/// R's centre sits at `yr` in the wall frame. `m_z[k]` bounds |g + Aα″| on the solver's piece
+/// k, `d` is the half-gap. Searches s ∈ [0, window].
 // f(s) = |dh + dvh s|² + Δz(s)² − 1, Δz = zf + vf s − gs²/2 − yr − Aα(τ0 + s).
-// f″ ≥ 2|dvh|² − 2|Δz| m_z ≥ 2|dvh|² − 4 d m_z =: −M, so f(s+δ) ≥ f + f′δ − Mδ²/2 and
-// stepping to the first root of that bound never passes the first root of f.
+// On piece k, f″ ≥ 2|dvh|² − 2|Δz| m_z[k] ≥ 2|dvh|² − 4 d m_z[k] =: −M, so
+// f(s+δ) ≥ f + f′δ − Mδ²/2 and stepping to the first root of that bound (or to the piece's
+// end, whichever is first) never passes the first root of f.
 #[allow(clippy::too_many_arguments)]
 pub fn free_riding<S: Solver>(
     s: &S,
@@ -56,12 +57,13 @@ pub fn free_riding<S: Solver>(
     g: f64,
     yr: f64,
     tau0: f64,
-    period: f64,
-    m_z: f64,
+    m_z: &[f64],
     d: f64,
     window: f64,
 ) -> Search {
-    let big_m = (4.0 * d * m_z - 2.0 * (dvh[0] * dvh[0] + dvh[1] * dvh[1])).max(0.0);
+    let period = s.period();
+    let np = s.n_pieces();
+    let h2 = 2.0 * (dvh[0] * dvh[0] + dvh[1] * dvh[1]);
     let eval = |t: f64| -> (f64, f64) {
         let mut tau = tau0 + t;
         if period.is_finite() && tau >= period {
@@ -81,16 +83,33 @@ pub fn free_riding<S: Solver>(
     if f <= 0.0 && fp < 0.0 {
         return Search::Contact(0.0);
     }
+    let mut k = s.piece_of(tau0);
+    let mut seg_end = s.piece_start(k + 1) - tau0;
     for _ in 0..MAX_STEPS {
+        let big_m = (4.0 * d * m_z[k] - h2).max(0.0);
         let fc = f.max(0.0);
         let delta = if fp < 0.0 {
             2.0 * fc / ((fp * fp + 2.0 * big_m * fc).sqrt() - fp)
         } else if big_m > 0.0 {
             (fp + (fp * fp + 2.0 * big_m * fc).sqrt()) / big_m
         } else {
-            return Search::None; // convex and not approaching
+            f64::INFINITY // convex and not approaching on this piece
         };
         let tn = t + delta;
+        if tn >= seg_end {
+            // no contact on the rest of this piece
+            if seg_end > window {
+                return Search::None;
+            }
+            t = seg_end;
+            k = (k + 1) % np;
+            seg_end = t + (s.piece_start(k + 1) - s.piece_start(k));
+            (f, fp) = eval(t);
+            if f <= 0.0 && fp < 0.0 {
+                return Search::Contact(t);
+            }
+            continue;
+        }
         if tn > window {
             return Search::None;
         }
@@ -103,14 +122,37 @@ pub fn free_riding<S: Solver>(
         }
         t = tn;
         (f, fp) = eval(t);
-        if f <= 0.0 {
-            return Search::Contact(t);
-        }
-        if fp < 0.0 && f < 1e-13 {
+        if f <= 0.0 || (fp < 0.0 && f < 1e-13) {
             return Search::Contact(t);
         }
     }
     Search::Recheck(t)
+}
+
+/// Bounds on |y″| = |g + Aα″| on each piece of the solver: y″ is affine in cos ωτ (sine) or
+/// constant (parabolic, sawtooth) on a piece, so its extremes sit at the piece's ends or at
+/// τ = 0, T/2.
+pub fn piece_accel_bounds<S: Solver>(s: &S) -> Vec<f64> {
+    let p = s.period();
+    (0..s.n_pieces())
+        .map(|k| {
+            let (a, b) = (s.piece_start(k), s.piece_start(k + 1));
+            let mut m = s.rel_accel(k, a).abs();
+            if b.is_finite() {
+                // the end, approached from inside the piece
+                let e = b - (b - a) * 1e-12;
+                m = m.max(s.rel_accel(k, e).abs()).max(s.rel_accel(k, b).abs());
+            }
+            if p.is_finite() {
+                for x in [0.0, 0.5 * p] {
+                    if x >= a && x <= b {
+                        m = m.max(s.rel_accel(k, x).abs());
+                    }
+                }
+            }
+            m * (1.0 + 1e-9) + 1e-12
+        })
+        .collect()
 }
 
 #[cfg(test)]

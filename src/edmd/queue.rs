@@ -10,20 +10,14 @@ pub struct Key {
 }
 
 impl Key {
-    pub const INF: Key = Key {
-        n: i64::MAX,
-        tau: f64::INFINITY,
-    };
+    pub const INF: Key = Key { n: i64::MAX, tau: f64::INFINITY };
     #[inline(always)]
     pub fn of(t: PhaseTime) -> Key {
         Key { n: t.n, tau: t.tau }
     }
     #[inline(always)]
     pub fn time(self) -> PhaseTime {
-        PhaseTime {
-            n: self.n,
-            tau: self.tau,
-        }
+        PhaseTime { n: self.n, tau: self.tau }
     }
     #[inline(always)]
     fn lt(self, o: Key) -> bool {
@@ -43,11 +37,7 @@ pub struct EventQueue {
 impl EventQueue {
     /// A queue holding grains 0..n, all at +∞.
     pub fn new(n: usize) -> Self {
-        EventQueue {
-            heap: (0..n as u32).collect(),
-            pos: (0..n as u32).collect(),
-            key: vec![Key::INF; n],
-        }
+        EventQueue { heap: (0..n as u32).collect(), pos: (0..n as u32).collect(), key: vec![Key::INF; n] }
     }
 
     pub fn len(&self) -> usize {

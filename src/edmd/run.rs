@@ -109,10 +109,7 @@ pub fn run_scene(path: &Path, opts: &RunOpts) -> Result<Summary> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))?;
     let sc = Scene::from_toml(&text, &path.display().to_string())?;
     let st = super::start(&sc)?;
-    let name = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_else(|| "scene".into());
+    let name = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "scene".into());
     with_solver!(st.solver, s => {
         let sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
         drive(sys, &sc, &text, &name, opts)
@@ -121,25 +118,13 @@ pub fn run_scene(path: &Path, opts: &RunOpts) -> Result<Summary> {
 
 fn sample_time(k: u64, spp: u64, period: f64, unit: f64) -> PhaseTime {
     if period.is_finite() {
-        PhaseTime {
-            n: (k / spp) as i64,
-            tau: (k % spp) as f64 * period / spp as f64,
-        }
+        PhaseTime { n: (k / spp) as i64, tau: (k % spp) as f64 * period / spp as f64 }
     } else {
-        PhaseTime {
-            n: 0,
-            tau: k as f64 * unit / spp as f64,
-        }
+        PhaseTime { n: 0, tau: k as f64 * unit / spp as f64 }
     }
 }
 
-fn drive<S: Solver>(
-    mut sys: System<S>,
-    sc: &Scene,
-    text: &str,
-    name: &str,
-    opts: &RunOpts,
-) -> Result<Summary> {
+fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts: &RunOpts) -> Result<Summary> {
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out.display(), e))?;
     let r = &sc.run;
@@ -149,13 +134,7 @@ fn drive<S: Solver>(
     let total = (r.periods * spp as f64).round() as u64;
     let ns = n_strips(sc.bx.lx, r.strip_width);
     let ckpt = out.join("checkpoint.bin");
-    let mut acc = Acc {
-        next: 0,
-        rows: vec![],
-        profile_sum: vec![0.0; ns],
-        n_avg: 0,
-        contrast_sum: 0.0,
-    };
+    let mut acc = Acc { next: 0, rows: vec![], profile_sum: vec![0.0; ns], n_avg: 0, contrast_sum: 0.0 };
     if opts.resume && ckpt.exists() {
         let bytes = std::fs::read(&ckpt).map_err(|e| Error::io(ckpt.display(), e))?;
         let mut d = Dec::new(&bytes, &ckpt.display().to_string());
@@ -165,11 +144,9 @@ fn drive<S: Solver>(
     let bar = if opts.progress {
         let b = indicatif::ProgressBar::new(total);
         b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{elapsed_precise} [{bar:30}] {msg}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-            .progress_chars("=> "),
+            indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                .progress_chars("=> "),
         );
         b.set_position(acc.next.min(total));
         b
@@ -219,8 +196,7 @@ fn drive<S: Solver>(
         let every = |m: u32| (m > 0 && k % m as u64 == 0) || last;
         if every(r.snapshot_every) {
             let off = sys.wall_offset(t);
-            let discs: Vec<(f64, f64, bool)> =
-                snap.iter().map(|s| (s.0[0], s.0[1], s.0[2] < off)).collect();
+            let discs: Vec<(f64, f64, bool)> = snap.iter().map(|s| (s.0[0], s.0[1], s.0[2] < off)).collect();
             let title = format!("{name}: N = {}, t = {tp:.2} T, c = {c:.3}", sys.n());
             render::top_view(&out.join(format!("top_{k:06}.png")), &title, sc.bx.lx, sc.bx.ly, &discs)?;
         }
@@ -236,17 +212,10 @@ fn drive<S: Solver>(
         done_here += 1;
         let secs = clock.elapsed().as_secs_f64().max(1e-9);
         let rate = (sys.counts.events - ev0) as f64 / secs;
-        let mean = if acc.n_avg > 0 {
-            format!("{:.3}", acc.contrast_sum / acc.n_avg as f64)
-        } else {
-            "(warm-up)".into()
-        };
+        let mean =
+            if acc.n_avg > 0 { format!("{:.3}", acc.contrast_sum / acc.n_avg as f64) } else { "(warm-up)".into() };
         bar.set_position(k.min(total));
-        bar.set_message(format!(
-            "{tp:.1}/{} T  {:.2} M events/s  c = {c:.3}  <c> = {mean}",
-            r.periods,
-            rate / 1e6
-        ));
+        bar.set_message(format!("{tp:.1}/{} T  {:.2} M events/s  c = {c:.3}  <c> = {mean}", r.periods, rate / 1e6));
         let stop = opts.stop_after.is_some_and(|m| done_here >= m);
         if (r.checkpoint_every > 0 && k % r.checkpoint_every as u64 == 0) || last || stop {
             write_tables(out, &acc, ns, sc)?;
@@ -279,11 +248,7 @@ fn summary<S: Solver>(sys: &System<S>, acc: &Acc, ev0: u64, clock: Instant, fini
         events: sys.counts.events,
         seconds: secs,
         events_per_second: ev as f64 / secs.max(1e-9),
-        mean_contrast: if acc.n_avg > 0 {
-            acc.contrast_sum / acc.n_avg as f64
-        } else {
-            f64::NAN
-        },
+        mean_contrast: if acc.n_avg > 0 { acc.contrast_sum / acc.n_avg as f64 } else { f64::NAN },
         averaged_samples: acc.n_avg,
         finished,
     }
@@ -300,11 +265,7 @@ pub fn xyz_frame(snap: &[([f64; 3], [f64; 3], [f64; 3])], lx: f64, ly: f64, hz: 
         -0.5 * hz
     );
     for (r, v, w) in snap {
-        let _ = writeln!(
-            s,
-            "G {} {} {} {} {} {} {} {} {} 0.5",
-            r[0], r[1], r[2], v[0], v[1], v[2], w[0], w[1], w[2]
-        );
+        let _ = writeln!(s, "G {} {} {} {} {} {} {} {} {} 0.5", r[0], r[1], r[2], v[0], v[1], v[2], w[0], w[1], w[2]);
     }
     s
 }
@@ -332,12 +293,8 @@ fn write_tables(out: &Path, acc: &Acc, ns: usize, sc: &Scene) -> Result<()> {
 fn write_contrast_plot(out: &Path, acc: &Acc, name: &str, sc: &Scene) -> Result<()> {
     let pts: Vec<(f64, f64)> = acc.rows.iter().map(|r| (r.t, r.contrast)).collect();
     let tmax = pts.last().map_or(1.0, |p| p.0).max(1e-9);
-    let series = [render::Series {
-        label: String::new(),
-        color: [20, 60, 160],
-        points: pts,
-        style: render::Style::Line,
-    }];
+    let series =
+        [render::Series { label: String::new(), color: [20, 60, 160], points: pts, style: render::Style::Line }];
     render::xy_plot(
         &out.join("contrast.png"),
         &format!("{name}: contrast c(t), N = {}, strips {} σ", sc.grains.n, sc.run.strip_width),
@@ -364,6 +321,7 @@ fn write_summary<S: Solver>(out: &Path, sys: &System<S>, s: &Summary, sc: &Scene
         "pair_slide": c.pair_slide,
         "pair_tc_elastic": c.pair_tc,
         "pair_graze": c.pair_graze,
+        "pair_pressed_valve": c.pair_pressed,
         "wall_bottom": c.wall_bottom,
         "wall_top": c.wall_top,
         "wall_stick": c.wall_stick,
@@ -415,11 +373,5 @@ fn decode_acc(d: &mut Dec, ns: usize) -> Result<Acc> {
     for x in &mut profile_sum {
         *x = d.f64()?;
     }
-    Ok(Acc {
-        next,
-        rows,
-        profile_sum,
-        n_avg: d.u64()?,
-        contrast_sum: d.f64()?,
-    })
+    Ok(Acc { next, rows, profile_sum, n_avg: d.u64()?, contrast_sum: d.f64()? })
 }

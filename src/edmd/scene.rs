@@ -81,6 +81,14 @@ pub struct RunSpec {
     /// Floor chatter: a rebound whose remaining impact series ends within this many periods is
     /// replaced by riding the wall (as `map::Bouncer`).
     pub chatter_window: f64,
+    /// Pressed-contact valve (√(gσ)): a free grain meeting a wall-riding grain slower than
+    /// this leaves it at this normal speed; 0 disables it.
+    #[serde(default = "press_default")]
+    pub press_speed: f64,
+}
+
+fn press_default() -> f64 {
+    0.01
 }
 
 impl Default for RunSpec {
@@ -95,6 +103,7 @@ impl Default for RunSpec {
             strip_width: 1.0,
             tc: 1e-5,
             chatter_window: crate::map::bounce::CHATTER_WINDOW,
+            press_speed: press_default(),
         }
     }
 }
@@ -123,10 +132,7 @@ pub fn check_material(table: &str, m: &Material) -> Result<()> {
     check_range(&format!("{table}.mu_s"), m.mu_s, 0.0, false, f64::INFINITY, true)?;
     check_range(&format!("{table}.mu_d"), m.mu_d, 0.0, false, m.mu_s, false).map_err(|e| {
         if m.mu_d.is_finite() && m.mu_d > m.mu_s {
-            Error::invalid(
-                &format!("{table}.mu_d"),
-                format!("{} exceeds mu_s = {}: allowed [0, mu_s]", m.mu_d, m.mu_s),
-            )
+            Error::invalid(&format!("{table}.mu_d"), format!("{} exceeds mu_s = {}: allowed [0, mu_s]", m.mu_d, m.mu_s))
         } else {
             e
         }
@@ -137,9 +143,8 @@ pub fn check_material(table: &str, m: &Material) -> Result<()> {
 impl Scene {
     /// Parse and validate a scene from TOML text; `origin` names the source in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Scene> {
-        let sc: Scene = toml::from_str(text).map_err(|e| {
-            Error::invalid(origin, e.message().to_string() + &span_note(text, e.span()))
-        })?;
+        let sc: Scene = toml::from_str(text)
+            .map_err(|e| Error::invalid(origin, e.message().to_string() + &span_note(text, e.span())))?;
         sc.validate()?;
         Ok(sc)
     }
@@ -154,12 +159,7 @@ impl Scene {
         let d = &self.drive;
         Setup::new(
             d.profile,
-            DriveInput {
-                amp: d.amp,
-                omega: d.omega,
-                gamma: d.gamma,
-                zeta: d.zeta,
-            },
+            DriveInput { amp: d.amp, omega: d.omega, gamma: d.gamma, zeta: d.zeta },
             d.beta,
             d.v0_wall,
             self.bx.height,
@@ -199,7 +199,10 @@ impl Scene {
             return Err(Error::range(
                 "grains.n",
                 g.n,
-                &format!("[1, {cap}] (more hard spheres than close packing fits in {}σ × {}σ × {}σ)", b.lx, b.ly, b.height),
+                &format!(
+                    "[1, {cap}] (more hard spheres than close packing fits in {}σ × {}σ × {}σ)",
+                    b.lx, b.ly, b.height
+                ),
             ));
         }
         check_range("grains.init_speed", g.init_speed, 0.0, false, f64::INFINITY, true)?;
@@ -209,14 +212,11 @@ impl Scene {
         check_range("run.warmup", r.warmup, 0.0, false, r.periods, true)
             .map_err(|e| with_note(e, "the warm-up must end before run.periods"))?;
         if r.samples_per_period == 0 || r.samples_per_period > 100_000 {
-            return Err(Error::range(
-                "run.samples_per_period",
-                r.samples_per_period,
-                "[1, 100000]",
-            ));
+            return Err(Error::range("run.samples_per_period", r.samples_per_period, "[1, 100000]"));
         }
         check_range("run.strip_width", r.strip_width, 0.0, true, b.lx, false)?;
         check_range("run.tc", r.tc, 0.0, false, 1.0, false)?;
+        check_range("run.press_speed", r.press_speed, 0.0, false, 1.0, false)?;
         check_range("run.chatter_window", r.chatter_window, 0.0, false, 0.01, false)?;
         Ok(())
     }
@@ -224,15 +224,9 @@ impl Scene {
 
 fn with_note(e: Error, note: &str) -> Error {
     match e {
-        Error::OutOfRange {
-            field,
-            value,
-            allowed,
-        } => Error::OutOfRange {
-            field,
-            value,
-            allowed: format!("{allowed} ({note})"),
-        },
+        Error::OutOfRange { field, value, allowed } => {
+            Error::OutOfRange { field, value, allowed: format!("{allowed} ({note})") }
+        }
         other => other,
     }
 }

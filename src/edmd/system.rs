@@ -1,7 +1,7 @@
 //! The event loop: grains with particle-local times, one queued event per grain, stale events
 //! dropped by per-grain stamps. Generic over the wall solver (dispatched once by the caller).
 use super::cells::{Cells, NONE};
-use super::predict::{free_riding, linear, Search};
+use super::predict::{free_riding, linear, piece_accel_bounds, Search};
 use super::queue::{EventQueue, Key};
 use super::state::{Grain, Mode, Next, Pred, WallKind, NEVER};
 use crate::impact::{Flight, Solver, VState};
@@ -27,6 +27,9 @@ pub struct Config {
     pub tc: f64,
     /// chattering window in periods (as `map::Bouncer::chatter_window`)
     pub chatter_window: f64,
+    /// pressed-contact valve: a free grain meeting a riding one slower than this leaves it at
+    /// this normal speed (√(gσ)); 0 disables
+    pub press_speed: f64,
     pub gg: Material,
     pub gw: Material,
 }
@@ -43,6 +46,8 @@ pub struct Counts {
     pub pair_tc: u64,
     /// predicted contacts found not approaching (no impulse)
     pub pair_graze: u64,
+    /// slow free–riding contacts resolved by the pressed-contact valve
+    pub pair_pressed: u64,
     pub wall_bottom: u64,
     pub wall_top: u64,
     pub wall_stick: u64,
@@ -79,8 +84,8 @@ pub struct System<S: Solver> {
     /// time of the last event taken
     pub now: PhaseTime,
     pub counts: Counts,
-    /// bound on |g + Aα″| (free–riding searches)
-    m_z: f64,
+    /// bounds on |g + Aα″| per solver piece (free–riding searches)
+    m_z: Vec<f64>,
     /// wall impacts are appended here when set
     pub wall_log: Option<Vec<WallHit>>,
 }
@@ -125,10 +130,7 @@ impl<S: Solver> System<S> {
                 cell: [cx, cy],
                 mode: Mode::Free,
                 stamp: 0,
-                last_pair: PhaseTime {
-                    n: i64::MIN / 2,
-                    tau: 0.0,
-                },
+                last_pair: PhaseTime { n: i64::MIN / 2, tau: 0.0 },
             });
             let vs = solver.state_at(t0, r[k][2], v[k][2]);
             preds.push(Pred {
@@ -144,7 +146,7 @@ impl<S: Solver> System<S> {
                 next: Next::Wall,
             });
         }
-        let m_z = accel_bound(&solver);
+        let m_z = piece_accel_bounds(&solver);
         let mut sys = System {
             solver,
             cfg,
@@ -219,10 +221,7 @@ impl<S: Solver> System<S> {
                 let g = self.cfg.g;
                 (gr.r[2] + s * (gr.v[2] - 0.5 * g * s), gr.v[2] - g * s)
             }
-            Mode::Ride(side) => (
-                self.side_y(side) + self.solver.wall_offset(t.tau),
-                self.solver.wall_velocity(t.tau),
-            ),
+            Mode::Ride(side) => (self.side_y(side) + self.solver.wall_offset(t.tau), self.solver.wall_velocity(t.tau)),
         };
         ([x, y, z], [gr.v[0], gr.v[1], vz])
     }
@@ -286,9 +285,7 @@ impl<S: Solver> System<S> {
             let mut j = sys.cells.head(c);
             while j != NONE {
                 if j as usize != i {
-                    if let Some((t, recheck)) =
-                        sys.pair_time(i, j as usize, ri, vi, shift, now, j == exclude)
-                    {
+                    if let Some((t, recheck)) = sys.pair_time(i, j as usize, ri, vi, shift, now, j == exclude) {
                         // a re-check of an undecided search is a partner-less pair event
                         let jj = if recheck { NONE } else { j };
                         if earlier(t, *best_t) || (t == *best_t && jj < *best_j) {
@@ -310,11 +307,7 @@ impl<S: Solver> System<S> {
             }
             Scan::Edge(axis, dir) => {
                 for o in -1..=1 {
-                    let (dx, dy) = if axis == 0 {
-                        (dir as i64, o)
-                    } else {
-                        (o, dir as i64)
-                    };
+                    let (dx, dy) = if axis == 0 { (dir as i64, o) } else { (o, dir as i64) };
                     visit(dx, dy, self, &mut best_t, &mut best_j);
                 }
             }
@@ -323,11 +316,7 @@ impl<S: Solver> System<S> {
         let p = &mut self.preds[i];
         p.pair_t = best_t;
         p.partner = best_j;
-        p.partner_stamp = if best_j == NONE {
-            0
-        } else {
-            self.grains[best_j as usize].stamp
-        };
+        p.partner_stamp = if best_j == NONE { 0 } else { self.grains[best_j as usize].stamp };
         p.cross_t = cross_t;
         p.cross = cross;
         let (mut t, mut next) = (p.wall_t, Next::Wall);
@@ -363,11 +352,7 @@ impl<S: Solver> System<S> {
         let s = match (mi, mj) {
             (Mode::Free, Mode::Ride(side)) | (Mode::Ride(side), Mode::Free) => {
                 // F − R with F the free one
-                let (f, r, sg) = if mi == Mode::Free {
-                    (i, j, 1.0)
-                } else {
-                    (j, i, -1.0)
-                };
+                let (f, r, sg) = if mi == Mode::Free { (i, j, 1.0) } else { (j, i, -1.0) };
                 let (zf, vf) = if f == i { (ri[2], vi[2]) } else { (rj[2], vj[2]) };
                 let end = if earlier(self.preds[f].wall_t, self.preds[r].wall_t) {
                     self.preds[f].wall_t
@@ -384,8 +369,7 @@ impl<S: Solver> System<S> {
                     self.cfg.g,
                     self.side_y(side),
                     now.tau,
-                    self.cfg.period,
-                    self.m_z,
+                    &self.m_z,
                     self.cfg.d,
                     window.max(0.0),
                 ) {
@@ -409,11 +393,7 @@ impl<S: Solver> System<S> {
         let ds = now.since(&gr.t, p).max(0.0);
         let mut best = (f64::INFINITY, (0u8, 1i8));
         for axis in 0..2 {
-            let (w, l) = if axis == 0 {
-                (self.cells.wx, self.cfg.lx)
-            } else {
-                (self.cells.wy, self.cfg.ly)
-            };
+            let (w, l) = if axis == 0 { (self.cells.wx, self.cfg.lx) } else { (self.cells.wy, self.cfg.ly) };
             let v = gr.v[axis];
             let x0 = gr.r[axis] - gr.wrap[axis] as f64 * l;
             let c = gr.cell[axis] as f64;
@@ -541,20 +521,11 @@ impl<S: Solver> System<S> {
         gr.v[2] = vz;
         gr.stamp += 1;
         if let Some(log) = self.wall_log.as_mut() {
-            log.push(WallHit {
-                grain: i as u32,
-                side,
-                t,
-                u_in,
-                u_out,
-            });
+            log.push(WallHit { grain: i as u32, side, t, u_in, u_out });
         }
         self.preds[i].vs = vs;
-        let plan = if kick == 0.0 {
-            plan_stick(&self.solver, gw.rn, self.cfg.chatter_window, &vs, side, u_out)
-        } else {
-            None
-        };
+        let plan =
+            if kick == 0.0 { plan_stick(&self.solver, gw.rn, self.cfg.chatter_window, &vs, side, u_out) } else { None };
         match plan {
             Some(plan) => {
                 self.counts.ride += 1;
@@ -606,22 +577,14 @@ impl<S: Solver> System<S> {
             self.counts.max_overlap = ov;
         }
         let n = V3::new(dr[0] / dist, dr[1] / dist, dr[2] / dist);
+        if let Some(()) = self.pressed(i, j, n, t) {
+            return;
+        }
         let p = self.cfg.period;
-        let tc = self.cfg.tc > 0.0
-            && (t.since(&gi.last_pair, p) < self.cfg.tc || t.since(&gj.last_pair, p) < self.cfg.tc);
-        let mat = if tc {
-            Material::smooth(1.0)
-        } else {
-            self.cfg.gg
-        };
-        match collide_pair(
-            V3::from(gi.v),
-            V3::from(gi.w),
-            V3::from(gj.v),
-            V3::from(gj.w),
-            n,
-            &mat,
-        ) {
+        let tc =
+            self.cfg.tc > 0.0 && (t.since(&gi.last_pair, p) < self.cfg.tc || t.since(&gj.last_pair, p) < self.cfg.tc);
+        let mat = if tc { Material::smooth(1.0) } else { self.cfg.gg };
+        match collide_pair(V3::from(gi.v), V3::from(gi.w), V3::from(gj.v), V3::from(gj.w), n, &mat) {
             Some(o) => {
                 self.counts.pair += 1;
                 if tc {
@@ -653,6 +616,37 @@ impl<S: Solver> System<S> {
         self.compute_wall(j);
         self.predict(i, t, Scan::All, j as u32);
         self.predict(j, t, Scan::All, i as u32);
+    }
+
+    /// Pressed-contact valve. A grain riding a wall is held by it; a free grain that it meets
+    /// at a normal speed below `press_speed` (e.g. pushed by a wall accelerating faster than g)
+    /// would start an endless series of ever smaller collisions. Instead the free grain leaves
+    /// the riding one at exactly `press_speed` along the normal, and the riding one (with the
+    /// wall behind it) keeps riding. `n` points from j to i.
+    fn pressed(&mut self, i: usize, j: usize, n: V3, t: PhaseTime) -> Option<()> {
+        let (mi, mj) = (self.grains[i].mode, self.grains[j].mode);
+        let (f, r, nf) = match (mi, mj) {
+            (Mode::Free, Mode::Ride(_)) => (i, j, n),
+            (Mode::Ride(_), Mode::Free) => (j, i, -n),
+            _ => return None,
+        };
+        let vs = self.cfg.press_speed;
+        let (vf, vr) = (V3::from(self.grains[f].v), V3::from(self.grains[r].v));
+        let wn = (vf - vr).dot(&nf);
+        if !(wn > -vs) || vs <= 0.0 {
+            return None;
+        }
+        self.counts.pair_pressed += 1;
+        let v2 = vf + (vs - wn) * nf;
+        let gf = &mut self.grains[f];
+        gf.v = [v2.x, v2.y, v2.z];
+        gf.stamp += 1;
+        self.preds[f].vs = self.solver.state_at(t, gf.r[2], gf.v[2]);
+        self.grains[r].stamp += 1;
+        self.compute_wall(f);
+        self.predict(f, t, Scan::All, r as u32);
+        self.predict(r, t, Scan::All, f as u32);
+        Some(())
     }
 
     /// Lab centres (x ∈ [0, lx), y ∈ [0, ly), z), velocities and spins at time `t` (≥ every
@@ -697,24 +691,6 @@ impl<S: Solver> System<S> {
         }
         worst
     }
-}
-
-/// Bound on |y″| = |g + Aα″| over a period, sampled at the piece starts and 256 phases (exact
-/// for the sine, whose extremes are at τ = 0, T/2, and for the piecewise-constant parabolic).
-fn accel_bound<S: Solver>(s: &S) -> f64 {
-    let p = s.period();
-    let mut m: f64 = s.column().g;
-    if p.is_finite() {
-        for k in 0..256 {
-            let tau = p * k as f64 / 256.0;
-            m = m.max(s.rel_accel(s.piece_of(tau), tau).abs());
-        }
-        for k in 0..s.n_pieces() {
-            let tau = s.piece_start(k);
-            m = m.max(s.rel_accel(k, tau).abs());
-        }
-    }
-    m * (1.0 + 1e-9)
 }
 
 /// Largest |u| of a vertical state (diagnostics).

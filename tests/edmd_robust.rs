@@ -1,0 +1,111 @@
+//! No hang and a bounded event rate: a dense, strongly inelastic, rough layer keeps advancing
+//! in time (TC model); every wall motion at extreme asymmetry and large Γ runs 10⁶ events.
+use shallowbox::edmd::{start, Scene, System};
+use shallowbox::impact::Solver;
+use shallowbox::time::PhaseTime;
+use shallowbox::with_solver;
+
+fn scene(profile: &str, drive: &str, n: usize, rn: f64, tc: f64) -> Scene {
+    let text = format!(
+        r#"
+[box]
+lx = 20.0
+ly = 10.0
+height = 1.8
+[drive]
+profile = "{profile}"
+{drive}
+[grains]
+n = {n}
+seed = 9
+[grain_grain]
+rn = {rn}
+rt = 0.5
+mu_s = 0.5
+mu_d = 0.4
+[grain_wall]
+rn = {rn}
+rt = 0.5
+mu_s = 0.5
+mu_d = 0.4
+[run]
+periods = 1.0
+warmup = 0.0
+samples_per_period = 1
+snapshot_every = 0
+xyz_every = 0
+checkpoint_every = 0
+strip_width = 1.0
+tc = {tc}
+chatter_window = 1e-9
+"#
+    );
+    Scene::from_toml(&text, "test").unwrap()
+}
+
+struct Outcome {
+    periods: f64,
+    events: u64,
+    pair: u64,
+    tc: u64,
+    overlap: f64,
+}
+
+fn run_events(sc: &Scene, events: u64) -> Outcome {
+    let st = start(sc).unwrap();
+    with_solver!(st.solver, s => {
+        let period = s.period();
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        let far = PhaseTime { n: i64::MAX / 4, tau: 0.0 };
+        sys.run_until(far, events);
+        println!("{:?}", sys.counts);
+        Outcome {
+            periods: sys.now.periods(period),
+            events: sys.counts.events,
+            pair: sys.counts.pair,
+            tc: sys.counts.pair_tc,
+            overlap: sys.counts.max_overlap.max(sys.max_overlap_at(sys.now)),
+        }
+    })
+}
+
+#[test]
+fn dense_strongly_inelastic_layer_keeps_advancing() {
+    // r_n = 0.2, rough; 0.9 of a monolayer shaken at Γ = 2 (ω = 10): clusters that would
+    // collapse inelastically without the TC model (t_c = 1e-4 T)
+    let n = (0.9 * 1.054 * 200.0) as usize;
+    let sc = scene("sine", "omega = 10.0\ngamma = 2.0", n, 0.2, 1e-4);
+    let o = run_events(&sc, 2_000_000);
+    println!(
+        "{} events, {} pair ({} TC-elastic), t = {:.3} T, {:.0} events per grain per period",
+        o.events,
+        o.pair,
+        o.tc,
+        o.periods,
+        o.events as f64 / (n as f64 * o.periods)
+    );
+    // bounded rate: the TC model caps a grain's pair collisions near 1/t_c per unit time
+    assert!(o.periods > 5.0, "stalled at t = {} T", o.periods);
+    assert!(o.overlap < 1e-10, "overlap {}", o.overlap);
+}
+
+#[test]
+fn every_profile_at_extreme_beta_and_large_gamma_runs_without_hanging() {
+    let n = 150;
+    let cases = [
+        ("parabolic", "beta = 0.02\nomega = 10.0\ngamma = 100.0"),
+        ("parabolic", "beta = 0.98\nomega = 10.0\ngamma = 100.0"),
+        ("parabolic", "beta = 0.02\nomega = 3.0\ngamma = 30.0"),
+        ("sine", "omega = 10.0\ngamma = 100.0"),
+        ("sine", "omega = 3.0\ngamma = 1.5"),
+        ("sawtooth", "v0_wall = 3.0"),
+    ];
+    for (p, d) in cases {
+        let sc = scene(p, d, n, 0.91, 1e-5);
+        let o = run_events(&sc, 1_000_000);
+        println!("{p} {:?}: t = {:.2} T, {} pair, overlap {:e}", d.replace('\n', " "), o.periods, o.pair, o.overlap);
+        assert_eq!(o.events, 1_000_000, "{p} {d}: ran dry");
+        assert!(o.periods > 0.01, "{p} {d}: no progress");
+        assert!(o.overlap < 1e-10, "{p} {d}: overlap {}", o.overlap);
+    }
+}
