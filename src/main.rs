@@ -14,6 +14,8 @@ struct Cli {
 enum Cmd {
     /// Impact sequence of one grain (CSV: n,t,phase,wall,z,v_in,v_out,wall_v).
     Orbit(cli::orbit::OrbitArgs),
+    /// Steady states (attractors) at one parameter point, from several initial conditions.
+    Classify(cli::classify::ClassifyArgs),
     /// Many-grain event-driven MD of a scene file (progress bar, checkpoints, --resume).
     Edmd(cli::edmd::EdmdArgs),
 }
@@ -22,6 +24,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match &cli.cmd {
         Cmd::Orbit(a) => cli::orbit::run(a),
+        Cmd::Classify(a) => cli::classify::run(a),
         Cmd::Edmd(a) => cli::edmd::run(a),
     };
     match r {

@@ -14,7 +14,7 @@ use std::path::PathBuf;
 pub struct OrbitArgs {
     #[command(flatten)]
     pub drive: DriveArgs,
-    /// Centre height above the box's mid-plane at t = 0 (σ).
+    /// Centre height above the box's mid-plane at t = 0 (σ), in [−(h−1)/2, (h−1)/2].
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub z0: f64,
     /// Lab-frame velocity at t = 0 (√(gσ)).
@@ -51,23 +51,18 @@ pub fn run(a: &OrbitArgs) -> Result<()> {
 }
 
 /// Stream the orbit; returns a note for stderr when the grain ends stuck or idle.
-fn write_orbit<S: Solver>(
-    s: S,
-    rn: f64,
-    a: &OrbitArgs,
-    w: &mut dyn Write,
-) -> Result<Option<String>> {
+fn write_orbit<S: Solver>(s: S, rn: f64, a: &OrbitArgs, w: &mut dyn Write) -> Result<Option<String>> {
     let d = s.column().d;
-    let off = s.wall_offset(0.0);
-    let (lo, hi) = (off - d, off + d);
-    if !(a.z0 >= lo && a.z0 <= hi) {
+    if !(a.z0 >= -d && a.z0 <= d) {
         return Err(Error::range(
             "--z0",
             a.z0,
-            &format!("[{lo}, {hi}] (the centre must fit between the walls at t = 0)"),
+            &format!("[{}, {}] (h − σ)/2 either side of the box's mid-plane", -d, d),
         ));
     }
-    let st = s.state_at(PhaseTime::ZERO, a.z0, a.v0);
+    // z0 is measured from the box's mid-plane at t = 0, i.e. it is the wall-frame height
+    let off = s.wall_offset(0.0);
+    let st = s.state_at(PhaseTime::ZERO, a.z0 + off, a.v0);
     let period = s.period();
     let mut b = Bouncer::new(s, rn, st);
     let io = |e: std::io::Error| Error::io("output", e);
@@ -85,20 +80,12 @@ fn write_orbit<S: Solver>(
     while n < end {
         let Some(ev) = b.next() else { break };
         let (t, side, tag, v_in, v_out, wall_v) = match ev {
-            Event::Impact {
-                side,
-                t,
-                u_in,
-                u_out,
-                wall_v,
-            } => {
+            Event::Impact { side, t, u_in, u_out, wall_v } => {
                 n += 1;
                 let base = b.solver.wall_velocity(t.tau);
                 (t, side, "", u_in + base, u_out + base, wall_v)
             }
-            Event::Stick { side, t }
-            | Event::Release { side, t }
-            | Event::StuckForever { side, t } => {
+            Event::Stick { side, t } | Event::Release { side, t } | Event::StuckForever { side, t } => {
                 let tag = match ev {
                     Event::Stick { .. } => "_stick",
                     Event::Release { .. } => "_release",
@@ -108,10 +95,7 @@ fn write_orbit<S: Solver>(
                 (t, side, tag, wv, wv, wv)
             }
             Event::Idle { t, periods } => {
-                note = Some(format!(
-                    "note: no impact for {periods} periods after t = {}; stopping",
-                    t.periods(period)
-                ));
+                note = Some(format!("note: no impact for {periods} periods after t = {}; stopping", t.periods(period)));
                 break;
             }
         };
@@ -123,12 +107,7 @@ fn write_orbit<S: Solver>(
         }
         let z = side.normal() * -d + b.solver.wall_offset(t.tau);
         let (tp, ph) = fmt_t(&t);
-        writeln!(
-            w,
-            "{n},{tp},{ph},{}{tag},{z},{v_in},{v_out},{wall_v}",
-            side.name()
-        )
-        .map_err(io)?;
+        writeln!(w, "{n},{tp},{ph},{}{tag},{z},{v_in},{v_out},{wall_v}", side.name()).map_err(io)?;
         if note.is_some() {
             break;
         }

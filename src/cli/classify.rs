@@ -1,0 +1,111 @@
+//! `shallowbox classify`: the attractors at one parameter point.
+use super::args::DriveArgs;
+use crate::error::{Error, Result};
+use crate::map::classify::{classify_point, Attractor, ClassifyParams};
+use crate::with_solver;
+use clap::Args;
+
+#[derive(Debug, Clone, Args)]
+pub struct ClassifyArgs {
+    #[command(flatten)]
+    pub drive: DriveArgs,
+    /// Number of seeded initial conditions.
+    #[arg(long, default_value_t = 8)]
+    pub ics: u64,
+    /// Seed of the initial conditions.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(serde::Serialize)]
+struct Report<'a> {
+    profile: &'a str,
+    amp: f64,
+    omega: f64,
+    gamma: f64,
+    zeta: f64,
+    beta: Option<f64>,
+    rn: f64,
+    height: f64,
+    gravity: f64,
+    ics: u64,
+    seed: u64,
+    attractors: &'a [Attractor],
+}
+
+pub fn run(a: &ClassifyArgs) -> Result<()> {
+    let setup = a.drive.setup()?;
+    if a.ics == 0 {
+        return Err(Error::range("--ics", 0, "[1, 2^64)"));
+    }
+    let p = ClassifyParams::default();
+    let att = with_solver!(&setup.solver(), s => classify_point(s, setup.rn, a.ics, a.seed, &p));
+    if a.json {
+        let r = Report {
+            profile: setup.profile.name(),
+            amp: setup.amp,
+            omega: setup.omega,
+            gamma: setup.gamma(),
+            zeta: setup.zeta(),
+            beta: (setup.profile == crate::units::Profile::Parabolic).then_some(setup.beta),
+            rn: setup.rn,
+            height: setup.height,
+            gravity: setup.gravity,
+            ics: a.ics,
+            seed: a.seed,
+            attractors: &att,
+        };
+        println!("{}", serde_json::to_string_pretty(&r).map_err(|e| Error::io("stdout", e))?);
+        return Ok(());
+    }
+    println!(
+        "{} A = {} σ, ω = {} √(g/σ), Γ = {:.4}, ζ = {:.4}{}, r_n = {}, h = {} σ: {} attractor(s) from {} initial conditions",
+        setup.profile.name(),
+        setup.amp,
+        setup.omega,
+        setup.gamma(),
+        setup.zeta(),
+        if setup.profile == crate::units::Profile::Parabolic { format!(", β = {}", setup.beta) } else { String::new() },
+        setup.rn,
+        setup.height,
+        att.len(),
+        a.ics
+    );
+    println!(
+        "{:<11} {:>6} {:>7} {:>6} {:>11} {:>22}  {:<28} {:<28}",
+        "regime", "basin", "period", "hits", "λ₁ (1/T)", "|μ| (multipliers)", "top v_out", "bottom v_out"
+    );
+    let list = |v: &[f64]| {
+        if v.is_empty() {
+            "-".to_string()
+        } else {
+            v.iter().map(|x| format!("{x:.6}")).collect::<Vec<_>>().join(" ")
+        }
+    };
+    for at in &att {
+        let mu = if at.multipliers.is_empty() {
+            "-".to_string()
+        } else {
+            at.multipliers
+                .iter()
+                .map(|(re, im)| format!("{:.4}", (re * re + im * im).sqrt()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        println!(
+            "{:<11} {:>6.3} {:>7} {:>6} {:>11} {:>22}  {:<28} {:<28}",
+            at.regime.name(),
+            at.basin_fraction,
+            at.period.map_or("-".into(), |p| format!("{p}T")),
+            at.impacts_per_cycle.map_or("-".into(), |m| m.to_string()),
+            at.lyapunov.map_or("-".into(), |l| format!("{l:.4}")),
+            mu,
+            list(&at.top_v_out),
+            list(&at.bottom_v_out)
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,471 @@
+//! Steady-state classification of one grain from its impact sequence (return-map analysis).
+//!
+//! A run iterates the map from one initial condition. Every `CHECK_EVERY` impacts it looks for
+//! the shortest cycle of m ≤ `max_cycle` impacts whose post-impact states (wall, phase, velocity)
+//! repeat to `tol`; a release from a wall at the phase of an earlier release is an exact cycle
+//! too (the state after a release is fixed). With no cycle by `probe` impacts, the largest
+//! Lyapunov exponent of the impact map over the impacts since `warmup` decides: above
+//! `lyap_threshold` per impact the orbit is chaotic; otherwise the run goes on to `cap`.
+use super::bounce::{Bouncer, Event};
+use super::jacobian::{cycle_product, impact_jacobian, multipliers, ImpactPoint, Lyapunov};
+use crate::impact::{Solver, VState};
+use crate::time::PhaseTime;
+use crate::wall::Side;
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::Serialize;
+
+/// The steady states of MODEL.md (paper colours: red, blue, green, white for the rest).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Regime {
+    /// Bottom wall only, period T.
+    #[serde(rename = "bottom_T")]
+    BottomT,
+    /// Top and bottom, period T.
+    #[serde(rename = "both_T")]
+    BothT,
+    /// Top and bottom, period 2T.
+    #[serde(rename = "both_2T")]
+    Both2T,
+    /// Any other period nT, n ≤ max_period.
+    Periodic,
+    /// Largest Lyapunov exponent above the threshold.
+    Chaotic,
+    /// Rides a wall for good.
+    Stuck,
+    /// No cycle up to max_period and no positive exponent within the cap (long period,
+    /// quasi-periodic, or a transient longer than the cap).
+    Unresolved,
+    /// No impact for many periods (only possible without gravity).
+    Idle,
+}
+
+impl Regime {
+    pub const ALL: [Regime; 8] = [
+        Regime::BottomT,
+        Regime::BothT,
+        Regime::Both2T,
+        Regime::Periodic,
+        Regime::Chaotic,
+        Regime::Stuck,
+        Regime::Unresolved,
+        Regime::Idle,
+    ];
+    pub fn name(self) -> &'static str {
+        match self {
+            Regime::BottomT => "bottom_T",
+            Regime::BothT => "both_T",
+            Regime::Both2T => "both_2T",
+            Regime::Periodic => "periodic",
+            Regime::Chaotic => "chaotic",
+            Regime::Stuck => "stuck",
+            Regime::Unresolved => "unresolved",
+            Regime::Idle => "idle",
+        }
+    }
+    pub fn index(self) -> u8 {
+        Regime::ALL.iter().position(|r| *r == self).unwrap() as u8
+    }
+}
+
+/// Knobs of the classification; defaults chosen from the convergence study in README.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ClassifyParams {
+    /// Relative tolerance for "the orbit repeats" (phase in periods, velocity in units of 1 + Aω).
+    pub tol: f64,
+    /// Longest cycle looked for, in impacts.
+    pub max_cycle: usize,
+    /// Longest period reported as periodic, in box periods.
+    pub max_period: u32,
+    /// Impacts discarded before the Lyapunov exponent is accumulated.
+    pub warmup: u64,
+    /// Impacts after which a positive exponent ends the run as chaotic.
+    pub probe: u64,
+    /// Impacts after which the run stops regardless.
+    pub cap: u64,
+    /// Largest Lyapunov exponent per impact above which an orbit is chaotic.
+    pub lyap_threshold: f64,
+    /// Chattering window (periods) passed to the bounce map.
+    pub chatter_window: f64,
+}
+
+impl Default for ClassifyParams {
+    fn default() -> Self {
+        ClassifyParams {
+            tol: 1e-10,
+            max_cycle: 96,
+            max_period: 16,
+            warmup: 400,
+            probe: 1600,
+            cap: 6000,
+            lyap_threshold: 0.01,
+            chatter_window: 1e-7,
+        }
+    }
+}
+
+impl ClassifyParams {
+    /// The same with transient cap and analysis window doubled (convergence checks).
+    pub fn doubled(&self) -> Self {
+        ClassifyParams { warmup: 2 * self.warmup, probe: 2 * self.probe, cap: 2 * self.cap, ..*self }
+    }
+}
+
+/// The steady state reached from one initial condition.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Orbit {
+    pub regime: Regime,
+    /// Period in box periods (None unless periodic).
+    pub period: Option<u32>,
+    pub impacts_per_cycle: Option<u32>,
+    /// Largest Lyapunov exponent per box period (None for sticking cycles, stuck or idle).
+    pub lyapunov: Option<f64>,
+    /// Multipliers (re, im) of a periodic orbit, larger modulus first; [0, 0] when it sticks.
+    pub multipliers: Vec<(f64, f64)>,
+    /// Distinct post-impact lab velocities per wall over one cycle (chaotic: empty), ascending.
+    pub top_v_out: Vec<f64>,
+    pub bottom_v_out: Vec<f64>,
+    /// The cycle includes riding a wall.
+    pub sticks: bool,
+    /// Impacts iterated.
+    pub impacts: u64,
+}
+
+const CHECK_EVERY: u64 = 8;
+
+#[derive(Debug, Clone, Copy)]
+struct Rec {
+    side: Side,
+    t: PhaseTime,
+    u_in: f64,
+    u_out: f64,
+    /// Rides a wall (chatter collapsed) after this impact.
+    stick: bool,
+}
+
+/// Classify the orbit from `state`.
+pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &ClassifyParams) -> Orbit {
+    let period = solver.period();
+    let g = solver.column().g;
+    let vscale = 1.0 + solver.wall_velocity(period * 0.25).abs().max(solver.wall_velocity(period * 0.75).abs());
+    let mut b = Bouncer::new(solver.clone(), rn, state);
+    b.chatter_window = p.chatter_window;
+    let cap_len = 2 * p.max_cycle + 2;
+    let mut ring: Vec<Rec> = Vec::with_capacity(cap_len);
+    let mut head = 0usize; // index of the next write
+    let mut count: u64 = 0; // impacts so far
+    let mut lyap = Lyapunov::new();
+    let mut prev_pt: Option<(PhaseTime, ImpactPoint)> = None;
+    let mut releases: Vec<(Side, PhaseTime, u64)> = Vec::new();
+    let periodic_of = |n: i64, m: usize, sticks: bool, ring: &[Rec], head: usize| -> Option<Orbit> {
+        if n < 1 || n > p.max_period as i64 {
+            return None;
+        }
+        let len = ring.len();
+        let recs: Vec<Rec> = (0..m).map(|j| ring[(head + len - m + j) % len]).collect();
+        Some(periodic_orbit(solver, rn, g, &recs, n as u32, sticks, period, vscale))
+    };
+    loop {
+        let Some(ev) = b.next() else { break };
+        match ev {
+            Event::Impact { side, t, u_in, u_out, .. } => {
+                count += 1;
+                let rec = Rec { side, t, u_in, u_out, stick: false };
+                if ring.len() < cap_len {
+                    ring.push(rec);
+                } else {
+                    ring[head] = rec;
+                }
+                head = (head + 1) % cap_len;
+                // Lyapunov accumulation after the warm-up (reset across sticking)
+                let origin = prev_pt.map_or(t, |q| q.0);
+                let pt = ImpactPoint::from_impact(solver, side, &t, u_in, u_out, &origin);
+                if count > p.warmup {
+                    if let Some((_, q)) = prev_pt {
+                        let j = impact_jacobian(&ImpactPoint { t: 0.0, ..q }, &pt, g, rn);
+                        lyap.push_timed(j, if period.is_finite() { pt.t / period } else { pt.t });
+                    }
+                }
+                prev_pt = Some((t, pt));
+                if count % CHECK_EVERY == 0 {
+                    if let Some((n, m)) = find_cycle(&ring, head, p, period, vscale) {
+                        if let Some(o) = periodic_of(n, m, false, &ring, head) {
+                            return Orbit { impacts: count, ..o };
+                        }
+                    }
+                }
+                if count == p.probe || count >= p.cap {
+                    let l1 = if lyap.steps() > 0 { lyap.exponents_per_impact().0 } else { f64::NAN };
+                    if l1 > p.lyap_threshold {
+                        return chaotic(&lyap, count);
+                    }
+                    if count >= p.cap {
+                        return Orbit {
+                            regime: Regime::Unresolved,
+                            period: None,
+                            impacts_per_cycle: None,
+                            lyapunov: lyap.exponents_per_period().map(|e| e.0),
+                            multipliers: vec![],
+                            top_v_out: vec![],
+                            bottom_v_out: vec![],
+                            sticks: false,
+                            impacts: count,
+                        };
+                    }
+                }
+            }
+            Event::Stick { .. } => {
+                if !ring.is_empty() {
+                    let len = ring.len();
+                    ring[(head + len - 1) % len].stick = true;
+                }
+                prev_pt = None; // the map is not smooth across riding a wall
+                lyap = Lyapunov::new();
+            }
+            Event::Release { side, t } => {
+                // the state after a release is (side, phase) only: a repeat closes a cycle
+                if let Some(&(_, t0, c0)) = releases
+                    .iter()
+                    .find(|(s, t0, _)| *s == side && (t.tau - t0.tau).abs() <= p.tol * period && t.n > t0.n)
+                {
+                    let n = t.n - t0.n;
+                    let m = (count - c0) as usize;
+                    if m >= 1 && m <= ring.len() {
+                        if let Some(o) = periodic_of(n, m, true, &ring, head) {
+                            return Orbit { impacts: count, ..o };
+                        }
+                    }
+                }
+                releases.push((side, t, count));
+                if releases.len() > 32 {
+                    releases.remove(0);
+                }
+            }
+            Event::StuckForever { .. } => {
+                return Orbit {
+                    regime: Regime::Stuck,
+                    period: None,
+                    impacts_per_cycle: None,
+                    lyapunov: None,
+                    multipliers: vec![],
+                    top_v_out: vec![],
+                    bottom_v_out: vec![],
+                    sticks: true,
+                    impacts: count,
+                }
+            }
+            Event::Idle { .. } => break,
+        }
+    }
+    Orbit {
+        regime: Regime::Idle,
+        period: None,
+        impacts_per_cycle: None,
+        lyapunov: None,
+        multipliers: vec![],
+        top_v_out: vec![],
+        bottom_v_out: vec![],
+        sticks: false,
+        impacts: count,
+    }
+}
+
+fn chaotic(lyap: &Lyapunov, count: u64) -> Orbit {
+    Orbit {
+        regime: Regime::Chaotic,
+        period: None,
+        impacts_per_cycle: None,
+        lyapunov: lyap.exponents_per_period().map(|e| e.0),
+        multipliers: vec![],
+        top_v_out: vec![],
+        bottom_v_out: vec![],
+        sticks: false,
+        impacts: count,
+    }
+}
+
+/// Shortest m ≤ max_cycle such that the last m impacts repeat the m before them; returns
+/// (period in box periods, m).
+fn find_cycle(ring: &[Rec], head: usize, p: &ClassifyParams, period: f64, vscale: f64) -> Option<(i64, usize)> {
+    let len = ring.len();
+    let at = |back: usize| &ring[(head + len - 1 - back) % len];
+    let same = |a: &Rec, b: &Rec| -> bool {
+        if a.side != b.side || a.stick != b.stick {
+            return false;
+        }
+        let mut dph = (a.t.tau - b.t.tau).abs();
+        if period.is_finite() {
+            dph = dph.min(period - dph);
+        }
+        let scale = if period.is_finite() { period } else { 1.0 };
+        dph <= p.tol * scale && (a.u_out - b.u_out).abs() <= p.tol * vscale
+    };
+    for m in 1..=p.max_cycle.min(len / 2) {
+        if (0..m).all(|j| same(at(j), at(j + m))) {
+            // a shorter cycle that already repeats to 1e-6 is a slowly converging orbit seen
+            // early through its square (multiplier near −1): wait until it resolves
+            let near = |a: &Rec, b: &Rec| {
+                let mut dph = (a.t.tau - b.t.tau).abs();
+                dph = dph.min(period - dph);
+                a.side == b.side && dph <= 1e-6 * period && (a.u_out - b.u_out).abs() <= 1e-6 * vscale
+            };
+            if (1..m).any(|k| m % k == 0 && (0..m).all(|j| near(at(j), at(j + k)))) {
+                return None;
+            }
+            let (a, b) = (at(0), at(m));
+            if !period.is_finite() {
+                return None;
+            }
+            let n = (a.t.since(&b.t, period) / period).round() as i64;
+            return Some((n, m));
+        }
+    }
+    None
+}
+
+#[allow(clippy::too_many_arguments)]
+fn periodic_orbit<S: Solver>(
+    s: &S,
+    rn: f64,
+    g: f64,
+    recs: &[Rec],
+    n: u32,
+    sticks: bool,
+    period: f64,
+    vscale: f64,
+) -> Orbit {
+    let mut top = Vec::new();
+    let mut bottom = Vec::new();
+    for r in recs {
+        let v = r.u_out + s.wall_velocity(r.t.tau);
+        match r.side {
+            Side::Top => top.push(v),
+            Side::Bottom => bottom.push(v),
+        }
+    }
+    let dedup = |v: &mut Vec<f64>| {
+        v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        v.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * vscale);
+    };
+    dedup(&mut top);
+    dedup(&mut bottom);
+    let sticks = sticks || recs.iter().any(|r| r.stick);
+    let (mults, lyap) = if sticks {
+        (vec![(0.0, 0.0), (0.0, 0.0)], None)
+    } else {
+        // cycle product over m + 1 consecutive impacts: the cycle closes on its first point
+        let origin = recs[0].t;
+        let mut pts: Vec<ImpactPoint> =
+            recs.iter().map(|r| ImpactPoint::from_impact(s, r.side, &r.t, r.u_in, r.u_out, &origin)).collect();
+        let last = recs[0];
+        let mut closing = ImpactPoint::from_impact(s, last.side, &last.t, last.u_in, last.u_out, &origin);
+        closing.t = n as f64 * period;
+        pts.push(closing);
+        let m = multipliers(cycle_product(&pts, g, rn));
+        let modulus = (m[0].0 * m[0].0 + m[0].1 * m[0].1).sqrt();
+        (m.to_vec(), Some(modulus.ln() / n as f64))
+    };
+    let regime = match (n, top.is_empty(), bottom.is_empty()) {
+        (1, true, false) => Regime::BottomT,
+        (1, false, false) => Regime::BothT,
+        (2, false, false) => Regime::Both2T,
+        _ => Regime::Periodic,
+    };
+    Orbit {
+        regime,
+        period: Some(n),
+        impacts_per_cycle: Some(recs.len() as u32),
+        lyapunov: lyap,
+        multipliers: mults,
+        top_v_out: top,
+        bottom_v_out: bottom,
+        sticks,
+        impacts: 0,
+    }
+}
+
+/// A seeded initial condition: uniform phase in [0, T), wall-frame height in [−d, d], and
+/// relative velocity in ±(1 + Aω).
+pub fn initial_state<S: Solver>(s: &S, seed: u64, k: u64) -> VState {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(mix(seed, k));
+    let period = s.period();
+    let d = s.column().d;
+    let vs = 1.0 + s.wall_velocity(period * 0.25).abs();
+    let tau = if period.is_finite() { rng.random::<f64>() * period } else { 0.0 };
+    let y = (2.0 * rng.random::<f64>() - 1.0) * d;
+    let u = (2.0 * rng.random::<f64>() - 1.0) * vs;
+    let t = PhaseTime { n: 0, tau };
+    VState { t, piece: s.piece_of(tau), y, u }
+}
+
+/// SplitMix64 finaliser of (seed, k): independent streams per point and initial condition.
+pub fn mix(seed: u64, k: u64) -> u64 {
+    let mut z = seed ^ k.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(0x632B_E59B_D9B4_E019);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// One distinct attractor at a parameter point, with the share of initial conditions reaching it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Attractor {
+    pub regime: Regime,
+    pub period: Option<u32>,
+    pub impacts_per_cycle: Option<u32>,
+    pub lyapunov: Option<f64>,
+    pub multipliers: Vec<(f64, f64)>,
+    pub basin_fraction: f64,
+    pub top_v_out: Vec<f64>,
+    pub bottom_v_out: Vec<f64>,
+}
+
+/// Classify from `ics` seeded initial conditions and group the outcomes into attractors:
+/// periodic orbits are one attractor when their regime, period, cycle length and velocities
+/// agree (to 1e-6 of 1 + Aω); all chaotic runs form one attractor, as do stuck, unresolved and
+/// idle runs. Sorted by basin fraction (largest first), then regime.
+pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &ClassifyParams) -> Vec<Attractor> {
+    let vscale = 1.0 + s.wall_velocity(s.period() * 0.25).abs();
+    let mut groups: Vec<(Orbit, u64, f64)> = Vec::new(); // orbit, count, sum of λ
+    for k in 0..ics {
+        let o = classify_from(s, rn, initial_state(s, seed, k), p);
+        let close =
+            |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-6 * vscale);
+        let found = groups.iter_mut().find(|(g, _, _)| {
+            g.regime == o.regime
+                && (o.period.is_none()
+                    || (g.period == o.period
+                        && g.impacts_per_cycle == o.impacts_per_cycle
+                        && close(&g.top_v_out, &o.top_v_out)
+                        && close(&g.bottom_v_out, &o.bottom_v_out)))
+        });
+        match found {
+            Some(gr) => {
+                gr.1 += 1;
+                gr.2 += o.lyapunov.unwrap_or(0.0);
+            }
+            None => {
+                let l = o.lyapunov.unwrap_or(0.0);
+                groups.push((o, 1, l));
+            }
+        }
+    }
+    let mut out: Vec<Attractor> = groups
+        .into_iter()
+        .map(|(o, c, lsum)| Attractor {
+            regime: o.regime,
+            period: o.period,
+            impacts_per_cycle: o.impacts_per_cycle,
+            lyapunov: o
+                .lyapunov
+                .map(|_| if o.regime == Regime::Chaotic { lsum / c as f64 } else { o.lyapunov.unwrap() }),
+            multipliers: o.multipliers,
+            basin_fraction: c as f64 / ics as f64,
+            top_v_out: o.top_v_out,
+            bottom_v_out: o.bottom_v_out,
+        })
+        .collect();
+    out.sort_by(|a, b| b.basin_fraction.partial_cmp(&a.basin_fraction).unwrap().then(a.regime.cmp(&b.regime)));
+    out
+}
