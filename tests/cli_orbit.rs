@@ -206,8 +206,6 @@ fn bad_amplitude_frequency_restitution_gravity() {
 /// Negative numbers written as a separate argument (`--amp -0.1`) must reach the range check
 /// too, not be taken for an unknown short flag.
 #[test]
-#[ignore = "bug in src/cli/args.rs: clap takes `-0.1` after --amp/--rn/--gravity for a flag \
-            (`unexpected argument '-0' found`, 4 lines, flag not named); needs allow_negative_numbers"]
 fn bad_negative_values_as_separate_arguments() {
     rejects(&["--amp", "-0.1", "--omega", "8"], "--amp");
     rejects(&with(&DRIVE, &["--rn", "-0.1"]), "--rn");
@@ -255,8 +253,9 @@ fn zero_impacts() {
 
 #[test]
 fn start_outside_the_box() {
-    // h = 1.82: the centre fits in [−0.41, 0.41] + Aα(0) = [−0.31, 0.51] at t = 0
-    for z in ["0.6", "-0.35", "5"] {
+    // h = 1.82: --z0 is measured from the box's mid-plane at t = 0, so the centre fits in
+    // [−(h−1)/2, (h−1)/2] = [−0.41, 0.41]
+    for z in ["0.42", "-0.411", "5"] {
         let arg = format!("--z0={z}");
         rejects(&with(&DRIVE, &[&arg]), "--z0");
     }
