@@ -8,6 +8,7 @@ pub mod kernel;
 pub mod map;
 pub mod render;
 pub mod time;
+pub mod sweep;
 pub mod units;
 pub mod wall;
 
