@@ -1,6 +1,22 @@
 //! Command-line interface: raw flags (clap) → validated configuration → command.
 pub mod args;
+pub mod bifurcation;
 pub mod classify;
 pub mod edmd;
+pub mod map;
 pub mod orbit;
 pub mod output;
+pub mod trace;
+pub mod validate;
+
+/// A rayon pool with `threads` workers (default: all cores).
+pub fn thread_pool(threads: Option<usize>) -> crate::error::Result<rayon::ThreadPool> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        if n == 0 || n > 1024 {
+            return Err(crate::error::Error::range("--threads", n, "[1, 1024]"));
+        }
+        b = b.num_threads(n);
+    }
+    b.build().map_err(|e| crate::error::Error::invalid("--threads", e.to_string()))
+}

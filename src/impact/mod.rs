@@ -25,10 +25,7 @@ pub struct Column {
 impl Column {
     /// From the box's inner height h (σ) and gravity g (units of g).
     pub fn new(h: f64, g: f64) -> Self {
-        Column {
-            d: 0.5 * (h - 1.0),
-            g,
-        }
+        Column { d: 0.5 * (h - 1.0), g }
     }
 }
 
@@ -73,6 +70,8 @@ pub trait Solver: Send + Sync + Clone {
     fn piece_of(&self, tau: f64) -> usize;
     /// Sign of y″ on piece k: +1 pushes the grain up in the wall frame, −1 down, 0 none.
     fn piece_sign(&self, k: usize) -> i8;
+    /// Rigorous bound on |y″| = |g + Aα″| over all times.
+    fn accel_bound(&self) -> f64;
     /// Relative acceleration y″ at τ in piece k.
     fn rel_accel(&self, piece: usize, tau: f64) -> f64;
     /// Fly from `st` until the first impact or until `horizon` has elapsed, whichever is first.
@@ -82,19 +81,11 @@ pub trait Solver: Send + Sync + Clone {
 
     /// Wall-frame state of a grain at lab height z (above the box's mid-plane) and velocity v.
     fn state_at(&self, t: PhaseTime, z: f64, v: f64) -> VState {
-        VState {
-            t,
-            piece: self.piece_of(t.tau),
-            y: z - self.wall_offset(t.tau),
-            u: v - self.wall_velocity(t.tau),
-        }
+        VState { t, piece: self.piece_of(t.tau), y: z - self.wall_offset(t.tau), u: v - self.wall_velocity(t.tau) }
     }
     /// Lab-frame height and velocity of a state.
     fn lab(&self, st: &VState) -> (f64, f64) {
-        (
-            st.y + self.wall_offset(st.t.tau),
-            st.u + self.wall_velocity(st.t.tau),
-        )
+        (st.y + self.wall_offset(st.t.tau), st.u + self.wall_velocity(st.t.tau))
     }
     /// The next instant after piece `k` at which a grain resting on `side` is pulled off it:
     /// the start of the first following piece whose y″ points away from that wall. `None` if the
@@ -111,13 +102,7 @@ pub trait Solver: Send + Sync + Clone {
                 if !period.is_finite() {
                     return None;
                 }
-                return Some((
-                    PhaseTime {
-                        n,
-                        tau: self.piece_start(j),
-                    },
-                    j,
-                ));
+                return Some((PhaseTime { n, tau: self.piece_start(j) }, j));
             }
         }
         None

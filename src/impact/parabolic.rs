@@ -16,12 +16,7 @@ pub struct ParabolicSolver {
 impl ParabolicSolver {
     pub fn new(wall: Parabolic, col: Column) -> Self {
         let rel = std::array::from_fn(|k| -col.g - wall.arc_accel(k));
-        ParabolicSolver {
-            wall,
-            col,
-            rel,
-            bounds: *wall.bounds(),
-        }
+        ParabolicSolver { wall, col, rel, bounds: *wall.bounds() }
     }
 
     /// Advance the clock by `s` < the time left on the current arc. A sum that rounds onto the
@@ -70,6 +65,9 @@ impl Solver for ParabolicSolver {
             0
         }
     }
+    fn accel_bound(&self) -> f64 {
+        self.rel.iter().fold(0.0f64, |m, a| m.max(a.abs()))
+    }
     fn rel_accel(&self, piece: usize, _tau: f64) -> f64 {
         self.rel[piece]
     }
@@ -87,22 +85,10 @@ impl Solver for ParabolicSolver {
             let (y, u) = (st.y, st.u);
             // a wall is out of reach on this arc when the grain moves away from it and is
             // accelerated away from it: prune it without a square root
-            let sb = if u < 0.0 || a < 0.0 {
-                first_contact(y + d, u, a, s_max)
-            } else {
-                None
-            };
-            let stop = if u > 0.0 || a > 0.0 {
-                first_contact(d - y, -u, -a, s_max)
-            } else {
-                None
-            };
+            let sb = if u < 0.0 || a < 0.0 { first_contact(y + d, u, a, s_max) } else { None };
+            let stop = if u > 0.0 || a > 0.0 { first_contact(d - y, -u, -a, s_max) } else { None };
             let hit = match (sb, stop) {
-                (Some(b), Some(t)) => Some(if t < b {
-                    (t, Side::Top)
-                } else {
-                    (b, Side::Bottom)
-                }),
+                (Some(b), Some(t)) => Some(if t < b { (t, Side::Top) } else { (b, Side::Bottom) }),
                 (Some(b), None) => Some((b, Side::Bottom)),
                 (None, Some(t)) => Some((t, Side::Top)),
                 (None, None) => None,

@@ -51,6 +51,9 @@ impl Solver for SawtoothSolver {
             0
         }
     }
+    fn accel_bound(&self) -> f64 {
+        self.col.g
+    }
     fn rel_accel(&self, _piece: usize, _tau: f64) -> f64 {
         -self.col.g
     }
@@ -59,17 +62,9 @@ impl Solver for SawtoothSolver {
         let (d, a) = (self.col.d, -self.col.g);
         let (y, u) = (st.y, st.u);
         let sb = first_contact(y + d, u, a, horizon);
-        let stop = if u > 0.0 {
-            first_contact(d - y, -u, -a, horizon)
-        } else {
-            None
-        };
+        let stop = if u > 0.0 { first_contact(d - y, -u, -a, horizon) } else { None };
         let hit = match (sb, stop) {
-            (Some(b), Some(t)) => Some(if t < b {
-                (t, Side::Top)
-            } else {
-                (b, Side::Bottom)
-            }),
+            (Some(b), Some(t)) => Some(if t < b { (t, Side::Top) } else { (b, Side::Bottom) }),
             (Some(b), None) => Some((b, Side::Bottom)),
             (None, Some(t)) => Some((t, Side::Top)),
             (None, None) => None,

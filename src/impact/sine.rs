@@ -165,6 +165,9 @@ impl Solver for SineSolver {
     fn piece_sign(&self, k: usize) -> i8 {
         self.signs[k]
     }
+    fn accel_bound(&self) -> f64 {
+        self.col.g + self.amp * self.omega * self.omega
+    }
     fn rel_accel(&self, _piece: usize, tau: f64) -> f64 {
         -self.col.g - self.wall.accel(tau)
     }

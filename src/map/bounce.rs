@@ -9,13 +9,7 @@ use crate::wall::Side;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Event {
     /// An impact at `side`; `u_in`, `u_out` relative to the wall, `wall_v` the wall's lab velocity.
-    Impact {
-        side: Side,
-        t: PhaseTime,
-        u_in: f64,
-        u_out: f64,
-        wall_v: f64,
-    },
+    Impact { side: Side, t: PhaseTime, u_in: f64, u_out: f64, wall_v: f64 },
     /// Chattering accumulated (infinitely many impacts) at `t`: the grain now rides `side`.
     Stick { side: Side, t: PhaseTime },
     /// The wall stopped pushing at `t`: the grain leaves `side` with zero relative velocity.
@@ -50,15 +44,7 @@ impl<S: Solver> Bouncer<S> {
     pub fn new(solver: S, rn: f64, state: VState) -> Self {
         let p = solver.period();
         let window = if p.is_finite() { p } else { 1.0 };
-        Bouncer {
-            solver,
-            rn,
-            state,
-            chatter_window: CHATTER_WINDOW,
-            pending: [None, None],
-            done: false,
-            window,
-        }
+        Bouncer { solver, rn, state, chatter_window: CHATTER_WINDOW, pending: [None, None], done: false, window }
     }
 
     /// Advance to the next impact only, skipping stick/release bookkeeping; `None` once the grain
@@ -84,20 +70,10 @@ impl<S: Solver> Bouncer<S> {
                     let st = &mut self.state;
                     let kick = s.kick(side);
                     let approaching = (u_in - kick) * side.normal() < 0.0;
-                    let u_out = if approaching {
-                        wall_rebound_1d(u_in, kick, self.rn)
-                    } else {
-                        kick
-                    };
+                    let u_out = if approaching { wall_rebound_1d(u_in, kick, self.rn) } else { kick };
                     st.u = u_out;
                     let wall_v = s.wall_velocity(st.t.tau) + kick;
-                    let ev = Event::Impact {
-                        side,
-                        t: st.t,
-                        u_in,
-                        u_out,
-                        wall_v,
-                    };
+                    let ev = Event::Impact { side, t: st.t, u_in, u_out, wall_v };
                     if kick == 0.0 {
                         self.check_chatter(side, u_out);
                     }
@@ -107,10 +83,7 @@ impl<S: Solver> Bouncer<S> {
                     idle += 1;
                     if idle >= MAX_IDLE_PERIODS {
                         self.done = true;
-                        return Event::Idle {
-                            t: self.state.t,
-                            periods: idle,
-                        };
+                        return Event::Idle { t: self.state.t, periods: idle };
                     }
                 }
             }
@@ -118,26 +91,11 @@ impl<S: Solver> Bouncer<S> {
     }
 
     fn check_chatter(&mut self, side: Side, u_out: f64) {
-        if let Some(plan) = plan_stick(
-            &self.solver,
-            self.rn,
-            self.chatter_window,
-            &self.state,
-            side,
-            u_out,
-        ) {
-            self.pending[0] = Some(Event::Stick {
-                side,
-                t: plan.stick,
-            });
+        if let Some(plan) = plan_stick(&self.solver, self.rn, self.chatter_window, &self.state, side, u_out) {
+            self.pending[0] = Some(Event::Stick { side, t: plan.stick });
             match plan.release {
                 Some(t_rel) => self.pending[1] = Some(Event::Release { side, t: t_rel }),
-                None => {
-                    self.pending[1] = Some(Event::StuckForever {
-                        side,
-                        t: plan.stick,
-                    })
-                }
+                None => self.pending[1] = Some(Event::StuckForever { side, t: plan.stick }),
             }
             self.state = plan.state;
         }
@@ -159,14 +117,13 @@ pub struct StickPlan {
 /// `window` periods and inside the current piece, the plan of the stuck motion that replaces it.
 /// Flights are 2u/|a| with speeds shrinking by r_n, so they end after 2u/(|a|(1 − r_n)): exact on
 /// a parabolic arc (constant a), O(window²) on the sine.
-pub fn plan_stick<S: Solver>(
-    s: &S,
-    rn: f64,
-    window: f64,
-    st: &VState,
-    side: Side,
-    u_out: f64,
-) -> Option<StickPlan> {
+pub fn plan_stick<S: Solver>(s: &S, rn: f64, window: f64, st: &VState, side: Side, u_out: f64) -> Option<StickPlan> {
+    let p = s.period();
+    let scale = if p.is_finite() { p } else { 1.0 };
+    // cheap exit: the series needs |u| ≤ window·T·|a|(1 − r)/2 with |a| ≤ g + max|Aα″|
+    if u_out.abs() > 0.5 * window * scale * s.accel_bound() * (1.0 - rn) {
+        return None;
+    }
     let a = s.rel_accel(st.piece, st.t.tau);
     if a * side.normal() >= 0.0 {
         return None;
@@ -178,8 +135,6 @@ pub fn plan_stick<S: Solver>(
     } else {
         return None;
     };
-    let p = s.period();
-    let scale = if p.is_finite() { p } else { 1.0 };
     let span = s.piece_start(st.piece + 1) - st.t.tau;
     if !(delta <= window * scale && delta <= span) {
         return None;
@@ -189,28 +144,10 @@ pub fn plan_stick<S: Solver>(
     let d = s.column().d;
     let y = if side == Side::Bottom { -d } else { d };
     Some(match s.release_after(side, stick, st.piece) {
-        Some((t_rel, piece)) => StickPlan {
-            side,
-            stick,
-            release: Some(t_rel),
-            state: VState {
-                t: t_rel,
-                piece,
-                y,
-                u: 0.0,
-            },
-        },
-        None => StickPlan {
-            side,
-            stick,
-            release: None,
-            state: VState {
-                t: stick,
-                piece: st.piece,
-                y,
-                u: 0.0,
-            },
-        },
+        Some((t_rel, piece)) => {
+            StickPlan { side, stick, release: Some(t_rel), state: VState { t: t_rel, piece, y, u: 0.0 } }
+        }
+        None => StickPlan { side, stick, release: None, state: VState { t: stick, piece: st.piece, y, u: 0.0 } },
     })
 }
 

@@ -97,9 +97,9 @@ impl Default for ClassifyParams {
             tol: 1e-10,
             max_cycle: 96,
             max_period: 16,
-            warmup: 400,
-            probe: 1600,
-            cap: 6000,
+            warmup: 300,
+            probe: 1000,
+            cap: 4000,
             lyap_threshold: 0.01,
             chatter_window: 1e-7,
         }
@@ -180,15 +180,15 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
                 }
                 head = (head + 1) % cap_len;
                 // Lyapunov accumulation after the warm-up (reset across sticking)
-                let origin = prev_pt.map_or(t, |q| q.0);
-                let pt = ImpactPoint::from_impact(solver, side, &t, u_in, u_out, &origin);
-                if count > p.warmup {
+                if count >= p.warmup {
+                    let origin = prev_pt.map_or(t, |q| q.0);
+                    let pt = ImpactPoint::from_impact(solver, side, &t, u_in, u_out, &origin);
                     if let Some((_, q)) = prev_pt {
                         let j = impact_jacobian(&ImpactPoint { t: 0.0, ..q }, &pt, g, rn);
                         lyap.push_timed(j, if period.is_finite() { pt.t / period } else { pt.t });
                     }
+                    prev_pt = Some((t, pt));
                 }
-                prev_pt = Some((t, pt));
                 if count % CHECK_EVERY == 0 {
                     if let Some((n, m)) = find_cycle(&ring, head, p, period, vscale) {
                         if let Some(o) = periodic_of(n, m, false, &ring, head) {

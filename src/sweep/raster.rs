@@ -1,1 +1,390 @@
-//! Placeholder replaced below.
+//! Regime maps: a grid of parameter points classified in parallel (rayon), streamed to CSV row by
+//! row in a fixed order so the bytes do not depend on the thread count; resumable after a kill.
+use super::spec::{check_corners, AxisSpec, Fixed, Param};
+use crate::cli::output::partial_path;
+use crate::error::{Error, Result};
+use crate::map::classify::{classify_point, mix, Attractor, ClassifyParams, Regime};
+use crate::render::{self, Axis, CatPanel, Category};
+use crate::with_solver;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Palette {
+    /// The paper's: red bottom_T, blue both_T, green both_2T, white everything else.
+    #[default]
+    Paper,
+    /// Higher periods, chaos, sticking and multistability (lighter tint) told apart.
+    Rich,
+}
+
+/// Several maps side by side, one per value of `param` (e.g. the nine β panels).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Panels {
+    pub param: Param,
+    pub values: Vec<f64>,
+    #[serde(default = "three")]
+    pub cols: usize,
+}
+fn three() -> usize {
+    3
+}
+
+/// A regime-map spec file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MapSpec {
+    pub title: Option<String>,
+    /// Output prefix: PREFIX.csv and PREFIX.png (relative to the working directory).
+    pub out: Option<String>,
+    pub palette: Option<Palette>,
+    /// Initial conditions per pixel (default 4).
+    pub ics: Option<u64>,
+    pub seed: Option<u64>,
+    pub x: AxisSpec,
+    pub y: AxisSpec,
+    #[serde(default)]
+    pub fixed: Fixed,
+    pub panels: Option<Panels>,
+    pub classify: Option<ClassifyParams>,
+}
+
+impl MapSpec {
+    /// Everything checked before any work.
+    pub fn validate(&self) -> Result<()> {
+        if self.x.param == self.y.param {
+            return Err(Error::invalid("y.param", "must differ from x.param"));
+        }
+        if self.ics == Some(0) {
+            return Err(Error::range("ics", 0, "[1, 1000]"));
+        }
+        if let Some(k) = self.ics.filter(|k| *k > 1000) {
+            return Err(Error::range("ics", k, "[1, 1000]"));
+        }
+        let panels: Vec<Option<f64>> = match &self.panels {
+            Some(p) => {
+                if p.values.is_empty() {
+                    return Err(Error::invalid("panels.values", "empty list"));
+                }
+                if p.cols == 0 {
+                    return Err(Error::range("panels.cols", 0, "[1, 100]"));
+                }
+                if p.param == self.x.param || p.param == self.y.param {
+                    return Err(Error::invalid("panels.param", "must differ from the map axes"));
+                }
+                p.values.iter().map(|v| Some(*v)).collect()
+            }
+            None => vec![None],
+        };
+        for v in panels {
+            let f = match (v, &self.panels) {
+                (Some(v), Some(p)) => {
+                    if self.fixed.get(p.param).is_some() {
+                        return Err(Error::invalid(p.param.key(), "is given by panels and also fixed"));
+                    }
+                    self.fixed.with(p.param, v)
+                }
+                _ => self.fixed.clone(),
+            };
+            check_corners(&f, &[("x", self.x), ("y", self.y)])?;
+        }
+        if let Some(c) = &self.classify {
+            if !(c.tol > 0.0 && c.tol < 1e-3) {
+                return Err(Error::range("classify.tol", c.tol, "(0, 1e-3)"));
+            }
+            if c.cap < c.probe || c.probe < c.warmup {
+                return Err(Error::invalid("classify.cap", "need warmup ≤ probe ≤ cap"));
+            }
+        }
+        Ok(())
+    }
+
+    fn panel_values(&self) -> Vec<Option<f64>> {
+        match &self.panels {
+            Some(p) => p.values.iter().map(|v| Some(*v)).collect(),
+            None => vec![None],
+        }
+    }
+
+    fn header(&self) -> String {
+        let mut h = String::new();
+        if let Some(p) = &self.panels {
+            h.push_str(p.param.key());
+            h.push(',');
+        }
+        h.push_str(&format!(
+            "{},{},ix,iy,dominant,regimes,attractors,period,impacts_per_cycle,lyapunov,top_v_out,bottom_v_out",
+            self.x.param.key(),
+            self.y.param.key()
+        ));
+        h
+    }
+}
+
+/// What a finished (or resumed) map reports.
+#[derive(Debug, Clone)]
+pub struct MapSummary {
+    pub csv: PathBuf,
+    pub png: PathBuf,
+    pub pixels: usize,
+    pub resumed_from: usize,
+    /// Pixel count per dominant regime.
+    pub counts: Vec<(Regime, usize)>,
+    pub seconds: f64,
+}
+
+/// Code of a pixel: dominant regime index (Regime::index) | 0x80 if several attractors.
+fn code_of(att: &[Attractor]) -> u8 {
+    let dom = att.first().map_or(Regime::Unresolved, |a| a.regime);
+    dom.index() | if att.len() > 1 { 0x80 } else { 0 }
+}
+
+fn regime_from_name(s: &str) -> Option<Regime> {
+    Regime::ALL.iter().copied().find(|r| r.name() == s)
+}
+
+fn fmt_opt<T: std::fmt::Display>(v: Option<T>) -> String {
+    v.map_or(String::new(), |x| x.to_string())
+}
+
+fn fmt_list(v: &[f64]) -> String {
+    v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(";")
+}
+
+fn row(prefix: &str, att: &[Attractor]) -> String {
+    let regimes = att.iter().map(|a| format!("{}:{}", a.regime.name(), a.basin_fraction)).collect::<Vec<_>>().join(";");
+    let d = &att[0];
+    format!(
+        "{prefix}{},{regimes},{},{},{},{},{},{}",
+        d.regime.name(),
+        att.len(),
+        fmt_opt(d.period),
+        fmt_opt(d.impacts_per_cycle),
+        fmt_opt(d.lyapunov.filter(|l| l.is_finite())),
+        fmt_list(&d.top_v_out),
+        fmt_list(&d.bottom_v_out)
+    )
+}
+
+/// Classify one pixel.
+fn pixel(fixed: &Fixed, spec: &MapSpec, params: &ClassifyParams, x: f64, y: f64, index: u64) -> Vec<Attractor> {
+    let f = fixed.with(spec.x.param, x).with(spec.y.param, y);
+    // validated before the run (corners), so a setup error here cannot happen; map it to an
+    // unresolved pixel rather than panicking in a worker
+    let Ok(setup) = f.setup() else {
+        return vec![Attractor {
+            regime: Regime::Unresolved,
+            period: None,
+            impacts_per_cycle: None,
+            lyapunov: None,
+            multipliers: vec![],
+            basin_fraction: 1.0,
+            top_v_out: vec![],
+            bottom_v_out: vec![],
+        }];
+    };
+    let seed = mix(spec.seed.unwrap_or(1), index);
+    let ics = spec.ics.unwrap_or(4);
+    with_solver!(&setup.solver(), s => classify_point(s, setup.rn, ics, seed, params))
+}
+
+/// Run (or resume) the map; `progress(done, total)` is called after every row.
+pub fn run_map(
+    spec: &MapSpec,
+    prefix: &Path,
+    fresh: bool,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<MapSummary> {
+    spec.validate()?;
+    let t0 = std::time::Instant::now();
+    let params = spec.classify.unwrap_or_default();
+    let csv = prefix.with_extension("csv");
+    let png = prefix.with_extension("png");
+    if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
+    }
+    let tmp = partial_path(&csv);
+    let spec_path = partial_path(&prefix.with_extension("spec.toml"));
+    let spec_text = toml::to_string(spec).map_err(|e| Error::invalid("spec", e.to_string()))?;
+    let header = spec.header();
+    let (nx, ny) = (spec.x.n, spec.y.n);
+    let panels = spec.panel_values();
+    let per_panel = nx * ny;
+    let total = per_panel * panels.len();
+    let mut codes = vec![render::NO_DATA; total];
+
+    // resume: same spec, complete lines only
+    let mut done = 0usize;
+    let same_spec = std::fs::read_to_string(&spec_path).map(|s| s == spec_text).unwrap_or(false);
+    if !fresh && same_spec && tmp.exists() {
+        done = read_partial(&tmp, &header, &mut codes)?;
+    } else {
+        std::fs::write(&spec_path, &spec_text).map_err(|e| Error::io(spec_path.display(), e))?;
+        std::fs::write(&tmp, format!("{header}\n")).map_err(|e| Error::io(tmp.display(), e))?;
+    }
+    let resumed_from = done;
+    let mut file = OpenOptions::new().append(true).open(&tmp).map_err(|e| Error::io(tmp.display(), e))?;
+    progress(done, total);
+    while done < total {
+        // one raster row of one panel at a time, pixels in parallel, written in order
+        let p = done / per_panel;
+        let iy = (done % per_panel) / nx;
+        let ix0 = done % nx;
+        let fixed = match (panels[p], &spec.panels) {
+            (Some(v), Some(pp)) => spec.fixed.with(pp.param, v),
+            _ => spec.fixed.clone(),
+        };
+        let yv = spec.y.value(iy);
+        let results: Vec<(String, u8)> = (ix0..nx)
+            .into_par_iter()
+            .map(|ix| {
+                let xv = spec.x.value(ix);
+                let index = (p * per_panel + iy * nx + ix) as u64;
+                let att = pixel(&fixed, spec, &params, xv, yv, index);
+                let pre = match panels[p] {
+                    Some(v) => format!("{v},{xv},{yv},{ix},{iy},"),
+                    None => format!("{xv},{yv},{ix},{iy},"),
+                };
+                (row(&pre, &att), code_of(&att))
+            })
+            .collect();
+        let mut buf = String::with_capacity(results.len() * 96);
+        for (k, (line, code)) in results.into_iter().enumerate() {
+            buf.push_str(&line);
+            buf.push('\n');
+            codes[done + k] = code;
+        }
+        file.write_all(buf.as_bytes()).map_err(|e| Error::io(tmp.display(), e))?;
+        file.flush().map_err(|e| Error::io(tmp.display(), e))?;
+        done += nx - ix0;
+        progress(done, total);
+    }
+    drop(file);
+    draw(spec, &png, &codes)?;
+    std::fs::rename(&tmp, &csv).map_err(|e| Error::io(csv.display(), e))?;
+    let _ = std::fs::remove_file(&spec_path);
+    let mut counts: Vec<(Regime, usize)> = Regime::ALL.iter().map(|r| (*r, 0)).collect();
+    for c in &codes {
+        counts[(c & 0x7f) as usize].1 += 1;
+    }
+    counts.retain(|c| c.1 > 0);
+    Ok(MapSummary { csv, png, pixels: total, resumed_from, counts, seconds: t0.elapsed().as_secs_f64() })
+}
+
+/// Read the complete rows of a partial CSV into `codes`; truncate a torn last line.
+fn read_partial(tmp: &Path, header: &str, codes: &mut [u8]) -> Result<usize> {
+    let f = File::open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
+    let mut r = BufReader::new(f);
+    let mut line = String::new();
+    let mut good_bytes = 0u64;
+    let mut n = 0usize;
+    let mut first = true;
+    let dom_col = header.split(',').position(|c| c == "dominant").unwrap();
+    let att_col = dom_col + 2;
+    loop {
+        line.clear();
+        let k = r.read_line(&mut line).map_err(|e| Error::io(tmp.display(), e))?;
+        if k == 0 || !line.ends_with('\n') {
+            break;
+        }
+        if first {
+            if line.trim_end() != header {
+                return Err(Error::invalid(
+                    &tmp.display().to_string(),
+                    "partial output has another header; rerun with --fresh",
+                ));
+            }
+            first = false;
+        } else {
+            let cols: Vec<&str> = line.trim_end().split(',').collect();
+            let reg = cols.get(dom_col).and_then(|s| regime_from_name(s));
+            let natt: usize = cols.get(att_col).and_then(|s| s.parse().ok()).unwrap_or(0);
+            let (Some(reg), true) = (reg, n < codes.len()) else { break };
+            codes[n] = reg.index() | if natt > 1 { 0x80 } else { 0 };
+            n += 1;
+        }
+        good_bytes += k as u64;
+    }
+    let f = OpenOptions::new().write(true).open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
+    f.set_len(good_bytes).map_err(|e| Error::io(tmp.display(), e))?;
+    Ok(n)
+}
+
+/// Palette and the per-pixel category index for the figure.
+fn palette(p: Palette) -> (Vec<Category>, Box<dyn Fn(u8) -> u8>) {
+    let cat = |c: [u8; 3], l: &str| Category { color: c, label: l.to_string() };
+    match p {
+        Palette::Paper => (
+            vec![
+                cat([214, 39, 40], "bottom only, period T"),
+                cat([31, 80, 200], "top + bottom, period T"),
+                cat([44, 160, 44], "top + bottom, period 2T"),
+                cat([255, 255, 255], "other (longer period, chaos, sticking)"),
+            ],
+            Box::new(|c: u8| {
+                if c == render::NO_DATA {
+                    return c;
+                }
+                match Regime::ALL[(c & 0x7f) as usize] {
+                    Regime::BottomT => 0,
+                    Regime::BothT => 1,
+                    Regime::Both2T => 2,
+                    _ => 3,
+                }
+            }),
+        ),
+        Palette::Rich => {
+            let base: [([u8; 3], &str); 8] = [
+                ([214, 39, 40], "bottom only, T"),
+                ([31, 80, 200], "top + bottom, T"),
+                ([44, 160, 44], "top + bottom, 2T"),
+                ([255, 140, 0], "periodic, 3T–16T"),
+                ([20, 20, 20], "chaotic"),
+                ([150, 100, 60], "stuck on a wall"),
+                ([190, 160, 230], "unresolved"),
+                ([240, 120, 200], "idle (no impacts)"),
+            ];
+            let mut cats = Vec::new();
+            for (c, l) in base {
+                cats.push(cat(c, l));
+                // multistable: a lighter tint (chaotic: dark gray, distinct from stuck)
+                let tint =
+                    if c == [20, 20, 20] { [85, 85, 85] } else { [c[0] / 2 + 128, c[1] / 2 + 128, c[2] / 2 + 128] };
+                cats.push(cat(tint, &format!("{l} + other attractors")));
+            }
+            (cats, Box::new(|c: u8| if c == render::NO_DATA { c } else { 2 * (c & 0x7f) + (c >> 7) }))
+        }
+    }
+}
+
+fn draw(spec: &MapSpec, png: &Path, codes: &[u8]) -> Result<()> {
+    let (cats, idx) = palette(spec.palette.unwrap_or_default());
+    let (nx, ny) = (spec.x.n, spec.y.n);
+    let ax = |a: &AxisSpec| Axis { label: a.param.label().to_string(), min: a.min, max: a.max };
+    let title = spec.title.clone().unwrap_or_else(|| "Steady states of one grain".to_string());
+    let cells = |p: usize| -> Vec<u8> { codes[p * nx * ny..(p + 1) * nx * ny].iter().map(|c| idx(*c)).collect() };
+    match &spec.panels {
+        None => render::categorical_map(png, &title, &ax(&spec.x), &ax(&spec.y), nx, ny, &cells(0), &cats),
+        Some(pp) => {
+            let panels: Vec<CatPanel> = pp
+                .values
+                .iter()
+                .enumerate()
+                .map(|(k, v)| CatPanel {
+                    title: format!("{} = {v}", pp.param.key().replace("beta", "β")),
+                    x: ax(&spec.x),
+                    y: ax(&spec.y),
+                    nx,
+                    ny,
+                    cells: cells(k),
+                })
+                .collect();
+            render::categorical_panels(png, &title, &panels, pp.cols, &cats)
+        }
+    }
+}
