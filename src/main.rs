@@ -16,6 +16,8 @@ enum Cmd {
     Orbit(cli::orbit::OrbitArgs),
     /// Steady states (attractors) at one parameter point, from several initial conditions.
     Classify(cli::classify::ClassifyArgs),
+    /// Regime map over two parameters (CSV + PNG), in parallel, resumable.
+    Map(cli::map::MapArgs),
     /// Many-grain event-driven MD of a scene file (progress bar, checkpoints, --resume).
     Edmd(cli::edmd::EdmdArgs),
 }
@@ -25,6 +27,7 @@ fn main() -> ExitCode {
     let r = match &cli.cmd {
         Cmd::Orbit(a) => cli::orbit::run(a),
         Cmd::Classify(a) => cli::classify::run(a),
+        Cmd::Map(a) => cli::map::run(a),
         Cmd::Edmd(a) => cli::edmd::run(a),
     };
     match r {

@@ -25,6 +25,24 @@ pub fn linear(dr: [f64; 3], dv: [f64; 3]) -> Option<f64> {
     Some(c / (disc.sqrt() - b))
 }
 
+/// [`linear`] without data-dependent branches: the delay, or +∞ for no contact. (Whether a
+/// pair approaches is a coin flip for the branch predictor; selects beat jumps here.)
+#[inline(always)]
+pub fn linear_or_inf(dr: [f64; 3], dv: [f64; 3]) -> f64 {
+    let b = dr[0] * dv[0] + dr[1] * dv[1] + dr[2] * dv[2];
+    let c = dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2] - 1.0;
+    let a = dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2];
+    let disc = b * b - a * c;
+    let root = c / (disc.max(0.0).sqrt() - b);
+    let s = if c <= 0.0 { 0.0 } else { root };
+    let hit = (b < 0.0) & ((disc > 0.0) | (c <= 0.0));
+    if hit {
+        s
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// Outcome of the free–riding search.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Search {
@@ -73,10 +91,7 @@ pub fn free_riding<S: Solver>(
         let hy = dh[1] + dvh[1] * t;
         let dz = zf + t * (vf - 0.5 * g * t) - yr - s.wall_offset(tau);
         let dzp = vf - g * t - s.wall_velocity(tau);
-        (
-            hx * hx + hy * hy + dz * dz - 1.0,
-            2.0 * (hx * dvh[0] + hy * dvh[1] + dz * dzp),
-        )
+        (hx * hx + hy * hy + dz * dz - 1.0, 2.0 * (hx * dvh[0] + hy * dvh[1] + dz * dzp))
     };
     let mut t = 0.0;
     let (mut f, mut fp) = eval(0.0);
@@ -114,11 +129,7 @@ pub fn free_riding<S: Solver>(
             return Search::None;
         }
         if !(tn > t) {
-            return if fp < 0.0 {
-                Search::Contact(t)
-            } else {
-                Search::Recheck(t)
-            };
+            return if fp < 0.0 { Search::Contact(t) } else { Search::Recheck(t) };
         }
         t = tn;
         (f, fp) = eval(t);

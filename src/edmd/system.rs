@@ -1,7 +1,7 @@
 //! The event loop: grains with particle-local times, one queued event per grain, stale events
 //! dropped by per-grain stamps. Generic over the wall solver (dispatched once by the caller).
 use super::cells::{Cells, NONE};
-use super::predict::{free_riding, linear, piece_accel_bounds, Search};
+use super::predict::{free_riding, linear, linear_or_inf, piece_accel_bounds, Search};
 use super::queue::{EventQueue, Key};
 use super::state::{Grain, Mode, Next, Pred, WallKind, NEVER};
 use crate::impact::{Flight, Solver, VState};
@@ -257,14 +257,13 @@ impl<S: Solver> System<S> {
     /// Recompute grain `i`'s pair and crossing predictions and its queue entry. `exclude`: a
     /// partner it just collided with (a zero-time re-collision with it is round-off).
     fn predict(&mut self, i: usize, now: PhaseTime, scan: Scan, exclude: u32) {
-        let (mut best_t, mut best_j) = match scan {
-            Scan::All => (NEVER, NONE),
-            Scan::Edge(..) => (self.preds[i].pair_t, self.preds[i].partner),
-        };
+        // candidates are compared as delays s from `now` (one conversion at the end)
+        let (mut best_s, mut best_j) = (f64::INFINITY, NONE);
         let [cx, cy] = self.grains[i].cell;
         let (nx, ny) = (self.cells.nx as i64, self.cells.ny as i64);
         let (ri, vi) = self.pos_at(i, now);
-        let visit = |dx: i64, dy: i64, sys: &Self, best_t: &mut PhaseTime, best_j: &mut u32| {
+        let i_free = self.grains[i].mode == Mode::Free;
+        let visit = |dx: i64, dy: i64, sys: &Self, best_s: &mut f64, best_j: &mut u32| {
             let (mut ux, mut uy) = (cx as i64 + dx, cy as i64 + dy);
             let mut shift = [0.0, 0.0];
             if ux < 0 {
@@ -285,11 +284,11 @@ impl<S: Solver> System<S> {
             let mut j = sys.cells.head(c);
             while j != NONE {
                 if j as usize != i {
-                    if let Some((t, recheck)) = sys.pair_time(i, j as usize, ri, vi, shift, now, j == exclude) {
+                    if let Some((s, recheck)) = sys.pair_time(i_free, i, j as usize, ri, vi, shift, now, j == exclude) {
                         // a re-check of an undecided search is a partner-less pair event
                         let jj = if recheck { NONE } else { j };
-                        if earlier(t, *best_t) || (t == *best_t && jj < *best_j) {
-                            *best_t = t;
+                        if s < *best_s || (s == *best_s && jj < *best_j && s < f64::INFINITY) {
+                            *best_s = s;
                             *best_j = jj;
                         }
                     }
@@ -301,15 +300,24 @@ impl<S: Solver> System<S> {
             Scan::All => {
                 for dy in -1..=1 {
                     for dx in -1..=1 {
-                        visit(dx, dy, self, &mut best_t, &mut best_j);
+                        visit(dx, dy, self, &mut best_s, &mut best_j);
                     }
                 }
             }
             Scan::Edge(axis, dir) => {
                 for o in -1..=1 {
                     let (dx, dy) = if axis == 0 { (dir as i64, o) } else { (o, dir as i64) };
-                    visit(dx, dy, self, &mut best_t, &mut best_j);
+                    visit(dx, dy, self, &mut best_s, &mut best_j);
                 }
+            }
+        }
+        let mut best_t = if best_s.is_finite() { after(now, best_s, self.cfg.period) } else { NEVER };
+        if let Scan::Edge(..) = scan {
+            // the pair event predicted before the crossing stays if it is still first
+            let (old_t, old_j) = (self.preds[i].pair_t, self.preds[i].partner);
+            if earlier(old_t, best_t) || (old_t == best_t && old_j < best_j) {
+                best_t = old_t;
+                best_j = old_j;
             }
         }
         let (cross_t, cross) = self.crossing(i, now);
@@ -337,6 +345,7 @@ impl<S: Solver> System<S> {
     #[allow(clippy::too_many_arguments)]
     fn pair_time(
         &self,
+        i_free: bool,
         i: usize,
         j: usize,
         ri: [f64; 3],
@@ -344,7 +353,23 @@ impl<S: Solver> System<S> {
         shift: [f64; 2],
         now: PhaseTime,
         just_collided: bool,
-    ) -> Option<(PhaseTime, bool)> {
+    ) -> Option<(f64, bool)> {
+        let gj = &self.grains[j];
+        if i_free && gj.mode == Mode::Free {
+            // fast path: both on parabolas with the same gravity
+            let p = self.cfg.period;
+            let sj = now.since(&gj.t, p);
+            let g = self.cfg.g;
+            let xj = gj.r[0] + gj.v[0] * sj - gj.wrap[0] as f64 * self.cfg.lx + shift[0];
+            let yj = gj.r[1] + gj.v[1] * sj - gj.wrap[1] as f64 * self.cfg.ly + shift[1];
+            let zj = gj.r[2] + sj * (gj.v[2] - 0.5 * g * sj);
+            let dr = [ri[0] - xj, ri[1] - yj, ri[2] - zj];
+            let dv = [vi[0] - gj.v[0], vi[1] - gj.v[1], vi[2] - (gj.v[2] - g * sj)];
+            let s = linear_or_inf(dr, dv);
+            // a zero-time re-collision with the partner just left is round-off
+            let s = if just_collided && s == 0.0 { f64::INFINITY } else { s };
+            return Some((s, false));
+        }
         let (rj, vj) = self.pos_at(j, now);
         let dr = [ri[0] - rj[0] - shift[0], ri[1] - rj[1] - shift[1], ri[2] - rj[2]];
         let dv = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
@@ -375,7 +400,7 @@ impl<S: Solver> System<S> {
                 ) {
                     Search::Contact(s) => Some(s),
                     Search::None => None,
-                    Search::Recheck(s) => return Some((after(now, s, self.cfg.period), true)),
+                    Search::Recheck(s) => return Some((s, true)),
                 }
             }
             _ => linear(dr, dv),
@@ -383,7 +408,7 @@ impl<S: Solver> System<S> {
         if just_collided && s == 0.0 {
             return None;
         }
-        Some((after(now, s, self.cfg.period), false))
+        Some((s, false))
     }
 
     /// Next cell crossing of grain i after `now`: (time, (axis, direction)).
@@ -569,8 +594,13 @@ impl<S: Solver> System<S> {
         self.sync(j, t);
         let (gi, gj) = (self.grains[i], self.grains[j]);
         let mut dr = [gi.r[0] - gj.r[0], gi.r[1] - gj.r[1], gi.r[2] - gj.r[2]];
-        dr[0] -= self.cfg.lx * (dr[0] / self.cfg.lx).round();
-        dr[1] -= self.cfg.ly * (dr[1] / self.cfg.ly).round();
+        for (a, l) in [(0, self.cfg.lx), (1, self.cfg.ly)] {
+            if dr[a] > 0.5 * l {
+                dr[a] -= l;
+            } else if dr[a] < -0.5 * l {
+                dr[a] += l;
+            }
+        }
         let dist = (dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2]).sqrt();
         let ov = 1.0 - dist;
         if ov > self.counts.max_overlap {
