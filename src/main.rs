@@ -18,6 +18,12 @@ enum Cmd {
     Classify(cli::classify::ClassifyArgs),
     /// Regime map over two parameters (CSV + PNG), in parallel, resumable.
     Map(cli::map::MapArgs),
+    /// Post-impact velocities against one parameter, several curves overlaid (CSV + PNG).
+    Bifurcation(cli::bifurcation::BifurcationArgs),
+    /// Grain height z(t) and the walls over a few periods, one panel per case (CSV + PNG).
+    Trace(cli::trace::TraceArgs),
+    /// Relative difference of steady bounce velocities against a reference curve (CSV, PNG, text).
+    Validate(cli::validate::ValidateArgs),
     /// Many-grain event-driven MD of a scene file (progress bar, checkpoints, --resume).
     Edmd(cli::edmd::EdmdArgs),
 }
@@ -28,6 +34,9 @@ fn main() -> ExitCode {
         Cmd::Orbit(a) => cli::orbit::run(a),
         Cmd::Classify(a) => cli::classify::run(a),
         Cmd::Map(a) => cli::map::run(a),
+        Cmd::Bifurcation(a) => cli::bifurcation::run(a),
+        Cmd::Trace(a) => cli::trace::run(a),
+        Cmd::Validate(a) => cli::validate::run(a),
         Cmd::Edmd(a) => cli::edmd::run(a),
     };
     match r {

@@ -1,10 +1,13 @@
 //! Command-line interface: raw flags (clap) → validated configuration → command.
 pub mod args;
+pub mod bifurcation;
 pub mod classify;
 pub mod edmd;
 pub mod map;
 pub mod orbit;
 pub mod output;
+pub mod trace;
+pub mod validate;
 
 /// A rayon pool with `threads` workers (default: all cores).
 pub fn thread_pool(threads: Option<usize>) -> crate::error::Result<rayon::ThreadPool> {

@@ -1,0 +1,332 @@
+//! `shallowbox bifurcation SPEC.toml`: post-impact lab velocities at the top and bottom walls
+//! against one swept parameter, from several seeded initial conditions, several curves
+//! (profiles, β, …) overlaid. After `transient` impacts the next `record` impacts are kept, so
+//! periodic orbits show as points and chaotic bands as clouds.
+use super::output::write_atomic;
+use crate::error::{Error, Result};
+use crate::impact::Solver;
+use crate::map::classify::{initial_state, mix};
+use crate::map::{Bouncer, Event};
+use crate::render::{xy_panels, Axis, Series, Style, XyPanel};
+use crate::sweep::spec::{check_corners, read_spec, AxisSpec, Fixed};
+use crate::units::Setup;
+use crate::wall::Side;
+use crate::with_solver;
+use clap::Args;
+use rayon::prelude::*;
+use serde::Deserialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, Args)]
+pub struct BifurcationArgs {
+    /// Spec file (TOML): `[axis]`, `[fixed]`, `[[curves]]`, ics, seed, transient, record.
+    pub spec: PathBuf,
+    /// Output prefix: writes PREFIX.csv and PREFIX.png (default: the spec's file stem).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores); the output does not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+/// One overlaid curve (or one trace panel): its own overrides of the common `[fixed]` table.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurveSpec {
+    pub label: String,
+    /// RGB colour; default from the paper's palette (red, blue, green, …) by position.
+    pub color: Option<[u8; 3]>,
+    #[serde(default)]
+    pub fixed: Fixed,
+}
+
+/// A bifurcation (or validation) spec.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BifSpec {
+    pub title: Option<String>,
+    pub axis: AxisSpec,
+    #[serde(default)]
+    pub fixed: Fixed,
+    pub curves: Vec<CurveSpec>,
+    /// Seeded initial conditions per parameter value.
+    #[serde(default = "default_ics")]
+    pub ics: u64,
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Impacts discarded per run before recording.
+    #[serde(default = "default_transient")]
+    pub transient: u64,
+    /// Impacts recorded per run after the transient.
+    #[serde(default = "default_record")]
+    pub record: u64,
+    /// Displayed velocity ranges [min, max] of the top and bottom panels (default: all data);
+    /// the CSV always has every point.
+    pub top_range: Option<[f64; 2]>,
+    pub bottom_range: Option<[f64; 2]>,
+    /// `shallowbox validate` only: relative differences whose first crossing is reported.
+    pub thresholds: Option<Vec<f64>>,
+}
+
+fn default_ics() -> u64 {
+    8
+}
+fn default_seed() -> u64 {
+    1
+}
+fn default_transient() -> u64 {
+    1000
+}
+fn default_record() -> u64 {
+    64
+}
+
+/// Curve colours by position when a curve gives none: the paper's red, blue, green, then more.
+pub const PALETTE: [[u8; 3]; 8] = [
+    [215, 25, 28],
+    [30, 80, 220],
+    [20, 150, 60],
+    [230, 140, 0],
+    [140, 60, 170],
+    [0, 160, 170],
+    [120, 80, 40],
+    [90, 90, 90],
+];
+
+impl CurveSpec {
+    pub fn color_at(&self, i: usize) -> [u8; 3] {
+        self.color.unwrap_or(PALETTE[i % PALETTE.len()])
+    }
+}
+
+/// `over`'s keys where set, `base`'s otherwise.
+pub fn overlay(base: &Fixed, over: &Fixed) -> Fixed {
+    Fixed {
+        profile: over.profile.or(base.profile),
+        amp: over.amp.or(base.amp),
+        omega: over.omega.or(base.omega),
+        gamma: over.gamma.or(base.gamma),
+        zeta: over.zeta.or(base.zeta),
+        beta: over.beta.or(base.beta),
+        rn: over.rn.or(base.rn),
+        height: over.height.or(base.height),
+        gravity: over.gravity.or(base.gravity),
+        v0_wall: over.v0_wall.or(base.v0_wall),
+    }
+}
+
+impl BifSpec {
+    /// Every check that can fail, before any work; errors name the key.
+    pub fn check(&self) -> Result<()> {
+        if self.curves.is_empty() {
+            return Err(Error::invalid("curves", "at least one [[curves]] entry is needed"));
+        }
+        if self.ics == 0 || self.ics > 10_000 {
+            return Err(Error::range("ics", self.ics, "[1, 10000]"));
+        }
+        if self.record == 0 || self.record > 100_000 {
+            return Err(Error::range("record", self.record, "[1, 100000]"));
+        }
+        if self.transient > 100_000_000 {
+            return Err(Error::range("transient", self.transient, "[0, 1e8]"));
+        }
+        self.axis.check("axis")?;
+        for (name, r) in [("top_range", self.top_range), ("bottom_range", self.bottom_range)] {
+            if let Some([lo, hi]) = r {
+                crate::error::check_range(&format!("{name}[0]"), lo, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+                crate::error::check_range(&format!("{name}[1]"), hi, lo, true, f64::INFINITY, true)?;
+            }
+        }
+        for (i, c) in self.curves.iter().enumerate() {
+            if c.label.is_empty() || c.label.contains([',', '\n', '"']) {
+                return Err(Error::invalid(
+                    &format!("curves[{i}].label"),
+                    "must be non-empty, without commas, quotes or newlines",
+                ));
+            }
+            check_corners(&self.curve_fixed(i), &[("axis", self.axis)])
+                .map_err(|e| Error::invalid(&format!("curves[{i}] ({})", c.label), e.to_string()))?;
+        }
+        Ok(())
+    }
+
+    pub fn curve_fixed(&self, i: usize) -> Fixed {
+        overlay(&self.fixed, &self.curves[i].fixed)
+    }
+
+    /// The setup of curve `i` at axis cell `j`.
+    pub fn setup(&self, i: usize, j: usize) -> Result<Setup> {
+        self.curve_fixed(i).with(self.axis.param, self.axis.value(j)).setup()
+    }
+}
+
+/// Output prefix: `--out`, or the spec's file stem in the working directory.
+pub fn prefix_of(spec: &Path, out: Option<&Path>) -> Result<PathBuf> {
+    let p = match out {
+        Some(p) => p.to_path_buf(),
+        None => PathBuf::from(spec.file_stem().ok_or_else(|| Error::invalid("SPEC", "has no file name"))?),
+    };
+    if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
+    }
+    Ok(p)
+}
+
+/// `PREFIX` + `.ext`.
+pub fn with_ext(prefix: &Path, ext: &str) -> PathBuf {
+    let mut s = prefix.as_os_str().to_owned();
+    s.push(".");
+    s.push(ext);
+    PathBuf::from(s)
+}
+
+/// Distinct recorded post-impact velocities of one run at one wall, with how often each came.
+#[derive(Debug, Clone, Default)]
+pub struct WallHits {
+    pub v: Vec<(f64, u64)>,
+}
+
+/// One run (curve, parameter value, initial condition).
+#[derive(Debug, Clone, Default)]
+pub struct Run {
+    pub top: WallHits,
+    pub bottom: WallHits,
+    /// Ended riding a wall for good (or idle) before `record` impacts were recorded.
+    pub stuck: bool,
+}
+
+/// Iterate from initial condition `k` of stream `stream`: skip `transient` impacts, record the
+/// lab post-impact velocity of the next `record`; equal values (to 1e-9 (1 + Aω)) are merged.
+pub fn run_one<S: Solver>(s: &S, rn: f64, stream: u64, k: u64, transient: u64, record: u64) -> Run {
+    let st = initial_state(s, stream, k);
+    let mut b = Bouncer::new(s.clone(), rn, st);
+    let vscale = 1.0 + s.wall_velocity(s.period() * 0.25).abs();
+    let mut top = Vec::new();
+    let mut bottom = Vec::new();
+    let mut n = 0u64;
+    let mut stuck = false;
+    while n < transient + record {
+        let Some(ev) = b.next_impact() else {
+            stuck = true;
+            break;
+        };
+        n += 1;
+        if n <= transient {
+            continue;
+        }
+        if let Event::Impact { side, t, u_out, .. } = ev {
+            let v = u_out + b.solver.wall_velocity(t.tau);
+            match side {
+                Side::Top => top.push(v),
+                Side::Bottom => bottom.push(v),
+            }
+        }
+    }
+    let merge = |mut v: Vec<f64>| {
+        v.sort_by(|a, b| a.total_cmp(b));
+        let mut out: Vec<(f64, u64)> = Vec::new();
+        for x in v {
+            match out.last_mut() {
+                Some((y, c)) if (x - *y).abs() <= 1e-9 * vscale => *c += 1,
+                _ => out.push((x, 1)),
+            }
+        }
+        WallHits { v: out }
+    };
+    Run { top: merge(top), bottom: merge(bottom), stuck }
+}
+
+/// All runs of curve `i` at cell `j`, ICs in order. Seeds: stream mix(seed, j), IC k.
+pub fn runs_at(spec: &BifSpec, i: usize, j: usize) -> Result<Vec<Run>> {
+    let setup = spec.setup(i, j)?;
+    let stream = mix(spec.seed, j as u64);
+    Ok(with_solver!(&setup.solver(), s => (0..spec.ics)
+        .map(|k| run_one(s, setup.rn, stream, k, spec.transient, spec.record))
+        .collect()))
+}
+
+pub fn run(a: &BifurcationArgs) -> Result<()> {
+    let spec: BifSpec = read_spec(&a.spec)?;
+    spec.check()?;
+    let prefix = prefix_of(&a.spec, a.out.as_deref())?;
+    let t0 = std::time::Instant::now();
+    let nc = spec.curves.len();
+    let nx = spec.axis.n;
+    // parallel over (curve, value); collected in order, so the output is thread-count independent
+    let pool = super::thread_pool(a.threads)?;
+    let cells: Vec<Result<Vec<Run>>> =
+        pool.install(|| (0..nc * nx).into_par_iter().map(|q| runs_at(&spec, q / nx, q % nx)).collect());
+    let cells: Vec<Vec<Run>> = cells.into_iter().collect::<Result<_>>()?;
+
+    let key = spec.axis.param.key();
+    let mut csv = format!("curve,{key},ic,wall,v_out,count\n");
+    let mut stuck = 0usize;
+    let mut series_top: Vec<Vec<(f64, f64)>> = vec![Vec::new(); nc];
+    let mut series_bot: Vec<Vec<(f64, f64)>> = vec![Vec::new(); nc];
+    for (q, runs) in cells.iter().enumerate() {
+        let (i, j) = (q / nx, q % nx);
+        let x = spec.axis.value(j);
+        let label = &spec.curves[i].label;
+        for (k, r) in runs.iter().enumerate() {
+            stuck += r.stuck as usize;
+            for (wall, hits, ser) in [("top", &r.top, &mut series_top[i]), ("bottom", &r.bottom, &mut series_bot[i])] {
+                for &(v, c) in &hits.v {
+                    let _ = writeln!(csv, "{label},{x},{k},{wall},{v},{c}");
+                    ser.push((x, v));
+                }
+            }
+        }
+    }
+    let csv_path = with_ext(&prefix, "csv");
+    write_atomic(&csv_path, csv.as_bytes())?;
+
+    let png_path = with_ext(&prefix, "png");
+    let x_axis = Axis::new(spec.axis.param.label(), spec.axis.min, spec.axis.max);
+    let panel = |title: &str, data: &[Vec<(f64, f64)>], range: Option<[f64; 2]>| {
+        let y = range.map_or_else(|| padded_range(data.iter().flatten().map(|p| p.1)), |[a, b]| (a, b));
+        XyPanel {
+            title: title.to_string(),
+            x: x_axis.clone(),
+            y: Axis::new("v after impact (√(gσ))", y.0, y.1),
+            series: data
+                .iter()
+                .enumerate()
+                .map(|(i, pts)| Series {
+                    label: spec.curves[i].label.clone(),
+                    color: spec.curves[i].color_at(i),
+                    points: pts.clone(),
+                    style: Style::Points,
+                })
+                .collect(),
+        }
+    };
+    let title = spec.title.clone().unwrap_or_else(|| "Post-impact velocities".to_string());
+    xy_panels(&png_path, &title, &[panel("top wall", &series_top, spec.top_range), panel("bottom wall", &series_bot, spec.bottom_range)], 2)?;
+    eprintln!(
+        "wrote {} and {} ({} curves × {} values × {} ICs, {} impacts recorded each; {} runs stuck; {:.1} s)",
+        csv_path.display(),
+        png_path.display(),
+        nc,
+        nx,
+        spec.ics,
+        spec.record,
+        stuck,
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// [min, max] of the finite values with 5% padding (a unit range around a constant or nothing).
+pub fn padded_range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in vals.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 };
+    (lo - pad, hi + pad)
+}

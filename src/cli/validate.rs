@@ -1,0 +1,250 @@
+//! `shallowbox validate SPEC.toml`: relative difference of the steady bounce velocities of each
+//! curve against the first (the reference) along the swept axis, and the first axis value where
+//! it exceeds each threshold. Same spec format as `bifurcation` (plus `thresholds`).
+//!
+//! At every axis value both curves are classified from the same seeded initial conditions; the
+//! attractors are matched by regime, period, impacts per cycle and number of velocities per wall
+//! (both_T preferred, then any periodic pair), and among matching pairs the closest is taken
+//! (nearest-neighbour identification of "the same attractor").
+use super::bifurcation::{prefix_of, with_ext, BifSpec, BifurcationArgs};
+use super::output::write_atomic;
+use crate::error::{Error, Result};
+use crate::map::classify::{classify_point, mix, Attractor, ClassifyParams, Regime};
+use crate::render::{xy_panels, Axis, Series, Style, XyPanel};
+use crate::sweep::spec::read_spec;
+use crate::with_solver;
+use rayon::prelude::*;
+use std::fmt::Write as _;
+
+pub type ValidateArgs = BifurcationArgs;
+
+/// The matched pair at one axis value.
+#[derive(Debug, Clone)]
+pub struct Match {
+    pub regime: Regime,
+    pub period: u32,
+    pub hits: u32,
+    pub reference: Attractor,
+    pub compared: Attractor,
+    /// max over walls and velocities of |v_cmp − v_ref| / |v_ref|.
+    pub rel_diff: f64,
+}
+
+fn rel_diff(a: &Attractor, b: &Attractor) -> Option<f64> {
+    if a.period.is_none()
+        || a.regime != b.regime
+        || a.period != b.period
+        || a.impacts_per_cycle != b.impacts_per_cycle
+        || a.top_v_out.len() != b.top_v_out.len()
+        || a.bottom_v_out.len() != b.bottom_v_out.len()
+    {
+        return None;
+    }
+    let pairs = a.top_v_out.iter().zip(&b.top_v_out).chain(a.bottom_v_out.iter().zip(&b.bottom_v_out));
+    Some(pairs.map(|(r, c)| (c - r).abs() / r.abs()).fold(0.0, f64::max))
+}
+
+/// The closest matching pair, both_T first.
+pub fn match_attractors(r: &[Attractor], c: &[Attractor]) -> Option<Match> {
+    let mut best: Option<Match> = None;
+    for a in r {
+        for b in c {
+            let Some(d) = rel_diff(a, b) else { continue };
+            let better = match &best {
+                None => true,
+                Some(m) => {
+                    let (pa, pm) = (a.regime == Regime::BothT, m.regime == Regime::BothT);
+                    (pa && !pm) || (pa == pm && d < m.rel_diff)
+                }
+            };
+            if better {
+                best = Some(Match {
+                    regime: a.regime,
+                    period: a.period.unwrap_or(0),
+                    hits: a.impacts_per_cycle.unwrap_or(0),
+                    reference: a.clone(),
+                    compared: b.clone(),
+                    rel_diff: d,
+                });
+            }
+        }
+    }
+    best
+}
+
+fn summary(att: &[Attractor]) -> String {
+    att.iter().map(|a| format!("{}:{:.3}", a.regime.name(), a.basin_fraction)).collect::<Vec<_>>().join(";")
+}
+
+fn list(v: &[f64]) -> String {
+    v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(";")
+}
+
+pub fn run(a: &ValidateArgs) -> Result<()> {
+    let spec: BifSpec = read_spec(&a.spec)?;
+    spec.check()?;
+    if spec.curves.len() < 2 {
+        return Err(Error::invalid("curves", "validate needs a reference curve and at least one to compare"));
+    }
+    let thresholds = spec.thresholds.clone().unwrap_or_else(|| vec![0.01, 0.05]);
+    for (i, &t) in thresholds.iter().enumerate() {
+        crate::error::check_range(&format!("thresholds[{i}]"), t, 0.0, true, f64::INFINITY, true)?;
+    }
+    let prefix = prefix_of(&a.spec, a.out.as_deref())?;
+    let t0 = std::time::Instant::now();
+    let (nc, nx) = (spec.curves.len(), spec.axis.n);
+    let p = ClassifyParams::default();
+    let pool = super::thread_pool(a.threads)?;
+    let cells: Vec<Result<Vec<Attractor>>> = pool.install(|| {
+        (0..nc * nx)
+            .into_par_iter()
+            .map(|q| {
+                let (i, j) = (q / nx, q % nx);
+                let setup = spec.setup(i, j)?;
+                let stream = mix(spec.seed, j as u64);
+                Ok(with_solver!(&setup.solver(), s => classify_point(s, setup.rn, spec.ics, stream, &p)))
+            })
+            .collect()
+    });
+    let cells: Vec<Vec<Attractor>> = cells.into_iter().collect::<Result<_>>()?;
+
+    let key = spec.axis.param.key();
+    let mut csv = format!(
+        "curve,{key},regime,period,impacts_per_cycle,ref_top,cmp_top,ref_bottom,cmp_bottom,rel_diff,ref_attractors,cmp_attractors\n"
+    );
+    let rf = &spec.curves[0];
+    let mut report = String::new();
+    let _ = writeln!(
+        report,
+        "reference: {}; {} values of {} in [{}, {}]; {} initial conditions each (seed {})",
+        rf.label, nx, key, spec.axis.min, spec.axis.max, spec.ics, spec.seed
+    );
+    let mut panels_v: Vec<Series> = Vec::new();
+    let mut panels_d: Vec<Series> = Vec::new();
+    let mut ref_pts = Vec::new();
+    for i in 1..nc {
+        let c = &spec.curves[i];
+        let mut first: Vec<Option<f64>> = vec![None; thresholds.len()];
+        let mut first_unmatched = None;
+        let mut max_below: Option<(f64, f64)> = None; // largest diff before the first threshold
+        let mut d_pts = Vec::new();
+        let mut v_pts = Vec::new();
+        for j in 0..nx {
+            let x = spec.axis.value(j);
+            let (r, cm) = (&cells[j], &cells[i * nx + j]);
+            let m = match_attractors(r, cm);
+            match &m {
+                Some(m) => {
+                    let _ = writeln!(
+                        csv,
+                        "{},{x},{},{},{},{},{},{},{},{},{},{}",
+                        c.label,
+                        m.regime.name(),
+                        m.period,
+                        m.hits,
+                        list(&m.reference.top_v_out),
+                        list(&m.compared.top_v_out),
+                        list(&m.reference.bottom_v_out),
+                        list(&m.compared.bottom_v_out),
+                        m.rel_diff,
+                        summary(r),
+                        summary(cm)
+                    );
+                    for (k, &t) in thresholds.iter().enumerate() {
+                        if first[k].is_none() && m.rel_diff > t {
+                            first[k] = Some(x);
+                        }
+                    }
+                    if first[0].is_none() && max_below.is_none_or(|(_, d)| m.rel_diff > d) {
+                        max_below = Some((x, m.rel_diff));
+                    }
+                    d_pts.push((x, m.rel_diff.max(1e-12).log10()));
+                    for &v in m.compared.top_v_out.iter().chain(&m.compared.bottom_v_out) {
+                        v_pts.push((x, v));
+                    }
+                    if i == 1 {
+                        for &v in m.reference.top_v_out.iter().chain(&m.reference.bottom_v_out) {
+                            ref_pts.push((x, v));
+                        }
+                    }
+                }
+                None => {
+                    let _ = writeln!(csv, "{},{x},none,,,,,,,,{},{}", c.label, summary(r), summary(cm));
+                    first_unmatched.get_or_insert(x);
+                }
+            }
+        }
+        let _ = writeln!(report, "{} against {}:", c.label, rf.label);
+        for (k, &t) in thresholds.iter().enumerate() {
+            match first[k] {
+                Some(x) => {
+                    let _ = writeln!(report, "  first {key} with relative difference > {}%: {x}", 100.0 * t);
+                }
+                None => {
+                    let _ = writeln!(report, "  relative difference stays ≤ {}% over the matched points", 100.0 * t);
+                }
+            }
+        }
+        if let Some((x, d)) = max_below {
+            let _ = writeln!(report, "  largest difference below that: {:.3}% at {key} = {x}", 100.0 * d);
+        }
+        match first_unmatched {
+            Some(x) => {
+                let _ = writeln!(report, "  first {key} without a matching periodic attractor: {x}");
+            }
+            None => {
+                let _ = writeln!(report, "  a matching periodic attractor exists at every {key}");
+            }
+        }
+        let color = c.color_at(i);
+        panels_v.push(Series { label: c.label.clone(), color, points: v_pts, style: Style::Points });
+        panels_d.push(Series { label: c.label.clone(), color, points: d_pts, style: Style::LineWithPoints });
+    }
+    panels_v
+        .insert(0, Series { label: rf.label.clone(), color: rf.color_at(0), points: ref_pts, style: Style::Points });
+    let csv_path = with_ext(&prefix, "csv");
+    write_atomic(&csv_path, csv.as_bytes())?;
+    let txt_path = with_ext(&prefix, "txt");
+    write_atomic(&txt_path, report.as_bytes())?;
+
+    let x_axis = Axis::new(spec.axis.param.label(), spec.axis.min, spec.axis.max);
+    let vy = super::bifurcation::padded_range(panels_v.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+    let (dmin, dmax) = super::bifurcation::padded_range(panels_d.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+    let grays = [[120, 120, 120], [230, 140, 0], [140, 60, 170], [0, 160, 170]];
+    for (k, &t) in thresholds.iter().enumerate() {
+        panels_d.push(Series {
+            label: format!("{}% threshold", 100.0 * t),
+            color: grays[k % grays.len()],
+            points: vec![(spec.axis.min, t.log10()), (spec.axis.max, t.log10())],
+            style: Style::Line,
+        });
+    }
+    let lo = dmin.min(thresholds.iter().fold(f64::INFINITY, |a, t| a.min(t.log10())) - 0.2);
+    let hi = dmax.max(thresholds.iter().fold(f64::NEG_INFINITY, |a, t| a.max(t.log10())) + 0.2);
+    let panels = [
+        XyPanel {
+            title: "matched steady velocities (top < 0 < bottom)".into(),
+            x: x_axis.clone(),
+            y: Axis::new("v after impact (√(gσ))", vy.0, vy.1),
+            series: panels_v,
+        },
+        XyPanel {
+            title: "relative difference".into(),
+            x: x_axis,
+            y: Axis::new("log₁₀ max |Δv|/|v|", lo, hi),
+            series: panels_d,
+        },
+    ];
+    let title = spec.title.clone().unwrap_or_else(|| "Validation against the reference curve".into());
+    let png_path = with_ext(&prefix, "png");
+    xy_panels(&png_path, &title, &panels, 2)?;
+    print!("{report}");
+    eprintln!(
+        "wrote {}, {} and {} ({:.1} s)",
+        csv_path.display(),
+        txt_path.display(),
+        png_path.display(),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
