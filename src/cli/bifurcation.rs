@@ -173,6 +173,11 @@ pub fn prefix_of(spec: &Path, out: Option<&Path>) -> Result<PathBuf> {
     Ok(p)
 }
 
+/// `x` rounded to 11 significant digits, so axis values print as written (0.171, not 0.17099…).
+pub fn tidy(x: f64) -> f64 {
+    format!("{x:.10e}").parse().unwrap_or(x)
+}
+
 /// `PREFIX` + `.ext`.
 pub fn with_ext(prefix: &Path, ext: &str) -> PathBuf {
     let mut s = prefix.as_os_str().to_owned();
@@ -266,7 +271,7 @@ pub fn run(a: &BifurcationArgs) -> Result<()> {
     let mut series_bot: Vec<Vec<(f64, f64)>> = vec![Vec::new(); nc];
     for (q, runs) in cells.iter().enumerate() {
         let (i, j) = (q / nx, q % nx);
-        let x = spec.axis.value(j);
+        let x = tidy(spec.axis.value(j));
         let label = &spec.curves[i].label;
         for (k, r) in runs.iter().enumerate() {
             stuck += r.stuck as usize;
@@ -295,14 +300,19 @@ pub fn run(a: &BifurcationArgs) -> Result<()> {
                 .map(|(i, pts)| Series {
                     label: spec.curves[i].label.clone(),
                     color: spec.curves[i].color_at(i),
-                    points: pts.clone(),
+                    points: dense(pts),
                     style: Style::Points,
                 })
                 .collect(),
         }
     };
     let title = spec.title.clone().unwrap_or_else(|| "Post-impact velocities".to_string());
-    xy_panels(&png_path, &title, &[panel("top wall", &series_top, spec.top_range), panel("bottom wall", &series_bot, spec.bottom_range)], 2)?;
+    xy_panels(
+        &png_path,
+        &title,
+        &[panel("top wall", &series_top, spec.top_range), panel("bottom wall", &series_bot, spec.bottom_range)],
+        2,
+    )?;
     eprintln!(
         "wrote {} and {} ({} curves × {} values × {} ICs, {} impacts recorded each; {} runs stuck; {:.1} s)",
         csv_path.display(),
@@ -315,6 +325,17 @@ pub fn run(a: &BifurcationArgs) -> Result<()> {
         t0.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// The renderer draws series of ≤ 3000 points as discs and larger ones as pixel blocks; a
+/// bifurcation diagram wants the same pixel blocks in every panel, so a small series is repeated
+/// (same pixels, same image) until it counts as dense.
+fn dense(pts: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    const DENSE: usize = 3001;
+    if pts.is_empty() || pts.len() >= DENSE {
+        return pts.to_vec();
+    }
+    pts.iter().cycle().take(DENSE.div_ceil(pts.len()) * pts.len()).copied().collect()
 }
 
 /// [min, max] of the finite values with 5% padding (a unit range around a constant or nothing).

@@ -261,7 +261,11 @@ pub fn run(a: &TraceArgs) -> Result<()> {
                 },
                 Series { label: String::new(), color: [60, 60, 60], points: line(|p| p.z_top), style: Style::Line },
                 Series {
-                    label: "grain centre".into(),
+                    label: if c.color.is_some() {
+                        format!("grain centre ({})", c.label)
+                    } else {
+                        "grain centre".into()
+                    },
                     color: c.color.unwrap_or([30, 80, 220]),
                     points: line(|p| p.z),
                     style: Style::Line,

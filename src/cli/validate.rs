@@ -6,7 +6,7 @@
 //! attractors are matched by regime, period, impacts per cycle and number of velocities per wall
 //! (both_T preferred, then any periodic pair), and among matching pairs the closest is taken
 //! (nearest-neighbour identification of "the same attractor").
-use super::bifurcation::{prefix_of, with_ext, BifSpec, BifurcationArgs};
+use super::bifurcation::{prefix_of, tidy, with_ext, BifSpec, BifurcationArgs};
 use super::output::write_atomic;
 use crate::error::{Error, Result};
 use crate::map::classify::{classify_point, mix, Attractor, ClassifyParams, Regime};
@@ -121,18 +121,23 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
     );
     let mut panels_v: Vec<Series> = Vec::new();
     let mut panels_d: Vec<Series> = Vec::new();
+    // reference drawn as lines (one per wall, broken where unmatched or multi-valued) over the
+    // compared points, so both stay visible where they coincide
+    let mut ref_lines: [Vec<(f64, f64)>; 2] = [Vec::new(), Vec::new()];
     let mut ref_pts = Vec::new();
     for i in 1..nc {
         let c = &spec.curves[i];
         let mut first: Vec<Option<f64>> = vec![None; thresholds.len()];
-        let mut first_unmatched = None;
+        let mut unmatched: Vec<(f64, f64)> = Vec::new(); // runs of axis values with no match
+        let mut prev_unmatched = false;
         let mut max_below: Option<(f64, f64)> = None; // largest diff before the first threshold
         let mut d_pts = Vec::new();
         let mut v_pts = Vec::new();
         for j in 0..nx {
-            let x = spec.axis.value(j);
+            let x = tidy(spec.axis.value(j));
             let (r, cm) = (&cells[j], &cells[i * nx + j]);
             let m = match_attractors(r, cm);
+            let was_unmatched = std::mem::replace(&mut prev_unmatched, m.is_none());
             match &m {
                 Some(m) => {
                     let _ = writeln!(
@@ -163,14 +168,30 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
                         v_pts.push((x, v));
                     }
                     if i == 1 {
-                        for &v in m.reference.top_v_out.iter().chain(&m.reference.bottom_v_out) {
-                            ref_pts.push((x, v));
+                        for (w, vs) in [&m.reference.top_v_out, &m.reference.bottom_v_out].into_iter().enumerate() {
+                            let line = &mut ref_lines[w];
+                            if let [v] = vs[..] {
+                                // a jump to another mode breaks the line
+                                if line.last().is_some_and(|p: &(f64, f64)| (p.1 - v).abs() > 0.25 * v.abs()) {
+                                    line.push((x, f64::NAN));
+                                }
+                                line.push((x, v));
+                            } else {
+                                line.push((x, f64::NAN));
+                                ref_pts.extend(vs.iter().map(|&v| (x, v)));
+                            }
                         }
                     }
                 }
                 None => {
                     let _ = writeln!(csv, "{},{x},none,,,,,,,,{},{}", c.label, summary(r), summary(cm));
-                    first_unmatched.get_or_insert(x);
+                    if i == 1 {
+                        ref_lines.iter_mut().for_each(|l| l.push((x, f64::NAN)));
+                    }
+                    match unmatched.last_mut() {
+                        Some(r) if was_unmatched => r.1 = x,
+                        _ => unmatched.push((x, x)),
+                    }
                 }
             }
         }
@@ -186,22 +207,31 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
             }
         }
         if let Some((x, d)) = max_below {
-            let _ = writeln!(report, "  largest difference below that: {:.3}% at {key} = {x}", 100.0 * d);
+            let _ =
+                writeln!(report, "  largest difference before the first crossing: {:.3}% at {key} = {x}", 100.0 * d);
         }
-        match first_unmatched {
-            Some(x) => {
-                let _ = writeln!(report, "  first {key} without a matching periodic attractor: {x}");
-            }
-            None => {
-                let _ = writeln!(report, "  a matching periodic attractor exists at every {key}");
-            }
+        if unmatched.is_empty() {
+            let _ = writeln!(report, "  a matching periodic attractor exists at every {key}");
+        } else {
+            let runs: Vec<String> =
+                unmatched.iter().map(|(a, b)| if a == b { format!("{a}") } else { format!("{a}–{b}") }).collect();
+            let _ = writeln!(
+                report,
+                "  no matching periodic attractor (chaos, or different modes) at {key} = {}",
+                runs.join(", ")
+            );
         }
         let color = c.color_at(i);
         panels_v.push(Series { label: c.label.clone(), color, points: v_pts, style: Style::Points });
         panels_d.push(Series { label: c.label.clone(), color, points: d_pts, style: Style::LineWithPoints });
     }
-    panels_v
-        .insert(0, Series { label: rf.label.clone(), color: rf.color_at(0), points: ref_pts, style: Style::Points });
+    let rc = rf.color_at(0);
+    let [top_line, bottom_line] = ref_lines;
+    panels_v.push(Series { label: rf.label.clone(), color: rc, points: top_line, style: Style::Line });
+    panels_v.push(Series { label: String::new(), color: rc, points: bottom_line, style: Style::Line });
+    if !ref_pts.is_empty() {
+        panels_v.push(Series { label: rf.label.clone(), color: rc, points: ref_pts, style: Style::Points });
+    }
     let csv_path = with_ext(&prefix, "csv");
     write_atomic(&csv_path, csv.as_bytes())?;
     let txt_path = with_ext(&prefix, "txt");
@@ -231,7 +261,7 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
         XyPanel {
             title: "relative difference".into(),
             x: x_axis,
-            y: Axis::new("log₁₀ max |Δv|/|v|", lo, hi),
+            y: Axis::new("log10 of max |Δv|/|v|", lo, hi),
             series: panels_d,
         },
     ];
