@@ -9,7 +9,7 @@ use crate::impact::{Solver, VState};
 use crate::time::PhaseTime;
 use crate::wall::Side;
 
-const MAGIC: &[u8; 8] = b"SBXEDMD1";
+const MAGIC: &[u8; 8] = b"SBXEDMD2";
 
 /// Little-endian writer.
 #[derive(Default)]
@@ -141,8 +141,6 @@ pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
         e.a3(&g.r);
         e.a3(&g.v);
         e.a3(&g.w);
-        e.i64(g.wrap[0] as i64);
-        e.i64(g.wrap[1] as i64);
         e.u64(g.cell[0] as u64);
         e.u64(g.cell[1] as u64);
         e.u64(match g.mode {
@@ -206,7 +204,6 @@ pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> 
             r: d.a3()?,
             v: d.a3()?,
             w: d.a3()?,
-            wrap: [d.i64()? as i32, d.i64()? as i32],
             cell: [d.u64()? as u32, d.u64()? as u32],
             mode: match d.u64()? {
                 0 => Mode::Free,

@@ -47,19 +47,32 @@ pub fn capacity_bound(lx: f64, ly: f64, d: f64) -> usize {
     (0.7405 * lx * ly * h / (std::f64::consts::PI / 6.0)).floor() as usize
 }
 
+/// Random sequential addition: a random (x, y), then z uniform over the heights left free by
+/// the neighbours there (each forbids |z − z_q| < √(1 − ρ²) at horizontal distance ρ < 1).
 fn rsa(n: usize, lx: f64, ly: f64, dz: f64, rng: &mut Xoshiro256PlusPlus) -> Option<Vec<[f64; 3]>> {
     let mut cells = Cells::new(lx, ly, n);
     let mut r: Vec<[f64; 3]> = Vec::with_capacity(n);
-    let max_tries = 2000 * n as u64 + 100_000;
+    let max_tries = 200 * n as u64 + 10_000;
     let mut tries = 0u64;
+    let mut bans: Vec<(f64, f64)> = Vec::with_capacity(16);
+    let min_image = |d: f64, l: f64| {
+        if d > 0.5 * l {
+            d - l
+        } else if d < -0.5 * l {
+            d + l
+        } else {
+            d
+        }
+    };
     while r.len() < n {
         tries += 1;
         if tries > max_tries {
             return None;
         }
-        let p = [rng.random::<f64>() * lx, rng.random::<f64>() * ly, (2.0 * rng.random::<f64>() - 1.0) * dz];
-        let (cx, cy) = cells.coords_of(p[0], p[1]);
-        let mut ok = true;
+        let (x, y) = (rng.random::<f64>() * lx, rng.random::<f64>() * ly);
+        let (cx, cy) = cells.coords_of(x, y);
+        bans.clear();
+        let mut blocked = false;
         'scan: for oy in -1i64..=1 {
             for ox in -1i64..=1 {
                 let ux = (cx as i64 + ox).rem_euclid(cells.nx as i64) as u32;
@@ -67,24 +80,57 @@ fn rsa(n: usize, lx: f64, ly: f64, dz: f64, rng: &mut Xoshiro256PlusPlus) -> Opt
                 let mut j = cells.head(cells.index(ux, uy));
                 while j != NONE {
                     let q = r[j as usize];
-                    let mut dx = p[0] - q[0];
-                    let mut dy = p[1] - q[1];
-                    dx -= lx * (dx / lx).round();
-                    dy -= ly * (dy / ly).round();
-                    let dzz = p[2] - q[2];
-                    if dx * dx + dy * dy + dzz * dzz < CLEAR * CLEAR {
-                        ok = false;
-                        break 'scan;
+                    let (ddx, ddy) = (min_image(x - q[0], lx), min_image(y - q[1], ly));
+                    let rho2 = ddx * ddx + ddy * ddy;
+                    if rho2 < CLEAR * CLEAR {
+                        let half = (CLEAR * CLEAR - rho2).sqrt();
+                        if half >= 2.0 * dz {
+                            blocked = true;
+                            break 'scan;
+                        }
+                        bans.push((q[2] - half, q[2] + half));
                     }
                     j = cells.next(j);
                 }
             }
         }
-        if ok {
-            let c = cells.index(cx, cy);
-            cells.insert(r.len() as u32, c);
-            r.push(p);
+        if blocked {
+            continue;
         }
+        // free set of [−dz, dz] minus the bans, then a uniform point of it
+        bans.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut free: Vec<(f64, f64)> = Vec::with_capacity(bans.len() + 1);
+        let mut lo = -dz;
+        for &(a, b) in &bans {
+            if a > lo {
+                free.push((lo, a.min(dz)));
+            }
+            lo = lo.max(b);
+            if lo >= dz {
+                break;
+            }
+        }
+        if lo < dz {
+            free.push((lo, dz));
+        }
+        let total: f64 = free.iter().map(|f| (f.1 - f.0).max(0.0)).sum();
+        if !(total > 0.0) {
+            continue;
+        }
+        let mut u = rng.random::<f64>() * total;
+        let mut z = free[free.len() - 1].1;
+        for f in &free {
+            let w = (f.1 - f.0).max(0.0);
+            if u <= w {
+                z = f.0 + u;
+                break;
+            }
+            u -= w;
+        }
+        let z = z.clamp(-dz, dz);
+        let c = cells.index(cx, cy);
+        cells.insert(r.len() as u32, c);
+        r.push([x, y, z]);
     }
     Some(r)
 }
@@ -141,4 +187,25 @@ pub fn gaussian(n: usize, scale: f64, seed: u64) -> Vec<[f64; 3]> {
         (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
     };
     (0..n).map(|_| [scale * normal(), scale * normal(), scale * normal()]).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn placements_never_overlap() {
+        for (n, lx, ly) in [(410, 90.01, 4.65), (2000, 40.0, 40.0), (180, 20.0, 4.65)] {
+            let r = place(n, lx, ly, 0.4, 0.1, 7).unwrap();
+            assert_eq!(r.len(), n);
+            for i in 0..n {
+                assert!(r[i][2] >= 0.1 - 0.4 && r[i][2] <= 0.1 + 0.4);
+                for j in 0..i {
+                    let mut d = [r[i][0] - r[j][0], r[i][1] - r[j][1], r[i][2] - r[j][2]];
+                    d[0] -= lx * (d[0] / lx).round();
+                    d[1] -= ly * (d[1] / ly).round();
+                    assert!(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= 1.0, "{n}: {i} {j}");
+                }
+            }
+        }
+    }
 }

@@ -14,22 +14,21 @@ pub enum Mode {
     Ride(Side),
 }
 
-/// A grain at its own time `t`: centre r (x, y in the frame of its cell — add `wrap`·L to get
-/// the coordinate it was last synchronised in; z lab, above the box's mid-plane), velocity v
-/// (lab), spin w.
+/// A grain at its own time `t`: centre r (x, y in the frame of its cell: shifted by ±L when
+/// it crosses a periodic seam; z lab, above the box's mid-plane), velocity v (lab), spin w.
+/// The fields a pair prediction reads (t, r, v) share the first cache line.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(64))]
 pub struct Grain {
     pub t: PhaseTime,
     pub r: [f64; 3],
     pub v: [f64; 3],
     pub w: [f64; 3],
-    /// periodic crossings since the last synchronisation, per horizontal axis
-    pub wrap: [i32; 2],
     pub cell: [u32; 2],
     pub mode: Mode,
     /// incremented whenever the trajectory changes (lazy invalidation of partners' events)
     pub stamp: u64,
-    /// time of its last dissipative-or-not pair collision (TC model)
+    /// time of its last pair collision (TC model)
     pub last_pair: PhaseTime,
 }
 

@@ -4,7 +4,7 @@ use super::cells::{Cells, NONE};
 use super::predict::{free_riding, linear, linear_or_inf, piece_accel_bounds, Search};
 use super::queue::{EventQueue, Key};
 use super::state::{Grain, Mode, Next, Pred, WallKind, NEVER};
-use crate::impact::{Flight, Solver, VState};
+use crate::impact::{Flight, Solver};
 use crate::kernel::{collide_pair, collide_wall, wall_rebound_1d, Material, Tangential, V3};
 use crate::map::plan_stick;
 use crate::time::PhaseTime;
@@ -88,6 +88,8 @@ pub struct System<S: Solver> {
     m_z: Vec<f64>,
     /// wall impacts are appended here when set
     pub wall_log: Option<Vec<WallHit>>,
+    /// number of grains riding a wall (0: every pair is on the fast path)
+    n_riding: usize,
 }
 
 /// Which cells to scan when predicting a grain's pair events.
@@ -126,7 +128,6 @@ impl<S: Solver> System<S> {
                 r: r[k],
                 v: v[k],
                 w: w[k],
-                wrap: [0, 0],
                 cell: [cx, cy],
                 mode: Mode::Free,
                 stamp: 0,
@@ -158,6 +159,7 @@ impl<S: Solver> System<S> {
             counts: Counts::default(),
             m_z,
             wall_log: None,
+            n_riding: 0,
         };
         sys.rebuild();
         sys
@@ -186,6 +188,7 @@ impl<S: Solver> System<S> {
 
     /// Rebuild the queue only, from the stored predictions (after loading a checkpoint).
     pub fn rebuild_queue_from_preds(&mut self) {
+        self.recount();
         let n = self.grains.len();
         self.cells = Cells::new(self.cfg.lx, self.cfg.ly, n);
         for i in 0..n {
@@ -214,8 +217,8 @@ impl<S: Solver> System<S> {
     pub fn pos_at(&self, i: usize, t: PhaseTime) -> ([f64; 3], [f64; 3]) {
         let gr = &self.grains[i];
         let s = t.since(&gr.t, self.cfg.period);
-        let x = gr.r[0] + gr.v[0] * s - gr.wrap[0] as f64 * self.cfg.lx;
-        let y = gr.r[1] + gr.v[1] * s - gr.wrap[1] as f64 * self.cfg.ly;
+        let x = gr.r[0] + gr.v[0] * s;
+        let y = gr.r[1] + gr.v[1] * s;
         let (z, vz) = match gr.mode {
             Mode::Free => {
                 let g = self.cfg.g;
@@ -231,13 +234,24 @@ impl<S: Solver> System<S> {
         -side.normal() * self.cfg.d
     }
 
+    fn set_mode(&mut self, i: usize, m: Mode) {
+        let was = self.grains[i].mode != Mode::Free;
+        let now = m != Mode::Free;
+        self.n_riding = self.n_riding + now as usize - was as usize;
+        self.grains[i].mode = m;
+    }
+
+    /// Recount the riding grains (after loading a state).
+    pub fn recount(&mut self) {
+        self.n_riding = self.grains.iter().filter(|g| g.mode != Mode::Free).count();
+    }
+
     /// Move grain `i`'s own time to `t`.
     fn sync(&mut self, i: usize, t: PhaseTime) {
         let (r, v) = self.pos_at(i, t);
         let gr = &mut self.grains[i];
         gr.r = r;
         gr.v = v;
-        gr.wrap = [0, 0];
         gr.t = t;
     }
 
@@ -355,13 +369,13 @@ impl<S: Solver> System<S> {
         just_collided: bool,
     ) -> Option<(f64, bool)> {
         let gj = &self.grains[j];
-        if i_free && gj.mode == Mode::Free {
+        if i_free && (self.n_riding == 0 || gj.mode == Mode::Free) {
             // fast path: both on parabolas with the same gravity
             let p = self.cfg.period;
             let sj = now.since(&gj.t, p);
             let g = self.cfg.g;
-            let xj = gj.r[0] + gj.v[0] * sj - gj.wrap[0] as f64 * self.cfg.lx + shift[0];
-            let yj = gj.r[1] + gj.v[1] * sj - gj.wrap[1] as f64 * self.cfg.ly + shift[1];
+            let xj = gj.r[0] + gj.v[0] * sj + shift[0];
+            let yj = gj.r[1] + gj.v[1] * sj + shift[1];
             let zj = gj.r[2] + sj * (gj.v[2] - 0.5 * g * sj);
             let dr = [ri[0] - xj, ri[1] - yj, ri[2] - zj];
             let dv = [vi[0] - gj.v[0], vi[1] - gj.v[1], vi[2] - (gj.v[2] - g * sj)];
@@ -418,9 +432,9 @@ impl<S: Solver> System<S> {
         let ds = now.since(&gr.t, p).max(0.0);
         let mut best = (f64::INFINITY, (0u8, 1i8));
         for axis in 0..2 {
-            let (w, l) = if axis == 0 { (self.cells.wx, self.cfg.lx) } else { (self.cells.wy, self.cfg.ly) };
+            let w = if axis == 0 { self.cells.wx } else { self.cells.wy };
             let v = gr.v[axis];
-            let x0 = gr.r[axis] - gr.wrap[axis] as f64 * l;
+            let x0 = gr.r[axis];
             let c = gr.cell[axis] as f64;
             let (s, dir) = if v > 0.0 {
                 (((c + 1.0) * w - x0) / v, 1i8)
@@ -494,15 +508,16 @@ impl<S: Solver> System<S> {
         self.counts.cross += 1;
         let a = axis as usize;
         let n = if a == 0 { self.cells.nx } else { self.cells.ny } as i64;
+        let l = if a == 0 { self.cfg.lx } else { self.cfg.ly };
         let old = self.cells.index(self.grains[i].cell[0], self.grains[i].cell[1]);
         let gr = &mut self.grains[i];
         let mut c = gr.cell[a] as i64 + dir as i64;
         if c < 0 {
             c += n;
-            gr.wrap[a] -= 1;
+            gr.r[a] += l;
         } else if c >= n {
             c -= n;
-            gr.wrap[a] += 1;
+            gr.r[a] -= l;
         }
         gr.cell[a] = c as u32;
         let new = self.cells.index(gr.cell[0], gr.cell[1]);
@@ -554,7 +569,7 @@ impl<S: Solver> System<S> {
         match plan {
             Some(plan) => {
                 self.counts.ride += 1;
-                self.grains[i].mode = Mode::Ride(side);
+                self.set_mode(i, Mode::Ride(side));
                 self.grains[i].v[2] = self.solver.wall_velocity(t.tau);
                 let p = &mut self.preds[i];
                 p.wall_state = plan.state;
@@ -579,8 +594,8 @@ impl<S: Solver> System<S> {
         let st = self.preds[i].wall_state;
         self.sync(i, st.t);
         let (z, vz) = self.solver.lab(&st);
+        self.set_mode(i, Mode::Free);
         let gr = &mut self.grains[i];
-        gr.mode = Mode::Free;
         gr.r[2] = z;
         gr.v[2] = vz;
         gr.stamp += 1;
@@ -637,8 +652,8 @@ impl<S: Solver> System<S> {
             None => self.counts.pair_graze += 1,
         }
         for k in [i, j] {
+            self.set_mode(k, Mode::Free);
             let gr = &mut self.grains[k];
-            gr.mode = Mode::Free;
             gr.stamp += 1;
             self.preds[k].vs = self.solver.state_at(t, gr.r[2], gr.v[2]);
         }
@@ -721,9 +736,4 @@ impl<S: Solver> System<S> {
         }
         worst
     }
-}
-
-/// Largest |u| of a vertical state (diagnostics).
-pub fn vstate_speed(st: &VState) -> f64 {
-    st.u.abs()
 }
