@@ -24,7 +24,8 @@ pub enum Event {
 /// this fraction of a period (and inside one piece) is collapsed into sticking.
 pub const CHATTER_WINDOW: f64 = 1e-9;
 
-/// Periods without an impact before a flight is reported as `Idle`.
+/// Periods without an impact before a flight is reported as `Idle`; under gravity also at least
+/// 100 free-fall times across the gap (√(4d/g)), so a fast drive cannot end a long flight.
 pub const MAX_IDLE_PERIODS: u64 = 1000;
 
 /// Iterator over the grain's events, from a starting state. Generic over the solver (no `dyn`).
@@ -43,7 +44,9 @@ pub struct Bouncer<S: Solver> {
 impl<S: Solver> Bouncer<S> {
     pub fn new(solver: S, rn: f64, state: VState) -> Self {
         let p = solver.period();
-        let window = if p.is_finite() { p } else { 1.0 };
+        let col = solver.column();
+        let fall = if col.g > 0.0 { 100.0 * (4.0 * col.d / col.g).sqrt() } else { 0.0 };
+        let window = if p.is_finite() { p.max(fall / MAX_IDLE_PERIODS as f64) } else { 1.0 };
         Bouncer { solver, rn, state, chatter_window: CHATTER_WINDOW, pending: [None, None], done: false, window }
     }
 
@@ -83,7 +86,9 @@ impl<S: Solver> Bouncer<S> {
                     idle += 1;
                     if idle >= MAX_IDLE_PERIODS {
                         self.done = true;
-                        return Event::Idle { t: self.state.t, periods: idle };
+                        let p = s.period();
+                        let periods = if p.is_finite() { (idle as f64 * self.window / p).round() as u64 } else { idle };
+                        return Event::Idle { t: self.state.t, periods };
                     }
                 }
             }

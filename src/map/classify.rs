@@ -81,6 +81,8 @@ pub struct ClassifyParams {
     pub max_period: u32,
     /// Impacts discarded before the Lyapunov exponent is accumulated.
     pub warmup: u64,
+    /// Impacts after which an exponent above 5× the threshold ends the run as chaotic.
+    pub early_probe: u64,
     /// Impacts after which a positive exponent ends the run as chaotic.
     pub probe: u64,
     /// Impacts after which the run stops regardless.
@@ -98,6 +100,7 @@ impl Default for ClassifyParams {
             max_cycle: 96,
             max_period: 16,
             warmup: 300,
+            early_probe: 600,
             probe: 1000,
             cap: 4000,
             lyap_threshold: 0.01,
@@ -109,7 +112,13 @@ impl Default for ClassifyParams {
 impl ClassifyParams {
     /// The same with transient cap and analysis window doubled (convergence checks).
     pub fn doubled(&self) -> Self {
-        ClassifyParams { warmup: 2 * self.warmup, probe: 2 * self.probe, cap: 2 * self.cap, ..*self }
+        ClassifyParams {
+            warmup: 2 * self.warmup,
+            early_probe: 2 * self.early_probe,
+            probe: 2 * self.probe,
+            cap: 2 * self.cap,
+            ..*self
+        }
     }
 }
 
@@ -134,6 +143,108 @@ pub struct Orbit {
 }
 
 const CHECK_EVERY: u64 = 8;
+/// Repeat tolerance at which a cycle is handed to Newton's method.
+const NEWTON_TOL: f64 = 1e-6;
+/// Newton steps tried on a cycle.
+const NEWTON_ITERS: usize = 6;
+
+/// Newton may land on a shorter cycle that the long one repeats (a period-1 orbit is a fixed
+/// point of the two-period map too): reduce to the shortest sub-cycle that repeats to 1e-8.
+fn shortest_subcycle(recs: Vec<Rec>, n: i64, period: f64, vscale: f64) -> (Vec<Rec>, i64) {
+    let m = recs.len();
+    for k in 1..m {
+        if m % k != 0 || (n * k as i64) % m as i64 != 0 {
+            continue;
+        }
+        let same = (0..m - k).all(|j| {
+            let (a, b) = (&recs[j], &recs[j + k]);
+            let mut dph = (a.t.tau - b.t.tau).abs();
+            dph = dph.min(period - dph);
+            a.side == b.side && dph <= 1e-8 * period && (a.u_out - b.u_out).abs() <= 1e-8 * vscale
+        });
+        if same {
+            return (recs[..k].to_vec(), n * k as i64 / m as i64);
+        }
+    }
+    (recs, n)
+}
+
+/// Converge onto the cycle of m impacts and n periods that `cyc` (the last m impacts) nearly
+/// repeats, by Newton's method on the cycle map (t, v) ↦ P^m(t, v) − (nT, 0) with the exact
+/// Jacobian. Returns the m impacts following a start that closes to `tol` with the same walls in
+/// the same order, or None (no convergence, sticking, another wall sequence).
+#[allow(clippy::too_many_arguments)]
+fn refine_cycle<S: Solver>(
+    s: &S,
+    rn: f64,
+    g: f64,
+    cyc: &[Rec],
+    n: i64,
+    p: &ClassifyParams,
+    period: f64,
+    vscale: f64,
+) -> Option<Vec<Rec>> {
+    let m = cyc.len();
+    let d = s.column().d;
+    let start = cyc[m - 1];
+    let side0 = start.side;
+    let mut x_t = start.t;
+    let mut x_v = start.u_out + s.wall_velocity(start.t.tau);
+    for _ in 0..NEWTON_ITERS {
+        let u = x_v - s.wall_velocity(x_t.tau);
+        let y = if side0 == Side::Bottom { -d } else { d };
+        if u * side0.normal() <= 0.0 {
+            return None;
+        }
+        let st = VState { t: x_t, piece: s.piece_of(x_t.tau), y, u };
+        let mut b = Bouncer::new(s.clone(), rn, st);
+        b.chatter_window = p.chatter_window;
+        let mut recs = Vec::with_capacity(m + 1);
+        recs.push(Rec { side: side0, t: x_t, u_in: start.u_in, u_out: u, stick: false });
+        while recs.len() <= m {
+            match b.next()? {
+                Event::Impact { side, t, u_in, u_out, .. } => {
+                    if side != cyc[recs.len() - 1].side {
+                        return None;
+                    }
+                    recs.push(Rec { side, t, u_in, u_out, stick: false });
+                }
+                _ => return None,
+            }
+        }
+        let last = recs[m];
+        let ft = last.t.since(&x_t, period) - n as f64 * period;
+        let fv = last.u_out + s.wall_velocity(last.t.tau) - x_v;
+        if ft.abs() <= p.tol * period && fv.abs() <= p.tol * vscale {
+            return Some(recs[1..].to_vec());
+        }
+        let origin = x_t;
+        let pts: Vec<ImpactPoint> =
+            recs.iter().map(|r| ImpactPoint::from_impact(s, r.side, &r.t, r.u_in, r.u_out, &origin)).collect();
+        let j = cycle_product(&pts, g, rn);
+        // (J − I) δ = −F
+        let (a, b2, c, e) = (j[0][0] - 1.0, j[0][1], j[1][0], j[1][1] - 1.0);
+        let det = a * e - b2 * c;
+        if !(det.abs() > 1e-300) || !det.is_finite() {
+            return None;
+        }
+        let dt = (-ft * e + fv * b2) / det;
+        let dv = (-fv * a + ft * c) / det;
+        if !(dt.abs() < 0.1 * period && dv.abs() < 0.1 * vscale) {
+            return None;
+        }
+        x_t.tau += dt;
+        if x_t.tau < 0.0 {
+            x_t.tau += period;
+            x_t.n -= 1;
+        } else if x_t.tau >= period {
+            x_t.tau -= period;
+            x_t.n += 1;
+        }
+        x_v += dv;
+    }
+    None
+}
 
 #[derive(Debug, Clone, Copy)]
 struct Rec {
@@ -159,6 +270,7 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
     let mut lyap = Lyapunov::new();
     let mut prev_pt: Option<(PhaseTime, ImpactPoint)> = None;
     let mut releases: Vec<(Side, PhaseTime, u64)> = Vec::new();
+    let mut next_newton: u64 = 0;
     let periodic_of = |n: i64, m: usize, sticks: bool, ring: &[Rec], head: usize| -> Option<Orbit> {
         if n < 1 || n > p.max_period as i64 {
             return None;
@@ -190,11 +302,32 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
                     prev_pt = Some((t, pt));
                 }
                 if count % CHECK_EVERY == 0 {
-                    if let Some((n, m)) = find_cycle(&ring, head, p, period, vscale) {
+                    if let Some((n, m)) = find_cycle(&ring, head, p.tol, p.max_cycle, period, vscale) {
                         if let Some(o) = periodic_of(n, m, false, &ring, head) {
                             return Orbit { impacts: count, ..o };
                         }
+                    } else if count >= next_newton {
+                        // close to a cycle already: converge onto it by Newton's method
+                        if let Some((n, m)) = find_cycle(&ring, head, NEWTON_TOL, p.max_cycle, period, vscale) {
+                            let len = ring.len();
+                            let cyc: Vec<Rec> = (0..m).map(|j| ring[(head + len - m + j) % len]).collect();
+                            if n >= 1 && n <= p.max_period as i64 && !cyc.iter().any(|r| r.stick) {
+                                if let Some(recs) = refine_cycle(solver, rn, g, &cyc, n, p, period, vscale) {
+                                    let (recs, n) = shortest_subcycle(recs, n, period, vscale);
+                                    let o = periodic_orbit(solver, rn, g, &recs, n as u32, false, period, vscale);
+                                    let stable = o.multipliers.iter().all(|(re, im)| re.hypot(*im) < 1.0);
+                                    if stable {
+                                        return Orbit { impacts: count + NEWTON_ITERS as u64 * m as u64, ..o };
+                                    }
+                                }
+                            }
+                            next_newton = count + 8 * CHECK_EVERY;
+                        }
                     }
+                }
+                if count == p.early_probe && lyap.steps() > 0 && lyap.exponents_per_impact().0 > 5.0 * p.lyap_threshold
+                {
+                    return chaotic(&lyap, count);
                 }
                 if count == p.probe || count >= p.cap {
                     let l1 = if lyap.steps() > 0 { lyap.exponents_per_impact().0 } else { f64::NAN };
@@ -288,7 +421,7 @@ fn chaotic(lyap: &Lyapunov, count: u64) -> Orbit {
 
 /// Shortest m ≤ max_cycle such that the last m impacts repeat the m before them; returns
 /// (period in box periods, m).
-fn find_cycle(ring: &[Rec], head: usize, p: &ClassifyParams, period: f64, vscale: f64) -> Option<(i64, usize)> {
+fn find_cycle(ring: &[Rec], head: usize, tol: f64, max_cycle: usize, period: f64, vscale: f64) -> Option<(i64, usize)> {
     let len = ring.len();
     let at = |back: usize| &ring[(head + len - 1 - back) % len];
     let same = |a: &Rec, b: &Rec| -> bool {
@@ -300,9 +433,9 @@ fn find_cycle(ring: &[Rec], head: usize, p: &ClassifyParams, period: f64, vscale
             dph = dph.min(period - dph);
         }
         let scale = if period.is_finite() { period } else { 1.0 };
-        dph <= p.tol * scale && (a.u_out - b.u_out).abs() <= p.tol * vscale
+        dph <= tol * scale && (a.u_out - b.u_out).abs() <= tol * vscale
     };
-    for m in 1..=p.max_cycle.min(len / 2) {
+    for m in 1..=max_cycle.min(len / 2) {
         if (0..m).all(|j| same(at(j), at(j + m))) {
             // a shorter cycle that already repeats to 1e-6 is a slowly converging orbit seen
             // early through its square (multiplier near −1): wait until it resolves

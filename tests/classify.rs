@@ -1,0 +1,304 @@
+//! Classification on points with known answers, the paper's qualitative claims about β, and the
+//! map command's reproducibility (threads, resume) and spec checking.
+use shallowbox::impact::{Column, ParabolicSolver, SineSolver, Solver};
+use shallowbox::map::classify::{classify_point, ClassifyParams, Regime};
+use shallowbox::map::{Bouncer, Event};
+use shallowbox::time::PhaseTime;
+use shallowbox::wall::{Parabolic, Sine};
+use std::path::PathBuf;
+use std::process::Command;
+
+fn sine(amp: f64, omega: f64, h: f64, g: f64) -> SineSolver {
+    SineSolver::new(Sine { amp, omega }, Column::new(h, g))
+}
+
+fn dominant<S: Solver>(s: &S, rn: f64) -> shallowbox::map::classify::Attractor {
+    classify_point(s, rn, 8, 7, &ClassifyParams::default()).remove(0)
+}
+
+/// MODEL.md: no gravity, sine, r = 0.8, ω = 8, h = 1.8, A = 0.0564: the symmetric period-1 orbit
+/// has speed u = K A ω cos φ with π K A cos φ + 2 A sin φ = d (larger u attracting).
+#[test]
+fn no_gravity_orbit_is_both_t_with_the_exact_speed() {
+    let (r, w, h, a) = (0.8f64, 8.0, 1.8, 0.0564);
+    let k = (1.0 + r) / (1.0 - r);
+    let d = h - 1.0;
+    // larger-u root: φ closest to 0 solving π K A cos φ + 2 A sin φ = d, by bisection on [-π/2, 0]
+    let f = |p: f64| std::f64::consts::PI * k * a * p.cos() + 2.0 * a * p.sin() - d;
+    let (mut lo, mut hi) = (-std::f64::consts::FRAC_PI_2, 0.0);
+    // f(0) > 0 and f(-π/2) < 0 for these numbers; the larger cos φ is nearer 0
+    assert!(f(hi) > 0.0 && f(lo) < 0.0);
+    for _ in 0..200 {
+        let m = 0.5 * (lo + hi);
+        if f(m) > 0.0 {
+            hi = m
+        } else {
+            lo = m
+        }
+    }
+    let u = k * a * w * (0.5 * (lo + hi)).cos();
+    assert!((u - 2.27511).abs() < 1e-5, "u = {u}");
+    let at = dominant(&sine(a, w, h, 0.0), r);
+    assert_eq!(at.regime, Regime::BothT);
+    assert_eq!(at.basin_fraction, 1.0);
+    assert_eq!((at.top_v_out.len(), at.bottom_v_out.len()), (1, 1));
+    // classification stops once the orbit repeats to 1e-10; velocities are then that close
+    assert!((at.bottom_v_out[0] - u).abs() < 1e-8, "{:?} vs {u}", at.bottom_v_out);
+    assert!((at.top_v_out[0] + u).abs() < 1e-8, "{:?} vs {u}", at.top_v_out);
+    // a stable orbit: both multipliers inside the unit circle
+    assert!(at.multipliers.iter().all(|(re, im)| re.hypot(*im) < 1.0));
+}
+
+/// MODEL.md: one bottom wall only (a lid out of reach), sine, r = 0.8: the period-1 high bounce
+/// is stable for 0.3491 < Γ < 1.0708.
+#[test]
+fn one_wall_high_bounce_window() {
+    let w = 8.0;
+    for (gamma, inside) in [(0.5, true), (0.9, true), (1.05, true), (1.12, false), (0.30, false)] {
+        let s = sine(gamma / (w * w), w, 1000.0, 1.0);
+        let att = classify_point(&s, 0.8, 4, 3, &ClassifyParams::default());
+        let has_high_bounce = att.iter().any(|a| {
+            a.regime == Regime::BottomT
+                && !a.bottom_v_out.is_empty()
+                && {
+                    // a high bounce: flight of one period, v ≈ gT/2 (= π/8·... ) at least not a chatter
+                    a.bottom_v_out[0] > 0.1
+                }
+                && a.multipliers.iter().all(|(re, im)| re.hypot(*im) < 1.0)
+        });
+        assert_eq!(has_high_bounce, inside, "Γ = {gamma}: {att:?}");
+    }
+}
+
+/// A period-2 point confirmed by the test's own method: after a long transient the post-impact
+/// states repeat after two periods but not after one.
+#[test]
+fn period_two_point() {
+    let s = sine(0.426, 8.0, 1.82, 1.0);
+    let att = classify_point(&s, 0.8, 16, 1, &ClassifyParams::default());
+    let p2 = att.iter().find(|a| a.regime == Regime::Both2T).expect("a both_2T attractor at A = 0.426");
+    assert_eq!(p2.period, Some(2));
+    // own check from the classifier's initial conditions: iterate 20000 impacts, then compare
+    let period = s.period();
+    let mut found = false;
+    for k in 0..16 {
+        let st = shallowbox::map::classify::initial_state(&s, 1, k);
+        let mut b = Bouncer::new(s.clone(), 0.8, st);
+        let mut rec: Vec<(PhaseTime, f64)> = Vec::new();
+        while rec.len() < 20_000 + 12 {
+            match b.next() {
+                Some(Event::Impact { t, u_out, .. }) => rec.push((t, u_out)),
+                Some(_) => {}
+                None => break,
+            }
+        }
+        if rec.len() < 20_012 {
+            continue;
+        }
+        let tail = &rec[20_000..];
+        // impacts per period in the tail
+        let per = |m: usize| {
+            (0..6).all(|j| {
+                (tail[j].1 - tail[j + m].1).abs() < 1e-9
+                    && (tail[j + m].0.since(&tail[j].0, period) / period
+                        - (tail[j + m].0.since(&tail[j].0, period) / period).round())
+                    .abs()
+                        < 1e-9
+            })
+        };
+        if per(6) && !per(3) {
+            let n = (tail[6].0.since(&tail[0].0, period) / period).round();
+            assert_eq!(n, 2.0);
+            found = true;
+        }
+    }
+    assert!(found, "no initial condition settled on a period-2 cycle of 6 impacts");
+}
+
+/// A chaotic point (parabolic β = 0.1, A = 0.3, ζ = 3): λ₁ > 0 per period.
+#[test]
+fn chaotic_point() {
+    let s = ParabolicSolver::new(Parabolic::new(0.3, 10.0, 0.1), Column::new(1.8, 1.0));
+    let at = dominant(&s, 0.8);
+    assert_eq!(at.regime, Regime::Chaotic);
+    assert!(at.lyapunov.unwrap() > 0.5, "{at:?}");
+    assert!(at.period.is_none() && at.top_v_out.is_empty());
+}
+
+/// Γ < 1: the grain ends riding the bottom wall for good, from every initial condition or it
+/// settles on the high bounce (stable only for Γ > 0.349): at Γ = 0.3 only sticking remains.
+#[test]
+fn stuck_point() {
+    let s = sine(0.3 / 64.0, 8.0, 1.82, 1.0);
+    let att = classify_point(&s, 0.8, 8, 1, &ClassifyParams::default());
+    assert_eq!(att.len(), 1, "{att:?}");
+    assert_eq!(att[0].regime, Regime::Stuck);
+}
+
+// ------------------------------------------------------------------ the map command
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_shallowbox"))
+}
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sb-classify-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn spec(dir: &PathBuf, body: &str) -> PathBuf {
+    let p = dir.join("spec.toml");
+    std::fs::write(&p, body).unwrap();
+    p
+}
+
+const SMALL: &str = r#"
+ics = 2
+seed = 5
+[x]
+param = "amp"
+min = 0.0
+max = 0.5
+n = 24
+[y]
+param = "zeta"
+min = 0.5
+max = 5.0
+n = 16
+[fixed]
+profile = "sine"
+rn = 0.8
+height = 1.8
+"#;
+
+fn run_map(spec: &PathBuf, out: &PathBuf, extra: &[&str]) -> Vec<u8> {
+    let o = bin().arg("map").arg(spec).arg("--out").arg(out).args(extra).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::read(out.with_extension("csv")).unwrap()
+}
+
+#[test]
+fn map_bytes_do_not_depend_on_threads() {
+    let d = tmpdir("threads");
+    let s = spec(&d, SMALL);
+    let one = run_map(&s, &d.join("one"), &["--threads", "1"]);
+    let two = run_map(&s, &d.join("two"), &["--threads", "2"]);
+    assert_eq!(one, two);
+    assert_eq!(String::from_utf8_lossy(&one).lines().count(), 1 + 24 * 16);
+    assert!(d.join("one.png").exists());
+}
+
+#[test]
+fn killed_map_resumes_to_the_same_bytes() {
+    let d = tmpdir("resume");
+    let s = spec(&d, SMALL);
+    let full = run_map(&s, &d.join("full"), &[]);
+    // a kill: the partial output holds some complete rows and a torn last line
+    let out = d.join("cut");
+    let _ = run_map(&s, &out, &[]);
+    let csv = out.with_extension("csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let keep: usize = text.lines().take(150).map(|l| l.len() + 1).sum::<usize>() + 17;
+    std::fs::write(out.with_extension("csv.partial"), &text.as_bytes()[..keep]).unwrap();
+    std::fs::remove_file(&csv).unwrap();
+    // the runner keeps the spec beside a partial output while it runs; a kill leaves it there
+    std::fs::write(out.with_extension("spec.toml.partial"), toml_of(&s)).unwrap();
+    let o = bin().arg("map").arg(&s).arg("--out").arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("resumed at 149"), "{err}");
+    assert_eq!(std::fs::read(&csv).unwrap(), full);
+}
+
+/// The canonical spec text the runner stores beside a partial output.
+fn toml_of(spec: &PathBuf) -> String {
+    let s: shallowbox::sweep::raster::MapSpec = shallowbox::sweep::spec::read_spec(spec).unwrap();
+    toml::to_string(&s).unwrap()
+}
+
+#[test]
+fn bad_specs_are_rejected_naming_the_key() {
+    let d = tmpdir("bad");
+    let cases = [
+        (SMALL.replace("seed = 5", "seed = 5\nsede = 3"), "sede"),
+        (SMALL.replace("max = 0.5\n", ""), "max"),
+        (
+            SMALL
+                .replace("height = 1.8", "height = 1.8\nbeta = 0.5\n")
+                .replace("\"sine\"", "\"parabolic\"")
+                .replace("param = \"zeta\"", "param = \"beta\"")
+                .replace("max = 5.0", "max = 1.2"),
+            "beta",
+        ),
+        (SMALL.replace("n = 24", "n = 0"), "x.n"),
+        (SMALL.replace("height = 1.8", "height = 0.9"), "height"),
+    ];
+    for (body, key) in cases {
+        let s = spec(&d, &body);
+        let o = bin().arg("map").arg(&s).arg("--out").arg(d.join("x")).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "accepted: {body}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(key), "{err} does not name {key}");
+        assert!(!d.join("x.csv").exists() && !d.join("x.csv.partial").exists(), "work started for {key}");
+    }
+}
+
+// ------------------------------------------------------------------ the paper's claims on β
+
+fn fractions(beta: f64, n: usize) -> (f64, f64) {
+    // share of pixels whose dominant state is both_T, and share that is chaotic
+    let (mut reg, mut ch) = (0usize, 0usize);
+    let p = ClassifyParams::default();
+    for i in 0..n {
+        for j in 0..n {
+            let amp = 0.5 * (i as f64 + 0.5) / n as f64;
+            let zeta = 0.5 + 4.5 * (j as f64 + 0.5) / n as f64;
+            let s = ParabolicSolver::new(Parabolic::new(amp, zeta / amp, beta), Column::new(1.8, 1.0));
+            let a = classify_point(&s, 0.8, 2, (i * n + j) as u64, &p);
+            match a[0].regime {
+                Regime::BothT => reg += 1,
+                Regime::Chaotic => ch += 1,
+                _ => {}
+            }
+        }
+    }
+    let tot = (n * n) as f64;
+    (reg as f64 / tot, ch as f64 / tot)
+}
+
+#[test]
+fn regular_region_largest_near_half_and_more_chaos_far_from_it() {
+    let n = 24;
+    let (r1, c1) = fractions(0.1, n);
+    let (r5, c5) = fractions(0.5, n);
+    let (r9, c9) = fractions(0.9, n);
+    assert!(r5 > r1 && r5 > r9, "period-T share: β=0.1 {r1}, 0.5 {r5}, 0.9 {r9}");
+    assert!(c1 > c5 && c9 > c5, "chaotic share: β=0.1 {c1}, 0.5 {c5}, 0.9 {c9}");
+}
+
+/// Map convergence: doubling the transient cap and analysis window changes the dominant regime
+/// of at most 0.5% of the pixels.
+#[test]
+fn regimes_converged_in_cap_and_window() {
+    let n = 30;
+    let p = ClassifyParams::default();
+    let q = p.doubled();
+    let mut changed = 0;
+    for i in 0..n {
+        for j in 0..n {
+            let amp = 0.5 * (i as f64 + 0.5) / n as f64;
+            let zeta = 0.5 + 4.5 * (j as f64 + 0.5) / n as f64;
+            let s = sine(amp, zeta / amp, 1.8, 1.0);
+            let a = classify_point(&s, 0.8, 4, (i * n + j) as u64, &p);
+            let b = classify_point(&s, 0.8, 4, (i * n + j) as u64, &q);
+            if a[0].regime != b[0].regime {
+                changed += 1;
+            }
+        }
+    }
+    let frac = changed as f64 / (n * n) as f64;
+    assert!(frac <= 0.005, "{changed} of {} pixels changed", n * n);
+}
