@@ -152,3 +152,38 @@ fn bad_specs_are_rejected_naming_the_key() {
     rejected("sawtooth", &replace("fixed = { profile = \"sine\" }", "fixed = { profile = \"sawtooth\" }"), "amp");
     rejected("no-cases", &SPEC[..SPEC.find("[[cases]]").unwrap()], "cases");
 }
+
+#[test]
+fn a_grain_riding_the_bottom_sits_on_its_contact_level_until_release() {
+    // r_n = 0.2, Γ = 2: chattering collapses each period, the grain rides the bottom wall and
+    // leaves where the wall's acceleration first drops below −g (MODEL.md)
+    let spec = "transient = 50\nperiods = 3\n[fixed]\ngamma = 2.0\nzeta = 0.5\nrn = 0.2\n\
+                [[cases]]\nlabel = \"sine\"\nfixed = { profile = \"sine\" }\n";
+    let t = Tmp::new("ride");
+    let out = run(&t.spec(spec), &t.path("r"));
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let r = rows(&std::fs::read_to_string(t.path("r.csv")).unwrap());
+    let sticks: Vec<&Row> = r.iter().filter(|x| x.kind == "stick_bottom").collect();
+    let releases: Vec<&Row> = r.iter().filter(|x| x.kind == "release_bottom").collect();
+    assert!(sticks.len() >= 2 && releases.len() >= 2, "{} sticks, {} releases", sticks.len(), releases.len());
+    // wall acceleration −Aω² cos ωt first drops below −g where Γ cos ωt = 1 on the way up: phase 1 − acos(1/Γ)/2π
+    let take_off = 1.0 - (0.5f64).acos() / (2.0 * std::f64::consts::PI);
+    for rel in &releases {
+        assert!((rel.t.fract() - take_off).abs() < 1e-9, "release at phase {}", rel.t.fract());
+    }
+    // every sample between a stick and the next release is on the wall
+    let mut riding = false;
+    let mut on_wall = 0;
+    for x in &r {
+        match x.kind.as_str() {
+            "stick_bottom" => riding = true,
+            "release_bottom" => riding = false,
+            "sample" if riding => {
+                assert!((x.z - x.zb).abs() < 1e-12, "{x:?}");
+                on_wall += 1;
+            }
+            _ => {}
+        }
+    }
+    assert!(on_wall > 100, "{on_wall} samples riding");
+}
