@@ -26,6 +26,10 @@ enum Cmd {
     Validate(cli::validate::ValidateArgs),
     /// Many-grain event-driven MD of a scene file (progress bar, checkpoints, --resume).
     Edmd(cli::edmd::EdmdArgs),
+    /// EDMD contrast sweep over scene parameters (CSV + PNG), in parallel, resumable, shardable.
+    Sweep(cli::sweep::SweepArgs),
+    /// Join shard CSVs of a sweep into the CSV an unsharded run writes.
+    Merge(cli::merge::MergeArgs),
 }
 
 fn main() -> ExitCode {
@@ -38,6 +42,8 @@ fn main() -> ExitCode {
         Cmd::Trace(a) => cli::trace::run(a),
         Cmd::Validate(a) => cli::validate::run(a),
         Cmd::Edmd(a) => cli::edmd::run(a),
+        Cmd::Sweep(a) => cli::sweep::run(a),
+        Cmd::Merge(a) => cli::merge::run(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

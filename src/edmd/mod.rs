@@ -4,6 +4,7 @@
 //! one event per grain), `predict` (pair contact times), `state` (per-grain data), `system`
 //! (the event loop), `observe` (energies, strip profile, contrast), `checkpoint` (exact binary
 //! state), `run` (a scene run with outputs).
+pub mod batch;
 pub mod cells;
 pub mod checkpoint;
 pub mod init;

@@ -1,0 +1,42 @@
+//! `shallowbox merge A.csv B.csv ... --out FILE`: join shard CSVs of a sweep into the CSV an
+//! unsharded run writes (byte for byte), and their timing sidecars.
+use crate::error::Result;
+use crate::sweep::contrast_plot::draw_all;
+use crate::sweep::contrast_run::merge;
+use crate::sweep::contrast_spec::load;
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Args)]
+pub struct MergeArgs {
+    /// Shard CSVs (any order).
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Merged CSV.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The sweep spec: check that every point is present, then draw its figures.
+    #[arg(long)]
+    pub spec: Option<PathBuf>,
+    /// With --spec: its [full] variant.
+    #[arg(long)]
+    pub full: bool,
+}
+
+pub fn run(a: &MergeArgs) -> Result<()> {
+    let r = match &a.spec {
+        Some(p) => Some(load(p)?.resolve(a.full)?),
+        None => None,
+    };
+    let s = merge(&a.inputs, &a.out, r.as_ref().map(|r| r.total()))?;
+    eprintln!("{} points from {} files → {}", s.rows, a.inputs.len(), a.out.display());
+    if let Some(t) = s.timing {
+        eprintln!("timing → {}", t.display());
+    }
+    if let Some(r) = r {
+        for f in draw_all(&r, &a.out)? {
+            eprintln!("wrote {}", f.display());
+        }
+    }
+    Ok(())
+}

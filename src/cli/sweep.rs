@@ -1,0 +1,84 @@
+//! `shallowbox sweep SPEC.toml`: EDMD contrast sweeps in parallel, resumable, shardable.
+use crate::error::Result;
+use crate::sweep::contrast_plot::draw_all;
+use crate::sweep::contrast_run::{default_csv, parse_shard, run_sweep, SweepOpts};
+use crate::sweep::contrast_spec::load;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Args)]
+pub struct SweepArgs {
+    /// Sweep spec (TOML), see maps/sweep_*.toml.
+    pub spec: PathBuf,
+    /// Run only the points with index % N == K (cluster job arrays); join with `merge`.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
+    /// Worker threads (default: all cores); each point runs on one. The CSV does not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Output CSV (default: the spec's `out` + .csv, or + .shard-K-of-N.csv).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Discard a partial run of this output instead of resuming it.
+    #[arg(long)]
+    pub fresh: bool,
+    /// Use the spec's [full] variant (full resolution; output prefix `out`_full by default).
+    #[arg(long)]
+    pub full: bool,
+    /// Only draw the spec's figures from an existing CSV.
+    #[arg(long)]
+    pub plot_only: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+pub fn run(a: &SweepArgs) -> Result<()> {
+    let spec = load(&a.spec)?;
+    let r = spec.resolve(a.full)?;
+    let shard = a.shard.as_deref().map(parse_shard).transpose()?;
+    let csv = a.out.clone().unwrap_or_else(|| default_csv(&r, shard));
+    if a.plot_only {
+        for f in draw_all(&r, &csv)? {
+            eprintln!("wrote {}", f.display());
+        }
+        return Ok(());
+    }
+    let pool = super::thread_pool(a.threads)?;
+    let bar = if a.quiet { ProgressBar::hidden() } else { ProgressBar::new(0) };
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} {msg} [{bar:30}] {pos}/{len} points, {elapsed_precise} elapsed, ETA {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_message(a.spec.display().to_string());
+    let progress = |done: u64, total: u64| {
+        bar.set_length(total);
+        bar.set_position(done);
+    };
+    let opts = SweepOpts { csv, shard, fresh: a.fresh, stop_after: None };
+    let s = pool.install(|| run_sweep(&r, &opts, &progress))?;
+    bar.finish_and_clear();
+    if s.already_complete {
+        eprintln!("{} is complete (no partial run); use --fresh to run again", s.csv.display());
+    } else {
+        let per_point = s.point_seconds / s.ran.max(1) as f64;
+        eprintln!(
+            "{} points{} in {:.1} s wall: {:.1} s CPU per point, {:.0} points/hour per core, {:.2} M events/s per core",
+            s.ran,
+            if s.resumed_from > 0 { format!(" (resumed with {} done)", s.resumed_from) } else { String::new() },
+            s.seconds,
+            per_point,
+            3600.0 / per_point.max(1e-9),
+            s.events as f64 / s.point_seconds.max(1e-9) / 1e6
+        );
+        eprintln!("wrote {} and {}", s.csv.display(), s.timing.display());
+    }
+    if shard.is_none() && s.finished {
+        for f in draw_all(&r, &s.csv)? {
+            eprintln!("wrote {}", f.display());
+        }
+    }
+    Ok(())
+}

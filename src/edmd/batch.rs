@@ -1,0 +1,249 @@
+//! A scene run in memory for sweeps: no files, O(blocks) memory for the averages. Samples at the
+//! same instants as `run::run_scene` (k T / samples_per_period); averages over samples at
+//! t ≥ warm-up; standard errors from block averages of the contrast series.
+use super::observe::{contrast, energies, n_strips, strip_profile};
+use super::scene::Scene;
+use super::system::{Counts, System};
+use crate::error::Result;
+use crate::impact::Solver;
+use crate::time::PhaseTime;
+use crate::with_solver;
+use std::time::Instant;
+
+/// What to collect besides the averages.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatchOpts {
+    /// Blocks of consecutive averaged samples for the standard error (≥ 2).
+    pub blocks: usize,
+    /// Also measure the contrast of strips along y (width `run.strip_width`).
+    pub y_strips: bool,
+    /// Keep every sample (time, contrasts, energies) in `BatchResult::series`.
+    pub keep_series: bool,
+    /// Keep top views: Some(m) every m samples and at the last (Some(0): the last only).
+    pub snapshots: Option<u64>,
+}
+
+impl Default for BatchOpts {
+    fn default() -> Self {
+        BatchOpts { blocks: 10, y_strips: false, keep_series: false, snapshots: None }
+    }
+}
+
+/// Mean of a sample series and its standard error from `blocks` block means.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stat {
+    pub mean: f64,
+    /// sd(block means)/√blocks; NaN with fewer than two blocks.
+    pub se: f64,
+    pub blocks: usize,
+}
+
+/// One sample instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// time in periods (sawtooth: internal time units)
+    pub t: f64,
+    pub c: f64,
+    /// contrast of strips along y (NaN unless `y_strips`)
+    pub cy: f64,
+    pub e_h: f64,
+    pub e_v: f64,
+    pub e_rot: f64,
+    pub events: u64,
+}
+
+/// A top view at a sample: (x, y, below mid-height) per grain.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    pub k: u64,
+    pub t: f64,
+    pub c: f64,
+    pub discs: Vec<(f64, f64, bool)>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatchResult {
+    pub samples: u64,
+    pub averaged: u64,
+    pub c: Stat,
+    pub cy: Option<Stat>,
+    /// energies per grain (mgσ) averaged over the averaging window
+    pub e_h: f64,
+    pub e_v: f64,
+    pub e_rot: f64,
+    pub counts: Counts,
+    pub seconds: f64,
+    pub series: Vec<Sample>,
+    pub snapshots: Vec<Snapshot>,
+}
+
+/// Block accumulator over a window of `m` samples known in advance.
+struct Blocks {
+    m: u64,
+    j: u64,
+    sum: Vec<f64>,
+    cnt: Vec<u64>,
+    total: f64,
+}
+
+impl Blocks {
+    fn new(m: u64, b: usize) -> Self {
+        let b = (b as u64).min(m).max(1) as usize;
+        Blocks { m, j: 0, sum: vec![0.0; b], cnt: vec![0; b], total: 0.0 }
+    }
+    fn push(&mut self, x: f64) {
+        let b = ((self.j * self.sum.len() as u64) / self.m.max(1)) as usize;
+        let b = b.min(self.sum.len() - 1);
+        self.sum[b] += x;
+        self.cnt[b] += 1;
+        self.total += x;
+        self.j += 1;
+    }
+    fn stat(&self) -> Stat {
+        let n = self.j.max(1) as f64;
+        let mean = if self.j > 0 { self.total / n } else { f64::NAN };
+        let means: Vec<f64> = self.sum.iter().zip(&self.cnt).filter(|(_, c)| **c > 0).map(|(s, c)| s / *c as f64).collect();
+        let b = means.len();
+        let se = if b >= 2 {
+            let mb = means.iter().sum::<f64>() / b as f64;
+            let var = means.iter().map(|x| (x - mb) * (x - mb)).sum::<f64>() / (b - 1) as f64;
+            (var / b as f64).sqrt()
+        } else {
+            f64::NAN
+        };
+        Stat { mean, se, blocks: b }
+    }
+}
+
+/// Sample instant k (as `run::run_scene`).
+fn sample_time(k: u64, spp: u64, period: f64) -> PhaseTime {
+    if period.is_finite() {
+        PhaseTime { n: (k / spp) as i64, tau: (k % spp) as f64 * period / spp as f64 }
+    } else {
+        PhaseTime { n: 0, tau: k as f64 / spp as f64 }
+    }
+}
+
+/// Run a validated scene from its initial state for `run.periods`, averaging after
+/// `run.warmup`.
+pub fn run(sc: &Scene, opts: &BatchOpts) -> Result<BatchResult> {
+    let st = super::start(sc)?;
+    with_solver!(st.solver, s => {
+        let sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        Ok(drive(sys, sc, opts))
+    })
+}
+
+fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, opts: &BatchOpts) -> BatchResult {
+    let clock = Instant::now();
+    let r = &sc.run;
+    let period = sys.cfg.period;
+    let spp = r.samples_per_period as u64;
+    let total = (r.periods * spp as f64).round() as u64;
+    let tp = |k: u64| sample_time(k, spp, period).periods(period);
+    // first averaged sample: the smallest k with t_k ≥ warm-up
+    let mut k0 = ((r.warmup * spp as f64).ceil() as u64).min(total + 1);
+    while k0 > 0 && tp(k0 - 1) >= r.warmup {
+        k0 -= 1;
+    }
+    while k0 <= total && tp(k0) < r.warmup {
+        k0 += 1;
+    }
+    let m = total + 1 - k0.min(total + 1);
+    let (lx, ly) = (sc.bx.lx, sc.bx.ly);
+    let nsx = n_strips(lx, r.strip_width);
+    let nsy = n_strips(ly, r.strip_width);
+    let mut bx = Blocks::new(m, opts.blocks);
+    let mut by = Blocks::new(m, opts.blocks);
+    let (mut eh, mut ev, mut er) = (0.0, 0.0, 0.0);
+    let mut series = Vec::new();
+    let mut snapshots = Vec::new();
+    let mut xs = Vec::with_capacity(sys.n());
+    let mut ys = Vec::with_capacity(sys.n());
+    for k in 0..=total {
+        let t = sample_time(k, spp, period);
+        sys.run_until(t, u64::MAX);
+        let snap = sys.snapshot(t);
+        xs.clear();
+        xs.extend(snap.iter().map(|s| s.0[0]));
+        let c = contrast(&strip_profile(&xs, lx, ly, nsx));
+        let cy = if opts.y_strips {
+            ys.clear();
+            ys.extend(snap.iter().map(|s| s.0[1]));
+            contrast(&strip_profile(&ys, ly, lx, nsy))
+        } else {
+            f64::NAN
+        };
+        let averaged = k >= k0;
+        let want_e = averaged || opts.keep_series;
+        let e = if want_e {
+            let v: Vec<[f64; 3]> = snap.iter().map(|s| s.1).collect();
+            let w: Vec<[f64; 3]> = snap.iter().map(|s| s.2).collect();
+            energies(&v, &w)
+        } else {
+            Default::default()
+        };
+        if averaged {
+            bx.push(c);
+            if opts.y_strips {
+                by.push(cy);
+            }
+            eh += e.horizontal;
+            ev += e.vertical;
+            er += e.rotational;
+        }
+        let t_rep = tp(k);
+        if opts.keep_series {
+            series.push(Sample {
+                t: t_rep,
+                c,
+                cy,
+                e_h: e.horizontal,
+                e_v: e.vertical,
+                e_rot: e.rotational,
+                events: sys.counts.events,
+            });
+        }
+        if opts.snapshots.is_some_and(|m| k == total || (m > 0 && k % m == 0)) {
+            let off = sys.wall_offset(t);
+            let discs = snap.iter().map(|s| (s.0[0], s.0[1], s.0[2] < off)).collect();
+            snapshots.push(Snapshot { k, t: t_rep, c, discs });
+        }
+    }
+    let mf = (m.max(1)) as f64;
+    let nan_if_empty = |x: f64| if m > 0 { x / mf } else { f64::NAN };
+    BatchResult {
+        samples: total + 1,
+        averaged: m,
+        c: bx.stat(),
+        cy: opts.y_strips.then(|| by.stat()),
+        e_h: nan_if_empty(eh),
+        e_v: nan_if_empty(ev),
+        e_rot: nan_if_empty(er),
+        counts: sys.counts,
+        seconds: clock.elapsed().as_secs_f64(),
+        series,
+        snapshots,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn blocks_split_the_window_and_give_the_standard_error() {
+        let mut b = Blocks::new(10, 5);
+        for x in [1.0, 1.0, 2.0, 2.0, 3.0, 3.0, 4.0, 4.0, 5.0, 5.0] {
+            b.push(x);
+        }
+        let s = b.stat();
+        assert_eq!(s.blocks, 5);
+        assert!((s.mean - 3.0).abs() < 1e-15);
+        // block means 1..5: sd = √2.5, se = √(2.5/5)
+        assert!((s.se - 0.5f64.sqrt()).abs() < 1e-15);
+        let mut one = Blocks::new(1, 10);
+        one.push(0.3);
+        assert_eq!(one.stat().blocks, 1);
+        assert!(one.stat().se.is_nan());
+    }
+}

@@ -1,0 +1,231 @@
+//! Figures of a contrast sweep, drawn from its CSV (so a merged cluster run draws the same), and
+//! per-point traces (time series, top views) for the few points a spec asks them for.
+use super::contrast_spec::{FigureKind, FigureSpec, Point, Resolved, TraceSpec};
+use crate::edmd::batch::BatchResult;
+use crate::error::{Error, Result};
+use crate::render::{self, Axis, Series, Style};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Default curve colours (the paper's Fig. 7 order: red, blue, green, then more).
+const PALETTE: [[u8; 3]; 10] = [
+    [214, 39, 40],
+    [31, 80, 200],
+    [44, 160, 44],
+    [0, 0, 0],
+    [140, 86, 40],
+    [230, 120, 0],
+    [148, 52, 170],
+    [0, 170, 200],
+    [128, 128, 128],
+    [220, 0, 160],
+];
+
+fn col(name: &str, header: &[String], fig: usize, key: &str) -> Result<usize> {
+    header.iter().position(|h| h == name).ok_or_else(|| {
+        Error::invalid(&format!("figure[{fig}].{key}"), format!("no column `{name}`; columns: {}", header.join(" ")))
+    })
+}
+
+/// The figure's columns exist (checked before a sweep runs).
+pub fn check_figure(f: &FigureSpec, header: &[String]) -> Result<()> {
+    let i = 0;
+    col(&f.x, header, i, "x")?;
+    match f.kind {
+        FigureKind::Heatmap => {
+            let y = f.y.as_deref().ok_or_else(|| Error::invalid("figure.y", "a heatmap needs y"))?;
+            col(y, header, i, "y")?;
+            col(f.z.as_deref().unwrap_or("c"), header, i, "z")?;
+        }
+        FigureKind::Curves => {
+            col(f.y.as_deref().unwrap_or("c"), header, i, "y")?;
+            let e = f.err.as_deref().unwrap_or("c_se");
+            if !e.is_empty() {
+                col(e, header, i, "err")?;
+            }
+            if let Some(s) = &f.series {
+                col(s, header, i, "series")?;
+            }
+        }
+    }
+    if f.file.is_empty() {
+        return Err(Error::invalid("figure.file", "empty"));
+    }
+    Ok(())
+}
+
+/// Numeric table of a sweep CSV.
+struct Table {
+    header: Vec<String>,
+    rows: Vec<Vec<f64>>,
+}
+
+impl Table {
+    fn read(csv: &Path) -> Result<Table> {
+        let (head, rows) = super::contrast_run::read_csv(csv)?;
+        let header: Vec<String> = head.split(',').map(String::from).collect();
+        let rows = rows.values().map(|l| l.split(',').map(|s| s.parse::<f64>().unwrap_or(f64::NAN)).collect()).collect();
+        Ok(Table { header, rows })
+    }
+    fn column(&self, name: &str) -> Result<usize> {
+        col(name, &self.header, 0, "column")
+    }
+}
+
+fn distinct(mut v: Vec<f64>) -> Vec<f64> {
+    v.retain(|x| x.is_finite());
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+/// Axis spanning the cell edges of evenly spaced cell centres `v`.
+fn cell_axis(label: &str, v: &[f64]) -> Axis {
+    let (a, b) = (v[0], v[v.len() - 1]);
+    let half = if v.len() > 1 { 0.5 * (b - a) / (v.len() - 1) as f64 } else { 0.5 * a.abs().max(1.0) };
+    Axis::new(label, a - half, b + half)
+}
+
+fn padded(label: &str, v: &[f64], lo: Option<f64>, hi: Option<f64>) -> Axis {
+    let fin: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    let (mut a, mut b) = (fin.iter().copied().fold(f64::INFINITY, f64::min), fin.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+    if !a.is_finite() {
+        (a, b) = (0.0, 1.0);
+    }
+    let pad = if b > a { 0.05 * (b - a) } else { 0.5 * a.abs().max(1.0) };
+    Axis::new(label, lo.unwrap_or(a - pad), hi.unwrap_or(b + pad))
+}
+
+/// Draw every figure of the spec from `csv`; returns the files written.
+pub fn draw_all(r: &Resolved, csv: &Path) -> Result<Vec<PathBuf>> {
+    if r.figures.is_empty() {
+        return Ok(vec![]);
+    }
+    let t = Table::read(csv)?;
+    let mut out = vec![];
+    for f in &r.figures {
+        let file = PathBuf::from(&f.file);
+        if let Some(dir) = file.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
+        }
+        let title = f.title.clone().unwrap_or_else(|| r.title.clone());
+        match f.kind {
+            FigureKind::Heatmap => heatmap(&t, f, &file, &title)?,
+            FigureKind::Curves => curves(&t, f, &file, &title)?,
+        }
+        out.push(file);
+    }
+    Ok(out)
+}
+
+fn heatmap(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<()> {
+    let (cx, cy) = (t.column(&f.x)?, t.column(f.y.as_deref().unwrap_or(""))?);
+    let zname = f.z.as_deref().unwrap_or("c");
+    let cz = t.column(zname)?;
+    let xs = distinct(t.rows.iter().map(|r| r[cx]).collect());
+    let ys = distinct(t.rows.iter().map(|r| r[cy]).collect());
+    if xs.is_empty() || ys.is_empty() {
+        return Err(Error::invalid(&f.file, "no finite x or y values"));
+    }
+    let (nx, ny) = (xs.len(), ys.len());
+    let mut vals = vec![f64::NAN; nx * ny];
+    for r in &t.rows {
+        let (Ok(ix), Ok(iy)) = (xs.binary_search_by(|v| v.total_cmp(&r[cx])), ys.binary_search_by(|v| v.total_cmp(&r[cy]))) else {
+            continue;
+        };
+        if vals[iy * nx + ix].is_finite() {
+            return Err(Error::invalid(&f.file, format!("several points at {} = {}, {} = {}", f.x, r[cx], f.y.as_deref().unwrap_or(""), r[cy])));
+        }
+        vals[iy * nx + ix] = r[cz];
+    }
+    let zs: Vec<f64> = vals.iter().copied().filter(|v| v.is_finite()).collect();
+    let zmin = f.zmin.unwrap_or_else(|| zs.iter().copied().fold(f64::INFINITY, f64::min));
+    let mut zmax = f.zmax.unwrap_or_else(|| zs.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+    if !(zmax > zmin) {
+        zmax = zmin + 1.0;
+    }
+    let xl = f.x_label.clone().unwrap_or_else(|| f.x.clone());
+    let yl = f.y_label.clone().unwrap_or_else(|| f.y.clone().unwrap_or_default());
+    let zl = f.z_label.clone().unwrap_or_else(|| zname.to_string());
+    render::heatmap(file, title, &cell_axis(&xl, &xs), &cell_axis(&yl, &ys), nx, ny, &vals, &zl, zmin, zmax)
+}
+
+fn curves(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<()> {
+    let cx = t.column(&f.x)?;
+    let cy = t.column(f.y.as_deref().unwrap_or("c"))?;
+    let ename = f.err.as_deref().unwrap_or("c_se");
+    let ce = if ename.is_empty() { None } else { Some(t.column(ename)?) };
+    let cs = match &f.series {
+        Some(s) => Some(t.column(s)?),
+        None => None,
+    };
+    let mut keys = match cs {
+        Some(c) => distinct(t.rows.iter().map(|r| r[c]).collect()),
+        None => vec![f64::NAN],
+    };
+    if let Some(only) = &f.only {
+        keys.retain(|k| only.iter().any(|o| (o - k).abs() <= 1e-9 * k.abs().max(1.0)));
+    }
+    let slabel = f.series_label.clone().unwrap_or_else(|| f.series.clone().unwrap_or_default());
+    let mut series = vec![];
+    let mut all_x = vec![];
+    let mut all_y = vec![];
+    for (i, k) in keys.iter().enumerate() {
+        let mut pts: Vec<(f64, f64, f64)> = t
+            .rows
+            .iter()
+            .filter(|r| cs.is_none_or(|c| r[c] == *k))
+            .map(|r| (r[cx], r[cy], ce.map_or(0.0, |c| if r[c].is_finite() { r[c] } else { 0.0 })))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let color = f.colors.as_ref().and_then(|c| c.get(i).copied()).unwrap_or(PALETTE[i % PALETTE.len()]);
+        let label = if cs.is_some() { format!("{slabel} = {k}") } else { String::new() };
+        let xy: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1)).collect();
+        all_x.extend(pts.iter().map(|p| p.0));
+        all_y.extend(pts.iter().flat_map(|p| [p.1 - p.2, p.1 + p.2]));
+        series.push(Series { label: String::new(), color, points: xy.clone(), style: Style::Line });
+        let style = if ce.is_some() { Style::PointsWithErrors(pts.iter().map(|p| p.2).collect()) } else { Style::Points };
+        series.push(Series { label, color, points: xy, style });
+    }
+    let xl = f.x_label.clone().unwrap_or_else(|| f.x.clone());
+    let yl = f.y_label.clone().unwrap_or_else(|| f.y.clone().unwrap_or_else(|| "c".into()));
+    let x = padded(&xl, &all_x, None, None);
+    let y = padded(&yl, &all_y, f.ymin, f.ymax);
+    render::xy_plot(file, title, &x, &y, &series)
+}
+
+/// Per-point outputs of a traced sweep: DIR/point_PPPP_timeseries.csv, _contrast.png, _top_K.png.
+pub fn write_trace(r: &Resolved, t: &TraceSpec, pt: &Point, b: &BatchResult) -> Result<()> {
+    let dir = PathBuf::from(&t.dir);
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(dir.display(), e))?;
+    let stem = format!("point_{:04}", pt.index);
+    let periodic = pt.scene.setup().map(|s| s.period().is_finite()).unwrap_or(true);
+    let tl = if periodic { "t (periods)" } else { "t (σ/V₀, V₀ = wall speed)" };
+    let mut s = String::from("t,c_x,c_y,e_horizontal,e_vertical,e_rotational,events\n");
+    for q in &b.series {
+        let _ = writeln!(s, "{},{},{},{},{},{},{}", q.t, q.c, q.cy, q.e_h, q.e_v, q.e_rot, q.events);
+    }
+    crate::cli::output::write_atomic(&dir.join(format!("{stem}_timeseries.csv")), s.as_bytes())?;
+    let sc = &pt.scene;
+    let what = r.describe(&pt.values);
+    let head = format!("N = {}, N/N_monolayer = {:.3}", sc.grains.n, sc.grains.n as f64 / r.n_monolayer(sc));
+    let mut series =
+        vec![Series { label: "strips along x".into(), color: [31, 80, 200], points: b.series.iter().map(|q| (q.t, q.c)).collect(), style: Style::Line }];
+    if r.y_strips {
+        series.push(Series { label: "strips along y".into(), color: [214, 39, 40], points: b.series.iter().map(|q| (q.t, q.cy)).collect(), style: Style::Line });
+    }
+    let tmax = b.series.last().map_or(1.0, |q| q.t).max(1e-9);
+    render::xy_plot(
+        &dir.join(format!("{stem}_contrast.png")),
+        &format!("{}: contrast c(t), {head}, strips {} σ", r.title, sc.run.strip_width),
+        &Axis::new(tl, 0.0, tmax),
+        &Axis::new("c", 0.0, 1.0),
+        &series,
+    )?;
+    for sn in &b.snapshots {
+        let tt = if periodic { format!("t = {:.0} T", sn.t) } else { format!("t = {:.0} σ/V₀", sn.t) };
+        let title = format!("{head}, {tt}, c_x = {:.2}{}", sn.c, if what == "the scene" { String::new() } else { format!(" ({what})") });
+        render::top_view(&dir.join(format!("{stem}_top_{:06}.png", sn.k)), &title, sc.bx.lx, sc.bx.ly, &sn.discs)?;
+    }
+    Ok(())
+}

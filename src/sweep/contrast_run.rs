@@ -1,0 +1,408 @@
+//! Running a contrast sweep: points in parallel (rayon, one thread per point), each row appended
+//! to `CSV.partial` as its point finishes (nothing lost on a kill), the final CSV sorted by point
+//! index so its bytes depend neither on the thread count nor on sharding. Wall times go to a
+//! sidecar `*.timing.csv`.
+use super::contrast_spec::{point_seed, value_text, Resolved};
+use crate::cli::output::partial_path;
+use crate::edmd::batch::{self, BatchOpts, BatchResult};
+use crate::error::{Error, Result};
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// Columns of the timing sidecar (and the extra columns of the partial file).
+pub const TIMING_COLUMNS: [&str; 2] = ["wall_seconds", "events_per_second"];
+
+/// How to run a sweep.
+#[derive(Debug, Clone, Default)]
+pub struct SweepOpts {
+    /// Output CSV (the timing sidecar sits next to it).
+    pub csv: PathBuf,
+    /// Run the points with index % n == k.
+    pub shard: Option<(u64, u64)>,
+    /// Discard a partial run instead of resuming it.
+    pub fresh: bool,
+    /// Stop (as if killed) once this many points have started in this invocation (tests).
+    pub stop_after: Option<usize>,
+}
+
+#[derive(Debug, Clone)]
+pub struct SweepSummary {
+    pub csv: PathBuf,
+    pub timing: PathBuf,
+    /// points of this shard
+    pub points: u64,
+    /// points already in the partial file at the start
+    pub resumed_from: u64,
+    /// points run by this invocation
+    pub ran: u64,
+    /// events and summed per-point wall time of the points run here
+    pub events: u64,
+    pub point_seconds: f64,
+    pub seconds: f64,
+    pub finished: bool,
+    /// the CSV existed and no partial run: nothing was run
+    pub already_complete: bool,
+}
+
+/// Column names of the CSV.
+pub fn header(r: &Resolved) -> Vec<String> {
+    let mut h = vec!["index".to_string()];
+    h.extend(r.axes.iter().map(|a| a.0.clone()));
+    for c in ["n", "n_over_monolayer", "seed", "samples", "averaged", "c", "c_se"] {
+        h.push(c.into());
+    }
+    if r.y_strips {
+        h.push("cy".into());
+        h.push("cy_se".into());
+    }
+    for c in ["e_horizontal", "e_vertical", "e_rotational", "events", "pair_collisions", "wall_impacts"] {
+        h.push(c.into());
+    }
+    h
+}
+
+/// Default CSV of a sweep: PREFIX.csv, or PREFIX.shard-K-of-N.csv for a shard.
+pub fn default_csv(r: &Resolved, shard: Option<(u64, u64)>) -> PathBuf {
+    match shard {
+        None => PathBuf::from(format!("{}.csv", r.out)),
+        Some((k, n)) => PathBuf::from(format!("{}.shard-{k}-of-{n}.csv", r.out)),
+    }
+}
+
+/// The timing sidecar of a CSV: X.csv → X.timing.csv.
+pub fn timing_path(csv: &Path) -> PathBuf {
+    let s = csv.to_string_lossy();
+    PathBuf::from(match s.strip_suffix(".csv") {
+        Some(stem) => format!("{stem}.timing.csv"),
+        None => format!("{s}.timing.csv"),
+    })
+}
+
+/// Parse "k/n" (0 ≤ k < n).
+pub fn parse_shard(s: &str) -> Result<(u64, u64)> {
+    let bad = || Error::invalid("--shard", format!("`{s}`: expected K/N with 0 ≤ K < N, e.g. 0/4"));
+    let (a, b) = s.split_once('/').ok_or_else(bad)?;
+    let (k, n): (u64, u64) = (a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?);
+    if n == 0 || k >= n {
+        return Err(bad());
+    }
+    Ok((k, n))
+}
+
+/// Point indices of a shard, ascending.
+pub fn shard_points(total: u64, shard: Option<(u64, u64)>) -> Vec<u64> {
+    match shard {
+        None => (0..total).collect(),
+        Some((k, n)) => (k..total).step_by(n as usize).collect(),
+    }
+}
+
+/// The CSV row of a finished point (without the timing columns).
+pub fn row(r: &Resolved, p: u64, values: &[toml::Value], sc: &crate::edmd::Scene, b: &BatchResult) -> String {
+    let mut s = String::with_capacity(256);
+    let _ = write!(s, "{p}");
+    for v in values {
+        let _ = write!(s, ",{}", value_text(v));
+    }
+    let n = sc.grains.n;
+    let _ = write!(
+        s,
+        ",{n},{},{},{},{},{},{}",
+        n as f64 / r.n_monolayer(sc),
+        point_seed(r.seed, p),
+        b.samples,
+        b.averaged,
+        b.c.mean,
+        b.c.se
+    );
+    if let Some(cy) = b.cy {
+        let _ = write!(s, ",{},{}", cy.mean, cy.se);
+    }
+    let c = &b.counts;
+    let _ = write!(
+        s,
+        ",{},{},{},{},{},{}",
+        b.e_h,
+        b.e_v,
+        b.e_rot,
+        c.events,
+        c.pair,
+        c.wall_bottom + c.wall_top
+    );
+    s
+}
+
+fn marker_text(r: &Resolved, shard: Option<(u64, u64)>) -> String {
+    let j = serde_json::json!({
+        "seed": r.seed,
+        "blocks": r.blocks,
+        "y_strips": r.y_strips,
+        "monolayer_density": r.monolayer_density,
+        "base": r.base,
+        "axes": r.axes,
+        "shard": shard,
+    });
+    serde_json::to_string_pretty(&j).unwrap_or_default()
+}
+
+/// Rows of a partial file, by index: (row, timing). A torn last line is cut off the file.
+fn read_partial(tmp: &Path, head: &str, allowed: &BTreeMap<u64, ()>) -> Result<BTreeMap<u64, (String, String)>> {
+    let f = File::open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
+    let mut rd = BufReader::new(f);
+    let mut line = String::new();
+    let mut good = 0u64;
+    let mut rows = BTreeMap::new();
+    let mut first = true;
+    let ncol = head.split(',').count();
+    let name = tmp.display().to_string();
+    loop {
+        line.clear();
+        let k = rd.read_line(&mut line).map_err(|e| Error::io(tmp.display(), e))?;
+        if k == 0 || !line.ends_with('\n') {
+            break;
+        }
+        let l = line.trim_end_matches('\n');
+        if first {
+            if l != head {
+                return Err(Error::invalid(&name, "partial output has another header; rerun with --fresh"));
+            }
+            first = false;
+        } else {
+            let cols: Vec<&str> = l.split(',').collect();
+            let idx: Option<u64> = cols[0].parse().ok();
+            let Some(idx) = idx.filter(|i| cols.len() == ncol && allowed.contains_key(i)) else {
+                return Err(Error::invalid(&name, format!("corrupt row `{l}`; rerun with --fresh")));
+            };
+            let cut = cols.len() - TIMING_COLUMNS.len();
+            rows.insert(idx, (cols[..cut].join(","), cols[cut..].join(",")));
+        }
+        good += k as u64;
+    }
+    if first {
+        good = 0;
+    }
+    let f = OpenOptions::new().write(true).open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
+    f.set_len(good).map_err(|e| Error::io(tmp.display(), e))?;
+    if first {
+        let mut f = OpenOptions::new().append(true).open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
+        f.write_all(format!("{head}\n").as_bytes()).map_err(|e| Error::io(tmp.display(), e))?;
+    }
+    Ok(rows)
+}
+
+/// Write `header` and `rows` (sorted) to `path` atomically via `path.final.tmp`.
+pub fn write_table<'a>(path: &Path, header: &str, rows: impl Iterator<Item = &'a String>) -> Result<()> {
+    let mut s = String::with_capacity(1 << 16);
+    s.push_str(header);
+    s.push('\n');
+    for r in rows {
+        s.push_str(r);
+        s.push('\n');
+    }
+    let tmp = PathBuf::from(format!("{}.final.tmp", path.display()));
+    std::fs::write(&tmp, s.as_bytes()).map_err(|e| Error::io(tmp.display(), e))?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path.display(), e))
+}
+
+/// Run (or resume) a sweep. `progress(done, total)` after every point.
+pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(u64, u64) + Sync)) -> Result<SweepSummary> {
+    let t0 = std::time::Instant::now();
+    let points = shard_points(r.total(), opts.shard);
+    r.validate(&points)?;
+    let csv = opts.csv.clone();
+    let timing = timing_path(&csv);
+    if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
+    }
+    let tmp = partial_path(&csv);
+    let marker = partial_path(&PathBuf::from(format!("{}.spec", csv.display())));
+    let mark = marker_text(r, opts.shard);
+    let head = header(r).join(",");
+    let head_partial = format!("{head},{}", TIMING_COLUMNS.join(","));
+    let mut summary = SweepSummary {
+        csv: csv.clone(),
+        timing: timing.clone(),
+        points: points.len() as u64,
+        resumed_from: 0,
+        ran: 0,
+        events: 0,
+        point_seconds: 0.0,
+        seconds: 0.0,
+        finished: false,
+        already_complete: false,
+    };
+    if opts.fresh {
+        let _ = std::fs::remove_file(&tmp);
+        let _ = std::fs::remove_file(&marker);
+    } else if !tmp.exists() && csv.exists() {
+        summary.finished = true;
+        summary.already_complete = true;
+        return Ok(summary);
+    }
+    let allowed: BTreeMap<u64, ()> = points.iter().map(|p| (*p, ())).collect();
+    let done = if tmp.exists() {
+        let old = std::fs::read_to_string(&marker).unwrap_or_default();
+        if old != mark {
+            return Err(Error::invalid(
+                &tmp.display().to_string(),
+                "a partial run of another spec or shard is here; rerun with --fresh to discard it",
+            ));
+        }
+        read_partial(&tmp, &head_partial, &allowed)?
+    } else {
+        std::fs::write(&marker, &mark).map_err(|e| Error::io(marker.display(), e))?;
+        std::fs::write(&tmp, format!("{head_partial}\n")).map_err(|e| Error::io(tmp.display(), e))?;
+        BTreeMap::new()
+    };
+    summary.resumed_from = done.len() as u64;
+    let pending: Vec<u64> = points.iter().copied().filter(|p| !done.contains_key(p)).collect();
+    drop(done);
+    let total = points.len() as u64;
+    let file = OpenOptions::new().append(true).open(&tmp).map_err(|e| Error::io(tmp.display(), e))?;
+    let sink = Mutex::new((file, summary.resumed_from, 0u64, 0.0f64));
+    progress(summary.resumed_from, total);
+    let started = AtomicUsize::new(0);
+    let stopped = AtomicU64::new(0);
+    let bopts = BatchOpts {
+        blocks: r.blocks,
+        y_strips: r.y_strips,
+        keep_series: r.trace.is_some(),
+        snapshots: r.trace.as_ref().map(|t| t.snapshot_every),
+    };
+    pending.par_iter().with_max_len(1).try_for_each(|&p| -> Result<()> {
+        if opts.stop_after.is_some_and(|m| started.fetch_add(1, Ordering::SeqCst) >= m) {
+            stopped.store(1, Ordering::SeqCst);
+            return Ok(());
+        }
+        let pt = r.point(p)?;
+        let b = batch::run(&pt.scene, &bopts)?;
+        if let Some(t) = &r.trace {
+            super::contrast_plot::write_trace(r, t, &pt, &b)?;
+        }
+        let line = format!(
+            "{},{},{}\n",
+            row(r, p, &pt.values, &pt.scene, &b),
+            b.seconds,
+            b.counts.events as f64 / b.seconds.max(1e-9)
+        );
+        let mut g = sink.lock().map_err(|_| Error::invalid("sweep", "a worker panicked"))?;
+        g.0.write_all(line.as_bytes()).map_err(|e| Error::io(tmp.display(), e))?;
+        g.1 += 1;
+        g.2 += b.counts.events;
+        g.3 += b.seconds;
+        progress(g.1, total);
+        Ok(())
+    })?;
+    let (file, ndone, events, secs) = sink.into_inner().map_err(|_| Error::invalid("sweep", "a worker panicked"))?;
+    drop(file);
+    summary.ran = ndone - summary.resumed_from;
+    summary.events = events;
+    summary.point_seconds = secs;
+    summary.seconds = t0.elapsed().as_secs_f64();
+    if stopped.load(Ordering::SeqCst) == 1 {
+        return Ok(summary);
+    }
+    // all points are in the partial file: sort into the final CSV and the timing sidecar
+    let rows = read_partial(&tmp, &head_partial, &allowed)?;
+    if rows.len() != points.len() {
+        return Err(Error::invalid(&tmp.display().to_string(), format!("{} of {} points present", rows.len(), points.len())));
+    }
+    let timing_rows: Vec<String> = rows.iter().map(|(p, (_, t))| format!("{p},{t}")).collect();
+    write_table(&timing, &format!("index,{}", TIMING_COLUMNS.join(",")), timing_rows.iter())?;
+    write_table(&csv, &head, rows.values().map(|v| &v.0))?;
+    let _ = std::fs::remove_file(&tmp);
+    let _ = std::fs::remove_file(&marker);
+    summary.finished = true;
+    Ok(summary)
+}
+
+/// A CSV read back: header line and rows by point index.
+pub fn read_csv(path: &Path) -> Result<(String, BTreeMap<u64, String>)> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))?;
+    let name = path.display().to_string();
+    let mut lines = text.lines();
+    let head = lines.next().ok_or_else(|| Error::invalid(&name, "empty file"))?.to_string();
+    if !head.starts_with("index,") {
+        return Err(Error::invalid(&name, "not a sweep CSV (first column must be `index`)"));
+    }
+    let mut rows = BTreeMap::new();
+    for l in lines.filter(|l| !l.is_empty()) {
+        let idx: u64 = l.split(',').next().and_then(|s| s.parse().ok()).ok_or_else(|| Error::invalid(&name, format!("bad row `{l}`")))?;
+        if rows.insert(idx, l.to_string()).is_some_and(|old| old != l) {
+            return Err(Error::invalid(&name, format!("point {idx} appears twice with different values")));
+        }
+    }
+    Ok((head, rows))
+}
+
+#[derive(Debug, Clone)]
+pub struct MergeSummary {
+    pub rows: u64,
+    pub timing: Option<PathBuf>,
+}
+
+/// Join shard CSVs into the CSV an unsharded run writes (and their timing sidecars, when every
+/// input has one). `expect`: the sweep's point count, checked when given; otherwise the
+/// indices must be 0..=max without gaps.
+pub fn merge(inputs: &[PathBuf], out: &Path, expect: Option<u64>) -> Result<MergeSummary> {
+    if inputs.is_empty() {
+        return Err(Error::invalid("merge", "no input CSVs"));
+    }
+    let mut head: Option<String> = None;
+    let mut all: BTreeMap<u64, String> = BTreeMap::new();
+    for p in inputs {
+        let (h, rows) = read_csv(p)?;
+        match &head {
+            None => head = Some(h),
+            Some(h0) if *h0 != h => {
+                return Err(Error::invalid(&p.display().to_string(), "header differs from the first input's"));
+            }
+            _ => {}
+        }
+        for (k, v) in rows {
+            if let Some(old) = all.insert(k, v.clone()) {
+                if old != v {
+                    return Err(Error::invalid(&p.display().to_string(), format!("point {k} also in another input with different values")));
+                }
+            }
+        }
+    }
+    let n = all.len() as u64;
+    let last = all.keys().next_back().copied().unwrap_or(0);
+    match expect {
+        Some(e) if n != e || (n > 0 && last != e - 1) => {
+            let missing: Vec<String> = (0..e).filter(|k| !all.contains_key(k)).take(10).map(|k| k.to_string()).collect();
+            return Err(Error::invalid("merge", format!("{n} of {e} points present; missing e.g. {}", missing.join(" "))));
+        }
+        None if n > 0 && last + 1 != n => {
+            return Err(Error::invalid("merge", format!("indices 0..={last} have gaps ({n} rows): a shard is missing")));
+        }
+        _ => {}
+    }
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
+    }
+    write_table(out, head.as_deref().unwrap_or("index"), all.values())?;
+    // timing sidecars
+    let sides: Vec<PathBuf> = inputs.iter().map(|p| timing_path(p)).collect();
+    let mut timing = None;
+    if sides.iter().all(|s| s.exists()) {
+        let mut th = None;
+        let mut trows = BTreeMap::new();
+        for s in &sides {
+            let (h, rows) = read_csv(s)?;
+            th.get_or_insert(h);
+            trows.extend(rows);
+        }
+        let tp = timing_path(out);
+        write_table(&tp, th.as_deref().unwrap_or("index"), trows.values())?;
+        timing = Some(tp);
+    }
+    Ok(MergeSummary { rows: n, timing })
+}

@@ -1,0 +1,429 @@
+//! Contrast-sweep specs (TOML): a base EDMD scene, overrides, axes over any scene key, figures.
+//! Every point is a complete scene; all of them are built and validated before any run.
+use crate::edmd::Scene;
+use crate::error::{check_range, Error, Result};
+use crate::map::classify::mix;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeSet;
+use std::path::Path;
+use toml::{Table, Value};
+
+/// Areal density of a monolayer (grains/σ²): MODEL.md's N = 410 ↔ 0.93 in 90.01σ × 4.65σ.
+pub const MONOLAYER_DENSITY: f64 = 1.054;
+
+/// The pseudo-key giving N as a fraction of N_monolayer = density · lx · ly (N is rounded).
+pub const N_FRACTION_KEY: &str = "grains.n_over_monolayer";
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    pub title: Option<String>,
+    /// Output prefix: PREFIX.csv, PREFIX.timing.csv (relative to the working directory).
+    pub out: Option<String>,
+    /// Sweep seed; point p runs with grains.seed = mix(seed, p) >> 1 (63 bits: TOML integers).
+    #[serde(default = "one")]
+    pub seed: u64,
+    /// Blocks for the standard error of the time averages.
+    #[serde(default = "ten")]
+    pub blocks: usize,
+    /// Also measure the contrast of strips along y (columns cy, cy_se).
+    #[serde(default)]
+    pub y_strips: bool,
+    /// Grains per σ² in a monolayer (N_monolayer = density · lx · ly).
+    #[serde(default = "density")]
+    pub monolayer_density: f64,
+    /// Base scene file (relative to the working directory); or give it inline as [scene].
+    pub scene_file: Option<String>,
+    pub scene: Option<Table>,
+    /// Overrides of the base scene, by dotted key ("run.periods" = 800) or as sub-tables.
+    #[serde(default)]
+    pub set: Table,
+    #[serde(default)]
+    pub axis: Vec<AxisDef>,
+    #[serde(default)]
+    pub figure: Vec<FigureSpec>,
+    /// Per-point time series and top views (for a few points, e.g. the sawtooth scene).
+    pub trace: Option<TraceSpec>,
+    /// The full-resolution variant (`--full`): replaces `out`, adds `set`, replaces axes by key.
+    pub full: Option<FullSpec>,
+}
+
+fn one() -> u64 {
+    1
+}
+fn ten() -> usize {
+    10
+}
+fn density() -> f64 {
+    MONOLAYER_DENSITY
+}
+
+/// A swept key: explicit `values`, or `n` evenly spaced values from `min` to `max` inclusive.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxisDef {
+    pub key: String,
+    pub values: Option<Vec<Value>>,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    pub n: Option<usize>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FullSpec {
+    pub out: Option<String>,
+    #[serde(default)]
+    pub set: Table,
+    #[serde(default)]
+    pub axis: Vec<AxisDef>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TraceSpec {
+    /// Directory for DIR/point_PPPP_timeseries.csv, contrast PNG and top views.
+    pub dir: String,
+    /// Samples between top views (0: only the last).
+    #[serde(default)]
+    pub snapshot_every: u64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FigureKind {
+    /// A value (default c) over two columns.
+    Heatmap,
+    /// A value (default c ± c_se) against one column, one curve per value of `series`.
+    Curves,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FigureSpec {
+    pub kind: FigureKind,
+    /// PNG path (relative to the working directory).
+    pub file: String,
+    pub title: Option<String>,
+    pub x: String,
+    /// heatmap: the second column; curves: the plotted value (default c)
+    pub y: Option<String>,
+    /// heatmap value (default c)
+    pub z: Option<String>,
+    /// curves: error-bar column (default c_se; "" for none)
+    pub err: Option<String>,
+    pub series: Option<String>,
+    /// curves: only these values of `series`
+    pub only: Option<Vec<f64>>,
+    /// curves: one RGB colour per curve, in order
+    pub colors: Option<Vec<[u8; 3]>>,
+    pub series_label: Option<String>,
+    pub x_label: Option<String>,
+    pub y_label: Option<String>,
+    pub z_label: Option<String>,
+    pub zmin: Option<f64>,
+    pub zmax: Option<f64>,
+    pub ymin: Option<f64>,
+    pub ymax: Option<f64>,
+}
+
+/// A spec with its base scene read, overrides applied and axes expanded: all a run depends on.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Resolved {
+    pub title: String,
+    pub out: String,
+    pub seed: u64,
+    pub blocks: usize,
+    pub y_strips: bool,
+    pub monolayer_density: f64,
+    pub base: Table,
+    pub axes: Vec<(String, Vec<Value>)>,
+    #[serde(skip)]
+    pub figures: Vec<FigureSpec>,
+    #[serde(skip)]
+    pub trace: Option<TraceSpec>,
+}
+
+/// One point of a sweep: its index, coordinates and scene.
+#[derive(Debug, Clone)]
+pub struct Point {
+    pub index: u64,
+    pub values: Vec<Value>,
+    pub scene: Scene,
+}
+
+fn one_line(s: String) -> String {
+    s.replace('\n', " ")
+}
+
+/// Set `path` (dotted) in `t` to `v`, creating tables; a float with an integral value becomes an
+/// integer where the table already holds an integer.
+fn set_path(t: &mut Table, path: &str, v: &Value) -> std::result::Result<(), String> {
+    let mut parts: Vec<&str> = path.split('.').collect();
+    let last = parts.pop().filter(|s| !s.is_empty()).ok_or_else(|| "empty key".to_string())?;
+    let mut cur = t;
+    for p in parts {
+        if p.is_empty() {
+            return Err("empty key segment".into());
+        }
+        let e = cur.entry(p.to_string()).or_insert_with(|| Value::Table(Table::new()));
+        cur = e.as_table_mut().ok_or_else(|| format!("`{p}` is not a table"))?;
+    }
+    let val = match (cur.get(last), v) {
+        (Some(Value::Integer(_)), Value::Float(f)) => {
+            if f.fract() != 0.0 || !f.is_finite() || f.abs() > 9e15 {
+                return Err(format!("needs an integer, got {f}"));
+            }
+            Value::Integer(*f as i64)
+        }
+        _ => v.clone(),
+    };
+    cur.insert(last.to_string(), val);
+    Ok(())
+}
+
+/// Apply an override table (dotted keys or nested tables) to `t`.
+fn apply_set(t: &mut Table, set: &Table, prefix: &str) -> Result<()> {
+    for (k, v) in set {
+        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        match v {
+            Value::Table(sub) => apply_set(t, sub, &key)?,
+            _ => set_path(t, &key, v).map_err(|m| Error::invalid(&format!("set.{key}"), m))?,
+        }
+    }
+    Ok(())
+}
+
+impl AxisDef {
+    fn expand(&self, name: &str) -> Result<Vec<Value>> {
+        match (&self.values, self.min, self.max, self.n) {
+            (Some(v), None, None, None) => {
+                if v.is_empty() {
+                    return Err(Error::invalid(&format!("{name}.values"), "empty list"));
+                }
+                for x in v {
+                    if let Value::String(s) = x {
+                        if s.contains(',') || s.contains('"') || s.contains('\n') {
+                            return Err(Error::invalid(&format!("{name}.values"), format!("{s:?} contains , \" or a newline")));
+                        }
+                    }
+                    if matches!(x, Value::Table(_) | Value::Array(_) | Value::Datetime(_)) {
+                        return Err(Error::invalid(&format!("{name}.values"), "numbers, strings or booleans only"));
+                    }
+                }
+                Ok(v.clone())
+            }
+            (None, Some(lo), Some(hi), Some(n)) => {
+                check_range(&format!("{name}.min"), lo, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+                check_range(&format!("{name}.max"), hi, lo, false, f64::INFINITY, true)
+                    .map_err(|_| Error::range(&format!("{name}.max"), hi, &format!("[min = {lo}, inf) (empty range)")))?;
+                if n == 0 || n > 100_000 {
+                    return Err(Error::range(&format!("{name}.n"), n, "[1, 100000]"));
+                }
+                if n > 1 && hi == lo {
+                    return Err(Error::invalid(&format!("{name}.max"), format!("equals min = {lo} with n = {n} > 1")));
+                }
+                Ok((0..n)
+                    .map(|i| {
+                        let x = if n == 1 { lo } else { lo + i as f64 * (hi - lo) / (n - 1) as f64 };
+                        // 12 significant digits keep grid values like 0.22 exact in the CSV
+                        Value::Float(format!("{x:.12e}").parse().unwrap_or(x))
+                    })
+                    .collect())
+            }
+            _ => Err(Error::invalid(name, format!("key `{}`: give either values = [...] or all of min, max, n", self.key))),
+        }
+    }
+}
+
+/// grains.seed of point `p`: the sweep seed mixed with the point index, kept to 63 bits.
+pub fn point_seed(seed: u64, p: u64) -> u64 {
+    mix(seed, p) >> 1
+}
+
+/// Text of a value as it appears in the CSV.
+pub fn value_text(v: &Value) -> String {
+    match v {
+        Value::Float(f) => f.to_string(),
+        Value::Integer(i) => i.to_string(),
+        Value::String(s) => s.clone(),
+        Value::Boolean(b) => b.to_string(),
+        other => other.to_string(),
+    }
+}
+
+impl SweepSpec {
+    /// Read the base scene, apply `set` (and the `full` variant), expand and check the axes.
+    pub fn resolve(&self, full: bool) -> Result<Resolved> {
+        check_range("blocks", self.blocks as f64, 2.0, false, 10_000.0, false)?;
+        check_range("monolayer_density", self.monolayer_density, 0.0, true, 10.0, false)?;
+        let mut base = match (&self.scene_file, &self.scene) {
+            (Some(p), None) => {
+                let text = std::fs::read_to_string(p).map_err(|e| Error::io(format!("scene_file {p}"), e))?;
+                toml::from_str::<Table>(&text).map_err(|e| Error::invalid(&format!("scene_file {p}"), one_line(e.to_string())))?
+            }
+            (None, Some(t)) => t.clone(),
+            _ => return Err(Error::invalid("scene_file", "give exactly one of scene_file = \"PATH\" and an inline [scene] table")),
+        };
+        apply_set(&mut base, &self.set, "")?;
+        let mut defs = self.axis.clone();
+        let mut out = self.out.clone();
+        if full {
+            let f = self.full.as_ref().ok_or_else(|| Error::invalid("full", "--full given but the spec has no [full] table"))?;
+            apply_set(&mut base, &f.set, "").map_err(|e| Error::invalid("full", e.to_string()))?;
+            for a in &f.axis {
+                match defs.iter_mut().find(|d| d.key == a.key) {
+                    Some(d) => *d = a.clone(),
+                    None => defs.push(a.clone()),
+                }
+            }
+            out = f.out.clone().or_else(|| out.map(|o| format!("{o}_full")));
+        }
+        let mut keys = BTreeSet::new();
+        let mut axes = Vec::new();
+        for (i, a) in defs.iter().enumerate() {
+            let name = format!("axis[{i}]");
+            if a.key == "grains.seed" {
+                return Err(Error::invalid(&format!("{name}.key"), "grains.seed is set per point from the sweep seed"));
+            }
+            if !keys.insert(a.key.clone()) {
+                return Err(Error::invalid(&format!("{name}.key"), format!("`{}` is swept twice", a.key)));
+            }
+            axes.push((a.key.clone(), a.expand(&name)?));
+        }
+        if axes.iter().any(|a| a.0 == N_FRACTION_KEY) && axes.iter().any(|a| a.0 == "grains.n") {
+            return Err(Error::invalid("axis", "sweep grains.n or grains.n_over_monolayer, not both"));
+        }
+        let total = axes.iter().try_fold(1u64, |acc, a| acc.checked_mul(a.1.len() as u64)).unwrap_or(u64::MAX);
+        if total > 1_000_000 {
+            return Err(Error::range("axis", total, "[1, 1000000] points"));
+        }
+        if let Some(t) = &self.trace {
+            if t.dir.is_empty() {
+                return Err(Error::invalid("trace.dir", "empty"));
+            }
+        }
+        Ok(Resolved {
+            title: self.title.clone().unwrap_or_else(|| "contrast sweep".into()),
+            out: out.ok_or_else(|| Error::invalid("out", "missing: give out = \"PREFIX\" or --out"))?,
+            seed: self.seed,
+            blocks: self.blocks,
+            y_strips: self.y_strips,
+            monolayer_density: self.monolayer_density,
+            base,
+            axes,
+            figures: self.figure.clone(),
+            trace: self.trace.clone(),
+        })
+    }
+}
+
+impl Resolved {
+    pub fn total(&self) -> u64 {
+        self.axes.iter().map(|a| a.1.len() as u64).product()
+    }
+
+    /// Coordinates of point `p` (first axis slowest).
+    pub fn coords(&self, p: u64) -> Vec<Value> {
+        let mut rest = p;
+        let mut c = vec![Value::Boolean(false); self.axes.len()];
+        for (j, a) in self.axes.iter().enumerate().rev() {
+            let m = a.1.len() as u64;
+            c[j] = a.1[(rest % m) as usize].clone();
+            rest /= m;
+        }
+        c
+    }
+
+    /// "drive.beta = 0.22, grains.n = 410"
+    pub fn describe(&self, values: &[Value]) -> String {
+        let parts: Vec<String> = self.axes.iter().zip(values).map(|(a, v)| format!("{} = {}", a.0, value_text(v))).collect();
+        if parts.is_empty() {
+            "the scene".into()
+        } else {
+            parts.join(", ")
+        }
+    }
+
+    /// The scene of point `p` (validated).
+    pub fn point(&self, p: u64) -> Result<Point> {
+        let values = self.coords(p);
+        let mut t = self.base.clone();
+        let at = || format!("point {p} ({})", self.describe(&values));
+        for ((key, _), v) in self.axes.iter().zip(&values) {
+            set_path(&mut t, key, v).map_err(|m| Error::invalid(&format!("{} ({key})", at()), m))?;
+        }
+        set_path(&mut t, "grains.seed", &Value::Integer(point_seed(self.seed, p) as i64)).map_err(|m| Error::invalid("scene.grains", m))?;
+        self.fraction_to_n(&mut t).map_err(|m| Error::invalid(&at(), m))?;
+        let text = toml::to_string(&t).map_err(|e| Error::invalid(&at(), e.to_string()))?;
+        let scene = Scene::from_toml(&text, &at()).map_err(|e| Error::invalid(&at(), one_line(e.to_string())))?;
+        Ok(Point { index: p, values, scene })
+    }
+
+    /// Replace grains.n_over_monolayer by grains.n = round(f · density · lx · ly).
+    fn fraction_to_n(&self, t: &mut Table) -> std::result::Result<(), String> {
+        let f = match t.get_mut("grains").and_then(|g| g.as_table_mut()).and_then(|g| g.remove("n_over_monolayer")) {
+            None => return Ok(()),
+            Some(Value::Float(f)) => f,
+            Some(Value::Integer(i)) => i as f64,
+            Some(v) => return Err(format!("{N_FRACTION_KEY} = {v} is not a number")),
+        };
+        let get = |k: &str| {
+            t.get("box").and_then(|b| b.get(k)).and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+        };
+        let (lx, ly) = (get("lx").ok_or("box.lx missing")?, get("ly").ok_or("box.ly missing")?);
+        if !(f.is_finite() && f > 0.0) {
+            return Err(format!("{N_FRACTION_KEY} = {f} is out of range: allowed (0, inf)"));
+        }
+        let n = (f * self.monolayer_density * lx * ly).round().max(1.0);
+        set_path(t, "grains.n", &Value::Integer(n as i64))
+    }
+
+    /// N_monolayer of a scene.
+    pub fn n_monolayer(&self, sc: &Scene) -> f64 {
+        self.monolayer_density * sc.bx.lx * sc.bx.ly
+    }
+
+    /// Everything checked before any work: each axis key alone, then every point's scene, then
+    /// the placement of the grains for each distinct (N, box); figure columns exist.
+    pub fn validate(&self, points: &[u64]) -> Result<()> {
+        let mut t = self.base.clone();
+        self.fraction_to_n(&mut t).map_err(|m| Error::invalid("set", m))?;
+        let text = toml::to_string(&t).map_err(|e| Error::invalid("scene", e.to_string()))?;
+        if let Err(e) = toml::from_str::<Scene>(&text) {
+            return Err(Error::invalid("scene (base scene with set applied)", one_line(e.message().to_string())));
+        }
+        for (i, (key, vals)) in self.axes.iter().enumerate() {
+            let mut t = self.base.clone();
+            let name = format!("axis[{i}].key = \"{key}\"");
+            set_path(&mut t, key, &vals[0]).map_err(|m| Error::invalid(&name, m))?;
+            if key != N_FRACTION_KEY {
+                let text = toml::to_string(&t).map_err(|e| Error::invalid(&name, e.to_string()))?;
+                if let Err(e) = toml::from_str::<Scene>(&text) {
+                    return Err(Error::invalid(&name, one_line(e.message().to_string())));
+                }
+            }
+        }
+        let header = super::contrast_run::header(self);
+        for f in &self.figures {
+            super::contrast_plot::check_figure(f, &header)?;
+        }
+        let mut seen = BTreeSet::new();
+        for &p in points {
+            let pt = self.point(p)?;
+            let b = &pt.scene.bx;
+            let key = (pt.scene.grains.n, b.lx.to_bits(), b.ly.to_bits(), b.height.to_bits());
+            if seen.insert(key) {
+                crate::edmd::start(&pt.scene).map_err(|e| {
+                    Error::invalid(&format!("point {p} ({})", self.describe(&pt.values)), one_line(e.to_string()))
+                })?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Load a sweep spec file (unknown keys rejected by name, one-line errors).
+pub fn load(path: &Path) -> Result<SweepSpec> {
+    super::spec::read_spec(path)
+}
