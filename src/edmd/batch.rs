@@ -72,7 +72,10 @@ pub struct BatchResult {
     pub e_v: f64,
     pub e_rot: f64,
     pub counts: Counts,
+    /// wall time of the run
     pub seconds: f64,
+    /// CPU time of the thread that ran it (Linux schedstat; NaN elsewhere)
+    pub cpu_seconds: f64,
     pub series: Vec<Sample>,
     pub snapshots: Vec<Snapshot>,
 }
@@ -134,8 +137,16 @@ pub fn run(sc: &Scene, opts: &BatchOpts) -> Result<BatchResult> {
     })
 }
 
+/// CPU time consumed so far by the calling thread (s), from /proc/thread-self/schedstat.
+pub fn thread_cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
+
 fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, opts: &BatchOpts) -> BatchResult {
     let clock = Instant::now();
+    let cpu0 = thread_cpu_seconds();
     let r = &sc.run;
     let period = sys.cfg.period;
     let spp = r.samples_per_period as u64;
@@ -222,6 +233,10 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, opts: &BatchOpts) -> BatchRe
         e_rot: nan_if_empty(er),
         counts: sys.counts,
         seconds: clock.elapsed().as_secs_f64(),
+        cpu_seconds: match (cpu0, thread_cpu_seconds()) {
+            (Some(a), Some(b)) => b - a,
+            _ => f64::NAN,
+        },
         series,
         snapshots,
     }

@@ -1,4 +1,4 @@
-//! Event queue: an indexed binary min-heap with exactly one entry per grain (its earliest
+//! Event queue: an indexed 4-ary min-heap with exactly one entry per grain (its earliest
 //! predicted event), keyed by (time, grain index) so that ties pop in a fixed order whatever
 //! the heap's layout. O(log N) update of a grain's key.
 use crate::time::PhaseTime;
@@ -19,25 +19,46 @@ impl Key {
     pub fn time(self) -> PhaseTime {
         PhaseTime { n: self.n, tau: self.tau }
     }
+}
+
+/// One heap slot: the key is stored inline so that sifting reads contiguous memory.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Entry {
+    n: i64,
+    tau: f64,
+    i: u32,
+}
+
+impl Entry {
     #[inline(always)]
-    fn lt(self, o: Key) -> bool {
-        self.n < o.n || (self.n == o.n && self.tau < o.tau)
+    fn lt(&self, o: &Entry) -> bool {
+        self.n < o.n || (self.n == o.n && (self.tau < o.tau || (self.tau == o.tau && self.i < o.i)))
     }
 }
 
+/// 4-ary heap: half the levels of a binary heap, children in adjacent slots.
+const D: usize = 4;
+
 #[derive(Debug, Clone)]
 pub struct EventQueue {
-    /// heap of grain indices
-    heap: Vec<u32>,
+    heap: Vec<Entry>,
     /// position of each grain in `heap`
     pos: Vec<u32>,
-    key: Vec<Key>,
 }
 
 impl EventQueue {
     /// A queue holding grains 0..n, all at +∞.
     pub fn new(n: usize) -> Self {
-        EventQueue { heap: (0..n as u32).collect(), pos: (0..n as u32).collect(), key: vec![Key::INF; n] }
+        EventQueue {
+            heap: (0..n as u32)
+                .map(|i| Entry {
+                    n: Key::INF.n,
+                    tau: Key::INF.tau,
+                    i,
+                })
+                .collect(),
+            pos: (0..n as u32).collect(),
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -48,75 +69,72 @@ impl EventQueue {
         self.heap.is_empty()
     }
 
-    #[inline(always)]
-    fn less(&self, a: u32, b: u32) -> bool {
-        let (ka, kb) = (self.key[a as usize], self.key[b as usize]);
-        ka.lt(kb) || (!kb.lt(ka) && a < b)
-    }
-
     /// The grain with the earliest event and its key.
     #[inline]
     pub fn peek(&self) -> (u32, Key) {
-        let i = self.heap[0];
-        (i, self.key[i as usize])
+        let e = self.heap[0];
+        (e.i, Key { n: e.n, tau: e.tau })
     }
 
     pub fn key(&self, i: u32) -> Key {
-        self.key[i as usize]
+        let e = self.heap[self.pos[i as usize] as usize];
+        Key { n: e.n, tau: e.tau }
     }
 
     /// Set grain `i`'s key and restore the heap order.
     #[inline]
     pub fn update(&mut self, i: u32, k: Key) {
-        let old = self.key[i as usize];
-        self.key[i as usize] = k;
         let p = self.pos[i as usize] as usize;
-        if k.lt(old) {
-            self.sift_up(p);
+        let e = Entry { n: k.n, tau: k.tau, i };
+        let up = e.lt(&self.heap[p]);
+        if up {
+            self.sift_up(p, e);
         } else {
-            self.sift_down(p);
+            self.sift_down(p, e);
         }
     }
 
     #[inline]
-    fn sift_up(&mut self, mut p: usize) {
-        let i = self.heap[p];
+    fn sift_up(&mut self, mut p: usize, e: Entry) {
         while p > 0 {
-            let q = (p - 1) / 2;
-            let j = self.heap[q];
-            if !self.less(i, j) {
+            let q = (p - 1) / D;
+            let parent = self.heap[q];
+            if !e.lt(&parent) {
                 break;
             }
-            self.heap[p] = j;
-            self.pos[j as usize] = p as u32;
+            self.heap[p] = parent;
+            self.pos[parent.i as usize] = p as u32;
             p = q;
         }
-        self.heap[p] = i;
-        self.pos[i as usize] = p as u32;
+        self.heap[p] = e;
+        self.pos[e.i as usize] = p as u32;
     }
 
     #[inline]
-    fn sift_down(&mut self, mut p: usize) {
+    fn sift_down(&mut self, mut p: usize, e: Entry) {
         let n = self.heap.len();
-        let i = self.heap[p];
         loop {
-            let mut c = 2 * p + 1;
-            if c >= n {
+            let first = D * p + 1;
+            if first >= n {
                 break;
             }
-            if c + 1 < n && self.less(self.heap[c + 1], self.heap[c]) {
-                c += 1;
+            let last = (first + D).min(n);
+            let mut c = first;
+            for k in first + 1..last {
+                if self.heap[k].lt(&self.heap[c]) {
+                    c = k;
+                }
             }
-            let j = self.heap[c];
-            if !self.less(j, i) {
+            let child = self.heap[c];
+            if !child.lt(&e) {
                 break;
             }
-            self.heap[p] = j;
-            self.pos[j as usize] = p as u32;
+            self.heap[p] = child;
+            self.pos[child.i as usize] = p as u32;
             p = c;
         }
-        self.heap[p] = i;
-        self.pos[i as usize] = p as u32;
+        self.heap[p] = e;
+        self.pos[e.i as usize] = p as u32;
     }
 }
 

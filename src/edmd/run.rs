@@ -219,6 +219,8 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
         let stop = opts.stop_after.is_some_and(|m| done_here >= m);
         if (r.checkpoint_every > 0 && k % r.checkpoint_every as u64 == 0) || last || stop {
             write_tables(out, &acc, ns, sc)?;
+            // relabel in spatial order at checkpoint instants (also in unbroken runs)
+            sys.reorder();
             let mut e = Enc::default();
             checkpoint::encode(&sys, text, &mut e);
             encode_acc(&acc, &mut e);

@@ -162,6 +162,7 @@ impl<S: Solver> System<S> {
             n_riding: 0,
         };
         sys.rebuild();
+        sys.reorder();
         sys
     }
 
@@ -184,6 +185,37 @@ impl<S: Solver> System<S> {
         for i in 0..n {
             self.predict(i, now, Scan::All, NONE);
         }
+    }
+
+    /// Relabel the grains in spatial order (8 × 8 tiles of cells, row-major inside), so that
+    /// neighbours sit close in memory; partners in pending events are relabelled too. The
+    /// dynamics is unchanged except for the index order that breaks exact ties.
+    pub fn reorder(&mut self) {
+        let n = self.grains.len();
+        let nx = self.cells.nx as u64;
+        let tiles_x = nx.div_ceil(8);
+        let key = |g: &Grain| {
+            let (cx, cy) = (g.cell[0] as u64, g.cell[1] as u64);
+            (((cy >> 3) * tiles_x + (cx >> 3)) << 6) | ((cy & 7) << 3) | (cx & 7)
+        };
+        let mut perm: Vec<u32> = (0..n as u32).collect();
+        perm.sort_by_key(|&k| (key(&self.grains[k as usize]), k));
+        let mut inv = vec![0u32; n];
+        for (new, &old) in perm.iter().enumerate() {
+            inv[old as usize] = new as u32;
+        }
+        self.grains = perm.iter().map(|&o| self.grains[o as usize]).collect();
+        self.preds = perm
+            .iter()
+            .map(|&o| {
+                let mut p = self.preds[o as usize];
+                if p.partner != NONE {
+                    p.partner = inv[p.partner as usize];
+                }
+                p
+            })
+            .collect();
+        self.rebuild_queue_from_preds();
     }
 
     /// Rebuild the queue only, from the stored predictions (after loading a checkpoint).
