@@ -302,3 +302,18 @@ fn regimes_converged_in_cap_and_window() {
     let frac = changed as f64 / (n * n) as f64;
     assert!(frac <= 0.005, "{changed} of {} pixels changed", n * n);
 }
+
+/// results/ matches what maps/ produces now: the small map is regenerated and compared byte for
+/// byte with the committed CSV.
+#[test]
+fn committed_ci_map_is_current() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let d = tmpdir("ci-map");
+    let fresh = run_map(&root.join("maps/azeta_small_ci.toml"), &d.join("azeta_small_ci"), &[]);
+    let committed =
+        std::fs::read(root.join("results/maps/azeta_small_ci.csv")).expect("results/maps/azeta_small_ci.csv");
+    assert!(
+        fresh == committed,
+        "results/maps/azeta_small_ci.csv is stale: rerun `shallowbox map maps/azeta_small_ci.toml`"
+    );
+}

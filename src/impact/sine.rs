@@ -54,6 +54,14 @@ impl SineSolver {
         SineSolver { wall, col, amp, omega, period, np, starts, signs, cs, accept: 1e-9 / omega }
     }
 
+    /// The same solver with another convergence step (time units): iterations stop once a step
+    /// is below it and take it unevaluated. Default 1e-9/ω; 0 iterates until the sequence stops
+    /// moving (the tolerance-free reference of the speed–error table in README).
+    pub fn with_accept(mut self, accept: f64) -> Self {
+        self.accept = accept.max(0.0);
+        self
+    }
+
     /// (y − y0, u, y″) after s from (y0, u0) at a phase with cos = c0, sin = s0. The
     /// displacement is accurate to relative precision however small (tiny hops off a wall).
     #[inline(always)]

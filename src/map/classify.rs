@@ -99,8 +99,8 @@ impl Default for ClassifyParams {
             tol: 1e-10,
             max_cycle: 96,
             max_period: 16,
-            warmup: 300,
-            early_probe: 600,
+            warmup: 200,
+            early_probe: 450,
             probe: 1000,
             cap: 4000,
             lyap_threshold: 0.01,
@@ -144,7 +144,7 @@ pub struct Orbit {
 
 const CHECK_EVERY: u64 = 8;
 /// Repeat tolerance at which a cycle is handed to Newton's method.
-const NEWTON_TOL: f64 = 1e-6;
+const NEWTON_TOL: f64 = 1e-4;
 /// Newton steps tried on a cycle.
 const NEWTON_ITERS: usize = 6;
 
