@@ -217,10 +217,14 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
         bar.set_position(k.min(total));
         bar.set_message(format!("{tp:.1}/{} T  {:.2} M events/s  c = {c:.3}  <c> = {mean}", r.periods, rate / 1e6));
         let stop = opts.stop_after.is_some_and(|m| done_here >= m);
-        if (r.checkpoint_every > 0 && k % r.checkpoint_every as u64 == 0) || last || stop {
-            write_tables(out, &acc, ns, sc)?;
-            // relabel in spatial order at checkpoint instants (also in unbroken runs)
+        let regular = r.checkpoint_every > 0 && k % r.checkpoint_every as u64 == 0;
+        if regular {
+            // relabel in spatial order at the regular checkpoint instants, in unbroken and
+            // resumed runs alike (an early stop writes the state without relabelling)
             sys.reorder();
+        }
+        if regular || last || stop {
+            write_tables(out, &acc, ns, sc)?;
             let mut e = Enc::default();
             checkpoint::encode(&sys, text, &mut e);
             encode_acc(&acc, &mut e);
