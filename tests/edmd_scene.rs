@@ -153,3 +153,44 @@ fn resume_is_bit_for_bit() {
     assert!(e.contains("different scene"), "{e}");
     let _ = std::fs::remove_dir_all(&root);
 }
+
+#[test]
+fn killed_cli_run_resumes_to_the_same_files() {
+    let exe = env!("CARGO_BIN_EXE_shallowbox");
+    let root = tmp("cli_kill");
+    let scene = root.join("scene.toml");
+    let text = GOOD
+        .replacen("periods = 12.0", "periods = 600.0", 1)
+        .replacen("xyz_every = 8", "xyz_every = 200", 1)
+        .replacen("checkpoint_every = 3", "checkpoint_every = 40", 1);
+    std::fs::write(&scene, text).unwrap();
+    let (a, b) = (root.join("a"), root.join("b"));
+    let st = std::process::Command::new(exe)
+        .args(["edmd", scene.to_str().unwrap(), "--quiet", "--out", a.to_str().unwrap()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let mut child = std::process::Command::new(exe)
+        .args(["edmd", scene.to_str().unwrap(), "--quiet", "--out", b.to_str().unwrap()])
+        .spawn()
+        .unwrap();
+    // kill it (SIGKILL) once a checkpoint exists
+    let t0 = std::time::Instant::now();
+    while !b.join("checkpoint.bin").exists() && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    let st = std::process::Command::new(exe)
+        .args(["edmd", scene.to_str().unwrap(), "--quiet", "--resume", "--out", b.to_str().unwrap()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let (fa, fb) = (files(&a), files(&b));
+    assert_eq!(fa.len(), fb.len());
+    for (x, y) in fa.iter().zip(&fb) {
+        assert_eq!(x.0, y.0);
+        assert!(x.1 == y.1, "{} differs after kill + resume", x.0);
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}
