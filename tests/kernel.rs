@@ -50,12 +50,7 @@ fn pair_case(rng: &mut Xoshiro256PlusPlus) -> (V3, V3, V3, V3, V3) {
     }
 }
 
-const ROUGH: Material = Material {
-    rn: 0.7,
-    rt: 0.4,
-    mu_s: 1e6,
-    mu_d: 0.5,
-};
+const ROUGH: Material = Material { rn: 0.7, rt: 0.4, mu_s: 1e6, mu_d: 0.5 };
 
 #[test]
 fn pair_stick_energy_loss_formula() {
@@ -67,8 +62,8 @@ fn pair_stick_energy_loss_formula() {
         let (gn, gt) = slip(v1, w1, v2, w2, n);
         let de = ke(o.v1, o.w1) + ke(o.v2, o.w2) - ke(v1, w1) - ke(v2, w2);
         let m = ROUGH;
-        let expect = -0.25 * (1.0 - m.rn * m.rn) * gn.norm_squared()
-            - (1.0 / 14.0) * (1.0 - m.rt * m.rt) * gt.norm_squared();
+        let expect =
+            -0.25 * (1.0 - m.rn * m.rn) * gn.norm_squared() - (1.0 / 14.0) * (1.0 - m.rt * m.rt) * gt.norm_squared();
         assert!((de - expect).abs() < TOL * 10.0, "{de} vs {expect}");
         // and the post-collision slip is (−r_n g_n, −r_t g_t)
         let (gn2, gt2) = slip(o.v1, o.w1, o.v2, o.w2, n);
@@ -97,8 +92,8 @@ fn wall_stick_energy_loss_formula() {
         // energy in the wall frame
         let de = ke(v2 - wz, w2) - ke(v - wz, w);
         let m = ROUGH;
-        let expect = -0.5 * (1.0 - m.rn * m.rn) * gn.norm_squared()
-            - (1.0 / 7.0) * (1.0 - m.rt * m.rt) * gt.norm_squared();
+        let expect =
+            -0.5 * (1.0 - m.rn * m.rn) * gn.norm_squared() - (1.0 / 7.0) * (1.0 - m.rt * m.rt) * gt.norm_squared();
         assert!((de - expect).abs() < TOL * 10.0, "{de} vs {expect}");
     }
 }
@@ -137,12 +132,7 @@ fn wall_contact_angular_momentum_conserved() {
         let n = V3::z();
         let (mut v, w) = (rv(&mut rng, 2.0), rv(&mut rng, 3.0));
         v.z = -0.1 - v.z.abs();
-        let m = Material {
-            rn: 0.8,
-            rt: 0.3,
-            mu_s: 0.2,
-            mu_d: 0.15,
-        };
+        let m = Material { rn: 0.8, rt: 0.3, mu_s: 0.2, mu_d: 0.15 };
         let (v2, w2, _) = collide_wall(v, w, 0.0, n, &m).unwrap();
         let l = |v: V3, w: V3| 0.1 * w + 0.5 * n.cross(&v);
         assert!((l(v2, w2) - l(v, w)).norm() < TOL);
@@ -152,12 +142,7 @@ fn wall_contact_angular_momentum_conserved() {
 #[test]
 fn slide_branch_is_coulomb_and_stays_short_of_sticking() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
-    let m = Material {
-        rn: 0.9,
-        rt: 0.9,
-        mu_s: 0.1,
-        mu_d: 0.08,
-    };
+    let m = Material { rn: 0.9, rt: 0.9, mu_s: 0.1, mu_d: 0.08 };
     let mut seen = 0;
     for _ in 0..2000 {
         let (v1, w1, v2, w2, n) = pair_case(&mut rng);
@@ -209,12 +194,7 @@ fn conservative_limits_conserve_energy() {
 #[test]
 fn wall_rule_reduces_to_the_1d_map_without_slip() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
-    let m = Material {
-        rn: 0.8,
-        rt: 0.6,
-        mu_s: 0.3,
-        mu_d: 0.2,
-    };
+    let m = Material { rn: 0.8, rt: 0.6, mu_s: 0.3, mu_d: 0.2 };
     for k in 0..1000 {
         let (n, side) = if k % 2 == 0 { (V3::z(), 1.0) } else { (-V3::z(), -1.0) };
         let wall = 2.0 * rng.random::<f64>() - 1.0;

@@ -22,22 +22,10 @@ pub struct EdmdArgs {
 
 pub fn run(a: &EdmdArgs) -> Result<()> {
     let out = a.out.clone().unwrap_or_else(|| {
-        let stem = a
-            .scene
-            .file_stem()
-            .map(|s| s.to_string_lossy().to_string())
-            .unwrap_or_else(|| "scene".into());
+        let stem = a.scene.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "scene".into());
         PathBuf::from("results/edmd").join(stem)
     });
-    let s = run_scene(
-        &a.scene,
-        &RunOpts {
-            out: out.clone(),
-            resume: a.resume,
-            progress: !a.quiet,
-            stop_after: None,
-        },
-    )?;
+    let s = run_scene(&a.scene, &RunOpts { out: out.clone(), resume: a.resume, progress: !a.quiet, stop_after: None })?;
     eprintln!(
         "{} samples, {} events ({:.2} M events/s this run), <c> = {:.4} over {} samples after warm-up; outputs in {}",
         s.samples,

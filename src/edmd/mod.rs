@@ -1,9 +1,32 @@
 //! 3D event-driven MD of rough inelastic spheres in the vibrated shallow box (issue 4).
 //!
-//! Layout: `scene` (TOML spec), `init` (placement), `cells` (2D grid), `queue` (indexed heap,
-//! one event per grain), `predict` (pair contact times), `state` (per-grain data), `system`
-//! (the event loop), `observe` (energies, strip profile, contrast), `checkpoint` (exact binary
-//! state), `run` (a scene run with outputs).
+//! Layout: `scene` (TOML spec), `init` (placement), `cells` (2D grid), `queue` (indexed 4-ary
+//! heap, one event per grain), `predict` (pair contact times), `state` (per-grain data),
+//! `system` (the event loop), `observe` (energies, strip profile, contrast), `checkpoint`
+//! (exact binary state), `run` (a scene run with outputs).
+//!
+//! Design, in one line each:
+//! - Particle-local times: a grain is moved only at its own events; its vertical motion is the
+//!   core's 1D problem (`impact::Solver`, wall frame), its horizontal motion is linear.
+//! - Wall events: `Solver::flight` on a copy of the vertical state with a one-period window
+//!   (a `Horizon` result schedules a re-check); the cached state is applied when the event
+//!   fires, so one grain without horizontal motion reproduces `map::Bouncer` bit for bit.
+//! - Pair times: two free grains share gravity and the walls' offset cancels, so their
+//!   separation is linear in time (a quadratic root); a free grain against one riding a wall
+//!   uses a conservative search with per-piece curvature bounds.
+//! - Cells: columns of ≥ σ in x and y over the whole height (valid for 1σ < h < 2σ: no grain
+//!   fits above another); periodic images from the cell offsets; cell crossings are events and
+//!   rescan only the newly adjacent row of cells.
+//! - Queue: one entry per grain (its earliest event), ties broken by grain index; a pair event
+//!   stores the partner's stamp and is dropped lazily if the partner changed since.
+//! - Floor chatter: after a rebound, `map::plan_stick` decides whether the remaining impact
+//!   series ends within `chatter_window`; the grain then rides the wall (horizontal velocity
+//!   and spin frozen while riding) until the exact release instant.
+//! - Inelastic collapse: TC model — a pair collision within `tc` of either grain's last pair
+//!   collision is elastic and smooth. A free grain pushed by a wall-riding grain slower than
+//!   `press_speed` leaves it at that speed (pressed-contact valve).
+//! - Checkpoints: every f64 as bits plus the scene text; the queue is rebuilt from the stored
+//!   per-grain predictions, whose pop order depends only on (time, index).
 pub mod batch;
 pub mod cells;
 pub mod checkpoint;

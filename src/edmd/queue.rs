@@ -50,13 +50,7 @@ impl EventQueue {
     /// A queue holding grains 0..n, all at +∞.
     pub fn new(n: usize) -> Self {
         EventQueue {
-            heap: (0..n as u32)
-                .map(|i| Entry {
-                    n: Key::INF.n,
-                    tau: Key::INF.tau,
-                    i,
-                })
-                .collect(),
+            heap: (0..n as u32).map(|i| Entry { n: Key::INF.n, tau: Key::INF.tau, i }).collect(),
             pos: (0..n as u32).collect(),
         }
     }
