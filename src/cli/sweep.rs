@@ -1,7 +1,7 @@
 //! `shallowbox sweep SPEC.toml`: EDMD contrast sweeps in parallel, resumable, shardable.
 use crate::error::Result;
 use crate::sweep::contrast_plot::draw_all;
-use crate::sweep::contrast_run::{default_csv, parse_shard, run_sweep, SweepOpts};
+use crate::sweep::contrast_run::{default_csv, parse_shard, run_sweep, Progress, SweepOpts};
 use crate::sweep::contrast_spec::load;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -48,14 +48,22 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     let pool = super::thread_pool(a.threads)?;
     let bar = if a.quiet { ProgressBar::hidden() } else { ProgressBar::new(0) };
     bar.set_style(
-        ProgressStyle::with_template("{spinner} {msg} [{bar:30}] {pos}/{len} points, {elapsed_precise} elapsed, ETA {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{spinner} {msg} [{bar:30}] {pos}/{len} points, {elapsed_precise} elapsed, ETA {eta}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
     );
-    bar.set_message(a.spec.display().to_string());
-    let progress = |done: u64, total: u64| {
-        bar.set_length(total);
-        bar.set_position(done);
+    let name = a.spec.display().to_string();
+    bar.set_message(name.clone());
+    let progress = |p: Progress| {
+        bar.set_length(p.total);
+        bar.set_position(p.done);
+        if let Some((i, k, kt, ev)) = p.sample {
+            if k % 16 == 0 || k == kt {
+                bar.set_message(format!("{name} (point {i}: sample {k}/{kt}, {:.1} M events)", ev as f64 / 1e6));
+            }
+        }
     };
     let opts = SweepOpts { csv, shard, fresh: a.fresh, stop_after: None };
     let s = pool.install(|| run_sweep(&r, &opts, &progress))?;
@@ -63,15 +71,16 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     if s.already_complete {
         eprintln!("{} is complete (no partial run); use --fresh to run again", s.csv.display());
     } else {
-        let per_point = s.point_seconds / s.ran.max(1) as f64;
+        let cpu = if s.point_cpu_seconds.is_finite() { s.point_cpu_seconds } else { s.point_seconds };
+        let per_point = cpu / s.ran.max(1) as f64;
         eprintln!(
-            "{} points{} in {:.1} s wall: {:.1} s CPU per point, {:.0} points/hour per core, {:.2} M events/s per core",
+            "{} points{} in {:.1} s wall: {:.2} CPU-s per point, {:.0} points/hour per core, {:.2} M events per CPU-second",
             s.ran,
             if s.resumed_from > 0 { format!(" (resumed with {} done)", s.resumed_from) } else { String::new() },
             s.seconds,
             per_point,
             3600.0 / per_point.max(1e-9),
-            s.events as f64 / s.point_seconds.max(1e-9) / 1e6
+            s.events as f64 / cpu.max(1e-9) / 1e6
         );
         eprintln!("wrote {} and {}", s.csv.display(), s.timing.display());
     }

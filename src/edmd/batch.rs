@@ -105,7 +105,8 @@ impl Blocks {
     fn stat(&self) -> Stat {
         let n = self.j.max(1) as f64;
         let mean = if self.j > 0 { self.total / n } else { f64::NAN };
-        let means: Vec<f64> = self.sum.iter().zip(&self.cnt).filter(|(_, c)| **c > 0).map(|(s, c)| s / *c as f64).collect();
+        let means: Vec<f64> =
+            self.sum.iter().zip(&self.cnt).filter(|(_, c)| **c > 0).map(|(s, c)| s / *c as f64).collect();
         let b = means.len();
         let se = if b >= 2 {
             let mb = means.iter().sum::<f64>() / b as f64;
@@ -130,10 +131,15 @@ fn sample_time(k: u64, spp: u64, period: f64) -> PhaseTime {
 /// Run a validated scene from its initial state for `run.periods`, averaging after
 /// `run.warmup`.
 pub fn run(sc: &Scene, opts: &BatchOpts) -> Result<BatchResult> {
+    run_observed(sc, opts, &|_, _, _| {})
+}
+
+/// As [`run`], calling `observe(k, last k, events so far)` after every sample.
+pub fn run_observed(sc: &Scene, opts: &BatchOpts, observe: &(dyn Fn(u64, u64, u64) + Sync)) -> Result<BatchResult> {
     let st = super::start(sc)?;
     with_solver!(st.solver, s => {
         let sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
-        Ok(drive(sys, sc, opts))
+        Ok(drive(sys, sc, opts, observe))
     })
 }
 
@@ -144,7 +150,12 @@ pub fn thread_cpu_seconds() -> Option<f64> {
     Some(ns * 1e-9)
 }
 
-fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, opts: &BatchOpts) -> BatchResult {
+fn drive<S: Solver>(
+    mut sys: System<S>,
+    sc: &Scene,
+    opts: &BatchOpts,
+    observe: &(dyn Fn(u64, u64, u64) + Sync),
+) -> BatchResult {
     let clock = Instant::now();
     let cpu0 = thread_cpu_seconds();
     let r = &sc.run;
@@ -220,6 +231,7 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, opts: &BatchOpts) -> BatchRe
             let discs = snap.iter().map(|s| (s.0[0], s.0[1], s.0[2] < off)).collect();
             snapshots.push(Snapshot { k, t: t_rep, c, discs });
         }
+        observe(k, total, sys.counts.events);
     }
     let mf = (m.max(1)) as f64;
     let nan_if_empty = |x: f64| if m > 0 { x / mf } else { f64::NAN };

@@ -16,7 +16,9 @@ use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 /// Columns of the timing sidecar (and the extra columns of the partial file).
-pub const TIMING_COLUMNS: [&str; 2] = ["wall_seconds", "events_per_second"];
+/// events_per_cpu_second = events / cpu_seconds (the thread's own CPU time, so it does not
+/// depend on how busy the machine is; NaN where the OS gives no thread CPU time).
+pub const TIMING_COLUMNS: [&str; 3] = ["wall_seconds", "cpu_seconds", "events_per_cpu_second"];
 
 /// How to run a sweep.
 #[derive(Debug, Clone, Default)]
@@ -41,9 +43,10 @@ pub struct SweepSummary {
     pub resumed_from: u64,
     /// points run by this invocation
     pub ran: u64,
-    /// events and summed per-point wall time of the points run here
+    /// events and summed per-point wall and CPU time of the points run here
     pub events: u64,
     pub point_seconds: f64,
+    pub point_cpu_seconds: f64,
     pub seconds: f64,
     pub finished: bool,
     /// the CSV existed and no partial run: nothing was run
@@ -125,16 +128,7 @@ pub fn row(r: &Resolved, p: u64, values: &[toml::Value], sc: &crate::edmd::Scene
         let _ = write!(s, ",{},{}", cy.mean, cy.se);
     }
     let c = &b.counts;
-    let _ = write!(
-        s,
-        ",{},{},{},{},{},{}",
-        b.e_h,
-        b.e_v,
-        b.e_rot,
-        c.events,
-        c.pair,
-        c.wall_bottom + c.wall_top
-    );
+    let _ = write!(s, ",{},{},{},{},{},{}", b.e_h, b.e_v, b.e_rot, c.events, c.pair, c.wall_bottom + c.wall_top);
     s
 }
 
@@ -210,8 +204,17 @@ pub fn write_table<'a>(path: &Path, header: &str, rows: impl Iterator<Item = &'a
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path.display(), e))
 }
 
-/// Run (or resume) a sweep. `progress(done, total)` after every point.
-pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(u64, u64) + Sync)) -> Result<SweepSummary> {
+/// Progress of a sweep: points done of total, and the latest sample of a running point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    pub done: u64,
+    pub total: u64,
+    /// (point, sample k, last sample, events so far) — reported per sample
+    pub sample: Option<(u64, u64, u64, u64)>,
+}
+
+/// Run (or resume) a sweep; `progress` after every point and every sample.
+pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + Sync)) -> Result<SweepSummary> {
     let t0 = std::time::Instant::now();
     let points = shard_points(r.total(), opts.shard);
     r.validate(&points)?;
@@ -233,6 +236,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(u64, u64) + 
         ran: 0,
         events: 0,
         point_seconds: 0.0,
+        point_cpu_seconds: 0.0,
         seconds: 0.0,
         finished: false,
         already_complete: false,
@@ -265,8 +269,9 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(u64, u64) + 
     drop(done);
     let total = points.len() as u64;
     let file = OpenOptions::new().append(true).open(&tmp).map_err(|e| Error::io(tmp.display(), e))?;
-    let sink = Mutex::new((file, summary.resumed_from, 0u64, 0.0f64));
-    progress(summary.resumed_from, total);
+    let sink = Mutex::new((file, summary.resumed_from, 0u64, 0.0f64, 0.0f64));
+    let done_count = AtomicU64::new(summary.resumed_from);
+    progress(Progress { done: summary.resumed_from, total, sample: None });
     let started = AtomicUsize::new(0);
     let stopped = AtomicU64::new(0);
     let bopts = BatchOpts {
@@ -281,29 +286,37 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(u64, u64) + 
             return Ok(());
         }
         let pt = r.point(p)?;
-        let b = batch::run(&pt.scene, &bopts)?;
+        let observe = |k: u64, kt: u64, ev: u64| {
+            progress(Progress { done: done_count.load(Ordering::Relaxed), total, sample: Some((p, k, kt, ev)) })
+        };
+        let b = batch::run_observed(&pt.scene, &bopts, &observe)?;
         if let Some(t) = &r.trace {
             super::contrast_plot::write_trace(r, t, &pt, &b)?;
         }
         let line = format!(
-            "{},{},{}\n",
+            "{},{},{},{}\n",
             row(r, p, &pt.values, &pt.scene, &b),
             b.seconds,
-            b.counts.events as f64 / b.seconds.max(1e-9)
+            b.cpu_seconds,
+            b.counts.events as f64 / b.cpu_seconds
         );
         let mut g = sink.lock().map_err(|_| Error::invalid("sweep", "a worker panicked"))?;
         g.0.write_all(line.as_bytes()).map_err(|e| Error::io(tmp.display(), e))?;
         g.1 += 1;
         g.2 += b.counts.events;
         g.3 += b.seconds;
-        progress(g.1, total);
+        g.4 += b.cpu_seconds;
+        done_count.store(g.1, Ordering::Relaxed);
+        progress(Progress { done: g.1, total, sample: None });
         Ok(())
     })?;
-    let (file, ndone, events, secs) = sink.into_inner().map_err(|_| Error::invalid("sweep", "a worker panicked"))?;
+    let (file, ndone, events, secs, cpu) =
+        sink.into_inner().map_err(|_| Error::invalid("sweep", "a worker panicked"))?;
     drop(file);
     summary.ran = ndone - summary.resumed_from;
     summary.events = events;
     summary.point_seconds = secs;
+    summary.point_cpu_seconds = cpu;
     summary.seconds = t0.elapsed().as_secs_f64();
     if stopped.load(Ordering::SeqCst) == 1 {
         return Ok(summary);
@@ -311,7 +324,10 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(u64, u64) + 
     // all points are in the partial file: sort into the final CSV and the timing sidecar
     let rows = read_partial(&tmp, &head_partial, &allowed)?;
     if rows.len() != points.len() {
-        return Err(Error::invalid(&tmp.display().to_string(), format!("{} of {} points present", rows.len(), points.len())));
+        return Err(Error::invalid(
+            &tmp.display().to_string(),
+            format!("{} of {} points present", rows.len(), points.len()),
+        ));
     }
     let timing_rows: Vec<String> = rows.iter().map(|(p, (_, t))| format!("{p},{t}")).collect();
     write_table(&timing, &format!("index,{}", TIMING_COLUMNS.join(",")), timing_rows.iter())?;
@@ -333,7 +349,11 @@ pub fn read_csv(path: &Path) -> Result<(String, BTreeMap<u64, String>)> {
     }
     let mut rows = BTreeMap::new();
     for l in lines.filter(|l| !l.is_empty()) {
-        let idx: u64 = l.split(',').next().and_then(|s| s.parse().ok()).ok_or_else(|| Error::invalid(&name, format!("bad row `{l}`")))?;
+        let idx: u64 = l
+            .split(',')
+            .next()
+            .and_then(|s| s.parse().ok())
+            .ok_or_else(|| Error::invalid(&name, format!("bad row `{l}`")))?;
         if rows.insert(idx, l.to_string()).is_some_and(|old| old != l) {
             return Err(Error::invalid(&name, format!("point {idx} appears twice with different values")));
         }
@@ -368,7 +388,10 @@ pub fn merge(inputs: &[PathBuf], out: &Path, expect: Option<u64>) -> Result<Merg
         for (k, v) in rows {
             if let Some(old) = all.insert(k, v.clone()) {
                 if old != v {
-                    return Err(Error::invalid(&p.display().to_string(), format!("point {k} also in another input with different values")));
+                    return Err(Error::invalid(
+                        &p.display().to_string(),
+                        format!("point {k} also in another input with different values"),
+                    ));
                 }
             }
         }
@@ -377,11 +400,18 @@ pub fn merge(inputs: &[PathBuf], out: &Path, expect: Option<u64>) -> Result<Merg
     let last = all.keys().next_back().copied().unwrap_or(0);
     match expect {
         Some(e) if n != e || (n > 0 && last != e - 1) => {
-            let missing: Vec<String> = (0..e).filter(|k| !all.contains_key(k)).take(10).map(|k| k.to_string()).collect();
-            return Err(Error::invalid("merge", format!("{n} of {e} points present; missing e.g. {}", missing.join(" "))));
+            let missing: Vec<String> =
+                (0..e).filter(|k| !all.contains_key(k)).take(10).map(|k| k.to_string()).collect();
+            return Err(Error::invalid(
+                "merge",
+                format!("{n} of {e} points present; missing e.g. {}", missing.join(" ")),
+            ));
         }
         None if n > 0 && last + 1 != n => {
-            return Err(Error::invalid("merge", format!("indices 0..={last} have gaps ({n} rows): a shard is missing")));
+            return Err(Error::invalid(
+                "merge",
+                format!("indices 0..={last} have gaps ({n} rows): a shard is missing"),
+            ));
         }
         _ => {}
     }

@@ -1,0 +1,163 @@
+//! `shallowbox sweep` / `merge` through the real binary: bad specs are rejected before any run
+//! (one line naming the key, exit 2, no output written), a sweep killed by a signal resumes to
+//! the CSV of an unbroken run, shards merged by the CLI equal the unsharded CSV.
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_shallowbox");
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sb-sweep-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn spec(periods: f64, axes: &str) -> String {
+    format!(
+        r#"
+title = "cli test"
+out = "out/t"
+seed = 3
+blocks = 4
+
+[scene]
+box = {{ lx = 12.0, ly = 4.65, height = 1.8 }}
+drive = {{ profile = "parabolic", beta = 0.5, omega = 3.0, amp = 0.29 }}
+grains = {{ n = 40 }}
+grain_grain = {{ rn = 0.91, rt = 0.91, mu_s = 0.17, mu_d = 0.10 }}
+grain_wall = {{ rn = 0.91, rt = 0.91, mu_s = 0.17, mu_d = 0.10 }}
+run = {{ periods = {periods}, warmup = 2.0, samples_per_period = 1, snapshot_every = 0, xyz_every = 0, checkpoint_every = 0, strip_width = 1.0, tc = 1e-5, chatter_window = 1e-9 }}
+{axes}
+"#
+    )
+}
+
+const AXES: &str = r#"
+[[axis]]
+key = "drive.beta"
+values = [0.2, 0.4, 0.6, 0.8]
+[[axis]]
+key = "grains.n"
+values = [30, 50]
+"#;
+
+fn sweep(d: &Path, spec_text: &str, extra: &[&str]) -> Output {
+    let p = d.join("spec.toml");
+    std::fs::write(&p, spec_text).unwrap();
+    Command::new(BIN).current_dir(d).arg("sweep").arg(&p).arg("--quiet").args(extra).output().unwrap()
+}
+
+fn bad(name: &str, spec_text: &str, needles: &[&str]) {
+    let d = dir(name);
+    let o = sweep(&d, spec_text, &[]);
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{name}: not one line: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{name}: `{n}` not in: {err}");
+    }
+    assert!(!d.join("out").exists(), "{name}: output written before the error");
+}
+
+#[test]
+fn bad_specs_are_rejected_before_any_run_naming_the_key() {
+    bad("empty", &spec(4.0, "[[axis]]\nkey = \"drive.beta\"\nvalues = []\n"), &["axis[0].values", "empty"]);
+    bad(
+        "minmax",
+        &spec(4.0, "[[axis]]\nkey = \"drive.beta\"\nmin = 0.8\nmax = 0.2\nn = 3\n"),
+        &["axis[0].max", "empty range"],
+    );
+    bad("zero_n", &spec(4.0, "[[axis]]\nkey = \"drive.beta\"\nmin = 0.2\nmax = 0.8\nn = 0\n"), &["axis[0].n"]);
+    bad("fit", &spec(4.0, "[[axis]]\nkey = \"grains.n\"\nvalues = [40, 5000]\n"), &["grains.n", "5000", "point 1"]);
+    bad(
+        "fit_fraction",
+        &spec(4.0, "[[axis]]\nkey = \"grains.n_over_monolayer\"\nvalues = [0.5, 9.0]\n"),
+        &["grains.n", "point 1"],
+    );
+    bad("unknown_axis_key", &spec(4.0, "[[axis]]\nkey = \"drive.bta\"\nvalues = [0.3]\n"), &["axis[0].key", "bta"]);
+    bad("unknown_spec_key", &format!("colour = 1\n{}", spec(4.0, AXES)), &["colour"]);
+    bad("unknown_scene_key", &spec(4.0, AXES).replace("grains = { n = 40 }", "grains = { n = 40, m = 1 }"), &["`m`"]);
+    bad("beta_range", &spec(4.0, "[[axis]]\nkey = \"drive.beta\"\nvalues = [0.5, 1.5]\n"), &["drive.beta", "1.5"]);
+    bad("twice", &spec(4.0, "[[axis]]\nkey = \"drive.beta\"\nvalues = [0.5]\n[[axis]]\nkey = \"drive.beta\"\nvalues = [0.3]\n"), &[
+        "axis[1].key",
+        "twice",
+    ]);
+    bad("seed", &spec(4.0, "[[axis]]\nkey = \"grains.seed\"\nvalues = [1, 2]\n"), &["grains.seed"]);
+    bad("figure", &format!("{}\n[[figure]]\nkind = \"heatmap\"\nfile = \"f.png\"\nx = \"drive.beta\"\ny = \"nope\"\n", spec(4.0, AXES)), &[
+        "figure",
+        "nope",
+    ]);
+}
+
+#[test]
+fn sweep_killed_by_a_signal_resumes_to_the_unbroken_csv() {
+    let d = dir("kill");
+    let text = spec(60.0, AXES);
+    let o = sweep(&d, &text, &["--threads", "1", "--out", "fresh.csv"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let p = d.join("spec.toml");
+    let mut child = Command::new(BIN)
+        .current_dir(&d)
+        .args(["sweep", p.to_str().unwrap(), "--quiet", "--threads", "1", "--out", "killed.csv"])
+        .spawn()
+        .unwrap();
+    let partial = d.join("killed.csv.partial");
+    let t0 = Instant::now();
+    // kill once at least two rows are on disk (header + 2), before the sweep ends
+    loop {
+        let rows = std::fs::read_to_string(&partial).map(|s| s.lines().count()).unwrap_or(0);
+        if rows >= 3 || t0.elapsed() > Duration::from_secs(60) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    if d.join("killed.csv").exists() {
+        eprintln!("the sweep finished before the kill; the resume below is trivial");
+    } else {
+        let rows = std::fs::read_to_string(&partial).unwrap().lines().count() - 1;
+        assert!((2..8).contains(&rows), "{rows} rows at the kill");
+    }
+    let o = sweep(&d, &text, &["--threads", "2", "--out", "killed.csv"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read(d.join("fresh.csv")).unwrap(), std::fs::read(d.join("killed.csv")).unwrap());
+    assert!(!partial.exists());
+}
+
+#[test]
+fn cli_shards_merge_to_the_unsharded_csv() {
+    let d = dir("merge");
+    let text = spec(6.0, AXES);
+    let o = sweep(&d, &text, &["--out", "one.csv"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut shards = vec![];
+    for k in 0..3 {
+        let o = sweep(&d, &text, &["--shard", &format!("{k}/3")]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        shards.push(format!("out/t.shard-{k}-of-3.csv"));
+    }
+    let o = Command::new(BIN)
+        .current_dir(&d)
+        .arg("merge")
+        .args(&shards)
+        .args(["--out", "merged.csv", "--spec", "spec.toml"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read(d.join("one.csv")).unwrap(), std::fs::read(d.join("merged.csv")).unwrap());
+    // a missing shard: merge fails naming the missing points
+    let o = Command::new(BIN)
+        .current_dir(&d)
+        .args(["merge", &shards[0], &shards[2], "--out", "m2.csv", "--spec", "spec.toml"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("missing"));
+    // bad --shard
+    let o = sweep(&d, &text, &["--shard", "3/3"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--shard"));
+}

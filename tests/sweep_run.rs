@@ -1,0 +1,148 @@
+//! Contrast sweeps (library level): shards + merge equal one run byte for byte, a killed sweep
+//! resumes to the same CSV, a point's row depends neither on the thread count nor on which other
+//! points ran. Tiny scenes (12σ × 4.65σ, ≤ 60 grains, 16 periods) keep this fast.
+use shallowbox::edmd::batch::{self, BatchOpts};
+use shallowbox::sweep::contrast_run::{merge, row, run_sweep, timing_path, Progress, SweepOpts};
+use shallowbox::sweep::contrast_spec::{load, Resolved};
+use std::path::{Path, PathBuf};
+
+const SPEC: &str = r#"
+title = "test"
+out = "unused"
+seed = 11
+blocks = 4
+
+[scene]
+box = { lx = 12.0, ly = 4.65, height = 1.8 }
+drive = { profile = "parabolic", beta = 0.5, omega = 3.0, amp = 0.29 }
+grains = { n = 40 }
+grain_grain = { rn = 0.91, rt = 0.91, mu_s = 0.17, mu_d = 0.10 }
+grain_wall = { rn = 0.91, rt = 0.91, mu_s = 0.17, mu_d = 0.10 }
+run = { periods = 16.0, warmup = 4.0, samples_per_period = 1, snapshot_every = 0, xyz_every = 0, checkpoint_every = 0, strip_width = 1.0, tc = 1e-5, chatter_window = 1e-9 }
+
+[[axis]]
+key = "drive.beta"
+values = [0.22, 0.5, 0.78]
+
+[[axis]]
+key = "grains.n_over_monolayer"
+min = 0.6
+max = 1.0
+n = 2
+"#;
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sb-sweep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn resolved(d: &Path, text: &str) -> Resolved {
+    let p = d.join("spec.toml");
+    std::fs::write(&p, text).unwrap();
+    load(&p).unwrap().resolve(false).unwrap()
+}
+
+fn none(_: Progress) {}
+
+fn run(r: &Resolved, csv: &Path, threads: usize, shard: Option<(u64, u64)>, stop: Option<usize>) -> bool {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let o = SweepOpts { csv: csv.to_path_buf(), shard, fresh: false, stop_after: stop };
+    pool.install(|| run_sweep(r, &o, &none)).unwrap().finished
+}
+
+fn bytes(p: &Path) -> Vec<u8> {
+    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn shards_and_merge_equal_one_run_byte_for_byte() {
+    let d = dir("shards");
+    let r = resolved(&d, SPEC);
+    let one = d.join("one.csv");
+    assert!(run(&r, &one, 2, None, None));
+    let mut parts = vec![];
+    for k in 0..3 {
+        let p = d.join(format!("s{k}.csv"));
+        assert!(run(&r, &p, 1, Some((k, 3)), None));
+        parts.push(p);
+    }
+    parts.reverse(); // input order does not matter
+    let merged = d.join("merged.csv");
+    let s = merge(&parts, &merged, Some(r.total())).unwrap();
+    assert_eq!(s.rows, 6);
+    assert_eq!(bytes(&one), bytes(&merged));
+    // the timing sidecars are merged too: one row per point
+    let t = String::from_utf8(bytes(&timing_path(&merged))).unwrap();
+    assert_eq!(t.lines().count(), 7);
+    // a missing shard is an error
+    assert!(merge(&parts[..2], &d.join("bad.csv"), Some(r.total())).is_err());
+}
+
+#[test]
+fn csv_does_not_depend_on_the_thread_count() {
+    let d = dir("threads");
+    let r = resolved(&d, SPEC);
+    let (a, b) = (d.join("t1.csv"), d.join("t2.csv"));
+    assert!(run(&r, &a, 1, None, None));
+    assert!(run(&r, &b, 2, None, None));
+    assert_eq!(bytes(&a), bytes(&b));
+}
+
+#[test]
+fn a_point_does_not_depend_on_which_others_ran() {
+    let d = dir("alone");
+    let r = resolved(&d, SPEC);
+    let all = d.join("all.csv");
+    assert!(run(&r, &all, 2, None, None));
+    let text = String::from_utf8(bytes(&all)).unwrap();
+    // point 4 run alone, straight through the batch API
+    let pt = r.point(4).unwrap();
+    let b = batch::run(&pt.scene, &BatchOpts { blocks: r.blocks, ..Default::default() }).unwrap();
+    let alone = row(&r, 4, &pt.values, &pt.scene, &b);
+    assert_eq!(text.lines().nth(5).unwrap(), alone);
+    // a smaller sweep holding points 0 and 1 at the same indices (the seed follows the index)
+    let solo = SPEC.replace("values = [0.22, 0.5, 0.78]", "values = [0.22]");
+    let r3 = resolved(&d, &solo);
+    let s3 = d.join("solo.csv");
+    assert!(run(&r3, &s3, 1, None, None));
+    let t3 = String::from_utf8(bytes(&s3)).unwrap();
+    assert_eq!(t3.lines().nth(1), text.lines().nth(1));
+    assert_eq!(t3.lines().nth(2), text.lines().nth(2));
+}
+
+#[test]
+fn killed_sweep_resumes_to_the_same_csv() {
+    let d = dir("resume");
+    let r = resolved(&d, SPEC);
+    let fresh = d.join("fresh.csv");
+    assert!(run(&r, &fresh, 2, None, None));
+    let k = d.join("killed.csv");
+    // stopped after 3 points have started: a partial file, no CSV
+    assert!(!run(&r, &k, 2, None, Some(3)));
+    assert!(!k.exists());
+    let partial = PathBuf::from(format!("{}.partial", k.display()));
+    let text = String::from_utf8(bytes(&partial)).unwrap();
+    assert_eq!(text.lines().count(), 4, "{text}");
+    // a torn last line, as a kill in mid-write leaves it
+    std::fs::write(&partial, format!("{text}5,0.78,1,59,1.00")).unwrap();
+    assert!(run(&r, &k, 1, None, None));
+    assert_eq!(bytes(&fresh), bytes(&k));
+    // resuming a complete sweep runs nothing and keeps the file
+    assert!(run(&r, &k, 1, None, None));
+    assert_eq!(bytes(&fresh), bytes(&k));
+}
+
+#[test]
+fn a_partial_run_of_another_spec_is_not_mixed_in() {
+    let d = dir("other");
+    let r = resolved(&d, SPEC);
+    let k = d.join("x.csv");
+    assert!(!run(&r, &k, 1, None, Some(1)));
+    let r2 = resolved(&d, &SPEC.replace("seed = 11", "seed = 12"));
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let o = SweepOpts { csv: k.clone(), shard: None, fresh: false, stop_after: None };
+    let e = pool.install(|| run_sweep(&r2, &o, &none)).unwrap_err().to_string();
+    assert!(e.contains("--fresh"), "{e}");
+}
