@@ -12,6 +12,7 @@
 //! never returned: a convex gap leaving its wall has slope > 0; a concave one is entered from
 //! the right, where only the later root is met.
 use super::quadratic::first_contact;
+use super::trig::{sin_cos, sin_cos_m1};
 use super::{next_piece, Column, Flight, Solver, VState};
 use crate::wall::{Side, Sine, WallMotion};
 
@@ -48,7 +49,7 @@ impl SineSolver {
             (1, [0.0, period, period, period], [sign, sign, sign])
         };
         let cs = std::array::from_fn(|k| {
-            let (s, c) = (omega * starts[k]).sin_cos();
+            let (s, c) = sin_cos(omega * starts[k]);
             (c, s)
         });
         SineSolver { wall, col, amp, omega, period, np, starts, signs, cs, accept: 1e-9 / omega }
@@ -68,10 +69,8 @@ impl SineSolver {
     fn eval(&self, c0: f64, s0: f64, u0: f64, s: f64) -> (f64, f64, f64) {
         let g = self.col.g;
         let phi = self.omega * s;
-        let (sp, cp) = phi.sin_cos();
         // cos φ − 1 and sin φ − φ without cancellation for small φ
-        let cm1 = if cp > 0.0 { -sp * sp / (1.0 + cp) } else { cp - 1.0 };
-        let smx = sin_minus_x(phi, sp);
+        let (sp, cp, smx, cm1) = sin_cos_m1(phi);
         let y = s * (u0 - 0.5 * g * s) - self.amp * (c0 * cm1 - s0 * smx);
         let u = u0 - g * s + self.amp * self.omega * (s0 * cm1 + c0 * sp);
         let a = -g + self.amp * self.omega * self.omega * (c0 * cp - s0 * sp);
@@ -83,31 +82,10 @@ impl SineSolver {
         if st.t.tau == self.starts[st.piece] {
             self.cs[st.piece]
         } else {
-            let (s, c) = (self.omega * st.t.tau).sin_cos();
+            let (s, c) = sin_cos(self.omega * st.t.tau);
             (c, s)
         }
     }
-}
-
-/// sin φ − φ, by its Taylor series for |φ| < 1 (terms to φ²¹: relative error < 1e-18).
-#[inline(always)]
-fn sin_minus_x(phi: f64, sin_phi: f64) -> f64 {
-    if phi.abs() >= 1.0 {
-        return sin_phi - phi;
-    }
-    let x2 = phi * phi;
-    // −x³/3! + x⁵/5! − … + x²¹/21!
-    let mut p = 1.0 / 51_090_942_171_709_440_000.0; // 1/21!
-    p = p * x2 - 1.0 / 121_645_100_408_832_000.0; // 1/19!
-    p = p * x2 + 1.0 / 355_687_428_096_000.0; // 1/17!
-    p = p * x2 - 1.0 / 1_307_674_368_000.0; // 1/15!
-    p = p * x2 + 1.0 / 6_227_020_800.0; // 1/13!
-    p = p * x2 - 1.0 / 39_916_800.0; // 1/11!
-    p = p * x2 + 1.0 / 362_880.0; // 1/9!
-    p = p * x2 - 1.0 / 5_040.0; // 1/7!
-    p = p * x2 + 1.0 / 120.0; // 1/5!
-    p = p * x2 - 1.0 / 6.0; // 1/3!
-    p * x2 * phi
 }
 
 /// Step δ to the nearer root of G + G′δ + ½G″δ² (Newton's step when that has no real root).
@@ -351,17 +329,6 @@ impl Solver for SineSolver {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn sin_minus_x_series_matches_direct_where_direct_is_accurate() {
-        for &x in &[0.999f64, 0.7, 0.5, 0.3] {
-            let direct = x.sin() - x;
-            assert!((sin_minus_x(x, x.sin()) - direct).abs() < 1e-15 * direct.abs() * 10.0);
-        }
-        // tiny argument: −x³/6 to full relative precision
-        let x = 1e-6;
-        assert!((sin_minus_x(x, x.sin()) / (-x * x * x / 6.0) - 1.0).abs() < 1e-12);
-    }
 
     #[test]
     fn pieces_at_inflections() {

@@ -1,5 +1,6 @@
 //! Sine drive: α(τ) = cos ωτ.
 use super::WallMotion;
+use crate::impact::trig::sin_cos;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sine {
@@ -15,15 +16,15 @@ impl WallMotion for Sine {
     }
     #[inline]
     fn offset(&self, tau: f64) -> f64 {
-        self.amp * (self.omega * tau).cos()
+        self.amp * sin_cos(self.omega * tau).1
     }
     #[inline]
     fn velocity(&self, tau: f64) -> f64 {
-        -self.amp * self.omega * (self.omega * tau).sin()
+        -self.amp * self.omega * sin_cos(self.omega * tau).0
     }
     #[inline]
     fn accel(&self, tau: f64) -> f64 {
-        -self.amp * self.omega * self.omega * (self.omega * tau).cos()
+        -self.amp * self.omega * self.omega * sin_cos(self.omega * tau).1
     }
     fn accel_bound(&self) -> f64 {
         self.amp * self.omega * self.omega

@@ -1,0 +1,108 @@
+//! sin and cos together for the bounded arguments of the sine solver (|x| ≲ 100): Cody–Waite
+//! reduction by π/2 in three parts, Taylor polynomials on |r| ≤ π/4 (truncation < 1e-19
+//! relative), quadrant swap. Within ~1 ulp of libm (tested), full relative precision for tiny x,
+//! and the same bits on every machine.
+
+// π/2 = P1 + P2 + P3: P1 has 33 significant bits, so k·P1 is exact for |k| < 2^20
+const P1: f64 = f64::from_bits(std::f64::consts::FRAC_PI_2.to_bits() & !0xF_FFFF);
+// the remainder π/2 − P1 split again: P2 with 33 bits, P3 the rest (π/2 to ~150 bits)
+const P2: f64 = 6.077_100_506_303_966e-11;
+const P3: f64 = 2.022_266_248_795_950_7e-21;
+
+#[inline(always)]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    let t = sin_cos_m1(x);
+    (t.0, t.1)
+}
+
+/// (sin x, cos x, sin x − x, cos x − 1), the last two without cancellation for small x.
+#[inline(always)]
+pub fn sin_cos_m1(x: f64) -> (f64, f64, f64, f64) {
+    // round to nearest by truncation (a single instruction; f64::round is a libcall here)
+    let y = x * std::f64::consts::FRAC_2_PI;
+    let ki = (y + if y >= 0.0 { 0.5 } else { -0.5 }) as i64;
+    let k = ki as f64;
+    let r = ((x - k * P1) - k * P2) - k * P3;
+    let r2 = r * r;
+    // sin r = r − r³/3! + … + r¹⁷/17!
+    let mut ps = 1.0 / 355_687_428_096_000.0; // 1/17!
+    ps = ps * r2 - 1.0 / 1_307_674_368_000.0; // 1/15!
+    ps = ps * r2 + 1.0 / 6_227_020_800.0; // 1/13!
+    ps = ps * r2 - 1.0 / 39_916_800.0; // 1/11!
+    ps = ps * r2 + 1.0 / 362_880.0; // 1/9!
+    ps = ps * r2 - 1.0 / 5_040.0; // 1/7!
+    ps = ps * r2 + 1.0 / 120.0; // 1/5!
+    ps = ps * r2 - 1.0 / 6.0; // 1/3!
+    let s_tail = r * r2 * ps;
+    let s = r + s_tail;
+    // cos r = 1 − r²/2! + … + r¹⁸/18!
+    let mut pc = 1.0 / 6_402_373_705_728_000.0; // 1/18!
+    pc = pc * r2 - 1.0 / 20_922_789_888_000.0; // 1/16!
+    pc = pc * r2 + 1.0 / 87_178_291_200.0; // 1/14!
+    pc = pc * r2 - 1.0 / 479_001_600.0; // 1/12!
+    pc = pc * r2 + 1.0 / 3_628_800.0; // 1/10!
+    pc = pc * r2 - 1.0 / 40_320.0; // 1/8!
+    pc = pc * r2 + 1.0 / 720.0; // 1/6!
+    pc = pc * r2 - 1.0 / 24.0; // 1/4!
+    let c_m1 = -0.5 * r2 - r2 * r2 * pc;
+    let c = 1.0 + c_m1;
+    match ki & 3 {
+        // no reduction: r = x, so the tails are sin x − x and cos x − 1 exactly as computed
+        0 if ki == 0 => (s, c, s_tail, c_m1),
+        0 => (s, c, s - x, c - 1.0),
+        1 => (c, -s, c - x, -s - 1.0),
+        2 => (-s, -c, -s - x, -c - 1.0),
+        _ => (-c, s, -c - x, s - 1.0),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tails_without_cancellation() {
+        for &x in &[1e-9f64, 1e-4, 0.1, 0.5, 0.78, -0.3, 1.0, 2.0, 5.0] {
+            let (_, _, smx, cm1) = sin_cos_m1(x);
+            // references: series for small x, direct where no cancellation
+            let smx_ref = if x.abs() < 0.5 {
+                -x.powi(3) / 6.0 + x.powi(5) / 120.0 - x.powi(7) / 5040.0 + x.powi(9) / 362880.0
+                    - x.powi(11) / 39916800.0
+            } else {
+                x.sin() - x
+            };
+            let cm1_ref = -2.0 * (0.5 * x).sin().powi(2);
+            assert!((smx - smx_ref).abs() <= 1e-14 * smx_ref.abs(), "{x}: {smx} vs {smx_ref}");
+            assert!((cm1 - cm1_ref).abs() <= 1e-15 * cm1_ref.abs(), "{x}: {cm1} vs {cm1_ref}");
+        }
+    }
+
+    #[test]
+    fn split_of_half_pi() {
+        // P1 + P2 + P3 reproduces π/2 beyond double precision: P1 + P2 rounds to FRAC_PI_2
+        assert_eq!(P1 + P2, std::f64::consts::FRAC_PI_2);
+        assert_eq!(P1.to_bits() & 0xF_FFFF, 0);
+    }
+
+    #[test]
+    fn agrees_with_libm_to_an_ulp_or_two() {
+        let mut worst: f64 = 0.0;
+        for i in 0..400_000 {
+            let x = -20.0 + 40.0 * (i as f64 + 0.318) / 400_000.0;
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            // absolute error against 1-ulp-of-1 scale (values are O(1))
+            worst = worst.max((s - s0).abs()).max((c - c0).abs());
+        }
+        assert!(worst <= 4.0 * f64::EPSILON, "worst {worst:e}");
+        // tiny arguments keep relative precision
+        for &x in &[1e-300, 1e-12, 3e-8, 1e-3] {
+            let (s, c) = sin_cos(x);
+            assert!((s / x.sin() - 1.0).abs() <= 2.0 * f64::EPSILON, "{x}");
+            assert!((c - x.cos()).abs() <= f64::EPSILON);
+        }
+        // near multiples of π/2 the reduction keeps the small value accurate
+        let (s, _) = sin_cos(std::f64::consts::PI);
+        assert!((s - std::f64::consts::PI.sin()).abs() < 1e-30 + 1e-16 * 1.3e-16);
+    }
+}
