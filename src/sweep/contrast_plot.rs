@@ -64,7 +64,8 @@ impl Table {
     fn read(csv: &Path) -> Result<Table> {
         let (head, rows) = super::contrast_run::read_csv(csv)?;
         let header: Vec<String> = head.split(',').map(String::from).collect();
-        let rows = rows.values().map(|l| l.split(',').map(|s| s.parse::<f64>().unwrap_or(f64::NAN)).collect()).collect();
+        let rows =
+            rows.values().map(|l| l.split(',').map(|s| s.parse::<f64>().unwrap_or(f64::NAN)).collect()).collect();
         Ok(Table { header, rows })
     }
     fn column(&self, name: &str) -> Result<usize> {
@@ -88,7 +89,8 @@ fn cell_axis(label: &str, v: &[f64]) -> Axis {
 
 fn padded(label: &str, v: &[f64], lo: Option<f64>, hi: Option<f64>) -> Axis {
     let fin: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    let (mut a, mut b) = (fin.iter().copied().fold(f64::INFINITY, f64::min), fin.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+    let (mut a, mut b) =
+        (fin.iter().copied().fold(f64::INFINITY, f64::min), fin.iter().copied().fold(f64::NEG_INFINITY, f64::max));
     if !a.is_finite() {
         (a, b) = (0.0, 1.0);
     }
@@ -130,11 +132,16 @@ fn heatmap(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<()> {
     let (nx, ny) = (xs.len(), ys.len());
     let mut vals = vec![f64::NAN; nx * ny];
     for r in &t.rows {
-        let (Ok(ix), Ok(iy)) = (xs.binary_search_by(|v| v.total_cmp(&r[cx])), ys.binary_search_by(|v| v.total_cmp(&r[cy]))) else {
+        let (Ok(ix), Ok(iy)) =
+            (xs.binary_search_by(|v| v.total_cmp(&r[cx])), ys.binary_search_by(|v| v.total_cmp(&r[cy])))
+        else {
             continue;
         };
         if vals[iy * nx + ix].is_finite() {
-            return Err(Error::invalid(&f.file, format!("several points at {} = {}, {} = {}", f.x, r[cx], f.y.as_deref().unwrap_or(""), r[cy])));
+            return Err(Error::invalid(
+                &f.file,
+                format!("several points at {} = {}, {} = {}", f.x, r[cx], f.y.as_deref().unwrap_or(""), r[cy]),
+            ));
         }
         vals[iy * nx + ix] = r[cz];
     }
@@ -184,7 +191,8 @@ fn curves(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<()> {
         all_x.extend(pts.iter().map(|p| p.0));
         all_y.extend(pts.iter().flat_map(|p| [p.1 - p.2, p.1 + p.2]));
         series.push(Series { label: String::new(), color, points: xy.clone(), style: Style::Line });
-        let style = if ce.is_some() { Style::PointsWithErrors(pts.iter().map(|p| p.2).collect()) } else { Style::Points };
+        let style =
+            if ce.is_some() { Style::PointsWithErrors(pts.iter().map(|p| p.2).collect()) } else { Style::Points };
         series.push(Series { label, color, points: xy, style });
     }
     let xl = f.x_label.clone().unwrap_or_else(|| f.x.clone());
@@ -200,7 +208,7 @@ pub fn write_trace(r: &Resolved, t: &TraceSpec, pt: &Point, b: &BatchResult) -> 
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(dir.display(), e))?;
     let stem = format!("point_{:04}", pt.index);
     let periodic = pt.scene.setup().map(|s| s.period().is_finite()).unwrap_or(true);
-    let tl = if periodic { "t (periods)" } else { "t (σ/V₀, V₀ = wall speed)" };
+    let tl = if periodic { "t (periods)" } else { "t (σ/V0; V0 = wall speed)" };
     let mut s = String::from("t,c_x,c_y,e_horizontal,e_vertical,e_rotational,events\n");
     for q in &b.series {
         let _ = writeln!(s, "{},{},{},{},{},{},{}", q.t, q.c, q.cy, q.e_h, q.e_v, q.e_rot, q.events);
@@ -209,10 +217,19 @@ pub fn write_trace(r: &Resolved, t: &TraceSpec, pt: &Point, b: &BatchResult) -> 
     let sc = &pt.scene;
     let what = r.describe(&pt.values);
     let head = format!("N = {}, N/N_monolayer = {:.3}", sc.grains.n, sc.grains.n as f64 / r.n_monolayer(sc));
-    let mut series =
-        vec![Series { label: "strips along x".into(), color: [31, 80, 200], points: b.series.iter().map(|q| (q.t, q.c)).collect(), style: Style::Line }];
+    let mut series = vec![Series {
+        label: "strips along x".into(),
+        color: [31, 80, 200],
+        points: b.series.iter().map(|q| (q.t, q.c)).collect(),
+        style: Style::Line,
+    }];
     if r.y_strips {
-        series.push(Series { label: "strips along y".into(), color: [214, 39, 40], points: b.series.iter().map(|q| (q.t, q.cy)).collect(), style: Style::Line });
+        series.push(Series {
+            label: "strips along y".into(),
+            color: [214, 39, 40],
+            points: b.series.iter().map(|q| (q.t, q.cy)).collect(),
+            style: Style::Line,
+        });
     }
     let tmax = b.series.last().map_or(1.0, |q| q.t).max(1e-9);
     render::xy_plot(
@@ -223,8 +240,12 @@ pub fn write_trace(r: &Resolved, t: &TraceSpec, pt: &Point, b: &BatchResult) -> 
         &series,
     )?;
     for sn in &b.snapshots {
-        let tt = if periodic { format!("t = {:.0} T", sn.t) } else { format!("t = {:.0} σ/V₀", sn.t) };
-        let title = format!("{head}, {tt}, c_x = {:.2}{}", sn.c, if what == "the scene" { String::new() } else { format!(" ({what})") });
+        let tt = if periodic { format!("t = {:.0} T", sn.t) } else { format!("t = {:.0} σ/V0", sn.t) };
+        let title = format!(
+            "{head}, {tt}, c_x = {:.2}{}",
+            sn.c,
+            if what == "the scene" { String::new() } else { format!(" ({what})") }
+        );
         render::top_view(&dir.join(format!("{stem}_top_{:06}.png", sn.k)), &title, sc.bx.lx, sc.bx.ly, &sn.discs)?;
     }
     Ok(())

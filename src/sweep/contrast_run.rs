@@ -145,8 +145,22 @@ fn marker_text(r: &Resolved, shard: Option<(u64, u64)>) -> String {
     serde_json::to_string_pretty(&j).unwrap_or_default()
 }
 
-/// Rows of a partial file, by index: (row, timing). A torn last line is cut off the file.
-fn read_partial(tmp: &Path, head: &str, allowed: &BTreeMap<u64, ()>) -> Result<BTreeMap<u64, (String, String)>> {
+/// Which points belong to this run: index < total and in the shard.
+#[derive(Debug, Clone, Copy)]
+struct Members {
+    total: u64,
+    shard: Option<(u64, u64)>,
+}
+
+impl Members {
+    fn contains(&self, i: u64) -> bool {
+        i < self.total && self.shard.is_none_or(|(k, n)| i % n == k)
+    }
+}
+
+/// Complete rows of a partial file, by index: (byte offset, length) — 12 bytes per point, so
+/// resuming and sorting a long sweep stays small. A torn last line is cut off the file.
+fn scan_partial(tmp: &Path, head: &str, members: Members) -> Result<BTreeMap<u64, (u64, u32)>> {
     let f = File::open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
     let mut rd = BufReader::new(f);
     let mut line = String::new();
@@ -168,13 +182,11 @@ fn read_partial(tmp: &Path, head: &str, allowed: &BTreeMap<u64, ()>) -> Result<B
             }
             first = false;
         } else {
-            let cols: Vec<&str> = l.split(',').collect();
-            let idx: Option<u64> = cols[0].parse().ok();
-            let Some(idx) = idx.filter(|i| cols.len() == ncol && allowed.contains_key(i)) else {
+            let idx: Option<u64> = l.split(',').next().and_then(|s| s.parse().ok());
+            let Some(idx) = idx.filter(|i| l.split(',').count() == ncol && members.contains(*i)) else {
                 return Err(Error::invalid(&name, format!("corrupt row `{l}`; rerun with --fresh")));
             };
-            let cut = cols.len() - TIMING_COLUMNS.len();
-            rows.insert(idx, (cols[..cut].join(","), cols[cut..].join(",")));
+            rows.insert(idx, (good, (k - 1) as u32));
         }
         good += k as u64;
     }
@@ -188,6 +200,38 @@ fn read_partial(tmp: &Path, head: &str, allowed: &BTreeMap<u64, ()>) -> Result<B
         f.write_all(format!("{head}\n").as_bytes()).map_err(|e| Error::io(tmp.display(), e))?;
     }
     Ok(rows)
+}
+
+/// Stream the rows of the partial file in index order into the CSV and the timing sidecar.
+fn finalise(tmp: &Path, rows: &BTreeMap<u64, (u64, u32)>, csv: &Path, timing: &Path, head: &str) -> Result<()> {
+    use std::io::BufWriter;
+    use std::os::unix::fs::FileExt;
+    let src = File::open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
+    let open = |p: &Path| -> Result<(PathBuf, BufWriter<File>)> {
+        let t = PathBuf::from(format!("{}.final.tmp", p.display()));
+        let f = File::create(&t).map_err(|e| Error::io(t.display(), e))?;
+        Ok((t, BufWriter::with_capacity(1 << 16, f)))
+    };
+    let (ct, mut cw) = open(csv)?;
+    let (tt, mut tw) = open(timing)?;
+    let io = |e: std::io::Error| Error::io(csv.display(), e);
+    writeln!(cw, "{head}").map_err(io)?;
+    writeln!(tw, "index,{}", TIMING_COLUMNS.join(",")).map_err(io)?;
+    let mut buf = Vec::new();
+    for (idx, (off, len)) in rows {
+        buf.resize(*len as usize, 0);
+        src.read_exact_at(&mut buf, *off).map_err(|e| Error::io(tmp.display(), e))?;
+        let l = std::str::from_utf8(&buf).map_err(|e| Error::io(tmp.display(), e))?;
+        let cut = l.rmatch_indices(',').nth(TIMING_COLUMNS.len() - 1).map_or(l.len(), |m| m.0);
+        writeln!(cw, "{}", &l[..cut]).map_err(io)?;
+        writeln!(tw, "{idx}{}", &l[cut..]).map_err(io)?;
+    }
+    for (t, w, p) in [(tt, tw, timing), (ct, cw, csv)] {
+        let f = w.into_inner().map_err(|e| Error::io(t.display(), e.error()))?;
+        drop(f);
+        std::fs::rename(&t, p).map_err(|e| Error::io(p.display(), e))?;
+    }
+    Ok(())
 }
 
 /// Write `header` and `rows` (sorted) to `path` atomically via `path.final.tmp`.
@@ -249,7 +293,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         summary.already_complete = true;
         return Ok(summary);
     }
-    let allowed: BTreeMap<u64, ()> = points.iter().map(|p| (*p, ())).collect();
+    let members = Members { total: r.total(), shard: opts.shard };
     let done = if tmp.exists() {
         let old = std::fs::read_to_string(&marker).unwrap_or_default();
         if old != mark {
@@ -258,7 +302,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
                 "a partial run of another spec or shard is here; rerun with --fresh to discard it",
             ));
         }
-        read_partial(&tmp, &head_partial, &allowed)?
+        scan_partial(&tmp, &head_partial, members)?
     } else {
         std::fs::write(&marker, &mark).map_err(|e| Error::io(marker.display(), e))?;
         std::fs::write(&tmp, format!("{head_partial}\n")).map_err(|e| Error::io(tmp.display(), e))?;
@@ -322,16 +366,11 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         return Ok(summary);
     }
     // all points are in the partial file: sort into the final CSV and the timing sidecar
-    let rows = read_partial(&tmp, &head_partial, &allowed)?;
+    let rows = scan_partial(&tmp, &head_partial, members)?;
     if rows.len() != points.len() {
-        return Err(Error::invalid(
-            &tmp.display().to_string(),
-            format!("{} of {} points present", rows.len(), points.len()),
-        ));
+        return Err(Error::invalid(&tmp.display().to_string(), format!("{} of {} points present", rows.len(), points.len())));
     }
-    let timing_rows: Vec<String> = rows.iter().map(|(p, (_, t))| format!("{p},{t}")).collect();
-    write_table(&timing, &format!("index,{}", TIMING_COLUMNS.join(",")), timing_rows.iter())?;
-    write_table(&csv, &head, rows.values().map(|v| &v.0))?;
+    finalise(&tmp, &rows, &csv, &timing, &head)?;
     let _ = std::fs::remove_file(&tmp);
     let _ = std::fs::remove_file(&marker);
     summary.finished = true;
