@@ -302,13 +302,14 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
                     prev_pt = Some((t, pt));
                 }
                 if count % CHECK_EVERY == 0 {
-                    if let Some((n, m)) = find_cycle(&ring, head, p.tol, p.max_cycle, period, vscale) {
-                        if let Some(o) = periodic_of(n, m, false, &ring, head) {
-                            return Orbit { impacts: count, ..o };
-                        }
-                    } else if count >= next_newton {
-                        // close to a cycle already: converge onto it by Newton's method
-                        if let Some((n, m)) = find_cycle(&ring, head, NEWTON_TOL, p.max_cycle, period, vscale) {
+                    // a repeat to 1e-10 is also one to NEWTON_TOL: one search finds the candidate
+                    if let Some((n, m)) = find_cycle(&ring, head, NEWTON_TOL.max(p.tol), p.max_cycle, period, vscale) {
+                        if repeats(&ring, head, m, p.tol, period, vscale) {
+                            if let Some(o) = periodic_of(n, m, false, &ring, head) {
+                                return Orbit { impacts: count, ..o };
+                            }
+                        } else if count >= next_newton {
+                            // close to a cycle already: converge onto it by Newton's method
                             let len = ring.len();
                             let cyc: Vec<Rec> = (0..m).map(|j| ring[(head + len - m + j) % len]).collect();
                             if n >= 1 && n <= p.max_period as i64 && !cyc.iter().any(|r| r.stick) {
@@ -417,6 +418,21 @@ fn chaotic(lyap: &Lyapunov, count: u64) -> Orbit {
         sticks: false,
         impacts: count,
     }
+}
+
+/// Whether the last m impacts repeat the m before them to `tol`.
+fn repeats(ring: &[Rec], head: usize, m: usize, tol: f64, period: f64, vscale: f64) -> bool {
+    let len = ring.len();
+    let at = |back: usize| &ring[(head + len - 1 - back) % len];
+    (0..m).all(|j| {
+        let (a, b) = (at(j), at(j + m));
+        let mut dph = (a.t.tau - b.t.tau).abs();
+        if period.is_finite() {
+            dph = dph.min(period - dph);
+        }
+        let scale = if period.is_finite() { period } else { 1.0 };
+        a.side == b.side && a.stick == b.stick && dph <= tol * scale && (a.u_out - b.u_out).abs() <= tol * vscale
+    })
 }
 
 /// Shortest m ≤ max_cycle such that the last m impacts repeat the m before them; returns
