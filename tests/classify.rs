@@ -5,7 +5,7 @@ use shallowbox::map::classify::{classify_point, ClassifyParams, Regime};
 use shallowbox::map::{Bouncer, Event};
 use shallowbox::time::PhaseTime;
 use shallowbox::wall::{Parabolic, Sine};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn sine(amp: f64, omega: f64, h: f64, g: f64) -> SineSolver {
@@ -148,7 +148,7 @@ fn tmpdir(name: &str) -> PathBuf {
     d
 }
 
-fn spec(dir: &PathBuf, body: &str) -> PathBuf {
+fn spec(dir: &Path, body: &str) -> PathBuf {
     let p = dir.join("spec.toml");
     std::fs::write(&p, body).unwrap();
     p
@@ -173,7 +173,7 @@ rn = 0.8
 height = 1.8
 "#;
 
-fn run_map(spec: &PathBuf, out: &PathBuf, extra: &[&str]) -> Vec<u8> {
+fn run_map(spec: &Path, out: &Path, extra: &[&str]) -> Vec<u8> {
     let o = bin().arg("map").arg(spec).arg("--out").arg(out).args(extra).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     std::fs::read(out.with_extension("csv")).unwrap()
@@ -213,7 +213,7 @@ fn killed_map_resumes_to_the_same_bytes() {
 }
 
 /// The canonical spec text the runner stores beside a partial output.
-fn toml_of(spec: &PathBuf) -> String {
+fn toml_of(spec: &Path) -> String {
     let s: shallowbox::sweep::raster::MapSpec = shallowbox::sweep::spec::read_spec(spec).unwrap();
     toml::to_string(&s).unwrap()
 }

@@ -112,7 +112,7 @@ pub trait Solver: Send + Sync + Clone {
 
 /// Move `st` to the start of the next piece (wrapping into the next period).
 #[inline]
-pub(crate) fn next_piece<S: Solver + ?Sized>(s: &S, st: &mut VState) {
+pub(crate) fn next_piece<S: Solver>(s: &S, st: &mut VState) {
     let k = st.piece + 1;
     if k >= s.n_pieces() {
         st.piece = 0;

@@ -138,9 +138,7 @@ impl Solver for SineSolver {
         self.starts[k]
     }
     fn piece_of(&self, tau: f64) -> usize {
-        if self.np == 1 {
-            0
-        } else if tau < self.starts[1] {
+        if self.np == 1 || tau < self.starts[1] {
             0
         } else if tau < self.starts[2] {
             1

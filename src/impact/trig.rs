@@ -88,7 +88,7 @@ mod tests {
     fn agrees_with_libm_to_an_ulp_or_two() {
         let mut worst: f64 = 0.0;
         for i in 0..400_000 {
-            let x = -20.0 + 40.0 * (i as f64 + 0.318) / 400_000.0;
+            let x = -20.0 + 40.0 * (i as f64 + 0.37) / 400_000.0;
             let (s, c) = sin_cos(x);
             let (s0, c0) = x.sin_cos();
             // absolute error against 1-ulp-of-1 scale (values are O(1))

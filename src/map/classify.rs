@@ -153,7 +153,7 @@ const NEWTON_ITERS: usize = 6;
 fn shortest_subcycle(recs: Vec<Rec>, n: i64, period: f64, vscale: f64) -> (Vec<Rec>, i64) {
     let m = recs.len();
     for k in 1..m {
-        if m % k != 0 || (n * k as i64) % m as i64 != 0 {
+        if !m.is_multiple_of(k) || (n * k as i64) % m as i64 != 0 {
             continue;
         }
         let same = (0..m - k).all(|j| {
@@ -279,8 +279,7 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
         let recs: Vec<Rec> = (0..m).map(|j| ring[(head + len - m + j) % len]).collect();
         Some(periodic_orbit(solver, rn, g, &recs, n as u32, sticks, period, vscale))
     };
-    loop {
-        let Some(ev) = b.next() else { break };
+    for ev in b.by_ref() {
         match ev {
             Event::Impact { side, t, u_in, u_out, .. } => {
                 count += 1;
@@ -301,7 +300,7 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
                     }
                     prev_pt = Some((t, pt));
                 }
-                if count % CHECK_EVERY == 0 {
+                if count.is_multiple_of(CHECK_EVERY) {
                     // a repeat to 1e-10 is also one to NEWTON_TOL: one search finds the candidate
                     if let Some((n, m)) = find_cycle(&ring, head, NEWTON_TOL.max(p.tol), p.max_cycle, period, vscale) {
                         if repeats(&ring, head, m, p.tol, period, vscale) {
