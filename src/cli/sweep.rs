@@ -1,6 +1,6 @@
 //! `shallowbox sweep SPEC.toml`: EDMD contrast sweeps in parallel, resumable, shardable.
 use crate::error::Result;
-use crate::sweep::contrast_plot::draw_all;
+use crate::sweep::contrast_plot::{draw_all, redraw_traces};
 use crate::sweep::contrast_run::{default_csv, parse_shard, run_sweep, Progress, SweepOpts};
 use crate::sweep::contrast_spec::load;
 use clap::Args;
@@ -26,7 +26,8 @@ pub struct SweepArgs {
     /// Use the spec's [full] variant (full resolution; output prefix `out`_full by default).
     #[arg(long)]
     pub full: bool,
-    /// Only draw the spec's figures from an existing CSV.
+    /// Only draw the spec's figures from an existing CSV (and traced points' contrast plots
+    /// from their time-series CSVs).
     #[arg(long)]
     pub plot_only: bool,
     /// No progress bar.
@@ -40,7 +41,8 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
     let csv = a.out.clone().unwrap_or_else(|| default_csv(&r, shard));
     if a.plot_only {
-        for f in draw_all(&r, &csv)? {
+        let figs = if csv.exists() { draw_all(&r, &csv)? } else { vec![] };
+        for f in figs.into_iter().chain(redraw_traces(&r)?) {
             eprintln!("wrote {}", f.display());
         }
         return Ok(());

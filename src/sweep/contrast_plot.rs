@@ -208,37 +208,16 @@ pub fn write_trace(r: &Resolved, t: &TraceSpec, pt: &Point, b: &BatchResult) -> 
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(dir.display(), e))?;
     let stem = format!("point_{:04}", pt.index);
     let periodic = pt.scene.setup().map(|s| s.period().is_finite()).unwrap_or(true);
-    let tl = if periodic { "t (periods)" } else { "t (σ/V0; V0 = wall speed)" };
     let mut s = String::from("t,c_x,c_y,e_horizontal,e_vertical,e_rotational,events\n");
     for q in &b.series {
         let _ = writeln!(s, "{},{},{},{},{},{},{}", q.t, q.c, q.cy, q.e_h, q.e_v, q.e_rot, q.events);
     }
     crate::cli::output::write_atomic(&dir.join(format!("{stem}_timeseries.csv")), s.as_bytes())?;
+    let pts: Vec<(f64, f64, f64)> = b.series.iter().map(|q| (q.t, q.c, q.cy)).collect();
+    plot_trace(r, pt, &dir, &stem, &pts)?;
     let sc = &pt.scene;
     let what = r.describe(&pt.values);
     let head = format!("N = {}, N/N_monolayer = {:.3}", sc.grains.n, sc.grains.n as f64 / r.n_monolayer(sc));
-    let mut series = vec![Series {
-        label: "strips along x".into(),
-        color: [31, 80, 200],
-        points: b.series.iter().map(|q| (q.t, q.c)).collect(),
-        style: Style::Line,
-    }];
-    if r.y_strips {
-        series.push(Series {
-            label: "strips along y".into(),
-            color: [214, 39, 40],
-            points: b.series.iter().map(|q| (q.t, q.cy)).collect(),
-            style: Style::Line,
-        });
-    }
-    let tmax = b.series.last().map_or(1.0, |q| q.t).max(1e-9);
-    render::xy_plot(
-        &dir.join(format!("{stem}_contrast.png")),
-        &format!("{}: contrast c(t), {head}, strips {} σ", r.title, sc.run.strip_width),
-        &Axis::new(tl, 0.0, tmax),
-        &Axis::new("c", 0.0, 1.0),
-        &series,
-    )?;
     for sn in &b.snapshots {
         let tt = if periodic { format!("t = {:.0} T", sn.t) } else { format!("t = {:.0} σ/V0", sn.t) };
         let title = format!(
@@ -249,4 +228,57 @@ pub fn write_trace(r: &Resolved, t: &TraceSpec, pt: &Point, b: &BatchResult) -> 
         render::top_view(&dir.join(format!("{stem}_top_{:06}.png", sn.k)), &title, sc.bx.lx, sc.bx.ly, &sn.discs)?;
     }
     Ok(())
+}
+
+/// The contrast time series of a traced point (x strips, and y strips when measured).
+fn plot_trace(r: &Resolved, pt: &Point, dir: &Path, stem: &str, pts: &[(f64, f64, f64)]) -> Result<()> {
+    let sc = &pt.scene;
+    let periodic = sc.setup().map(|s| s.period().is_finite()).unwrap_or(true);
+    let tl = if periodic { "t (periods)" } else { "t (σ/V0; V0 = wall speed)" };
+    let head = format!("N = {}, N/N_monolayer = {:.3}", sc.grains.n, sc.grains.n as f64 / r.n_monolayer(sc));
+    let mut series = vec![Series {
+        label: "strips along x".into(),
+        color: [31, 80, 200],
+        points: pts.iter().map(|q| (q.0, q.1)).collect(),
+        style: Style::Line,
+    }];
+    if r.y_strips {
+        series.push(Series {
+            label: "strips along y".into(),
+            color: [214, 39, 40],
+            points: pts.iter().map(|q| (q.0, q.2)).collect(),
+            style: Style::Line,
+        });
+    }
+    let tmax = pts.last().map_or(1.0, |q| q.0).max(1e-9);
+    render::xy_plot(
+        &dir.join(format!("{stem}_contrast.png")),
+        &format!("{}: contrast c(t), {head}, strips {} σ", r.title, sc.run.strip_width),
+        &Axis::new(tl, 0.0, tmax),
+        &Axis::new("c", 0.0, 1.0),
+        &series,
+    )
+}
+
+/// Redraw the contrast plots of a traced sweep from its DIR/point_PPPP_timeseries.csv files.
+pub fn redraw_traces(r: &Resolved) -> Result<Vec<PathBuf>> {
+    let Some(t) = &r.trace else { return Ok(vec![]) };
+    let dir = PathBuf::from(&t.dir);
+    let mut out = vec![];
+    for p in 0..r.total() {
+        let stem = format!("point_{p:04}");
+        let csv = dir.join(format!("{stem}_timeseries.csv"));
+        let Ok(text) = std::fs::read_to_string(&csv) else { continue };
+        let pts: Vec<(f64, f64, f64)> = text
+            .lines()
+            .skip(1)
+            .filter_map(|l| {
+                let v: Vec<f64> = l.split(',').take(3).map(|x| x.parse().unwrap_or(f64::NAN)).collect();
+                (v.len() == 3).then(|| (v[0], v[1], v[2]))
+            })
+            .collect();
+        plot_trace(r, &r.point(p)?, &dir, &stem, &pts)?;
+        out.push(dir.join(format!("{stem}_contrast.png")));
+    }
+    Ok(out)
 }
