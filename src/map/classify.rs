@@ -569,15 +569,32 @@ pub struct Attractor {
     pub bottom_v_out: Vec<f64>,
 }
 
-/// Classify from `ics` seeded initial conditions and group the outcomes into attractors:
+/// Classify from `ics` seeded initial conditions and group the outcomes into attractors (a
+/// chaotic run is re-run 4× longer when another initial condition found a periodic orbit):
 /// periodic orbits are one attractor when their regime, period, cycle length and velocities
 /// agree (to 1e-6 of 1 + Aω); all chaotic runs form one attractor, as do stuck, unresolved and
 /// idle runs. Sorted by basin fraction (largest first), then regime.
 pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &ClassifyParams) -> Vec<Attractor> {
     let vscale = 1.0 + s.wall_velocity(s.period() * 0.25).abs();
+    let mut orbits: Vec<Orbit> = (0..ics).map(|k| classify_from(s, rn, initial_state(s, seed, k), p)).collect();
+    // chaotic transients: where another initial condition reached a periodic orbit, a chaotic
+    // verdict must survive a 4× longer run (warm-up, probes and cap)
+    if orbits.iter().any(|o| o.period.is_some()) {
+        let long = ClassifyParams {
+            warmup: 4 * p.warmup,
+            early_probe: 4 * p.early_probe,
+            probe: 4 * p.probe,
+            cap: 4 * p.cap,
+            ..*p
+        };
+        for (k, o) in orbits.iter_mut().enumerate() {
+            if o.regime == Regime::Chaotic {
+                *o = classify_from(s, rn, initial_state(s, seed, k as u64), &long);
+            }
+        }
+    }
     let mut groups: Vec<(Orbit, u64, f64)> = Vec::new(); // orbit, count, sum of λ
-    for k in 0..ics {
-        let o = classify_from(s, rn, initial_state(s, seed, k), p);
+    for o in orbits {
         let close =
             |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-6 * vscale);
         let found = groups.iter_mut().find(|(g, _, _)| {
