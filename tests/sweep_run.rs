@@ -146,3 +146,28 @@ fn a_partial_run_of_another_spec_is_not_mixed_in() {
     let e = pool.install(|| run_sweep(&r2, &o, &none)).unwrap_err().to_string();
     assert!(e.contains("--fresh"), "{e}");
 }
+
+#[test]
+fn event_cap_stops_a_point_and_flags_it() {
+    let d = dir("cap");
+    let r = resolved(&d, &SPEC.replace("blocks = 4", "blocks = 4\nmax_events_per_point = 3000"));
+    let a = d.join("cap.csv");
+    assert!(run(&r, &a, 2, None, None));
+    let text = String::from_utf8(bytes(&a)).unwrap();
+    let head: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    for l in text.lines().skip(1) {
+        let c: Vec<&str> = l.split(',').collect();
+        let t_end: f64 = c[col("t_end")].parse().unwrap();
+        assert_eq!(c[col("truncated")], "1", "{l}");
+        assert!(t_end < 16.0, "{l}");
+        assert!(c[col("events")].parse::<u64>().unwrap() <= 3000);
+        // stopped before the warm-up ended: the last half of the samples is averaged
+        let samples: u64 = c[col("samples")].parse().unwrap();
+        assert!(c[col("averaged")].parse::<u64>().unwrap() >= samples / 2);
+    }
+    // and still independent of the thread count
+    let b = d.join("cap1.csv");
+    assert!(run(&r, &b, 1, None, None));
+    assert_eq!(bytes(&a), bytes(&b));
+}

@@ -33,6 +33,9 @@ pub struct SweepArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Print the scene of point P (TOML, its seed included) for `shallowbox edmd`, and exit.
+    #[arg(long, value_name = "P")]
+    pub scene_of: Option<u64>,
 }
 
 pub fn run(a: &SweepArgs) -> Result<()> {
@@ -40,6 +43,15 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     let r = spec.resolve(a.full)?;
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
     let csv = a.out.clone().unwrap_or_else(|| default_csv(&r, shard));
+    if let Some(p) = a.scene_of {
+        if p >= r.total() {
+            return Err(crate::error::Error::range("--scene-of", p, &format!("[0, {}]", r.total() - 1)));
+        }
+        let pt = r.point(p)?;
+        let text = toml::to_string(&pt.scene).map_err(|e| crate::error::Error::invalid("--scene-of", e.to_string()))?;
+        println!("# point {p} of {}: {}\n{text}", a.spec.display(), r.describe(&pt.values));
+        return Ok(());
+    }
     if a.plot_only {
         let figs = if csv.exists() { draw_all(&r, &csv)? } else { vec![] };
         for f in figs.into_iter().chain(redraw_traces(&r)?) {

@@ -21,11 +21,13 @@ pub struct BatchOpts {
     pub keep_series: bool,
     /// Keep top views: Some(m) every m samples and at the last (Some(0): the last only).
     pub snapshots: Option<u64>,
+    /// Stop once this many events were taken (the run is then `truncated`).
+    pub max_events: Option<u64>,
 }
 
 impl Default for BatchOpts {
     fn default() -> Self {
-        BatchOpts { blocks: 10, y_strips: false, keep_series: false, snapshots: None }
+        BatchOpts { blocks: 10, y_strips: false, keep_series: false, snapshots: None, max_events: None }
     }
 }
 
@@ -63,8 +65,15 @@ pub struct Snapshot {
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct BatchResult {
+    /// samples taken (fewer than periods · samples_per_period + 1 when truncated)
     pub samples: u64,
+    /// samples averaged: those at t ≥ warm-up; for a run truncated before the warm-up ended,
+    /// the last half of the samples taken
     pub averaged: u64,
+    /// time of the last sample (periods; sawtooth: time units)
+    pub t_end: f64,
+    /// stopped by `max_events`
+    pub truncated: bool,
     pub c: Stat,
     pub cy: Option<Stat>,
     /// energies per grain (mgσ) averaged over the averaging window
@@ -171,20 +180,24 @@ fn drive<S: Solver>(
     while k0 <= total && tp(k0) < r.warmup {
         k0 += 1;
     }
-    let m = total + 1 - k0.min(total + 1);
     let (lx, ly) = (sc.bx.lx, sc.bx.ly);
     let nsx = n_strips(lx, r.strip_width);
     let nsy = n_strips(ly, r.strip_width);
-    let mut bx = Blocks::new(m, opts.blocks);
-    let mut by = Blocks::new(m, opts.blocks);
-    let (mut eh, mut ev, mut er) = (0.0, 0.0, 0.0);
+    // per sample: c, cy, e_h, e_v, e_rot
+    let mut rows: Vec<[f64; 5]> = Vec::with_capacity(total as usize + 1);
     let mut series = Vec::new();
     let mut snapshots = Vec::new();
     let mut xs = Vec::with_capacity(sys.n());
     let mut ys = Vec::with_capacity(sys.n());
+    let ev0 = sys.counts.events;
+    let mut truncated = false;
     for k in 0..=total {
         let t = sample_time(k, spp, period);
-        sys.run_until(t, u64::MAX);
+        let left = opts.max_events.map_or(u64::MAX, |m| m.saturating_sub(sys.counts.events - ev0));
+        if left == 0 || sys.run_until(t, left) == left {
+            truncated = true;
+            break;
+        }
         let snap = sys.snapshot(t);
         xs.clear();
         xs.extend(snap.iter().map(|s| s.0[0]));
@@ -196,24 +209,10 @@ fn drive<S: Solver>(
         } else {
             f64::NAN
         };
-        let averaged = k >= k0;
-        let want_e = averaged || opts.keep_series;
-        let e = if want_e {
-            let v: Vec<[f64; 3]> = snap.iter().map(|s| s.1).collect();
-            let w: Vec<[f64; 3]> = snap.iter().map(|s| s.2).collect();
-            energies(&v, &w)
-        } else {
-            Default::default()
-        };
-        if averaged {
-            bx.push(c);
-            if opts.y_strips {
-                by.push(cy);
-            }
-            eh += e.horizontal;
-            ev += e.vertical;
-            er += e.rotational;
-        }
+        let v: Vec<[f64; 3]> = snap.iter().map(|s| s.1).collect();
+        let w: Vec<[f64; 3]> = snap.iter().map(|s| s.2).collect();
+        let e = energies(&v, &w);
+        rows.push([c, cy, e.horizontal, e.vertical, e.rotational]);
         let t_rep = tp(k);
         if opts.keep_series {
             series.push(Sample {
@@ -233,11 +232,30 @@ fn drive<S: Solver>(
         }
         observe(k, total, sys.counts.events);
     }
+    let taken = rows.len() as u64;
+    // the averaging window
+    let from = if taken > k0 || !truncated { k0.min(taken) } else { taken / 2 };
+    let win = &rows[from as usize..];
+    let m = win.len() as u64;
+    let mut bx = Blocks::new(m, opts.blocks);
+    let mut by = Blocks::new(m, opts.blocks);
+    let (mut eh, mut ev, mut er) = (0.0, 0.0, 0.0);
+    for q in win {
+        bx.push(q[0]);
+        if opts.y_strips {
+            by.push(q[1]);
+        }
+        eh += q[2];
+        ev += q[3];
+        er += q[4];
+    }
     let mf = (m.max(1)) as f64;
     let nan_if_empty = |x: f64| if m > 0 { x / mf } else { f64::NAN };
     BatchResult {
-        samples: total + 1,
+        samples: taken,
         averaged: m,
+        t_end: if taken > 0 { tp(taken - 1) } else { f64::NAN },
+        truncated,
         c: bx.stat(),
         cy: opts.y_strips.then(|| by.stat()),
         e_h: nan_if_empty(eh),

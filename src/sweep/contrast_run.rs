@@ -64,7 +64,7 @@ pub fn header(r: &Resolved) -> Vec<String> {
         h.push("cy".into());
         h.push("cy_se".into());
     }
-    for c in ["e_horizontal", "e_vertical", "e_rotational", "events", "pair_collisions", "wall_impacts"] {
+    for c in ["e_horizontal", "e_vertical", "e_rotational", "events", "pair_collisions", "wall_impacts", "t_end", "truncated"] {
         h.push(c.into());
     }
     h
@@ -128,7 +128,18 @@ pub fn row(r: &Resolved, p: u64, values: &[toml::Value], sc: &crate::edmd::Scene
         let _ = write!(s, ",{},{}", cy.mean, cy.se);
     }
     let c = &b.counts;
-    let _ = write!(s, ",{},{},{},{},{},{}", b.e_h, b.e_v, b.e_rot, c.events, c.pair, c.wall_bottom + c.wall_top);
+    let _ = write!(
+        s,
+        ",{},{},{},{},{},{},{},{}",
+        b.e_h,
+        b.e_v,
+        b.e_rot,
+        c.events,
+        c.pair,
+        c.wall_bottom + c.wall_top,
+        b.t_end,
+        b.truncated as u8
+    );
     s
 }
 
@@ -138,6 +149,7 @@ fn marker_text(r: &Resolved, shard: Option<(u64, u64)>) -> String {
         "blocks": r.blocks,
         "y_strips": r.y_strips,
         "monolayer_density": r.monolayer_density,
+        "max_events_per_point": r.max_events,
         "base": r.base,
         "axes": r.axes,
         "shard": shard,
@@ -323,6 +335,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         y_strips: r.y_strips,
         keep_series: r.trace.is_some(),
         snapshots: r.trace.as_ref().map(|t| t.snapshot_every),
+        max_events: r.max_events,
     };
     pending.par_iter().with_max_len(1).try_for_each(|&p| -> Result<()> {
         if opts.stop_after.is_some_and(|m| started.fetch_add(1, Ordering::SeqCst) >= m) {
@@ -368,7 +381,10 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
     // all points are in the partial file: sort into the final CSV and the timing sidecar
     let rows = scan_partial(&tmp, &head_partial, members)?;
     if rows.len() != points.len() {
-        return Err(Error::invalid(&tmp.display().to_string(), format!("{} of {} points present", rows.len(), points.len())));
+        return Err(Error::invalid(
+            &tmp.display().to_string(),
+            format!("{} of {} points present", rows.len(), points.len()),
+        ));
     }
     finalise(&tmp, &rows, &csv, &timing, &head)?;
     let _ = std::fs::remove_file(&tmp);

@@ -32,6 +32,8 @@ pub struct SweepSpec {
     /// Grains per σ² in a monolayer (N_monolayer = density · lx · ly).
     #[serde(default = "density")]
     pub monolayer_density: f64,
+    /// Stop a point after this many events (columns t_end, truncated say where it stopped).
+    pub max_events_per_point: Option<u64>,
     /// Base scene file (relative to the working directory); or give it inline as [scene].
     pub scene_file: Option<String>,
     pub scene: Option<Table>,
@@ -136,6 +138,7 @@ pub struct Resolved {
     pub blocks: usize,
     pub y_strips: bool,
     pub monolayer_density: f64,
+    pub max_events: Option<u64>,
     pub base: Table,
     pub axes: Vec<(String, Vec<Value>)>,
     #[serde(skip)]
@@ -204,7 +207,10 @@ impl AxisDef {
                 for x in v {
                     if let Value::String(s) = x {
                         if s.contains(',') || s.contains('"') || s.contains('\n') {
-                            return Err(Error::invalid(&format!("{name}.values"), format!("{s:?} contains , \" or a newline")));
+                            return Err(Error::invalid(
+                                &format!("{name}.values"),
+                                format!("{s:?} contains , \" or a newline"),
+                            ));
                         }
                     }
                     if matches!(x, Value::Table(_) | Value::Array(_) | Value::Datetime(_)) {
@@ -215,8 +221,9 @@ impl AxisDef {
             }
             (None, Some(lo), Some(hi), Some(n)) => {
                 check_range(&format!("{name}.min"), lo, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
-                check_range(&format!("{name}.max"), hi, lo, false, f64::INFINITY, true)
-                    .map_err(|_| Error::range(&format!("{name}.max"), hi, &format!("[min = {lo}, inf) (empty range)")))?;
+                check_range(&format!("{name}.max"), hi, lo, false, f64::INFINITY, true).map_err(|_| {
+                    Error::range(&format!("{name}.max"), hi, &format!("[min = {lo}, inf) (empty range)"))
+                })?;
                 if n == 0 || n > 100_000 {
                     return Err(Error::range(&format!("{name}.n"), n, "[1, 100000]"));
                 }
@@ -231,7 +238,10 @@ impl AxisDef {
                     })
                     .collect())
             }
-            _ => Err(Error::invalid(name, format!("key `{}`: give either values = [...] or all of min, max, n", self.key))),
+            _ => Err(Error::invalid(
+                name,
+                format!("key `{}`: give either values = [...] or all of min, max, n", self.key),
+            )),
         }
     }
 }
@@ -257,19 +267,31 @@ impl SweepSpec {
     pub fn resolve(&self, full: bool) -> Result<Resolved> {
         check_range("blocks", self.blocks as f64, 2.0, false, 10_000.0, false)?;
         check_range("monolayer_density", self.monolayer_density, 0.0, true, 10.0, false)?;
+        if self.max_events_per_point == Some(0) {
+            return Err(Error::range("max_events_per_point", 0, "[1, 2^64)"));
+        }
         let mut base = match (&self.scene_file, &self.scene) {
             (Some(p), None) => {
                 let text = std::fs::read_to_string(p).map_err(|e| Error::io(format!("scene_file {p}"), e))?;
-                toml::from_str::<Table>(&text).map_err(|e| Error::invalid(&format!("scene_file {p}"), one_line(e.to_string())))?
+                toml::from_str::<Table>(&text)
+                    .map_err(|e| Error::invalid(&format!("scene_file {p}"), one_line(e.to_string())))?
             }
             (None, Some(t)) => t.clone(),
-            _ => return Err(Error::invalid("scene_file", "give exactly one of scene_file = \"PATH\" and an inline [scene] table")),
+            _ => {
+                return Err(Error::invalid(
+                    "scene_file",
+                    "give exactly one of scene_file = \"PATH\" and an inline [scene] table",
+                ))
+            }
         };
         apply_set(&mut base, &self.set, "")?;
         let mut defs = self.axis.clone();
         let mut out = self.out.clone();
         if full {
-            let f = self.full.as_ref().ok_or_else(|| Error::invalid("full", "--full given but the spec has no [full] table"))?;
+            let f = self
+                .full
+                .as_ref()
+                .ok_or_else(|| Error::invalid("full", "--full given but the spec has no [full] table"))?;
             apply_set(&mut base, &f.set, "").map_err(|e| Error::invalid("full", e.to_string()))?;
             for a in &f.axis {
                 match defs.iter_mut().find(|d| d.key == a.key) {
@@ -310,6 +332,7 @@ impl SweepSpec {
             blocks: self.blocks,
             y_strips: self.y_strips,
             monolayer_density: self.monolayer_density,
+            max_events: self.max_events_per_point,
             base,
             axes,
             figures: self.figure.clone(),
@@ -337,7 +360,8 @@ impl Resolved {
 
     /// "drive.beta = 0.22, grains.n = 410"
     pub fn describe(&self, values: &[Value]) -> String {
-        let parts: Vec<String> = self.axes.iter().zip(values).map(|(a, v)| format!("{} = {}", a.0, value_text(v))).collect();
+        let parts: Vec<String> =
+            self.axes.iter().zip(values).map(|(a, v)| format!("{} = {}", a.0, value_text(v))).collect();
         if parts.is_empty() {
             "the scene".into()
         } else {
@@ -353,7 +377,8 @@ impl Resolved {
         for ((key, _), v) in self.axes.iter().zip(&values) {
             set_path(&mut t, key, v).map_err(|m| Error::invalid(&format!("{} ({key})", at()), m))?;
         }
-        set_path(&mut t, "grains.seed", &Value::Integer(point_seed(self.seed, p) as i64)).map_err(|m| Error::invalid("scene.grains", m))?;
+        set_path(&mut t, "grains.seed", &Value::Integer(point_seed(self.seed, p) as i64))
+            .map_err(|m| Error::invalid("scene.grains", m))?;
         self.fraction_to_n(&mut t).map_err(|m| Error::invalid(&at(), m))?;
         let text = toml::to_string(&t).map_err(|e| Error::invalid(&at(), e.to_string()))?;
         let scene = Scene::from_toml(&text, &at()).map_err(|e| Error::invalid(&at(), one_line(e.to_string())))?;
