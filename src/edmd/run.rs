@@ -193,7 +193,7 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
             acc.contrast_sum += c;
         }
         let last = k == total;
-        let every = |m: u32| (m > 0 && k % m as u64 == 0) || last;
+        let every = |m: u32| (m > 0 && k.is_multiple_of(m as u64)) || last;
         if every(r.snapshot_every) {
             let off = sys.wall_offset(t);
             let discs: Vec<(f64, f64, bool)> = snap.iter().map(|s| (s.0[0], s.0[1], s.0[2] < off)).collect();
@@ -217,7 +217,7 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
         bar.set_position(k.min(total));
         bar.set_message(format!("{tp:.1}/{} T  {:.2} M events/s  c = {c:.3}  <c> = {mean}", r.periods, rate / 1e6));
         let stop = opts.stop_after.is_some_and(|m| done_here >= m);
-        let regular = r.checkpoint_every > 0 && k % r.checkpoint_every as u64 == 0;
+        let regular = r.checkpoint_every > 0 && k.is_multiple_of(r.checkpoint_every as u64);
         if regular {
             // relabel in spatial order at the regular checkpoint instants, in unbroken and
             // resumed runs alike (an early stop writes the state without relabelling)
