@@ -109,6 +109,23 @@ impl Default for ClassifyParams {
     }
 }
 
+impl Orbit {
+    /// An orbit with no cycle: chaotic, stuck, unresolved or idle.
+    fn bare(regime: Regime, lyapunov: Option<f64>, sticks: bool, impacts: u64) -> Orbit {
+        Orbit {
+            regime,
+            period: None,
+            impacts_per_cycle: None,
+            lyapunov,
+            multipliers: vec![],
+            top_v_out: vec![],
+            bottom_v_out: vec![],
+            sticks,
+            impacts,
+        }
+    }
+}
+
 impl ClassifyParams {
     /// The same with transient cap and analysis window doubled (convergence checks).
     pub fn doubled(&self) -> Self {
@@ -335,17 +352,7 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
                         return chaotic(&lyap, count);
                     }
                     if count >= p.cap {
-                        return Orbit {
-                            regime: Regime::Unresolved,
-                            period: None,
-                            impacts_per_cycle: None,
-                            lyapunov: lyap.exponents_per_period().map(|e| e.0),
-                            multipliers: vec![],
-                            top_v_out: vec![],
-                            bottom_v_out: vec![],
-                            sticks: false,
-                            impacts: count,
-                        };
+                        return Orbit::bare(Regime::Unresolved, lyap.exponents_per_period().map(|e| e.0), false, count);
                     }
                 }
             }
@@ -376,61 +383,39 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
                     releases.remove(0);
                 }
             }
-            Event::StuckForever { .. } => {
-                return Orbit {
-                    regime: Regime::Stuck,
-                    period: None,
-                    impacts_per_cycle: None,
-                    lyapunov: None,
-                    multipliers: vec![],
-                    top_v_out: vec![],
-                    bottom_v_out: vec![],
-                    sticks: true,
-                    impacts: count,
-                }
-            }
+            Event::StuckForever { .. } => return Orbit::bare(Regime::Stuck, None, true, count),
             Event::Idle { .. } => break,
         }
     }
-    Orbit {
-        regime: Regime::Idle,
-        period: None,
-        impacts_per_cycle: None,
-        lyapunov: None,
-        multipliers: vec![],
-        top_v_out: vec![],
-        bottom_v_out: vec![],
-        sticks: false,
-        impacts: count,
-    }
+    Orbit::bare(Regime::Idle, None, false, count)
 }
 
 fn chaotic(lyap: &Lyapunov, count: u64) -> Orbit {
-    Orbit {
-        regime: Regime::Chaotic,
-        period: None,
-        impacts_per_cycle: None,
-        lyapunov: lyap.exponents_per_period().map(|e| e.0),
-        multipliers: vec![],
-        top_v_out: vec![],
-        bottom_v_out: vec![],
-        sticks: false,
-        impacts: count,
-    }
+    Orbit::bare(Regime::Chaotic, lyap.exponents_per_period().map(|e| e.0), false, count)
 }
 
 /// Whether the last m impacts repeat the m before them to `tol`.
 fn repeats(ring: &[Rec], head: usize, m: usize, tol: f64, period: f64, vscale: f64) -> bool {
+    repeats_by(ring, head, m, m, tol, period, vscale, true)
+}
+
+/// Whether each of the last m impacts repeats the one k impacts earlier (same wall, phase and
+/// velocity to `tol`; and the same riding flag if `stick`).
+#[allow(clippy::too_many_arguments)]
+fn repeats_by(ring: &[Rec], head: usize, m: usize, k: usize, tol: f64, period: f64, vscale: f64, stick: bool) -> bool {
     let len = ring.len();
     let at = |back: usize| &ring[(head + len - 1 - back) % len];
+    let scale = if period.is_finite() { period } else { 1.0 };
     (0..m).all(|j| {
-        let (a, b) = (at(j), at(j + m));
+        let (a, b) = (at(j), at(j + k));
         let mut dph = (a.t.tau - b.t.tau).abs();
         if period.is_finite() {
             dph = dph.min(period - dph);
         }
-        let scale = if period.is_finite() { period } else { 1.0 };
-        a.side == b.side && a.stick == b.stick && dph <= tol * scale && (a.u_out - b.u_out).abs() <= tol * vscale
+        a.side == b.side
+            && (!stick || a.stick == b.stick)
+            && dph <= tol * scale
+            && (a.u_out - b.u_out).abs() <= tol * vscale
     })
 }
 
@@ -439,33 +424,17 @@ fn repeats(ring: &[Rec], head: usize, m: usize, tol: f64, period: f64, vscale: f
 fn find_cycle(ring: &[Rec], head: usize, tol: f64, max_cycle: usize, period: f64, vscale: f64) -> Option<(i64, usize)> {
     let len = ring.len();
     let at = |back: usize| &ring[(head + len - 1 - back) % len];
-    let same = |a: &Rec, b: &Rec| -> bool {
-        if a.side != b.side || a.stick != b.stick {
-            return false;
-        }
-        let mut dph = (a.t.tau - b.t.tau).abs();
-        if period.is_finite() {
-            dph = dph.min(period - dph);
-        }
-        let scale = if period.is_finite() { period } else { 1.0 };
-        dph <= tol * scale && (a.u_out - b.u_out).abs() <= tol * vscale
-    };
     for m in 1..=max_cycle.min(len / 2) {
-        if (0..m).all(|j| same(at(j), at(j + m))) {
+        if repeats(ring, head, m, tol, period, vscale) {
             // a shorter cycle that already repeats to 1e-6 is a slowly converging orbit seen
             // early through its square (multiplier near −1): wait until it resolves
-            let near = |a: &Rec, b: &Rec| {
-                let mut dph = (a.t.tau - b.t.tau).abs();
-                dph = dph.min(period - dph);
-                a.side == b.side && dph <= 1e-6 * period && (a.u_out - b.u_out).abs() <= 1e-6 * vscale
-            };
-            if (1..m).any(|k| m % k == 0 && (0..m).all(|j| near(at(j), at(j + k)))) {
+            if (1..m).any(|k| m.is_multiple_of(k) && repeats_by(ring, head, m, k, 1e-6, period, vscale, false)) {
                 return None;
             }
-            let (a, b) = (at(0), at(m));
             if !period.is_finite() {
                 return None;
             }
+            let (a, b) = (at(0), at(m));
             let n = (a.t.since(&b.t, period) / period).round() as i64;
             return Some((n, m));
         }
