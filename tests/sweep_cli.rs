@@ -80,15 +80,20 @@ fn bad_specs_are_rejected_before_any_run_naming_the_key() {
     bad("unknown_spec_key", &format!("colour = 1\n{}", spec(4.0, AXES)), &["colour"]);
     bad("unknown_scene_key", &spec(4.0, AXES).replace("grains = { n = 40 }", "grains = { n = 40, m = 1 }"), &["`m`"]);
     bad("beta_range", &spec(4.0, "[[axis]]\nkey = \"drive.beta\"\nvalues = [0.5, 1.5]\n"), &["drive.beta", "1.5"]);
-    bad("twice", &spec(4.0, "[[axis]]\nkey = \"drive.beta\"\nvalues = [0.5]\n[[axis]]\nkey = \"drive.beta\"\nvalues = [0.3]\n"), &[
-        "axis[1].key",
+    bad(
         "twice",
-    ]);
+        &spec(4.0, "[[axis]]\nkey = \"drive.beta\"\nvalues = [0.5]\n[[axis]]\nkey = \"drive.beta\"\nvalues = [0.3]\n"),
+        &["axis[1].key", "twice"],
+    );
     bad("seed", &spec(4.0, "[[axis]]\nkey = \"grains.seed\"\nvalues = [1, 2]\n"), &["grains.seed"]);
-    bad("figure", &format!("{}\n[[figure]]\nkind = \"heatmap\"\nfile = \"f.png\"\nx = \"drive.beta\"\ny = \"nope\"\n", spec(4.0, AXES)), &[
+    bad(
         "figure",
-        "nope",
-    ]);
+        &format!(
+            "{}\n[[figure]]\nkind = \"heatmap\"\nfile = \"f.png\"\nx = \"drive.beta\"\ny = \"nope\"\n",
+            spec(4.0, AXES)
+        ),
+        &["figure", "nope"],
+    );
 }
 
 #[test]

@@ -64,7 +64,16 @@ pub fn header(r: &Resolved) -> Vec<String> {
         h.push("cy".into());
         h.push("cy_se".into());
     }
-    for c in ["e_horizontal", "e_vertical", "e_rotational", "events", "pair_collisions", "wall_impacts", "t_end", "truncated"] {
+    for c in [
+        "e_horizontal",
+        "e_vertical",
+        "e_rotational",
+        "events",
+        "pair_collisions",
+        "wall_impacts",
+        "t_end",
+        "truncated",
+    ] {
         h.push(c.into());
     }
     h
