@@ -5,11 +5,7 @@ use thiserror::Error;
 pub enum Error {
     /// A parameter outside its domain (`field` is the flag or spec key as the user wrote it).
     #[error("{field} = {value} is out of range: allowed {allowed}")]
-    OutOfRange {
-        field: String,
-        value: String,
-        allowed: String,
-    },
+    OutOfRange { field: String, value: String, allowed: String },
     /// A parameter that is missing or given together with an incompatible one.
     #[error("{field}: {message}")]
     Invalid { field: String, message: String },
@@ -22,35 +18,18 @@ pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
     pub fn range(field: &str, value: impl std::fmt::Display, allowed: &str) -> Self {
-        Error::OutOfRange {
-            field: field.to_string(),
-            value: value.to_string(),
-            allowed: allowed.to_string(),
-        }
+        Error::OutOfRange { field: field.to_string(), value: value.to_string(), allowed: allowed.to_string() }
     }
     pub fn invalid(field: &str, message: impl Into<String>) -> Self {
-        Error::Invalid {
-            field: field.to_string(),
-            message: message.into(),
-        }
+        Error::Invalid { field: field.to_string(), message: message.into() }
     }
     pub fn io(path: impl std::fmt::Display, err: impl std::fmt::Display) -> Self {
-        Error::Io {
-            path: path.to_string(),
-            message: err.to_string(),
-        }
+        Error::Io { path: path.to_string(), message: err.to_string() }
     }
 }
 
 /// Check that `value` is finite and inside `[lo, hi]` (bounds open where `*_open`).
-pub fn check_range(
-    field: &str,
-    value: f64,
-    lo: f64,
-    lo_open: bool,
-    hi: f64,
-    hi_open: bool,
-) -> Result<f64> {
+pub fn check_range(field: &str, value: f64, lo: f64, lo_open: bool, hi: f64, hi_open: bool) -> Result<f64> {
     let ok = value.is_finite()
         && (if lo_open { value > lo } else { value >= lo })
         && (if hi_open { value < hi } else { value <= hi });
@@ -70,9 +49,5 @@ pub fn check_range(
             format!("{x}")
         }
     };
-    Err(Error::range(
-        field,
-        value,
-        &format!("{l}{}, {}{r}", fmt(lo), fmt(hi)),
-    ))
+    Err(Error::range(field, value, &format!("{l}{}, {}{r}", fmt(lo), fmt(hi))))
 }

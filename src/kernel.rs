@@ -21,12 +21,7 @@ pub struct Material {
 impl Material {
     /// Smooth (frictionless) contact with normal restitution `rn`.
     pub fn smooth(rn: f64) -> Self {
-        Material {
-            rn,
-            rt: -1.0,
-            mu_s: 0.0,
-            mu_d: 0.0,
-        }
+        Material { rn, rt: -1.0, mu_s: 0.0, mu_d: 0.0 }
     }
 }
 
@@ -66,10 +61,7 @@ fn tangential(gt: V3, gn_abs: f64, kn: f64, kt: f64, m: &Material) -> (V3, Tange
     if kt * (1.0 + m.rt) * gt_abs <= m.mu_s * kn * (1.0 + m.rn) * gn_abs {
         (-kt * (1.0 + m.rt) * gt, Tangential::Stick)
     } else {
-        (
-            -(m.mu_d * kn * (1.0 + m.rn) * gn_abs / gt_abs) * gt,
-            Tangential::Slide,
-        )
+        (-(m.mu_d * kn * (1.0 + m.rn) * gn_abs / gt_abs) * gt, Tangential::Slide)
     }
 }
 
@@ -90,25 +82,13 @@ pub fn collide_pair(v1: V3, w1: V3, v2: V3, w2: V3, n: V3, m: &Material) -> Opti
     let j = jn + jt;
     // Δω = −(5/(mσ)) n × J_t, the same for both spheres
     let dw = -5.0 * n.cross(&jt);
-    Some(PairOutcome {
-        v1: v1 + j,
-        w1: w1 + dw,
-        v2: v2 - j,
-        w2: w2 + dw,
-        branch,
-    })
+    Some(PairOutcome { v1: v1 + j, w1: w1 + dw, v2: v2 - j, w2: w2 + dw, branch })
 }
 
 /// Sphere–wall collision, wall of infinite mass moving with velocity `wall_v` ẑ; `n` is the wall
 /// normal into the box (+ẑ bottom, −ẑ top). Returns `None` if the sphere is not approaching.
 #[inline]
-pub fn collide_wall(
-    v: V3,
-    w: V3,
-    wall_v: f64,
-    n: V3,
-    m: &Material,
-) -> Option<(V3, V3, Tangential)> {
+pub fn collide_wall(v: V3, w: V3, wall_v: f64, n: V3, m: &Material) -> Option<(V3, V3, Tangential)> {
     let g = v - V3::new(0.0, 0.0, wall_v) + 0.5 * n.cross(&w);
     let gn_s = g.dot(&n);
     if gn_s >= 0.0 {

@@ -73,22 +73,13 @@ pub const KEY_NAMES: Names = Names {
 impl DriveInput {
     /// Amplitude A (σ) and angular frequency ω (√(g/σ)) from exactly two of A, ω, Γ, ζ.
     pub fn resolve(&self, n: &Names) -> Result<(f64, f64)> {
-        let given: Vec<&str> = [
-            (self.amp, n.amp),
-            (self.omega, n.omega),
-            (self.gamma, n.gamma),
-            (self.zeta, n.zeta),
-        ]
-        .iter()
-        .filter(|(v, _)| v.is_some())
-        .map(|(_, k)| *k)
-        .collect();
+        let given: Vec<&str> = [(self.amp, n.amp), (self.omega, n.omega), (self.gamma, n.gamma), (self.zeta, n.zeta)]
+            .iter()
+            .filter(|(v, _)| v.is_some())
+            .map(|(_, k)| *k)
+            .collect();
         if given.len() != 2 {
-            let got = if given.is_empty() {
-                "none".to_string()
-            } else {
-                given.join(", ")
-            };
+            let got = if given.is_empty() { "none".to_string() } else { given.join(", ") };
             return Err(Error::invalid(
                 &format!("{} {} {} {}", n.amp, n.omega, n.gamma, n.zeta),
                 format!("give exactly two of them to fix the drive (got {got})"),
@@ -122,10 +113,7 @@ impl DriveInput {
             _ => unreachable!("exactly two are set"),
         };
         if !(a.is_finite() && w.is_finite() && w > 0.0) {
-            return Err(Error::invalid(
-                n.omega,
-                "the drive gives no finite positive frequency",
-            ));
+            return Err(Error::invalid(n.omega, "the drive gives no finite positive frequency"));
         }
         Ok((a, w))
     }
@@ -163,16 +151,12 @@ impl Setup {
         let (mut amp, mut omega, mut b, mut v0) = (0.0, 1.0, 0.5, 0.0);
         match profile {
             Profile::Sawtooth => {
-                v0 = check_range(
-                    n.v0_wall,
-                    v0_wall.unwrap_or(1.0),
-                    0.0,
-                    false,
-                    f64::INFINITY,
-                    true,
-                )?;
+                v0 = check_range(n.v0_wall, v0_wall.unwrap_or(1.0), 0.0, false, f64::INFINITY, true)?;
                 if drive != DriveInput::default() {
-                    return Err(Error::invalid(n.amp, "the sawtooth takes no drive amplitude or frequency; give its wall speed with --v0-wall"));
+                    return Err(Error::invalid(
+                        n.amp,
+                        "the sawtooth takes no drive amplitude or frequency; give its wall speed with --v0-wall",
+                    ));
                 }
             }
             _ => {
@@ -181,24 +165,12 @@ impl Setup {
                     b = check_range(n.beta, beta.unwrap_or(0.5), 0.0, true, 1.0, true)?;
                 } else if let Some(x) = beta {
                     if x != 0.5 {
-                        return Err(Error::invalid(
-                            n.beta,
-                            "the asymmetry applies to the parabolic profile only",
-                        ));
+                        return Err(Error::invalid(n.beta, "the asymmetry applies to the parabolic profile only"));
                     }
                 }
             }
         }
-        Ok(Setup {
-            profile,
-            amp,
-            omega,
-            beta: b,
-            v0_wall: v0,
-            height,
-            gravity,
-            rn,
-        })
+        Ok(Setup { profile, amp, omega, beta: b, v0_wall: v0, height, gravity, rn })
     }
 
     pub fn column(&self) -> Column {
@@ -224,20 +196,11 @@ impl Setup {
     pub fn solver(&self) -> AnySolver {
         let col = self.column();
         match self.profile {
-            Profile::Sine => AnySolver::Sine(SineSolver::new(
-                Sine {
-                    amp: self.amp,
-                    omega: self.omega,
-                },
-                col,
-            )),
-            Profile::Parabolic => AnySolver::Parabolic(ParabolicSolver::new(
-                Parabolic::new(self.amp, self.omega, self.beta),
-                col,
-            )),
-            Profile::Sawtooth => {
-                AnySolver::Sawtooth(SawtoothSolver::new(Sawtooth { v0: self.v0_wall }, col))
+            Profile::Sine => AnySolver::Sine(SineSolver::new(Sine { amp: self.amp, omega: self.omega }, col)),
+            Profile::Parabolic => {
+                AnySolver::Parabolic(ParabolicSolver::new(Parabolic::new(self.amp, self.omega, self.beta), col))
             }
+            Profile::Sawtooth => AnySolver::Sawtooth(SawtoothSolver::new(Sawtooth { v0: self.v0_wall }, col)),
         }
     }
 }
@@ -251,74 +214,22 @@ mod tests {
         let (g, z) = (a * w * w, a * w);
         let n = &FLAG_NAMES;
         let cases = [
-            DriveInput {
-                amp: Some(a),
-                omega: Some(w),
-                ..Default::default()
-            },
-            DriveInput {
-                amp: Some(a),
-                gamma: Some(g),
-                ..Default::default()
-            },
-            DriveInput {
-                amp: Some(a),
-                zeta: Some(z),
-                ..Default::default()
-            },
-            DriveInput {
-                omega: Some(w),
-                gamma: Some(g),
-                ..Default::default()
-            },
-            DriveInput {
-                omega: Some(w),
-                zeta: Some(z),
-                ..Default::default()
-            },
-            DriveInput {
-                gamma: Some(g),
-                zeta: Some(z),
-                ..Default::default()
-            },
+            DriveInput { amp: Some(a), omega: Some(w), ..Default::default() },
+            DriveInput { amp: Some(a), gamma: Some(g), ..Default::default() },
+            DriveInput { amp: Some(a), zeta: Some(z), ..Default::default() },
+            DriveInput { omega: Some(w), gamma: Some(g), ..Default::default() },
+            DriveInput { omega: Some(w), zeta: Some(z), ..Default::default() },
+            DriveInput { gamma: Some(g), zeta: Some(z), ..Default::default() },
         ];
         for c in cases {
             let (a2, w2) = c.resolve(n).unwrap();
             assert!((a2 - a).abs() < 1e-14 && (w2 - w).abs() < 1e-13, "{c:?}");
         }
-        let three = DriveInput {
-            amp: Some(a),
-            omega: Some(w),
-            gamma: Some(g),
-            zeta: None,
-        };
+        let three = DriveInput { amp: Some(a), omega: Some(w), gamma: Some(g), zeta: None };
         assert!(three.resolve(n).is_err());
-        assert!(DriveInput {
-            amp: Some(a),
-            ..Default::default()
-        }
-        .resolve(n)
-        .is_err());
-        assert!(DriveInput {
-            amp: Some(-0.1),
-            omega: Some(w),
-            ..Default::default()
-        }
-        .resolve(n)
-        .is_err());
-        assert!(DriveInput {
-            amp: Some(0.1),
-            omega: Some(0.0),
-            ..Default::default()
-        }
-        .resolve(n)
-        .is_err());
-        assert!(DriveInput {
-            amp: Some(f64::NAN),
-            omega: Some(1.0),
-            ..Default::default()
-        }
-        .resolve(n)
-        .is_err());
+        assert!(DriveInput { amp: Some(a), ..Default::default() }.resolve(n).is_err());
+        assert!(DriveInput { amp: Some(-0.1), omega: Some(w), ..Default::default() }.resolve(n).is_err());
+        assert!(DriveInput { amp: Some(0.1), omega: Some(0.0), ..Default::default() }.resolve(n).is_err());
+        assert!(DriveInput { amp: Some(f64::NAN), omega: Some(1.0), ..Default::default() }.resolve(n).is_err());
     }
 }

@@ -1,11 +1,8 @@
 //! The impact map's exact Jacobian against finite differences of the real solvers, the
 //! determinant (sum) rule, Lyapunov exponents and stability multipliers (MODEL.md exact checks).
-use shallowbox::impact::{
-    Column, Flight, ParabolicSolver, SawtoothSolver, SineSolver, Solver, VState,
-};
+use shallowbox::impact::{Column, Flight, ParabolicSolver, SawtoothSolver, SineSolver, Solver, VState};
 use shallowbox::map::jacobian::{
-    cycle_product, impact_jacobian, lyapunov_of, lyapunov_run, multipliers, ImpactPoint,
-    LyapunovRun,
+    cycle_product, impact_jacobian, lyapunov_of, lyapunov_run, multipliers, ImpactPoint, LyapunovRun,
 };
 use shallowbox::map::{Bouncer, Event};
 use shallowbox::time::PhaseTime;
@@ -37,18 +34,7 @@ fn impacts<S: Solver>(b: &mut Bouncer<S>, n: usize) -> Vec<Hit> {
     let mut v = Vec::with_capacity(n);
     while v.len() < n {
         match b.next() {
-            Some(Event::Impact {
-                side,
-                t,
-                u_in,
-                u_out,
-                ..
-            }) => v.push(Hit {
-                side,
-                t,
-                u_in,
-                u_out,
-            }),
+            Some(Event::Impact { side, t, u_in, u_out, .. }) => v.push(Hit { side, t, u_in, u_out }),
             _ => break,
         }
     }
@@ -86,12 +72,7 @@ fn fly<S: Solver>(s: &S, rn: f64, side: Side, t: PhaseTime, v: f64) -> (Hit, usi
     st.y = on_wall; // exactly on the wall (z − Aα may round off by an ulp)
     loop {
         if let Flight::Impact { side, u_in } = s.flight(&mut st, s.period()) {
-            let hit = Hit {
-                side,
-                t: st.t,
-                u_in,
-                u_out: -rn * u_in,
-            };
+            let hit = Hit { side, t: st.t, u_in, u_out: -rn * u_in };
             return (hit, st.piece);
         }
     }
@@ -108,13 +89,7 @@ fn point<S: Solver>(s: &S, h: &Hit, origin: &PhaseTime) -> ImpactPoint {
 
 /// Max |J_fd − J| / max|J| over the checked pairs of `orbit`, and the (from, to) sides seen.
 /// `h`: relative step (see the comment at its use).
-fn fd_check<S: Solver>(
-    s: &S,
-    rn: f64,
-    orbit: &[Hit],
-    h: f64,
-    seen: &mut Vec<(Side, Side)>,
-) -> (f64, usize) {
+fn fd_check<S: Solver>(s: &S, rn: f64, orbit: &[Hit], h: f64, seen: &mut Vec<(Side, Side)>) -> (f64, usize) {
     let period = s.period();
     let g = s.column().g;
     let mut worst = 0.0f64;
@@ -147,10 +122,7 @@ fn fd_check<S: Solver>(
                 let tk = shift(a.t, sg * dt, period);
                 let (h1, piece1) = fly(s, rn, a.side, tk, v0 + sg * dv);
                 // a parabolic joint within h of either end makes the FD only O(h) accurate
-                if h1.side != b.side
-                    || piece1 != piece0
-                    || s.piece_of(tk.tau) != s.piece_of(a.t.tau)
-                {
+                if h1.side != b.side || piece1 != piece0 || s.piece_of(tk.tau) != s.piece_of(a.t.tau) {
                     ok = false; // the perturbation changes the branch of the map (another wall or arc)
                 }
                 out[k] = [h1.t.since(&a.t, period), v_out(s, &h1)];
@@ -188,10 +160,7 @@ fn find_cycle<S: Solver>(s: &S, hits: &[Hit], tol: f64) -> Option<(usize, i64)> 
         for i in n - 2 * m..n - m {
             let (a, b) = (&hits[i], &hits[i + m]);
             let dphase = b.t.since(&a.t, period) / period;
-            if a.side != b.side
-                || (dphase - dphase.round()).abs() > tol
-                || (a.u_out - b.u_out).abs() > tol
-            {
+            if a.side != b.side || (dphase - dphase.round()).abs() > tol || (a.u_out - b.u_out).abs() > tol {
                 continue 'm;
             }
         }
@@ -205,10 +174,7 @@ fn find_cycle<S: Solver>(s: &S, hits: &[Hit], tol: f64) -> Option<(usize, i64)> 
 fn cycle_mult<S: Solver>(s: &S, rn: f64, hits: &[Hit], m: usize) -> [(f64, f64); 2] {
     let n = hits.len();
     let origin = hits[n - 1 - m].t;
-    let pts: Vec<ImpactPoint> = hits[n - 1 - m..]
-        .iter()
-        .map(|h| point(s, h, &origin))
-        .collect();
+    let pts: Vec<ImpactPoint> = hits[n - 1 - m..].iter().map(|h| point(s, h, &origin)).collect();
     multipliers(cycle_product(&pts, s.column().g, rn))
 }
 
@@ -228,12 +194,7 @@ fn newton_cycle<S: Solver>(
     let g = s.column().g;
     for _ in 0..40 {
         let w0 = s.wall_velocity(t0.tau);
-        let mut hits = vec![Hit {
-            side: side0,
-            t: t0,
-            u_in: -(v0 - w0) / rn,
-            u_out: v0 - w0,
-        }];
+        let mut hits = vec![Hit { side: side0, t: t0, u_in: -(v0 - w0) / rn, u_out: v0 - w0 }];
         let (mut side, mut t, mut v) = (side0, t0, v0);
         for &want in sides {
             let (h, _) = fly(s, rn, side, t, v);
@@ -276,31 +237,20 @@ fn jacobian_matches_central_differences_of_the_solvers() {
     let mut worst = 0.0f64;
     let mut total = 0;
     let mut run = |name: &str, worst: &mut f64, res: (f64, usize)| {
-        println!(
-            "FD {name}: max rel. discrepancy {:.2e} over {} flights",
-            res.0, res.1
-        );
+        println!("FD {name}: max rel. discrepancy {:.2e} over {} flights", res.0, res.1);
         assert!(res.1 >= 100, "{name}: only {} flights checked", res.1);
         *worst = worst.max(res.0);
         total += res.1;
     };
     // sine: period-1 BT, the TBT orbit (a top→top flight), chaotic/irregular points, one wall
-    for &(amp, omega, h) in &[
-        (0.06, 8.0, 1.82),
-        (0.42, 8.0, 1.82),
-        (0.04, 8.0, 1.8),
-        (0.03, 20.0, 1.8),
-        (0.3, 8.0, 1.82),
-    ] {
+    for &(amp, omega, h) in
+        &[(0.06, 8.0, 1.82), (0.42, 8.0, 1.82), (0.04, 8.0, 1.8), (0.03, 20.0, 1.8), (0.3, 8.0, 1.82)]
+    {
         let s = sine(amp, omega, h);
         let mut b = bouncer(s.clone(), rn, 0.1, 0.0);
         skip(&mut b, 500);
         let orbit = impacts(&mut b, 400);
-        run(
-            &format!("sine A={amp} ω={omega} h={h}"),
-            &mut worst,
-            fd_check(&s, rn, &orbit, 1e-7, &mut seen),
-        );
+        run(&format!("sine A={amp} ω={omega} h={h}"), &mut worst, fd_check(&s, rn, &orbit, 1e-7, &mut seen));
     }
     // one bottom wall (h = 1000): the high-bounce orbit, Γ = 0.8, started on it
     {
@@ -310,19 +260,10 @@ fn jacobian_matches_central_differences_of_the_solvers() {
         let st = s.state_at(t0, -d + s.wall_offset(t0.tau), v0);
         let mut b = Bouncer::new(s.clone(), rn, st);
         let orbit = impacts(&mut b, 200);
-        run(
-            "sine one wall Γ=0.8",
-            &mut worst,
-            fd_check(&s, rn, &orbit, 1e-6, &mut seen),
-        );
+        run("sine one wall Γ=0.8", &mut worst, fd_check(&s, rn, &orbit, 1e-6, &mut seen));
     }
     for &beta in &[0.2, 0.5, 0.8] {
-        for &(amp, omega, h) in &[
-            (0.1, 20.0, 1.8),
-            (0.3, 8.0, 1.82),
-            (0.15, 20.0, 1.8),
-            (0.05, 40.0, 1.8),
-        ] {
+        for &(amp, omega, h) in &[(0.1, 20.0, 1.8), (0.3, 8.0, 1.82), (0.15, 20.0, 1.8), (0.05, 40.0, 1.8)] {
             let s = parab(amp, omega, beta, h);
             let mut b = bouncer(s.clone(), rn, 0.1, 0.0);
             skip(&mut b, 500);
@@ -335,12 +276,9 @@ fn jacobian_matches_central_differences_of_the_solvers() {
         }
     }
     println!("FD overall: {worst:.2e} over {total} flights, kinds {seen:?}");
-    for kind in [
-        (Side::Bottom, Side::Top),
-        (Side::Top, Side::Bottom),
-        (Side::Bottom, Side::Bottom),
-        (Side::Top, Side::Top),
-    ] {
+    for kind in
+        [(Side::Bottom, Side::Top), (Side::Top, Side::Bottom), (Side::Bottom, Side::Bottom), (Side::Top, Side::Top)]
+    {
         assert!(seen.contains(&kind), "no {kind:?} flight checked");
     }
     // central differences with h = 1e-6 leave ~1e-9 (round-off) + ~1e-10 (truncation)
@@ -369,11 +307,7 @@ fn high_bounce(amp: f64, omega: f64, r: f64) -> Option<(PhaseTime, f64, [ImpactP
         wall_v: -amp * omega * sn,
         wall_a: -amp * omega * omega * cs,
     };
-    Some((
-        PhaseTime { n: 0, tau },
-        v,
-        [p, ImpactPoint { t: period, ..p }],
-    ))
+    Some((PhaseTime { n: 0, tau }, v, [p, ImpactPoint { t: period, ..p }]))
 }
 
 #[test]
@@ -390,10 +324,7 @@ fn one_wall_high_bounce_stability_window() {
     for &gamma in &[lo * 1.001, 0.4, 0.6, 0.8, 1.0, 1.06, hi * 0.999] {
         let m = mult(gamma);
         println!("one wall Γ={gamma:.4}: μ = {m:?}");
-        assert!(
-            modulus(m[0]) < 1.0 && modulus(m[1]) < 1.0,
-            "Γ={gamma}: {m:?}"
-        );
+        assert!(modulus(m[0]) < 1.0 && modulus(m[1]) < 1.0, "Γ={gamma}: {m:?}");
         // det = r² exactly on a one-wall period-1 orbit
         let det = m[0].0 * m[1].0 + m[0].1 * m[0].1;
         assert!((det - r * r).abs() < 1e-12);
@@ -424,10 +355,7 @@ fn one_wall_high_bounce_stability_window() {
         let hits = impacts(&mut b, 300);
         let last = hits.last().unwrap();
         let dev = (v_out(&s, last) - v0).abs();
-        println!(
-            "one wall Γ={gamma}: |v − gT/2| after {} impacts = {dev:e}",
-            hits.len()
-        );
+        println!("one wall Γ={gamma}: |v − gT/2| after {} impacts = {dev:e}", hits.len());
         if stable {
             assert!(hits.len() == 300 && dev < 1e-10, "{dev}");
         } else {
@@ -467,34 +395,22 @@ fn exponents_sum_to_two_ln_rn_per_impact() {
     {
         let mut b = bouncer(parab(0.3, 10.0, 0.1, 1.8), rn, 0.1, 0.0);
         skip(&mut b, 2000);
-        cases.push((
-            "parabolic β=0.1 A=0.3 ζ=3 (chaotic)".into(),
-            sum_rule(&mut b, rn, n),
-        ));
+        cases.push(("parabolic β=0.1 A=0.3 ζ=3 (chaotic)".into(), sum_rule(&mut b, rn, n)));
     }
     {
         let mut b = bouncer(parab(0.3, 20.0 / 3.0, 0.1, 1.8), rn, 0.1, 0.0);
         skip(&mut b, 2000);
-        cases.push((
-            "parabolic β=0.1 A=0.3 ζ=2 (chaotic)".into(),
-            sum_rule(&mut b, rn, n),
-        ));
+        cases.push(("parabolic β=0.1 A=0.3 ζ=2 (chaotic)".into(), sum_rule(&mut b, rn, n)));
     }
     {
         let mut b = bouncer(parab(0.15, 20.0, 0.9, 1.8), rn, 0.1, 0.0);
         skip(&mut b, 2000);
-        cases.push((
-            "parabolic β=0.9 A=0.15 ζ=3 (regular)".into(),
-            sum_rule(&mut b, rn, n),
-        ));
+        cases.push(("parabolic β=0.9 A=0.15 ζ=3 (regular)".into(), sum_rule(&mut b, rn, n)));
     }
     {
         let mut b = bouncer(sine(0.06, 8.0, 1.82), rn, 0.1, 0.0);
         skip(&mut b, 2000);
-        cases.push((
-            "sine A=0.06 ω=8 (period 1)".into(),
-            sum_rule(&mut b, rn, 100_000),
-        ));
+        cases.push(("sine A=0.06 ω=8 (period 1)".into(), sum_rule(&mut b, rn, 100_000)));
     }
     for (name, (l1, l2, err, boundary)) in &cases {
         println!(
@@ -519,9 +435,7 @@ fn chaotic_point_has_positive_largest_exponent() {
     let mut b = bouncer(s.clone(), rn, 0.1, 0.0);
     skip(&mut b, 2000);
     let start = b.clone();
-    let LyapunovRun::Smooth(l) = lyapunov_run(&mut b, 200_000) else {
-        panic!("the orbit sticks")
-    };
+    let LyapunovRun::Smooth(l) = lyapunov_run(&mut b, 200_000) else { panic!("the orbit sticks") };
     let (l1, l2) = l.exponents_per_impact();
     let (p1, _) = l.exponents_per_period().unwrap();
     println!(
@@ -543,21 +457,12 @@ fn chaotic_point_has_positive_largest_exponent() {
     let (mut sum, mut steps) = (0.0, 0);
     for w in orbit.windows(2) {
         let (a, c) = (w[0], w[1]);
-        let (h1, _) = fly(
-            &s,
-            rn,
-            a.side,
-            shift(a.t, eps * e[0], period),
-            v_out(&s, &a) + eps * e[1],
-        );
+        let (h1, _) = fly(&s, rn, a.side, shift(a.t, eps * e[0], period), v_out(&s, &a) + eps * e[1]);
         if h1.side != c.side {
             e = [0.6, 0.8]; // the twin took another branch: restart the direction
             continue;
         }
-        let dv = [
-            h1.t.since(&c.t, period) / eps,
-            (v_out(&s, &h1) - v_out(&s, &c)) / eps,
-        ];
+        let dv = [h1.t.since(&c.t, period) / eps, (v_out(&s, &h1) - v_out(&s, &c)) / eps];
         let norm = dv[0].hypot(dv[1]);
         sum += norm.ln();
         steps += 1;
@@ -566,10 +471,7 @@ fn chaotic_point_has_positive_largest_exponent() {
     let twin = sum / steps as f64;
     println!("chaotic: twin-trajectory λ₁ = {twin:.4} over {steps} steps");
     // 20000 steps of a chaotic orbit: statistical spread of a few percent
-    assert!(
-        steps > 19_000 && (twin - l1).abs() < 0.05 * l1,
-        "{twin} vs {l1}"
-    );
+    assert!(steps > 19_000 && (twin - l1).abs() < 0.05 * l1, "{twin} vs {l1}");
 }
 
 #[test]
@@ -621,22 +523,12 @@ fn period_doubling_along_amplitude() {
     }
     // the Newton fixed point at A = 0.420 is the attractor's cycle
     assert!((branch[0].1 - mu[0].0).abs() < 1e-8);
-    let cross = branch
-        .windows(2)
-        .find(|w| w[0].1 > -1.0 && w[1].1 <= -1.0)
-        .expect("no crossing");
-    let a_pd =
-        cross[0].0 + (cross[1].0 - cross[0].0) * (-1.0 - cross[0].1) / (cross[1].1 - cross[0].1);
-    println!(
-        "PD: period-1 multiplier crosses −1 at A ≈ {a_pd:.5} ({:.4} → {:.4})",
-        cross[0].1, cross[1].1
-    );
+    let cross = branch.windows(2).find(|w| w[0].1 > -1.0 && w[1].1 <= -1.0).expect("no crossing");
+    let a_pd = cross[0].0 + (cross[1].0 - cross[0].0) * (-1.0 - cross[0].1) / (cross[1].1 - cross[0].1);
+    println!("PD: period-1 multiplier crosses −1 at A ≈ {a_pd:.5} ({:.4} → {:.4})", cross[0].1, cross[1].1);
     assert!(a_pd > 0.4243 && a_pd < 0.4247);
     let last = branch.last().unwrap();
-    println!(
-        "PD: A = {:.4}: unstable period-1 multiplier {:.4}",
-        last.0, last.1
-    );
+    println!("PD: A = {:.4}: unstable period-1 multiplier {:.4}", last.0, last.1);
     assert!(last.1 < -1.01);
     // past it the attractor is the period-2 orbit, its multiplier just below +1
     let s = sine(0.426, 8.0, 1.82);
@@ -647,10 +539,7 @@ fn period_doubling_along_amplitude() {
     let mu2 = cycle_mult(&s, rn, &hits, m2);
     println!("PD: A = 0.426 attractor {m2} impacts, {p2} periods, μ = {mu2:?}");
     assert_eq!((m2, p2), (6, 2));
-    assert!(
-        mu2[0].1 == 0.0 && mu2[0].0 > 0.8 && mu2[0].0 < 1.0,
-        "{mu2:?}"
-    );
+    assert!(mu2[0].1 == 0.0 && mu2[0].0 > 0.8 && mu2[0].0 < 1.0, "{mu2:?}");
 }
 
 #[test]

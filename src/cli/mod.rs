@@ -6,8 +6,8 @@ pub mod edmd;
 pub mod map;
 pub mod merge;
 pub mod orbit;
-pub mod sweep;
 pub mod output;
+pub mod sweep;
 pub mod trace;
 pub mod validate;
 

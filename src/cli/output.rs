@@ -7,28 +7,17 @@ use std::path::{Path, PathBuf};
 /// A buffered sink: stdout, or a file that appears under its name only once finished.
 pub enum Sink {
     Stdout(BufWriter<std::io::Stdout>),
-    File {
-        w: BufWriter<File>,
-        tmp: PathBuf,
-        path: PathBuf,
-    },
+    File { w: BufWriter<File>, tmp: PathBuf, path: PathBuf },
 }
 
 impl Sink {
     pub fn open(path: Option<&Path>) -> Result<Sink> {
         match path {
-            None => Ok(Sink::Stdout(BufWriter::with_capacity(
-                1 << 16,
-                std::io::stdout(),
-            ))),
+            None => Ok(Sink::Stdout(BufWriter::with_capacity(1 << 16, std::io::stdout()))),
             Some(p) => {
                 let tmp = partial_path(p);
                 let f = File::create(&tmp).map_err(|e| Error::io(tmp.display(), e))?;
-                Ok(Sink::File {
-                    w: BufWriter::with_capacity(1 << 16, f),
-                    tmp,
-                    path: p.to_path_buf(),
-                })
+                Ok(Sink::File { w: BufWriter::with_capacity(1 << 16, f), tmp, path: p.to_path_buf() })
             }
         }
     }

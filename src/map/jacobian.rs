@@ -28,14 +28,7 @@ pub struct ImpactPoint {
 impl ImpactPoint {
     /// From a solver's impact on `side` at `t` with wall-frame velocities `u_in`, `u_out` (as in
     /// [`Event::Impact`]); the point's time is `t − origin` in internal units.
-    pub fn from_impact<S: Solver>(
-        s: &S,
-        side: Side,
-        t: &PhaseTime,
-        u_in: f64,
-        u_out: f64,
-        origin: &PhaseTime,
-    ) -> Self {
+    pub fn from_impact<S: Solver>(s: &S, side: Side, t: &PhaseTime, u_in: f64, u_out: f64, origin: &PhaseTime) -> Self {
         let tau = t.tau;
         let w = s.wall_velocity(tau);
         let g = s.column().g;
@@ -79,14 +72,8 @@ pub fn impact_jacobian(prev: &ImpactPoint, next: &ImpactPoint, g: f64, rn: f64) 
 #[inline]
 pub fn mat_mul(a: &Mat2, b: &Mat2) -> Mat2 {
     [
-        [
-            a[0][0] * b[0][0] + a[0][1] * b[1][0],
-            a[0][0] * b[0][1] + a[0][1] * b[1][1],
-        ],
-        [
-            a[1][0] * b[0][0] + a[1][1] * b[1][0],
-            a[1][0] * b[0][1] + a[1][1] * b[1][1],
-        ],
+        [a[0][0] * b[0][0] + a[0][1] * b[1][0], a[0][0] * b[0][1] + a[0][1] * b[1][1]],
+        [a[1][0] * b[0][0] + a[1][1] * b[1][0], a[1][0] * b[0][1] + a[1][1] * b[1][1]],
     ]
 }
 
@@ -148,13 +135,7 @@ impl Default for Lyapunov {
 impl Lyapunov {
     /// Starts from the fixed tangent direction (0.6, 0.8) (generic for the maps here).
     pub fn new() -> Self {
-        Lyapunov {
-            q: [0.6, 0.8],
-            sum1: 0.0,
-            sum2: 0.0,
-            steps: 0,
-            periods: 0.0,
-        }
+        Lyapunov { q: [0.6, 0.8], sum1: 0.0, sum2: 0.0, steps: 0, periods: 0.0 }
     }
     /// One impact's Jacobian.
     #[inline]
@@ -206,11 +187,7 @@ pub enum LyapunovRun {
     /// The grain stuck to `side` at `t` after `steps` Jacobians: the stick-and-release map sends a
     /// whole neighbourhood to the release point (both exponents −∞, a superstable orbit or a
     /// stuck state), so no finite exponents are reported.
-    Sticks {
-        side: Side,
-        t: PhaseTime,
-        steps: u64,
-    },
+    Sticks { side: Side, t: PhaseTime, steps: u64 },
     /// The grain rides a wall for good or stopped hitting walls (no gravity) after `steps`.
     Ended { steps: u64 },
 }
@@ -228,18 +205,10 @@ pub fn lyapunov_run<S: Solver>(b: &mut Bouncer<S>, impacts: u64) -> LyapunovRun 
     let mut prev: Option<(PhaseTime, ImpactPoint)> = None;
     while lyap.steps() < impacts {
         let Some(ev) = b.next() else {
-            return LyapunovRun::Ended {
-                steps: lyap.steps(),
-            };
+            return LyapunovRun::Ended { steps: lyap.steps() };
         };
         match ev {
-            Event::Impact {
-                side,
-                t,
-                u_in,
-                u_out,
-                ..
-            } => {
+            Event::Impact { side, t, u_in, u_out, .. } => {
                 let origin = prev.map_or(t, |p| p.0);
                 let pt = ImpactPoint::from_impact(&b.solver, side, &t, u_in, u_out, &origin);
                 if let Some((_, p)) = prev {
@@ -248,19 +217,9 @@ pub fn lyapunov_run<S: Solver>(b: &mut Bouncer<S>, impacts: u64) -> LyapunovRun 
                 }
                 prev = Some((t, pt));
             }
-            Event::Stick { side, t } => {
-                return LyapunovRun::Sticks {
-                    side,
-                    t,
-                    steps: lyap.steps(),
-                }
-            }
+            Event::Stick { side, t } => return LyapunovRun::Sticks { side, t, steps: lyap.steps() },
             Event::Release { .. } => {}
-            Event::StuckForever { .. } | Event::Idle { .. } => {
-                return LyapunovRun::Ended {
-                    steps: lyap.steps(),
-                }
-            }
+            Event::StuckForever { .. } | Event::Idle { .. } => return LyapunovRun::Ended { steps: lyap.steps() },
         }
     }
     LyapunovRun::Smooth(lyap)
@@ -280,14 +239,7 @@ mod tests {
     use super::*;
 
     fn pt(t: f64, side: Side, v_out: f64, v_in: f64, wall_v: f64, wall_a: f64) -> ImpactPoint {
-        ImpactPoint {
-            t,
-            side,
-            v_out,
-            v_in,
-            wall_v,
-            wall_a,
-        }
+        ImpactPoint { t, side, v_out, v_in, wall_v, wall_a }
     }
 
     #[test]
