@@ -1,33 +1,13 @@
 //! `shallowbox trace` through the real binary: CSV shape, the grain stays between the walls'
 //! contact levels and touches them at impacts, a period-T orbit repeats, bad specs rejected
 //! before any work with one line naming the key.
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 const BIN: &str = env!("CARGO_BIN_EXE_shallowbox");
 
-struct Tmp(PathBuf);
-impl Tmp {
-    fn new(name: &str) -> Self {
-        let p = std::env::temp_dir().join(format!("shallowbox-trace-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        Tmp(p)
-    }
-    fn spec(&self, text: &str) -> PathBuf {
-        let p = self.0.join("spec.toml");
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-    fn path(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-}
-impl Drop for Tmp {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+mod support;
+use support::Tmp;
 
 fn run(spec: &Path, out: &Path) -> Output {
     Command::new(BIN).arg("trace").arg(spec).arg("--out").arg(out).output().expect("run shallowbox")
