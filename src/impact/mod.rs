@@ -39,6 +39,22 @@ pub struct VState {
     pub u: f64,
 }
 
+/// sin/cos of ωτ at one phase τ, kept by a caller between an impact and the next flight so the
+/// value is computed once (a solver without phases ignores it). Keyed on the exact τ, so a hit
+/// returns the very bits a fresh computation would.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhaseCache {
+    pub tau: f64,
+    pub cos: f64,
+    pub sin: f64,
+}
+
+impl Default for PhaseCache {
+    fn default() -> Self {
+        PhaseCache { tau: f64::NAN, cos: 0.0, sin: 0.0 }
+    }
+}
+
 /// How a flight ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Flight {
@@ -77,6 +93,14 @@ pub trait Solver: Send + Sync + Clone {
     fn rel_accel(&self, piece: usize, tau: f64) -> f64;
     /// Fly from `st` until the first impact or until `horizon` has elapsed, whichever is first.
     fn flight(&self, st: &mut VState, horizon: f64) -> Flight;
+    /// `flight` that may reuse `cache` for the start phase (same result bit for bit).
+    fn flight_cached(&self, st: &mut VState, horizon: f64, _cache: &PhaseCache) -> Flight {
+        self.flight(st, horizon)
+    }
+    /// `wall_velocity` that leaves the phase's sin/cos in `cache` (same result bit for bit).
+    fn wall_velocity_cached(&self, tau: f64, _cache: &mut PhaseCache) -> f64 {
+        self.wall_velocity(tau)
+    }
     /// Free flight by `dt` ≥ 0, ignoring the walls.
     fn advance(&self, st: &mut VState, dt: f64);
 

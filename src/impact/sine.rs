@@ -13,7 +13,7 @@
 //! the right, where only the later root is met.
 use super::quadratic::first_contact;
 use super::trig::{sin_cos, sin_cos_m1};
-use super::{next_piece, Column, Flight, Solver, VState};
+use super::{next_piece, Column, Flight, PhaseCache, Solver, VState};
 use crate::wall::{Side, Sine, WallMotion};
 
 /// Cap on Newton steps per root; the monotone iterations converge in ~5 except at tangency,
@@ -77,93 +77,18 @@ impl SineSolver {
         (y, u, a)
     }
 
-    #[inline(always)]
-    fn phase_cs(&self, st: &VState) -> (f64, f64) {
-        if st.t.tau == self.starts[st.piece] {
-            self.cs[st.piece]
-        } else {
-            let (s, c) = sin_cos(self.omega * st.t.tau);
-            (c, s)
-        }
-    }
-}
-
-/// Step δ to the nearer root of G + G′δ + ½G″δ² (Newton's step when that has no real root).
-#[inline(always)]
-fn local_step(g: f64, gp: f64, gpp: f64) -> f64 {
-    let disc = gp * gp - 2.0 * gpp * g;
-    if disc >= 0.0 {
-        let q = gp + if gp >= 0.0 { disc.sqrt() } else { -disc.sqrt() };
-        if q != 0.0 {
-            return -2.0 * g / q;
-        }
-    }
-    if gp != 0.0 {
-        -g / gp
-    } else {
-        0.0
-    }
-}
-
-/// Gap to `side` and its slope, from the gaps (bottom, top) at the start and the displacement dy:
-/// a grain on a wall has a start gap of exactly 0, so its gaps keep full relative precision.
-#[inline(always)]
-fn gap(side: Side, g0: (f64, f64), dy: f64, u: f64) -> (f64, f64) {
-    match side {
-        Side::Bottom => (g0.0 + dy, u),
-        Side::Top => (g0.1 - dy, -u),
-    }
-}
-
-impl Solver for SineSolver {
-    fn period(&self) -> f64 {
-        self.period
-    }
-    fn column(&self) -> Column {
-        self.col
-    }
-    fn wall_offset(&self, tau: f64) -> f64 {
-        self.wall.offset(tau)
-    }
-    fn wall_velocity(&self, tau: f64) -> f64 {
-        self.wall.velocity(tau)
-    }
-    fn kick(&self, _side: Side) -> f64 {
-        0.0
-    }
-    fn n_pieces(&self) -> usize {
-        self.np
-    }
-    fn piece_start(&self, k: usize) -> f64 {
-        self.starts[k]
-    }
-    fn piece_of(&self, tau: f64) -> usize {
-        if self.np == 1 || tau < self.starts[1] {
-            0
-        } else if tau < self.starts[2] {
-            1
-        } else {
-            2
-        }
-    }
-    fn piece_sign(&self, k: usize) -> i8 {
-        self.signs[k]
-    }
-    fn accel_bound(&self) -> f64 {
-        self.col.g + self.amp * self.omega * self.omega
-    }
-    fn rel_accel(&self, _piece: usize, tau: f64) -> f64 {
-        -self.col.g - self.wall.accel(tau)
-    }
-
-    fn flight(&self, st: &mut VState, horizon: f64) -> Flight {
+    /// The flight; `first` is the start phase's (cos, sin) when the caller already has it.
+    fn flight_from(&self, st: &mut VState, horizon: f64, mut first: Option<(f64, f64)>) -> Flight {
         let d = self.col.d;
         let mut left = horizon;
         loop {
             let k = st.piece;
             let span = (self.starts[k + 1] - st.t.tau).max(0.0);
             let s_max = if span < left { span } else { left };
-            let (c0, s0) = self.phase_cs(st);
+            let (c0, s0) = match first.take() {
+                Some(cs) => cs,
+                None => self.phase_cs(st),
+            };
             let (y0, u0) = (st.y, st.u);
             let g0s = (y0 + d, d - y0);
             let (dye, ue, ae) = self.eval(c0, s0, u0, s_max);
@@ -297,6 +222,101 @@ impl Solver for SineSolver {
         }
     }
 
+
+    #[inline(always)]
+    fn phase_cs(&self, st: &VState) -> (f64, f64) {
+        if st.t.tau == self.starts[st.piece] {
+            self.cs[st.piece]
+        } else {
+            let (s, c) = sin_cos(self.omega * st.t.tau);
+            (c, s)
+        }
+    }
+}
+
+/// Step δ to the nearer root of G + G′δ + ½G″δ² (Newton's step when that has no real root).
+#[inline(always)]
+fn local_step(g: f64, gp: f64, gpp: f64) -> f64 {
+    let disc = gp * gp - 2.0 * gpp * g;
+    if disc >= 0.0 {
+        let q = gp + if gp >= 0.0 { disc.sqrt() } else { -disc.sqrt() };
+        if q != 0.0 {
+            return -2.0 * g / q;
+        }
+    }
+    if gp != 0.0 {
+        -g / gp
+    } else {
+        0.0
+    }
+}
+
+/// Gap to `side` and its slope, from the gaps (bottom, top) at the start and the displacement dy:
+/// a grain on a wall has a start gap of exactly 0, so its gaps keep full relative precision.
+#[inline(always)]
+fn gap(side: Side, g0: (f64, f64), dy: f64, u: f64) -> (f64, f64) {
+    match side {
+        Side::Bottom => (g0.0 + dy, u),
+        Side::Top => (g0.1 - dy, -u),
+    }
+}
+
+impl Solver for SineSolver {
+    fn period(&self) -> f64 {
+        self.period
+    }
+    fn column(&self) -> Column {
+        self.col
+    }
+    fn wall_offset(&self, tau: f64) -> f64 {
+        self.wall.offset(tau)
+    }
+    fn wall_velocity(&self, tau: f64) -> f64 {
+        self.wall.velocity(tau)
+    }
+    fn kick(&self, _side: Side) -> f64 {
+        0.0
+    }
+    fn n_pieces(&self) -> usize {
+        self.np
+    }
+    fn piece_start(&self, k: usize) -> f64 {
+        self.starts[k]
+    }
+    fn piece_of(&self, tau: f64) -> usize {
+        if self.np == 1 || tau < self.starts[1] {
+            0
+        } else if tau < self.starts[2] {
+            1
+        } else {
+            2
+        }
+    }
+    fn piece_sign(&self, k: usize) -> i8 {
+        self.signs[k]
+    }
+    fn accel_bound(&self) -> f64 {
+        self.col.g + self.amp * self.omega * self.omega
+    }
+    fn rel_accel(&self, _piece: usize, tau: f64) -> f64 {
+        -self.col.g - self.wall.accel(tau)
+    }
+
+    fn flight(&self, st: &mut VState, horizon: f64) -> Flight {
+        self.flight_from(st, horizon, None)
+    }
+
+    fn flight_cached(&self, st: &mut VState, horizon: f64, cache: &PhaseCache) -> Flight {
+        let hit = (cache.tau == st.t.tau).then_some((cache.cos, cache.sin));
+        self.flight_from(st, horizon, hit)
+    }
+
+    fn wall_velocity_cached(&self, tau: f64, cache: &mut PhaseCache) -> f64 {
+        // the same expression as Sine::velocity, so the value is identical
+        let (s, c) = sin_cos(self.omega * tau);
+        *cache = PhaseCache { tau, cos: c, sin: s };
+        -self.amp * self.omega * s
+    }
     fn advance(&self, st: &mut VState, dt: f64) {
         let mut left = dt;
         loop {

@@ -1,6 +1,6 @@
 //! Iterating a single grain from impact to impact, with chattering replaced by the exact stuck
 //! motion (MODEL.md "Sticking").
-use crate::impact::{Flight, Solver, VState};
+use crate::impact::{Flight, PhaseCache, Solver, VState};
 use crate::kernel::wall_rebound_1d;
 use crate::time::PhaseTime;
 use crate::wall::Side;
@@ -38,6 +38,8 @@ pub struct Bouncer<S: Solver> {
     pub chatter_window: f64,
     pending: [Option<Event>; 2],
     done: bool,
+    /// sin/cos at the last impact's phase, reused by the next flight.
+    cache: PhaseCache,
     window: f64,
 }
 
@@ -47,7 +49,7 @@ impl<S: Solver> Bouncer<S> {
         let col = solver.column();
         let fall = if col.g > 0.0 { 100.0 * (4.0 * col.d / col.g).sqrt() } else { 0.0 };
         let window = if p.is_finite() { p.max(fall / MAX_IDLE_PERIODS as f64) } else { 1.0 };
-        Bouncer { solver, rn, state, chatter_window: CHATTER_WINDOW, pending: [None, None], done: false, window }
+        Bouncer { solver, rn, state, chatter_window: CHATTER_WINDOW, pending: [None, None], done: false, window, cache: PhaseCache::default() }
     }
 
     /// Advance to the next impact only, skipping stick/release bookkeeping; `None` once the grain
@@ -68,14 +70,14 @@ impl<S: Solver> Bouncer<S> {
         let s = &self.solver;
         let mut idle = 0u64;
         loop {
-            match s.flight(&mut self.state, self.window) {
+            match s.flight_cached(&mut self.state, self.window, &self.cache) {
                 Flight::Impact { side, u_in } => {
                     let st = &mut self.state;
                     let kick = s.kick(side);
                     let approaching = (u_in - kick) * side.normal() < 0.0;
                     let u_out = if approaching { wall_rebound_1d(u_in, kick, self.rn) } else { kick };
                     st.u = u_out;
-                    let wall_v = s.wall_velocity(st.t.tau) + kick;
+                    let wall_v = s.wall_velocity_cached(st.t.tau, &mut self.cache) + kick;
                     let ev = Event::Impact { side, t: st.t, u_in, u_out, wall_v };
                     if kick == 0.0 {
                         self.check_chatter(side, u_out);
