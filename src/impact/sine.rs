@@ -222,7 +222,6 @@ impl SineSolver {
         }
     }
 
-
     #[inline(always)]
     fn phase_cs(&self, st: &VState) -> (f64, f64) {
         if st.t.tau == self.starts[st.piece] {

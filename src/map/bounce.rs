@@ -49,7 +49,16 @@ impl<S: Solver> Bouncer<S> {
         let col = solver.column();
         let fall = if col.g > 0.0 { 100.0 * (4.0 * col.d / col.g).sqrt() } else { 0.0 };
         let window = if p.is_finite() { p.max(fall / MAX_IDLE_PERIODS as f64) } else { 1.0 };
-        Bouncer { solver, rn, state, chatter_window: CHATTER_WINDOW, pending: [None, None], done: false, window, cache: PhaseCache::default() }
+        Bouncer {
+            solver,
+            rn,
+            state,
+            chatter_window: CHATTER_WINDOW,
+            pending: [None, None],
+            done: false,
+            window,
+            cache: PhaseCache::default(),
+        }
     }
 
     /// Advance to the next impact only, skipping stick/release bookkeeping; `None` once the grain
