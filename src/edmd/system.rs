@@ -166,9 +166,8 @@ impl<S: Solver> System<S> {
         sys
     }
 
-    /// Rebuild the cell lists from the grains' cells and every prediction from the grains'
-    /// states (deterministic: the result does not depend on the history of the lists).
-    pub fn rebuild(&mut self) {
+    /// Cell lists from scratch, from the grains' cells (in grain order).
+    fn fill_cells(&mut self) {
         let n = self.grains.len();
         self.cells = Cells::new(self.cfg.lx, self.cfg.ly, n);
         for i in 0..n {
@@ -176,6 +175,13 @@ impl<S: Solver> System<S> {
             let c = self.cells.index(cx, cy);
             self.cells.insert(i as u32, c);
         }
+    }
+
+    /// Rebuild the cell lists from the grains' cells and every prediction from the grains'
+    /// states (deterministic: the result does not depend on the history of the lists).
+    pub fn rebuild(&mut self) {
+        let n = self.grains.len();
+        self.fill_cells();
         for i in 0..n {
             if self.grains[i].mode == Mode::Free {
                 self.compute_wall(i);
@@ -222,12 +228,7 @@ impl<S: Solver> System<S> {
     pub fn rebuild_queue_from_preds(&mut self) {
         self.recount();
         let n = self.grains.len();
-        self.cells = Cells::new(self.cfg.lx, self.cfg.ly, n);
-        for i in 0..n {
-            let [cx, cy] = self.grains[i].cell;
-            let c = self.cells.index(cx, cy);
-            self.cells.insert(i as u32, c);
-        }
+        self.fill_cells();
         self.queue = EventQueue::new(n);
         for i in 0..n {
             let p = &self.preds[i];

@@ -148,6 +148,16 @@ pub(crate) fn next_piece<S: Solver>(s: &S, st: &mut VState) {
     }
 }
 
+/// Advance the clock by `dt` < the time left in the current piece. A sum that rounds onto the
+/// piece's end belongs to the next piece: `piece` stays the piece holding `tau`, and `tau` < T.
+#[inline]
+pub(crate) fn step_within<S: Solver>(s: &S, st: &mut VState, dt: f64) {
+    st.t.tau += dt;
+    if st.t.tau >= s.piece_start(st.piece + 1) {
+        next_piece(s, st);
+    }
+}
+
 /// Runtime choice of drive, dispatched once into generic code (see [`with_solver!`]).
 #[derive(Debug, Clone)]
 pub enum AnySolver {

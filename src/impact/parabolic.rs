@@ -1,7 +1,7 @@
 //! Impacts under the piecewise-parabolic drive: on each arc y″ is constant, so each wall's gap is
 //! a quadratic in time and its first root is closed-form.
-use super::quadratic::first_contact;
-use super::{next_piece, Column, Flight, Solver, VState};
+use super::quadratic::{earliest, first_contact};
+use super::{next_piece, step_within, Column, Flight, Solver, VState};
 use crate::wall::{Parabolic, Side, WallMotion};
 
 #[derive(Debug, Clone)]
@@ -17,16 +17,6 @@ impl ParabolicSolver {
     pub fn new(wall: Parabolic, col: Column) -> Self {
         let rel = std::array::from_fn(|k| -col.g - wall.arc_accel(k));
         ParabolicSolver { wall, col, rel, bounds: *wall.bounds() }
-    }
-
-    /// Advance the clock by `s` < the time left on the current arc. A sum that rounds onto the
-    /// arc's end belongs to the next arc: `piece` stays the arc holding `tau`, and `tau` < T.
-    #[inline]
-    fn step_within(&self, st: &mut VState, s: f64) {
-        st.t.tau += s;
-        if st.t.tau >= self.bounds[st.piece + 1] {
-            next_piece(self, st);
-        }
     }
 }
 
@@ -87,12 +77,7 @@ impl Solver for ParabolicSolver {
             // accelerated away from it: prune it without a square root
             let sb = if u < 0.0 || a < 0.0 { first_contact(y + d, u, a, s_max) } else { None };
             let stop = if u > 0.0 || a > 0.0 { first_contact(d - y, -u, -a, s_max) } else { None };
-            let hit = match (sb, stop) {
-                (Some(b), Some(t)) => Some(if t < b { (t, Side::Top) } else { (b, Side::Bottom) }),
-                (Some(b), None) => Some((b, Side::Bottom)),
-                (None, Some(t)) => Some((t, Side::Top)),
-                (None, None) => None,
-            };
+            let hit = earliest(sb, stop);
             if let Some((s, side)) = hit {
                 let u_in = u + a * s;
                 st.y = if side == Side::Bottom { -d } else { d };
@@ -100,7 +85,7 @@ impl Solver for ParabolicSolver {
                 if s >= span {
                     next_piece(self, st);
                 } else {
-                    self.step_within(st, s);
+                    step_within(self, st, s);
                 }
                 return Flight::Impact { side, u_in };
             }
@@ -113,7 +98,7 @@ impl Solver for ParabolicSolver {
                     return Flight::Horizon;
                 }
             } else {
-                self.step_within(st, s_max);
+                step_within(self, st, s_max);
                 return Flight::Horizon;
             }
         }
@@ -135,7 +120,7 @@ impl Solver for ParabolicSolver {
                     return;
                 }
             } else {
-                self.step_within(st, s);
+                step_within(self, st, s);
                 return;
             }
         }

@@ -1,4 +1,5 @@
 //! Earliest contact of a gap that is quadratic in time, without cancellation.
+use crate::wall::Side;
 
 /// Smallest s ∈ (0, s_max] at which the gap g(s) = g0 + v s + a s²/2 closes while approaching or
 /// grazing, starting from a gap g0 ≥ 0 (a negative g0 from round-off counts as 0).
@@ -27,6 +28,17 @@ pub fn first_contact(g0: f64, v: f64, a: f64, s_max: f64) -> Option<f64> {
         return if s <= s_max { Some(s) } else { None };
     }
     None
+}
+
+/// The earlier of a bottom and a top contact time (bottom on a tie), with its wall.
+#[inline]
+pub fn earliest(bottom: Option<f64>, top: Option<f64>) -> Option<(f64, Side)> {
+    match (bottom, top) {
+        (Some(b), Some(t)) => Some(if t < b { (t, Side::Top) } else { (b, Side::Bottom) }),
+        (Some(b), None) => Some((b, Side::Bottom)),
+        (None, Some(t)) => Some((t, Side::Top)),
+        (None, None) => None,
+    }
 }
 
 #[cfg(test)]

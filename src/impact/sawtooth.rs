@@ -1,5 +1,5 @@
 //! Impacts with fixed walls that approach the grain at V₀ at every hit (sawtooth limit).
-use super::quadratic::first_contact;
+use super::quadratic::{earliest, first_contact};
 use super::{Column, Flight, Solver, VState};
 use crate::wall::{Sawtooth, Side};
 
@@ -63,12 +63,7 @@ impl Solver for SawtoothSolver {
         let (y, u) = (st.y, st.u);
         let sb = first_contact(y + d, u, a, horizon);
         let stop = if u > 0.0 { first_contact(d - y, -u, -a, horizon) } else { None };
-        let hit = match (sb, stop) {
-            (Some(b), Some(t)) => Some(if t < b { (t, Side::Top) } else { (b, Side::Bottom) }),
-            (Some(b), None) => Some((b, Side::Bottom)),
-            (None, Some(t)) => Some((t, Side::Top)),
-            (None, None) => None,
-        };
+        let hit = earliest(sb, stop);
         match hit {
             Some((s, side)) => {
                 st.t.tau += s;

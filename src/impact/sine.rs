@@ -13,7 +13,7 @@
 //! the right, where only the later root is met.
 use super::quadratic::first_contact;
 use super::trig::{sin_cos, sin_cos_m1};
-use super::{next_piece, Column, Flight, PhaseCache, Solver, VState};
+use super::{next_piece, step_within, Column, Flight, PhaseCache, Solver, VState};
 use crate::wall::{Side, Sine, WallMotion};
 
 /// Cap on Newton steps per root; the monotone iterations converge in ~5 except at tangency,
@@ -196,11 +196,10 @@ impl SineSolver {
             if let Some((s, side, u_in)) = hit {
                 st.y = if side == Side::Bottom { -d } else { d };
                 st.u = u_in;
-                let end = self.piece_start(k + 1);
-                if s >= span || st.t.tau + s >= end {
-                    next_piece(self, st); // on the joint (also when τ + s rounds onto it)
+                if s >= span {
+                    next_piece(self, st);
                 } else {
-                    st.t.tau += s;
+                    step_within(self, st, s); // also onto the joint when τ + s rounds onto it
                 }
                 return Flight::Impact { side, u_in };
             }
@@ -213,10 +212,7 @@ impl SineSolver {
                     return Flight::Horizon;
                 }
             } else {
-                st.t.tau += s_max;
-                if st.t.tau >= self.starts[k + 1] {
-                    next_piece(self, st);
-                }
+                step_within(self, st, s_max);
                 return Flight::Horizon;
             }
         }
@@ -333,10 +329,7 @@ impl Solver for SineSolver {
                     return;
                 }
             } else {
-                st.t.tau += s;
-                if st.t.tau >= self.starts[k + 1] {
-                    next_piece(self, st);
-                }
+                step_within(self, st, s);
                 return;
             }
         }
