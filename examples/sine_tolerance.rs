@@ -1,5 +1,6 @@
-//! Speed against error of the sine solver (README table): the convergence step swept, each
-//! flight compared with the tolerance-free solver from the same state.
+//! Speed against error of the sine solver (README table): the tolerance of the last,
+//! unevaluated step swept, each flight compared with the tolerance-free solver from the same
+//! state.
 //! `cargo run --release --example sine_tolerance`
 use shallowbox::impact::{Column, Flight, SineSolver, Solver, VState};
 use shallowbox::map::Bouncer;
@@ -13,7 +14,7 @@ fn main() {
     // states along a chaotic-free but irregular run: the transient from rest plus a chaotic point
     let mut states: Vec<VState> = Vec::new();
     for (amp, omega) in [(0.3, 8.0), (0.02, 25.0), (0.45, 8.0)] {
-        let s = SineSolver::new(Sine { amp, omega }, col).with_accept(0.0);
+        let s = SineSolver::new(Sine { amp, omega }, col).with_tol(0.0);
         let mut b = Bouncer::new(s.clone(), 0.8, s.state_at(PhaseTime::ZERO, 0.0, 0.0));
         for _ in 0..20_000 {
             if b.next_impact().is_none() {
@@ -23,16 +24,14 @@ fn main() {
         }
     }
     let _ = base;
-    println!(
-        "| convergence step (1/ω) | max rel. error of impact time | max error of u_in (√(gσ)) | impacts/s (one core) |"
-    );
+    println!("| tolerance | max rel. error of impact time | max error of u_in (√(gσ)) | impacts/s (one core) |");
     println!("|---|---|---|---|");
-    for acc in [1e-3, 1e-5, 1e-7, 1e-9, 1e-11, 0.0] {
+    for acc in [1e-4, 1e-7, 1e-10, 1e-13, shallowbox::impact::sine::DEFAULT_TOL, 0.0] {
         let (mut et, mut eu) = (0.0f64, 0.0f64);
         let mut k = 0;
         for (amp, omega, n) in [(0.3, 8.0, 20_000usize), (0.02, 25.0, 20_000), (0.45, 8.0, 20_000)] {
-            let r = SineSolver::new(Sine { amp, omega }, col).with_accept(0.0);
-            let f = SineSolver::new(Sine { amp, omega }, col).with_accept(acc / omega);
+            let r = SineSolver::new(Sine { amp, omega }, col).with_tol(0.0);
+            let f = SineSolver::new(Sine { amp, omega }, col).with_tol(acc);
             for st in states[k..(k + n).min(states.len())].iter() {
                 let (mut a, mut b) = (*st, *st);
                 let fa = r.flight(&mut a, 10.0);
@@ -47,7 +46,7 @@ fn main() {
             k += n;
         }
         // speed: the bench setting (A = 0.3, ω = 8, r_n = 0.8, h = 1.82), median of 5
-        let s = SineSolver::new(Sine { amp: 0.3, omega: 8.0 }, col).with_accept(acc / 8.0);
+        let s = SineSolver::new(Sine { amp: 0.3, omega: 8.0 }, col).with_tol(acc);
         let mut rates = Vec::new();
         for _ in 0..5 {
             let mut b = Bouncer::new(s.clone(), 0.8, s.state_at(PhaseTime::ZERO, 0.0, 0.0));
@@ -58,7 +57,13 @@ fn main() {
             rates.push(1e6 / t0.elapsed().as_secs_f64());
         }
         rates.sort_by(|a, b| a.partial_cmp(b).unwrap());
-        let label = if acc == 0.0 { "0 (reference)".to_string() } else { format!("{acc:e}") };
+        let label = if acc == 0.0 {
+            "0 (reference)".to_string()
+        } else if acc == shallowbox::impact::sine::DEFAULT_TOL {
+            "ε/2 (default)".to_string()
+        } else {
+            format!("{acc:e}")
+        };
         println!("| {label} | {et:.1e} | {eu:.1e} | {:.2} M |", rates[2] / 1e6);
     }
 }

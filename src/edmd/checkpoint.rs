@@ -5,11 +5,11 @@
 use super::state::{Grain, Mode, Next, Pred, WallKind};
 use super::system::{Counts, System};
 use crate::error::{Error, Result};
-use crate::impact::{Solver, VState};
+use crate::impact::{PhaseCache, Solver, VState};
 use crate::time::PhaseTime;
 use crate::wall::Side;
 
-const MAGIC: &[u8; 8] = b"SBXEDMD2";
+const MAGIC: &[u8; 8] = b"SBXEDMD3";
 
 /// Little-endian writer.
 #[derive(Default)]
@@ -158,6 +158,10 @@ pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
             WallKind::Never => 4,
         });
         e.vs(&p.wall_state);
+        e.f64(p.phase.tau);
+        e.f64(p.phase.cos);
+        e.f64(p.phase.sin);
+        e.u64(p.phase.chain as u64);
         e.t(p.pair_t);
         e.u64(p.partner as u64);
         e.u64(p.partner_stamp);
@@ -177,7 +181,12 @@ pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
 pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> Result<()> {
     let magic = d.b.get(0..8).ok_or_else(|| d.bad())?;
     if magic != MAGIC {
-        return Err(Error::invalid(&d.what, "not a shallowbox EDMD checkpoint"));
+        let why = if magic.starts_with(b"SBXEDMD") {
+            "checkpoint written by another version of shallowbox; remove it to start afresh"
+        } else {
+            "not a shallowbox EDMD checkpoint"
+        };
+        return Err(Error::invalid(&d.what, why));
     }
     d.at = 8;
     let text = d.bytes()?;
@@ -221,6 +230,7 @@ pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> 
             _ => WallKind::Never,
         };
         let wall_state = d.vs()?;
+        let phase = PhaseCache { tau: d.f64()?, cos: d.f64()?, sin: d.f64()?, chain: d.u64()? as u32 };
         let pair_t = d.t()?;
         let partner = d.u64()? as u32;
         let partner_stamp = d.u64()?;
@@ -232,7 +242,8 @@ pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> 
             _ => Next::Cross(cross.0, cross.1),
         };
         sys.grains[k] = g;
-        sys.preds[k] = Pred { vs, wall_t, wall_kind, wall_state, pair_t, partner, partner_stamp, cross_t, cross, next };
+        sys.preds[k] =
+            Pred { vs, wall_t, wall_kind, wall_state, phase, pair_t, partner, partner_stamp, cross_t, cross, next };
     }
     sys.rebuild_queue_from_preds();
     Ok(())

@@ -1,5 +1,5 @@
 //! Per-grain state (particle-local time) and per-grain predictions.
-use crate::impact::VState;
+use crate::impact::{PhaseCache, VState};
 use crate::time::PhaseTime;
 use crate::wall::Side;
 
@@ -62,6 +62,9 @@ pub struct Pred {
     pub wall_kind: WallKind,
     /// vertical state at `wall_t` (on the wall for an impact, with u = incoming velocity)
     pub wall_state: VState,
+    /// sin/cos of the phase at `wall_state` as the solver left them (the next flight from that
+    /// impact reuses them exactly as `map::Bouncer` does)
+    pub phase: PhaseCache,
     pub pair_t: PhaseTime,
     /// partner, or `NONE` for a re-check of an undecided search
     pub partner: u32,

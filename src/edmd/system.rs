@@ -4,7 +4,7 @@ use super::cells::{Cells, NONE};
 use super::predict::{free_riding, linear, linear_or_inf, piece_accel_bounds, Search};
 use super::queue::{EventQueue, Key};
 use super::state::{Grain, Mode, Next, Pred, WallKind, NEVER};
-use crate::impact::{Flight, Solver};
+use crate::impact::{Flight, PhaseCache, Solver};
 use crate::kernel::{collide_pair, collide_wall, wall_rebound_1d, Material, Tangential, V3};
 use crate::map::plan_stick;
 use crate::time::PhaseTime;
@@ -139,6 +139,7 @@ impl<S: Solver> System<S> {
                 wall_t: NEVER,
                 wall_kind: WallKind::Never,
                 wall_state: vs,
+                phase: PhaseCache::default(),
                 pair_t: NEVER,
                 partner: NONE,
                 partner_stamp: 0,
@@ -292,7 +293,7 @@ impl<S: Solver> System<S> {
     fn compute_wall(&mut self, i: usize) {
         let p = &mut self.preds[i];
         let mut st = p.vs;
-        let kind = match self.solver.flight(&mut st, self.cfg.horizon) {
+        let kind = match self.solver.flight_cached(&mut st, self.cfg.horizon, &mut p.phase) {
             Flight::Impact { side, .. } => WallKind::Impact(side),
             Flight::Horizon => WallKind::Horizon,
         };

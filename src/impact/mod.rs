@@ -39,19 +39,23 @@ pub struct VState {
     pub u: f64,
 }
 
-/// sin/cos of ωτ at one phase τ, kept by a caller between an impact and the next flight so the
-/// value is computed once (a solver without phases ignores it). Keyed on the exact τ, so a hit
-/// returns the very bits a fresh computation would.
+/// sin/cos of ωτ at one phase τ, kept by a caller between an impact and the next flight: the
+/// flight leaves the impact phase's values there (from its last evaluation, within a few ulp of
+/// a fresh computation) and the next flight and the wall velocity reuse them. Keyed on the
+/// exact τ; a solver without phases ignores it. Callers that must agree bit for bit (the EDMD
+/// and `map::Bouncer`) keep one per grain and pass it the same way.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PhaseCache {
     pub tau: f64,
     pub cos: f64,
     pub sin: f64,
+    /// how many impacts in a row produced these values by turning the previous ones
+    pub chain: u32,
 }
 
 impl Default for PhaseCache {
     fn default() -> Self {
-        PhaseCache { tau: f64::NAN, cos: 0.0, sin: 0.0 }
+        PhaseCache { tau: f64::NAN, cos: 0.0, sin: 0.0, chain: 0 }
     }
 }
 
@@ -93,11 +97,13 @@ pub trait Solver: Send + Sync + Clone {
     fn rel_accel(&self, piece: usize, tau: f64) -> f64;
     /// Fly from `st` until the first impact or until `horizon` has elapsed, whichever is first.
     fn flight(&self, st: &mut VState, horizon: f64) -> Flight;
-    /// `flight` that may reuse `cache` for the start phase (same result bit for bit).
-    fn flight_cached(&self, st: &mut VState, horizon: f64, _cache: &PhaseCache) -> Flight {
+    /// `flight` that reuses `cache` for the start phase when it holds it, and leaves the
+    /// impact phase's values in it.
+    fn flight_cached(&self, st: &mut VState, horizon: f64, _cache: &mut PhaseCache) -> Flight {
         self.flight(st, horizon)
     }
-    /// `wall_velocity` that leaves the phase's sin/cos in `cache` (same result bit for bit).
+    /// `wall_velocity` from the phase's sin/cos in `cache` when it holds them (else computed
+    /// and left there).
     fn wall_velocity_cached(&self, tau: f64, _cache: &mut PhaseCache) -> f64 {
         self.wall_velocity(tau)
     }

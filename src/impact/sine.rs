@@ -1,24 +1,41 @@
 //! Impacts under the sine drive α = cos ωτ.
 //!
 //! Guarantee (why no root is skipped): y″(s) = −g + Aω² cos ω(τ₀+s) changes sign only at the
-//! inflection phases cos ωτ = g/(Aω²), which are the piece boundaries. On a piece the bottom gap
-//! y + d and the top gap d − y are one convex and one concave. A concave gap that is ≥ 0 at the
-//! piece start has a root in the piece iff it is ≤ 0 at the piece end, and Newton's method started
-//! at the right end decreases monotonically onto the first root (the tangent lies above the gap).
-//! A convex gap's tangent at any point lies below the gap on the whole piece, so Newton from the
-//! left increases monotonically onto the first root, and stops with "no root" as soon as the
-//! tangent's zero lies beyond the window or the slope turns non-negative. Iterations stop when
-//! the monotone sequence stops moving, i.e. at full double precision. The contact just left is
-//! never returned: a convex gap leaving its wall has slope > 0; a concave one is entered from
-//! the right, where only the later root is met.
+//! inflection phases cos ωτ = g/(Aω²), which are the piece boundaries. A flight is searched one
+//! window at a time: a piece, except that the last piece of a period and the first of the next
+//! form one window (the same sign of y″; cos ωτ has its single maximum at the joint). On a window
+//! the bottom gap y + d and the top gap d − y are one convex and one concave, and G″ = ±y″ is
+//! unimodal there.
+//! - Concave gap, ≥ 0 at the window's start: a root in the window iff it is ≤ 0 at the end. Its
+//!   superlevel set {G ≥ 0} is an interval from the start, so the sign of G at any point tells
+//!   on which side of the root the point lies. The search keeps that sign bracket and steps to
+//!   the nearer root of the local cubic Taylor model (G‴ is known in closed form), bisecting
+//!   when a step leaves the bracket: the bracket, not the step, guarantees the first root.
+//! - Convex gap: the minimum of G″ over any sub-interval sits at one of its ends, so the quadratic
+//!   with that curvature is a rigorous lower bound of G; stepping to its root increases
+//!   monotonically onto the first root and stops with "no root" once that root lies beyond the
+//!   window or the slope turns non-negative.
+//! - A last step is taken unevaluated when the error it leaves is below the tolerance (default
+//!   half an ulp) in time (relative to the flight time) and in velocity: the cubic model's
+//!   residual plus the fourth-order remainder (|y⁗| ≤ Aω⁴), over the slope. Without a tolerance,
+//!   iterations run until the bracket collapses or the monotone sequence stops moving.
+//! - The contact just left is never returned: a convex gap leaving its wall has slope > 0; a
+//!   concave one is bracketed from the right, where only the later root lies.
 use super::quadratic::first_contact;
 use super::trig::{sin_cos, sin_cos_m1};
 use super::{next_piece, step_within, Column, Flight, PhaseCache, Solver, VState};
+use crate::time::PhaseTime;
 use crate::wall::{Side, Sine, WallMotion};
 
-/// Cap on Newton steps per root; the monotone iterations converge in ~5 except at tangency,
-/// where they halve the distance each step.
+/// Cap on steps per root: the steps converge in 2–3 evaluations except near tangency, where the
+/// bracket halves.
 const MAX_NEWTON: usize = 200;
+
+/// Default relative tolerance of the last, unevaluated step: half an ulp.
+pub const DEFAULT_TOL: f64 = f64::EPSILON / 2.0;
+
+/// Impacts in a row whose phase sin/cos are turned from the previous one's before a fresh one.
+const MAX_CHAIN: u32 = 4;
 
 #[derive(Debug, Clone)]
 pub struct SineSolver {
@@ -32,8 +49,10 @@ pub struct SineSolver {
     signs: [i8; 3],
     /// (cos, sin) of ω·starts[k].
     cs: [(f64, f64); 4],
-    /// Step below which the monotone iteration is taken as converged (1e-9/ω).
-    accept: f64,
+    /// Relative tolerance of an unevaluated last step (impact time and velocity).
+    tol: f64,
+    /// Aω⁴, the bound of |y⁗|.
+    aw4: f64,
 }
 
 impl SineSolver {
@@ -52,169 +71,244 @@ impl SineSolver {
             let (s, c) = sin_cos(omega * starts[k]);
             (c, s)
         });
-        SineSolver { wall, col, amp, omega, period, np, starts, signs, cs, accept: 1e-9 / omega }
+        let aw4 = amp * omega.powi(4);
+        SineSolver { wall, col, amp, omega, period, np, starts, signs, cs, tol: DEFAULT_TOL, aw4 }
     }
 
-    /// The same solver with another convergence step (time units): iterations stop once a step
-    /// is below it and take it unevaluated. Default 1e-9/ω; 0 iterates until the sequence stops
-    /// moving (the tolerance-free reference of the speed–error table in README).
-    pub fn with_accept(mut self, accept: f64) -> Self {
-        self.accept = accept.max(0.0);
+    /// The same solver with another tolerance: iterations stop once the estimated error of the
+    /// next, unevaluated step is below `tol` relative to the flight time and to the impact
+    /// velocity. Default 2⁻⁵³ (round-off); 0 iterates until the sign bracket collapses (the
+    /// tolerance-free reference of the speed–error table in README).
+    pub fn with_tol(mut self, tol: f64) -> Self {
+        self.tol = tol.max(0.0);
         self
     }
 
-    /// (y − y0, u, y″) after s from (y0, u0) at a phase with cos = c0, sin = s0. The
-    /// displacement is accurate to relative precision however small (tiny hops off a wall).
+    /// The state after s from (y0, u0) at a phase with cos = c0, sin = s0. The displacement is
+    /// accurate to relative precision however small (tiny hops off a wall).
     #[inline(always)]
-    fn eval(&self, c0: f64, s0: f64, u0: f64, s: f64) -> (f64, f64, f64) {
+    fn eval(&self, c0: f64, s0: f64, u0: f64, s: f64) -> Pt {
         let g = self.col.g;
         let phi = self.omega * s;
         // cos φ − 1 and sin φ − φ without cancellation for small φ
         let (sp, cp, smx, cm1) = sin_cos_m1(phi);
-        let y = s * (u0 - 0.5 * g * s) - self.amp * (c0 * cm1 - s0 * smx);
-        let u = u0 - g * s + self.amp * self.omega * (s0 * cm1 + c0 * sp);
-        let a = -g + self.amp * self.omega * self.omega * (c0 * cp - s0 * sp);
-        (y, u, a)
+        let aw = self.amp * self.omega;
+        let dy = s * (u0 - 0.5 * g * s) - self.amp * (c0 * cm1 - s0 * smx);
+        let u = u0 - g * s + aw * (s0 * cm1 + c0 * sp);
+        // cos and sin of the phase reached
+        let (c, sn) = (c0 * cp - s0 * sp, s0 * cp + c0 * sp);
+        Pt { s, dy, u, a: -g + aw * self.omega * c, j: -aw * self.omega * self.omega * sn, c, sn }
     }
 
-    /// The flight; `first` is the start phase's (cos, sin) when the caller already has it.
-    fn flight_from(&self, st: &mut VState, horizon: f64, mut first: Option<(f64, f64)>) -> Flight {
+    /// Whether the root of `m`'s cubic model at e from its point, taken unevaluated, is within
+    /// the tolerance in time (relative to the flight time) and in velocity: the model's residual
+    /// plus the fourth-order remainder (|y⁗| ≤ Aω⁴), divided by the slope there, bounds the time
+    /// error; u is then extrapolated to third order (remainder ≤ Aω⁵e⁴/24).
+    #[inline(always)]
+    fn converged(&self, m: &Model, e: f64) -> bool {
+        // dt = (resid + rem)/|slope| ≤ tol·(s + e) and du = |y″|·dt + ω·rem ≤ tol·|slope|,
+        // multiplied out by |slope| (no division); the remainder alone decides most refusals
+        let e2 = e * e;
+        let rem = self.aw4 * e2 * e2 * (1.0 / 24.0);
+        let sl = (m.g1 + e * (m.g2 + 0.5 * e * m.g3)).abs();
+        let t_tol = self.tol * (m.s + e) * sl;
+        if !(rem <= t_tol) {
+            return false;
+        }
+        let resid = (m.g + e * (m.g1 + e * (0.5 * m.g2 + e * m.g3 * (1.0 / 6.0)))).abs();
+        let err = resid + rem;
+        err <= t_tol && m.g2.abs() * err + self.omega * rem * sl <= self.tol * sl * sl
+    }
+
+    /// The flight. `cache` may hold the start phase's sin/cos; on an impact it is left holding
+    /// the impact phase's.
+    fn flight_from(&self, st: &mut VState, horizon: f64, cache: &mut PhaseCache) -> Flight {
         let d = self.col.d;
         let mut left = horizon;
         loop {
             let k = st.piece;
-            let span = (self.starts[k + 1] - st.t.tau).max(0.0);
+            // the last piece runs on into the next period's first (the same convexity; y″ has
+            // its single extremum at the joint), so a flight across τ = T is one window
+            let wrap = k == 2;
+            let end = if wrap { self.period + self.starts[1] } else { self.starts[k + 1] };
+            let span = (end - st.t.tau).max(0.0);
             let s_max = if span < left { span } else { left };
-            let (c0, s0) = match first.take() {
-                Some(cs) => cs,
-                None => self.phase_cs(st),
+            let (c0, s0, chain) = if st.t.tau != self.starts[k] && cache.tau == st.t.tau {
+                (cache.cos, cache.sin, cache.chain)
+            } else {
+                let (c, sn) = self.phase_cs(st);
+                (c, sn, 0)
             };
             let (y0, u0) = (st.y, st.u);
             let g0s = (y0 + d, d - y0);
-            let (dye, ue, ae) = self.eval(c0, s0, u0, s_max);
-            let ye = y0 + dye;
+            let pe = self.eval(c0, s0, u0, s_max);
             let (convex, concave) =
                 if self.signs[k] >= 0 { (Side::Bottom, Side::Top) } else { (Side::Top, Side::Bottom) };
-            let mut hit: Option<(f64, Side, f64)> = None;
-
-            // The gap's curvature G″ = ±y″ is unimodal on a piece, so its bounds over any
-            // sub-interval sit at the sub-interval's ends: quadratic models with those bounds
-            // are rigorous lower (convex) / upper (concave) bounds of the gap, and stepping to
-            // their roots is monotone and never passes the first root (Newton is the m = 0 case).
-            let a0 = -self.col.g + self.amp * self.omega * self.omega * c0;
-            let (ge, _) = gap(concave, g0s, dye, ue);
-            let curv = |side: Side, a: f64| if side == Side::Bottom { a } else { -a };
+            // (time, side, u_in, the evaluated point the time was reached from)
+            let mut hit: Option<(f64, Side, f64, Pt)> = None;
+            let p0 = Pt {
+                s: 0.0,
+                dy: 0.0,
+                u: u0,
+                a: -self.col.g + self.amp * self.omega * self.omega * c0,
+                j: -self.amp * self.omega * self.omega * self.omega * s0,
+                c: c0,
+                sn: s0,
+            };
 
             // concave gap: a root iff the gap is closed at the window's end. Its superlevel set
             // {G ≥ 0} is an interval from the start, so the sign of G tells on which side of the
-            // root any point lies: a sign bracket [lo, hi] with local-curvature (Halley-type)
-            // steps, bisection when a step leaves the bracket.
-            if ge <= 0.0 {
-                let (g0, gp0) = gap(concave, g0s, 0.0, u0);
-                let (mut lo, mut hi, mut u_hi) = (0.0, s_max, ue);
-                // first candidate: the start's Taylor model; then from the last evaluated point
-                let (mut p, mut gp_, mut gpp, mut gppp) = (0.0, g0, gp0, curv(concave, a0));
-                let mut best = None;
-                if ge == 0.0 {
-                    best = Some((s_max, ue));
-                }
+            // root any point lies: a sign bracket [lo, hi], steps to the nearer root of the
+            // local cubic model (fourth-order convergence), bisection when a step leaves the
+            // bracket. The first model is the end's, or the start's when it puts the root close
+            // to the start (short hops).
+            let me = Model::at(concave, g0s, &pe);
+            if me.g <= 0.0 {
+                let ms = Model::at(concave, g0s, &p0);
+                // the start's model when the gap is small against its slope (ω·G < 0.1|G′|)
+                // and its root is within 0.1 rad of phase
+                let near = ms.g * self.omega <= 0.1 * ms.g1.abs() && {
+                    let es = cubic_step(&ms);
+                    es > 0.0 && self.omega * es < 0.1
+                };
+                let (mut pt, mut m) = if near { (p0, ms) } else { (pe, me) };
+                // p_hi: the evaluated point at hi (G ≤ 0 there)
+                let (mut lo, mut hi, mut p_hi) = (0.0, s_max, pe);
+                let mut best = (me.g == 0.0).then_some((s_max, pe.u, pe));
                 for _ in 0..MAX_NEWTON {
                     if best.is_some() {
                         break;
                     }
-                    let step = local_step(gp_, gpp, gppp);
-                    let mut sn = p + step;
-                    if !(sn > lo && sn < hi) {
-                        sn = 0.5 * (lo + hi);
+                    let e = cubic_step(&m);
+                    let sn = pt.s + e;
+                    if sn >= lo && sn <= hi && self.converged(&m, e) {
+                        // u(s + e) to third order: y⁗ = −ω²(y″ + g)
+                        let q = -self.omega * self.omega * (pt.a + self.col.g);
+                        best = Some((sn, pt.u + e * (pt.a + e * (0.5 * pt.j + e * q * (1.0 / 6.0))), pt));
+                        break;
                     }
-                    let (yn, un, an) = self.eval(c0, s0, u0, sn);
-                    let (gn, gpn) = gap(concave, g0s, yn, un);
-                    if gn <= 0.0 {
+                    let sn = if sn > lo && sn < hi { sn } else { 0.5 * (lo + hi) };
+                    pt = self.eval(c0, s0, u0, sn);
+                    m = Model::at(concave, g0s, &pt);
+                    if m.g <= 0.0 {
                         hi = sn;
-                        u_hi = un;
+                        p_hi = pt;
                     } else {
                         lo = sn;
                     }
-                    let cn = curv(concave, an);
-                    let e = local_step(gn, gpn, cn);
-                    if gn == 0.0 || e.abs() <= self.accept || !(hi - lo > 4.0 * f64::EPSILON * hi) {
-                        // converged: the step after e is O(e³) below an ulp, so take e
-                        // unevaluated, u corrected to first order
-                        let sr = (sn + e).clamp(lo, hi);
-                        best = Some((sr, un + curv(concave, cn) * (sr - sn)));
+                    if m.g == 0.0 || !(hi - lo > 4.0 * f64::EPSILON * hi) {
+                        best = Some((hi, p_hi.u, p_hi));
                     }
-                    (p, gp_, gpp, gppp) = (sn, gn, gpn, cn);
                 }
-                let (s, us) = best.unwrap_or((hi, u_hi));
-                hit = Some((s, concave, us));
+                let (s, us, from) = best.unwrap_or((hi, p_hi.u, p_hi));
+                hit = Some((s, concave, us, from));
             }
 
             // convex gap: step rightwards on the lower bound, never past the first root
-            let lim = hit.map_or(s_max, |h| h.0);
-            let (mut gs, mut gps) = gap(convex, g0s, 0.0, u0);
-            if gs <= 0.0 {
-                if gps < 0.0 {
-                    hit = Some((0.0, convex, u0));
+            let lim = hit.as_ref().map_or(s_max, |h| h.0);
+            let mut m = Model::at(convex, g0s, &p0);
+            if m.g <= 0.0 {
+                if m.g1 < 0.0 {
+                    hit = Some((0.0, convex, u0, p0));
                 }
-            } else if gps < 0.0 {
-                let c_hi = curv(convex, ae);
-                let mut cs = curv(convex, a0);
-                let mut s = 0.0;
+            } else if m.g1 < 0.0 {
+                // G″ = ±y″ is unimodal on a window, so its minimum over [s, s_max] is at an end:
+                // G(s+e) ≥ G(s) + G′e + ½ c e², c = that minimum ≥ 0, is a rigorous lower bound,
+                // and stepping to its root is monotone and never passes the first root
+                let c_hi = Model::at(convex, g0s, &pe).g2;
+                let mut pt = p0;
                 for it in 0..MAX_NEWTON {
-                    // G(s+e) ≥ G(s) + G′e + ½ m e², m = min curvature on [s, s_max] ≥ 0
-                    let m = if c_hi < cs { c_hi } else { cs };
-                    let m = if m > 0.0 { m } else { 0.0 };
-                    let Some(e) = first_contact(gs, gps, m, lim - s) else { break };
-                    let sn = s + e;
-                    if e <= self.accept && e < lim - s {
-                        // converged (next step O(e²/τ) < one ulp); u(s + e) = u(s) + y″e to O(e²)
-                        let u_s = if convex == Side::Bottom { gps } else { -gps };
-                        hit = Some((sn, convex, u_s + curv(convex, cs) * e));
+                    let c = if c_hi < m.g2 { c_hi } else { m.g2 };
+                    let c = if c > 0.0 { c } else { 0.0 };
+                    let Some(e) = first_contact(m.g, m.g1, c, lim - pt.s) else { break };
+                    let sn = pt.s + e;
+                    if e < lim - pt.s && self.converged(&m, e) {
+                        let q = -self.omega * self.omega * (pt.a + self.col.g);
+                        hit = Some((sn, convex, pt.u + e * (pt.a + e * (0.5 * pt.j + e * q * (1.0 / 6.0))), pt));
                         break;
                     }
-                    if !(sn > s) || it + 1 == MAX_NEWTON {
-                        let (_, us, _) = self.eval(c0, s0, u0, s);
-                        hit = Some((s, convex, us));
+                    if !(sn > pt.s) || it + 1 == MAX_NEWTON {
+                        hit = Some((pt.s, convex, pt.u, pt));
                         break;
                     }
-                    let (yn, un, an) = self.eval(c0, s0, u0, sn);
-                    let (gn, gpn) = gap(convex, g0s, yn, un);
-                    s = sn;
-                    if gn <= 0.0 {
-                        hit = Some((s, convex, un));
+                    pt = self.eval(c0, s0, u0, sn);
+                    m = Model::at(convex, g0s, &pt);
+                    if m.g <= 0.0 {
+                        hit = Some((sn, convex, pt.u, pt));
                         break;
                     }
-                    if gpn >= 0.0 {
+                    if m.g1 >= 0.0 {
                         break; // passed the minimum above the wall: a near miss
                     }
-                    gs = gn;
-                    gps = gpn;
-                    cs = curv(convex, an);
                 }
             }
+            let (ye, ue) = (y0 + pe.dy, pe.u);
 
-            if let Some((s, side, u_in)) = hit {
+            if let Some((s, side, u_in, from)) = hit {
                 st.y = if side == Side::Bottom { -d } else { d };
                 st.u = u_in;
-                if s >= span {
-                    next_piece(self, st);
-                } else {
-                    step_within(self, st, s); // also onto the joint when τ + s rounds onto it
-                }
+                self.step_by(st, s, span, wrap);
+                *cache = self.impact_phase(st, &from, s, chain);
                 return Flight::Impact { side, u_in };
             }
             st.y = ye.clamp(-d, d);
             st.u = ue;
+            self.step_by(st, s_max, span, wrap);
             if s_max >= span {
-                next_piece(self, st);
                 left -= span;
                 if left <= 0.0 {
                     return Flight::Horizon;
                 }
             } else {
-                step_within(self, st, s_max);
                 return Flight::Horizon;
             }
+        }
+    }
+
+    /// Advance the clock by s ≤ span within the flight's window (`wrap`: the window of the last
+    /// piece, which ends at the next period's first joint). At s = span, or when τ + s rounds
+    /// onto the window's end, the state moves to the start of the next piece.
+    #[inline(always)]
+    fn step_by(&self, st: &mut VState, s: f64, span: f64, wrap: bool) {
+        if !wrap {
+            if s >= span {
+                next_piece(self, st);
+            } else {
+                step_within(self, st, s);
+            }
+            return;
+        }
+        let tau = st.t.tau + s;
+        if s >= span || tau >= self.period + self.starts[1] {
+            *st = VState { t: PhaseTime { n: st.t.n + 1, tau: self.starts[1] }, piece: 1, ..*st };
+        } else if tau >= self.period {
+            // τ − T is exact (Sterbenz); it lies before the first joint
+            st.t = PhaseTime { n: st.t.n + 1, tau: tau - self.period };
+            st.piece = 0;
+            if st.t.tau >= self.starts[1] {
+                *st = VState { t: PhaseTime { n: st.t.n, tau: self.starts[1] }, piece: 1, ..*st };
+            }
+        } else {
+            st.t.tau = tau;
+        }
+    }
+
+    /// sin/cos at an impact now in `st`, reached at s from the evaluated point `from`: `from`'s
+    /// phase turned by δ = ω(s − s_from), |δ| ≤ 1e-4 (truncation < 1e-20), else computed afresh;
+    /// also afresh after MAX_CHAIN turns in a row, so round-off cannot build up; none at a joint.
+    #[inline(always)]
+    fn impact_phase(&self, st: &VState, from: &Pt, s: f64, chain: u32) -> PhaseCache {
+        let tau = st.t.tau;
+        if tau == self.starts[st.piece] {
+            return PhaseCache::default();
+        }
+        let dl = self.omega * (s - from.s);
+        if dl.abs() <= 1e-4 && chain < MAX_CHAIN {
+            let (sd, cd) = (dl - dl * dl * dl * (1.0 / 6.0), 1.0 - 0.5 * dl * dl);
+            PhaseCache { tau, cos: from.c * cd - from.sn * sd, sin: from.sn * cd + from.c * sd, chain: chain + 1 }
+        } else {
+            let (sn, c) = sin_cos(self.omega * tau);
+            PhaseCache { tau, cos: c, sin: sn, chain: 0 }
         }
     }
 
@@ -226,6 +320,54 @@ impl SineSolver {
             let (s, c) = sin_cos(self.omega * st.t.tau);
             (c, s)
         }
+    }
+}
+
+/// A point of the flight: time from the window's start, displacement, u, y″ and y‴.
+#[derive(Clone, Copy)]
+struct Pt {
+    s: f64,
+    dy: f64,
+    u: f64,
+    a: f64,
+    j: f64,
+    /// cos and sin of the phase ω(τ₀ + s)
+    c: f64,
+    sn: f64,
+}
+
+/// The gap to one wall at a point and its first three derivatives.
+#[derive(Clone, Copy)]
+struct Model {
+    s: f64,
+    g: f64,
+    g1: f64,
+    g2: f64,
+    g3: f64,
+}
+
+impl Model {
+    /// From the gaps (bottom, top) at the window's start and the point: a grain on a wall has a
+    /// start gap of exactly 0, so its gaps keep full relative precision.
+    #[inline(always)]
+    fn at(side: Side, g0: (f64, f64), p: &Pt) -> Model {
+        match side {
+            Side::Bottom => Model { s: p.s, g: g0.0 + p.dy, g1: p.u, g2: p.a, g3: p.j },
+            Side::Top => Model { s: p.s, g: g0.1 - p.dy, g1: -p.u, g2: -p.a, g3: -p.j },
+        }
+    }
+}
+
+/// Step to the nearer root of the cubic model: the quadratic model's root (Newton's step when it
+/// has none), corrected by one Newton step on the cubic.
+#[inline(always)]
+fn cubic_step(m: &Model) -> f64 {
+    let d = local_step(m.g, m.g1, m.g2);
+    let slope = m.g1 + d * (m.g2 + 0.5 * m.g3 * d);
+    if slope != 0.0 {
+        d - m.g3 * d * d * d * (1.0 / 6.0) / slope
+    } else {
+        d
     }
 }
 
@@ -243,16 +385,6 @@ fn local_step(g: f64, gp: f64, gpp: f64) -> f64 {
         -g / gp
     } else {
         0.0
-    }
-}
-
-/// Gap to `side` and its slope, from the gaps (bottom, top) at the start and the displacement dy:
-/// a grain on a wall has a start gap of exactly 0, so its gaps keep full relative precision.
-#[inline(always)]
-fn gap(side: Side, g0: (f64, f64), dy: f64, u: f64) -> (f64, f64) {
-    match side {
-        Side::Bottom => (g0.0 + dy, u),
-        Side::Top => (g0.1 - dy, -u),
     }
 }
 
@@ -298,19 +430,19 @@ impl Solver for SineSolver {
     }
 
     fn flight(&self, st: &mut VState, horizon: f64) -> Flight {
-        self.flight_from(st, horizon, None)
+        self.flight_from(st, horizon, &mut PhaseCache::default())
     }
 
-    fn flight_cached(&self, st: &mut VState, horizon: f64, cache: &PhaseCache) -> Flight {
-        let hit = (cache.tau == st.t.tau).then_some((cache.cos, cache.sin));
-        self.flight_from(st, horizon, hit)
+    fn flight_cached(&self, st: &mut VState, horizon: f64, cache: &mut PhaseCache) -> Flight {
+        self.flight_from(st, horizon, cache)
     }
 
     fn wall_velocity_cached(&self, tau: f64, cache: &mut PhaseCache) -> f64 {
-        // the same expression as Sine::velocity, so the value is identical
-        let (s, c) = sin_cos(self.omega * tau);
-        *cache = PhaseCache { tau, cos: c, sin: s };
-        -self.amp * self.omega * s
+        if cache.tau != tau {
+            let (s, c) = sin_cos(self.omega * tau);
+            *cache = PhaseCache { tau, cos: c, sin: s, chain: 0 };
+        }
+        -self.amp * self.omega * cache.sin
     }
     fn advance(&self, st: &mut VState, dt: f64) {
         let mut left = dt;
@@ -319,9 +451,9 @@ impl Solver for SineSolver {
             let span = (self.starts[k + 1] - st.t.tau).max(0.0);
             let s = if span < left { span } else { left };
             let (c0, s0) = self.phase_cs(st);
-            let (dy, u, _) = self.eval(c0, s0, st.u, s);
-            st.y += dy;
-            st.u = u;
+            let p = self.eval(c0, s0, st.u, s);
+            st.y += p.dy;
+            st.u = p.u;
             if s >= span {
                 next_piece(self, st);
                 left -= span;
@@ -339,6 +471,46 @@ impl Solver for SineSolver {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Along trajectories (periodic, chaotic, chattering), the impact phase's sin/cos left in
+    /// the cache stay within a few ulp of a fresh computation, and a flight started from them
+    /// lands where a flight from fresh values does.
+    #[test]
+    fn phase_cache_tracks_fresh_values() {
+        let col = Column::new(1.82, 1.0);
+        let mut worst: f64 = 0.0;
+        let mut turned = 0;
+        for (amp, omega) in [(0.3, 8.0), (0.45, 8.0), (0.05, 8.0), (0.02, 25.0)] {
+            let s = SineSolver::new(Sine { amp, omega }, col);
+            let mut st = s.state_at(PhaseTime::ZERO, 0.0, 0.0);
+            let mut cache = PhaseCache::default();
+            for _ in 0..20_000 {
+                let mut fresh = st;
+                let f0 = s.flight(&mut fresh, 10.0);
+                let f1 = s.flight_cached(&mut st, 10.0, &mut cache);
+                match (f0, f1) {
+                    (Flight::Impact { u_in: a, .. }, Flight::Impact { u_in: b, .. }) => {
+                        let dt = fresh.t.since(&st.t, s.period()).abs();
+                        assert!(dt <= 1e-13, "A={amp}: impact times differ by {dt:e}");
+                        assert!((a - b).abs() <= 1e-13 * (1.0 + a.abs()), "A={amp}: u_in {a} vs {b}");
+                    }
+                    (Flight::Horizon, Flight::Horizon) => {}
+                    other => panic!("A={amp}: outcomes differ: {other:?}"),
+                }
+                if cache.tau == st.t.tau {
+                    let (sn, c) = sin_cos(omega * st.t.tau);
+                    worst = worst.max((cache.sin - sn).abs()).max((cache.cos - c).abs());
+                    turned += (cache.chain > 0) as usize;
+                    assert!(cache.chain <= MAX_CHAIN);
+                }
+                st.u *= -0.8;
+            }
+        }
+        assert!(turned > 10_000, "the turned values were exercised: {turned}");
+        // a fresh value is taken at the rounded τ: ω·ulp(τ) ≤ 2π ε, plus the rounding of ωτ
+        // (≤ 2π ε/2) and of a few turns: about 12 ε
+        assert!(worst <= 16.0 * f64::EPSILON, "cached sin/cos off by {worst:e}");
+    }
 
     #[test]
     fn pieces_at_inflections() {

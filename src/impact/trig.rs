@@ -1,6 +1,6 @@
 //! sin and cos together for the bounded arguments of the sine solver (|x| ≲ 100): Cody–Waite
-//! reduction by π/2 in two parts, Taylor polynomials on |r| ≤ π/4 (truncation < 1e-19
-//! relative), quadrant swap. Within ~1 ulp of libm (tested), full relative precision for tiny x,
+//! reduction by π/2 in two parts, Taylor polynomials on |r| ≤ π/4 (truncation below 1e-17
+//! relative to the tails sin r − r and cos r − 1), quadrant swap. Within ~1 ulp of libm (tested), full relative precision for tiny x,
 //! and the same bits on every machine.
 
 // π/2 ≈ P1 + P2: P1 has 33 significant bits, so k·P1 is exact for |k| < 2^20
@@ -17,10 +17,13 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 /// (sin x, cos x, sin x − x, cos x − 1), the last two without cancellation for small x.
 #[inline(always)]
 pub fn sin_cos_m1(x: f64) -> (f64, f64, f64, f64) {
-    // round to nearest by truncation (a single instruction; f64::round is a libcall here)
+    // round to nearest: adding 1.5·2⁵² leaves the integer part in the low mantissa bits
+    // (valid for |y| < 2⁵¹; f64::round is a libcall here, `as i64` a saturating conversion)
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
     let y = x * std::f64::consts::FRAC_2_PI;
-    let ki = (y + if y >= 0.0 { 0.5 } else { -0.5 }) as i64;
-    let k = ki as f64;
+    let shifted = y + SHIFT;
+    let k = shifted - SHIFT;
+    let quadrant = shifted.to_bits() & 3;
     // the omitted third part of π/2 (≈ 2e-21·k) is below the absolute precision needed here;
     // r = x exactly when k = 0
     let r = (x - k * P1) - k * P2;
@@ -28,7 +31,7 @@ pub fn sin_cos_m1(x: f64) -> (f64, f64, f64, f64) {
     let z2 = z * z;
     let z4 = z2 * z2;
     // Estrin's scheme (short dependency chains): sin r = r + r z (S3 + S5 z + … + S17 z⁷),
-    // cos r = 1 − z/2 + z² (C4 + C6 z + … + C18 z⁷), S_n = ±1/n!, C_n = ±1/n!
+    // cos r = 1 − z/2 + z² (C4 + C6 z + … + C16 z⁶), S_n = ±1/n!, C_n = ±1/n!
     const S3: f64 = -1.0 / 6.0;
     const S5: f64 = 1.0 / 120.0;
     const S7: f64 = -1.0 / 5_040.0;
@@ -44,16 +47,15 @@ pub fn sin_cos_m1(x: f64) -> (f64, f64, f64, f64) {
     const C12: f64 = 1.0 / 479_001_600.0;
     const C14: f64 = -1.0 / 87_178_291_200.0;
     const C16: f64 = 1.0 / 20_922_789_888_000.0;
-    const C18: f64 = -1.0 / 6_402_373_705_728_000.0;
     let ps = ((S3 + S5 * z) + z2 * (S7 + S9 * z)) + z4 * ((S11 + S13 * z) + z2 * (S15 + S17 * z));
-    let pc = ((C4 + C6 * z) + z2 * (C8 + C10 * z)) + z4 * ((C12 + C14 * z) + z2 * (C16 + C18 * z));
+    let pc = ((C4 + C6 * z) + z2 * (C8 + C10 * z)) + z4 * ((C12 + C14 * z) + z2 * C16);
     let s_tail = r * z * ps;
     let s = r + s_tail;
     let c_m1 = -0.5 * z + z2 * pc;
     let c = 1.0 + c_m1;
-    match ki & 3 {
+    match quadrant {
         // no reduction: r = x, so the tails are sin x − x and cos x − 1 exactly as computed
-        0 if ki == 0 => (s, c, s_tail, c_m1),
+        0 if k == 0.0 => (s, c, s_tail, c_m1),
         0 => (s, c, s - x, c - 1.0),
         1 => (c, -s, c - x, -s - 1.0),
         2 => (-s, -c, -s - x, -c - 1.0),

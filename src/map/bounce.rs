@@ -79,7 +79,7 @@ impl<S: Solver> Bouncer<S> {
         let s = &self.solver;
         let mut idle = 0u64;
         loop {
-            match s.flight_cached(&mut self.state, self.window, &self.cache) {
+            match s.flight_cached(&mut self.state, self.window, &mut self.cache) {
                 Flight::Impact { side, u_in } => {
                     let st = &mut self.state;
                     let kick = s.kick(side);
