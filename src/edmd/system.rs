@@ -90,6 +90,8 @@ pub struct System<S: Solver> {
     pub wall_log: Option<Vec<WallHit>>,
     /// number of grains riding a wall (0: every pair is on the fast path)
     n_riding: usize,
+    /// `grains[k].mode == Mode::Free`, densely (read for every candidate of a pair scan)
+    free: Vec<bool>,
 }
 
 /// Which cells to scan when predicting a grain's pair events.
@@ -160,6 +162,7 @@ impl<S: Solver> System<S> {
             m_z,
             wall_log: None,
             n_riding: 0,
+            free: vec![true; n],
         };
         sys.rebuild();
         sys.reorder();
@@ -272,11 +275,13 @@ impl<S: Solver> System<S> {
         let now = m != Mode::Free;
         self.n_riding = self.n_riding + now as usize - was as usize;
         self.grains[i].mode = m;
+        self.free[i] = !now;
     }
 
     /// Recount the riding grains (after loading a state).
     pub fn recount(&mut self) {
-        self.n_riding = self.grains.iter().filter(|g| g.mode != Mode::Free).count();
+        self.free = self.grains.iter().map(|g| g.mode == Mode::Free).collect();
+        self.n_riding = self.free.iter().filter(|&&f| !f).count();
     }
 
     /// Move grain `i`'s own time to `t`.
@@ -304,58 +309,61 @@ impl<S: Solver> System<S> {
     /// Recompute grain `i`'s pair and crossing predictions and its queue entry. `exclude`: a
     /// partner it just collided with (a zero-time re-collision with it is round-off).
     fn predict(&mut self, i: usize, now: PhaseTime, scan: Scan, exclude: u32) {
-        // candidates are compared as delays s from `now` (one conversion at the end)
-        let (mut best_s, mut best_j) = (f64::INFINITY, NONE);
         let [cx, cy] = self.grains[i].cell;
-        let (nx, ny) = (self.cells.nx as i64, self.cells.ny as i64);
-        let (ri, vi) = self.pos_at(i, now);
-        let i_free = self.grains[i].mode == Mode::Free;
-        let visit = |dx: i64, dy: i64, sys: &Self, best_s: &mut f64, best_j: &mut u32| {
-            let (mut ux, mut uy) = (cx as i64 + dx, cy as i64 + dy);
-            let mut shift = [0.0, 0.0];
-            if ux < 0 {
-                ux += nx;
-                shift[0] = -sys.cfg.lx;
-            } else if ux >= nx {
-                ux -= nx;
-                shift[0] = sys.cfg.lx;
-            }
-            if uy < 0 {
-                uy += ny;
-                shift[1] = -sys.cfg.ly;
-            } else if uy >= ny {
-                uy -= ny;
-                shift[1] = sys.cfg.ly;
-            }
-            let c = sys.cells.index(ux as u32, uy as u32);
-            let mut j = sys.cells.head(c);
-            while j != NONE {
-                if j as usize != i {
-                    if let Some((s, recheck)) = sys.pair_time(i_free, i, j as usize, ri, vi, shift, now, j == exclude) {
-                        // a re-check of an undecided search is a partner-less pair event
-                        let jj = if recheck { NONE } else { j };
-                        if s < *best_s || (s == *best_s && jj < *best_j && s < f64::INFINITY) {
-                            *best_s = s;
-                            *best_j = jj;
-                        }
-                    }
-                }
-                j = sys.cells.next(j);
+        // the cells to scan with the shift of their periodic image, columns then rows
+        let wrap = |c: u32, d: i8, n: usize, l: f64| -> (u32, f64) {
+            let u = c as i64 + d as i64;
+            if u < 0 {
+                ((u + n as i64) as u32, -l)
+            } else if u >= n as i64 {
+                ((u - n as i64) as u32, l)
+            } else {
+                (u as u32, 0.0)
             }
         };
-        match scan {
-            Scan::All => {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        visit(dx, dy, self, &mut best_s, &mut best_j);
+        let (nx, ny) = (self.cells.nx, self.cells.ny);
+        let (dxs, dys): (&[i8], &[i8]) = match scan {
+            Scan::All => (&[-1, 0, 1], &[-1, 0, 1]),
+            Scan::Edge(0, dir) => (if dir > 0 { &[1] } else { &[-1] }, &[-1, 0, 1]),
+            Scan::Edge(_, dir) => (&[-1, 0, 1], if dir > 0 { &[1] } else { &[-1] }),
+        };
+        let mut list = [(0u32, [0.0f64; 2]); 9];
+        let mut m = 0;
+        for &dy in dys {
+            let (uy, sy) = wrap(cy, dy, ny, self.cfg.ly);
+            for &dx in dxs {
+                let (ux, sx) = wrap(cx, dx, nx, self.cfg.lx);
+                list[m] = (self.cells.index(ux, uy), [sx, sy]);
+                m += 1;
+            }
+        }
+        // candidates are compared as delays s from `now` (one conversion at the end)
+        let (mut best_s, mut best_j) = (f64::INFINITY, NONE);
+        let (ri, vi) = self.pos_at(i, now);
+        let i_free = self.grains[i].mode == Mode::Free;
+        let all_free = i_free && self.n_riding == 0;
+        for &(c, shift) in &list[..m] {
+            let mut j = self.cells.head(c);
+            while j != NONE {
+                let ju = j as usize;
+                if ju != i {
+                    let (s, jj) = if all_free || (i_free && self.free[ju]) {
+                        let s = self.free_pair_time(ju, ri, vi, shift, now);
+                        // a zero-time re-collision with the partner just left is round-off
+                        (if j == exclude && s == 0.0 { f64::INFINITY } else { s }, j)
+                    } else {
+                        match self.pair_time(i, ju, ri, vi, shift, now, j == exclude) {
+                            // a re-check of an undecided search is a partner-less pair event
+                            Some((s, recheck)) => (s, if recheck { NONE } else { j }),
+                            None => (f64::INFINITY, j),
+                        }
+                    };
+                    if s < best_s || (s == best_s && jj < best_j && s < f64::INFINITY) {
+                        best_s = s;
+                        best_j = jj;
                     }
                 }
-            }
-            Scan::Edge(axis, dir) => {
-                for o in -1..=1 {
-                    let (dx, dy) = if axis == 0 { (dir as i64, o) } else { (o, dir as i64) };
-                    visit(dx, dy, self, &mut best_s, &mut best_j);
-                }
+                j = self.cells.next(j);
             }
         }
         let mut best_t = if best_s.is_finite() { after(now, best_s, self.cfg.period) } else { NEVER };
@@ -387,12 +395,27 @@ impl<S: Solver> System<S> {
         self.queue.update(i as u32, Key::of(t));
     }
 
-    /// Contact time of grains i (at `ri`, `vi` at `now`) and j (image shifted by `shift`).
+    /// Contact delay from `now` of free grains i (at `ri`, `vi` at `now`) and j (image shifted
+    /// by `shift`), or +∞: both on parabolas with the same gravity, the separation is linear.
     #[inline(always)]
+    fn free_pair_time(&self, j: usize, ri: [f64; 3], vi: [f64; 3], shift: [f64; 2], now: PhaseTime) -> f64 {
+        let gj = &self.grains[j];
+        let sj = now.since(&gj.t, self.cfg.period);
+        let g = self.cfg.g;
+        let xj = gj.r[0] + gj.v[0] * sj + shift[0];
+        let yj = gj.r[1] + gj.v[1] * sj + shift[1];
+        let zj = gj.r[2] + sj * (gj.v[2] - 0.5 * g * sj);
+        let dr = [ri[0] - xj, ri[1] - yj, ri[2] - zj];
+        let dv = [vi[0] - gj.v[0], vi[1] - gj.v[1], vi[2] - (gj.v[2] - g * sj)];
+        linear_or_inf(dr, dv)
+    }
+
+    /// Contact time of grains i (at `ri`, `vi` at `now`) and j (image shifted by `shift`), at
+    /// least one of them riding a wall.
+    #[inline(never)]
     #[allow(clippy::too_many_arguments)]
     fn pair_time(
         &self,
-        i_free: bool,
         i: usize,
         j: usize,
         ri: [f64; 3],
@@ -401,22 +424,6 @@ impl<S: Solver> System<S> {
         now: PhaseTime,
         just_collided: bool,
     ) -> Option<(f64, bool)> {
-        let gj = &self.grains[j];
-        if i_free && (self.n_riding == 0 || gj.mode == Mode::Free) {
-            // fast path: both on parabolas with the same gravity
-            let p = self.cfg.period;
-            let sj = now.since(&gj.t, p);
-            let g = self.cfg.g;
-            let xj = gj.r[0] + gj.v[0] * sj + shift[0];
-            let yj = gj.r[1] + gj.v[1] * sj + shift[1];
-            let zj = gj.r[2] + sj * (gj.v[2] - 0.5 * g * sj);
-            let dr = [ri[0] - xj, ri[1] - yj, ri[2] - zj];
-            let dv = [vi[0] - gj.v[0], vi[1] - gj.v[1], vi[2] - (gj.v[2] - g * sj)];
-            let s = linear_or_inf(dr, dv);
-            // a zero-time re-collision with the partner just left is round-off
-            let s = if just_collided && s == 0.0 { f64::INFINITY } else { s };
-            return Some((s, false));
-        }
         let (rj, vj) = self.pos_at(j, now);
         let dr = [ri[0] - rj[0] - shift[0], ri[1] - rj[1] - shift[1], ri[2] - rj[2]];
         let dv = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];

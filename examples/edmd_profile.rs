@@ -1,0 +1,68 @@
+//! Fixed-work EDMD runs for instruction counts (callgrind) and quick timings: builds the scenes
+//! of `benches/edmd.rs` the same way, warms up, then takes a fixed number of events in
+//! `measured` (callgrind: `--collect-atstart=no --toggle-collect='*measured*'`).
+//!
+//! Usage: edmd_profile [fig5|sine|n1e4|n1e5] [events]
+use shallowbox::edmd::{start, Scene, System};
+use shallowbox::impact::Solver;
+use shallowbox::time::PhaseTime;
+use shallowbox::with_solver;
+
+fn scene(n: usize, lx: f64, ly: f64, profile: &str) -> Scene {
+    let drive = if profile == "sine" {
+        "profile = \"sine\"\nomega = 10.0\namp = 0.29".to_string()
+    } else {
+        "profile = \"parabolic\"\nbeta = 0.1\nomega = 10.0\namp = 0.29".to_string()
+    };
+    let text = format!(
+        "[box]\nlx = {lx}\nly = {ly}\nheight = 1.8\n[drive]\n{drive}\n[grains]\nn = {n}\nseed = 1\n\
+         [grain_grain]\nrn = 0.91\nrt = 0.91\nmu_s = 0.17\nmu_d = 0.10\n\
+         [grain_wall]\nrn = 0.91\nrt = 0.91\nmu_s = 0.17\nmu_d = 0.10\n"
+    );
+    Scene::from_toml(&text, "bench").unwrap()
+}
+
+#[inline(never)]
+fn measured<S: Solver>(sys: &mut System<S>, events: u64) -> u64 {
+    let far = PhaseTime { n: i64::MAX / 4, tau: 0.0 };
+    sys.run_until(far, events)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let case = args.get(1).map(String::as_str).unwrap_or("fig5");
+    let events: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(200_000);
+    let rho = 410.0 / (90.01 * 4.65);
+    let (sc, warm) = match case {
+        "fig5" => (scene(410, 90.01, 4.65, "parabolic"), 20),
+        "sine" => (scene(410, 90.01, 4.65, "sine"), 20),
+        "n1e4" | "n1e5" => {
+            let n = if case == "n1e4" { 10_000 } else { 100_000 };
+            let l = (n as f64 / rho).sqrt();
+            (scene(n, l, l, "parabolic"), if n > 50_000 { 1 } else { 3 })
+        }
+        _ => panic!("unknown case {case}"),
+    };
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        sys.run_until(PhaseTime { n: warm, tau: 0.0 }, u64::MAX);
+        let warm_events = sys.counts.events;
+        let c0 = sys.counts;
+        let t0 = std::time::Instant::now();
+        let k = measured(&mut sys, events);
+        let dt = t0.elapsed().as_secs_f64();
+        let c = sys.counts;
+        println!(
+            "{case}: warm {warm_events} events; {k} events in {dt:.3} s = {:.3} M/s; pair {} cross {} wall {} stale {} recheck {} horizon {} ride {}",
+            k as f64 / dt / 1e6,
+            c.pair - c0.pair,
+            c.cross - c0.cross,
+            c.wall_bottom + c.wall_top - c0.wall_bottom - c0.wall_top,
+            c.stale - c0.stale,
+            c.recheck - c0.recheck,
+            c.horizon - c0.horizon,
+            c.ride - c0.ride,
+        );
+    });
+}
