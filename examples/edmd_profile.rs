@@ -2,7 +2,8 @@
 //! of `benches/edmd.rs` the same way, warms up, then takes a fixed number of events in
 //! `measured` (callgrind: `--collect-atstart=no --toggle-collect='*measured*'`).
 //!
-//! Usage: edmd_profile [fig5|sine|n1e4|n1e5] [events]
+//! Usage: edmd_profile [fig5|sine|n1e4|n1e5] [events] [repeats]: with repeats, each repeat runs
+//! a clone of the warmed state (as the bench does) and the fastest is reported.
 use shallowbox::edmd::{start, Scene, System};
 use shallowbox::impact::Solver;
 use shallowbox::time::PhaseTime;
@@ -32,6 +33,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let case = args.get(1).map(String::as_str).unwrap_or("fig5");
     let events: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(200_000);
+    let repeats: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(1);
     let rho = 410.0 / (90.01 * 4.65);
     let (sc, warm) = match case {
         "fig5" => (scene(410, 90.01, 4.65, "parabolic"), 20),
@@ -49,10 +51,14 @@ fn main() {
         sys.run_until(PhaseTime { n: warm, tau: 0.0 }, u64::MAX);
         let warm_events = sys.counts.events;
         let c0 = sys.counts;
-        let t0 = std::time::Instant::now();
-        let k = measured(&mut sys, events);
-        let dt = t0.elapsed().as_secs_f64();
-        let c = sys.counts;
+        let (mut k, mut dt, mut c) = (0, f64::INFINITY, c0);
+        for _ in 0..repeats {
+            let mut s = sys.clone();
+            let t0 = std::time::Instant::now();
+            k = measured(&mut s, events);
+            dt = dt.min(t0.elapsed().as_secs_f64());
+            c = s.counts;
+        }
         println!(
             "{case}: warm {warm_events} events; {k} events in {dt:.3} s = {:.3} M/s; pair {} cross {} wall {} stale {} recheck {} horizon {} ride {}",
             k as f64 / dt / 1e6,

@@ -156,6 +156,7 @@ pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
             WallKind::Horizon => 2,
             WallKind::Release => 3,
             WallKind::Never => 4,
+            WallKind::Pending => 5,
         });
         e.vs(&p.wall_state);
         e.t(p.pair_t);
@@ -218,6 +219,7 @@ pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> 
             k @ 0..=1 => WallKind::Impact(side_of(k)),
             2 => WallKind::Horizon,
             3 => WallKind::Release,
+            5 => WallKind::Pending,
             _ => WallKind::Never,
         };
         let wall_state = d.vs()?;

@@ -1,9 +1,10 @@
 //! 3D event-driven MD of rough inelastic spheres in the vibrated shallow box (issue 4).
 //!
-//! Layout: `scene` (TOML spec), `init` (placement), `cells` (2D grid), `queue` (indexed 4-ary
-//! heap, one event per grain), `predict` (pair contact times), `state` (per-grain data),
-//! `system` (the event loop), `observe` (energies, strip profile, contrast), `checkpoint`
-//! (exact binary state), `run` (a scene run with outputs).
+//! Layout: `scene` (TOML spec), `init` (placement), `cells` (2D grid), `queue` (calendar of
+//! slot lists over one period with a small indexed 4-ary heap for the current slot, one event
+//! per grain), `predict` (pair contact times), `state` (per-grain data), `system` (the event
+//! loop), `observe` (energies, strip profile, contrast), `checkpoint` (exact binary state),
+//! `run` (a scene run with outputs).
 //!
 //! Design, in one line each:
 //! - Particle-local times: a grain is moved only at its own events; its vertical motion is the
@@ -17,7 +18,8 @@
 //! - Cells: columns of ≥ σ in x and y over the whole height (valid for 1σ < h < 2σ: no grain
 //!   fits above another); periodic images from the cell offsets; cell crossings are events and
 //!   rescan only the newly adjacent row of cells.
-//! - Queue: one entry per grain (its earliest event), ties broken by grain index; a pair event
+//! - Queue: one entry per grain (its earliest event), ties broken by grain index (the pop order
+//!   does not depend on the calendar's slots); a pair event
 //!   stores the partner's stamp and is dropped lazily if the partner changed since.
 //! - Floor chatter: after a rebound, `map::plan_stick` decides whether the remaining impact
 //!   series ends within `chatter_window`; the grain then rides the wall (horizontal velocity

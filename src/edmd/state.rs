@@ -42,6 +42,8 @@ pub enum WallKind {
     Release,
     /// Riding for good (the wall never lets go): no wall event.
     Never,
+    /// Free flight not computed yet: `wall_t` is a lower bound on its end.
+    Pending,
 }
 
 /// Which of its predictions sits in the queue for the grain.

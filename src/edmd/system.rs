@@ -88,6 +88,8 @@ pub struct System<S: Solver> {
     m_z: Vec<f64>,
     /// wall impacts are appended here when set
     pub wall_log: Option<Vec<WallHit>>,
+    /// `Solver::accel_bound` (bounds of deferred flights)
+    accel_bound: f64,
     /// number of grains riding a wall (0: every pair is on the fast path)
     n_riding: usize,
     /// `grains[k].mode == Mode::Free`, densely (read for every candidate of a pair scan)
@@ -150,17 +152,19 @@ impl<S: Solver> System<S> {
             });
         }
         let m_z = piece_accel_bounds(&solver);
+        let accel_bound = solver.accel_bound();
         let mut sys = System {
             solver,
             cfg,
             grains,
             preds,
             cells,
-            queue: EventQueue::new(n),
+            queue: EventQueue::new(n, cfg.period),
             now: t0,
             counts: Counts::default(),
             m_z,
             wall_log: None,
+            accel_bound,
             n_riding: 0,
             free: vec![true; n],
         };
@@ -232,7 +236,7 @@ impl<S: Solver> System<S> {
         self.recount();
         let n = self.grains.len();
         self.fill_cells();
-        self.queue = EventQueue::new(n);
+        self.queue = EventQueue::new(n, self.cfg.period);
         for i in 0..n {
             let p = &self.preds[i];
             let t = match p.next {
@@ -306,6 +310,43 @@ impl<S: Solver> System<S> {
         p.wall_state = st;
     }
 
+    /// [`Self::compute_wall`] later: store only a lower bound on the flight's end (`Pending`);
+    /// `predict` runs the flight (the same call from the same state) once the bound is not
+    /// later than the grain's other events. Most grains meet another before a wall, and their
+    /// flight is never computed.
+    fn defer_wall(&mut self, i: usize) {
+        if !(self.accel_bound > 0.0) {
+            self.compute_wall(i);
+            return;
+        }
+        let (m2, inv_m) = (2.0 * self.accel_bound, 1.0 / self.accel_bound);
+        let (d, horizon, period) = (self.cfg.d, self.cfg.horizon, self.cfg.period);
+        let p = &mut self.preds[i];
+        let vs = p.vs;
+        // a gap g ≥ 0 to a wall with g′ = ±u and |g″| ≤ m stays above g + g′s − ms²/2
+        let first = |g: f64, gp: f64| (gp + (gp * gp + m2 * g.max(0.0)).sqrt()) * inv_m;
+        let s = first(vs.y + d, vs.u).min(first(d - vs.y, -vs.u)).min(horizon);
+        // shrunk against round-off in the bound and in the solver's roots
+        let s = s * (1.0 - 1e-9) - 1e-12;
+        if !(s > 0.0) {
+            self.compute_wall(i);
+            return;
+        }
+        p.wall_t = after(vs.t, s, period);
+        p.wall_kind = WallKind::Pending;
+    }
+
+    /// End of grain `i`'s flight (a pending one is computed, without storing it).
+    fn wall_end(&self, i: usize) -> PhaseTime {
+        let p = &self.preds[i];
+        if p.wall_kind != WallKind::Pending {
+            return p.wall_t;
+        }
+        let mut st = p.vs;
+        self.solver.flight(&mut st, self.cfg.horizon);
+        st.t
+    }
+
     /// Recompute grain `i`'s pair and crossing predictions and its queue entry. `exclude`: a
     /// partner it just collided with (a zero-time re-collision with it is round-off).
     fn predict(&mut self, i: usize, now: PhaseTime, scan: Scan, exclude: u32) {
@@ -376,6 +417,13 @@ impl<S: Solver> System<S> {
             }
         }
         let (cross_t, cross) = self.crossing(i, now);
+        if self.preds[i].wall_kind == WallKind::Pending {
+            // the flight is needed once its lower bound is not after the other events
+            let other = if earlier(cross_t, best_t) { cross_t } else { best_t };
+            if !earlier(other, self.preds[i].wall_t) {
+                self.compute_wall(i);
+            }
+        }
         let p = &mut self.preds[i];
         p.pair_t = best_t;
         p.partner = best_j;
@@ -433,11 +481,8 @@ impl<S: Solver> System<S> {
                 // F − R with F the free one
                 let (f, r, sg) = if mi == Mode::Free { (i, j, 1.0) } else { (j, i, -1.0) };
                 let (zf, vf) = if f == i { (ri[2], vi[2]) } else { (rj[2], vj[2]) };
-                let end = if earlier(self.preds[f].wall_t, self.preds[r].wall_t) {
-                    self.preds[f].wall_t
-                } else {
-                    self.preds[r].wall_t
-                };
+                let (end_f, end_r) = (self.wall_end(f), self.preds[r].wall_t);
+                let end = if earlier(end_f, end_r) { end_f } else { end_r };
                 let window = end.since(&now, self.cfg.period).min(self.cfg.horizon);
                 match free_riding(
                     &self.solver,
@@ -512,11 +557,11 @@ impl<S: Solver> System<S> {
                 WallKind::Horizon => {
                     self.counts.horizon += 1;
                     self.preds[i].vs = self.preds[i].wall_state;
-                    self.compute_wall(i);
+                    self.defer_wall(i);
                     self.predict(i, t, Scan::All, NONE);
                 }
                 WallKind::Release => self.release(i),
-                WallKind::Never => unreachable!("a Never wall event is never queued first"),
+                WallKind::Never | WallKind::Pending => unreachable!("never queued as a wall event"),
             },
             Next::Pair => {
                 let j = self.preds[i].partner;
@@ -624,7 +669,7 @@ impl<S: Solver> System<S> {
                     }
                 }
             }
-            None => self.compute_wall(i),
+            None => self.defer_wall(i),
         }
         self.predict(i, t, Scan::All, NONE);
     }
@@ -640,7 +685,7 @@ impl<S: Solver> System<S> {
         gr.v[2] = vz;
         gr.stamp += 1;
         self.preds[i].vs = st;
-        self.compute_wall(i);
+        self.defer_wall(i);
         self.predict(i, st.t, Scan::All, NONE);
     }
 
@@ -697,8 +742,8 @@ impl<S: Solver> System<S> {
             gr.stamp += 1;
             self.preds[k].vs = self.solver.state_at(t, gr.r[2], gr.v[2]);
         }
-        self.compute_wall(i);
-        self.compute_wall(j);
+        self.defer_wall(i);
+        self.defer_wall(j);
         self.predict(i, t, Scan::All, j as u32);
         self.predict(j, t, Scan::All, i as u32);
     }
@@ -728,7 +773,7 @@ impl<S: Solver> System<S> {
         gf.stamp += 1;
         self.preds[f].vs = self.solver.state_at(t, gf.r[2], gf.v[2]);
         self.grains[r].stamp += 1;
-        self.compute_wall(f);
+        self.defer_wall(f);
         self.predict(f, t, Scan::All, r as u32);
         self.predict(r, t, Scan::All, f as u32);
         Some(())
