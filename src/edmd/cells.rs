@@ -59,6 +59,12 @@ impl Cells {
         self.next[i as usize]
     }
 
+    /// The successor of every grain in its cell's list (`NONE` at the end).
+    #[inline]
+    pub fn links(&self) -> &[u32] {
+        &self.next
+    }
+
     #[inline]
     pub fn insert(&mut self, i: u32, c: u32) {
         let h = self.head[c as usize];

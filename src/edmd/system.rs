@@ -90,6 +90,10 @@ pub struct System<S: Solver> {
     pub wall_log: Option<Vec<WallHit>>,
     /// `Solver::accel_bound` (bounds of deferred flights)
     accel_bound: f64,
+    /// the wall period, 0 without one (time differences in pair scans)
+    period_or_0: f64,
+    /// scratch space of `predict`
+    batch: Batch,
     /// number of grains riding a wall (0: every pair is on the fast path)
     n_riding: usize,
     /// `grains[k].mode == Mode::Free`, densely (read for every candidate of a pair scan)
@@ -114,6 +118,79 @@ fn after(t: PhaseTime, dt: f64, period: f64) -> PhaseTime {
     let mut r = t;
     r.advance(dt, period);
     r
+}
+
+/// Lanes of a [`Batch`].
+const LANES: usize = 16;
+
+/// Free candidates of a pair scan, gathered lane by lane so that their contact times are
+/// evaluated in one loop the compiler vectorises; `slow` keeps the candidates riding a wall.
+#[derive(Debug, Clone)]
+struct Batch {
+    m: usize,
+    j: [u32; LANES],
+    /// `now.n` − the candidate's own `t.n`
+    dn: [f64; LANES],
+    tau: [f64; LANES],
+    r: [[f64; LANES]; 3],
+    v: [[f64; LANES]; 3],
+    shift: [[f64; LANES]; 2],
+    slow: Vec<(u32, [f64; 2])>,
+}
+
+impl Default for Batch {
+    fn default() -> Self {
+        Batch {
+            m: 0,
+            j: [0; LANES],
+            dn: [0.0; LANES],
+            tau: [0.0; LANES],
+            r: [[0.0; LANES]; 3],
+            v: [[0.0; LANES]; 3],
+            shift: [[0.0; LANES]; 2],
+            slow: Vec::new(),
+        }
+    }
+}
+
+/// The scanning grain of a pair scan: centre and velocity at `now`, gravity, the period (0
+/// without one), and the partner it just left.
+struct Probe {
+    ri: [f64; 3],
+    vi: [f64; 3],
+    now_tau: f64,
+    g: f64,
+    pz: f64,
+    exclude: u32,
+}
+
+impl Batch {
+    /// Contact delays of the gathered free candidates (both on parabolas with the same gravity:
+    /// the separation is linear), folded into the earliest (delay, partner); empties the batch.
+    #[inline(always)]
+    fn flush(&mut self, p: &Probe, best: &mut (f64, u32)) {
+        let m = self.m.min(LANES);
+        let mut s = [0.0f64; LANES];
+        for k in 0..m {
+            // `now.since(&t_j, period)`: with no period both n are 0 and the first term is 0
+            let sj = self.dn[k] * p.pz + (p.now_tau - self.tau[k]);
+            let xj = self.r[0][k] + self.v[0][k] * sj + self.shift[0][k];
+            let yj = self.r[1][k] + self.v[1][k] * sj + self.shift[1][k];
+            let zj = self.r[2][k] + sj * (self.v[2][k] - 0.5 * p.g * sj);
+            let dr = [p.ri[0] - xj, p.ri[1] - yj, p.ri[2] - zj];
+            let dv = [p.vi[0] - self.v[0][k], p.vi[1] - self.v[1][k], p.vi[2] - (self.v[2][k] - p.g * sj)];
+            s[k] = linear_or_inf(dr, dv);
+        }
+        for k in 0..m {
+            let j = self.j[k];
+            // a zero-time re-collision with the partner just left is round-off
+            let sk = if j == p.exclude && s[k] == 0.0 { f64::INFINITY } else { s[k] };
+            if sk < best.0 || (sk == best.0 && j < best.1 && sk < f64::INFINITY) {
+                *best = (sk, j);
+            }
+        }
+        self.m = 0;
+    }
 }
 
 impl<S: Solver> System<S> {
@@ -165,6 +242,8 @@ impl<S: Solver> System<S> {
             m_z,
             wall_log: None,
             accel_bound,
+            period_or_0: if cfg.period.is_finite() { cfg.period } else { 0.0 },
+            batch: Batch::default(),
             n_riding: 0,
             free: vec![true; n],
         };
@@ -368,45 +447,61 @@ impl<S: Solver> System<S> {
             Scan::Edge(0, dir) => (if dir > 0 { &[1] } else { &[-1] }, &[-1, 0, 1]),
             Scan::Edge(_, dir) => (&[-1, 0, 1], if dir > 0 { &[1] } else { &[-1] }),
         };
-        let mut list = [(0u32, [0.0f64; 2]); 9];
-        let mut m = 0;
+        // candidates are compared as delays s from `now` (one conversion at the end)
+        let (best_s, best_j) = (f64::INFINITY, NONE);
+        let (ri, vi) = self.pos_at(i, now);
+        let i_free = self.grains[i].mode == Mode::Free;
+        let all_free = i_free && self.n_riding == 0;
+        let (grains, free, next) = (&self.grains[..], &self.free[..], self.cells.links());
+        let probe = Probe { ri, vi, now_tau: now.tau, g: self.cfg.g, pz: self.period_or_0, exclude };
+        let mut best = (best_s, best_j);
+        let batch = &mut self.batch;
         for &dy in dys {
             let (uy, sy) = wrap(cy, dy, ny, self.cfg.ly);
             for &dx in dxs {
                 let (ux, sx) = wrap(cx, dx, nx, self.cfg.lx);
-                list[m] = (self.cells.index(ux, uy), [sx, sy]);
-                m += 1;
-            }
-        }
-        // candidates are compared as delays s from `now` (one conversion at the end)
-        let (mut best_s, mut best_j) = (f64::INFINITY, NONE);
-        let (ri, vi) = self.pos_at(i, now);
-        let i_free = self.grains[i].mode == Mode::Free;
-        let all_free = i_free && self.n_riding == 0;
-        for &(c, shift) in &list[..m] {
-            let mut j = self.cells.head(c);
-            while j != NONE {
-                let ju = j as usize;
-                if ju != i {
-                    let (s, jj) = if all_free || (i_free && self.free[ju]) {
-                        let s = self.free_pair_time(ju, ri, vi, shift, now);
-                        // a zero-time re-collision with the partner just left is round-off
-                        (if j == exclude && s == 0.0 { f64::INFINITY } else { s }, j)
-                    } else {
-                        match self.pair_time(i, ju, ri, vi, shift, now, j == exclude) {
-                            // a re-check of an undecided search is a partner-less pair event
-                            Some((s, recheck)) => (s, if recheck { NONE } else { j }),
-                            None => (f64::INFINITY, j),
+                let mut j = self.cells.head(self.cells.index(ux, uy));
+                while j != NONE {
+                    let ju = j as usize;
+                    if ju != i {
+                        if all_free || (i_free && free[ju]) {
+                            let gj = &grains[ju];
+                            let k = batch.m;
+                            batch.j[k] = j;
+                            batch.dn[k] = (now.n - gj.t.n) as f64;
+                            batch.tau[k] = gj.t.tau;
+                            for a in 0..3 {
+                                batch.r[a][k] = gj.r[a];
+                                batch.v[a][k] = gj.v[a];
+                            }
+                            batch.shift[0][k] = sx;
+                            batch.shift[1][k] = sy;
+                            batch.m = k + 1;
+                            if batch.m == LANES {
+                                batch.flush(&probe, &mut best);
+                            }
+                        } else {
+                            batch.slow.push((j, [sx, sy]));
                         }
-                    };
-                    if s < best_s || (s == best_s && jj < best_j && s < f64::INFINITY) {
-                        best_s = s;
-                        best_j = jj;
                     }
+                    j = next[ju];
                 }
-                j = self.cells.next(j);
             }
         }
+        batch.flush(&probe, &mut best);
+        for k in 0..self.batch.slow.len() {
+            let (j, shift) = self.batch.slow[k];
+            let (s, jj) = match self.pair_time(i, j as usize, ri, vi, shift, now, j == exclude) {
+                // a re-check of an undecided search is a partner-less pair event
+                Some((s, recheck)) => (s, if recheck { NONE } else { j }),
+                None => (f64::INFINITY, j),
+            };
+            if s < best.0 || (s == best.0 && jj < best.1 && s < f64::INFINITY) {
+                best = (s, jj);
+            }
+        }
+        self.batch.slow.clear();
+        let (best_s, mut best_j) = best;
         let mut best_t = if best_s.is_finite() { after(now, best_s, self.cfg.period) } else { NEVER };
         if let Scan::Edge(..) = scan {
             // the pair event predicted before the crossing stays if it is still first
@@ -441,21 +536,6 @@ impl<S: Solver> System<S> {
         }
         p.next = next;
         self.queue.update(i as u32, Key::of(t));
-    }
-
-    /// Contact delay from `now` of free grains i (at `ri`, `vi` at `now`) and j (image shifted
-    /// by `shift`), or +∞: both on parabolas with the same gravity, the separation is linear.
-    #[inline(always)]
-    fn free_pair_time(&self, j: usize, ri: [f64; 3], vi: [f64; 3], shift: [f64; 2], now: PhaseTime) -> f64 {
-        let gj = &self.grains[j];
-        let sj = now.since(&gj.t, self.cfg.period);
-        let g = self.cfg.g;
-        let xj = gj.r[0] + gj.v[0] * sj + shift[0];
-        let yj = gj.r[1] + gj.v[1] * sj + shift[1];
-        let zj = gj.r[2] + sj * (gj.v[2] - 0.5 * g * sj);
-        let dr = [ri[0] - xj, ri[1] - yj, ri[2] - zj];
-        let dv = [vi[0] - gj.v[0], vi[1] - gj.v[1], vi[2] - (gj.v[2] - g * sj)];
-        linear_or_inf(dr, dv)
     }
 
     /// Contact time of grains i (at `ri`, `vi` at `now`) and j (image shifted by `shift`), at
