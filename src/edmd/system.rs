@@ -167,6 +167,8 @@ struct Probe {
 impl Batch {
     /// Contact delays of the gathered free candidates (both on parabolas with the same gravity:
     /// the separation is linear), folded into the earliest (delay, partner); empties the batch.
+    // lane k of several parallel arrays: an index loop is the form that vectorises
+    #[allow(clippy::needless_range_loop)]
     #[inline(always)]
     fn flush(&mut self, p: &Probe, best: &mut (f64, u32)) {
         let m = self.m.min(LANES);
