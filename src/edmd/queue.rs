@@ -5,9 +5,10 @@
 //! unit time) lists each grain under the slot of its time; only the grains of the current slot
 //! (and any earlier time) sit in a small indexed 4-ary heap. The slot of a time is a monotone
 //! function of (n, τ), so every listed grain is strictly later than every grain in the heap
-//! and the heap's top is the global minimum. Listing is a push onto the slot's vector; an
-//! update leaves the old listing behind, recognised as stale (generation stamp) when its slot
-//! is reached. Keys of later years stay listed in their slot until their year comes.
+//! and the heap's top is the global minimum. Listing pushes a (grain, generation) record onto
+//! the slot's singly linked list (records live in one pool with a free list); an update leaves
+//! the old record behind, recognised as stale when its slot is reached. Keys of later years
+//! stay listed in their slot until their year comes.
 use crate::time::PhaseTime;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,6 +51,16 @@ const LISTED: u32 = u32::MAX - 1;
 /// `loc` of a grain without event (key +∞)
 const IDLE: u32 = u32::MAX;
 
+const NIL: u32 = u32::MAX;
+
+/// A grain listed in a slot under the generation it had then.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Record {
+    grain: u32,
+    generation: u32,
+    next: u32,
+}
+
 /// Per-grain queue state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Node {
@@ -68,8 +79,12 @@ pub struct EventQueue {
     rate: f64,
     periodic: bool,
     nodes: Vec<Node>,
-    /// (grain, generation) listed per slot, stale ones included
-    slots: Vec<Vec<(u32, u32)>>,
+    /// first record of each slot's list (`NIL`: empty)
+    head: Vec<u32>,
+    /// (grain, generation, next record) records, listed or free (stale ones included)
+    pool: Vec<Record>,
+    /// first free record
+    free: u32,
     n_listed: usize,
     /// the current (year, slot): the heap holds every key up to its end
     cur: (i64, u32),
@@ -89,7 +104,9 @@ impl EventQueue {
             rate,
             periodic,
             nodes: vec![Node { key: Key::INF, loc: IDLE, generation: 0 }; n],
-            slots: vec![Vec::new(); k as usize],
+            head: vec![NIL; k as usize],
+            pool: Vec::with_capacity(2 * n),
+            free: NIL,
             n_listed: 0,
             cur: (i64::MIN, 0),
             heap: Vec::with_capacity(n),
@@ -160,7 +177,17 @@ impl EventQueue {
         } else if finite {
             let node = &mut self.nodes[iu];
             node.loc = LISTED;
-            self.slots[b.1 as usize].push((i, node.generation));
+            let rec = Record { grain: i, generation: node.generation, next: self.head[b.1 as usize] };
+            let r = if self.free != NIL {
+                let r = self.free;
+                self.free = self.pool[r as usize].next;
+                self.pool[r as usize] = rec;
+                r
+            } else {
+                self.pool.push(rec);
+                (self.pool.len() - 1) as u32
+            };
+            self.head[b.1 as usize] = r;
             self.n_listed += 1;
         } else {
             self.nodes[iu].loc = IDLE;
@@ -194,27 +221,31 @@ impl EventQueue {
         self.pull(best.1);
     }
 
-    /// Move the grains listed in slot `s` whose year has come into the heap; drop stale
-    /// listings, keep those of later years.
+    /// Move the grains listed in slot `s` whose year has come into the heap; free stale
+    /// records, keep those of later years.
     fn pull(&mut self, s: u32) {
-        let mut list = std::mem::take(&mut self.slots[s as usize]);
-        list.retain(|&(j, generation)| {
-            let node = self.nodes[j as usize];
-            if node.generation != generation || node.loc != LISTED {
-                return false;
-            }
+        let mut r = self.head[s as usize];
+        let mut kept = NIL;
+        while r != NIL {
+            let rec = self.pool[r as usize];
+            let node = self.nodes[rec.grain as usize];
+            let live = node.generation == rec.generation && node.loc == LISTED;
             let b = self.bucket(node.key);
-            if b.1 != s {
-                return false;
+            if live && b.1 == s && b > self.cur {
+                // a later year: keep
+                self.pool[r as usize].next = kept;
+                kept = r;
+            } else {
+                if live && b.1 == s {
+                    self.n_listed -= 1;
+                    self.heap_push(Entry { n: node.key.n, tau: node.key.tau, i: rec.grain });
+                }
+                self.pool[r as usize].next = self.free;
+                self.free = r;
             }
-            if b > self.cur {
-                return true;
-            }
-            self.n_listed -= 1;
-            self.heap_push(Entry { n: node.key.n, tau: node.key.tau, i: j });
-            false
-        });
-        self.slots[s as usize] = list;
+            r = rec.next;
+        }
+        self.head[s as usize] = kept;
     }
 
     #[inline]
