@@ -458,10 +458,13 @@ impl<S: Solver> System<S> {
         let probe = Probe { ri, vi, now_tau: now.tau, g: self.cfg.g, pz: self.period_or_0, exclude };
         let mut best = (best_s, best_j);
         let batch = &mut self.batch;
+        let mut cols = [(0u32, 0.0f64); 3];
+        for (col, &dx) in cols.iter_mut().zip(dxs) {
+            *col = wrap(cx, dx, nx, self.cfg.lx);
+        }
         for &dy in dys {
             let (uy, sy) = wrap(cy, dy, ny, self.cfg.ly);
-            for &dx in dxs {
-                let (ux, sx) = wrap(cx, dx, nx, self.cfg.lx);
+            for &(ux, sx) in &cols[..dxs.len()] {
                 let mut j = self.cells.head(self.cells.index(ux, uy));
                 while j != NONE {
                     let ju = j as usize;
