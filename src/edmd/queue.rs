@@ -3,10 +3,9 @@
 //!
 //! A calendar of K slots over one wall period ("years" of one period; without a period, of
 //! unit time) lists each grain under the slot of its time; only the grains of the current slot
-//! (and any earlier time) sit in a short array sorted by key, earliest last. The slot of a
-//! time is a monotone function of (n, τ), so every listed grain is strictly later than every
-//! grain in the array and its last entry is the global minimum. Taking the earliest is a pop;
-//! the few other changes of the array shift a handful of entries. Listing pushes a (grain, generation) record onto
+//! (and any earlier time) sit in a small indexed 4-ary heap. The slot of a time is a monotone
+//! function of (n, τ), so every listed grain is strictly later than every grain in the heap
+//! and the heap's top is the global minimum. Listing pushes a (grain, generation) record onto
 //! the slot's singly linked list (records live in one pool with a free list); an update leaves
 //! the old record behind, recognised as stale when its slot is reached. Keys of later years
 //! stay listed in their slot until their year comes.
@@ -30,7 +29,7 @@ impl Key {
     }
 }
 
-/// An entry of the sorted current-slot array.
+/// One heap slot: the key is stored inline so that sifting reads contiguous memory.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Entry {
     n: i64,
@@ -45,8 +44,8 @@ impl Entry {
     }
 }
 
-/// `loc` of a grain in the current-slot array
-const NEAR: u32 = u32::MAX - 2;
+/// 4-ary heap: half the levels of a binary heap, children in adjacent slots.
+const D: usize = 4;
 /// `loc` of a listed grain
 const LISTED: u32 = u32::MAX - 1;
 /// `loc` of a grain without event (key +∞)
@@ -66,7 +65,7 @@ struct Record {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Node {
     key: Key,
-    /// `NEAR`, `LISTED` or `IDLE`
+    /// heap position, `LISTED` or `IDLE`
     loc: u32,
     /// incremented at every update: older listings are stale
     generation: u32,
@@ -87,10 +86,9 @@ pub struct EventQueue {
     /// first free record
     free: u32,
     n_listed: usize,
-    /// the current (year, slot): `near` holds every key up to its end
+    /// the current (year, slot): the heap holds every key up to its end
     cur: (i64, u32),
-    /// those keys, sorted by decreasing (time, index)
-    near: Vec<Entry>,
+    heap: Vec<Entry>,
 }
 
 impl EventQueue {
@@ -111,7 +109,7 @@ impl EventQueue {
             free: NIL,
             n_listed: 0,
             cur: (i64::MIN, 0),
-            near: Vec::with_capacity(64),
+            heap: Vec::with_capacity(n),
         }
     }
 
@@ -139,13 +137,13 @@ impl EventQueue {
     /// The grain with the earliest event and its key (grain 0 at +∞ if none has an event).
     #[inline]
     pub fn peek(&mut self) -> (u32, Key) {
-        if self.near.is_empty() {
+        if self.heap.is_empty() {
             if self.n_listed == 0 {
                 return (0, Key::INF);
             }
             self.advance();
         }
-        let e = self.near[self.near.len() - 1];
+        let e = self.heap[0];
         (e.i, Key { n: e.n, tau: e.tau })
     }
 
@@ -164,19 +162,18 @@ impl EventQueue {
         node.key = k;
         node.generation = node.generation.wrapping_add(1);
         let at = node.loc;
-        if at == NEAR {
-            // mostly the grain just taken, the last entry
-            if self.near.last().is_some_and(|e| e.i == i) {
-                self.near.pop();
-            } else {
-                let q = self.near.iter().rposition(|e| e.i == i).expect("near entry");
-                self.near.remove(q);
+        if at < LISTED {
+            let e = Entry { n: k.n, tau: k.tau, i };
+            if near {
+                self.heap_change(at as usize, e);
+                return;
             }
+            self.heap_remove(at as usize);
         } else if at == LISTED {
             self.n_listed -= 1;
         }
         if near {
-            self.near_insert(Entry { n: k.n, tau: k.tau, i });
+            self.heap_push(Entry { n: k.n, tau: k.tau, i });
         } else if finite {
             let node = &mut self.nodes[iu];
             node.loc = LISTED;
@@ -197,7 +194,7 @@ impl EventQueue {
         }
     }
 
-    /// Move to the next slot holding keys of its year, and those keys into the (empty) array.
+    /// Move to the next slot holding keys of its year, and those keys into the (empty) heap.
     #[cold]
     fn advance(&mut self) {
         for _ in 0..=self.k {
@@ -209,7 +206,7 @@ impl EventQueue {
             }
             self.cur = (y, s);
             self.pull(s);
-            if !self.near.is_empty() {
+            if !self.heap.is_empty() {
                 return;
             }
         }
@@ -224,8 +221,8 @@ impl EventQueue {
         self.pull(best.1);
     }
 
-    /// Move the grains listed in slot `s` whose year has come into the (empty) array, sorted;
-    /// free stale records, keep those of later years.
+    /// Move the grains listed in slot `s` whose year has come into the heap; free stale
+    /// records, keep those of later years.
     fn pull(&mut self, s: u32) {
         let mut r = self.head[s as usize];
         let mut kept = NIL;
@@ -241,8 +238,7 @@ impl EventQueue {
             } else {
                 if live && b.1 == s {
                     self.n_listed -= 1;
-                    self.nodes[rec.grain as usize].loc = NEAR;
-                    self.near.push(Entry { n: node.key.n, tau: node.key.tau, i: rec.grain });
+                    self.heap_push(Entry { n: node.key.n, tau: node.key.tau, i: rec.grain });
                 }
                 self.pool[r as usize].next = self.free;
                 self.free = r;
@@ -250,19 +246,74 @@ impl EventQueue {
             r = rec.next;
         }
         self.head[s as usize] = kept;
-        // keys are distinct (index last), so the order is total
-        self.near.sort_unstable_by(|a, b| if b.lt(a) { std::cmp::Ordering::Less } else { std::cmp::Ordering::Greater });
     }
 
-    /// Insert `e` into the sorted array.
     #[inline]
-    fn near_insert(&mut self, e: Entry) {
-        let mut p = self.near.len();
-        while p > 0 && self.near[p - 1].lt(&e) {
-            p -= 1;
+    fn heap_push(&mut self, e: Entry) {
+        self.heap.push(e);
+        let p = self.heap.len() - 1;
+        self.sift_up(p, e);
+    }
+
+    #[inline]
+    fn heap_remove(&mut self, p: usize) {
+        let last = self.heap.pop().expect("heap entry");
+        if p < self.heap.len() {
+            self.heap_change(p, last);
         }
-        self.near.insert(p, e);
-        self.nodes[e.i as usize].loc = NEAR;
+    }
+
+    /// Put `e` at heap position `p` (whose entry it replaces) and restore the order.
+    #[inline]
+    fn heap_change(&mut self, p: usize, e: Entry) {
+        if e.lt(&self.heap[p]) {
+            self.sift_up(p, e);
+        } else {
+            self.sift_down(p, e);
+        }
+    }
+
+    #[inline]
+    fn sift_up(&mut self, mut p: usize, e: Entry) {
+        while p > 0 {
+            let q = (p - 1) / D;
+            let parent = self.heap[q];
+            if !e.lt(&parent) {
+                break;
+            }
+            self.heap[p] = parent;
+            self.nodes[parent.i as usize].loc = p as u32;
+            p = q;
+        }
+        self.heap[p] = e;
+        self.nodes[e.i as usize].loc = p as u32;
+    }
+
+    #[inline]
+    fn sift_down(&mut self, mut p: usize, e: Entry) {
+        let n = self.heap.len();
+        loop {
+            let first = D * p + 1;
+            if first >= n {
+                break;
+            }
+            let last = (first + D).min(n);
+            let mut c = first;
+            for k in first + 1..last {
+                if self.heap[k].lt(&self.heap[c]) {
+                    c = k;
+                }
+            }
+            let child = self.heap[c];
+            if !child.lt(&e) {
+                break;
+            }
+            self.heap[p] = child;
+            self.nodes[child.i as usize].loc = p as u32;
+            p = c;
+        }
+        self.heap[p] = e;
+        self.nodes[e.i as usize].loc = p as u32;
     }
 }
 
@@ -291,7 +342,7 @@ mod tests {
     }
 
     /// Against a sorted reference: random keys (near, far, idle, ties), updates of listed and
-    /// current-slot grains, keys earlier than the current slot, with and without a period.
+    /// heap grains, keys earlier than the current slot, with and without a period.
     #[test]
     fn matches_a_sorted_reference() {
         for period in [0.7, f64::INFINITY] {
