@@ -88,8 +88,16 @@ pub struct System<S: Solver> {
     m_z: Vec<f64>,
     /// wall impacts are appended here when set
     pub wall_log: Option<Vec<WallHit>>,
+    /// `Solver::accel_bound` (bounds of deferred flights)
+    accel_bound: f64,
+    /// the wall period, 0 without one (time differences in pair scans)
+    period_or_0: f64,
+    /// scratch space of `predict`
+    batch: Batch,
     /// number of grains riding a wall (0: every pair is on the fast path)
     n_riding: usize,
+    /// `grains[k].mode == Mode::Free`, densely (read for every candidate of a pair scan)
+    free: Vec<bool>,
 }
 
 /// Which cells to scan when predicting a grain's pair events.
@@ -110,6 +118,81 @@ fn after(t: PhaseTime, dt: f64, period: f64) -> PhaseTime {
     let mut r = t;
     r.advance(dt, period);
     r
+}
+
+/// Lanes of a [`Batch`].
+const LANES: usize = 16;
+
+/// Free candidates of a pair scan, gathered lane by lane so that their contact times are
+/// evaluated in one loop the compiler vectorises; `slow` keeps the candidates riding a wall.
+#[derive(Debug, Clone)]
+struct Batch {
+    m: usize,
+    j: [u32; LANES],
+    /// `now.n` − the candidate's own `t.n`
+    dn: [f64; LANES],
+    tau: [f64; LANES],
+    r: [[f64; LANES]; 3],
+    v: [[f64; LANES]; 3],
+    shift: [[f64; LANES]; 2],
+    slow: Vec<(u32, [f64; 2])>,
+}
+
+impl Default for Batch {
+    fn default() -> Self {
+        Batch {
+            m: 0,
+            j: [0; LANES],
+            dn: [0.0; LANES],
+            tau: [0.0; LANES],
+            r: [[0.0; LANES]; 3],
+            v: [[0.0; LANES]; 3],
+            shift: [[0.0; LANES]; 2],
+            slow: Vec::new(),
+        }
+    }
+}
+
+/// The scanning grain of a pair scan: centre and velocity at `now`, gravity, the period (0
+/// without one), and the partner it just left.
+struct Probe {
+    ri: [f64; 3],
+    vi: [f64; 3],
+    now_tau: f64,
+    g: f64,
+    pz: f64,
+    exclude: u32,
+}
+
+impl Batch {
+    /// Contact delays of the gathered free candidates (both on parabolas with the same gravity:
+    /// the separation is linear), folded into the earliest (delay, partner); empties the batch.
+    // lane k of several parallel arrays: an index loop is the form that vectorises
+    #[allow(clippy::needless_range_loop)]
+    #[inline(always)]
+    fn flush(&mut self, p: &Probe, best: &mut (f64, u32)) {
+        let m = self.m.min(LANES);
+        let mut s = [0.0f64; LANES];
+        for k in 0..m {
+            // `now.since(&t_j, period)`: with no period both n are 0 and the first term is 0
+            let sj = self.dn[k] * p.pz + (p.now_tau - self.tau[k]);
+            let xj = self.r[0][k] + self.v[0][k] * sj + self.shift[0][k];
+            let yj = self.r[1][k] + self.v[1][k] * sj + self.shift[1][k];
+            let zj = self.r[2][k] + sj * (self.v[2][k] - 0.5 * p.g * sj);
+            let dr = [p.ri[0] - xj, p.ri[1] - yj, p.ri[2] - zj];
+            let dv = [p.vi[0] - self.v[0][k], p.vi[1] - self.v[1][k], p.vi[2] - (self.v[2][k] - p.g * sj)];
+            s[k] = linear_or_inf(dr, dv);
+        }
+        for k in 0..m {
+            let j = self.j[k];
+            // a zero-time re-collision with the partner just left is round-off
+            let sk = if j == p.exclude && s[k] == 0.0 { f64::INFINITY } else { s[k] };
+            if sk < best.0 || (sk == best.0 && j < best.1 && sk < f64::INFINITY) {
+                *best = (sk, j);
+            }
+        }
+        self.m = 0;
+    }
 }
 
 impl<S: Solver> System<S> {
@@ -149,18 +232,23 @@ impl<S: Solver> System<S> {
             });
         }
         let m_z = piece_accel_bounds(&solver);
+        let accel_bound = solver.accel_bound();
         let mut sys = System {
             solver,
             cfg,
             grains,
             preds,
             cells,
-            queue: EventQueue::new(n),
+            queue: EventQueue::new(n, cfg.period),
             now: t0,
             counts: Counts::default(),
             m_z,
             wall_log: None,
+            accel_bound,
+            period_or_0: if cfg.period.is_finite() { cfg.period } else { 0.0 },
+            batch: Batch::default(),
             n_riding: 0,
+            free: vec![true; n],
         };
         sys.rebuild();
         sys.reorder();
@@ -230,7 +318,7 @@ impl<S: Solver> System<S> {
         self.recount();
         let n = self.grains.len();
         self.fill_cells();
-        self.queue = EventQueue::new(n);
+        self.queue = EventQueue::new(n, self.cfg.period);
         for i in 0..n {
             let p = &self.preds[i];
             let t = match p.next {
@@ -273,11 +361,13 @@ impl<S: Solver> System<S> {
         let now = m != Mode::Free;
         self.n_riding = self.n_riding + now as usize - was as usize;
         self.grains[i].mode = m;
+        self.free[i] = !now;
     }
 
     /// Recount the riding grains (after loading a state).
     pub fn recount(&mut self) {
-        self.n_riding = self.grains.iter().filter(|g| g.mode != Mode::Free).count();
+        self.free = self.grains.iter().map(|g| g.mode == Mode::Free).collect();
+        self.n_riding = self.free.iter().filter(|&&f| !f).count();
     }
 
     /// Move grain `i`'s own time to `t`.
@@ -302,63 +392,122 @@ impl<S: Solver> System<S> {
         p.wall_state = st;
     }
 
+    /// [`Self::compute_wall`] later: store only a lower bound on the flight's end (`Pending`);
+    /// `predict` runs the flight (the same call from the same state) once the bound is not
+    /// later than the grain's other events. Most grains meet another before a wall, and their
+    /// flight is never computed.
+    fn defer_wall(&mut self, i: usize) {
+        if !(self.accel_bound > 0.0) {
+            self.compute_wall(i);
+            return;
+        }
+        let (m2, inv_m) = (2.0 * self.accel_bound, 1.0 / self.accel_bound);
+        let (d, horizon, period) = (self.cfg.d, self.cfg.horizon, self.cfg.period);
+        let p = &mut self.preds[i];
+        let vs = p.vs;
+        // a gap g ≥ 0 to a wall with g′ = ±u and |g″| ≤ m stays above g + g′s − ms²/2
+        let first = |g: f64, gp: f64| (gp + (gp * gp + m2 * g.max(0.0)).sqrt()) * inv_m;
+        let s = first(vs.y + d, vs.u).min(first(d - vs.y, -vs.u)).min(horizon);
+        // shrunk against round-off in the bound and in the solver's roots
+        let s = s * (1.0 - 1e-9) - 1e-12;
+        if !(s > 0.0) {
+            self.compute_wall(i);
+            return;
+        }
+        p.wall_t = after(vs.t, s, period);
+        p.wall_kind = WallKind::Pending;
+    }
+
+    /// End of grain `i`'s flight (a pending one is computed, without storing it).
+    fn wall_end(&self, i: usize) -> PhaseTime {
+        let p = &self.preds[i];
+        if p.wall_kind != WallKind::Pending {
+            return p.wall_t;
+        }
+        let mut st = p.vs;
+        self.solver.flight(&mut st, self.cfg.horizon);
+        st.t
+    }
+
     /// Recompute grain `i`'s pair and crossing predictions and its queue entry. `exclude`: a
     /// partner it just collided with (a zero-time re-collision with it is round-off).
     fn predict(&mut self, i: usize, now: PhaseTime, scan: Scan, exclude: u32) {
-        // candidates are compared as delays s from `now` (one conversion at the end)
-        let (mut best_s, mut best_j) = (f64::INFINITY, NONE);
         let [cx, cy] = self.grains[i].cell;
-        let (nx, ny) = (self.cells.nx as i64, self.cells.ny as i64);
-        let (ri, vi) = self.pos_at(i, now);
-        let i_free = self.grains[i].mode == Mode::Free;
-        let visit = |dx: i64, dy: i64, sys: &Self, best_s: &mut f64, best_j: &mut u32| {
-            let (mut ux, mut uy) = (cx as i64 + dx, cy as i64 + dy);
-            let mut shift = [0.0, 0.0];
-            if ux < 0 {
-                ux += nx;
-                shift[0] = -sys.cfg.lx;
-            } else if ux >= nx {
-                ux -= nx;
-                shift[0] = sys.cfg.lx;
-            }
-            if uy < 0 {
-                uy += ny;
-                shift[1] = -sys.cfg.ly;
-            } else if uy >= ny {
-                uy -= ny;
-                shift[1] = sys.cfg.ly;
-            }
-            let c = sys.cells.index(ux as u32, uy as u32);
-            let mut j = sys.cells.head(c);
-            while j != NONE {
-                if j as usize != i {
-                    if let Some((s, recheck)) = sys.pair_time(i_free, i, j as usize, ri, vi, shift, now, j == exclude) {
-                        // a re-check of an undecided search is a partner-less pair event
-                        let jj = if recheck { NONE } else { j };
-                        if s < *best_s || (s == *best_s && jj < *best_j && s < f64::INFINITY) {
-                            *best_s = s;
-                            *best_j = jj;
-                        }
-                    }
-                }
-                j = sys.cells.next(j);
+        // the cells to scan with the shift of their periodic image, columns then rows
+        let wrap = |c: u32, d: i8, n: usize, l: f64| -> (u32, f64) {
+            let u = c as i64 + d as i64;
+            if u < 0 {
+                ((u + n as i64) as u32, -l)
+            } else if u >= n as i64 {
+                ((u - n as i64) as u32, l)
+            } else {
+                (u as u32, 0.0)
             }
         };
-        match scan {
-            Scan::All => {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        visit(dx, dy, self, &mut best_s, &mut best_j);
+        let (nx, ny) = (self.cells.nx, self.cells.ny);
+        let (dxs, dys): (&[i8], &[i8]) = match scan {
+            Scan::All => (&[-1, 0, 1], &[-1, 0, 1]),
+            Scan::Edge(0, dir) => (if dir > 0 { &[1] } else { &[-1] }, &[-1, 0, 1]),
+            Scan::Edge(_, dir) => (&[-1, 0, 1], if dir > 0 { &[1] } else { &[-1] }),
+        };
+        // candidates are compared as delays s from `now` (one conversion at the end)
+        let (best_s, best_j) = (f64::INFINITY, NONE);
+        let (ri, vi) = self.pos_at(i, now);
+        let i_free = self.grains[i].mode == Mode::Free;
+        let all_free = i_free && self.n_riding == 0;
+        let (grains, free, next) = (&self.grains[..], &self.free[..], self.cells.links());
+        let probe = Probe { ri, vi, now_tau: now.tau, g: self.cfg.g, pz: self.period_or_0, exclude };
+        let mut best = (best_s, best_j);
+        let batch = &mut self.batch;
+        let mut cols = [(0u32, 0.0f64); 3];
+        for (col, &dx) in cols.iter_mut().zip(dxs) {
+            *col = wrap(cx, dx, nx, self.cfg.lx);
+        }
+        for &dy in dys {
+            let (uy, sy) = wrap(cy, dy, ny, self.cfg.ly);
+            for &(ux, sx) in &cols[..dxs.len()] {
+                let mut j = self.cells.head(self.cells.index(ux, uy));
+                while j != NONE {
+                    let ju = j as usize;
+                    if ju != i {
+                        if all_free || (i_free && free[ju]) {
+                            let gj = &grains[ju];
+                            let k = batch.m;
+                            batch.j[k] = j;
+                            batch.dn[k] = (now.n - gj.t.n) as f64;
+                            batch.tau[k] = gj.t.tau;
+                            for a in 0..3 {
+                                batch.r[a][k] = gj.r[a];
+                                batch.v[a][k] = gj.v[a];
+                            }
+                            batch.shift[0][k] = sx;
+                            batch.shift[1][k] = sy;
+                            batch.m = k + 1;
+                            if batch.m == LANES {
+                                batch.flush(&probe, &mut best);
+                            }
+                        } else {
+                            batch.slow.push((j, [sx, sy]));
+                        }
                     }
-                }
-            }
-            Scan::Edge(axis, dir) => {
-                for o in -1..=1 {
-                    let (dx, dy) = if axis == 0 { (dir as i64, o) } else { (o, dir as i64) };
-                    visit(dx, dy, self, &mut best_s, &mut best_j);
+                    j = next[ju];
                 }
             }
         }
+        batch.flush(&probe, &mut best);
+        for k in 0..self.batch.slow.len() {
+            let (j, shift) = self.batch.slow[k];
+            let (s, jj) = match self.pair_time(i, j as usize, ri, vi, shift, now, j == exclude) {
+                // a re-check of an undecided search is a partner-less pair event
+                Some((s, recheck)) => (s, if recheck { NONE } else { j }),
+                None => (f64::INFINITY, j),
+            };
+            if s < best.0 || (s == best.0 && jj < best.1 && s < f64::INFINITY) {
+                best = (s, jj);
+            }
+        }
+        self.batch.slow.clear();
+        let (best_s, mut best_j) = best;
         let mut best_t = if best_s.is_finite() { after(now, best_s, self.cfg.period) } else { NEVER };
         if let Scan::Edge(..) = scan {
             // the pair event predicted before the crossing stays if it is still first
@@ -369,6 +518,13 @@ impl<S: Solver> System<S> {
             }
         }
         let (cross_t, cross) = self.crossing(i, now);
+        if self.preds[i].wall_kind == WallKind::Pending {
+            // the flight is needed once its lower bound is not after the other events
+            let other = if earlier(cross_t, best_t) { cross_t } else { best_t };
+            if !earlier(other, self.preds[i].wall_t) {
+                self.compute_wall(i);
+            }
+        }
         let p = &mut self.preds[i];
         p.pair_t = best_t;
         p.partner = best_j;
@@ -388,12 +544,12 @@ impl<S: Solver> System<S> {
         self.queue.update(i as u32, Key::of(t));
     }
 
-    /// Contact time of grains i (at `ri`, `vi` at `now`) and j (image shifted by `shift`).
-    #[inline(always)]
+    /// Contact time of grains i (at `ri`, `vi` at `now`) and j (image shifted by `shift`), at
+    /// least one of them riding a wall.
+    #[inline(never)]
     #[allow(clippy::too_many_arguments)]
     fn pair_time(
         &self,
-        i_free: bool,
         i: usize,
         j: usize,
         ri: [f64; 3],
@@ -402,22 +558,6 @@ impl<S: Solver> System<S> {
         now: PhaseTime,
         just_collided: bool,
     ) -> Option<(f64, bool)> {
-        let gj = &self.grains[j];
-        if i_free && (self.n_riding == 0 || gj.mode == Mode::Free) {
-            // fast path: both on parabolas with the same gravity
-            let p = self.cfg.period;
-            let sj = now.since(&gj.t, p);
-            let g = self.cfg.g;
-            let xj = gj.r[0] + gj.v[0] * sj + shift[0];
-            let yj = gj.r[1] + gj.v[1] * sj + shift[1];
-            let zj = gj.r[2] + sj * (gj.v[2] - 0.5 * g * sj);
-            let dr = [ri[0] - xj, ri[1] - yj, ri[2] - zj];
-            let dv = [vi[0] - gj.v[0], vi[1] - gj.v[1], vi[2] - (gj.v[2] - g * sj)];
-            let s = linear_or_inf(dr, dv);
-            // a zero-time re-collision with the partner just left is round-off
-            let s = if just_collided && s == 0.0 { f64::INFINITY } else { s };
-            return Some((s, false));
-        }
         let (rj, vj) = self.pos_at(j, now);
         let dr = [ri[0] - rj[0] - shift[0], ri[1] - rj[1] - shift[1], ri[2] - rj[2]];
         let dv = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
@@ -427,11 +567,8 @@ impl<S: Solver> System<S> {
                 // F − R with F the free one
                 let (f, r, sg) = if mi == Mode::Free { (i, j, 1.0) } else { (j, i, -1.0) };
                 let (zf, vf) = if f == i { (ri[2], vi[2]) } else { (rj[2], vj[2]) };
-                let end = if earlier(self.preds[f].wall_t, self.preds[r].wall_t) {
-                    self.preds[f].wall_t
-                } else {
-                    self.preds[r].wall_t
-                };
+                let (end_f, end_r) = (self.wall_end(f), self.preds[r].wall_t);
+                let end = if earlier(end_f, end_r) { end_f } else { end_r };
                 let window = end.since(&now, self.cfg.period).min(self.cfg.horizon);
                 match free_riding(
                     &self.solver,
@@ -506,11 +643,11 @@ impl<S: Solver> System<S> {
                 WallKind::Horizon => {
                     self.counts.horizon += 1;
                     self.preds[i].vs = self.preds[i].wall_state;
-                    self.compute_wall(i);
+                    self.defer_wall(i);
                     self.predict(i, t, Scan::All, NONE);
                 }
                 WallKind::Release => self.release(i),
-                WallKind::Never => unreachable!("a Never wall event is never queued first"),
+                WallKind::Never | WallKind::Pending => unreachable!("never queued as a wall event"),
             },
             Next::Pair => {
                 let j = self.preds[i].partner;
@@ -618,7 +755,7 @@ impl<S: Solver> System<S> {
                     }
                 }
             }
-            None => self.compute_wall(i),
+            None => self.defer_wall(i),
         }
         self.predict(i, t, Scan::All, NONE);
     }
@@ -634,7 +771,7 @@ impl<S: Solver> System<S> {
         gr.v[2] = vz;
         gr.stamp += 1;
         self.preds[i].vs = st;
-        self.compute_wall(i);
+        self.defer_wall(i);
         self.predict(i, st.t, Scan::All, NONE);
     }
 
@@ -691,8 +828,8 @@ impl<S: Solver> System<S> {
             gr.stamp += 1;
             self.preds[k].vs = self.solver.state_at(t, gr.r[2], gr.v[2]);
         }
-        self.compute_wall(i);
-        self.compute_wall(j);
+        self.defer_wall(i);
+        self.defer_wall(j);
         self.predict(i, t, Scan::All, j as u32);
         self.predict(j, t, Scan::All, i as u32);
     }
@@ -722,7 +859,7 @@ impl<S: Solver> System<S> {
         gf.stamp += 1;
         self.preds[f].vs = self.solver.state_at(t, gf.r[2], gf.v[2]);
         self.grains[r].stamp += 1;
-        self.compute_wall(f);
+        self.defer_wall(f);
         self.predict(f, t, Scan::All, r as u32);
         self.predict(r, t, Scan::All, f as u32);
         Some(())
