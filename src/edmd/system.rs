@@ -424,8 +424,8 @@ impl<S: Solver> System<S> {
         if p.wall_kind != WallKind::Pending {
             return p.wall_t;
         }
-        let mut st = p.vs;
-        self.solver.flight(&mut st, self.cfg.horizon);
+        let (mut st, mut phase) = (p.vs, p.phase);
+        self.solver.flight_cached(&mut st, self.cfg.horizon, &mut phase);
         st.t
     }
 
