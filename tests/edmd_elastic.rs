@@ -22,6 +22,7 @@ fn elastic_system(n: usize, lx: f64, ly: f64, h: f64, g: f64, seed: u64, vz0: bo
         tc: 0.0,
         chatter_window: 1e-9,
         press_speed: 0.01,
+        settle_speed: 0.01,
         gg: Material::smooth(1.0),
         gw: Material::smooth(1.0),
     };

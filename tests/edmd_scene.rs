@@ -68,6 +68,8 @@ fn bad_scenes_name_the_key() {
         ("mu_d = 0.10\n\n[grain_wall]", "mu_d = 0.30\n\n[grain_wall]", "grain_grain.mu_d"),
         ("[grain_wall]\nrn = 0.91", "[grain_wall]\nrn = 1.5", "grain_wall.rn"),
         ("tc = 1e-5", "tc = -1.0", "run.tc"),
+        ("tc = 1e-5", "tc = 1e-5\nsettle_speed = -0.5", "run.settle_speed"),
+        ("tc = 1e-5", "tc = 1e-5\nsettle_speed = 3.0", "run.settle_speed"),
         ("warmup = 2.0", "warmup = 20.0", "run.warmup"),
         ("strip_width = 1.0", "strip_width = 0.0", "run.strip_width"),
         ("[run]", "[runn]", "runn"),

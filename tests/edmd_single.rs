@@ -20,6 +20,7 @@ fn cfg<S: Solver>(s: &S, rn: f64) -> Config {
         tc: 0.0,
         chatter_window: shallowbox::map::bounce::CHATTER_WINDOW,
         press_speed: 0.01,
+        settle_speed: 0.01,
         gg: m,
         gw: m,
     }

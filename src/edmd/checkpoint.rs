@@ -9,7 +9,7 @@ use crate::impact::{Solver, VState};
 use crate::time::PhaseTime;
 use crate::wall::Side;
 
-const MAGIC: &[u8; 8] = b"SBXEDMD2";
+const MAGIC: &[u8; 8] = b"SBXEDMD3";
 
 /// Little-endian writer.
 #[derive(Default)]
@@ -103,13 +103,14 @@ fn side_of(c: u64) -> Side {
     }
 }
 
-fn counts_fields(c: &mut Counts) -> [&mut u64; 17] {
+fn counts_fields(c: &mut Counts) -> [&mut u64; 20] {
     [
         &mut c.events,
         &mut c.pair,
         &mut c.pair_stick,
         &mut c.pair_slide,
         &mut c.pair_tc,
+        &mut c.pair_riding,
         &mut c.pair_graze,
         &mut c.pair_pressed,
         &mut c.wall_bottom,
@@ -117,6 +118,8 @@ fn counts_fields(c: &mut Counts) -> [&mut u64; 17] {
         &mut c.wall_stick,
         &mut c.wall_slide,
         &mut c.ride,
+        &mut c.wall_settle,
+        &mut c.wedge,
         &mut c.release,
         &mut c.cross,
         &mut c.horizon,
@@ -147,6 +150,7 @@ pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
             Mode::Free => 0,
             Mode::Ride(s) => 1 + side_code(s),
         });
+        e.u64(g.contact as u64);
         e.u64(g.stamp);
         e.t(g.last_pair);
         e.vs(&p.vs);
@@ -209,6 +213,7 @@ pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> 
                 0 => Mode::Free,
                 m => Mode::Ride(side_of(m - 1)),
             },
+            contact: d.u64()? != 0,
             stamp: d.u64()?,
             last_pair: d.t()?,
         };

@@ -72,6 +72,7 @@ pub fn start(sc: &Scene) -> Result<Start> {
         tc: sc.run.tc * unit,
         chatter_window: sc.run.chatter_window,
         press_speed: sc.run.press_speed,
+        settle_speed: sc.run.settle_speed,
         gg: sc.grain_grain,
         gw: sc.grain_wall,
     };

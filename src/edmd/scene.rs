@@ -85,6 +85,14 @@ pub struct RunSpec {
     /// this leaves it at this normal speed; 0 disables it.
     #[serde(default = "press_default")]
     pub press_speed: f64,
+    /// Wall settling (√(gσ)): a grain that touched a neighbour since its last wall impact and
+    /// meets a wall pushing it slower than this stops on it and rides; 0 disables it.
+    #[serde(default = "settle_default")]
+    pub settle_speed: f64,
+}
+
+fn settle_default() -> f64 {
+    0.01
 }
 
 fn press_default() -> f64 {
@@ -104,6 +112,7 @@ impl Default for RunSpec {
             tc: 1e-5,
             chatter_window: crate::map::bounce::CHATTER_WINDOW,
             press_speed: press_default(),
+            settle_speed: settle_default(),
         }
     }
 }
@@ -217,6 +226,7 @@ impl Scene {
         check_range("run.strip_width", r.strip_width, 0.0, true, b.lx, false)?;
         check_range("run.tc", r.tc, 0.0, false, 1.0, false)?;
         check_range("run.press_speed", r.press_speed, 0.0, false, 1.0, false)?;
+        check_range("run.settle_speed", r.settle_speed, 0.0, false, 1.0, false)?;
         check_range("run.chatter_window", r.chatter_window, 0.0, false, 0.01, false)?;
         Ok(())
     }

@@ -26,6 +26,10 @@ pub struct Grain {
     pub w: [f64; 3],
     pub cell: [u32; 2],
     pub mode: Mode,
+    /// a pair contact (collision or pressed-contact valve) since the grain last left a wall
+    /// faster than the settling speed: it is in a contact network, not a lone chatter series
+    /// (wall settling rule, `System::settles`)
+    pub contact: bool,
     /// incremented whenever the trajectory changes (lazy invalidation of partners' events)
     pub stamp: u64,
     /// time of its last pair collision (TC model)

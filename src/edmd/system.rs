@@ -4,7 +4,7 @@ use super::cells::{Cells, NONE};
 use super::predict::{free_riding, linear, linear_or_inf, piece_accel_bounds, Search};
 use super::queue::{EventQueue, Key};
 use super::state::{Grain, Mode, Next, Pred, WallKind, NEVER};
-use crate::impact::{Flight, Solver};
+use crate::impact::{Flight, Solver, VState};
 use crate::kernel::{collide_pair, collide_wall, wall_rebound_1d, Material, Tangential, V3};
 use crate::map::plan_stick;
 use crate::time::PhaseTime;
@@ -30,6 +30,9 @@ pub struct Config {
     /// pressed-contact valve: a free grain meeting a riding one slower than this leaves it at
     /// this normal speed (√(gσ)); 0 disables
     pub press_speed: f64,
+    /// wall settling: a grain with a pair contact since its last wall impact that meets a wall
+    /// pushing it slower than this (√(gσ)) stops on it and rides; 0 disables
+    pub settle_speed: f64,
     pub gg: Material,
     pub gw: Material,
 }
@@ -44,6 +47,8 @@ pub struct Counts {
     pub pair_slide: u64,
     /// pair collisions made elastic by the TC model
     pub pair_tc: u64,
+    /// collisions of two riding grains (in the plane; both keep riding)
+    pub pair_riding: u64,
     /// predicted contacts found not approaching (no impulse)
     pub pair_graze: u64,
     /// slow free–riding contacts resolved by the pressed-contact valve
@@ -54,6 +59,10 @@ pub struct Counts {
     pub wall_slide: u64,
     /// chatter series replaced by riding
     pub ride: u64,
+    /// wall impacts made plastic by the settling rule (the grain rides from there)
+    pub wall_settle: u64,
+    /// free grains on a wall pressed into it by a riding grain (they ride it, wedged)
+    pub wedge: u64,
     pub release: u64,
     pub cross: u64,
     pub horizon: u64,
@@ -130,6 +139,7 @@ impl<S: Solver> System<S> {
                 w: w[k],
                 cell: [cx, cy],
                 mode: Mode::Free,
+                contact: false,
                 stamp: 0,
                 last_pair: PhaseTime { n: i64::MIN / 2, tau: 0.0 },
             });
@@ -565,7 +575,9 @@ impl<S: Solver> System<S> {
         self.sync(i, t);
         let u_in = ws.u;
         let kick = self.solver.kick(side);
-        let gw = self.cfg.gw;
+        let settle = kick == 0.0 && self.grains[i].contact && self.settles(&ws, side);
+        // a settling impact is plastic: no normal rebound, friction with the impulse of r_n = 0
+        let gw = if settle { Material { rn: 0.0, ..self.cfg.gw } } else { self.cfg.gw };
         let gr = &mut self.grains[i];
         let n = V3::new(0.0, 0.0, side.normal());
         let v = V3::new(gr.v[0], gr.v[1], u_in);
@@ -578,11 +590,19 @@ impl<S: Solver> System<S> {
                     Tangential::Stick => self.counts.wall_stick += 1,
                     Tangential::Slide => self.counts.wall_slide += 1,
                 }
-                // the normal part is the 1D rule exactly (bit for bit with map::Bouncer)
-                wall_rebound_1d(u_in, kick, gw.rn)
+                if settle {
+                    0.0
+                } else {
+                    // the normal part is the 1D rule exactly (bit for bit with map::Bouncer)
+                    wall_rebound_1d(u_in, kick, gw.rn)
+                }
             }
             None => kick,
         };
+        if settle {
+            self.counts.wall_settle += 1;
+        }
+
         match side {
             Side::Bottom => self.counts.wall_bottom += 1,
             Side::Top => self.counts.wall_top += 1,
@@ -596,7 +616,13 @@ impl<S: Solver> System<S> {
         if let Some(log) = self.wall_log.as_mut() {
             log.push(WallHit { grain: i as u32, side, t, u_in, u_out });
         }
+        if !(u_out.abs() < self.cfg.settle_speed) {
+            // a real hop: the grain has left its contacts
+            self.grains[i].contact = false;
+        }
         self.preds[i].vs = vs;
+        // with u_out = 0 (settling) plan_stick rides from `t` on and leaves where the wall stops
+        // pushing (`Solver::release_after`)
         let plan =
             if kick == 0.0 { plan_stick(&self.solver, gw.rn, self.cfg.chatter_window, &vs, side, u_out) } else { None };
         match plan {
@@ -620,6 +646,32 @@ impl<S: Solver> System<S> {
             None => self.compute_wall(i),
         }
         self.predict(i, t, Scan::All, NONE);
+    }
+
+    /// Wall settling rule, for a grain with a pair contact since its last wall impact (the
+    /// caller checks that): true if it meets `side` (state `ws` on the wall, u = incoming
+    /// relative velocity) slower than `settle_speed` while the relative acceleration pushes it
+    /// onto that wall. The impact is then plastic and the grain rides until the wall stops
+    /// pushing, as `plan_stick` does at the end of a chatter series.
+    ///
+    /// Why: in a dense cluster a grain alternates between wall impacts and contacts with
+    /// neighbours, so its rebounds never form the geometric series `plan_stick` collapses; the
+    /// resolved chatter (inelastic collapse against the wall) then costs ~10³ impacts per grain
+    /// per period. Settling drops a rebound of at most r_n·`settle_speed`, i.e. a hop of height
+    /// ≤ (r_n·u_s)²/(2|y″|) (5·10⁻⁵σ at u_s = 0.01, |y″| = g) — the speed scale the
+    /// pressed-contact valve already treats as contact.
+    ///
+    /// Exactness for one grain: `contact` is set only by pair events (and cleared by a rebound
+    /// of at least `settle_speed`), so a grain that never meets another (tests/edmd_single.rs)
+    /// never settles and its impacts stay `map::Bouncer`'s bit for bit, whatever
+    /// `settle_speed`.
+    fn settles(&self, ws: &VState, side: Side) -> bool {
+        let us = self.cfg.settle_speed;
+        // elastic walls (r_n = 1) are left alone: their rebounds never converge, nothing collapses
+        us > 0.0
+            && self.cfg.gw.rn < 1.0
+            && ws.u.abs() < us
+            && self.solver.rel_accel(ws.piece, ws.t.tau) * side.normal() < 0.0
     }
 
     fn release(&mut self, i: usize) {
@@ -655,12 +707,18 @@ impl<S: Solver> System<S> {
             self.counts.max_overlap = ov;
         }
         let n = V3::new(dr[0] / dist, dr[1] / dist, dr[2] / dist);
+        self.grains[i].contact = true;
+        self.grains[j].contact = true;
         if let Some(()) = self.pressed(i, j, n, t) {
             return;
         }
         let p = self.cfg.period;
         let tc =
             self.cfg.tc > 0.0 && (t.since(&gi.last_pair, p) < self.cfg.tc || t.since(&gj.last_pair, p) < self.cfg.tc);
+        if gi.mode != Mode::Free && gj.mode != Mode::Free {
+            self.riding_pair(i, j, n, t, tc);
+            return;
+        }
         let mat = if tc { Material::smooth(1.0) } else { self.cfg.gg };
         match collide_pair(V3::from(gi.v), V3::from(gi.w), V3::from(gj.v), V3::from(gj.w), n, &mat) {
             Some(o) => {
@@ -684,6 +742,7 @@ impl<S: Solver> System<S> {
             }
             None => self.counts.pair_graze += 1,
         }
+        let was_riding = [gi.mode != Mode::Free, gj.mode != Mode::Free];
         for k in [i, j] {
             self.set_mode(k, Mode::Free);
             let gr = &mut self.grains[k];
@@ -694,6 +753,11 @@ impl<S: Solver> System<S> {
         self.compute_wall(j);
         self.predict(i, t, Scan::All, j as u32);
         self.predict(j, t, Scan::All, i as u32);
+        for (k, was) in [i, j].into_iter().zip(was_riding) {
+            if was {
+                self.unwedge(k, t);
+            }
+        }
     }
 
     /// Pressed-contact valve. A grain riding a wall is held by it; a free grain that it meets
@@ -715,6 +779,10 @@ impl<S: Solver> System<S> {
             return None;
         }
         self.counts.pair_pressed += 1;
+        if let Some(side) = self.wedged(f, nf, t) {
+            self.wedge(f, r, nf, side, t);
+            return Some(());
+        }
         let v2 = vf + (vs - wn) * nf;
         let gf = &mut self.grains[f];
         gf.v = [v2.x, v2.y, v2.z];
@@ -725,6 +793,145 @@ impl<S: Solver> System<S> {
         self.predict(f, t, Scan::All, r as u32);
         self.predict(r, t, Scan::All, f as u32);
         Some(())
+    }
+
+    /// Two riding grains meet (`n` from j to i; their vertical velocities are equal, the
+    /// walls' own). Each is pressed into its wall by the other (opposite walls: the vertical
+    /// part of ±J n points into each one's wall; same wall: n is horizontal), so the walls take
+    /// the vertical impulse and the collision acts in the plane: J = −(1 + e)(Δv·n)/(2|n_h|²)
+    /// along n_h, with e = r_n (1 under the TC model), frictionless (spins frozen, as while
+    /// riding). Both keep riding: freeing them would only start a zero-time series of wall
+    /// impacts and re-settling.
+    fn riding_pair(&mut self, i: usize, j: usize, n: V3, t: PhaseTime, tc: bool) {
+        let (gi, gj) = (self.grains[i], self.grains[j]);
+        let dv = V3::from(gi.v) - V3::from(gj.v);
+        let wn = dv.x * n.x + dv.y * n.y;
+        let nh2 = n.x * n.x + n.y * n.y;
+        if wn < 0.0 && nh2 > 0.0 {
+            let e = if tc { 1.0 } else { self.cfg.gg.rn };
+            let k = -0.5 * (1.0 + e) * wn / nh2;
+            self.counts.pair += 1;
+            if tc {
+                self.counts.pair_tc += 1;
+            }
+            self.counts.pair_riding += 1;
+            let a = &mut self.grains[i];
+            a.v[0] += k * n.x;
+            a.v[1] += k * n.y;
+            a.last_pair = t;
+            let b = &mut self.grains[j];
+            b.v[0] -= k * n.x;
+            b.v[1] -= k * n.y;
+            b.last_pair = t;
+        } else {
+            self.counts.pair_graze += 1;
+        }
+        self.grains[i].stamp += 1;
+        self.grains[j].stamp += 1;
+        self.predict(i, t, Scan::All, j as u32);
+        self.predict(j, t, Scan::All, i as u32);
+    }
+
+    /// The wall a free grain `f` sits on at `t` (it was just put there by a wall impact or a
+    /// release) if the pressed-contact kick along `nf` would drive it into that wall.
+    fn wedged(&self, f: usize, nf: V3, t: PhaseTime) -> Option<Side> {
+        let vs = self.preds[f].vs;
+        let d = self.cfg.d;
+        let side = if vs.t != t {
+            return None;
+        } else if vs.y == d {
+            Side::Top
+        } else if vs.y == -d {
+            Side::Bottom
+        } else {
+            return None;
+        };
+        (nf.z * side.normal() < 0.0).then_some(side)
+    }
+
+    /// Wedge: free grain `f`, on wall `side`, pressed into it by the riding grain `r` (normal
+    /// `nf` from r to f) cannot move away from r, so the kick of the pressed-contact valve
+    /// would send it into its wall and back into r at the same instant, for ever. Instead the
+    /// contact is plastic: f rides its wall (vertical velocity = the wall's, as r's), loses its
+    /// horizontal approach to r, and stays until its wall lets go (`Solver::release_after`) or
+    /// a collision frees r (`unwedge`). Both grains are then at rest in the wall frame.
+    fn wedge(&mut self, f: usize, r: usize, nf: V3, side: Side, t: PhaseTime) {
+        self.counts.wedge += 1;
+        let vr = V3::from(self.grains[r].v);
+        let mut v = V3::from(self.grains[f].v);
+        v.z = self.solver.wall_velocity(t.tau);
+        let wn = (v - vr).dot(&nf);
+        if wn < 0.0 {
+            // remove the horizontal approach (|nf_h| ≥ 0.6: the walls are < 1σ apart)
+            let nh2 = nf.x * nf.x + nf.y * nf.y;
+            v.x -= wn * nf.x / nh2;
+            v.y -= wn * nf.y / nh2;
+        }
+        self.set_mode(f, Mode::Ride(side));
+        let piece = self.solver.piece_of(t.tau);
+        let y = self.side_y(side);
+        let gf = &mut self.grains[f];
+        gf.v = [v.x, v.y, v.z];
+        gf.stamp += 1;
+        let p = &mut self.preds[f];
+        p.vs = VState { t, piece, y, u: 0.0 };
+        match self.solver.release_after(side, t, piece) {
+            Some((tr, k)) => {
+                p.wall_t = tr;
+                p.wall_kind = WallKind::Release;
+                p.wall_state = VState { t: tr, piece: k, y, u: 0.0 };
+            }
+            None => {
+                p.wall_t = NEVER;
+                p.wall_kind = WallKind::Never;
+                p.wall_state = p.vs;
+            }
+        }
+        self.grains[r].stamp += 1;
+        self.predict(f, t, Scan::All, r as u32);
+        self.predict(r, t, Scan::All, f as u32);
+    }
+
+    /// Free the wedged grains (riding a wall that does not push them) in contact with grain
+    /// `k`, which a collision has just freed from riding: their support is gone, so they leave
+    /// their wall with zero relative velocity at `t`.
+    fn unwedge(&mut self, k: usize, t: PhaseTime) {
+        let (rk, _) = self.pos_at(k, t);
+        let [cx, cy] = self.grains[k].cell;
+        let (nx, ny) = (self.cells.nx as i64, self.cells.ny as i64);
+        let a = self.solver.rel_accel(self.solver.piece_of(t.tau), t.tau);
+        let mut found = Vec::new();
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let ux = (cx as i64 + dx).rem_euclid(nx) as u32;
+                let uy = (cy as i64 + dy).rem_euclid(ny) as u32;
+                let mut j = self.cells.head(self.cells.index(ux, uy));
+                while j != NONE {
+                    let ju = j as usize;
+                    if let Mode::Ride(s) = self.grains[ju].mode {
+                        if ju != k && a * s.normal() >= 0.0 {
+                            let (rj, _) = self.pos_at(ju, t);
+                            let mut dr = [rj[0] - rk[0], rj[1] - rk[1], rj[2] - rk[2]];
+                            dr[0] -= self.cfg.lx * (dr[0] / self.cfg.lx).round();
+                            dr[1] -= self.cfg.ly * (dr[1] / self.cfg.ly).round();
+                            if dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2] < 1.0 + 1e-9 && !found.contains(&ju) {
+                                found.push(ju);
+                            }
+                        }
+                    }
+                    j = self.cells.next(j);
+                }
+            }
+        }
+        for j in found {
+            self.sync(j, t);
+            self.set_mode(j, Mode::Free);
+            let gr = &mut self.grains[j];
+            gr.stamp += 1;
+            self.preds[j].vs = self.solver.state_at(t, gr.r[2], gr.v[2]);
+            self.compute_wall(j);
+            self.predict(j, t, Scan::All, NONE);
+        }
     }
 
     /// Lab centres (x ∈ [0, lx), y ∈ [0, ly), z), velocities and spins at time `t` (≥ every

@@ -1,0 +1,155 @@
+//! Wall settling (`run.settle_speed`): a dense, strongly inelastic layer on a violently
+//! asymmetric drive keeps a bounded wall-impact rate instead of an inelastic collapse against
+//! the walls; a lone grain is untouched; bad values are rejected naming the key.
+use shallowbox::edmd::{start, Counts, Scene, System};
+use shallowbox::impact::Solver;
+use shallowbox::time::PhaseTime;
+use shallowbox::with_solver;
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_shallowbox");
+
+/// 46 grains in 6σ × 4.65σ (1.65 grains/σ², the density of the clusters of the Fig. 7 sweep,
+/// whose strips reach area fractions ~1.7): the whole box is one buckled cluster. Parabolic
+/// drive of the Fig. 7 sweep (ω̃ = 3, A = 0.29σ) at extreme β, r_n = 0.5.
+fn dense(beta: f64, settle: Option<f64>) -> String {
+    let settle = settle.map_or(String::new(), |s| format!("settle_speed = {s}\n"));
+    format!(
+        r#"
+[box]
+lx = 6.0
+ly = 4.65
+height = 1.8
+[drive]
+profile = "parabolic"
+beta = {beta}
+omega = 3.0
+amp = 0.29
+[grains]
+n = 46
+seed = 3
+[grain_grain]
+rn = 0.5
+rt = 0.5
+mu_s = 0.17
+mu_d = 0.10
+[grain_wall]
+rn = 0.5
+rt = 0.5
+mu_s = 0.17
+mu_d = 0.10
+[run]
+periods = 6.0
+warmup = 0.0
+samples_per_period = 1
+snapshot_every = 0
+xyz_every = 0
+checkpoint_every = 0
+strip_width = 1.0
+tc = 1e-5
+chatter_window = 1e-9
+{settle}"#
+    )
+}
+
+struct Window {
+    /// simulated time reached (periods)
+    t_end: f64,
+    counts: Counts,
+    /// wall impacts per grain per period over the measured window
+    wall_rate: f64,
+    overlap: f64,
+}
+
+/// Run `warm` periods, then measure `span` periods, with at most `max_events` events in all.
+fn measure(text: &str, warm: i64, span: i64, max_events: u64) -> Window {
+    let sc = Scene::from_toml(text, "test").unwrap();
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let period = s.period();
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        let n = sys.n() as f64;
+        let k = sys.run_until(PhaseTime { n: warm, tau: 0.0 }, max_events);
+        let c0 = sys.counts;
+        sys.run_until(PhaseTime { n: warm + span, tau: 0.0 }, max_events - k);
+        let c = sys.counts;
+        let walls = (c.wall_bottom + c.wall_top - c0.wall_bottom - c0.wall_top) as f64;
+        Window {
+            t_end: sys.now.periods(period),
+            counts: c,
+            wall_rate: walls / (n * span as f64),
+            overlap: c.max_overlap.max(sys.max_overlap_at(sys.now)),
+        }
+    })
+}
+
+#[test]
+fn dense_inelastic_cluster_at_extreme_beta_keeps_a_bounded_wall_rate() {
+    // Bound: once per period each violent arc (|Aα″| ≈ 83 g over βT/2) slams a grain into a
+    // wall at a relative speed u ≲ 4A/(βT) ≈ 7 √(gσ); rebounds shrink by r_n = 0.5 until they
+    // fall below settle_speed = 0.01, so an isolated series costs ln(700)/ln 2 ≈ 10 impacts,
+    // ~20 per period for the two slams. Neighbours interrupt the series and restart some of
+    // them; 250 per grain per period allows for ~10 such restarts per slam and is still 4×
+    // below the collapse measured without the rule (~1000 per grain per period in the
+    // Fig. 7 sweep at β = 0.08; 800–1000 in this box).
+    const BOUND: f64 = 250.0;
+    for beta in [0.08, 0.92] {
+        let w = measure(&dense(beta, None), 2, 4, 20_000_000);
+        let c = &w.counts;
+        println!(
+            "β = {beta}: t = {:.3} T, {:.1} wall impacts per grain per period, {} events, \
+             {} settled, {} wedged, {} riding pairs, {} pressed",
+            w.t_end, w.wall_rate, c.events, c.wall_settle, c.wedge, c.pair_riding, c.pair_pressed
+        );
+        assert!(w.t_end >= 6.0, "β = {beta}: stalled at t = {} T after {} events", w.t_end, c.events);
+        assert!(w.wall_rate < BOUND, "β = {beta}: {} wall impacts per grain per period", w.wall_rate);
+        assert!(c.wall_settle > 0, "β = {beta}: the rule never fired (the scene does not probe it)");
+        assert!(w.overlap < 1e-10, "β = {beta}: overlap {}", w.overlap);
+    }
+}
+
+#[test]
+fn a_lone_grain_never_settles() {
+    // one grain dropped on a vibrating floor: its chatter is the single-grain map's, so the
+    // settling rule (which needs a pair contact) must not change a single bit
+    let one = |settle: f64| {
+        let text = dense(0.08, Some(settle)).replace("n = 46", "n = 1");
+        let sc = Scene::from_toml(&text, "test").unwrap();
+        let st = start(&sc).unwrap();
+        with_solver!(st.solver, s => {
+            let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+            sys.wall_log = Some(Vec::new());
+            sys.run_until(PhaseTime { n: 20, tau: 0.0 }, 10_000_000);
+            (sys.counts, sys.wall_log.take().unwrap())
+        })
+    };
+    let (c0, log0) = one(0.0);
+    let (c1, log1) = one(1.0);
+    assert!(c0.ride > 0, "the grain should chatter into riding: {c0:?}");
+    assert_eq!(c1.wall_settle, 0);
+    assert_eq!(c0, c1);
+    assert_eq!(log0, log1);
+}
+
+#[test]
+fn settle_speed_out_of_range_is_one_clear_error() {
+    for bad in ["-0.01", "1.5", "nan"] {
+        let e = Scene::from_toml(
+            &dense(0.08, Some(0.0)).replace("settle_speed = 0", &format!("settle_speed = {bad}")),
+            "s",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("run.settle_speed") && e.contains("[0, 1]"), "{bad}: {e}");
+    }
+    let d = std::env::temp_dir().join(format!("sbx_settle_{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let p = d.join("bad.toml");
+    std::fs::write(&p, dense(0.08, Some(2.0))).unwrap();
+    let o = Command::new(BIN).arg("edmd").arg(&p).arg("--quiet").arg("--out").arg(d.join("out")).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("run.settle_speed") && err.contains("[0, 1]") && !err.contains("panicked"), "{err}");
+    std::fs::remove_dir_all(&d).ok();
+}
