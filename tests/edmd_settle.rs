@@ -85,26 +85,45 @@ fn measure(text: &str, warm: i64, span: i64, max_events: u64) -> Window {
 
 #[test]
 fn dense_inelastic_cluster_at_extreme_beta_keeps_a_bounded_wall_rate() {
-    // Bound: once per period each violent arc (|Aα″| ≈ 83 g over βT/2) slams a grain into a
-    // wall at a relative speed u ≲ 4A/(βT) ≈ 7 √(gσ); rebounds shrink by r_n = 0.5 until they
-    // fall below settle_speed = 0.01, so an isolated series costs ln(700)/ln 2 ≈ 10 impacts,
-    // ~20 per period for the two slams. Neighbours interrupt the series and restart some of
-    // them; 250 per grain per period allows for ~10 such restarts per slam and is still 4×
-    // below the collapse measured without the rule (~1000 per grain per period in the
-    // Fig. 7 sweep at β = 0.08; 800–1000 in this box).
-    const BOUND: f64 = 250.0;
+    // Bound. Each period two violent arcs (|Aα″| = 8A/(β²T²) ≈ 83 g over βT/2) slam every grain
+    // into a wall at a relative speed u ≲ 4A/(βT) ≈ 7 √(gσ). A lone rebound series from there
+    // down to settle_speed = 0.01 costs ln(700)/ln(1/r_n) ≈ 10 impacts: ~20 per period. In the
+    // buckled layer a grain's series is restarted by its partner on the other wall and ~6
+    // neighbours; 400 per grain per period (20× the lone estimate) allows for that, and lies
+    // far below the collapse: ~1000 per grain per period in the Fig. 7 sweep at β = 0.08, and
+    // 760 (β = 0.08) and 2100 (β = 0.92) in this box with the rule off (measured 120 and 230
+    // with it). The rule must also cut the rate at least 3× against settle_speed = 0.
+    const BOUND: f64 = 400.0;
     for beta in [0.08, 0.92] {
-        let w = measure(&dense(beta, None), 2, 4, 20_000_000);
-        let c = &w.counts;
+        let on = measure(&dense(beta, None), 2, 4, 20_000_000);
+        let off = measure(&dense(beta, Some(0.0)), 2, 4, 20_000_000);
+        let c = &on.counts;
         println!(
-            "β = {beta}: t = {:.3} T, {:.1} wall impacts per grain per period, {} events, \
-             {} settled, {} wedged, {} riding pairs, {} pressed",
-            w.t_end, w.wall_rate, c.events, c.wall_settle, c.wedge, c.pair_riding, c.pair_pressed
+            "β = {beta}: t = {:.3} T, {:.1} wall impacts per grain per period ({:.1} with the rule off), \
+             {} events ({} off), {} settled, {} wedged, {} riding pairs, {} pressed",
+            on.t_end,
+            on.wall_rate,
+            off.wall_rate,
+            c.events,
+            off.counts.events,
+            c.wall_settle,
+            c.wedge,
+            c.pair_riding,
+            c.pair_pressed
         );
-        assert!(w.t_end >= 6.0, "β = {beta}: stalled at t = {} T after {} events", w.t_end, c.events);
-        assert!(w.wall_rate < BOUND, "β = {beta}: {} wall impacts per grain per period", w.wall_rate);
+        for w in [&on, &off] {
+            assert!(w.t_end >= 6.0, "β = {beta}: stalled at t = {} T after {} events", w.t_end, w.counts.events);
+            assert!(w.overlap < 1e-10, "β = {beta}: overlap {}", w.overlap);
+        }
+        assert!(on.wall_rate < BOUND, "β = {beta}: {} wall impacts per grain per period", on.wall_rate);
+        assert!(
+            3.0 * on.wall_rate < off.wall_rate,
+            "β = {beta}: {} wall impacts per grain per period, {} without the rule",
+            on.wall_rate,
+            off.wall_rate
+        );
         assert!(c.wall_settle > 0, "β = {beta}: the rule never fired (the scene does not probe it)");
-        assert!(w.overlap < 1e-10, "β = {beta}: overlap {}", w.overlap);
+        assert_eq!(off.counts.wall_settle, 0);
     }
 }
 

@@ -150,7 +150,7 @@ pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
             Mode::Free => 0,
             Mode::Ride(s) => 1 + side_code(s),
         });
-        e.u64(g.contact as u64);
+        e.u64(g.contact as u64 | (g.pressed as u64) << 1);
         e.u64(g.stamp);
         e.t(g.last_pair);
         e.vs(&p.vs);
@@ -180,6 +180,13 @@ pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
 /// the scene text differs.
 pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> Result<()> {
     let magic = d.b.get(0..8).ok_or_else(|| d.bad())?;
+    if magic != MAGIC && magic.starts_with(b"SBXEDMD") {
+        return Err(Error::invalid(
+            &d.what,
+            "checkpoint format of another shallowbox version (wall settling changed the per-grain state); \
+             remove it and start the run again",
+        ));
+    }
     if magic != MAGIC {
         return Err(Error::invalid(&d.what, "not a shallowbox EDMD checkpoint"));
     }
@@ -203,17 +210,22 @@ pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> 
         return Err(Error::invalid(&d.what, "grain count differs from the scene"));
     }
     for k in 0..n {
+        let (t, r, v, w) = (d.t()?, d.a3()?, d.a3()?, d.a3()?);
+        let cell = [d.u64()? as u32, d.u64()? as u32];
+        let mode = match d.u64()? {
+            0 => Mode::Free,
+            m => Mode::Ride(side_of(m - 1)),
+        };
+        let flags = d.u64()?;
         let g = Grain {
-            t: d.t()?,
-            r: d.a3()?,
-            v: d.a3()?,
-            w: d.a3()?,
-            cell: [d.u64()? as u32, d.u64()? as u32],
-            mode: match d.u64()? {
-                0 => Mode::Free,
-                m => Mode::Ride(side_of(m - 1)),
-            },
-            contact: d.u64()? != 0,
+            t,
+            r,
+            v,
+            w,
+            cell,
+            mode,
+            contact: flags & 1 != 0,
+            pressed: flags & 2 != 0,
             stamp: d.u64()?,
             last_pair: d.t()?,
         };

@@ -25,6 +25,11 @@
 //! - Inelastic collapse: TC model — a pair collision within `tc` of either grain's last pair
 //!   collision is elastic and smooth. A free grain pushed by a wall-riding grain slower than
 //!   `press_speed` leaves it at that speed (pressed-contact valve).
+//! - Wall settling (dense clusters): a grain with a pair contact since it last left a wall
+//!   faster than `settle_speed` that meets a pushing wall slower than that stops on it and
+//!   rides until the exact release instant; one pressed into a wall by a grain riding the
+//!   other wall rides its wall too (wedged) until its wall or its support lets go; two riding
+//!   grains collide in the plane and keep riding. Never fires for a grain that meets no other.
 //! - Checkpoints: every f64 as bits plus the scene text; the queue is rebuilt from the stored
 //!   per-grain predictions, whose pop order depends only on (time, index).
 pub mod batch;

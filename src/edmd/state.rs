@@ -30,6 +30,8 @@ pub struct Grain {
     /// faster than the settling speed: it is in a contact network, not a lone chatter series
     /// (wall settling rule, `System::settles`)
     pub contact: bool,
+    /// its last pair contact was the pressed-contact valve's kick off a riding grain
+    pub pressed: bool,
     /// incremented whenever the trajectory changes (lazy invalidation of partners' events)
     pub stamp: u64,
     /// time of its last pair collision (TC model)

@@ -101,6 +101,17 @@ pub struct System<S: Solver> {
     n_riding: usize,
 }
 
+/// What the wall settling rule makes of a slow wall impact (`System::settles`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Settle {
+    /// an ordinary rebound
+    No,
+    /// plastic; the grain rides its wall, which pushes it
+    Ride,
+    /// plastic; the grain rides its wall, held there by a riding grain on the other wall
+    Wedge,
+}
+
 /// Which cells to scan when predicting a grain's pair events.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Scan {
@@ -140,6 +151,7 @@ impl<S: Solver> System<S> {
                 cell: [cx, cy],
                 mode: Mode::Free,
                 contact: false,
+                pressed: false,
                 stamp: 0,
                 last_pair: PhaseTime { n: i64::MIN / 2, tau: 0.0 },
             });
@@ -575,7 +587,8 @@ impl<S: Solver> System<S> {
         self.sync(i, t);
         let u_in = ws.u;
         let kick = self.solver.kick(side);
-        let settle = kick == 0.0 && self.grains[i].contact && self.settles(&ws, side);
+        let how = if kick == 0.0 && self.grains[i].contact { self.settles(i, &ws, side) } else { Settle::No };
+        let settle = how != Settle::No;
         // a settling impact is plastic: no normal rebound, friction with the impulse of r_n = 0
         let gw = if settle { Material { rn: 0.0, ..self.cfg.gw } } else { self.cfg.gw };
         let gr = &mut self.grains[i];
@@ -619,8 +632,15 @@ impl<S: Solver> System<S> {
         if !(u_out.abs() < self.cfg.settle_speed) {
             // a real hop: the grain has left its contacts
             self.grains[i].contact = false;
+            self.grains[i].pressed = false;
         }
         self.preds[i].vs = vs;
+        if how == Settle::Wedge {
+            self.counts.wedge += 1;
+            self.ride_wall(i, side, t);
+            self.predict(i, t, Scan::All, NONE);
+            return;
+        }
         // with u_out = 0 (settling) plan_stick rides from `t` on and leaves where the wall stops
         // pushing (`Solver::release_after`)
         let plan =
@@ -665,13 +685,83 @@ impl<S: Solver> System<S> {
     /// of at least `settle_speed`), so a grain that never meets another (tests/edmd_single.rs)
     /// never settles and its impacts stay `map::Bouncer`'s bit for bit, whatever
     /// `settle_speed`.
-    fn settles(&self, ws: &VState, side: Side) -> bool {
+    ///
+    /// A grain kicked by the pressed-contact valve off a grain riding the other wall that
+    /// reaches its own wall slower than `settle_speed` while that wall does not push it is
+    /// wedged between the two (it would shuttle across a gap of at most u_s²/(2|y″|)):
+    /// `Settle::Wedge`, it rides its wall as in [`Self::wedge`].
+    fn settles(&self, i: usize, ws: &VState, side: Side) -> Settle {
         let us = self.cfg.settle_speed;
         // elastic walls (r_n = 1) are left alone: their rebounds never converge, nothing collapses
-        us > 0.0
-            && self.cfg.gw.rn < 1.0
-            && ws.u.abs() < us
-            && self.solver.rel_accel(ws.piece, ws.t.tau) * side.normal() < 0.0
+        if !(us > 0.0 && self.cfg.gw.rn < 1.0 && ws.u.abs() < us) {
+            return Settle::No;
+        }
+        if self.solver.rel_accel(ws.piece, ws.t.tau) * side.normal() < 0.0 {
+            return Settle::Ride;
+        }
+        let other = match side {
+            Side::Bottom => Side::Top,
+            Side::Top => Side::Bottom,
+        };
+        if self.grains[i].pressed && !self.riding_near(i, ws.t, |s| s == other).is_empty() {
+            Settle::Wedge
+        } else {
+            Settle::No
+        }
+    }
+
+    /// Grains within 1.001σ of grain `k` at `t` that ride a wall `side` accepts.
+    fn riding_near(&self, k: usize, t: PhaseTime, accept: impl Fn(Side) -> bool) -> Vec<usize> {
+        let (rk, _) = self.pos_at(k, t);
+        let [cx, cy] = self.grains[k].cell;
+        let (nx, ny) = (self.cells.nx as i64, self.cells.ny as i64);
+        let mut found = Vec::new();
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let ux = (cx as i64 + dx).rem_euclid(nx) as u32;
+                let uy = (cy as i64 + dy).rem_euclid(ny) as u32;
+                let mut j = self.cells.head(self.cells.index(ux, uy));
+                while j != NONE {
+                    let ju = j as usize;
+                    if let Mode::Ride(s) = self.grains[ju].mode {
+                        if ju != k && accept(s) && !found.contains(&ju) {
+                            let (rj, _) = self.pos_at(ju, t);
+                            let mut dr = [rj[0] - rk[0], rj[1] - rk[1], rj[2] - rk[2]];
+                            dr[0] -= self.cfg.lx * (dr[0] / self.cfg.lx).round();
+                            dr[1] -= self.cfg.ly * (dr[1] / self.cfg.ly).round();
+                            if dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2] < 1.001 * 1.001 {
+                                found.push(ju);
+                            }
+                        }
+                    }
+                    j = self.cells.next(j);
+                }
+            }
+        }
+        found
+    }
+
+    /// Grain `i`, on wall `side` at `t`, rides it from `t` (vertical velocity the wall's) until
+    /// the wall lets go (`Solver::release_after`; never, if it never does).
+    fn ride_wall(&mut self, i: usize, side: Side, t: PhaseTime) {
+        self.set_mode(i, Mode::Ride(side));
+        let piece = self.solver.piece_of(t.tau);
+        let y = self.side_y(side);
+        self.grains[i].v[2] = self.solver.wall_velocity(t.tau);
+        let p = &mut self.preds[i];
+        p.vs = VState { t, piece, y, u: 0.0 };
+        match self.solver.release_after(side, t, piece) {
+            Some((tr, k)) => {
+                p.wall_t = tr;
+                p.wall_kind = WallKind::Release;
+                p.wall_state = VState { t: tr, piece: k, y, u: 0.0 };
+            }
+            None => {
+                p.wall_t = NEVER;
+                p.wall_kind = WallKind::Never;
+                p.wall_state = p.vs;
+            }
+        }
     }
 
     fn release(&mut self, i: usize) {
@@ -719,6 +809,8 @@ impl<S: Solver> System<S> {
             self.riding_pair(i, j, n, t, tc);
             return;
         }
+        self.grains[i].pressed = false;
+        self.grains[j].pressed = false;
         let mat = if tc { Material::smooth(1.0) } else { self.cfg.gg };
         match collide_pair(V3::from(gi.v), V3::from(gi.w), V3::from(gj.v), V3::from(gj.w), n, &mat) {
             Some(o) => {
@@ -787,6 +879,7 @@ impl<S: Solver> System<S> {
         let gf = &mut self.grains[f];
         gf.v = [v2.x, v2.y, v2.z];
         gf.stamp += 1;
+        gf.pressed = true;
         self.preds[f].vs = self.solver.state_at(t, gf.r[2], gf.v[2]);
         self.grains[r].stamp += 1;
         self.compute_wall(f);
@@ -867,26 +960,11 @@ impl<S: Solver> System<S> {
             v.x -= wn * nf.x / nh2;
             v.y -= wn * nf.y / nh2;
         }
-        self.set_mode(f, Mode::Ride(side));
-        let piece = self.solver.piece_of(t.tau);
-        let y = self.side_y(side);
         let gf = &mut self.grains[f];
         gf.v = [v.x, v.y, v.z];
         gf.stamp += 1;
-        let p = &mut self.preds[f];
-        p.vs = VState { t, piece, y, u: 0.0 };
-        match self.solver.release_after(side, t, piece) {
-            Some((tr, k)) => {
-                p.wall_t = tr;
-                p.wall_kind = WallKind::Release;
-                p.wall_state = VState { t: tr, piece: k, y, u: 0.0 };
-            }
-            None => {
-                p.wall_t = NEVER;
-                p.wall_kind = WallKind::Never;
-                p.wall_state = p.vs;
-            }
-        }
+        gf.pressed = true;
+        self.ride_wall(f, side, t);
         self.grains[r].stamp += 1;
         self.predict(f, t, Scan::All, r as u32);
         self.predict(r, t, Scan::All, f as u32);
@@ -896,33 +974,8 @@ impl<S: Solver> System<S> {
     /// `k`, which a collision has just freed from riding: their support is gone, so they leave
     /// their wall with zero relative velocity at `t`.
     fn unwedge(&mut self, k: usize, t: PhaseTime) {
-        let (rk, _) = self.pos_at(k, t);
-        let [cx, cy] = self.grains[k].cell;
-        let (nx, ny) = (self.cells.nx as i64, self.cells.ny as i64);
         let a = self.solver.rel_accel(self.solver.piece_of(t.tau), t.tau);
-        let mut found = Vec::new();
-        for dy in -1..=1 {
-            for dx in -1..=1 {
-                let ux = (cx as i64 + dx).rem_euclid(nx) as u32;
-                let uy = (cy as i64 + dy).rem_euclid(ny) as u32;
-                let mut j = self.cells.head(self.cells.index(ux, uy));
-                while j != NONE {
-                    let ju = j as usize;
-                    if let Mode::Ride(s) = self.grains[ju].mode {
-                        if ju != k && a * s.normal() >= 0.0 {
-                            let (rj, _) = self.pos_at(ju, t);
-                            let mut dr = [rj[0] - rk[0], rj[1] - rk[1], rj[2] - rk[2]];
-                            dr[0] -= self.cfg.lx * (dr[0] / self.cfg.lx).round();
-                            dr[1] -= self.cfg.ly * (dr[1] / self.cfg.ly).round();
-                            if dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2] < 1.0 + 1e-9 && !found.contains(&ju) {
-                                found.push(ju);
-                            }
-                        }
-                    }
-                    j = self.cells.next(j);
-                }
-            }
-        }
+        let found = self.riding_near(k, t, |s| a * s.normal() >= 0.0);
         for j in found {
             self.sync(j, t);
             self.set_mode(j, Mode::Free);
