@@ -668,11 +668,12 @@ impl<S: Solver> System<S> {
         self.predict(i, t, Scan::All, NONE);
     }
 
-    /// Wall settling rule, for a grain with a pair contact since its last wall impact (the
-    /// caller checks that): true if it meets `side` (state `ws` on the wall, u = incoming
-    /// relative velocity) slower than `settle_speed` while the relative acceleration pushes it
-    /// onto that wall. The impact is then plastic and the grain rides until the wall stops
-    /// pushing, as `plan_stick` does at the end of a chatter series.
+    /// Wall settling rule, for grain `i` with `contact` set (a pair contact since it last left
+    /// a wall faster than `settle_speed`; the caller checks that): `Settle::Ride` if it meets
+    /// `side` (state `ws` on the wall, u = incoming relative velocity) slower than
+    /// `settle_speed` while the relative acceleration pushes it onto that wall. The impact is
+    /// then plastic and the grain rides until the wall stops pushing, as `plan_stick` does at
+    /// the end of a chatter series.
     ///
     /// Why: in a dense cluster a grain alternates between wall impacts and contacts with
     /// neighbours, so its rebounds never form the geometric series `plan_stick` collapses; the
