@@ -172,3 +172,23 @@ fn settle_speed_out_of_range_is_one_clear_error() {
     assert!(err.contains("run.settle_speed") && err.contains("[0, 1]") && !err.contains("panicked"), "{err}");
     std::fs::remove_dir_all(&d).ok();
 }
+
+#[test]
+fn pressed_grain_pinned_against_the_other_wall_does_not_stop_time() {
+    // Regression: a free grain on the top wall between grains riding the bottom was kicked by
+    // the pressed-contact valve into the top wall and back into them at one instant, for ever
+    // (before the wedge rule this scene, β = 0.02, r_n = 0.2, froze at t = 0.54 T). With
+    // settle_speed = 0 only the wedge is left.
+    for settle in [None, Some(0.0)] {
+        let text = dense(0.02, settle)
+            .replace("seed = 3", "seed = 2")
+            .replace("rn = 0.5", "rn = 0.2")
+            .replace("mu_s = 0.17", "mu_s = 0.3")
+            .replace("mu_d = 0.10", "mu_d = 0.2");
+        let w = measure(&text, 1, 9, 10_000_000);
+        println!("settle {settle:?}: t = {:.3} T, {} events, {} wedged", w.t_end, w.counts.events, w.counts.wedge);
+        assert!(w.t_end >= 10.0, "stalled at t = {} T after {} events", w.t_end, w.counts.events);
+        assert!(w.counts.wedge > 0, "the scene no longer probes the wedge");
+        assert!(w.overlap < 1e-10, "overlap {}", w.overlap);
+    }
+}
