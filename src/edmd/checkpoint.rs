@@ -9,7 +9,7 @@ use crate::impact::{PhaseCache, Solver, VState};
 use crate::time::PhaseTime;
 use crate::wall::Side;
 
-const MAGIC: &[u8; 8] = b"SBXEDMD3";
+const MAGIC: &[u8; 8] = b"SBXEDMD4";
 
 /// Little-endian writer.
 #[derive(Default)]
@@ -103,13 +103,14 @@ fn side_of(c: u64) -> Side {
     }
 }
 
-fn counts_fields(c: &mut Counts) -> [&mut u64; 17] {
+fn counts_fields(c: &mut Counts) -> [&mut u64; 20] {
     [
         &mut c.events,
         &mut c.pair,
         &mut c.pair_stick,
         &mut c.pair_slide,
         &mut c.pair_tc,
+        &mut c.pair_riding,
         &mut c.pair_graze,
         &mut c.pair_pressed,
         &mut c.wall_bottom,
@@ -117,6 +118,8 @@ fn counts_fields(c: &mut Counts) -> [&mut u64; 17] {
         &mut c.wall_stick,
         &mut c.wall_slide,
         &mut c.ride,
+        &mut c.wall_settle,
+        &mut c.wedge,
         &mut c.release,
         &mut c.cross,
         &mut c.horizon,
@@ -147,6 +150,7 @@ pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
             Mode::Free => 0,
             Mode::Ride(s) => 1 + side_code(s),
         });
+        e.u64(g.contact as u64 | (g.pressed as u64) << 1);
         e.u64(g.stamp);
         e.t(g.last_pair);
         e.vs(&p.vs);
@@ -183,7 +187,8 @@ pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> 
     let magic = d.b.get(0..8).ok_or_else(|| d.bad())?;
     if magic != MAGIC {
         let why = if magic.starts_with(b"SBXEDMD") {
-            "checkpoint written by another version of shallowbox; remove it to start afresh"
+            "checkpoint format of another shallowbox version (the per-grain state changed); \
+             remove it and start the run again"
         } else {
             "not a shallowbox EDMD checkpoint"
         };
@@ -209,16 +214,22 @@ pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> 
         return Err(Error::invalid(&d.what, "grain count differs from the scene"));
     }
     for k in 0..n {
+        let (t, r, v, w) = (d.t()?, d.a3()?, d.a3()?, d.a3()?);
+        let cell = [d.u64()? as u32, d.u64()? as u32];
+        let mode = match d.u64()? {
+            0 => Mode::Free,
+            m => Mode::Ride(side_of(m - 1)),
+        };
+        let flags = d.u64()?;
         let g = Grain {
-            t: d.t()?,
-            r: d.a3()?,
-            v: d.a3()?,
-            w: d.a3()?,
-            cell: [d.u64()? as u32, d.u64()? as u32],
-            mode: match d.u64()? {
-                0 => Mode::Free,
-                m => Mode::Ride(side_of(m - 1)),
-            },
+            t,
+            r,
+            v,
+            w,
+            cell,
+            mode,
+            contact: flags & 1 != 0,
+            pressed: flags & 2 != 0,
             stamp: d.u64()?,
             last_pair: d.t()?,
         };
