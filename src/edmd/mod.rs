@@ -9,9 +9,11 @@
 //! Design, in one line each:
 //! - Particle-local times: a grain is moved only at its own events; its vertical motion is the
 //!   core's 1D problem (`impact::Solver`, wall frame), its horizontal motion is linear.
-//! - Wall events: `Solver::flight` on a copy of the vertical state with a one-period window
-//!   (a `Horizon` result schedules a re-check); the cached state is applied when the event
-//!   fires, so one grain without horizontal motion reproduces `map::Bouncer` bit for bit.
+//! - Wall events: `Solver::flight_cached` on a copy of the vertical state with a one-period
+//!   window and the grain's own phase cache (a `Horizon` result schedules a re-check); the
+//!   cached state is applied when the event fires, so one grain without horizontal motion
+//!   reproduces `map::Bouncer` bit for bit. The flight is deferred behind a rigorous lower
+//!   bound of its time until that bound is due.
 //! - Pair times: two free grains share gravity and the walls' offset cancels, so their
 //!   separation is linear in time (a quadratic root); a free grain against one riding a wall
 //!   uses a conservative search with per-piece curvature bounds.
