@@ -63,12 +63,7 @@ pub fn categorical_panels(
     cols: usize,
     palette: &[Category],
 ) -> Result<()> {
-    if panels.is_empty() {
-        return Err(Error::invalid("panels", "at least one panel is needed"));
-    }
-    if cols == 0 {
-        return Err(Error::range("cols", cols, "≥ 1"));
-    }
+    legend::check_grid(panels.len(), cols)?;
     let mut seen = [false; 256];
     for (i, p) in panels.iter().enumerate() {
         check(p, &p.cells, palette, &format!("panels[{i}]."))?;
@@ -77,21 +72,9 @@ pub fn categorical_panels(
         }
     }
     let entries = entries(palette, &seen);
-    let legend_w = legend::panel_column(legend::width(&entries, SINGLE.legend) + 10);
-    let cols = cols.min(panels.len());
-    let rows = panels.len().div_ceil(cols);
-    let (pw, ph) = (470u32, 430u32);
-    let grid_w = cols as u32 * pw;
-    let size = (grid_w + legend_w, canvas::title_height(SINGLE) + rows as u32 * ph);
-    canvas::render(path, size, |root| {
-        let body = canvas::titled(root, title, SINGLE)?;
-        let (grid, _) = body.split_horizontally(grid_w);
-        let mut top = None;
-        for (p, area) in panels.iter().zip(grid.split_evenly((rows, cols)).iter()) {
-            let t = draw_panel(root, area, &p.title, &p.x, &p.y, p.nx, p.ny, &p.cells, palette, PANEL)?;
-            top.get_or_insert(t);
-        }
-        legend::draw(root, &entries, SINGLE.legend, (grid_w as i32, top.unwrap_or(0)))
+    legend::panel_grid(path, title, panels.len(), cols, (470, 430), &entries, |root, area, k| {
+        let p = &panels[k];
+        draw_panel(root, area, &p.title, &p.x, &p.y, p.nx, p.ny, &p.cells, palette, PANEL)
     })
 }
 

@@ -1,7 +1,9 @@
 //! Legends drawn beside a plot (never over the data): a column or a row of marks and labels.
-use super::canvas::{Area, DrawResult};
+use super::canvas::{self, Area, DrawErr, DrawResult, SINGLE};
 use super::text::{self, Font, H, V};
+use crate::error::{Error, Result};
 use plotters::prelude::*;
+use std::path::Path;
 
 /// How an entry's key is drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,6 +54,50 @@ pub(crate) fn single_layout(legend_w: u32) -> (u32, u32) {
 /// Width of the shared legend column of a panel grid.
 pub(crate) fn panel_column(legend_w: u32) -> u32 {
     legend_w.max(260)
+}
+
+/// The argument checks every panel grid shares: at least one panel, at least one column.
+pub(crate) fn check_grid(n: usize, cols: usize) -> Result<()> {
+    if n == 0 {
+        return Err(Error::invalid("panels", "at least one panel is needed"));
+    }
+    if cols == 0 {
+        return Err(Error::range("cols", cols, "≥ 1"));
+    }
+    Ok(())
+}
+
+/// A titled figure of `n` panels, each `panel` pixels, in `cols` columns, with `entries` as one
+/// shared legend column on the right (none when empty). `draw(root, area, k)` draws panel k
+/// into `area` and returns its plot's top edge; the legend starts level with the first.
+pub(crate) fn panel_grid<F>(
+    path: &Path,
+    title: &str,
+    n: usize,
+    cols: usize,
+    panel: (u32, u32),
+    entries: &[Entry],
+    mut draw_panel: F,
+) -> Result<()>
+where
+    F: FnMut(&Area, &Area, usize) -> std::result::Result<i32, DrawErr>,
+{
+    check_grid(n, cols)?;
+    let legend_w = if entries.is_empty() { 0 } else { panel_column(width(entries, SINGLE.legend) + 10) };
+    let cols = cols.min(n);
+    let rows = n.div_ceil(cols);
+    let grid_w = cols as u32 * panel.0;
+    let size = (grid_w + legend_w, canvas::title_height(SINGLE) + rows as u32 * panel.1);
+    canvas::render(path, size, |root| {
+        let body = canvas::titled(root, title, SINGLE)?;
+        let (grid, _) = body.split_horizontally(grid_w);
+        let mut top = None;
+        for (k, area) in grid.split_evenly((rows, cols)).iter().take(n).enumerate() {
+            let t = draw_panel(root, area, k)?;
+            top.get_or_insert(t);
+        }
+        draw(root, entries, SINGLE.legend, (grid_w as i32, top.unwrap_or(0)))
+    })
 }
 
 /// Draw the legend as a column with its top-left corner at absolute pixel `(left, top)`.

@@ -63,34 +63,16 @@ pub fn xy_plot(path: &Path, title: &str, x: &Axis, y: &Axis, series: &[Series]) 
 /// Several x–y panels in a grid of `cols` columns with one legend (union of the labelled
 /// series of all panels, by label and colour) on the right.
 pub fn xy_panels(path: &Path, title: &str, panels: &[XyPanel], cols: usize) -> Result<()> {
-    if panels.is_empty() {
-        return Err(Error::invalid("panels", "at least one panel is needed"));
-    }
-    if cols == 0 {
-        return Err(Error::range("cols", cols, "≥ 1"));
-    }
+    legend::check_grid(panels.len(), cols)?;
     for (i, p) in panels.iter().enumerate() {
         p.x.check(&format!("panels[{i}].x"))?;
         p.y.check(&format!("panels[{i}].y"))?;
         check_series(&p.series, &format!("panels[{i}]."))?;
     }
     let entries = entries(panels.iter().flat_map(|p| p.series.iter()));
-    let legend_w =
-        if entries.is_empty() { 0 } else { legend::panel_column(legend::width(&entries, SINGLE.legend) + 10) };
-    let cols = cols.min(panels.len());
-    let rows = panels.len().div_ceil(cols);
-    let (pw, ph) = (540u32, 440u32);
-    let grid_w = cols as u32 * pw;
-    let size = (grid_w + legend_w, canvas::title_height(SINGLE) + rows as u32 * ph);
-    canvas::render(path, size, |root| {
-        let body = canvas::titled(root, title, SINGLE)?;
-        let (grid, _) = body.split_horizontally(grid_w);
-        let mut top = None;
-        for (p, area) in panels.iter().zip(grid.split_evenly((rows, cols)).iter()) {
-            let t = draw_panel(root, area, &p.title, &p.x, &p.y, &p.series, PANEL)?;
-            top.get_or_insert(t);
-        }
-        legend::draw(root, &entries, SINGLE.legend, (grid_w as i32, top.unwrap_or(0)))
+    legend::panel_grid(path, title, panels.len(), cols, (540, 440), &entries, |root, area, k| {
+        let p = &panels[k];
+        draw_panel(root, area, &p.title, &p.x, &p.y, &p.series, PANEL)
     })
 }
 
