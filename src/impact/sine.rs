@@ -120,6 +120,14 @@ impl SineSolver {
         err <= t_tol && m.g2.abs() * err + self.omega * rem * sl <= self.tol * sl * sl
     }
 
+    /// u at e after the evaluated point `p`, to third order (y⁗ = −ω²(y″ + g)): the velocity of
+    /// a root taken unevaluated.
+    #[inline(always)]
+    fn u_after(&self, p: &Pt, e: f64) -> f64 {
+        let q = -self.omega * self.omega * (p.a + self.col.g);
+        p.u + e * (p.a + e * (0.5 * p.j + e * q * (1.0 / 6.0)))
+    }
+
     /// The flight. `cache` may hold the start phase's sin/cos; on an impact it is left holding
     /// the impact phase's.
     fn flight_from(&self, st: &mut VState, horizon: f64, cache: &mut PhaseCache) -> Flight {
@@ -182,9 +190,7 @@ impl SineSolver {
                     let e = cubic_step(&m);
                     let sn = pt.s + e;
                     if sn >= lo && sn <= hi && self.converged(&m, e) {
-                        // u(s + e) to third order: y⁗ = −ω²(y″ + g)
-                        let q = -self.omega * self.omega * (pt.a + self.col.g);
-                        best = Some((sn, pt.u + e * (pt.a + e * (0.5 * pt.j + e * q * (1.0 / 6.0))), pt));
+                        best = Some((sn, self.u_after(&pt, e), pt));
                         break;
                     }
                     let sn = if sn > lo && sn < hi { sn } else { 0.5 * (lo + hi) };
@@ -223,8 +229,7 @@ impl SineSolver {
                     let Some(e) = first_contact(m.g, m.g1, c, lim - pt.s) else { break };
                     let sn = pt.s + e;
                     if e < lim - pt.s && self.converged(&m, e) {
-                        let q = -self.omega * self.omega * (pt.a + self.col.g);
-                        hit = Some((sn, convex, pt.u + e * (pt.a + e * (0.5 * pt.j + e * q * (1.0 / 6.0))), pt));
+                        hit = Some((sn, convex, self.u_after(&pt, e), pt));
                         break;
                     }
                     if !(sn > pt.s) || it + 1 == MAX_NEWTON {
