@@ -1,27 +1,16 @@
-//! Fixed-work EDMD runs for instruction counts (callgrind) and quick timings: builds the scenes
-//! of `benches/edmd.rs` the same way, warms up, then takes a fixed number of events in
+//! Fixed-work EDMD runs for instruction counts (callgrind) and quick timings: the scenes of
+//! `benches/edmd.rs` (`benches/common`), warmed up the same way, then a fixed number of events in
 //! `measured` (callgrind: `--collect-atstart=no --toggle-collect='*measured*'`).
 //!
 //! Usage: edmd_profile [fig5|sine|n1e4|n1e5] [events] [repeats]: with repeats, each repeat runs
 //! a clone of the warmed state (as the bench does) and the fastest is reported.
-use shallowbox::edmd::{start, Scene, System};
+use shallowbox::edmd::{start, System};
 use shallowbox::impact::Solver;
 use shallowbox::time::PhaseTime;
 use shallowbox::with_solver;
 
-fn scene(n: usize, lx: f64, ly: f64, profile: &str) -> Scene {
-    let drive = if profile == "sine" {
-        "profile = \"sine\"\nomega = 10.0\namp = 0.29".to_string()
-    } else {
-        "profile = \"parabolic\"\nbeta = 0.1\nomega = 10.0\namp = 0.29".to_string()
-    };
-    let text = format!(
-        "[box]\nlx = {lx}\nly = {ly}\nheight = 1.8\n[drive]\n{drive}\n[grains]\nn = {n}\nseed = 1\n\
-         [grain_grain]\nrn = 0.91\nrt = 0.91\nmu_s = 0.17\nmu_d = 0.10\n\
-         [grain_wall]\nrn = 0.91\nrt = 0.91\nmu_s = 0.17\nmu_d = 0.10\n"
-    );
-    Scene::from_toml(&text, "bench").unwrap()
-}
+#[path = "../benches/common/mod.rs"]
+mod common;
 
 #[inline(never)]
 fn measured<S: Solver>(sys: &mut System<S>, events: u64) -> u64 {
@@ -34,16 +23,9 @@ fn main() {
     let case = args.get(1).map(String::as_str).unwrap_or("fig5");
     let events: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(200_000);
     let repeats: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(1);
-    let rho = 410.0 / (90.01 * 4.65);
-    let (sc, warm) = match case {
-        "fig5" => (scene(410, 90.01, 4.65, "parabolic"), 20),
-        "sine" => (scene(410, 90.01, 4.65, "sine"), 20),
-        "n1e4" | "n1e5" => {
-            let n = if case == "n1e4" { 10_000 } else { 100_000 };
-            let l = (n as f64 / rho).sqrt();
-            (scene(n, l, l, "parabolic"), if n > 50_000 { 1 } else { 3 })
-        }
-        _ => panic!("unknown case {case}"),
+    let Some((sc, warm)) = common::case(case) else {
+        let keys: Vec<&str> = common::CASES.iter().map(|c| c.0).collect();
+        panic!("unknown case {case}; one of {}", keys.join(", "))
     };
     let st = start(&sc).unwrap();
     with_solver!(st.solver, s => {

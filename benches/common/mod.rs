@@ -1,0 +1,39 @@
+//! The EDMD benchmark scenes, shared by `benches/edmd.rs` and `examples/edmd_profile.rs` so both
+//! measure the same states: the Fig. 5 scene (N = 410, 90.01σ × 4.65σ, parabolic β = 0.1 or
+//! sine, ω = 10, A = 0.29) and square boxes of 10⁴ and 10⁵ grains at the same areal density.
+use shallowbox::edmd::Scene;
+
+/// (short key, bench name) of each case, in bench order.
+pub const CASES: [(&str, &str); 4] = [
+    ("fig5", "fig5_parabolic_beta0.1_N410"),
+    ("sine", "fig5_box_sine_N410"),
+    ("n1e4", "square_parabolic_beta0.1_N10000"),
+    ("n1e5", "square_parabolic_beta0.1_N100000"),
+];
+
+fn scene(n: usize, lx: f64, ly: f64, profile: &str) -> Scene {
+    let drive = if profile == "sine" {
+        "profile = \"sine\"\nomega = 10.0\namp = 0.29".to_string()
+    } else {
+        "profile = \"parabolic\"\nbeta = 0.1\nomega = 10.0\namp = 0.29".to_string()
+    };
+    let text = format!(
+        "[box]\nlx = {lx}\nly = {ly}\nheight = 1.8\n[drive]\n{drive}\n[grains]\nn = {n}\nseed = 1\n\
+         [grain_grain]\nrn = 0.91\nrt = 0.91\nmu_s = 0.17\nmu_d = 0.10\n\
+         [grain_wall]\nrn = 0.91\nrt = 0.91\nmu_s = 0.17\nmu_d = 0.10\n"
+    );
+    Scene::from_toml(&text, "bench").unwrap()
+}
+
+/// The scene of case `key` and its warm-up in periods; `None` for an unknown key.
+pub fn case(key: &str) -> Option<(Scene, i64)> {
+    let rho = 410.0 / (90.01 * 4.65);
+    let square = |n: usize| scene(n, (n as f64 / rho).sqrt(), (n as f64 / rho).sqrt(), "parabolic");
+    Some(match key {
+        "fig5" => (scene(410, 90.01, 4.65, "parabolic"), 20),
+        "sine" => (scene(410, 90.01, 4.65, "sine"), 20),
+        "n1e4" => (square(10_000), 3),
+        "n1e5" => (square(100_000), 1),
+        _ => return None,
+    })
+}
