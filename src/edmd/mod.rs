@@ -40,11 +40,14 @@ pub mod batch;
 pub mod cells;
 pub mod checkpoint;
 pub mod init;
+pub mod lanes;
 pub mod observe;
 pub mod predict;
 pub mod queue;
+pub mod rules;
 pub mod run;
 pub mod scene;
+pub mod schedule;
 pub mod state;
 pub mod system;
 

@@ -1,0 +1,430 @@
+//! Contact rules: what a wall impact, a release or a pair collision does to the grains.
+use super::cells::NONE;
+use super::schedule::Scan;
+use super::state::{Mode, WallKind, NEVER};
+use super::system::{System, WallHit};
+use crate::impact::{Solver, VState};
+use crate::kernel::{collide_pair, collide_wall, wall_rebound_1d, Material, Tangential, V3};
+use crate::map::plan_stick;
+use crate::time::PhaseTime;
+use crate::wall::Side;
+
+/// What the wall settling rule makes of a slow wall impact (`System::settles`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Settle {
+    /// an ordinary rebound
+    No,
+    /// plastic; the grain rides its wall, which pushes it
+    Ride,
+    /// plastic; the grain rides its wall, held there by a riding grain on the other wall
+    Wedge,
+}
+
+impl<S: Solver> System<S> {
+    pub(super) fn wall_impact(&mut self, i: usize, side: Side) {
+        let ws = self.preds[i].wall_state;
+        let t = ws.t;
+        self.sync(i, t);
+        let u_in = ws.u;
+        let kick = self.solver.kick(side);
+        let how = if kick == 0.0 && self.grains[i].contact { self.settles(i, &ws, side) } else { Settle::No };
+        let settle = how != Settle::No;
+        // a settling impact is plastic: no normal rebound, friction with the impulse of r_n = 0
+        let gw = if settle { Material { rn: 0.0, ..self.cfg.gw } } else { self.cfg.gw };
+        let gr = &mut self.grains[i];
+        let n = V3::new(0.0, 0.0, side.normal());
+        let v = V3::new(gr.v[0], gr.v[1], u_in);
+        let u_out = match collide_wall(v, V3::from(gr.w), kick, n, &gw) {
+            Some((v2, w2, branch)) => {
+                gr.v[0] = v2.x;
+                gr.v[1] = v2.y;
+                gr.w = [w2.x, w2.y, w2.z];
+                match branch {
+                    Tangential::Stick => self.counts.wall_stick += 1,
+                    Tangential::Slide => self.counts.wall_slide += 1,
+                }
+                if settle {
+                    0.0
+                } else {
+                    // the normal part is the 1D rule exactly (bit for bit with map::Bouncer)
+                    wall_rebound_1d(u_in, kick, gw.rn)
+                }
+            }
+            None => kick,
+        };
+        if settle {
+            self.counts.wall_settle += 1;
+        }
+
+        match side {
+            Side::Bottom => self.counts.wall_bottom += 1,
+            Side::Top => self.counts.wall_top += 1,
+        }
+        let mut vs = ws;
+        vs.u = u_out;
+        let (z, vz) = self.solver.lab(&vs);
+        gr.r[2] = z;
+        gr.v[2] = vz;
+        gr.stamp += 1;
+        if let Some(log) = self.wall_log.as_mut() {
+            log.push(WallHit { grain: i as u32, side, t, u_in, u_out });
+        }
+        if !(u_out.abs() < self.cfg.settle_speed) {
+            // a real hop: the grain has left its contacts
+            self.grains[i].contact = false;
+            self.grains[i].pressed = false;
+        }
+        self.preds[i].vs = vs;
+        if how == Settle::Wedge {
+            self.counts.wedge += 1;
+            self.ride_wall(i, side, t);
+            self.predict(i, t, Scan::All, NONE);
+            return;
+        }
+        // with u_out = 0 (settling) plan_stick rides from `t` on and leaves where the wall stops
+        // pushing (`Solver::release_after`)
+        let plan =
+            if kick == 0.0 { plan_stick(&self.solver, gw.rn, self.cfg.chatter_window, &vs, side, u_out) } else { None };
+        match plan {
+            Some(plan) => {
+                self.counts.ride += 1;
+                self.set_mode(i, Mode::Ride(side));
+                self.grains[i].v[2] = self.solver.wall_velocity(t.tau);
+                let p = &mut self.preds[i];
+                p.wall_state = plan.state;
+                match plan.release {
+                    Some(tr) => {
+                        p.wall_t = tr;
+                        p.wall_kind = WallKind::Release;
+                    }
+                    None => {
+                        p.wall_t = NEVER;
+                        p.wall_kind = WallKind::Never;
+                    }
+                }
+            }
+            None => self.defer_wall(i),
+        }
+        self.predict(i, t, Scan::All, NONE);
+    }
+
+    /// Wall settling rule, for grain `i` with `contact` set (a pair contact since it last left
+    /// a wall faster than `settle_speed`; the caller checks that): `Settle::Ride` if it meets
+    /// `side` (state `ws` on the wall, u = incoming relative velocity) slower than
+    /// `settle_speed` while the relative acceleration pushes it onto that wall. The impact is
+    /// then plastic and the grain rides until the wall stops pushing, as `plan_stick` does at
+    /// the end of a chatter series.
+    ///
+    /// Why: in a dense cluster a grain alternates between wall impacts and contacts with
+    /// neighbours, so its rebounds never form the geometric series `plan_stick` collapses; the
+    /// resolved chatter (inelastic collapse against the wall) then costs ~10³ impacts per grain
+    /// per period. Settling drops a rebound of at most r_n·`settle_speed`, i.e. a hop of height
+    /// ≤ (r_n·u_s)²/(2|y″|) (5·10⁻⁵σ at u_s = 0.01, |y″| = g) — the speed scale the
+    /// pressed-contact valve already treats as contact.
+    ///
+    /// Exactness for one grain: `contact` is set only by pair events (and cleared by a rebound
+    /// of at least `settle_speed`), so a grain that never meets another (tests/edmd_single.rs)
+    /// never settles and its impacts stay `map::Bouncer`'s bit for bit, whatever
+    /// `settle_speed`.
+    ///
+    /// A grain kicked by the pressed-contact valve off a grain riding the other wall that
+    /// reaches its own wall slower than `settle_speed` while that wall does not push it is
+    /// wedged between the two (it would shuttle across a gap of at most u_s²/(2|y″|)):
+    /// `Settle::Wedge`, it rides its wall as in [`Self::wedge`].
+    pub(super) fn settles(&self, i: usize, ws: &VState, side: Side) -> Settle {
+        let us = self.cfg.settle_speed;
+        // elastic walls (r_n = 1) are left alone: their rebounds never converge, nothing collapses
+        if !(us > 0.0 && self.cfg.gw.rn < 1.0 && ws.u.abs() < us) {
+            return Settle::No;
+        }
+        if self.solver.rel_accel(ws.piece, ws.t.tau) * side.normal() < 0.0 {
+            return Settle::Ride;
+        }
+        let other = match side {
+            Side::Bottom => Side::Top,
+            Side::Top => Side::Bottom,
+        };
+        if self.grains[i].pressed && !self.riding_near(i, ws.t, |s| s == other).is_empty() {
+            Settle::Wedge
+        } else {
+            Settle::No
+        }
+    }
+
+    /// Grains within 1.001σ of grain `k` at `t` that ride a wall `side` accepts.
+    pub(super) fn riding_near(&self, k: usize, t: PhaseTime, accept: impl Fn(Side) -> bool) -> Vec<usize> {
+        let (rk, _) = self.pos_at(k, t);
+        let [cx, cy] = self.grains[k].cell;
+        let (nx, ny) = (self.cells.nx as i64, self.cells.ny as i64);
+        let mut found = Vec::new();
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let ux = (cx as i64 + dx).rem_euclid(nx) as u32;
+                let uy = (cy as i64 + dy).rem_euclid(ny) as u32;
+                let mut j = self.cells.head(self.cells.index(ux, uy));
+                while j != NONE {
+                    let ju = j as usize;
+                    if let Mode::Ride(s) = self.grains[ju].mode {
+                        if ju != k && accept(s) && !found.contains(&ju) {
+                            let (rj, _) = self.pos_at(ju, t);
+                            let mut dr = [rj[0] - rk[0], rj[1] - rk[1], rj[2] - rk[2]];
+                            dr[0] -= self.cfg.lx * (dr[0] / self.cfg.lx).round();
+                            dr[1] -= self.cfg.ly * (dr[1] / self.cfg.ly).round();
+                            if dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2] < 1.001 * 1.001 {
+                                found.push(ju);
+                            }
+                        }
+                    }
+                    j = self.cells.next(j);
+                }
+            }
+        }
+        found
+    }
+
+    /// Grain `i`, on wall `side` at `t`, rides it from `t` (vertical velocity the wall's) until
+    /// the wall lets go (`Solver::release_after`; never, if it never does).
+    pub(super) fn ride_wall(&mut self, i: usize, side: Side, t: PhaseTime) {
+        self.set_mode(i, Mode::Ride(side));
+        let piece = self.solver.piece_of(t.tau);
+        let y = self.side_y(side);
+        self.grains[i].v[2] = self.solver.wall_velocity(t.tau);
+        let p = &mut self.preds[i];
+        p.vs = VState { t, piece, y, u: 0.0 };
+        match self.solver.release_after(side, t, piece) {
+            Some((tr, k)) => {
+                p.wall_t = tr;
+                p.wall_kind = WallKind::Release;
+                p.wall_state = VState { t: tr, piece: k, y, u: 0.0 };
+            }
+            None => {
+                p.wall_t = NEVER;
+                p.wall_kind = WallKind::Never;
+                p.wall_state = p.vs;
+            }
+        }
+    }
+
+    pub(super) fn release(&mut self, i: usize) {
+        self.counts.release += 1;
+        let st = self.preds[i].wall_state;
+        self.sync(i, st.t);
+        let (z, vz) = self.solver.lab(&st);
+        self.set_mode(i, Mode::Free);
+        let gr = &mut self.grains[i];
+        gr.r[2] = z;
+        gr.v[2] = vz;
+        gr.stamp += 1;
+        self.preds[i].vs = st;
+        self.defer_wall(i);
+        self.predict(i, st.t, Scan::All, NONE);
+    }
+
+    pub(super) fn pair_collision(&mut self, i: usize, j: usize, t: PhaseTime) {
+        self.sync(i, t);
+        self.sync(j, t);
+        let (gi, gj) = (self.grains[i], self.grains[j]);
+        let mut dr = [gi.r[0] - gj.r[0], gi.r[1] - gj.r[1], gi.r[2] - gj.r[2]];
+        for (a, l) in [(0, self.cfg.lx), (1, self.cfg.ly)] {
+            if dr[a] > 0.5 * l {
+                dr[a] -= l;
+            } else if dr[a] < -0.5 * l {
+                dr[a] += l;
+            }
+        }
+        let dist = (dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2]).sqrt();
+        let ov = 1.0 - dist;
+        if ov > self.counts.max_overlap {
+            self.counts.max_overlap = ov;
+        }
+        let n = V3::new(dr[0] / dist, dr[1] / dist, dr[2] / dist);
+        self.grains[i].contact = true;
+        self.grains[j].contact = true;
+        if let Some(()) = self.pressed(i, j, n, t) {
+            return;
+        }
+        let p = self.cfg.period;
+        let tc =
+            self.cfg.tc > 0.0 && (t.since(&gi.last_pair, p) < self.cfg.tc || t.since(&gj.last_pair, p) < self.cfg.tc);
+        if gi.mode != Mode::Free && gj.mode != Mode::Free {
+            self.riding_pair(i, j, n, t, tc);
+            return;
+        }
+        self.grains[i].pressed = false;
+        self.grains[j].pressed = false;
+        let mat = if tc { Material::smooth(1.0) } else { self.cfg.gg };
+        match collide_pair(V3::from(gi.v), V3::from(gi.w), V3::from(gj.v), V3::from(gj.w), n, &mat) {
+            Some(o) => {
+                self.counts.pair += 1;
+                if tc {
+                    self.counts.pair_tc += 1;
+                } else {
+                    match o.branch {
+                        Tangential::Stick => self.counts.pair_stick += 1,
+                        Tangential::Slide => self.counts.pair_slide += 1,
+                    }
+                }
+                let a = &mut self.grains[i];
+                a.v = [o.v1.x, o.v1.y, o.v1.z];
+                a.w = [o.w1.x, o.w1.y, o.w1.z];
+                a.last_pair = t;
+                let b = &mut self.grains[j];
+                b.v = [o.v2.x, o.v2.y, o.v2.z];
+                b.w = [o.w2.x, o.w2.y, o.w2.z];
+                b.last_pair = t;
+            }
+            None => self.counts.pair_graze += 1,
+        }
+        let was_riding = [gi.mode != Mode::Free, gj.mode != Mode::Free];
+        for k in [i, j] {
+            self.set_mode(k, Mode::Free);
+            let gr = &mut self.grains[k];
+            gr.stamp += 1;
+            self.preds[k].vs = self.solver.state_at(t, gr.r[2], gr.v[2]);
+        }
+        self.defer_wall(i);
+        self.defer_wall(j);
+        self.predict(i, t, Scan::All, j as u32);
+        self.predict(j, t, Scan::All, i as u32);
+        for (k, was) in [i, j].into_iter().zip(was_riding) {
+            if was {
+                self.unwedge(k, t);
+            }
+        }
+    }
+
+    /// Pressed-contact valve. A grain riding a wall is held by it; a free grain that it meets
+    /// at a normal speed below `press_speed` (e.g. pushed by a wall accelerating faster than g)
+    /// would start an endless series of ever smaller collisions. Instead the free grain leaves
+    /// the riding one at exactly `press_speed` along the normal, and the riding one (with the
+    /// wall behind it) keeps riding. `n` points from j to i.
+    pub(super) fn pressed(&mut self, i: usize, j: usize, n: V3, t: PhaseTime) -> Option<()> {
+        let (mi, mj) = (self.grains[i].mode, self.grains[j].mode);
+        let (f, r, nf) = match (mi, mj) {
+            (Mode::Free, Mode::Ride(_)) => (i, j, n),
+            (Mode::Ride(_), Mode::Free) => (j, i, -n),
+            _ => return None,
+        };
+        let vs = self.cfg.press_speed;
+        let (vf, vr) = (V3::from(self.grains[f].v), V3::from(self.grains[r].v));
+        let wn = (vf - vr).dot(&nf);
+        if !(wn > -vs) || vs <= 0.0 {
+            return None;
+        }
+        self.counts.pair_pressed += 1;
+        if let Some(side) = self.wedged(f, nf, t) {
+            self.wedge(f, r, nf, side, t);
+            return Some(());
+        }
+        let v2 = vf + (vs - wn) * nf;
+        let gf = &mut self.grains[f];
+        gf.v = [v2.x, v2.y, v2.z];
+        gf.stamp += 1;
+        gf.pressed = true;
+        self.preds[f].vs = self.solver.state_at(t, gf.r[2], gf.v[2]);
+        self.grains[r].stamp += 1;
+        self.defer_wall(f);
+        self.predict(f, t, Scan::All, r as u32);
+        self.predict(r, t, Scan::All, f as u32);
+        Some(())
+    }
+
+    /// Two riding grains meet (`n` from j to i; their vertical velocities are equal, the
+    /// walls' own). Each is pressed into its wall by the other (opposite walls: the vertical
+    /// part of ±J n points into each one's wall; same wall: n is horizontal), so the walls take
+    /// the vertical impulse and the collision acts in the plane: J = −(1 + e)(Δv·n)/(2|n_h|²)
+    /// along n_h, with e = r_n (1 under the TC model), frictionless (spins frozen, as while
+    /// riding). Both keep riding: freeing them would only start a zero-time series of wall
+    /// impacts and re-settling.
+    pub(super) fn riding_pair(&mut self, i: usize, j: usize, n: V3, t: PhaseTime, tc: bool) {
+        let (gi, gj) = (self.grains[i], self.grains[j]);
+        let dv = V3::from(gi.v) - V3::from(gj.v);
+        let wn = dv.x * n.x + dv.y * n.y;
+        let nh2 = n.x * n.x + n.y * n.y;
+        if wn < 0.0 && nh2 > 0.0 {
+            let e = if tc { 1.0 } else { self.cfg.gg.rn };
+            let k = -0.5 * (1.0 + e) * wn / nh2;
+            self.counts.pair += 1;
+            if tc {
+                self.counts.pair_tc += 1;
+            }
+            self.counts.pair_riding += 1;
+            let a = &mut self.grains[i];
+            a.v[0] += k * n.x;
+            a.v[1] += k * n.y;
+            a.last_pair = t;
+            let b = &mut self.grains[j];
+            b.v[0] -= k * n.x;
+            b.v[1] -= k * n.y;
+            b.last_pair = t;
+        } else {
+            self.counts.pair_graze += 1;
+        }
+        self.grains[i].stamp += 1;
+        self.grains[j].stamp += 1;
+        self.predict(i, t, Scan::All, j as u32);
+        self.predict(j, t, Scan::All, i as u32);
+    }
+
+    /// The wall a free grain `f` sits on at `t` (it was just put there by a wall impact or a
+    /// release) if the pressed-contact kick along `nf` would drive it into that wall.
+    pub(super) fn wedged(&self, f: usize, nf: V3, t: PhaseTime) -> Option<Side> {
+        let vs = self.preds[f].vs;
+        let d = self.cfg.d;
+        let side = if vs.t != t {
+            return None;
+        } else if vs.y == d {
+            Side::Top
+        } else if vs.y == -d {
+            Side::Bottom
+        } else {
+            return None;
+        };
+        (nf.z * side.normal() < 0.0).then_some(side)
+    }
+
+    /// Wedge: free grain `f`, on wall `side`, pressed into it by the riding grain `r` (normal
+    /// `nf` from r to f) cannot move away from r, so the kick of the pressed-contact valve
+    /// would send it into its wall and back into r at the same instant, for ever. Instead the
+    /// contact is plastic: f rides its wall (vertical velocity = the wall's, as r's), loses its
+    /// horizontal approach to r, and stays until its wall lets go (`Solver::release_after`) or
+    /// a collision frees r (`unwedge`). Both grains are then at rest in the wall frame.
+    pub(super) fn wedge(&mut self, f: usize, r: usize, nf: V3, side: Side, t: PhaseTime) {
+        self.counts.wedge += 1;
+        let vr = V3::from(self.grains[r].v);
+        let mut v = V3::from(self.grains[f].v);
+        v.z = self.solver.wall_velocity(t.tau);
+        let wn = (v - vr).dot(&nf);
+        if wn < 0.0 {
+            // remove the horizontal approach (|nf_h| ≥ 0.6: the walls are < 1σ apart)
+            let nh2 = nf.x * nf.x + nf.y * nf.y;
+            v.x -= wn * nf.x / nh2;
+            v.y -= wn * nf.y / nh2;
+        }
+        let gf = &mut self.grains[f];
+        gf.v = [v.x, v.y, v.z];
+        gf.stamp += 1;
+        gf.pressed = true;
+        self.ride_wall(f, side, t);
+        self.grains[r].stamp += 1;
+        self.predict(f, t, Scan::All, r as u32);
+        self.predict(r, t, Scan::All, f as u32);
+    }
+
+    /// Free the wedged grains (riding a wall that does not push them) in contact with grain
+    /// `k`, which a collision has just freed from riding: their support is gone, so they leave
+    /// their wall with zero relative velocity at `t`.
+    pub(super) fn unwedge(&mut self, k: usize, t: PhaseTime) {
+        let a = self.solver.rel_accel(self.solver.piece_of(t.tau), t.tau);
+        let found = self.riding_near(k, t, |s| a * s.normal() >= 0.0);
+        for j in found {
+            self.sync(j, t);
+            self.set_mode(j, Mode::Free);
+            let gr = &mut self.grains[j];
+            gr.stamp += 1;
+            self.preds[j].vs = self.solver.state_at(t, gr.r[2], gr.v[2]);
+            self.compute_wall(j);
+            self.predict(j, t, Scan::All, NONE);
+        }
+    }
+}

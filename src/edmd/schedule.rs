@@ -1,0 +1,268 @@
+//! What each grain does next: its wall flight (computed, or deferred behind a lower bound),
+//! its earliest pair contact (a scan of the neighbouring cells) and its next cell crossing;
+//! the earliest of the three is its queue entry.
+use super::cells::NONE;
+use super::lanes::{Probe, LANES};
+use super::predict::{free_riding, linear, Search};
+use super::queue::Key;
+use super::state::{Mode, Next, WallKind, NEVER};
+use super::system::{after, earlier, System};
+use crate::impact::{Flight, Solver};
+use crate::time::PhaseTime;
+
+/// Which cells to scan when predicting a grain's pair events.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Scan {
+    All,
+    /// only the column/row entered by a crossing along `axis` in direction `dir`
+    Edge(u8, i8),
+}
+
+impl<S: Solver> System<S> {
+    /// Predict the next wall event of a free grain from its vertical state.
+    pub(super) fn compute_wall(&mut self, i: usize) {
+        let p = &mut self.preds[i];
+        let mut st = p.vs;
+        let kind = match self.solver.flight_cached(&mut st, self.cfg.horizon, &mut p.phase) {
+            Flight::Impact { side, .. } => WallKind::Impact(side),
+            Flight::Horizon => WallKind::Horizon,
+        };
+        p.wall_t = st.t;
+        p.wall_kind = kind;
+        p.wall_state = st;
+    }
+
+    /// [`Self::compute_wall`] later: store only a lower bound on the flight's end (`Pending`);
+    /// `predict` runs the flight (the same call from the same state) once the bound is not
+    /// later than the grain's other events. Most grains meet another before a wall, and their
+    /// flight is never computed.
+    pub(super) fn defer_wall(&mut self, i: usize) {
+        if !(self.accel_bound > 0.0) {
+            self.compute_wall(i);
+            return;
+        }
+        let (m2, inv_m) = (2.0 * self.accel_bound, 1.0 / self.accel_bound);
+        let (d, horizon, period) = (self.cfg.d, self.cfg.horizon, self.cfg.period);
+        let p = &mut self.preds[i];
+        let vs = p.vs;
+        // a gap g ≥ 0 to a wall with g′ = ±u and |g″| ≤ m stays above g + g′s − ms²/2
+        let first = |g: f64, gp: f64| (gp + (gp * gp + m2 * g.max(0.0)).sqrt()) * inv_m;
+        let s = first(vs.y + d, vs.u).min(first(d - vs.y, -vs.u)).min(horizon);
+        // shrunk against round-off in the bound and in the solver's roots
+        let s = s * (1.0 - 1e-9) - 1e-12;
+        if !(s > 0.0) {
+            self.compute_wall(i);
+            return;
+        }
+        p.wall_t = after(vs.t, s, period);
+        p.wall_kind = WallKind::Pending;
+    }
+
+    /// End of grain `i`'s flight (a pending one is computed, without storing it).
+    pub(super) fn wall_end(&self, i: usize) -> PhaseTime {
+        let p = &self.preds[i];
+        if p.wall_kind != WallKind::Pending {
+            return p.wall_t;
+        }
+        let (mut st, mut phase) = (p.vs, p.phase);
+        self.solver.flight_cached(&mut st, self.cfg.horizon, &mut phase);
+        st.t
+    }
+
+    /// Recompute grain `i`'s pair and crossing predictions and its queue entry. `exclude`: a
+    /// partner it just collided with (a zero-time re-collision with it is round-off).
+    pub(super) fn predict(&mut self, i: usize, now: PhaseTime, scan: Scan, exclude: u32) {
+        let [cx, cy] = self.grains[i].cell;
+        // the cells to scan with the shift of their periodic image, columns then rows
+        let wrap = |c: u32, d: i8, n: usize, l: f64| -> (u32, f64) {
+            let u = c as i64 + d as i64;
+            if u < 0 {
+                ((u + n as i64) as u32, -l)
+            } else if u >= n as i64 {
+                ((u - n as i64) as u32, l)
+            } else {
+                (u as u32, 0.0)
+            }
+        };
+        let (nx, ny) = (self.cells.nx, self.cells.ny);
+        let (dxs, dys): (&[i8], &[i8]) = match scan {
+            Scan::All => (&[-1, 0, 1], &[-1, 0, 1]),
+            Scan::Edge(0, dir) => (if dir > 0 { &[1] } else { &[-1] }, &[-1, 0, 1]),
+            Scan::Edge(_, dir) => (&[-1, 0, 1], if dir > 0 { &[1] } else { &[-1] }),
+        };
+        // candidates are compared as delays s from `now` (one conversion at the end)
+        let (best_s, best_j) = (f64::INFINITY, NONE);
+        let (ri, vi) = self.pos_at(i, now);
+        let i_free = self.grains[i].mode == Mode::Free;
+        let all_free = i_free && self.n_riding == 0;
+        let (grains, free, next) = (&self.grains[..], &self.free[..], self.cells.links());
+        let probe = Probe { ri, vi, now_tau: now.tau, g: self.cfg.g, pz: self.period_or_0, exclude };
+        let mut best = (best_s, best_j);
+        let lanes = &mut self.lanes;
+        let mut cols = [(0u32, 0.0f64); 3];
+        for (col, &dx) in cols.iter_mut().zip(dxs) {
+            *col = wrap(cx, dx, nx, self.cfg.lx);
+        }
+        for &dy in dys {
+            let (uy, sy) = wrap(cy, dy, ny, self.cfg.ly);
+            for &(ux, sx) in &cols[..dxs.len()] {
+                let mut j = self.cells.head(self.cells.index(ux, uy));
+                while j != NONE {
+                    let ju = j as usize;
+                    if ju != i {
+                        if all_free || (i_free && free[ju]) {
+                            let gj = &grains[ju];
+                            let k = lanes.m;
+                            lanes.j[k] = j;
+                            lanes.dn[k] = (now.n - gj.t.n) as f64;
+                            lanes.tau[k] = gj.t.tau;
+                            for a in 0..3 {
+                                lanes.r[a][k] = gj.r[a];
+                                lanes.v[a][k] = gj.v[a];
+                            }
+                            lanes.shift[0][k] = sx;
+                            lanes.shift[1][k] = sy;
+                            lanes.m = k + 1;
+                            if lanes.m == LANES {
+                                lanes.flush(&probe, &mut best);
+                            }
+                        } else {
+                            lanes.slow.push((j, [sx, sy]));
+                        }
+                    }
+                    j = next[ju];
+                }
+            }
+        }
+        lanes.flush(&probe, &mut best);
+        for k in 0..self.lanes.slow.len() {
+            let (j, shift) = self.lanes.slow[k];
+            let (s, jj) = match self.pair_time(i, j as usize, ri, vi, shift, now, j == exclude) {
+                // a re-check of an undecided search is a partner-less pair event
+                Some((s, recheck)) => (s, if recheck { NONE } else { j }),
+                None => (f64::INFINITY, j),
+            };
+            if s < best.0 || (s == best.0 && jj < best.1 && s < f64::INFINITY) {
+                best = (s, jj);
+            }
+        }
+        self.lanes.slow.clear();
+        let (best_s, mut best_j) = best;
+        let mut best_t = if best_s.is_finite() { after(now, best_s, self.cfg.period) } else { NEVER };
+        if let Scan::Edge(..) = scan {
+            // the pair event predicted before the crossing stays if it is still first
+            let (old_t, old_j) = (self.preds[i].pair_t, self.preds[i].partner);
+            if earlier(old_t, best_t) || (old_t == best_t && old_j < best_j) {
+                best_t = old_t;
+                best_j = old_j;
+            }
+        }
+        let (cross_t, cross) = self.crossing(i, now);
+        if self.preds[i].wall_kind == WallKind::Pending {
+            // the flight is needed once its lower bound is not after the other events
+            let other = if earlier(cross_t, best_t) { cross_t } else { best_t };
+            if !earlier(other, self.preds[i].wall_t) {
+                self.compute_wall(i);
+            }
+        }
+        let p = &mut self.preds[i];
+        p.pair_t = best_t;
+        p.partner = best_j;
+        p.partner_stamp = if best_j == NONE { 0 } else { self.grains[best_j as usize].stamp };
+        p.cross_t = cross_t;
+        p.cross = cross;
+        let (mut t, mut next) = (p.wall_t, Next::Wall);
+        if earlier(best_t, t) {
+            t = best_t;
+            next = Next::Pair;
+        }
+        if earlier(cross_t, t) {
+            t = cross_t;
+            next = Next::Cross(cross.0, cross.1);
+        }
+        p.next = next;
+        self.queue.update(i as u32, Key::of(t));
+    }
+
+    /// Contact time of grains i (at `ri`, `vi` at `now`) and j (image shifted by `shift`), at
+    /// least one of them riding a wall.
+    #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn pair_time(
+        &self,
+        i: usize,
+        j: usize,
+        ri: [f64; 3],
+        vi: [f64; 3],
+        shift: [f64; 2],
+        now: PhaseTime,
+        just_collided: bool,
+    ) -> Option<(f64, bool)> {
+        let (rj, vj) = self.pos_at(j, now);
+        let dr = [ri[0] - rj[0] - shift[0], ri[1] - rj[1] - shift[1], ri[2] - rj[2]];
+        let dv = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+        let (mi, mj) = (self.grains[i].mode, self.grains[j].mode);
+        let s = match (mi, mj) {
+            (Mode::Free, Mode::Ride(side)) | (Mode::Ride(side), Mode::Free) => {
+                // F − R with F the free one
+                let (f, r, sg) = if mi == Mode::Free { (i, j, 1.0) } else { (j, i, -1.0) };
+                let (zf, vf) = if f == i { (ri[2], vi[2]) } else { (rj[2], vj[2]) };
+                let (end_f, end_r) = (self.wall_end(f), self.preds[r].wall_t);
+                let end = if earlier(end_f, end_r) { end_f } else { end_r };
+                let window = end.since(&now, self.cfg.period).min(self.cfg.horizon);
+                match free_riding(
+                    &self.solver,
+                    [sg * dr[0], sg * dr[1]],
+                    [sg * dv[0], sg * dv[1]],
+                    zf,
+                    vf,
+                    self.cfg.g,
+                    self.side_y(side),
+                    now.tau,
+                    &self.m_z,
+                    self.cfg.d,
+                    window.max(0.0),
+                ) {
+                    Search::Contact(s) => Some(s),
+                    Search::None => None,
+                    Search::Recheck(s) => return Some((s, true)),
+                }
+            }
+            _ => linear(dr, dv),
+        }?;
+        if just_collided && s == 0.0 {
+            return None;
+        }
+        Some((s, false))
+    }
+
+    /// Next cell crossing of grain i after `now`: (time, (axis, direction)).
+    pub(super) fn crossing(&self, i: usize, now: PhaseTime) -> (PhaseTime, (u8, i8)) {
+        let gr = &self.grains[i];
+        let p = self.cfg.period;
+        let ds = now.since(&gr.t, p).max(0.0);
+        let mut best = (f64::INFINITY, (0u8, 1i8));
+        for axis in 0..2 {
+            let w = if axis == 0 { self.cells.wx } else { self.cells.wy };
+            let v = gr.v[axis];
+            let x0 = gr.r[axis];
+            let c = gr.cell[axis] as f64;
+            let (s, dir) = if v > 0.0 {
+                (((c + 1.0) * w - x0) / v, 1i8)
+            } else if v < 0.0 {
+                ((c * w - x0) / v, -1i8)
+            } else {
+                continue;
+            };
+            let s = s.max(ds);
+            if s < best.0 {
+                best = (s, (axis as u8, dir));
+            }
+        }
+        if best.0.is_finite() {
+            (after(gr.t, best.0, p), best.1)
+        } else {
+            (NEVER, best.1)
+        }
+    }
+}
