@@ -300,15 +300,16 @@ impl<S: Solver> System<S> {
     /// wall behind it) keeps riding. `n` points from j to i.
     pub(super) fn pressed(&mut self, i: usize, j: usize, n: V3, t: PhaseTime) -> Option<()> {
         let (mi, mj) = (self.grains[i].mode, self.grains[j].mode);
-        let (f, r, nf) = match (mi, mj) {
-            (Mode::Free, Mode::Ride(_)) => (i, j, n),
-            (Mode::Ride(_), Mode::Free) => (j, i, -n),
+        let (f, r, nf, side_r) = match (mi, mj) {
+            (Mode::Free, Mode::Ride(s)) => (i, j, n, s),
+            (Mode::Ride(s), Mode::Free) => (j, i, -n, s),
             _ => return None,
         };
         let vs = self.cfg.press_speed;
         let (vf, vr) = (V3::from(self.grains[f].v), V3::from(self.grains[r].v));
         let wn = (vf - vr).dot(&nf);
-        if !(wn > -vs) || vs <= 0.0 {
+        // the riding grain's wall must be able to take the vertical part of −J nf
+        if !(wn > -vs) || vs <= 0.0 || nf.z * side_r.normal() < 0.0 {
             return None;
         }
         self.counts.pair_pressed += 1;
@@ -316,13 +317,20 @@ impl<S: Solver> System<S> {
             self.wedge(f, r, nf, side, t);
             return Some(());
         }
-        let v2 = vf + (vs - wn) * nf;
+        // impulse J nf on f and −J nf on r, whose wall takes the vertical part: r recoils in
+        // the plane only, so the normal separation speed gains J(1 + |nf_h|²)
+        let nh = V3::new(nf.x, nf.y, 0.0);
+        let jmp = (vs - wn) / (1.0 + nh.norm_squared());
+        let v2 = vf + jmp * nf;
         let gf = &mut self.grains[f];
         gf.v = [v2.x, v2.y, v2.z];
         gf.stamp += 1;
         gf.pressed = true;
         self.preds[f].vs = self.solver.state_at(t, gf.r[2], gf.v[2]);
-        self.grains[r].stamp += 1;
+        let gr = &mut self.grains[r];
+        gr.v[0] -= jmp * nh.x;
+        gr.v[1] -= jmp * nh.y;
+        gr.stamp += 1;
         self.defer_wall(f);
         self.predict(f, t, Scan::All, r as u32);
         self.predict(r, t, Scan::All, f as u32);
@@ -391,22 +399,26 @@ impl<S: Solver> System<S> {
     /// a collision frees r (`unwedge`). Both grains are then at rest in the wall frame.
     pub(super) fn wedge(&mut self, f: usize, r: usize, nf: V3, side: Side, t: PhaseTime) {
         self.counts.wedge += 1;
+        // f takes its wall's vertical velocity (its wall's impulse), then the two meet
+        // plastically in the plane (equal and opposite impulses along nf_h; |nf_h| ≥ 0.6
+        // since the walls are < 1σ apart)
         let vr = V3::from(self.grains[r].v);
         let mut v = V3::from(self.grains[f].v);
         v.z = self.solver.wall_velocity(t.tau);
         let wn = (v - vr).dot(&nf);
-        if wn < 0.0 {
-            // remove the horizontal approach (|nf_h| ≥ 0.6: the walls are < 1σ apart)
-            let nh2 = nf.x * nf.x + nf.y * nf.y;
-            v.x -= wn * nf.x / nh2;
-            v.y -= wn * nf.y / nh2;
-        }
+        let nh2 = nf.x * nf.x + nf.y * nf.y;
+        let k = if wn < 0.0 { -0.5 * wn / nh2 } else { 0.0 };
+        v.x += k * nf.x;
+        v.y += k * nf.y;
         let gf = &mut self.grains[f];
         gf.v = [v.x, v.y, v.z];
         gf.stamp += 1;
         gf.pressed = true;
         self.ride_wall(f, side, t);
-        self.grains[r].stamp += 1;
+        let gr = &mut self.grains[r];
+        gr.v[0] -= k * nf.x;
+        gr.v[1] -= k * nf.y;
+        gr.stamp += 1;
         self.predict(f, t, Scan::All, r as u32);
         self.predict(r, t, Scan::All, f as u32);
     }
