@@ -98,7 +98,7 @@ fn run(text: &str, events: u64) -> Drift {
 fn check(label: &str, d: &Drift, min_events: u64) {
     println!(
         "{label}: {} events to t = {:.3} T, drift {:.2e} {:.2e} of Σ|p| = {:.1}; pressed {}, wedged {}, \
-         riding pairs {}, settled {}, tc {}",
+         riding pairs {}, settled {}, tc {}, max overlap {:.1e}",
         d.events,
         d.t_end,
         d.drift[0],
@@ -108,7 +108,8 @@ fn check(label: &str, d: &Drift, min_events: u64) {
         d.counts.wedge,
         d.counts.pair_riding,
         d.counts.wall_settle,
-        d.counts.pair_tc
+        d.counts.pair_tc,
+        d.counts.max_overlap
     );
     assert!(d.events >= min_events, "{label}: only {} events", d.events);
     // round-off: ~10⁶ events each adding ε·|v| ≈ 1e-16·5 with random signs, summed over the
@@ -123,6 +124,98 @@ fn horizontal_momentum_is_conserved_in_a_dense_layer_with_every_rule() {
     for profile in ["sine", "parabolic"] {
         let d = run(&layer(800, profile, ""), 1_000_000);
         check(profile, &d, 1_000_000);
-        assert!(d.counts.pair_pressed > 0, "{profile}: the pressed-contact valve never fired");
+        assert!(d.counts.pair_pressed > 0 && d.counts.wedge > 0, "{profile}: the valve or the wedge never fired");
+        // a grain freed on a wall by a collision once landed a rounding error outside the gap,
+        // its flight ended at once and a riding neighbour was passed through (overlap 9e-4)
+        assert!(d.counts.max_overlap < 1e-10, "{profile}: overlap {}", d.counts.max_overlap);
     }
+}
+
+/// Momentum, angular momentum (about the origin, I = 1/10) of grains at `t`, and their kinetic
+/// energy in the walls' frame (where a riding grain is at rest vertically: the walls do no work
+/// there; for a free pair the frame makes no difference to an energy change).
+fn pair_laws<S: Solver>(sys: &System<S>, k: [usize; 2], t: PhaseTime) -> ([f64; 3], [f64; 3], f64) {
+    let mut p = [0.0; 3];
+    let mut l = [0.0; 3];
+    let mut e = 0.0;
+    // the second grain's image nearest to the first (the pair may straddle a periodic seam)
+    let (r0, _) = sys.pos_at(k[0], t);
+    for &i in &k {
+        let (mut r, v) = sys.pos_at(i, t);
+        let (lx, ly) = (sys.cfg.lx, sys.cfg.ly);
+        r[0] -= lx * ((r[0] - r0[0]) / lx).round();
+        r[1] -= ly * ((r[1] - r0[1]) / ly).round();
+        let w = sys.grains[i].w;
+        for a in 0..3 {
+            p[a] += v[a];
+        }
+        l[0] += r[1] * v[2] - r[2] * v[1] + 0.1 * w[0];
+        l[1] += r[2] * v[0] - r[0] * v[2] + 0.1 * w[1];
+        l[2] += r[0] * v[1] - r[1] * v[0] + 0.1 * w[2];
+        let u = v[2] - sys.solver.wall_velocity(t.tau);
+        e += 0.5 * (v[0] * v[0] + v[1] * v[1] + u * u) + 0.05 * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    }
+    (p, l, e)
+}
+
+#[test]
+fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws() {
+    use shallowbox::edmd::state::{Mode, Next};
+    let sc = Scene::from_toml(&layer(800, "sine", ""), "test").unwrap();
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        let end = PhaseTime { n: 1_000_000, tau: 0.0 };
+        let (mut free_pairs, mut riding, mut pressed, mut wedged) = (0u64, 0u64, 0u64, 0u64);
+        for _ in 0..1_000_000 {
+            let (i, key) = sys.queue.peek();
+            let i = i as usize;
+            let p = sys.preds[i];
+            let is_pair = p.next == Next::Pair
+                && p.partner != u32::MAX
+                && sys.grains[p.partner as usize].stamp == p.partner_stamp;
+            if !is_pair {
+                assert!(sys.step(end));
+                continue;
+            }
+            let j = p.partner as usize;
+            let t = key.time();
+            let modes = [sys.grains[i].mode, sys.grains[j].mode];
+            let before = pair_laws(&sys, [i, j], t);
+            let c0 = sys.counts;
+            assert!(sys.step(end));
+            let after = pair_laws(&sys, [i, j], t);
+            let c = sys.counts;
+            let scale = 1e-12 * (1.0 + before.2);
+            let both_free = modes == [Mode::Free, Mode::Free];
+            // horizontal momentum always (walls are smooth here); all of it for two free grains
+            let axes = if both_free { 3 } else { 2 };
+            for a in 0..axes {
+                assert!((after.0[a] - before.0[a]).abs() < scale, "momentum {a}: {:?} → {:?} {modes:?}", before.0, after.0);
+            }
+            if c.pair_pressed > c0.pair_pressed {
+                // the valve sets the normal separation speed to press_speed from below it: it may
+                // add energy, at most that of a separation at press_speed (½ · 0.01²)
+                pressed += 1;
+                assert!(after.2 <= before.2 + 0.5e-4 + scale, "valve energy {} → {}", before.2, after.2);
+                if c.wedge > c0.wedge {
+                    wedged += 1;
+                    assert!(after.2 <= before.2 + scale, "wedge raised the energy");
+                }
+                continue;
+            }
+            // no valve: the energy never rises
+            assert!(after.2 <= before.2 + scale, "energy {} → {} {modes:?}", before.2, after.2);
+            if both_free {
+                free_pairs += 1;
+                for a in 0..3 {
+                    assert!((after.1[a] - before.1[a]).abs() < scale * 100.0, "angular momentum {a}: {:?} → {:?}", before.1, after.1);
+                }
+            } else if c.pair_riding > c0.pair_riding {
+                riding += 1;
+            }
+        }
+        println!("checked {free_pairs} free pairs, {riding} riding pairs, {pressed} pressed ({wedged} wedged)");
+        assert!(free_pairs > 1000 && riding > 100 && pressed > 100);
+    })
 }

@@ -280,7 +280,8 @@ impl<S: Solver> System<S> {
             self.set_mode(k, Mode::Free);
             let gr = &mut self.grains[k];
             gr.stamp += 1;
-            self.preds[k].vs = self.solver.state_at(t, gr.r[2], gr.v[2]);
+            let (z, vz) = (gr.r[2], gr.v[2]);
+            self.preds[k].vs = self.wall_frame(t, z, vz);
         }
         self.defer_wall(i);
         self.defer_wall(j);
@@ -326,7 +327,8 @@ impl<S: Solver> System<S> {
         gf.v = [v2.x, v2.y, v2.z];
         gf.stamp += 1;
         gf.pressed = true;
-        self.preds[f].vs = self.solver.state_at(t, gf.r[2], gf.v[2]);
+        let (z, vz) = (gf.r[2], gf.v[2]);
+        self.preds[f].vs = self.wall_frame(t, z, vz);
         let gr = &mut self.grains[r];
         gr.v[0] -= jmp * nh.x;
         gr.v[1] -= jmp * nh.y;
@@ -434,7 +436,8 @@ impl<S: Solver> System<S> {
             self.set_mode(j, Mode::Free);
             let gr = &mut self.grains[j];
             gr.stamp += 1;
-            self.preds[j].vs = self.solver.state_at(t, gr.r[2], gr.v[2]);
+            let (z, vz) = (gr.r[2], gr.v[2]);
+            self.preds[j].vs = self.wall_frame(t, z, vz);
             self.compute_wall(j);
             self.predict(j, t, Scan::All, NONE);
         }

@@ -149,12 +149,15 @@ impl<S: Solver> System<S> {
         self.lanes.slow.clear();
         let (best_s, mut best_j) = best;
         let mut best_t = if best_s.is_finite() { after(now, best_s, self.cfg.period) } else { NEVER };
+        let mut best_stamp = if best_j == NONE { 0 } else { self.grains[best_j as usize].stamp };
         if let Scan::Edge(..) = scan {
-            // the pair event predicted before the crossing stays if it is still first
+            // the pair event predicted before the crossing stays if it is still first, with the
+            // partner's stamp of its prediction (it is dropped as stale if the partner changed)
             let (old_t, old_j) = (self.preds[i].pair_t, self.preds[i].partner);
             if earlier(old_t, best_t) || (old_t == best_t && old_j < best_j) {
                 best_t = old_t;
                 best_j = old_j;
+                best_stamp = self.preds[i].partner_stamp;
             }
         }
         let (cross_t, cross) = self.crossing(i, now);
@@ -168,7 +171,7 @@ impl<S: Solver> System<S> {
         let p = &mut self.preds[i];
         p.pair_t = best_t;
         p.partner = best_j;
-        p.partner_stamp = if best_j == NONE { 0 } else { self.grains[best_j as usize].stamp };
+        p.partner_stamp = best_stamp;
         p.cross_t = cross_t;
         p.cross = cross;
         let (mut t, mut next) = (p.wall_t, Next::Wall);

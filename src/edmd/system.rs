@@ -8,7 +8,7 @@ use super::predict::piece_accel_bounds;
 use super::queue::{EventQueue, Key};
 use super::schedule::Scan;
 use super::state::{Grain, Mode, Next, Pred, WallKind, NEVER};
-use crate::impact::{PhaseCache, Solver};
+use crate::impact::{PhaseCache, Solver, VState};
 use crate::kernel::Material;
 use crate::time::PhaseTime;
 use crate::wall::Side;
@@ -299,6 +299,16 @@ impl<S: Solver> System<S> {
     pub fn recount(&mut self) {
         self.free = self.grains.iter().map(|g| g.mode == Mode::Free).collect();
         self.n_riding = self.free.iter().filter(|&&f| !f).count();
+    }
+
+    /// Vertical state in the wall frame of a free grain at lab height `z`, velocity `v` at
+    /// `t`, with the centre kept in [−d, d]: a grain on a wall converted from the lab frame can
+    /// land a rounding error outside, and its flight would then end at once with a spurious
+    /// impact of a receding grain.
+    pub(super) fn wall_frame(&self, t: PhaseTime, z: f64, v: f64) -> VState {
+        let mut vs = self.solver.state_at(t, z, v);
+        vs.y = vs.y.clamp(-self.cfg.d, self.cfg.d);
+        vs
     }
 
     /// Move grain `i`'s own time to `t`.
