@@ -10,6 +10,11 @@ pub struct PhaseTime {
 
 impl PhaseTime {
     pub const ZERO: PhaseTime = PhaseTime { n: 0, tau: 0.0 };
+    /// Later than every reachable instant (an event that never happens).
+    pub const NEVER: PhaseTime = PhaseTime { n: i64::MAX, tau: f64::INFINITY };
+    /// Periods beyond which an advanced time is `NEVER` (no run gets near 2⁶⁰ periods; the
+    /// period count itself would overflow at 2⁶³).
+    pub const FAR: f64 = 1.152_921_504_606_847e18;
 
     /// From a plain time `t` (internal units) for period `period`.
     pub fn from_time(t: f64, period: f64) -> Self {
@@ -65,12 +70,17 @@ impl PhaseTime {
         }
     }
 
-    /// Advance by `dt` ≥ 0.
+    /// Advance by `dt` ≥ 0; a time more than [`Self::FAR`] periods on (or not finite) becomes
+    /// [`Self::NEVER`], never a wrapped period count.
     #[inline]
     pub fn advance(&mut self, dt: f64, period: f64) {
         self.tau += dt;
         if self.tau >= period {
             let k = (self.tau / period).floor();
+            if !(k < Self::FAR) || self.n > i64::MAX / 2 {
+                *self = Self::NEVER;
+                return;
+            }
             self.tau -= k * period;
             self.n += k as i64;
             if self.tau >= period {
@@ -96,6 +106,23 @@ impl PartialOrd for PhaseTime {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[test]
+    fn a_huge_delay_is_never_not_a_wrapped_count() {
+        let t = 2.0;
+        for dt in [1e19 * t, 1e300, f64::INFINITY] {
+            let mut p = PhaseTime { n: 452, tau: 0.3 };
+            p.advance(dt, t);
+            assert_eq!(p, PhaseTime::NEVER);
+        }
+        // far but representable: exact period count
+        let mut p = PhaseTime { n: 452, tau: 0.5 };
+        p.advance(1e15 * t, t);
+        assert_eq!(p.n, 452 + 1_000_000_000_000_000);
+        assert_eq!(p.tau, 0.5);
+        let mut q = PhaseTime::NEVER;
+        q.advance(1.0, t);
+        assert_eq!(q, PhaseTime::NEVER);
+    }
     #[test]
     fn advance_wraps_and_keeps_phase() {
         let t = 0.7;

@@ -109,3 +109,25 @@ fn every_profile_at_extreme_beta_and_large_gamma_runs_without_hanging() {
         assert!(o.overlap < 1e-10, "{p} {d}: overlap {}", o.overlap);
     }
 }
+
+/// Horizontal motion that has decayed to ~1e-21 √(gσ) gives cell-crossing delays of ~5e20
+/// periods: they must be "never", not a period count wrapped negative (a crossing in the past,
+/// fired for ever at one instant).
+#[test]
+fn a_crossing_delay_of_1e21_periods_is_never() {
+    let sc = scene("sine", "omega = 3.0\ngamma = 0.5", 2, 0.5, 1e-5);
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let period = s.period();
+        let v: Vec<[f64; 3]> = st.v.iter().map(|_| [1e-21, -3e-22, 0.0]).collect();
+        let w = vec![[0.0; 3]; v.len()];
+        let mut sys = System::new(s, st.cfg, &st.r, &v, &w);
+        // Γ < 1: both grains come to rest on the floor and ride it for ever
+        let k = sys.run_until(PhaseTime { n: 20, tau: 0.0 }, 1_000_000);
+        assert!(k < 10_000, "{k} events in 20 periods");
+        assert!(sys.counts.cross == 0, "{} crossings", sys.counts.cross);
+        let k2 = sys.run_until(PhaseTime { n: 1_000_000_000, tau: 0.0 }, 1_000_000);
+        assert_eq!(k2, 0, "events after the grains came to rest");
+        assert!(sys.now.periods(period) < 20.0);
+    })
+}

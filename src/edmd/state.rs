@@ -82,4 +82,4 @@ pub struct Pred {
     pub next: Next,
 }
 
-pub const NEVER: PhaseTime = PhaseTime { n: i64::MAX, tau: f64::INFINITY };
+pub const NEVER: PhaseTime = PhaseTime::NEVER;
