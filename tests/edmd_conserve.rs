@@ -219,3 +219,29 @@ fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws() {
         assert!(free_pairs > 1000 && riding > 100 && pressed > 100);
     })
 }
+
+/// Without the pressed-contact valve a grain resting on a wall-riding grain is in an inelastic
+/// collapse: events repeat at one instant. The run must stop and say so, naming the grains and
+/// the event kinds, instead of spinning.
+#[test]
+fn a_run_whose_time_stops_advancing_stops_and_names_the_grains() {
+    let sc = Scene::from_toml(&layer(800, "sine", "press_speed = 0.0\n"), "test").unwrap();
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let period = s.period();
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        let end = PhaseTime { n: 100, tau: 0.0 };
+        match sys.run_checked(end, 5_000_000) {
+            Ok(k) => panic!("{k} events to t = {} T without a stall", sys.now.periods(period)),
+            Err(stall) => {
+                let msg = stall.describe(period);
+                println!("{msg}");
+                assert!(stall.t.periods(period) < 1.0);
+                assert!(!stall.grains.is_empty() && stall.counts.events == 10_000, "{msg}");
+                assert!(msg.contains("simulated time stopped advancing") && msg.contains("grains: "), "{msg}");
+                // at most 2·10⁶ events (one stall check partly before the stall, one in it)
+                assert!(sys.counts.events <= 2_000_000 + 10_000 + 300_000, "{} events", sys.counts.events);
+            }
+        }
+    })
+}

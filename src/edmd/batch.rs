@@ -72,8 +72,10 @@ pub struct BatchResult {
     pub averaged: u64,
     /// time of the last sample (periods; sawtooth: time units)
     pub t_end: f64,
-    /// stopped by `max_events`
+    /// stopped by `max_events`, or by a stall
     pub truncated: bool,
+    /// why simulated time stopped advancing, if it did ([`super::Stall::describe`])
+    pub stall: Option<String>,
     pub c: Stat,
     pub cy: Option<Stat>,
     /// energies per grain (mgσ) averaged over the averaging window
@@ -191,12 +193,21 @@ fn drive<S: Solver>(
     let mut ys = Vec::with_capacity(sys.n());
     let ev0 = sys.counts.events;
     let mut truncated = false;
+    let mut stall = None;
     for k in 0..=total {
         let t = sample_time(k, spp, period);
         let left = opts.max_events.map_or(u64::MAX, |m| m.saturating_sub(sys.counts.events - ev0));
-        if left == 0 || sys.run_until(t, left) == left {
-            truncated = true;
-            break;
+        match sys.run_checked(t, left) {
+            Ok(k) if left > 0 && k < left => {}
+            Ok(_) => {
+                truncated = true;
+                break;
+            }
+            Err(st) => {
+                truncated = true;
+                stall = Some(st.describe(period));
+                break;
+            }
         }
         let snap = sys.snapshot(t);
         xs.clear();
@@ -256,6 +267,7 @@ fn drive<S: Solver>(
         averaged: m,
         t_end: if taken > 0 { tp(taken - 1) } else { f64::NAN },
         truncated,
+        stall,
         c: bx.stat(),
         cy: opts.y_strips.then(|| by.stat()),
         e_h: nan_if_empty(eh),

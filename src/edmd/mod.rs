@@ -52,7 +52,7 @@ pub mod state;
 pub mod system;
 
 pub use scene::Scene;
-pub use system::{Config, Counts, System, WallHit};
+pub use system::{Config, Counts, Stall, System, WallHit};
 
 use crate::error::Result;
 use crate::impact::{AnySolver, Solver};

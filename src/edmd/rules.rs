@@ -273,7 +273,14 @@ impl<S: Solver> System<S> {
                 b.w = [o.w2.x, o.w2.y, o.w2.z];
                 b.last_pair = t;
             }
-            None => self.counts.pair_graze += 1,
+            None => {
+                // touching without approaching: no impulse, both trajectories stay as they are
+                // (freeing a riding grain here would only put it back on its wall at once)
+                self.counts.pair_graze += 1;
+                self.predict(i, t, Scan::All, j as u32);
+                self.predict(j, t, Scan::All, i as u32);
+                return;
+            }
         }
         let was_riding = [gi.mode != Mode::Free, gj.mode != Mode::Free];
         for k in [i, j] {

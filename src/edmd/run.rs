@@ -160,7 +160,15 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
     while acc.next <= total {
         let k = acc.next;
         let t = sample_time(k, spp, period, unit);
-        sys.run_until(t, u64::MAX);
+        if let Err(st) = sys.run_checked(t, u64::MAX) {
+            write_tables(out, &acc, ns, sc)?;
+            let mut e = Enc::default();
+            checkpoint::encode(&sys, text, &mut e);
+            encode_acc(&acc, &mut e);
+            write_atomic(&ckpt, &e.0)?;
+            bar.abandon();
+            return Err(Error::Stopped(format!("{name}: {} (state saved in {})", st.describe(period), ckpt.display())));
+        }
         let tp = t.periods(period);
         let snap = sys.snapshot(t);
         let xs: Vec<f64> = snap.iter().map(|s| s.0[0]).collect();

@@ -85,6 +85,59 @@ pub struct WallHit {
     pub u_out: f64,
 }
 
+/// Events in a stall check, and the least simulated time they must advance (periods; time
+/// units without a period): a run below that rate has stopped.
+pub const STALL_EVENTS: u64 = 1_000_000;
+pub const STALL_SPAN: f64 = 1e-9;
+
+/// Simulated time stopped advancing: what the next events were.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stall {
+    /// time reached
+    pub t: PhaseTime,
+    /// grains in the diagnostic events (as the event's grain or its partner), with their number
+    /// of events, most first (at most 8)
+    pub grains: Vec<(u32, u64)>,
+    /// counters over the diagnostic events
+    pub counts: Counts,
+}
+
+impl Stall {
+    /// One line naming the time, the grains and the event kinds.
+    pub fn describe(&self, period: f64) -> String {
+        let c = &self.counts;
+        let kinds: Vec<String> = [
+            ("pair collisions", c.pair),
+            ("TC-elastic", c.pair_tc),
+            ("riding pairs", c.pair_riding),
+            ("grazes", c.pair_graze),
+            ("pressed contacts", c.pair_pressed),
+            ("wall impacts", c.wall_bottom + c.wall_top),
+            ("settled", c.wall_settle),
+            ("chatter rides", c.ride),
+            ("wedges", c.wedge),
+            ("releases", c.release),
+            ("cell crossings", c.cross),
+            ("horizon re-checks", c.horizon),
+            ("stale", c.stale),
+            ("search re-checks", c.recheck),
+        ]
+        .iter()
+        .filter(|k| k.1 > 0)
+        .map(|(name, k)| format!("{k} {name}"))
+        .collect();
+        let grains: Vec<String> = self.grains.iter().map(|(g, k)| format!("{g} ({k})")).collect();
+        format!(
+            "simulated time stopped advancing at t = {:.9} T ({STALL_EVENTS} events advanced it by less than \
+             {STALL_SPAN:e} T); the next {} events: {}; grains: {}",
+            self.t.periods(period),
+            c.events,
+            kinds.join(", "),
+            grains.join(", ")
+        )
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct System<S: Solver> {
     pub solver: S,
@@ -367,6 +420,72 @@ impl<S: Solver> System<S> {
             k += 1;
         }
         k
+    }
+
+    /// [`Self::run_until`] that stops with a [`Stall`] instead of spinning: when
+    /// `STALL_EVENTS` events in a row advance simulated time by less than `STALL_SPAN`.
+    pub fn run_checked(&mut self, until: PhaseTime, max_events: u64) -> Result<u64, Stall> {
+        let unit = if self.cfg.period.is_finite() { self.cfg.period } else { 1.0 };
+        let mut taken = 0;
+        while taken < max_events {
+            let chunk = (max_events - taken).min(STALL_EVENTS);
+            let t0 = self.now;
+            let k = self.run_until(until, chunk);
+            taken += k;
+            if k < chunk {
+                break;
+            }
+            if k == STALL_EVENTS && self.now.since(&t0, self.cfg.period) < STALL_SPAN * unit {
+                return Err(self.diagnose_stall());
+            }
+        }
+        Ok(taken)
+    }
+
+    /// The next 10⁴ events of a stalled run, by grain and kind.
+    fn diagnose_stall(&mut self) -> Stall {
+        let c0 = self.counts;
+        let mut per: std::collections::HashMap<u32, u64> = std::collections::HashMap::new();
+        for _ in 0..10_000 {
+            let (i, _) = self.queue.peek();
+            *per.entry(i).or_default() += 1;
+            let p = &self.preds[i as usize];
+            if p.next == Next::Pair && p.partner != NONE {
+                *per.entry(p.partner).or_default() += 1;
+            }
+            if !self.step(NEVER) {
+                break;
+            }
+        }
+        let mut grains: Vec<(u32, u64)> = per.into_iter().collect();
+        grains.sort_by_key(|&(g, k)| (std::cmp::Reverse(k), g));
+        grains.truncate(8);
+        let c = self.counts;
+        let d = |a: u64, b: u64| a - b;
+        let counts = Counts {
+            events: d(c.events, c0.events),
+            pair: d(c.pair, c0.pair),
+            pair_stick: d(c.pair_stick, c0.pair_stick),
+            pair_slide: d(c.pair_slide, c0.pair_slide),
+            pair_tc: d(c.pair_tc, c0.pair_tc),
+            pair_riding: d(c.pair_riding, c0.pair_riding),
+            pair_graze: d(c.pair_graze, c0.pair_graze),
+            pair_pressed: d(c.pair_pressed, c0.pair_pressed),
+            wall_bottom: d(c.wall_bottom, c0.wall_bottom),
+            wall_top: d(c.wall_top, c0.wall_top),
+            wall_stick: d(c.wall_stick, c0.wall_stick),
+            wall_slide: d(c.wall_slide, c0.wall_slide),
+            ride: d(c.ride, c0.ride),
+            wall_settle: d(c.wall_settle, c0.wall_settle),
+            wedge: d(c.wedge, c0.wedge),
+            release: d(c.release, c0.release),
+            cross: d(c.cross, c0.cross),
+            horizon: d(c.horizon, c0.horizon),
+            stale: d(c.stale, c0.stale),
+            recheck: d(c.recheck, c0.recheck),
+            max_overlap: c.max_overlap,
+        };
+        Stall { t: self.now, grains, counts }
     }
 
     pub(super) fn cross(&mut self, i: usize, axis: u8, dir: i8, t: PhaseTime) {

@@ -356,6 +356,10 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
             progress(Progress { done: done_count.load(Ordering::Relaxed), total, sample: Some((p, k, kt, ev)) })
         };
         let b = batch::run_observed(&pt.scene, &bopts, &observe)?;
+        if let Some(why) = &b.stall {
+            // the point is kept, flagged truncated; its averages cover the samples taken
+            eprintln!("warning: point {p}: {why}");
+        }
         if let Some(t) = &r.trace {
             super::contrast_plot::write_trace(r, t, &pt, &b)?;
         }
