@@ -23,6 +23,18 @@ impl Material {
     pub fn smooth(rn: f64) -> Self {
         Material { rn, rt: -1.0, mu_s: 0.0, mu_d: 0.0 }
     }
+
+    /// The material at normal impact speed `vn` ≥ 0 with velocity-dependent restitution below
+    /// `v0` (0: unchanged): r(v_n) = 1 − (1 − r_n)(v_n/v₀)^(3/4) for v_n < v₀, r_n above.
+    // Bizon, Shattuck, Swift, McCormick & Swinney, PRL 80, 57 (1998): continuous at v₀, → 1
+    // as v_n → 0 (slow impacts nearly elastic, as for viscoelastic spheres).
+    #[inline]
+    pub fn at_speed(&self, vn: f64, v0: f64) -> Self {
+        if !(v0 > 0.0 && vn < v0) {
+            return *self;
+        }
+        Material { rn: 1.0 - (1.0 - self.rn) * (vn / v0).powf(0.75), ..*self }
+    }
 }
 
 /// 1D wall rule in the wall's frame: incoming relative velocity u → −r u; with a wall that

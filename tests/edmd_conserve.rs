@@ -245,3 +245,105 @@ fn a_run_whose_time_stops_advancing_stops_and_names_the_grains() {
         }
     })
 }
+
+/// Two grains between static walls without gravity: grain 0 bounces off the floor at s = 0.001
+/// and meets grain 1 (at rest) at s ≈ 0.02. Returns (TC-elastic collisions, pair collisions,
+/// normal relative speed after / before, approach speed).
+fn floor_then_pair(tc: f64, tc_walls: bool, v0: f64) -> (u64, u64, f64, f64) {
+    use shallowbox::edmd::Config;
+    use shallowbox::impact::{Column, SineSolver};
+    use shallowbox::kernel::Material;
+    use shallowbox::wall::Sine;
+    let s = SineSolver::new(Sine { amp: 0.0, omega: 10.0 }, Column::new(1.8, 0.0));
+    let cfg = Config {
+        lx: 10.0,
+        ly: 10.0,
+        g: 0.0,
+        d: 0.4,
+        period: s.period(),
+        horizon: s.period(),
+        tc,
+        tc_walls,
+        v0,
+        chatter_window: 1e-9,
+        press_speed: 0.01,
+        settle_speed: 0.01,
+        gg: Material::smooth(0.5),
+        gw: Material::smooth(1.0),
+    };
+    let r = [[2.0, 5.0, -0.399], [3.01, 5.0, -0.39]];
+    let v = [[0.5, 0.0, -1.0], [0.0, 0.0, 0.0]];
+    let w = [[0.0; 3]; 2];
+    let mut sys = System::new(s, cfg, &r, &v, &w);
+    let mut rel = (0.0, 0.0);
+    let end = PhaseTime { n: 0, tau: 0.05 };
+    while sys.counts.pair == 0 {
+        // the approach speed at the next event's instant (the collision, on the last pass)
+        let t = sys.queue.peek().1.time();
+        let (r0, v0) = sys.pos_at(0, t);
+        let (r1, v1) = sys.pos_at(1, t);
+        let n = [r0[0] - r1[0], r0[1] - r1[1], r0[2] - r1[2]];
+        rel.0 = (0..3).map(|a| (v0[a] - v1[a]) * n[a]).sum::<f64>();
+        assert!(sys.step(end), "no collision");
+    }
+    let (r0, v0) = sys.pos_at(0, sys.now);
+    let (r1, v1) = sys.pos_at(1, sys.now);
+    let n = [r0[0] - r1[0], r0[1] - r1[1], r0[2] - r1[2]];
+    rel.1 = (0..3).map(|a| (v0[a] - v1[a]) * n[a]).sum::<f64>();
+    assert_eq!(sys.counts.wall_bottom, 1);
+    (sys.counts.pair_tc, sys.counts.pair, -rel.1 / rel.0, -rel.0)
+}
+
+#[test]
+fn tc_counts_wall_impacts_when_asked_and_slow_pairs_follow_the_restitution_law() {
+    // TC with walls (Luding & McNamara): the pair collision 0.02 after a wall impact is elastic
+    let (tc, pair, e, _) = floor_then_pair(0.1, true, 0.0);
+    assert_eq!((tc, pair), (1, 1));
+    approx::assert_relative_eq!(e, 1.0, max_relative = 1e-12);
+    // only pair collisions count: inelastic
+    let (tc, pair, e, _) = floor_then_pair(0.1, false, 0.0);
+    assert_eq!((tc, pair), (0, 1));
+    approx::assert_relative_eq!(e, 0.5, max_relative = 1e-12);
+    // a window shorter than the delay: inelastic
+    assert_eq!(floor_then_pair(0.005, true, 0.0).0, 0);
+    // velocity-dependent restitution below v₀ = 2 (smooth grains: the normal rule alone)
+    let (tc, pair, e, vn) = floor_then_pair(0.0, false, 2.0);
+    assert_eq!((tc, pair), (0, 1));
+    assert!(vn > 0.1 && vn < 2.0, "v_n = {vn}");
+    approx::assert_relative_eq!(e, 1.0 - 0.5 * (vn / 2.0).powf(0.75), max_relative = 1e-12);
+    // above v₀: the constant r_n
+    approx::assert_relative_eq!(floor_then_pair(0.0, false, 0.9 * vn).2, 0.5, max_relative = 1e-12);
+}
+
+#[test]
+fn a_slow_wall_impact_follows_the_restitution_law() {
+    use shallowbox::edmd::Config;
+    use shallowbox::impact::{Column, SineSolver};
+    use shallowbox::kernel::Material;
+    use shallowbox::wall::Sine;
+    for (v0, want) in [(2.0, 1.0 - 0.5 * 0.5f64.powf(0.75)), (0.0, 0.5), (0.5, 0.5)] {
+        let s = SineSolver::new(Sine { amp: 0.0, omega: 10.0 }, Column::new(1.8, 0.0));
+        let cfg = Config {
+            lx: 10.0,
+            ly: 10.0,
+            g: 0.0,
+            d: 0.4,
+            period: s.period(),
+            horizon: s.period(),
+            tc: 0.0,
+            tc_walls: false,
+            v0,
+            chatter_window: 1e-9,
+            press_speed: 0.01,
+            settle_speed: 0.01,
+            gg: Material::smooth(0.5),
+            gw: Material::smooth(0.5),
+        };
+        let mut sys = System::new(s, cfg, &[[5.0, 5.0, 0.0]], &[[0.0, 0.0, -1.0]], &[[0.0; 3]]);
+        sys.wall_log = Some(Vec::new());
+        sys.run_until(PhaseTime { n: 0, tau: 0.5 }, 100);
+        let hit = sys.wall_log.as_ref().unwrap()[0];
+        approx::assert_relative_eq!(hit.u_in, -1.0, max_relative = 1e-15);
+        approx::assert_relative_eq!(hit.u_out, want, max_relative = 1e-14);
+    }
+}

@@ -20,6 +20,8 @@ fn elastic_system(n: usize, lx: f64, ly: f64, h: f64, g: f64, seed: u64, vz0: bo
         period: s.period(),
         horizon: s.period(),
         tc: 0.0,
+        tc_walls: false,
+        v0: 0.0,
         chatter_window: 1e-9,
         press_speed: 0.01,
         settle_speed: 0.01,

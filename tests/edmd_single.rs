@@ -18,6 +18,8 @@ fn cfg<S: Solver>(s: &S, rn: f64) -> Config {
         period: s.period(),
         horizon: s.period(),
         tc: 0.0,
+        tc_walls: false,
+        v0: 0.0,
         chatter_window: shallowbox::map::bounce::CHATTER_WINDOW,
         press_speed: 0.01,
         settle_speed: 0.01,

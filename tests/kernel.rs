@@ -214,3 +214,23 @@ fn wall_rule_reduces_to_the_1d_map_without_slip() {
         assert!((v3.x - vh.x).abs() < TOL && (v3.y - vh.y).abs() < TOL && (w3 - w).norm() < TOL);
     }
 }
+
+/// Velocity-dependent restitution (Bizon et al. 1998): r(v_n) = 1 − (1 − r)(v_n/v₀)^(3/4)
+/// below v₀, r above; continuous at v₀, elastic in the limit v_n → 0.
+#[test]
+fn velocity_dependent_restitution_follows_the_three_quarter_law() {
+    let m = Material { rn: 0.6, rt: 0.5, mu_s: 0.3, mu_d: 0.2 };
+    let v0 = 0.08;
+    // (1/16)^(3/4) = 1/8
+    approx::assert_relative_eq!(m.at_speed(v0 / 16.0, v0).rn, 1.0 - 0.4 / 8.0, max_relative = 1e-15);
+    approx::assert_relative_eq!(m.at_speed(v0 * (1.0 - 1e-12), v0).rn, 0.6, max_relative = 1e-11);
+    assert_eq!(m.at_speed(v0, v0), m);
+    assert_eq!(m.at_speed(3.0 * v0, v0), m);
+    assert_eq!(m.at_speed(0.0, v0).rn, 1.0);
+    // off, and the other coefficients untouched
+    assert_eq!(m.at_speed(1e-6, 0.0), m);
+    let s = m.at_speed(0.01, v0);
+    assert_eq!((s.rt, s.mu_s, s.mu_d), (m.rt, m.mu_s, m.mu_d));
+    // monotone: slower impacts are more elastic
+    assert!(m.at_speed(0.01, v0).rn > m.at_speed(0.02, v0).rn);
+}

@@ -152,7 +152,7 @@ pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
         });
         e.u64(g.contact as u64 | (g.pressed as u64) << 1);
         e.u64(g.stamp);
-        e.t(g.last_pair);
+        e.t(g.last_hit);
         e.vs(&p.vs);
         e.t(p.wall_t);
         e.u64(match p.wall_kind {
@@ -231,7 +231,7 @@ pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> 
             contact: flags & 1 != 0,
             pressed: flags & 2 != 0,
             stamp: d.u64()?,
-            last_pair: d.t()?,
+            last_hit: d.t()?,
         };
         let vs = d.vs()?;
         let wall_t = d.t()?;

@@ -82,6 +82,8 @@ pub fn start(sc: &Scene) -> Result<Start> {
         period,
         horizon: unit,
         tc: sc.run.tc * unit,
+        tc_walls: sc.run.tc_walls,
+        v0: sc.run.v0,
         chatter_window: sc.run.chatter_window,
         press_speed: sc.run.press_speed,
         settle_speed: sc.run.settle_speed,

@@ -30,7 +30,11 @@ impl<S: Solver> System<S> {
         let how = if kick == 0.0 && self.grains[i].contact { self.settles(i, &ws, side) } else { Settle::No };
         let settle = how != Settle::No;
         // a settling impact is plastic: no normal rebound, friction with the impulse of r_n = 0
-        let gw = if settle { Material { rn: 0.0, ..self.cfg.gw } } else { self.cfg.gw };
+        let gw = if settle {
+            Material { rn: 0.0, ..self.cfg.gw }
+        } else {
+            self.cfg.gw.at_speed((u_in - kick).abs(), self.cfg.v0)
+        };
         let gr = &mut self.grains[i];
         let n = V3::new(0.0, 0.0, side.normal());
         let v = V3::new(gr.v[0], gr.v[1], u_in);
@@ -66,6 +70,9 @@ impl<S: Solver> System<S> {
         gr.r[2] = z;
         gr.v[2] = vz;
         gr.stamp += 1;
+        if self.cfg.tc_walls {
+            gr.last_hit = t;
+        }
         if let Some(log) = self.wall_log.as_mut() {
             log.push(WallHit { grain: i as u32, side, t, u_in, u_out });
         }
@@ -245,14 +252,15 @@ impl<S: Solver> System<S> {
         }
         let p = self.cfg.period;
         let tc =
-            self.cfg.tc > 0.0 && (t.since(&gi.last_pair, p) < self.cfg.tc || t.since(&gj.last_pair, p) < self.cfg.tc);
+            self.cfg.tc > 0.0 && (t.since(&gi.last_hit, p) < self.cfg.tc || t.since(&gj.last_hit, p) < self.cfg.tc);
         if gi.mode != Mode::Free && gj.mode != Mode::Free {
             self.riding_pair(i, j, n, t, tc);
             return;
         }
         self.grains[i].pressed = false;
         self.grains[j].pressed = false;
-        let mat = if tc { Material::smooth(1.0) } else { self.cfg.gg };
+        let vn = -(V3::from(gi.v) - V3::from(gj.v)).dot(&n);
+        let mat = if tc { Material::smooth(1.0) } else { self.cfg.gg.at_speed(vn, self.cfg.v0) };
         match collide_pair(V3::from(gi.v), V3::from(gi.w), V3::from(gj.v), V3::from(gj.w), n, &mat) {
             Some(o) => {
                 self.counts.pair += 1;
@@ -267,11 +275,11 @@ impl<S: Solver> System<S> {
                 let a = &mut self.grains[i];
                 a.v = [o.v1.x, o.v1.y, o.v1.z];
                 a.w = [o.w1.x, o.w1.y, o.w1.z];
-                a.last_pair = t;
+                a.last_hit = t;
                 let b = &mut self.grains[j];
                 b.v = [o.v2.x, o.v2.y, o.v2.z];
                 b.w = [o.w2.x, o.w2.y, o.w2.z];
-                b.last_pair = t;
+                b.last_hit = t;
             }
             None => {
                 // touching without approaching: no impulse, both trajectories stay as they are
@@ -359,7 +367,7 @@ impl<S: Solver> System<S> {
         let wn = dv.x * n.x + dv.y * n.y;
         let nh2 = n.x * n.x + n.y * n.y;
         if wn < 0.0 && nh2 > 0.0 {
-            let e = if tc { 1.0 } else { self.cfg.gg.rn };
+            let e = if tc { 1.0 } else { self.cfg.gg.at_speed(-wn, self.cfg.v0).rn };
             let k = -0.5 * (1.0 + e) * wn / nh2;
             self.counts.pair += 1;
             if tc {
@@ -369,11 +377,11 @@ impl<S: Solver> System<S> {
             let a = &mut self.grains[i];
             a.v[0] += k * n.x;
             a.v[1] += k * n.y;
-            a.last_pair = t;
+            a.last_hit = t;
             let b = &mut self.grains[j];
             b.v[0] -= k * n.x;
             b.v[1] -= k * n.y;
-            b.last_pair = t;
+            b.last_hit = t;
         } else {
             self.counts.pair_graze += 1;
         }

@@ -78,6 +78,16 @@ pub struct RunSpec {
     /// TC model: a pair collision within `tc` periods of either grain's last pair collision is
     /// elastic and smooth (r_n = 1, no friction).
     pub tc: f64,
+    /// TC model as Luding & McNamara (1998) define it: wall impacts count as collisions too
+    /// (a pair collision within `tc` of either grain's last pair collision or wall impact is
+    /// elastic); false: only pair collisions count.
+    #[serde(default)]
+    pub tc_walls: bool,
+    /// Velocity-dependent restitution (Bizon et al., PRL 80, 57, 1998), √(gσ): below this
+    /// normal impact speed v_n, r(v_n) = 1 − (1 − r_n)(v_n/v0)^(3/4), for pair and wall
+    /// collisions; 0 disables it.
+    #[serde(default)]
+    pub v0: f64,
     /// Floor chatter: a rebound whose remaining impact series ends within this many periods is
     /// replaced by riding the wall (as `map::Bouncer`).
     pub chatter_window: f64,
@@ -110,6 +120,8 @@ impl Default for RunSpec {
             checkpoint_every: 10,
             strip_width: 1.0,
             tc: 1e-5,
+            tc_walls: false,
+            v0: 0.0,
             chatter_window: crate::map::bounce::CHATTER_WINDOW,
             press_speed: press_default(),
             settle_speed: settle_default(),
@@ -225,6 +237,7 @@ impl Scene {
         }
         check_range("run.strip_width", r.strip_width, 0.0, true, b.lx, false)?;
         check_range("run.tc", r.tc, 0.0, false, 1.0, false)?;
+        check_range("run.v0", r.v0, 0.0, false, 10.0, false)?;
         check_range("run.press_speed", r.press_speed, 0.0, false, 1.0, false)?;
         check_range("run.settle_speed", r.settle_speed, 0.0, false, 1.0, false)?;
         check_range("run.chatter_window", r.chatter_window, 0.0, false, 0.01, false)?;

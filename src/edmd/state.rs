@@ -34,8 +34,9 @@ pub struct Grain {
     pub pressed: bool,
     /// incremented whenever the trajectory changes (lazy invalidation of partners' events)
     pub stamp: u64,
-    /// time of its last pair collision (TC model)
-    pub last_pair: PhaseTime,
+    /// time of its last collision for the TC model: pair collisions, and wall impacts too when
+    /// `Config::tc_walls` is set
+    pub last_hit: PhaseTime,
 }
 
 /// The wall-side event a grain has pending.

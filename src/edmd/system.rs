@@ -28,6 +28,10 @@ pub struct Config {
     pub horizon: f64,
     /// TC-model duration (internal units)
     pub tc: f64,
+    /// wall impacts count as collisions in the TC model (Luding & McNamara)
+    pub tc_walls: bool,
+    /// velocity-dependent restitution below this normal speed (√(gσ)); 0: constant r_n
+    pub v0: f64,
     /// chattering window in periods (as `map::Bouncer::chatter_window`)
     pub chatter_window: f64,
     /// pressed-contact valve: a free grain meeting a riding one slower than this leaves it at
@@ -198,7 +202,7 @@ impl<S: Solver> System<S> {
                 contact: false,
                 pressed: false,
                 stamp: 0,
-                last_pair: PhaseTime { n: i64::MIN / 2, tau: 0.0 },
+                last_hit: PhaseTime { n: i64::MIN / 2, tau: 0.0 },
             });
             let vs = solver.state_at(t0, r[k][2], v[k][2]);
             preds.push(Pred {
