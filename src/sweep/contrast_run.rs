@@ -153,7 +153,7 @@ pub fn row(r: &Resolved, p: u64, values: &[toml::Value], sc: &crate::edmd::Scene
 }
 
 fn marker_text(r: &Resolved, shard: Option<(u64, u64)>) -> String {
-    let j = serde_json::json!({
+    let mut j = serde_json::json!({
         "seed": r.seed,
         "blocks": r.blocks,
         "y_strips": r.y_strips,
@@ -163,6 +163,10 @@ fn marker_text(r: &Resolved, shard: Option<(u64, u64)>) -> String {
         "axes": r.axes,
         "shard": shard,
     });
+    if r.same_seed {
+        // only when set, so that the markers of existing partial sweeps still match
+        j["same_seed"] = serde_json::Value::Bool(true);
+    }
     serde_json::to_string_pretty(&j).unwrap_or_default()
 }
 

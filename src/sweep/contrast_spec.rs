@@ -29,6 +29,10 @@ pub struct SweepSpec {
     /// Also measure the contrast of strips along y (columns cy, cy_se).
     #[serde(default)]
     pub y_strips: bool,
+    /// Every point starts from the same placement (the seed of point 0): for studies of a
+    /// model parameter at one physical point, where a change of seed would blur the effect.
+    #[serde(default)]
+    pub same_seed: bool,
     /// Grains per σ² in a monolayer (N_monolayer = density · lx · ly).
     #[serde(default = "density")]
     pub monolayer_density: f64,
@@ -137,6 +141,7 @@ pub struct Resolved {
     pub seed: u64,
     pub blocks: usize,
     pub y_strips: bool,
+    pub same_seed: bool,
     pub monolayer_density: f64,
     pub max_events: Option<u64>,
     pub base: Table,
@@ -331,6 +336,7 @@ impl SweepSpec {
             seed: self.seed,
             blocks: self.blocks,
             y_strips: self.y_strips,
+            same_seed: self.same_seed,
             monolayer_density: self.monolayer_density,
             max_events: self.max_events_per_point,
             base,
@@ -377,7 +383,8 @@ impl Resolved {
         for ((key, _), v) in self.axes.iter().zip(&values) {
             set_path(&mut t, key, v).map_err(|m| Error::invalid(&format!("{} ({key})", at()), m))?;
         }
-        set_path(&mut t, "grains.seed", &Value::Integer(point_seed(self.seed, p) as i64))
+        let seed_index = if self.same_seed { 0 } else { p };
+        set_path(&mut t, "grains.seed", &Value::Integer(point_seed(self.seed, seed_index) as i64))
             .map_err(|m| Error::invalid("scene.grains", m))?;
         self.fraction_to_n(&mut t).map_err(|m| Error::invalid(&at(), m))?;
         let text = toml::to_string(&t).map_err(|e| Error::invalid(&at(), e.to_string()))?;

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Collapse handling study: every maps/study_collapse_*.toml sweep (run.tc × run.v0 × run.tc_walls
+# at one dense point each), then one table results/study/collapse_study.csv with c, its standard
+# error and events per grain per period for every point and setting.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release --quiet
+for spec in maps/study_collapse_*.toml; do
+    ./target/release/shallowbox sweep "$spec" --quiet 2>&1 | tail -1
+done
+python3 scripts/collapse_table.py results/study
