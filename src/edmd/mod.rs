@@ -1,10 +1,13 @@
-//! 3D event-driven MD of rough inelastic spheres in the vibrated shallow box (issue 4).
+//! 3D event-driven MD of rough inelastic spheres in the vibrated shallow box.
 //!
 //! Layout: `scene` (TOML spec), `init` (placement), `cells` (2D grid), `queue` (calendar of
 //! slot lists over one period with a small indexed 4-ary heap for the current slot, one event
-//! per grain), `predict` (pair contact times), `state` (per-grain data), `system` (the event
-//! loop), `observe` (energies, strip profile, contrast), `checkpoint` (exact binary state),
-//! `run` (a scene run with outputs).
+//! per grain), `predict` (pair contact times), `lanes` (the vectorised pair-scan lanes),
+//! `schedule` (each grain's next wall, pair and crossing events), `rules` (what each event does
+//! to the grains, with a table of what each rule conserves), `state` (per-grain data), `system`
+//! (the event loop, stall detection), `observe` (energies, strip profile, contrast),
+//! `checkpoint` (exact binary state), `run` (a scene run with outputs), `batch` (a scene run
+//! in memory, for sweeps).
 //!
 //! Design, in one line each:
 //! - Particle-local times: a grain is moved only at its own events; its vertical motion is the
@@ -27,8 +30,10 @@
 //!   series ends within `chatter_window`; the grain then rides the wall (horizontal velocity
 //!   and spin frozen while riding) until the exact release instant.
 //! - Inelastic collapse: TC model — a pair collision within `tc` of either grain's last pair
-//!   collision is elastic and smooth. A free grain pushed by a wall-riding grain slower than
-//!   `press_speed` leaves it at that speed (pressed-contact valve).
+//!   collision (or wall impact, with `tc_walls`) is elastic and smooth; optionally a
+//!   restitution that rises to 1 below `v0` (pair and wall impacts). A free grain pushed by a
+//!   wall-riding grain slower than `press_speed` leaves it at that speed, the rider recoiling
+//!   in the plane (pressed-contact valve). A run whose time stops advancing stops (`Stall`).
 //! - Wall settling (dense clusters): a grain with a pair contact since it last left a wall
 //!   faster than `settle_speed` that meets a pushing wall slower than that stops on it and
 //!   rides until the exact release instant; one pressed into a wall by a grain riding the

@@ -1,4 +1,21 @@
 //! Contact rules: what a wall impact, a release or a pair collision does to the grains.
+//!
+//! | rule | fires when | conserves |
+//! |---|---|---|
+//! | pair collision (`collide_pair`) | two grains touch approaching | pair momentum, angular momentum about the contact; energy falls (COLLISIONS.md) |
+//! | TC model (`tc`, `tc_walls`) | either grain collided within t_c (pair collisions; wall impacts too with `tc_walls`) | as a pair collision, elastic and smooth: energy too |
+//! | restitution r(v_n) (`v0`) | a pair or wall impact slower than v₀ | as the collision it modifies (r ∈ [r_n, 1]: energy never rises) |
+//! | graze | a predicted contact is found receding | nothing changes |
+//! | wall impact (`collide_wall`) | a free grain meets a wall | horizontal momentum with smooth walls; the wall takes the rest |
+//! | chatter → riding (`plan_stick`) | the rebound series ends within `chatter_window` | the exact limit of the series (vertical only) |
+//! | wall settling (`settle_speed`) | a grain with a pair contact meets a pushing wall slower than u_s | plastic impact: only the wall's impulse (vertical, plus friction) |
+//! | riding pair | two riding grains touch | horizontal momentum (impulse in the plane; the walls take the vertical part); energy falls |
+//! | pressed contact (`press_speed`) | a free grain meets a riding one slower than v_p | horizontal momentum (the rider recoils in the plane, its wall takes the vertical part); raises the wall-frame energy by at most ½v_p² |
+//! | wedge | a free grain on its wall is pressed into it by a grain riding the other wall | horizontal momentum (plastic in the plane); energy falls |
+//! | unwedge, release | a wedged grain's support is freed; a wall stops pushing | nothing changes (leaves at zero relative velocity) |
+//!
+//! A grain that never meets another only ever sees wall impacts, chatter riding and releases,
+//! exactly as the single-grain map.
 use super::cells::NONE;
 use super::schedule::Scan;
 use super::state::{Mode, WallKind, NEVER};
