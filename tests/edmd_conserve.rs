@@ -315,13 +315,16 @@ fn tc_counts_wall_impacts_when_asked_and_slow_pairs_follow_the_restitution_law()
     approx::assert_relative_eq!(floor_then_pair(0.0, false, 0.9 * vn).2, 0.5, max_relative = 1e-12);
 }
 
+/// A slow wall impact of a grain in contact with others follows r(v_n); a lone grain keeps the
+/// constant r_n of the single-grain map.
 #[test]
 fn a_slow_wall_impact_follows_the_restitution_law() {
     use shallowbox::edmd::Config;
     use shallowbox::impact::{Column, SineSolver};
     use shallowbox::kernel::Material;
     use shallowbox::wall::Sine;
-    for (v0, want) in [(2.0, 1.0 - 0.5 * 0.5f64.powf(0.75)), (0.0, 0.5), (0.5, 0.5)] {
+    let cases = [(2.0, true, 1.0 - 0.5 * 0.5f64.powf(0.75)), (2.0, false, 0.5), (0.0, true, 0.5), (0.5, true, 0.5)];
+    for (v0, contact, want) in cases {
         let s = SineSolver::new(Sine { amp: 0.0, omega: 10.0 }, Column::new(1.8, 0.0));
         let cfg = Config {
             lx: 10.0,
@@ -341,6 +344,7 @@ fn a_slow_wall_impact_follows_the_restitution_law() {
         };
         let mut sys = System::new(s, cfg, &[[5.0, 5.0, 0.0]], &[[0.0, 0.0, -1.0]], &[[0.0; 3]]);
         sys.wall_log = Some(Vec::new());
+        sys.grains[0].contact = contact;
         sys.run_until(PhaseTime { n: 0, tau: 0.5 }, 100);
         let hit = sys.wall_log.as_ref().unwrap()[0];
         approx::assert_relative_eq!(hit.u_in, -1.0, max_relative = 1e-15);

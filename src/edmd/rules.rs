@@ -4,7 +4,7 @@
 //! |---|---|---|
 //! | pair collision (`collide_pair`) | two grains touch approaching | pair momentum, angular momentum about the contact; energy falls (COLLISIONS.md) |
 //! | TC model (`tc`, `tc_walls`) | either grain collided within t_c (pair collisions; wall impacts too with `tc_walls`) | as a pair collision, elastic and smooth: energy too |
-//! | restitution r(v_n) (`v0`) | a pair or wall impact slower than v₀ | as the collision it modifies (r ∈ [r_n, 1]: energy never rises) |
+//! | restitution r(v_n) (`v0`) | a pair impact slower than v₀, or a wall impact of a grain with a pair contact since its last real hop | as the collision it modifies (r ∈ [r_n, 1]: energy never rises) |
 //! | graze | a predicted contact is found receding | nothing changes |
 //! | wall impact (`collide_wall`) | a free grain meets a wall | horizontal momentum with smooth walls; the wall takes the rest |
 //! | chatter → riding (`plan_stick`) | the rebound series ends within `chatter_window` | the exact limit of the series (vertical only) |
@@ -47,10 +47,15 @@ impl<S: Solver> System<S> {
         let how = if kick == 0.0 && self.grains[i].contact { self.settles(i, &ws, side) } else { Settle::No };
         let settle = how != Settle::No;
         // a settling impact is plastic: no normal rebound, friction with the impulse of r_n = 0
+        // r(v_n) only for a grain in a contact network: a lone grain keeps the single-grain
+        // map's constant r_n, whose chatter series `plan_stick` sums exactly (with r → 1 at slow
+        // impacts a chatter series would take ~10⁷ impacts to settle)
         let gw = if settle {
             Material { rn: 0.0, ..self.cfg.gw }
-        } else {
+        } else if self.grains[i].contact {
             self.cfg.gw.at_speed((u_in - kick).abs(), self.cfg.v0)
+        } else {
+            self.cfg.gw
         };
         let gr = &mut self.grains[i];
         let n = V3::new(0.0, 0.0, side.normal());

@@ -84,8 +84,9 @@ pub struct RunSpec {
     #[serde(default)]
     pub tc_walls: bool,
     /// Velocity-dependent restitution (Bizon et al., PRL 80, 57, 1998), √(gσ): below this
-    /// normal impact speed v_n, r(v_n) = 1 − (1 − r_n)(v_n/v0)^(3/4), for pair and wall
-    /// collisions; 0 disables it.
+    /// normal impact speed v_n, r(v_n) = 1 − (1 − r_n)(v_n/v0)^(3/4), for pair collisions and
+    /// the wall impacts of grains in contact with others (as wall settling; a lone grain keeps
+    /// the constant r_n of the single-grain map); 0 disables it.
     #[serde(default)]
     pub v0: f64,
     /// Floor chatter: a rebound whose remaining impact series ends within this many periods is
