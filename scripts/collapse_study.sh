@@ -4,8 +4,13 @@
 # error and events per grain per period for every point and setting.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --quiet
+# SHALLOWBOX: the binary to run (default: build this checkout)
+bin=${SHALLOWBOX:-}
+if [ -z "$bin" ]; then
+    cargo build --release --quiet
+    bin=./target/release/shallowbox
+fi
 for spec in maps/study_collapse_*.toml; do
-    ./target/release/shallowbox sweep "$spec" --quiet 2>&1 | tail -1
+    "$bin" sweep "$spec" --quiet 2>&1 | tail -1
 done
 python3 scripts/collapse_table.py results/study

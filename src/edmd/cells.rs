@@ -3,6 +3,19 @@
 //! in its own or the 8 surrounding columns. Membership is an intrusive doubly linked list.
 pub const NONE: u32 = u32::MAX;
 
+/// The periodic image of a separation `d` along a side of length `l` nearest to 0, for
+/// |d| < 1.5 l (positions in their cells' frames differ by less than that).
+#[inline]
+pub fn min_image(d: f64, l: f64) -> f64 {
+    if d > 0.5 * l {
+        d - l
+    } else if d < -0.5 * l {
+        d + l
+    } else {
+        d
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct Cells {
     pub nx: usize,

@@ -1,6 +1,6 @@
 //! Initial state: N grains without overlap (seeded random sequential addition, falling back to
 //! a two-level checkerboard lattice at high density), Gaussian velocities and spins.
-use super::cells::{Cells, NONE};
+use super::cells::{min_image, Cells, NONE};
 use crate::error::{Error, Result};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -55,15 +55,6 @@ fn rsa(n: usize, lx: f64, ly: f64, dz: f64, rng: &mut Xoshiro256PlusPlus) -> Opt
     let max_tries = 200 * n as u64 + 10_000;
     let mut tries = 0u64;
     let mut bans: Vec<(f64, f64)> = Vec::with_capacity(16);
-    let min_image = |d: f64, l: f64| {
-        if d > 0.5 * l {
-            d - l
-        } else if d < -0.5 * l {
-            d + l
-        } else {
-            d
-        }
-    };
     while r.len() < n {
         tries += 1;
         if tries > max_tries {

@@ -16,7 +16,7 @@
 //!
 //! A grain that never meets another only ever sees wall impacts, chatter riding and releases,
 //! exactly as the single-grain map.
-use super::cells::NONE;
+use super::cells::{min_image, NONE};
 use super::schedule::Scan;
 use super::state::{Mode, WallKind, NEVER};
 use super::system::{System, WallHit};
@@ -197,8 +197,8 @@ impl<S: Solver> System<S> {
                         if ju != k && accept(s) && !found.contains(&ju) {
                             let (rj, _) = self.pos_at(ju, t);
                             let mut dr = [rj[0] - rk[0], rj[1] - rk[1], rj[2] - rk[2]];
-                            dr[0] -= self.cfg.lx * (dr[0] / self.cfg.lx).round();
-                            dr[1] -= self.cfg.ly * (dr[1] / self.cfg.ly).round();
+                            dr[0] = min_image(dr[0], self.cfg.lx);
+                            dr[1] = min_image(dr[1], self.cfg.ly);
                             if dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2] < 1.001 * 1.001 {
                                 found.push(ju);
                             }
@@ -254,13 +254,8 @@ impl<S: Solver> System<S> {
         self.sync(j, t);
         let (gi, gj) = (self.grains[i], self.grains[j]);
         let mut dr = [gi.r[0] - gj.r[0], gi.r[1] - gj.r[1], gi.r[2] - gj.r[2]];
-        for (a, l) in [(0, self.cfg.lx), (1, self.cfg.ly)] {
-            if dr[a] > 0.5 * l {
-                dr[a] -= l;
-            } else if dr[a] < -0.5 * l {
-                dr[a] += l;
-            }
-        }
+        dr[0] = min_image(dr[0], self.cfg.lx);
+        dr[1] = min_image(dr[1], self.cfg.ly);
         let dist = (dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2]).sqrt();
         let ov = 1.0 - dist;
         if ov > self.counts.max_overlap {

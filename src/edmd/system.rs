@@ -2,7 +2,7 @@
 //! dropped by per-grain stamps. Generic over the wall solver (dispatched once by the caller).
 //! What each grain does next is predicted in `schedule`; what an event does to the grains is
 //! in `rules`.
-use super::cells::{Cells, NONE};
+use super::cells::{min_image, Cells, NONE};
 use super::lanes::Lanes;
 use super::predict::piece_accel_bounds;
 use super::queue::{EventQueue, Key};
@@ -24,7 +24,8 @@ pub struct Config {
     pub d: f64,
     /// wall period T (∞ for the sawtooth)
     pub period: f64,
-    /// search window of a wall flight: T, or 1 without period (as `map::Bouncer`)
+    /// search window of a wall flight: one period T, or 1 time unit without a period
+    /// (`map::Bouncer` searches max(T, its idle fall time / MAX_IDLE_PERIODS), never less)
     pub horizon: f64,
     /// TC-model duration (internal units)
     pub tc: f64,
@@ -538,7 +539,8 @@ impl<S: Solver> System<S> {
         self.solver.wall_offset(t.tau)
     }
 
-    /// Largest overlap between any two grains at `t` (σ; ≤ 0 when none overlap), by cells.
+    /// Largest overlap between any two grains at `t` (σ; −∞ when none overlap), over all pairs
+    /// (O(N²): for tests and checks, not for the event loop).
     pub fn max_overlap_at(&self, t: PhaseTime) -> f64 {
         let snap = self.snapshot(t);
         let mut worst = f64::NEG_INFINITY;
@@ -546,8 +548,8 @@ impl<S: Solver> System<S> {
             for j in (i + 1)..self.n() {
                 let (a, b) = (snap[i].0, snap[j].0);
                 let mut d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-                d[0] -= self.cfg.lx * (d[0] / self.cfg.lx).round();
-                d[1] -= self.cfg.ly * (d[1] / self.cfg.ly).round();
+                d[0] = min_image(d[0], self.cfg.lx);
+                d[1] = min_image(d[1], self.cfg.ly);
                 let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                 if r2 < 1.0 {
                     worst = worst.max(1.0 - r2.sqrt());

@@ -62,7 +62,7 @@ impl<S: Solver> Bouncer<S> {
     }
 
     /// Advance to the next impact only, skipping stick/release bookkeeping; `None` once the grain
-    /// is stuck for good or idle. Returns (side, u_in, u_out).
+    /// is stuck for good or idle. Returns only `Event::Impact` values.
     #[inline]
     pub fn next_impact(&mut self) -> Option<Event> {
         loop {
