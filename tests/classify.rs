@@ -121,7 +121,7 @@ fn chaotic_point() {
     let s = ParabolicSolver::new(Parabolic::new(0.3, 10.0, 0.1), Column::new(1.8, 1.0));
     let at = dominant(&s, 0.8);
     assert_eq!(at.regime, Regime::Chaotic);
-    assert!(at.lyapunov.unwrap() > 0.5, "{at:?}");
+    assert!(at.lyap.lyapunov.unwrap() > 0.5, "{at:?}");
     assert!(at.period.is_none() && at.top_v_out.is_empty());
 }
 
@@ -316,4 +316,121 @@ fn committed_ci_map_is_current() {
         fresh == committed,
         "results/maps/azeta_small_ci.csv is stale: rerun `shallowbox map maps/azeta_small_ci.toml`"
     );
+}
+
+// ------------------------------------------------------------------ exponents with standard errors
+
+fn refine(rel: f64) -> ClassifyParams {
+    ClassifyParams { lyap_rel_se: rel, ..Default::default() }
+}
+
+/// The standard errors are honest: at the parabolic chaotic point, 16 classifications to the
+/// default 1% target from independent seeds scatter about a 0.1% reference as their SEs say
+/// (χ²/n of 16 terms has a spread of ±0.35 about 1; a SE off by 2× gives 4 or 0.25).
+#[test]
+fn lyapunov_standard_errors_match_the_spread_of_runs() {
+    let s = ParabolicSolver::new(Parabolic::new(0.3, 10.0, 0.1), Column::new(1.8, 1.0));
+    let reference = classify_point(&s, 0.8, 1, 99, &refine(0.001)).remove(0).lyap;
+    let lref = reference.lyapunov.unwrap();
+    assert!(reference.lyapunov_se.unwrap() <= 0.001 * lref);
+    let mut chi2 = 0.0;
+    for seed in 0..16 {
+        let e = classify_point(&s, 0.8, 1, seed, &refine(0.01)).remove(0).lyap;
+        let (l, se) = (e.lyapunov.unwrap(), e.lyapunov_se.unwrap());
+        assert!(se <= 0.01 * l && se > 0.003 * l, "seed {seed}: {l} ± {se}");
+        chi2 += ((l - lref) / se).powi(2);
+    }
+    chi2 /= 16.0;
+    println!("λ₁ reference {lref:.5}; χ²/n of 16 runs at 1% = {chi2:.3}");
+    assert!(chi2 > 0.25 && chi2 < 2.5, "χ²/n = {chi2}");
+}
+
+/// A periodic attractor's exponents are the logs of its multipliers' moduli over its period
+/// (standard errors 0), agree with a long finite run, and obey the sum rule exactly:
+/// λ₁ + λ₂ = 2 ln r_n · impacts per period.
+#[test]
+fn periodic_exponents_come_from_the_multipliers() {
+    use approx::assert_abs_diff_eq;
+    use shallowbox::map::classify::LyapunovStatus;
+    use shallowbox::map::jacobian::lyapunov_run;
+    use shallowbox::map::jacobian::LyapunovRun;
+    for (s, want) in [(sine(0.06, 8.0, 1.82, 1.0), Regime::BothT), (sine(0.426, 8.0, 1.82, 1.0), Regime::Both2T)] {
+        let att = classify_point(&s, 0.8, 16, 1, &refine(0.01));
+        let at = att.iter().find(|a| a.regime == want).expect("the periodic attractor");
+        let e = &at.lyap;
+        let n = at.period.unwrap() as f64;
+        let m = at.impacts_per_cycle.unwrap() as f64;
+        let modulus = |(re, im): (f64, f64)| f64::hypot(re, im);
+        assert_eq!(e.lyapunov_status, LyapunovStatus::Cycle);
+        assert_eq!((e.lyapunov_se, e.lyapunov2_se, e.lyapunov_impacts), (Some(0.0), Some(0.0), None));
+        assert_abs_diff_eq!(e.lyapunov.unwrap(), modulus(at.multipliers[0]).ln() / n, epsilon = 1e-15);
+        assert_abs_diff_eq!(e.lyapunov2.unwrap(), modulus(at.multipliers[1]).ln() / n, epsilon = 1e-15);
+        assert_abs_diff_eq!(e.lyapunov.unwrap() + e.lyapunov2.unwrap(), 2.0 * 0.8f64.ln() * m / n, epsilon = 1e-9);
+        assert_abs_diff_eq!(e.sum_rule_residual.unwrap(), 0.0, epsilon = 1e-9);
+        // a finite run on the attractor converges to the same exponents (per period), O(1/N)
+        let k = (0..16).find(|k| {
+            let st = shallowbox::map::classify::initial_state(&s, 1, *k);
+            let o = shallowbox::map::classify::classify_from(&s, 0.8, st, &ClassifyParams::default());
+            o.regime == want && o.top_v_out == at.top_v_out
+        });
+        let st = shallowbox::map::classify::initial_state(&s, 1, k.unwrap());
+        let mut b = Bouncer::new(s.clone(), 0.8, st);
+        for _ in 0..30_000 {
+            b.next_impact();
+        }
+        let LyapunovRun::Smooth(l) = lyapunov_run(&mut b, 100_000) else { panic!("sticks") };
+        let (r1, r2) = l.exponents_per_period().unwrap();
+        println!(
+            "{want:?}: cycle λ = ({:.6}, {:.6}), run ({r1:.6}, {r2:.6})",
+            e.lyapunov.unwrap(),
+            e.lyapunov2.unwrap()
+        );
+        assert_abs_diff_eq!(r1, e.lyapunov.unwrap(), epsilon = 1e-3);
+        assert_abs_diff_eq!(r2, e.lyapunov2.unwrap(), epsilon = 1e-3);
+    }
+}
+
+/// A chaotic run reports both exponents with errors, the sum rule's residual (the boundary term
+/// ln|u_in,first/u_in,last| over the run's periods: small), and says when it stopped at the
+/// impact budget.
+#[test]
+fn chaotic_exponents_sum_rule_and_budget() {
+    use shallowbox::map::classify::LyapunovStatus;
+    let s = ParabolicSolver::new(Parabolic::new(0.3, 10.0, 0.1), Column::new(1.8, 1.0));
+    let e = classify_point(&s, 0.8, 2, 3, &refine(0.01)).remove(0).lyap;
+    assert_eq!(e.lyapunov_status, LyapunovStatus::Converged);
+    assert!(e.lyapunov2.unwrap() < 0.0 && e.lyapunov2_se.unwrap() > 0.0);
+    assert!(e.sum_rule_residual.unwrap().abs() < 1e-3, "{e:?}");
+    let p = ClassifyParams { lyap_impacts: 2000, ..refine(0.01) };
+    let e = classify_point(&s, 0.8, 2, 3, &p).remove(0).lyap;
+    assert_eq!(e.lyapunov_status, LyapunovStatus::BudgetReached);
+    assert!(e.lyapunov_se.unwrap() > 0.01 * e.lyapunov.unwrap());
+    // the map's short estimate: the classification run only
+    let e = classify_point(&s, 0.8, 2, 3, &ClassifyParams::default()).remove(0).lyap;
+    assert_eq!(e.lyapunov_status, LyapunovStatus::ShortRun);
+    assert!(e.lyapunov_se.is_some() && e.lyapunov2_se.is_some());
+}
+
+#[test]
+fn classify_json_reports_exponents_with_errors() {
+    let run = |extra: &[&str]| {
+        let o = bin()
+            .args(["classify", "--profile", "parabolic", "--beta", "0.1", "--amp", "0.3", "--zeta", "3"])
+            .args(["--height", "1.8", "--ics", "2", "--json"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let out = run(&[]);
+    for key in ["\"lyapunov_se\"", "\"lyapunov2\"", "\"lyapunov2_se\"", "\"sum_rule_residual\"", "\"converged\""] {
+        assert!(out.contains(key), "{key} missing: {out}");
+    }
+    assert!(!out.contains("NaN") && !out.contains("inf"));
+    let out = run(&["--lyapunov-impacts", "1500"]);
+    assert!(out.contains("\"budget_reached\""), "{out}");
+    let o = bin().args(["classify", "--amp", "0.3", "--zeta", "3", "--lyapunov-impacts", "10"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--lyapunov-impacts"));
 }

@@ -553,3 +553,84 @@ fn sawtooth_fixed_walls_give_a_neutral_time_direction() {
     println!("sawtooth: λ = ({l1:e}, {l2:.6})");
     assert!(l1.abs() < 1e-3 && (l2 - rn.ln()).abs() < 1e-3);
 }
+
+// ------------------------------------------------------------------ classify's exponents against twins
+
+/// λ₁ per box period by twin trajectories, without the Jacobian: from each impact of a long
+/// orbit a twin displaced by ε·e in (t, v) flies to its next impact; the separation there is
+/// renormalised to ε (e its new direction) at every impact. Pairs across a stick, or where the
+/// twin hits the other wall, restart e. Returns (λ₁, its standard error from 100 equal blocks,
+/// the steps used).
+fn twin_lyapunov<S: Solver>(s: &S, rn: f64, n: usize) -> (f64, f64, usize) {
+    let period = s.period();
+    let mut b = bouncer(s.clone(), rn, 0.1, 0.0);
+    skip(&mut b, 2000);
+    let (mut e, eps) = ([0.6f64, 0.8f64], 1e-8);
+    let mut prev: Option<Hit> = None;
+    let nb = 100;
+    let mut blocks = vec![(0.0f64, 0.0f64); nb]; // (Σ ln growth, Σ periods) per block
+    let mut steps = 0usize;
+    let mut seen = 0usize;
+    while seen < n {
+        let c = match b.next().expect("the orbit ended") {
+            Event::Impact { side, t, u_in, u_out, .. } => Hit { side, t, u_in, u_out },
+            Event::Stick { .. } => {
+                prev = None;
+                continue;
+            }
+            _ => continue,
+        };
+        seen += 1;
+        if let Some(a) = prev {
+            let (h1, _) = fly(s, rn, a.side, shift(a.t, eps * e[0], period), v_out(s, &a) + eps * e[1]);
+            if h1.side == c.side {
+                let dv = [h1.t.since(&c.t, period) / eps, (v_out(s, &h1) - v_out(s, &c)) / eps];
+                let norm = dv[0].hypot(dv[1]);
+                let blk = &mut blocks[(seen - 1) * nb / n];
+                blk.0 += norm.ln();
+                blk.1 += c.t.since(&a.t, period) / period;
+                steps += 1;
+                e = [dv[0] / norm, dv[1] / norm];
+            } else {
+                e = [0.6, 0.8];
+            }
+        }
+        prev = Some(c);
+    }
+    let (a, t): (f64, f64) = blocks.iter().fold((0.0, 0.0), |x, y| (x.0 + y.0, x.1 + y.1));
+    let lam = a / t;
+    let ss: f64 = blocks.iter().map(|(ai, ti)| (ai - lam * ti).powi(2)).sum();
+    let se = (ss / (nb * (nb - 1)) as f64).sqrt() / (t / nb as f64);
+    (lam, se, steps)
+}
+
+/// λ₁ of `classify` at two chaotic points (parabolic β = 0.1, A = 0.3σ, ζ = 3; sine A = 0.04σ,
+/// ζ = 2; r_n = 0.8, h = 1.8σ) against twin trajectories of the real solver, to 1%. classify is
+/// asked for a 0.2% standard error and the twins run 2·10⁶ impacts (SE ≈ 0.15%), so a 1%
+/// difference is over 3 combined standard errors.
+#[test]
+fn classify_largest_exponent_matches_twin_trajectories() {
+    use approx::assert_relative_eq;
+    use shallowbox::map::classify::{classify_point, ClassifyParams, LyapunovStatus, Regime};
+    let rn = 0.8;
+    let p = ClassifyParams { lyap_rel_se: 0.002, ..Default::default() };
+    let check = |name: &str, l: (f64, f64, usize), at: &shallowbox::map::classify::Attractor| {
+        let (twin, twin_se, steps) = l;
+        let e = &at.lyap;
+        let (l1, se) = (e.lyapunov.unwrap(), e.lyapunov_se.unwrap());
+        println!(
+            "{name}: classify λ₁ = {l1:.5} ± {se:.5} per period ({} impacts), twins {twin:.5} ± {twin_se:.5} ({steps} steps)",
+            e.lyapunov_impacts.unwrap()
+        );
+        assert_eq!(at.regime, Regime::Chaotic);
+        assert_eq!(e.lyapunov_status, LyapunovStatus::Converged);
+        assert!(se <= 0.002 * l1 && twin_se <= 0.002 * twin, "{se} {twin_se}");
+        assert_relative_eq!(l1, twin, max_relative = 0.01);
+    };
+    let s = parab(0.3, 10.0, 0.1, 1.8);
+    let at = classify_point(&s, rn, 4, 1, &p).remove(0);
+    check("parabolic β = 0.1", twin_lyapunov(&s, rn, 2_000_000), &at);
+    let s = sine(0.04, 50.0, 1.8);
+    let at = classify_point(&s, rn, 4, 1, &p).remove(0);
+    check("sine A = 0.04", twin_lyapunov(&s, rn, 2_000_000), &at);
+}

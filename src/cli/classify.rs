@@ -1,7 +1,7 @@
 //! `shallowbox classify`: the attractors at one parameter point.
 use super::args::DriveArgs;
 use crate::error::{Error, Result};
-use crate::map::classify::{classify_point, Attractor, ClassifyParams};
+use crate::map::classify::{classify_point, Attractor, ClassifyParams, LyapunovStatus};
 use crate::with_solver;
 use clap::Args;
 
@@ -18,7 +18,14 @@ pub struct ClassifyArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Impacts at which a chaotic run stops refining λ₁ if its standard error is still above 1%
+    /// of |λ₁|.
+    #[arg(long, default_value_t = 10_000_000)]
+    pub lyapunov_impacts: u64,
 }
+
+/// Standard error of λ₁ aimed at for a chaotic attractor, relative to |λ₁|.
+pub const LYAPUNOV_REL_SE: f64 = 0.01;
 
 #[derive(serde::Serialize)]
 struct Report<'a> {
@@ -33,6 +40,8 @@ struct Report<'a> {
     gravity: f64,
     ics: u64,
     seed: u64,
+    lyapunov_rel_se_target: f64,
+    lyapunov_impacts_budget: u64,
     attractors: &'a [Attractor],
 }
 
@@ -41,7 +50,10 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
     if a.ics == 0 {
         return Err(Error::range("--ics", 0, "[1, 2^64)"));
     }
-    let p = ClassifyParams::default();
+    if a.lyapunov_impacts < 1000 {
+        return Err(Error::range("--lyapunov-impacts", a.lyapunov_impacts, "[1000, 2^64)"));
+    }
+    let p = ClassifyParams { lyap_rel_se: LYAPUNOV_REL_SE, lyap_impacts: a.lyapunov_impacts, ..Default::default() };
     let att = with_solver!(&setup.solver(), s => classify_point(s, setup.rn, a.ics, a.seed, &p));
     if a.json {
         let r = Report {
@@ -56,6 +68,8 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
             gravity: setup.gravity,
             ics: a.ics,
             seed: a.seed,
+            lyapunov_rel_se_target: LYAPUNOV_REL_SE,
+            lyapunov_impacts_budget: a.lyapunov_impacts,
             attractors: &att,
         };
         println!("{}", serde_json::to_string_pretty(&r).map_err(|e| Error::io("stdout", e))?);
@@ -75,9 +89,22 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
         a.ics
     );
     println!(
-        "{:<11} {:>6} {:>7} {:>6} {:>11} {:>22}  {:<28} {:<28}",
-        "regime", "basin", "period", "hits", "λ₁ (1/T)", "|μ| (multipliers)", "top v_out", "bottom v_out"
+        "{:<11} {:>6} {:>7} {:>6} {:>20} {:>20} {:>22}  {:<28} {:<28}",
+        "regime",
+        "basin",
+        "period",
+        "hits",
+        "λ₁ ± SE (1/T)",
+        "λ₂ ± SE (1/T)",
+        "|μ| (multipliers)",
+        "top v_out",
+        "bottom v_out"
     );
+    let pm = |l: Option<f64>, se: Option<f64>| match (l, se) {
+        (Some(l), Some(se)) => format!("{l:.4} ± {se:.4}"),
+        (Some(l), None) => format!("{l:.4} ± ?"),
+        _ => "-".to_string(),
+    };
     let list = |v: &[f64]| {
         if v.is_empty() {
             "-".to_string()
@@ -96,15 +123,34 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
                 .join(", ")
         };
         println!(
-            "{:<11} {:>6.3} {:>7} {:>6} {:>11} {:>22}  {:<28} {:<28}",
+            "{:<11} {:>6.3} {:>7} {:>6} {:>20} {:>20} {:>22}  {:<28} {:<28}",
             at.regime.name(),
             at.basin_fraction,
             at.period.map_or("-".into(), |p| format!("{p}T")),
             at.impacts_per_cycle.map_or("-".into(), |m| m.to_string()),
-            at.lyapunov.map_or("-".into(), |l| format!("{l:.4}")),
+            pm(at.lyap.lyapunov, at.lyap.lyapunov_se),
+            pm(at.lyap.lyapunov2, at.lyap.lyapunov2_se),
             mu,
             list(&at.top_v_out),
             list(&at.bottom_v_out)
+        );
+    }
+    for at in &att {
+        let l = &at.lyap;
+        let how = match l.lyapunov_status {
+            LyapunovStatus::Cycle => continue,
+            LyapunovStatus::Converged => "to the target standard error",
+            LyapunovStatus::BudgetReached => {
+                "stopped at the --lyapunov-impacts budget, above the target standard error"
+            }
+            LyapunovStatus::ShortRun => "classification run only",
+            LyapunovStatus::Undefined => continue,
+        };
+        println!(
+            "{}: exponents from {} impacts ({how}); λ₁ + λ₂ − 2 ln r_n × impacts per period = {}",
+            at.regime.name(),
+            l.lyapunov_impacts.unwrap_or(0),
+            l.sum_rule_residual.map_or("-".into(), |x| format!("{x:.2e}"))
         );
     }
     Ok(())

@@ -5,9 +5,11 @@
 //! repeat to `tol`; a release from a wall at the phase of an earlier release is an exact cycle
 //! too (the state after a release is fixed). With no cycle by `probe` impacts, the largest
 //! Lyapunov exponent of the impact map over the impacts since `warmup` decides: above
-//! `lyap_threshold` per impact the orbit is chaotic; otherwise the run goes on to `cap`.
+//! `lyap_threshold` per impact the orbit is chaotic; otherwise the run goes on to `cap`. A
+//! chaotic run then goes on for `confirm` impacts looking for cycles (long transients), and, if
+//! asked, until the standard error of λ₁ is at most `lyap_rel_se`·|λ₁|.
 use super::bounce::{Bouncer, Event};
-use super::jacobian::{cycle_product, impact_jacobian, multipliers, ImpactPoint, Lyapunov};
+use super::jacobian::{cycle_product, impact_jacobian, multipliers, Estimate, ImpactPoint, LyapunovBlocks};
 use crate::impact::{Solver, VState};
 use crate::time::PhaseTime;
 use crate::wall::Side;
@@ -91,6 +93,13 @@ pub struct ClassifyParams {
     pub lyap_threshold: f64,
     /// Chattering window (periods) passed to the bounce map.
     pub chatter_window: f64,
+    /// Impacts a chaotic run goes on after its verdict, still looking for cycles and sticking.
+    pub confirm: u64,
+    /// Target standard error of λ₁ relative to |λ₁| for a chaotic run (0: none, the exponents of
+    /// the classification run are reported).
+    pub lyap_rel_se: f64,
+    /// Impacts at which a chaotic run stops even if the standard error target is not met.
+    pub lyap_impacts: u64,
 }
 
 impl Default for ClassifyParams {
@@ -105,18 +114,153 @@ impl Default for ClassifyParams {
             cap: 4000,
             lyap_threshold: 0.01,
             chatter_window: 1e-7,
+            confirm: 0,
+            lyap_rel_se: 0.0,
+            lyap_impacts: 10_000_000,
         }
     }
 }
 
+/// How an attractor's exponents were obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LyapunovStatus {
+    /// From the multipliers of the periodic orbit: exact, standard errors 0.
+    Cycle,
+    /// A run went on until the standard error of λ₁ was at most `lyap_rel_se`·|λ₁|.
+    Converged,
+    /// A run reached the `lyap_impacts` budget before that target.
+    BudgetReached,
+    /// The classification run only, with the standard errors of that run.
+    ShortRun,
+    /// No finite exponents: the orbit rides a wall (the stuck motion maps a whole neighbourhood
+    /// to one release point), rides it for good, or stops hitting walls.
+    Undefined,
+}
+
+impl LyapunovStatus {
+    pub fn name(self) -> &'static str {
+        match self {
+            LyapunovStatus::Cycle => "cycle",
+            LyapunovStatus::Converged => "converged",
+            LyapunovStatus::BudgetReached => "budget_reached",
+            LyapunovStatus::ShortRun => "short_run",
+            LyapunovStatus::Undefined => "undefined",
+        }
+    }
+}
+
+/// Both Lyapunov exponents of an orbit, per box period (sawtooth: per internal time unit), with
+/// standard errors. A missing value is undefined (see `lyapunov_status`), never NaN.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Exponents {
+    /// Largest exponent λ₁.
+    pub lyapunov: Option<f64>,
+    pub lyapunov_se: Option<f64>,
+    /// Second exponent λ₂.
+    pub lyapunov2: Option<f64>,
+    pub lyapunov2_se: Option<f64>,
+    /// λ₁ + λ₂ − 2 ln r_n · (impacts per period): zero for a cycle up to round-off, the boundary
+    /// term ln|u_in,first/u_in,last| / periods for a run. None for the sawtooth (no such rule).
+    pub sum_rule_residual: Option<f64>,
+    /// Map steps behind a run's estimate (None from a cycle).
+    pub lyapunov_impacts: Option<u64>,
+    pub lyapunov_status: LyapunovStatus,
+}
+
+impl Exponents {
+    pub const UNDEFINED: Exponents = Exponents {
+        lyapunov: None,
+        lyapunov_se: None,
+        lyapunov2: None,
+        lyapunov2_se: None,
+        sum_rule_residual: None,
+        lyapunov_impacts: None,
+        lyapunov_status: LyapunovStatus::Undefined,
+    };
+
+    /// From a run's batch-means estimate (durations in periods); `rule` is the sum rule's value
+    /// per impact (2 ln r_n), None if the walls obey none.
+    pub fn from_run(e: &Estimate, rule: Option<f64>, status: LyapunovStatus) -> Exponents {
+        let fin = |x: f64| x.is_finite().then_some(x);
+        let (l1, l2) = (fin(e.l1), fin(e.l2));
+        let sum = match (l1, l2, rule) {
+            (Some(a), Some(b), Some(c)) => fin(a + b - c * e.steps as f64 / e.duration),
+            _ => None,
+        };
+        Exponents {
+            lyapunov: l1,
+            lyapunov_se: e.l1_se.filter(|_| l1.is_some()),
+            lyapunov2: l2,
+            lyapunov2_se: e.l2_se.filter(|_| l2.is_some()),
+            sum_rule_residual: sum,
+            lyapunov_impacts: Some(e.steps),
+            lyapunov_status: status,
+        }
+    }
+
+    /// Exact, from a cycle of `m` impacts and `n` periods with multipliers `mu`.
+    fn from_cycle(mu: &[(f64, f64)], m: usize, n: u32, rule: Option<f64>) -> Exponents {
+        let fin = |x: f64| x.is_finite().then_some(x);
+        let ln_mod = |(re, im): (f64, f64)| re.hypot(im).ln() / n as f64;
+        let (l1, l2) = (fin(ln_mod(mu[0])), fin(ln_mod(mu[1])));
+        let sum = match (l1, l2, rule) {
+            (Some(a), Some(b), Some(c)) => fin(a + b - c * m as f64 / n as f64),
+            _ => None,
+        };
+        Exponents {
+            lyapunov: l1,
+            lyapunov_se: l1.map(|_| 0.0),
+            lyapunov2: l2,
+            lyapunov2_se: l2.map(|_| 0.0),
+            sum_rule_residual: sum,
+            lyapunov_impacts: None,
+            lyapunov_status: if l1.is_some() { LyapunovStatus::Cycle } else { LyapunovStatus::Undefined },
+        }
+    }
+
+    /// Mean of the estimates of independent runs, with the standard error of the mean
+    /// √(Σ SEᵢ²)/K (None if a run has none).
+    fn mean_of(list: &[Exponents]) -> Exponents {
+        let k = list.len() as f64;
+        let mean = |f: fn(&Exponents) -> Option<f64>| -> Option<f64> {
+            list.iter().map(f).sum::<Option<f64>>().map(|s| s / k)
+        };
+        let se = |f: fn(&Exponents) -> Option<f64>| -> Option<f64> {
+            list.iter().map(|e| f(e).map(|x| x * x)).sum::<Option<f64>>().map(|s| s.sqrt() / k)
+        };
+        let lyapunov = mean(|e| e.lyapunov);
+        Exponents {
+            lyapunov,
+            lyapunov_se: se(|e| e.lyapunov_se),
+            lyapunov2: mean(|e| e.lyapunov2),
+            lyapunov2_se: se(|e| e.lyapunov2_se),
+            sum_rule_residual: mean(|e| e.sum_rule_residual),
+            lyapunov_impacts: list.iter().map(|e| e.lyapunov_impacts).sum(),
+            lyapunov_status: if lyapunov.is_some() && list.iter().all(|e| e.lyapunov_status == LyapunovStatus::ShortRun)
+            {
+                LyapunovStatus::ShortRun
+            } else {
+                LyapunovStatus::Undefined
+            },
+        }
+    }
+}
+
+/// The sum rule's λ₁ + λ₂ per impact: 2 ln r_n for moving walls (det J telescopes, MODEL.md);
+/// None for the sawtooth's fixed kicked walls.
+fn sum_rule<S: Solver>(s: &S, rn: f64) -> Option<f64> {
+    (s.kick(Side::Bottom) == 0.0 && s.kick(Side::Top) == 0.0).then(|| 2.0 * rn.ln())
+}
+
 impl Orbit {
     /// An orbit with no cycle: chaotic, stuck, unresolved or idle.
-    fn bare(regime: Regime, lyapunov: Option<f64>, sticks: bool, impacts: u64) -> Orbit {
+    fn bare(regime: Regime, lyap: Exponents, sticks: bool, impacts: u64) -> Orbit {
         Orbit {
             regime,
             period: None,
             impacts_per_cycle: None,
-            lyapunov,
+            lyap,
             multipliers: vec![],
             top_v_out: vec![],
             bottom_v_out: vec![],
@@ -134,6 +278,7 @@ impl ClassifyParams {
             early_probe: 2 * self.early_probe,
             probe: 2 * self.probe,
             cap: 2 * self.cap,
+            confirm: 2 * self.confirm,
             ..*self
         }
     }
@@ -146,8 +291,8 @@ pub struct Orbit {
     /// Period in box periods (None unless periodic).
     pub period: Option<u32>,
     pub impacts_per_cycle: Option<u32>,
-    /// Largest Lyapunov exponent per box period (None for sticking cycles, stuck or idle).
-    pub lyapunov: Option<f64>,
+    /// Both Lyapunov exponents per box period (undefined for sticking cycles, stuck or idle).
+    pub lyap: Exponents,
     /// Multipliers (re, im) of a periodic orbit, larger modulus first; [0, 0] when it sticks.
     pub multipliers: Vec<(f64, f64)>,
     /// Distinct post-impact lab velocities per wall over one cycle (chaotic: empty), ascending.
@@ -284,7 +429,11 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
     let mut ring: Vec<Rec> = Vec::with_capacity(cap_len);
     let mut head = 0usize; // index of the next write
     let mut count: u64 = 0; // impacts so far
-    let mut lyap = Lyapunov::new();
+    let rule = sum_rule(solver, rn);
+    let mut lyap = LyapunovBlocks::new();
+    // impact count at the chaotic verdict; the run goes on confirming and refining λ
+    let mut chaotic_at: Option<u64> = None;
+    let lyap_per_impact = |l: &LyapunovBlocks| l.lyapunov().exponents_per_impact().0;
     let mut prev_pt: Option<(PhaseTime, ImpactPoint)> = None;
     let mut releases: Vec<(Side, PhaseTime, u64)> = Vec::new();
     let mut next_newton: u64 = 0;
@@ -294,7 +443,7 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
         }
         let len = ring.len();
         let recs: Vec<Rec> = (0..m).map(|j| ring[(head + len - m + j) % len]).collect();
-        Some(periodic_orbit(solver, rn, g, &recs, n as u32, sticks, period, vscale))
+        Some(periodic_orbit(solver, rn, g, &recs, n as u32, sticks, period, vscale, rule))
     };
     for ev in b.by_ref() {
         match ev {
@@ -331,7 +480,7 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
                             if n >= 1 && n <= p.max_period as i64 && !cyc.iter().any(|r| r.stick) {
                                 if let Some(recs) = refine_cycle(solver, rn, g, &cyc, n, p, period, vscale) {
                                     let (recs, n) = shortest_subcycle(recs, n, period, vscale);
-                                    let o = periodic_orbit(solver, rn, g, &recs, n as u32, false, period, vscale);
+                                    let o = periodic_orbit(solver, rn, g, &recs, n as u32, false, period, vscale, rule);
                                     let stable = o.multipliers.iter().all(|(re, im)| re.hypot(*im) < 1.0);
                                     if stable {
                                         return Orbit { impacts: count + NEWTON_ITERS as u64 * m as u64, ..o };
@@ -342,17 +491,35 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
                         }
                     }
                 }
-                if count == p.early_probe && lyap.steps() > 0 && lyap.exponents_per_impact().0 > 5.0 * p.lyap_threshold
-                {
-                    return chaotic(&lyap, count);
-                }
-                if count == p.probe || count >= p.cap {
-                    let l1 = if lyap.steps() > 0 { lyap.exponents_per_impact().0 } else { f64::NAN };
-                    if l1 > p.lyap_threshold {
-                        return chaotic(&lyap, count);
+                match chaotic_at {
+                    None => {
+                        if count == p.early_probe && lyap.steps() > 0 && lyap_per_impact(&lyap) > 5.0 * p.lyap_threshold
+                        {
+                            chaotic_at = Some(count);
+                        } else if count == p.probe || count >= p.cap {
+                            if lyap.steps() > 0 && lyap_per_impact(&lyap) > p.lyap_threshold {
+                                chaotic_at = Some(count);
+                            } else if count >= p.cap {
+                                return Orbit::bare(Regime::Unresolved, run_exponents(&lyap, rule, None), false, count);
+                            }
+                        }
                     }
-                    if count >= p.cap {
-                        return Orbit::bare(Regime::Unresolved, lyap.exponents_per_period().map(|e| e.0), false, count);
+                    Some(c0) => {
+                        if count >= c0 + p.confirm && count.is_multiple_of(CHECK_EVERY) {
+                            if let Some(status) = refined(&lyap, count, p) {
+                                return Orbit::bare(
+                                    Regime::Chaotic,
+                                    run_exponents(&lyap, rule, Some(status)),
+                                    false,
+                                    count,
+                                );
+                            }
+                        }
+                    }
+                }
+                if chaotic_at == Some(count) && p.confirm == 0 {
+                    if let Some(status) = refined(&lyap, count, p) {
+                        return Orbit::bare(Regime::Chaotic, run_exponents(&lyap, rule, Some(status)), false, count);
                     }
                 }
             }
@@ -362,7 +529,12 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
                     ring[(head + len - 1) % len].stick = true;
                 }
                 prev_pt = None; // the map is not smooth across riding a wall
-                lyap = Lyapunov::new();
+                                // before the verdict the exponent is that of the stretch since the last stick;
+                                // after it, the smooth stretches between sticks are accumulated (the stuck
+                                // motion itself maps a neighbourhood onto one release point)
+                if chaotic_at.is_none() {
+                    lyap = LyapunovBlocks::new();
+                }
             }
             Event::Release { side, t } => {
                 // the state after a release is (side, phase) only: a repeat closes a cycle
@@ -383,15 +555,32 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
                     releases.remove(0);
                 }
             }
-            Event::StuckForever { .. } => return Orbit::bare(Regime::Stuck, None, true, count),
+            Event::StuckForever { .. } => return Orbit::bare(Regime::Stuck, Exponents::UNDEFINED, true, count),
             Event::Idle { .. } => break,
         }
     }
-    Orbit::bare(Regime::Idle, None, false, count)
+    Orbit::bare(Regime::Idle, Exponents::UNDEFINED, false, count)
 }
 
-fn chaotic(lyap: &Lyapunov, count: u64) -> Orbit {
-    Orbit::bare(Regime::Chaotic, lyap.exponents_per_period().map(|e| e.0), false, count)
+/// Whether a chaotic run may stop at `count` (its confirmation done): with no target, at once;
+/// else once the standard error of λ₁ is at most `lyap_rel_se`·|λ₁|, or at the budget.
+fn refined(lyap: &LyapunovBlocks, count: u64, p: &ClassifyParams) -> Option<LyapunovStatus> {
+    if !(p.lyap_rel_se > 0.0) {
+        return Some(LyapunovStatus::ShortRun);
+    }
+    let e = lyap.estimate()?;
+    if e.l1_se.is_some_and(|se| se <= p.lyap_rel_se * e.l1.abs()) {
+        return Some(LyapunovStatus::Converged);
+    }
+    (count >= p.lyap_impacts).then_some(LyapunovStatus::BudgetReached)
+}
+
+/// The exponents of a run (status ShortRun unless given).
+fn run_exponents(lyap: &LyapunovBlocks, rule: Option<f64>, status: Option<LyapunovStatus>) -> Exponents {
+    match lyap.estimate() {
+        Some(e) => Exponents::from_run(&e, rule, status.unwrap_or(LyapunovStatus::ShortRun)),
+        None => Exponents::UNDEFINED,
+    }
 }
 
 /// Whether the last m impacts repeat the m before them to `tol`.
@@ -452,6 +641,7 @@ fn periodic_orbit<S: Solver>(
     sticks: bool,
     period: f64,
     vscale: f64,
+    rule: Option<f64>,
 ) -> Orbit {
     let mut top = Vec::new();
     let mut bottom = Vec::new();
@@ -470,7 +660,7 @@ fn periodic_orbit<S: Solver>(
     dedup(&mut bottom);
     let sticks = sticks || recs.iter().any(|r| r.stick);
     let (mults, lyap) = if sticks {
-        (vec![(0.0, 0.0), (0.0, 0.0)], None)
+        (vec![(0.0, 0.0), (0.0, 0.0)], Exponents::UNDEFINED)
     } else {
         // cycle product over m + 1 consecutive impacts: the cycle closes on its first point
         let origin = recs[0].t;
@@ -481,8 +671,7 @@ fn periodic_orbit<S: Solver>(
         closing.t = n as f64 * period;
         pts.push(closing);
         let m = multipliers(cycle_product(&pts, g, rn));
-        let modulus = (m[0].0 * m[0].0 + m[0].1 * m[0].1).sqrt();
-        (m.to_vec(), Some(modulus.ln() / n as f64))
+        (m.to_vec(), Exponents::from_cycle(&m, recs.len(), n, rule))
     };
     let regime = match (n, top.is_empty(), bottom.is_empty()) {
         (1, true, false) => Regime::BottomT,
@@ -494,7 +683,7 @@ fn periodic_orbit<S: Solver>(
         regime,
         period: Some(n),
         impacts_per_cycle: Some(recs.len() as u32),
-        lyapunov: lyap,
+        lyap,
         multipliers: mults,
         top_v_out: top,
         bottom_v_out: bottom,
@@ -531,7 +720,9 @@ pub struct Attractor {
     pub regime: Regime,
     pub period: Option<u32>,
     pub impacts_per_cycle: Option<u32>,
-    pub lyapunov: Option<f64>,
+    /// Exponents per box period (JSON: the fields of [`Exponents`] inline).
+    #[serde(flatten)]
+    pub lyap: Exponents,
     pub multipliers: Vec<(f64, f64)>,
     pub basin_fraction: f64,
     pub top_v_out: Vec<f64>,
@@ -545,16 +736,20 @@ pub struct Attractor {
 /// idle runs. Sorted by basin fraction (largest first), then regime.
 pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &ClassifyParams) -> Vec<Attractor> {
     let vscale = 1.0 + s.wall_velocity(s.period() * 0.25).abs();
-    let mut orbits: Vec<Orbit> = (0..ics).map(|k| classify_from(s, rn, initial_state(s, seed, k), p)).collect();
+    // every initial condition is classified with the classification run's exponents; only the
+    // chaotic attractor's are refined afterwards, from one run
+    let short = ClassifyParams { lyap_rel_se: 0.0, ..*p };
+    let mut orbits: Vec<Orbit> = (0..ics).map(|k| classify_from(s, rn, initial_state(s, seed, k), &short)).collect();
     // chaotic transients: where another initial condition reached a periodic orbit, a chaotic
-    // verdict must survive a 4× longer run (warm-up, probes and cap)
+    // verdict must survive a 4× longer run (warm-up, probes, cap and confirmation)
     if orbits.iter().any(|o| o.period.is_some()) {
         let long = ClassifyParams {
             warmup: 4 * p.warmup,
             early_probe: 4 * p.early_probe,
             probe: 4 * p.probe,
             cap: 4 * p.cap,
-            ..*p
+            confirm: 4 * p.confirm,
+            ..short
         };
         for (k, o) in orbits.iter_mut().enumerate() {
             if o.regime == Regime::Chaotic {
@@ -562,11 +757,30 @@ pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &Classi
             }
         }
     }
-    let mut groups: Vec<(Orbit, u64, f64)> = Vec::new(); // orbit, count, sum of λ
+    // the chaotic attractor's exponents to the target standard error: the first chaotic run goes
+    // on (a run that ends on a cycle meanwhile was a transient, and the next one is taken)
+    let mut refined: Option<Exponents> = None;
+    if p.lyap_rel_se > 0.0 {
+        for k in 0..orbits.len() {
+            if orbits[k].regime != Regime::Chaotic {
+                continue;
+            }
+            let o = classify_from(s, rn, initial_state(s, seed, k as u64), p);
+            let done = o.regime == Regime::Chaotic;
+            if done {
+                refined = Some(o.lyap);
+            }
+            orbits[k] = o;
+            if done {
+                break;
+            }
+        }
+    }
+    let mut groups: Vec<(Orbit, Vec<Exponents>)> = Vec::new(); // first orbit, exponents of all
     for o in orbits {
         let close =
             |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-6 * vscale);
-        let found = groups.iter_mut().find(|(g, _, _)| {
+        let found = groups.iter_mut().find(|(g, _)| {
             g.regime == o.regime
                 && (o.period.is_none()
                     || (g.period == o.period
@@ -575,29 +789,32 @@ pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &Classi
                         && close(&g.bottom_v_out, &o.bottom_v_out)))
         });
         match found {
-            Some(gr) => {
-                gr.1 += 1;
-                gr.2 += o.lyapunov.unwrap_or(0.0);
-            }
+            Some(gr) => gr.1.push(o.lyap),
             None => {
-                let l = o.lyapunov.unwrap_or(0.0);
-                groups.push((o, 1, l));
+                let l = o.lyap;
+                groups.push((o, vec![l]));
             }
         }
     }
     let mut out: Vec<Attractor> = groups
         .into_iter()
-        .map(|(o, c, lsum)| Attractor {
-            regime: o.regime,
-            period: o.period,
-            impacts_per_cycle: o.impacts_per_cycle,
-            lyapunov: o
-                .lyapunov
-                .map(|_| if o.regime == Regime::Chaotic { lsum / c as f64 } else { o.lyapunov.unwrap() }),
-            multipliers: o.multipliers,
-            basin_fraction: c as f64 / ics as f64,
-            top_v_out: o.top_v_out,
-            bottom_v_out: o.bottom_v_out,
+        .map(|(o, all)| {
+            // chaotic and unresolved runs: the refined run, else the mean over the runs
+            let lyap = match o.regime {
+                Regime::Chaotic if refined.is_some() => refined.unwrap(),
+                Regime::Chaotic | Regime::Unresolved => Exponents::mean_of(&all),
+                _ => o.lyap,
+            };
+            Attractor {
+                regime: o.regime,
+                period: o.period,
+                impacts_per_cycle: o.impacts_per_cycle,
+                lyap,
+                multipliers: o.multipliers,
+                basin_fraction: all.len() as f64 / ics as f64,
+                top_v_out: o.top_v_out,
+                bottom_v_out: o.bottom_v_out,
+            }
         })
         .collect();
     out.sort_by(|a, b| b.basin_fraction.partial_cmp(&a.basin_fraction).unwrap().then(a.regime.cmp(&b.regime)));

@@ -140,6 +140,11 @@ impl Lyapunov {
     /// One impact's Jacobian.
     #[inline]
     pub fn push(&mut self, j: Mat2) {
+        self.push_logs(j);
+    }
+    /// One impact's Jacobian; returns this step's (ln R₁₁, ln |R₂₂|).
+    #[inline]
+    pub fn push_logs(&mut self, j: Mat2) -> (f64, f64) {
         let [q0, q1] = self.q;
         let v = [j[0][0] * q0 + j[0][1] * q1, j[1][0] * q0 + j[1][1] * q1];
         // J q⊥ with q⊥ = (−q1, q0)
@@ -147,9 +152,11 @@ impl Lyapunov {
         let r11 = v[0].hypot(v[1]);
         let r22 = (v[0] * w[1] - v[1] * w[0]) / r11;
         self.q = [v[0] / r11, v[1] / r11];
-        self.sum1 += r11.ln();
-        self.sum2 += r22.abs().ln();
+        let (a, b) = (r11.ln(), r22.abs().ln());
+        self.sum1 += a;
+        self.sum2 += b;
         self.steps += 1;
+        (a, b)
     }
     /// One impact's Jacobian and the flight's duration in box periods.
     #[inline]
@@ -176,6 +183,131 @@ impl Lyapunov {
     /// Box periods accumulated by [`Lyapunov::push_timed`].
     pub fn periods(&self) -> f64 {
         self.periods
+    }
+}
+
+/// Both exponents with standard errors from batch means, per unit of the durations pushed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    pub l1: f64,
+    /// None with fewer than [`MIN_BLOCKS`] complete blocks.
+    pub l1_se: Option<f64>,
+    pub l2: f64,
+    pub l2_se: Option<f64>,
+    /// Map steps and total duration behind the estimate.
+    pub steps: u64,
+    pub duration: f64,
+}
+
+/// Complete blocks needed before a standard error is given.
+pub const MIN_BLOCKS: usize = 16;
+/// Blocks kept: when 2·BLOCKS are complete, neighbours merge and the block length doubles.
+const BLOCKS: usize = 32;
+/// Steps per block at the start.
+const FIRST_BLOCK: u64 = 8;
+
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Block {
+    l1: f64,
+    l2: f64,
+    duration: f64,
+}
+
+/// [`Lyapunov`] with batch means of the per-step growth ln R₁₁, ln |R₂₂| and of the durations,
+/// for standard errors. Blocks start at 8 steps; 32–64 complete blocks are kept, so the block
+/// length grows with the run (and outgrows the correlation time of the growth rates).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LyapunovBlocks {
+    acc: Lyapunov,
+    len: u64,
+    cur: Block,
+    cur_steps: u64,
+    blocks: Vec<Block>,
+}
+
+impl Default for LyapunovBlocks {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl LyapunovBlocks {
+    pub fn new() -> Self {
+        LyapunovBlocks {
+            acc: Lyapunov::new(),
+            len: FIRST_BLOCK,
+            cur: Block::default(),
+            cur_steps: 0,
+            blocks: Vec::with_capacity(2 * BLOCKS),
+        }
+    }
+    /// One impact's Jacobian and the flight's duration (box periods, or 1 for per-impact rates).
+    #[inline]
+    pub fn push_timed(&mut self, j: Mat2, duration: f64) {
+        let (a, b) = self.acc.push_logs(j);
+        self.acc.periods += duration;
+        self.cur.l1 += a;
+        self.cur.l2 += b;
+        self.cur.duration += duration;
+        self.cur_steps += 1;
+        if self.cur_steps == self.len {
+            self.blocks.push(self.cur);
+            self.cur = Block::default();
+            self.cur_steps = 0;
+            if self.blocks.len() == 2 * BLOCKS {
+                for k in 0..BLOCKS {
+                    let (x, y) = (self.blocks[2 * k], self.blocks[2 * k + 1]);
+                    self.blocks[k] = Block { l1: x.l1 + y.l1, l2: x.l2 + y.l2, duration: x.duration + y.duration };
+                }
+                self.blocks.truncate(BLOCKS);
+                self.len *= 2;
+            }
+        }
+    }
+    /// The running sums (all steps, including the incomplete block).
+    pub fn lyapunov(&self) -> &Lyapunov {
+        &self.acc
+    }
+    pub fn steps(&self) -> u64 {
+        self.acc.steps
+    }
+    /// Complete blocks so far.
+    pub fn blocks(&self) -> usize {
+        self.blocks.len()
+    }
+    /// Exponents per unit duration over all steps, standard errors from the complete blocks;
+    /// None before any duration was accumulated.
+    pub fn estimate(&self) -> Option<Estimate> {
+        let dur = self.acc.periods;
+        if !(dur > 0.0) {
+            return None;
+        }
+        Some(Estimate {
+            l1: self.acc.sum1 / dur,
+            l1_se: self.se(|b| b.l1),
+            l2: self.acc.sum2 / dur,
+            l2_se: self.se(|b| b.l2),
+            steps: self.acc.steps,
+            duration: dur,
+        })
+    }
+    /// Standard error of the ratio estimator λ = Σaᵢ/Στᵢ over K blocks (delta method):
+    /// SE² = Σ(aᵢ − λτᵢ)² / (K(K − 1) τ̄²).
+    fn se(&self, f: impl Fn(&Block) -> f64) -> Option<f64> {
+        let k = self.blocks.len();
+        if k < MIN_BLOCKS {
+            return None;
+        }
+        let a: f64 = self.blocks.iter().map(&f).sum();
+        let t: f64 = self.blocks.iter().map(|b| b.duration).sum();
+        if !(t > 0.0) {
+            return None;
+        }
+        let lam = a / t;
+        let ss: f64 = self.blocks.iter().map(|b| (f(b) - lam * b.duration).powi(2)).sum();
+        let tbar = t / k as f64;
+        let se = (ss / (k * (k - 1)) as f64).sqrt() / tbar;
+        se.is_finite().then_some(se)
     }
 }
 
@@ -237,6 +369,7 @@ pub fn lyapunov_of<S: Solver>(b: &mut Bouncer<S>, impacts: u64) -> Option<(f64, 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use approx::{assert_abs_diff_eq, assert_relative_eq};
 
     fn pt(t: f64, side: Side, v_out: f64, v_in: f64, wall_v: f64, wall_a: f64) -> ImpactPoint {
         ImpactPoint { t, side, v_out, v_in, wall_v, wall_a }
@@ -271,6 +404,57 @@ mod tests {
         let m = multipliers(mat_mul(&mat_mul(&rot, &d), &rinv));
         assert!((m[0].0 / 1e8 - 1.0).abs() < 1e-14);
         assert!((m[1].0 / 1e-8 - 1.0).abs() < 1e-6);
+    }
+
+    /// Diagonal Jacobians diag(e^{x}, e^{y}) with x, y uniform: the exponents are the means and
+    /// the standard errors σ/√n of independent steps; unit durations.
+    #[test]
+    fn block_standard_error_of_independent_steps() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(11);
+        let n = 1 << 16;
+        let mut l = LyapunovBlocks::new();
+        for _ in 0..n {
+            // x ~ U(0, 2): mean 1, σ = 2/√12; y ~ U(−3, −1): mean −2, same σ (x > y, so the frame
+            // stays on the first axis and R₁₁ = e^x exactly)
+            let x = 2.0 * rng.random::<f64>();
+            let y = -3.0 + 2.0 * rng.random::<f64>();
+            l.push_timed([[x.exp(), 0.0], [0.0, y.exp()]], 1.0);
+        }
+        let e = l.estimate().unwrap();
+        let want = (2.0 / 12f64.sqrt()) / (n as f64).sqrt();
+        assert_eq!(e.steps, n);
+        assert!(l.blocks() >= BLOCKS && l.blocks() < 2 * BLOCKS);
+        // the batch-means SE of K ≈ 32–64 blocks scatters by about 1/√(2K) ≈ 12%
+        let (s1, s2) = (e.l1_se.unwrap(), e.l2_se.unwrap());
+        assert_relative_eq!(s1, want, max_relative = 0.3);
+        assert_relative_eq!(s2, want, max_relative = 0.3);
+        // and the estimates lie within 4 SE of the true means
+        assert_abs_diff_eq!(e.l1, 1.0, epsilon = 4.0 * want);
+        assert_abs_diff_eq!(e.l2, -2.0, epsilon = 4.0 * want);
+    }
+
+    /// Durations enter as a ratio: the same steps with every duration doubled halve λ and its SE.
+    #[test]
+    fn block_estimate_is_per_unit_duration() {
+        let (mut a, mut b) = (LyapunovBlocks::new(), LyapunovBlocks::new());
+        for k in 0..5000 {
+            let x = 0.5 + 0.3 * ((k * 7919) % 13) as f64 / 13.0;
+            let j = [[x.exp(), 0.1], [0.0, (-x).exp()]];
+            let d = 0.4 + 0.1 * ((k * 104_729) % 7) as f64 / 7.0;
+            a.push_timed(j, d);
+            b.push_timed(j, 2.0 * d);
+        }
+        let (ea, eb) = (a.estimate().unwrap(), b.estimate().unwrap());
+        assert_relative_eq!(ea.l1, 2.0 * eb.l1, max_relative = 1e-12);
+        assert_relative_eq!(ea.l1_se.unwrap(), 2.0 * eb.l1_se.unwrap(), max_relative = 1e-12);
+        // too few blocks: no standard error
+        let mut c = LyapunovBlocks::new();
+        for _ in 0..(FIRST_BLOCK * MIN_BLOCKS as u64 - 1) {
+            c.push_timed([[2.0, 0.0], [0.0, 0.5]], 1.0);
+        }
+        assert!(c.estimate().unwrap().l1_se.is_none());
+        assert!(LyapunovBlocks::new().estimate().is_none());
     }
 
     #[test]

@@ -3,7 +3,7 @@
 use super::spec::{check_corners, AxisSpec, Fixed, Param};
 use crate::cli::output::partial_path;
 use crate::error::{Error, Result};
-use crate::map::classify::{classify_point, mix, Attractor, ClassifyParams, Regime};
+use crate::map::classify::{classify_point, mix, Attractor, ClassifyParams, Exponents, Regime};
 use crate::render::{self, Axis, CatPanel, Category};
 use crate::with_solver;
 use rayon::prelude::*;
@@ -118,7 +118,7 @@ impl MapSpec {
             h.push(',');
         }
         h.push_str(&format!(
-            "{},{},ix,iy,dominant,regimes,attractors,period,impacts_per_cycle,lyapunov,top_v_out,bottom_v_out",
+            "{},{},ix,iy,dominant,regimes,attractors,period,impacts_per_cycle,lyapunov,top_v_out,bottom_v_out,lyapunov_se,lyapunov2,lyapunov2_se,sum_rule_residual",
             self.x.param.key(),
             self.y.param.key()
         ));
@@ -159,15 +159,20 @@ fn fmt_list(v: &[f64]) -> String {
 fn row(prefix: &str, att: &[Attractor]) -> String {
     let regimes = att.iter().map(|a| format!("{}:{}", a.regime.name(), a.basin_fraction)).collect::<Vec<_>>().join(";");
     let d = &att[0];
+    let fin = |v: Option<f64>| fmt_opt(v.filter(|l| l.is_finite()));
     format!(
-        "{prefix}{},{regimes},{},{},{},{},{},{}",
+        "{prefix}{},{regimes},{},{},{},{},{},{},{},{},{},{}",
         d.regime.name(),
         att.len(),
         fmt_opt(d.period),
         fmt_opt(d.impacts_per_cycle),
-        fmt_opt(d.lyapunov.filter(|l| l.is_finite())),
+        fin(d.lyap.lyapunov),
         fmt_list(&d.top_v_out),
-        fmt_list(&d.bottom_v_out)
+        fmt_list(&d.bottom_v_out),
+        fin(d.lyap.lyapunov_se),
+        fin(d.lyap.lyapunov2),
+        fin(d.lyap.lyapunov2_se),
+        fin(d.lyap.sum_rule_residual)
     )
 }
 
@@ -181,7 +186,7 @@ fn pixel(fixed: &Fixed, spec: &MapSpec, params: &ClassifyParams, x: f64, y: f64,
             regime: Regime::Unresolved,
             period: None,
             impacts_per_cycle: None,
-            lyapunov: None,
+            lyap: Exponents::UNDEFINED,
             multipliers: vec![],
             basin_fraction: 1.0,
             top_v_out: vec![],
