@@ -434,3 +434,32 @@ fn classify_json_reports_exponents_with_errors() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--lyapunov-impacts"));
 }
+
+/// A chaotic transient resolved by the confirmation run: at parabolic β = 0.1, A = 0.111875σ,
+/// ζ = 1.45 (h = 1.8σ, r_n = 0.8) the first seeded initial condition looks chaotic at the
+/// 450-impact probe but lands on a period-T orbit after about 5000 impacts. Checked by the test's
+/// own iteration: after 20000 impacts the post-impact states repeat with 2 impacts per period.
+#[test]
+fn confirmation_run_resolves_a_chaotic_transient() {
+    use shallowbox::map::classify::{classify_from, initial_state};
+    let s = ParabolicSolver::new(Parabolic::new(0.111875, 1.45 / 0.111875, 0.1), Column::new(1.8, 1.0));
+    let st = initial_state(&s, 1, 0);
+    let quick = classify_from(&s, 0.8, st, &ClassifyParams::default());
+    assert_eq!(quick.regime, Regime::Chaotic);
+    let o = classify_from(&s, 0.8, st, &ClassifyParams { confirm: 16_000, ..Default::default() });
+    assert_eq!(o.regime, Regime::BothT, "{o:?}");
+    assert!(o.impacts > 1000 && o.impacts < 16_000, "{}", o.impacts);
+    let period = s.period();
+    let mut b = Bouncer::new(s.clone(), 0.8, st);
+    let mut rec: Vec<(PhaseTime, f64)> = Vec::new();
+    while rec.len() < 20_004 {
+        if let Some(Event::Impact { t, u_out, .. }) = b.next() {
+            rec.push((t, u_out));
+        }
+    }
+    let tail = &rec[20_000..];
+    assert!((tail[0].1 - tail[2].1).abs() < 1e-9 && (tail[1].1 - tail[3].1).abs() < 1e-9);
+    approx::assert_abs_diff_eq!(tail[2].0.since(&tail[0].0, period) / period, 1.0, epsilon = 1e-9);
+    // the confirmation doubles with the other budgets
+    assert_eq!(ClassifyParams { confirm: 16_000, ..Default::default() }.doubled().confirm, 32_000);
+}

@@ -22,7 +22,13 @@ pub struct ClassifyArgs {
     /// of |λ₁|.
     #[arg(long, default_value_t = 10_000_000)]
     pub lyapunov_impacts: u64,
+    /// Impacts a chaotic run goes on after its verdict, looking for a cycle (long transients).
+    #[arg(long, default_value_t = CONFIRM)]
+    pub confirm: u64,
 }
+
+/// Default chaotic confirmation of `classify`, in impacts (README, map convergence).
+pub const CONFIRM: u64 = 16_000;
 
 /// Standard error of λ₁ aimed at for a chaotic attractor, relative to |λ₁|.
 pub const LYAPUNOV_REL_SE: f64 = 0.01;
@@ -42,6 +48,7 @@ struct Report<'a> {
     seed: u64,
     lyapunov_rel_se_target: f64,
     lyapunov_impacts_budget: u64,
+    confirm: u64,
     attractors: &'a [Attractor],
 }
 
@@ -53,7 +60,12 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
     if a.lyapunov_impacts < 1000 {
         return Err(Error::range("--lyapunov-impacts", a.lyapunov_impacts, "[1000, 2^64)"));
     }
-    let p = ClassifyParams { lyap_rel_se: LYAPUNOV_REL_SE, lyap_impacts: a.lyapunov_impacts, ..Default::default() };
+    let p = ClassifyParams {
+        lyap_rel_se: LYAPUNOV_REL_SE,
+        lyap_impacts: a.lyapunov_impacts,
+        confirm: a.confirm,
+        ..Default::default()
+    };
     let att = with_solver!(&setup.solver(), s => classify_point(s, setup.rn, a.ics, a.seed, &p));
     if a.json {
         let r = Report {
@@ -70,6 +82,7 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
             seed: a.seed,
             lyapunov_rel_se_target: LYAPUNOV_REL_SE,
             lyapunov_impacts_budget: a.lyapunov_impacts,
+            confirm: a.confirm,
             attractors: &att,
         };
         println!("{}", serde_json::to_string_pretty(&r).map_err(|e| Error::io("stdout", e))?);

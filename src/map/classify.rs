@@ -305,6 +305,8 @@ pub struct Orbit {
 }
 
 const CHECK_EVERY: u64 = 8;
+/// The same while a chaotic verdict is being confirmed.
+const CONFIRM_CHECK_EVERY: u64 = 64;
 /// Repeat tolerance at which a cycle is handed to Newton's method.
 const NEWTON_TOL: f64 = 1e-4;
 /// Newton steps tried on a cycle.
@@ -456,8 +458,10 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
                     ring[head] = rec;
                 }
                 head = (head + 1) % cap_len;
-                // Lyapunov accumulation after the warm-up (reset across sticking)
-                if count >= p.warmup {
+                // Lyapunov accumulation after the warm-up (reset across sticking); a chaotic run
+                // that is only confirming keeps the exponents of its verdict
+                let confirming = chaotic_at.is_some() && !(p.lyap_rel_se > 0.0);
+                if count >= p.warmup && !confirming {
                     let origin = prev_pt.map_or(t, |q| q.0);
                     let pt = ImpactPoint::from_impact(solver, side, &t, u_in, u_out, &origin);
                     if let Some((_, q)) = prev_pt {
@@ -466,7 +470,8 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
                     }
                     prev_pt = Some((t, pt));
                 }
-                if count.is_multiple_of(CHECK_EVERY) {
+                // confirming: cycles are looked for less often (one found later is the same cycle)
+                if count.is_multiple_of(if confirming { CONFIRM_CHECK_EVERY } else { CHECK_EVERY }) {
                     // a repeat to 1e-10 is also one to NEWTON_TOL: one search finds the candidate
                     if let Some((n, m)) = find_cycle(&ring, head, NEWTON_TOL.max(p.tol), p.max_cycle, period, vscale) {
                         if repeats(&ring, head, m, p.tol, period, vscale) {
@@ -505,7 +510,7 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
                         }
                     }
                     Some(c0) => {
-                        if count >= c0 + p.confirm && count.is_multiple_of(CHECK_EVERY) {
+                        if count >= c0 + p.confirm && count.is_multiple_of(CONFIRM_CHECK_EVERY) {
                             if let Some(status) = refined(&lyap, count, p) {
                                 return Orbit::bare(
                                     Regime::Chaotic,

@@ -100,6 +100,12 @@ impl MapSpec {
             if c.cap < c.probe || c.probe < c.warmup {
                 return Err(Error::invalid("classify.cap", "need warmup ≤ probe ≤ cap"));
             }
+            if !(c.lyap_rel_se >= 0.0 && c.lyap_rel_se < 1.0) {
+                return Err(Error::range("classify.lyap_rel_se", c.lyap_rel_se, "[0, 1)"));
+            }
+            if c.confirm > 100_000_000 {
+                return Err(Error::range("classify.confirm", c.confirm, "[0, 1e8]"));
+            }
         }
         Ok(())
     }
