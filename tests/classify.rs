@@ -463,3 +463,56 @@ fn confirmation_run_resolves_a_chaotic_transient() {
     // the confirmation doubles with the other budgets
     assert_eq!(ClassifyParams { confirm: 16_000, ..Default::default() }.doubled().confirm, 32_000);
 }
+
+/// The map CSV's exponent columns (appended after the original ones): chaotic pixels carry a
+/// short estimate with its standard error, periodic ones exact values (SE 0) that obey the sum
+/// rule, stuck pixels empty fields; never NaN or inf.
+#[test]
+fn map_csv_exponent_columns() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("results/maps/azeta_small_ci.csv")).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(
+        head[9..],
+        ["lyapunov", "top_v_out", "bottom_v_out", "lyapunov_se", "lyapunov2", "lyapunov2_se", "sum_rule_residual"]
+    );
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    let (dom, l1, se, l2, res) =
+        (col("dominant"), col("lyapunov"), col("lyapunov_se"), col("lyapunov2"), col("sum_rule_residual"));
+    let mut seen = [0usize; 3];
+    let mut without_se = 0;
+    for line in lines {
+        assert!(!line.contains("NaN") && !line.contains("inf"), "{line}");
+        let c: Vec<&str> = line.split(',').collect();
+        let num = |i: usize| c[i].parse::<f64>().unwrap();
+        match c[dom] {
+            "chaotic" => {
+                // no standard error only when a run stuck shortly before its verdict (< 64
+                // smooth impacts)
+                assert!(num(l1) > 0.0 && num(l2) < 0.0, "{line}");
+                if !c[se].is_empty() {
+                    assert!(num(se) > 0.0 && num(se) < num(l1), "{line}");
+                    seen[0] += 1;
+                } else {
+                    without_se += 1;
+                }
+            }
+            "both_T" | "both_2T" | "bottom_T" if !c[l1].is_empty() => {
+                assert_eq!(num(se), 0.0);
+                // the cycle closes to 1e-10 of the velocity scale, so u_in,last/u_in,first − 1 is
+                // of order 1e-10·(1 + Aω)/|u_in|: up to ~1e-6 at slow impacts (median 2e-15)
+                approx::assert_abs_diff_eq!(num(res), 0.0, epsilon = 1e-6);
+                assert!(num(l2) <= num(l1));
+                seen[1] += 1;
+            }
+            "stuck" => {
+                assert!([l1, se, l2, res].iter().all(|&i| c[i].is_empty()), "{line}");
+                seen[2] += 1;
+            }
+            _ => {}
+        }
+    }
+    assert!(seen.iter().all(|&n| n > 10), "{seen:?}");
+    assert!(without_se * 5 < seen[0], "{without_se} chaotic pixels without a standard error");
+}

@@ -203,8 +203,8 @@ pub struct Estimate {
 pub const MIN_BLOCKS: usize = 16;
 /// Blocks kept: when 2·BLOCKS are complete, neighbours merge and the block length doubles.
 const BLOCKS: usize = 32;
-/// Steps per block at the start.
-const FIRST_BLOCK: u64 = 8;
+/// Steps per block at the start (a short run of 64 steps has a standard error).
+const FIRST_BLOCK: u64 = 4;
 
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct Block {
@@ -214,7 +214,7 @@ struct Block {
 }
 
 /// [`Lyapunov`] with batch means of the per-step growth ln R₁₁, ln |R₂₂| and of the durations,
-/// for standard errors. Blocks start at 8 steps; 32–64 complete blocks are kept, so the block
+/// for standard errors. Blocks start at 4 steps; 32–64 complete blocks are kept, so the block
 /// length grows with the run (and outgrows the correlation time of the growth rates).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LyapunovBlocks {
