@@ -573,8 +573,8 @@ fn refined(lyap: &LyapunovBlocks, count: u64, p: &ClassifyParams) -> Option<Lyap
     if !(p.lyap_rel_se > 0.0) {
         return Some(LyapunovStatus::ShortRun);
     }
-    let e = lyap.estimate()?;
-    if e.l1_se.is_some_and(|se| se <= p.lyap_rel_se * e.l1.abs()) {
+    let met = lyap.estimate().is_some_and(|e| e.l1_se.is_some_and(|se| se <= p.lyap_rel_se * e.l1.abs()));
+    if met {
         return Some(LyapunovStatus::Converged);
     }
     (count >= p.lyap_impacts).then_some(LyapunovStatus::BudgetReached)
@@ -766,17 +766,13 @@ pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &Classi
     // on (a run that ends on a cycle meanwhile was a transient, and the next one is taken)
     let mut refined: Option<Exponents> = None;
     if p.lyap_rel_se > 0.0 {
-        for k in 0..orbits.len() {
-            if orbits[k].regime != Regime::Chaotic {
+        for (k, o) in orbits.iter_mut().enumerate() {
+            if o.regime != Regime::Chaotic {
                 continue;
             }
-            let o = classify_from(s, rn, initial_state(s, seed, k as u64), p);
-            let done = o.regime == Regime::Chaotic;
-            if done {
+            *o = classify_from(s, rn, initial_state(s, seed, k as u64), p);
+            if o.regime == Regime::Chaotic {
                 refined = Some(o.lyap);
-            }
-            orbits[k] = o;
-            if done {
                 break;
             }
         }
