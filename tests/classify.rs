@@ -516,3 +516,31 @@ fn map_csv_exponent_columns() {
     assert!(seen.iter().all(|&n| n > 10), "{seen:?}");
     assert!(without_se * 5 < seen[0], "{without_se} chaotic pixels without a standard error");
 }
+
+/// Map convergence at β = 0.1, where chaotic transients of 10³–10⁵ impacts are common: with the
+/// 16000-impact confirmation far fewer pixels change their dominant regime when every budget
+/// doubles than without it (README: 96.87% → 99.59% unchanged on the 100 × 100 map).
+#[test]
+fn confirmation_converges_the_beta_01_map() {
+    let n = 24;
+    let changed = |p: &ClassifyParams| {
+        let q = p.doubled();
+        let mut c = 0;
+        for i in 0..n {
+            for j in 0..n {
+                let amp = 0.5 * (i as f64 + 0.5) / n as f64;
+                let zeta = 0.5 + 4.5 * (j as f64 + 0.5) / n as f64;
+                let s = ParabolicSolver::new(Parabolic::new(amp, zeta / amp, 0.1), Column::new(1.8, 1.0));
+                let seed = (i * n + j) as u64;
+                if classify_point(&s, 0.8, 4, seed, p)[0].regime != classify_point(&s, 0.8, 4, seed, &q)[0].regime {
+                    c += 1;
+                }
+            }
+        }
+        c
+    };
+    let plain = changed(&ClassifyParams::default());
+    let confirmed = changed(&ClassifyParams { confirm: 16_000, ..Default::default() });
+    println!("β = 0.1, {n}×{n}: {plain} pixels change without confirmation, {confirmed} with");
+    assert!(confirmed * 3 <= plain && (confirmed as f64) <= 0.01 * (n * n) as f64, "{plain} vs {confirmed}");
+}
