@@ -194,10 +194,12 @@ fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws() {
                 assert!((after.0[a] - before.0[a]).abs() < scale, "momentum {a}: {:?} → {:?} {modes:?}", before.0, after.0);
             }
             if c.pair_pressed > c0.pair_pressed {
-                // the valve sets the normal separation speed to press_speed from below it: it may
-                // add energy, at most that of a separation at press_speed (½ · 0.01²)
+                // the valve sets the normal separation speed to v_p = press_speed·√(|y″|/g)
+                // (at least press_speed) from below it: it may add energy, at most ½ v_p²
                 pressed += 1;
-                assert!(after.2 <= before.2 + 0.5e-4 + scale, "valve energy {} → {}", before.2, after.2);
+                let y2 = sys.solver.rel_accel(sys.solver.piece_of(t.tau), t.tau).abs();
+                let vp2 = 0.01f64.powi(2) * y2.max(1.0);
+                assert!(after.2 <= before.2 + 0.5 * vp2 + scale, "valve energy {} → {}", before.2, after.2);
                 if c.wedge > c0.wedge {
                     wedged += 1;
                     assert!(after.2 <= before.2 + scale, "wedge raised the energy");

@@ -8,9 +8,9 @@
 //! | graze | a predicted contact is found receding | nothing changes |
 //! | wall impact (`collide_wall`) | a free grain meets a wall | horizontal momentum with smooth walls; the wall takes the rest |
 //! | chatter → riding (`plan_stick`) | the rebound series ends within `chatter_window` | the exact limit of the series (vertical only) |
-//! | wall settling (`settle_speed`) | a grain with a pair contact meets a pushing wall slower than u_s | plastic impact: only the wall's impulse (vertical, plus friction) |
+//! | wall settling (`settle_speed`) | a grain with a pair contact meets a pushing wall slower than u_s·√(max(1, \|y″\|/g)) | plastic impact: only the wall's impulse (vertical, plus friction) |
 //! | riding pair | two riding grains touch | horizontal momentum (impulse in the plane; the walls take the vertical part); energy falls |
-//! | pressed contact (`press_speed`) | a free grain meets a riding one slower than v_p | horizontal momentum (the rider recoils in the plane, its wall takes the vertical part); raises the wall-frame energy by at most ½v_p² |
+//! | pressed contact (`press_speed`) | a free grain meets a riding one slower than v_p (scaled as u_s) | horizontal momentum (the rider recoils in the plane, its wall takes the vertical part); raises the wall-frame energy by at most ½v_p² |
 //! | wedge | a free grain on its wall is pressed into it by a grain riding the other wall | horizontal momentum (plastic in the plane); energy falls |
 //! | unwedge, release | a wedged grain's support is freed; a wall stops pushing | nothing changes (leaves at zero relative velocity) |
 //!
@@ -161,7 +161,7 @@ impl<S: Solver> System<S> {
     /// wedged between the two (it would shuttle across a gap of at most u_s²/(2|y″|)):
     /// `Settle::Wedge`, it rides its wall as in [`Self::wedge`].
     pub(super) fn settles(&self, i: usize, ws: &VState, side: Side) -> Settle {
-        let us = self.cfg.settle_speed;
+        let us = self.cfg.settle_speed * self.field_scale(ws.piece, ws.t.tau);
         // elastic walls (r_n = 1) are left alone: their rebounds never converge, nothing collapses
         if !(us > 0.0 && self.cfg.gw.rn < 1.0 && ws.u.abs() < us) {
             return Settle::No;
@@ -178,6 +178,19 @@ impl<S: Solver> System<S> {
         } else {
             Settle::No
         }
+    }
+
+    /// √(|y″|/g), at least 1: the factor by which the contact speeds `settle_speed` and
+    /// `press_speed` (set for 1 g) grow in the walls' frame at a relative acceleration y″, so
+    /// that the hop they stand for, of height u²/(2|y″|), keeps the same size (1 without
+    /// gravity).
+    #[inline]
+    pub(super) fn field_scale(&self, piece: usize, tau: f64) -> f64 {
+        let g = self.cfg.g;
+        if !(g > 0.0) {
+            return 1.0;
+        }
+        (self.solver.rel_accel(piece, tau).abs() / g).max(1.0).sqrt()
     }
 
     /// Grains within 1.001σ of grain `k` at `t` that ride a wall `side` accepts.
@@ -338,7 +351,7 @@ impl<S: Solver> System<S> {
             (Mode::Ride(s), Mode::Free) => (j, i, -n, s),
             _ => return None,
         };
-        let vs = self.cfg.press_speed;
+        let vs = self.cfg.press_speed * self.field_scale(self.solver.piece_of(t.tau), t.tau);
         let (vf, vr) = (V3::from(self.grains[f].v), V3::from(self.grains[r].v));
         let wn = (vf - vr).dot(&nf);
         // the riding grain's wall must be able to take the vertical part of −J nf
@@ -473,5 +486,56 @@ impl<S: Solver> System<S> {
             self.compute_wall(j);
             self.predict(j, t, Scan::All, NONE);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::system::{Config, System};
+    use crate::impact::{Column, ParabolicSolver, Solver};
+    use crate::kernel::Material;
+    use crate::wall::Parabolic;
+
+    /// Contact speeds scale as √(|y″|/g): on the parabolic profile β = 0.9, A = 0.29σ, ω̃ = 10
+    /// (Fig. 5) the walls' acceleration is ∓2Aω²/(β²π²) = ∓7.25 g on the two arcs of the down
+    /// stroke and ±2Aω²/((1−β)²π²) = ±588 g on those of the up stroke, so |y″| = |g + Aα″| is
+    /// 6.25 g on the first arc, 589 g and 587 g on the up stroke's.
+    #[test]
+    fn contact_speeds_grow_with_the_square_root_of_the_field() {
+        let (amp, omega, beta) = (0.29, 10.0, 0.9);
+        let s = ParabolicSolver::new(Parabolic::new(amp, omega, beta), Column::new(1.8, 1.0));
+        let t = s.period();
+        let cfg = Config {
+            lx: 10.0,
+            ly: 10.0,
+            g: 1.0,
+            d: 0.4,
+            period: t,
+            horizon: t,
+            tc: 0.0,
+            tc_walls: false,
+            v0: 0.0,
+            chatter_window: 1e-9,
+            press_speed: 0.01,
+            settle_speed: 0.01,
+            gg: Material::smooth(0.5),
+            gw: Material::smooth(0.5),
+        };
+        let sys = System::new(s, cfg, &[[5.0, 5.0, 0.0]], &[[0.0; 3]], &[[0.0; 3]]);
+        let pi2 = std::f64::consts::PI.powi(2);
+        let down = 2.0 * amp * omega * omega / (beta * beta * pi2);
+        let up = 2.0 * amp * omega * omega / ((1.0 - beta) * (1.0 - beta) * pi2);
+        for (tau, want) in
+            [(0.2 * t, (down - 1.0).sqrt()), (0.92 * t, (up + 1.0).sqrt()), (0.97 * t, (up - 1.0).sqrt())]
+        {
+            let k = sys.solver.piece_of(tau);
+            approx::assert_relative_eq!(sys.field_scale(k, tau), want, max_relative = 1e-12);
+        }
+        // a weak field never lowers the speeds set for 1 g
+        let weak = ParabolicSolver::new(Parabolic::new(0.01, 3.0, 0.5), Column::new(1.8, 1.0));
+        let tw = weak.period();
+        let sys =
+            System::new(weak, Config { period: tw, horizon: tw, ..cfg }, &[[5.0, 5.0, 0.0]], &[[0.0; 3]], &[[0.0; 3]]);
+        assert_eq!(sys.field_scale(0, 0.1 * tw), 1.0);
     }
 }

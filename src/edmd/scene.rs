@@ -92,12 +92,14 @@ pub struct RunSpec {
     /// Floor chatter: a rebound whose remaining impact series ends within this many periods is
     /// replaced by riding the wall (as `map::Bouncer`).
     pub chatter_window: f64,
-    /// Pressed-contact valve (√(gσ)): a free grain meeting a wall-riding grain slower than
-    /// this leaves it at this normal speed; 0 disables it.
+    /// Pressed-contact valve (√(gσ), for a relative field |y″| ≤ g; × √(|y″|/g) above): a
+    /// free grain meeting a wall-riding grain slower than this leaves it at this normal speed;
+    /// 0 disables it.
     #[serde(default = "press_default")]
     pub press_speed: f64,
-    /// Wall settling (√(gσ)): a grain that touched a neighbour since its last wall impact and
-    /// meets a wall pushing it slower than this stops on it and rides; 0 disables it.
+    /// Wall settling (√(gσ), for a relative field |y″| ≤ g; × √(|y″|/g) above): a grain that
+    /// touched a neighbour since its last wall impact and meets a wall pushing it slower than
+    /// this stops on it and rides; 0 disables it.
     #[serde(default = "settle_default")]
     pub settle_speed: f64,
 }

@@ -36,10 +36,11 @@ pub struct Config {
     /// chattering window in periods (as `map::Bouncer::chatter_window`)
     pub chatter_window: f64,
     /// pressed-contact valve: a free grain meeting a riding one slower than this leaves it at
-    /// this normal speed (√(gσ)); 0 disables
+    /// this normal speed (√(gσ) at 1 g, times √(|y″|/g) in stronger fields); 0 disables
     pub press_speed: f64,
     /// wall settling: a grain with a pair contact since its last wall impact that meets a wall
-    /// pushing it slower than this (√(gσ)) stops on it and rides; 0 disables
+    /// pushing it slower than this (√(gσ) at 1 g, times √(|y″|/g) in stronger fields) stops on
+    /// it and rides; 0 disables
     pub settle_speed: f64,
     pub gg: Material,
     pub gw: Material,
