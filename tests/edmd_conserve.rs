@@ -353,3 +353,41 @@ fn a_slow_wall_impact_follows_the_restitution_law() {
         approx::assert_relative_eq!(hit.u_out, want, max_relative = 1e-14);
     }
 }
+
+/// Each valve switched off in turn, in the dense layer: the run advances through 10⁶ events, or
+/// (the pressed-contact valve off: a grain on a riding grain can collapse inelastically) stops
+/// with a stall report; it never spins.
+#[test]
+fn every_valve_set_to_zero_advances_or_stops_cleanly() {
+    for (extra, advances) in [
+        ("settle_speed = 0.0\n", true),
+        ("tc = 0.0\n", true),
+        ("tc = 0.0\nsettle_speed = 0.0\n", true),
+        ("press_speed = 0.0\n", false),
+    ] {
+        let text = layer(800, "parabolic", extra)
+            .replace("tc = 1e-5\n", if extra.contains("tc =") { "" } else { "tc = 1e-5\n" });
+        let sc = Scene::from_toml(&text, "test").unwrap();
+        let st = start(&sc).unwrap();
+        with_solver!(st.solver, s => {
+            let period = s.period();
+            let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+            let r = sys.run_checked(PhaseTime { n: 1000, tau: 0.0 }, 1_000_000);
+            let t = sys.now.periods(period);
+            println!("{}: {:?} at t = {t:.4} T", extra.trim().replace('\n', ", "), r.as_ref().map_err(|s| s.describe(period)));
+            if advances {
+                assert_eq!(r, Ok(1_000_000), "{extra}");
+                // far from a stall (1e-9 T per 10⁶ events): with tc = 0 a dense layer costs
+                // ~2600 events per grain per period, but it moves on
+                assert!(t > 0.01, "{extra}: t = {t}");
+            } else {
+                // scene-dependent: this layer creeps on (0.03 T per 10⁶ events), the sine layer
+                // of the test above stops with a stall report
+                match r {
+                    Ok(k) => assert!(k == 1_000_000 && t > 0.01, "{extra}: {k} events, t = {t}"),
+                    Err(stall) => assert!(!stall.grains.is_empty()),
+                }
+            }
+        })
+    }
+}
