@@ -1,4 +1,4 @@
-use shallowbox::impact::trig::sin_cos;
+use shallowbox::math::trig::sin_cos;
 use std::hint::black_box;
 use std::time::Instant;
 fn main() {

@@ -2,12 +2,13 @@
 //! internally, reported in box periods T = 2π/ω.
 // `!(a < b)` is used on purpose: it is true for NaN, which these guards must reject or stop on.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
-pub mod cli;
 pub mod edmd;
 pub mod error;
 pub mod impact;
 pub mod kernel;
 pub mod map;
+pub mod math;
+pub mod output;
 pub mod render;
 pub mod sweep;
 pub mod time;

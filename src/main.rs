@@ -1,6 +1,9 @@
+// `!(a < b)` is used on purpose: it is true for NaN, which these guards must reject or stop on.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 use clap::{Parser, Subcommand};
-use shallowbox::cli;
 use std::process::ExitCode;
+
+mod cli;
 
 /// Grains in a vertically vibrated shallow box: exact single-grain bounce maps.
 #[derive(Parser)]

@@ -1,6 +1,6 @@
 //! Flags shared by the single-grain commands.
-use crate::error::Result;
-use crate::units::{DriveInput, Profile, Setup, FLAG_NAMES};
+use shallowbox::error::Result;
+use shallowbox::units::{DriveInput, Profile, Setup, FLAG_NAMES};
 use clap::{Args, ValueEnum};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

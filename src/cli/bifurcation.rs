@@ -2,16 +2,16 @@
 //! against one swept parameter, from several seeded initial conditions, several curves
 //! (profiles, β, …) overlaid. After `transient` impacts the next `record` impacts are kept, so
 //! periodic orbits show as points and chaotic bands as clouds.
-use super::output::write_atomic;
-use crate::error::{Error, Result};
-use crate::impact::Solver;
-use crate::map::classify::{initial_state, mix};
-use crate::map::{Bouncer, Event};
-use crate::render::{xy_panels, Axis, Series, Style, XyPanel};
-use crate::sweep::spec::{check_corners, read_spec, AxisSpec, Fixed};
-use crate::units::Setup;
-use crate::wall::Side;
-use crate::with_solver;
+use shallowbox::output::write_atomic;
+use shallowbox::error::{Error, Result};
+use shallowbox::impact::Solver;
+use shallowbox::map::classify::{initial_state, mix};
+use shallowbox::map::{Bouncer, Event};
+use shallowbox::render::{xy_panels, Axis, Series, Style, XyPanel};
+use shallowbox::sweep::spec::{check_corners, read_spec, AxisSpec, Fixed};
+use shallowbox::units::Setup;
+use shallowbox::wall::Side;
+use shallowbox::with_solver;
 use clap::Args;
 use rayon::prelude::*;
 use serde::Deserialize;
@@ -134,8 +134,8 @@ impl BifSpec {
         self.axis.check("axis")?;
         for (name, r) in [("top_range", self.top_range), ("bottom_range", self.bottom_range)] {
             if let Some([lo, hi]) = r {
-                crate::error::check_range(&format!("{name}[0]"), lo, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
-                crate::error::check_range(&format!("{name}[1]"), hi, lo, true, f64::INFINITY, true)?;
+                shallowbox::error::check_range(&format!("{name}[0]"), lo, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+                shallowbox::error::check_range(&format!("{name}[1]"), hi, lo, true, f64::INFINITY, true)?;
             }
         }
         for (i, c) in self.curves.iter().enumerate() {

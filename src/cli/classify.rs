@@ -1,8 +1,8 @@
 //! `shallowbox classify`: the attractors at one parameter point.
 use super::args::DriveArgs;
-use crate::error::{Error, Result};
-use crate::map::classify::{classify_point, Attractor, ClassifyParams};
-use crate::with_solver;
+use shallowbox::error::{Error, Result};
+use shallowbox::map::classify::{classify_point, Attractor, ClassifyParams};
+use shallowbox::with_solver;
 use clap::Args;
 
 #[derive(Debug, Clone, Args)]
@@ -50,7 +50,7 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
             omega: setup.omega,
             gamma: setup.gamma(),
             zeta: setup.zeta(),
-            beta: (setup.profile == crate::units::Profile::Parabolic).then_some(setup.beta),
+            beta: (setup.profile == shallowbox::units::Profile::Parabolic).then_some(setup.beta),
             rn: setup.rn,
             height: setup.height,
             gravity: setup.gravity,
@@ -68,7 +68,7 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
         setup.omega,
         setup.gamma(),
         setup.zeta(),
-        if setup.profile == crate::units::Profile::Parabolic { format!(", β = {}", setup.beta) } else { String::new() },
+        if setup.profile == shallowbox::units::Profile::Parabolic { format!(", β = {}", setup.beta) } else { String::new() },
         setup.rn,
         setup.height,
         att.len(),

@@ -1,7 +1,7 @@
 //! `shallowbox edmd SCENE.toml`: run a many-grain scene (EDMD) with progress, checkpoints and
 //! exact resume.
-use crate::edmd::run::{run_scene, RunOpts};
-use crate::error::Result;
+use shallowbox::edmd::run::{run_scene, RunOpts};
+use shallowbox::error::Result;
 use clap::Args;
 use std::path::PathBuf;
 

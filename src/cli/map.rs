@@ -1,7 +1,7 @@
 //! `shallowbox map SPEC.toml`: a regime map (CSV + PNG), parallel, resumable.
-use crate::error::Result;
-use crate::sweep::raster::{run_map, MapSpec, Palette};
-use crate::sweep::spec::read_spec;
+use shallowbox::error::Result;
+use shallowbox::sweep::raster::{run_map, MapSpec, Palette};
+use shallowbox::sweep::spec::read_spec;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;

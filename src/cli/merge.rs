@@ -1,9 +1,9 @@
 //! `shallowbox merge A.csv B.csv ... --out FILE`: join shard CSVs of a sweep into the CSV an
 //! unsharded run writes (byte for byte), and their timing sidecars.
-use crate::error::Result;
-use crate::sweep::contrast_plot::draw_all;
-use crate::sweep::contrast_run::merge;
-use crate::sweep::contrast_spec::load;
+use shallowbox::error::Result;
+use shallowbox::sweep::contrast_plot::draw_all;
+use shallowbox::sweep::contrast_run::merge;
+use shallowbox::sweep::contrast_spec::load;
 use clap::Args;
 use std::path::PathBuf;
 

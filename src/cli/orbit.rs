@@ -1,11 +1,11 @@
 //! `shallowbox orbit`: the impact sequence of one grain as CSV.
 use super::args::DriveArgs;
-use super::output::Sink;
-use crate::error::{check_range, Error, Result};
-use crate::impact::Solver;
-use crate::map::{Bouncer, Event};
-use crate::time::PhaseTime;
-use crate::with_solver;
+use shallowbox::output::Sink;
+use shallowbox::error::{check_range, Error, Result};
+use shallowbox::impact::Solver;
+use shallowbox::map::{Bouncer, Event};
+use shallowbox::time::PhaseTime;
+use shallowbox::with_solver;
 use clap::Args;
 use std::io::Write;
 use std::path::PathBuf;

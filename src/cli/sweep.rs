@@ -1,8 +1,8 @@
 //! `shallowbox sweep SPEC.toml`: EDMD contrast sweeps in parallel, resumable, shardable.
-use crate::error::Result;
-use crate::sweep::contrast_plot::{draw_all, redraw_traces};
-use crate::sweep::contrast_run::{default_csv, parse_shard, run_sweep, Progress, SweepOpts};
-use crate::sweep::contrast_spec::load;
+use shallowbox::error::Result;
+use shallowbox::sweep::contrast_plot::{draw_all, redraw_traces};
+use shallowbox::sweep::contrast_run::{default_csv, parse_shard, run_sweep, Progress, SweepOpts};
+use shallowbox::sweep::contrast_spec::load;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -45,10 +45,10 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     let csv = a.out.clone().unwrap_or_else(|| default_csv(&r, shard));
     if let Some(p) = a.scene_of {
         if p >= r.total() {
-            return Err(crate::error::Error::range("--scene-of", p, &format!("[0, {}]", r.total() - 1)));
+            return Err(shallowbox::error::Error::range("--scene-of", p, &format!("[0, {}]", r.total() - 1)));
         }
         let pt = r.point(p)?;
-        let text = toml::to_string(&pt.scene).map_err(|e| crate::error::Error::invalid("--scene-of", e.to_string()))?;
+        let text = toml::to_string(&pt.scene).map_err(|e| shallowbox::error::Error::invalid("--scene-of", e.to_string()))?;
         println!("# point {p} of {}: {}\n{text}", a.spec.display(), r.describe(&pt.values));
         return Ok(());
     }

@@ -1,16 +1,16 @@
 //! `shallowbox trace SPEC.toml`: the grain's height z(t) and both walls' contact levels over a
 //! few periods after a transient, one panel per case (profile, β, …), from one initial condition.
 use super::bifurcation::{overlay, padded_range, prefix_of, with_ext, CurveSpec};
-use super::output::write_atomic;
-use crate::error::{check_range, Error, Result};
-use crate::impact::{Solver, VState};
-use crate::map::classify::{classify_from, ClassifyParams};
-use crate::map::{Bouncer, Event};
-use crate::render::{xy_panels, Axis, Series, Style, XyPanel};
-use crate::sweep::spec::{read_spec, Fixed};
-use crate::time::PhaseTime;
-use crate::wall::Side;
-use crate::with_solver;
+use shallowbox::output::write_atomic;
+use shallowbox::error::{check_range, Error, Result};
+use shallowbox::impact::{Solver, VState};
+use shallowbox::map::classify::{classify_from, ClassifyParams};
+use shallowbox::map::{Bouncer, Event};
+use shallowbox::render::{xy_panels, Axis, Series, Style, XyPanel};
+use shallowbox::sweep::spec::{read_spec, Fixed};
+use shallowbox::time::PhaseTime;
+use shallowbox::wall::Side;
+use shallowbox::with_solver;
 use clap::Args;
 use serde::Deserialize;
 use std::fmt::Write as _;
@@ -238,7 +238,7 @@ pub fn run(a: &TraceArgs) -> Result<()> {
             let st = s.state_at(PhaseTime::ZERO, spec.z0 + s.wall_offset(0.0), spec.v0);
             let o = classify_from(s, setup.rn, st, &ClassifyParams::default());
             let name = match o.period {
-                Some(n) if o.regime == crate::map::classify::Regime::Periodic => format!("period {n}T"),
+                Some(n) if o.regime == shallowbox::map::classify::Regime::Periodic => format!("period {n}T"),
                 _ => o.regime.name().to_string(),
             };
             (pts, name)

@@ -7,12 +7,12 @@
 //! (both_T preferred, then any periodic pair), and among matching pairs the closest is taken
 //! (nearest-neighbour identification of "the same attractor").
 use super::bifurcation::{prefix_of, tidy, with_ext, BifSpec, BifurcationArgs};
-use super::output::write_atomic;
-use crate::error::{Error, Result};
-use crate::map::classify::{classify_point, mix, Attractor, ClassifyParams, Regime};
-use crate::render::{xy_panels, Axis, Series, Style, XyPanel};
-use crate::sweep::spec::read_spec;
-use crate::with_solver;
+use shallowbox::output::write_atomic;
+use shallowbox::error::{Error, Result};
+use shallowbox::map::classify::{classify_point, mix, Attractor, ClassifyParams, Regime};
+use shallowbox::render::{xy_panels, Axis, Series, Style, XyPanel};
+use shallowbox::sweep::spec::read_spec;
+use shallowbox::with_solver;
 use rayon::prelude::*;
 use std::fmt::Write as _;
 
@@ -88,7 +88,7 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
     }
     let thresholds = spec.thresholds.clone().unwrap_or_else(|| vec![0.01, 0.05]);
     for (i, &t) in thresholds.iter().enumerate() {
-        crate::error::check_range(&format!("thresholds[{i}]"), t, 0.0, true, f64::INFINITY, true)?;
+        shallowbox::error::check_range(&format!("thresholds[{i}]"), t, 0.0, true, f64::INFINITY, true)?;
     }
     let prefix = prefix_of(&a.spec, a.out.as_deref())?;
     let t0 = std::time::Instant::now();

@@ -6,7 +6,7 @@ use super::observe::{contrast, energies, n_strips, strip_profile};
 use super::scene::Scene;
 use super::state::Mode;
 use super::system::System;
-use crate::cli::output::write_atomic;
+use crate::output::write_atomic;
 use crate::error::{Error, Result};
 use crate::impact::Solver;
 use crate::render;

@@ -7,7 +7,6 @@ pub mod parabolic;
 pub mod quadratic;
 pub mod sawtooth;
 pub mod sine;
-pub mod trig;
 
 pub use parabolic::ParabolicSolver;
 pub use sawtooth::SawtoothSolver;

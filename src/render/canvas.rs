@@ -1,7 +1,7 @@
 //! Shared plumbing: atomic PNG output, sizes, plot margins, axes with ticks, raster filling.
 use super::text::{self, Font, H, V};
 use super::{init_fonts, Axis};
-use crate::cli::output::partial_path;
+use crate::output::partial_path;
 use crate::error::{Error, Result};
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;

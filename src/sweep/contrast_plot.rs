@@ -212,7 +212,7 @@ pub fn write_trace(r: &Resolved, t: &TraceSpec, pt: &Point, b: &BatchResult) -> 
     for q in &b.series {
         let _ = writeln!(s, "{},{},{},{},{},{},{}", q.t, q.c, q.cy, q.e_h, q.e_v, q.e_rot, q.events);
     }
-    crate::cli::output::write_atomic(&dir.join(format!("{stem}_timeseries.csv")), s.as_bytes())?;
+    crate::output::write_atomic(&dir.join(format!("{stem}_timeseries.csv")), s.as_bytes())?;
     let pts: Vec<(f64, f64, f64)> = b.series.iter().map(|q| (q.t, q.c, q.cy)).collect();
     plot_trace(r, pt, &dir, &stem, &pts)?;
     let sc = &pt.scene;

@@ -3,7 +3,7 @@
 //! index so its bytes depend neither on the thread count nor on sharding. Wall times go to a
 //! sidecar `*.timing.csv`.
 use super::contrast_spec::{point_seed, value_text, Resolved};
-use crate::cli::output::partial_path;
+use crate::output::partial_path;
 use crate::edmd::batch::{self, BatchOpts, BatchResult};
 use crate::error::{Error, Result};
 use rayon::prelude::*;

@@ -1,7 +1,7 @@
 //! Regime maps: a grid of parameter points classified in parallel (rayon), streamed to CSV row by
 //! row in a fixed order so the bytes do not depend on the thread count; resumable after a kill.
 use super::spec::{check_corners, AxisSpec, Fixed, Param};
-use crate::cli::output::partial_path;
+use crate::output::partial_path;
 use crate::error::{Error, Result};
 use crate::map::classify::{classify_point, mix, Attractor, ClassifyParams, Regime};
 use crate::render::{self, Axis, CatPanel, Category};

@@ -1,6 +1,6 @@
 //! Sine drive: α(τ) = cos ωτ.
 use super::WallMotion;
-use crate::impact::trig::sin_cos;
+use crate::math::trig::sin_cos;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sine {

@@ -1,4 +1,4 @@
-//! Output files written atomically: to `NAME.partial`, renamed to `NAME` when complete.
+//! Output files of every command, written atomically: to `NAME.partial`, renamed to `NAME` when complete.
 use crate::error::{Error, Result};
 use std::fs::File;
 use std::io::{BufWriter, Write};

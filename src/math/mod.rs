@@ -1,0 +1,2 @@
+//! Small numerical kernels shared by the wall motions and the impact solvers.
+pub mod trig;
