@@ -12,6 +12,9 @@ pub enum Error {
     /// A file could not be read or written.
     #[error("{path}: {message}")]
     Io { path: String, message: String },
+    /// The reader of the output went away (a closed pipe, as in `orbit | head`): not a failure.
+    #[error("output closed by its reader")]
+    Closed,
 }
 
 pub type Result<T> = std::result::Result<T, Error>;

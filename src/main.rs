@@ -49,9 +49,10 @@ fn main() -> ExitCode {
         Cmd::Merge(a) => cli::merge::run(a),
     };
     match r {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) | Err(shallowbox::Error::Closed) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr(), "error: {e}");
             ExitCode::from(2)
         }
     }

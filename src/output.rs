@@ -1,43 +1,126 @@
-//! Output files of every command, written atomically: to `NAME.partial`, renamed to `NAME` when complete.
+//! Output files of every command. A regular file (or a new one) is written to `NAME.partial` and
+//! renamed to `NAME` when complete; a character device, FIFO or socket is written as a stream
+//! (never replaced); a directory is refused before any work.
 use crate::error::{Error, Result};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-/// A buffered sink: stdout, or a file that appears under its name only once finished.
+/// What an output path names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Target {
+    /// A regular file, or nothing yet: written atomically through `NAME.partial`.
+    File,
+    /// A device, FIFO or socket: opened and written in place.
+    Stream,
+}
+
+/// Classify an output path before any work (`field` names the flag or key in errors). Refuses
+/// an empty path, a directory, and a path under something that is not a directory.
+pub fn check_target(field: &str, path: &Path) -> Result<Target> {
+    if path.as_os_str().is_empty() {
+        return Err(Error::invalid(field, "empty path: give a file name"));
+    }
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => {
+            Err(Error::invalid(field, format!("{} is a directory; give a file name", path.display())))
+        }
+        Ok(m) if m.is_file() => Ok(Target::File),
+        Ok(_) => Ok(Target::Stream),
+        Err(_) => {
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                if let Ok(m) = std::fs::metadata(dir) {
+                    if !m.is_dir() {
+                        return Err(Error::invalid(field, format!("{} is not a directory", dir.display())));
+                    }
+                }
+            }
+            Ok(Target::File)
+        }
+    }
+}
+
+/// Check an output prefix `P` whose files are `P.ext` for each of `exts`.
+pub fn check_prefix(field: &str, prefix: &Path, exts: &[&str]) -> Result<()> {
+    if prefix.as_os_str().is_empty() {
+        return Err(Error::invalid(field, "empty path: give a file name prefix"));
+    }
+    for e in exts {
+        check_target(field, &prefix.with_extension(e))?;
+    }
+    Ok(())
+}
+
+/// An error of writing `path`; a reader that closed the pipe is `Error::Closed`, not a failure.
+pub fn write_error(path: impl std::fmt::Display, e: std::io::Error) -> Error {
+    if e.kind() == std::io::ErrorKind::BrokenPipe {
+        Error::Closed
+    } else {
+        Error::io(path, e)
+    }
+}
+
+/// A buffered sink: stdout, a stream opened in place, or a file that appears under its name only
+/// once finished (dropped unfinished, it removes its `.partial`).
 pub enum Sink {
     Stdout(BufWriter<std::io::Stdout>),
-    File { w: BufWriter<File>, tmp: PathBuf, path: PathBuf },
+    Stream { w: BufWriter<File>, path: PathBuf },
+    File { w: Option<BufWriter<File>>, tmp: PathBuf, path: PathBuf },
 }
 
 impl Sink {
     pub fn open(path: Option<&Path>) -> Result<Sink> {
-        match path {
-            None => Ok(Sink::Stdout(BufWriter::with_capacity(1 << 16, std::io::stdout()))),
-            Some(p) => {
+        let Some(p) = path else {
+            return Ok(Sink::Stdout(BufWriter::with_capacity(1 << 16, std::io::stdout())));
+        };
+        match check_target("--out", p)? {
+            Target::Stream => {
+                let f = std::fs::OpenOptions::new().write(true).open(p).map_err(|e| Error::io(p.display(), e))?;
+                Ok(Sink::Stream { w: BufWriter::with_capacity(1 << 16, f), path: p.to_path_buf() })
+            }
+            Target::File => {
                 let tmp = partial_path(p);
                 let f = File::create(&tmp).map_err(|e| Error::io(tmp.display(), e))?;
-                Ok(Sink::File { w: BufWriter::with_capacity(1 << 16, f), tmp, path: p.to_path_buf() })
+                Ok(Sink::File { w: Some(BufWriter::with_capacity(1 << 16, f)), tmp, path: p.to_path_buf() })
             }
         }
     }
     pub fn writer(&mut self) -> &mut dyn Write {
         match self {
             Sink::Stdout(w) => w,
-            Sink::File { w, .. } => w,
+            Sink::Stream { w, .. } => w,
+            Sink::File { w, .. } => w.as_mut().expect("a sink is written only before finish"),
         }
     }
     /// Flush and move the file into place.
-    pub fn finish(self) -> Result<()> {
-        match self {
-            Sink::Stdout(mut w) => w.flush().map_err(|e| Error::io("stdout", e)),
-            Sink::File { mut w, tmp, path } => {
-                w.flush().map_err(|e| Error::io(tmp.display(), e))?;
-                drop(w);
-                std::fs::rename(&tmp, &path).map_err(|e| Error::io(path.display(), e))
+    pub fn finish(mut self) -> Result<()> {
+        match &mut self {
+            Sink::Stdout(w) => w.flush().map_err(|e| write_error("stdout", e)),
+            Sink::Stream { w, path } => w.flush().map_err(|e| write_error(path.display(), e)),
+            Sink::File { w, tmp, path } => {
+                let mut f = w.take().expect("finish runs once");
+                f.flush().map_err(|e| Error::io(tmp.display(), e))?;
+                drop(f);
+                std::fs::rename(&*tmp, &*path).map_err(|e| Error::io(path.display(), e))
             }
         }
     }
+}
+
+impl Drop for Sink {
+    fn drop(&mut self) {
+        if let Sink::File { w, tmp, .. } = self {
+            if w.take().is_some() {
+                let _ = std::fs::remove_file(&*tmp);
+            }
+        }
+    }
+}
+
+/// Write `text` to stdout; a closed pipe is `Error::Closed`, a full disk an error, never a panic.
+pub fn print(text: &str) -> Result<()> {
+    let mut o = std::io::stdout().lock();
+    o.write_all(text.as_bytes()).and_then(|_| o.flush()).map_err(|e| write_error("stdout", e))
 }
 
 /// `dir/name` → `dir/name.partial`.
@@ -47,9 +130,76 @@ pub fn partial_path(p: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// Write `bytes` to `path` atomically (write to a temporary, then rename).
+/// Write `bytes` to `path` atomically (write to a temporary, then rename), or in place if `path`
+/// is a stream. A failed write leaves no temporary behind.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    if check_target("output", path)? == Target::Stream {
+        let mut f = std::fs::OpenOptions::new().write(true).open(path).map_err(|e| Error::io(path.display(), e))?;
+        return f.write_all(bytes).map_err(|e| write_error(path.display(), e));
+    }
     let tmp = partial_path(path);
-    std::fs::write(&tmp, bytes).map_err(|e| Error::io(tmp.display(), e))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path.display(), e))
+    if let Err(e) = std::fs::write(&tmp, bytes) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(Error::io(tmp.display(), e));
+    }
+    commit(&tmp, path)
+}
+
+/// Move a finished temporary `tmp` to `path`: a rename, or for a stream target a copy of its
+/// bytes into the stream; `tmp` is gone afterwards either way.
+pub fn commit(tmp: &Path, path: &Path) -> Result<()> {
+    let r = match check_target("output", path) {
+        Ok(Target::File) => std::fs::rename(tmp, path).map_err(|e| Error::io(path.display(), e)),
+        Ok(Target::Stream) => (|| {
+            let mut src = File::open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
+            let mut dst =
+                std::fs::OpenOptions::new().write(true).open(path).map_err(|e| Error::io(path.display(), e))?;
+            std::io::copy(&mut src, &mut dst).map(|_| ()).map_err(|e| write_error(path.display(), e))
+        })(),
+        Err(e) => Err(e),
+    };
+    if r.is_err() || tmp.exists() {
+        let _ = std::fs::remove_file(tmp);
+    }
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("sbx-output-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn directory_and_empty_path_are_refused() {
+        let d = dir("dir");
+        assert!(check_target("--out", &d).is_err());
+        assert!(check_target("--out", Path::new("")).is_err());
+        std::fs::write(d.join("f"), b"x").unwrap();
+        assert!(check_target("--out", &d.join("f/g")).is_err());
+        assert_eq!(check_target("--out", &d.join("new")).unwrap(), Target::File);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn unfinished_sink_leaves_no_partial() {
+        let d = dir("sink");
+        let p = d.join("o.csv");
+        {
+            let mut s = Sink::open(Some(&p)).unwrap();
+            writeln!(s.writer(), "a").unwrap();
+        }
+        assert!(!p.exists() && !partial_path(&p).exists());
+        let mut s = Sink::open(Some(&p)).unwrap();
+        writeln!(s.writer(), "a").unwrap();
+        s.finish().unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"a\n");
+        assert!(!partial_path(&p).exists());
+        let _ = std::fs::remove_dir_all(&d);
+    }
 }

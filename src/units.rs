@@ -119,6 +119,52 @@ impl DriveInput {
     }
 }
 
+/// Working ranges of the model (README, "Working ranges", gives the reason for each).
+pub const MAX_HEIGHT: f64 = 100.0;
+pub const MAX_GRAVITY: f64 = 100.0;
+pub const MAX_AMP: f64 = 100.0;
+pub const OMEGA_RANGE: (f64, f64) = (1e-2, 1e3);
+pub const MAX_GAMMA: f64 = 1e4;
+pub const MAX_ZETA: f64 = 1e3;
+pub const MAX_WALL_SPEED: f64 = 1e3;
+pub const MIN_BETA: f64 = 1e-3;
+/// Largest number of drive periods in one free fall across the gap, ω√(2(h − σ)/g)/2π: the
+/// solvers step through every period of a flight.
+pub const MAX_FALL_PERIODS: f64 = 1e4;
+
+/// The derived drive quantities against their working ranges. A value computed from the given
+/// ones names them, e.g. `Γ = Aω² (from --amp, --omega)`.
+fn check_drive(d: DriveInput, amp: f64, omega: f64, height: f64, gravity: f64, n: &Names) -> Result<()> {
+    let given: Vec<&str> = [(d.amp, n.amp), (d.omega, n.omega), (d.gamma, n.gamma), (d.zeta, n.zeta)]
+        .iter()
+        .filter(|(v, _)| v.is_some())
+        .map(|(_, k)| *k)
+        .collect();
+    let from = given.join(", ");
+    let name = |key: &str, sym: &str, set: Option<f64>| {
+        if set.is_some() {
+            key.to_string()
+        } else {
+            format!("{sym} (from {from})")
+        }
+    };
+    check_range(&name(n.amp, "A", d.amp), amp, 0.0, false, MAX_AMP, false)?;
+    check_range(&name(n.omega, "ω", d.omega), omega, OMEGA_RANGE.0, false, OMEGA_RANGE.1, false)?;
+    check_range(&name(n.gamma, "Γ = Aω²", d.gamma), amp * omega * omega, 0.0, false, MAX_GAMMA, false)?;
+    check_range(&name(n.zeta, "ζ = Aω", d.zeta), amp * omega, 0.0, false, MAX_ZETA, false)?;
+    if gravity > 0.0 {
+        let fall = omega * (2.0 * (height - 1.0) / gravity).sqrt() / (2.0 * std::f64::consts::PI);
+        if !(fall <= MAX_FALL_PERIODS) {
+            return Err(Error::range(
+                &format!("ω√(2(h − σ)/g)/2π (from {from}, {}, {})", n.height, n.gravity),
+                format!("{fall:.4e}"),
+                &format!("[0, {MAX_FALL_PERIODS:e}] periods in one free fall across the gap"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// A complete single-column setup: profile, drive, box height, gravity, normal restitution.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Setup {
@@ -145,13 +191,13 @@ impl Setup {
         rn: f64,
         n: &Names,
     ) -> Result<Setup> {
-        check_range(n.height, height, 1.0, true, f64::INFINITY, true)?;
-        check_range(n.gravity, gravity, 0.0, false, f64::INFINITY, true)?;
+        check_range(n.height, height, 1.0, true, MAX_HEIGHT, false)?;
+        check_range(n.gravity, gravity, 0.0, false, MAX_GRAVITY, false)?;
         check_range(n.rn, rn, 0.0, false, 1.0, false)?;
         let (mut amp, mut omega, mut b, mut v0) = (0.0, 1.0, 0.5, 0.0);
         match profile {
             Profile::Sawtooth => {
-                v0 = check_range(n.v0_wall, v0_wall.unwrap_or(1.0), 0.0, false, f64::INFINITY, true)?;
+                v0 = check_range(n.v0_wall, v0_wall.unwrap_or(1.0), 0.0, false, MAX_WALL_SPEED, false)?;
                 if drive != DriveInput::default() {
                     return Err(Error::invalid(
                         n.amp,
@@ -160,9 +206,16 @@ impl Setup {
                 }
             }
             _ => {
+                if v0_wall.is_some() {
+                    return Err(Error::invalid(
+                        n.v0_wall,
+                        format!("the wall speed applies to the sawtooth only; the {} drive is fixed by two of A, ω, Γ, ζ", profile.name()),
+                    ));
+                }
                 (amp, omega) = drive.resolve(n)?;
+                check_drive(drive, amp, omega, height, gravity, n)?;
                 if profile == Profile::Parabolic {
-                    b = check_range(n.beta, beta.unwrap_or(0.5), 0.0, true, 1.0, true)?;
+                    b = check_range(n.beta, beta.unwrap_or(0.5), MIN_BETA, false, 1.0 - MIN_BETA, false)?;
                 } else if let Some(x) = beta {
                     if x != 0.5 {
                         return Err(Error::invalid(n.beta, "the asymmetry applies to the parabolic profile only"));

@@ -4,6 +4,7 @@ use shallowbox::error::{Error, Result};
 use shallowbox::map::classify::{classify_point, Attractor, ClassifyParams};
 use shallowbox::with_solver;
 use clap::Args;
+use std::fmt::Write as _;
 
 #[derive(Debug, Clone, Args)]
 pub struct ClassifyArgs {
@@ -38,8 +39,8 @@ struct Report<'a> {
 
 pub fn run(a: &ClassifyArgs) -> Result<()> {
     let setup = a.drive.setup()?;
-    if a.ics == 0 {
-        return Err(Error::range("--ics", 0, "[1, 2^64)"));
+    if a.ics == 0 || a.ics > 10_000 {
+        return Err(Error::range("--ics", a.ics, "[1, 10000]"));
     }
     let p = ClassifyParams::default();
     let att = with_solver!(&setup.solver(), s => classify_point(s, setup.rn, a.ics, a.seed, &p));
@@ -58,10 +59,12 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
             seed: a.seed,
             attractors: &att,
         };
-        println!("{}", serde_json::to_string_pretty(&r).map_err(|e| Error::io("stdout", e))?);
-        return Ok(());
+        let text = serde_json::to_string_pretty(&r).map_err(|e| Error::io("stdout", e))?;
+        return shallowbox::output::print(&format!("{text}\n"));
     }
-    println!(
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
         "{} A = {} σ, ω = {} √(g/σ), Γ = {:.4}, ζ = {:.4}{}, r_n = {}, h = {} σ: {} attractor(s) from {} initial conditions",
         setup.profile.name(),
         setup.amp,
@@ -74,7 +77,8 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
         att.len(),
         a.ics
     );
-    println!(
+    let _ = writeln!(
+        out,
         "{:<11} {:>6} {:>7} {:>6} {:>11} {:>22}  {:<28} {:<28}",
         "regime", "basin", "period", "hits", "λ₁ (1/T)", "|μ| (multipliers)", "top v_out", "bottom v_out"
     );
@@ -95,7 +99,8 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
                 .collect::<Vec<_>>()
                 .join(", ")
         };
-        println!(
+        let _ = writeln!(
+            out,
             "{:<11} {:>6.3} {:>7} {:>6} {:>11} {:>22}  {:<28} {:<28}",
             at.regime.name(),
             at.basin_fraction,
@@ -107,5 +112,5 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
             list(&at.bottom_v_out)
         );
     }
-    Ok(())
+    shallowbox::output::print(&out)
 }

@@ -35,12 +35,20 @@ pub const HEADER: &str = "n,t,phase,wall,z,v_in,v_out,wall_v";
 
 pub fn run(a: &OrbitArgs) -> Result<()> {
     let setup = a.drive.setup()?;
+    // 10⁹ impacts is minutes of work, far beyond any transient (the longest seen is 10⁵)
+    if a.skip > 1_000_000_000 {
+        return Err(Error::range("--skip", a.skip, "[0, 1e9]"));
+    }
     if a.impacts == 0 {
         return Err(Error::range("--impacts", 0, "[1, 2^64)"));
     }
-    check_range("--v0", a.v0, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+    // ten times the fastest wall allowed (ζ ≤ 1e3)
+    check_range("--v0", a.v0, -1e4, false, 1e4, false)?;
     check_range("--z0", a.z0, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
     let any = setup.solver();
+    if let Some(p) = &a.out {
+        shallowbox::output::check_target("--out", p)?;
+    }
     let mut sink = Sink::open(a.out.as_deref())?;
     let note = with_solver!(&any, s => write_orbit(s.clone(), setup.rn, a, sink.writer()))?;
     sink.finish()?;
@@ -65,7 +73,7 @@ fn write_orbit<S: Solver>(s: S, rn: f64, a: &OrbitArgs, w: &mut dyn Write) -> Re
     let st = s.state_at(PhaseTime::ZERO, a.z0 + off, a.v0);
     let period = s.period();
     let mut b = Bouncer::new(s, rn, st);
-    let io = |e: std::io::Error| Error::io("output", e);
+    let io = |e: std::io::Error| shallowbox::output::write_error("output", e);
     writeln!(w, "{HEADER}").map_err(io)?;
     let mut n: u64 = 0;
     let end = a.skip.saturating_add(a.impacts);

@@ -49,7 +49,7 @@ pub fn run(a: &SweepArgs) -> Result<()> {
         }
         let pt = r.point(p)?;
         let text = toml::to_string(&pt.scene).map_err(|e| shallowbox::error::Error::invalid("--scene-of", e.to_string()))?;
-        println!("# point {p} of {}: {}\n{text}", a.spec.display(), r.describe(&pt.values));
+        shallowbox::output::print(&format!("# point {p} of {}: {}\n{text}\n", a.spec.display(), r.describe(&pt.values)))?;
         return Ok(());
     }
     if a.plot_only {

@@ -268,7 +268,7 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
     let title = spec.title.clone().unwrap_or_else(|| "Validation against the reference curve".into());
     let png_path = with_ext(&prefix, "png");
     xy_panels(&png_path, &title, &panels, 2)?;
-    print!("{report}");
+    shallowbox::output::print(&report)?;
     eprintln!(
         "wrote {}, {} and {} ({:.1} s)",
         csv_path.display(),

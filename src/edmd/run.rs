@@ -290,7 +290,8 @@ fn write_tables(out: &Path, acc: &Acc, ns: usize, sc: &Scene) -> Result<()> {
     let w = sc.bx.lx / ns as f64;
     let mut p = String::from("x_center,area_density\n");
     for (k, v) in acc.profile_sum.iter().enumerate() {
-        let mean = if acc.n_avg > 0 { v / acc.n_avg as f64 } else { f64::NAN };
+        // empty until the warm-up is over (no sample averaged yet)
+        let mean = if acc.n_avg > 0 { format!("{}", v / acc.n_avg as f64) } else { String::new() };
         let _ = writeln!(p, "{},{}", (k as f64 + 0.5) * w, mean);
     }
     write_atomic(&out.join("profile.csv"), p.as_bytes())

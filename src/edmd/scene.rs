@@ -214,8 +214,9 @@ impl Scene {
                 ),
             ));
         }
-        check_range("grains.init_speed", g.init_speed, 0.0, false, f64::INFINITY, true)?;
-        check_range("grains.init_spin", g.init_spin, 0.0, false, f64::INFINITY, true)?;
+        // the fastest wall allowed (ζ, V₀ ≤ 1e3): rms speeds and spins above it only overflow energies
+        check_range("grains.init_speed", g.init_speed, 0.0, false, 1e3, false)?;
+        check_range("grains.init_spin", g.init_spin, 0.0, false, 1e3, false)?;
         let r = &self.run;
         check_range("run.periods", r.periods, 0.0, true, 1e9, false)?;
         check_range("run.warmup", r.warmup, 0.0, false, r.periods, true)
@@ -223,13 +224,42 @@ impl Scene {
         if r.samples_per_period == 0 || r.samples_per_period > 100_000 {
             return Err(Error::range("run.samples_per_period", r.samples_per_period, "[1, 100000]"));
         }
+        // every sample is a time-series row kept in memory (about 100 B)
+        let samples = r.periods * r.samples_per_period as f64;
+        if !(samples <= 1e7) {
+            return Err(Error::range(
+                "run.periods × run.samples_per_period",
+                samples,
+                "[1, 1e7] samples (each a row of the time series kept in memory)",
+            ));
+        }
         check_range("run.strip_width", r.strip_width, 0.0, true, b.lx, false)?;
         check_range("run.tc", r.tc, 0.0, false, 1.0, false)?;
         check_range("run.press_speed", r.press_speed, 0.0, false, 1.0, false)?;
         check_range("run.settle_speed", r.settle_speed, 0.0, false, 1.0, false)?;
         check_range("run.chatter_window", r.chatter_window, 0.0, false, 0.01, false)?;
-        Ok(())
+        check_memory(b.lx, b.ly, g.n, r.strip_width)
     }
+}
+
+/// Largest memory a scene may need, estimated before anything is allocated: 8 GB, 100× the
+/// 10⁵-grain scene (65 MB measured).
+pub const MAX_SCENE_BYTES: f64 = 8e9;
+
+/// Refuse a scene whose cell grid, grains or density strips would not fit: about 700 B per grain
+/// (648 B measured at 10⁵), 4 B per cell of ≥ σ, 16 B per strip; cell and grain indices are u32.
+fn check_memory(lx: f64, ly: f64, n: usize, strip: f64) -> Result<()> {
+    let cells = lx.floor().max(3.0) * ly.floor().max(3.0);
+    let strips = (lx / strip).round().max(1.0);
+    let bytes = 700.0 * n as f64 + 4.0 * cells + 16.0 * strips;
+    if !(cells < u32::MAX as f64 && (n as f64) < u32::MAX as f64 && bytes <= MAX_SCENE_BYTES) {
+        return Err(Error::range(
+            "box.lx × box.ly, grains.n, run.strip_width",
+            format!("{lx} × {ly}, {n}, {strip} (about {:.3e} bytes: {cells:e} cells, {strips:e} strips)", bytes),
+            &format!("at most {MAX_SCENE_BYTES:e} bytes (700 B per grain, 4 B per σ² cell, 16 B per strip)"),
+        ));
+    }
+    Ok(())
 }
 
 fn with_note(e: Error, note: &str) -> Error {

@@ -40,26 +40,46 @@ pub(crate) fn staging_path(path: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
+/// Largest image drawn: 10⁸ pixels (300 MB of RGB while encoding).
+pub(crate) const MAX_PIXELS: u64 = 100_000_000;
+
+/// Refuse an empty image or one above [`MAX_PIXELS`].
+pub(crate) fn check_size(size: (u64, u64)) -> Result<()> {
+    if size.0 == 0 || size.1 == 0 || size.0.saturating_mul(size.1) > MAX_PIXELS || size.0.max(size.1) > u32::MAX as u64 {
+        return Err(Error::invalid(
+            "image size",
+            format!("{} × {} px is empty or above {MAX_PIXELS} pixels (fewer panels or columns)", size.0, size.1),
+        ));
+    }
+    Ok(())
+}
+
 /// Render a `size` white canvas with `draw`, encode it as PNG and move it to `path` atomically.
 pub(crate) fn render<F>(path: &Path, size: (u32, u32), draw: F) -> Result<()>
 where
     F: FnOnce(&Area) -> DrawResult,
 {
     init_fonts();
-    if size.0 == 0 || size.1 == 0 || (size.0 as u64) * (size.1 as u64) > 100_000_000 {
-        return Err(Error::invalid("image size", format!("{} × {} px is empty or too large", size.0, size.1)));
-    }
+    check_size((size.0 as u64, size.1 as u64))?;
+    crate::output::check_target("output", path)?;
     let staging = staging_path(path);
+    // create the staging file first, so that an unwritable place is reported as a plain I/O
+    // error rather than as the encoder's nested one
+    std::fs::File::create(&staging).map_err(|e| Error::io(staging.display(), e))?;
     let outcome = {
         let root = BitMapBackend::new(&staging, size).into_drawing_area();
         root.fill(&WHITE).and_then(|_| draw(&root)).and_then(|_| root.present())
     };
     match outcome {
-        Ok(()) => std::fs::rename(&staging, path).map_err(|e| Error::io(path.display(), e)),
+        Ok(()) => crate::output::commit(&staging, path),
         Err(e) => {
             // The backend retries the write when dropped; leave no partial file behind.
             let _ = std::fs::remove_file(&staging);
-            Err(Error::io(path.display(), e))
+            let msg = match e {
+                DrawingAreaErrorKind::BackendError(_) => "could not encode or write the PNG image".to_string(),
+                other => format!("could not draw the figure: {other}"),
+            };
+            Err(Error::io(path.display(), msg))
         }
     }
 }

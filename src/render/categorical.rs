@@ -78,6 +78,13 @@ pub fn categorical_panels(
     })
 }
 
+/// Refuse, before any work, a grid of `n` panels in `cols` columns that would be too large to
+/// draw (the legend counted with every palette entry, its widest case).
+pub fn check_panels_fit(n: usize, cols: usize, palette: &[Category]) -> Result<()> {
+    let all = [true; 256];
+    legend::grid_size(n, cols, (470, 430), &entries(palette, &all)).map(|_| ())
+}
+
 fn check(p: &CatPanel, cells: &[u8], palette: &[Category], pre: &str) -> Result<()> {
     p.x.check(&format!("{pre}x"))?;
     p.y.check(&format!("{pre}y"))?;

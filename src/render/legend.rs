@@ -67,6 +67,19 @@ pub(crate) fn check_grid(n: usize, cols: usize) -> Result<()> {
     Ok(())
 }
 
+/// Pixel size of a panel grid and the width of its grid part; refused before any drawing when
+/// the image would be too large (see [`canvas::check_size`]).
+pub(crate) fn grid_size(n: usize, cols: usize, panel: (u32, u32), entries: &[Entry]) -> Result<((u32, u32), u32)> {
+    check_grid(n, cols)?;
+    let legend_w = if entries.is_empty() { 0 } else { panel_column(width(entries, SINGLE.legend) + 10) } as u64;
+    let cols = cols.min(n) as u64;
+    let rows = (n as u64).div_ceil(cols);
+    let grid_w = cols * panel.0 as u64;
+    let size = (grid_w + legend_w, canvas::title_height(SINGLE) as u64 + rows * panel.1 as u64);
+    canvas::check_size(size)?;
+    Ok(((size.0 as u32, size.1 as u32), grid_w as u32))
+}
+
 /// A titled figure of `n` panels, each `panel` pixels, in `cols` columns, with `entries` as one
 /// shared legend column on the right (none when empty). `draw(root, area, k)` draws panel k
 /// into `area` and returns its plot's top edge; the legend starts level with the first.
@@ -82,12 +95,9 @@ pub(crate) fn panel_grid<F>(
 where
     F: FnMut(&Area, &Area, usize) -> std::result::Result<i32, DrawErr>,
 {
-    check_grid(n, cols)?;
-    let legend_w = if entries.is_empty() { 0 } else { panel_column(width(entries, SINGLE.legend) + 10) };
+    let (size, grid_w) = grid_size(n, cols, panel, entries)?;
     let cols = cols.min(n);
     let rows = n.div_ceil(cols);
-    let grid_w = cols as u32 * panel.0;
-    let size = (grid_w + legend_w, canvas::title_height(SINGLE) + rows as u32 * panel.1);
     canvas::render(path, size, |root| {
         let body = canvas::titled(root, title, SINGLE)?;
         let (grid, _) = body.split_horizontally(grid_w);

@@ -9,7 +9,7 @@ mod text;
 mod top_view;
 mod xy;
 
-pub use categorical::{categorical_map, categorical_panels, CatPanel, Category, NO_DATA};
+pub use categorical::{categorical_map, categorical_panels, check_panels_fit, CatPanel, Category, NO_DATA};
 pub use heatmap::heatmap;
 pub use top_view::top_view;
 pub use xy::{xy_panels, xy_plot, Series, Style, XyPanel};

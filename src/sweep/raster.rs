@@ -2,7 +2,7 @@
 //! row in a fixed order so the bytes do not depend on the thread count; resumable after a kill.
 use super::spec::{check_corners, AxisSpec, Fixed, Param};
 use crate::output::partial_path;
-use crate::error::{Error, Result};
+use crate::error::{check_range, Error, Result};
 use crate::map::classify::{classify_point, mix, Attractor, ClassifyParams, Regime};
 use crate::render::{self, Axis, CatPanel, Category};
 use crate::with_solver;
@@ -34,6 +34,9 @@ pub struct Panels {
 fn three() -> usize {
     3
 }
+
+/// Most pixels a map (all panels together) may have: 10⁸, 100 MB of pixel codes.
+pub const MAX_PIXELS: u64 = 100_000_000;
 
 /// A regime-map spec file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -77,6 +80,11 @@ impl MapSpec {
                 if p.param == self.x.param || p.param == self.y.param {
                     return Err(Error::invalid("panels.param", "must differ from the map axes"));
                 }
+                if p.values.len() > 1000 {
+                    return Err(Error::range("panels.values", format!("{} values", p.values.len()), "1 to 1000 values"));
+                }
+                render::check_panels_fit(p.values.len(), p.cols, &palette(self.palette.unwrap_or_default()).0)
+                    .map_err(|e| Error::invalid("panels.cols", e.to_string()))?;
                 p.values.iter().map(|v| Some(*v)).collect()
             }
             None => vec![None],
@@ -93,6 +101,14 @@ impl MapSpec {
             };
             check_corners(&f, &[("x", self.x), ("y", self.y)])?;
         }
+        // one byte per pixel is held for the figure
+        let pixels = (self.x.n as u64) * (self.y.n as u64) * self.panels.as_ref().map_or(1, |p| p.values.len() as u64);
+        if pixels > MAX_PIXELS {
+            return Err(Error::range("x.n × y.n × panels", pixels, &format!("[1, {MAX_PIXELS}] pixels")));
+        }
+        if let Some(o) = &self.out {
+            crate::output::check_prefix("out", Path::new(o), &["csv", "png"])?;
+        }
         if let Some(c) = &self.classify {
             if !(c.tol > 0.0 && c.tol < 1e-3) {
                 return Err(Error::range("classify.tol", c.tol, "(0, 1e-3)"));
@@ -100,6 +116,17 @@ impl MapSpec {
             if c.cap < c.probe || c.probe < c.warmup {
                 return Err(Error::invalid("classify.cap", "need warmup ≤ probe ≤ cap"));
             }
+            if c.cap > 10_000_000 {
+                return Err(Error::range("classify.cap", c.cap, "[probe, 1e7] impacts"));
+            }
+            if c.max_cycle == 0 || c.max_cycle > 10_000 {
+                return Err(Error::range("classify.max_cycle", c.max_cycle, "[1, 10000] impacts"));
+            }
+            if c.max_period == 0 || c.max_period > 10_000 {
+                return Err(Error::range("classify.max_period", c.max_period, "[1, 10000] periods"));
+            }
+            check_range("classify.lyap_threshold", c.lyap_threshold, 0.0, true, 10.0, false)?;
+            check_range("classify.chatter_window", c.chatter_window, 0.0, false, 0.01, false)?;
         }
         Ok(())
     }
@@ -201,6 +228,7 @@ pub fn run_map(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<MapSummary> {
     spec.validate()?;
+    crate::output::check_prefix("--out", prefix, &["csv", "png"])?;
     let t0 = std::time::Instant::now();
     let params = spec.classify.unwrap_or_default();
     let csv = prefix.with_extension("csv");
@@ -266,7 +294,7 @@ pub fn run_map(
     }
     drop(file);
     draw(spec, &png, &codes)?;
-    std::fs::rename(&tmp, &csv).map_err(|e| Error::io(csv.display(), e))?;
+    crate::output::commit(&tmp, &csv)?;
     let _ = std::fs::remove_file(&spec_path);
     let mut counts: Vec<(Regime, usize)> = Regime::ALL.iter().map(|r| (*r, 0)).collect();
     for c in &codes {
