@@ -52,5 +52,15 @@ pub fn check_range(field: &str, value: f64, lo: f64, lo_open: bool, hi: f64, hi_
             format!("{x}")
         }
     };
-    Err(Error::range(field, value, &format!("{l}{}, {}{r}", fmt(lo), fmt(hi))))
+    Err(Error::range(field, short(value), &format!("{l}{}, {}{r}", fmt(lo), fmt(hi))))
+}
+
+/// A number as users read it: plain, or in exponent form when very large or small (1e300, not
+/// three hundred digits).
+pub fn short(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e7).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
 }

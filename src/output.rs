@@ -40,13 +40,13 @@ pub fn check_target(field: &str, path: &Path) -> Result<Target> {
     }
 }
 
-/// Check an output prefix `P` whose files are `P.ext` for each of `exts`.
-pub fn check_prefix(field: &str, prefix: &Path, exts: &[&str]) -> Result<()> {
+/// Check an output prefix and the files named after it (`files`), before any work.
+pub fn check_prefix(field: &str, prefix: &Path, files: &[PathBuf]) -> Result<()> {
     if prefix.as_os_str().is_empty() {
         return Err(Error::invalid(field, "empty path: give a file name prefix"));
     }
-    for e in exts {
-        check_target(field, &prefix.with_extension(e))?;
+    for f in files {
+        check_target(field, f)?;
     }
     Ok(())
 }

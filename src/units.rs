@@ -123,7 +123,7 @@ impl DriveInput {
 pub const MAX_HEIGHT: f64 = 100.0;
 pub const MAX_GRAVITY: f64 = 100.0;
 pub const MAX_AMP: f64 = 100.0;
-pub const OMEGA_RANGE: (f64, f64) = (1e-2, 1e3);
+pub const OMEGA_RANGE: (f64, f64) = (1e-2, 1e4);
 pub const MAX_GAMMA: f64 = 1e4;
 pub const MAX_ZETA: f64 = 1e3;
 pub const MAX_WALL_SPEED: f64 = 1e3;

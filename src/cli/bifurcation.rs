@@ -36,6 +36,7 @@ pub struct BifurcationArgs {
 pub struct CurveSpec {
     pub label: String,
     /// RGB colour; default from the paper's palette (red, blue, green, …) by position.
+    #[serde(default, deserialize_with = "shallowbox::sweep::spec::exact")]
     pub color: Option<[u8; 3]>,
     #[serde(default)]
     pub fixed: Fixed,
@@ -63,7 +64,9 @@ pub struct BifSpec {
     pub record: u64,
     /// Displayed velocity ranges [min, max] of the top and bottom panels (default: all data);
     /// the CSV always has every point.
+    #[serde(default, deserialize_with = "shallowbox::sweep::spec::exact")]
     pub top_range: Option<[f64; 2]>,
+    #[serde(default, deserialize_with = "shallowbox::sweep::spec::exact")]
     pub bottom_range: Option<[f64; 2]>,
     /// `shallowbox validate` only: relative differences whose first crossing is reported.
     pub thresholds: Option<Vec<f64>>,
@@ -167,6 +170,8 @@ pub fn prefix_of(spec: &Path, out: Option<&Path>) -> Result<PathBuf> {
         Some(p) => p.to_path_buf(),
         None => PathBuf::from(spec.file_stem().ok_or_else(|| Error::invalid("SPEC", "has no file name"))?),
     };
+    let files: Vec<PathBuf> = ["csv", "png", "txt"].iter().map(|e| with_ext(&p, e)).collect();
+    shallowbox::output::check_prefix("--out", &p, &files)?;
     if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
     }

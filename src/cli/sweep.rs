@@ -42,7 +42,11 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     let spec = load(&a.spec)?;
     let r = spec.resolve(a.full)?;
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
+    if a.out.is_none() && r.out.trim().is_empty() {
+        return Err(shallowbox::error::Error::invalid("out", "empty: give an output prefix (or --out)"));
+    }
     let csv = a.out.clone().unwrap_or_else(|| default_csv(&r, shard));
+    shallowbox::output::check_target("--out", &csv)?;
     if let Some(p) = a.scene_of {
         if p >= r.total() {
             return Err(shallowbox::error::Error::range("--scene-of", p, &format!("[0, {}]", r.total() - 1)));

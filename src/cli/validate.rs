@@ -87,6 +87,9 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
         return Err(Error::invalid("curves", "validate needs a reference curve and at least one to compare"));
     }
     let thresholds = spec.thresholds.clone().unwrap_or_else(|| vec![0.01, 0.05]);
+    if thresholds.is_empty() || thresholds.len() > 100 {
+        return Err(Error::range("thresholds", format!("{} values", thresholds.len()), "1 to 100 values"));
+    }
     for (i, &t) in thresholds.iter().enumerate() {
         shallowbox::error::check_range(&format!("thresholds[{i}]"), t, 0.0, true, f64::INFINITY, true)?;
     }

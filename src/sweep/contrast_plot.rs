@@ -2,7 +2,7 @@
 //! per-point traces (time series, top views) for the few points a spec asks them for.
 use super::contrast_spec::{FigureKind, FigureSpec, Point, Resolved, TraceSpec};
 use crate::edmd::batch::BatchResult;
-use crate::error::{Error, Result};
+use crate::error::{check_range, Error, Result};
 use crate::render::{self, Axis, Series, Style};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -50,6 +50,24 @@ pub fn check_figure(f: &FigureSpec, header: &[String]) -> Result<()> {
     }
     if f.file.is_empty() {
         return Err(Error::invalid("figure.file", "empty"));
+    }
+    crate::output::check_target("figure.file", Path::new(&f.file))?;
+    for (lo_key, lo, hi_key, hi) in [("figure.zmin", f.zmin, "figure.zmax", f.zmax), ("figure.ymin", f.ymin, "figure.ymax", f.ymax)] {
+        if let Some(a) = lo {
+            check_range(lo_key, a, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+        }
+        if let Some(b) = hi {
+            match lo {
+                Some(a) => check_range(hi_key, b, a, true, f64::INFINITY, true).map(|_| ()),
+                None => check_range(hi_key, b, f64::NEG_INFINITY, true, f64::INFINITY, true).map(|_| ()),
+            }
+            .map_err(|e| Error::invalid(hi_key, format!("{e} (must exceed {lo_key})")))?;
+        }
+    }
+    if let Some(o) = &f.only {
+        for (k, v) in o.iter().enumerate() {
+            check_range(&format!("figure.only[{k}]"), *v, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+        }
     }
     Ok(())
 }

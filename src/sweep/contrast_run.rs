@@ -364,7 +364,8 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
             row(r, p, &pt.values, &pt.scene, &b),
             b.seconds,
             b.cpu_seconds,
-            b.counts.events as f64 / b.cpu_seconds
+            // empty when the point took less CPU time than the clock resolves
+            if b.cpu_seconds > 0.0 { format!("{}", b.counts.events as f64 / b.cpu_seconds) } else { String::new() }
         );
         let mut g = sink.lock().map_err(|_| Error::invalid("sweep", "a worker panicked"))?;
         g.0.write_all(line.as_bytes()).map_err(|e| Error::io(tmp.display(), e))?;

@@ -118,6 +118,7 @@ pub struct FigureSpec {
     /// curves: only these values of `series`
     pub only: Option<Vec<f64>>,
     /// curves: one RGB colour per curve, in order
+    #[serde(default, deserialize_with = "super::spec::exact_list")]
     pub colors: Option<Vec<[u8; 3]>>,
     pub series_label: Option<String>,
     pub x_label: Option<String>,
@@ -429,9 +430,30 @@ impl Resolved {
                 }
             }
         }
+        for (i, (key, vals)) in self.axes.iter().enumerate() {
+            for (j, v) in vals.iter().enumerate() {
+                if vals[..j].contains(v) {
+                    return Err(Error::invalid(
+                        &format!("axis[{i}] ({key})"),
+                        format!("value {} appears twice", value_text(v)),
+                    ));
+                }
+            }
+        }
         let header = super::contrast_run::header(self);
-        for f in &self.figures {
-            super::contrast_plot::check_figure(f, &header)?;
+        for (k, f) in self.figures.iter().enumerate() {
+            super::contrast_plot::check_figure(f, &header).map_err(|e| Error::invalid(&format!("figure[{k}]"), e.to_string()))?;
+            // a heatmap over two axes needs every other axis fixed, or cells would hold several points
+            let keys: Vec<&str> = self.axes.iter().map(|(k, _)| k.as_str()).collect();
+            let y = f.y.as_deref().unwrap_or("");
+            if f.kind == FigureKind::Heatmap && keys.contains(&f.x.as_str()) && keys.contains(&y) {
+                if let Some((other, v)) = self.axes.iter().find(|(k, v)| *k != f.x && *k != y && v.len() > 1) {
+                    return Err(Error::invalid(
+                        &format!("figure[{k}]"),
+                        format!("a heatmap of {} and {y} with axis {other} also swept ({} values) puts several points in one cell", f.x, v.len()),
+                    ));
+                }
+            }
         }
         let mut seen = BTreeSet::new();
         for &p in points {

@@ -69,6 +69,11 @@ impl MapSpec {
         if let Some(k) = self.ics.filter(|k| *k > 1000) {
             return Err(Error::range("ics", k, "[1, 1000]"));
         }
+        // one byte per pixel is held for the figure
+        let pixels = (self.x.n as u64) * (self.y.n as u64) * self.panels.as_ref().map_or(1, |p| p.values.len() as u64);
+        if pixels > MAX_PIXELS {
+            return Err(Error::range("x.n × y.n × panels", pixels, &format!("[1, {MAX_PIXELS}] pixels")));
+        }
         let panels: Vec<Option<f64>> = match &self.panels {
             Some(p) => {
                 if p.values.is_empty() {
@@ -101,13 +106,9 @@ impl MapSpec {
             };
             check_corners(&f, &[("x", self.x), ("y", self.y)])?;
         }
-        // one byte per pixel is held for the figure
-        let pixels = (self.x.n as u64) * (self.y.n as u64) * self.panels.as_ref().map_or(1, |p| p.values.len() as u64);
-        if pixels > MAX_PIXELS {
-            return Err(Error::range("x.n × y.n × panels", pixels, &format!("[1, {MAX_PIXELS}] pixels")));
-        }
         if let Some(o) = &self.out {
-            crate::output::check_prefix("out", Path::new(o), &["csv", "png"])?;
+            let o = Path::new(o);
+            crate::output::check_prefix("out", o, &[o.with_extension("csv"), o.with_extension("png")])?;
         }
         if let Some(c) = &self.classify {
             if !(c.tol > 0.0 && c.tol < 1e-3) {
@@ -228,7 +229,7 @@ pub fn run_map(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<MapSummary> {
     spec.validate()?;
-    crate::output::check_prefix("--out", prefix, &["csv", "png"])?;
+    crate::output::check_prefix("--out", prefix, &[prefix.with_extension("csv"), prefix.with_extension("png")])?;
     let t0 = std::time::Instant::now();
     let params = spec.classify.unwrap_or_default();
     let csv = prefix.with_extension("csv");

@@ -19,6 +19,36 @@ pub fn read_spec<T: DeserializeOwned>(path: &Path) -> Result<T> {
     })
 }
 
+/// Deserialize an optional fixed-size array, refusing a list of another length (serde alone
+/// accepts extra values silently). Use with `#[serde(default, deserialize_with = "exact")]`.
+pub fn exact<'de, D, T, const N: usize>(d: D) -> std::result::Result<Option<[T; N]>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    use serde::de::Error as _;
+    let Some(v) = Option::<Vec<T>>::deserialize(d)? else { return Ok(None) };
+    let n = v.len();
+    v.try_into().map(Some).map_err(|_| D::Error::custom(format!("expected a list of {N} values, got {n}")))
+}
+
+/// As [`exact`], for an optional list of fixed-size arrays (e.g. RGB colours).
+pub fn exact_list<'de, D, T, const N: usize>(d: D) -> std::result::Result<Option<Vec<[T; N]>>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    use serde::de::Error as _;
+    let Some(v) = Option::<Vec<Vec<T>>>::deserialize(d)? else { return Ok(None) };
+    v.into_iter()
+        .map(|x| {
+            let n = x.len();
+            x.try_into().map_err(|_| D::Error::custom(format!("expected lists of {N} values, got one of {n}")))
+        })
+        .collect::<std::result::Result<Vec<_>, _>>()
+        .map(Some)
+}
+
 /// A parameter that can be fixed or swept.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Hash)]
 #[serde(rename_all = "lowercase")]

@@ -1,0 +1,246 @@
+//! Bad and extreme inputs through the real binary: every one is refused before any work with one
+//! `error:` line naming the field, or runs cleanly; derived quantities (Γ, ζ, ω, periods per
+//! fall, scene memory) have working ranges; outputs never replace a device, FIFO or directory,
+//! leave no `.partial` on failure, and a closed pipe is not an error.
+mod support;
+
+use std::io::Read;
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+use support::Tmp;
+
+const BIN: &str = env!("CARGO_BIN_EXE_shallowbox");
+
+/// Run with a time bound (a hang fails the test instead of stalling the suite).
+fn run_in(dir: &Path, args: &[&str], bound: Duration) -> Output {
+    let mut c = Command::new(BIN)
+        .args(args)
+        .current_dir(dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run shallowbox");
+    let t0 = Instant::now();
+    loop {
+        if c.try_wait().unwrap().is_some() {
+            return c.wait_with_output().unwrap();
+        }
+        if t0.elapsed() > bound {
+            let _ = c.kill();
+            panic!("`shallowbox {}` ran past {bound:?}", args.join(" "));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// Refused at once: exit 2, one stderr line starting `error:` that contains every needle.
+fn refused(dir: &Path, args: &[&str], needles: &[&str]) {
+    let o = run_in(dir, args, Duration::from_secs(10));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "`{}`: {err}", args.join(" "));
+    assert!(err.starts_with("error: ") && err.trim_end().lines().count() == 1, "`{}`: {err}", args.join(" "));
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "`{}`: `{n}` not in {err}", args.join(" "));
+    }
+}
+
+fn files_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn derived_drive_quantities_outside_their_ranges_are_refused_at_once() {
+    let t = Tmp::new("derived");
+    let d = &t.0;
+    // A and ω finite, Γ = Aω² not
+    refused(d, &["orbit", "--profile", "sine", "--amp", "1e300", "--omega", "1e300"], &["--amp", "1e300", "[0, 100]"]);
+    refused(d, &["orbit", "--amp", "1e-6", "--omega", "1e6"], &["--omega", "[0.01, 10000]"]);
+    refused(d, &["orbit", "--gamma", "1e9", "--zeta", "1"], &["ω (from --gamma, --zeta)", "1e9"]);
+    refused(d, &["orbit", "--amp", "1", "--omega", "500"], &["Γ = Aω² (from --amp, --omega)", "[0, 10000]"]);
+    refused(d, &["orbit", "--amp", "20", "--omega", "30"], &["Γ = Aω² (from --amp, --omega)"]);
+    refused(d, &["orbit", "--amp", "1e-5", "--omega", "1e4", "--height", "100"], &["free fall"]);
+    refused(d, &["classify", "--omega", "10", "--gamma", "1e4", "--zeta", "1"], &["give exactly two"]);
+    refused(d, &["orbit", "--amp", "0.3", "--omega", "8", "--height", "1e300"], &["--height", "1e300", "(1, 100]"]);
+    refused(d, &["orbit", "--amp", "1e-2", "--omega", "1e3", "--gravity", "1e-4", "--height", "2"], &["free fall"]);
+    refused(d, &["orbit", "--profile", "parabolic", "--beta", "1e-300", "--amp", "0.3", "--omega", "8"], &["--beta"]);
+    refused(d, &["orbit", "--profile", "sawtooth", "--v0-wall", "1e300"], &["--v0-wall", "[0, 1000]"]);
+    refused(d, &["orbit", "--amp", "0.3", "--omega", "8", "--v0-wall", "2"], &["--v0-wall", "sawtooth only"]);
+    refused(d, &["orbit", "--amp", "0.3", "--omega", "8", "--v0", "1e200"], &["--v0"]);
+    refused(d, &["classify", "--amp", "0.3", "--omega", "8", "--ics", "100000000000"], &["--ics"]);
+    // the ends of the ranges run, quickly
+    for args in [
+        ["--gamma", "1e4", "--zeta", "1e3", "--height", "100"],
+        ["--amp", "1e-2", "--omega", "1e3", "--height", "100"],
+        ["--amp", "5e-5", "--zeta", "0.5", "--height", "1.82"],
+        ["--amp", "1e-8", "--omega", "1e3", "--gravity", "0"],
+    ] {
+        let mut a = vec!["classify", "--ics", "4"];
+        a.extend(args);
+        let o = run_in(d, &a, Duration::from_secs(20));
+        assert!(o.status.success(), "{a:?}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+}
+
+#[test]
+fn scenes_with_extreme_values_are_refused_before_allocating() {
+    let t = Tmp::new("scene");
+    let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/fig5_beta01.toml")).unwrap();
+    for (from, to, needles) in [
+        ("amp = 0.29", "amp = 1e10", &["drive.amp", "1e10"][..]),
+        ("lx = 90.01", "lx = 1e12", &["box.lx", "bytes"][..]),
+        ("init_speed = 1.0", "init_speed = 1e200", &["grains.init_speed", "[0, 1000]"][..]),
+        ("strip_width = 1.0", "strip_width = 1e-9", &["run.strip_width", "strips"][..]),
+        ("samples_per_period = 1", "samples_per_period = 100000", &["run.samples_per_period"][..]),
+    ] {
+        assert!(base.contains(from));
+        let spec = t.spec(&base.replace(from, to));
+        let out = t.path("out");
+        refused(&t.0, &["edmd", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"], needles);
+        assert!(!out.exists(), "{to}: a refused scene created its output directory");
+    }
+}
+
+#[test]
+fn specs_are_checked_whole_before_any_work() {
+    let t = Tmp::new("specs");
+    let root = env!("CARGO_MANIFEST_DIR");
+    let read = |p: &str| std::fs::read_to_string(format!("{root}/{p}")).unwrap();
+    let go = |cmd: &str, text: String, needles: &[&str]| {
+        let spec = t.spec(&text);
+        let out = t.path("o");
+        refused(&t.0, &[cmd, spec.to_str().unwrap(), "--out", out.to_str().unwrap()], needles);
+        assert_eq!(files_in(&t.0), vec!["spec.toml".to_string()], "{cmd}: files left by a refused run");
+    };
+    let bif = read("maps/fig2_right.toml");
+    go("bifurcation", bif.replace("top_range = [-32.0, 2.0]", "top_range = [-32.0, 2.0, 5.0]"), &["2 values", "got 3"]);
+    go("bifurcation", bif.replace("top_range = [-32.0, 2.0]", "top_range = [2.0, -32.0]"), &["top_range[1]"]);
+    let val = read("maps/validate_beta_half.toml");
+    go("validate", val.replace("thresholds = [0.01, 0.05]", "thresholds = []"), &["thresholds", "0 values"]);
+    let map = read("maps/azeta_small_ci.toml");
+    go("map", map.replace("[fixed]", "[fixed]\nv0_wall = 2.0"), &["v0_wall", "sawtooth only"]);
+    go("map", map.replace("n = 60", "n = 20000"), &["x.n × y.n"]);
+    go(
+        "map",
+        map.replace("profile = \"sine\"", "profile = \"parabolic\"")
+            + &format!("\n[panels]\nparam = \"beta\"\nvalues = [{}]\ncols = 1000\n", vec!["0.5"; 1000].join(", ")),
+        &["panels.cols", "image size"],
+    );
+    go("map", map + "\n[classify]\ncap = 100000000000\n", &["classify.cap"]);
+}
+
+fn tiny_sweep(dir: &Path) -> String {
+    let s = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/sweep_fig6.toml")).unwrap();
+    let figs = dir.join("fig");
+    s.replace("out = \"results/sweeps/fig6\"", &format!("out = \"{}/sw\"", dir.display()))
+        .replace("periods = 500.0", "periods = 2.0")
+        .replace("warmup = 150.0", "warmup = 1.0")
+        .replace("values = [0.08, 0.22, 0.36, 0.5, 0.64, 0.78, 0.92]", "values = [0.3, 0.5]")
+        .replace("min = 0.4\nmax = 1.1\nn = 8", "min = 0.2\nmax = 0.2\nn = 1")
+        .replace("n = 410\n", "n = 80\n")
+        .replace("results/sweeps", figs.to_str().unwrap())
+}
+
+#[test]
+fn sweep_figure_and_output_errors_come_before_the_runs() {
+    let t = Tmp::new("sweep");
+    let base = tiny_sweep(&t.0);
+    let go = |text: String, needles: &[&str]| {
+        let spec = t.spec(&text);
+        refused(&t.0, &["sweep", spec.to_str().unwrap(), "--quiet"], needles);
+        assert_eq!(files_in(&t.0), vec!["spec.toml".to_string()]);
+    };
+    go(base.replace("zmin = 0.0", "zmin = 2.0"), &["figure.zmax", "zmin"]);
+    go(base.replace("ymin = 0.0", "ymin = 2.0"), &["figure.ymax"]);
+    go(base.replace("values = [0.3, 0.5]", "values = [0.5, 0.5]"), &["drive.beta", "twice"]);
+    let out_line = base.lines().find(|l| l.starts_with("out = ")).unwrap().to_string();
+    go(base.replace(&out_line, "out = \"\""), &["out", "empty"]);
+    // a clean run writes no non-finite number, also in the timing sidecar
+    let spec = t.spec(&base);
+    let o = run_in(&t.0, &["sweep", spec.to_str().unwrap(), "--quiet"], Duration::from_secs(60));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["sw.csv", "sw.timing.csv"] {
+        let text = std::fs::read_to_string(t.path(f)).unwrap();
+        for bad in ["inf", "NaN", "nan"] {
+            assert!(!text.contains(bad), "{f} holds {bad}:\n{text}");
+        }
+    }
+}
+
+#[test]
+fn output_that_is_a_directory_is_refused_and_untouched() {
+    let t = Tmp::new("dir");
+    let d = t.path("adir");
+    std::fs::create_dir(&d).unwrap();
+    refused(&t.0, &["orbit", "--amp", "0.3", "--omega", "8", "--out", d.to_str().unwrap()], &["is a directory"]);
+    assert!(d.is_dir());
+    assert_eq!(files_in(&t.0), vec!["adir".to_string()]);
+}
+
+#[test]
+fn devices_and_fifos_are_written_as_streams_not_replaced() {
+    let t = Tmp::new("stream");
+    // through symlinks, so that a regression replaces the link and never the device itself
+    let null = t.path("null");
+    std::os::unix::fs::symlink("/dev/null", &null).unwrap();
+    let o = run_in(&t.0, &["orbit", "--amp", "0.3", "--omega", "8", "--out", null.to_str().unwrap()], Duration::from_secs(10));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::symlink_metadata(&null).unwrap().file_type().is_symlink(), "the link was replaced");
+    let full = t.path("full");
+    std::os::unix::fs::symlink("/dev/full", &full).unwrap();
+    refused(&t.0, &["orbit", "--amp", "0.3", "--omega", "8", "--out", full.to_str().unwrap()], &["No space left"]);
+    assert!(std::fs::symlink_metadata(&full).unwrap().file_type().is_symlink());
+    assert_eq!(files_in(&t.0), vec!["full".to_string(), "null".to_string()], "a .partial was left");
+    // a FIFO gets the CSV and stays a FIFO
+    let fifo = t.path("fifo");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let reader = {
+        let f = fifo.clone();
+        std::thread::spawn(move || {
+            let mut s = String::new();
+            std::fs::File::open(&f).unwrap().read_to_string(&mut s).unwrap();
+            s
+        })
+    };
+    let o = run_in(
+        &t.0,
+        &["orbit", "--amp", "0.3", "--omega", "8", "--impacts", "5", "--out", fifo.to_str().unwrap()],
+        Duration::from_secs(10),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let got = reader.join().unwrap();
+    assert!(got.starts_with("n,t,phase,wall") && got.lines().count() == 6, "{got}");
+    use std::os::unix::fs::FileTypeExt;
+    assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo(), "the FIFO was replaced");
+}
+
+#[test]
+fn closed_pipe_ends_quietly_and_a_full_stdout_is_an_error_not_a_panic() {
+    let mut c = Command::new(BIN)
+        .args(["orbit", "--amp", "0.3", "--omega", "8", "--impacts", "100000000"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut buf = [0u8; 64];
+    c.stdout.take().unwrap().read_exact(&mut buf).unwrap();
+    // stdout dropped: the reader is gone, as with `| head`
+    let t0 = Instant::now();
+    let o = c.wait_with_output().unwrap();
+    assert!(t0.elapsed() < Duration::from_secs(10));
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(o.stderr.is_empty(), "{}", String::from_utf8_lossy(&o.stderr));
+    for args in [&["classify", "--amp", "0.3", "--omega", "8", "--ics", "2"][..], &["classify", "--amp", "0.3", "--omega", "8", "--ics", "2", "--json"]] {
+        let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+        let o = Command::new(BIN).args(args).stdout(full).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.starts_with("error: stdout") && !err.contains("panicked"), "{err}");
+    }
+}
