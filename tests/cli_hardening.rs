@@ -63,8 +63,8 @@ fn derived_drive_quantities_outside_their_ranges_are_refused_at_once() {
     refused(d, &["orbit", "--profile", "sine", "--amp", "1e300", "--omega", "1e300"], &["--amp", "1e300", "[0, 100]"]);
     refused(d, &["orbit", "--amp", "1e-6", "--omega", "1e6"], &["--omega", "[0.01, 10000]"]);
     refused(d, &["orbit", "--gamma", "1e9", "--zeta", "1"], &["ω (from --gamma, --zeta)", "1e9"]);
-    refused(d, &["orbit", "--amp", "1", "--omega", "500"], &["Γ = Aω² (from --amp, --omega)", "[0, 10000]"]);
-    refused(d, &["orbit", "--amp", "20", "--omega", "30"], &["Γ = Aω² (from --amp, --omega)"]);
+    refused(d, &["orbit", "--amp", "50", "--omega", "500"], &["Γ = Aω² (from --amp, --omega)", "[0, 1000000]"]);
+    refused(d, &["orbit", "--amp", "20", "--omega", "300"], &["Γ = Aω² (from --amp, --omega)"]);
     refused(d, &["orbit", "--amp", "1e-5", "--omega", "1e4", "--height", "100"], &["free fall"]);
     refused(d, &["classify", "--omega", "10", "--gamma", "1e4", "--zeta", "1"], &["give exactly two"]);
     refused(d, &["orbit", "--amp", "0.3", "--omega", "8", "--height", "1e300"], &["--height", "1e300", "(1, 100]"]);
@@ -76,7 +76,7 @@ fn derived_drive_quantities_outside_their_ranges_are_refused_at_once() {
     refused(d, &["classify", "--amp", "0.3", "--omega", "8", "--ics", "100000000000"], &["--ics"]);
     // the ends of the ranges run, quickly
     for args in [
-        ["--gamma", "1e4", "--zeta", "1e3", "--height", "100"],
+        ["--gamma", "1e6", "--zeta", "1e2", "--height", "1.82"],
         ["--amp", "1e-2", "--omega", "1e3", "--height", "100"],
         ["--amp", "5e-5", "--zeta", "0.5", "--height", "1.82"],
         ["--amp", "1e-8", "--omega", "1e3", "--gravity", "0"],
