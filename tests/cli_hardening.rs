@@ -12,26 +12,8 @@ use support::Tmp;
 
 const BIN: &str = env!("CARGO_BIN_EXE_shallowbox");
 
-/// Run with a time bound (a hang fails the test instead of stalling the suite).
 fn run_in(dir: &Path, args: &[&str], bound: Duration) -> Output {
-    let mut c = Command::new(BIN)
-        .args(args)
-        .current_dir(dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("run shallowbox");
-    let t0 = Instant::now();
-    loop {
-        if c.try_wait().unwrap().is_some() {
-            return c.wait_with_output().unwrap();
-        }
-        if t0.elapsed() > bound {
-            let _ = c.kill();
-            panic!("`shallowbox {}` ran past {bound:?}", args.join(" "));
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    support::run_bounded(dir, args, bound)
 }
 
 /// Refused at once: exit 2, one stderr line starting `error:` that contains every needle.
