@@ -6,7 +6,8 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-/// What an output path names.
+/// What an output path names. Streams are opened for appending, so `--out /dev/stdout` after a
+/// shell's `>>` adds to the file instead of overwriting its start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Target {
     /// A regular file, or nothing yet: written atomically through `NAME.partial`.
@@ -21,12 +22,15 @@ pub fn check_target(field: &str, path: &Path) -> Result<Target> {
     if path.as_os_str().is_empty() {
         return Err(Error::invalid(field, "empty path: give a file name"));
     }
+    let special = path.starts_with("/dev") || path.starts_with("/proc");
     match std::fs::metadata(path) {
         Ok(m) if m.is_dir() => {
             Err(Error::invalid(field, format!("{} is a directory; give a file name", path.display())))
         }
-        Ok(m) if m.is_file() => Ok(Target::File),
+        // /dev/stdout and /proc/self/fd/N name an open file: write into it, never rename over it
+        Ok(m) if m.is_file() && !special => Ok(Target::File),
         Ok(_) => Ok(Target::Stream),
+        Err(_) if special => Err(Error::invalid(field, format!("{} does not exist", path.display()))),
         Err(_) => {
             if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
                 if let Ok(m) = std::fs::metadata(dir) {
@@ -37,6 +41,15 @@ pub fn check_target(field: &str, path: &Path) -> Result<Target> {
             }
             Ok(Target::File)
         }
+    }
+}
+
+/// The file a rename must replace: `path` itself, or the file a symbolic link at `path` points
+/// to (so that the link stays a link).
+pub fn final_path(path: &Path) -> PathBuf {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()),
+        _ => path.to_path_buf(),
     }
 }
 
@@ -75,13 +88,14 @@ impl Sink {
         };
         match check_target("--out", p)? {
             Target::Stream => {
-                let f = std::fs::OpenOptions::new().write(true).open(p).map_err(|e| Error::io(p.display(), e))?;
+                let f = std::fs::OpenOptions::new().append(true).open(p).map_err(|e| Error::io(p.display(), e))?;
                 Ok(Sink::Stream { w: BufWriter::with_capacity(1 << 16, f), path: p.to_path_buf() })
             }
             Target::File => {
-                let tmp = partial_path(p);
+                let p = final_path(p);
+                let tmp = partial_path(&p);
                 let f = File::create(&tmp).map_err(|e| Error::io(tmp.display(), e))?;
-                Ok(Sink::File { w: Some(BufWriter::with_capacity(1 << 16, f)), tmp, path: p.to_path_buf() })
+                Ok(Sink::File { w: Some(BufWriter::with_capacity(1 << 16, f)), tmp, path: p })
             }
         }
     }
@@ -123,6 +137,14 @@ pub fn print(text: &str) -> Result<()> {
     o.write_all(text.as_bytes()).and_then(|_| o.flush()).map_err(|e| write_error("stdout", e))
 }
 
+/// Remove an output already written by a command that then failed (a regular file only; a
+/// stream's bytes are gone anyway).
+pub fn discard(path: &Path) {
+    if let Ok(Target::File) = check_target("output", path) {
+        let _ = std::fs::remove_file(final_path(path));
+    }
+}
+
 /// `dir/name` → `dir/name.partial`.
 pub fn partial_path(p: &Path) -> PathBuf {
     let mut s = p.as_os_str().to_owned();
@@ -134,26 +156,27 @@ pub fn partial_path(p: &Path) -> PathBuf {
 /// is a stream. A failed write leaves no temporary behind.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if check_target("output", path)? == Target::Stream {
-        let mut f = std::fs::OpenOptions::new().write(true).open(path).map_err(|e| Error::io(path.display(), e))?;
+        let mut f = std::fs::OpenOptions::new().append(true).open(path).map_err(|e| Error::io(path.display(), e))?;
         return f.write_all(bytes).map_err(|e| write_error(path.display(), e));
     }
-    let tmp = partial_path(path);
+    let path = final_path(path);
+    let tmp = partial_path(&path);
     if let Err(e) = std::fs::write(&tmp, bytes) {
         let _ = std::fs::remove_file(&tmp);
         return Err(Error::io(tmp.display(), e));
     }
-    commit(&tmp, path)
+    commit(&tmp, &path)
 }
 
 /// Move a finished temporary `tmp` to `path`: a rename, or for a stream target a copy of its
 /// bytes into the stream; `tmp` is gone afterwards either way.
 pub fn commit(tmp: &Path, path: &Path) -> Result<()> {
     let r = match check_target("output", path) {
-        Ok(Target::File) => std::fs::rename(tmp, path).map_err(|e| Error::io(path.display(), e)),
+        Ok(Target::File) => std::fs::rename(tmp, final_path(path)).map_err(|e| Error::io(path.display(), e)),
         Ok(Target::Stream) => (|| {
             let mut src = File::open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
             let mut dst =
-                std::fs::OpenOptions::new().write(true).open(path).map_err(|e| Error::io(path.display(), e))?;
+                std::fs::OpenOptions::new().append(true).open(path).map_err(|e| Error::io(path.display(), e))?;
             std::io::copy(&mut src, &mut dst).map(|_| ()).map_err(|e| write_error(path.display(), e))
         })(),
         Err(e) => Err(e),
@@ -183,6 +206,17 @@ mod tests {
         std::fs::write(d.join("f"), b"x").unwrap();
         assert!(check_target("--out", &d.join("f/g")).is_err());
         assert_eq!(check_target("--out", &d.join("new")).unwrap(), Target::File);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_symbolic_link_stays_a_link() {
+        let d = dir("link");
+        std::fs::write(d.join("real.csv"), b"old").unwrap();
+        std::os::unix::fs::symlink(d.join("real.csv"), d.join("link.csv")).unwrap();
+        write_atomic(&d.join("link.csv"), b"new").unwrap();
+        assert!(std::fs::symlink_metadata(d.join("link.csv")).unwrap().file_type().is_symlink());
+        assert_eq!(std::fs::read(d.join("real.csv")).unwrap(), b"new");
         let _ = std::fs::remove_dir_all(&d);
     }
 

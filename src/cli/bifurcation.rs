@@ -317,7 +317,8 @@ pub fn run(a: &BifurcationArgs) -> Result<()> {
         &title,
         &[panel("top wall", &series_top, spec.top_range), panel("bottom wall", &series_bot, spec.bottom_range)],
         2,
-    )?;
+    )
+    .inspect_err(|_| shallowbox::output::discard(&csv_path))?;
     eprintln!(
         "wrote {} and {} ({} curves × {} values × {} ICs, {} impacts recorded each; {} runs stuck; {:.1} s)",
         csv_path.display(),

@@ -281,7 +281,7 @@ pub fn run(a: &TraceArgs) -> Result<()> {
     write_atomic(&csv_path, csv.as_bytes())?;
     let png_path = with_ext(&prefix, "png");
     let title = spec.title.clone().unwrap_or_else(|| "Grain height z(t)".to_string());
-    xy_panels(&png_path, &title, &panels, spec.cols)?;
+    xy_panels(&png_path, &title, &panels, spec.cols).inspect_err(|_| shallowbox::output::discard(&csv_path))?;
     eprintln!("wrote {} and {}", csv_path.display(), png_path.display());
     Ok(())
 }

@@ -238,7 +238,7 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
     let csv_path = with_ext(&prefix, "csv");
     write_atomic(&csv_path, csv.as_bytes())?;
     let txt_path = with_ext(&prefix, "txt");
-    write_atomic(&txt_path, report.as_bytes())?;
+    write_atomic(&txt_path, report.as_bytes()).inspect_err(|_| shallowbox::output::discard(&csv_path))?;
 
     let x_axis = Axis::new(spec.axis.param.label(), spec.axis.min, spec.axis.max);
     let vy = super::bifurcation::padded_range(panels_v.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
@@ -270,7 +270,10 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
     ];
     let title = spec.title.clone().unwrap_or_else(|| "Validation against the reference curve".into());
     let png_path = with_ext(&prefix, "png");
-    xy_panels(&png_path, &title, &panels, 2)?;
+    xy_panels(&png_path, &title, &panels, 2).inspect_err(|_| {
+        shallowbox::output::discard(&csv_path);
+        shallowbox::output::discard(&txt_path);
+    })?;
     shallowbox::output::print(&report)?;
     eprintln!(
         "wrote {}, {} and {} ({:.1} s)",

@@ -295,7 +295,7 @@ pub fn run_map(
     }
     drop(file);
     draw(spec, &png, &codes)?;
-    crate::output::commit(&tmp, &csv)?;
+    crate::output::commit(&tmp, &csv).inspect_err(|_| crate::output::discard(&png))?;
     let _ = std::fs::remove_file(&spec_path);
     let mut counts: Vec<(Regime, usize)> = Regime::ALL.iter().map(|r| (*r, 0)).collect();
     for c in &codes {
