@@ -226,3 +226,55 @@ fn closed_pipe_ends_quietly_and_a_full_stdout_is_an_error_not_a_panic() {
         assert!(err.starts_with("error: stdout") && !err.contains("panicked"), "{err}");
     }
 }
+
+#[test]
+fn a_map_partial_with_a_deleted_line_is_refused_on_resume() {
+    let t = Tmp::new("partial");
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/azeta_small_ci.toml"))
+        .unwrap()
+        .replace("n = 60", "n = 4");
+    let spec = t.spec(&text);
+    let out = t.path("o");
+    let args = ["map", spec.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    assert!(run_in(&t.0, &args, Duration::from_secs(30)).status.success());
+    // a killed run's partial, with its spec marker, but one middle row deleted
+    let csv = std::fs::read_to_string(t.path("o.csv")).unwrap();
+    let mut lines: Vec<&str> = csv.lines().collect();
+    lines.remove(5);
+    std::fs::write(t.path("o.csv.partial"), lines.join("\n") + "\n").unwrap();
+    let m: shallowbox::sweep::raster::MapSpec = shallowbox::sweep::spec::read_spec(&spec).unwrap();
+    std::fs::write(t.path("o.spec.toml.partial"), toml::to_string(&m).unwrap()).unwrap();
+    std::fs::remove_file(t.path("o.csv")).unwrap();
+    refused(&t.0, &args, &["o.csv.partial", "corrupt at line 6", "--fresh"]);
+    let mut fresh = args.to_vec();
+    fresh.push("--fresh");
+    assert!(run_in(&t.0, &fresh, Duration::from_secs(30)).status.success());
+    assert_eq!(std::fs::read_to_string(t.path("o.csv")).unwrap(), csv);
+}
+
+#[test]
+fn merge_refuses_shards_of_another_seed_and_cut_rows() {
+    let t = Tmp::new("merge");
+    let base = tiny_sweep(&t.0);
+    let spec = t.spec(&base);
+    let s = spec.to_str().unwrap();
+    for k in 0..2 {
+        let sh = format!("{k}/2");
+        let o = run_in(&t.0, &["sweep", s, "--quiet", "--shard", &sh], Duration::from_secs(60));
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let other = t.path("other.toml");
+    std::fs::write(&other, base.replace("seed = 6", "seed = 7")).unwrap();
+    let o = run_in(&t.0, &["sweep", other.to_str().unwrap(), "--quiet", "--shard", "1/2", "--out", "seed7.csv"], Duration::from_secs(60));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s0 = t.path("sw.shard-0-of-2.csv");
+    let s1 = t.path("sw.shard-1-of-2.csv");
+    let ok = run_in(&t.0, &["merge", s0.to_str().unwrap(), s1.to_str().unwrap(), "--out", "m.csv", "--spec", s], Duration::from_secs(30));
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    refused(&t.0, &["merge", s0.to_str().unwrap(), "seed7.csv", "--out", "m2.csv", "--spec", s], &["seed7.csv", "another seed"]);
+    // a row cut mid-field
+    let text = std::fs::read_to_string(&s1).unwrap();
+    std::fs::write(t.path("cut.csv"), &text[..text.len() - 7]).unwrap();
+    refused(&t.0, &["merge", s0.to_str().unwrap(), "cut.csv", "--out", "m3.csv", "--spec", s], &["cut.csv", "cut"]);
+    assert!(!t.path("m2.csv").exists() && !t.path("m3.csv").exists());
+}

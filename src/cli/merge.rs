@@ -2,7 +2,7 @@
 //! unsharded run writes (byte for byte), and their timing sidecars.
 use shallowbox::error::Result;
 use shallowbox::sweep::contrast_plot::draw_all;
-use shallowbox::sweep::contrast_run::merge;
+use shallowbox::sweep::contrast_run::{check_shards, merge};
 use shallowbox::sweep::contrast_spec::load;
 use clap::Args;
 use std::path::PathBuf;
@@ -28,6 +28,10 @@ pub fn run(a: &MergeArgs) -> Result<()> {
         Some(p) => Some(load(p)?.resolve(a.full)?),
         None => None,
     };
+    shallowbox::output::check_target("--out", &a.out)?;
+    if let Some(r) = &r {
+        check_shards(r, &a.inputs)?;
+    }
     let s = merge(&a.inputs, &a.out, r.as_ref().map(|r| r.total()))?;
     eprintln!("{} points from {} files → {}", s.rows, a.inputs.len(), a.out.display());
     if let Some(t) = s.timing {

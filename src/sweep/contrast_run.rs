@@ -412,8 +412,15 @@ pub fn read_csv(path: &Path) -> Result<(String, BTreeMap<u64, String>)> {
     if !head.starts_with("index,") {
         return Err(Error::invalid(&name, "not a sweep CSV (first column must be `index`)"));
     }
+    if !text.ends_with('\n') {
+        return Err(Error::invalid(&name, "the last row is cut (no line end): the file is incomplete"));
+    }
+    let ncol = head.split(',').count();
     let mut rows = BTreeMap::new();
     for l in lines.filter(|l| !l.is_empty()) {
+        if l.split(',').count() != ncol {
+            return Err(Error::invalid(&name, format!("row `{l}` has {} of {ncol} columns", l.split(',').count())));
+        }
         let idx: u64 = l
             .split(',')
             .next()
@@ -424,6 +431,39 @@ pub fn read_csv(path: &Path) -> Result<(String, BTreeMap<u64, String>)> {
         }
     }
     Ok((head, rows))
+}
+
+/// Check shard CSVs against the sweep they claim to come from, before merging: the header, and
+/// for every row the point's index, axis values, N, N/N_monolayer and seed (a shard of another
+/// spec or seed differs in one of them).
+pub fn check_shards(r: &Resolved, inputs: &[PathBuf]) -> Result<()> {
+    let head = header(r).join(",");
+    for p in inputs {
+        let name = p.display().to_string();
+        let (h, rows) = read_csv(p)?;
+        if h != head {
+            return Err(Error::invalid(&name, "its columns are not those of this sweep spec (another spec?)"));
+        }
+        for (idx, l) in rows {
+            if idx >= r.total() {
+                return Err(Error::invalid(&name, format!("point {idx} is not in this sweep ({} points)", r.total())));
+            }
+            let pt = r.point(idx)?;
+            let n = pt.scene.grains.n;
+            let mut key = format!("{idx}");
+            for v in &pt.values {
+                let _ = write!(key, ",{}", value_text(v));
+            }
+            let _ = write!(key, ",{n},{},{},", n as f64 / r.n_monolayer(&pt.scene), point_seed(r.seed, idx));
+            if !l.starts_with(&key) {
+                return Err(Error::invalid(
+                    &name,
+                    format!("point {idx} was run with other parameters or another seed than this spec gives (`{key}…`)"),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 #[derive(Debug, Clone)]

@@ -251,7 +251,7 @@ pub fn run_map(
     let mut done = 0usize;
     let same_spec = std::fs::read_to_string(&spec_path).map(|s| s == spec_text).unwrap_or(false);
     if !fresh && same_spec && tmp.exists() {
-        done = read_partial(&tmp, &header, &mut codes)?;
+        done = read_partial(spec, &tmp, &header, &mut codes)?;
     } else {
         std::fs::write(&spec_path, &spec_text).map_err(|e| Error::io(spec_path.display(), e))?;
         std::fs::write(&tmp, format!("{header}\n")).map_err(|e| Error::io(tmp.display(), e))?;
@@ -305,8 +305,21 @@ pub fn run_map(
     Ok(MapSummary { csv, png, pixels: total, resumed_from, counts, seconds: t0.elapsed().as_secs_f64() })
 }
 
-/// Read the complete rows of a partial CSV into `codes`; truncate a torn last line.
-fn read_partial(tmp: &Path, header: &str, codes: &mut [u8]) -> Result<usize> {
+/// The leading columns of pixel `n` in raster order: [panel value,] x, y, ix, iy.
+fn pixel_prefix(spec: &MapSpec, n: usize) -> String {
+    let (nx, ny) = (spec.x.n, spec.y.n);
+    let (p, iy, ix) = (n / (nx * ny), (n % (nx * ny)) / nx, n % nx);
+    let (xv, yv) = (spec.x.value(ix), spec.y.value(iy));
+    match &spec.panels {
+        Some(pp) => format!("{},{xv},{yv},{ix},{iy},", pp.values[p]),
+        None => format!("{xv},{yv},{ix},{iy},"),
+    }
+}
+
+/// Read the complete rows of a partial CSV into `codes`; truncate a torn last line. Every
+/// complete row must be the next pixel in raster order with the header's column count, or the
+/// partial file is refused (a deleted or edited line would otherwise lose or repeat a pixel).
+fn read_partial(spec: &MapSpec, tmp: &Path, header: &str, codes: &mut [u8]) -> Result<usize> {
     let f = File::open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
     let mut r = BufReader::new(f);
     let mut line = String::new();
@@ -333,7 +346,21 @@ fn read_partial(tmp: &Path, header: &str, codes: &mut [u8]) -> Result<usize> {
             let cols: Vec<&str> = line.trim_end().split(',').collect();
             let reg = cols.get(dom_col).and_then(|s| regime_from_name(s));
             let natt: usize = cols.get(att_col).and_then(|s| s.parse().ok()).unwrap_or(0);
-            let (Some(reg), true) = (reg, n < codes.len()) else { break };
+            let ok = n < codes.len()
+                && cols.len() == header.split(',').count()
+                && line.starts_with(&pixel_prefix(spec, n))
+                && natt >= 1;
+            let (Some(reg), true) = (reg, ok) else {
+                return Err(Error::invalid(
+                    &tmp.display().to_string(),
+                    format!(
+                        "partial output is corrupt at line {} (expected pixel {} of {}); rerun with --fresh",
+                        n + 2,
+                        n,
+                        codes.len()
+                    ),
+                ));
+            };
             codes[n] = reg.index() | if natt > 1 { 0x80 } else { 0 };
             n += 1;
         }
