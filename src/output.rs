@@ -145,6 +145,59 @@ pub fn discard(path: &Path) {
     }
 }
 
+/// One writer per output: an exclusive lock on `NAME.lock`, removed when dropped.
+#[derive(Debug)]
+pub struct Lock {
+    file: Option<File>,
+    path: PathBuf,
+}
+
+/// Take the lock of output `path`, or refuse at once when another run holds it.
+pub fn lock(path: &Path) -> Result<Lock> {
+    let mut s = path.as_os_str().to_owned();
+    s.push(".lock");
+    let lp = PathBuf::from(s);
+    if let Some(dir) = lp.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
+    }
+    loop {
+        let f = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&lp)
+            .map_err(|e| Error::io(lp.display(), e))?;
+        match f.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                return Err(Error::invalid(
+                    &path.display().to_string(),
+                    format!("another run is writing this output (it holds {}); wait for it or choose another output", lp.display()),
+                ))
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(Error::io(lp.display(), e)),
+        }
+        // the holder before us may have removed the file after we opened it: lock the file
+        // that is there now
+        use std::os::unix::fs::MetadataExt;
+        let same = match (f.metadata(), std::fs::metadata(&lp)) {
+            (Ok(a), Ok(b)) => a.ino() == b.ino() && a.dev() == b.dev(),
+            _ => false,
+        };
+        if same {
+            return Ok(Lock { file: Some(f), path: lp });
+        }
+    }
+}
+
+impl Drop for Lock {
+    fn drop(&mut self) {
+        // remove while still holding the lock, then release it
+        let _ = std::fs::remove_file(&self.path);
+        drop(self.file.take());
+    }
+}
+
 /// `dir/name` → `dir/name.partial`.
 pub fn partial_path(p: &Path) -> PathBuf {
     let mut s = p.as_os_str().to_owned();
@@ -217,6 +270,18 @@ mod tests {
         write_atomic(&d.join("link.csv"), b"new").unwrap();
         assert!(std::fs::symlink_metadata(d.join("link.csv")).unwrap().file_type().is_symlink());
         assert_eq!(std::fs::read(d.join("real.csv")).unwrap(), b"new");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_second_writer_is_refused_and_the_lock_file_goes() {
+        let d = dir("lock");
+        let p = d.join("o.csv");
+        let l = lock(&p).unwrap();
+        assert!(lock(&p).is_err());
+        drop(l);
+        assert!(!d.join("o.csv.lock").exists());
+        let _again = lock(&p).unwrap();
         let _ = std::fs::remove_dir_all(&d);
     }
 

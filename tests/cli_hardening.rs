@@ -278,3 +278,26 @@ fn merge_refuses_shards_of_another_seed_and_cut_rows() {
     refused(&t.0, &["merge", s0.to_str().unwrap(), "cut.csv", "--out", "m3.csv", "--spec", s], &["cut.csv", "cut"]);
     assert!(!t.path("m2.csv").exists() && !t.path("m3.csv").exists());
 }
+
+#[test]
+fn a_second_run_on_the_same_output_is_refused_at_once() {
+    let t = Tmp::new("lock");
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/azeta_small_ci.toml"))
+        .unwrap()
+        .replacen("n = 60", "n = 300", 1);
+    let spec = t.spec(&text);
+    let out = t.path("o");
+    let args = ["map", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--threads", "1"];
+    let mut first = Command::new(BIN).args(args).stderr(Stdio::null()).spawn().unwrap();
+    let t0 = Instant::now();
+    while !t.path("o.csv.lock").exists() && t0.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    if first.try_wait().unwrap().is_none() {
+        refused(&t.0, &args, &["another run is writing this output"]);
+    } else {
+        eprintln!("the first map finished before the second started; nothing to check");
+    }
+    first.kill().unwrap();
+    first.wait().unwrap();
+}

@@ -25,6 +25,11 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
         let stem = a.scene.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "scene".into());
         PathBuf::from("results/edmd").join(stem)
     });
+    if out.as_os_str().is_empty() || out.exists() && !out.is_dir() {
+        return Err(shallowbox::Error::invalid("--out", format!("`{}` is not a directory", out.display())));
+    }
+    // one run per output directory (DIR.lock next to it, removed at the end)
+    let _lock = shallowbox::output::lock(&out)?;
     let s = run_scene(&a.scene, &RunOpts { out: out.clone(), resume: a.resume, progress: !a.quiet, stop_after: None })?;
     eprintln!(
         "{} samples, {} events ({:.2} M events/s this run), <c> = {:.4} over {} samples after warm-up; outputs in {}",

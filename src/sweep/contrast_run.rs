@@ -288,6 +288,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
     if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
     }
+    let _lock = crate::output::lock(&csv)?;
     let tmp = partial_path(&csv);
     let marker = partial_path(&PathBuf::from(format!("{}.spec", csv.display())));
     let mark = marker_text(r, opts.shard);

@@ -237,6 +237,7 @@ pub fn run_map(
     if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
     }
+    let _lock = crate::output::lock(&csv)?;
     let tmp = partial_path(&csv);
     let spec_path = partial_path(&prefix.with_extension("spec.toml"));
     let spec_text = toml::to_string(spec).map_err(|e| Error::invalid("spec", e.to_string()))?;
