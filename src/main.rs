@@ -3,6 +3,14 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+/// A line on stderr; a closed or full stderr loses the line instead of panicking as `eprintln!` does.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($t)*);
+    }};
+}
+
 mod cli;
 
 /// Grains in a vertically vibrated shallow box: exact single-grain bounce maps.

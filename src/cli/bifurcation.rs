@@ -135,6 +135,23 @@ impl BifSpec {
             return Err(Error::range("transient", self.transient, "[0, 1e8]"));
         }
         self.axis.check("axis")?;
+        // every recorded impact may be a distinct velocity kept until the figure is drawn
+        let recorded = self.curves.len() as f64 * self.axis.n as f64 * self.ics as f64 * self.record as f64;
+        if recorded > 1e8 {
+            return Err(Error::range(
+                "curves × axis.n × ics × record",
+                shallowbox::error::short(recorded),
+                "[1, 1e8] recorded impacts (Fig. 2 right records 2.3e5)",
+            ));
+        }
+        let work = self.curves.len() as f64 * self.axis.n as f64 * self.ics as f64 * (self.transient + self.record) as f64;
+        if work > 1e10 {
+            return Err(Error::range(
+                "curves × axis.n × ics × (transient + record)",
+                shallowbox::error::short(work),
+                "[1, 1e10] impacts (about half an hour of one core; Fig. 2 right needs 5e6)",
+            ));
+        }
         for (name, r) in [("top_range", self.top_range), ("bottom_range", self.bottom_range)] {
             if let Some([lo, hi]) = r {
                 shallowbox::error::check_range(&format!("{name}[0]"), lo, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
@@ -319,7 +336,7 @@ pub fn run(a: &BifurcationArgs) -> Result<()> {
         2,
     )
     .inspect_err(|_| shallowbox::output::discard(&csv_path))?;
-    eprintln!(
+    say!(
         "wrote {} and {} ({} curves × {} values × {} ICs, {} impacts recorded each; {} runs stuck; {:.1} s)",
         csv_path.display(),
         png_path.display(),

@@ -57,7 +57,7 @@ pub fn run(a: &MapArgs) -> Result<()> {
     bar.finish_and_clear();
     let counts: Vec<String> =
         s.counts.iter().map(|(r, n)| format!("{} {:.1}%", r.name(), 100.0 * *n as f64 / s.pixels as f64)).collect();
-    eprintln!(
+    say!(
         "{} pixels{} in {:.1} s ({:.0} pixels/s): {}",
         s.pixels,
         if s.resumed_from > 0 { format!(" (resumed at {})", s.resumed_from) } else { String::new() },
@@ -65,6 +65,6 @@ pub fn run(a: &MapArgs) -> Result<()> {
         (s.pixels - s.resumed_from) as f64 / s.seconds.max(1e-9),
         counts.join(", ")
     );
-    eprintln!("wrote {} and {}", s.csv.display(), s.png.display());
+    say!("wrote {} and {}", s.csv.display(), s.png.display());
     Ok(())
 }

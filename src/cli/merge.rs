@@ -33,13 +33,13 @@ pub fn run(a: &MergeArgs) -> Result<()> {
         check_shards(r, &a.inputs)?;
     }
     let s = merge(&a.inputs, &a.out, r.as_ref().map(|r| r.total()))?;
-    eprintln!("{} points from {} files → {}", s.rows, a.inputs.len(), a.out.display());
+    say!("{} points from {} files → {}", s.rows, a.inputs.len(), a.out.display());
     if let Some(t) = s.timing {
-        eprintln!("timing → {}", t.display());
+        say!("timing → {}", t.display());
     }
     if let Some(r) = r {
         for f in draw_all(&r, &a.out)? {
-            eprintln!("wrote {}", f.display());
+            say!("wrote {}", f.display());
         }
     }
     Ok(())

@@ -53,7 +53,7 @@ pub fn run(a: &OrbitArgs) -> Result<()> {
     let note = with_solver!(&any, s => write_orbit(s.clone(), setup.rn, a, sink.writer()))?;
     sink.finish()?;
     if let Some(n) = note {
-        eprintln!("{n}");
+        say!("{n}");
     }
     Ok(())
 }

@@ -59,7 +59,7 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     if a.plot_only {
         let figs = if csv.exists() { draw_all(&r, &csv)? } else { vec![] };
         for f in figs.into_iter().chain(redraw_traces(&r)?) {
-            eprintln!("wrote {}", f.display());
+            say!("wrote {}", f.display());
         }
         return Ok(());
     }
@@ -87,11 +87,11 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     let s = pool.install(|| run_sweep(&r, &opts, &progress))?;
     bar.finish_and_clear();
     if s.already_complete {
-        eprintln!("{} is complete (no partial run); use --fresh to run again", s.csv.display());
+        say!("{} is complete (no partial run); use --fresh to run again", s.csv.display());
     } else {
         let cpu = if s.point_cpu_seconds.is_finite() { s.point_cpu_seconds } else { s.point_seconds };
         let per_point = cpu / s.ran.max(1) as f64;
-        eprintln!(
+        say!(
             "{} points{} in {:.1} s wall: {:.2} CPU-s per point, {:.0} points/hour per core, {:.2} M events per CPU-second",
             s.ran,
             if s.resumed_from > 0 { format!(" (resumed with {} done)", s.resumed_from) } else { String::new() },
@@ -100,11 +100,11 @@ pub fn run(a: &SweepArgs) -> Result<()> {
             3600.0 / per_point.max(1e-9),
             s.events as f64 / cpu.max(1e-9) / 1e6
         );
-        eprintln!("wrote {} and {}", s.csv.display(), s.timing.display());
+        say!("wrote {} and {}", s.csv.display(), s.timing.display());
     }
     if shard.is_none() && s.finished {
         for f in draw_all(&r, &s.csv)? {
-            eprintln!("wrote {}", f.display());
+            say!("wrote {}", f.display());
         }
     }
     Ok(())

@@ -282,6 +282,6 @@ pub fn run(a: &TraceArgs) -> Result<()> {
     let png_path = with_ext(&prefix, "png");
     let title = spec.title.clone().unwrap_or_else(|| "Grain height z(t)".to_string());
     xy_panels(&png_path, &title, &panels, spec.cols).inspect_err(|_| shallowbox::output::discard(&csv_path))?;
-    eprintln!("wrote {} and {}", csv_path.display(), png_path.display());
+    say!("wrote {} and {}", csv_path.display(), png_path.display());
     Ok(())
 }

@@ -275,7 +275,7 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
         shallowbox::output::discard(&txt_path);
     })?;
     shallowbox::output::print(&report)?;
-    eprintln!(
+    say!(
         "wrote {}, {} and {} ({:.1} s)",
         csv_path.display(),
         txt_path.display(),
