@@ -176,7 +176,7 @@ for c in cases:
 def bounded(cmd, shell=False, cwd=None):
     """Run in its own process group; on timeout the whole group is ended (it is ours alone)."""
     p = subprocess.Popen(cmd, shell=shell, executable="/bin/bash" if shell else None, cwd=cwd,
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, process_group=0)
     try:
         out, err = p.communicate(timeout=TIMEOUT)
     except subprocess.TimeoutExpired:

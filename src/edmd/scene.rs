@@ -229,7 +229,7 @@ impl Scene {
         if !(samples <= 1e7) {
             return Err(Error::range(
                 "run.periods × run.samples_per_period",
-                samples,
+                crate::error::short(samples),
                 "[1, 1e7] samples (each a row of the time series kept in memory)",
             ));
         }
