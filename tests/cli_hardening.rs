@@ -301,3 +301,29 @@ fn a_second_run_on_the_same_output_is_refused_at_once() {
     first.kill().unwrap();
     first.wait().unwrap();
 }
+
+#[test]
+fn a_map_partial_of_a_changed_spec_is_refused_naming_the_key() {
+    let t = Tmp::new("changed");
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/azeta_small_ci.toml"))
+        .unwrap()
+        .replace("n = 60", "n = 4");
+    let spec = t.spec(&text);
+    let m: shallowbox::sweep::raster::MapSpec = shallowbox::sweep::spec::read_spec(&spec).unwrap();
+    // a killed run's partial (header only) and its spec marker
+    std::fs::write(t.path("o.spec.toml.partial"), toml::to_string(&m).unwrap()).unwrap();
+    let header = "amp,zeta,ix,iy,dominant,regimes,attractors,period,impacts_per_cycle,lyapunov,top_v_out,bottom_v_out";
+    std::fs::write(t.path("o.csv.partial"), format!("{header}\n")).unwrap();
+    // comments and whitespace are no change: the run resumes
+    let spec2 = t.path("same.toml");
+    std::fs::write(&spec2, format!("# a comment\n\n{}", text.replace("\n", "   \n\n"))).unwrap();
+    let out = t.path("o");
+    let o = run_in(&t.0, &["map", spec2.to_str().unwrap(), "--out", out.to_str().unwrap()], Duration::from_secs(30));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // a changed key is named
+    std::fs::write(t.path("o.spec.toml.partial"), toml::to_string(&m).unwrap()).unwrap();
+    std::fs::write(t.path("o.csv.partial"), format!("{header}\n")).unwrap();
+    let spec3 = t.path("changed.toml");
+    std::fs::write(&spec3, text.replace("ics = 4", "ics = 3")).unwrap();
+    refused(&t.0, &["map", spec3.to_str().unwrap(), "--out", out.to_str().unwrap()], &["another `ics`", "--fresh"]);
+}

@@ -319,10 +319,15 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
     let done = if tmp.exists() {
         let old = std::fs::read_to_string(&marker).unwrap_or_default();
         if old != mark {
-            return Err(Error::invalid(
-                &tmp.display().to_string(),
-                "a partial run of another spec or shard is here; rerun with --fresh to discard it",
-            ));
+            let key = match (serde_json::from_str(&old), serde_json::from_str(&mark)) {
+                (Ok(o), Ok(n)) => super::spec::changed_key(&o, &n),
+                _ => None,
+            };
+            let what = match key {
+                Some(k) => format!("a partial run of this output was made with another `{k}`"),
+                None => "a partial run of another spec or shard is here".to_string(),
+            };
+            return Err(Error::invalid(&tmp.display().to_string(), format!("{what}; rerun with --fresh to discard it")));
         }
         scan_partial(&tmp, &head_partial, members)?
     } else {

@@ -251,6 +251,22 @@ pub fn run_map(
     // resume: same spec, complete lines only
     let mut done = 0usize;
     let same_spec = std::fs::read_to_string(&spec_path).map(|s| s == spec_text).unwrap_or(false);
+    if !fresh && !same_spec && tmp.exists() {
+        // a partial run of a changed spec: say which key changed instead of discarding it
+        let old: Option<serde_json::Value> = std::fs::read_to_string(&spec_path)
+            .ok()
+            .and_then(|t| toml::from_str::<toml::Value>(&t).ok())
+            .and_then(|v| serde_json::to_value(v).ok());
+        let new = toml::from_str::<toml::Value>(&spec_text).ok().and_then(|v| serde_json::to_value(v).ok());
+        let what = match (old, new) {
+            (Some(o), Some(n)) => match super::spec::changed_key(&o, &n) {
+                Some(k) => format!("a partial run of this output was made with another `{k}`"),
+                None => "a partial run of this output has an unreadable spec marker".to_string(),
+            },
+            _ => "a partial run of this output has no readable spec marker".to_string(),
+        };
+        return Err(Error::invalid(&tmp.display().to_string(), format!("{what}; rerun with --fresh to discard it")));
+    }
     if !fresh && same_spec && tmp.exists() {
         done = read_partial(spec, &tmp, &header, &mut codes)?;
     } else {

@@ -49,6 +49,32 @@ where
         .map(Some)
 }
 
+/// The dotted key of the first difference between two specs (`None` when equal), for "the spec
+/// changed" messages; `old` and `new` are any serialisable form of them (TOML or JSON).
+pub fn changed_key(old: &serde_json::Value, new: &serde_json::Value) -> Option<String> {
+    use serde_json::Value;
+    fn walk(a: &Value, b: &Value, path: &str) -> Option<String> {
+        let sub = |k: &str| if path.is_empty() { k.to_string() } else { format!("{path}.{k}") };
+        match (a, b) {
+            (Value::Object(x), Value::Object(y)) => {
+                let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+                keys.sort();
+                keys.dedup();
+                keys.into_iter().find_map(|k| match (x.get(k), y.get(k)) {
+                    (Some(u), Some(v)) => walk(u, v, &sub(k)),
+                    _ => Some(sub(k)),
+                })
+            }
+            (Value::Array(x), Value::Array(y)) if x.len() == y.len() => {
+                x.iter().zip(y).enumerate().find_map(|(i, (u, v))| walk(u, v, &format!("{path}[{i}]")))
+            }
+            _ if a == b => None,
+            _ => Some(if path.is_empty() { "(the whole spec)".to_string() } else { path.to_string() }),
+        }
+    }
+    walk(old, new, "")
+}
+
 /// A parameter that can be fixed or swept.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Hash)]
 #[serde(rename_all = "lowercase")]
@@ -200,4 +226,19 @@ pub fn check_corners(fixed: &Fixed, axes: &[(&str, AxisSpec)]) -> Result<()> {
         })?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::changed_key;
+    use serde_json::json;
+
+    #[test]
+    fn the_first_changed_key_is_named() {
+        let a = json!({"x": {"min": 0.0, "n": 4}, "ics": 4, "values": [1, 2]});
+        assert_eq!(changed_key(&a, &a), None);
+        assert_eq!(changed_key(&a, &json!({"x": {"min": 0.0, "n": 5}, "ics": 4, "values": [1, 2]})).as_deref(), Some("x.n"));
+        assert_eq!(changed_key(&a, &json!({"x": {"min": 0.0, "n": 4}, "ics": 4, "values": [1, 3]})).as_deref(), Some("values[1]"));
+        assert_eq!(changed_key(&a, &json!({"x": {"min": 0.0, "n": 4}, "values": [1, 2]})).as_deref(), Some("ics"));
+    }
 }
