@@ -28,6 +28,8 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
     if out.as_os_str().is_empty() || out.exists() && !out.is_dir() {
         return Err(shallowbox::Error::invalid("--out", format!("`{}` is not a directory", out.display())));
     }
+    // the scene is checked before anything is created next to the output
+    shallowbox::edmd::Scene::load(&a.scene)?;
     // one run per output directory (DIR.lock next to it, removed at the end)
     let _lock = shallowbox::output::lock(&out)?;
     let s = run_scene(&a.scene, &RunOpts { out: out.clone(), resume: a.resume, progress: !a.quiet, stop_after: None })?;

@@ -45,6 +45,10 @@ pub fn run(a: &OrbitArgs) -> Result<()> {
     // ten times the fastest wall allowed (ζ ≤ 1e3)
     check_range("--v0", a.v0, -1e4, false, 1e4, false)?;
     check_range("--z0", a.z0, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+    let d = 0.5 * (setup.height - 1.0);
+    if !(a.z0 >= -d && a.z0 <= d) {
+        return Err(Error::range("--z0", a.z0, &format!("[{}, {}] (h − σ)/2 either side of the box's mid-plane", -d, d)));
+    }
     let any = setup.solver();
     if let Some(p) = &a.out {
         shallowbox::output::check_target("--out", p)?;
