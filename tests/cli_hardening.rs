@@ -327,3 +327,25 @@ fn a_map_partial_of_a_changed_spec_is_refused_naming_the_key() {
     std::fs::write(&spec3, text.replace("ics = 4", "ics = 3")).unwrap();
     refused(&t.0, &["map", spec3.to_str().unwrap(), "--out", out.to_str().unwrap()], &["another `ics`", "--fresh"]);
 }
+
+#[test]
+fn edmd_without_resume_never_overwrites_a_run() {
+    let t = Tmp::new("edmd-over");
+    let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/fig5_beta01.toml"))
+        .unwrap()
+        .replace("periods = 10000.0", "periods = 2.0")
+        .replace("warmup = 2000.0", "warmup = 1.0")
+        .replace("n = 410", "n = 40")
+        .replace("lx = 90.01", "lx = 12.0");
+    let spec = t.spec(&base);
+    let out = t.path("out");
+    let args = ["edmd", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"];
+    assert!(run_in(&t.0, &args, Duration::from_secs(30)).status.success());
+    let before = std::fs::read(out.join("summary.json")).unwrap();
+    refused(&t.0, &args, &["holds a run", "--resume", "--fresh"]);
+    assert_eq!(std::fs::read(out.join("summary.json")).unwrap(), before);
+    let mut fresh = args.to_vec();
+    fresh.push("--fresh");
+    assert!(run_in(&t.0, &fresh, Duration::from_secs(30)).status.success());
+    assert!(!t.path("out.lock").exists());
+}

@@ -15,6 +15,9 @@ pub struct EdmdArgs {
     /// Output directory (default results/edmd/<scene name>).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Start over in an output directory that holds a run (without it such a directory is refused).
+    #[arg(long, conflicts_with = "resume")]
+    pub fresh: bool,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -32,6 +35,19 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
     shallowbox::edmd::Scene::load(&a.scene)?;
     // one run per output directory (DIR.lock next to it, removed at the end)
     let _lock = shallowbox::output::lock(&out)?;
+    // never overwrite a run silently: continue it or start over, on request
+    if !a.resume {
+        if let Some(f) = ["checkpoint.bin", "summary.json"].iter().map(|f| out.join(f)).find(|f| f.exists()) {
+            if a.fresh {
+                let _ = std::fs::remove_file(out.join("checkpoint.bin"));
+            } else {
+                return Err(shallowbox::Error::invalid(
+                    "--out",
+                    format!("{} holds a run ({}); --resume continues it, --fresh starts over", out.display(), f.display()),
+                ));
+            }
+        }
+    }
     let s = run_scene(&a.scene, &RunOpts { out: out.clone(), resume: a.resume, progress: !a.quiet, stop_after: None })?;
     say!(
         "{} samples, {} events ({:.2} M events/s this run), <c> = {:.4} over {} samples after warm-up; outputs in {}",
