@@ -44,7 +44,25 @@ enum Cmd {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) if !e.use_stderr() => {
+            // --help, --version
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            let _ = e.print();
+            return ExitCode::from(2);
+        }
+        Err(e) => {
+            // one line, as for every other bad input (clap adds usage and a --help hint)
+            let text = e.render().to_string();
+            let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("error: bad arguments");
+            say!("{} (see --help)", first.trim_end());
+            return ExitCode::from(2);
+        }
+    };
     let r = match &cli.cmd {
         Cmd::Orbit(a) => cli::orbit::run(a),
         Cmd::Classify(a) => cli::classify::run(a),

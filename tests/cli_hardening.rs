@@ -56,6 +56,10 @@ fn derived_drive_quantities_outside_their_ranges_are_refused_at_once() {
     refused(d, &["orbit", "--amp", "0.3", "--omega", "8", "--v0-wall", "2"], &["--v0-wall", "sawtooth only"]);
     refused(d, &["orbit", "--amp", "0.3", "--omega", "8", "--v0", "1e200"], &["--v0"]);
     refused(d, &["classify", "--amp", "0.3", "--omega", "8", "--ics", "100000000000"], &["--ics"]);
+    // flags that do not parse are one line too
+    refused(d, &["orbit", "--rn", "abc"], &["--rn", "abc"]);
+    refused(d, &["orbit", "--impacts", "-1"], &["-1"]);
+    refused(d, &["orbit", "--bogus", "1"], &["--bogus"]);
     // the ends of the ranges run, quickly
     for args in [
         ["--gamma", "1e6", "--zeta", "1e2", "--height", "1.82"],
