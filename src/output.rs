@@ -172,7 +172,10 @@ pub fn lock(path: &Path) -> Result<Lock> {
             Err(std::fs::TryLockError::WouldBlock) => {
                 return Err(Error::invalid(
                     &path.display().to_string(),
-                    format!("another run is writing this output (it holds {}); wait for it or choose another output", lp.display()),
+                    format!(
+                        "another run is writing this output (it holds {}); wait for it or choose another output",
+                        lp.display()
+                    ),
                 ))
             }
             Err(std::fs::TryLockError::Error(e)) => return Err(Error::io(lp.display(), e)),

@@ -209,7 +209,10 @@ impl Setup {
                 if v0_wall.is_some() {
                     return Err(Error::invalid(
                         n.v0_wall,
-                        format!("the wall speed applies to the sawtooth only; the {} drive is fixed by two of A, ω, Γ, ζ", profile.name()),
+                        format!(
+                            "the wall speed applies to the sawtooth only; the {} drive is fixed by two of A, ω, Γ, ζ",
+                            profile.name()
+                        ),
                     ));
                 }
                 (amp, omega) = drive.resolve(n)?;

@@ -29,10 +29,8 @@ fn refused(dir: &Path, args: &[&str], needles: &[&str]) {
 }
 
 fn files_in(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
-        .collect();
+    let mut v: Vec<String> =
+        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().to_string()).collect();
     v.sort();
     v
 }
@@ -175,7 +173,11 @@ fn devices_and_fifos_are_written_as_streams_not_replaced() {
     // through symlinks, so that a regression replaces the link and never the device itself
     let null = t.path("null");
     std::os::unix::fs::symlink("/dev/null", &null).unwrap();
-    let o = run_in(&t.0, &["orbit", "--amp", "0.3", "--omega", "8", "--out", null.to_str().unwrap()], Duration::from_secs(10));
+    let o = run_in(
+        &t.0,
+        &["orbit", "--amp", "0.3", "--omega", "8", "--out", null.to_str().unwrap()],
+        Duration::from_secs(10),
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(std::fs::symlink_metadata(&null).unwrap().file_type().is_symlink(), "the link was replaced");
     let full = t.path("full");
@@ -222,7 +224,10 @@ fn closed_pipe_ends_quietly_and_a_full_stdout_is_an_error_not_a_panic() {
     assert!(t0.elapsed() < Duration::from_secs(10));
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(o.stderr.is_empty(), "{}", String::from_utf8_lossy(&o.stderr));
-    for args in [&["classify", "--amp", "0.3", "--omega", "8", "--ics", "2"][..], &["classify", "--amp", "0.3", "--omega", "8", "--ics", "2", "--json"]] {
+    for args in [
+        &["classify", "--amp", "0.3", "--omega", "8", "--ics", "2"][..],
+        &["classify", "--amp", "0.3", "--omega", "8", "--ics", "2", "--json"],
+    ] {
         let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
         let o = Command::new(BIN).args(args).stdout(full).output().unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
@@ -269,13 +274,25 @@ fn merge_refuses_shards_of_another_seed_and_cut_rows() {
     }
     let other = t.path("other.toml");
     std::fs::write(&other, base.replace("seed = 6", "seed = 7")).unwrap();
-    let o = run_in(&t.0, &["sweep", other.to_str().unwrap(), "--quiet", "--shard", "1/2", "--out", "seed7.csv"], Duration::from_secs(60));
+    let o = run_in(
+        &t.0,
+        &["sweep", other.to_str().unwrap(), "--quiet", "--shard", "1/2", "--out", "seed7.csv"],
+        Duration::from_secs(60),
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s0 = t.path("sw.shard-0-of-2.csv");
     let s1 = t.path("sw.shard-1-of-2.csv");
-    let ok = run_in(&t.0, &["merge", s0.to_str().unwrap(), s1.to_str().unwrap(), "--out", "m.csv", "--spec", s], Duration::from_secs(30));
+    let ok = run_in(
+        &t.0,
+        &["merge", s0.to_str().unwrap(), s1.to_str().unwrap(), "--out", "m.csv", "--spec", s],
+        Duration::from_secs(30),
+    );
     assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
-    refused(&t.0, &["merge", s0.to_str().unwrap(), "seed7.csv", "--out", "m2.csv", "--spec", s], &["seed7.csv", "another seed"]);
+    refused(
+        &t.0,
+        &["merge", s0.to_str().unwrap(), "seed7.csv", "--out", "m2.csv", "--spec", s],
+        &["seed7.csv", "another seed"],
+    );
     // a row cut mid-field
     let text = std::fs::read_to_string(&s1).unwrap();
     std::fs::write(t.path("cut.csv"), &text[..text.len() - 7]).unwrap();

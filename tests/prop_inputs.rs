@@ -89,7 +89,8 @@ fn assert_clean(args: &[&str], o: &std::process::Output, files: &[&Path]) {
 }
 
 fn finite_text(t: &str) -> bool {
-    !t.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).any(|w| matches!(w, "nan" | "NaN" | "inf" | "Infinity"))
+    !t.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .any(|w| matches!(w, "nan" | "NaN" | "inf" | "Infinity"))
 }
 
 const FLAGS: [&str; 11] =

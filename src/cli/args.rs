@@ -1,7 +1,7 @@
 //! Flags shared by the single-grain commands.
+use clap::{Args, ValueEnum};
 use shallowbox::error::Result;
 use shallowbox::units::{DriveInput, Profile, Setup, FLAG_NAMES};
-use clap::{Args, ValueEnum};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ProfileArg {

@@ -2,19 +2,19 @@
 //! against one swept parameter, from several seeded initial conditions, several curves
 //! (profiles, β, …) overlaid. After `transient` impacts the next `record` impacts are kept, so
 //! periodic orbits show as points and chaotic bands as clouds.
-use shallowbox::output::write_atomic;
+use clap::Args;
+use rayon::prelude::*;
+use serde::Deserialize;
 use shallowbox::error::{Error, Result};
 use shallowbox::impact::Solver;
 use shallowbox::map::classify::{initial_state, mix};
 use shallowbox::map::{Bouncer, Event};
+use shallowbox::output::write_atomic;
 use shallowbox::render::{xy_panels, Axis, Series, Style, XyPanel};
 use shallowbox::sweep::spec::{check_corners, read_spec, AxisSpec, Fixed};
 use shallowbox::units::Setup;
 use shallowbox::wall::Side;
 use shallowbox::with_solver;
-use clap::Args;
-use rayon::prelude::*;
-use serde::Deserialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -144,7 +144,8 @@ impl BifSpec {
                 "[1, 1e8] recorded impacts (Fig. 2 right records 2.3e5)",
             ));
         }
-        let work = self.curves.len() as f64 * self.axis.n as f64 * self.ics as f64 * (self.transient + self.record) as f64;
+        let work =
+            self.curves.len() as f64 * self.axis.n as f64 * self.ics as f64 * (self.transient + self.record) as f64;
         if work > 1e10 {
             return Err(Error::range(
                 "curves × axis.n × ics × (transient + record)",
@@ -154,7 +155,14 @@ impl BifSpec {
         }
         for (name, r) in [("top_range", self.top_range), ("bottom_range", self.bottom_range)] {
             if let Some([lo, hi]) = r {
-                shallowbox::error::check_range(&format!("{name}[0]"), lo, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+                shallowbox::error::check_range(
+                    &format!("{name}[0]"),
+                    lo,
+                    f64::NEG_INFINITY,
+                    true,
+                    f64::INFINITY,
+                    true,
+                )?;
                 shallowbox::error::check_range(&format!("{name}[1]"), hi, lo, true, f64::INFINITY, true)?;
             }
         }

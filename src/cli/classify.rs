@@ -1,9 +1,9 @@
 //! `shallowbox classify`: the attractors at one parameter point.
 use super::args::DriveArgs;
+use clap::Args;
 use shallowbox::error::{Error, Result};
 use shallowbox::map::classify::{classify_point, Attractor, ClassifyParams};
 use shallowbox::with_solver;
-use clap::Args;
 use std::fmt::Write as _;
 
 #[derive(Debug, Clone, Args)]

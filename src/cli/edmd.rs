@@ -1,8 +1,8 @@
 //! `shallowbox edmd SCENE.toml`: run a many-grain scene (EDMD) with progress, checkpoints and
 //! exact resume.
+use clap::Args;
 use shallowbox::edmd::run::{run_scene, RunOpts};
 use shallowbox::error::Result;
-use clap::Args;
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Args)]
@@ -43,7 +43,11 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
             } else {
                 return Err(shallowbox::Error::invalid(
                     "--out",
-                    format!("{} holds a run ({}); --resume continues it, --fresh starts over", out.display(), f.display()),
+                    format!(
+                        "{} holds a run ({}); --resume continues it, --fresh starts over",
+                        out.display(),
+                        f.display()
+                    ),
                 ));
             }
         }

@@ -1,9 +1,9 @@
 //! `shallowbox map SPEC.toml`: a regime map (CSV + PNG), parallel, resumable.
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
 use shallowbox::error::Result;
 use shallowbox::sweep::raster::{run_map, MapSpec, Palette};
 use shallowbox::sweep::spec::read_spec;
-use clap::{Args, ValueEnum};
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -1,12 +1,12 @@
 //! `shallowbox orbit`: the impact sequence of one grain as CSV.
 use super::args::DriveArgs;
-use shallowbox::output::Sink;
+use clap::Args;
 use shallowbox::error::{check_range, Error, Result};
 use shallowbox::impact::Solver;
 use shallowbox::map::{Bouncer, Event};
+use shallowbox::output::Sink;
 use shallowbox::time::PhaseTime;
 use shallowbox::with_solver;
-use clap::Args;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -47,7 +47,11 @@ pub fn run(a: &OrbitArgs) -> Result<()> {
     check_range("--z0", a.z0, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
     let d = 0.5 * (setup.height - 1.0);
     if !(a.z0 >= -d && a.z0 <= d) {
-        return Err(Error::range("--z0", a.z0, &format!("[{}, {}] (h − σ)/2 either side of the box's mid-plane", -d, d)));
+        return Err(Error::range(
+            "--z0",
+            a.z0,
+            &format!("[{}, {}] (h − σ)/2 either side of the box's mid-plane", -d, d),
+        ));
     }
     let any = setup.solver();
     if let Some(p) = &a.out {

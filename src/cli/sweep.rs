@@ -1,10 +1,10 @@
 //! `shallowbox sweep SPEC.toml`: EDMD contrast sweeps in parallel, resumable, shardable.
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
 use shallowbox::error::Result;
 use shallowbox::sweep::contrast_plot::{draw_all, redraw_traces};
 use shallowbox::sweep::contrast_run::{default_csv, parse_shard, run_sweep, Progress, SweepOpts};
 use shallowbox::sweep::contrast_spec::load;
-use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Args)]
@@ -52,8 +52,13 @@ pub fn run(a: &SweepArgs) -> Result<()> {
             return Err(shallowbox::error::Error::range("--scene-of", p, &format!("[0, {}]", r.total() - 1)));
         }
         let pt = r.point(p)?;
-        let text = toml::to_string(&pt.scene).map_err(|e| shallowbox::error::Error::invalid("--scene-of", e.to_string()))?;
-        shallowbox::output::print(&format!("# point {p} of {}: {}\n{text}\n", a.spec.display(), r.describe(&pt.values)))?;
+        let text =
+            toml::to_string(&pt.scene).map_err(|e| shallowbox::error::Error::invalid("--scene-of", e.to_string()))?;
+        shallowbox::output::print(&format!(
+            "# point {p} of {}: {}\n{text}\n",
+            a.spec.display(),
+            r.describe(&pt.values)
+        ))?;
         return Ok(());
     }
     if a.plot_only {

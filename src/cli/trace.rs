@@ -1,18 +1,18 @@
 //! `shallowbox trace SPEC.toml`: the grain's height z(t) and both walls' contact levels over a
 //! few periods after a transient, one panel per case (profile, β, …), from one initial condition.
 use super::bifurcation::{overlay, padded_range, prefix_of, with_ext, CurveSpec};
-use shallowbox::output::write_atomic;
+use clap::Args;
+use serde::Deserialize;
 use shallowbox::error::{check_range, Error, Result};
 use shallowbox::impact::{Solver, VState};
 use shallowbox::map::classify::{classify_from, ClassifyParams};
 use shallowbox::map::{Bouncer, Event};
+use shallowbox::output::write_atomic;
 use shallowbox::render::{xy_panels, Axis, Series, Style, XyPanel};
 use shallowbox::sweep::spec::{read_spec, Fixed};
 use shallowbox::time::PhaseTime;
 use shallowbox::wall::Side;
 use shallowbox::with_solver;
-use clap::Args;
-use serde::Deserialize;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 

@@ -7,13 +7,13 @@
 //! (both_T preferred, then any periodic pair), and among matching pairs the closest is taken
 //! (nearest-neighbour identification of "the same attractor").
 use super::bifurcation::{prefix_of, tidy, with_ext, BifSpec, BifurcationArgs};
-use shallowbox::output::write_atomic;
+use rayon::prelude::*;
 use shallowbox::error::{Error, Result};
 use shallowbox::map::classify::{classify_point, mix, Attractor, ClassifyParams, Regime};
+use shallowbox::output::write_atomic;
 use shallowbox::render::{xy_panels, Axis, Series, Style, XyPanel};
 use shallowbox::sweep::spec::read_spec;
 use shallowbox::with_solver;
-use rayon::prelude::*;
 use std::fmt::Write as _;
 
 pub type ValidateArgs = BifurcationArgs;

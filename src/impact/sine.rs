@@ -22,8 +22,8 @@
 //! - The contact just left is never returned: a convex gap leaving its wall has slope > 0; a
 //!   concave one is bracketed from the right, where only the later root lies.
 use super::quadratic::first_contact;
-use crate::math::trig::{sin_cos, sin_cos_m1};
 use super::{next_piece, step_within, Column, Flight, PhaseCache, Solver, VState};
+use crate::math::trig::{sin_cos, sin_cos_m1};
 use crate::time::PhaseTime;
 use crate::wall::{Side, Sine, WallMotion};
 

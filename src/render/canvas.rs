@@ -1,8 +1,8 @@
 //! Shared plumbing: atomic PNG output, sizes, plot margins, axes with ticks, raster filling.
 use super::text::{self, Font, H, V};
 use super::{init_fonts, Axis};
-use crate::output::partial_path;
 use crate::error::{Error, Result};
+use crate::output::partial_path;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::ops::Range;
@@ -45,7 +45,8 @@ pub(crate) const MAX_PIXELS: u64 = 100_000_000;
 
 /// Refuse an empty image or one above [`MAX_PIXELS`].
 pub(crate) fn check_size(size: (u64, u64)) -> Result<()> {
-    if size.0 == 0 || size.1 == 0 || size.0.saturating_mul(size.1) > MAX_PIXELS || size.0.max(size.1) > u32::MAX as u64 {
+    if size.0 == 0 || size.1 == 0 || size.0.saturating_mul(size.1) > MAX_PIXELS || size.0.max(size.1) > u32::MAX as u64
+    {
         return Err(Error::invalid(
             "image size",
             format!("{} × {} px is empty or above {MAX_PIXELS} pixels (fewer panels or columns)", size.0, size.1),

@@ -52,7 +52,9 @@ pub fn check_figure(f: &FigureSpec, header: &[String]) -> Result<()> {
         return Err(Error::invalid("figure.file", "empty"));
     }
     crate::output::check_target("figure.file", Path::new(&f.file))?;
-    for (lo_key, lo, hi_key, hi) in [("figure.zmin", f.zmin, "figure.zmax", f.zmax), ("figure.ymin", f.ymin, "figure.ymax", f.ymax)] {
+    for (lo_key, lo, hi_key, hi) in
+        [("figure.zmin", f.zmin, "figure.zmax", f.zmax), ("figure.ymin", f.ymin, "figure.ymax", f.ymax)]
+    {
         if let Some(a) = lo {
             check_range(lo_key, a, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
         }

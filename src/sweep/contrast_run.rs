@@ -3,9 +3,9 @@
 //! index so its bytes depend neither on the thread count nor on sharding. Wall times go to a
 //! sidecar `*.timing.csv`.
 use super::contrast_spec::{point_seed, value_text, Resolved};
-use crate::output::partial_path;
 use crate::edmd::batch::{self, BatchOpts, BatchResult};
 use crate::error::{Error, Result};
+use crate::output::partial_path;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -327,7 +327,10 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
                 Some(k) => format!("a partial run of this output was made with another `{k}`"),
                 None => "a partial run of another spec or shard is here".to_string(),
             };
-            return Err(Error::invalid(&tmp.display().to_string(), format!("{what}; rerun with --fresh to discard it")));
+            return Err(Error::invalid(
+                &tmp.display().to_string(),
+                format!("{what}; rerun with --fresh to discard it"),
+            ));
         }
         scan_partial(&tmp, &head_partial, members)?
     } else {
@@ -464,7 +467,9 @@ pub fn check_shards(r: &Resolved, inputs: &[PathBuf]) -> Result<()> {
             if !l.starts_with(&key) {
                 return Err(Error::invalid(
                     &name,
-                    format!("point {idx} was run with other parameters or another seed than this spec gives (`{key}…`)"),
+                    format!(
+                        "point {idx} was run with other parameters or another seed than this spec gives (`{key}…`)"
+                    ),
                 ));
             }
         }

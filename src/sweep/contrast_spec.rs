@@ -442,7 +442,8 @@ impl Resolved {
         }
         let header = super::contrast_run::header(self);
         for (k, f) in self.figures.iter().enumerate() {
-            super::contrast_plot::check_figure(f, &header).map_err(|e| Error::invalid(&format!("figure[{k}]"), e.to_string()))?;
+            super::contrast_plot::check_figure(f, &header)
+                .map_err(|e| Error::invalid(&format!("figure[{k}]"), e.to_string()))?;
             // a heatmap over two axes needs every other axis fixed, or cells would hold several points
             let keys: Vec<&str> = self.axes.iter().map(|(k, _)| k.as_str()).collect();
             let y = f.y.as_deref().unwrap_or("");

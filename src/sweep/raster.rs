@@ -1,9 +1,9 @@
 //! Regime maps: a grid of parameter points classified in parallel (rayon), streamed to CSV row by
 //! row in a fixed order so the bytes do not depend on the thread count; resumable after a kill.
 use super::spec::{check_corners, AxisSpec, Fixed, Param};
-use crate::output::partial_path;
 use crate::error::{check_range, Error, Result};
 use crate::map::classify::{classify_point, mix, Attractor, ClassifyParams, Regime};
+use crate::output::partial_path;
 use crate::render::{self, Axis, CatPanel, Category};
 use crate::with_solver;
 use rayon::prelude::*;
@@ -86,7 +86,11 @@ impl MapSpec {
                     return Err(Error::invalid("panels.param", "must differ from the map axes"));
                 }
                 if p.values.len() > 1000 {
-                    return Err(Error::range("panels.values", format!("{} values", p.values.len()), "1 to 1000 values"));
+                    return Err(Error::range(
+                        "panels.values",
+                        format!("{} values", p.values.len()),
+                        "1 to 1000 values",
+                    ));
                 }
                 render::check_panels_fit(p.values.len(), p.cols, &palette(self.palette.unwrap_or_default()).0)
                     .map_err(|e| Error::invalid("panels.cols", e.to_string()))?;

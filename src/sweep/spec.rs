@@ -237,8 +237,14 @@ mod tests {
     fn the_first_changed_key_is_named() {
         let a = json!({"x": {"min": 0.0, "n": 4}, "ics": 4, "values": [1, 2]});
         assert_eq!(changed_key(&a, &a), None);
-        assert_eq!(changed_key(&a, &json!({"x": {"min": 0.0, "n": 5}, "ics": 4, "values": [1, 2]})).as_deref(), Some("x.n"));
-        assert_eq!(changed_key(&a, &json!({"x": {"min": 0.0, "n": 4}, "ics": 4, "values": [1, 3]})).as_deref(), Some("values[1]"));
+        assert_eq!(
+            changed_key(&a, &json!({"x": {"min": 0.0, "n": 5}, "ics": 4, "values": [1, 2]})).as_deref(),
+            Some("x.n")
+        );
+        assert_eq!(
+            changed_key(&a, &json!({"x": {"min": 0.0, "n": 4}, "ics": 4, "values": [1, 3]})).as_deref(),
+            Some("values[1]")
+        );
         assert_eq!(changed_key(&a, &json!({"x": {"min": 0.0, "n": 4}, "values": [1, 2]})).as_deref(), Some("ics"));
     }
 }
