@@ -1,6 +1,17 @@
+// `!(a < b)` is used on purpose: it is true for NaN, which these guards must reject or stop on.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 use clap::{Parser, Subcommand};
-use shallowbox::cli;
 use std::process::ExitCode;
+
+/// A line on stderr; a closed or full stderr loses the line instead of panicking as `eprintln!` does.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($t)*);
+    }};
+}
+
+mod cli;
 
 /// Grains in a vertically vibrated shallow box: exact single-grain bounce maps.
 #[derive(Parser)]
@@ -33,7 +44,25 @@ enum Cmd {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) if !e.use_stderr() => {
+            // --help, --version
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            let _ = e.print();
+            return ExitCode::from(2);
+        }
+        Err(e) => {
+            // one line, as for every other bad input (clap adds usage and a --help hint)
+            let text = e.render().to_string();
+            let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("error: bad arguments");
+            say!("{} (see --help)", first.trim_end());
+            return ExitCode::from(2);
+        }
+    };
     let r = match &cli.cmd {
         Cmd::Orbit(a) => cli::orbit::run(a),
         Cmd::Classify(a) => cli::classify::run(a),
@@ -46,9 +75,10 @@ fn main() -> ExitCode {
         Cmd::Merge(a) => cli::merge::run(a),
     };
     match r {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) | Err(shallowbox::Error::Closed) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr(), "error: {e}");
             ExitCode::from(2)
         }
     }

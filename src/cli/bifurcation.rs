@@ -2,19 +2,19 @@
 //! against one swept parameter, from several seeded initial conditions, several curves
 //! (profiles, β, …) overlaid. After `transient` impacts the next `record` impacts are kept, so
 //! periodic orbits show as points and chaotic bands as clouds.
-use super::output::write_atomic;
-use crate::error::{Error, Result};
-use crate::impact::Solver;
-use crate::map::classify::{initial_state, mix};
-use crate::map::{Bouncer, Event};
-use crate::render::{xy_panels, Axis, Series, Style, XyPanel};
-use crate::sweep::spec::{check_corners, read_spec, AxisSpec, Fixed};
-use crate::units::Setup;
-use crate::wall::Side;
-use crate::with_solver;
 use clap::Args;
 use rayon::prelude::*;
 use serde::Deserialize;
+use shallowbox::error::{Error, Result};
+use shallowbox::impact::Solver;
+use shallowbox::map::classify::{initial_state, mix};
+use shallowbox::map::{Bouncer, Event};
+use shallowbox::output::write_atomic;
+use shallowbox::render::{xy_panels, Axis, Series, Style, XyPanel};
+use shallowbox::sweep::spec::{check_corners, read_spec, AxisSpec, Fixed};
+use shallowbox::units::Setup;
+use shallowbox::wall::Side;
+use shallowbox::with_solver;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -36,6 +36,7 @@ pub struct BifurcationArgs {
 pub struct CurveSpec {
     pub label: String,
     /// RGB colour; default from the paper's palette (red, blue, green, …) by position.
+    #[serde(default, deserialize_with = "shallowbox::sweep::spec::exact")]
     pub color: Option<[u8; 3]>,
     #[serde(default)]
     pub fixed: Fixed,
@@ -63,7 +64,9 @@ pub struct BifSpec {
     pub record: u64,
     /// Displayed velocity ranges [min, max] of the top and bottom panels (default: all data);
     /// the CSV always has every point.
+    #[serde(default, deserialize_with = "shallowbox::sweep::spec::exact")]
     pub top_range: Option<[f64; 2]>,
+    #[serde(default, deserialize_with = "shallowbox::sweep::spec::exact")]
     pub bottom_range: Option<[f64; 2]>,
     /// `shallowbox validate` only: relative differences whose first crossing is reported.
     pub thresholds: Option<Vec<f64>>,
@@ -132,10 +135,35 @@ impl BifSpec {
             return Err(Error::range("transient", self.transient, "[0, 1e8]"));
         }
         self.axis.check("axis")?;
+        // every recorded impact may be a distinct velocity kept until the figure is drawn
+        let recorded = self.curves.len() as f64 * self.axis.n as f64 * self.ics as f64 * self.record as f64;
+        if recorded > 1e8 {
+            return Err(Error::range(
+                "curves × axis.n × ics × record",
+                shallowbox::error::short(recorded),
+                "[1, 1e8] recorded impacts (Fig. 2 right records 2.3e5)",
+            ));
+        }
+        let work =
+            self.curves.len() as f64 * self.axis.n as f64 * self.ics as f64 * (self.transient + self.record) as f64;
+        if work > 1e10 {
+            return Err(Error::range(
+                "curves × axis.n × ics × (transient + record)",
+                shallowbox::error::short(work),
+                "[1, 1e10] impacts (about half an hour of one core; Fig. 2 right needs 5e6)",
+            ));
+        }
         for (name, r) in [("top_range", self.top_range), ("bottom_range", self.bottom_range)] {
             if let Some([lo, hi]) = r {
-                crate::error::check_range(&format!("{name}[0]"), lo, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
-                crate::error::check_range(&format!("{name}[1]"), hi, lo, true, f64::INFINITY, true)?;
+                shallowbox::error::check_range(
+                    &format!("{name}[0]"),
+                    lo,
+                    f64::NEG_INFINITY,
+                    true,
+                    f64::INFINITY,
+                    true,
+                )?;
+                shallowbox::error::check_range(&format!("{name}[1]"), hi, lo, true, f64::INFINITY, true)?;
             }
         }
         for (i, c) in self.curves.iter().enumerate() {
@@ -167,6 +195,8 @@ pub fn prefix_of(spec: &Path, out: Option<&Path>) -> Result<PathBuf> {
         Some(p) => p.to_path_buf(),
         None => PathBuf::from(spec.file_stem().ok_or_else(|| Error::invalid("SPEC", "has no file name"))?),
     };
+    let files: Vec<PathBuf> = ["csv", "png", "txt"].iter().map(|e| with_ext(&p, e)).collect();
+    shallowbox::output::check_prefix("--out", &p, &files)?;
     if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
     }
@@ -312,8 +342,9 @@ pub fn run(a: &BifurcationArgs) -> Result<()> {
         &title,
         &[panel("top wall", &series_top, spec.top_range), panel("bottom wall", &series_bot, spec.bottom_range)],
         2,
-    )?;
-    eprintln!(
+    )
+    .inspect_err(|_| shallowbox::output::discard(&csv_path))?;
+    say!(
         "wrote {} and {} ({} curves × {} values × {} ICs, {} impacts recorded each; {} runs stuck; {:.1} s)",
         csv_path.display(),
         png_path.display(),

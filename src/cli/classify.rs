@@ -1,9 +1,10 @@
 //! `shallowbox classify`: the attractors at one parameter point.
 use super::args::DriveArgs;
-use crate::error::{Error, Result};
-use crate::map::classify::{classify_point, Attractor, ClassifyParams, LyapunovStatus};
-use crate::with_solver;
 use clap::Args;
+use shallowbox::error::{Error, Result};
+use shallowbox::map::classify::{classify_point, Attractor, ClassifyParams, LyapunovStatus};
+use shallowbox::with_solver;
+use std::fmt::Write as _;
 
 #[derive(Debug, Clone, Args)]
 pub struct ClassifyArgs {
@@ -54,8 +55,8 @@ struct Report<'a> {
 
 pub fn run(a: &ClassifyArgs) -> Result<()> {
     let setup = a.drive.setup()?;
-    if a.ics == 0 {
-        return Err(Error::range("--ics", 0, "[1, 2^64)"));
+    if a.ics == 0 || a.ics > 10_000 {
+        return Err(Error::range("--ics", a.ics, "[1, 10000]"));
     }
     if a.lyapunov_impacts < 1000 {
         return Err(Error::range("--lyapunov-impacts", a.lyapunov_impacts, "[1000, 2^64)"));
@@ -74,7 +75,7 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
             omega: setup.omega,
             gamma: setup.gamma(),
             zeta: setup.zeta(),
-            beta: (setup.profile == crate::units::Profile::Parabolic).then_some(setup.beta),
+            beta: (setup.profile == shallowbox::units::Profile::Parabolic).then_some(setup.beta),
             rn: setup.rn,
             height: setup.height,
             gravity: setup.gravity,
@@ -85,23 +86,26 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
             confirm: a.confirm,
             attractors: &att,
         };
-        println!("{}", serde_json::to_string_pretty(&r).map_err(|e| Error::io("stdout", e))?);
-        return Ok(());
+        let text = serde_json::to_string_pretty(&r).map_err(|e| Error::io("stdout", e))?;
+        return shallowbox::output::print(&format!("{text}\n"));
     }
-    println!(
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
         "{} A = {} σ, ω = {} √(g/σ), Γ = {:.4}, ζ = {:.4}{}, r_n = {}, h = {} σ: {} attractor(s) from {} initial conditions",
         setup.profile.name(),
         setup.amp,
         setup.omega,
         setup.gamma(),
         setup.zeta(),
-        if setup.profile == crate::units::Profile::Parabolic { format!(", β = {}", setup.beta) } else { String::new() },
+        if setup.profile == shallowbox::units::Profile::Parabolic { format!(", β = {}", setup.beta) } else { String::new() },
         setup.rn,
         setup.height,
         att.len(),
         a.ics
     );
-    println!(
+    let _ = writeln!(
+        out,
         "{:<11} {:>6} {:>7} {:>6} {:>20} {:>20} {:>22}  {:<28} {:<28}",
         "regime",
         "basin",
@@ -135,7 +139,8 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
                 .collect::<Vec<_>>()
                 .join(", ")
         };
-        println!(
+        let _ = writeln!(
+            out,
             "{:<11} {:>6.3} {:>7} {:>6} {:>20} {:>20} {:>22}  {:<28} {:<28}",
             at.regime.name(),
             at.basin_fraction,
@@ -159,12 +164,13 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
             LyapunovStatus::ShortRun => "classification run only",
             LyapunovStatus::Undefined => continue,
         };
-        println!(
+        let _ = writeln!(
+            out,
             "{}: exponents from {} impacts ({how}); λ₁ + λ₂ − 2 ln r_n × impacts per period = {}",
             at.regime.name(),
             l.lyapunov_impacts.unwrap_or(0),
             l.sum_rule_residual.map_or("-".into(), |x| format!("{x:.2e}"))
         );
     }
-    Ok(())
+    shallowbox::output::print(&out)
 }

@@ -1,8 +1,8 @@
 //! `shallowbox edmd SCENE.toml`: run a many-grain scene (EDMD) with progress, checkpoints and
 //! exact resume.
-use crate::edmd::run::{run_scene, RunOpts};
-use crate::error::Result;
 use clap::Args;
+use shallowbox::edmd::run::{run_scene, RunOpts};
+use shallowbox::error::Result;
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Args)]
@@ -15,6 +15,9 @@ pub struct EdmdArgs {
     /// Output directory (default results/edmd/<scene name>).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Start over in an output directory that holds a run (without it such a directory is refused).
+    #[arg(long, conflicts_with = "resume")]
+    pub fresh: bool,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -25,8 +28,32 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
         let stem = a.scene.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "scene".into());
         PathBuf::from("results/edmd").join(stem)
     });
+    if out.as_os_str().is_empty() || out.exists() && !out.is_dir() {
+        return Err(shallowbox::Error::invalid("--out", format!("`{}` is not a directory", out.display())));
+    }
+    // the scene is checked before anything is created next to the output
+    shallowbox::edmd::Scene::load(&a.scene)?;
+    // one run per output directory (DIR.lock next to it, removed at the end)
+    let _lock = shallowbox::output::lock(&out)?;
+    // never overwrite a run silently: continue it or start over, on request
+    if !a.resume {
+        if let Some(f) = ["checkpoint.bin", "summary.json"].iter().map(|f| out.join(f)).find(|f| f.exists()) {
+            if a.fresh {
+                let _ = std::fs::remove_file(out.join("checkpoint.bin"));
+            } else {
+                return Err(shallowbox::Error::invalid(
+                    "--out",
+                    format!(
+                        "{} holds a run ({}); --resume continues it, --fresh starts over",
+                        out.display(),
+                        f.display()
+                    ),
+                ));
+            }
+        }
+    }
     let s = run_scene(&a.scene, &RunOpts { out: out.clone(), resume: a.resume, progress: !a.quiet, stop_after: None })?;
-    eprintln!(
+    say!(
         "{} samples, {} events ({:.2} M events/s this run), <c> = {:.4} over {} samples after warm-up; outputs in {}",
         s.samples,
         s.events,

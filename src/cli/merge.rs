@@ -1,10 +1,10 @@
 //! `shallowbox merge A.csv B.csv ... --out FILE`: join shard CSVs of a sweep into the CSV an
 //! unsharded run writes (byte for byte), and their timing sidecars.
-use crate::error::Result;
-use crate::sweep::contrast_plot::draw_all;
-use crate::sweep::contrast_run::merge;
-use crate::sweep::contrast_spec::load;
 use clap::Args;
+use shallowbox::error::Result;
+use shallowbox::sweep::contrast_plot::draw_all;
+use shallowbox::sweep::contrast_run::{check_shards, merge};
+use shallowbox::sweep::contrast_spec::load;
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Args)]
@@ -28,14 +28,18 @@ pub fn run(a: &MergeArgs) -> Result<()> {
         Some(p) => Some(load(p)?.resolve(a.full)?),
         None => None,
     };
+    shallowbox::output::check_target("--out", &a.out)?;
+    if let Some(r) = &r {
+        check_shards(r, &a.inputs)?;
+    }
     let s = merge(&a.inputs, &a.out, r.as_ref().map(|r| r.total()))?;
-    eprintln!("{} points from {} files → {}", s.rows, a.inputs.len(), a.out.display());
+    say!("{} points from {} files → {}", s.rows, a.inputs.len(), a.out.display());
     if let Some(t) = s.timing {
-        eprintln!("timing → {}", t.display());
+        say!("timing → {}", t.display());
     }
     if let Some(r) = r {
         for f in draw_all(&r, &a.out)? {
-            eprintln!("wrote {}", f.display());
+            say!("wrote {}", f.display());
         }
     }
     Ok(())

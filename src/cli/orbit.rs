@@ -1,12 +1,12 @@
 //! `shallowbox orbit`: the impact sequence of one grain as CSV.
 use super::args::DriveArgs;
-use super::output::Sink;
-use crate::error::{check_range, Error, Result};
-use crate::impact::Solver;
-use crate::map::{Bouncer, Event};
-use crate::time::PhaseTime;
-use crate::with_solver;
 use clap::Args;
+use shallowbox::error::{check_range, Error, Result};
+use shallowbox::impact::Solver;
+use shallowbox::map::{Bouncer, Event};
+use shallowbox::output::Sink;
+use shallowbox::time::PhaseTime;
+use shallowbox::with_solver;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -35,17 +35,33 @@ pub const HEADER: &str = "n,t,phase,wall,z,v_in,v_out,wall_v";
 
 pub fn run(a: &OrbitArgs) -> Result<()> {
     let setup = a.drive.setup()?;
+    // 10⁹ impacts is minutes of work, far beyond any transient (the longest seen is 10⁵)
+    if a.skip > 1_000_000_000 {
+        return Err(Error::range("--skip", a.skip, "[0, 1e9]"));
+    }
     if a.impacts == 0 {
         return Err(Error::range("--impacts", 0, "[1, 2^64)"));
     }
-    check_range("--v0", a.v0, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+    // ten times the fastest wall allowed (ζ ≤ 1e3)
+    check_range("--v0", a.v0, -1e4, false, 1e4, false)?;
     check_range("--z0", a.z0, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+    let d = 0.5 * (setup.height - 1.0);
+    if !(a.z0 >= -d && a.z0 <= d) {
+        return Err(Error::range(
+            "--z0",
+            a.z0,
+            &format!("[{}, {}] (h − σ)/2 either side of the box's mid-plane", -d, d),
+        ));
+    }
     let any = setup.solver();
+    if let Some(p) = &a.out {
+        shallowbox::output::check_target("--out", p)?;
+    }
     let mut sink = Sink::open(a.out.as_deref())?;
     let note = with_solver!(&any, s => write_orbit(s.clone(), setup.rn, a, sink.writer()))?;
     sink.finish()?;
     if let Some(n) = note {
-        eprintln!("{n}");
+        say!("{n}");
     }
     Ok(())
 }
@@ -65,7 +81,7 @@ fn write_orbit<S: Solver>(s: S, rn: f64, a: &OrbitArgs, w: &mut dyn Write) -> Re
     let st = s.state_at(PhaseTime::ZERO, a.z0 + off, a.v0);
     let period = s.period();
     let mut b = Bouncer::new(s, rn, st);
-    let io = |e: std::io::Error| Error::io("output", e);
+    let io = |e: std::io::Error| shallowbox::output::write_error("output", e);
     writeln!(w, "{HEADER}").map_err(io)?;
     let mut n: u64 = 0;
     let end = a.skip.saturating_add(a.impacts);

@@ -1,10 +1,10 @@
 //! `shallowbox sweep SPEC.toml`: EDMD contrast sweeps in parallel, resumable, shardable.
-use crate::error::Result;
-use crate::sweep::contrast_plot::{draw_all, redraw_traces};
-use crate::sweep::contrast_run::{default_csv, parse_shard, run_sweep, Progress, SweepOpts};
-use crate::sweep::contrast_spec::load;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use shallowbox::error::Result;
+use shallowbox::sweep::contrast_plot::{draw_all, redraw_traces};
+use shallowbox::sweep::contrast_run::{default_csv, parse_shard, run_sweep, Progress, SweepOpts};
+use shallowbox::sweep::contrast_spec::load;
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Args)]
@@ -42,20 +42,29 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     let spec = load(&a.spec)?;
     let r = spec.resolve(a.full)?;
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
+    if a.out.is_none() && r.out.trim().is_empty() {
+        return Err(shallowbox::error::Error::invalid("out", "empty: give an output prefix (or --out)"));
+    }
     let csv = a.out.clone().unwrap_or_else(|| default_csv(&r, shard));
+    shallowbox::output::check_target("--out", &csv)?;
     if let Some(p) = a.scene_of {
         if p >= r.total() {
-            return Err(crate::error::Error::range("--scene-of", p, &format!("[0, {}]", r.total() - 1)));
+            return Err(shallowbox::error::Error::range("--scene-of", p, &format!("[0, {}]", r.total() - 1)));
         }
         let pt = r.point(p)?;
-        let text = toml::to_string(&pt.scene).map_err(|e| crate::error::Error::invalid("--scene-of", e.to_string()))?;
-        println!("# point {p} of {}: {}\n{text}", a.spec.display(), r.describe(&pt.values));
+        let text =
+            toml::to_string(&pt.scene).map_err(|e| shallowbox::error::Error::invalid("--scene-of", e.to_string()))?;
+        shallowbox::output::print(&format!(
+            "# point {p} of {}: {}\n{text}\n",
+            a.spec.display(),
+            r.describe(&pt.values)
+        ))?;
         return Ok(());
     }
     if a.plot_only {
         let figs = if csv.exists() { draw_all(&r, &csv)? } else { vec![] };
         for f in figs.into_iter().chain(redraw_traces(&r)?) {
-            eprintln!("wrote {}", f.display());
+            say!("wrote {}", f.display());
         }
         return Ok(());
     }
@@ -83,11 +92,11 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     let s = pool.install(|| run_sweep(&r, &opts, &progress))?;
     bar.finish_and_clear();
     if s.already_complete {
-        eprintln!("{} is complete (no partial run); use --fresh to run again", s.csv.display());
+        say!("{} is complete (no partial run); use --fresh to run again", s.csv.display());
     } else {
         let cpu = if s.point_cpu_seconds.is_finite() { s.point_cpu_seconds } else { s.point_seconds };
         let per_point = cpu / s.ran.max(1) as f64;
-        eprintln!(
+        say!(
             "{} points{} in {:.1} s wall: {:.2} CPU-s per point, {:.0} points/hour per core, {:.2} M events per CPU-second",
             s.ran,
             if s.resumed_from > 0 { format!(" (resumed with {} done)", s.resumed_from) } else { String::new() },
@@ -96,11 +105,11 @@ pub fn run(a: &SweepArgs) -> Result<()> {
             3600.0 / per_point.max(1e-9),
             s.events as f64 / cpu.max(1e-9) / 1e6
         );
-        eprintln!("wrote {} and {}", s.csv.display(), s.timing.display());
+        say!("wrote {} and {}", s.csv.display(), s.timing.display());
     }
     if shard.is_none() && s.finished {
         for f in draw_all(&r, &s.csv)? {
-            eprintln!("wrote {}", f.display());
+            say!("wrote {}", f.display());
         }
     }
     Ok(())

@@ -7,13 +7,13 @@
 //! (both_T preferred, then any periodic pair), and among matching pairs the closest is taken
 //! (nearest-neighbour identification of "the same attractor").
 use super::bifurcation::{prefix_of, tidy, with_ext, BifSpec, BifurcationArgs};
-use super::output::write_atomic;
-use crate::error::{Error, Result};
-use crate::map::classify::{classify_point, mix, Attractor, ClassifyParams, Regime};
-use crate::render::{xy_panels, Axis, Series, Style, XyPanel};
-use crate::sweep::spec::read_spec;
-use crate::with_solver;
 use rayon::prelude::*;
+use shallowbox::error::{Error, Result};
+use shallowbox::map::classify::{classify_point, mix, Attractor, ClassifyParams, Regime};
+use shallowbox::output::write_atomic;
+use shallowbox::render::{xy_panels, Axis, Series, Style, XyPanel};
+use shallowbox::sweep::spec::read_spec;
+use shallowbox::with_solver;
 use std::fmt::Write as _;
 
 pub type ValidateArgs = BifurcationArgs;
@@ -87,8 +87,11 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
         return Err(Error::invalid("curves", "validate needs a reference curve and at least one to compare"));
     }
     let thresholds = spec.thresholds.clone().unwrap_or_else(|| vec![0.01, 0.05]);
+    if thresholds.is_empty() || thresholds.len() > 100 {
+        return Err(Error::range("thresholds", format!("{} values", thresholds.len()), "1 to 100 values"));
+    }
     for (i, &t) in thresholds.iter().enumerate() {
-        crate::error::check_range(&format!("thresholds[{i}]"), t, 0.0, true, f64::INFINITY, true)?;
+        shallowbox::error::check_range(&format!("thresholds[{i}]"), t, 0.0, true, f64::INFINITY, true)?;
     }
     let prefix = prefix_of(&a.spec, a.out.as_deref())?;
     let t0 = std::time::Instant::now();
@@ -235,7 +238,7 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
     let csv_path = with_ext(&prefix, "csv");
     write_atomic(&csv_path, csv.as_bytes())?;
     let txt_path = with_ext(&prefix, "txt");
-    write_atomic(&txt_path, report.as_bytes())?;
+    write_atomic(&txt_path, report.as_bytes()).inspect_err(|_| shallowbox::output::discard(&csv_path))?;
 
     let x_axis = Axis::new(spec.axis.param.label(), spec.axis.min, spec.axis.max);
     let vy = super::bifurcation::padded_range(panels_v.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
@@ -267,9 +270,12 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
     ];
     let title = spec.title.clone().unwrap_or_else(|| "Validation against the reference curve".into());
     let png_path = with_ext(&prefix, "png");
-    xy_panels(&png_path, &title, &panels, 2)?;
-    print!("{report}");
-    eprintln!(
+    xy_panels(&png_path, &title, &panels, 2).inspect_err(|_| {
+        shallowbox::output::discard(&csv_path);
+        shallowbox::output::discard(&txt_path);
+    })?;
+    shallowbox::output::print(&report)?;
+    say!(
         "wrote {}, {} and {} ({:.1} s)",
         csv_path.display(),
         txt_path.display(),

@@ -3,9 +3,9 @@
 //! index so its bytes depend neither on the thread count nor on sharding. Wall times go to a
 //! sidecar `*.timing.csv`.
 use super::contrast_spec::{point_seed, value_text, Resolved};
-use crate::cli::output::partial_path;
 use crate::edmd::batch::{self, BatchOpts, BatchResult};
 use crate::error::{Error, Result};
+use crate::output::partial_path;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -292,6 +292,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
     if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
     }
+    let _lock = crate::output::lock(&csv)?;
     let tmp = partial_path(&csv);
     let marker = partial_path(&PathBuf::from(format!("{}.spec", csv.display())));
     let mark = marker_text(r, opts.shard);
@@ -322,9 +323,17 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
     let done = if tmp.exists() {
         let old = std::fs::read_to_string(&marker).unwrap_or_default();
         if old != mark {
+            let key = match (serde_json::from_str(&old), serde_json::from_str(&mark)) {
+                (Ok(o), Ok(n)) => super::spec::changed_key(&o, &n),
+                _ => None,
+            };
+            let what = match key {
+                Some(k) => format!("a partial run of this output was made with another `{k}`"),
+                None => "a partial run of another spec or shard is here".to_string(),
+            };
             return Err(Error::invalid(
                 &tmp.display().to_string(),
-                "a partial run of another spec or shard is here; rerun with --fresh to discard it",
+                format!("{what}; rerun with --fresh to discard it"),
             ));
         }
         scan_partial(&tmp, &head_partial, members)?
@@ -372,7 +381,8 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
             row(r, p, &pt.values, &pt.scene, &b),
             b.seconds,
             b.cpu_seconds,
-            b.counts.events as f64 / b.cpu_seconds
+            // empty when the point took less CPU time than the clock resolves
+            if b.cpu_seconds > 0.0 { format!("{}", b.counts.events as f64 / b.cpu_seconds) } else { String::new() }
         );
         let mut g = sink.lock().map_err(|_| Error::invalid("sweep", "a worker panicked"))?;
         g.0.write_all(line.as_bytes()).map_err(|e| Error::io(tmp.display(), e))?;
@@ -419,8 +429,15 @@ pub fn read_csv(path: &Path) -> Result<(String, BTreeMap<u64, String>)> {
     if !head.starts_with("index,") {
         return Err(Error::invalid(&name, "not a sweep CSV (first column must be `index`)"));
     }
+    if !text.ends_with('\n') {
+        return Err(Error::invalid(&name, "the last row is cut (no line end): the file is incomplete"));
+    }
+    let ncol = head.split(',').count();
     let mut rows = BTreeMap::new();
     for l in lines.filter(|l| !l.is_empty()) {
+        if l.split(',').count() != ncol {
+            return Err(Error::invalid(&name, format!("row `{l}` has {} of {ncol} columns", l.split(',').count())));
+        }
         let idx: u64 = l
             .split(',')
             .next()
@@ -431,6 +448,41 @@ pub fn read_csv(path: &Path) -> Result<(String, BTreeMap<u64, String>)> {
         }
     }
     Ok((head, rows))
+}
+
+/// Check shard CSVs against the sweep they claim to come from, before merging: the header, and
+/// for every row the point's index, axis values, N, N/N_monolayer and seed (a shard of another
+/// spec or seed differs in one of them).
+pub fn check_shards(r: &Resolved, inputs: &[PathBuf]) -> Result<()> {
+    let head = header(r).join(",");
+    for p in inputs {
+        let name = p.display().to_string();
+        let (h, rows) = read_csv(p)?;
+        if h != head {
+            return Err(Error::invalid(&name, "its columns are not those of this sweep spec (another spec?)"));
+        }
+        for (idx, l) in rows {
+            if idx >= r.total() {
+                return Err(Error::invalid(&name, format!("point {idx} is not in this sweep ({} points)", r.total())));
+            }
+            let pt = r.point(idx)?;
+            let n = pt.scene.grains.n;
+            let mut key = format!("{idx}");
+            for v in &pt.values {
+                let _ = write!(key, ",{}", value_text(v));
+            }
+            let _ = write!(key, ",{n},{},{},", n as f64 / r.n_monolayer(&pt.scene), point_seed(r.seed, idx));
+            if !l.starts_with(&key) {
+                return Err(Error::invalid(
+                    &name,
+                    format!(
+                        "point {idx} was run with other parameters or another seed than this spec gives (`{key}…`)"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 #[derive(Debug, Clone)]

@@ -1,9 +1,9 @@
 //! Regime maps: a grid of parameter points classified in parallel (rayon), streamed to CSV row by
 //! row in a fixed order so the bytes do not depend on the thread count; resumable after a kill.
 use super::spec::{check_corners, AxisSpec, Fixed, Param};
-use crate::cli::output::partial_path;
-use crate::error::{Error, Result};
+use crate::error::{check_range, Error, Result};
 use crate::map::classify::{classify_point, mix, Attractor, ClassifyParams, Exponents, Regime};
+use crate::output::partial_path;
 use crate::render::{self, Axis, CatPanel, Category};
 use crate::with_solver;
 use rayon::prelude::*;
@@ -34,6 +34,9 @@ pub struct Panels {
 fn three() -> usize {
     3
 }
+
+/// Most pixels a map (all panels together) may have: 10⁸, 100 MB of pixel codes.
+pub const MAX_PIXELS: u64 = 100_000_000;
 
 /// A regime-map spec file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -66,6 +69,11 @@ impl MapSpec {
         if let Some(k) = self.ics.filter(|k| *k > 1000) {
             return Err(Error::range("ics", k, "[1, 1000]"));
         }
+        // one byte per pixel is held for the figure
+        let pixels = (self.x.n as u64) * (self.y.n as u64) * self.panels.as_ref().map_or(1, |p| p.values.len() as u64);
+        if pixels > MAX_PIXELS {
+            return Err(Error::range("x.n × y.n × panels", pixels, &format!("[1, {MAX_PIXELS}] pixels")));
+        }
         let panels: Vec<Option<f64>> = match &self.panels {
             Some(p) => {
                 if p.values.is_empty() {
@@ -77,6 +85,15 @@ impl MapSpec {
                 if p.param == self.x.param || p.param == self.y.param {
                     return Err(Error::invalid("panels.param", "must differ from the map axes"));
                 }
+                if p.values.len() > 1000 {
+                    return Err(Error::range(
+                        "panels.values",
+                        format!("{} values", p.values.len()),
+                        "1 to 1000 values",
+                    ));
+                }
+                render::check_panels_fit(p.values.len(), p.cols, &palette(self.palette.unwrap_or_default()).0)
+                    .map_err(|e| Error::invalid("panels.cols", e.to_string()))?;
                 p.values.iter().map(|v| Some(*v)).collect()
             }
             None => vec![None],
@@ -93,6 +110,10 @@ impl MapSpec {
             };
             check_corners(&f, &[("x", self.x), ("y", self.y)])?;
         }
+        if let Some(o) = &self.out {
+            let o = Path::new(o);
+            crate::output::check_prefix("out", o, &[o.with_extension("csv"), o.with_extension("png")])?;
+        }
         if let Some(c) = &self.classify {
             if !(c.tol > 0.0 && c.tol < 1e-3) {
                 return Err(Error::range("classify.tol", c.tol, "(0, 1e-3)"));
@@ -106,6 +127,17 @@ impl MapSpec {
             if c.confirm > 100_000_000 {
                 return Err(Error::range("classify.confirm", c.confirm, "[0, 1e8]"));
             }
+            if c.cap > 10_000_000 {
+                return Err(Error::range("classify.cap", c.cap, "[probe, 1e7] impacts"));
+            }
+            if c.max_cycle == 0 || c.max_cycle > 10_000 {
+                return Err(Error::range("classify.max_cycle", c.max_cycle, "[1, 10000] impacts"));
+            }
+            if c.max_period == 0 || c.max_period > 10_000 {
+                return Err(Error::range("classify.max_period", c.max_period, "[1, 10000] periods"));
+            }
+            check_range("classify.lyap_threshold", c.lyap_threshold, 0.0, true, 10.0, false)?;
+            check_range("classify.chatter_window", c.chatter_window, 0.0, false, 0.01, false)?;
         }
         Ok(())
     }
@@ -212,6 +244,7 @@ pub fn run_map(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<MapSummary> {
     spec.validate()?;
+    crate::output::check_prefix("--out", prefix, &[prefix.with_extension("csv"), prefix.with_extension("png")])?;
     let t0 = std::time::Instant::now();
     let params = spec.classify.unwrap_or_default();
     let csv = prefix.with_extension("csv");
@@ -219,6 +252,7 @@ pub fn run_map(
     if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
     }
+    let _lock = crate::output::lock(&csv)?;
     let tmp = partial_path(&csv);
     let spec_path = partial_path(&prefix.with_extension("spec.toml"));
     let spec_text = toml::to_string(spec).map_err(|e| Error::invalid("spec", e.to_string()))?;
@@ -232,8 +266,24 @@ pub fn run_map(
     // resume: same spec, complete lines only
     let mut done = 0usize;
     let same_spec = std::fs::read_to_string(&spec_path).map(|s| s == spec_text).unwrap_or(false);
+    if !fresh && !same_spec && tmp.exists() {
+        // a partial run of a changed spec: say which key changed instead of discarding it
+        let old: Option<serde_json::Value> = std::fs::read_to_string(&spec_path)
+            .ok()
+            .and_then(|t| toml::from_str::<toml::Value>(&t).ok())
+            .and_then(|v| serde_json::to_value(v).ok());
+        let new = toml::from_str::<toml::Value>(&spec_text).ok().and_then(|v| serde_json::to_value(v).ok());
+        let what = match (old, new) {
+            (Some(o), Some(n)) => match super::spec::changed_key(&o, &n) {
+                Some(k) => format!("a partial run of this output was made with another `{k}`"),
+                None => "a partial run of this output has an unreadable spec marker".to_string(),
+            },
+            _ => "a partial run of this output has no readable spec marker".to_string(),
+        };
+        return Err(Error::invalid(&tmp.display().to_string(), format!("{what}; rerun with --fresh to discard it")));
+    }
     if !fresh && same_spec && tmp.exists() {
-        done = read_partial(&tmp, &header, &mut codes)?;
+        done = read_partial(spec, &tmp, &header, &mut codes)?;
     } else {
         std::fs::write(&spec_path, &spec_text).map_err(|e| Error::io(spec_path.display(), e))?;
         std::fs::write(&tmp, format!("{header}\n")).map_err(|e| Error::io(tmp.display(), e))?;
@@ -277,7 +327,7 @@ pub fn run_map(
     }
     drop(file);
     draw(spec, &png, &codes)?;
-    std::fs::rename(&tmp, &csv).map_err(|e| Error::io(csv.display(), e))?;
+    crate::output::commit(&tmp, &csv).inspect_err(|_| crate::output::discard(&png))?;
     let _ = std::fs::remove_file(&spec_path);
     let mut counts: Vec<(Regime, usize)> = Regime::ALL.iter().map(|r| (*r, 0)).collect();
     for c in &codes {
@@ -287,8 +337,21 @@ pub fn run_map(
     Ok(MapSummary { csv, png, pixels: total, resumed_from, counts, seconds: t0.elapsed().as_secs_f64() })
 }
 
-/// Read the complete rows of a partial CSV into `codes`; truncate a torn last line.
-fn read_partial(tmp: &Path, header: &str, codes: &mut [u8]) -> Result<usize> {
+/// The leading columns of pixel `n` in raster order: [panel value,] x, y, ix, iy.
+fn pixel_prefix(spec: &MapSpec, n: usize) -> String {
+    let (nx, ny) = (spec.x.n, spec.y.n);
+    let (p, iy, ix) = (n / (nx * ny), (n % (nx * ny)) / nx, n % nx);
+    let (xv, yv) = (spec.x.value(ix), spec.y.value(iy));
+    match &spec.panels {
+        Some(pp) => format!("{},{xv},{yv},{ix},{iy},", pp.values[p]),
+        None => format!("{xv},{yv},{ix},{iy},"),
+    }
+}
+
+/// Read the complete rows of a partial CSV into `codes`; truncate a torn last line. Every
+/// complete row must be the next pixel in raster order with the header's column count, or the
+/// partial file is refused (a deleted or edited line would otherwise lose or repeat a pixel).
+fn read_partial(spec: &MapSpec, tmp: &Path, header: &str, codes: &mut [u8]) -> Result<usize> {
     let f = File::open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
     let mut r = BufReader::new(f);
     let mut line = String::new();
@@ -315,7 +378,21 @@ fn read_partial(tmp: &Path, header: &str, codes: &mut [u8]) -> Result<usize> {
             let cols: Vec<&str> = line.trim_end().split(',').collect();
             let reg = cols.get(dom_col).and_then(|s| regime_from_name(s));
             let natt: usize = cols.get(att_col).and_then(|s| s.parse().ok()).unwrap_or(0);
-            let (Some(reg), true) = (reg, n < codes.len()) else { break };
+            let ok = n < codes.len()
+                && cols.len() == header.split(',').count()
+                && line.starts_with(&pixel_prefix(spec, n))
+                && natt >= 1;
+            let (Some(reg), true) = (reg, ok) else {
+                return Err(Error::invalid(
+                    &tmp.display().to_string(),
+                    format!(
+                        "partial output is corrupt at line {} (expected pixel {} of {}); rerun with --fresh",
+                        n + 2,
+                        n,
+                        codes.len()
+                    ),
+                ));
+            };
             codes[n] = reg.index() | if natt > 1 { 0x80 } else { 0 };
             n += 1;
         }

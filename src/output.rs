@@ -1,0 +1,307 @@
+//! Output files of every command. A regular file (or a new one) is written to `NAME.partial` and
+//! renamed to `NAME` when complete; a character device, FIFO or socket is written as a stream
+//! (never replaced); a directory is refused before any work.
+use crate::error::{Error, Result};
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// What an output path names. Streams are opened for appending, so `--out /dev/stdout` after a
+/// shell's `>>` adds to the file instead of overwriting its start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Target {
+    /// A regular file, or nothing yet: written atomically through `NAME.partial`.
+    File,
+    /// A device, FIFO or socket: opened and written in place.
+    Stream,
+}
+
+/// Classify an output path before any work (`field` names the flag or key in errors). Refuses
+/// an empty path, a directory, and a path under something that is not a directory.
+pub fn check_target(field: &str, path: &Path) -> Result<Target> {
+    if path.as_os_str().is_empty() {
+        return Err(Error::invalid(field, "empty path: give a file name"));
+    }
+    let special = path.starts_with("/dev") || path.starts_with("/proc");
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => {
+            Err(Error::invalid(field, format!("{} is a directory; give a file name", path.display())))
+        }
+        // /dev/stdout and /proc/self/fd/N name an open file: write into it, never rename over it
+        Ok(m) if m.is_file() && !special => Ok(Target::File),
+        Ok(_) => Ok(Target::Stream),
+        Err(_) if special => Err(Error::invalid(field, format!("{} does not exist", path.display()))),
+        Err(_) => {
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                if let Ok(m) = std::fs::metadata(dir) {
+                    if !m.is_dir() {
+                        return Err(Error::invalid(field, format!("{} is not a directory", dir.display())));
+                    }
+                }
+            }
+            Ok(Target::File)
+        }
+    }
+}
+
+/// The file a rename must replace: `path` itself, or the file a symbolic link at `path` points
+/// to (so that the link stays a link).
+pub fn final_path(path: &Path) -> PathBuf {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()),
+        _ => path.to_path_buf(),
+    }
+}
+
+/// Check an output prefix and the files named after it (`files`), before any work.
+pub fn check_prefix(field: &str, prefix: &Path, files: &[PathBuf]) -> Result<()> {
+    if prefix.as_os_str().is_empty() {
+        return Err(Error::invalid(field, "empty path: give a file name prefix"));
+    }
+    for f in files {
+        check_target(field, f)?;
+    }
+    Ok(())
+}
+
+/// An error of writing `path`; a reader that closed the pipe is `Error::Closed`, not a failure.
+pub fn write_error(path: impl std::fmt::Display, e: std::io::Error) -> Error {
+    if e.kind() == std::io::ErrorKind::BrokenPipe {
+        Error::Closed
+    } else {
+        Error::io(path, e)
+    }
+}
+
+/// A buffered sink: stdout, a stream opened in place, or a file that appears under its name only
+/// once finished (dropped unfinished, it removes its `.partial`).
+pub enum Sink {
+    Stdout(BufWriter<std::io::Stdout>),
+    Stream { w: BufWriter<File>, path: PathBuf },
+    File { w: Option<BufWriter<File>>, tmp: PathBuf, path: PathBuf },
+}
+
+impl Sink {
+    pub fn open(path: Option<&Path>) -> Result<Sink> {
+        let Some(p) = path else {
+            return Ok(Sink::Stdout(BufWriter::with_capacity(1 << 16, std::io::stdout())));
+        };
+        match check_target("--out", p)? {
+            Target::Stream => {
+                let f = std::fs::OpenOptions::new().append(true).open(p).map_err(|e| Error::io(p.display(), e))?;
+                Ok(Sink::Stream { w: BufWriter::with_capacity(1 << 16, f), path: p.to_path_buf() })
+            }
+            Target::File => {
+                let p = final_path(p);
+                let tmp = partial_path(&p);
+                let f = File::create(&tmp).map_err(|e| Error::io(tmp.display(), e))?;
+                Ok(Sink::File { w: Some(BufWriter::with_capacity(1 << 16, f)), tmp, path: p })
+            }
+        }
+    }
+    pub fn writer(&mut self) -> &mut dyn Write {
+        match self {
+            Sink::Stdout(w) => w,
+            Sink::Stream { w, .. } => w,
+            Sink::File { w, .. } => w.as_mut().expect("a sink is written only before finish"),
+        }
+    }
+    /// Flush and move the file into place.
+    pub fn finish(mut self) -> Result<()> {
+        match &mut self {
+            Sink::Stdout(w) => w.flush().map_err(|e| write_error("stdout", e)),
+            Sink::Stream { w, path } => w.flush().map_err(|e| write_error(path.display(), e)),
+            Sink::File { w, tmp, path } => {
+                let mut f = w.take().expect("finish runs once");
+                f.flush().map_err(|e| Error::io(tmp.display(), e))?;
+                drop(f);
+                std::fs::rename(&*tmp, &*path).map_err(|e| Error::io(path.display(), e))
+            }
+        }
+    }
+}
+
+impl Drop for Sink {
+    fn drop(&mut self) {
+        if let Sink::File { w, tmp, .. } = self {
+            if w.take().is_some() {
+                let _ = std::fs::remove_file(&*tmp);
+            }
+        }
+    }
+}
+
+/// Write `text` to stdout; a closed pipe is `Error::Closed`, a full disk an error, never a panic.
+pub fn print(text: &str) -> Result<()> {
+    let mut o = std::io::stdout().lock();
+    o.write_all(text.as_bytes()).and_then(|_| o.flush()).map_err(|e| write_error("stdout", e))
+}
+
+/// Remove an output already written by a command that then failed (a regular file only; a
+/// stream's bytes are gone anyway).
+pub fn discard(path: &Path) {
+    if let Ok(Target::File) = check_target("output", path) {
+        let _ = std::fs::remove_file(final_path(path));
+    }
+}
+
+/// One writer per output: an exclusive lock on `NAME.lock`, removed when dropped.
+#[derive(Debug)]
+pub struct Lock {
+    file: Option<File>,
+    path: PathBuf,
+}
+
+/// Take the lock of output `path`, or refuse at once when another run holds it.
+pub fn lock(path: &Path) -> Result<Lock> {
+    let mut s = path.as_os_str().to_owned();
+    s.push(".lock");
+    let lp = PathBuf::from(s);
+    if let Some(dir) = lp.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
+    }
+    loop {
+        let f = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&lp)
+            .map_err(|e| Error::io(lp.display(), e))?;
+        match f.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                return Err(Error::invalid(
+                    &path.display().to_string(),
+                    format!(
+                        "another run is writing this output (it holds {}); wait for it or choose another output",
+                        lp.display()
+                    ),
+                ))
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(Error::io(lp.display(), e)),
+        }
+        // the holder before us may have removed the file after we opened it: lock the file
+        // that is there now
+        use std::os::unix::fs::MetadataExt;
+        let same = match (f.metadata(), std::fs::metadata(&lp)) {
+            (Ok(a), Ok(b)) => a.ino() == b.ino() && a.dev() == b.dev(),
+            _ => false,
+        };
+        if same {
+            return Ok(Lock { file: Some(f), path: lp });
+        }
+    }
+}
+
+impl Drop for Lock {
+    fn drop(&mut self) {
+        // remove while still holding the lock, then release it
+        let _ = std::fs::remove_file(&self.path);
+        drop(self.file.take());
+    }
+}
+
+/// `dir/name` → `dir/name.partial`.
+pub fn partial_path(p: &Path) -> PathBuf {
+    let mut s = p.as_os_str().to_owned();
+    s.push(".partial");
+    PathBuf::from(s)
+}
+
+/// Write `bytes` to `path` atomically (write to a temporary, then rename), or in place if `path`
+/// is a stream. A failed write leaves no temporary behind.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    if check_target("output", path)? == Target::Stream {
+        let mut f = std::fs::OpenOptions::new().append(true).open(path).map_err(|e| Error::io(path.display(), e))?;
+        return f.write_all(bytes).map_err(|e| write_error(path.display(), e));
+    }
+    let path = final_path(path);
+    let tmp = partial_path(&path);
+    if let Err(e) = std::fs::write(&tmp, bytes) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(Error::io(tmp.display(), e));
+    }
+    commit(&tmp, &path)
+}
+
+/// Move a finished temporary `tmp` to `path`: a rename, or for a stream target a copy of its
+/// bytes into the stream; `tmp` is gone afterwards either way.
+pub fn commit(tmp: &Path, path: &Path) -> Result<()> {
+    let r = match check_target("output", path) {
+        Ok(Target::File) => std::fs::rename(tmp, final_path(path)).map_err(|e| Error::io(path.display(), e)),
+        Ok(Target::Stream) => (|| {
+            let mut src = File::open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
+            let mut dst =
+                std::fs::OpenOptions::new().append(true).open(path).map_err(|e| Error::io(path.display(), e))?;
+            std::io::copy(&mut src, &mut dst).map(|_| ()).map_err(|e| write_error(path.display(), e))
+        })(),
+        Err(e) => Err(e),
+    };
+    if r.is_err() || tmp.exists() {
+        let _ = std::fs::remove_file(tmp);
+    }
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("sbx-output-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn directory_and_empty_path_are_refused() {
+        let d = dir("dir");
+        assert!(check_target("--out", &d).is_err());
+        assert!(check_target("--out", Path::new("")).is_err());
+        std::fs::write(d.join("f"), b"x").unwrap();
+        assert!(check_target("--out", &d.join("f/g")).is_err());
+        assert_eq!(check_target("--out", &d.join("new")).unwrap(), Target::File);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_symbolic_link_stays_a_link() {
+        let d = dir("link");
+        std::fs::write(d.join("real.csv"), b"old").unwrap();
+        std::os::unix::fs::symlink(d.join("real.csv"), d.join("link.csv")).unwrap();
+        write_atomic(&d.join("link.csv"), b"new").unwrap();
+        assert!(std::fs::symlink_metadata(d.join("link.csv")).unwrap().file_type().is_symlink());
+        assert_eq!(std::fs::read(d.join("real.csv")).unwrap(), b"new");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_second_writer_is_refused_and_the_lock_file_goes() {
+        let d = dir("lock");
+        let p = d.join("o.csv");
+        let l = lock(&p).unwrap();
+        assert!(lock(&p).is_err());
+        drop(l);
+        assert!(!d.join("o.csv.lock").exists());
+        let _again = lock(&p).unwrap();
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn unfinished_sink_leaves_no_partial() {
+        let d = dir("sink");
+        let p = d.join("o.csv");
+        {
+            let mut s = Sink::open(Some(&p)).unwrap();
+            writeln!(s.writer(), "a").unwrap();
+        }
+        assert!(!p.exists() && !partial_path(&p).exists());
+        let mut s = Sink::open(Some(&p)).unwrap();
+        writeln!(s.writer(), "a").unwrap();
+        s.finish().unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"a\n");
+        assert!(!partial_path(&p).exists());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}
