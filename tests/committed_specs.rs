@@ -53,7 +53,7 @@ fn every_committed_spec_is_within_the_working_ranges() {
         } else if name.starts_with("fig5_") || name.starts_with("scene_") {
             let sc = Scene::load(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
             shallowbox::edmd::start(&sc).unwrap_or_else(|e| panic!("{name}: {e}"));
-        } else if name.starts_with("sweep_") {
+        } else if name.starts_with("sweep_") || name.starts_with("study_") {
             let s = contrast_spec::load(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
             for full in [false, true] {
                 if full && !doc.contains_key("full") {
