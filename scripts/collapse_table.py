@@ -38,3 +38,23 @@ print("| point | tc (T) | tc_walls | v0 | c | c_se | events/grain/T | t_end | tr
 print("|---|---|---|---|---|---|---|---|---|")
 for r in rows:
     print("| " + " | ".join(str(v) for v in r.values()) + " |")
+
+# Per point: cost and contrast over all settings, and the mean c for each t_c and each v0
+# (over the other settings) to show whether either moves c beyond the spread.
+import statistics as st
+print()
+print("| point | settings | events/grain/T median (max) | capped at 10⁷ | c median (min–max) | c by t_c = 0, 1e-7, 1e-6, 1e-5, 1e-4 T | c by v0 = 0, 0.01, 0.03, 0.1 |")
+print("|---|---|---|---|---|---|---|")
+for name in sorted({r["point"] for r in rows}):
+    rs = [r for r in rows if r["point"] == name]
+    e = [float(r["events_per_grain_period"]) for r in rs]
+    c = [float(r["c"]) for r in rs]
+    cap = sum(int(r["truncated"]) for r in rs)
+    def by(key, vals):
+        out = []
+        for v in vals:
+            cc = [float(r["c"]) for r in rs if float(r[key]) == v]
+            out.append(f"{st.mean(cc):.3f}" if cc else "-")
+        return ", ".join(out)
+    print(f"| {name} | {len(rs)} | {st.median(e):.0f} ({max(e):.0f}) | {cap} | {st.median(c):.3f} ({min(c):.3f}–{max(c):.3f}) "
+          f"| {by('tc', [0, 1e-7, 1e-6, 1e-5, 1e-4])} | {by('v0', [0, 0.01, 0.03, 0.1])} |")
