@@ -5,8 +5,12 @@
 # Usage: scripts/fig5_beta_scan.sh     (about 3 CPU-minutes; two runs at a time)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --quiet
-B=target/release/shallowbox
+# SHALLOWBOX: the binary to run (default: build this checkout); JOBS: runs at a time (default 2)
+B=${SHALLOWBOX:-}
+if [ -z "$B" ]; then
+    cargo build --release --quiet
+    B=target/release/shallowbox
+fi
 W=$(mktemp -d)
 trap 'rm -rf "$W"' EXIT
 scan="0.2 0.3 0.4 0.6 0.7 0.8 0.9"
@@ -15,7 +19,7 @@ for b in $scan; do
         -e "s/^snapshot_every = .*/snapshot_every = 0/" -e "s/^xyz_every = .*/xyz_every = 0/" \
         maps/fig5_beta01.toml > "$W/beta$b.toml"
 done
-printf '%s\n' $scan | xargs -P 2 -I{} sh -c "$B edmd $W/beta{}.toml --out $W/out{} --quiet > $W/log{} 2>&1"
+printf '%s\n' $scan | xargs -P "${JOBS:-2}" -I{} sh -c "$B edmd $W/beta{}.toml --out $W/out{} --quiet > $W/log{} 2>&1"
 row() { # beta periods warmup summary.json source
     python3 - "$@" <<'PY'
 import json, sys
