@@ -430,7 +430,7 @@ impl<S: Solver> System<S> {
 
     /// [`Self::run_until`] that stops with a [`Stall`] instead of spinning: when
     /// `STALL_EVENTS` events in a row advance simulated time by less than `STALL_SPAN`.
-    pub fn run_checked(&mut self, until: PhaseTime, max_events: u64) -> Result<u64, Stall> {
+    pub fn run_checked(&mut self, until: PhaseTime, max_events: u64) -> Result<u64, Box<Stall>> {
         let unit = if self.cfg.period.is_finite() { self.cfg.period } else { 1.0 };
         let mut taken = 0;
         while taken < max_events {
@@ -442,7 +442,7 @@ impl<S: Solver> System<S> {
                 break;
             }
             if k == STALL_EVENTS && self.now.since(&t0, self.cfg.period) < STALL_SPAN * unit {
-                return Err(self.diagnose_stall());
+                return Err(Box::new(self.diagnose_stall()));
             }
         }
         Ok(taken)
