@@ -334,7 +334,8 @@ fn a_map_partial_of_a_changed_spec_is_refused_naming_the_key() {
     // a killed run's partial (header only) and its spec marker
     std::fs::write(t.path("o.spec.toml.partial"), toml::to_string(&m).unwrap()).unwrap();
     // the header of the committed map of this spec
-    let committed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/results/maps/azeta_small_ci.csv")).unwrap();
+    let committed =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/results/maps/azeta_small_ci.csv")).unwrap();
     let header = committed.lines().next().unwrap();
     std::fs::write(t.path("o.csv.partial"), format!("{header}\n")).unwrap();
     // comments and whitespace are no change: the run resumes
