@@ -248,10 +248,14 @@ fn a_run_whose_time_stops_advancing_stops_and_names_the_grains() {
     })
 }
 
-/// Two grains between static walls without gravity: grain 0 bounces off the floor at s = 0.001
-/// and meets grain 1 (at rest) at s ≈ 0.02. Returns (TC-elastic collisions, pair collisions,
-/// normal relative speed after / before, approach speed).
-fn floor_then_pair(tc: f64, tc_walls: bool, v0: f64) -> (u64, u64, f64, f64) {
+/// Static walls (sine with A = 0), no gravity, h = 1.8σ, a 10σ × 10σ box, smooth grains
+/// (r_n = 0.5) and smooth walls of restitution `wall_rn`: the solver and constants.
+fn static_box(
+    tc: f64,
+    tc_walls: bool,
+    v0: f64,
+    wall_rn: f64,
+) -> (shallowbox::impact::SineSolver, shallowbox::edmd::Config) {
     use shallowbox::edmd::Config;
     use shallowbox::impact::{Column, SineSolver};
     use shallowbox::kernel::Material;
@@ -271,8 +275,16 @@ fn floor_then_pair(tc: f64, tc_walls: bool, v0: f64) -> (u64, u64, f64, f64) {
         press_speed: 0.01,
         settle_speed: 0.01,
         gg: Material::smooth(0.5),
-        gw: Material::smooth(1.0),
+        gw: Material::smooth(wall_rn),
     };
+    (s, cfg)
+}
+
+/// Two grains between static walls without gravity: grain 0 bounces off the floor at s = 0.001
+/// and meets grain 1 (at rest) at s ≈ 0.02. Returns (TC-elastic collisions, pair collisions,
+/// normal relative speed after / before, approach speed).
+fn floor_then_pair(tc: f64, tc_walls: bool, v0: f64) -> (u64, u64, f64, f64) {
+    let (s, cfg) = static_box(tc, tc_walls, v0, 1.0);
     let r = [[2.0, 5.0, -0.399], [3.01, 5.0, -0.39]];
     let v = [[0.5, 0.0, -1.0], [0.0, 0.0, 0.0]];
     let w = [[0.0; 3]; 2];
@@ -321,29 +333,9 @@ fn tc_counts_wall_impacts_when_asked_and_slow_pairs_follow_the_restitution_law()
 /// constant r_n of the single-grain map.
 #[test]
 fn a_slow_wall_impact_follows_the_restitution_law() {
-    use shallowbox::edmd::Config;
-    use shallowbox::impact::{Column, SineSolver};
-    use shallowbox::kernel::Material;
-    use shallowbox::wall::Sine;
     let cases = [(2.0, true, 1.0 - 0.5 * 0.5f64.powf(0.75)), (2.0, false, 0.5), (0.0, true, 0.5), (0.5, true, 0.5)];
     for (v0, contact, want) in cases {
-        let s = SineSolver::new(Sine { amp: 0.0, omega: 10.0 }, Column::new(1.8, 0.0));
-        let cfg = Config {
-            lx: 10.0,
-            ly: 10.0,
-            g: 0.0,
-            d: 0.4,
-            period: s.period(),
-            horizon: s.period(),
-            tc: 0.0,
-            tc_walls: false,
-            v0,
-            chatter_window: 1e-9,
-            press_speed: 0.01,
-            settle_speed: 0.01,
-            gg: Material::smooth(0.5),
-            gw: Material::smooth(0.5),
-        };
+        let (s, cfg) = static_box(0.0, false, v0, 0.5);
         let mut sys = System::new(s, cfg, &[[5.0, 5.0, 0.0]], &[[0.0, 0.0, -1.0]], &[[0.0; 3]]);
         sys.wall_log = Some(Vec::new());
         sys.grains[0].contact = contact;
