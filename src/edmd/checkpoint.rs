@@ -103,38 +103,13 @@ fn side_of(c: u64) -> Side {
     }
 }
 
-fn counts_fields(c: &mut Counts) -> [&mut u64; 20] {
-    [
-        &mut c.events,
-        &mut c.pair,
-        &mut c.pair_stick,
-        &mut c.pair_slide,
-        &mut c.pair_tc,
-        &mut c.pair_riding,
-        &mut c.pair_graze,
-        &mut c.pair_pressed,
-        &mut c.wall_bottom,
-        &mut c.wall_top,
-        &mut c.wall_stick,
-        &mut c.wall_slide,
-        &mut c.ride,
-        &mut c.wall_settle,
-        &mut c.wedge,
-        &mut c.release,
-        &mut c.cross,
-        &mut c.horizon,
-        &mut c.stale,
-        &mut c.recheck,
-    ]
-}
-
 /// Serialise the system (with the scene text it came from, checked on load).
 pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
     e.0.extend_from_slice(MAGIC);
     e.bytes(scene_text.as_bytes());
     e.t(sys.now);
     let mut c = sys.counts;
-    for f in counts_fields(&mut c) {
+    for f in c.fields_mut() {
         e.u64(*f);
     }
     e.f64(c.max_overlap);
@@ -204,7 +179,7 @@ pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> 
     }
     sys.now = d.t()?;
     let mut c = Counts::default();
-    for f in counts_fields(&mut c) {
+    for f in c.fields_mut() {
         *f = d.u64()?;
     }
     c.max_overlap = d.f64()?;

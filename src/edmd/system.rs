@@ -81,6 +81,43 @@ pub struct Counts {
     pub max_overlap: f64,
 }
 
+impl Counts {
+    /// The integer counters, in a fixed order (checkpoints, differences).
+    pub fn fields_mut(&mut self) -> [&mut u64; 20] {
+        [
+            &mut self.events,
+            &mut self.pair,
+            &mut self.pair_stick,
+            &mut self.pair_slide,
+            &mut self.pair_tc,
+            &mut self.pair_riding,
+            &mut self.pair_graze,
+            &mut self.pair_pressed,
+            &mut self.wall_bottom,
+            &mut self.wall_top,
+            &mut self.wall_stick,
+            &mut self.wall_slide,
+            &mut self.ride,
+            &mut self.wall_settle,
+            &mut self.wedge,
+            &mut self.release,
+            &mut self.cross,
+            &mut self.horizon,
+            &mut self.stale,
+            &mut self.recheck,
+        ]
+    }
+
+    /// The counters gained since `earlier` (`max_overlap` kept from `self`).
+    pub fn since(&self, earlier: &Counts) -> Counts {
+        let (mut d, mut e) = (*self, *earlier);
+        for (x, y) in d.fields_mut().into_iter().zip(e.fields_mut()) {
+            *x -= *y;
+        }
+        d
+    }
+}
+
 /// One wall impact, for comparison with the single-grain map.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WallHit {
@@ -466,31 +503,7 @@ impl<S: Solver> System<S> {
         let mut grains: Vec<(u32, u64)> = per.into_iter().collect();
         grains.sort_by_key(|&(g, k)| (std::cmp::Reverse(k), g));
         grains.truncate(8);
-        let c = self.counts;
-        let d = |a: u64, b: u64| a - b;
-        let counts = Counts {
-            events: d(c.events, c0.events),
-            pair: d(c.pair, c0.pair),
-            pair_stick: d(c.pair_stick, c0.pair_stick),
-            pair_slide: d(c.pair_slide, c0.pair_slide),
-            pair_tc: d(c.pair_tc, c0.pair_tc),
-            pair_riding: d(c.pair_riding, c0.pair_riding),
-            pair_graze: d(c.pair_graze, c0.pair_graze),
-            pair_pressed: d(c.pair_pressed, c0.pair_pressed),
-            wall_bottom: d(c.wall_bottom, c0.wall_bottom),
-            wall_top: d(c.wall_top, c0.wall_top),
-            wall_stick: d(c.wall_stick, c0.wall_stick),
-            wall_slide: d(c.wall_slide, c0.wall_slide),
-            ride: d(c.ride, c0.ride),
-            wall_settle: d(c.wall_settle, c0.wall_settle),
-            wedge: d(c.wedge, c0.wedge),
-            release: d(c.release, c0.release),
-            cross: d(c.cross, c0.cross),
-            horizon: d(c.horizon, c0.horizon),
-            stale: d(c.stale, c0.stale),
-            recheck: d(c.recheck, c0.recheck),
-            max_overlap: c.max_overlap,
-        };
+        let counts = self.counts.since(&c0);
         Stall { t: self.now, grains, counts }
     }
 
