@@ -152,7 +152,101 @@ fn resume_is_bit_for_bit() {
     // a checkpoint from another scene is refused
     std::fs::write(&scene, GOOD.replacen("seed = 3", "seed = 4", 1)).unwrap();
     let e = run_scene(&scene, &opts(&b, true, None)).unwrap_err().to_string();
-    assert!(e.contains("different scene"), "{e}");
+    assert!(e.starts_with("grains.seed") && e.contains("scene changed"), "{e}");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+fn opts(out: &Path, resume: bool) -> RunOpts {
+    RunOpts { out: out.to_path_buf(), resume, progress: false, stop_after: None }
+}
+
+/// A finished run extended with more periods is the longer run bit for bit; no other change
+/// (comments aside) is taken, and a run is never shortened.
+#[test]
+fn a_finished_run_extends_to_the_longer_run() {
+    let root = tmp("extend");
+    let long = GOOD.replacen("periods = 12.0", "periods = 20.0", 1);
+    let (s12, s20) = (root.join("s12.toml"), root.join("s20.toml"));
+    std::fs::write(&s12, GOOD).unwrap();
+    std::fs::write(&s20, format!("# the same scene, run longer\n{long}")).unwrap();
+    let (a, b) = (root.join("a"), root.join("b"));
+    let full = run_scene(&s20, &opts(&a, false)).unwrap();
+    assert!(run_scene(&s12, &opts(&b, false)).unwrap().finished);
+    let ext = run_scene(&s20, &opts(&b, true)).unwrap();
+    assert!(ext.finished);
+    assert_eq!(ext.events, full.events);
+    let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
+    for f in ["timeseries.csv", "profile.csv", "xyz/frame_000040.xyz"] {
+        assert!(read(&a, f) == read(&b, f), "{f} differs from the unbroken run");
+    }
+    // the extended run holds the 12-period run's last frame as well
+    assert!(b.join("xyz/frame_000024.xyz").exists());
+    let e = run_scene(&s12, &opts(&b, true)).unwrap_err().to_string();
+    assert!(e.starts_with("run.periods") && e.contains("extended, not shortened"), "{e}");
+    std::fs::write(&s12, long.replacen("tc = 1e-5", "tc = 1e-6", 1)).unwrap();
+    let e = run_scene(&s12, &opts(&b, true)).unwrap_err().to_string();
+    assert!(e.starts_with("run.tc:") && e.contains("only run.periods may change"), "{e}");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// `[grains] from` starts from a frame the EDMD wrote: the state at t = 0 is that frame exactly
+/// (a zero-length run writes it back line for line), the path is relative to the scene file,
+/// and a bad frame stops the run before any output.
+#[test]
+fn a_scene_starts_from_a_written_frame() {
+    let root = tmp("from");
+    let scene = root.join("scene.toml");
+    std::fs::write(&scene, GOOD).unwrap();
+    let a = root.join("a");
+    run_scene(&scene, &opts(&a, false)).unwrap();
+    let last = std::fs::read_to_string(a.join("xyz/frame_000024.xyz")).unwrap();
+    std::fs::create_dir_all(root.join("states")).unwrap();
+    std::fs::write(root.join("states/end.xyz"), &last).unwrap();
+    let sub = root.join("scenes");
+    std::fs::create_dir_all(&sub).unwrap();
+    let from = GOOD
+        .replacen("seed = 3", "seed = 3\nfrom = \"../states/end.xyz\"", 1)
+        .replacen("periods = 12.0", "periods = 0.5", 1)
+        .replacen("warmup = 2.0", "warmup = 0.0", 1);
+    let s2 = sub.join("from.toml");
+    std::fs::write(&s2, &from).unwrap();
+    let b = root.join("b");
+    run_scene(&s2, &opts(&b, false)).unwrap();
+    let back = std::fs::read_to_string(b.join("xyz/frame_000000.xyz")).unwrap();
+    // the same grains (the engine may relabel them): all values exact but z, which passes
+    // through the wall frame (z − wall offset) and back, so within a rounding error
+    let grains = |s: &str| {
+        let mut g: Vec<Vec<f64>> =
+            s.lines().skip(2).map(|l| l.split_whitespace().skip(1).map(|x| x.parse().unwrap()).collect()).collect();
+        g.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        g
+    };
+    let (gb, gl) = (grains(&back), grains(&last));
+    assert_eq!(gb.len(), 80);
+    assert_eq!(gl.len(), 80);
+    for (p, q) in gb.iter().zip(&gl) {
+        for k in 0..10 {
+            let tol = if k == 2 { 4.0 * f64::EPSILON } else { 0.0 };
+            assert!((p[k] - q[k]).abs() <= tol, "column {k}: {p:?} against {q:?}");
+        }
+    }
+    // on to 5 periods: the frame's grains move on (the scene is not the random start)
+    std::fs::write(&s2, from.replacen("periods = 0.5", "periods = 5.0", 1)).unwrap();
+    let c = root.join("c");
+    assert!(run_scene(&s2, &opts(&c, false)).unwrap().events > 0);
+    // a frame with one grain too few, and one with two grains put on top of each other
+    let lines: Vec<&str> = last.lines().collect();
+    let short = format!("79\n{}\n", lines[1..lines.len() - 1].join("\n"));
+    std::fs::write(root.join("states/end.xyz"), short).unwrap();
+    let d = root.join("d");
+    let e = run_scene(&s2, &opts(&d, false)).unwrap_err().to_string();
+    assert!(e.starts_with("grains.from") && e.contains("holds 79 grains, the scene's grains.n is 80"), "{e}");
+    let mut twice: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+    twice[3] = twice[2].clone();
+    std::fs::write(root.join("states/end.xyz"), twice.join("\n")).unwrap();
+    let e = run_scene(&s2, &opts(&d, false)).unwrap_err().to_string();
+    assert!(e.contains("line 4: grains 1 and 2 overlap"), "{e}");
+    assert!(!d.join("timeseries.csv").exists());
     let _ = std::fs::remove_dir_all(&root);
 }
 

@@ -156,6 +156,16 @@ pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
     }
 }
 
+/// The scene text a checkpoint was written for (None if `bytes` is not a checkpoint of this
+/// format).
+pub fn stored_scene(bytes: &[u8]) -> Option<String> {
+    if bytes.get(0..8)? != MAGIC {
+        return None;
+    }
+    let mut d = Dec { b: bytes, at: 8, what: String::new() };
+    d.bytes().ok().map(|t| String::from_utf8_lossy(t).into_owned())
+}
+
 /// Restore a system serialised by [`encode`] into `sys` (built from the same scene); fails if
 /// the scene text differs.
 pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> Result<()> {

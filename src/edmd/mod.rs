@@ -1,6 +1,6 @@
 //! 3D event-driven MD of rough inelastic spheres in the vibrated shallow box.
 //!
-//! Layout: `scene` (TOML spec), `init` (placement), `cells` (2D grid), `queue` (calendar of
+//! Layout: `scene` (TOML spec), `init` (placement), `frame` (a start state read from an extended-XYZ frame), `cells` (2D grid), `queue` (calendar of
 //! slot lists over one period with a small indexed 4-ary heap for the current slot, one event
 //! per grain), `predict` (pair contact times), `lanes` (the vectorised pair-scan lanes),
 //! `schedule` (each grain's next wall, pair and crossing events), `rules` (what each event does
@@ -44,6 +44,7 @@
 pub mod batch;
 pub mod cells;
 pub mod checkpoint;
+pub mod frame;
 pub mod init;
 pub mod lanes;
 pub mod observe;
@@ -97,6 +98,10 @@ pub fn start(sc: &Scene) -> Result<Start> {
     };
     let off0 = with_solver!(&solver, s => s.wall_offset(0.0));
     let g = &sc.grains;
+    if let Some(f) = &g.from {
+        let st = frame::read_frame(std::path::Path::new(f), sc.bx.lx, sc.bx.ly, d, off0, g.n)?;
+        return Ok(Start { solver, cfg, r: st.r, v: st.v, w: st.w });
+    }
     let r = init::place(g.n, sc.bx.lx, sc.bx.ly, d, off0, g.seed)?;
     let v = init::gaussian(g.n, g.init_speed, g.seed ^ 0x9E37_79B9_7F4A_7C15);
     let w = init::gaussian(g.n, g.init_spin, g.seed ^ 0xD1B5_4A32_D192_ED03);

@@ -107,7 +107,13 @@ struct Acc {
 /// Run the scene in `path`, writing into `opts.out`.
 pub fn run_scene(path: &Path, opts: &RunOpts) -> Result<Summary> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))?;
-    let sc = Scene::from_toml(&text, &path.display().to_string())?;
+    let mut sc = Scene::from_toml(&text, &path.display().to_string())?;
+    // a start frame is named relative to the scene file
+    if let (Some(f), Some(dir)) = (&sc.grains.from, path.parent()) {
+        if std::path::Path::new(f).is_relative() {
+            sc.grains.from = Some(dir.join(f).display().to_string());
+        }
+    }
     let st = super::start(&sc)?;
     let name = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "scene".into());
     with_solver!(st.solver, s => {
@@ -138,8 +144,25 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
     if opts.resume && ckpt.exists() {
         let bytes = std::fs::read(&ckpt).map_err(|e| Error::io(ckpt.display(), e))?;
         let mut d = Dec::new(&bytes, &ckpt.display().to_string());
-        checkpoint::decode(&mut sys, text, &mut d)?;
+        let stored = checkpoint::stored_scene(&bytes);
+        let as_written = match &stored {
+            Some(old) if old != text => extension_of(old, text, &ckpt)?,
+            _ => text.to_string(),
+        };
+        checkpoint::decode(&mut sys, &as_written, &mut d)?;
         acc = decode_acc(&mut d, ns)?;
+        if acc.next > total + 1 {
+            return Err(Error::invalid(
+                "run.periods",
+                format!(
+                    "{}: the run in {} is already at sample {} (t = {} T): it can be extended, not shortened",
+                    r.periods,
+                    out.display(),
+                    acc.next - 1,
+                    acc.rows.last().map_or(0.0, |q| q.t)
+                ),
+            ));
+        }
     }
     let bar = if opts.progress {
         let b = indicatif::ProgressBar::new(total);
@@ -248,6 +271,33 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
     let s = summary(&sys, &acc, ev0, clock, true);
     write_summary(out, &sys, &s, sc)?;
     Ok(s)
+}
+
+/// A checkpoint written for scene text `old` may continue under `new` only if the two differ in
+/// `run.periods` alone (a longer run: the run is extended); comments and layout are no change.
+/// Returns the text to check the checkpoint against, or an error naming the changed key.
+fn extension_of(old: &str, new: &str, ckpt: &Path) -> Result<String> {
+    let refuse = |key: String| {
+        Error::invalid(
+            &key,
+            format!(
+                "the scene changed since {} was written (only run.periods may change, to extend the run): \
+                 restore it, or start over with --fresh",
+                ckpt.display()
+            ),
+        )
+    };
+    let before = Scene::from_toml(old, &ckpt.display().to_string())?;
+    let mut same = Scene::from_toml(new, "scene")?;
+    same.run.periods = before.run.periods;
+    let (a, b) = (serde_json::to_value(&before), serde_json::to_value(&same));
+    match (a, b) {
+        (Ok(a), Ok(b)) => match crate::sweep::spec::changed_key(&a, &b) {
+            None => Ok(old.to_string()),
+            Some(k) => Err(refuse(k)),
+        },
+        _ => Err(refuse("(the scene)".into())),
+    }
 }
 
 fn with_amp(sc: &Scene) -> f64 {

@@ -44,7 +44,9 @@ pub struct DriveSpec {
 }
 
 /// N grains placed without overlap from `seed`; Gaussian velocities with rms `init_speed` per
-/// component (√(gσ)) and spins with rms `init_spin` per component (√(g/σ)).
+/// component (√(gσ)) and spins with rms `init_spin` per component (√(g/σ)). With `from`, the
+/// grains start instead from an extended-XYZ frame (positions, velocities, spins; see
+/// `edmd::frame`) and `seed`, `init_speed`, `init_spin` are not used.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GrainSpec {
@@ -55,6 +57,9 @@ pub struct GrainSpec {
     pub init_speed: f64,
     #[serde(default)]
     pub init_spin: f64,
+    /// Extended-XYZ frame to start from (a path relative to the scene file's directory).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from: Option<String>,
 }
 
 /// Run length and outputs. Times in box periods (sawtooth: internal time units).
@@ -232,6 +237,9 @@ impl Scene {
         // the fastest wall allowed (ζ, V₀ ≤ 1e3): rms speeds and spins above it only overflow energies
         check_range("grains.init_speed", g.init_speed, 0.0, false, 1e3, false)?;
         check_range("grains.init_spin", g.init_spin, 0.0, false, 1e3, false)?;
+        if g.from.as_deref().is_some_and(|f| f.trim().is_empty()) {
+            return Err(Error::invalid("grains.from", "empty path: give an extended-XYZ file, or leave the key out"));
+        }
         let r = &self.run;
         check_range("run.periods", r.periods, 0.0, true, 1e9, false)?;
         check_range("run.warmup", r.warmup, 0.0, false, r.periods, true)
