@@ -10,7 +10,6 @@ pub mod map;
 pub mod math;
 pub mod output;
 pub mod render;
-pub mod sweep;
 pub mod time;
 pub mod units;
 pub mod wall;

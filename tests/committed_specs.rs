@@ -1,10 +1,10 @@
 //! Every committed spec in `maps/` passes the loaders and the working ranges: maps, scenes and
 //! sweeps (both variants, every point) through the library, bifurcation / trace / validation
 //! specs by the same corner rule their commands use.
+use shallowbox::edmd::sweep::spec as sweep_spec;
 use shallowbox::edmd::Scene;
-use shallowbox::sweep::contrast_spec;
-use shallowbox::sweep::raster::MapSpec;
-use shallowbox::sweep::spec::{check_corners, read_spec, AxisSpec, Fixed};
+use shallowbox::map::raster::MapSpec;
+use shallowbox::map::spec::{check_corners, read_spec, AxisSpec, Fixed};
 use std::path::PathBuf;
 
 fn specs() -> Vec<PathBuf> {
@@ -54,7 +54,7 @@ fn every_committed_spec_is_within_the_working_ranges() {
             let sc = Scene::load(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
             shallowbox::edmd::start(&sc).unwrap_or_else(|e| panic!("{name}: {e}"));
         } else if name.starts_with("sweep_") || name.starts_with("study_") {
-            let s = contrast_spec::load(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
+            let s = sweep_spec::load(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
             for full in [false, true] {
                 if full && !doc.contains_key("full") {
                     continue;

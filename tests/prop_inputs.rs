@@ -6,7 +6,7 @@ mod support;
 
 use proptest::prelude::*;
 use shallowbox::edmd::Scene;
-use shallowbox::sweep::raster::MapSpec;
+use shallowbox::map::raster::MapSpec;
 use std::path::Path;
 use std::time::{Duration, Instant};
 use support::{run_bounded, Tmp};
@@ -160,7 +160,7 @@ proptest! {
         let base = std::fs::read_to_string(format!("{ROOT}/maps/sweep_fig7_omega.toml")).unwrap();
         let text = mutate(&base, k, &v);
         let t0 = Instant::now();
-        if let Ok(spec) = toml::from_str::<shallowbox::sweep::contrast_spec::SweepSpec>(&text) {
+        if let Ok(spec) = toml::from_str::<shallowbox::edmd::sweep::spec::SweepSpec>(&text) {
             if let Ok(r) = spec.resolve(false) {
                 let _ = r.validate(&[0, r.total().saturating_sub(1)]);
             }

@@ -2,8 +2,8 @@
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use shallowbox::error::Result;
-use shallowbox::sweep::raster::{run_map, MapSpec, Palette};
-use shallowbox::sweep::spec::read_spec;
+use shallowbox::map::raster::{run_map, MapSpec, Palette};
+use shallowbox::map::spec::read_spec;
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

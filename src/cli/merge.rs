@@ -1,10 +1,10 @@
 //! `shallowbox merge A.csv B.csv ... --out FILE`: join shard CSVs of a sweep into the CSV an
 //! unsharded run writes (byte for byte), and their timing sidecars.
 use clap::Args;
+use shallowbox::edmd::sweep::plot::draw_all;
+use shallowbox::edmd::sweep::run::{check_shards, merge};
+use shallowbox::edmd::sweep::spec::load;
 use shallowbox::error::Result;
-use shallowbox::sweep::contrast_plot::draw_all;
-use shallowbox::sweep::contrast_run::{check_shards, merge};
-use shallowbox::sweep::contrast_spec::load;
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Args)]

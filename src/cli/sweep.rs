@@ -1,10 +1,10 @@
 //! `shallowbox sweep SPEC.toml`: EDMD contrast sweeps in parallel, resumable, shardable.
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use shallowbox::edmd::sweep::plot::{draw_all, redraw_traces};
+use shallowbox::edmd::sweep::run::{default_csv, parse_shard, run_sweep, Progress, SweepOpts};
+use shallowbox::edmd::sweep::spec::load;
 use shallowbox::error::Result;
-use shallowbox::sweep::contrast_plot::{draw_all, redraw_traces};
-use shallowbox::sweep::contrast_run::{default_csv, parse_shard, run_sweep, Progress, SweepOpts};
-use shallowbox::sweep::contrast_spec::load;
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Args)]

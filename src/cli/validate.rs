@@ -10,9 +10,9 @@ use super::bifurcation::{prefix_of, tidy, with_ext, BifSpec, BifurcationArgs};
 use rayon::prelude::*;
 use shallowbox::error::{Error, Result};
 use shallowbox::map::classify::{classify_point, mix, Attractor, ClassifyParams, Regime};
+use shallowbox::map::spec::read_spec;
 use shallowbox::output::write_atomic;
 use shallowbox::render::{xy_panels, Axis, Series, Style, XyPanel};
-use shallowbox::sweep::spec::read_spec;
 use shallowbox::with_solver;
 use std::fmt::Write as _;
 

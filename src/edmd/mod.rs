@@ -7,7 +7,7 @@
 //! to the grains, with a table of what each rule conserves), `state` (per-grain data), `system`
 //! (the event loop, stall detection), `observe` (energies, strip profile, contrast),
 //! `checkpoint` (exact binary state), `run` (a scene run with outputs), `batch` (a scene run
-//! in memory, for sweeps).
+//! in memory, for sweeps), `sweep` (contrast sweeps over scene parameters).
 //!
 //! Design, in one line each:
 //! - Particle-local times: a grain is moved only at its own events; its vertical motion is the
@@ -54,6 +54,7 @@ pub mod run;
 pub mod scene;
 pub mod schedule;
 pub mod state;
+pub mod sweep;
 pub mod system;
 
 pub use scene::Scene;

@@ -1,5 +1,8 @@
-//! The single-grain bounce map: impact-to-impact iteration with exact sticking.
+//! The single-grain bounce map: impact-to-impact iteration with exact sticking, classification of
+//! its steady states, and regime maps over two parameters (`raster`, specs in `spec`).
 pub mod bounce;
 pub mod classify;
 pub mod jacobian;
+pub mod raster;
+pub mod spec;
 pub use bounce::{plan_stick, Bouncer, Event, StickPlan};

@@ -122,7 +122,7 @@ pub struct FigureSpec {
     /// curves: only these values of `series`
     pub only: Option<Vec<f64>>,
     /// curves: one RGB colour per curve, in order
-    #[serde(default, deserialize_with = "super::spec::exact_list")]
+    #[serde(default, deserialize_with = "crate::map::spec::exact_list")]
     pub colors: Option<Vec<[u8; 3]>>,
     pub series_label: Option<String>,
     pub x_label: Option<String>,
@@ -447,9 +447,9 @@ impl Resolved {
                 }
             }
         }
-        let header = super::contrast_run::header(self);
+        let header = super::run::header(self);
         for (k, f) in self.figures.iter().enumerate() {
-            super::contrast_plot::check_figure(f, &header)
+            super::plot::check_figure(f, &header)
                 .map_err(|e| Error::invalid(&format!("figure[{k}]"), e.to_string()))?;
             // a heatmap over two axes needs every other axis fixed, or cells would hold several points
             let keys: Vec<&str> = self.axes.iter().map(|(k, _)| k.as_str()).collect();
@@ -480,5 +480,5 @@ impl Resolved {
 
 /// Load a sweep spec file (unknown keys rejected by name, one-line errors).
 pub fn load(path: &Path) -> Result<SweepSpec> {
-    super::spec::read_spec(path)
+    crate::map::spec::read_spec(path)
 }

@@ -2,7 +2,7 @@
 //! to `CSV.partial` as its point finishes (nothing lost on a kill), the final CSV sorted by point
 //! index so its bytes depend neither on the thread count nor on sharding. Wall times go to a
 //! sidecar `*.timing.csv`.
-use super::contrast_spec::{point_seed, value_text, Resolved};
+use super::spec::{point_seed, value_text, Resolved};
 use crate::edmd::batch::{self, BatchOpts, BatchResult};
 use crate::error::{Error, Result};
 use crate::output::partial_path;
@@ -324,7 +324,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         let old = std::fs::read_to_string(&marker).unwrap_or_default();
         if old != mark {
             let key = match (serde_json::from_str(&old), serde_json::from_str(&mark)) {
-                (Ok(o), Ok(n)) => super::spec::changed_key(&o, &n),
+                (Ok(o), Ok(n)) => crate::map::spec::changed_key(&o, &n),
                 _ => None,
             };
             let what = match key {
@@ -374,7 +374,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
             eprintln!("warning: point {p}: {why}");
         }
         if let Some(t) = &r.trace {
-            super::contrast_plot::write_trace(r, t, &pt, &b)?;
+            super::plot::write_trace(r, t, &pt, &b)?;
         }
         let line = format!(
             "{},{},{},{}\n",

@@ -1,6 +1,6 @@
 //! Figures of a contrast sweep, drawn from its CSV (so a merged cluster run draws the same), and
 //! per-point traces (time series, top views) for the few points a spec asks them for.
-use super::contrast_spec::{FigureKind, FigureSpec, Point, Resolved, TraceSpec};
+use super::spec::{FigureKind, FigureSpec, Point, Resolved, TraceSpec};
 use crate::edmd::batch::BatchResult;
 use crate::error::{check_range, Error, Result};
 use crate::render::{self, Axis, Series, Style};
@@ -82,7 +82,7 @@ struct Table {
 
 impl Table {
     fn read(csv: &Path) -> Result<Table> {
-        let (head, rows) = super::contrast_run::read_csv(csv)?;
+        let (head, rows) = super::run::read_csv(csv)?;
         let header: Vec<String> = head.split(',').map(String::from).collect();
         let rows =
             rows.values().map(|l| l.split(',').map(|s| s.parse::<f64>().unwrap_or(f64::NAN)).collect()).collect();
