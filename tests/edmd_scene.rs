@@ -39,6 +39,7 @@ samples_per_period = 2
 snapshot_every = 0
 xyz_every = 8
 checkpoint_every = 3
+animation_every = 4
 strip_width = 1.0
 tc = 1e-5
 chatter_window = 1e-9
@@ -149,6 +150,10 @@ fn resume_is_bit_for_bit() {
         assert!(x.1 == y.1, "{} differs after resume", x.0);
     }
     assert!(fa.iter().any(|f| f.0 == "timeseries.csv") && fa.iter().any(|f| f.0.starts_with("xyz")));
+    // the animation (its frames kept across checkpoints): samples 0, 4, …, 24
+    let anim = &fa.iter().find(|f| f.0 == "animation.png").expect("animation.png").1;
+    let at = anim.windows(4).position(|w| w == b"acTL").unwrap() + 4;
+    assert_eq!(u32::from_be_bytes(anim[at..at + 4].try_into().unwrap()), 7);
     // a checkpoint from another scene is refused
     std::fs::write(&scene, GOOD.replacen("seed = 3", "seed = 4", 1)).unwrap();
     let e = run_scene(&scene, &opts(&b, true, None)).unwrap_err().to_string();

@@ -80,6 +80,10 @@ impl<'a> Dec<'a> {
     pub fn t(&mut self) -> Result<PhaseTime> {
         Ok(PhaseTime { n: self.i64()?, tau: self.f64()? })
     }
+    /// No bytes left.
+    pub fn at_end(&self) -> bool {
+        self.at >= self.b.len()
+    }
     fn vs(&mut self) -> Result<VState> {
         Ok(VState { t: self.t()?, piece: self.u64()? as usize, y: self.f64()?, u: self.f64()? })
     }

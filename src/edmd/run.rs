@@ -95,8 +95,16 @@ pub struct Summary {
     pub finished: bool,
 }
 
+/// One frame of the animated top view: sample time, contrast, (x, y, below mid-height).
+struct AnimFrame {
+    t: f64,
+    c: f64,
+    discs: Vec<(f64, f64, bool)>,
+}
+
 /// Run state carried across checkpoints besides the system.
 struct Acc {
+    frames: Vec<AnimFrame>,
     next: u64,
     rows: Vec<Row>,
     profile_sum: Vec<f64>,
@@ -140,7 +148,8 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
     let total = (r.periods * spp as f64).round() as u64;
     let ns = n_strips(sc.bx.lx, r.strip_width);
     let ckpt = out.join("checkpoint.bin");
-    let mut acc = Acc { next: 0, rows: vec![], profile_sum: vec![0.0; ns], n_avg: 0, contrast_sum: 0.0 };
+    let mut acc =
+        Acc { frames: vec![], next: 0, rows: vec![], profile_sum: vec![0.0; ns], n_avg: 0, contrast_sum: 0.0 };
     if opts.resume && ckpt.exists() {
         let bytes = std::fs::read(&ckpt).map_err(|e| Error::io(ckpt.display(), e))?;
         let mut d = Dec::new(&bytes, &ckpt.display().to_string());
@@ -225,11 +234,14 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
         }
         let last = k == total;
         let every = |m: u32| (m > 0 && k.is_multiple_of(m as u64)) || last;
+        let off = sys.wall_offset(t);
+        let discs = || -> Vec<(f64, f64, bool)> { snap.iter().map(|s| (s.0[0], s.0[1], s.0[2] < off)).collect() };
         if every(r.snapshot_every) {
-            let off = sys.wall_offset(t);
-            let discs: Vec<(f64, f64, bool)> = snap.iter().map(|s| (s.0[0], s.0[1], s.0[2] < off)).collect();
             let title = format!("{name}: N = {}, t = {tp:.2} T, c = {c:.3}", sys.n());
-            render::top_view(&out.join(format!("top_{k:06}.png")), &title, sc.bx.lx, sc.bx.ly, &discs)?;
+            render::top_view(&out.join(format!("top_{k:06}.png")), &title, sc.bx.lx, sc.bx.ly, &discs())?;
+        }
+        if r.animation_every > 0 && every(r.animation_every) {
+            acc.frames.push(AnimFrame { t: tp, c, discs: discs() });
         }
         if every(r.xyz_every) {
             std::fs::create_dir_all(&xyz_dir).map_err(|e| Error::io(xyz_dir.display(), e))?;
@@ -268,6 +280,9 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
     }
     bar.finish();
     write_contrast_plot(out, &acc, name, sc)?;
+    if !acc.frames.is_empty() {
+        write_animation(out, &acc, name, sc, unit)?;
+    }
     let s = summary(&sys, &acc, ev0, clock, true);
     write_summary(out, &sys, &s, sc)?;
     Ok(s)
@@ -369,6 +384,21 @@ fn write_contrast_plot(out: &Path, acc: &Acc, name: &str, sc: &Scene) -> Result<
     )
 }
 
+/// The animated top view `animation.png`: one frame per `run.animation_every` samples and the
+/// last, each titled with its time and contrast, 0.1 s a frame.
+fn write_animation(out: &Path, acc: &Acc, name: &str, sc: &Scene, unit: f64) -> Result<()> {
+    let t_unit = if unit == 1.0 && !sc.setup().map(|s| s.period().is_finite()).unwrap_or(true) { "" } else { " T" };
+    let frames: Vec<render::Frame> = acc
+        .frames
+        .iter()
+        .map(|f| render::Frame {
+            title: format!("{name}: t = {:.0}{t_unit}, c = {:.3}", f.t, f.c),
+            discs: f.discs.clone(),
+        })
+        .collect();
+    render::animated_top_view(&out.join("animation.png"), sc.bx.lx, sc.bx.ly, &frames, 100)
+}
+
 fn write_summary<S: Solver>(out: &Path, sys: &System<S>, s: &Summary, sc: &Scene) -> Result<()> {
     let c = &sys.counts;
     let j = serde_json::json!({
@@ -420,6 +450,20 @@ fn encode_acc(a: &Acc, e: &mut Enc) {
     }
     e.u64(a.n_avg);
     e.f64(a.contrast_sum);
+    // animation frames last, so checkpoints of runs without them read as before
+    if !a.frames.is_empty() {
+        e.u64(a.frames.len() as u64);
+        for f in &a.frames {
+            e.f64(f.t);
+            e.f64(f.c);
+            e.u64(f.discs.len() as u64);
+            for d in &f.discs {
+                e.f64(d.0);
+                e.f64(d.1);
+                e.u64(d.2 as u64);
+            }
+        }
+    }
 }
 
 fn decode_acc(d: &mut Dec, ns: usize) -> Result<Acc> {
@@ -441,5 +485,18 @@ fn decode_acc(d: &mut Dec, ns: usize) -> Result<Acc> {
     for x in &mut profile_sum {
         *x = d.f64()?;
     }
-    Ok(Acc { next, rows, profile_sum, n_avg: d.u64()?, contrast_sum: d.f64()? })
+    let (n_avg, contrast_sum) = (d.u64()?, d.f64()?);
+    let mut frames = Vec::new();
+    if !d.at_end() {
+        let nf = d.u64()?;
+        for _ in 0..nf {
+            let (t, c, ng) = (d.f64()?, d.f64()?, d.u64()?);
+            let mut discs = Vec::new();
+            for _ in 0..ng {
+                discs.push((d.f64()?, d.f64()?, d.u64()? != 0));
+            }
+            frames.push(AnimFrame { t, c, discs });
+        }
+    }
+    Ok(Acc { frames, next, rows, profile_sum, n_avg, contrast_sum })
 }

@@ -78,6 +78,10 @@ pub struct RunSpec {
     pub xyz_every: u32,
     /// Samples between checkpoints (0: none).
     pub checkpoint_every: u32,
+    /// Samples between the frames of the animated top view `animation.png` (APNG), written
+    /// at the end of the run with the last sample as its last frame (0: no animation).
+    #[serde(default)]
+    pub animation_every: u32,
     /// Strip width along x for the density profile (σ); the box holds round(Lx/w) equal strips.
     pub strip_width: f64,
     /// TC model: a pair collision within `tc` periods of either grain's last pair collision is
@@ -126,6 +130,7 @@ impl Default for RunSpec {
             snapshot_every: 0,
             xyz_every: 0,
             checkpoint_every: 10,
+            animation_every: 0,
             strip_width: 1.0,
             tc: 1e-5,
             tc_walls: false,
@@ -256,6 +261,21 @@ impl Scene {
                 "[1, 1e7] samples (each a row of the time series kept in memory)",
             ));
         }
+        if r.animation_every > 0 {
+            // frames are kept (in memory and in checkpoints) until the run ends: 17 B per grain
+            let frames = (samples / r.animation_every as f64).floor() + 1.0;
+            if frames > MAX_FRAMES || frames * g.n as f64 > MAX_FRAME_GRAINS {
+                return Err(Error::range(
+                    "run.animation_every",
+                    r.animation_every,
+                    &format!(
+                        "a value giving at most {MAX_FRAMES} frames and {MAX_FRAME_GRAINS:e} grains over all frames \
+                         (now {frames} frames of {} grains)",
+                        g.n
+                    ),
+                ));
+            }
+        }
         check_range("run.strip_width", r.strip_width, 0.0, true, b.lx, false)?;
         check_range("run.tc", r.tc, 0.0, false, 1.0, false)?;
         check_range("run.v0", r.v0, 0.0, false, 10.0, false)?;
@@ -265,6 +285,10 @@ impl Scene {
         check_memory(b.lx, b.ly, g.n, r.strip_width)
     }
 }
+
+/// Most frames of an animated top view, and most grains over all its frames (170 MB kept).
+pub const MAX_FRAMES: f64 = 5000.0;
+pub const MAX_FRAME_GRAINS: f64 = 1e7;
 
 /// Largest memory a scene may need, estimated before anything is allocated: 8 GB, 100× the
 /// 10⁵-grain scene (65 MB measured).

@@ -11,7 +11,7 @@ mod xy;
 
 pub use categorical::{categorical_map, categorical_panels, check_panels_fit, CatPanel, Category, NO_DATA};
 pub use heatmap::heatmap;
-pub use top_view::top_view;
+pub use top_view::{animated_top_view, top_view, Frame};
 pub use xy::{xy_panels, xy_plot, Series, Style, XyPanel};
 
 use crate::error::{Error, Result};
