@@ -4,7 +4,8 @@
 //! 0.5, 0.9, 0.1 (default: all four), N the chaotic confirmation in impacts (default 0).
 use rayon::prelude::*;
 use shallowbox::impact::{Column, ParabolicSolver, SineSolver, Solver};
-use shallowbox::map::classify::{classify_point, mix, ClassifyParams, Regime};
+use shallowbox::map::classify::{classify_point, ClassifyParams, Regime};
+use shallowbox::seed::mix;
 use shallowbox::wall::{Parabolic, Sine};
 
 /// Dominant regimes of the 100 × 100 A–ζ map (4 initial conditions) and the map's CPU-seconds.

@@ -3,7 +3,8 @@
 //! `cargo run --release --example transients -- BETA [N]` (BETA = sine for the sine profile)
 use rayon::prelude::*;
 use shallowbox::impact::{Column, ParabolicSolver, SineSolver, Solver};
-use shallowbox::map::classify::{classify_from, initial_state, mix, ClassifyParams, Regime};
+use shallowbox::map::classify::{classify_from, initial_state, ClassifyParams, Regime};
+use shallowbox::seed::mix;
 use shallowbox::wall::{Parabolic, Sine};
 
 fn lengths<S: Solver, F: Fn(f64, f64) -> S + Sync>(make: F, n: usize, confirm: u64) -> Vec<(u64, Regime, u64)> {

@@ -10,6 +10,8 @@ pub mod map;
 pub mod math;
 pub mod output;
 pub mod render;
+pub mod seed;
+pub mod spec_file;
 pub mod time;
 pub mod units;
 pub mod wall;

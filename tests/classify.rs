@@ -214,7 +214,7 @@ fn killed_map_resumes_to_the_same_bytes() {
 
 /// The canonical spec text the runner stores beside a partial output.
 fn toml_of(spec: &Path) -> String {
-    let s: shallowbox::map::raster::MapSpec = shallowbox::map::spec::read_spec(spec).unwrap();
+    let s: shallowbox::map::raster::MapSpec = shallowbox::spec_file::read_spec(spec).unwrap();
     toml::to_string(&s).unwrap()
 }
 

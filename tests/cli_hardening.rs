@@ -251,7 +251,7 @@ fn a_map_partial_with_a_deleted_line_is_refused_on_resume() {
     let mut lines: Vec<&str> = csv.lines().collect();
     lines.remove(5);
     std::fs::write(t.path("o.csv.partial"), lines.join("\n") + "\n").unwrap();
-    let m: shallowbox::map::raster::MapSpec = shallowbox::map::spec::read_spec(&spec).unwrap();
+    let m: shallowbox::map::raster::MapSpec = shallowbox::spec_file::read_spec(&spec).unwrap();
     std::fs::write(t.path("o.spec.toml.partial"), toml::to_string(&m).unwrap()).unwrap();
     std::fs::remove_file(t.path("o.csv")).unwrap();
     refused(&t.0, &args, &["o.csv.partial", "corrupt at line 6", "--fresh"]);
@@ -330,7 +330,7 @@ fn a_map_partial_of_a_changed_spec_is_refused_naming_the_key() {
         .unwrap()
         .replace("n = 60", "n = 4");
     let spec = t.spec(&text);
-    let m: shallowbox::map::raster::MapSpec = shallowbox::map::spec::read_spec(&spec).unwrap();
+    let m: shallowbox::map::raster::MapSpec = shallowbox::spec_file::read_spec(&spec).unwrap();
     // a killed run's partial (header only) and its spec marker
     std::fs::write(t.path("o.spec.toml.partial"), toml::to_string(&m).unwrap()).unwrap();
     // the header of the committed map of this spec

@@ -4,7 +4,8 @@
 use shallowbox::edmd::sweep::spec as sweep_spec;
 use shallowbox::edmd::Scene;
 use shallowbox::map::raster::MapSpec;
-use shallowbox::map::spec::{check_corners, read_spec, AxisSpec, Fixed};
+use shallowbox::map::spec::{check_corners, AxisSpec, Fixed};
+use shallowbox::spec_file::read_spec;
 use std::path::PathBuf;
 
 fn specs() -> Vec<PathBuf> {

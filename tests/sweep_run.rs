@@ -2,8 +2,9 @@
 //! resumes to the same CSV, a point's row depends neither on the thread count nor on which other
 //! points ran. Tiny scenes (12σ × 4.65σ, ≤ 60 grains, 16 periods) keep this fast.
 use shallowbox::edmd::batch::{self, BatchOpts};
-use shallowbox::edmd::sweep::run::{merge, row, run_sweep, timing_path, Progress, SweepOpts};
+use shallowbox::edmd::sweep::run::{merge, run_sweep, timing_path, Progress, SweepOpts};
 use shallowbox::edmd::sweep::spec::{load, Resolved};
+use shallowbox::edmd::sweep::table::row;
 use std::path::{Path, PathBuf};
 
 const SPEC: &str = r#"

@@ -7,11 +7,13 @@ use rayon::prelude::*;
 use serde::Deserialize;
 use shallowbox::error::{Error, Result};
 use shallowbox::impact::Solver;
-use shallowbox::map::classify::{initial_state, mix};
-use shallowbox::map::spec::{check_corners, read_spec, AxisSpec, Fixed};
+use shallowbox::map::classify::initial_state;
+use shallowbox::map::spec::{check_corners, AxisSpec, Fixed};
 use shallowbox::map::{Bouncer, Event};
 use shallowbox::output::write_atomic;
 use shallowbox::render::{xy_panels, Axis, Series, Style, XyPanel};
+use shallowbox::seed::mix;
+use shallowbox::spec_file::read_spec;
 use shallowbox::units::Setup;
 use shallowbox::wall::Side;
 use shallowbox::with_solver;
@@ -36,7 +38,7 @@ pub struct BifurcationArgs {
 pub struct CurveSpec {
     pub label: String,
     /// RGB colour; default from the paper's palette (red, blue, green, …) by position.
-    #[serde(default, deserialize_with = "shallowbox::map::spec::exact")]
+    #[serde(default, deserialize_with = "shallowbox::spec_file::exact")]
     pub color: Option<[u8; 3]>,
     #[serde(default)]
     pub fixed: Fixed,
@@ -64,9 +66,9 @@ pub struct BifSpec {
     pub record: u64,
     /// Displayed velocity ranges [min, max] of the top and bottom panels (default: all data);
     /// the CSV always has every point.
-    #[serde(default, deserialize_with = "shallowbox::map::spec::exact")]
+    #[serde(default, deserialize_with = "shallowbox::spec_file::exact")]
     pub top_range: Option<[f64; 2]>,
-    #[serde(default, deserialize_with = "shallowbox::map::spec::exact")]
+    #[serde(default, deserialize_with = "shallowbox::spec_file::exact")]
     pub bottom_range: Option<[f64; 2]>,
     /// `shallowbox validate` only: relative differences whose first crossing is reported.
     pub thresholds: Option<Vec<f64>>,

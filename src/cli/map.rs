@@ -3,7 +3,7 @@ use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use shallowbox::error::Result;
 use shallowbox::map::raster::{run_map, MapSpec, Palette};
-use shallowbox::map::spec::read_spec;
+use shallowbox::spec_file::read_spec;
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

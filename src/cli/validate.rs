@@ -9,10 +9,11 @@
 use super::bifurcation::{prefix_of, tidy, with_ext, BifSpec, BifurcationArgs};
 use rayon::prelude::*;
 use shallowbox::error::{Error, Result};
-use shallowbox::map::classify::{classify_point, mix, Attractor, ClassifyParams, Regime};
-use shallowbox::map::spec::read_spec;
+use shallowbox::map::classify::{classify_point, Attractor, ClassifyParams, Regime};
 use shallowbox::output::write_atomic;
 use shallowbox::render::{xy_panels, Axis, Series, Style, XyPanel};
+use shallowbox::seed::mix;
+use shallowbox::spec_file::read_spec;
 use shallowbox::with_solver;
 use std::fmt::Write as _;
 

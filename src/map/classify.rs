@@ -11,6 +11,7 @@
 use super::bounce::{Bouncer, Event};
 use super::jacobian::{cycle_product, impact_jacobian, multipliers, Estimate, ImpactPoint, LyapunovBlocks};
 use crate::impact::{Solver, VState};
+use crate::seed::mix;
 use crate::time::PhaseTime;
 use crate::wall::Side;
 use rand::{RngExt, SeedableRng};
@@ -709,14 +710,6 @@ pub fn initial_state<S: Solver>(s: &S, seed: u64, k: u64) -> VState {
     let u = (2.0 * rng.random::<f64>() - 1.0) * vs;
     let t = PhaseTime { n: 0, tau };
     VState { t, piece: s.piece_of(tau), y, u }
-}
-
-/// SplitMix64 finaliser of (seed, k): independent streams per point and initial condition.
-pub fn mix(seed: u64, k: u64) -> u64 {
-    let mut z = seed ^ k.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(0x632B_E59B_D9B4_E019);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
 }
 
 /// One distinct attractor at a parameter point, with the share of initial conditions reaching it.

@@ -2,9 +2,10 @@
 //! row in a fixed order so the bytes do not depend on the thread count; resumable after a kill.
 use super::spec::{check_corners, AxisSpec, Fixed, Param};
 use crate::error::{check_range, Error, Result};
-use crate::map::classify::{classify_point, mix, Attractor, ClassifyParams, Exponents, Regime};
+use crate::map::classify::{classify_point, Attractor, ClassifyParams, Exponents, Regime};
 use crate::output::partial_path;
 use crate::render::{self, Axis, CatPanel, Category};
+use crate::seed::mix;
 use crate::with_solver;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -274,7 +275,7 @@ pub fn run_map(
             .and_then(|v| serde_json::to_value(v).ok());
         let new = toml::from_str::<toml::Value>(&spec_text).ok().and_then(|v| serde_json::to_value(v).ok());
         let what = match (old, new) {
-            (Some(o), Some(n)) => match super::spec::changed_key(&o, &n) {
+            (Some(o), Some(n)) => match crate::spec_file::changed_key(&o, &n) {
                 Some(k) => format!("a partial run of this output was made with another `{k}`"),
                 None => "a partial run of this output has an unreadable spec marker".to_string(),
             },

@@ -1,8 +1,9 @@
 //! Figures of a contrast sweep, drawn from its CSV (so a merged cluster run draws the same), and
 //! per-point traces (time series, top views) for the few points a spec asks them for.
 use super::spec::{FigureKind, FigureSpec, Point, Resolved, TraceSpec};
+use super::table::Table;
 use crate::edmd::batch::BatchResult;
-use crate::error::{check_range, Error, Result};
+use crate::error::{Error, Result};
 use crate::render::{self, Axis, Series, Style};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -20,78 +21,6 @@ const PALETTE: [[u8; 3]; 10] = [
     [128, 128, 128],
     [220, 0, 160],
 ];
-
-fn col(name: &str, header: &[String], fig: usize, key: &str) -> Result<usize> {
-    header.iter().position(|h| h == name).ok_or_else(|| {
-        Error::invalid(&format!("figure[{fig}].{key}"), format!("no column `{name}`; columns: {}", header.join(" ")))
-    })
-}
-
-/// The figure's columns exist (checked before a sweep runs).
-pub fn check_figure(f: &FigureSpec, header: &[String]) -> Result<()> {
-    let i = 0;
-    col(&f.x, header, i, "x")?;
-    match f.kind {
-        FigureKind::Heatmap => {
-            let y = f.y.as_deref().ok_or_else(|| Error::invalid("figure.y", "a heatmap needs y"))?;
-            col(y, header, i, "y")?;
-            col(f.z.as_deref().unwrap_or("c"), header, i, "z")?;
-        }
-        FigureKind::Curves => {
-            col(f.y.as_deref().unwrap_or("c"), header, i, "y")?;
-            let e = f.err.as_deref().unwrap_or("c_se");
-            if !e.is_empty() {
-                col(e, header, i, "err")?;
-            }
-            if let Some(s) = &f.series {
-                col(s, header, i, "series")?;
-            }
-        }
-    }
-    if f.file.is_empty() {
-        return Err(Error::invalid("figure.file", "empty"));
-    }
-    crate::output::check_target("figure.file", Path::new(&f.file))?;
-    for (lo_key, lo, hi_key, hi) in
-        [("figure.zmin", f.zmin, "figure.zmax", f.zmax), ("figure.ymin", f.ymin, "figure.ymax", f.ymax)]
-    {
-        if let Some(a) = lo {
-            check_range(lo_key, a, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
-        }
-        if let Some(b) = hi {
-            match lo {
-                Some(a) => check_range(hi_key, b, a, true, f64::INFINITY, true).map(|_| ()),
-                None => check_range(hi_key, b, f64::NEG_INFINITY, true, f64::INFINITY, true).map(|_| ()),
-            }
-            .map_err(|e| Error::invalid(hi_key, format!("{e} (must exceed {lo_key})")))?;
-        }
-    }
-    if let Some(o) = &f.only {
-        for (k, v) in o.iter().enumerate() {
-            check_range(&format!("figure.only[{k}]"), *v, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
-        }
-    }
-    Ok(())
-}
-
-/// Numeric table of a sweep CSV.
-struct Table {
-    header: Vec<String>,
-    rows: Vec<Vec<f64>>,
-}
-
-impl Table {
-    fn read(csv: &Path) -> Result<Table> {
-        let (head, rows) = super::run::read_csv(csv)?;
-        let header: Vec<String> = head.split(',').map(String::from).collect();
-        let rows =
-            rows.values().map(|l| l.split(',').map(|s| s.parse::<f64>().unwrap_or(f64::NAN)).collect()).collect();
-        Ok(Table { header, rows })
-    }
-    fn column(&self, name: &str) -> Result<usize> {
-        col(name, &self.header, 0, "column")
-    }
-}
 
 fn distinct(mut v: Vec<f64>) -> Vec<f64> {
     v.retain(|x| x.is_finite());

@@ -3,7 +3,8 @@
 //! index so its bytes depend neither on the thread count nor on sharding. Wall times go to a
 //! sidecar `*.timing.csv`.
 use super::spec::{point_seed, value_text, Resolved};
-use crate::edmd::batch::{self, BatchOpts, BatchResult};
+use super::table::{check_figures, header, read_csv, row, write_table};
+use crate::edmd::batch::{self, BatchOpts};
 use crate::error::{Error, Result};
 use crate::output::partial_path;
 use rayon::prelude::*;
@@ -19,6 +20,16 @@ use std::sync::Mutex;
 /// events_per_cpu_second = events / cpu_seconds (the thread's own CPU time, so it does not
 /// depend on how busy the machine is; NaN where the OS gives no thread CPU time).
 pub const TIMING_COLUMNS: [&str; 3] = ["wall_seconds", "cpu_seconds", "events_per_cpu_second"];
+
+impl Resolved {
+    /// Everything checked before any work: each axis key alone, then every point's scene, then
+    /// figure columns exist, then the placement of the grains for each distinct (N, box).
+    pub fn validate(&self, points: &[u64]) -> Result<()> {
+        self.check_scenes()?;
+        check_figures(self)?;
+        self.check_placements(points)
+    }
+}
 
 /// How to run a sweep.
 #[derive(Debug, Clone, Default)]
@@ -51,32 +62,6 @@ pub struct SweepSummary {
     pub finished: bool,
     /// the CSV existed and no partial run: nothing was run
     pub already_complete: bool,
-}
-
-/// Column names of the CSV.
-pub fn header(r: &Resolved) -> Vec<String> {
-    let mut h = vec!["index".to_string()];
-    h.extend(r.axes.iter().map(|a| a.0.clone()));
-    for c in ["n", "n_over_monolayer", "seed", "samples", "averaged", "c", "c_se"] {
-        h.push(c.into());
-    }
-    if r.y_strips {
-        h.push("cy".into());
-        h.push("cy_se".into());
-    }
-    for c in [
-        "e_horizontal",
-        "e_vertical",
-        "e_rotational",
-        "events",
-        "pair_collisions",
-        "wall_impacts",
-        "t_end",
-        "truncated",
-    ] {
-        h.push(c.into());
-    }
-    h
 }
 
 /// Default CSV of a sweep: PREFIX.csv, or PREFIX.shard-K-of-N.csv for a shard.
@@ -113,43 +98,6 @@ pub fn shard_points(total: u64, shard: Option<(u64, u64)>) -> Vec<u64> {
         None => (0..total).collect(),
         Some((k, n)) => (k..total).step_by(n as usize).collect(),
     }
-}
-
-/// The CSV row of a finished point (without the timing columns).
-pub fn row(r: &Resolved, p: u64, values: &[toml::Value], sc: &crate::edmd::Scene, b: &BatchResult) -> String {
-    let mut s = String::with_capacity(256);
-    let _ = write!(s, "{p}");
-    for v in values {
-        let _ = write!(s, ",{}", value_text(v));
-    }
-    let n = sc.grains.n;
-    let _ = write!(
-        s,
-        ",{n},{},{},{},{},{},{}",
-        n as f64 / r.n_monolayer(sc),
-        point_seed(r.seed, p),
-        b.samples,
-        b.averaged,
-        b.c.mean,
-        b.c.se
-    );
-    if let Some(cy) = b.cy {
-        let _ = write!(s, ",{},{}", cy.mean, cy.se);
-    }
-    let c = &b.counts;
-    let _ = write!(
-        s,
-        ",{},{},{},{},{},{},{},{}",
-        b.e_h,
-        b.e_v,
-        b.e_rot,
-        c.events,
-        c.pair,
-        c.wall_bottom + c.wall_top,
-        b.t_end,
-        b.truncated as u8
-    );
-    s
 }
 
 fn marker_text(r: &Resolved, shard: Option<(u64, u64)>) -> String {
@@ -259,20 +207,6 @@ fn finalise(tmp: &Path, rows: &BTreeMap<u64, (u64, u32)>, csv: &Path, timing: &P
     Ok(())
 }
 
-/// Write `header` and `rows` (sorted) to `path` atomically via `path.final.tmp`.
-pub fn write_table<'a>(path: &Path, header: &str, rows: impl Iterator<Item = &'a String>) -> Result<()> {
-    let mut s = String::with_capacity(1 << 16);
-    s.push_str(header);
-    s.push('\n');
-    for r in rows {
-        s.push_str(r);
-        s.push('\n');
-    }
-    let tmp = PathBuf::from(format!("{}.final.tmp", path.display()));
-    std::fs::write(&tmp, s.as_bytes()).map_err(|e| Error::io(tmp.display(), e))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path.display(), e))
-}
-
 /// Progress of a sweep: points done of total, and the latest sample of a running point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Progress {
@@ -324,7 +258,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         let old = std::fs::read_to_string(&marker).unwrap_or_default();
         if old != mark {
             let key = match (serde_json::from_str(&old), serde_json::from_str(&mark)) {
-                (Ok(o), Ok(n)) => crate::map::spec::changed_key(&o, &n),
+                (Ok(o), Ok(n)) => crate::spec_file::changed_key(&o, &n),
                 _ => None,
             };
             let what = match key {
@@ -418,36 +352,6 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
     let _ = std::fs::remove_file(&marker);
     summary.finished = true;
     Ok(summary)
-}
-
-/// A CSV read back: header line and rows by point index.
-pub fn read_csv(path: &Path) -> Result<(String, BTreeMap<u64, String>)> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))?;
-    let name = path.display().to_string();
-    let mut lines = text.lines();
-    let head = lines.next().ok_or_else(|| Error::invalid(&name, "empty file"))?.to_string();
-    if !head.starts_with("index,") {
-        return Err(Error::invalid(&name, "not a sweep CSV (first column must be `index`)"));
-    }
-    if !text.ends_with('\n') {
-        return Err(Error::invalid(&name, "the last row is cut (no line end): the file is incomplete"));
-    }
-    let ncol = head.split(',').count();
-    let mut rows = BTreeMap::new();
-    for l in lines.filter(|l| !l.is_empty()) {
-        if l.split(',').count() != ncol {
-            return Err(Error::invalid(&name, format!("row `{l}` has {} of {ncol} columns", l.split(',').count())));
-        }
-        let idx: u64 = l
-            .split(',')
-            .next()
-            .and_then(|s| s.parse().ok())
-            .ok_or_else(|| Error::invalid(&name, format!("bad row `{l}`")))?;
-        if rows.insert(idx, l.to_string()).is_some_and(|old| old != l) {
-            return Err(Error::invalid(&name, format!("point {idx} appears twice with different values")));
-        }
-    }
-    Ok((head, rows))
 }
 
 /// Check shard CSVs against the sweep they claim to come from, before merging: the header, and

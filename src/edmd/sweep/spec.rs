@@ -2,7 +2,7 @@
 //! Every point is a complete scene; all of them are built and validated before any run.
 use crate::edmd::Scene;
 use crate::error::{check_range, Error, Result};
-use crate::map::classify::mix;
+use crate::seed::mix;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -122,7 +122,7 @@ pub struct FigureSpec {
     /// curves: only these values of `series`
     pub only: Option<Vec<f64>>,
     /// curves: one RGB colour per curve, in order
-    #[serde(default, deserialize_with = "crate::map::spec::exact_list")]
+    #[serde(default, deserialize_with = "crate::spec_file::exact_list")]
     pub colors: Option<Vec<[u8; 3]>>,
     pub series_label: Option<String>,
     pub x_label: Option<String>,
@@ -417,9 +417,9 @@ impl Resolved {
         self.monolayer_density * sc.bx.lx * sc.bx.ly
     }
 
-    /// Everything checked before any work: each axis key alone, then every point's scene, then
-    /// the placement of the grains for each distinct (N, box); figure columns exist.
-    pub fn validate(&self, points: &[u64]) -> Result<()> {
+    /// The scenes checked before any work: the base scene, each axis key alone, no value swept
+    /// twice. (`validate`, in `run.rs`, adds the figures and the placements.)
+    pub fn check_scenes(&self) -> Result<()> {
         let mut t = self.base.clone();
         self.fraction_to_n(&mut t).map_err(|m| Error::invalid("set", m))?;
         let text = toml::to_string(&t).map_err(|e| Error::invalid("scene", e.to_string()))?;
@@ -447,22 +447,11 @@ impl Resolved {
                 }
             }
         }
-        let header = super::run::header(self);
-        for (k, f) in self.figures.iter().enumerate() {
-            super::plot::check_figure(f, &header)
-                .map_err(|e| Error::invalid(&format!("figure[{k}]"), e.to_string()))?;
-            // a heatmap over two axes needs every other axis fixed, or cells would hold several points
-            let keys: Vec<&str> = self.axes.iter().map(|(k, _)| k.as_str()).collect();
-            let y = f.y.as_deref().unwrap_or("");
-            if f.kind == FigureKind::Heatmap && keys.contains(&f.x.as_str()) && keys.contains(&y) {
-                if let Some((other, v)) = self.axes.iter().find(|(k, v)| *k != f.x && *k != y && v.len() > 1) {
-                    return Err(Error::invalid(
-                        &format!("figure[{k}]"),
-                        format!("a heatmap of {} and {y} with axis {other} also swept ({} values) puts several points in one cell", f.x, v.len()),
-                    ));
-                }
-            }
-        }
+        Ok(())
+    }
+
+    /// The placement of the grains for each distinct (N, box) among `points`.
+    pub fn check_placements(&self, points: &[u64]) -> Result<()> {
         let mut seen = BTreeSet::new();
         for &p in points {
             let pt = self.point(p)?;
@@ -480,5 +469,5 @@ impl Resolved {
 
 /// Load a sweep spec file (unknown keys rejected by name, one-line errors).
 pub fn load(path: &Path) -> Result<SweepSpec> {
-    crate::map::spec::read_spec(path)
+    crate::spec_file::read_spec(path)
 }
