@@ -307,7 +307,7 @@ fn extension_of(old: &str, new: &str, ckpt: &Path) -> Result<String> {
     same.run.periods = before.run.periods;
     let (a, b) = (serde_json::to_value(&before), serde_json::to_value(&same));
     match (a, b) {
-        (Ok(a), Ok(b)) => match crate::map::spec::changed_key(&a, &b) {
+        (Ok(a), Ok(b)) => match crate::spec_file::changed_key(&a, &b) {
             None => Ok(old.to_string()),
             Some(k) => Err(refuse(k)),
         },
