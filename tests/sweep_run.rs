@@ -100,7 +100,9 @@ fn a_point_does_not_depend_on_which_others_ran() {
     let text = String::from_utf8(bytes(&all)).unwrap();
     // point 4 run alone, straight through the batch API
     let pt = r.point(4).unwrap();
-    let b = batch::run(&pt.scene, &BatchOpts { blocks: r.blocks, ..Default::default() }).unwrap();
+    let b =
+        batch::run(&pt.scene, &BatchOpts { blocks: r.blocks, random_samples: r.random_samples, ..Default::default() })
+            .unwrap();
     let alone = row(&r, 4, &pt.values, &pt.scene, &b);
     assert_eq!(text.lines().nth(5).unwrap(), alone);
     // a smaller sweep holding points 0 and 1 at the same indices (the seed follows the index)
@@ -171,4 +173,42 @@ fn event_cap_stops_a_point_and_flags_it() {
     let b = d.join("cap1.csv");
     assert!(run(&r, &b, 1, None, None));
     assert_eq!(bytes(&a), bytes(&b));
+}
+
+/// A point run on until its contrast converges is, sample for sample, the straight run of the
+/// length it stopped at (with the warm-up grown in proportion); it stops at the first doubling
+/// whose window halves agree, or at max_periods.
+#[test]
+fn a_point_run_to_convergence_is_the_straight_run_of_its_final_length() {
+    let d = dir("converge");
+    let r = resolved(&d, SPEC);
+    let mut lengths = vec![];
+    for p in 0..r.total() {
+        let pt = r.point(p).unwrap();
+        let opts = BatchOpts { blocks: 4, max_periods: Some(64.0), ..Default::default() };
+        let b = batch::run(&pt.scene, &opts).unwrap();
+        // run lengths 16, 32, 64: the end is one of them, below 64 only when converged
+        let len = b.t_end;
+        lengths.push((len, b.converged));
+        assert!([16.0, 32.0, 64.0].contains(&len), "point {p}: t_end {len}");
+        assert!(b.converged || len == 64.0, "point {p}");
+        assert_eq!(b.t_avg_from, 4.0 * len / 16.0, "point {p}");
+        // shorter lengths did not converge (or the run would have stopped there)
+        let mut sc = pt.scene.clone();
+        for short in [16.0, 32.0].into_iter().filter(|&l| l < len) {
+            sc.run.periods = short;
+            sc.run.warmup = 4.0 * short / 16.0;
+            let s = batch::run(&sc, &BatchOpts { blocks: 4, ..Default::default() }).unwrap();
+            assert!(!s.converged, "point {p}: converged at {short} but ran on to {len}");
+        }
+        sc.run.periods = len;
+        sc.run.warmup = 4.0 * len / 16.0;
+        let s = batch::run(&sc, &BatchOpts { blocks: 4, ..Default::default() }).unwrap();
+        assert_eq!(s.converged, b.converged, "point {p}");
+        assert_eq!((s.c.mean.to_bits(), s.c.se.to_bits()), (b.c.mean.to_bits(), b.c.se.to_bits()), "point {p}");
+        assert_eq!(s.counts.events, b.counts.events, "point {p}");
+        assert_eq!(s.a1.to_bits(), b.a1.to_bits());
+    }
+    // the spec's points exercise both: some converge at once, some run on
+    assert!(lengths.iter().any(|l| l.0 == 16.0) && lengths.iter().any(|l| l.0 > 16.0), "{lengths:?}");
 }

@@ -1,7 +1,9 @@
 //! A scene run in memory for sweeps: no files, O(blocks) memory for the averages. Samples at the
 //! same instants as `run::run_scene` (k T / samples_per_period); averages over samples at
 //! t ≥ warm-up; standard errors from block averages of the contrast series.
-use super::observe::{contrast, energies, n_strips, strip_profile};
+use super::observe::{
+    contrast, contrasts_by_width, energies, mode1_amplitude, mode1_sq, n_strips, random_contrast, strip_profile,
+};
 use super::scene::Scene;
 use super::system::{Counts, System};
 use crate::error::Result;
@@ -23,11 +25,25 @@ pub struct BatchOpts {
     pub snapshots: Option<u64>,
     /// Stop once this many events were taken (the run is then `truncated`).
     pub max_events: Option<u64>,
+    /// Run on past `run.periods`, up to this time, until the contrast has converged: the run
+    /// length doubles (the warm-up growing in proportion) while the means of c over the first
+    /// and second halves of the averaging window differ by more than two standard errors.
+    pub max_periods: Option<f64>,
+    /// Placements averaged for the contrast of random placements (`c_rand`; 0: not computed).
+    pub random_samples: u64,
 }
 
 impl Default for BatchOpts {
     fn default() -> Self {
-        BatchOpts { blocks: 10, y_strips: false, keep_series: false, snapshots: None, max_events: None }
+        BatchOpts {
+            blocks: 10,
+            y_strips: false,
+            keep_series: false,
+            snapshots: None,
+            max_events: None,
+            max_periods: None,
+            random_samples: 0,
+        }
     }
 }
 
@@ -78,6 +94,17 @@ pub struct BatchResult {
     pub stall: Option<String>,
     pub c: Stat,
     pub cy: Option<Stat>,
+    /// contrast for each of `observe::STRIP_WIDTHS`
+    pub c_widths: [Stat; 4],
+    /// first Fourier amplitude a₁ of the density along x (`observe::mode1_sq`) and its s.e.
+    pub a1: f64,
+    pub a1_se: f64,
+    /// mean contrast of random placements of the same N (NaN unless `random_samples` > 0)
+    pub c_rand: f64,
+    /// the halves of the averaging window agree within two standard errors
+    pub converged: bool,
+    /// the averaging window's start (periods; sawtooth: time units)
+    pub t_avg_from: f64,
     /// energies per grain (mgσ) averaged over the averaging window
     pub e_h: f64,
     pub e_v: f64,
@@ -172,21 +199,16 @@ fn drive<S: Solver>(
     let r = &sc.run;
     let period = sys.cfg.period;
     let spp = r.samples_per_period as u64;
-    let total = (r.periods * spp as f64).round() as u64;
     let tp = |k: u64| sample_time(k, spp, period).periods(period);
-    // first averaged sample: the smallest k with t_k ≥ warm-up
-    let mut k0 = ((r.warmup * spp as f64).ceil() as u64).min(total + 1);
-    while k0 > 0 && tp(k0 - 1) >= r.warmup {
-        k0 -= 1;
-    }
-    while k0 <= total && tp(k0) < r.warmup {
-        k0 += 1;
-    }
     let (lx, ly) = (sc.bx.lx, sc.bx.ly);
     let nsx = n_strips(lx, r.strip_width);
     let nsy = n_strips(ly, r.strip_width);
-    // per sample: c, cy, e_h, e_v, e_rot
-    let mut rows: Vec<[f64; 5]> = Vec::with_capacity(total as usize + 1);
+    // the run's length and warm-up, which grow while the contrast has not converged
+    let (mut periods, mut warmup) = (r.periods, r.warmup);
+    let max_periods = opts.max_periods.unwrap_or(r.periods).max(r.periods);
+    let mut total = (periods * spp as f64).round() as u64;
+    // per sample: c, cy, e_h, e_v, e_rot, c by width (4), first-mode estimate
+    let mut rows: Vec<[f64; 10]> = Vec::with_capacity(total as usize + 1);
     let mut series = Vec::new();
     let mut snapshots = Vec::new();
     let mut xs = Vec::with_capacity(sys.n());
@@ -194,82 +216,111 @@ fn drive<S: Solver>(
     let ev0 = sys.counts.events;
     let mut truncated = false;
     let mut stall = None;
-    for k in 0..=total {
-        let t = sample_time(k, spp, period);
-        let left = opts.max_events.map_or(u64::MAX, |m| m.saturating_sub(sys.counts.events - ev0));
-        match sys.run_checked(t, left) {
-            Ok(k) if left > 0 && k < left => {}
-            Ok(_) => {
-                truncated = true;
-                break;
+    let mut k = 0u64;
+    let (from, converged) = loop {
+        while k <= total {
+            let t = sample_time(k, spp, period);
+            let left = opts.max_events.map_or(u64::MAX, |m| m.saturating_sub(sys.counts.events - ev0));
+            match sys.run_checked(t, left) {
+                Ok(j) if left > 0 && j < left => {}
+                Ok(_) => {
+                    truncated = true;
+                    break;
+                }
+                Err(st) => {
+                    truncated = true;
+                    stall = Some(st.describe(period));
+                    break;
+                }
             }
-            Err(st) => {
-                truncated = true;
-                stall = Some(st.describe(period));
-                break;
+            let snap = sys.snapshot(t);
+            xs.clear();
+            xs.extend(snap.iter().map(|s| s.0[0]));
+            let c = contrast(&strip_profile(&xs, lx, ly, nsx));
+            let cw = contrasts_by_width(&xs, lx, ly);
+            let m1 = mode1_sq(&xs, lx);
+            let cy = if opts.y_strips {
+                ys.clear();
+                ys.extend(snap.iter().map(|s| s.0[1]));
+                contrast(&strip_profile(&ys, ly, lx, nsy))
+            } else {
+                f64::NAN
+            };
+            let v: Vec<[f64; 3]> = snap.iter().map(|s| s.1).collect();
+            let w: Vec<[f64; 3]> = snap.iter().map(|s| s.2).collect();
+            let e = energies(&v, &w);
+            rows.push([c, cy, e.horizontal, e.vertical, e.rotational, cw[0], cw[1], cw[2], cw[3], m1]);
+            let t_rep = tp(k);
+            if opts.keep_series {
+                series.push(Sample {
+                    t: t_rep,
+                    c,
+                    cy,
+                    e_h: e.horizontal,
+                    e_v: e.vertical,
+                    e_rot: e.rotational,
+                    events: sys.counts.events,
+                });
             }
+            if opts.snapshots.is_some_and(|m| k == total || (m > 0 && k % m == 0)) {
+                let off = sys.wall_offset(t);
+                let discs = snap.iter().map(|s| (s.0[0], s.0[1], s.0[2] < off)).collect();
+                snapshots.push(Snapshot { k, t: t_rep, c, discs });
+            }
+            observe(k, total, sys.counts.events);
+            k += 1;
         }
-        let snap = sys.snapshot(t);
-        xs.clear();
-        xs.extend(snap.iter().map(|s| s.0[0]));
-        let c = contrast(&strip_profile(&xs, lx, ly, nsx));
-        let cy = if opts.y_strips {
-            ys.clear();
-            ys.extend(snap.iter().map(|s| s.0[1]));
-            contrast(&strip_profile(&ys, ly, lx, nsy))
-        } else {
-            f64::NAN
-        };
-        let v: Vec<[f64; 3]> = snap.iter().map(|s| s.1).collect();
-        let w: Vec<[f64; 3]> = snap.iter().map(|s| s.2).collect();
-        let e = energies(&v, &w);
-        rows.push([c, cy, e.horizontal, e.vertical, e.rotational]);
-        let t_rep = tp(k);
-        if opts.keep_series {
-            series.push(Sample {
-                t: t_rep,
-                c,
-                cy,
-                e_h: e.horizontal,
-                e_v: e.vertical,
-                e_rot: e.rotational,
-                events: sys.counts.events,
-            });
+        let taken = rows.len() as u64;
+        let k0 = first_at_or_after(warmup, spp, total, &tp);
+        // the averaging window
+        let from = if taken > k0 || !truncated { k0.min(taken) } else { taken / 2 };
+        let win: Vec<f64> = rows[from as usize..].iter().map(|q| q[0]).collect();
+        let converged = halves_agree(&win, opts.blocks);
+        if converged || truncated || periods >= max_periods {
+            break (from, converged);
         }
-        if opts.snapshots.is_some_and(|m| k == total || (m > 0 && k % m == 0)) {
-            let off = sys.wall_offset(t);
-            let discs = snap.iter().map(|s| (s.0[0], s.0[1], s.0[2] < off)).collect();
-            snapshots.push(Snapshot { k, t: t_rep, c, discs });
-        }
-        observe(k, total, sys.counts.events);
-    }
+        // not converged: double the run (at most to max_periods), the warm-up in proportion
+        let longer = (2.0 * periods).min(max_periods);
+        warmup *= longer / periods;
+        periods = longer;
+        total = (periods * spp as f64).round() as u64;
+        // the last sample of the shorter run was snapshotted as the last; keep it
+    };
     let taken = rows.len() as u64;
-    // the averaging window
-    let from = if taken > k0 || !truncated { k0.min(taken) } else { taken / 2 };
     let win = &rows[from as usize..];
     let m = win.len() as u64;
-    let mut bx = Blocks::new(m, opts.blocks);
-    let mut by = Blocks::new(m, opts.blocks);
+    let stat_of = |j: usize| {
+        let mut b = Blocks::new(m, opts.blocks);
+        for q in win {
+            b.push(q[j]);
+        }
+        b.stat()
+    };
     let (mut eh, mut ev, mut er) = (0.0, 0.0, 0.0);
     for q in win {
-        bx.push(q[0]);
-        if opts.y_strips {
-            by.push(q[1]);
-        }
         eh += q[2];
         ev += q[3];
         er += q[4];
     }
     let mf = (m.max(1)) as f64;
     let nan_if_empty = |x: f64| if m > 0 { x / mf } else { f64::NAN };
+    let m1 = stat_of(9);
+    let (a1, a1_se) = if m > 0 { mode1_amplitude(m1.mean, m1.se) } else { (f64::NAN, f64::NAN) };
+    let c_rand = if opts.random_samples > 0 { random_contrast_cached(sc, opts.random_samples) } else { f64::NAN };
     BatchResult {
         samples: taken,
         averaged: m,
         t_end: if taken > 0 { tp(taken - 1) } else { f64::NAN },
         truncated,
         stall,
-        c: bx.stat(),
-        cy: opts.y_strips.then(|| by.stat()),
+        c: stat_of(0),
+        cy: opts.y_strips.then(|| stat_of(1)),
+        c_widths: [stat_of(5), stat_of(6), stat_of(7), stat_of(8)],
+        a1,
+        a1_se,
+        c_rand,
+        converged,
+        t_avg_from: if (from as usize) < rows.len() { tp(from) } else { f64::NAN },
         e_h: nan_if_empty(eh),
         e_v: nan_if_empty(ev),
         e_rot: nan_if_empty(er),
@@ -282,6 +333,64 @@ fn drive<S: Solver>(
         series,
         snapshots,
     }
+}
+
+/// The smallest sample index k ≤ total + 1 with t_k ≥ `warmup`.
+fn first_at_or_after(warmup: f64, spp: u64, total: u64, tp: &dyn Fn(u64) -> f64) -> u64 {
+    let mut k0 = ((warmup * spp as f64).ceil() as u64).min(total + 1);
+    while k0 > 0 && tp(k0 - 1) >= warmup {
+        k0 -= 1;
+    }
+    while k0 <= total && tp(k0) < warmup {
+        k0 += 1;
+    }
+    k0
+}
+
+/// The means of the first and second halves of `w` differ by at most two standard errors
+/// of their difference (each half's s.e. from half the blocks, at least two); a window too
+/// short for two blocks per half never counts as converged.
+pub fn halves_agree(w: &[f64], blocks: usize) -> bool {
+    let h = w.len() / 2;
+    if h < 2 {
+        return false;
+    }
+    let half = |x: &[f64]| {
+        let mut b = Blocks::new(x.len() as u64, (blocks / 2).max(2));
+        for &v in x {
+            b.push(v);
+        }
+        b.stat()
+    };
+    let (a, b) = (half(&w[..h]), half(&w[w.len() - h..]));
+    if !(a.se.is_finite() && b.se.is_finite()) {
+        return false;
+    }
+    (a.mean - b.mean).abs() <= 2.0 * (a.se * a.se + b.se * b.se).sqrt()
+}
+
+/// [`random_contrast`] for a scene's N, box and strip width, computed once per process for
+/// each distinct set (it depends on nothing else, so the cache cannot change a result).
+fn random_contrast_cached(sc: &Scene, samples: u64) -> f64 {
+    use std::collections::HashMap;
+    use std::sync::{Mutex, OnceLock};
+    static CACHE: OnceLock<Mutex<HashMap<[u64; 6], f64>>> = OnceLock::new();
+    let d = 0.5 * (sc.bx.height - 1.0);
+    let key = [
+        sc.grains.n as u64,
+        sc.bx.lx.to_bits(),
+        sc.bx.ly.to_bits(),
+        d.to_bits(),
+        sc.run.strip_width.to_bits(),
+        samples,
+    ];
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(&c) = cache.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
+        return c;
+    }
+    let c = random_contrast(sc.grains.n, sc.bx.lx, sc.bx.ly, d, sc.run.strip_width, samples).map_or(f64::NAN, |x| x.0);
+    cache.lock().unwrap_or_else(|e| e.into_inner()).insert(key, c);
+    c
 }
 
 #[cfg(test)]
@@ -298,6 +407,12 @@ mod tests {
         assert!((s.mean - 3.0).abs() < 1e-15);
         // block means 1..5: sd = √2.5, se = √(2.5/5)
         assert!((s.se - 0.5f64.sqrt()).abs() < 1e-15);
+        // halves of a flat noisy series agree; of a drifting one they do not
+        let flat: Vec<f64> = (0..200).map(|j| ((j * 7919) % 13) as f64 / 13.0).collect();
+        assert!(halves_agree(&flat, 10));
+        let drift: Vec<f64> = flat.iter().enumerate().map(|(j, x)| x + j as f64 / 50.0).collect();
+        assert!(!halves_agree(&drift, 10));
+        assert!(!halves_agree(&[1.0, 1.0, 1.0], 10), "too short for two blocks a half");
         let mut one = Blocks::new(1, 10);
         one.push(0.3);
         assert_eq!(one.stat().blocks, 1);

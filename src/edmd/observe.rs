@@ -73,6 +73,72 @@ pub fn contrast(p: &[f64]) -> f64 {
     }
 }
 
+/// Strip widths (σ) whose contrast every sample also records: the paper's 1σ, 2σ, the narrow
+/// box's depth 4.65σ, and 9σ (ten strips in the 90σ box).
+pub const STRIP_WIDTHS: [f64; 4] = [1.0, 2.0, 4.65, 9.0];
+
+/// Column names of the [`STRIP_WIDTHS`] contrasts.
+pub const STRIP_WIDTH_NAMES: [&str; 4] = ["c_w1", "c_w2", "c_w4.65", "c_w9"];
+
+/// Contrast of the strip profile along x for each of [`STRIP_WIDTHS`] (round(lx/w) strips).
+pub fn contrasts_by_width(xs: &[f64], lx: f64, ly: f64) -> [f64; 4] {
+    STRIP_WIDTHS.map(|w| contrast(&strip_profile(xs, lx, ly, n_strips(lx, w))))
+}
+
+/// First Fourier mode of the density along x, squared and relative to the mean density: for
+/// centres x_j, with k₁ = 2π/lx, the unbiased estimate (|Σ e^{ik₁x_j}|² − N)/(N(N − 1)) of
+/// |⟨e^{ik₁x}⟩|². Its mean is 0 for N independent uniform positions at any N (the counting
+/// noise that raises the strip contrast at small N is removed exactly), and
+/// (sin πf/(πf))² for all grains spread evenly over a fraction f of the box.
+pub fn mode1_sq(xs: &[f64], lx: f64) -> f64 {
+    let n = xs.len();
+    if n < 2 {
+        return 0.0;
+    }
+    let k = 2.0 * PI / lx;
+    let (mut c, mut s) = (0.0, 0.0);
+    for &x in xs {
+        let (sn, cs) = (k * x).sin_cos();
+        c += cs;
+        s += sn;
+    }
+    let nf = n as f64;
+    (c * c + s * s - nf) / (nf * (nf - 1.0))
+}
+
+/// The amplitude a₁ = √max(0, m) from a mean m of [`mode1_sq`] with standard error `se`, and
+/// its standard error (se / 2a₁, or √se where a₁ = 0).
+pub fn mode1_amplitude(m: f64, se: f64) -> (f64, f64) {
+    let a = m.max(0.0).sqrt();
+    if a > 0.0 {
+        (a, se / (2.0 * a))
+    } else {
+        (0.0, se.max(0.0).sqrt())
+    }
+}
+
+/// Mean contrast (strips of width `w`) of `samples` uniformly random non-overlapping placements
+/// of `n` grains in the box (the EDMD's own random start, seeds 0, 1, …; centres in [−d, d]),
+/// with its standard error: the contrast a structureless state of the same N reads, from
+/// counting noise alone.
+pub fn random_contrast(n: usize, lx: f64, ly: f64, d: f64, w: f64, samples: u64) -> crate::error::Result<(f64, f64)> {
+    let ns = n_strips(lx, w);
+    let (mut sum, mut sq) = (0.0, 0.0);
+    let mut xs = Vec::with_capacity(n);
+    for seed in 0..samples {
+        let r = super::init::place(n, lx, ly, d, 0.0, 0x5EED_0000 + seed)?;
+        xs.clear();
+        xs.extend(r.iter().map(|p| p[0]));
+        let c = contrast(&strip_profile(&xs, lx, ly, ns));
+        sum += c;
+        sq += c * c;
+    }
+    let m = samples.max(1) as f64;
+    let mean = sum / m;
+    let se = if samples > 1 { ((sq / m - mean * mean).max(0.0) / (m - 1.0)).sqrt() } else { f64::NAN };
+    Ok((mean, se))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -89,5 +155,51 @@ mod tests {
         assert!((p[2] - PI / 4.0).abs() < 1e-15);
         assert_eq!(contrast(&[1.0, 1.0]), 0.0);
         assert!((contrast(&[3.0, 1.0]) - 0.5).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_first_mode_is_zero_for_noise_and_a_sinc_for_a_slab() {
+        use rand::{RngExt, SeedableRng};
+        // independent uniform positions: mean 0 at every N (the strip contrast is not)
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
+        for n in [20usize, 400] {
+            let m = 4000;
+            let mut sum = 0.0;
+            let mut sq = 0.0;
+            for _ in 0..m {
+                let xs: Vec<f64> = (0..n).map(|_| rng.random::<f64>() * 90.0).collect();
+                let v = mode1_sq(&xs, 90.0);
+                sum += v;
+                sq += v * v;
+            }
+            let mean = sum / m as f64;
+            let se = ((sq / m as f64 - mean * mean) / m as f64).sqrt();
+            assert!(mean.abs() < 4.0 * se, "N = {n}: mean {mean} ± {se}");
+        }
+        // N evenly spaced over a fraction f of the box: |Σe^{ikx}|/N → sin(πf)/(πf) for large N
+        for f in [0.25, 0.5, 1.0 / 3.0] {
+            let n = 20000;
+            let xs: Vec<f64> = (0..n).map(|j| 10.0 + f * 90.0 * (j as f64 + 0.5) / n as f64).collect();
+            let want = ((PI * f).sin() / (PI * f)).powi(2);
+            let got = mode1_sq(&xs, 90.0);
+            // the estimator's −1/(N−1) bias correction and the discrete sum: O(1/N)
+            assert!((got - want).abs() < 1e-4, "f = {f}: {got} against {want}");
+        }
+        let (a, se) = mode1_amplitude(0.25, 0.01);
+        assert!((a - 0.5).abs() < 1e-15 && (se - 0.01).abs() < 1e-15);
+        assert_eq!(mode1_amplitude(-0.01, 0.0004), (0.0, 0.02));
+    }
+
+    #[test]
+    fn random_placements_read_a_contrast_that_falls_with_n() {
+        // counting noise: for N independent discs a 1σ strip of the 90σ × 4.65σ box holds
+        // ~N/90 of them, so c falls roughly as 1/√N; hard cores make counts more regular still
+        let t = std::time::Instant::now();
+        let (c200, se200) = random_contrast(200, 90.0, 4.65, 0.4, 1.0, 100).unwrap();
+        let (c400, se400) = random_contrast(400, 90.0, 4.65, 0.4, 1.0, 100).unwrap();
+        eprintln!("c_rand: N = 200 {c200:.3} ± {se200:.3}, N = 400 {c400:.3} ± {se400:.3} ({:?})", t.elapsed());
+        assert!(c200 > c400 + 10.0 * (se200 + se400), "{c200} {c400}");
+        // independent positions at N = 400 would give about 0.83: exclusion lowers it
+        assert!(c400 > 0.1 && c400 < 0.6 && c200 < 1.0);
     }
 }

@@ -292,6 +292,8 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         keep_series: r.trace.is_some(),
         snapshots: r.trace.as_ref().map(|t| t.snapshot_every),
         max_events: r.max_events,
+        max_periods: r.max_periods,
+        random_samples: r.random_samples,
     };
     pending.par_iter().with_max_len(1).try_for_each(|&p| -> Result<()> {
         if opts.stop_after.is_some_and(|m| started.fetch_add(1, Ordering::SeqCst) >= m) {

@@ -38,6 +38,14 @@ pub struct SweepSpec {
     pub monolayer_density: f64,
     /// Stop a point after this many events (columns t_end, truncated say where it stopped).
     pub max_events_per_point: Option<u64>,
+    /// Converged points: a point whose contrast has not converged by run.periods (the means of
+    /// c over the two halves of its averaging window differ by more than two standard errors)
+    /// runs on, its length doubling and its warm-up growing in proportion, up to this time
+    /// (columns converged, t_avg_from, t_end). Absent: every point runs run.periods.
+    pub max_periods: Option<f64>,
+    /// Random placements of each N whose mean contrast is the column c_rand (c_excess = c − c_rand).
+    #[serde(default = "hundred")]
+    pub random_samples: u64,
     /// Base scene file (relative to the working directory); or give it inline as [scene].
     pub scene_file: Option<String>,
     pub scene: Option<Table>,
@@ -59,6 +67,9 @@ fn one() -> u64 {
 }
 fn ten() -> usize {
     10
+}
+fn hundred() -> u64 {
+    100
 }
 fn density() -> f64 {
     MONOLAYER_DENSITY
@@ -145,6 +156,8 @@ pub struct Resolved {
     pub same_seed: bool,
     pub monolayer_density: f64,
     pub max_events: Option<u64>,
+    pub max_periods: Option<f64>,
+    pub random_samples: u64,
     pub base: Table,
     pub axes: Vec<(String, Vec<Value>)>,
     #[serde(skip)]
@@ -276,6 +289,10 @@ impl SweepSpec {
         if self.max_events_per_point == Some(0) {
             return Err(Error::range("max_events_per_point", 0, "[1, 2^64)"));
         }
+        if let Some(m) = self.max_periods {
+            check_range("max_periods", m, 0.0, true, 1e9, false)?;
+        }
+        check_range("random_samples", self.random_samples as f64, 1.0, false, 1e5, false)?;
         let mut base = match (&self.scene_file, &self.scene) {
             (Some(p), None) => {
                 let text = std::fs::read_to_string(p).map_err(|e| Error::io(format!("scene_file {p}"), e))?;
@@ -340,6 +357,8 @@ impl SweepSpec {
             same_seed: self.same_seed,
             monolayer_density: self.monolayer_density,
             max_events: self.max_events_per_point,
+            max_periods: self.max_periods,
+            random_samples: self.random_samples,
             base,
             axes,
             figures: self.figure.clone(),

@@ -30,6 +30,13 @@ pub fn header(r: &Resolved) -> Vec<String> {
     ] {
         h.push(c.into());
     }
+    for w in crate::edmd::observe::STRIP_WIDTH_NAMES {
+        h.push(w.into());
+        h.push(format!("{w}_se"));
+    }
+    for c in ["c_rand", "c_excess", "a1", "a1_se", "converged", "t_avg_from"] {
+        h.push(c.into());
+    }
     h
 }
 
@@ -67,6 +74,11 @@ pub fn row(r: &Resolved, p: u64, values: &[toml::Value], sc: &crate::edmd::Scene
         b.t_end,
         b.truncated as u8
     );
+    for w in &b.c_widths {
+        let _ = write!(s, ",{},{}", w.mean, w.se);
+    }
+    let _ =
+        write!(s, ",{},{},{},{},{},{}", b.c_rand, b.c.mean - b.c_rand, b.a1, b.a1_se, b.converged as u8, b.t_avg_from);
     s
 }
 
