@@ -166,3 +166,83 @@ fn cli_shards_merge_to_the_unsharded_csv() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--shard"));
 }
+
+#[test]
+fn check_and_print_out_run_nothing_and_name_the_outputs() {
+    let d = dir("check");
+    let fig = "\n[[figure]]\nkind = \"heatmap\"\nfile = \"out/map.png\"\nx = \"drive.beta\"\ny = \"grains.n\"\n";
+    let full = "\n[full]\nset = { \"run.periods\" = 5.0 }\n";
+    let text = spec(6.0, &format!("{AXES}{full}{fig}")).replace("out = \"out/t\"", "out = 'out/t' # prefix");
+    let o = sweep(&d, &text, &["--check"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("8 points"));
+    let print = |extra: &[&str]| {
+        let o = sweep(&d, &text, &[&["--print-out"], extra].concat());
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).to_string()
+    };
+    assert_eq!(print(&[]), "out/t.csv\n");
+    assert_eq!(print(&["--full"]), "out/t_full.csv\n");
+    assert_eq!(print(&["--shard", "2/5"]), "out/t.shard-2-of-5.csv\n");
+    assert!(!d.join("out").exists(), "--check or --print-out wrote output");
+    // a point whose grains cannot be placed is found by --check, before any run
+    let o = sweep(&d, &text.replace("values = [30, 50]", "values = [30, 5000]"), &["--check"]);
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("point"), "{err}");
+    // --full draws its own figure: the default-resolution one is not overwritten
+    let o = sweep(&d, &text, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let png = std::fs::read(d.join("out/map.png")).unwrap();
+    let o = sweep(&d, &text, &["--full"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(d.join("out/t_full.csv").exists() && d.join("out/map_full.png").exists());
+    assert_eq!(std::fs::read(d.join("out/map.png")).unwrap(), png);
+    // a [full] that names the default prefix is refused
+    let same = text.replace("[full]\n", "[full]\nout = \"out/t\"\n");
+    let o = sweep(&d, &same, &["--full", "--check"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("full.out"));
+}
+
+#[test]
+fn merge_refuses_a_shard_run_with_another_spec_naming_the_key() {
+    let d = dir("record");
+    let text = spec(6.0, AXES);
+    for k in 0..2 {
+        let t = if k == 1 { text.replace("warmup = 2.0", "warmup = 3.0") } else { text.clone() };
+        let o = sweep(&d, &t, &["--shard", &format!("{k}/2")]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    std::fs::write(d.join("spec.toml"), &text).unwrap();
+    let merge = |extra: &[&str]| {
+        Command::new(BIN)
+            .current_dir(&d)
+            .args([
+                "merge",
+                "out/t.shard-0-of-2.csv",
+                "out/t.shard-1-of-2.csv",
+                "--out",
+                "m.csv",
+                "--spec",
+                "spec.toml",
+            ])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let o = merge(&[]);
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("shard-1-of-2") && err.contains("run.warmup"), "{err}");
+    assert!(!d.join("m.csv").exists());
+    // a shard without its record (not finished by `sweep --shard`) is refused too
+    let o = sweep(&d, &text, &["--shard", "1/2", "--fresh"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(merge(&[]).status.success());
+    std::fs::remove_file(d.join("out/t.shard-0-of-2.csv.spec")).unwrap();
+    let o = merge(&[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no spec record"));
+}

@@ -3,7 +3,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use shallowbox::error::Result;
 use shallowbox::sweep::contrast_plot::{draw_all, redraw_traces};
-use shallowbox::sweep::contrast_run::{default_csv, parse_shard, run_sweep, Progress, SweepOpts};
+use shallowbox::sweep::contrast_run::{default_csv, parse_shard, run_sweep, shard_points, Progress, SweepOpts};
 use shallowbox::sweep::contrast_spec::load;
 use std::path::PathBuf;
 
@@ -33,6 +33,15 @@ pub struct SweepArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Check the whole spec (every point's scene and placement, the figures, the outputs) and
+    /// exit: 0 when a run would start, 2 with the usual one-line error otherwise. For job
+    /// scripts, before they submit.
+    #[arg(long)]
+    pub check: bool,
+    /// Print the path of the CSV this invocation writes (PREFIX.csv, or PREFIX.shard-K-of-N.csv
+    /// with --shard; with --full the [full] variant's prefix) after the checks of --check, and exit.
+    #[arg(long)]
+    pub print_out: bool,
     /// Print the scene of point P (TOML, its seed included) for `shallowbox edmd`, and exit.
     #[arg(long, value_name = "P")]
     pub scene_of: Option<u64>,
@@ -59,6 +68,18 @@ pub fn run(a: &SweepArgs) -> Result<()> {
             a.spec.display(),
             r.describe(&pt.values)
         ))?;
+        return Ok(());
+    }
+    if a.check || a.print_out {
+        r.validate(&shard_points(r.total(), shard))?;
+        for f in &r.figures {
+            shallowbox::output::check_target("figure.file", std::path::Path::new(&f.file))?;
+        }
+        if a.print_out {
+            shallowbox::output::print(&format!("{}\n", csv.display()))?;
+        } else {
+            say!("{}: {} points, writes {}", a.spec.display(), shard_points(r.total(), shard).len(), csv.display());
+        }
         return Ok(());
     }
     if a.plot_only {

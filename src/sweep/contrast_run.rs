@@ -170,6 +170,39 @@ fn marker_text(r: &Resolved, shard: Option<(u64, u64)>) -> String {
     serde_json::to_string_pretty(&j).unwrap_or_default()
 }
 
+/// The record of what a finished shard CSV was run with (the resolved spec as JSON): X.csv.spec.
+pub fn spec_record(csv: &Path) -> PathBuf {
+    PathBuf::from(format!("{}.spec", csv.display()))
+}
+
+/// Compare a shard's spec record with the spec about to merge it: the first differing key.
+fn check_record(r: &Resolved, csv: &Path) -> Result<()> {
+    let name = csv.display().to_string();
+    let rec = spec_record(csv);
+    let text = std::fs::read_to_string(&rec).map_err(|_| {
+        Error::invalid(
+            &name,
+            format!("no spec record {} next to it (a shard that `sweep --shard` did not finish?)", rec.display()),
+        )
+    })?;
+    let unshard = |mut v: serde_json::Value| {
+        if let Some(o) = v.as_object_mut() {
+            o.remove("shard");
+        }
+        v
+    };
+    let old = serde_json::from_str(&text)
+        .map(unshard)
+        .map_err(|_| Error::invalid(&name, format!("its spec record {} is corrupt", rec.display())))?;
+    let new = serde_json::from_str(&marker_text(r, None)).map(unshard).unwrap_or_default();
+    match super::spec::changed_key(&old, &new) {
+        None => Ok(()),
+        Some(k) => {
+            Err(Error::invalid(&name, format!("was run with another `{k}` than this spec gives (another spec?)")))
+        }
+    }
+}
+
 /// Which points belong to this run: index < total and in the shard.
 #[derive(Debug, Clone, Copy)]
 struct Members {
@@ -415,7 +448,13 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
     }
     finalise(&tmp, &rows, &csv, &timing, &head)?;
     let _ = std::fs::remove_file(&tmp);
-    let _ = std::fs::remove_file(&marker);
+    if opts.shard.is_some() {
+        // a finished shard keeps what it was run with, for `merge --spec` to compare
+        let rec = spec_record(&csv);
+        std::fs::rename(&marker, &rec).map_err(|e| Error::io(rec.display(), e))?;
+    } else {
+        let _ = std::fs::remove_file(&marker);
+    }
     summary.finished = true;
     Ok(summary)
 }
@@ -481,6 +520,7 @@ pub fn check_shards(r: &Resolved, inputs: &[PathBuf]) -> Result<()> {
                 ));
             }
         }
+        check_record(r, p)?;
     }
     Ok(())
 }

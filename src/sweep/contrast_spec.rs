@@ -268,6 +268,14 @@ pub fn value_text(v: &Value) -> String {
     }
 }
 
+/// The `--full` name of a figure: a.png → a_full.png.
+fn full_name(file: &str) -> String {
+    match file.rsplit_once('.').filter(|(stem, ext)| !stem.is_empty() && !ext.contains('/')) {
+        Some((stem, ext)) => format!("{stem}_full.{ext}"),
+        None => format!("{file}_full"),
+    }
+}
+
 impl SweepSpec {
     /// Read the base scene, apply `set` (and the `full` variant), expand and check the axes.
     pub fn resolve(&self, full: bool) -> Result<Resolved> {
@@ -306,6 +314,12 @@ impl SweepSpec {
                 }
             }
             out = f.out.clone().or_else(|| out.map(|o| format!("{o}_full")));
+            if out.is_some() && out == self.out {
+                return Err(Error::invalid(
+                    "full.out",
+                    "is the default-resolution `out`: give the full run its own prefix",
+                ));
+            }
         }
         let mut keys = BTreeSet::new();
         let mut axes = Vec::new();
@@ -342,8 +356,16 @@ impl SweepSpec {
             max_events: self.max_events_per_point,
             base,
             axes,
-            figures: self.figure.clone(),
-            trace: self.trace.clone(),
+            // the full variant draws next to its own CSV, never over the default-resolution figures
+            figures: self
+                .figure
+                .iter()
+                .map(|f| FigureSpec { file: if full { full_name(&f.file) } else { f.file.clone() }, ..f.clone() })
+                .collect(),
+            trace: self
+                .trace
+                .as_ref()
+                .map(|t| TraceSpec { dir: if full { format!("{}_full", t.dir) } else { t.dir.clone() }, ..t.clone() }),
         })
     }
 }
