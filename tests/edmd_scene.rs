@@ -196,3 +196,74 @@ fn killed_cli_run_resumes_to_the_same_files() {
     }
     let _ = std::fs::remove_dir_all(&root);
 }
+
+#[test]
+fn a_corrupt_or_cut_checkpoint_is_refused_on_resume_and_the_intact_one_still_matches() {
+    let root = tmp("corrupt");
+    let scene = root.join("scene.toml");
+    std::fs::write(&scene, GOOD).unwrap();
+    let (a, b) = (root.join("a"), root.join("b"));
+    let opts = |out: &Path, resume: bool, stop: Option<u64>| RunOpts {
+        out: out.to_path_buf(),
+        resume,
+        progress: false,
+        stop_after: stop,
+    };
+    let full = run_scene(&scene, &opts(&a, false, None)).unwrap();
+    assert!(!run_scene(&scene, &opts(&b, false, Some(7))).unwrap().finished);
+    let ck = b.join("checkpoint.bin");
+    let good = std::fs::read(&ck).unwrap();
+    let n = good.len();
+    assert!(n > 1000, "checkpoint of {n} bytes");
+    // magic, version digit, length field, scene text, grain state, caller's data, checksum
+    let flips = [0, 7, 9, 40, n / 3, n / 2, n - 100, n - 9, n - 1];
+    for &i in &flips {
+        let mut bad = good.clone();
+        bad[i] ^= 0x20;
+        std::fs::write(&ck, &bad).unwrap();
+        let t0 = std::time::Instant::now();
+        let e = run_scene(&scene, &opts(&b, true, None)).unwrap_err().to_string();
+        assert!(t0.elapsed().as_secs() < 10, "flip at {i}: took {:?}", t0.elapsed());
+        assert_eq!(e.lines().count(), 1, "{e}");
+        assert!(e.contains("checkpoint.bin"), "flip at {i}: {e}");
+        let why = match i {
+            0 => "not a shallowbox EDMD checkpoint",
+            7 => "format version",
+            _ => "corrupt",
+        };
+        assert!(e.contains(why), "flip at {i}: `{why}` not in {e}");
+        if i > 16 && i < n - 8 {
+            assert!(e.contains("checksum mismatch"), "flip at {i}: {e}");
+        }
+    }
+    for cut in [0, 5, 12, 30, n / 2, n - 8, n - 1] {
+        std::fs::write(&ck, &good[..cut]).unwrap();
+        let e = run_scene(&scene, &opts(&b, true, None)).unwrap_err().to_string();
+        assert!(e.contains("checkpoint.bin") && (e.contains("corrupt") || e.contains("not a")), "cut {cut}: {e}");
+    }
+    // a checkpoint of the previous format (magic SBXEDMD4) names both versions
+    let mut old = b"SBXEDMD4".to_vec();
+    old.extend_from_slice(&good[24..]);
+    std::fs::write(&ck, &old).unwrap();
+    let e = run_scene(&scene, &opts(&b, true, None)).unwrap_err().to_string();
+    assert!(e.contains("format version 4, this build reads 5"), "{e}");
+    // the intact checkpoint resumes to the unbroken run
+    std::fs::write(&ck, &good).unwrap();
+    let s = run_scene(&scene, &opts(&b, true, None)).unwrap();
+    assert!(s.finished);
+    assert_eq!(s.events, full.events);
+    assert_eq!(s.mean_contrast.to_bits(), full.mean_contrast.to_bits());
+    // through the binary: exit 2, one line
+    let mut bad = good.clone();
+    bad[n / 2] ^= 0x01;
+    std::fs::write(&ck, &bad).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_shallowbox"))
+        .args(["edmd", scene.to_str().unwrap(), "--quiet", "--resume", "--out", b.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("checksum mismatch"), "{err}");
+    let _ = std::fs::remove_dir_all(&root);
+}

@@ -1,7 +1,9 @@
 //! Exact binary checkpoints: every f64 as its bit pattern, so a resumed run continues bit for
-//! bit. Layout: magic, version, the scene text, the system (grains, predictions, counters,
-//! time), then the caller's own payload. The queue and cell lists are rebuilt from the stored
-//! per-grain predictions; their pop order depends only on (time, grain index).
+//! bit. File layout ([`seal`]): magic `SBXEDMD` and the format version (one ASCII digit), the
+//! payload length (u64), the payload, and a 64-bit FNV-1a checksum of everything before it.
+//! Payload: the scene text, the system (grains, predictions, counters, time), then the caller's
+//! own data. The queue and cell lists are rebuilt from the stored per-grain predictions; their
+//! pop order depends only on (time, grain index).
 use super::state::{Grain, Mode, Next, Pred, WallKind};
 use super::system::{Counts, System};
 use crate::error::{Error, Result};
@@ -9,7 +11,60 @@ use crate::impact::{PhaseCache, Solver, VState};
 use crate::time::PhaseTime;
 use crate::wall::Side;
 
-const MAGIC: &[u8; 8] = b"SBXEDMD4";
+const MAGIC: &[u8; 7] = b"SBXEDMD";
+/// Format version this build writes and reads (4: the same payload without length and checksum).
+pub const VERSION: u8 = 5;
+
+/// 64-bit FNV-1a (Fowler, Noll, Vo; offset basis and prime of the 64-bit variant). Each step is
+/// a bijection of the state for a fixed byte, so any single changed byte changes the sum.
+pub fn fnv1a64(b: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &x in b {
+        h ^= x as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// Frame a payload as a checkpoint file: magic, version, length, payload, checksum.
+pub fn seal(payload: &[u8]) -> Vec<u8> {
+    let mut f = Vec::with_capacity(payload.len() + 24);
+    f.extend_from_slice(MAGIC);
+    f.push(b'0' + VERSION);
+    f.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    f.extend_from_slice(payload);
+    let sum = fnv1a64(&f);
+    f.extend_from_slice(&sum.to_le_bytes());
+    f
+}
+
+/// The payload of a checkpoint file, after checking magic, version, length and checksum;
+/// `what` names the file in the error.
+pub fn unseal<'a>(file: &'a [u8], what: &str) -> Result<&'a [u8]> {
+    let name = format!("checkpoint {what}");
+    if file.len() < 8 || &file[..7] != MAGIC {
+        return Err(Error::invalid(&name, "not a shallowbox EDMD checkpoint"));
+    }
+    if file[7] != b'0' + VERSION {
+        let v = if file[7].is_ascii_digit() { (file[7] - b'0').to_string() } else { format!("byte 0x{:02x}", file[7]) };
+        return Err(Error::invalid(
+            &name,
+            format!("format version {v}, this build reads {VERSION}; remove it and start the run again"),
+        ));
+    }
+    let corrupt = |why: &str| Error::invalid(&name, format!("corrupt: {why}; remove it and start the run again"));
+    let len = file.get(8..16).map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])));
+    let Some(len) = len else { return Err(corrupt("cut short in its header")) };
+    let body = file.len() - 16;
+    if body < 8 || len != (body - 8) as u64 {
+        return Err(corrupt(&format!("{} bytes where its header says {}", file.len(), len.saturating_add(24))));
+    }
+    let (head, sum) = file.split_at(file.len() - 8);
+    if fnv1a64(head) != u64::from_le_bytes(sum.try_into().unwrap_or([0; 8])) {
+        return Err(corrupt("checksum mismatch"));
+    }
+    Ok(&head[16..])
+}
 
 /// Little-endian writer.
 #[derive(Default)]
@@ -60,8 +115,20 @@ impl<'a> Dec<'a> {
     fn bad(&self) -> Error {
         Error::invalid(&self.what, "truncated or corrupt checkpoint")
     }
+    /// Bytes not read yet.
+    pub fn remaining(&self) -> usize {
+        self.b.len().saturating_sub(self.at)
+    }
+    /// Fail unless every byte was read.
+    pub fn finish(&self) -> Result<()> {
+        if self.remaining() == 0 {
+            Ok(())
+        } else {
+            Err(self.bad())
+        }
+    }
     pub fn u64(&mut self) -> Result<u64> {
-        let s = self.b.get(self.at..self.at + 8).ok_or_else(|| self.bad())?;
+        let s = self.b.get(self.at..self.at.saturating_add(8)).ok_or_else(|| self.bad())?;
         self.at += 8;
         Ok(u64::from_le_bytes(s.try_into().unwrap()))
     }
@@ -72,8 +139,8 @@ impl<'a> Dec<'a> {
         Ok(f64::from_bits(self.u64()?))
     }
     pub fn bytes(&mut self) -> Result<&'a [u8]> {
-        let n = self.u64()? as usize;
-        let s = self.b.get(self.at..self.at + n).ok_or_else(|| self.bad())?;
+        let n = usize::try_from(self.u64()?).map_err(|_| self.bad())?;
+        let s = self.b.get(self.at..self.at.saturating_add(n)).ok_or_else(|| self.bad())?;
         self.at += n;
         Ok(s)
     }
@@ -105,7 +172,6 @@ fn side_of(c: u64) -> Side {
 
 /// Serialise the system (with the scene text it came from, checked on load).
 pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
-    e.0.extend_from_slice(MAGIC);
     e.bytes(scene_text.as_bytes());
     e.t(sys.now);
     let mut c = sys.counts;
@@ -156,20 +222,9 @@ pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
     }
 }
 
-/// Restore a system serialised by [`encode`] into `sys` (built from the same scene); fails if
-/// the scene text differs.
+/// Restore a system serialised by [`encode`] (the payload [`unseal`] returns) into `sys`, built
+/// from the same scene; fails if the scene text differs.
 pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> Result<()> {
-    let magic = d.b.get(0..8).ok_or_else(|| d.bad())?;
-    if magic != MAGIC {
-        let why = if magic.starts_with(b"SBXEDMD") {
-            "checkpoint format of another shallowbox version (the per-grain state changed); \
-             remove it and start the run again"
-        } else {
-            "not a shallowbox EDMD checkpoint"
-        };
-        return Err(Error::invalid(&d.what, why));
-    }
-    d.at = 8;
     let text = d.bytes()?;
     if text != scene_text.as_bytes() {
         return Err(Error::invalid(
@@ -235,4 +290,32 @@ pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> 
     }
     sys.rebuild_queue_from_preds();
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fnv1a64_reference_values() {
+        // published test vectors of 64-bit FNV-1a
+        assert_eq!(fnv1a64(b""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(fnv1a64(b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(fnv1a64(b"foobar"), 0x8594_4171_f739_67e8);
+    }
+
+    #[test]
+    fn every_flipped_byte_and_every_cut_is_refused() {
+        let payload: Vec<u8> = (0..200u32).map(|i| (i * 37 % 251) as u8).collect();
+        let f = seal(&payload);
+        assert_eq!(unseal(&f, "x").unwrap(), &payload[..]);
+        for i in 0..f.len() {
+            let mut g = f.clone();
+            g[i] ^= 0x01;
+            assert!(unseal(&g, "x").is_err(), "flip at {i} accepted");
+        }
+        for n in 0..f.len() {
+            assert!(unseal(&f[..n], "x").is_err(), "cut at {n} accepted");
+        }
+    }
 }

@@ -137,9 +137,11 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
     let mut acc = Acc { next: 0, rows: vec![], profile_sum: vec![0.0; ns], n_avg: 0, contrast_sum: 0.0 };
     if opts.resume && ckpt.exists() {
         let bytes = std::fs::read(&ckpt).map_err(|e| Error::io(ckpt.display(), e))?;
-        let mut d = Dec::new(&bytes, &ckpt.display().to_string());
+        let name = ckpt.display().to_string();
+        let mut d = Dec::new(checkpoint::unseal(&bytes, &name)?, &name);
         checkpoint::decode(&mut sys, text, &mut d)?;
         acc = decode_acc(&mut d, ns)?;
+        d.finish()?;
     }
     let bar = if opts.progress {
         let b = indicatif::ProgressBar::new(total);
@@ -165,7 +167,7 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
             let mut e = Enc::default();
             checkpoint::encode(&sys, text, &mut e);
             encode_acc(&acc, &mut e);
-            write_atomic(&ckpt, &e.0)?;
+            write_atomic(&ckpt, &checkpoint::seal(&e.0))?;
             bar.abandon();
             return Err(Error::Stopped(format!("{name}: {} (state saved in {})", st.describe(period), ckpt.display())));
         }
@@ -236,7 +238,7 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
             let mut e = Enc::default();
             checkpoint::encode(&sys, text, &mut e);
             encode_acc(&acc, &mut e);
-            write_atomic(&ckpt, &e.0)?;
+            write_atomic(&ckpt, &checkpoint::seal(&e.0))?;
         }
         if stop && !last {
             bar.abandon();
@@ -375,7 +377,7 @@ fn encode_acc(a: &Acc, e: &mut Enc) {
 fn decode_acc(d: &mut Dec, ns: usize) -> Result<Acc> {
     let next = d.u64()?;
     let nr = d.u64()? as usize;
-    let mut rows = Vec::with_capacity(nr);
+    let mut rows = Vec::with_capacity(nr.min(d.remaining() / (8 * ROW_F64)));
     for _ in 0..nr {
         let mut a = [0.0; ROW_F64];
         for x in &mut a {
