@@ -171,3 +171,52 @@ fn event_cap_stops_a_point_and_flags_it() {
     assert!(run(&r, &b, 1, None, None));
     assert_eq!(bytes(&a), bytes(&b));
 }
+
+#[test]
+fn a_partial_with_an_edited_or_repeated_row_is_refused_on_resume() {
+    let d = dir("edited");
+    let r = resolved(&d, SPEC);
+    let k = d.join("e.csv");
+    assert!(!run(&r, &k, 1, None, Some(2)));
+    let partial = PathBuf::from(format!("{}.partial", k.display()));
+    let text = String::from_utf8(bytes(&partial)).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 3, "{text}");
+    let resume = || {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let o = SweepOpts { csv: k.clone(), shard: None, fresh: false, stop_after: None };
+        pool.install(|| run_sweep(&r, &o, &none))
+    };
+    // a row whose point has another seed, another N, or another index than the spec gives
+    let row1: Vec<&str> = lines[1].split(',').collect();
+    let seed_col = 5; // index, beta, n_over (axis), n, n_over_monolayer, seed
+    let edits = [
+        {
+            let mut c = row1.clone();
+            let s = format!("{}1", c[seed_col]);
+            c[seed_col] = &s;
+            c.join(",")
+        },
+        {
+            let mut c = row1.clone();
+            c[3] = "7";
+            c.join(",")
+        },
+        lines[1].replacen(row1[0], "3", 1),
+    ];
+    for e in &edits {
+        std::fs::write(&partial, format!("{}\n{e}\n{}\n", lines[0], lines[2])).unwrap();
+        let err = resume().unwrap_err().to_string();
+        assert!(err.contains("corrupt row") && err.contains("--fresh"), "{e}: {err}");
+    }
+    // the same point twice
+    std::fs::write(&partial, format!("{}\n{}\n{}\n{}\n", lines[0], lines[1], lines[2], lines[1])).unwrap();
+    let err = resume().unwrap_err().to_string();
+    assert!(err.contains("corrupt row"), "{err}");
+    // restored, it resumes to the unbroken CSV
+    std::fs::write(&partial, &text).unwrap();
+    assert!(resume().unwrap().finished);
+    let fresh = d.join("fresh.csv");
+    assert!(run(&r, &fresh, 2, None, None));
+    assert_eq!(bytes(&fresh), bytes(&k));
+}

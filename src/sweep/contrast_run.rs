@@ -218,7 +218,7 @@ impl Members {
 
 /// Complete rows of a partial file, by index: (byte offset, length) — 12 bytes per point, so
 /// resuming and sorting a long sweep stays small. A torn last line is cut off the file.
-fn scan_partial(tmp: &Path, head: &str, members: Members) -> Result<BTreeMap<u64, (u64, u32)>> {
+fn scan_partial(r: &Resolved, tmp: &Path, head: &str, members: Members) -> Result<BTreeMap<u64, (u64, u32)>> {
     let f = File::open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
     let mut rd = BufReader::new(f);
     let mut line = String::new();
@@ -241,7 +241,13 @@ fn scan_partial(tmp: &Path, head: &str, members: Members) -> Result<BTreeMap<u64
             first = false;
         } else {
             let idx: Option<u64> = l.split(',').next().and_then(|s| s.parse().ok());
-            let Some(idx) = idx.filter(|i| l.split(',').count() == ncol && members.contains(*i)) else {
+            // an edited row (another point's parameters or seed) or a repeated point is refused
+            let idx = idx.filter(|i| l.split(',').count() == ncol && members.contains(*i));
+            let ok = match idx {
+                Some(i) => l.starts_with(&point_key(r, i)?) && !rows.contains_key(&i),
+                None => false,
+            };
+            let (Some(idx), true) = (idx, ok) else {
                 return Err(Error::invalid(&name, format!("corrupt row `{l}`; rerun with --fresh")));
             };
             rows.insert(idx, (good, (k - 1) as u32));
@@ -369,7 +375,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
                 format!("{what}; rerun with --fresh to discard it"),
             ));
         }
-        scan_partial(&tmp, &head_partial, members)?
+        scan_partial(r, &tmp, &head_partial, members)?
     } else {
         std::fs::write(&marker, &mark).map_err(|e| Error::io(marker.display(), e))?;
         std::fs::write(&tmp, format!("{head_partial}\n")).map_err(|e| Error::io(tmp.display(), e))?;
@@ -439,7 +445,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         return Ok(summary);
     }
     // all points are in the partial file: sort into the final CSV and the timing sidecar
-    let rows = scan_partial(&tmp, &head_partial, members)?;
+    let rows = scan_partial(r, &tmp, &head_partial, members)?;
     if rows.len() != points.len() {
         return Err(Error::invalid(
             &tmp.display().to_string(),
@@ -489,6 +495,18 @@ pub fn read_csv(path: &Path) -> Result<(String, BTreeMap<u64, String>)> {
     Ok((head, rows))
 }
 
+/// The columns a row of point `idx` starts with: index, axis values, N, N/N_monolayer, seed.
+fn point_key(r: &Resolved, idx: u64) -> Result<String> {
+    let pt = r.point(idx)?;
+    let n = pt.scene.grains.n;
+    let mut key = format!("{idx}");
+    for v in &pt.values {
+        let _ = write!(key, ",{}", value_text(v));
+    }
+    let _ = write!(key, ",{n},{},{},", n as f64 / r.n_monolayer(&pt.scene), point_seed(r.seed, idx));
+    Ok(key)
+}
+
 /// Check shard CSVs against the sweep they claim to come from, before merging: the header, and
 /// for every row the point's index, axis values, N, N/N_monolayer and seed (a shard of another
 /// spec or seed differs in one of them).
@@ -504,13 +522,7 @@ pub fn check_shards(r: &Resolved, inputs: &[PathBuf]) -> Result<()> {
             if idx >= r.total() {
                 return Err(Error::invalid(&name, format!("point {idx} is not in this sweep ({} points)", r.total())));
             }
-            let pt = r.point(idx)?;
-            let n = pt.scene.grains.n;
-            let mut key = format!("{idx}");
-            for v in &pt.values {
-                let _ = write!(key, ",{}", value_text(v));
-            }
-            let _ = write!(key, ",{n},{},{},", n as f64 / r.n_monolayer(&pt.scene), point_seed(r.seed, idx));
+            let key = point_key(r, idx)?;
             if !l.starts_with(&key) {
                 return Err(Error::invalid(
                     &name,
