@@ -1,5 +1,6 @@
 //! Scene files: bad ones rejected naming the key; checkpoint/resume gives the same run bit for
 //! bit as an unbroken one.
+use shallowbox::edmd::checkpoint;
 use shallowbox::edmd::run::{run_scene, RunOpts};
 use shallowbox::edmd::Scene;
 use std::path::{Path, PathBuf};
@@ -139,6 +140,9 @@ fn resume_is_bit_for_bit() {
     assert!(!s1.finished);
     let s2 = run_scene(&scene, &opts(&b, true, Some(5))).unwrap();
     assert!(!s2.finished);
+    // comments and whitespace are no change of the scene: the run resumes
+    std::fs::write(&scene, format!("# the same scene, commented\n{}", GOOD.replace("[box]", "[box]   # σ units\n")))
+        .unwrap();
     let s3 = run_scene(&scene, &opts(&b, true, None)).unwrap();
     assert!(s3.finished);
     assert_eq!(s3.events, full.events);
@@ -146,13 +150,24 @@ fn resume_is_bit_for_bit() {
     let (fa, fb) = (files(&a), files(&b));
     assert_eq!(fa.iter().map(|f| &f.0).collect::<Vec<_>>(), fb.iter().map(|f| &f.0).collect::<Vec<_>>());
     for (x, y) in fa.iter().zip(&fb) {
+        if x.0 == "checkpoint.bin" {
+            // it holds the scene text, commented in b: the state after it is the same
+            let state = |f: &[u8]| {
+                let p = checkpoint::unseal(f, "c").unwrap().to_vec();
+                let mut d = checkpoint::Dec::new(&p, "c");
+                let text_len = d.bytes().unwrap().len();
+                p[8 + text_len..].to_vec()
+            };
+            assert!(state(&x.1) == state(&y.1), "checkpoint state differs after resume");
+            continue;
+        }
         assert!(x.1 == y.1, "{} differs after resume", x.0);
     }
     assert!(fa.iter().any(|f| f.0 == "timeseries.csv") && fa.iter().any(|f| f.0.starts_with("xyz")));
     // a checkpoint from another scene is refused
     std::fs::write(&scene, GOOD.replacen("seed = 3", "seed = 4", 1)).unwrap();
     let e = run_scene(&scene, &opts(&b, true, None)).unwrap_err().to_string();
-    assert!(e.contains("different scene"), "{e}");
+    assert!(e.contains("different scene") && e.contains("`grains.seed` changed"), "{e}");
     let _ = std::fs::remove_dir_all(&root);
 }
 

@@ -115,16 +115,23 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     if s.already_complete {
         say!("{} is complete (no partial run); use --fresh to run again", s.csv.display());
     } else {
-        let cpu = if s.point_cpu_seconds.is_finite() { s.point_cpu_seconds } else { s.point_seconds };
+        let cpu = if s.point_cpu_seconds > 0.0 { s.point_cpu_seconds } else { s.point_seconds };
         let per_point = cpu / s.ran.max(1) as f64;
+        // rates only when the clock resolved the points' time (none ran, or too short to time)
+        let rates = if s.ran > 0 && cpu >= 1e-3 {
+            format!(
+                ": {per_point:.2} CPU-s per point, {:.0} points/hour per core, {:.2} M events per CPU-second",
+                3600.0 / per_point,
+                s.events as f64 / cpu / 1e6
+            )
+        } else {
+            String::new()
+        };
         say!(
-            "{} points{} in {:.1} s wall: {:.2} CPU-s per point, {:.0} points/hour per core, {:.2} M events per CPU-second",
+            "{} points{} in {:.1} s wall{rates}",
             s.ran,
             if s.resumed_from > 0 { format!(" (resumed with {} done)", s.resumed_from) } else { String::new() },
             s.seconds,
-            per_point,
-            3600.0 / per_point.max(1e-9),
-            s.events as f64 / cpu.max(1e-9) / 1e6
         );
         say!("wrote {} and {}", s.csv.display(), s.timing.display());
     }

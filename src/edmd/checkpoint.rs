@@ -227,10 +227,25 @@ pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
 pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> Result<()> {
     let text = d.bytes()?;
     if text != scene_text.as_bytes() {
-        return Err(Error::invalid(
-            &d.what,
-            "the checkpoint was written for a different scene file; remove it or restore the scene",
-        ));
+        // comments, whitespace and key order are no change; anything else is named
+        let parse = |b: &[u8]| {
+            std::str::from_utf8(b)
+                .ok()
+                .and_then(|t| toml::from_str::<toml::Value>(t).ok())
+                .and_then(|v| serde_json::to_value(v).ok())
+        };
+        let why = match (parse(text), parse(scene_text.as_bytes())) {
+            (Some(o), Some(n)) => crate::sweep::spec::changed_key(&o, &n).map(|k| format!("`{k}` changed")),
+            _ => Some("unreadable scene text".to_string()),
+        };
+        if let Some(why) = why {
+            return Err(Error::invalid(
+                &d.what,
+                format!(
+                    "the checkpoint was written for a different scene ({why}); restore the scene or start over with --fresh"
+                ),
+            ));
+        }
     }
     sys.now = d.t()?;
     let mut c = Counts::default();
