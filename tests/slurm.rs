@@ -152,13 +152,17 @@ fn job_array_merges_to_the_unsharded_csv_also_after_a_cancelled_task_is_resubmit
     let one_full = unsharded(&d, &["--full"], "one_full.csv");
     assert_ne!(one_full, one);
     let job = submit(&d, &["--shards", "3", "--cpus", "1", "spec.toml", "--full"]);
+    // cancelled once its points run (its shard takes about 3 CPU-s): it leaves a .partial
+    let partial = d.join("out/t_full.shard-1-of-3.csv.partial");
     let t0 = Instant::now();
-    while task_state(&job, 1).is_empty() && t0.elapsed() < Duration::from_secs(10) {
-        std::thread::sleep(Duration::from_millis(50));
+    while !partial.exists() && t0.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(5));
     }
+    assert!(task_state(&job, 1) == "RUNNING", "task 1 not running: `{}`\n{}", task_state(&job, 1), logs(&d));
     let st = Command::new("scancel").arg(format!("{job}_1")).status().unwrap();
     assert!(st.success());
     wait(&d, &job, Duration::from_secs(60));
+    assert!(partial.exists(), "task 1 left no partial file\n{}", logs(&d));
     assert!(d.join("out/t_full.shard-0-of-3.csv").exists(), "{}", logs(&d));
     assert!(d.join("out/t_full.shard-2-of-3.csv").exists(), "{}", logs(&d));
     assert!(!d.join("out/t_full.shard-1-of-3.csv").exists(), "task 1 was not cancelled in time\n{}", logs(&d));
