@@ -71,6 +71,7 @@ if [ -z "${SLURM_ARRAY_TASK_ID:-}" ]; then
     for t in $(echo "${TASKS%%%*}" | tr ',-' '  '); do
         [ "$((10#$t))" -lt "$N" ] || die "--tasks: task $t is not a shard of $N (allowed 0-$((N - 1)))"
     done
+    command -v sbatch >/dev/null || die "sbatch not found: this submits to SLURM (scripts/slurm_cluster.sh starts a one-node cluster)"
     if [ -z "$CPUS" ]; then
         CPUS=$(sinfo -h -o '%c' 2>/dev/null | tr -d '+' | sort -n | head -1)
         is_count "$CPUS" || die "--cpus: sinfo gave no CPU count; give --cpus C"

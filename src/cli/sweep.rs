@@ -78,7 +78,8 @@ pub fn run(a: &SweepArgs) -> Result<()> {
         if a.print_out {
             shallowbox::output::print(&format!("{}\n", csv.display()))?;
         } else {
-            say!("{}: {} points, writes {}", a.spec.display(), shard_points(r.total(), shard).len(), csv.display());
+            let n = shard_points(r.total(), shard).len();
+            say!("{}: {n} point{}, writes {}", a.spec.display(), if n == 1 { "" } else { "s" }, csv.display());
         }
         return Ok(());
     }
