@@ -144,7 +144,18 @@ fn a_partial_run_of_another_spec_is_not_mixed_in() {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let o = SweepOpts { csv: k.clone(), shard: None, fresh: false, stop_after: None };
     let e = pool.install(|| run_sweep(&r2, &o, &none)).unwrap_err().to_string();
-    assert!(e.contains("--fresh"), "{e}");
+    assert!(e.contains("another `seed`") && e.contains("--fresh"), "{e}");
+    let r3 = resolved(&d, &SPEC.replace("periods = 16.0", "periods = 17.0"));
+    let e = pool.install(|| run_sweep(&r3, &o, &none)).unwrap_err().to_string();
+    assert!(e.contains("another `base.run.periods`"), "{e}");
+    // comments and whitespace are no change: it resumes to the unbroken CSV
+    let commented = format!("# the same sweep\n{}", SPEC.replace("blocks = 4", "blocks   =   4   # s.e. blocks"));
+    let r4 = resolved(&d, &commented);
+    let s = pool.install(|| run_sweep(&r4, &o, &none)).unwrap();
+    assert!(s.finished && s.resumed_from == 1, "resumed from {}", s.resumed_from);
+    let fresh = d.join("fresh.csv");
+    assert!(run(&r, &fresh, 1, None, None));
+    assert_eq!(bytes(&fresh), bytes(&k));
 }
 
 #[test]
