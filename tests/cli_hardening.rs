@@ -368,6 +368,12 @@ fn edmd_without_resume_never_overwrites_a_run() {
     let before = std::fs::read(out.join("summary.json")).unwrap();
     refused(&t.0, &args, &["holds a run", "--resume", "--fresh"]);
     assert_eq!(std::fs::read(out.join("summary.json")).unwrap(), before);
+    // --resume of a finished run changes nothing (its summary keeps the run's timings)
+    let mut resume = args.to_vec();
+    resume.push("--resume");
+    let o = run_in(&t.0, &resume, Duration::from_secs(30));
+    assert!(o.status.success() && String::from_utf8_lossy(&o.stderr).contains("nothing to resume"));
+    assert_eq!(std::fs::read(out.join("summary.json")).unwrap(), before);
     let mut fresh = args.to_vec();
     fresh.push("--fresh");
     assert!(run_in(&t.0, &fresh, Duration::from_secs(30)).status.success());

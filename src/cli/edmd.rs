@@ -52,6 +52,11 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
             }
         }
     }
+    if a.resume && out.join("summary.json").exists() {
+        // a finished run is left as it is (its summary holds the run's own timings)
+        say!("{} holds a finished run (summary.json): nothing to resume; --fresh starts over", out.display());
+        return Ok(());
+    }
     let s = run_scene(&a.scene, &RunOpts { out: out.clone(), resume: a.resume, progress: !a.quiet, stop_after: None })?;
     say!(
         "{} samples, {} events ({:.2} M events/s this run), <c> = {:.4} over {} samples after warm-up; outputs in {}",
