@@ -119,12 +119,18 @@ for k in $(seq 0 $((N - 1))); do SHARDS+=("$PREFIX.shard-$k-of-$N.csv"); done
 # whoever finds every shard finished merges (the lock makes that one task on a shared file system)
 (
     flock 9
+    fresh=0
     for s in "${SHARDS[@]}"; do
         if [ ! -f "$s" ] || [ -e "$s.partial" ]; then
             echo "shard $K of $N done; $s not finished yet, its task merges" >&2
             exit 0
         fi
+        [ "$MERGED" -nt "$s" ] || fresh=1
     done
+    if [ "$fresh" = 0 ]; then
+        echo "shard $K of $N done; $MERGED is already merged from these shards" >&2
+        exit 0
+    fi
     "$BIN" merge "${SHARDS[@]}" --out "$MERGED" --spec "$SPEC" "${EXTRA[@]}"
     rm -f "$PREFIX.merge.lock"
 ) 9> "$PREFIX.merge.lock"

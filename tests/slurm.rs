@@ -1,7 +1,8 @@
 //! scripts/slurm_sweep.sh on a real SLURM cluster (scripts/slurm_cluster.sh brings up one node):
 //! a sweep submitted as a job array merges to the CSV of an unsharded run byte for byte; a
 //! cancelled task resubmitted alone (`--tasks K`) still writes shard K of N and the merge still
-//! matches; a bad spec is refused before anything is submitted. Without `sbatch` on PATH the test
+//! matches; a task resubmitted with plain `sbatch --array=K` finds its shard complete and the
+//! merge done; a bad spec is refused before anything is submitted. Without `sbatch` on PATH the test
 //! is skipped, unless CI is set: then SLURM must be there and work.
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -174,5 +175,22 @@ fn job_array_merges_to_the_unsharded_csv_also_after_a_cancelled_task_is_resubmit
     assert_eq!(merged, one_full, "merged CSV after the resubmitted task differs\n{}", logs(&d));
     // the full variant drew its own figure, the default one is untouched
     assert!(d.join("out/map_full.png").exists());
+
+    // 3. plain `sbatch --array=0` with the shard count exported: shard 0 is complete, so nothing
+    //    runs and the merged CSV is not rewritten
+    let o = Command::new("sbatch")
+        .current_dir(&d)
+        .args(["--parsable", "--array=0", "--cpus-per-task=1", "--output=slurm-%A_%a.out"])
+        .arg(format!("--export=ALL,SHALLOWBOX_SHARDS=3,SHALLOWBOX={BIN}"))
+        .args([SCRIPT, "spec.toml", "--full"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let job = String::from_utf8_lossy(&o.stdout).trim().to_string();
+    wait(&d, &job, Duration::from_secs(60));
+    let log = std::fs::read_to_string(d.join(format!("slurm-{job}_0.out"))).unwrap_or_default();
+    assert!(log.contains("is complete") && log.contains("already merged"), "{log}");
+    assert_eq!(std::fs::read(d.join("out/t_full.csv")).unwrap(), one_full);
+    assert!(!d.join("out/t_full.shard-0-of-1.csv").exists());
     let _ = std::fs::remove_dir_all(&d);
 }
