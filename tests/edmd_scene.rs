@@ -262,12 +262,6 @@ fn a_corrupt_or_cut_checkpoint_is_refused_on_resume_and_the_intact_one_still_mat
     std::fs::write(&ck, &old).unwrap();
     let e = run_scene(&scene, &opts(&b, true, None)).unwrap_err().to_string();
     assert!(e.contains("format version 4, this build reads 5"), "{e}");
-    // the intact checkpoint resumes to the unbroken run
-    std::fs::write(&ck, &good).unwrap();
-    let s = run_scene(&scene, &opts(&b, true, None)).unwrap();
-    assert!(s.finished);
-    assert_eq!(s.events, full.events);
-    assert_eq!(s.mean_contrast.to_bits(), full.mean_contrast.to_bits());
     // through the binary: exit 2, one line
     let mut bad = good.clone();
     bad[n / 2] ^= 0x01;
@@ -280,5 +274,11 @@ fn a_corrupt_or_cut_checkpoint_is_refused_on_resume_and_the_intact_one_still_mat
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(err.contains("checksum mismatch"), "{err}");
+    // the intact checkpoint resumes to the unbroken run
+    std::fs::write(&ck, &good).unwrap();
+    let s = run_scene(&scene, &opts(&b, true, None)).unwrap();
+    assert!(s.finished);
+    assert_eq!(s.events, full.events);
+    assert_eq!(s.mean_contrast.to_bits(), full.mean_contrast.to_bits());
     let _ = std::fs::remove_dir_all(&root);
 }
