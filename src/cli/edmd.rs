@@ -52,6 +52,19 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
             }
         }
     }
+    // a finished run continues only when the scene asks for more periods (an extension)
+    let extends = || {
+        let sc = shallowbox::edmd::Scene::load(&a.scene).ok()?;
+        let bytes = std::fs::read(out.join("checkpoint.bin")).ok()?;
+        let old = shallowbox::edmd::checkpoint::stored_scene(&bytes)?;
+        let before = shallowbox::edmd::Scene::from_toml(&old, "checkpoint").ok()?;
+        Some(sc.run.periods > before.run.periods)
+    };
+    if a.resume && out.join("summary.json").exists() && extends() != Some(true) {
+        // a finished run is left as it is (its summary holds the run's own timings)
+        say!("{} holds a finished run (summary.json): nothing to resume; --fresh starts over", out.display());
+        return Ok(());
+    }
     let s = run_scene(&a.scene, &RunOpts { out: out.clone(), resume: a.resume, progress: !a.quiet, stop_after: None })?;
     say!(
         "{} samples, {} events ({:.2} M events/s this run), <c> = {:.4} over {} samples after warm-up; outputs in {}",

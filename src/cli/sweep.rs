@@ -2,7 +2,7 @@
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use shallowbox::edmd::sweep::plot::{draw_all, redraw_traces};
-use shallowbox::edmd::sweep::run::{default_csv, parse_shard, run_sweep, Progress, SweepOpts};
+use shallowbox::edmd::sweep::run::{default_csv, parse_shard, run_sweep, shard_points, Progress, SweepOpts};
 use shallowbox::edmd::sweep::spec::load;
 use shallowbox::error::Result;
 use std::path::PathBuf;
@@ -33,6 +33,15 @@ pub struct SweepArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Check the whole spec (every point's scene and placement, the figures, the outputs) and
+    /// exit: 0 when a run would start, 2 with the usual one-line error otherwise. For job
+    /// scripts, before they submit.
+    #[arg(long)]
+    pub check: bool,
+    /// Print the path of the CSV this invocation writes (PREFIX.csv, or PREFIX.shard-K-of-N.csv
+    /// with --shard; with --full the [full] variant's prefix) after the checks of --check, and exit.
+    #[arg(long)]
+    pub print_out: bool,
     /// Print the scene of point P (TOML, its seed included) for `shallowbox edmd`, and exit.
     #[arg(long, value_name = "P")]
     pub scene_of: Option<u64>,
@@ -59,6 +68,19 @@ pub fn run(a: &SweepArgs) -> Result<()> {
             a.spec.display(),
             r.describe(&pt.values)
         ))?;
+        return Ok(());
+    }
+    if a.check || a.print_out {
+        r.validate(&shard_points(r.total(), shard))?;
+        for f in &r.figures {
+            shallowbox::output::check_target("figure.file", std::path::Path::new(&f.file))?;
+        }
+        if a.print_out {
+            shallowbox::output::print(&format!("{}\n", csv.display()))?;
+        } else {
+            let n = shard_points(r.total(), shard).len();
+            say!("{}: {n} point{}, writes {}", a.spec.display(), if n == 1 { "" } else { "s" }, csv.display());
+        }
         return Ok(());
     }
     if a.plot_only {
@@ -94,16 +116,23 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     if s.already_complete {
         say!("{} is complete (no partial run); use --fresh to run again", s.csv.display());
     } else {
-        let cpu = if s.point_cpu_seconds.is_finite() { s.point_cpu_seconds } else { s.point_seconds };
+        let cpu = if s.point_cpu_seconds > 0.0 { s.point_cpu_seconds } else { s.point_seconds };
         let per_point = cpu / s.ran.max(1) as f64;
+        // rates only when the clock resolved the points' time (none ran, or too short to time)
+        let rates = if s.ran > 0 && cpu >= 1e-3 {
+            format!(
+                ": {per_point:.2} CPU-s per point, {:.0} points/hour per core, {:.2} M events per CPU-second",
+                3600.0 / per_point,
+                s.events as f64 / cpu / 1e6
+            )
+        } else {
+            String::new()
+        };
         say!(
-            "{} points{} in {:.1} s wall: {:.2} CPU-s per point, {:.0} points/hour per core, {:.2} M events per CPU-second",
+            "{} points{} in {:.1} s wall{rates}",
             s.ran,
             if s.resumed_from > 0 { format!(" (resumed with {} done)", s.resumed_from) } else { String::new() },
             s.seconds,
-            per_point,
-            3600.0 / per_point.max(1e-9),
-            s.events as f64 / cpu.max(1e-9) / 1e6
         );
         say!("wrote {} and {}", s.csv.display(), s.timing.display());
     }

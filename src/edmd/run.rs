@@ -152,14 +152,15 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
         Acc { frames: vec![], next: 0, rows: vec![], profile_sum: vec![0.0; ns], n_avg: 0, contrast_sum: 0.0 };
     if opts.resume && ckpt.exists() {
         let bytes = std::fs::read(&ckpt).map_err(|e| Error::io(ckpt.display(), e))?;
-        let mut d = Dec::new(&bytes, &ckpt.display().to_string());
-        let stored = checkpoint::stored_scene(&bytes);
-        let as_written = match &stored {
-            Some(old) if old != text => extension_of(old, text, &ckpt)?,
+        let name = ckpt.display().to_string();
+        let mut d = Dec::new(checkpoint::unseal(&bytes, &name)?, &name);
+        let as_written = match checkpoint::stored_scene(&bytes) {
+            Some(old) if old != text => extension_of(&old, text, &ckpt)?,
             _ => text.to_string(),
         };
         checkpoint::decode(&mut sys, &as_written, &mut d)?;
         acc = decode_acc(&mut d, ns)?;
+        d.finish()?;
         if acc.next > total + 1 {
             return Err(Error::invalid(
                 "run.periods",
@@ -197,7 +198,7 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
             let mut e = Enc::default();
             checkpoint::encode(&sys, text, &mut e);
             encode_acc(&acc, &mut e);
-            write_atomic(&ckpt, &e.0)?;
+            write_atomic(&ckpt, &checkpoint::seal(&e.0))?;
             bar.abandon();
             return Err(Error::Stopped(format!("{name}: {} (state saved in {})", st.describe(period), ckpt.display())));
         }
@@ -271,7 +272,7 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
             let mut e = Enc::default();
             checkpoint::encode(&sys, text, &mut e);
             encode_acc(&acc, &mut e);
-            write_atomic(&ckpt, &e.0)?;
+            write_atomic(&ckpt, &checkpoint::seal(&e.0))?;
         }
         if stop && !last {
             bar.abandon();
@@ -469,7 +470,7 @@ fn encode_acc(a: &Acc, e: &mut Enc) {
 fn decode_acc(d: &mut Dec, ns: usize) -> Result<Acc> {
     let next = d.u64()?;
     let nr = d.u64()? as usize;
-    let mut rows = Vec::with_capacity(nr);
+    let mut rows = Vec::with_capacity(nr.min(d.remaining() / (8 * ROW_F64)));
     for _ in 0..nr {
         let mut a = [0.0; ROW_F64];
         for x in &mut a {

@@ -118,6 +118,39 @@ fn marker_text(r: &Resolved, shard: Option<(u64, u64)>) -> String {
     serde_json::to_string_pretty(&j).unwrap_or_default()
 }
 
+/// The record of what a finished shard CSV was run with (the resolved spec as JSON): X.csv.spec.
+pub fn spec_record(csv: &Path) -> PathBuf {
+    PathBuf::from(format!("{}.spec", csv.display()))
+}
+
+/// Compare a shard's spec record with the spec about to merge it: the first differing key.
+fn check_record(r: &Resolved, csv: &Path) -> Result<()> {
+    let name = csv.display().to_string();
+    let rec = spec_record(csv);
+    let text = std::fs::read_to_string(&rec).map_err(|_| {
+        Error::invalid(
+            &name,
+            format!("no spec record {} next to it (a shard that `sweep --shard` did not finish?)", rec.display()),
+        )
+    })?;
+    let unshard = |mut v: serde_json::Value| {
+        if let Some(o) = v.as_object_mut() {
+            o.remove("shard");
+        }
+        v
+    };
+    let old = serde_json::from_str(&text)
+        .map(unshard)
+        .map_err(|_| Error::invalid(&name, format!("its spec record {} is corrupt", rec.display())))?;
+    let new = serde_json::from_str(&marker_text(r, None)).map(unshard).unwrap_or_default();
+    match crate::spec_file::changed_key(&old, &new) {
+        None => Ok(()),
+        Some(k) => {
+            Err(Error::invalid(&name, format!("was run with another `{k}` than this spec gives (another spec?)")))
+        }
+    }
+}
+
 /// Which points belong to this run: index < total and in the shard.
 #[derive(Debug, Clone, Copy)]
 struct Members {
@@ -133,7 +166,7 @@ impl Members {
 
 /// Complete rows of a partial file, by index: (byte offset, length) — 12 bytes per point, so
 /// resuming and sorting a long sweep stays small. A torn last line is cut off the file.
-fn scan_partial(tmp: &Path, head: &str, members: Members) -> Result<BTreeMap<u64, (u64, u32)>> {
+fn scan_partial(r: &Resolved, tmp: &Path, head: &str, members: Members) -> Result<BTreeMap<u64, (u64, u32)>> {
     let f = File::open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
     let mut rd = BufReader::new(f);
     let mut line = String::new();
@@ -156,7 +189,13 @@ fn scan_partial(tmp: &Path, head: &str, members: Members) -> Result<BTreeMap<u64
             first = false;
         } else {
             let idx: Option<u64> = l.split(',').next().and_then(|s| s.parse().ok());
-            let Some(idx) = idx.filter(|i| l.split(',').count() == ncol && members.contains(*i)) else {
+            // an edited row (another point's parameters or seed) or a repeated point is refused
+            let idx = idx.filter(|i| l.split(',').count() == ncol && members.contains(*i));
+            let ok = match idx {
+                Some(i) => l.starts_with(&point_key(r, i)?) && !rows.contains_key(&i),
+                None => false,
+            };
+            let (Some(idx), true) = (idx, ok) else {
                 return Err(Error::invalid(&name, format!("corrupt row `{l}`; rerun with --fresh")));
             };
             rows.insert(idx, (good, (k - 1) as u32));
@@ -270,7 +309,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
                 format!("{what}; rerun with --fresh to discard it"),
             ));
         }
-        scan_partial(&tmp, &head_partial, members)?
+        scan_partial(r, &tmp, &head_partial, members)?
     } else {
         std::fs::write(&marker, &mark).map_err(|e| Error::io(marker.display(), e))?;
         std::fs::write(&tmp, format!("{head_partial}\n")).map_err(|e| Error::io(tmp.display(), e))?;
@@ -342,7 +381,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         return Ok(summary);
     }
     // all points are in the partial file: sort into the final CSV and the timing sidecar
-    let rows = scan_partial(&tmp, &head_partial, members)?;
+    let rows = scan_partial(r, &tmp, &head_partial, members)?;
     if rows.len() != points.len() {
         return Err(Error::invalid(
             &tmp.display().to_string(),
@@ -351,9 +390,27 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
     }
     finalise(&tmp, &rows, &csv, &timing, &head)?;
     let _ = std::fs::remove_file(&tmp);
-    let _ = std::fs::remove_file(&marker);
+    if opts.shard.is_some() {
+        // a finished shard keeps what it was run with, for `merge --spec` to compare
+        let rec = spec_record(&csv);
+        std::fs::rename(&marker, &rec).map_err(|e| Error::io(rec.display(), e))?;
+    } else {
+        let _ = std::fs::remove_file(&marker);
+    }
     summary.finished = true;
     Ok(summary)
+}
+
+/// The columns a row of point `idx` starts with: index, axis values, N, N/N_monolayer, seed.
+fn point_key(r: &Resolved, idx: u64) -> Result<String> {
+    let pt = r.point(idx)?;
+    let n = pt.scene.grains.n;
+    let mut key = format!("{idx}");
+    for v in &pt.values {
+        let _ = write!(key, ",{}", value_text(v));
+    }
+    let _ = write!(key, ",{n},{},{},", n as f64 / r.n_monolayer(&pt.scene), point_seed(r.seed, idx));
+    Ok(key)
 }
 
 /// Check shard CSVs against the sweep they claim to come from, before merging: the header, and
@@ -371,13 +428,7 @@ pub fn check_shards(r: &Resolved, inputs: &[PathBuf]) -> Result<()> {
             if idx >= r.total() {
                 return Err(Error::invalid(&name, format!("point {idx} is not in this sweep ({} points)", r.total())));
             }
-            let pt = r.point(idx)?;
-            let n = pt.scene.grains.n;
-            let mut key = format!("{idx}");
-            for v in &pt.values {
-                let _ = write!(key, ",{}", value_text(v));
-            }
-            let _ = write!(key, ",{n},{},{},", n as f64 / r.n_monolayer(&pt.scene), point_seed(r.seed, idx));
+            let key = point_key(r, idx)?;
             if !l.starts_with(&key) {
                 return Err(Error::invalid(
                     &name,
@@ -387,6 +438,7 @@ pub fn check_shards(r: &Resolved, inputs: &[PathBuf]) -> Result<()> {
                 ));
             }
         }
+        check_record(r, p)?;
     }
     Ok(())
 }
