@@ -220,6 +220,17 @@ fn a_scene_starts_from_a_written_frame() {
     let a = root.join("a");
     run_scene(&scene, &opts(&a, false)).unwrap();
     let last = std::fs::read_to_string(a.join("xyz/frame_000024.xyz")).unwrap();
+    // every sample records the contrast by strip width and the first Fourier mode: with 1σ
+    // strips c_w1 is the paper's c, and a1_sq is the mode of the frame written at that sample
+    let ts = std::fs::read_to_string(a.join("timeseries.csv")).unwrap();
+    let head: Vec<&str> = ts.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<f64>> = ts.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    assert!(rows.iter().all(|r| r[col("c_w1")] == r[col("contrast")]));
+    let xs: Vec<f64> = last.lines().skip(2).map(|l| l.split_whitespace().nth(1).unwrap().parse().unwrap()).collect();
+    let want = shallowbox::edmd::observe::mode1_sq(&xs, 20.0);
+    assert_eq!(rows[24][col("a1_sq")], want);
+    assert!(rows.iter().all(|r| r[col("c_w9")] <= 1.0 && r[col("c_w2")] >= 0.0));
     std::fs::create_dir_all(root.join("states")).unwrap();
     std::fs::write(root.join("states/end.xyz"), &last).unwrap();
     let sub = root.join("scenes");
@@ -360,7 +371,10 @@ fn a_corrupt_or_cut_checkpoint_is_refused_on_resume_and_the_intact_one_still_mat
     old.extend_from_slice(&good[24..]);
     std::fs::write(&ck, &old).unwrap();
     let e = run_scene(&scene, &opts(&b, true, None)).unwrap_err().to_string();
-    assert!(e.contains("format version 4, this build reads 5"), "{e}");
+    assert!(
+        e.contains(&format!("format version 4, this build reads {}", shallowbox::edmd::checkpoint::VERSION)),
+        "{e}"
+    );
     // through the binary: exit 2, one line
     let mut bad = good.clone();
     bad[n / 2] ^= 0x01;

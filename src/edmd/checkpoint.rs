@@ -12,8 +12,9 @@ use crate::time::PhaseTime;
 use crate::wall::Side;
 
 const MAGIC: &[u8; 7] = b"SBXEDMD";
-/// Format version this build writes and reads (4: the same payload without length and checksum).
-pub const VERSION: u8 = 5;
+/// Format version this build writes and reads (4: the payload of 5 without length and checksum;
+/// 5: time-series rows without the contrasts by strip width and the first Fourier mode).
+pub const VERSION: u8 = 6;
 
 /// 64-bit FNV-1a (Fowler, Noll, Vo; offset basis and prime of the 64-bit variant). Each step is
 /// a bijection of the state for a fixed byte, so any single changed byte changes the sum.

@@ -2,7 +2,7 @@
 //! and exact resume. All outputs are functions of the state at sample instants, which sampling
 //! never changes, so a resumed run writes the same files as an unbroken one.
 use super::checkpoint::{self, Dec, Enc};
-use super::observe::{contrast, energies, n_strips, strip_profile};
+use super::observe::{contrast, contrasts_by_width, energies, mode1_sq, n_strips, strip_profile, STRIP_WIDTH_NAMES};
 use super::scene::Scene;
 use super::state::Mode;
 use super::system::System;
@@ -41,9 +41,13 @@ pub struct Row {
     pub n_max: f64,
     pub n_min: f64,
     pub contrast: f64,
+    /// contrast for each of `observe::STRIP_WIDTHS`
+    pub c_widths: [f64; 4],
+    /// `observe::mode1_sq`: the squared first Fourier amplitude of the density along x
+    pub a1_sq: f64,
 }
 
-const ROW_F64: usize = 12;
+const ROW_F64: usize = 17;
 
 impl Row {
     fn to_f64(self) -> [f64; ROW_F64] {
@@ -60,6 +64,11 @@ impl Row {
             self.n_max,
             self.n_min,
             self.contrast,
+            self.c_widths[0],
+            self.c_widths[1],
+            self.c_widths[2],
+            self.c_widths[3],
+            self.a1_sq,
         ]
     }
     fn from_f64(a: &[f64]) -> Row {
@@ -76,12 +85,15 @@ impl Row {
             n_max: a[9],
             n_min: a[10],
             contrast: a[11],
+            c_widths: [a[12], a[13], a[14], a[15]],
+            a1_sq: a[16],
         }
     }
 }
 
 pub const CSV_HEADER: &str =
-    "sample,t_periods,events,pair_collisions,wall_impacts,e_horizontal,e_vertical,e_rotational,riding,n_max,n_min,contrast";
+    "sample,t_periods,events,pair_collisions,wall_impacts,e_horizontal,e_vertical,e_rotational,riding,n_max,n_min,contrast,\
+     c_w1,c_w2,c_w4.65,c_w9,a1_sq";
 
 /// What a run reports at its end.
 #[derive(Debug, Clone, PartialEq)]
@@ -224,6 +236,8 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
             n_max: prof.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
             n_min: prof.iter().cloned().fold(f64::INFINITY, f64::min),
             contrast: c,
+            c_widths: contrasts_by_width(&xs, sc.bx.lx, sc.bx.ly),
+            a1_sq: mode1_sq(&xs, sc.bx.lx),
         };
         acc.rows.push(row);
         if tp >= r.warmup {
@@ -285,7 +299,7 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
         write_animation(out, &acc, name, sc, unit)?;
     }
     let s = summary(&sys, &acc, ev0, clock, true);
-    write_summary(out, &sys, &s, sc)?;
+    write_summary(out, &sys, &s, sc, &acc)?;
     Ok(s)
 }
 
@@ -356,8 +370,24 @@ fn write_tables(out: &Path, acc: &Acc, ns: usize, sc: &Scene) -> Result<()> {
     for r in &acc.rows {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{}",
-            r.k, r.t, r.events, r.pair, r.wall, r.e_h, r.e_v, r.e_rot, r.riding, r.n_max, r.n_min, r.contrast
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            r.k,
+            r.t,
+            r.events,
+            r.pair,
+            r.wall,
+            r.e_h,
+            r.e_v,
+            r.e_rot,
+            r.riding,
+            r.n_max,
+            r.n_min,
+            r.contrast,
+            r.c_widths[0],
+            r.c_widths[1],
+            r.c_widths[2],
+            r.c_widths[3],
+            r.a1_sq
         );
     }
     write_atomic(&out.join("timeseries.csv"), s.as_bytes())?;
@@ -400,14 +430,24 @@ fn write_animation(out: &Path, acc: &Acc, name: &str, sc: &Scene, unit: f64) -> 
     render::animated_top_view(&out.join("animation.png"), sc.bx.lx, sc.bx.ly, &frames, 100)
 }
 
-fn write_summary<S: Solver>(out: &Path, sys: &System<S>, s: &Summary, sc: &Scene) -> Result<()> {
+fn write_summary<S: Solver>(out: &Path, sys: &System<S>, s: &Summary, sc: &Scene, acc: &Acc) -> Result<()> {
     let c = &sys.counts;
+    // the other contrast measures over the same samples as mean_contrast (t ≥ warm-up)
+    let avg: Vec<&Row> = acc.rows.iter().filter(|r| r.t >= sc.run.warmup).collect();
+    let mean = |f: &dyn Fn(&Row) -> f64| avg.iter().map(|r| f(r)).sum::<f64>() / avg.len().max(1) as f64;
+    let mut by_width = serde_json::Map::new();
+    for (j, name) in STRIP_WIDTH_NAMES.iter().enumerate() {
+        by_width.insert(name.to_string(), serde_json::json!(mean(&|r| r.c_widths[j])));
+    }
+    let a1 = mean(&|r| r.a1_sq).max(0.0).sqrt();
     let j = serde_json::json!({
         "n": sc.grains.n,
         "n_over_n_monolayer": sc.grains.n as f64 / (1.054 * sc.bx.lx * sc.bx.ly),
         "periods": sc.run.periods,
         "warmup": sc.run.warmup,
         "mean_contrast": s.mean_contrast,
+        "mean_contrast_by_strip_width": by_width,
+        "a1": a1,
         "averaged_samples": s.averaged_samples,
         "events": c.events,
         "seconds_this_invocation": s.seconds,

@@ -2,7 +2,7 @@
 //! to `CSV.partial` as its point finishes (nothing lost on a kill), the final CSV sorted by point
 //! index so its bytes depend neither on the thread count nor on sharding. Wall times go to a
 //! sidecar `*.timing.csv`.
-use super::spec::{point_seed, value_text, Resolved};
+use super::spec::{value_text, Resolved};
 use super::table::{check_figures, header, read_csv, row, write_table};
 use crate::edmd::batch::{self, BatchOpts};
 use crate::error::{Error, Result};
@@ -328,8 +328,8 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
     let bopts = BatchOpts {
         blocks: r.blocks,
         y_strips: r.y_strips,
-        keep_series: r.trace.is_some(),
-        snapshots: r.trace.as_ref().map(|t| t.snapshot_every),
+        keep_series: false,
+        snapshots: None,
         max_events: r.max_events,
         max_periods: r.max_periods,
         random_samples: r.random_samples,
@@ -343,12 +343,15 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         let observe = |k: u64, kt: u64, ev: u64| {
             progress(Progress { done: done_count.load(Ordering::Relaxed), total, sample: Some((p, k, kt, ev)) })
         };
-        let b = batch::run_observed(&pt.scene, &bopts, &observe)?;
+        let traced = r.trace.as_ref().filter(|t| t.traces(p));
+        let popts =
+            BatchOpts { keep_series: traced.is_some(), snapshots: traced.map(|t| t.snapshot_every), ..bopts.clone() };
+        let b = batch::run_observed(&pt.scene, &popts, &observe)?;
         if let Some(why) = &b.stall {
             // the point is kept, flagged truncated; its averages cover the samples taken
             eprintln!("warning: point {p}: {why}");
         }
-        if let Some(t) = &r.trace {
+        if let Some(t) = r.trace.as_ref().filter(|t| t.traces(p)) {
             super::plot::write_trace(r, t, &pt, &b)?;
         }
         let line = format!(
@@ -409,7 +412,7 @@ fn point_key(r: &Resolved, idx: u64) -> Result<String> {
     for v in &pt.values {
         let _ = write!(key, ",{}", value_text(v));
     }
-    let _ = write!(key, ",{n},{},{},", n as f64 / r.n_monolayer(&pt.scene), point_seed(r.seed, idx));
+    let _ = write!(key, ",{n},{},{},", n as f64 / r.n_monolayer(&pt.scene), r.seed_of(idx));
     Ok(key)
 }
 

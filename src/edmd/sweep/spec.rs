@@ -14,6 +14,11 @@ pub const MONOLAYER_DENSITY: f64 = 1.054;
 /// The pseudo-key giving N as a fraction of N_monolayer = density · lx · ly (N is rounded).
 pub const N_FRACTION_KEY: &str = "grains.n_over_monolayer";
 
+/// The pseudo-key numbering independent repeats of a point (values 0, 1, …): points that differ
+/// only in it differ only in their seed. With `same_seed`, replica r starts every point from the
+/// placement of seed index r (so a scan over another key repeats the same r starts).
+pub const REPLICA_KEY: &str = "replica";
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SweepSpec {
@@ -104,6 +109,15 @@ pub struct TraceSpec {
     /// Samples between top views (0: only the last).
     #[serde(default)]
     pub snapshot_every: u64,
+    /// Trace only these points (indices); absent: every point.
+    pub points: Option<Vec<u64>>,
+}
+
+impl TraceSpec {
+    /// Whether point `p` is traced.
+    pub fn traces(&self, p: u64) -> bool {
+        self.points.as_ref().is_none_or(|v| v.contains(&p))
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -361,6 +375,9 @@ impl SweepSpec {
             if t.dir.is_empty() {
                 return Err(Error::invalid("trace.dir", "empty"));
             }
+            if let Some(k) = t.points.iter().flatten().find(|&&k| k >= total) {
+                return Err(Error::range("trace.points", k, &format!("[0, {}] (the point indices)", total - 1)));
+            }
         }
         Ok(Resolved {
             title: self.title.clone().unwrap_or_else(|| "contrast sweep".into()),
@@ -417,16 +434,34 @@ impl Resolved {
         }
     }
 
+    /// grains.seed of point `p`: from its index, or with `same_seed` from its replica (0 without
+    /// a replica axis).
+    pub fn seed_of(&self, p: u64) -> u64 {
+        let index = if self.same_seed {
+            let values = self.coords(p);
+            self.axes
+                .iter()
+                .zip(&values)
+                .find(|(a, _)| a.0 == REPLICA_KEY)
+                .and_then(|(_, v)| v.as_integer().or_else(|| v.as_float().map(|f| f as i64)))
+                .map_or(0, |r| r as u64)
+        } else {
+            p
+        };
+        point_seed(self.seed, index)
+    }
+
     /// The scene of point `p` (validated).
     pub fn point(&self, p: u64) -> Result<Point> {
         let values = self.coords(p);
         let mut t = self.base.clone();
         let at = || format!("point {p} ({})", self.describe(&values));
         for ((key, _), v) in self.axes.iter().zip(&values) {
-            set_path(&mut t, key, v).map_err(|m| Error::invalid(&format!("{} ({key})", at()), m))?;
+            if key != REPLICA_KEY {
+                set_path(&mut t, key, v).map_err(|m| Error::invalid(&format!("{} ({key})", at()), m))?;
+            }
         }
-        let seed_index = if self.same_seed { 0 } else { p };
-        set_path(&mut t, "grains.seed", &Value::Integer(point_seed(self.seed, seed_index) as i64))
+        set_path(&mut t, "grains.seed", &Value::Integer(self.seed_of(p) as i64))
             .map_err(|m| Error::invalid("scene.grains", m))?;
         self.fraction_to_n(&mut t).map_err(|m| Error::invalid(&at(), m))?;
         let text = toml::to_string(&t).map_err(|e| Error::invalid(&at(), e.to_string()))?;
@@ -471,6 +506,16 @@ impl Resolved {
             let mut t = self.base.clone();
             let name = format!("axis[{i}].key = \"{key}\"");
             set_path(&mut t, key, &vals[0]).map_err(|m| Error::invalid(&name, m))?;
+            if key == REPLICA_KEY {
+                let ok = vals.iter().all(|v| {
+                    v.as_integer().is_some_and(|i| (0..=1_000_000).contains(&i))
+                        || v.as_float().is_some_and(|f| f.fract() == 0.0 && (0.0..=1e6).contains(&f))
+                });
+                if !ok {
+                    return Err(Error::invalid(&name, "replica values are whole numbers in [0, 1000000]"));
+                }
+                continue;
+            }
             if key != N_FRACTION_KEY {
                 let text = toml::to_string(&t).map_err(|e| Error::invalid(&name, e.to_string()))?;
                 if let Err(e) = toml::from_str::<Scene>(&text) {

@@ -1,6 +1,6 @@
 //! The tables of a contrast sweep: its CSV columns and rows, reading and writing them, and the
 //! check that each figure reads columns the CSV has.
-use super::spec::{point_seed, value_text, FigureKind, FigureSpec, Resolved};
+use super::spec::{value_text, FigureKind, FigureSpec, Resolved};
 use crate::edmd::batch::BatchResult;
 use crate::error::{check_range, Error, Result};
 use std::collections::BTreeMap;
@@ -52,7 +52,7 @@ pub fn row(r: &Resolved, p: u64, values: &[toml::Value], sc: &crate::edmd::Scene
         s,
         ",{n},{},{},{},{},{},{}",
         n as f64 / r.n_monolayer(sc),
-        point_seed(r.seed, p),
+        r.seed_of(p),
         b.samples,
         b.averaged,
         b.c.mean,
