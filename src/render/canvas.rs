@@ -87,10 +87,16 @@ where
 
 /// Draw a figure title centred at the top of `root` and return the area below it.
 pub(crate) fn titled<'a>(root: &Area<'a>, title: &str, s: Sizes) -> std::result::Result<Area<'a>, DrawErr> {
-    let f = Font::bold(s.title);
+    let mut f = Font::bold(s.title);
     let h = title_height(s);
     if !title.is_empty() {
         let (w, _) = root.dim_in_pixel();
+        // a title wider than the figure is set smaller (down to 12 px) rather than cut off
+        let room = w as f64 - 20.0;
+        let tw = f.width(title);
+        if tw > room {
+            f.em = (f.em * room / tw).floor().max(12.0);
+        }
         text::draw(root, title, (w as i32 / 2, 14), f, H::Center, V::Top, true)?;
     }
     Ok(root.split_vertically(h).1)
@@ -273,4 +279,43 @@ pub(crate) fn cell(u: f64, n: usize) -> usize {
 
 pub(crate) fn rgb(c: [u8; 3]) -> RGBColor {
     RGBColor(c[0], c[1], c[2])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{xy_plot, Axis, Series, Style};
+
+    /// The ink of the title band (the first rows) lies inside the figure, away from its edges.
+    #[test]
+    fn a_long_title_is_set_smaller_not_cut() {
+        let dir = std::env::temp_dir().join(format!("shallowbox_title_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.png");
+        let title = "A very long figure title that would run past both edges of the figure at the usual size, \
+                     N = 410, N/N_monolayer = 0.929, strips 1 σ";
+        let s = [Series {
+            label: String::new(),
+            color: [0, 0, 0],
+            points: vec![(0.0, 0.0), (1.0, 1.0)],
+            style: Style::Line,
+        }];
+        xy_plot(&path, title, &Axis::new("x", 0.0, 1.0), &Axis::new("y", 0.0, 1.0), &s).unwrap();
+        let mut dec = png::Decoder::new(std::fs::File::open(&path).unwrap());
+        dec.set_transformations(png::Transformations::EXPAND);
+        let mut rd = dec.read_info().unwrap();
+        let mut buf = vec![0u8; rd.output_buffer_size()];
+        let info = rd.next_frame(&mut buf).unwrap();
+        let (w, ch) = (info.width as usize, info.color_type.samples());
+        let (mut lo, mut hi) = (usize::MAX, 0);
+        for y in 0..40 {
+            for x in 0..w {
+                if buf[(y * w + x) * ch] < 128 {
+                    lo = lo.min(x);
+                    hi = hi.max(x);
+                }
+            }
+        }
+        assert!(lo >= 5 && hi + 5 < w && hi > lo + w / 2, "title ink spans {lo}..{hi} of {w} px");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
