@@ -76,7 +76,8 @@ impl Regime {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ClassifyParams {
-    /// Relative tolerance for "the orbit repeats" (phase in periods, velocity in units of 1 + Aω).
+    /// Relative tolerance for "the orbit repeats": phase in periods, velocity in units of
+    /// [`Speeds::both_quarters`] (1 + Aω for the sine).
     pub tol: f64,
     /// Longest cycle looked for, in impacts.
     pub max_cycle: usize,
@@ -411,6 +412,65 @@ fn refine_cycle<S: Solver>(
     None
 }
 
+/// Velocity scales of a drive (√(gσ)): 1 plus the wall speed at a quarter period. Both are
+/// 1 + Aω for the sine and 1 for the sawtooth (its walls stand still between kicks); for the
+/// parabolic profile they are 1 plus speeds on its arcs, below its peak speed 4A/(min(β, 1−β)T),
+/// and differ in general (they agree at β = ½).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Speeds {
+    /// 1 + |Ż(T/4)|: the range of initial relative velocities, and the unit in which the
+    /// velocities of two attractors are matched.
+    pub first_quarter: f64,
+    /// 1 + max(|Ż(T/4)|, |Ż(3T/4)|): the unit of the repeat tolerances of a run.
+    pub both_quarters: f64,
+}
+
+impl Speeds {
+    pub fn of<S: Solver>(s: &S) -> Speeds {
+        let period = s.period();
+        let (q1, q3) = (s.wall_velocity(period * 0.25).abs(), s.wall_velocity(period * 0.75).abs());
+        Speeds { first_quarter: 1.0 + q1, both_quarters: 1.0 + q1.max(q3) }
+    }
+}
+
+/// The last `cap` impacts of a run (a ring buffer), addressed from the newest.
+struct Recent {
+    recs: Vec<Rec>,
+    /// Index of the next write.
+    head: usize,
+    cap: usize,
+}
+
+impl Recent {
+    fn new(cap: usize) -> Recent {
+        Recent { recs: Vec::with_capacity(cap), head: 0, cap }
+    }
+    fn push(&mut self, r: Rec) {
+        if self.recs.len() < self.cap {
+            self.recs.push(r);
+        } else {
+            self.recs[self.head] = r;
+        }
+        self.head = (self.head + 1) % self.cap;
+    }
+    fn len(&self) -> usize {
+        self.recs.len()
+    }
+    /// The impact `back` impacts before the newest (0: the newest); `back < len`.
+    fn back(&self, back: usize) -> &Rec {
+        let len = self.recs.len();
+        &self.recs[(self.head + len - 1 - back) % len]
+    }
+    fn back_mut(&mut self, back: usize) -> &mut Rec {
+        let len = self.recs.len();
+        &mut self.recs[(self.head + len - 1 - back) % len]
+    }
+    /// The last `m` impacts, oldest first.
+    fn last(&self, m: usize) -> Vec<Rec> {
+        (0..m).map(|j| *self.back(m - 1 - j)).collect()
+    }
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Rec {
     side: Side,
@@ -425,12 +485,10 @@ struct Rec {
 pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &ClassifyParams) -> Orbit {
     let period = solver.period();
     let g = solver.column().g;
-    let vscale = 1.0 + solver.wall_velocity(period * 0.25).abs().max(solver.wall_velocity(period * 0.75).abs());
+    let vscale = Speeds::of(solver).both_quarters;
     let mut b = Bouncer::new(solver.clone(), rn, state);
     b.chatter_window = p.chatter_window;
-    let cap_len = 2 * p.max_cycle + 2;
-    let mut ring: Vec<Rec> = Vec::with_capacity(cap_len);
-    let mut head = 0usize; // index of the next write
+    let mut ring = Recent::new(2 * p.max_cycle + 2);
     let mut count: u64 = 0; // impacts so far
     let rule = sum_rule(solver, rn);
     let mut lyap = LyapunovBlocks::new();
@@ -440,25 +498,18 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
     let mut prev_pt: Option<(PhaseTime, ImpactPoint)> = None;
     let mut releases: Vec<(Side, PhaseTime, u64)> = Vec::new();
     let mut next_newton: u64 = 0;
-    let periodic_of = |n: i64, m: usize, sticks: bool, ring: &[Rec], head: usize| -> Option<Orbit> {
+    let periodic_of = |n: i64, m: usize, sticks: bool, ring: &Recent| -> Option<Orbit> {
         if n < 1 || n > p.max_period as i64 {
             return None;
         }
-        let len = ring.len();
-        let recs: Vec<Rec> = (0..m).map(|j| ring[(head + len - m + j) % len]).collect();
+        let recs = ring.last(m);
         Some(periodic_orbit(solver, rn, g, &recs, n as u32, sticks, period, vscale, rule))
     };
     for ev in b.by_ref() {
         match ev {
             Event::Impact { side, t, u_in, u_out, .. } => {
                 count += 1;
-                let rec = Rec { side, t, u_in, u_out, stick: false };
-                if ring.len() < cap_len {
-                    ring.push(rec);
-                } else {
-                    ring[head] = rec;
-                }
-                head = (head + 1) % cap_len;
+                ring.push(Rec { side, t, u_in, u_out, stick: false });
                 // Lyapunov accumulation after the warm-up (reset across sticking); a chaotic run
                 // that is only confirming keeps the exponents of its verdict
                 let confirming = chaotic_at.is_some() && !(p.lyap_rel_se > 0.0);
@@ -474,15 +525,14 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
                 // confirming: cycles are looked for less often (one found later is the same cycle)
                 if count.is_multiple_of(if confirming { CONFIRM_CHECK_EVERY } else { CHECK_EVERY }) {
                     // a repeat to 1e-10 is also one to NEWTON_TOL: one search finds the candidate
-                    if let Some((n, m)) = find_cycle(&ring, head, NEWTON_TOL.max(p.tol), p.max_cycle, period, vscale) {
-                        if repeats(&ring, head, m, p.tol, period, vscale) {
-                            if let Some(o) = periodic_of(n, m, false, &ring, head) {
+                    if let Some((n, m)) = find_cycle(&ring, NEWTON_TOL.max(p.tol), p.max_cycle, period, vscale) {
+                        if repeats(&ring, m, p.tol, period, vscale) {
+                            if let Some(o) = periodic_of(n, m, false, &ring) {
                                 return Orbit { impacts: count, ..o };
                             }
                         } else if count >= next_newton {
                             // close to a cycle already: converge onto it by Newton's method
-                            let len = ring.len();
-                            let cyc: Vec<Rec> = (0..m).map(|j| ring[(head + len - m + j) % len]).collect();
+                            let cyc = ring.last(m);
                             if n >= 1 && n <= p.max_period as i64 && !cyc.iter().any(|r| r.stick) {
                                 if let Some(recs) = refine_cycle(solver, rn, g, &cyc, n, p, period, vscale) {
                                     let (recs, n) = shortest_subcycle(recs, n, period, vscale);
@@ -530,9 +580,8 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
                 }
             }
             Event::Stick { .. } => {
-                if !ring.is_empty() {
-                    let len = ring.len();
-                    ring[(head + len - 1) % len].stick = true;
+                if ring.len() > 0 {
+                    ring.back_mut(0).stick = true;
                 }
                 prev_pt = None; // the map is not smooth across riding a wall
                                 // before the verdict the exponent is that of the stretch since the last stick;
@@ -551,7 +600,7 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
                     let n = t.n - t0.n;
                     let m = (count - c0) as usize;
                     if m >= 1 && m <= ring.len() {
-                        if let Some(o) = periodic_of(n, m, true, &ring, head) {
+                        if let Some(o) = periodic_of(n, m, true, &ring) {
                             return Orbit { impacts: count, ..o };
                         }
                     }
@@ -590,19 +639,16 @@ fn run_exponents(lyap: &LyapunovBlocks, rule: Option<f64>, status: Option<Lyapun
 }
 
 /// Whether the last m impacts repeat the m before them to `tol`.
-fn repeats(ring: &[Rec], head: usize, m: usize, tol: f64, period: f64, vscale: f64) -> bool {
-    repeats_by(ring, head, m, m, tol, period, vscale, true)
+fn repeats(ring: &Recent, m: usize, tol: f64, period: f64, vscale: f64) -> bool {
+    repeats_by(ring, m, m, tol, period, vscale, true)
 }
 
 /// Whether each of the last m impacts repeats the one k impacts earlier (same wall, phase and
 /// velocity to `tol`; and the same riding flag if `stick`).
-#[allow(clippy::too_many_arguments)]
-fn repeats_by(ring: &[Rec], head: usize, m: usize, k: usize, tol: f64, period: f64, vscale: f64, stick: bool) -> bool {
-    let len = ring.len();
-    let at = |back: usize| &ring[(head + len - 1 - back) % len];
+fn repeats_by(ring: &Recent, m: usize, k: usize, tol: f64, period: f64, vscale: f64, stick: bool) -> bool {
     let scale = if period.is_finite() { period } else { 1.0 };
     (0..m).all(|j| {
-        let (a, b) = (at(j), at(j + k));
+        let (a, b) = (ring.back(j), ring.back(j + k));
         let mut dph = (a.t.tau - b.t.tau).abs();
         if period.is_finite() {
             dph = dph.min(period - dph);
@@ -616,20 +662,18 @@ fn repeats_by(ring: &[Rec], head: usize, m: usize, k: usize, tol: f64, period: f
 
 /// Shortest m ≤ max_cycle such that the last m impacts repeat the m before them; returns
 /// (period in box periods, m).
-fn find_cycle(ring: &[Rec], head: usize, tol: f64, max_cycle: usize, period: f64, vscale: f64) -> Option<(i64, usize)> {
-    let len = ring.len();
-    let at = |back: usize| &ring[(head + len - 1 - back) % len];
-    for m in 1..=max_cycle.min(len / 2) {
-        if repeats(ring, head, m, tol, period, vscale) {
+fn find_cycle(ring: &Recent, tol: f64, max_cycle: usize, period: f64, vscale: f64) -> Option<(i64, usize)> {
+    for m in 1..=max_cycle.min(ring.len() / 2) {
+        if repeats(ring, m, tol, period, vscale) {
             // a shorter cycle that already repeats to 1e-6 is a slowly converging orbit seen
             // early through its square (multiplier near −1): wait until it resolves
-            if (1..m).any(|k| m.is_multiple_of(k) && repeats_by(ring, head, m, k, 1e-6, period, vscale, false)) {
+            if (1..m).any(|k| m.is_multiple_of(k) && repeats_by(ring, m, k, 1e-6, period, vscale, false)) {
                 return None;
             }
             if !period.is_finite() {
                 return None;
             }
-            let (a, b) = (at(0), at(m));
+            let (a, b) = (ring.back(0), ring.back(m));
             let n = (a.t.since(&b.t, period) / period).round() as i64;
             return Some((n, m));
         }
@@ -699,12 +743,12 @@ fn periodic_orbit<S: Solver>(
 }
 
 /// A seeded initial condition: uniform phase in [0, T), wall-frame height in [−d, d], and
-/// relative velocity in ±(1 + Aω).
+/// relative velocity in ±[`Speeds::first_quarter`] (±(1 + Aω) for the sine).
 pub fn initial_state<S: Solver>(s: &S, seed: u64, k: u64) -> VState {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(mix(seed, k));
     let period = s.period();
     let d = s.column().d;
-    let vs = 1.0 + s.wall_velocity(period * 0.25).abs();
+    let vs = Speeds::of(s).first_quarter;
     let tau = if period.is_finite() { rng.random::<f64>() * period } else { 0.0 };
     let y = (2.0 * rng.random::<f64>() - 1.0) * d;
     let u = (2.0 * rng.random::<f64>() - 1.0) * vs;
@@ -730,10 +774,10 @@ pub struct Attractor {
 /// Classify from `ics` seeded initial conditions and group the outcomes into attractors (a
 /// chaotic run is re-run 4× longer when another initial condition found a periodic orbit):
 /// periodic orbits are one attractor when their regime, period, cycle length and velocities
-/// agree (to 1e-6 of 1 + Aω); all chaotic runs form one attractor, as do stuck, unresolved and
+/// agree (to 1e-6 of [`Speeds::first_quarter`]); all chaotic runs form one attractor, as do stuck, unresolved and
 /// idle runs. Sorted by basin fraction (largest first), then regime.
 pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &ClassifyParams) -> Vec<Attractor> {
-    let vscale = 1.0 + s.wall_velocity(s.period() * 0.25).abs();
+    let vscale = Speeds::of(s).first_quarter;
     // every initial condition is classified with the classification run's exponents; only the
     // chaotic attractor's are refined afterwards, from one run
     let short = ClassifyParams { lyap_rel_se: 0.0, ..*p };
