@@ -1,6 +1,6 @@
 //! Hard cases of the impact solvers and the bounce map, one named test each: grazing contacts,
 //! roots on arc boundaries, lift-off with zero relative velocity, extreme β, tiny A, r_n = 0,
-//! Γ around 1 and the parabolic take-off phase.
+//! Γ around 1, the parabolic take-off phase, and root searches that run out of steps.
 mod common;
 
 use common::{parabolic_case, run_case, sine_case, time_tol, Drive, Problem, RefOutcome, Wall};
@@ -198,6 +198,7 @@ fn root_exactly_on_piece_boundary_sine() {
     let d = s.column().d;
     let drive = Drive::Sine { amp, omega };
     let t = 2.0 * PI / omega;
+    let mut unconverged = 0;
     for k in 1..=3 {
         let tb = s.piece_start(k);
         for &side in &[Side::Bottom, Side::Top] {
@@ -216,7 +217,16 @@ fn root_exactly_on_piece_boundary_sine() {
                 let t0 = st.t;
                 let f = s.flight(&mut st, 1.0);
                 let ctx = format!("boundary {k} {side:?} τ0={tau0}: {f:?} {st:?}");
-                let Flight::Impact { side: got, .. } = f else { panic!("{ctx}") };
+                let (Flight::Impact { side: got, .. } | Flight::Unconverged { side: got, .. }) = f else {
+                    panic!("{ctx}")
+                };
+                if let Flight::Unconverged { .. } = f {
+                    // known: the top's convex gap closing exactly on the inflection T − tc
+                    // (where its curvature bound is 0) ends on the step cap, not on the
+                    // tolerance; the time is still right to 1e-12
+                    unconverged += 1;
+                    assert!(k == 2 && side == Side::Top, "{ctx}: the search ran out of steps");
+                }
                 assert_eq!(got, side, "{ctx}");
                 let e = elapsed(&s, &st, t0);
                 assert!((e - sb).abs() <= 1e-12 * sb, "{ctx}: after {e}, want {sb}");
@@ -225,6 +235,8 @@ fn root_exactly_on_piece_boundary_sine() {
             }
         }
     }
+    // 55 of these 200 (the count pins the known case; fewer is better)
+    assert!(unconverged <= 55, "{unconverged} searches ran out of steps");
 }
 
 // ---------------------------------------------------------------- lift-off with u = 0
@@ -566,5 +578,60 @@ fn parabolic_takeoff_at_arc_start() {
         }
         // the first release is certain; later ones only if the grain comes back to stick
         assert!(releases >= 1, "β={beta}");
+    }
+}
+
+// ---------------------------------------------------------------- convergence
+/// The sine's root search never runs out of steps (`Flight::Unconverged`) on the hard cases:
+/// flights grazing a wall (gap minimum ±1e-6 … ±1e-15 and exactly 0, on both walls' convex
+/// pieces), with the default tolerance and with none; and the bounce map through periodic,
+/// chaotic, chattering and sticking motion, Γ just above 1 and r_n = 0. (The one known case
+/// is a root exactly on an inflection: `root_exactly_on_piece_boundary_sine`.)
+#[test]
+fn sine_search_never_runs_out_of_steps() {
+    let (amp, omega) = (0.3, 8.0);
+    let drive = Drive::Sine { amp, omega };
+    let t = 2.0 * PI / omega;
+    let tc = (1.0 / (amp * omega * omega)).acos() / omega;
+    for s in [sine(amp, omega), sine(amp, omega).with_tol(0.0)] {
+        let d = s.column().d;
+        let cases = [(0.02, 0.1, Side::Bottom), (0.5 * t - 0.1, 0.5 * t, Side::Top), (tc + 0.01, tc + 0.08, Side::Top)];
+        for &(tau0, tstar, side) in &cases {
+            for e in [6, 9, 12, 14, 15] {
+                for delta in [10f64.powi(-e), -(10f64.powi(-e)), 0.0] {
+                    let (w, wv) = drive.wall(tstar);
+                    let zs = if side == Side::Bottom { -d + delta + w } else { d - delta + w };
+                    let ss = tstar - tau0;
+                    let (z0, v0) = (zs - wv * ss - 0.5 * ss * ss, wv + ss);
+                    let (w0, wv0) = drive.wall(tau0);
+                    let mut st = state(&s, tau0, z0 - w0, v0 - wv0);
+                    let f = s.flight(&mut st, 2.0);
+                    assert!(!matches!(f, Flight::Unconverged { .. }), "τ0={tau0} {side:?} δ={delta}: {f:?}");
+                }
+            }
+        }
+    }
+    // (A, ω, r_n): period T, chaos, chatter into sticking, fast drive, Γ = 1.01, r_n = 0
+    let runs = [
+        (0.3, 8.0, 0.8),
+        (0.45, 8.0, 0.8),
+        (0.05, 8.0, 0.8),
+        (0.02, 25.0, 0.8),
+        (1.01 / 64.0, 8.0, 0.8),
+        (0.3, 8.0, 0.0),
+    ];
+    for (amp, omega, rn) in runs {
+        let s = sine(amp, omega);
+        let st = s.state_at(PhaseTime::ZERO, 0.0, 0.0);
+        let mut b = Bouncer::new(s, rn, st);
+        let mut impacts = 0;
+        while impacts < 50_000 {
+            match b.next() {
+                Some(Event::Impact { .. }) => impacts += 1,
+                Some(Event::StuckForever { .. } | Event::Idle { .. }) | None => break,
+                _ => {}
+            }
+        }
+        assert_eq!(b.unconverged, 0, "A={amp} ω={omega} r_n={rn}: {impacts} impacts");
     }
 }

@@ -25,6 +25,10 @@ impl<S: Solver> System<S> {
         let mut st = p.vs;
         let kind = match self.solver.flight_cached(&mut st, self.cfg.horizon, &mut p.phase) {
             Flight::Impact { side, .. } => WallKind::Impact(side),
+            Flight::Unconverged { side, .. } => {
+                self.counts.unconverged += 1;
+                WallKind::Impact(side)
+            }
             Flight::Horizon => WallKind::Horizon,
         };
         p.wall_t = st.t;

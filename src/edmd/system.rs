@@ -79,6 +79,9 @@ pub struct Counts {
     pub recheck: u64,
     /// largest overlap 1 − |r_ij| met at a pair collision (σ)
     pub max_overlap: f64,
+    /// wall flights whose root search ran out of steps (an impact at its last estimate); not
+    /// checkpointed, so a resumed run counts from its resume
+    pub unconverged: u64,
 }
 
 impl Counts {
@@ -114,6 +117,7 @@ impl Counts {
         for (x, y) in d.fields_mut().into_iter().zip(e.fields_mut()) {
             *x -= *y;
         }
+        d.unconverged = d.unconverged.saturating_sub(e.unconverged);
         d
     }
 }
@@ -164,6 +168,7 @@ impl Stall {
             ("horizon re-checks", c.horizon),
             ("stale", c.stale),
             ("search re-checks", c.recheck),
+            ("unconverged wall searches", c.unconverged),
         ]
         .iter()
         .filter(|k| k.1 > 0)

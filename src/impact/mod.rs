@@ -65,6 +65,9 @@ pub enum Flight {
     Impact { side: Side, u_in: f64 },
     /// No impact within the window; the state was advanced to its end.
     Horizon,
+    /// The root search for an impact on `side` ran out of steps: the state sits on `side` at
+    /// the search's last estimate of the impact time, not at a root to round-off.
+    Unconverged { side: Side, u_in: f64 },
 }
 
 /// A wall motion together with the column, ready to answer "when is the next impact".

@@ -152,8 +152,8 @@ impl SineSolver {
             let pe = self.eval(c0, s0, u0, s_max);
             let (convex, concave) =
                 if self.signs[k] >= 0 { (Side::Bottom, Side::Top) } else { (Side::Top, Side::Bottom) };
-            // (time, side, u_in, the evaluated point the time was reached from)
-            let mut hit: Option<(f64, Side, f64, Pt)> = None;
+            // (time, side, u_in, the evaluated point the time was reached from, converged)
+            let mut hit: Option<(f64, Side, f64, Pt, bool)> = None;
             let p0 = Pt {
                 s: 0.0,
                 dy: 0.0,
@@ -206,8 +206,10 @@ impl SineSolver {
                         best = Some((hi, p_hi.u, p_hi));
                     }
                 }
+                // no best: the step cap ran out before the bracket collapsed
+                let converged = best.is_some();
                 let (s, us, from) = best.unwrap_or((hi, p_hi.u, p_hi));
-                hit = Some((s, concave, us, from));
+                hit = Some((s, concave, us, from, converged));
             }
 
             // convex gap: step rightwards on the lower bound, never past the first root
@@ -215,7 +217,7 @@ impl SineSolver {
             let mut m = Model::at(convex, g0s, &p0);
             if m.g <= 0.0 {
                 if m.g1 < 0.0 {
-                    hit = Some((0.0, convex, u0, p0));
+                    hit = Some((0.0, convex, u0, p0, true));
                 }
             } else if m.g1 < 0.0 {
                 // G″ = ±y″ is unimodal on a window, so its minimum over [s, s_max] is at an end:
@@ -229,17 +231,18 @@ impl SineSolver {
                     let Some(e) = first_contact(m.g, m.g1, c, lim - pt.s) else { break };
                     let sn = pt.s + e;
                     if e < lim - pt.s && self.converged(&m, e) {
-                        hit = Some((sn, convex, self.u_after(&pt, e), pt));
+                        hit = Some((sn, convex, self.u_after(&pt, e), pt, true));
                         break;
                     }
+                    // the sequence stopped moving (converged), or the step cap ran out
                     if !(sn > pt.s) || it + 1 == MAX_NEWTON {
-                        hit = Some((pt.s, convex, pt.u, pt));
+                        hit = Some((pt.s, convex, pt.u, pt, !(sn > pt.s)));
                         break;
                     }
                     pt = self.eval(c0, s0, u0, sn);
                     m = Model::at(convex, g0s, &pt);
                     if m.g <= 0.0 {
-                        hit = Some((sn, convex, pt.u, pt));
+                        hit = Some((sn, convex, pt.u, pt, true));
                         break;
                     }
                     if m.g1 >= 0.0 {
@@ -249,12 +252,12 @@ impl SineSolver {
             }
             let (ye, ue) = (y0 + pe.dy, pe.u);
 
-            if let Some((s, side, u_in, from)) = hit {
+            if let Some((s, side, u_in, from, converged)) = hit {
                 st.y = if side == Side::Bottom { -d } else { d };
                 st.u = u_in;
                 self.step_by(st, s, span, wrap);
                 *cache = self.impact_phase(st, &from, s, chain);
-                return Flight::Impact { side, u_in };
+                return if converged { Flight::Impact { side, u_in } } else { Flight::Unconverged { side, u_in } };
             }
             st.y = ye.clamp(-d, d);
             st.u = ue;

@@ -40,6 +40,8 @@ pub struct Bouncer<S: Solver> {
     done: bool,
     /// sin/cos at the last impact's phase, reused by the next flight.
     cache: PhaseCache,
+    /// Impacts whose root search ran out of steps (taken at its last estimate).
+    pub unconverged: u64,
     window: f64,
 }
 
@@ -58,6 +60,7 @@ impl<S: Solver> Bouncer<S> {
             done: false,
             window,
             cache: PhaseCache::default(),
+            unconverged: 0,
         }
     }
 
@@ -79,8 +82,12 @@ impl<S: Solver> Bouncer<S> {
         let s = &self.solver;
         let mut idle = 0u64;
         loop {
-            match s.flight_cached(&mut self.state, self.window, &mut self.cache) {
-                Flight::Impact { side, u_in } => {
+            let flight = s.flight_cached(&mut self.state, self.window, &mut self.cache);
+            if let Flight::Unconverged { .. } = flight {
+                self.unconverged += 1;
+            }
+            match flight {
+                Flight::Impact { side, u_in } | Flight::Unconverged { side, u_in } => {
                     let st = &mut self.state;
                     let kick = s.kick(side);
                     let approaching = (u_in - kick) * side.normal() < 0.0;
