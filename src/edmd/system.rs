@@ -24,8 +24,9 @@ pub struct Config {
     pub d: f64,
     /// wall period T (∞ for the sawtooth)
     pub period: f64,
-    /// search window of a wall flight: one period T, or 1 time unit without a period
-    /// (`map::Bouncer` searches max(T, its idle fall time / MAX_IDLE_PERIODS), never less)
+    /// search window of a wall flight: one period T, or 1 time unit without a period.
+    /// `map::Bouncer` searches max(T, √(4d/g)/10) (its idle limit of 100 fall times across the
+    /// gap over MAX_IDLE_PERIODS): the same window unless T is below a tenth of that fall time
     pub horizon: f64,
     /// TC-model duration (internal units)
     pub tc: f64,

@@ -28,7 +28,7 @@ use crate::time::PhaseTime;
 use crate::wall::{Side, Sine, WallMotion};
 
 /// Cap on steps per root: the steps converge in 2–3 evaluations except near tangency, where the
-/// bracket halves.
+/// bracket halves. A search that reaches it ends as `Flight::Unconverged`.
 const MAX_NEWTON: usize = 200;
 
 /// Default relative tolerance of the last, unevaluated step: half an ulp.

@@ -64,8 +64,8 @@ impl<S: Solver> Bouncer<S> {
         }
     }
 
-    /// Advance to the next impact only, skipping stick/release bookkeeping; `None` once the grain
-    /// is stuck for good or idle. Returns only `Event::Impact` values.
+    /// Advance to the next impact, passing over stick and release events; `None` once the grain
+    /// is stuck for good or idle. Every `Some` holds an `Event::Impact`.
     #[inline]
     pub fn next_impact(&mut self) -> Option<Event> {
         loop {
