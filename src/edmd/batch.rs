@@ -1,12 +1,12 @@
-//! A scene run in memory for sweeps: no files, O(blocks) memory for the averages. Samples at the
-//! same instants as `run::run_scene` (k T / samples_per_period); averages over samples at
-//! t ≥ warm-up; standard errors from block averages of the contrast series.
-use super::observe::{contrast, energies, n_strips, strip_profile};
+//! A scene run in memory for sweeps: no files, O(blocks) memory for the averages. Samples by the
+//! same loop as `run::run_scene` (`sample`, at k T / samples_per_period); averages over samples
+//! at t ≥ warm-up; standard errors from block averages of the contrast series.
+use super::observe::{contrast, n_strips, strip_profile};
+use super::sample::{sample_loop, sample_time, End, Measured, Sampling};
 use super::scene::Scene;
 use super::system::{Counts, System};
 use crate::error::Result;
 use crate::impact::Solver;
-use crate::time::PhaseTime;
 use crate::with_solver;
 use std::time::Instant;
 
@@ -130,15 +130,6 @@ impl Blocks {
     }
 }
 
-/// Sample instant k (as `run::run_scene`).
-fn sample_time(k: u64, spp: u64, period: f64) -> PhaseTime {
-    if period.is_finite() {
-        PhaseTime { n: (k / spp) as i64, tau: (k % spp) as f64 * period / spp as f64 }
-    } else {
-        PhaseTime { n: 0, tau: k as f64 / spp as f64 }
-    }
-}
-
 /// Run a validated scene from its initial state for `run.periods`, averaging after
 /// `run.warmup`.
 pub fn run(sc: &Scene, opts: &BatchOpts) -> Result<BatchResult> {
@@ -189,60 +180,44 @@ fn drive<S: Solver>(
     let mut rows: Vec<[f64; 5]> = Vec::with_capacity(total as usize + 1);
     let mut series = Vec::new();
     let mut snapshots = Vec::new();
-    let mut xs = Vec::with_capacity(sys.n());
     let mut ys = Vec::with_capacity(sys.n());
-    let ev0 = sys.counts.events;
-    let mut truncated = false;
-    let mut stall = None;
-    for k in 0..=total {
-        let t = sample_time(k, spp, period);
-        let left = opts.max_events.map_or(u64::MAX, |m| m.saturating_sub(sys.counts.events - ev0));
-        match sys.run_checked(t, left) {
-            Ok(k) if left > 0 && k < left => {}
-            Ok(_) => {
-                truncated = true;
-                break;
+    let how = Sampling { spp, lx, ly, ns: nsx, max_events: opts.max_events };
+    let end =
+        sample_loop(&mut sys, 0, total, &how, |sys, smp| -> std::result::Result<bool, std::convert::Infallible> {
+            let Measured { k, t, snap, c, e, .. } = smp;
+            let cy = if opts.y_strips {
+                ys.clear();
+                ys.extend(snap.iter().map(|s| s.0[1]));
+                contrast(&strip_profile(&ys, ly, lx, nsy))
+            } else {
+                f64::NAN
+            };
+            rows.push([c, cy, e.horizontal, e.vertical, e.rotational]);
+            let t_rep = tp(k);
+            if opts.keep_series {
+                series.push(Sample {
+                    t: t_rep,
+                    c,
+                    cy,
+                    e_h: e.horizontal,
+                    e_v: e.vertical,
+                    e_rot: e.rotational,
+                    events: sys.counts.events,
+                });
             }
-            Err(st) => {
-                truncated = true;
-                stall = Some(st.describe(period));
-                break;
+            if opts.snapshots.is_some_and(|m| k == total || (m > 0 && k % m == 0)) {
+                let off = sys.wall_offset(t);
+                let discs = snap.iter().map(|s| (s.0[0], s.0[1], s.0[2] < off)).collect();
+                snapshots.push(Snapshot { k, t: t_rep, c, discs });
             }
-        }
-        let snap = sys.snapshot(t);
-        xs.clear();
-        xs.extend(snap.iter().map(|s| s.0[0]));
-        let c = contrast(&strip_profile(&xs, lx, ly, nsx));
-        let cy = if opts.y_strips {
-            ys.clear();
-            ys.extend(snap.iter().map(|s| s.0[1]));
-            contrast(&strip_profile(&ys, ly, lx, nsy))
-        } else {
-            f64::NAN
-        };
-        let v: Vec<[f64; 3]> = snap.iter().map(|s| s.1).collect();
-        let w: Vec<[f64; 3]> = snap.iter().map(|s| s.2).collect();
-        let e = energies(&v, &w);
-        rows.push([c, cy, e.horizontal, e.vertical, e.rotational]);
-        let t_rep = tp(k);
-        if opts.keep_series {
-            series.push(Sample {
-                t: t_rep,
-                c,
-                cy,
-                e_h: e.horizontal,
-                e_v: e.vertical,
-                e_rot: e.rotational,
-                events: sys.counts.events,
-            });
-        }
-        if opts.snapshots.is_some_and(|m| k == total || (m > 0 && k % m == 0)) {
-            let off = sys.wall_offset(t);
-            let discs = snap.iter().map(|s| (s.0[0], s.0[1], s.0[2] < off)).collect();
-            snapshots.push(Snapshot { k, t: t_rep, c, discs });
-        }
-        observe(k, total, sys.counts.events);
-    }
+            observe(k, total, sys.counts.events);
+            Ok(true)
+        });
+    let (truncated, stall) = match end {
+        Ok(End::Done | End::Stopped) | Err(_) => (false, None),
+        Ok(End::Budget) => (true, None),
+        Ok(End::Stalled(st)) => (true, Some(st.describe(period))),
+    };
     let taken = rows.len() as u64;
     // the averaging window
     let from = if taken > k0 || !truncated { k0.min(taken) } else { taken / 2 };

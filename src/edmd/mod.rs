@@ -6,8 +6,9 @@
 //! `schedule` (each grain's next wall, pair and crossing events), `rules` (what each event does
 //! to the grains, with a table of what each rule conserves), `state` (per-grain data), `system`
 //! (the event loop, stall detection), `observe` (energies, strip profile, contrast),
-//! `checkpoint` (exact binary state), `run` (a scene run with outputs), `batch` (a scene run
-//! in memory, for sweeps), `sweep` (contrast sweeps over scene parameters).
+//! `checkpoint` (exact binary state), `sample` (the sampling loop of a run), `run` (a scene
+//! run with outputs), `batch` (a scene run in memory, for sweeps), `sweep` (contrast sweeps
+//! over scene parameters).
 //!
 //! Design, in one line each:
 //! - Particle-local times: a grain is moved only at its own events; its vertical motion is the
@@ -52,6 +53,7 @@ pub mod predict;
 pub mod queue;
 pub mod rules;
 pub mod run;
+pub mod sample;
 pub mod scene;
 pub mod schedule;
 pub mod state;

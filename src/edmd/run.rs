@@ -2,7 +2,8 @@
 //! and exact resume. All outputs are functions of the state at sample instants, which sampling
 //! never changes, so a resumed run writes the same files as an unbroken one.
 use super::checkpoint::{self, Dec, Enc};
-use super::observe::{contrast, energies, n_strips, strip_profile};
+use super::observe::n_strips;
+use super::sample::{sample_loop, End, Measured, Sampling};
 use super::scene::Scene;
 use super::state::Mode;
 use super::system::System;
@@ -10,7 +11,6 @@ use crate::error::{Error, Result};
 use crate::impact::Solver;
 use crate::output::write_atomic;
 use crate::render;
-use crate::time::PhaseTime;
 use crate::with_solver;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -116,20 +116,11 @@ pub fn run_scene(path: &Path, opts: &RunOpts) -> Result<Summary> {
     })
 }
 
-fn sample_time(k: u64, spp: u64, period: f64, unit: f64) -> PhaseTime {
-    if period.is_finite() {
-        PhaseTime { n: (k / spp) as i64, tau: (k % spp) as f64 * period / spp as f64 }
-    } else {
-        PhaseTime { n: 0, tau: k as f64 * unit / spp as f64 }
-    }
-}
-
 fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts: &RunOpts) -> Result<Summary> {
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out.display(), e))?;
     let r = &sc.run;
     let period = sys.cfg.period;
-    let unit = if period.is_finite() { period } else { 1.0 };
     let spp = r.samples_per_period as u64;
     let total = (r.periods * spp as f64).round() as u64;
     let ns = n_strips(sc.bx.lx, r.strip_width);
@@ -157,26 +148,10 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
     let ev0 = sys.counts.events;
     let mut done_here = 0u64;
     let xyz_dir = out.join("xyz");
-    while acc.next <= total {
-        let k = acc.next;
-        let t = sample_time(k, spp, period, unit);
-        if let Err(st) = sys.run_checked(t, u64::MAX) {
-            write_tables(out, &acc, ns, sc)?;
-            let mut e = Enc::default();
-            checkpoint::encode(&sys, text, &mut e);
-            encode_acc(&acc, &mut e);
-            write_atomic(&ckpt, &e.0)?;
-            bar.abandon();
-            return Err(Error::Stopped(format!("{name}: {} (state saved in {})", st.describe(period), ckpt.display())));
-        }
+    let how = Sampling { spp, lx: sc.bx.lx, ly: sc.bx.ly, ns, max_events: None };
+    let end = sample_loop(&mut sys, acc.next, total, &how, |sys, smp| -> Result<bool> {
+        let Measured { k, t, snap, profile: prof, c, e } = smp;
         let tp = t.periods(period);
-        let snap = sys.snapshot(t);
-        let xs: Vec<f64> = snap.iter().map(|s| s.0[0]).collect();
-        let prof = strip_profile(&xs, sc.bx.lx, sc.bx.ly, ns);
-        let c = contrast(&prof);
-        let v: Vec<[f64; 3]> = snap.iter().map(|s| s.1).collect();
-        let w: Vec<[f64; 3]> = snap.iter().map(|s| s.2).collect();
-        let e = energies(&v, &w);
         let cn = &sys.counts;
         let row = Row {
             k,
@@ -234,14 +209,27 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
         if regular || last || stop {
             write_tables(out, &acc, ns, sc)?;
             let mut e = Enc::default();
-            checkpoint::encode(&sys, text, &mut e);
+            checkpoint::encode(sys, text, &mut e);
             encode_acc(&acc, &mut e);
             write_atomic(&ckpt, &e.0)?;
         }
-        if stop && !last {
+        Ok(!(stop && !last))
+    })?;
+    match end {
+        End::Stalled(st) => {
+            write_tables(out, &acc, ns, sc)?;
+            let mut e = Enc::default();
+            checkpoint::encode(&sys, text, &mut e);
+            encode_acc(&acc, &mut e);
+            write_atomic(&ckpt, &e.0)?;
+            bar.abandon();
+            return Err(Error::Stopped(format!("{name}: {} (state saved in {})", st.describe(period), ckpt.display())));
+        }
+        End::Stopped => {
             bar.abandon();
             return Ok(summary(&sys, &acc, ev0, clock, false));
         }
+        End::Done | End::Budget => {}
     }
     bar.finish();
     write_contrast_plot(out, &acc, name, sc)?;
