@@ -125,8 +125,9 @@ fn tiny_sweep(dir: &Path) -> String {
     s.replace("out = \"results/sweeps/fig6\"", &format!("out = \"{}/sw\"", dir.display()))
         .replace("periods = 500.0", "periods = 2.0")
         .replace("warmup = 150.0", "warmup = 1.0")
-        .replace("values = [0.08, 0.22, 0.36, 0.5, 0.64, 0.78, 0.92]", "values = [0.3, 0.5]")
-        .replace("min = 0.4\nmax = 1.1\nn = 8", "min = 0.2\nmax = 0.2\nn = 1")
+        .replace("min = 0.08\nmax = 0.92\nn = 13", "values = [0.3, 0.5]")
+        .replace("min = 0.4\nmax = 1.2\nn = 17", "min = 0.2\nmax = 0.2\nn = 1")
+        .replace("max_periods = 2000.0", "max_periods = 4.0")
         .replace("n = 410\n", "n = 80\n")
         .replace("results/sweeps", figs.to_str().unwrap())
 }

@@ -1,15 +1,14 @@
-//! A scene run in memory for sweeps: no files, O(blocks) memory for the averages. Samples at the
-//! same instants as `run::run_scene` (k T / samples_per_period); averages over samples at
-//! t ≥ warm-up; standard errors from block averages of the contrast series.
-use super::observe::{
-    contrast, contrasts_by_width, energies, mode1_amplitude, mode1_sq, n_strips, random_contrast, strip_profile,
-};
+//! A scene run in memory for sweeps: no files, O(blocks) memory for the averages. Samples by the
+//! same loop as `run::run_scene` (`sample`, at k T / samples_per_period); averages over samples
+//! at t ≥ warm-up; standard errors from block averages of the contrast series.
+use super::observe::{contrast, mode1_amplitude, n_strips, random_contrast, strip_profile};
+use super::sample::{sample_loop, sample_time, End, Measured, Sampling};
 use super::scene::Scene;
 use super::system::{Counts, System};
 use crate::error::Result;
 use crate::impact::Solver;
-use crate::time::PhaseTime;
 use crate::with_solver;
+use std::convert::Infallible;
 use std::time::Instant;
 
 /// What to collect besides the averages.
@@ -157,15 +156,6 @@ impl Blocks {
     }
 }
 
-/// Sample instant k (as `run::run_scene`).
-fn sample_time(k: u64, spp: u64, period: f64) -> PhaseTime {
-    if period.is_finite() {
-        PhaseTime { n: (k / spp) as i64, tau: (k % spp) as f64 * period / spp as f64 }
-    } else {
-        PhaseTime { n: 0, tau: k as f64 / spp as f64 }
-    }
-}
-
 /// Run a validated scene from its initial state for `run.periods`, averaging after
 /// `run.warmup`.
 pub fn run(sc: &Scene, opts: &BatchOpts) -> Result<BatchResult> {
@@ -211,34 +201,21 @@ fn drive<S: Solver>(
     let mut rows: Vec<[f64; 10]> = Vec::with_capacity(total as usize + 1);
     let mut series = Vec::new();
     let mut snapshots = Vec::new();
-    let mut xs = Vec::with_capacity(sys.n());
     let mut ys = Vec::with_capacity(sys.n());
     let ev0 = sys.counts.events;
     let mut truncated = false;
     let mut stall = None;
     let mut k = 0u64;
     let (from, converged) = loop {
-        while k <= total {
-            let t = sample_time(k, spp, period);
-            let left = opts.max_events.map_or(u64::MAX, |m| m.saturating_sub(sys.counts.events - ev0));
-            match sys.run_checked(t, left) {
-                Ok(j) if left > 0 && j < left => {}
-                Ok(_) => {
-                    truncated = true;
-                    break;
-                }
-                Err(st) => {
-                    truncated = true;
-                    stall = Some(st.describe(period));
-                    break;
-                }
-            }
-            let snap = sys.snapshot(t);
-            xs.clear();
-            xs.extend(snap.iter().map(|s| s.0[0]));
-            let c = contrast(&strip_profile(&xs, lx, ly, nsx));
-            let cw = contrasts_by_width(&xs, lx, ly);
-            let m1 = mode1_sq(&xs, lx);
+        let how = Sampling {
+            spp,
+            lx,
+            ly,
+            ns: nsx,
+            max_events: opts.max_events.map(|m| m.saturating_sub(sys.counts.events - ev0)),
+        };
+        let end = sample_loop(&mut sys, k, total, &how, |sys, smp| -> std::result::Result<bool, Infallible> {
+            let Measured { k, t, snap, c, e, c_widths: cw, a1_sq: m1, .. } = smp;
             let cy = if opts.y_strips {
                 ys.clear();
                 ys.extend(snap.iter().map(|s| s.0[1]));
@@ -246,9 +223,6 @@ fn drive<S: Solver>(
             } else {
                 f64::NAN
             };
-            let v: Vec<[f64; 3]> = snap.iter().map(|s| s.1).collect();
-            let w: Vec<[f64; 3]> = snap.iter().map(|s| s.2).collect();
-            let e = energies(&v, &w);
             rows.push([c, cy, e.horizontal, e.vertical, e.rotational, cw[0], cw[1], cw[2], cw[3], m1]);
             let t_rep = tp(k);
             if opts.keep_series {
@@ -268,8 +242,17 @@ fn drive<S: Solver>(
                 snapshots.push(Snapshot { k, t: t_rep, c, discs });
             }
             observe(k, total, sys.counts.events);
-            k += 1;
+            Ok(true)
+        });
+        match end {
+            Ok(End::Done | End::Stopped) | Err(_) => {}
+            Ok(End::Budget) => truncated = true,
+            Ok(End::Stalled(st)) => {
+                truncated = true;
+                stall = Some(st.describe(period));
+            }
         }
+        k = rows.len() as u64;
         let taken = rows.len() as u64;
         let k0 = first_at_or_after(warmup, spp, total, &tp);
         // the averaging window

@@ -6,8 +6,9 @@
 //! `schedule` (each grain's next wall, pair and crossing events), `rules` (what each event does
 //! to the grains, with a table of what each rule conserves), `state` (per-grain data), `system`
 //! (the event loop, stall detection), `observe` (energies, strip profile, contrast),
-//! `checkpoint` (exact binary state), `run` (a scene run with outputs), `batch` (a scene run
-//! in memory, for sweeps), `sweep` (contrast sweeps over scene parameters).
+//! `checkpoint` (exact binary state), `sample` (the sampling loop of a run), `run` (a scene
+//! run with outputs), `batch` (a scene run in memory, for sweeps), `sweep` (contrast sweeps
+//! over scene parameters).
 //!
 //! Design, in one line each:
 //! - Particle-local times: a grain is moved only at its own events; its vertical motion is the
@@ -15,8 +16,9 @@
 //! - Wall events: `Solver::flight_cached` on a copy of the vertical state with a one-period
 //!   window and the grain's own phase cache (a `Horizon` result schedules a re-check); the
 //!   cached state is applied when the event fires, so one grain without horizontal motion
-//!   reproduces `map::Bouncer` bit for bit. The flight is deferred behind a rigorous lower
-//!   bound of its time until that bound is due.
+//!   reproduces `map::Bouncer` bit for bit wherever both search one period at a time (T at
+//!   least a tenth of the fall time across the gap, see `Config::horizon`). The flight is
+//!   deferred behind a rigorous lower bound of its time until that bound is due.
 //! - Pair times: two free grains share gravity and the walls' offset cancels, so their
 //!   separation is linear in time (a quadratic root); a free grain against one riding a wall
 //!   uses a conservative search with per-piece curvature bounds.
@@ -52,6 +54,7 @@ pub mod predict;
 pub mod queue;
 pub mod rules;
 pub mod run;
+pub mod sample;
 pub mod scene;
 pub mod schedule;
 pub mod state;

@@ -24,8 +24,9 @@ pub struct Config {
     pub d: f64,
     /// wall period T (∞ for the sawtooth)
     pub period: f64,
-    /// search window of a wall flight: one period T, or 1 time unit without a period
-    /// (`map::Bouncer` searches max(T, its idle fall time / MAX_IDLE_PERIODS), never less)
+    /// search window of a wall flight: one period T, or 1 time unit without a period.
+    /// `map::Bouncer` searches max(T, √(4d/g)/10) (its idle limit of 100 fall times across the
+    /// gap over MAX_IDLE_PERIODS): the same window unless T is below a tenth of that fall time
     pub horizon: f64,
     /// TC-model duration (internal units)
     pub tc: f64,
@@ -79,6 +80,9 @@ pub struct Counts {
     pub recheck: u64,
     /// largest overlap 1 − |r_ij| met at a pair collision (σ)
     pub max_overlap: f64,
+    /// wall flights whose root search ran out of steps (an impact at its last estimate); not
+    /// checkpointed, so a resumed run counts from its resume
+    pub unconverged: u64,
 }
 
 impl Counts {
@@ -114,6 +118,7 @@ impl Counts {
         for (x, y) in d.fields_mut().into_iter().zip(e.fields_mut()) {
             *x -= *y;
         }
+        d.unconverged = d.unconverged.saturating_sub(e.unconverged);
         d
     }
 }
@@ -164,6 +169,7 @@ impl Stall {
             ("horizon re-checks", c.horizon),
             ("stale", c.stale),
             ("search re-checks", c.recheck),
+            ("unconverged wall searches", c.unconverged),
         ]
         .iter()
         .filter(|k| k.1 > 0)
