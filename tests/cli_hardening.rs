@@ -127,7 +127,7 @@ fn tiny_sweep(dir: &Path) -> String {
         .replace("warmup = 150.0", "warmup = 1.0")
         .replace("min = 0.08\nmax = 0.92\nn = 13", "values = [0.3, 0.5]")
         .replace("min = 0.4\nmax = 1.2\nn = 17", "min = 0.2\nmax = 0.2\nn = 1")
-        .replace("max_periods = 2000.0", "max_periods = 4.0")
+        .replace("max_periods = 1000.0", "max_periods = 4.0")
         .replace("n = 410\n", "n = 80\n")
         .replace("results/sweeps", figs.to_str().unwrap())
 }
