@@ -319,6 +319,24 @@ fn killed_cli_run_resumes_to_the_same_files() {
         assert_eq!(x.0, y.0);
         assert!(x.1 == y.1, "{} differs after kill + resume", x.0);
     }
+    // the finished run extended through the command line: the same scene asking for more
+    // periods continues it; asking for the same periods changes nothing
+    let summary = std::fs::read(b.join("summary.json")).unwrap();
+    let st = std::process::Command::new(exe)
+        .args(["edmd", scene.to_str().unwrap(), "--quiet", "--resume", "--out", b.to_str().unwrap()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert_eq!(std::fs::read(b.join("summary.json")).unwrap(), summary, "a finished run was touched");
+    let longer = std::fs::read_to_string(&scene).unwrap().replacen("periods = 600.0", "periods = 620.0", 1);
+    std::fs::write(&scene, longer).unwrap();
+    let st = std::process::Command::new(exe)
+        .args(["edmd", scene.to_str().unwrap(), "--quiet", "--resume", "--out", b.to_str().unwrap()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let ts = std::fs::read_to_string(b.join("timeseries.csv")).unwrap();
+    assert_eq!(ts.lines().count(), 1 + 2 * 620 + 1, "the extended time series ends at 620 T");
     let _ = std::fs::remove_dir_all(&root);
 }
 
