@@ -137,10 +137,28 @@ ecase("gamma ok via zeta", sc.replace("omega = 10.0","zeta = 2.9"))
 ecase("sine beta", sc.replace('profile = "parabolic"','profile = "sine"'))
 ecase("unknown", sc + "\n[bogus]\nx=1\n")
 ecase("out is file", sc, None)
+# animations, start frames
+for v in ["0", "1", "4294967295", "-1", "nan"]:
+    ecase(f"animation_every={v}", sc.replace("checkpoint_every = 1", "checkpoint_every = 1\nanimation_every = " + v))
+good_frame = "1\nLattice=\"12.0 0.0 0.0 0.0 4.65 0.0 0.0 0.0 2.38\" Properties=species:S:1:pos:R:3:velo:R:3:omega:R:3:radius:R:1\nG 1 1 0.2 0 0 0 0 0 0 0.5\n"
+frames = {
+    "empty": "", "binary": "\x00\xff\x01" * 50, "count huge": "99999999999999999999\n",
+    "count neg": "-3\n", "one grain for forty": good_frame,
+    "nan": good_frame.replace("G 1 1 0.2", "G nan 1 0.2"), "no properties": "1\nLattice=\"12 0 0 0 4.65 0 0 0 2\"\nG 1 1 0 0 0 0 0 0 0 0.5\n",
+    "lattice words": "1\nLattice=\"a b c\" Properties=pos:R:3:velo:R:3:omega:R:3\n1 1 0 0 0 0 0 0 0\n",
+    "properties odd": "1\nLattice=\"12 0 0 0 4.65 0 0 0 2\" Properties=pos:R\n1 1 0\n",
+}
+for name, body in frames.items():
+    case("edmd from " + name, ["edmd", "SPEC", "--out", "OUT", "--quiet"],
+         files={"SPEC": sc.replace("seed = 1", "seed = 1\nfrom = \"frame.xyz\""), "frame.xyz": body})
+ecase("from missing file", sc.replace("seed = 1", "seed = 1\nfrom = \"nope.xyz\""))
+ecase("from empty path", sc.replace("seed = 1", "seed = 1\nfrom = \"\""))
+ecase("from a number", sc.replace("seed = 1", "seed = 1\nfrom = 3"))
 # sweep
 sw = rd("maps/sweep_fig6.toml")
 sw = sub(sw,"out",'"OUT"'); sw = sub(sw,"periods","2.0"); sw = sub(sw,"warmup","1.0")
-sw = sw.replace("values = [0.08, 0.22, 0.36, 0.5, 0.64, 0.78, 0.92]","values = [0.3, 0.5]").replace("n = 8\n","n = 1\n").replace("min = 0.4\nmax = 1.1","min = 0.2\nmax = 0.2")
+sw = sw.replace("min = 0.08\nmax = 0.92\nn = 13","values = [0.3, 0.5]").replace("min = 0.4\nmax = 1.2\nn = 17","min = 0.2\nmax = 0.2\nn = 1")
+sw = sub(sw, "max_periods", "4.0")
 sw = re.sub(r'file = "results/sweeps/', 'file = "FIGDIR/', sw)
 def scase(name, text, extra=None): case("sweep "+name, ["sweep","SPEC"]+(extra or []), files={"SPEC": text})
 scase("ok", sw)
@@ -152,6 +170,13 @@ scase("values nan", sw.replace("values = [0.3, 0.5]","values = [nan]"))
 scase("blocks 0", sub(sw,"blocks","0"))
 scase("blocks huge", sub(sw,"blocks","100000000"))
 scase("max events 0", sub(sw,"max_events_per_point","0"))
+for v in ["nan", "inf", "-1", "0", "1e300"]:
+    scase(f"max_periods={v}", sub(sw, "max_periods", v))
+for v in ["0", "-1", "1e12", "nan"]:
+    scase(f"random_samples={v}", sw.replace("blocks = 10", "blocks = 10\nrandom_samples = " + v))
+scase("replica bad", sw + "\n[[axis]]\nkey = \"replica\"\nvalues = [0.5, -1]\n")
+scase("replica ok", sw + "\n[[axis]]\nkey = \"replica\"\nvalues = [0, 1]\n")
+scase("trace points out", sw + "\n[trace]\ndir = \"FIGDIR/tr\"\npoints = [99]\n")
 scase("out empty", sub(sw,"out",'""'))
 scase("fig file empty", sw.replace('file = "FIGDIR/fig6_contrast_map.png"','file = ""'))
 scase("fig width huge", sw.replace('kind = "heatmap"','kind = "heatmap"\nwidth = 100000'))
