@@ -3,6 +3,7 @@
 //! Γ around 1, the parabolic take-off phase, and root searches that run out of steps.
 mod common;
 
+use approx::abs_diff_eq;
 use common::{parabolic_case, run_case, sine_case, time_tol, Drive, Problem, RefOutcome, Wall};
 use shallowbox::impact::{Column, Flight, ParabolicSolver, SineSolver, Solver, VState};
 use shallowbox::map::{Bouncer, Event};
@@ -83,8 +84,11 @@ fn grazing_parabolic_hit_and_miss() {
                     let rate = (2.0 * delta.abs() * a.abs()).sqrt();
                     let tol = time_tol(want, rate, 1.0);
                     let e = elapsed(&s, &st, t0);
-                    assert!((e - want).abs() <= tol, "β={beta} arc {k} δ={delta}: {e} vs {want} (tol {tol:e})");
-                    assert!((u_in.abs() - rate).abs() <= 1e-6 * rate + a.abs() * tol);
+                    assert!(
+                        abs_diff_eq!(e, want, epsilon = tol),
+                        "β={beta} arc {k} δ={delta}: {e} vs {want} (tol {tol:e})"
+                    );
+                    assert!(abs_diff_eq!(u_in.abs(), rate, epsilon = 1e-6 * rate + a.abs() * tol));
                 }
             }
         }
@@ -129,7 +133,7 @@ fn grazing_sine_hit_and_miss() {
                 assert!(got != side || e > tend - tau0, "{ctx}: near miss hit after {e}");
                 let RefOutcome::Hit { wall, s: sr, rate, scale } = p.first_impact(2.0, None) else { panic!("{ctx}") };
                 assert_eq!(common::wall_of(got), wall, "{ctx}");
-                assert!((e - sr).abs() <= time_tol(sr, rate, scale), "{ctx}: {e} vs {sr}");
+                assert!(abs_diff_eq!(e, sr, epsilon = time_tol(sr, rate, scale)), "{ctx}: {e} vs {sr}");
             } else {
                 let f = s.flight(&mut st, tend - tau0);
                 let Flight::Impact { side: got, .. } = f else { panic!("{ctx}: grazing hit missed") };
@@ -141,7 +145,7 @@ fn grazing_sine_hit_and_miss() {
                 assert_eq!(wall, if side == Side::Bottom { Wall::Bottom } else { Wall::Top });
                 let e = elapsed(&s, &st, t0);
                 let tol = time_tol(sr, rate, scale);
-                assert!((e - sr).abs() <= tol, "{ctx}: {e} vs {sr} (tol {tol:e})");
+                assert!(abs_diff_eq!(e, sr, epsilon = tol), "{ctx}: {e} vs {sr} (tol {tol:e})");
                 // and it sits √(2|δ|/y″(t*)) before the tangency
                 let ypp = (-1.0 + amp * omega * omega * (omega * tstar).cos()).abs();
                 let lead = (2.0 * delta.abs() / ypp).sqrt();
@@ -180,11 +184,11 @@ fn root_exactly_on_arc_boundary_parabolic() {
             let Flight::Impact { side: got, u_in } = f else { panic!("{ctx}") };
             assert_eq!(got, side, "{ctx}");
             let e = elapsed(&s, &st, t0);
-            assert!((e - sb).abs() <= 1e-12 * sb, "{ctx}: after {e}, want {sb}");
-            assert!((u_in - ub).abs() <= 1e-12, "{ctx}");
+            assert!(abs_diff_eq!(e, sb, epsilon = 1e-12 * sb), "{ctx}: after {e}, want {sb}");
+            assert!(abs_diff_eq!(u_in, ub, epsilon = 1e-12), "{ctx}");
             // the state is at the joint (or an ulp either side), in the right piece and period
             let (n, tau) = if k == 4 { (1, 0.0) } else { (0, b[k]) };
-            assert!(st.t.n == n && (st.t.tau - tau).abs() <= 1e-15, "{ctx}");
+            assert!(st.t.n == n && abs_diff_eq!(st.t.tau, tau, epsilon = 1e-15), "{ctx}");
             assert_eq!(st.piece, s.piece_of(st.t.tau), "{ctx}");
         }
     }
@@ -229,7 +233,7 @@ fn root_exactly_on_piece_boundary_sine() {
                 }
                 assert_eq!(got, side, "{ctx}");
                 let e = elapsed(&s, &st, t0);
-                assert!((e - sb).abs() <= 1e-12 * sb, "{ctx}: after {e}, want {sb}");
+                assert!(abs_diff_eq!(e, sb, epsilon = 1e-12 * sb), "{ctx}: after {e}, want {sb}");
                 assert!(st.t.tau >= 0.0 && st.t.tau < t, "{ctx}");
                 assert_eq!(st.piece, s.piece_of(st.t.tau), "{ctx}");
             }
@@ -269,7 +273,7 @@ fn check_liftoff<S: Solver>(s: &S, drive: Drive, st0: VState, side: Side, open_u
         RefOutcome::Hit { wall, s: sr, rate, scale } => {
             assert_eq!(common::wall_of(got), wall, "{ctx}");
             let tol = time_tol(sr, rate, scale) + 1e-12 * open_until;
-            assert!((e - open_until - sr).abs() <= tol, "{ctx}: {e} vs {}", open_until + sr);
+            assert!(abs_diff_eq!(e - open_until, sr, epsilon = tol), "{ctx}: {e} vs {}", open_until + sr);
         }
         o => panic!("{ctx}: reference {o:?}"),
     }
@@ -362,7 +366,7 @@ fn tiny_amplitude<S: Solver>(s: S, c: common::Case, seed: u64, name: &str) {
     let d = s.column().d;
     let e = first_fall(&s);
     let tol = 1.01 * amp / (2.0 * d).sqrt() + 1e-15;
-    assert!((e - (2.0 * d).sqrt()).abs() <= tol, "{name}: fall {e}");
+    assert!(abs_diff_eq!(e, (2.0 * d).sqrt(), epsilon = tol), "{name}: fall {e}");
     // with Γ ≈ 6e-7 the bouncing decays and the grain ends on the bottom for good
     ends_stuck_forever(s, 0.8, d, name);
 }
@@ -566,7 +570,12 @@ fn parabolic_takeoff_at_arc_start() {
             match bm.next() {
                 Some(Event::Release { side, t: tr }) => {
                     assert_eq!(side, Side::Bottom);
-                    assert!((tr.tau - b[arc]).abs() <= 1e-15 * t, "β={beta}: release at τ={} not {}", tr.tau, b[arc]);
+                    assert!(
+                        abs_diff_eq!(tr.tau, b[arc], epsilon = 1e-15 * t),
+                        "β={beta}: release at τ={} not {}",
+                        tr.tau,
+                        b[arc]
+                    );
                     releases += 1;
                     if releases == 3 {
                         break;

@@ -1,5 +1,6 @@
 //! The impact map's exact Jacobian against finite differences of the real solvers, the
 //! determinant (sum) rule, Lyapunov exponents and stability multipliers (MODEL.md exact checks).
+use approx::assert_abs_diff_eq;
 use shallowbox::impact::{Column, Flight, ParabolicSolver, SawtoothSolver, SineSolver, Solver, VState};
 use shallowbox::map::jacobian::{
     cycle_product, impact_jacobian, lyapunov_of, lyapunov_run, multipliers, ImpactPoint, LyapunovRun,
@@ -419,7 +420,7 @@ fn exponents_sum_to_two_ln_rn_per_impact() {
         );
         // Σ ln|det J| telescopes exactly; what is left is round-off in the entries (~1e-16|J|²/|det| per step)
         assert!(err.abs() < 1e-10, "{name}: {err:e}");
-        assert!((l1 + l2 - 2.0 * rn.ln()).abs() <= boundary.abs() + 1e-10);
+        assert_abs_diff_eq!(l1 + l2, 2.0 * rn.ln(), epsilon = boundary.abs() + 1e-10);
         assert!(boundary.abs() < 1e-4);
     }
 }

@@ -3,6 +3,7 @@
 //! and the sawtooth's geometric approach to u*.
 mod common;
 
+use approx::abs_diff_eq;
 use common::Drive;
 use shallowbox::impact::{Column, ParabolicSolver, SawtoothSolver, SineSolver, Solver, VState};
 use shallowbox::map::{Bouncer, Event};
@@ -257,9 +258,9 @@ fn sawtooth_speeds_converge_geometrically() {
             rk *= rn;
             let want = ustar + rk * (u0 - ustar);
             let got = h.u_out.abs();
-            assert!((got - want).abs() <= 1e-12 * want, "r={rn} k={k}: {got} vs {want}");
+            assert!(abs_diff_eq!(got, want, epsilon = 1e-12 * want), "r={rn} k={k}: {got} vs {want}");
             assert_eq!(h.u_out.signum(), h.side.normal(), "leaves into the box");
-            assert!((h.u_in.abs() - (ustar + rk / rn * (u0 - ustar))).abs() <= 1e-12 * want || rn == 0.0);
+            assert!(abs_diff_eq!(h.u_in.abs(), ustar + rk / rn * (u0 - ustar), epsilon = 1e-12 * want) || rn == 0.0);
         }
     }
 }

@@ -1,6 +1,8 @@
 //! Figures: each renderer writes a PNG of the expected size with real content and text, fails
-//! with an error (not a panic) on an unwritable path, and skips non-finite data.
-//! The PNGs are decoded by a small inflate below (no image crate among our dependencies).
+//! with an error (not a panic) on an unwritable path, and skips non-finite data; a regime map
+//! shows each cell's regime where its axes put it, and its legend lists the regimes present in
+//! palette order. The PNGs are decoded with the `png` crate.
+use approx::abs_diff_eq;
 use shallowbox::error::Error;
 use shallowbox::render::*;
 use std::path::{Path, PathBuf};
@@ -26,150 +28,7 @@ impl Drop for TempDir {
     }
 }
 
-// ---- minimal PNG decoder (8-bit RGB, as plotters' bitmap backend writes) -------------------
-
-struct Bits<'a> {
-    d: &'a [u8],
-    pos: usize,
-}
-impl Bits<'_> {
-    fn bit(&mut self) -> u32 {
-        let b = (self.d[self.pos >> 3] >> (self.pos & 7)) & 1;
-        self.pos += 1;
-        b as u32
-    }
-    fn bits(&mut self, n: u32) -> u32 {
-        (0..n).fold(0, |v, i| v | (self.bit() << i))
-    }
-}
-
-struct Huffman {
-    count: [u16; 16],
-    symbol: Vec<u16>,
-}
-impl Huffman {
-    fn new(lengths: &[u8]) -> Self {
-        let mut count = [0u16; 16];
-        for &l in lengths {
-            count[l as usize] += 1;
-        }
-        count[0] = 0;
-        let mut offs = [0u16; 16];
-        for l in 1..15 {
-            offs[l + 1] = offs[l] + count[l];
-        }
-        let mut symbol = vec![0u16; lengths.len()];
-        for (s, &l) in lengths.iter().enumerate() {
-            if l != 0 {
-                symbol[offs[l as usize] as usize] = s as u16;
-                offs[l as usize] += 1;
-            }
-        }
-        Huffman { count, symbol }
-    }
-    // Canonical decoding as in zlib's puff.c.
-    fn decode(&self, b: &mut Bits) -> u16 {
-        let (mut code, mut first, mut index) = (0i32, 0i32, 0i32);
-        for len in 1..16 {
-            code |= b.bit() as i32;
-            let count = self.count[len] as i32;
-            if code - count < first {
-                return self.symbol[(index + code - first) as usize];
-            }
-            index += count;
-            first = (first + count) << 1;
-            code <<= 1;
-        }
-        panic!("bad Huffman code");
-    }
-}
-
-const LBASE: [u16; 29] =
-    [3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 15, 17, 19, 23, 27, 31, 35, 43, 51, 59, 67, 83, 99, 115, 131, 163, 195, 227, 258];
-const LEXT: [u8; 29] = [0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 0];
-const DBASE: [u16; 30] = [
-    1, 2, 3, 4, 5, 7, 9, 13, 17, 25, 33, 49, 65, 97, 129, 193, 257, 385, 513, 769, 1025, 1537, 2049, 3073, 4097, 6145,
-    8193, 12289, 16385, 24577,
-];
-const DEXT: [u8; 30] =
-    [0, 0, 0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7, 8, 8, 9, 9, 10, 10, 11, 11, 12, 12, 13, 13];
-
-/// RFC 1950/1951 zlib stream → bytes.
-fn inflate(zlib: &[u8]) -> Vec<u8> {
-    let mut b = Bits { d: &zlib[2..], pos: 0 };
-    let mut out = Vec::new();
-    loop {
-        let last = b.bit();
-        match b.bits(2) {
-            0 => {
-                b.pos = (b.pos + 7) & !7;
-                let i = b.pos >> 3;
-                let len = u16::from_le_bytes([b.d[i], b.d[i + 1]]) as usize;
-                out.extend_from_slice(&b.d[i + 4..i + 4 + len]);
-                b.pos += (4 + len) * 8;
-            }
-            t @ (1 | 2) => {
-                let (lit, dist) = if t == 1 {
-                    let mut l = [8u8; 288];
-                    l[144..256].fill(9);
-                    l[256..280].fill(7);
-                    (Huffman::new(&l), Huffman::new(&[5u8; 30]))
-                } else {
-                    let hlit = b.bits(5) as usize + 257;
-                    let hdist = b.bits(5) as usize + 1;
-                    let hclen = b.bits(4) as usize + 4;
-                    const ORDER: [usize; 19] = [16, 17, 18, 0, 8, 7, 9, 6, 10, 5, 11, 4, 12, 3, 13, 2, 14, 1, 15];
-                    let mut cl = [0u8; 19];
-                    for &o in ORDER.iter().take(hclen) {
-                        cl[o] = b.bits(3) as u8;
-                    }
-                    let clh = Huffman::new(&cl);
-                    let mut lens = Vec::with_capacity(hlit + hdist);
-                    while lens.len() < hlit + hdist {
-                        match clh.decode(&mut b) {
-                            s @ 0..=15 => lens.push(s as u8),
-                            16 => {
-                                let prev = *lens.last().unwrap();
-                                let n = 3 + b.bits(2);
-                                lens.extend(std::iter::repeat_n(prev, n as usize));
-                            }
-                            17 => {
-                                let n = 3 + b.bits(3);
-                                lens.extend(std::iter::repeat_n(0, n as usize));
-                            }
-                            _ => {
-                                let n = 11 + b.bits(7);
-                                lens.extend(std::iter::repeat_n(0, n as usize));
-                            }
-                        }
-                    }
-                    (Huffman::new(&lens[..hlit]), Huffman::new(&lens[hlit..]))
-                };
-                loop {
-                    let s = lit.decode(&mut b) as usize;
-                    if s < 256 {
-                        out.push(s as u8);
-                    } else if s == 256 {
-                        break;
-                    } else {
-                        let s = s - 257;
-                        let len = LBASE[s] as usize + b.bits(LEXT[s] as u32) as usize;
-                        let d = dist.decode(&mut b) as usize;
-                        let back = DBASE[d] as usize + b.bits(DEXT[d] as u32) as usize;
-                        let start = out.len() - back;
-                        for k in 0..len {
-                            out.push(out[start + k]);
-                        }
-                    }
-                }
-            }
-            _ => panic!("invalid deflate block type"),
-        }
-        if last == 1 {
-            return out;
-        }
-    }
-}
+// ---- decoded figures ----------------------------------------------------------------------
 
 struct Image {
     w: usize,
@@ -194,58 +53,25 @@ impl Image {
             .filter(|&(x, y)| self.px(x, y).iter().all(|&c| c < 100))
             .count()
     }
+    /// Bounding box [x0, x1] × [y0, y1] of the columns and rows of [xa, xb) that hold at least
+    /// `run` pixels of colour `c` (a filled region, not its few stray pixels elsewhere).
+    fn block(&self, c: [u8; 3], run: usize, (xa, xb): (usize, usize)) -> Option<(usize, usize, usize, usize)> {
+        let is = |x: usize, y: usize| self.px(x, y) == c;
+        let cols: Vec<usize> = (xa..xb).filter(|&x| (0..self.h).filter(|&y| is(x, y)).count() >= run).collect();
+        let rows: Vec<usize> = (0..self.h).filter(|&y| (xa..xb).filter(|&x| is(x, y)).count() >= run).collect();
+        Some((*cols.first()?, *cols.last()?, *rows.first()?, *rows.last()?))
+    }
 }
 
-/// Decode `path`: PNG signature, IHDR (8-bit RGB), IDAT → unfiltered pixels.
+/// Decode `path` (8-bit RGB, as plotters' bitmap backend writes it).
 fn decode_png(path: &Path) -> Image {
-    let d = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    assert_eq!(&d[..8], b"\x89PNG\r\n\x1a\n", "PNG signature");
-    assert_eq!(&d[12..16], b"IHDR");
-    let be = |i: usize| u32::from_be_bytes([d[i], d[i + 1], d[i + 2], d[i + 3]]) as usize;
-    let (w, h) = (be(16), be(20));
-    assert_eq!((d[24], d[25]), (8, 2), "8-bit RGB");
-    let mut z = Vec::new();
-    let mut i = 8;
-    while i < d.len() {
-        let len = be(i);
-        if &d[i + 4..i + 8] == b"IDAT" {
-            z.extend_from_slice(&d[i + 8..i + 8 + len]);
-        }
-        i += 12 + len;
-    }
-    let raw = inflate(&z);
-    let stride = 3 * w;
-    assert_eq!(raw.len(), h * (stride + 1), "image data length");
-    let mut rgb = vec![0u8; h * stride];
-    for y in 0..h {
-        let f = raw[y * (stride + 1)];
-        let line = &raw[y * (stride + 1) + 1..(y + 1) * (stride + 1)];
-        for x in 0..stride {
-            let a = if x >= 3 { rgb[y * stride + x - 3] as i32 } else { 0 };
-            let b = if y > 0 { rgb[(y - 1) * stride + x] as i32 } else { 0 };
-            let c = if x >= 3 && y > 0 { rgb[(y - 1) * stride + x - 3] as i32 } else { 0 };
-            let pred = match f {
-                0 => 0,
-                1 => a,
-                2 => b,
-                3 => (a + b) / 2,
-                4 => {
-                    let p = a + b - c;
-                    let (pa, pb, pc) = ((p - a).abs(), (p - b).abs(), (p - c).abs());
-                    if pa <= pb && pa <= pc {
-                        a
-                    } else if pb <= pc {
-                        b
-                    } else {
-                        c
-                    }
-                }
-                _ => panic!("bad PNG filter {f}"),
-            };
-            rgb[y * stride + x] = (line[x] as i32 + pred) as u8;
-        }
-    }
-    Image { w, h, rgb }
+    let f = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut r = png::Decoder::new(std::io::BufReader::new(f)).read_info().expect("PNG header");
+    let mut rgb = vec![0; r.output_buffer_size()];
+    let info = r.next_frame(&mut rgb).expect("PNG data");
+    assert_eq!((info.color_type, info.bit_depth), (png::ColorType::Rgb, png::BitDepth::Eight), "8-bit RGB");
+    rgb.truncate(info.buffer_size());
+    Image { w: info.width as usize, h: info.height as usize, rgb }
 }
 
 /// The checks every figure passes: exists, decodes, has the size, is not blank, no partial left.
@@ -327,6 +153,84 @@ fn categorical_map_writes_a_regime_map_with_legend_and_title() {
     // The map's colours are in the image.
     let red = img.rgb.chunks(3).filter(|c| c == &[220, 30, 30]).count();
     assert!(red > 10_000, "red cells: {red}");
+}
+
+/// Quadrants: bottom-left 0, bottom-right 1, top-left 2, top-right 3 with a no-data corner.
+fn quadrant_cells(nx: usize, ny: usize) -> Vec<u8> {
+    let mut c = vec![0u8; nx * ny];
+    for iy in 0..ny {
+        for ix in 0..nx {
+            let (right, top) = (2 * ix >= nx, 2 * iy >= ny);
+            c[iy * nx + ix] = match (right, top) {
+                _ if 10 * ix >= 9 * nx && 10 * iy >= 9 * ny => NO_DATA,
+                (false, false) => 0,
+                (true, false) => 1,
+                (false, true) => 2,
+                (true, true) => 3,
+            };
+        }
+    }
+    c
+}
+
+/// What a reader takes from a regime map: cell (ix, iy) sits where the axes put it (row 0 at
+/// the bottom, column 0 at the left) in its category's colour, no-data cells are light gray,
+/// and the legend right of the plot shows a swatch and a label for each category present, in
+/// palette order, and none for a category absent.
+#[test]
+fn categorical_map_puts_each_regime_where_its_axes_say() {
+    let dir = TempDir::new("cat-quadrants");
+    let p = dir.file("quadrants.png");
+    let (nx, ny) = (200, 150);
+    let cells = quadrant_cells(nx, ny);
+    let mut palette = paper_palette();
+    let unused = [200, 0, 200];
+    palette.push(Category { color: unused, label: "unused".into() });
+    categorical_map(&p, "Quadrants", &a_axis(), &zeta_axis(), nx, ny, &cells, &palette).unwrap();
+    let img = check_png(&p, 1000, 700);
+    assert_title_text(&img);
+    let (red, blue, green, gray) = ([220, 30, 30], [30, 60, 220], [20, 160, 40], [215, 215, 215]);
+    // the plot: red bottom-left, blue bottom-right, green top-left (regions ≥ 100 px across)
+    let r = img.block(red, 100, (0, img.w)).expect("red quadrant");
+    let b = img.block(blue, 100, (0, img.w)).expect("blue quadrant");
+    let g = img.block(green, 100, (0, img.w)).expect("green quadrant");
+    assert!(r.1 < b.0 && r.2.abs_diff(b.2) <= 1 && r.3.abs_diff(b.3) <= 1, "red {r:?} left of blue {b:?}");
+    assert!(g.3 < r.2 && g.0.abs_diff(r.0) <= 1, "green {g:?} above red {r:?}");
+    assert!(r.2 > 45, "the plot starts below the title band");
+    // cell (ix, iy) at the pixel its axes give: the plot spans red's left to blue's right,
+    // green's top to red's bottom
+    let (x0, x1, y0, y1) = (r.0 as f64, b.1 as f64 + 1.0, g.2 as f64, r.3 as f64 + 1.0);
+    let at = |ix: usize, iy: usize| {
+        let x = x0 + (ix as f64 + 0.5) / nx as f64 * (x1 - x0);
+        let y = y1 - (iy as f64 + 0.5) / ny as f64 * (y1 - y0);
+        img.px(x as usize, y as usize)
+    };
+    for (ix, iy, want) in
+        [(20, 20, red), (99, 74, red), (100, 10, blue), (170, 60, blue), (10, 140, green), (150, 100, [255; 3])]
+    {
+        assert_eq!(at(ix, iy), want, "cell ({ix}, {iy}) is regime {}", cells[iy * nx + ix]);
+    }
+    assert_eq!(at(195, 145), gray, "a no-data cell");
+    // the legend: one swatch per category present, in palette order, one row apart
+    let right = b.1 + 5;
+    let rows: Vec<f64> = [red, blue, green, gray]
+        .iter()
+        .map(|&c| {
+            let (x0, x1, y0, y1) = img.block(c, 10, (right, img.w)).unwrap_or_else(|| panic!("no swatch of {c:?}"));
+            // the label is written right of its swatch
+            assert!(img.dark_in(x1 + 4, (x1 + 120).min(img.w), y0, y1 + 1) > 20, "no label beside {c:?}");
+            assert!(x1 - x0 >= 20 && y1 - y0 >= 10, "swatch of {c:?}: {:?}", (x0, x1, y0, y1));
+            0.5 * (y0 + y1) as f64
+        })
+        .collect();
+    let step = rows[1] - rows[0];
+    assert!(step > 20.0, "legend rows {rows:?}");
+    // red, blue, green, (white "other"), no data
+    for (k, y) in rows.iter().enumerate() {
+        let slot = if k == 3 { 4.0 } else { k as f64 };
+        assert!(abs_diff_eq!(y - rows[0], slot * step, epsilon = 1.0), "legend rows {rows:?}");
+    }
+    assert!(!img.rgb.chunks(3).any(|c| c == unused), "an absent category in the legend");
 }
 
 #[test]

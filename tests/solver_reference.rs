@@ -3,6 +3,7 @@
 //! drive: same outcome, same wall, same time to 1e-12 relative.
 mod common;
 
+use approx::abs_diff_eq;
 use common::{check, parabolic_case, run_case, sine_case, Drive, Tally};
 
 // (A, ω, h, g): Γ from 0.64 (one piece) to 40, the paper's box, a taller box, no gravity
@@ -84,7 +85,7 @@ fn reference_matches_free_fall_between_fixed_walls() {
         match p.first_impact(10.0, leaving) {
             RefOutcome::Hit { wall: w, s, .. } => {
                 assert_eq!(w, wall);
-                assert!((s - want).abs() <= 1e-14 * want, "{s} vs {want}");
+                assert!(abs_diff_eq!(s, want, epsilon = 1e-14 * want), "{s} vs {want}");
             }
             o => panic!("{o:?}"),
         }
