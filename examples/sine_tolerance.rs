@@ -36,7 +36,11 @@ fn main() {
                 let (mut a, mut b) = (*st, *st);
                 let fa = r.flight(&mut a, 10.0);
                 let fb = f.flight(&mut b, 10.0);
-                if let (Flight::Impact { u_in: ua, .. }, Flight::Impact { u_in: ub, .. }) = (fa, fb) {
+                let u_in = |f: Flight| match f {
+                    Flight::Impact { u_in, .. } | Flight::Unconverged { u_in, .. } => Some(u_in),
+                    Flight::Horizon => None,
+                };
+                if let (Some(ua), Some(ub)) = (u_in(fa), u_in(fb)) {
                     let ta = a.t.since(&st.t, r.period());
                     let tb = b.t.since(&st.t, r.period());
                     et = et.max((ta - tb).abs() / ta);

@@ -72,7 +72,8 @@ fn fly<S: Solver>(s: &S, rn: f64, side: Side, t: PhaseTime, v: f64) -> (Hit, usi
     let mut st: VState = s.state_at(t, on_wall + s.wall_offset(t.tau), v);
     st.y = on_wall; // exactly on the wall (z − Aα may round off by an ulp)
     loop {
-        if let Flight::Impact { side, u_in } = s.flight(&mut st, s.period()) {
+        // a search that ran out of steps still ends on its wall, at its last estimate
+        if let Flight::Impact { side, u_in } | Flight::Unconverged { side, u_in } = s.flight(&mut st, s.period()) {
             let hit = Hit { side, t: st.t, u_in, u_out: -rn * u_in };
             return (hit, st.piece);
         }
