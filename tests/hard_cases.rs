@@ -594,8 +594,10 @@ fn parabolic_takeoff_at_arc_start() {
 /// The sine's root search never runs out of steps (`Flight::Unconverged`) on the hard cases:
 /// flights grazing a wall (gap minimum ±1e-6 … ±1e-15 and exactly 0, on both walls' convex
 /// pieces), with the default tolerance and with none; and the bounce map through periodic,
-/// chaotic, chattering and sticking motion, Γ just above 1 and r_n = 0. (The one known case
-/// is a root exactly on an inflection: `root_exactly_on_piece_boundary_sine`.)
+/// chaotic, chattering and sticking motion, Γ just above 1 and r_n = 0. (Known cases: a root
+/// exactly at the end of a search window, on an inflection in
+/// `root_exactly_on_piece_boundary_sine`, or one period on in the one-wall high bounce of
+/// tests/jacobian.rs, ends on the step cap.)
 #[test]
 fn sine_search_never_runs_out_of_steps() {
     let (amp, omega) = (0.3, 8.0);
