@@ -1,5 +1,6 @@
 //! The impact map's exact Jacobian against finite differences of the real solvers, the
 //! determinant (sum) rule, Lyapunov exponents and stability multipliers (MODEL.md exact checks).
+use approx::assert_abs_diff_eq;
 use shallowbox::impact::{Column, Flight, ParabolicSolver, SawtoothSolver, SineSolver, Solver, VState};
 use shallowbox::map::jacobian::{
     cycle_product, impact_jacobian, lyapunov_of, lyapunov_run, multipliers, ImpactPoint, LyapunovRun,
@@ -71,7 +72,8 @@ fn fly<S: Solver>(s: &S, rn: f64, side: Side, t: PhaseTime, v: f64) -> (Hit, usi
     let mut st: VState = s.state_at(t, on_wall + s.wall_offset(t.tau), v);
     st.y = on_wall; // exactly on the wall (z − Aα may round off by an ulp)
     loop {
-        if let Flight::Impact { side, u_in } = s.flight(&mut st, s.period()) {
+        // a search that ran out of steps still ends on its wall, at its last estimate
+        if let Flight::Impact { side, u_in } | Flight::Unconverged { side, u_in } = s.flight(&mut st, s.period()) {
             let hit = Hit { side, t: st.t, u_in, u_out: -rn * u_in };
             return (hit, st.piece);
         }
@@ -419,7 +421,7 @@ fn exponents_sum_to_two_ln_rn_per_impact() {
         );
         // Σ ln|det J| telescopes exactly; what is left is round-off in the entries (~1e-16|J|²/|det| per step)
         assert!(err.abs() < 1e-10, "{name}: {err:e}");
-        assert!((l1 + l2 - 2.0 * rn.ln()).abs() <= boundary.abs() + 1e-10);
+        assert_abs_diff_eq!(l1 + l2, 2.0 * rn.ln(), epsilon = boundary.abs() + 1e-10);
         assert!(boundary.abs() < 1e-4);
     }
 }
