@@ -264,9 +264,6 @@ fn static_box(
     let cfg = Config {
         lx: 10.0,
         ly: 10.0,
-        g: 0.0,
-        d: 0.4,
-        period: s.period(),
         horizon: s.period(),
         tc,
         tc_walls,

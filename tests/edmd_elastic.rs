@@ -15,9 +15,6 @@ fn elastic_system(n: usize, lx: f64, ly: f64, h: f64, g: f64, seed: u64, vz0: bo
     let cfg = Config {
         lx,
         ly,
-        g,
-        d,
-        period: s.period(),
         horizon: s.period(),
         tc: 0.0,
         tc_walls: false,
@@ -46,7 +43,7 @@ fn invariants(sys: &System<SineSolver>, t: PhaseTime) -> (f64, [f64; 2]) {
     for (r, v, w) in sys.snapshot(t) {
         e += 0.5 * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
             + 0.05 * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
-            + sys.cfg.g * r[2];
+            + sys.g() * r[2];
         p[0] += v[0];
         p[1] += v[1];
     }
@@ -72,7 +69,7 @@ fn conservation(g: f64) {
         "g = {g}: {} pair collisions, {} events, t = {} T, ΔE/E = {:e}, Δp = {:e} {:e}, max overlap at collisions {:e}, at checks {:e}",
         sys.counts.pair,
         sys.counts.events,
-        sys.now.periods(sys.cfg.period),
+        sys.now.periods(sys.period()),
         (e1 - e0) / scale,
         p1[0] - p0[0],
         p1[1] - p0[1],
@@ -100,7 +97,7 @@ fn elastic_smooth_conserve_with_gravity() {
 fn equipartition_between_static_walls() {
     // start with no vertical motion at all: collisions alone must feed the vertical degree
     let mut sys = elastic_system(300, 25.0, 12.0, 1.8, 0.0, 5, false);
-    let period = sys.cfg.period;
+    let period = sys.period();
     let (mut th, mut tv, mut k) = (0.0, 0.0, 0u64);
     for m in 1..=400u64 {
         let t = PhaseTime { n: m as i64, tau: 0.0 };

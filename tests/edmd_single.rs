@@ -13,9 +13,6 @@ fn cfg<S: Solver>(s: &S, rn: f64) -> Config {
     Config {
         lx: 3.0,
         ly: 3.0,
-        g: s.column().g,
-        d: s.column().d,
-        period: s.period(),
         horizon: s.period(),
         tc: 0.0,
         tc_walls: false,

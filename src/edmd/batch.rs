@@ -187,7 +187,7 @@ fn drive<S: Solver>(
     let clock = Instant::now();
     let cpu0 = thread_cpu_seconds();
     let r = &sc.run;
-    let period = sys.cfg.period;
+    let period = sys.period();
     let spp = r.samples_per_period as u64;
     let tp = |k: u64| sample_time(k, spp, period).periods(period);
     let (lx, ly) = (sc.bx.lx, sc.bx.ly);

@@ -87,9 +87,6 @@ pub fn start(sc: &Scene) -> Result<Start> {
     let cfg = Config {
         lx: sc.bx.lx,
         ly: sc.bx.ly,
-        g: sc.bx.gravity,
-        d,
-        period,
         horizon: unit,
         tc: sc.run.tc * unit,
         tc_walls: sc.run.tc_walls,

@@ -186,7 +186,7 @@ impl<S: Solver> System<S> {
     /// gravity).
     #[inline]
     pub(super) fn field_scale(&self, piece: usize, tau: f64) -> f64 {
-        let g = self.cfg.g;
+        let g = self.g();
         if !(g > 0.0) {
             return 1.0;
         }
@@ -280,7 +280,7 @@ impl<S: Solver> System<S> {
         if let Some(()) = self.pressed(i, j, n, t) {
             return;
         }
-        let p = self.cfg.period;
+        let p = self.period();
         let tc =
             self.cfg.tc > 0.0 && (t.since(&gi.last_hit, p) < self.cfg.tc || t.since(&gj.last_hit, p) < self.cfg.tc);
         if gi.mode != Mode::Free && gj.mode != Mode::Free {
@@ -425,7 +425,7 @@ impl<S: Solver> System<S> {
     /// release) if the pressed-contact kick along `nf` would drive it into that wall.
     pub(super) fn wedged(&self, f: usize, nf: V3, t: PhaseTime) -> Option<Side> {
         let vs = self.preds[f].vs;
-        let d = self.cfg.d;
+        let d = self.d();
         let side = if vs.t != t {
             return None;
         } else if vs.y == d {
@@ -508,9 +508,6 @@ mod tests {
         let cfg = Config {
             lx: 10.0,
             ly: 10.0,
-            g: 1.0,
-            d: 0.4,
-            period: t,
             horizon: t,
             tc: 0.0,
             tc_walls: false,
@@ -534,8 +531,7 @@ mod tests {
         // a weak field never lowers the speeds set for 1 g
         let weak = ParabolicSolver::new(Parabolic::new(0.01, 3.0, 0.5), Column::new(1.8, 1.0));
         let tw = weak.period();
-        let sys =
-            System::new(weak, Config { period: tw, horizon: tw, ..cfg }, &[[5.0, 5.0, 0.0]], &[[0.0; 3]], &[[0.0; 3]]);
+        let sys = System::new(weak, Config { horizon: tw, ..cfg }, &[[5.0, 5.0, 0.0]], &[[0.0; 3]], &[[0.0; 3]]);
         assert_eq!(sys.field_scale(0, 0.1 * tw), 1.0);
     }
 }

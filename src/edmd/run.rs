@@ -146,7 +146,7 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out.display(), e))?;
     let r = &sc.run;
-    let period = sys.cfg.period;
+    let period = sys.period();
     let spp = r.samples_per_period as u64;
     let total = (r.periods * spp as f64).round() as u64;
     let ns = n_strips(sc.bx.lx, r.strip_width);

@@ -64,7 +64,7 @@ pub fn sample_loop<S: Solver, E>(
     how: &Sampling,
     mut at: impl FnMut(&mut System<S>, Measured) -> Result<bool, E>,
 ) -> Result<End, E> {
-    let period = sys.cfg.period;
+    let period = sys.period();
     let ev0 = sys.counts.events;
     for k in from..=to {
         let t = sample_time(k, how.spp, period);

@@ -46,7 +46,7 @@ impl<S: Solver> System<S> {
             return;
         }
         let (m2, inv_m) = (2.0 * self.accel_bound, 1.0 / self.accel_bound);
-        let (d, horizon, period) = (self.cfg.d, self.cfg.horizon, self.cfg.period);
+        let (d, horizon, period) = (self.d(), self.cfg.horizon, self.period());
         let p = &mut self.preds[i];
         let vs = p.vs;
         // a gap g ≥ 0 to a wall with g′ = ±u and |g″| ≤ m stays above g + g′s − ms²/2
@@ -100,7 +100,7 @@ impl<S: Solver> System<S> {
         let i_free = self.grains[i].mode == Mode::Free;
         let all_free = i_free && self.n_riding == 0;
         let (grains, free, next) = (&self.grains[..], &self.free[..], self.cells.links());
-        let probe = Probe { ri, vi, now_tau: now.tau, g: self.cfg.g, pz: self.period_or_0, exclude };
+        let probe = Probe { ri, vi, now_tau: now.tau, g: self.g(), pz: self.period_or_0, exclude };
         let mut best = (best_s, best_j);
         let lanes = &mut self.lanes;
         let mut cols = [(0u32, 0.0f64); 3];
@@ -152,7 +152,7 @@ impl<S: Solver> System<S> {
         }
         self.lanes.slow.clear();
         let (best_s, mut best_j) = best;
-        let mut best_t = if best_s.is_finite() { after(now, best_s, self.cfg.period) } else { NEVER };
+        let mut best_t = if best_s.is_finite() { after(now, best_s, self.period()) } else { NEVER };
         let mut best_stamp = if best_j == NONE { 0 } else { self.grains[best_j as usize].stamp };
         if let Scan::Edge(..) = scan {
             // the pair event predicted before the crossing stays if it is still first, with the
@@ -216,18 +216,18 @@ impl<S: Solver> System<S> {
                 let (zf, vf) = if f == i { (ri[2], vi[2]) } else { (rj[2], vj[2]) };
                 let (end_f, end_r) = (self.wall_end(f), self.preds[r].wall_t);
                 let end = if earlier(end_f, end_r) { end_f } else { end_r };
-                let window = end.since(&now, self.cfg.period).min(self.cfg.horizon);
+                let window = end.since(&now, self.period()).min(self.cfg.horizon);
                 match free_riding(
                     &self.solver,
                     [sg * dr[0], sg * dr[1]],
                     [sg * dv[0], sg * dv[1]],
                     zf,
                     vf,
-                    self.cfg.g,
+                    self.g(),
                     self.side_y(side),
                     now.tau,
                     &self.m_z,
-                    self.cfg.d,
+                    self.d(),
                     window.max(0.0),
                 ) {
                     Search::Contact(s) => Some(s),
@@ -246,7 +246,7 @@ impl<S: Solver> System<S> {
     /// Next cell crossing of grain i after `now`: (time, (axis, direction)).
     pub(super) fn crossing(&self, i: usize, now: PhaseTime) -> (PhaseTime, (u8, i8)) {
         let gr = &self.grains[i];
-        let p = self.cfg.period;
+        let p = self.period();
         let ds = now.since(&gr.t, p).max(0.0);
         let mut best = (f64::INFINITY, (0u8, 1i8));
         for axis in 0..2 {

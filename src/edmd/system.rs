@@ -18,12 +18,6 @@ use crate::wall::Side;
 pub struct Config {
     pub lx: f64,
     pub ly: f64,
-    /// gravity (units of g)
-    pub g: f64,
-    /// half-gap of a centre, (h − 1)/2
-    pub d: f64,
-    /// wall period T (∞ for the sawtooth)
-    pub period: f64,
     /// search window of a wall flight: one period T, or 1 time unit without a period.
     /// `map::Bouncer` searches max(T, √(4d/g)/10) (its idle limit of 100 fall times across the
     /// gap over MAX_IDLE_PERIODS): the same window unless T is below a tenth of that fall time
@@ -227,6 +221,21 @@ pub(super) fn after(t: PhaseTime, dt: f64, period: f64) -> PhaseTime {
 }
 
 impl<S: Solver> System<S> {
+    /// Gravity (units of g): the solver's column, not a copy.
+    #[inline]
+    pub fn g(&self) -> f64 {
+        self.solver.column().g
+    }
+    /// Half-gap of a centre, (h − 1)/2.
+    #[inline]
+    pub fn d(&self) -> f64 {
+        self.solver.column().d
+    }
+    /// Wall period T (∞ for the sawtooth).
+    #[inline]
+    pub fn period(&self) -> f64 {
+        self.solver.period()
+    }
     /// A system of grains at time 0 from lab positions (x ∈ [0, lx), y ∈ [0, ly), z),
     /// velocities and spins; builds cells, predictions and the queue.
     pub fn new(solver: S, cfg: Config, r: &[[f64; 3]], v: &[[f64; 3]], w: &[[f64; 3]]) -> Self {
@@ -266,19 +275,20 @@ impl<S: Solver> System<S> {
         }
         let m_z = piece_accel_bounds(&solver);
         let accel_bound = solver.accel_bound();
+        let period = solver.period();
         let mut sys = System {
             solver,
             cfg,
             grains,
             preds,
             cells,
-            queue: EventQueue::new(n, cfg.period),
+            queue: EventQueue::new(n, period),
             now: t0,
             counts: Counts::default(),
             m_z,
             wall_log: None,
             accel_bound,
-            period_or_0: if cfg.period.is_finite() { cfg.period } else { 0.0 },
+            period_or_0: if period.is_finite() { period } else { 0.0 },
             lanes: Lanes::default(),
             n_riding: 0,
             free: vec![true; n],
@@ -351,7 +361,7 @@ impl<S: Solver> System<S> {
         self.recount();
         let n = self.grains.len();
         self.fill_cells();
-        self.queue = EventQueue::new(n, self.cfg.period);
+        self.queue = EventQueue::new(n, self.period());
         for i in 0..n {
             let p = &self.preds[i];
             let t = match p.next {
@@ -371,12 +381,12 @@ impl<S: Solver> System<S> {
     #[inline(always)]
     pub fn pos_at(&self, i: usize, t: PhaseTime) -> ([f64; 3], [f64; 3]) {
         let gr = &self.grains[i];
-        let s = t.since(&gr.t, self.cfg.period);
+        let s = t.since(&gr.t, self.period());
         let x = gr.r[0] + gr.v[0] * s;
         let y = gr.r[1] + gr.v[1] * s;
         let (z, vz) = match gr.mode {
             Mode::Free => {
-                let g = self.cfg.g;
+                let g = self.g();
                 (gr.r[2] + s * (gr.v[2] - 0.5 * g * s), gr.v[2] - g * s)
             }
             Mode::Ride(side) => (self.side_y(side) + self.solver.wall_offset(t.tau), self.solver.wall_velocity(t.tau)),
@@ -386,7 +396,7 @@ impl<S: Solver> System<S> {
 
     #[inline(always)]
     pub(super) fn side_y(&self, side: Side) -> f64 {
-        -side.normal() * self.cfg.d
+        -side.normal() * self.d()
     }
 
     pub(super) fn set_mode(&mut self, i: usize, m: Mode) {
@@ -409,7 +419,7 @@ impl<S: Solver> System<S> {
     /// impact of a receding grain.
     pub(super) fn wall_frame(&self, t: PhaseTime, z: f64, v: f64) -> VState {
         let mut vs = self.solver.state_at(t, z, v);
-        vs.y = vs.y.clamp(-self.cfg.d, self.cfg.d);
+        vs.y = vs.y.clamp(-self.d(), self.d());
         vs
     }
 
@@ -474,7 +484,7 @@ impl<S: Solver> System<S> {
     /// [`Self::run_until`] that stops with a [`Stall`] instead of spinning: when
     /// `STALL_EVENTS` events in a row advance simulated time by less than `STALL_SPAN`.
     pub fn run_checked(&mut self, until: PhaseTime, max_events: u64) -> Result<u64, Box<Stall>> {
-        let unit = if self.cfg.period.is_finite() { self.cfg.period } else { 1.0 };
+        let unit = if self.period().is_finite() { self.period() } else { 1.0 };
         let mut taken = 0;
         while taken < max_events {
             let chunk = (max_events - taken).min(STALL_EVENTS);
@@ -484,7 +494,7 @@ impl<S: Solver> System<S> {
             if k < chunk {
                 break;
             }
-            if k == STALL_EVENTS && self.now.since(&t0, self.cfg.period) < STALL_SPAN * unit {
+            if k == STALL_EVENTS && self.now.since(&t0, self.period()) < STALL_SPAN * unit {
                 return Err(Box::new(self.diagnose_stall()));
             }
         }
