@@ -19,7 +19,11 @@ pub const VERSION: u8 = 6;
 /// 64-bit FNV-1a (Fowler, Noll, Vo; offset basis and prime of the 64-bit variant). Each step is
 /// a bijection of the state for a fixed byte, so any single changed byte changes the sum.
 pub fn fnv1a64(b: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    fnv1a64_on(0xcbf2_9ce4_8422_2325, b)
+}
+
+/// FNV-1a continued from state `h` over `b`: fnv1a64(a ++ b) = fnv1a64_on(fnv1a64(a), b).
+fn fnv1a64_on(mut h: u64, b: &[u8]) -> u64 {
     for &x in b {
         h ^= x as u64;
         h = h.wrapping_mul(0x0000_0100_0000_01b3);
@@ -27,12 +31,41 @@ pub fn fnv1a64(b: &[u8]) -> u64 {
     h
 }
 
+/// The bytes before a payload: magic, version, payload length.
+fn header(len: usize) -> [u8; 16] {
+    let mut h = [0u8; 16];
+    h[..7].copy_from_slice(MAGIC);
+    h[7] = b'0' + VERSION;
+    h[8..].copy_from_slice(&(len as u64).to_le_bytes());
+    h
+}
+
+/// Write `payload` framed as [`seal`] does to `path` atomically, without a framed copy of it in
+/// memory (a checkpoint of 10⁵ grains is 35 MB).
+pub fn write_sealed(path: &std::path::Path, payload: &[u8]) -> Result<()> {
+    use std::io::Write;
+    let head = header(payload.len());
+    let sum = fnv1a64_on(fnv1a64(&head), payload);
+    let path = crate::output::final_path(path);
+    let tmp = crate::output::partial_path(&path);
+    let written = (|| {
+        let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+        f.write_all(&head)?;
+        f.write_all(payload)?;
+        f.write_all(&sum.to_le_bytes())?;
+        f.flush()
+    })();
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(Error::io(tmp.display(), e));
+    }
+    crate::output::commit(&tmp, &path)
+}
+
 /// Frame a payload as a checkpoint file: magic, version, length, payload, checksum.
 pub fn seal(payload: &[u8]) -> Vec<u8> {
     let mut f = Vec::with_capacity(payload.len() + 24);
-    f.extend_from_slice(MAGIC);
-    f.push(b'0' + VERSION);
-    f.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    f.extend_from_slice(&header(payload.len()));
     f.extend_from_slice(payload);
     let sum = fnv1a64(&f);
     f.extend_from_slice(&sum.to_le_bytes());
@@ -337,6 +370,11 @@ mod tests {
         let payload: Vec<u8> = (0..200u32).map(|i| (i * 37 % 251) as u8).collect();
         let f = seal(&payload);
         assert_eq!(unseal(&f, "x").unwrap(), &payload[..]);
+        // written without the framed copy: the same bytes
+        let p = std::env::temp_dir().join(format!("shallowbox_sealed_{}", std::process::id()));
+        write_sealed(&p, &payload).unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), f);
+        let _ = std::fs::remove_file(&p);
         for i in 0..f.len() {
             let mut g = f.clone();
             g[i] ^= 0x01;

@@ -236,10 +236,8 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
         if every(r.xyz_every) {
             std::fs::create_dir_all(&xyz_dir).map_err(|e| Error::io(xyz_dir.display(), e))?;
             let amp = with_amp(sc);
-            write_atomic(
-                &xyz_dir.join(format!("frame_{k:06}.xyz")),
-                xyz_frame(&snap, sc.bx.lx, sc.bx.ly, sc.bx.height + 2.0 * amp, tp).as_bytes(),
-            )?;
+            let hz = sc.bx.height + 2.0 * amp;
+            write_xyz_file(&xyz_dir.join(format!("frame_{k:06}.xyz")), &snap, sc.bx.lx, sc.bx.ly, hz, tp)?;
         }
         acc.next += 1;
         done_here += 1;
@@ -258,20 +256,20 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
         }
         if regular || last || stop {
             write_tables(out, &acc, ns, sc)?;
-            let mut e = Enc::default();
+            let mut e = Enc(Vec::with_capacity(checkpoint_bytes(&acc, sys.n(), text)));
             checkpoint::encode(sys, text, &mut e);
             encode_acc(&acc, &mut e);
-            write_atomic(&ckpt, &checkpoint::seal(&e.0))?;
+            checkpoint::write_sealed(&ckpt, &e.0)?;
         }
         Ok(!(stop && !last))
     })?;
     match end {
         End::Stalled(st) => {
             write_tables(out, &acc, ns, sc)?;
-            let mut e = Enc::default();
+            let mut e = Enc(Vec::with_capacity(checkpoint_bytes(&acc, sys.n(), text)));
             checkpoint::encode(&sys, text, &mut e);
             encode_acc(&acc, &mut e);
-            write_atomic(&ckpt, &checkpoint::seal(&e.0))?;
+            checkpoint::write_sealed(&ckpt, &e.0)?;
             bar.abandon();
             return Err(Error::Stopped(format!("{name}: {} (state saved in {})", st.describe(period), ckpt.display())));
         }
@@ -338,18 +336,55 @@ fn summary<S: Solver>(sys: &System<S>, acc: &Acc, ev0: u64, clock: Instant, fini
 
 /// An extended-XYZ frame (OVITO: species, positions, velocities, spins, radius).
 pub fn xyz_frame(snap: &[([f64; 3], [f64; 3], [f64; 3])], lx: f64, ly: f64, hz: f64, t: f64) -> String {
-    let mut s = String::with_capacity(snap.len() * 120 + 300);
-    let _ = writeln!(s, "{}", snap.len());
-    let _ = writeln!(
-        s,
+    let mut s = Vec::with_capacity(snap.len() * 120 + 300);
+    let _ = write_xyz(&mut s, snap, lx, ly, hz, t);
+    String::from_utf8(s).unwrap_or_default()
+}
+
+/// [`xyz_frame`] written to `w` line by line (no copy of the frame in memory).
+fn write_xyz(
+    w: &mut impl std::io::Write,
+    snap: &[([f64; 3], [f64; 3], [f64; 3])],
+    lx: f64,
+    ly: f64,
+    hz: f64,
+    t: f64,
+) -> std::io::Result<()> {
+    writeln!(w, "{}", snap.len())?;
+    writeln!(
+        w,
         "Lattice=\"{lx} 0.0 0.0 0.0 {ly} 0.0 0.0 0.0 {hz}\" Origin=\"0.0 0.0 {}\" \
          Properties=species:S:1:pos:R:3:velo:R:3:omega:R:3:radius:R:1 Time={t} pbc=\"T T F\"",
         -0.5 * hz
-    );
-    for (r, v, w) in snap {
-        let _ = writeln!(s, "G {} {} {} {} {} {} {} {} {} 0.5", r[0], r[1], r[2], v[0], v[1], v[2], w[0], w[1], w[2]);
+    )?;
+    for (r, v, s) in snap {
+        writeln!(w, "G {} {} {} {} {} {} {} {} {} 0.5", r[0], r[1], r[2], v[0], v[1], v[2], s[0], s[1], s[2])?;
     }
-    s
+    Ok(())
+}
+
+/// An extended-XYZ frame file, written atomically (a temporary, then a rename).
+fn write_xyz_file(
+    path: &Path,
+    snap: &[([f64; 3], [f64; 3], [f64; 3])],
+    lx: f64,
+    ly: f64,
+    hz: f64,
+    t: f64,
+) -> Result<()> {
+    use std::io::Write;
+    let path = crate::output::final_path(path);
+    let tmp = crate::output::partial_path(&path);
+    let written = (|| {
+        let mut f = std::io::BufWriter::with_capacity(1 << 16, std::fs::File::create(&tmp)?);
+        write_xyz(&mut f, snap, lx, ly, hz, t)?;
+        f.flush()
+    })();
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(Error::io(tmp.display(), e));
+    }
+    crate::output::commit(&tmp, &path)
 }
 
 fn write_tables(out: &Path, acc: &Acc, ns: usize, sc: &Scene) -> Result<()> {
@@ -463,6 +498,14 @@ fn write_summary<S: Solver>(out: &Path, sys: &System<S>, s: &Summary, sc: &Scene
     });
     let text = serde_json::to_string_pretty(&j).unwrap_or_default();
     write_atomic(&out.join("summary.json"), text.as_bytes())
+}
+
+/// Room for a checkpoint, reserved at once (growing the buffer by doubling would hold two
+/// copies of a 35 MB checkpoint at 10⁵ grains): 352 B a grain were measured; the rows, the
+/// profile and the animation frames as encoded.
+fn checkpoint_bytes(a: &Acc, n: usize, text: &str) -> usize {
+    let frames: usize = a.frames.iter().map(|f| 24 + 24 * f.discs.len()).sum();
+    4096 + text.len() + 368 * n + 8 * ROW_F64 * a.rows.len() + 8 * a.profile_sum.len() + frames
 }
 
 fn encode_acc(a: &Acc, e: &mut Enc) {

@@ -14,9 +14,9 @@ const ABOVE: RGBColor = RGBColor(160, 160, 160);
 const ABOVE_RIM: RGBColor = RGBColor(70, 70, 70);
 
 /// Pixels per σ of a still top view: 20 by default, larger for small boxes, smaller so that no
-/// side exceeds 4000 px.
+/// side exceeds 2000 px (12 MB of RGB while drawing).
 fn still_scale(lx: f64, ly: f64) -> f64 {
-    (900.0 / lx.max(ly)).clamp(20.0, 40.0).min(4000.0 / lx.max(ly)).max(0.5)
+    (900.0 / lx.max(ly)).clamp(20.0, 40.0).min(2000.0 / lx.max(ly)).max(0.5)
 }
 
 /// Pixels per σ of an animation frame: about 900 px along the longer side, 4–20 px per σ.
