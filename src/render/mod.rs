@@ -58,3 +58,82 @@ impl Axis {
         }
     }
 }
+
+/// Join two PNG figures of the same height side by side into `out` (a two-panel figure).
+pub fn side_by_side(a: &std::path::Path, b: &std::path::Path, out: &std::path::Path) -> crate::error::Result<()> {
+    use crate::error::Error;
+    let read = |p: &std::path::Path| -> crate::error::Result<(u32, u32, Vec<u8>)> {
+        let fail = |e: &dyn std::fmt::Display| Error::io(p.display(), format!("could not read the panel: {e}"));
+        let f = std::fs::File::open(p).map_err(|e| fail(&e))?;
+        let mut dec = png::Decoder::new(f);
+        dec.set_transformations(png::Transformations::EXPAND);
+        let mut rd = dec.read_info().map_err(|e| fail(&e))?;
+        let mut buf = vec![0u8; rd.output_buffer_size()];
+        let info = rd.next_frame(&mut buf).map_err(|e| fail(&e))?;
+        if info.color_type != png::ColorType::Rgb || info.bit_depth != png::BitDepth::Eight {
+            return Err(fail(&"not an 8-bit RGB image"));
+        }
+        buf.truncate(info.buffer_size());
+        Ok((info.width, info.height, buf))
+    };
+    let (wa, ha, pa) = read(a)?;
+    let (wb, hb, pb) = read(b)?;
+    let h = ha.max(hb);
+    let w = wa + wb;
+    let mut img = vec![255u8; (w * h * 3) as usize];
+    for (x0, wi, hi, px) in [(0, wa, ha, &pa), (wa, wb, hb, &pb)] {
+        for y in 0..hi {
+            let src = &px[(y * wi * 3) as usize..((y + 1) * wi * 3) as usize];
+            let at = ((y * w + x0) * 3) as usize;
+            img[at..at + src.len()].copy_from_slice(src);
+        }
+    }
+    let mut bytes = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut bytes, w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let fail = |e: png::EncodingError| Error::io(out.display(), format!("could not encode the figure: {e}"));
+        let mut wr = enc.write_header().map_err(fail)?;
+        wr.write_image_data(&img).map_err(fail)?;
+        wr.finish().map_err(fail)?;
+    }
+    crate::output::write_atomic(out, &bytes)
+}
+
+#[cfg(test)]
+mod side_by_side_tests {
+    fn write(path: &std::path::Path, w: u32, h: u32, rgb: [u8; 3]) {
+        let mut bytes = Vec::new();
+        {
+            let mut enc = png::Encoder::new(&mut bytes, w, h);
+            enc.set_color(png::ColorType::Rgb);
+            enc.set_depth(png::BitDepth::Eight);
+            let mut wr = enc.write_header().unwrap();
+            wr.write_image_data(&rgb.repeat((w * h) as usize)).unwrap();
+        }
+        std::fs::write(path, bytes).unwrap();
+    }
+
+    /// The joined figure holds the left panel at x < its width and the right one after it; the
+    /// shorter panel is padded with white.
+    #[test]
+    fn two_panels_are_joined_left_to_right() {
+        let dir = std::env::temp_dir().join(format!("shallowbox_pair_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (a, b, out) = (dir.join("a.png"), dir.join("b.png"), dir.join("ab.png"));
+        write(&a, 30, 20, [200, 0, 0]);
+        write(&b, 10, 15, [0, 0, 200]);
+        super::side_by_side(&a, &b, &out).unwrap();
+        let mut rd = png::Decoder::new(std::fs::File::open(&out).unwrap()).read_info().unwrap();
+        let mut buf = vec![0u8; rd.output_buffer_size()];
+        let info = rd.next_frame(&mut buf).unwrap();
+        assert_eq!((info.width, info.height), (40, 20));
+        let px = |x: u32, y: u32| &buf[((y * 40 + x) * 3) as usize..((y * 40 + x) * 3 + 3) as usize];
+        assert_eq!(px(29, 19), [200, 0, 0]);
+        assert_eq!(px(30, 0), [0, 0, 200]);
+        assert_eq!(px(39, 14), [0, 0, 200]);
+        assert_eq!(px(35, 17), [255, 255, 255]);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

@@ -70,6 +70,26 @@ pub fn draw_all(r: &Resolved, csv: &Path) -> Result<Vec<PathBuf>> {
 }
 
 fn heatmap(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<()> {
+    let Some(z2) = &f.z2 else {
+        return heatmap_panel(t, f, file, title);
+    };
+    // two panels side by side: each drawn as a figure of its own, then joined
+    let (a, b) = (
+        crate::output::partial_path(file),
+        PathBuf::from(format!("{}.b", crate::output::partial_path(file).display())),
+    );
+    let (a, b) = (a.with_extension("a.png"), b.with_extension("b.png"));
+    let second =
+        FigureSpec { z: Some(z2.clone()), z_label: f.z2_label.clone(), zmin: f.z2min, zmax: f.z2max, ..f.clone() };
+    let drawn =
+        heatmap_panel(t, f, &a, title).and_then(|_| heatmap_panel(t, &second, &b, f.z2_title.as_deref().unwrap_or(z2)));
+    let joined = drawn.and_then(|_| render::side_by_side(&a, &b, file));
+    let _ = std::fs::remove_file(&a);
+    let _ = std::fs::remove_file(&b);
+    joined
+}
+
+fn heatmap_panel(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<()> {
     let (cx, cy) = (t.column(&f.x)?, t.column(f.y.as_deref().unwrap_or(""))?);
     let zname = f.z.as_deref().unwrap_or("c");
     let cz = t.column(zname)?;

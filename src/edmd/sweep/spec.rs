@@ -155,6 +155,12 @@ pub struct FigureSpec {
     pub z_label: Option<String>,
     pub zmin: Option<f64>,
     pub zmax: Option<f64>,
+    /// heatmap: a second panel, to the right, of this column (its own title, label and range)
+    pub z2: Option<String>,
+    pub z2_title: Option<String>,
+    pub z2_label: Option<String>,
+    pub z2min: Option<f64>,
+    pub z2max: Option<f64>,
     pub ymin: Option<f64>,
     pub ymax: Option<f64>,
 }

@@ -141,6 +141,9 @@ pub fn check_figure(f: &FigureSpec, header: &[String]) -> Result<()> {
             let y = f.y.as_deref().ok_or_else(|| Error::invalid("figure.y", "a heatmap needs y"))?;
             col(y, header, i, "y")?;
             col(f.z.as_deref().unwrap_or("c"), header, i, "z")?;
+            if let Some(z2) = &f.z2 {
+                col(z2, header, i, "z2")?;
+            }
         }
         FigureKind::Curves => {
             col(f.y.as_deref().unwrap_or("c"), header, i, "y")?;
@@ -157,9 +160,11 @@ pub fn check_figure(f: &FigureSpec, header: &[String]) -> Result<()> {
         return Err(Error::invalid("figure.file", "empty"));
     }
     crate::output::check_target("figure.file", Path::new(&f.file))?;
-    for (lo_key, lo, hi_key, hi) in
-        [("figure.zmin", f.zmin, "figure.zmax", f.zmax), ("figure.ymin", f.ymin, "figure.ymax", f.ymax)]
-    {
+    for (lo_key, lo, hi_key, hi) in [
+        ("figure.zmin", f.zmin, "figure.zmax", f.zmax),
+        ("figure.z2min", f.z2min, "figure.z2max", f.z2max),
+        ("figure.ymin", f.ymin, "figure.ymax", f.ymax),
+    ] {
         if let Some(a) = lo {
             check_range(lo_key, a, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
         }
