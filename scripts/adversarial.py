@@ -177,6 +177,8 @@ for v in ["0", "-1", "1e12", "nan"]:
 scase("replica bad", sw + "\n[[axis]]\nkey = \"replica\"\nvalues = [0.5, -1]\n")
 scase("replica ok", sw + "\n[[axis]]\nkey = \"replica\"\nvalues = [0, 1]\n")
 scase("trace points out", sw + "\n[trace]\ndir = \"FIGDIR/tr\"\npoints = [99]\n")
+scase("z2 no column", sw.replace('z2 = "c"', 'z2 = "nope"'))
+scase("z2min>z2max", sw.replace("z2min = 0.0", "z2min = 2.0"))
 scase("out empty", sub(sw,"out",'""'))
 scase("fig file empty", sw.replace('file = "FIGDIR/fig6_contrast_map.png"','file = ""'))
 scase("fig width huge", sw.replace('kind = "heatmap"','kind = "heatmap"\nwidth = 100000'))
