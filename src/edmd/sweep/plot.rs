@@ -62,7 +62,21 @@ pub fn draw_all(r: &Resolved, csv: &Path) -> Result<Vec<PathBuf>> {
         let title = f.title.clone().unwrap_or_else(|| r.title.clone());
         match f.kind {
             FigureKind::Heatmap => heatmap(&t, f, &file, &title)?,
-            FigureKind::Curves => curves(&t, f, &file, &title)?,
+            FigureKind::Curves => match &f.y2 {
+                None => curves(&t, f, &file, &title)?,
+                Some(y2) => {
+                    let second = FigureSpec {
+                        y: Some(y2.clone()),
+                        err: Some(f.y2_err.clone().unwrap_or_default()),
+                        y_label: f.y2_label.clone(),
+                        ymin: f.y2min,
+                        ymax: f.y2max,
+                        ..f.clone()
+                    };
+                    let t2 = f.y2_title.clone().unwrap_or_else(|| y2.clone());
+                    pair(&file, |a| curves(&t, f, a, &title), |b| curves(&t, &second, b, &t2))?
+                }
+            },
         }
         out.push(file);
     }
@@ -73,17 +87,17 @@ fn heatmap(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<()> {
     let Some(z2) = &f.z2 else {
         return heatmap_panel(t, f, file, title);
     };
-    // two panels side by side: each drawn as a figure of its own, then joined
-    let (a, b) = (
-        crate::output::partial_path(file),
-        PathBuf::from(format!("{}.b", crate::output::partial_path(file).display())),
-    );
-    let (a, b) = (a.with_extension("a.png"), b.with_extension("b.png"));
     let second =
         FigureSpec { z: Some(z2.clone()), z_label: f.z2_label.clone(), zmin: f.z2min, zmax: f.z2max, ..f.clone() };
-    let drawn =
-        heatmap_panel(t, f, &a, title).and_then(|_| heatmap_panel(t, &second, &b, f.z2_title.as_deref().unwrap_or(z2)));
-    let joined = drawn.and_then(|_| render::side_by_side(&a, &b, file));
+    let t2 = f.z2_title.as_deref().unwrap_or(z2);
+    pair(file, |a| heatmap_panel(t, f, a, title), |b| heatmap_panel(t, &second, b, t2))
+}
+
+/// Two panels side by side in `file`: each drawn as a figure of its own, then joined.
+fn pair(file: &Path, left: impl FnOnce(&Path) -> Result<()>, right: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let stem = crate::output::partial_path(file).display().to_string();
+    let (a, b) = (PathBuf::from(format!("{stem}.a.png")), PathBuf::from(format!("{stem}.b.png")));
+    let joined = left(&a).and_then(|_| right(&b)).and_then(|_| render::side_by_side(&a, &b, file));
     let _ = std::fs::remove_file(&a);
     let _ = std::fs::remove_file(&b);
     joined

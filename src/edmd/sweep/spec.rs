@@ -161,6 +161,13 @@ pub struct FigureSpec {
     pub z2_label: Option<String>,
     pub z2min: Option<f64>,
     pub z2max: Option<f64>,
+    /// curves: a second panel, to the right, of this column (error bars `y2_err`, default none)
+    pub y2: Option<String>,
+    pub y2_err: Option<String>,
+    pub y2_title: Option<String>,
+    pub y2_label: Option<String>,
+    pub y2min: Option<f64>,
+    pub y2max: Option<f64>,
     pub ymin: Option<f64>,
     pub ymax: Option<f64>,
 }

@@ -154,6 +154,12 @@ pub fn check_figure(f: &FigureSpec, header: &[String]) -> Result<()> {
             if let Some(s) = &f.series {
                 col(s, header, i, "series")?;
             }
+            if let Some(y2) = &f.y2 {
+                col(y2, header, i, "y2")?;
+            }
+            if let Some(e) = f.y2_err.as_deref().filter(|e| !e.is_empty()) {
+                col(e, header, i, "y2_err")?;
+            }
         }
     }
     if f.file.is_empty() {
@@ -162,6 +168,7 @@ pub fn check_figure(f: &FigureSpec, header: &[String]) -> Result<()> {
     crate::output::check_target("figure.file", Path::new(&f.file))?;
     for (lo_key, lo, hi_key, hi) in [
         ("figure.zmin", f.zmin, "figure.zmax", f.zmax),
+        ("figure.y2min", f.y2min, "figure.y2max", f.y2max),
         ("figure.z2min", f.z2min, "figure.z2max", f.z2max),
         ("figure.ymin", f.ymin, "figure.ymax", f.ymax),
     ] {
