@@ -211,13 +211,25 @@ pub fn partial_path(p: &Path) -> PathBuf {
 /// Write `bytes` to `path` atomically (write to a temporary, then rename), or in place if `path`
 /// is a stream. A failed write leaves no temporary behind.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomic_with(path, |w| w.write_all(bytes))
+}
+
+/// [`write_atomic`] of what `write` puts into a buffered writer, for outputs too large to hold
+/// in memory twice (checkpoints, XYZ frames of 10⁵ grains).
+pub fn write_atomic_with(path: &Path, write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
     if check_target("output", path)? == Target::Stream {
-        let mut f = std::fs::OpenOptions::new().append(true).open(path).map_err(|e| Error::io(path.display(), e))?;
-        return f.write_all(bytes).map_err(|e| write_error(path.display(), e));
+        let f = std::fs::OpenOptions::new().append(true).open(path).map_err(|e| Error::io(path.display(), e))?;
+        let mut w = BufWriter::with_capacity(1 << 16, f);
+        return write(&mut w).and_then(|_| w.flush()).map_err(|e| write_error(path.display(), e));
     }
     let path = final_path(path);
     let tmp = partial_path(&path);
-    if let Err(e) = std::fs::write(&tmp, bytes) {
+    let written = File::create(&tmp).and_then(|f| {
+        let mut w = BufWriter::with_capacity(1 << 16, f);
+        write(&mut w)?;
+        w.flush()
+    });
+    if let Err(e) = written {
         let _ = std::fs::remove_file(&tmp);
         return Err(Error::io(tmp.display(), e));
     }

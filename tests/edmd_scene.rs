@@ -128,12 +128,6 @@ fn resume_is_bit_for_bit() {
     let scene = root.join("scene.toml");
     std::fs::write(&scene, GOOD).unwrap();
     let (a, b) = (root.join("a"), root.join("b"));
-    let opts = |out: &Path, resume: bool, stop: Option<u64>| RunOpts {
-        out: out.to_path_buf(),
-        resume,
-        progress: false,
-        stop_after: stop,
-    };
     let full = run_scene(&scene, &opts(&a, false, None)).unwrap();
     assert!(full.finished);
     // "killed" after 7 samples (checkpoint written there), then twice more
@@ -176,8 +170,9 @@ fn resume_is_bit_for_bit() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
-fn opts(out: &Path, resume: bool) -> RunOpts {
-    RunOpts { out: out.to_path_buf(), resume, progress: false, stop_after: None }
+/// Run options: no progress bar; `stop` stops (as if killed) after that many samples.
+fn opts(out: &Path, resume: bool, stop: Option<u64>) -> RunOpts {
+    RunOpts { out: out.to_path_buf(), resume, progress: false, stop_after: stop }
 }
 
 /// A finished run extended with more periods is the longer run bit for bit; no other change
@@ -190,9 +185,9 @@ fn a_finished_run_extends_to_the_longer_run() {
     std::fs::write(&s12, GOOD).unwrap();
     std::fs::write(&s20, format!("# the same scene, run longer\n{long}")).unwrap();
     let (a, b) = (root.join("a"), root.join("b"));
-    let full = run_scene(&s20, &opts(&a, false)).unwrap();
-    assert!(run_scene(&s12, &opts(&b, false)).unwrap().finished);
-    let ext = run_scene(&s20, &opts(&b, true)).unwrap();
+    let full = run_scene(&s20, &opts(&a, false, None)).unwrap();
+    assert!(run_scene(&s12, &opts(&b, false, None)).unwrap().finished);
+    let ext = run_scene(&s20, &opts(&b, true, None)).unwrap();
     assert!(ext.finished);
     assert_eq!(ext.events, full.events);
     let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
@@ -201,10 +196,10 @@ fn a_finished_run_extends_to_the_longer_run() {
     }
     // the extended run holds the 12-period run's last frame as well
     assert!(b.join("xyz/frame_000024.xyz").exists());
-    let e = run_scene(&s12, &opts(&b, true)).unwrap_err().to_string();
+    let e = run_scene(&s12, &opts(&b, true, None)).unwrap_err().to_string();
     assert!(e.starts_with("run.periods") && e.contains("extended, not shortened"), "{e}");
     std::fs::write(&s12, long.replacen("tc = 1e-5", "tc = 1e-6", 1)).unwrap();
-    let e = run_scene(&s12, &opts(&b, true)).unwrap_err().to_string();
+    let e = run_scene(&s12, &opts(&b, true, None)).unwrap_err().to_string();
     assert!(e.starts_with("run.tc:") && e.contains("only run.periods may change"), "{e}");
     let _ = std::fs::remove_dir_all(&root);
 }
@@ -218,7 +213,7 @@ fn a_scene_starts_from_a_written_frame() {
     let scene = root.join("scene.toml");
     std::fs::write(&scene, GOOD).unwrap();
     let a = root.join("a");
-    run_scene(&scene, &opts(&a, false)).unwrap();
+    run_scene(&scene, &opts(&a, false, None)).unwrap();
     let last = std::fs::read_to_string(a.join("xyz/frame_000024.xyz")).unwrap();
     // every sample records the contrast by strip width and the first Fourier mode: with 1σ
     // strips c_w1 is the paper's c, and a1_sq is the mode of the frame written at that sample
@@ -242,7 +237,7 @@ fn a_scene_starts_from_a_written_frame() {
     let s2 = sub.join("from.toml");
     std::fs::write(&s2, &from).unwrap();
     let b = root.join("b");
-    run_scene(&s2, &opts(&b, false)).unwrap();
+    run_scene(&s2, &opts(&b, false, None)).unwrap();
     let back = std::fs::read_to_string(b.join("xyz/frame_000000.xyz")).unwrap();
     // the same grains (the engine may relabel them): all values exact but z, which passes
     // through the wall frame (z − wall offset) and back, so within a rounding error
@@ -264,18 +259,18 @@ fn a_scene_starts_from_a_written_frame() {
     // on to 5 periods: the frame's grains move on (the scene is not the random start)
     std::fs::write(&s2, from.replacen("periods = 0.5", "periods = 5.0", 1)).unwrap();
     let c = root.join("c");
-    assert!(run_scene(&s2, &opts(&c, false)).unwrap().events > 0);
+    assert!(run_scene(&s2, &opts(&c, false, None)).unwrap().events > 0);
     // a frame with one grain too few, and one with two grains put on top of each other
     let lines: Vec<&str> = last.lines().collect();
     let short = format!("79\n{}\n", lines[1..lines.len() - 1].join("\n"));
     std::fs::write(root.join("states/end.xyz"), short).unwrap();
     let d = root.join("d");
-    let e = run_scene(&s2, &opts(&d, false)).unwrap_err().to_string();
+    let e = run_scene(&s2, &opts(&d, false, None)).unwrap_err().to_string();
     assert!(e.starts_with("grains.from") && e.contains("holds 79 grains, the scene's grains.n is 80"), "{e}");
     let mut twice: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
     twice[3] = twice[2].clone();
     std::fs::write(root.join("states/end.xyz"), twice.join("\n")).unwrap();
-    let e = run_scene(&s2, &opts(&d, false)).unwrap_err().to_string();
+    let e = run_scene(&s2, &opts(&d, false, None)).unwrap_err().to_string();
     assert!(e.contains("line 4: grains 1 and 2 overlap"), "{e}");
     assert!(!d.join("timeseries.csv").exists());
     let _ = std::fs::remove_dir_all(&root);
@@ -346,12 +341,6 @@ fn a_corrupt_or_cut_checkpoint_is_refused_on_resume_and_the_intact_one_still_mat
     let scene = root.join("scene.toml");
     std::fs::write(&scene, GOOD).unwrap();
     let (a, b) = (root.join("a"), root.join("b"));
-    let opts = |out: &Path, resume: bool, stop: Option<u64>| RunOpts {
-        out: out.to_path_buf(),
-        resume,
-        progress: false,
-        stop_after: stop,
-    };
     let full = run_scene(&scene, &opts(&a, false, None)).unwrap();
     assert!(!run_scene(&scene, &opts(&b, false, Some(7))).unwrap().finished);
     let ck = b.join("checkpoint.bin");

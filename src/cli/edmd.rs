@@ -32,7 +32,7 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
         return Err(shallowbox::Error::invalid("--out", format!("`{}` is not a directory", out.display())));
     }
     // the scene is checked before anything is created next to the output
-    shallowbox::edmd::Scene::load(&a.scene)?;
+    let scene = shallowbox::edmd::Scene::load(&a.scene)?;
     // one run per output directory (DIR.lock next to it, removed at the end)
     let _lock = shallowbox::output::lock(&out)?;
     // never overwrite a run silently: continue it or start over, on request
@@ -54,11 +54,10 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
     }
     // a finished run continues only when the scene asks for more periods (an extension)
     let extends = || {
-        let sc = shallowbox::edmd::Scene::load(&a.scene).ok()?;
         let bytes = std::fs::read(out.join("checkpoint.bin")).ok()?;
         let old = shallowbox::edmd::checkpoint::stored_scene(&bytes)?;
         let before = shallowbox::edmd::Scene::from_toml(&old, "checkpoint").ok()?;
-        Some(sc.run.periods > before.run.periods)
+        Some(scene.run.periods > before.run.periods)
     };
     if a.resume && out.join("summary.json").exists() && extends() != Some(true) {
         // a finished run is left as it is (its summary holds the run's own timings)

@@ -102,6 +102,17 @@ impl Cells {
         }
     }
 
+    /// The 3 × 3 cells around cell (cx, cy), periodic, row by row (dy = −1, 0, 1 outer).
+    pub fn around(&self, cx: u32, cy: u32) -> [u32; 9] {
+        let mut c = [0u32; 9];
+        for (k, (oy, ox)) in (-1i64..=1).flat_map(|oy| (-1i64..=1).map(move |ox| (oy, ox))).enumerate() {
+            let ux = (cx as i64 + ox).rem_euclid(self.nx as i64) as u32;
+            let uy = (cy as i64 + oy).rem_euclid(self.ny as i64) as u32;
+            c[k] = self.index(ux, uy);
+        }
+        c
+    }
+
     /// Members of cell `c` (in list order).
     pub fn members(&self, c: u32) -> Vec<u32> {
         let mut v = vec![];

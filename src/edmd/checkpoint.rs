@@ -43,23 +43,13 @@ fn header(len: usize) -> [u8; 16] {
 /// Write `payload` framed as [`seal`] does to `path` atomically, without a framed copy of it in
 /// memory (a checkpoint of 10⁵ grains is 35 MB).
 pub fn write_sealed(path: &std::path::Path, payload: &[u8]) -> Result<()> {
-    use std::io::Write;
     let head = header(payload.len());
     let sum = fnv1a64_on(fnv1a64(&head), payload);
-    let path = crate::output::final_path(path);
-    let tmp = crate::output::partial_path(&path);
-    let written = (|| {
-        let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
-        f.write_all(&head)?;
-        f.write_all(payload)?;
-        f.write_all(&sum.to_le_bytes())?;
-        f.flush()
-    })();
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(Error::io(tmp.display(), e));
-    }
-    crate::output::commit(&tmp, &path)
+    crate::output::write_atomic_with(path, |w| {
+        w.write_all(&head)?;
+        w.write_all(payload)?;
+        w.write_all(&sum.to_le_bytes())
+    })
 }
 
 /// Frame a payload as a checkpoint file: magic, version, length, payload, checksum.
@@ -181,10 +171,6 @@ impl<'a> Dec<'a> {
     pub fn t(&mut self) -> Result<PhaseTime> {
         Ok(PhaseTime { n: self.i64()?, tau: self.f64()? })
     }
-    /// No bytes left.
-    pub fn at_end(&self) -> bool {
-        self.at >= self.b.len()
-    }
     fn vs(&mut self) -> Result<VState> {
         Ok(VState { t: self.t()?, piece: self.u64()? as usize, y: self.f64()?, u: self.f64()? })
     }
@@ -269,30 +255,13 @@ pub fn stored_scene(file: &[u8]) -> Option<String> {
 }
 
 /// Restore a system serialised by [`encode`] (the payload [`unseal`] returns) into `sys`, built
-/// from the same scene; fails if the scene text differs.
-pub fn decode<S: Solver>(sys: &mut System<S>, scene_text: &str, d: &mut Dec) -> Result<()> {
+/// from the same scene. `accept` sees the scene text the checkpoint was written for first, and
+/// refuses a scene the run cannot continue under by returning the error.
+pub fn decode<S: Solver>(sys: &mut System<S>, d: &mut Dec, accept: impl FnOnce(&str) -> Result<()>) -> Result<()> {
     let text = d.bytes()?;
-    if text != scene_text.as_bytes() {
-        // comments, whitespace and key order are no change; anything else is named
-        let parse = |b: &[u8]| {
-            std::str::from_utf8(b)
-                .ok()
-                .and_then(|t| toml::from_str::<toml::Value>(t).ok())
-                .and_then(|v| serde_json::to_value(v).ok())
-        };
-        let why = match (parse(text), parse(scene_text.as_bytes())) {
-            (Some(o), Some(n)) => crate::spec_file::changed_key(&o, &n).map(|k| format!("`{k}` changed")),
-            _ => Some("unreadable scene text".to_string()),
-        };
-        if let Some(why) = why {
-            return Err(Error::invalid(
-                &d.what,
-                format!(
-                    "the checkpoint was written for a different scene ({why}); restore the scene or start over with --fresh"
-                ),
-            ));
-        }
-    }
+    let text = std::str::from_utf8(text)
+        .map_err(|_| Error::invalid(&d.what, "unreadable scene text; start over with --fresh"))?;
+    accept(text)?;
     sys.now = d.t()?;
     let mut c = Counts::default();
     for f in c.fields_mut() {

@@ -160,7 +160,7 @@ struct Columns {
 fn columns(comment: &str) -> std::result::Result<Columns, String> {
     let p = quoted(comment, "Properties").ok_or("no Properties=… (the column list) in the comment line")?;
     let parts: Vec<&str> = p.split(':').collect();
-    if parts.len() % 3 != 0 || parts.is_empty() {
+    if !parts.len().is_multiple_of(3) || parts.is_empty() {
         return Err(format!("Properties={p} is not a list of name:type:count"));
     }
     let (mut width, mut pos, mut velo, mut omega, mut radius) = (0usize, None, None, None, None);
@@ -195,22 +195,18 @@ fn first_overlap(r: &[[f64; 3]], lx: f64, ly: f64) -> Option<(usize, usize, f64)
     let mut cells = Cells::new(lx, ly, n);
     for (b, p) in r.iter().enumerate() {
         let (cx, cy) = cells.coords_of(p[0], p[1]);
-        for ox in -1i64..=1 {
-            for oy in -1i64..=1 {
-                let ux = (cx as i64 + ox).rem_euclid(cells.nx as i64) as u32;
-                let uy = (cy as i64 + oy).rem_euclid(cells.ny as i64) as u32;
-                let mut j = cells.head(cells.index(ux, uy));
-                while j != NONE {
-                    let a = j as usize;
-                    let dx = min_image(p[0] - r[a][0], lx);
-                    let dy = min_image(p[1] - r[a][1], ly);
-                    let dz = p[2] - r[a][2];
-                    let dist = (dx * dx + dy * dy + dz * dz).sqrt();
-                    if dist < 1.0 - TOUCH_TOL {
-                        return Some((a, b, dist));
-                    }
-                    j = cells.next(j);
+        for c in cells.around(cx, cy) {
+            let mut j = cells.head(c);
+            while j != NONE {
+                let a = j as usize;
+                let dx = min_image(p[0] - r[a][0], lx);
+                let dy = min_image(p[1] - r[a][1], ly);
+                let dz = p[2] - r[a][2];
+                let dist = (dx * dx + dy * dy + dz * dz).sqrt();
+                if dist < 1.0 - TOUCH_TOL {
+                    return Some((a, b, dist));
                 }
+                j = cells.next(j);
             }
         }
         let c = cells.index(cx, cy);

@@ -64,25 +64,21 @@ fn rsa(n: usize, lx: f64, ly: f64, dz: f64, rng: &mut Xoshiro256PlusPlus) -> Opt
         let (cx, cy) = cells.coords_of(x, y);
         bans.clear();
         let mut blocked = false;
-        'scan: for oy in -1i64..=1 {
-            for ox in -1i64..=1 {
-                let ux = (cx as i64 + ox).rem_euclid(cells.nx as i64) as u32;
-                let uy = (cy as i64 + oy).rem_euclid(cells.ny as i64) as u32;
-                let mut j = cells.head(cells.index(ux, uy));
-                while j != NONE {
-                    let q = r[j as usize];
-                    let (ddx, ddy) = (min_image(x - q[0], lx), min_image(y - q[1], ly));
-                    let rho2 = ddx * ddx + ddy * ddy;
-                    if rho2 < CLEAR * CLEAR {
-                        let half = (CLEAR * CLEAR - rho2).sqrt();
-                        if half >= 2.0 * dz {
-                            blocked = true;
-                            break 'scan;
-                        }
-                        bans.push((q[2] - half, q[2] + half));
+        'scan: for c in cells.around(cx, cy) {
+            let mut j = cells.head(c);
+            while j != NONE {
+                let q = r[j as usize];
+                let (ddx, ddy) = (min_image(x - q[0], lx), min_image(y - q[1], ly));
+                let rho2 = ddx * ddx + ddy * ddy;
+                if rho2 < CLEAR * CLEAR {
+                    let half = (CLEAR * CLEAR - rho2).sqrt();
+                    if half >= 2.0 * dz {
+                        blocked = true;
+                        break 'scan;
                     }
-                    j = cells.next(j);
+                    bans.push((q[2] - half, q[2] + half));
                 }
+                j = cells.next(j);
             }
         }
         if blocked {

@@ -157,11 +157,11 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
         let bytes = std::fs::read(&ckpt).map_err(|e| Error::io(ckpt.display(), e))?;
         let name = ckpt.display().to_string();
         let mut d = Dec::new(checkpoint::unseal(&bytes, &name)?, &name);
-        let as_written = match checkpoint::stored_scene(&bytes) {
-            Some(old) if old != text => extension_of(&old, text, &ckpt)?,
-            _ => text.to_string(),
-        };
-        checkpoint::decode(&mut sys, &as_written, &mut d)?;
+        checkpoint::decode(
+            &mut sys,
+            &mut d,
+            |old| if old == text { Ok(()) } else { check_extension(old, text, &ckpt) },
+        )?;
         acc = decode_acc(&mut d, ns)?;
         d.finish()?;
         if acc.next > total + 1 {
@@ -255,21 +255,13 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
             sys.reorder();
         }
         if regular || last || stop {
-            write_tables(out, &acc, ns, sc)?;
-            let mut e = Enc(Vec::with_capacity(checkpoint_bytes(&acc, sys.n(), text)));
-            checkpoint::encode(sys, text, &mut e);
-            encode_acc(&acc, &mut e);
-            checkpoint::write_sealed(&ckpt, &e.0)?;
+            save(out, &ckpt, sys, text, &acc, ns, sc)?;
         }
-        Ok(!(stop && !last))
+        Ok(last || !stop)
     })?;
     match end {
         End::Stalled(st) => {
-            write_tables(out, &acc, ns, sc)?;
-            let mut e = Enc(Vec::with_capacity(checkpoint_bytes(&acc, sys.n(), text)));
-            checkpoint::encode(&sys, text, &mut e);
-            encode_acc(&acc, &mut e);
-            checkpoint::write_sealed(&ckpt, &e.0)?;
+            save(out, &ckpt, &sys, text, &acc, ns, sc)?;
             bar.abandon();
             return Err(Error::Stopped(format!("{name}: {} (state saved in {})", st.describe(period), ckpt.display())));
         }
@@ -291,8 +283,8 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
 
 /// A checkpoint written for scene text `old` may continue under `new` only if the two differ in
 /// `run.periods` alone (a longer run: the run is extended); comments and layout are no change.
-/// Returns the text to check the checkpoint against, or an error naming the changed key.
-fn extension_of(old: &str, new: &str, ckpt: &Path) -> Result<String> {
+/// Otherwise an error naming the changed key.
+fn check_extension(old: &str, new: &str, ckpt: &Path) -> Result<()> {
     let refuse = |key: String| {
         Error::invalid(
             &key,
@@ -309,7 +301,7 @@ fn extension_of(old: &str, new: &str, ckpt: &Path) -> Result<String> {
     let (a, b) = (serde_json::to_value(&before), serde_json::to_value(&same));
     match (a, b) {
         (Ok(a), Ok(b)) => match crate::spec_file::changed_key(&a, &b) {
-            None => Ok(old.to_string()),
+            None => Ok(()),
             Some(k) => Err(refuse(k)),
         },
         _ => Err(refuse("(the scene)".into())),
@@ -343,7 +335,7 @@ pub fn xyz_frame(snap: &[([f64; 3], [f64; 3], [f64; 3])], lx: f64, ly: f64, hz: 
 
 /// [`xyz_frame`] written to `w` line by line (no copy of the frame in memory).
 fn write_xyz(
-    w: &mut impl std::io::Write,
+    w: &mut (impl std::io::Write + ?Sized),
     snap: &[([f64; 3], [f64; 3], [f64; 3])],
     lx: f64,
     ly: f64,
@@ -372,19 +364,7 @@ fn write_xyz_file(
     hz: f64,
     t: f64,
 ) -> Result<()> {
-    use std::io::Write;
-    let path = crate::output::final_path(path);
-    let tmp = crate::output::partial_path(&path);
-    let written = (|| {
-        let mut f = std::io::BufWriter::with_capacity(1 << 16, std::fs::File::create(&tmp)?);
-        write_xyz(&mut f, snap, lx, ly, hz, t)?;
-        f.flush()
-    })();
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(Error::io(tmp.display(), e));
-    }
-    crate::output::commit(&tmp, &path)
+    crate::output::write_atomic_with(path, |w| write_xyz(w, snap, lx, ly, hz, t))
 }
 
 fn write_tables(out: &Path, acc: &Acc, ns: usize, sc: &Scene) -> Result<()> {
@@ -500,6 +480,23 @@ fn write_summary<S: Solver>(out: &Path, sys: &System<S>, s: &Summary, sc: &Scene
     write_atomic(&out.join("summary.json"), text.as_bytes())
 }
 
+/// The tables so far and the checkpoint (the system, then the run's own state).
+fn save<S: Solver>(
+    out: &Path,
+    ckpt: &Path,
+    sys: &System<S>,
+    text: &str,
+    acc: &Acc,
+    ns: usize,
+    sc: &Scene,
+) -> Result<()> {
+    write_tables(out, acc, ns, sc)?;
+    let mut e = Enc(Vec::with_capacity(checkpoint_bytes(acc, sys.n(), text)));
+    checkpoint::encode(sys, text, &mut e);
+    encode_acc(acc, &mut e);
+    checkpoint::write_sealed(ckpt, &e.0)
+}
+
 /// Room for a checkpoint, reserved at once (growing the buffer by doubling would hold two
 /// copies of a 35 MB checkpoint at 10⁵ grains): 352 B a grain were measured; the rows, the
 /// profile and the animation frames as encoded.
@@ -559,7 +556,7 @@ fn decode_acc(d: &mut Dec, ns: usize) -> Result<Acc> {
     }
     let (n_avg, contrast_sum) = (d.u64()?, d.f64()?);
     let mut frames = Vec::new();
-    if !d.at_end() {
+    if d.remaining() > 0 {
         let nf = d.u64()?;
         for _ in 0..nf {
             let (t, c, ng) = (d.f64()?, d.f64()?, d.u64()?);
