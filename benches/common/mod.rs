@@ -4,12 +4,29 @@
 use shallowbox::edmd::Scene;
 
 /// (short key, bench name) of each case, in bench order.
-pub const CASES: [(&str, &str); 4] = [
+pub const CASES: [(&str, &str); 6] = [
     ("fig5", "fig5_parabolic_beta0.1_N410"),
     ("sine", "fig5_box_sine_N410"),
     ("n1e4", "square_parabolic_beta0.1_N10000"),
     ("n1e5", "square_parabolic_beta0.1_N100000"),
+    ("anchor0.1", "anchor_elastic_phi0.1_N4000"),
+    ("anchor0.3", "anchor_elastic_phi0.3_N4000"),
 ];
+
+/// The speed anchor's scene (`../shared/anchors/smallenburg-edmd/compare`): N = 4000 elastic
+/// smooth spheres, no gravity, static walls (sine, A = 0, T = 10 time units), h = 1.8σ, in a
+/// square periodic box of side `l` (107.8681σ for volume fraction 0.1, 62.2777σ for 0.3).
+fn anchor(l: f64) -> Scene {
+    let text = format!(
+        "[box]\nlx = {l}\nly = {l}\nheight = 1.8\ngravity = 0.0\n\
+         [drive]\nprofile = \"sine\"\namp = 0.0\nomega = 0.6283185307179586\n\
+         [grains]\nn = 4000\nseed = 1\ninit_speed = 1.0\ninit_spin = 0.0\n\
+         [grain_grain]\nrn = 1.0\nrt = -1.0\nmu_s = 0.0\nmu_d = 0.0\n\
+         [grain_wall]\nrn = 1.0\nrt = -1.0\nmu_s = 0.0\nmu_d = 0.0\n[run]\nperiods = 1.0\nwarmup = 0.0\nsamples_per_period = 1\nsnapshot_every = 0\n\
+         xyz_every = 0\ncheckpoint_every = 0\nstrip_width = 1.0\ntc = 0.0\nchatter_window = 1e-9\n"
+    );
+    Scene::from_toml(&text, "anchor").unwrap()
+}
 
 fn scene(n: usize, lx: f64, ly: f64, profile: &str) -> Scene {
     let drive = if profile == "sine" {
@@ -34,6 +51,8 @@ pub fn case(key: &str) -> Option<(Scene, i64)> {
         "sine" => (scene(410, 90.01, 4.65, "sine"), 20),
         "n1e4" => (square(10_000), 3),
         "n1e5" => (square(100_000), 1),
+        "anchor0.1" => (anchor(107.8681), 1),
+        "anchor0.3" => (anchor(62.2777), 1),
         _ => return None,
     })
 }

@@ -21,7 +21,7 @@
 //!   iterations run until the bracket collapses or the monotone sequence stops moving.
 //! - The contact just left is never returned: a convex gap leaving its wall has slope > 0; a
 //!   concave one is bracketed from the right, where only the later root lies.
-use super::quadratic::first_contact;
+use super::quadratic::{earliest, first_contact};
 use super::{next_piece, step_within, Column, Flight, PhaseCache, Solver, VState};
 use crate::math::trig::{sin_cos, sin_cos_m1};
 use crate::time::PhaseTime;
@@ -273,6 +273,40 @@ impl SineSolver {
         }
     }
 
+    /// The flight between walls that stand still (A = 0): y″ = −g on the one piece of a period,
+    /// so each gap is a quadratic in time and its first contact is closed form, as on a
+    /// parabolic arc. Uses no phase, so it leaves any sin/cos cache untouched.
+    fn static_flight(&self, st: &mut VState, horizon: f64) -> Flight {
+        let d = self.col.d;
+        let a = -self.col.g;
+        let mut left = horizon;
+        loop {
+            let span = (self.period - st.t.tau).max(0.0);
+            let s_max = if span < left { span } else { left };
+            let (y, u) = (st.y, st.u);
+            // a wall the grain leaves while accelerated away from it is out of reach
+            let sb = if u < 0.0 || a < 0.0 { first_contact(y + d, u, a, s_max) } else { None };
+            let stop = if u > 0.0 { first_contact(d - y, -u, -a, s_max) } else { None };
+            if let Some((s, side)) = earliest(sb, stop) {
+                st.y = if side == Side::Bottom { -d } else { d };
+                st.u = u + a * s;
+                self.step_by(st, s, span, false);
+                return Flight::Impact { side, u_in: st.u };
+            }
+            st.y = (y + s_max * (u + 0.5 * a * s_max)).clamp(-d, d);
+            st.u = u + a * s_max;
+            self.step_by(st, s_max, span, false);
+            if s_max >= span {
+                left -= span;
+                if left <= 0.0 {
+                    return Flight::Horizon;
+                }
+            } else {
+                return Flight::Horizon;
+            }
+        }
+    }
+
     /// Advance the clock by s ≤ span within the flight's window (`wrap`: the window of the last
     /// piece, which ends at the next period's first joint). At s = span, or when τ + s rounds
     /// onto the window's end, the state moves to the start of the next piece.
@@ -438,14 +472,20 @@ impl Solver for SineSolver {
     }
 
     fn flight(&self, st: &mut VState, horizon: f64) -> Flight {
-        self.flight_from(st, horizon, &mut PhaseCache::default())
+        self.flight_cached(st, horizon, &mut PhaseCache::default())
     }
 
     fn flight_cached(&self, st: &mut VState, horizon: f64, cache: &mut PhaseCache) -> Flight {
+        if self.amp == 0.0 {
+            return self.static_flight(st, horizon);
+        }
         self.flight_from(st, horizon, cache)
     }
 
     fn wall_velocity_cached(&self, tau: f64, cache: &mut PhaseCache) -> f64 {
+        if self.amp == 0.0 {
+            return 0.0;
+        }
         if cache.tau != tau {
             let (s, c) = sin_cos(self.omega * tau);
             *cache = PhaseCache { tau, cos: c, sin: s, chain: 0 };
@@ -518,6 +558,62 @@ mod tests {
         // a fresh value is taken at the rounded τ: ω·ulp(τ) ≤ 2π ε, plus the rounding of ωτ
         // (≤ 2π ε/2) and of a few turns: about 12 ε
         assert!(worst <= 16.0 * f64::EPSILON, "cached sin/cos off by {worst:e}");
+    }
+
+    /// Walls at rest (A = 0) take the closed-form path: free fall from rest at the mid-plane
+    /// lands after √(2d/g) at −√(2gd); without gravity a flight lasts gap/|u|. From random states
+    /// (with and without gravity) it agrees with the general root search, which converges on
+    /// the same quadratic, to a few ulp in time and velocity.
+    #[test]
+    fn static_walls_closed_form() {
+        let d: f64 = 0.41;
+        let s = SineSolver::new(Sine { amp: 0.0, omega: 8.0 }, Column::new(1.82, 1.0));
+        let mut st = s.state_at(PhaseTime::ZERO, 0.0, 0.0);
+        match s.flight(&mut st, 10.0) {
+            Flight::Impact { side: Side::Bottom, u_in } => {
+                let t = st.t.since(&PhaseTime::ZERO, s.period());
+                assert!((t - (2.0 * d).sqrt()).abs() <= 4e-16, "{t}");
+                assert!((u_in + (2.0 * d).sqrt()).abs() <= 4e-16, "{u_in}");
+            }
+            other => panic!("{other:?}"),
+        }
+        let free = SineSolver::new(Sine { amp: 0.0, omega: 8.0 }, Column::new(1.82, 0.0));
+        let mut st = free.state_at(PhaseTime::ZERO, 0.1, 0.7);
+        assert!(matches!(free.flight(&mut st, 10.0), Flight::Impact { side: Side::Top, .. }));
+        assert!((st.t.tau - 0.31 / 0.7).abs() <= 1e-16, "{}", st.t.tau);
+        let mut rng = 0x9e3779b97f4a7c15u64;
+        let mut next = || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut checked = 0;
+        for g in [1.0, 0.0] {
+            let s = SineSolver::new(Sine { amp: 0.0, omega: 8.0 }, Column::new(1.82, g));
+            for _ in 0..20_000 {
+                let tau = next() * s.period();
+                let st0 = s.state_at(PhaseTime { n: 0, tau }, (2.0 * next() - 1.0) * d, 4.0 * next() - 2.0);
+                let (mut a, mut b) = (st0, st0);
+                let fa = s.flight(&mut a, 10.0);
+                let fb = s.flight_from(&mut b, 10.0, &mut PhaseCache::default());
+                match (fa, fb) {
+                    (Flight::Impact { side: sa, u_in: ua }, Flight::Impact { side: sb, u_in: ub }) => {
+                        assert_eq!(sa, sb);
+                        let dt = a.t.since(&b.t, s.period()).abs();
+                        let flight = b.t.since(&st0.t, s.period());
+                        // both times are phases in [0, T): a few ulp of T, plus a few of the flight
+                        let ulps = 4.0 * f64::EPSILON * (flight + s.period());
+                        assert!(dt <= ulps, "times differ by {dt:e} in {flight}");
+                        assert!((ua - ub).abs() <= 8.0 * f64::EPSILON * (1.0 + ub.abs()), "u_in {ua} vs {ub}");
+                        checked += 1;
+                    }
+                    (Flight::Horizon, Flight::Horizon) => assert!((a.y - b.y).abs() <= 1e-14),
+                    other => panic!("outcomes differ: {other:?}"),
+                }
+            }
+        }
+        assert!(checked > 30_000, "{checked}");
     }
 
     #[test]
