@@ -11,12 +11,15 @@ pub struct ParabolicSolver {
     /// y″ = −g − Aα″ on each arc.
     rel: [f64; 4],
     bounds: [f64; 5],
+    /// max |y″| over the arcs
+    bound: f64,
 }
 
 impl ParabolicSolver {
     pub fn new(wall: Parabolic, col: Column) -> Self {
         let rel = std::array::from_fn(|k| -col.g - wall.arc_accel(k));
-        ParabolicSolver { wall, col, rel, bounds: *wall.bounds() }
+        let bound = rel.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+        ParabolicSolver { wall, col, rel, bounds: *wall.bounds(), bound }
     }
 }
 
@@ -56,7 +59,7 @@ impl Solver for ParabolicSolver {
         }
     }
     fn accel_bound(&self) -> f64 {
-        self.rel.iter().fold(0.0f64, |m, a| m.max(a.abs()))
+        self.bound
     }
     fn rel_accel(&self, piece: usize, _tau: f64) -> f64 {
         self.rel[piece]

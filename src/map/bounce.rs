@@ -178,6 +178,10 @@ impl<S: Solver> Iterator for Bouncer<S> {
     type Item = Event;
     #[inline]
     fn next(&mut self) -> Option<Event> {
+        // the common case first: nothing pending (a check of the tags, no moves)
+        if self.pending[0].is_none() && self.pending[1].is_none() && !self.done {
+            return Some(self.step());
+        }
         if let Some(e) = self.pending[0].take() {
             return Some(e);
         }
