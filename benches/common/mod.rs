@@ -4,14 +4,26 @@
 use shallowbox::edmd::Scene;
 
 /// (short key, bench name) of each case, in bench order.
-pub const CASES: [(&str, &str); 6] = [
+pub const CASES: [(&str, &str); 7] = [
     ("fig5", "fig5_parabolic_beta0.1_N410"),
     ("sine", "fig5_box_sine_N410"),
     ("n1e4", "square_parabolic_beta0.1_N10000"),
     ("n1e5", "square_parabolic_beta0.1_N100000"),
     ("anchor0.1", "anchor_elastic_phi0.1_N4000"),
     ("anchor0.3", "anchor_elastic_phi0.3_N4000"),
+    ("crystal", "fig5_parabolic_beta0.1_crystal"),
 ];
+
+/// The Fig. 5 β = 0.1 scene (`maps/fig5_beta01.toml`) started from its committed frame at
+/// t = 10⁴ T (`results/fig5/beta01/xyz/frame_010000.xyz`): the compact two-level crystal, the
+/// dense state whose events are the costliest.
+fn crystal() -> Scene {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let text = std::fs::read_to_string(format!("{root}/maps/fig5_beta01.toml")).expect("maps/fig5_beta01.toml");
+    let frame = format!("{root}/results/fig5/beta01/xyz/frame_010000.xyz");
+    let text = text.replace("[grains]\n", &format!("[grains]\nfrom = \"{frame}\"\n"));
+    Scene::from_toml(&text, "crystal").unwrap()
+}
 
 /// The speed anchor's scene (`../shared/anchors/smallenburg-edmd/compare`): N = 4000 elastic
 /// smooth spheres, no gravity, static walls (sine, A = 0, T = 10 time units), h = 1.8σ, in a
@@ -53,6 +65,7 @@ pub fn case(key: &str) -> Option<(Scene, i64)> {
         "n1e5" => (square(100_000), 1),
         "anchor0.1" => (anchor(107.8681), 1),
         "anchor0.3" => (anchor(62.2777), 1),
+        "crystal" => (crystal(), 1),
         _ => return None,
     })
 }

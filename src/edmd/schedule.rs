@@ -214,6 +214,13 @@ impl<S: Solver> System<S> {
                 // F − R with F the free one
                 let (f, r, sg) = if mi == Mode::Free { (i, j, 1.0) } else { (j, i, -1.0) };
                 let (zf, vf) = if f == i { (ri[2], vi[2]) } else { (rj[2], vj[2]) };
+                // contact needs a horizontal distance ≤ 1, and the search window ends by the
+                // rider's release or the horizon: a pair that stays horizontally apart over
+                // that span cannot touch, whatever the free grain's flight (not computed)
+                let span = self.preds[r].wall_t.since(&now, self.period()).min(self.cfg.horizon);
+                if horizontally_apart([dr[0], dr[1]], [dv[0], dv[1]], span) {
+                    return None;
+                }
                 let (end_f, end_r) = (self.wall_end(f), self.preds[r].wall_t);
                 let end = if earlier(end_f, end_r) { end_f } else { end_r };
                 let window = end.since(&now, self.period()).min(self.cfg.horizon);
@@ -270,6 +277,56 @@ impl<S: Solver> System<S> {
             (after(gr.t, best.0, p), best.1)
         } else {
             (NEVER, best.1)
+        }
+    }
+}
+
+/// Whether |h + w s|² stays above 1 + 1e-6 for every s ∈ [0, span]: a horizontal separation `h`
+/// changing at the rate `w` keeps two grains out of contact. (The margin keeps the free–riding
+/// search, which counts f < 1e-13 as a contact, well away from the decision.)
+#[inline]
+fn horizontally_apart(h: [f64; 2], w: [f64; 2], span: f64) -> bool {
+    let a = w[0] * w[0] + w[1] * w[1];
+    let b = h[0] * w[0] + h[1] * w[1];
+    let s = if a > 0.0 && b < 0.0 { (-b / a).min(span.max(0.0)) } else { 0.0 };
+    let (x, y) = (h[0] + w[0] * s, h[1] + w[1] * s);
+    x * x + y * y > 1.0 + 1e-6
+}
+
+#[cfg(test)]
+mod tests {
+    use super::horizontally_apart;
+
+    #[test]
+    fn horizontal_rejection_is_exact() {
+        // passing by at closest distance b (reached at s = 2): apart iff b² > 1 + 1e-6
+        for (b, apart) in [(1.01, true), (0.99, false), (1.0, false), (1.0000006, true)] {
+            assert_eq!(horizontally_apart([-2.0, b], [1.0, 0.0], 10.0), apart, "b = {b}");
+        }
+        // the closest approach lies beyond the span: only the distance at its end counts
+        assert!(horizontally_apart([-2.0, 0.0], [1.0, 0.0], 0.9));
+        assert!(!horizontally_apart([-2.0, 0.0], [1.0, 0.0], 1.0));
+        // receding, or at rest: the distance now decides
+        assert!(horizontally_apart([1.5, 0.0], [1.0, 0.0], 100.0));
+        assert!(!horizontally_apart([0.9, 0.0], [1.0, 0.0], 100.0));
+        assert!(horizontally_apart([0.0, 1.2], [0.0, 0.0], 100.0));
+        // against a brute-force scan of the span
+        let mut x = 0.5f64;
+        for _ in 0..2000 {
+            let mut r = || {
+                x = (x * 3.9 * (1.0 - x)).clamp(1e-9, 1.0 - 1e-9);
+                4.0 * x - 2.0
+            };
+            let (h, w, span) = ([r(), r()], [r(), r()], 1.0 + 0.5 * r());
+            let min = (0..=20_000)
+                .map(|k| {
+                    let s = span * k as f64 / 20_000.0;
+                    (h[0] + w[0] * s).powi(2) + (h[1] + w[1] * s).powi(2)
+                })
+                .fold(f64::INFINITY, f64::min);
+            if (min - 1.0).abs() > 1e-3 {
+                assert_eq!(horizontally_apart(h, w, span), min > 1.0, "h {h:?} w {w:?} span {span}");
+            }
         }
     }
 }
