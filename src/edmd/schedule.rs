@@ -100,6 +100,8 @@ impl<S: Solver> System<S> {
         let i_free = self.grains[i].mode == Mode::Free;
         let all_free = i_free && self.n_riding == 0;
         let (grains, free, next) = (&self.grains[..], &self.free[..], self.cells.links());
+        let (preds, period, horizon) = (&self.preds[..], self.period(), self.cfg.horizon);
+        let i_span = if i_free { 0.0 } else { preds[i].wall_t.since(&now, period).min(horizon) };
         let probe = Probe { ri, vi, now_tau: now.tau, g: self.g(), pz: self.period_or_0, exclude };
         let mut best = (best_s, best_j);
         let lanes = &mut self.lanes;
@@ -131,7 +133,22 @@ impl<S: Solver> System<S> {
                                 lanes.flush(&probe, &mut best);
                             }
                         } else {
-                            lanes.slow.push((j, [sx, sy]));
+                            // a pair with a rider is ruled out here when it stays horizontally
+                            // apart: until the rider's release (or the horizon) for a free and a
+                            // riding grain, as their contact search would; for ever for two
+                            // riders, whose separation is linear in time
+                            let gj = &grains[ju];
+                            let sj = now.since(&gj.t, period);
+                            let h = [ri[0] - (gj.r[0] + gj.v[0] * sj) - sx, ri[1] - (gj.r[1] + gj.v[1] * sj) - sy];
+                            let w = [vi[0] - gj.v[0], vi[1] - gj.v[1]];
+                            let span = match (i_free, free[ju]) {
+                                (false, false) => f64::INFINITY,
+                                (false, true) => i_span,
+                                _ => preds[ju].wall_t.since(&now, period).min(horizon),
+                            };
+                            if !horizontally_apart(h, w, span) {
+                                lanes.slow.push((j, [sx, sy]));
+                            }
                         }
                     }
                     j = next[ju];
@@ -214,13 +231,6 @@ impl<S: Solver> System<S> {
                 // F − R with F the free one
                 let (f, r, sg) = if mi == Mode::Free { (i, j, 1.0) } else { (j, i, -1.0) };
                 let (zf, vf) = if f == i { (ri[2], vi[2]) } else { (rj[2], vj[2]) };
-                // contact needs a horizontal distance ≤ 1, and the search window ends by the
-                // rider's release or the horizon: a pair that stays horizontally apart over
-                // that span cannot touch, whatever the free grain's flight (not computed)
-                let span = self.preds[r].wall_t.since(&now, self.period()).min(self.cfg.horizon);
-                if horizontally_apart([dr[0], dr[1]], [dv[0], dv[1]], span) {
-                    return None;
-                }
                 let (end_f, end_r) = (self.wall_end(f), self.preds[r].wall_t);
                 let end = if earlier(end_f, end_r) { end_f } else { end_r };
                 let window = end.since(&now, self.period()).min(self.cfg.horizon);
