@@ -131,3 +131,26 @@ fn a_crossing_delay_of_1e21_periods_is_never() {
         assert!(sys.now.periods(period) < 20.0);
     })
 }
+
+/// Static walls (sine, A = 0) without gravity, rough and inelastic: a cooling layer whose grains
+/// end up with flights far longer than a period. The flights are closed form over any time, so
+/// the run needs no horizon re-checks (with a one-period window they were most of its events),
+/// and it still reaches its end with the wall impacts of a cooling gas.
+#[test]
+fn static_walls_need_no_horizon_rechecks() {
+    let mut sc = scene("sine", "amp = 0.0\nomega = 6.283185307179586", 300, 0.7, 1e-5);
+    sc.bx.gravity = 0.0;
+    let st = start(&sc).unwrap();
+    assert!(st.cfg.horizon.is_infinite());
+    with_solver!(st.solver, s => {
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        let end = PhaseTime { n: 200, tau: 0.0 };
+        let k = sys.run_until(end, 50_000_000);
+        let c = sys.counts;
+        println!("{k} events: pair {} wall {} cross {} stale {} horizon {}", c.pair, c.wall_bottom + c.wall_top, c.cross, c.stale, c.horizon);
+        // it stopped because its next event lies after the end, not at the event cap
+        assert!(k < 50_000_000 && sys.now <= end && sys.now.periods(sys.period()) > 150.0, "{:?}", sys.now);
+        assert_eq!(c.horizon, 0);
+        assert!(c.wall_bottom > 1000 && c.wall_top > 1000 && c.pair > 1000);
+    })
+}

@@ -14,7 +14,8 @@
 //! - Particle-local times: a grain is moved only at its own events; its vertical motion is the
 //!   core's 1D problem (`impact::Solver`, wall frame), its horizontal motion is linear.
 //! - Wall events: `Solver::flight_cached` on a copy of the vertical state with a one-period
-//!   window and the grain's own phase cache (a `Horizon` result schedules a re-check); the
+//!   window (no window for static walls) and the grain's own phase cache (a `Horizon` result
+//!   schedules a re-check); the
 //!   cached state is applied when the event fires, so one grain without horizontal motion
 //!   reproduces `map::Bouncer` bit for bit wherever both search one period at a time (T at
 //!   least a tenth of the fall time across the gap, see `Config::horizon`). The flight is
@@ -87,7 +88,8 @@ pub fn start(sc: &Scene) -> Result<Start> {
     let cfg = Config {
         lx: sc.bx.lx,
         ly: sc.bx.ly,
-        horizon: unit,
+        // static walls: a flight is closed form over any time, so it needs no re-checks
+        horizon: if with_solver!(&solver, s => s.static_walls()) { f64::INFINITY } else { unit },
         tc: sc.run.tc * unit,
         tc_walls: sc.run.tc_walls,
         v0: sc.run.v0,

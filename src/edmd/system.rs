@@ -18,7 +18,8 @@ use crate::wall::Side;
 pub struct Config {
     pub lx: f64,
     pub ly: f64,
-    /// search window of a wall flight: one period T, or 1 time unit without a period.
+    /// search window of a wall flight: one period T, or 1 time unit without a period; infinite
+    /// for static walls, whose flights are closed form over any time.
     /// `map::Bouncer` searches max(T, √(4d/g)/10) (its idle limit of 100 fall times across the
     /// gap over MAX_IDLE_PERIODS): the same window unless T is below a tenth of that fall time
     pub horizon: f64,

@@ -109,6 +109,11 @@ pub trait Solver: Send + Sync + Clone {
     fn wall_velocity_cached(&self, tau: f64, _cache: &mut PhaseCache) -> f64 {
         self.wall_velocity(tau)
     }
+    /// Whether the walls stand still, so that `flight` is closed form over any horizon (an
+    /// infinite one included) and needs no window.
+    fn static_walls(&self) -> bool {
+        false
+    }
     /// Free flight by `dt` ≥ 0, ignoring the walls.
     fn advance(&self, st: &mut VState, dt: f64);
 

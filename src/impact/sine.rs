@@ -273,38 +273,33 @@ impl SineSolver {
         }
     }
 
-    /// The flight between walls that stand still (A = 0): y″ = −g on the one piece of a period,
-    /// so each gap is a quadratic in time and its first contact is closed form, as on a
-    /// parabolic arc. Uses no phase, so it leaves any sin/cos cache untouched.
+    /// The flight between walls that stand still (A = 0): y″ = −g at all times, so each gap is
+    /// a quadratic in time and its first contact is closed form (as on a parabolic arc), over
+    /// any horizon, infinite included: no phase enters, so no window is needed. With no impact
+    /// within the horizon the state is advanced to its end; with none ever (no gravity, u = 0)
+    /// the state stays and its time becomes `PhaseTime::NEVER`. Leaves any sin/cos cache alone.
     fn static_flight(&self, st: &mut VState, horizon: f64) -> Flight {
         let d = self.col.d;
         let a = -self.col.g;
-        let mut left = horizon;
-        loop {
-            let span = (self.period - st.t.tau).max(0.0);
-            let s_max = if span < left { span } else { left };
-            let (y, u) = (st.y, st.u);
-            // a wall the grain leaves while accelerated away from it is out of reach
-            let sb = if u < 0.0 || a < 0.0 { first_contact(y + d, u, a, s_max) } else { None };
-            let stop = if u > 0.0 { first_contact(d - y, -u, -a, s_max) } else { None };
-            if let Some((s, side)) = earliest(sb, stop) {
-                st.y = if side == Side::Bottom { -d } else { d };
-                st.u = u + a * s;
-                self.step_by(st, s, span, false);
-                return Flight::Impact { side, u_in: st.u };
-            }
-            st.y = (y + s_max * (u + 0.5 * a * s_max)).clamp(-d, d);
-            st.u = u + a * s_max;
-            self.step_by(st, s_max, span, false);
-            if s_max >= span {
-                left -= span;
-                if left <= 0.0 {
-                    return Flight::Horizon;
-                }
-            } else {
-                return Flight::Horizon;
-            }
+        let (y, u) = (st.y, st.u);
+        // a wall the grain leaves while accelerated away from it is out of reach
+        let sb = if u < 0.0 || a < 0.0 { first_contact(y + d, u, a, horizon) } else { None };
+        let stop = if u > 0.0 { first_contact(d - y, -u, -a, horizon) } else { None };
+        st.piece = 0;
+        if let Some((s, side)) = earliest(sb, stop) {
+            st.y = if side == Side::Bottom { -d } else { d };
+            st.u = u + a * s;
+            st.t.advance(s, self.period);
+            return Flight::Impact { side, u_in: st.u };
         }
+        if horizon.is_finite() {
+            st.y = (y + horizon * (u + 0.5 * a * horizon)).clamp(-d, d);
+            st.u = u + a * horizon;
+            st.t.advance(horizon, self.period);
+        } else {
+            st.t = PhaseTime::NEVER;
+        }
+        Flight::Horizon
     }
 
     /// Advance the clock by s ≤ span within the flight's window (`wrap`: the window of the last
@@ -467,6 +462,9 @@ impl Solver for SineSolver {
     fn accel_bound(&self) -> f64 {
         self.col.g + self.amp * self.omega * self.omega
     }
+    fn static_walls(&self) -> bool {
+        self.amp == 0.0
+    }
     fn rel_accel(&self, _piece: usize, tau: f64) -> f64 {
         -self.col.g - self.wall.accel(tau)
     }
@@ -602,10 +600,15 @@ mod tests {
                         assert_eq!(sa, sb);
                         let dt = a.t.since(&b.t, s.period()).abs();
                         let flight = b.t.since(&st0.t, s.period());
-                        // both times are phases in [0, T): a few ulp of T, plus a few of the flight
-                        let ulps = 4.0 * f64::EPSILON * (flight + s.period());
-                        assert!(dt <= ulps, "times differ by {dt:e} in {flight}");
-                        assert!((ua - ub).abs() <= 8.0 * f64::EPSILON * (1.0 + ub.abs()), "u_in {ua} vs {ub}");
+                        // both times are phases in [0, T): a few ulp of T and of the flight,
+                        // plus the root's conditioning: the gap's rounding (≤ ε·2d) over the
+                        // approach speed (near-grazing impacts are ill-conditioned)
+                        let cond = 2.0 * d / ub.abs();
+                        let ulps = 4.0 * f64::EPSILON * (flight + s.period() + cond);
+                        assert!(dt <= ulps, "times differ by {dt:e} in {flight}: {st0:?} -> {a:?} / {b:?}");
+                        // u_in = u − g s inherits g times the time's error
+                        let du = 8.0 * f64::EPSILON * (1.0 + ub.abs()) + g * ulps;
+                        assert!((ua - ub).abs() <= du, "u_in {ua} vs {ub}");
                         checked += 1;
                     }
                     (Flight::Horizon, Flight::Horizon) => assert!((a.y - b.y).abs() <= 1e-14),
@@ -614,6 +617,23 @@ mod tests {
             }
         }
         assert!(checked > 30_000, "{checked}");
+        // any horizon, an infinite one included: the same impact; none ever without gravity
+        // and vertical motion (its time is then NEVER, the state unchanged)
+        let st0 = s.state_at(PhaseTime { n: 3, tau: 0.1 }, 0.2, 1e-9);
+        let (mut a, mut b) = (st0, st0);
+        s.flight(&mut a, 10.0);
+        s.flight(&mut b, f64::INFINITY);
+        assert_eq!(a, b);
+        let mut c = free.state_at(PhaseTime { n: 3, tau: 0.1 }, 0.2, 1e-9);
+        assert!(matches!(free.flight(&mut c, f64::INFINITY), Flight::Impact { side: Side::Top, .. }));
+        approx::assert_relative_eq!(
+            c.t.since(&PhaseTime { n: 3, tau: 0.1 }, free.period()),
+            0.21e9,
+            max_relative = 1e-12
+        );
+        let mut rest = free.state_at(PhaseTime { n: 3, tau: 0.1 }, 0.2, 0.0);
+        assert_eq!(free.flight(&mut rest, f64::INFINITY), Flight::Horizon);
+        assert_eq!((rest.t, rest.y, rest.u), (PhaseTime::NEVER, 0.2, 0.0));
     }
 
     #[test]
