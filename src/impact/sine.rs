@@ -433,9 +433,16 @@ impl Solver for SineSolver {
         self.col
     }
     fn wall_offset(&self, tau: f64) -> f64 {
+        // static walls: no sin/cos for a zero
+        if self.amp == 0.0 {
+            return 0.0;
+        }
         self.wall.offset(tau)
     }
     fn wall_velocity(&self, tau: f64) -> f64 {
+        if self.amp == 0.0 {
+            return 0.0;
+        }
         self.wall.velocity(tau)
     }
     fn kick(&self, _side: Side) -> f64 {
