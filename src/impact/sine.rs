@@ -202,7 +202,10 @@ impl SineSolver {
                     } else {
                         lo = sn;
                     }
-                    if m.g == 0.0 || !(hi - lo > 4.0 * f64::EPSILON * hi) {
+                    // collapsed; the floor ε²·s_max ends a bracket [0, hi] around a root at
+                    // the window's start (a grain on its wall, approaching), where the relative
+                    // test alone never would (~110 halvings, inside the cap)
+                    if m.g == 0.0 || !(hi - lo > 4.0 * f64::EPSILON * hi + f64::EPSILON * f64::EPSILON * s_max) {
                         best = Some((hi, p_hi.u, p_hi));
                     }
                 }

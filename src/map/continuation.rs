@@ -1,0 +1,501 @@
+//! Pseudo-arclength continuation of a periodic orbit of the impact map in one parameter, with
+//! its bifurcations located on the branch: period doubling (a multiplier through −1, with
+//! branch switching onto the doubled orbit), fold (+1), Neimark–Sacker (a complex pair through
+//! the unit circle), and the non-smooth ends of the orbit (grazing, chattering onset, sticking,
+//! border crossings of the parabolic profile's joints).
+//!
+//! Unknowns z = (θ₀, v₀/V, λ/Λ): start phase in periods, start velocity and parameter in the
+//! fixed scales V (1 + Aω at the start) and Λ (|λ₀|, at least 1e-3). Equations: the cycle residual
+//! F = P^m(t₀, v₀) − (t₀ + nT, v₀) scaled the same way. ∂F/∂(θ₀, v₀) is the exact Jacobian;
+//! ∂F/∂λ is a central difference of the exact residual (step 1e-6 Λ: the residual is exact to
+//! round-off, so the difference is good to ~1e-9 relative, which slows Newton's quadratic
+//! convergence to a fast linear one but does not move the solution).
+use super::cycle::{eval, has_joints, Cycle, Eval, Fail, Family};
+use super::jacobian::{multipliers, Mat2};
+use super::linalg::{null_vector, solve};
+
+/// What happens at a located point of a branch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum EventKind {
+    /// A real multiplier through −1.
+    PeriodDoubling,
+    /// A real multiplier through +1 (the branch turns back in the parameter).
+    Fold,
+    /// A complex pair through the unit circle (det M = 1 while complex).
+    NeimarkSacker,
+    /// A flight touches a wall with zero relative velocity: the wall sequence changes.
+    Grazing,
+    /// An impact's relative velocity goes to zero: chattering begins.
+    Chatter,
+    /// The grain starts riding a wall.
+    Sticking,
+    /// An impact crosses a joint of the parabolic profile (its wall acceleration jumps).
+    Border,
+    /// The end of the requested parameter range.
+    RangeEnd,
+    /// The point budget is spent, or the corrector failed for an unexplained reason.
+    Stopped,
+}
+
+impl EventKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            EventKind::PeriodDoubling => "period_doubling",
+            EventKind::Fold => "fold",
+            EventKind::NeimarkSacker => "neimark_sacker",
+            EventKind::Grazing => "grazing",
+            EventKind::Chatter => "chatter",
+            EventKind::Sticking => "sticking",
+            EventKind::Border => "border",
+            EventKind::RangeEnd => "range_end",
+            EventKind::Stopped => "stopped",
+        }
+    }
+}
+
+/// One point of a branch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BranchPoint {
+    pub lam: f64,
+    /// Start phase θ₀ (periods) and lab start velocity v₀.
+    pub x: [f64; 2],
+    pub eval: Eval,
+    /// Multipliers (re, im), larger modulus first.
+    pub mult: [(f64, f64); 2],
+    pub stable: bool,
+    pub event: Option<EventKind>,
+    z: [f64; 3],
+    tangent: [f64; 3],
+}
+
+impl BranchPoint {
+    /// The test functions (1 + tr M + det M, 1 − tr M + det M, det M − 1 while complex): each
+    /// vanishes at a period doubling, fold and Neimark–Sacker point. (Along any cycle of a
+    /// dissipative grain det M = r_n^{2m} < 1, so the third never vanishes for r_n < 1.)
+    pub fn tests(&self) -> [f64; 3] {
+        tests_of(&self.eval.mono)
+    }
+}
+
+fn tests_of(m: &Mat2) -> [f64; 3] {
+    let tr = m[0][0] + m[1][1];
+    let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+    let ns = if tr * tr < 4.0 * det { det - 1.0 } else { f64::NAN };
+    [1.0 + tr + det, 1.0 - tr + det, ns]
+}
+
+/// A followed branch: one cycle, its points in parameter order along the arclength.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Branch {
+    pub cycle: Cycle,
+    pub points: Vec<BranchPoint>,
+    /// The branch this one was switched from at a period doubling.
+    pub parent: Option<usize>,
+}
+
+/// Step control and limits of a continuation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Options {
+    /// Parameter range [min, max] the branch is followed in.
+    pub range: [f64; 2],
+    /// Largest number of points per direction of a branch.
+    pub max_points: usize,
+    /// First, largest and smallest step in scaled arclength.
+    pub step: f64,
+    pub max_step: f64,
+    pub min_step: f64,
+    /// Period doublings followed by branch switching, nested (0: none).
+    pub switch_depth: u32,
+    /// Fill the grazing monitor at every point (costs ~50 free flights per impact).
+    pub watch_gaps: bool,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            range: [f64::NEG_INFINITY, f64::INFINITY],
+            max_points: 2000,
+            step: 0.01,
+            max_step: 0.05,
+            min_step: 1e-5,
+            switch_depth: 1,
+            watch_gaps: true,
+        }
+    }
+}
+
+/// Relative step of the central difference in the parameter (units of Λ).
+const DIFF: f64 = 1e-6;
+/// Newton iterations per correction.
+const NEWTON_ITERS: usize = 12;
+/// A correction converges once its last step is below this (scaled units).
+const NEWTON_TOL: f64 = 1e-12;
+/// Cosine between successive tangents below which a step is retried shorter.
+const MIN_COS: f64 = 0.95;
+/// Located points: stop once the bracket in scaled arclength is below this.
+const LOCATE_TOL: f64 = 1e-13;
+
+/// The one-parameter problem in scaled unknowns.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    pub family: Family,
+    pub cycle: Cycle,
+    /// Velocity and parameter scales V, Λ.
+    pub vs: f64,
+    pub ls: f64,
+    joints: bool,
+}
+
+impl Problem {
+    pub fn new(family: Family, cycle: Cycle, lam0: f64) -> std::result::Result<Problem, Fail> {
+        let setup = family.setup(&[lam0]).map_err(|_| Fail::Domain)?;
+        let vs = 1.0 + setup.amp * setup.omega;
+        let joints = has_joints(&family, &[lam0]);
+        Ok(Problem { family, cycle, vs, ls: lam0.abs().max(1e-3), joints })
+    }
+
+    fn unscale(&self, z: &[f64; 3]) -> ([f64; 2], f64) {
+        ([z[0], z[1] * self.vs], z[2] * self.ls)
+    }
+
+    fn residual(&self, z: &[f64; 3], watch: bool) -> std::result::Result<Eval, Fail> {
+        let (x, lam) = self.unscale(z);
+        eval(&self.family, &self.cycle, x, &[lam], watch)
+    }
+
+    /// Scaled residual (2) and Jacobian rows (2 × 3) at z.
+    fn system(&self, z: &[f64; 3]) -> std::result::Result<(Eval, [f64; 2], [[f64; 3]; 2]), Fail> {
+        let e = self.residual(z, false)?;
+        let r = [e.f[0], e.f[1] / self.vs];
+        let fl = self.d_lambda(z)?;
+        let j = [
+            [e.fx[0][0], e.fx[0][1] * self.vs, fl[0]],
+            [e.fx[1][0] / self.vs, e.fx[1][1], fl[1]],
+        ];
+        Ok((e, r, j))
+    }
+
+    /// ∂(scaled F)/∂(λ/Λ) by a central difference of the exact residual.
+    fn d_lambda(&self, z: &[f64; 3]) -> std::result::Result<[f64; 2], Fail> {
+        let (mut a, mut b) = (*z, *z);
+        a[2] += DIFF;
+        b[2] -= DIFF;
+        let (ea, eb) = (self.residual(&a, false)?, self.residual(&b, false)?);
+        Ok([(ea.f[0] - eb.f[0]) / (2.0 * DIFF), (ea.f[1] - eb.f[1]) / (2.0 * DIFF * self.vs)])
+    }
+
+    /// Newton on F = 0 with λ fixed (the start of a branch).
+    pub fn converge_at(&self, x: [f64; 2], lam: f64) -> std::result::Result<[f64; 3], Fail> {
+        let mut z = [x[0], x[1] / self.vs, lam / self.ls];
+        for _ in 0..NEWTON_ITERS {
+            let (_, r, j) = self.system(&z)?;
+            let dz = solve(&[[j[0][0], j[0][1]], [j[1][0], j[1][1]]], &[-r[0], -r[1]]).ok_or(Fail::Newton)?;
+            z[0] += dz[0];
+            z[1] += dz[1];
+            if dz[0].abs().max(dz[1].abs()) < NEWTON_TOL {
+                return Ok(z);
+            }
+            if !(dz[0].abs() < 0.2 && dz[1].abs() < 0.5) {
+                return Err(Fail::Newton);
+            }
+        }
+        Err(Fail::Newton)
+    }
+
+    /// Pseudo-arclength correction: F(z) = 0 on the hyperplane t·(z − zp) = 0.
+    fn correct(&self, zp: &[f64; 3], t: &[f64; 3]) -> std::result::Result<([f64; 3], usize), Fail> {
+        let mut z = *zp;
+        for it in 0..NEWTON_ITERS {
+            let (_, r, j) = self.system(&z)?;
+            let c = t[0] * (z[0] - zp[0]) + t[1] * (z[1] - zp[1]) + t[2] * (z[2] - zp[2]);
+            let dz = solve(&[j[0], j[1], *t], &[-r[0], -r[1], -c]).ok_or(Fail::Newton)?;
+            for k in 0..3 {
+                z[k] += dz[k];
+            }
+            let size = dz.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            if size < NEWTON_TOL {
+                return Ok((z, it + 1));
+            }
+            if !(size < 0.2) {
+                return Err(Fail::Newton);
+            }
+        }
+        Err(Fail::Newton)
+    }
+
+    /// The branch point at z with its tangent oriented along `prev`.
+    fn point(&self, z: [f64; 3], prev: &[f64; 3]) -> std::result::Result<BranchPoint, Fail> {
+        let (_, _, j) = self.system(&z)?;
+        let mut t = null_vector(&j).ok_or(Fail::Newton)?;
+        if dot(&t, prev) < 0.0 {
+            t = t.map(|x| -x);
+        }
+        let e = self.residual(&z, true)?;
+        let (x, lam) = self.unscale(&z);
+        let mult = multipliers(e.mono);
+        let stable = mult.iter().all(|(re, im)| re.hypot(*im) < 1.0);
+        Ok(BranchPoint { lam, x, eval: e, mult, stable, event: None, z, tangent: t })
+    }
+
+    /// The point at arclength s from `a` along its tangent.
+    fn at_arclength(&self, a: &BranchPoint, s: f64) -> std::result::Result<BranchPoint, Fail> {
+        let zp = add(&a.z, &a.tangent, s);
+        let (z, _) = self.correct(&zp, &a.tangent)?;
+        self.point(z, &a.tangent)
+    }
+
+    /// Root of `f` along the arclength from `a` (f(0) = fa) to s = h (f = fb), opposite signs:
+    /// Illinois regula falsi, to LOCATE_TOL in s.
+    fn locate(
+        &self,
+        a: &BranchPoint,
+        h: f64,
+        fa: f64,
+        fb: f64,
+        f: &dyn Fn(&BranchPoint) -> f64,
+    ) -> std::result::Result<BranchPoint, Fail> {
+        let (mut s0, mut f0, mut s1, mut f1) = (0.0, fa, h, fb);
+        let mut best: Option<BranchPoint> = None;
+        let mut side = 0i8;
+        for _ in 0..100 {
+            let mut s = s1 - f1 * (s1 - s0) / (f1 - f0);
+            if !(s > s0.min(s1) && s < s0.max(s1)) {
+                s = 0.5 * (s0 + s1);
+            }
+            let p = self.at_arclength(a, s)?;
+            let fp = f(&p);
+            let done = fp == 0.0 || (s1 - s0).abs() < LOCATE_TOL;
+            if (fp < 0.0) == (f1 < 0.0) {
+                s1 = s;
+                f1 = fp;
+                if side == 1 {
+                    f0 *= 0.5;
+                }
+                side = 1;
+            } else {
+                s0 = s;
+                f0 = fp;
+                if side == -1 {
+                    f1 *= 0.5;
+                }
+                side = -1;
+            }
+            best = Some(p);
+            if done || (s1 - s0).abs() < LOCATE_TOL {
+                break;
+            }
+        }
+        best.ok_or(Fail::Newton)
+    }
+
+    /// The last good point between `a` (good) and arclength h (fails), by bisection to
+    /// LOCATE_TOL in s; with the failure met just beyond it.
+    fn locate_end(&self, a: &BranchPoint, h: f64, sig: &[usize]) -> (BranchPoint, Fail) {
+        let (mut lo, mut hi) = (0.0, h);
+        let mut good = a.clone();
+        let mut why = Fail::Newton;
+        while hi - lo > LOCATE_TOL {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            match self.at_arclength(a, mid) {
+                Ok(p) if self.sig(&p) == sig && cos(&p.tangent, &a.tangent) > 0.0 => {
+                    lo = mid;
+                    good = p;
+                }
+                Ok(_) => {
+                    why = Fail::Sequence;
+                    hi = mid;
+                }
+                Err(e) => {
+                    why = e;
+                    hi = mid;
+                }
+            }
+        }
+        (good, why)
+    }
+
+    /// Follow the branch from the converged point z0 in direction `dir` (±1 along the tangent's
+    /// λ component, or `seed` if given) until an end event. The first point is z0 itself.
+    pub fn follow(&self, z0: [f64; 3], seed: [f64; 3], opts: &Options) -> Vec<BranchPoint> {
+        let mut out = Vec::new();
+        let Ok(mut a) = self.point(z0, &seed) else { return out };
+        let mut sig = self.sig(&a);
+        let mut h = opts.step;
+        out.push(a.clone());
+        while out.len() < opts.max_points {
+            let b = match self.at_arclength(&a, h) {
+                Ok(b) if cos(&b.tangent, &a.tangent) >= MIN_COS || h <= opts.min_step => Ok(b),
+                Ok(_) => Err(Fail::Newton),
+                Err(e) => Err(e),
+            };
+            let b = match b {
+                Ok(b) => b,
+                Err(_) if h > opts.min_step => {
+                    h = (0.5 * h).max(opts.min_step);
+                    continue;
+                }
+                Err(_) => {
+                    // a genuine end: the orbit stops existing with this wall sequence
+                    let (p, why) = self.locate_end(&a, h, &sig);
+                    let kind = self.end_kind(&p, why);
+                    out.push(BranchPoint { event: Some(kind), ..p });
+                    return out;
+                }
+            };
+            // border crossings (parabolic joints): located, then the branch goes on
+            let sb = self.sig(&b);
+            let b = if self.joints && sb != sig {
+                let (p, _) = self.locate_end(&a, h, &sig);
+                out.push(BranchPoint { event: Some(EventKind::Border), ..p });
+                sig = sb;
+                b
+            } else {
+                b
+            };
+            // smooth events, in the order met along the step
+            let (ta, tb) = (a.tests(), b.tests());
+            let mut found: Vec<BranchPoint> = Vec::new();
+            for (k, kind) in [EventKind::PeriodDoubling, EventKind::Fold, EventKind::NeimarkSacker].iter().enumerate() {
+                if ta[k].is_finite() && tb[k].is_finite() && (ta[k] < 0.0) != (tb[k] < 0.0) {
+                    if let Ok(p) = self.locate(&a, h, ta[k], tb[k], &|p: &BranchPoint| p.tests()[k]) {
+                        found.push(BranchPoint { event: Some(*kind), ..p });
+                    }
+                }
+            }
+            found.sort_by(|p, q| dot(&sub(&p.z, &a.z), &a.tangent).total_cmp(&dot(&sub(&q.z, &a.z), &a.tangent)));
+            out.extend(found);
+            // range end
+            let [lo, hi] = opts.range;
+            if !(b.lam >= lo && b.lam <= hi) {
+                let bound = if b.lam < lo { lo } else { hi };
+                let f = |p: &BranchPoint| p.lam - bound;
+                if let Ok(p) = self.locate(&a, h, a.lam - bound, b.lam - bound, &f) {
+                    out.push(BranchPoint { event: Some(EventKind::RangeEnd), ..p });
+                }
+                return out;
+            }
+            out.push(b.clone());
+            // step control from the corrector's effort, measured by the tangent's turn
+            let c = cos(&b.tangent, &a.tangent);
+            h = if c > 0.999 { (1.5 * h).min(opts.max_step) } else if c < 0.99 { (0.7 * h).max(opts.min_step) } else { h };
+            a = b;
+        }
+        if let Some(last) = out.last_mut() {
+            last.event = Some(EventKind::Stopped);
+        }
+        out
+    }
+
+    /// Which non-smooth event ends the branch at its last good point `p`, failing beyond with `why`.
+    fn end_kind(&self, p: &BranchPoint, why: Fail) -> EventKind {
+        let scale = self.vs;
+        let d = self.family.setup(&[p.lam]).map(|s| s.column().d).unwrap_or(1.0);
+        let gap = p.eval.min_gap / d.max(1e-300);
+        let slow = p.eval.min_u_in / scale;
+        match why {
+            Fail::Sticks => EventKind::Sticking,
+            _ if gap < 1e-3 && gap <= slow => EventKind::Grazing,
+            _ if slow < 1e-3 => EventKind::Chatter,
+            Fail::Domain => EventKind::RangeEnd,
+            _ => EventKind::Stopped,
+        }
+    }
+
+    /// The piece of each impact where pieces are joints of the wall motion (else empty).
+    fn sig(&self, p: &BranchPoint) -> Vec<usize> {
+        if self.joints {
+            p.eval.hits.iter().map(|h| h.piece).collect()
+        } else {
+            Vec::new()
+        }
+    }
+
+    /// The whole branch through the converged start z0, both directions, in arclength order.
+    pub fn branch(&self, z0: [f64; 3], opts: &Options) -> std::result::Result<Vec<BranchPoint>, Fail> {
+        let (_, _, j) = self.system(&z0)?;
+        let t = null_vector(&j).ok_or(Fail::Newton)?;
+        let t = if t[2] < 0.0 { t.map(|x| -x) } else { t };
+        let fwd = self.follow(z0, t, opts);
+        let mut back = self.follow(z0, t.map(|x| -x), opts);
+        back.reverse();
+        back.pop(); // z0 again
+        back.extend(fwd);
+        Ok(back)
+    }
+
+    /// The doubled orbit born at the period-doubling point `p`: a point on it near p (offset by
+    /// `eps` along the −1 eigenvector, corrected on the hyperplane across it) and the direction
+    /// leading away from p.
+    pub fn switch_at(&self, p: &BranchPoint, eps: f64) -> Option<(Problem, [f64; 3], [f64; 3])> {
+        let m = p.eval.mono;
+        // (M + I) e = 0
+        let (a, b, c, d) = (m[0][0] + 1.0, m[0][1], m[1][0], m[1][1] + 1.0);
+        let e = if a.hypot(b) >= c.hypot(d) { [b, -a] } else { [-d, c] };
+        // to scaled coordinates: θ = t/T, ṽ = v/V
+        let es = [e[0] / p.eval.period, e[1] / self.vs];
+        let n = es[0].hypot(es[1]);
+        if !(n > 0.0) {
+            return None;
+        }
+        let dir = [es[0] / n, es[1] / n, 0.0];
+        let double = Problem { cycle: self.cycle.doubled(), ..self.clone() };
+        for sign in [1.0, -1.0] {
+            let zp = add(&p.z, &dir, sign * eps);
+            let Ok((z, _)) = double.correct(&zp, &dir) else { continue };
+            // a genuine doubled orbit: its half-cycle does not close
+            let Ok(e) = double.residual(&z, false) else { continue };
+            let half = &e.hits[self.cycle.sides.len() - 1];
+            if (half.v_out - z[1] * self.vs).abs() > 1e-3 * eps * self.vs {
+                return Some((double, z, dir.map(|x| x * sign)));
+            }
+        }
+        None
+    }
+
+    /// The branch from z0 and, up to `opts.switch_depth` nested levels, the doubled branches
+    /// switched onto at its period doublings.
+    pub fn branches(&self, z0: [f64; 3], opts: &Options) -> std::result::Result<Vec<Branch>, Fail> {
+        let pts = self.branch(z0, opts)?;
+        let mut out = vec![Branch { cycle: self.cycle.clone(), points: pts, parent: None }];
+        let mut todo = vec![(0usize, self.clone(), 0u32)];
+        while let Some((idx, prob, depth)) = todo.pop() {
+            if depth >= opts.switch_depth {
+                continue;
+            }
+            let pds: Vec<BranchPoint> =
+                out[idx].points.iter().filter(|p| p.event == Some(EventKind::PeriodDoubling)).cloned().collect();
+            for pd in pds {
+                let Some((double, z, dir)) = prob.switch_at(&pd, 1e-3) else { continue };
+                let mut pts = vec![BranchPoint { event: Some(EventKind::PeriodDoubling), ..pd.clone() }];
+                // the switch point itself carries the doubled cycle's monodromy M²
+                if let Ok(p) = double.point(pd.z, &dir) {
+                    pts[0] = BranchPoint { event: Some(EventKind::PeriodDoubling), ..p };
+                }
+                pts.extend(double.follow(z, dir, opts));
+                out.push(Branch { cycle: double.cycle.clone(), points: pts, parent: Some(idx) });
+                todo.push((out.len() - 1, double.clone(), depth + 1));
+            }
+        }
+        Ok(out)
+    }
+}
+
+
+fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn cos(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    dot(a, b) / (dot(a, a) * dot(b, b)).sqrt()
+}
+
+fn add(a: &[f64; 3], t: &[f64; 3], s: f64) -> [f64; 3] {
+    [a[0] + s * t[0], a[1] + s * t[1], a[2] + s * t[2]]
+}
+
+fn sub(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
