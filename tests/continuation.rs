@@ -40,8 +40,13 @@ fn sine_ball(n: u32, r: f64, omega: f64) -> (Problem, [f64; 3], f64, f64) {
     // stable orbit: a < 0, so cos φ > 0, and W > 0, so sin φ = −Γ_fold/Γ < 0
     let phi = 2.0 * PI - (g_fold / gamma0).asin();
     let v_out = n as f64 * PI / omega;
-    let fixed =
-        Fixed { profile: Some(Profile::Sine), omega: Some(omega), rn: Some(r), height: Some(4.0), ..Default::default() };
+    let fixed = Fixed {
+        profile: Some(Profile::Sine),
+        omega: Some(omega),
+        rn: Some(r),
+        height: Some(4.0),
+        ..Default::default()
+    };
     let family = Family { fixed, params: vec![Param::Gamma] };
     let cycle = Cycle { sides: vec![Side::Bottom], periods: n };
     let prob = Problem::new(family, cycle, gamma0).unwrap();

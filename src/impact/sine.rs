@@ -483,6 +483,26 @@ impl Solver for SineSolver {
 mod tests {
     use super::*;
 
+    /// A flight window that starts with the grain on its wall and approaching it (as one can
+    /// after a window ended a round-off short of the impact) has its root at the start: found,
+    /// not reported as unconverged after the step cap (Γ < 1: one concave piece).
+    #[test]
+    fn root_at_the_window_start_converges() {
+        // the state met by a period-1 bouncing-ball orbit whose flight lasts one window, T
+        let gamma = 0.7099511593233865 * (1.0 - 1e-6);
+        let s = SineSolver::new(Sine { amp: gamma / 64.0, omega: 8.0 }, Column::new(4.0, 1.0));
+        let d = s.column().d;
+        let tau = 7.211465047076512e-1;
+        let mut st = VState { t: PhaseTime { n: 0, tau }, piece: s.piece_of(tau), y: -d, u: -4.3633226936535097e-1 };
+        match s.flight(&mut st, s.period()) {
+            Flight::Impact { side, u_in } => {
+                assert_eq!(side, Side::Bottom);
+                assert!((u_in + 4.3633226936535097e-1).abs() < 1e-12 && (st.t.tau - tau).abs() < 1e-15);
+            }
+            f => panic!("{f:?}"),
+        }
+    }
+
     /// Along trajectories (periodic, chaotic, chattering), the impact phase's sin/cos left in
     /// the cache stay within a few ulp of a fresh computation, and a flight started from them
     /// lands where a flight from fresh values does.

@@ -168,10 +168,7 @@ impl Problem {
         let e = self.residual(z, false)?;
         let r = [e.f[0], e.f[1] / self.vs];
         let fl = self.d_lambda(z)?;
-        let j = [
-            [e.fx[0][0], e.fx[0][1] * self.vs, fl[0]],
-            [e.fx[1][0] / self.vs, e.fx[1][1], fl[1]],
-        ];
+        let j = [[e.fx[0][0], e.fx[0][1] * self.vs, fl[0]], [e.fx[1][0] / self.vs, e.fx[1][1], fl[1]]];
         Ok((e, r, j))
     }
 
@@ -380,7 +377,13 @@ impl Problem {
             out.push(b.clone());
             // step control from the corrector's effort, measured by the tangent's turn
             let c = cos(&b.tangent, &a.tangent);
-            h = if c > 0.999 { (1.5 * h).min(opts.max_step) } else if c < 0.99 { (0.7 * h).max(opts.min_step) } else { h };
+            h = if c > 0.999 {
+                (1.5 * h).min(opts.max_step)
+            } else if c < 0.99 {
+                (0.7 * h).max(opts.min_step)
+            } else {
+                h
+            };
             a = b;
         }
         if let Some(last) = out.last_mut() {
@@ -482,7 +485,6 @@ impl Problem {
         Ok(out)
     }
 }
-
 
 fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
