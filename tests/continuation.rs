@@ -80,3 +80,200 @@ fn sine_bouncing_ball_fold_and_period_doubling() {
         }
     }
 }
+
+fn family(profile: Profile, fixed: Fixed, p: Param) -> Family {
+    Family { fixed: Fixed { profile: Some(profile), ..fixed }, params: vec![p] }
+}
+
+/// A converged start on `cycle` found from seeded initial conditions by the classifier.
+fn classified_start(fam: &Family, lam: f64, sides: usize, tops: usize, periods: u32) -> (Problem, [f64; 3]) {
+    use shallowbox::map::classify::{initial_state, ClassifyParams};
+    use shallowbox::map::cycle::cycle_from_state;
+    use shallowbox::with_solver;
+    let setup = fam.setup(&[lam]).unwrap();
+    let found = with_solver!(&setup.solver(), s => (0..32).find_map(|k| {
+        cycle_from_state(s, setup.rn, initial_state(s, 1, k), &ClassifyParams::default())
+            .filter(|(c, _)| {
+                c.sides.len() == sides && c.periods == periods && c.sides.iter().filter(|s| **s == Side::Top).count() == tops
+            })
+    }));
+    let (cycle, x) = found.expect("the classifier finds the orbit");
+    let prob = Problem::new(fam.clone(), cycle, lam).unwrap();
+    let z0 = prob.converge_at(x, lam).unwrap();
+    (prob, z0)
+}
+
+// No gravity, two walls, sine (MODEL.md): the symmetric period-1 orbit (one hit per wall per
+// period, each flight T/2 at speed u in the lab) needs π K A cos φ + 2 A sin φ = d with
+// K = (1 + r)/(1 − r) and d = h − σ the gap the centre travels; the left side is at most
+// A √(π²K² + 4), so the two solutions (the larger u attracting) are born together at
+// A_min = d/√(π²K² + 4): a fold of the cycle map. r = 0.8, ω = 8, h = 1.8: A_min = 0.028224σ,
+// and A = 0.0564σ gives u ≈ 2.27511.
+#[test]
+fn no_gravity_two_wall_threshold_is_a_fold() {
+    let (r, h) = (0.8, 1.8);
+    let fixed = Fixed { omega: Some(8.0), rn: Some(r), height: Some(h), gravity: Some(0.0), ..Default::default() };
+    let fam = family(Profile::Sine, fixed, Param::Amp);
+    let (prob, z0) = classified_start(&fam, 0.0564, 2, 1, 1);
+    // the attracting orbit's speed
+    let u = (z0[1] * prob.vs).abs();
+    assert!((u - 2.27511).abs() < 5e-6, "u = {u}");
+    let k = (1.0 + r) / (1.0 - r);
+    let a_min = (h - 1.0) / (PI * PI * k * k + 4.0).sqrt();
+    assert!((a_min - 0.028224).abs() < 5e-7);
+    let opts = Options { range: [0.01, 0.06], switch_depth: 0, ..Default::default() };
+    let pts = prob.branch(z0, &opts).unwrap();
+    let f = nearest(&events(&pts, EventKind::Fold), a_min);
+    println!("fold at A = {f:.15}, closed form {a_min:.15} ({:.1e})", f - a_min);
+    assert!((f - a_min).abs() < LOC);
+    // the branch turns there: both sides of it lie above A_min, stable (larger u) and unstable
+    assert!(pts.iter().all(|p| p.lam >= a_min - LOC));
+    assert!(pts.iter().any(|p| p.stable) && pts.iter().any(|p| !p.stable && p.lam > a_min + 1e-3));
+}
+
+// The paper's sine setup (ω̃ = 8, h = 1.82σ, r_n = 0.8): the period-T orbit with two top hits
+// and one bottom hit per period (one of two coexisting period-T orbits at A = 0.42σ) period-
+// doubles near A ≈ 0.42451σ. The located point must agree with the multipliers the classifier
+// reports for the attractor it finds: just below, a period-T orbit with a multiplier whose
+// extrapolation from two amplitudes crosses −1 at the located A; just above, a period-2T orbit.
+#[test]
+fn sine_period_doubling_agrees_with_the_classifier() {
+    use shallowbox::map::classify::{classify_point, ClassifyParams, Regime};
+    use shallowbox::with_solver;
+    let fixed = Fixed { omega: Some(8.0), rn: Some(0.8), height: Some(1.82), ..Default::default() };
+    let fam = family(Profile::Sine, fixed, Param::Amp);
+    let (prob, z0) = classified_start(&fam, 0.42, 3, 2, 1);
+    let opts = Options { range: [0.40, 0.43], switch_depth: 0, ..Default::default() };
+    let pts = prob.branch(z0, &opts).unwrap();
+    let pd = nearest(&events(&pts, EventKind::PeriodDoubling), 0.42451);
+    println!("period doubling at A = {pd:.13}");
+    assert!((pd - 0.42451).abs() < 5e-5);
+    let classify = |a: f64| {
+        let setup = fam.setup(&[a]).unwrap();
+        with_solver!(&setup.solver(), s => classify_point(s, setup.rn, 8, 1, &ClassifyParams::default()))
+    };
+    let low_mu = |a: f64| {
+        let at = classify(a);
+        let o = at
+            .iter()
+            .find(|o| o.regime == Regime::BothT && o.top_v_out.len() == 2)
+            .expect("period-T orbit with two top hits below the doubling");
+        o.multipliers.iter().map(|m| m.0).fold(f64::INFINITY, f64::min)
+    };
+    // the classifier's multiplier at three amplitudes below, its quadratic through them, and
+    // where that reaches −1 (extrapolation error of order (1e-4)³·|μ‴|)
+    let a = [pd - 3e-4, pd - 2e-4, pd - 1e-4];
+    let m = a.map(low_mu);
+    assert!(m.iter().all(|&x| x > -1.0) && m[2] < m[1] && m[1] < m[0]);
+    let quad = |x: f64| {
+        let l = |i: usize, j: usize, k: usize| (x - a[j]) * (x - a[k]) / ((a[i] - a[j]) * (a[i] - a[k]));
+        m[0] * l(0, 1, 2) + m[1] * l(1, 0, 2) + m[2] * l(2, 0, 1)
+    };
+    let (mut lo, mut hi) = (a[2], a[2] + 1e-3);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if quad(mid) > -1.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let crossing = 0.5 * (lo + hi);
+    println!("classifier: μ = {m:?} at {a:?}: −1 crossed at {crossing:.12}");
+    assert!((crossing - pd).abs() < 2e-8, "classifier crossing {crossing} vs located {pd}");
+    let (a2, m2) = (a[2], m[2]);
+    let above = classify(pd + 1e-4);
+    assert!(above.iter().any(|o| o.regime == Regime::Both2T), "{above:?}");
+    assert!(!above.iter().any(|o| o.regime == Regime::BothT && o.top_v_out.len() == 2));
+    // the branch's own multipliers there are the classifier's
+    let z = prob.converge_at(pts[0].x, a2).unwrap();
+    let e = shallowbox::map::cycle::eval(&prob.family, &prob.cycle, [z[0], z[1] * prob.vs], &[a2], false).unwrap();
+    let mu = shallowbox::map::jacobian::multipliers(e.mono);
+    let mine = mu[0].0.min(mu[1].0);
+    assert!((mine - m2).abs() < 1e-8, "continuation μ {mine} vs classifier {m2}");
+}
+
+// Bouncing ball on the parabolic profile: the arcs have constant wall acceleration, so the
+// closed forms above hold with a the arc's acceleration. The hit needs W > 0, i.e. the up stroke
+// τ ∈ (βT, T); on its second arc ((1+β)T/2 < τ < T, a = −8A/((1−β)T)², W falling linearly from
+// W_max = 4A/((1−β)T) to 0) the orbit is stable until a = −2g(1+r²)/(1+r)²:
+//   Γ_PD = (1−β)²π²(1+r²)/(1+r)²  (independent of n),
+// and it exists while W = g nT(1−r)/(2(1+r)) ≤ W_max, i.e. down to the joint τ = (1+β)T/2 at
+//   Γ_ex = nπ²(1−β)(1−r)/(2(1+r)),
+// where the hit moves onto the first up-stroke arc (a > 0: unstable): a border crossing, not a
+// smooth fold (the multiplier jumps from below 1 to above).
+#[test]
+fn parabolic_bouncing_ball_border_and_period_doubling() {
+    let omega = 8.0;
+    let period = 2.0 * PI / omega;
+    for (beta, r) in [(0.5, 0.8), (0.3, 0.5)] {
+        for n in 1..=2u32 {
+            let g_pd = (1.0 - beta) * (1.0 - beta) * PI * PI * (1.0 + r * r) / (1.0 + r) / (1.0 + r);
+            let g_ex = n as f64 * PI * PI * (1.0 - beta) * (1.0 - r) / (2.0 * (1.0 + r));
+            assert!(g_ex < g_pd);
+            let gamma0 = 0.5 * (g_ex + g_pd);
+            let amp = gamma0 / (omega * omega);
+            let w = n as f64 * period * (1.0 - r) / (2.0 * (1.0 + r));
+            let tau = period - w * (1.0 - beta).powi(2) * period * period / (8.0 * amp);
+            let fixed =
+                Fixed { omega: Some(omega), beta: Some(beta), rn: Some(r), height: Some(4.0), ..Default::default() };
+            let fam = family(Profile::Parabolic, fixed, Param::Gamma);
+            let cycle = Cycle { sides: vec![Side::Bottom], periods: n };
+            let prob = Problem::new(fam, cycle, gamma0).unwrap();
+            let z0 = prob.converge_at([tau / period, n as f64 * period / 2.0], gamma0).unwrap();
+            let opts = Options { range: [0.5 * g_ex, 1.2 * g_pd], switch_depth: 0, ..Default::default() };
+            let pts = prob.branch(z0, &opts).unwrap();
+            let pd = nearest(&events(&pts, EventKind::PeriodDoubling), g_pd);
+            let ex = nearest(&events(&pts, EventKind::Border), g_ex);
+            println!(
+                "β = {beta}, r = {r}, n = {n}: PD {pd:.15} ({:.1e}), border {ex:.15} ({:.1e})",
+                pd - g_pd,
+                ex - g_ex
+            );
+            assert!((pd - g_pd).abs() < LOC && (ex - g_ex).abs() < LOC);
+            for q in pts.iter().filter(|q| q.event.is_none()) {
+                let inside = q.lam > g_ex + 1e-9 && q.lam < g_pd - 1e-9;
+                assert!(!q.stable || inside, "stable at Γ = {} outside ({g_ex}, {g_pd})", q.lam);
+            }
+        }
+    }
+}
+
+// Grazing: the sine bouncing ball's period-1 orbit does not depend on the box height (positions
+// relative to the bottom wall are fixed), so lowering h it first touches the top wall where
+// h* − σ = max over the flight of D(s) = A cos φ + v₀s − gs²/2 − A cos(φ + ωs), the grain's height
+// above the bottom contact minus the walls' displacement. D is maximised here independently of
+// the solver (dense samples, then golden section on the closed-form D).
+#[test]
+fn sine_bouncing_ball_grazes_the_top_wall() {
+    let (r, omega, gamma) = (0.8, 8.0, 0.7);
+    let g_fold = PI * (1.0 - r) / (1.0 + r);
+    let phi = 2.0 * PI - (g_fold / gamma).asin();
+    let v0 = PI / omega;
+    let amp = gamma / (omega * omega);
+    let fixed = Fixed { omega: Some(omega), gamma: Some(gamma), rn: Some(r), ..Default::default() };
+    let fam = family(Profile::Sine, fixed, Param::Height);
+    let prob = Problem::new(fam, Cycle { sides: vec![Side::Bottom], periods: 1 }, 4.0).unwrap();
+    let z0 = prob.converge_at([phi / (2.0 * PI), v0], 4.0).unwrap();
+    let opts = Options { range: [1.01, 4.5], switch_depth: 0, ..Default::default() };
+    let pts = prob.branch(z0, &opts).unwrap();
+    let hg = nearest(&events(&pts, EventKind::Grazing), 1.1);
+    let big_d = |s: f64| amp * phi.cos() + v0 * s - 0.5 * s * s - amp * (phi + omega * s).cos();
+    let period = 2.0 * PI / omega;
+    let k = (0..=10_000)
+        .max_by(|&i, &j| big_d(i as f64 * period / 1e4).total_cmp(&big_d(j as f64 * period / 1e4)))
+        .unwrap();
+    let (mut lo, mut hi) = ((k as f64 - 1.0) * period / 1e4, (k as f64 + 1.0) * period / 1e4);
+    let gr = (5f64.sqrt() - 1.0) / 2.0;
+    for _ in 0..200 {
+        let (c, d) = (hi - gr * (hi - lo), lo + gr * (hi - lo));
+        if big_d(c) > big_d(d) {
+            hi = d;
+        } else {
+            lo = c;
+        }
+    }
+    let want = 1.0 + big_d(0.5 * (lo + hi));
+    println!("grazing at h = {hg:.15}, closed form {want:.15} ({:.1e})", hg - want);
+    assert!((hg - want).abs() < LOC);
+}

@@ -13,6 +13,8 @@
 use super::cycle::{eval, has_joints, Cycle, Eval, Fail, Family};
 use super::jacobian::{multipliers, Mat2};
 use super::linalg::{null_vector, solve};
+use crate::impact::Solver;
+use crate::with_solver;
 
 /// What happens at a located point of a branch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -167,18 +169,25 @@ impl Problem {
     fn system(&self, z: &[f64; 3]) -> std::result::Result<(Eval, [f64; 2], [[f64; 3]; 2]), Fail> {
         let e = self.residual(z, false)?;
         let r = [e.f[0], e.f[1] / self.vs];
-        let fl = self.d_lambda(z)?;
+        let fl = self.d_lambda(z, &e.f)?;
         let j = [[e.fx[0][0], e.fx[0][1] * self.vs, fl[0]], [e.fx[1][0] / self.vs, e.fx[1][1], fl[1]]];
         Ok((e, r, j))
     }
 
-    /// ∂(scaled F)/∂(λ/Λ) by a central difference of the exact residual.
-    fn d_lambda(&self, z: &[f64; 3]) -> std::result::Result<[f64; 2], Fail> {
+    /// ∂(scaled F)/∂(λ/Λ) by a central difference of the exact residual (`f0` its value at z);
+    /// one-sided where the orbit ends within the step on one side, so that a branch is
+    /// followed up to its end and not DIFF short of it.
+    fn d_lambda(&self, z: &[f64; 3], f0: &[f64; 2]) -> std::result::Result<[f64; 2], Fail> {
         let (mut a, mut b) = (*z, *z);
         a[2] += DIFF;
         b[2] -= DIFF;
-        let (ea, eb) = (self.residual(&a, false)?, self.residual(&b, false)?);
-        Ok([(ea.f[0] - eb.f[0]) / (2.0 * DIFF), (ea.f[1] - eb.f[1]) / (2.0 * DIFF * self.vs)])
+        let (fa, fb, span) = match (self.residual(&a, false), self.residual(&b, false)) {
+            (Ok(ea), Ok(eb)) => (ea.f, eb.f, 2.0 * DIFF),
+            (Ok(ea), Err(_)) => (ea.f, *f0, DIFF),
+            (Err(_), Ok(eb)) => (*f0, eb.f, DIFF),
+            (Err(e), Err(_)) => return Err(e),
+        };
+        Ok([(fa[0] - fb[0]) / span, (fa[1] - fb[1]) / (span * self.vs)])
     }
 
     /// Newton on F = 0 with λ fixed (the start of a branch).
@@ -400,6 +409,7 @@ impl Problem {
         let slow = p.eval.min_u_in / scale;
         match why {
             Fail::Sticks => EventKind::Sticking,
+            _ if self.joints && self.at_joint(p) => EventKind::Border,
             _ if gap < 1e-3 && gap <= slow => EventKind::Grazing,
             _ if slow < 1e-3 => EventKind::Chatter,
             Fail::Domain => EventKind::RangeEnd,
@@ -414,6 +424,17 @@ impl Problem {
         } else {
             Vec::new()
         }
+    }
+
+    /// Whether an impact of `p` sits on a joint of the wall motion (to 1e-9 T).
+    fn at_joint(&self, p: &BranchPoint) -> bool {
+        let Ok(setup) = self.family.setup(&[p.lam]) else { return false };
+        with_solver!(&setup.solver(), s => {
+            let period = s.period();
+            p.eval.hits.iter().any(|h| {
+                (0..=s.n_pieces()).any(|k| (h.phase * period - s.piece_start(k)).abs() <= 1e-9 * period)
+            })
+        })
     }
 
     /// The whole branch through the converged start z0, both directions, in arclength order.
