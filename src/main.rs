@@ -31,6 +31,8 @@ enum Cmd {
     Map(cli::map::MapArgs),
     /// Post-impact velocities against one parameter, several curves overlaid (CSV + PNG).
     Bifurcation(cli::bifurcation::BifurcationArgs),
+    /// Follow a periodic orbit in one parameter: bifurcations and non-smooth ends located (CSV + PNG).
+    Continue(cli::continuation::ContinueArgs),
     /// Grain height z(t) and the walls over a few periods, one panel per case (CSV + PNG).
     Trace(cli::trace::TraceArgs),
     /// Relative difference of steady bounce velocities against a reference curve (CSV, PNG, text).
@@ -68,6 +70,7 @@ fn main() -> ExitCode {
         Cmd::Classify(a) => cli::classify::run(a),
         Cmd::Map(a) => cli::map::run(a),
         Cmd::Bifurcation(a) => cli::bifurcation::run(a),
+        Cmd::Continue(a) => cli::continuation::run(a),
         Cmd::Trace(a) => cli::trace::run(a),
         Cmd::Validate(a) => cli::validate::run(a),
         Cmd::Edmd(a) => cli::edmd::run(a),

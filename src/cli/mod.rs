@@ -2,6 +2,7 @@
 pub mod args;
 pub mod bifurcation;
 pub mod classify;
+pub mod continuation;
 pub mod edmd;
 pub mod map;
 pub mod merge;

@@ -134,6 +134,8 @@ const NEWTON_ITERS: usize = 12;
 const NEWTON_TOL: f64 = 1e-12;
 /// Cosine between successive tangents below which a step is retried shorter.
 const MIN_COS: f64 = 0.95;
+/// Rounds of the search for a branch's last point (each from the previous one).
+const END_ROUNDS: usize = 40;
 /// Located points: stop once the bracket in scaled arclength is below this.
 const LOCATE_TOL: f64 = 1e-13;
 
@@ -344,8 +346,19 @@ impl Problem {
                     continue;
                 }
                 Err(_) => {
-                    // a genuine end: the orbit stops existing with this wall sequence
-                    let (p, why) = self.locate_end(&a, h, &sig);
+                    // a genuine end: the orbit stops existing with this wall sequence. Near a
+                    // grazing impact the branch bends sharply (the impact velocity goes as the
+                    // square root of the distance to the end), so the last good point is sought
+                    // again from each one found, with its own tangent, until it stops moving
+                    let (mut p, mut why) = self.locate_end(&a, h, &sig);
+                    for _ in 0..END_ROUNDS {
+                        if !((p.lam - a.lam).abs() > LOCATE_TOL * self.ls) || out.len() + 1 >= opts.max_points {
+                            break;
+                        }
+                        out.push(p.clone());
+                        a = p;
+                        (p, why) = self.locate_end(&a, h, &sig);
+                    }
                     let kind = self.end_kind(&p, why);
                     out.push(BranchPoint { event: Some(kind), ..p });
                     return out;

@@ -11,6 +11,7 @@ pub(crate) enum Mark {
     /// A filled square with a black border (categories).
     Swatch,
     Line,
+    Dashed,
     Point,
     LinePoint,
     ErrorBar,
@@ -146,6 +147,12 @@ fn draw_entry(root: &Area, e: &Entry, em: u32, (left, y): (i32, i32)) -> DrawRes
             root.draw(&PathElement::new(vec![(x0, y), (x0 + MARK_W, y)], c.stroke_width(3)))?;
             if e.mark == Mark::LinePoint {
                 root.draw(&Circle::new((xm, y), 5, c.filled()))?;
+            }
+        }
+        Mark::Dashed => {
+            for k in 0..3 {
+                let a = x0 + k * 13;
+                root.draw(&PathElement::new(vec![(a, y), (a + 8, y)], c.stroke_width(3)))?;
             }
         }
         Mark::Point => root.draw(&Circle::new((xm, y), 6, c.filled()))?,

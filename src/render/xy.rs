@@ -14,6 +14,8 @@ pub enum Style {
     /// Markers; above `DENSE` points they become single pixels (bifurcation diagrams).
     Points,
     Line,
+    /// A dashed line (unstable branches).
+    Dashed,
     /// Markers with vertical error bars of the given half-widths, one per point.
     PointsWithErrors(Vec<f64>),
     LineWithPoints,
@@ -100,6 +102,7 @@ fn entries<'a>(series: impl Iterator<Item = &'a Series>) -> Vec<Entry> {
         let mark = match s.style {
             Style::Points => Mark::Point,
             Style::Line => Mark::Line,
+            Style::Dashed => Mark::Dashed,
             Style::PointsWithErrors(_) => Mark::ErrorBar,
             Style::LineWithPoints => Mark::LinePoint,
         };
@@ -137,6 +140,7 @@ fn draw_panel(
                 }
             }
             Style::Line => polyline(&mut cov, &b, pts, LINE_W),
+            Style::Dashed => dashed(&mut cov, &b, pts, LINE_W),
             Style::LineWithPoints => {
                 polyline(&mut cov, &b, pts, LINE_W);
                 markers(&mut cov, &b, pts, 4.5);
@@ -202,6 +206,32 @@ fn polyline(cov: &mut Coverage, b: &Bounds, pts: &[(f64, f64)], width: f64) {
     for w in pts.windows(2) {
         if let Some((p, q)) = clip(w[0], w[1], b) {
             cov.segment(b.map.px(p), b.map.px(q), width);
+        }
+    }
+}
+
+/// Dash and gap lengths (pixels) of a dashed line.
+const DASH: (f64, f64) = (9.0, 6.0);
+
+/// `polyline` drawn in dashes; the pattern runs on across the points of the series.
+fn dashed(cov: &mut Coverage, b: &Bounds, pts: &[(f64, f64)], width: f64) {
+    let period = DASH.0 + DASH.1;
+    let mut phase = 0.0f64;
+    for w in pts.windows(2) {
+        let Some((p, q)) = clip(w[0], w[1], b) else { continue };
+        let (p, q) = (b.map.px(p), b.map.px(q));
+        let len = (q.0 - p.0).hypot(q.1 - p.1);
+        let mut at = 0.0;
+        while at < len {
+            let in_dash = phase < DASH.0;
+            let left = if in_dash { DASH.0 - phase } else { period - phase };
+            let step = left.min(len - at);
+            if in_dash && step > 0.0 {
+                let f = |x: f64| (p.0 + (q.0 - p.0) * x / len, p.1 + (q.1 - p.1) * x / len);
+                cov.segment(f(at), f(at + step), width);
+            }
+            at += step;
+            phase = (phase + step) % period;
         }
     }
 }

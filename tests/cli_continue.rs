@@ -1,0 +1,107 @@
+//! `shallowbox continue` through the real binary: the CSV's columns and the located events of the
+//! bouncing ball (closed forms in tests/continuation.rs), the PNG, and bad specs rejected with
+//! one line naming the key.
+use std::f64::consts::PI;
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_shallowbox");
+
+mod support;
+use support::Tmp;
+
+fn run(t: &Tmp, spec: &str) -> Output {
+    Command::new(BIN).arg("continue").arg(t.spec(spec)).arg("--out").arg(t.path("out")).output().expect("run")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8(b.to_vec()).unwrap()
+}
+
+/// The period-1 bouncing ball on a sine, found by the classifier, followed in Γ.
+const BALL: &str = r#"
+[fixed]
+profile = "sine"
+omega = 8.0
+rn = 0.8
+height = 4.0
+[param]
+name = "gamma"
+start = 0.7
+min = 0.2
+max = 1.3
+[start]
+from = "classify"
+regime = "bottom_T"
+impacts = 1
+[steps]
+switch_depth = 1
+"#;
+
+#[test]
+fn bouncing_ball_branch_csv_and_png() {
+    let t = Tmp::new("cont_ball");
+    let out = run(&t, BALL);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let csv = std::fs::read_to_string(t.path("out").join("branch.csv")).unwrap();
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    // the doubled branch has two impacts per cycle
+    assert_eq!(
+        head,
+        [
+            "gamma", "phase_1", "side_1", "v_out_1", "phase_2", "side_2", "v_out_2", "mu1_re", "mu1_im", "mu2_re",
+            "mu2_im", "stable", "event", "min_gap", "min_u_in", "branch", "parent", "period", "impacts"
+        ]
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert!(rows.iter().all(|r| r.len() == head.len()));
+    let col = |k: &str| head.iter().position(|h| *h == k).unwrap();
+    let at = |ev: &str, branch: &str| -> Vec<f64> {
+        rows.iter()
+            .filter(|r| r[col("event")] == ev && r[col("branch")] == branch)
+            .map(|r| r[0].parse().unwrap())
+            .collect()
+    };
+    let (r, n) = (0.8f64, 1.0);
+    let g_fold = n * PI * (1.0 - r) / (1.0 + r);
+    let g_pd = (g_fold.powi(2) + (2.0 * (1.0 + r * r) / (1.0 + r).powi(2)).powi(2)).sqrt();
+    assert!(at("fold", "0").iter().any(|g| (g - g_fold).abs() < 1e-10), "{:?}", at("fold", "0"));
+    assert!(at("period_doubling", "0").iter().any(|g| (g - g_pd).abs() < 1e-10));
+    // branch 1 is the doubled orbit, switched onto at that period doubling
+    let b1: Vec<&Vec<&str>> = rows.iter().filter(|r| r[col("branch")] == "1").collect();
+    assert!(b1.len() > 10 && b1.iter().all(|r| r[col("parent")] == "0" && r[col("period")] == "2"));
+    assert!(b1.iter().all(|r| r[col("side_2")] == "bottom"));
+    // stable rows of branch 0 lie between the fold and the doubling; the others are flagged 0
+    for r0 in rows.iter().filter(|r| r[col("branch")] == "0" && r[col("event")].is_empty()) {
+        let g: f64 = r0[0].parse().unwrap();
+        if r0[col("stable")] == "1" {
+            assert!(g > g_fold && g < g_pd, "stable at {g}");
+        }
+    }
+    let png = std::fs::read(t.path("out").join("branch.png")).unwrap();
+    assert!(png.len() > 10_000 && png.starts_with(b"\x89PNG"));
+}
+
+#[test]
+fn bad_specs_are_one_line_naming_the_key() {
+    let t = Tmp::new("cont_bad");
+    let cases: [(&str, &str, &str); 6] = [
+        ("start = 0.7", "start = 1.5", "param.start"),
+        ("from = \"classify\"", "from = \"guess\"", "start.from"),
+        ("regime = \"bottom_T\"", "regime = \"chaotic\"", "start.regime"),
+        ("[steps]", "[steps]\nmax_step = 2.0", "steps.max_step"),
+        ("omega = 8.0", "omega = 8.0\ngamma = 0.5", "fixed.gamma"),
+        ("height = 4.0", "height = 4.0\nheigth = 2.0", "heigth"),
+    ];
+    for (from, to, key) in cases {
+        let out = run(&t, &BALL.replace(from, to));
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{key}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{key}: {err}");
+        assert!(err.contains(key), "{key}: {err}");
+        assert!(!err.contains("panicked"));
+    }
+    // the allowed range is named
+    let out = run(&t, &BALL.replace("start = 0.7", "start = 1.5"));
+    assert!(text(&out.stderr).contains("[0.2, 1.3]"), "{}", text(&out.stderr));
+}
