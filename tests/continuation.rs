@@ -277,3 +277,41 @@ fn sine_bouncing_ball_grazes_the_top_wall() {
     println!("grazing at h = {hg:.15}, closed form {want:.15} ({:.1e})", hg - want);
     assert!((hg - want).abs() < LOC);
 }
+
+// Two-parameter curves of the sine bouncing ball in the (Γ, r) plane, started from the points
+// located on a one-parameter branch at r = 0.8: every point of the period-doubling curve lies
+// on Γ_PD(r) = √((nπ(1−r)/(1+r))² + (2(1+r²)/(1+r)²)²) and every point of the fold curve on
+// Γ_fold(r) = nπ(1−r)/(1+r) (derivation above), to 1e-9.
+#[test]
+fn two_parameter_curves_of_the_bouncing_ball() {
+    use shallowbox::map::curves::{Curve, CurveKind, CurveOptions};
+    for n in 1..=2u32 {
+        let (prob, z0, g_fold, g_pd) = sine_ball(n, 0.8, 8.0);
+        let opts = Options { range: [0.5 * g_fold, 1.3 * g_pd], switch_depth: 0, ..Default::default() };
+        let pts = prob.branch(z0, &opts).unwrap();
+        for (kind, ev, want) in
+            [(CurveKind::PeriodDoubling, EventKind::PeriodDoubling, g_pd), (CurveKind::Fold, EventKind::Fold, g_fold)]
+        {
+            let p = pts.iter().find(|p| p.event == Some(ev) && (p.lam - want).abs() < 1e-8).unwrap();
+            let mut fixed = prob.family.fixed.clone();
+            fixed.rn = None;
+            let fam = Family { fixed, params: vec![Param::Gamma, Param::Rn] };
+            let curve = Curve::new(fam, prob.cycle.clone(), kind, [p.lam, 0.8]).unwrap();
+            let z = curve.start(p.x, [p.lam, 0.8]).unwrap();
+            let o = CurveOptions { range: [[0.0, 20.0], [0.3, 0.95]], ..Default::default() };
+            let c = curve.curve(z, &o).unwrap();
+            let closed = |r: f64| {
+                let f = n as f64 * PI * (1.0 - r) / (1.0 + r);
+                match kind {
+                    CurveKind::PeriodDoubling => (f * f + (2.0 * (1.0 + r * r) / (1.0 + r).powi(2)).powi(2)).sqrt(),
+                    _ => f,
+                }
+            };
+            let worst = c.iter().map(|q| (q.lam[0] - closed(q.lam[1])).abs()).fold(0.0, f64::max);
+            let (rlo, rhi) = c.iter().fold((1.0f64, 0.0f64), |(a, b), q| (a.min(q.lam[1]), b.max(q.lam[1])));
+            println!("n = {n} {}: {} points, r ∈ [{rlo:.3}, {rhi:.3}], worst |ΔΓ| = {worst:.1e}", kind.name(), c.len());
+            assert!(c.len() >= 50 && rlo < 0.32 && rhi > 0.93, "the curve spans r ∈ [0.3, 0.95]");
+            assert!(worst < 1e-9);
+        }
+    }
+}

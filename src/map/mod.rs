@@ -4,6 +4,7 @@
 pub mod bounce;
 pub mod classify;
 pub mod continuation;
+pub mod curves;
 pub mod cycle;
 pub mod jacobian;
 pub mod linalg;
