@@ -108,7 +108,8 @@ pub struct Options {
     pub min_step: f64,
     /// Period doublings followed by branch switching, nested (0: none).
     pub switch_depth: u32,
-    /// Fill the grazing monitor at every point (costs ~50 free flights per impact).
+    /// Fill the grazing monitor at every point (~50 free flights per impact); without it the
+    /// gaps are computed only where a branch ends, to name the event.
     pub watch_gaps: bool,
 }
 
@@ -148,6 +149,8 @@ pub struct Problem {
     pub vs: f64,
     pub ls: f64,
     joints: bool,
+    /// Fill the grazing monitor at every branch point.
+    watch: bool,
 }
 
 impl Problem {
@@ -155,7 +158,7 @@ impl Problem {
         let setup = family.setup(&[lam0]).map_err(|_| Fail::Domain)?;
         let vs = 1.0 + setup.amp * setup.omega;
         let joints = has_joints(&family, &[lam0]);
-        Ok(Problem { family, cycle, vs, ls: lam0.abs().max(1e-3), joints })
+        Ok(Problem { family, cycle, vs, ls: lam0.abs().max(1e-3), joints, watch: true })
     }
 
     fn unscale(&self, z: &[f64; 3]) -> ([f64; 2], f64) {
@@ -238,7 +241,7 @@ impl Problem {
         if dot(&t, prev) < 0.0 {
             t = t.map(|x| -x);
         }
-        let e = self.residual(&z, true)?;
+        let e = self.residual(&z, self.watch)?;
         let (x, lam) = self.unscale(&z);
         let mult = multipliers(e.mono);
         let stable = mult.iter().all(|(re, im)| re.hypot(*im) < 1.0);
@@ -418,7 +421,9 @@ impl Problem {
     fn end_kind(&self, p: &BranchPoint, why: Fail) -> EventKind {
         let scale = self.vs;
         let d = self.family.setup(&[p.lam]).map(|s| s.column().d).unwrap_or(1.0);
-        let gap = p.eval.min_gap / d.max(1e-300);
+        let min_gap =
+            if self.watch { p.eval.min_gap } else { self.residual(&p.z, true).map_or(f64::INFINITY, |e| e.min_gap) };
+        let gap = min_gap / d.max(1e-300);
         let slow = p.eval.min_u_in / scale;
         match why {
             Fail::Sticks => EventKind::Sticking,
@@ -452,6 +457,9 @@ impl Problem {
 
     /// The whole branch through the converged start z0, both directions, in arclength order.
     pub fn branch(&self, z0: [f64; 3], opts: &Options) -> std::result::Result<Vec<BranchPoint>, Fail> {
+        if self.watch != opts.watch_gaps {
+            return Problem { watch: opts.watch_gaps, ..self.clone() }.branch(z0, opts);
+        }
         let (_, _, j) = self.system(&z0)?;
         let t = null_vector(&j).ok_or(Fail::Newton)?;
         let t = if t[2] < 0.0 { t.map(|x| -x) } else { t };
@@ -495,6 +503,9 @@ impl Problem {
     /// The branch from z0 and, up to `opts.switch_depth` nested levels, the doubled branches
     /// switched onto at its period doublings.
     pub fn branches(&self, z0: [f64; 3], opts: &Options) -> std::result::Result<Vec<Branch>, Fail> {
+        if self.watch != opts.watch_gaps {
+            return Problem { watch: opts.watch_gaps, ..self.clone() }.branches(z0, opts);
+        }
         let pts = self.branch(z0, opts)?;
         let mut out = vec![Branch { cycle: self.cycle.clone(), points: pts, parent: None }];
         let mut todo = vec![(0usize, self.clone(), 0u32)];
