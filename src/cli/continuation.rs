@@ -5,9 +5,9 @@ use super::bifurcation::{padded_range, runs_at, BifSpec, PALETTE};
 use clap::Args;
 use serde::Deserialize;
 use shallowbox::error::{check_range, Error, Result};
-use shallowbox::map::classify::{classify_from, initial_state, ClassifyParams, Regime};
+use shallowbox::map::classify::{ClassifyParams, Regime};
 use shallowbox::map::continuation::{Branch, EventKind, Options, Problem};
-use shallowbox::map::cycle::{cycle_from_state, Cycle, Family};
+use shallowbox::map::cycle::{classified_cycle, cycle_from_state, Cycle, Family, OrbitFilter};
 use shallowbox::map::spec::{Fixed, Param};
 use shallowbox::output::write_atomic;
 use shallowbox::render::{xy_panels, Axis, Series, Style, XyPanel};
@@ -204,20 +204,13 @@ impl ContinueSpec {
                 let vs = shallowbox::impact::VState { y: vs.y.clamp(-d, d), ..vs };
                 cycle_from_state(s, setup.rn, vs, &cp)
             } else {
-                (0..st.ics).find_map(|k| {
-                    let ic = initial_state(s, st.seed, k);
-                    let o = classify_from(s, setup.rn, ic, &cp);
-                    let ok = o.period.is_some()
-                        && !o.sticks
-                        && st.regime.as_deref().is_none_or(|r| o.regime.name() == r)
-                        && st.period.is_none_or(|n| o.period == Some(n))
-                        && st.impacts.is_none_or(|m| o.impacts_per_cycle == Some(m));
-                    if !ok {
-                        return None;
-                    }
-                    cycle_from_state(s, setup.rn, ic, &cp)
-                        .filter(|(c, _)| st.top_hits.is_none_or(|m| c.sides.iter().filter(|x| **x == Side::Top).count() as u32 == m))
-                })
+                let f = OrbitFilter {
+                    regime: st.regime.clone(),
+                    period: st.period,
+                    impacts: st.impacts,
+                    top_hits: st.top_hits,
+                };
+                classified_cycle(s, setup.rn, st.ics, st.seed, &f)
             }
         });
         let (cycle, x) = found.ok_or_else(|| {

@@ -65,6 +65,12 @@ pub fn run(a: &MapArgs) -> Result<()> {
         (s.pixels - s.resumed_from) as f64 / s.seconds.max(1e-9),
         counts.join(", ")
     );
-    say!("wrote {} and {}", s.csv.display(), s.png.display());
+    for n in &s.notes {
+        say!("{n}");
+    }
+    match &s.curves_csv {
+        Some(c) => say!("wrote {}, {} and {}", s.csv.display(), s.png.display(), c.display()),
+        None => say!("wrote {} and {}", s.csv.display(), s.png.display()),
+    }
     Ok(())
 }

@@ -230,3 +230,34 @@ pub fn cycle_from_state<S: Solver>(s: &S, rn: f64, state: VState, p: &ClassifyPa
 pub fn has_joints(family: &Family, lam: &[f64]) -> bool {
     family.setup(lam).is_ok_and(|s| s.profile == Profile::Parabolic)
 }
+
+/// Which attractor a continuation starts from; unset fields are not checked.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct OrbitFilter {
+    /// Regime name (bottom_T, both_T, both_2T, periodic).
+    pub regime: Option<String>,
+    pub period: Option<u32>,
+    pub impacts: Option<u32>,
+    /// Top-wall impacts per cycle.
+    pub top_hits: Option<u32>,
+}
+
+/// The orbit reached from the first of the seeded initial conditions 0..ics (those of
+/// `classify_point`) whose periodic attractor passes `f`, as (cycle, start).
+pub fn classified_cycle<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, f: &OrbitFilter) -> Option<(Cycle, [f64; 2])> {
+    let cp = ClassifyParams::default();
+    (0..ics).find_map(|k| {
+        let ic = super::classify::initial_state(s, seed, k);
+        let o = classify_from(s, rn, ic, &cp);
+        let ok = o.period.is_some()
+            && !o.sticks
+            && f.regime.as_deref().is_none_or(|r| o.regime.name() == r)
+            && f.period.is_none_or(|n| o.period == Some(n))
+            && f.impacts.is_none_or(|m| o.impacts_per_cycle == Some(m));
+        if !ok {
+            return None;
+        }
+        cycle_from_state(s, rn, ic, &cp)
+            .filter(|(c, _)| f.top_hits.is_none_or(|m| c.sides.iter().filter(|x| **x == Side::Top).count() as u32 == m))
+    })
+}

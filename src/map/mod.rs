@@ -8,6 +8,7 @@ pub mod curves;
 pub mod cycle;
 pub mod jacobian;
 pub mod linalg;
+pub mod overlay;
 pub mod raster;
 pub mod spec;
 pub use bounce::{plan_stick, Bouncer, Event, StickPlan};

@@ -1,5 +1,6 @@
 //! Regime maps: a grid of parameter points classified in parallel (rayon), streamed to CSV row by
 //! row in a fixed order so the bytes do not depend on the thread count; resumable after a kill.
+use super::overlay::{boundaries, Boundary, BoundarySpec};
 use super::spec::{check_corners, AxisSpec, Fixed, Param};
 use crate::error::{check_range, Error, Result};
 use crate::map::classify::{classify_point, Attractor, ClassifyParams, Exponents, Regime};
@@ -56,6 +57,9 @@ pub struct MapSpec {
     pub fixed: Fixed,
     pub panels: Option<Panels>,
     pub classify: Option<ClassifyParams>,
+    /// Exact boundaries drawn over the raster (two-parameter continuation), PREFIX.curves.csv.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub curves: Vec<BoundarySpec>,
 }
 
 impl MapSpec {
@@ -110,6 +114,9 @@ impl MapSpec {
                 _ => self.fixed.clone(),
             };
             check_corners(&f, &[("x", self.x), ("y", self.y)])?;
+        }
+        for (i, c) in self.curves.iter().enumerate() {
+            c.check(i, &self.x, &self.y)?;
         }
         if let Some(o) = &self.out {
             let o = Path::new(o);
@@ -175,6 +182,10 @@ pub struct MapSummary {
     /// Pixel count per dominant regime.
     pub counts: Vec<(Regime, usize)>,
     pub seconds: f64,
+    /// The exact boundaries' CSV, if the spec has `[[curves]]`, and notes on entries that drew
+    /// nothing in some panel.
+    pub curves_csv: Option<PathBuf>,
+    pub notes: Vec<String>,
 }
 
 /// Code of a pixel: dominant regime index (Regime::index) | 0x80 if several attractors.
@@ -327,7 +338,8 @@ pub fn run_map(
         progress(done, total);
     }
     drop(file);
-    draw(spec, &png, &codes)?;
+    let (curves, curves_csv, notes) = spec_curves(spec, prefix)?;
+    draw(spec, &png, &codes, &curves)?;
     crate::output::commit(&tmp, &csv).inspect_err(|_| crate::output::discard(&png))?;
     let _ = std::fs::remove_file(&spec_path);
     let mut counts: Vec<(Regime, usize)> = Regime::ALL.iter().map(|r| (*r, 0)).collect();
@@ -335,7 +347,64 @@ pub fn run_map(
         counts[(c & 0x7f) as usize].1 += 1;
     }
     counts.retain(|c| c.1 > 0);
-    Ok(MapSummary { csv, png, pixels: total, resumed_from, counts, seconds: t0.elapsed().as_secs_f64() })
+    Ok(MapSummary {
+        csv,
+        png,
+        pixels: total,
+        resumed_from,
+        counts,
+        seconds: t0.elapsed().as_secs_f64(),
+        curves_csv,
+        notes,
+    })
+}
+
+/// The spec's `[[curves]]` in every panel, written to PREFIX.curves.csv (panel value if any,
+/// label, kind, segment, x, y); notes name the entries that drew nothing in a panel.
+type Curves = (Vec<Boundary>, Option<PathBuf>, Vec<String>);
+
+fn spec_curves(spec: &MapSpec, prefix: &Path) -> Result<Curves> {
+    if spec.curves.is_empty() {
+        return Ok((vec![], None, vec![]));
+    }
+    let values = spec.panel_values();
+    let fixed: Vec<Fixed> = values
+        .iter()
+        .map(|v| match (v, &spec.panels) {
+            (Some(v), Some(pp)) => spec.fixed.with(pp.param, *v),
+            _ => spec.fixed.clone(),
+        })
+        .collect();
+    let found = boundaries(&spec.curves, &fixed, &spec.x, &spec.y);
+    let mut text = String::new();
+    if let Some(pp) = &spec.panels {
+        text.push_str(pp.param.key());
+        text.push(',');
+    }
+    text.push_str(&format!("label,kind,segment,{},{}\n", spec.x.param.key(), spec.y.param.key()));
+    let mut notes = Vec::new();
+    for b in &found {
+        let e = &spec.curves[b.entry];
+        let pre = match values[b.panel] {
+            Some(v) => format!("{v},"),
+            None => String::new(),
+        };
+        for (k, seg) in b.segments.iter().enumerate() {
+            for (x, y) in seg {
+                text.push_str(&format!("{pre}{},{},{k},{x},{y}\n", e.label, e.kind));
+            }
+        }
+        if let Some(n) = &b.note {
+            notes.push(format!(
+                "curves \"{}\"{}: {n}",
+                e.label,
+                values[b.panel].map_or(String::new(), |v| format!(" (panel {v})"))
+            ));
+        }
+    }
+    let path = prefix.with_extension("curves.csv");
+    crate::output::write_atomic(&path, text.as_bytes())?;
+    Ok((found, Some(path), notes))
 }
 
 /// The leading columns of pixel `n` in raster order: [panel value,] x, y, ix, iy.
@@ -451,14 +520,39 @@ fn palette(p: Palette) -> (Vec<Category>, Box<dyn Fn(u8) -> u8>) {
     }
 }
 
-fn draw(spec: &MapSpec, png: &Path, codes: &[u8]) -> Result<()> {
+fn draw(spec: &MapSpec, png: &Path, codes: &[u8], curves: &[Boundary]) -> Result<()> {
+    let series_of = |panel: usize| -> Vec<render::Series> {
+        let mut out = Vec::new();
+        for b in curves.iter().filter(|b| b.panel == panel) {
+            let e = &spec.curves[b.entry];
+            for (k, seg) in b.segments.iter().enumerate() {
+                out.push(render::Series {
+                    label: if k == 0 { e.label.clone() } else { String::new() },
+                    color: e.color(),
+                    points: seg.clone(),
+                    style: render::Style::Line,
+                });
+            }
+        }
+        out
+    };
     let (cats, idx) = palette(spec.palette.unwrap_or_default());
     let (nx, ny) = (spec.x.n, spec.y.n);
     let ax = |a: &AxisSpec| Axis { label: a.param.label().to_string(), min: a.min, max: a.max };
     let title = spec.title.clone().unwrap_or_else(|| "Steady states of one grain".to_string());
     let cells = |p: usize| -> Vec<u8> { codes[p * nx * ny..(p + 1) * nx * ny].iter().map(|c| idx(*c)).collect() };
     match &spec.panels {
-        None => render::categorical_map(png, &title, &ax(&spec.x), &ax(&spec.y), nx, ny, &cells(0), &cats),
+        None => render::categorical_map_with(
+            png,
+            &title,
+            &ax(&spec.x),
+            &ax(&spec.y),
+            nx,
+            ny,
+            &cells(0),
+            &cats,
+            &series_of(0),
+        ),
         Some(pp) => {
             let panels: Vec<CatPanel> = pp
                 .values
@@ -473,7 +567,8 @@ fn draw(spec: &MapSpec, png: &Path, codes: &[u8]) -> Result<()> {
                     cells: cells(k),
                 })
                 .collect();
-            render::categorical_panels(png, &title, &panels, pp.cols, &cats)
+            let curves: Vec<Vec<render::Series>> = (0..panels.len()).map(series_of).collect();
+            render::categorical_panels_with(png, &title, &panels, pp.cols, &cats, &curves)
         }
     }
 }

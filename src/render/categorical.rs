@@ -1,6 +1,7 @@
 //! Categorical rasters (regime maps), single or as a grid of panels with one shared legend.
 use super::canvas::{self, Area, Margins, Sizes, NO_DATA_GRAY, PANEL, SINGLE};
 use super::legend::{self, Entry, Mark};
+use super::xy::{self, Series};
 use super::Axis;
 use crate::error::{Error, Result};
 use plotters::prelude::*;
@@ -42,14 +43,32 @@ pub fn categorical_map(
     cells: &[u8],
     palette: &[Category],
 ) -> Result<()> {
+    categorical_map_with(path, title, x, y, nx, ny, cells, palette, &[])
+}
+
+/// [`categorical_map`] with `curves` (data coordinates) drawn over the raster; their labelled
+/// series join the legend.
+#[allow(clippy::too_many_arguments)]
+pub fn categorical_map_with(
+    path: &Path,
+    title: &str,
+    x: &Axis,
+    y: &Axis,
+    nx: usize,
+    ny: usize,
+    cells: &[u8],
+    palette: &[Category],
+    curves: &[Series],
+) -> Result<()> {
     let panel = CatPanel { title: String::new(), x: x.clone(), y: y.clone(), nx, ny, cells: Vec::new() };
     check(&panel, cells, palette, "")?;
-    let entries = entries(palette, &present(cells));
+    let mut entries = entries(palette, &present(cells));
+    entries.extend(xy::entries(curves.iter()));
     let (width, map_w) = legend::single_layout(legend::width(&entries, SINGLE.legend) + 10);
     canvas::render(path, (width, 700), |root| {
         let body = canvas::titled(root, title, SINGLE)?;
         let (left, _) = body.split_horizontally(map_w);
-        let top = draw_panel(root, &left, "", x, y, nx, ny, cells, palette, SINGLE)?;
+        let top = draw_panel(root, &left, "", x, y, nx, ny, cells, palette, curves, SINGLE)?;
         legend::draw(root, &entries, SINGLE.legend, (map_w as i32, top))
     })
 }
@@ -63,6 +82,18 @@ pub fn categorical_panels(
     cols: usize,
     palette: &[Category],
 ) -> Result<()> {
+    categorical_panels_with(path, title, panels, cols, palette, &[])
+}
+
+/// [`categorical_panels`] with `curves[k]` drawn over panel k (missing entries: none).
+pub fn categorical_panels_with(
+    path: &Path,
+    title: &str,
+    panels: &[CatPanel],
+    cols: usize,
+    palette: &[Category],
+    curves: &[Vec<Series>],
+) -> Result<()> {
     legend::check_grid(panels.len(), cols)?;
     let mut seen = [false; 256];
     for (i, p) in panels.iter().enumerate() {
@@ -71,10 +102,16 @@ pub fn categorical_panels(
             *s |= q;
         }
     }
-    let entries = entries(palette, &seen);
+    let mut entries = entries(palette, &seen);
+    for e in xy::entries(curves.iter().flatten()) {
+        if !entries.iter().any(|f| f.label == e.label && f.color == e.color) {
+            entries.push(e);
+        }
+    }
     legend::panel_grid(path, title, panels.len(), cols, (470, 430), &entries, |root, area, k| {
         let p = &panels[k];
-        draw_panel(root, area, &p.title, &p.x, &p.y, p.nx, p.ny, &p.cells, palette, PANEL)
+        let c = curves.get(k).map_or(&[][..], |c| &c[..]);
+        draw_panel(root, area, &p.title, &p.x, &p.y, p.nx, p.ny, &p.cells, palette, c, PANEL)
     })
 }
 
@@ -139,6 +176,7 @@ fn draw_panel(
     ny: usize,
     cells: &[u8],
     palette: &[Category],
+    curves: &[Series],
     s: Sizes,
 ) -> std::result::Result<i32, canvas::DrawErr> {
     let m = Margins::new(x, y, s, !title.is_empty(), area.dim_in_pixel());
@@ -149,6 +187,7 @@ fn draw_panel(
         let c = cells[canvas::cell(v, ny) * nx + canvas::cell(u, nx)];
         colors.get(c as usize).copied().unwrap_or(NO_DATA_GRAY)
     })?;
+    xy::paint_series(root, &chart, x, y, curves)?;
     canvas::frame(root, &chart, x, y, s, title)?;
     Ok(pixels.1.start)
 }

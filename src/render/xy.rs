@@ -92,7 +92,7 @@ fn check_series(series: &[Series], pre: &str) -> Result<()> {
     Ok(())
 }
 
-fn entries<'a>(series: impl Iterator<Item = &'a Series>) -> Vec<Entry> {
+pub(crate) fn entries<'a>(series: impl Iterator<Item = &'a Series>) -> Vec<Entry> {
     let mut out: Vec<Entry> = Vec::new();
     for s in series.filter(|s| !s.label.is_empty()) {
         let color = canvas::rgb(s.color);
@@ -125,7 +125,16 @@ fn draw_panel(
     let chart = canvas::chart(area, x, y, m)?;
     let rect = chart.plotting_area().get_pixel_range();
     canvas::grid(root, &chart, x, y)?;
-    let b = Bounds { x, y, map: Mapper::new(&chart, (x.min, x.max), (y.min, y.max)) };
+    paint_series(root, &chart, x, y, series)?;
+    canvas::frame(root, &chart, x, y, s, title)?;
+    Ok(rect.1.start)
+}
+
+/// Draw `series` in data coordinates into the plotting area of `chart` (also used for curves
+/// drawn over a raster).
+pub(crate) fn paint_series(root: &Area, chart: &canvas::Chart, x: &Axis, y: &Axis, series: &[Series]) -> DrawResult {
+    let rect = chart.plotting_area().get_pixel_range();
+    let b = Bounds { x, y, map: Mapper::new(chart, (x.min, x.max), (y.min, y.max)) };
     let mut cov = Coverage::new(&rect);
     for ser in series {
         let c = canvas::rgb(ser.color);
@@ -152,8 +161,7 @@ fn draw_panel(
         }
         cov.paint(root, c)?;
     }
-    canvas::frame(root, &chart, x, y, s, title)?;
-    Ok(rect.1.start)
+    Ok(())
 }
 
 const LINE_W: f64 = 2.2;
