@@ -1,6 +1,6 @@
 //! Every committed spec in `maps/` passes the loaders and the working ranges: maps, scenes and
 //! sweeps (both variants, every point) through the library, bifurcation / trace / validation
-//! specs by the same corner rule their commands use.
+//! specs by the same corner rule their commands use, continuation specs at their range's ends.
 use shallowbox::edmd::sweep::spec as sweep_spec;
 use shallowbox::edmd::Scene;
 use shallowbox::map::raster::MapSpec;
@@ -63,6 +63,15 @@ fn every_committed_spec_is_within_the_working_ranges() {
                 let r = s.resolve(full).unwrap_or_else(|e| panic!("{name} (full = {full}): {e}"));
                 let points: Vec<u64> = (0..r.total()).collect();
                 r.validate(&points).unwrap_or_else(|e| panic!("{name} (full = {full}): {e}"));
+            }
+        } else if name.starts_with("continue_") {
+            // continuation specs: the setup at both ends and the start of the continued range
+            let base = fixed_of(doc.get("fixed"));
+            let p = doc.get("param").and_then(|t| t.as_table()).unwrap();
+            let param: shallowbox::map::spec::Param = p["name"].clone().try_into().unwrap();
+            for k in ["min", "start", "max"] {
+                let v = p[k].as_float().unwrap();
+                base.with(param, v).setup().unwrap_or_else(|e| panic!("{name}: param.{k}: {e}"));
             }
         } else {
             // bifurcation, trace and validation specs: each curve over the axis corners
