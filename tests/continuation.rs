@@ -231,8 +231,12 @@ fn parabolic_bouncing_ball_border_and_period_doubling() {
                 ex - g_ex
             );
             assert!((pd - g_pd).abs() < LOC && (ex - g_ex).abs() < LOC);
-            for q in pts.iter().filter(|q| q.event.is_none()) {
-                let inside = q.lam > g_ex + 1e-9 && q.lam < g_pd - 1e-9;
+            // the border is the branch's end here: the orbit exists on one side of it only
+            let ends: Vec<EventKind> = pts.iter().filter_map(|q| q.event).collect();
+            assert_eq!(ends.first(), Some(&EventKind::Border), "{ends:?}");
+            // points on the border or the doubling themselves (within 1e-9) take either side
+            for q in pts.iter().filter(|q| (q.lam - g_ex).abs() > 1e-9 && (q.lam - g_pd).abs() > 1e-9) {
+                let inside = q.lam > g_ex && q.lam < g_pd;
                 assert!(!q.stable || inside, "stable at Γ = {} outside ({g_ex}, {g_pd})", q.lam);
             }
         }

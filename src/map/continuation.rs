@@ -174,19 +174,25 @@ impl Problem {
     fn system(&self, z: &[f64; 3]) -> std::result::Result<(Eval, [f64; 2], [[f64; 3]; 2]), Fail> {
         let e = self.residual(z, false)?;
         let r = [e.f[0], e.f[1] / self.vs];
-        let fl = self.d_lambda(z, &e.f)?;
+        let fl = self.d_lambda(z, &e)?;
         let j = [[e.fx[0][0], e.fx[0][1] * self.vs, fl[0]], [e.fx[1][0] / self.vs, e.fx[1][1], fl[1]]];
         Ok((e, r, j))
     }
 
-    /// ∂(scaled F)/∂(λ/Λ) by a central difference of the exact residual (`f0` its value at z);
-    /// one-sided where the orbit ends within the step on one side, so that a branch is
-    /// followed up to its end and not DIFF short of it.
-    fn d_lambda(&self, z: &[f64; 3], f0: &[f64; 2]) -> std::result::Result<[f64; 2], Fail> {
+    /// ∂(scaled F)/∂(λ/Λ) by a central difference of the exact residual (`e0` at z); one-sided
+    /// where the orbit ends within the step on one side, or an impact crosses a joint of the
+    /// wall motion there (the residual is only piecewise smooth), so that a branch is followed
+    /// up to its end or its border and not DIFF short of it.
+    fn d_lambda(&self, z: &[f64; 3], e0: &Eval) -> std::result::Result<[f64; 2], Fail> {
         let (mut a, mut b) = (*z, *z);
         a[2] += DIFF;
         b[2] -= DIFF;
-        let (fa, fb, span) = match (self.residual(&a, false), self.residual(&b, false)) {
+        let f0 = &e0.f;
+        let same = |e: std::result::Result<Eval, Fail>| match e {
+            Ok(e) if self.joints && e.hits.iter().zip(&e0.hits).any(|(p, q)| p.piece != q.piece) => Err(Fail::Sequence),
+            r => r,
+        };
+        let (fa, fb, span) = match (same(self.residual(&a, false)), same(self.residual(&b, false))) {
             (Ok(ea), Ok(eb)) => (ea.f, eb.f, 2.0 * DIFF),
             (Ok(ea), Err(_)) => (ea.f, *f0, DIFF),
             (Err(_), Ok(eb)) => (*f0, eb.f, DIFF),

@@ -1,5 +1,6 @@
 //! Two-parameter continuation of codimension-one curves of a periodic orbit: period doubling
-//! (1 + tr M + det M = 0), fold (1 − tr M + det M = 0) and grazing (smallest flight gap = 0).
+//! (1 + tr M + det M = 0), fold (1 − tr M + det M = 0), grazing (smallest flight gap = 0) and
+//! border crossings (an impact on a joint of the parabolic profile: its phase minus the joint's).
 //!
 //! Unknowns z = (θ₀, v₀/V, λ₁/Λ₁, λ₂/Λ₂); equations: the cycle residual F (2) and the test
 //! function ψ (1), solved by pseudo-arclength steps in the plane of the two parameters. ∂F/∂x is
@@ -15,6 +16,7 @@ pub enum CurveKind {
     PeriodDoubling,
     Fold,
     Grazing,
+    Border,
 }
 
 impl CurveKind {
@@ -23,6 +25,7 @@ impl CurveKind {
             CurveKind::PeriodDoubling => "period_doubling",
             CurveKind::Fold => "fold",
             CurveKind::Grazing => "grazing",
+            CurveKind::Border => "border",
         }
     }
 }
@@ -72,6 +75,8 @@ pub struct Curve {
     pub kind: CurveKind,
     pub vs: f64,
     pub ls: [f64; 2],
+    /// Border curves: the impact (index in the cycle) and the joint's phase τ/T it sits on.
+    pub border: Option<(usize, f64)>,
 }
 
 impl Curve {
@@ -79,7 +84,7 @@ impl Curve {
     pub fn new(family: Family, cycle: Cycle, kind: CurveKind, lam0: [f64; 2]) -> std::result::Result<Curve, Fail> {
         let setup = family.setup(&lam0).map_err(|_| Fail::Domain)?;
         let vs = 1.0 + setup.amp * setup.omega;
-        Ok(Curve { family, cycle, kind, vs, ls: lam0.map(|l| l.abs().max(1e-3)) })
+        Ok(Curve { family, cycle, kind, vs, ls: lam0.map(|l| l.abs().max(1e-3)), border: None })
     }
 
     fn eval_z(&self, z: &[f64; 4]) -> std::result::Result<Eval, Fail> {
@@ -95,6 +100,11 @@ impl Curve {
             CurveKind::PeriodDoubling => 1.0 + tr + det,
             CurveKind::Fold => 1.0 - tr + det,
             CurveKind::Grazing => e.min_gap,
+            CurveKind::Border => {
+                let (i, joint) = self.border.unwrap_or((0, 0.0));
+                let d = e.hits.get(i).map_or(f64::NAN, |h| h.phase - joint);
+                d - d.round()
+            }
         }
     }
 

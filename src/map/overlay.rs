@@ -7,6 +7,7 @@ use super::curves::{Curve, CurveKind, CurveOptions};
 use super::cycle::{classified_cycle, Family, OrbitFilter};
 use super::spec::{AxisSpec, Fixed};
 use crate::error::{check_range, Error, Result};
+use crate::impact::Solver;
 use crate::with_solver;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -15,7 +16,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BoundarySpec {
-    /// period_doubling, fold or grazing.
+    /// period_doubling, fold, grazing or border (parabolic profile only).
     pub kind: String,
     /// Legend label.
     pub label: String,
@@ -41,6 +42,7 @@ impl BoundarySpec {
             "period_doubling" => Some(CurveKind::PeriodDoubling),
             "fold" => Some(CurveKind::Fold),
             "grazing" => Some(CurveKind::Grazing),
+            "border" => Some(CurveKind::Border),
             _ => None,
         }
     }
@@ -49,6 +51,7 @@ impl BoundarySpec {
         self.color.unwrap_or(match self.curve_kind() {
             Some(CurveKind::Fold) => [230, 140, 0],
             Some(CurveKind::Grazing) => [0, 200, 220],
+            Some(CurveKind::Border) => [230, 0, 230],
             _ => [0, 0, 0],
         })
     }
@@ -59,7 +62,7 @@ impl BoundarySpec {
         if self.curve_kind().is_none() {
             return Err(Error::invalid(
                 &key("kind"),
-                format!("\"{}\": allowed period_doubling, fold or grazing", self.kind),
+                format!("\"{}\": allowed period_doubling, fold, grazing or border", self.kind),
             ));
         }
         if self.label.is_empty() || self.label.contains([',', '\n', '"']) {
@@ -124,7 +127,11 @@ fn boundary(b: &BoundarySpec, entry: usize, panel: usize, fixed: &Fixed, x: &Axi
         CurveKind::PeriodDoubling => EventKind::PeriodDoubling,
         CurveKind::Fold => EventKind::Fold,
         CurveKind::Grazing => EventKind::Grazing,
+        CurveKind::Border => EventKind::Border,
     };
+    // joints of the wall motion as phases τ/T (fixed along the map: they depend on β only)
+    let joints: Vec<f64> =
+        with_solver!(&setup.solver(), s => (0..s.n_pieces()).map(|k| s.piece_start(k) / s.period()).collect());
     let fam2 = Family { fixed: fixed.clone(), params: vec![x.param, y.param] };
     let co = CurveOptions {
         range: [[x.min, x.max], [y.min, y.max]],
@@ -147,7 +154,19 @@ fn boundary(b: &BoundarySpec, entry: usize, panel: usize, fixed: &Fixed, x: &Axi
         if segments.iter().any(crosses) {
             continue;
         }
-        let Ok(c) = Curve::new(fam2.clone(), cycle.clone(), kind, [p.lam, y0]) else { continue };
+        let Ok(mut c) = Curve::new(fam2.clone(), cycle.clone(), kind, [p.lam, y0]) else { continue };
+        if kind == CurveKind::Border {
+            // the impact nearest a joint, and that joint
+            let dist = |ph: f64, j: f64| ((ph - j) - (ph - j).round()).abs();
+            c.border = p
+                .eval
+                .hits
+                .iter()
+                .enumerate()
+                .flat_map(|(i, h)| joints.iter().map(move |&j| (i, j, dist(h.phase, j))))
+                .min_by(|a, b| a.2.total_cmp(&b.2))
+                .map(|(i, j, _)| (i, j));
+        }
         let Ok(z) = c.start(p.x, [p.lam, y0]) else { continue };
         if let Ok(cp) = c.curve(z, &co) {
             segments.push(cp.iter().map(|q| (q.lam[0], q.lam[1])).collect());
