@@ -319,3 +319,32 @@ fn two_parameter_curves_of_the_bouncing_ball() {
         }
     }
 }
+
+// The same orbit on the parabolic profile, β = ½ (then α(τ + T/2) = −α(τ)), no gravity: with
+// W = u/K at the bottom hit (phase τ) and the flight u T/2 = d − 2Aα(τ), the orbit needs
+// d = A f(τ), f = K T α′/2 + 2α. On the first up-stroke arc f′ = 16K/T + 2α′ > 0, on the second
+// f′ = −16K/T + 2α′ ≤ 16(1 − K)/T < 0, so f is largest at their joint τ = 3T/4, where α = 0 and
+// α′ = 8/T: f = 4K and A_min = d/(4K), reached with the hits on the joints (a border, not a
+// fold). r = 0.8, h = 1.8: A_min = 0.8/36 σ.
+#[test]
+fn no_gravity_two_wall_threshold_parabolic_is_a_border() {
+    let (r, h) = (0.8, 1.8);
+    let fixed = Fixed {
+        omega: Some(8.0),
+        beta: Some(0.5),
+        rn: Some(r),
+        height: Some(h),
+        gravity: Some(0.0),
+        ..Default::default()
+    };
+    let fam = family(Profile::Parabolic, fixed, Param::Amp);
+    let (prob, z0) = classified_start(&fam, 0.0564, 2, 1, 1);
+    let k = (1.0 + r) / (1.0 - r);
+    let a_min = (h - 1.0) / (4.0 * k);
+    let opts = Options { range: [0.01, 0.06], switch_depth: 0, ..Default::default() };
+    let pts = prob.branch(z0, &opts).unwrap();
+    let b = nearest(&events(&pts, EventKind::Border), a_min);
+    println!("border at A = {b:.15}, closed form {a_min:.15} ({:.1e})", b - a_min);
+    assert!((b - a_min).abs() < LOC);
+    assert!(pts.iter().all(|p| p.lam >= a_min - LOC));
+}
