@@ -138,6 +138,11 @@ fn boundary(b: &BoundarySpec, entry: usize, panel: usize, fixed: &Fixed, x: &Axi
         max_points: b.max_points.unwrap_or(1000),
         ..Default::default()
     };
+    if kind == CurveKind::Border {
+        let segments = border_rows(&cycle, xs, fixed, b.start, x, y);
+        let note = segments.is_empty().then(|| "no border crossing on the rows".to_string());
+        return Boundary { entry, panel, segments, note };
+    }
     let mut segments: Vec<Vec<(f64, f64)>> = Vec::new();
     for p in pts.iter().filter(|p| p.event == Some(want)) {
         // a crossing already on a computed curve is not followed again
@@ -174,4 +179,75 @@ fn boundary(b: &BoundarySpec, entry: usize, panel: usize, fixed: &Fixed, x: &Axi
     }
     let note = segments.is_empty().then(|| format!("no {} crossing on the branch", b.kind));
     Boundary { entry, panel, segments, note }
+}
+
+/// Rows of the map on which border curves are located.
+const BORDER_ROWS: usize = 200;
+
+/// Border curves row by row: a border where the orbit turns back (its existence, the hits on the
+/// joints) is the edge of the orbit's domain, where a two-parameter corrector steps outside and
+/// fails. Instead the orbit is followed along y at x = start[0], and on each of BORDER_ROWS rows
+/// a branch along x locates its border crossings (each to 1e-10 in x), joined row to row.
+fn border_rows(
+    cycle: &super::cycle::Cycle,
+    xs: [f64; 2],
+    fixed: &Fixed,
+    start: [f64; 2],
+    x: &AxisSpec,
+    y: &AxisSpec,
+) -> Vec<Vec<(f64, f64)>> {
+    let [x0, y0] = start;
+    let famy = Family { fixed: fixed.with(x.param, x0), params: vec![y.param] };
+    let Ok(py) = Problem::new(famy, cycle.clone(), y0) else { return vec![] };
+    let Ok(zy) = py.converge_at(xs, y0) else { return vec![] };
+    let oy =
+        Options { range: [y.min, y.max], switch_depth: 0, watch_gaps: false, max_step: 0.01, ..Default::default() };
+    let Ok(along_y) = py.branch(zy, &oy) else { return vec![] };
+    let rows: Vec<Vec<f64>> = (0..BORDER_ROWS)
+        .into_par_iter()
+        .map(|r| {
+            let yr = y.min + (r as f64 + 0.5) * (y.max - y.min) / BORDER_ROWS as f64;
+            let Some(near) = along_y.iter().min_by(|a, b| (a.lam - yr).abs().total_cmp(&(b.lam - yr).abs())) else {
+                return vec![];
+            };
+            let fam = Family { fixed: fixed.with(y.param, yr), params: vec![x.param] };
+            let Ok(p) = Problem::new(fam, cycle.clone(), x0) else { return vec![] };
+            let Ok(z) = p.converge_at(near.x, x0) else { return vec![] };
+            let o = Options { range: [x.min, x.max], switch_depth: 0, watch_gaps: false, ..Default::default() };
+            let Ok(pts) = p.branch(z, &o) else { return vec![] };
+            let mut xs: Vec<f64> = pts.iter().filter(|q| q.event == Some(EventKind::Border)).map(|q| q.lam).collect();
+            xs.sort_by(f64::total_cmp);
+            xs.dedup_by(|a, b| (*a - *b).abs() < 1e-9 * (x.max - x.min));
+            xs
+        })
+        .collect();
+    // each crossing continues the segment that ended on the row below nearest to it (within 2%
+    // of the x range), else starts one
+    let mut segments: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut open: Vec<usize> = Vec::new();
+    for (r, row) in rows.iter().enumerate() {
+        let yr = y.min + (r as f64 + 0.5) * (y.max - y.min) / BORDER_ROWS as f64;
+        let mut next = Vec::new();
+        for &xv in row {
+            let near = open
+                .iter()
+                .copied()
+                .filter(|&k| !next.contains(&k))
+                .map(|k| (k, (segments[k].last().unwrap().0 - xv).abs()))
+                .filter(|&(_, d)| d < 0.02 * (x.max - x.min))
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            let k = match near {
+                Some((k, _)) => k,
+                None => {
+                    segments.push(Vec::new());
+                    segments.len() - 1
+                }
+            };
+            segments[k].push((xv, yr));
+            next.push(k);
+        }
+        open = next;
+    }
+    segments.retain(|s| !s.is_empty());
+    segments
 }
