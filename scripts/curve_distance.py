@@ -4,17 +4,18 @@
 Usage: scripts/curve_distance.py PREFIX   (reads PREFIX.csv and PREFIX.curves.csv of `shallowbox map`)
 
 For every curve point, the distance in pixels to the nearest raster boundary: the shared edge
-of two neighbouring pixels whose dominant regimes differ (searched within 20 pixels; farther
-counts as "none"). Prints, per curve label (and panel), the number of points, the median and
-90th percentile of the distance, and the share of points without a raster boundary within 20
-pixels (there the curve marks something the raster does not show).
+of two neighbouring pixels whose colours in the paper's palette differ (bottom_T, both_T,
+both_2T, everything else), searched within 40 pixels; farther counts as "none". Prints, per
+curve label (and panel), the number of points, the median and 90th percentile of the distance,
+and the share of points without a raster boundary within 40 pixels (there the curve marks
+something the raster does not show).
 """
 import csv
 import math
 import sys
 from collections import defaultdict
 
-R = 20
+R = 40
 
 
 def main(prefix):
@@ -27,7 +28,8 @@ def main(prefix):
     for r in rows:
         p = r[panel_key] if panel_key else ""
         ix, iy = int(r["ix"]), int(r["iy"])
-        grids[p][(ix, iy)] = r["dominant"]
+        d = r["dominant"]
+        grids[p][(ix, iy)] = d if d in ("bottom_T", "both_T", "both_2T") else "other"
         axes[p][0].add((ix, float(r[xk])))
         axes[p][1].add((iy, float(r[yk])))
     curves = list(csv.DictReader(open(prefix + ".curves.csv")))
@@ -62,7 +64,7 @@ def main(prefix):
                         d = math.hypot(max(0.0, i - u, u - (i + 1)), v - (j + 1))
                         best = min(best, d)
             out[(p, c["label"])].append(best)
-    print("panel,label,points,median_px,p90_px,share_without_boundary_within_20px")
+    print("panel,label,points,median_px,p90_px,share_without_boundary_within_40px")
     for (p, label), ds in sorted(out.items()):
         fin = sorted(d for d in ds if d <= R)
         none = 1 - len(fin) / len(ds)

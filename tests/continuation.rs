@@ -248,20 +248,12 @@ fn parabolic_bouncing_ball_border_and_period_doubling() {
 // h* − σ = max over the flight of D(s) = A cos φ + v₀s − gs²/2 − A cos(φ + ωs), the grain's height
 // above the bottom contact minus the walls' displacement. D is maximised here independently of
 // the solver (dense samples, then golden section on the closed-form D).
-#[test]
-fn sine_bouncing_ball_grazes_the_top_wall() {
-    let (r, omega, gamma) = (0.8, 8.0, 0.7);
+/// h* − σ for the sine bouncing ball's period-1 orbit at Γ (ω = 8, r = 0.8): the maximum over
+/// the flight of D(s) (see the test below), by dense samples and a golden section.
+fn grazing_height(gamma: f64, omega: f64, r: f64) -> f64 {
     let g_fold = PI * (1.0 - r) / (1.0 + r);
     let phi = 2.0 * PI - (g_fold / gamma).asin();
-    let v0 = PI / omega;
-    let amp = gamma / (omega * omega);
-    let fixed = Fixed { omega: Some(omega), gamma: Some(gamma), rn: Some(r), ..Default::default() };
-    let fam = family(Profile::Sine, fixed, Param::Height);
-    let prob = Problem::new(fam, Cycle { sides: vec![Side::Bottom], periods: 1 }, 4.0).unwrap();
-    let z0 = prob.converge_at([phi / (2.0 * PI), v0], 4.0).unwrap();
-    let opts = Options { range: [1.01, 4.5], switch_depth: 0, ..Default::default() };
-    let pts = prob.branch(z0, &opts).unwrap();
-    let hg = nearest(&events(&pts, EventKind::Grazing), 1.1);
+    let (v0, amp) = (PI / omega, gamma / (omega * omega));
     let big_d = |s: f64| amp * phi.cos() + v0 * s - 0.5 * s * s - amp * (phi + omega * s).cos();
     let period = 2.0 * PI / omega;
     let k = (0..=10_000)
@@ -277,9 +269,44 @@ fn sine_bouncing_ball_grazes_the_top_wall() {
             lo = c;
         }
     }
-    let want = 1.0 + big_d(0.5 * (lo + hi));
+    1.0 + big_d(0.5 * (lo + hi))
+}
+
+// Grazing: the sine bouncing ball's period-1 orbit does not depend on the box height (positions
+// relative to the bottom wall are fixed), so lowering h it first touches the top wall where
+// h* − σ = max over the flight of D(s) = A cos φ + v₀s − gs²/2 − A cos(φ + ωs), the grain's height
+// above the bottom contact minus the walls' displacement. D is maximised here independently of
+// the solver (dense samples, then golden section on the closed-form D). Then the grazing curve
+// in the (h, Γ) plane against h*(Γ) at every point.
+#[test]
+fn sine_bouncing_ball_grazes_the_top_wall() {
+    let (r, omega, gamma) = (0.8, 8.0, 0.7);
+    let g_fold = PI * (1.0 - r) / (1.0 + r);
+    let phi = 2.0 * PI - (g_fold / gamma).asin();
+    let v0 = PI / omega;
+    let fixed = Fixed { omega: Some(omega), gamma: Some(gamma), rn: Some(r), ..Default::default() };
+    let fam = family(Profile::Sine, fixed.clone(), Param::Height);
+    let prob = Problem::new(fam, Cycle { sides: vec![Side::Bottom], periods: 1 }, 4.0).unwrap();
+    let z0 = prob.converge_at([phi / (2.0 * PI), v0], 4.0).unwrap();
+    let opts = Options { range: [1.01, 4.5], switch_depth: 0, ..Default::default() };
+    let pts = prob.branch(z0, &opts).unwrap();
+    let hg = nearest(&events(&pts, EventKind::Grazing), 1.1);
+    let want = grazing_height(gamma, omega, r);
     println!("grazing at h = {hg:.15}, closed form {want:.15} ({:.1e})", hg - want);
     assert!((hg - want).abs() < LOC);
+    // the curve h*(Γ) over Γ ∈ [0.4, 1.0] (the orbit's stable range is 0.349 … 1.071), located
+    // on 30 rows of Γ as map overlays draw it, against the closed form at every point
+    use shallowbox::map::overlay::event_rows;
+    use shallowbox::map::spec::AxisSpec;
+    let xa = AxisSpec { param: Param::Height, min: 1.01, max: 4.5, n: 1 };
+    let ya = AxisSpec { param: Param::Gamma, min: 0.4, max: 1.0, n: 1 };
+    let base = Fixed { profile: Some(Profile::Sine), omega: Some(omega), rn: Some(r), ..Default::default() };
+    let segs = event_rows(&prob.cycle, [phi / (2.0 * PI), v0], &base, [4.0, gamma], &xa, &ya, EventKind::Grazing, 30);
+    let pts2: Vec<(f64, f64)> = segs.into_iter().flatten().collect();
+    let worst = pts2.iter().map(|&(h, g)| (h - grazing_height(g, omega, r)).abs()).fold(0.0, f64::max);
+    println!("grazing curve: {} points, worst |Δh| = {worst:.1e}", pts2.len());
+    assert_eq!(pts2.len(), 30);
+    assert!(worst < LOC);
 }
 
 // Two-parameter curves of the sine bouncing ball in the (Γ, r) plane, started from the points

@@ -1,6 +1,7 @@
 //! Two-parameter continuation of codimension-one curves of a periodic orbit: period doubling
-//! (1 + tr M + det M = 0), fold (1 − tr M + det M = 0), grazing (smallest flight gap = 0) and
-//! border crossings (an impact on a joint of the parabolic profile: its phase minus the joint's).
+//! (1 + tr M + det M = 0) and fold (1 − tr M + det M = 0). (Grazing and border curves are edges
+//! of the orbit's domain, where a corrector's iterates step outside; `map::overlay` locates them
+//! row by row instead.)
 //!
 //! Unknowns z = (θ₀, v₀/V, λ₁/Λ₁, λ₂/Λ₂); equations: the cycle residual F (2) and the test
 //! function ψ (1), solved by pseudo-arclength steps in the plane of the two parameters. ∂F/∂x is
@@ -15,8 +16,6 @@ use super::linalg::{null_vector4, solve};
 pub enum CurveKind {
     PeriodDoubling,
     Fold,
-    Grazing,
-    Border,
 }
 
 impl CurveKind {
@@ -24,8 +23,6 @@ impl CurveKind {
         match self {
             CurveKind::PeriodDoubling => "period_doubling",
             CurveKind::Fold => "fold",
-            CurveKind::Grazing => "grazing",
-            CurveKind::Border => "border",
         }
     }
 }
@@ -75,8 +72,6 @@ pub struct Curve {
     pub kind: CurveKind,
     pub vs: f64,
     pub ls: [f64; 2],
-    /// Border curves: the impact (index in the cycle) and the joint's phase τ/T it sits on.
-    pub border: Option<(usize, f64)>,
 }
 
 impl Curve {
@@ -84,12 +79,12 @@ impl Curve {
     pub fn new(family: Family, cycle: Cycle, kind: CurveKind, lam0: [f64; 2]) -> std::result::Result<Curve, Fail> {
         let setup = family.setup(&lam0).map_err(|_| Fail::Domain)?;
         let vs = 1.0 + setup.amp * setup.omega;
-        Ok(Curve { family, cycle, kind, vs, ls: lam0.map(|l| l.abs().max(1e-3)), border: None })
+        Ok(Curve { family, cycle, kind, vs, ls: lam0.map(|l| l.abs().max(1e-3)) })
     }
 
     fn eval_z(&self, z: &[f64; 4]) -> std::result::Result<Eval, Fail> {
         let lam = [z[2] * self.ls[0], z[3] * self.ls[1]];
-        eval(&self.family, &self.cycle, [z[0], z[1] * self.vs], &lam, self.kind == CurveKind::Grazing)
+        eval(&self.family, &self.cycle, [z[0], z[1] * self.vs], &lam, false)
     }
 
     fn psi(&self, e: &Eval) -> f64 {
@@ -99,12 +94,6 @@ impl Curve {
         match self.kind {
             CurveKind::PeriodDoubling => 1.0 + tr + det,
             CurveKind::Fold => 1.0 - tr + det,
-            CurveKind::Grazing => e.min_gap,
-            CurveKind::Border => {
-                let (i, joint) = self.border.unwrap_or((0, 0.0));
-                let d = e.hits.get(i).map_or(f64::NAN, |h| h.phase - joint);
-                d - d.round()
-            }
         }
     }
 

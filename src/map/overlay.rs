@@ -7,7 +7,6 @@ use super::curves::{Curve, CurveKind, CurveOptions};
 use super::cycle::{classified_cycle, Family, OrbitFilter};
 use super::spec::{AxisSpec, Fixed};
 use crate::error::{check_range, Error, Result};
-use crate::impact::Solver;
 use crate::with_solver;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -37,21 +36,22 @@ pub struct BoundarySpec {
 }
 
 impl BoundarySpec {
-    pub fn curve_kind(&self) -> Option<CurveKind> {
+    /// The located event of the entry's kind.
+    pub fn event(&self) -> Option<EventKind> {
         match self.kind.as_str() {
-            "period_doubling" => Some(CurveKind::PeriodDoubling),
-            "fold" => Some(CurveKind::Fold),
-            "grazing" => Some(CurveKind::Grazing),
-            "border" => Some(CurveKind::Border),
+            "period_doubling" => Some(EventKind::PeriodDoubling),
+            "fold" => Some(EventKind::Fold),
+            "grazing" => Some(EventKind::Grazing),
+            "border" => Some(EventKind::Border),
             _ => None,
         }
     }
 
     pub fn color(&self) -> [u8; 3] {
-        self.color.unwrap_or(match self.curve_kind() {
-            Some(CurveKind::Fold) => [230, 140, 0],
-            Some(CurveKind::Grazing) => [0, 200, 220],
-            Some(CurveKind::Border) => [230, 0, 230],
+        self.color.unwrap_or(match self.event() {
+            Some(EventKind::Fold) => [230, 140, 0],
+            Some(EventKind::Grazing) => [0, 200, 220],
+            Some(EventKind::Border) => [230, 0, 230],
             _ => [0, 0, 0],
         })
     }
@@ -59,7 +59,7 @@ impl BoundarySpec {
     /// Checks before any work; `i` is the entry's index, axes the map's.
     pub fn check(&self, i: usize, x: &AxisSpec, y: &AxisSpec) -> Result<()> {
         let key = |k: &str| format!("curves[{i}].{k}");
-        if self.curve_kind().is_none() {
+        if self.event().is_none() {
             return Err(Error::invalid(
                 &key("kind"),
                 format!("\"{}\": allowed period_doubling, fold, grazing or border", self.kind),
@@ -106,7 +106,7 @@ pub fn boundaries(entries: &[BoundarySpec], panels: &[Fixed], x: &AxisSpec, y: &
 
 fn boundary(b: &BoundarySpec, entry: usize, panel: usize, fixed: &Fixed, x: &AxisSpec, y: &AxisSpec) -> Boundary {
     let none = |why: String| Boundary { entry, panel, segments: vec![], note: Some(why) };
-    let kind = b.curve_kind().unwrap_or(CurveKind::PeriodDoubling);
+    let want = b.event().unwrap_or(EventKind::PeriodDoubling);
     let [x0, y0] = b.start;
     let fam1 = Family { fixed: fixed.with(y.param, y0), params: vec![x.param] };
     let Ok(setup) = fam1.setup(&[x0]) else { return none("the start is outside the model's domain".into()) };
@@ -119,30 +119,25 @@ fn boundary(b: &BoundarySpec, entry: usize, panel: usize, fixed: &Fixed, x: &Axi
     let opts = Options {
         range: [x.min, x.max],
         switch_depth: 0,
-        watch_gaps: kind == CurveKind::Grazing,
+        watch_gaps: want == EventKind::Grazing,
         ..Default::default()
     };
     let Ok(pts) = prob.branch(z0, &opts) else { return none("the branch could not be started".into()) };
-    let want = match kind {
-        CurveKind::PeriodDoubling => EventKind::PeriodDoubling,
-        CurveKind::Fold => EventKind::Fold,
-        CurveKind::Grazing => EventKind::Grazing,
-        CurveKind::Border => EventKind::Border,
-    };
-    // joints of the wall motion as phases τ/T (fixed along the map: they depend on β only)
-    let joints: Vec<f64> =
-        with_solver!(&setup.solver(), s => (0..s.n_pieces()).map(|k| s.piece_start(k) / s.period()).collect());
     let fam2 = Family { fixed: fixed.clone(), params: vec![x.param, y.param] };
     let co = CurveOptions {
         range: [[x.min, x.max], [y.min, y.max]],
         max_points: b.max_points.unwrap_or(1000),
         ..Default::default()
     };
-    if kind == CurveKind::Border {
-        let segments = border_rows(&cycle, xs, fixed, b.start, x, y);
-        let note = segments.is_empty().then(|| "no border crossing on the rows".to_string());
-        return Boundary { entry, panel, segments, note };
-    }
+    let kind = match want {
+        EventKind::Fold => CurveKind::Fold,
+        EventKind::PeriodDoubling => CurveKind::PeriodDoubling,
+        _ => {
+            let segments = event_rows(&cycle, xs, fixed, b.start, x, y, want, BORDER_ROWS);
+            let note = segments.is_empty().then(|| format!("no {} crossing on the rows", b.kind));
+            return Boundary { entry, panel, segments, note };
+        }
+    };
     let mut segments: Vec<Vec<(f64, f64)>> = Vec::new();
     for p in pts.iter().filter(|p| p.event == Some(want)) {
         // a crossing already on a computed curve is not followed again
@@ -159,19 +154,7 @@ fn boundary(b: &BoundarySpec, entry: usize, panel: usize, fixed: &Fixed, x: &Axi
         if segments.iter().any(crosses) {
             continue;
         }
-        let Ok(mut c) = Curve::new(fam2.clone(), cycle.clone(), kind, [p.lam, y0]) else { continue };
-        if kind == CurveKind::Border {
-            // the impact nearest a joint, and that joint
-            let dist = |ph: f64, j: f64| ((ph - j) - (ph - j).round()).abs();
-            c.border = p
-                .eval
-                .hits
-                .iter()
-                .enumerate()
-                .flat_map(|(i, h)| joints.iter().map(move |&j| (i, j, dist(h.phase, j))))
-                .min_by(|a, b| a.2.total_cmp(&b.2))
-                .map(|(i, j, _)| (i, j));
-        }
+        let Ok(c) = Curve::new(fam2.clone(), cycle.clone(), kind, [p.lam, y0]) else { continue };
         let Ok(z) = c.start(p.x, [p.lam, y0]) else { continue };
         if let Ok(cp) = c.curve(z, &co) {
             segments.push(cp.iter().map(|q| (q.lam[0], q.lam[1])).collect());
@@ -181,20 +164,24 @@ fn boundary(b: &BoundarySpec, entry: usize, panel: usize, fixed: &Fixed, x: &Axi
     Boundary { entry, panel, segments, note }
 }
 
-/// Rows of the map on which border curves are located.
+/// Rows of the map on which grazing and border curves are located.
 const BORDER_ROWS: usize = 200;
 
-/// Border curves row by row: a border where the orbit turns back (its existence, the hits on the
-/// joints) is the edge of the orbit's domain, where a two-parameter corrector steps outside and
-/// fails. Instead the orbit is followed along y at x = start[0], and on each of BORDER_ROWS rows
-/// a branch along x locates its border crossings (each to 1e-10 in x), joined row to row.
-fn border_rows(
+/// Grazing or border curves (`event`) row by row: such a curve is where the orbit stops existing
+/// with its wall sequence (or turns back at a joint), the edge of its domain, where a
+/// two-parameter corrector's iterates step outside and fail. Instead the orbit (`cycle` from start
+/// `xs` at `start`) is followed along y at x = start[0], and on each of `rows` rows a branch along
+/// x locates the crossings (each to 1e-10 in x), joined row to row.
+#[allow(clippy::too_many_arguments)]
+pub fn event_rows(
     cycle: &super::cycle::Cycle,
     xs: [f64; 2],
     fixed: &Fixed,
     start: [f64; 2],
     x: &AxisSpec,
     y: &AxisSpec,
+    event: EventKind,
+    rows: usize,
 ) -> Vec<Vec<(f64, f64)>> {
     let [x0, y0] = start;
     let famy = Family { fixed: fixed.with(x.param, x0), params: vec![y.param] };
@@ -203,19 +190,22 @@ fn border_rows(
     let oy =
         Options { range: [y.min, y.max], switch_depth: 0, watch_gaps: false, max_step: 0.01, ..Default::default() };
     let Ok(along_y) = py.branch(zy, &oy) else { return vec![] };
-    let rows: Vec<Vec<f64>> = (0..BORDER_ROWS)
+    let n_rows = rows;
+    let row_y = |r: usize| y.min + (r as f64 + 0.5) * (y.max - y.min) / n_rows as f64;
+    let rows: Vec<Vec<f64>> = (0..n_rows)
         .into_par_iter()
         .map(|r| {
-            let yr = y.min + (r as f64 + 0.5) * (y.max - y.min) / BORDER_ROWS as f64;
+            let yr = row_y(r);
             let Some(near) = along_y.iter().min_by(|a, b| (a.lam - yr).abs().total_cmp(&(b.lam - yr).abs())) else {
                 return vec![];
             };
             let fam = Family { fixed: fixed.with(y.param, yr), params: vec![x.param] };
             let Ok(p) = Problem::new(fam, cycle.clone(), x0) else { return vec![] };
             let Ok(z) = p.converge_at(near.x, x0) else { return vec![] };
-            let o = Options { range: [x.min, x.max], switch_depth: 0, watch_gaps: false, ..Default::default() };
+            let watch_gaps = event == EventKind::Grazing;
+            let o = Options { range: [x.min, x.max], switch_depth: 0, watch_gaps, ..Default::default() };
             let Ok(pts) = p.branch(z, &o) else { return vec![] };
-            let mut xs: Vec<f64> = pts.iter().filter(|q| q.event == Some(EventKind::Border)).map(|q| q.lam).collect();
+            let mut xs: Vec<f64> = pts.iter().filter(|q| q.event == Some(event)).map(|q| q.lam).collect();
             xs.sort_by(f64::total_cmp);
             xs.dedup_by(|a, b| (*a - *b).abs() < 1e-9 * (x.max - x.min));
             xs
@@ -226,7 +216,7 @@ fn border_rows(
     let mut segments: Vec<Vec<(f64, f64)>> = Vec::new();
     let mut open: Vec<usize> = Vec::new();
     for (r, row) in rows.iter().enumerate() {
-        let yr = y.min + (r as f64 + 0.5) * (y.max - y.min) / BORDER_ROWS as f64;
+        let yr = row_y(r);
         let mut next = Vec::new();
         for &xv in row {
             let near = open
