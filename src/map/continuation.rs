@@ -140,6 +140,9 @@ const END_ROUNDS: usize = 40;
 /// Located points: stop once the bracket in scaled arclength is below this.
 const LOCATE_TOL: f64 = 1e-13;
 
+/// The cycle map at z, its scaled residual and the rows of its Jacobian.
+type System = (Eval, [f64; 2], [[f64; 3]; 2]);
+
 /// The one-parameter problem in scaled unknowns.
 #[derive(Debug, Clone)]
 pub struct Problem {
@@ -171,7 +174,7 @@ impl Problem {
     }
 
     /// Scaled residual (2) and Jacobian rows (2 × 3) at z.
-    fn system(&self, z: &[f64; 3]) -> std::result::Result<(Eval, [f64; 2], [[f64; 3]; 2]), Fail> {
+    fn system(&self, z: &[f64; 3]) -> std::result::Result<System, Fail> {
         let e = self.residual(z, false)?;
         let r = [e.f[0], e.f[1] / self.vs];
         let fl = self.d_lambda(z, &e)?;

@@ -11,10 +11,11 @@ pub fn solve<const N: usize>(a: &[[f64; N]; N], b: &[f64; N]) -> Option<[f64; N]
         }
         a.swap(c, p);
         b.swap(c, p);
+        let pivot = a[c];
         for r in c + 1..N {
-            let f = a[r][c] / a[c][c];
-            for k in c..N {
-                a[r][k] -= f * a[c][k];
+            let f = a[r][c] / pivot[c];
+            for (x, p) in a[r][c..].iter_mut().zip(&pivot[c..]) {
+                *x -= f * p;
             }
             b[r] -= f * b[c];
         }
@@ -43,13 +44,10 @@ pub fn null_vector(j: &[[f64; 3]; 2]) -> Option<[f64; 3]> {
 pub fn null_vector4(j: &[[f64; 4]; 3]) -> Option<[f64; 4]> {
     let minor = |skip: usize| {
         let mut m = [[0.0; 3]; 3];
-        for r in 0..3 {
-            let mut c2 = 0;
-            for c in 0..4 {
-                if c != skip {
-                    m[r][c2] = j[r][c];
-                    c2 += 1;
-                }
+        for (row, src) in m.iter_mut().zip(j) {
+            let kept = src.iter().enumerate().filter(|(c, _)| *c != skip).map(|(_, v)| *v);
+            for (dst, v) in row.iter_mut().zip(kept) {
+                *dst = v;
             }
         }
         det3(m)
