@@ -375,3 +375,26 @@ fn no_gravity_two_wall_threshold_parabolic_is_a_border() {
     assert!((b - a_min).abs() < LOC);
     assert!(pts.iter().all(|p| p.lam >= a_min - LOC));
 }
+
+// Where a hit of the parabolic profile's two-wall orbit crosses a joint (β = 0.4, ζ = 3, at
+// A ≈ 0.13399σ) the wall acceleration at that hit jumps, and with it the multipliers: from
+// beyond −1 back inside the unit circle. The branch records the border and goes on; the jump of
+// the test function is not reported as a period doubling.
+#[test]
+fn a_border_crossing_is_not_a_period_doubling() {
+    let fixed = Fixed { beta: Some(0.4), zeta: Some(3.0), rn: Some(0.8), height: Some(1.8), ..Default::default() };
+    let fam = family(Profile::Parabolic, fixed, Param::Amp);
+    let (prob, z0) = classified_start(&fam, 0.17, 2, 1, 1);
+    let opts = Options { range: [0.01, 0.5], switch_depth: 0, ..Default::default() };
+    let pts = prob.branch(z0, &opts).unwrap();
+    let b = nearest(&events(&pts, EventKind::Border), 0.134);
+    assert!((b - 0.134).abs() < 1e-3);
+    assert!(events(&pts, EventKind::PeriodDoubling).iter().all(|p| (p - b).abs() > 1e-6));
+    // unstable just below, stable just above
+    let side = |lo: f64, hi: f64| {
+        pts.iter().filter(|p| p.event.is_none() && p.lam > lo && p.lam < hi).map(|p| p.stable).collect::<Vec<_>>()
+    };
+    let (below, above) = (side(b - 0.01, b - 1e-9), side(b + 1e-9, b + 0.01));
+    assert!(!below.is_empty() && below.iter().all(|s| !s), "{below:?}");
+    assert!(!above.is_empty() && above.iter().all(|s| *s), "{above:?}");
+}

@@ -378,14 +378,13 @@ impl Problem {
             };
             // border crossings (parabolic joints): located, then the branch goes on
             let sb = self.sig(&b);
-            let b = if self.joints && sb != sig {
+            let mut border: Option<[f64; 3]> = None;
+            if self.joints && sb != sig {
                 let (p, _) = self.locate_end(&a, h, &sig);
+                border = Some(p.z);
                 out.push(BranchPoint { event: Some(EventKind::Border), ..p });
                 sig = sb;
-                b
-            } else {
-                b
-            };
+            }
             // smooth events, in the order met along the step
             let (ta, tb) = (a.tests(), b.tests());
             let mut found: Vec<BranchPoint> = Vec::new();
@@ -395,6 +394,12 @@ impl Problem {
                         found.push(BranchPoint { event: Some(*kind), ..p });
                     }
                 }
+            }
+            // a test function that changes sign at the border itself does so by a jump of the
+            // multipliers (the wall acceleration jumps), not by a smooth crossing: that event is
+            // the border, already recorded
+            if let Some(zb) = border {
+                found.retain(|p| sub(&p.z, &zb).iter().any(|d| d.abs() > 1e-9));
             }
             found.sort_by(|p, q| dot(&sub(&p.z, &a.z), &a.tangent).total_cmp(&dot(&sub(&q.z, &a.z), &a.tangent)));
             out.extend(found);
