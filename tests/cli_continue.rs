@@ -105,3 +105,27 @@ fn bad_specs_are_one_line_naming_the_key() {
     let out = run(&t, &BALL.replace("start = 0.7", "start = 1.5"));
     assert!(text(&out.stderr).contains("[0.2, 1.3]"), "{}", text(&out.stderr));
 }
+
+/// The same orbit reached from a given state: a grain released at rest 0.3σ above the box's
+/// mid-plane settles on the period-1 bounce, and the branch locates the same two points.
+#[test]
+fn start_from_a_given_state() {
+    let t = Tmp::new("cont_state");
+    let spec = BALL.replace(
+        "from = \"classify\"\nregime = \"bottom_T\"\nimpacts = 1",
+        "from = \"state\"\nphase = 0.0\nz = 0.3\nv = 0.0",
+    );
+    let out = run(&t, &spec);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let csv = std::fs::read_to_string(t.path("out").join("branch.csv")).unwrap();
+    let r = 0.8f64;
+    let g_fold = PI * (1.0 - r) / (1.0 + r);
+    let g_pd = (g_fold.powi(2) + (2.0 * (1.0 + r * r) / (1.0 + r).powi(2)).powi(2)).sqrt();
+    let found = |ev: &str, want: f64| {
+        csv.lines().any(|l| {
+            l.contains(&format!(",{ev},"))
+                && (l.split(',').next().unwrap().parse::<f64>().unwrap() - want).abs() < 1e-10
+        })
+    };
+    assert!(found("fold", g_fold) && found("period_doubling", g_pd), "{csv}");
+}
