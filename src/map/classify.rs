@@ -9,6 +9,7 @@
 //! chaotic run then goes on for `confirm` impacts looking for cycles (long transients), and, if
 //! asked, until the standard error of λ₁ is at most `lyap_rel_se`·|λ₁|.
 use super::bounce::{Bouncer, Event};
+use super::cycle::run_cycle;
 use super::jacobian::{cycle_product, impact_jacobian, multipliers, Estimate, ImpactPoint, LyapunovBlocks};
 use crate::impact::{Solver, VState};
 use crate::seed::mix;
@@ -337,8 +338,9 @@ fn shortest_subcycle(recs: Vec<Rec>, n: i64, period: f64, vscale: f64) -> (Vec<R
 
 /// Converge onto the cycle of m impacts and n periods that `cyc` (the last m impacts) nearly
 /// repeats, by Newton's method on the cycle map (t, v) ↦ P^m(t, v) − (nT, 0) with the exact
-/// Jacobian. Returns the m impacts following a start that closes to `tol` with the same walls in
-/// the same order, or None (no convergence, sticking, another wall sequence).
+/// Jacobian (the m impacts by `cycle::run_cycle`, shared with the continuation). Returns the m
+/// impacts following a start that closes to `tol` with the same walls in the same order, or None
+/// (no convergence, sticking, another wall sequence).
 #[allow(clippy::too_many_arguments)]
 fn refine_cycle<S: Solver>(
     s: &S,
@@ -363,21 +365,10 @@ fn refine_cycle<S: Solver>(
             return None;
         }
         let st = VState { t: x_t, piece: s.piece_of(x_t.tau), y, u };
-        let mut b = Bouncer::new(s.clone(), rn, st);
-        b.chatter_window = p.chatter_window;
+        let (raw, _) = run_cycle(s, rn, p.chatter_window, st, m, |k| cyc[k].side).ok()?;
         let mut recs = Vec::with_capacity(m + 1);
         recs.push(Rec { side: side0, t: x_t, u_in: start.u_in, u_out: u, stick: false });
-        while recs.len() <= m {
-            match b.next()? {
-                Event::Impact { side, t, u_in, u_out, .. } => {
-                    if side != cyc[recs.len() - 1].side {
-                        return None;
-                    }
-                    recs.push(Rec { side, t, u_in, u_out, stick: false });
-                }
-                _ => return None,
-            }
-        }
+        recs.extend(raw.iter().map(|r| Rec { side: r.side, t: r.t, u_in: r.u_in, u_out: r.u_out, stick: false }));
         let last = recs[m];
         let ft = last.t.since(&x_t, period) - n as f64 * period;
         let fv = last.u_out + s.wall_velocity(last.t.tau) - x_v;

@@ -1,7 +1,7 @@
 //! The cycle map of a periodic orbit with a fixed wall sequence, as a function of its start
 //! (t₀, v₀) and of the drive parameters: residual, exact Jacobian, monodromy, and the monitors
 //! of the non-smooth events (flight gaps, impact velocities) that end such an orbit.
-use super::bounce::{Bouncer, Event};
+use super::bounce::{Bouncer, Event, CHATTER_WINDOW};
 use super::classify::{classify_from, ClassifyParams};
 use super::jacobian::{cycle_product, ImpactPoint, Mat2};
 use super::spec::{Fixed, Param};
@@ -94,6 +94,45 @@ pub struct Eval {
     pub period: f64,
 }
 
+/// One impact as the solver reports it: wall, time, wall-frame velocities before and after.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RawHit {
+    pub side: Side,
+    pub t: PhaseTime,
+    pub u_in: f64,
+    pub u_out: f64,
+}
+
+/// The `m` impacts after `st0` (just after an impact), the k-th required on wall `want(k)`,
+/// with the count of root searches that ran out of steps; the sticking window is `chatter_window`
+/// periods. Fails on another wall, on sticking, or when the grain stops hitting walls. Shared
+/// by the continuation and the classifier's Newton refinement of a cycle.
+pub fn run_cycle<S: Solver>(
+    s: &S,
+    rn: f64,
+    chatter_window: f64,
+    st0: VState,
+    m: usize,
+    want: impl Fn(usize) -> Side,
+) -> std::result::Result<(Vec<RawHit>, u64), Fail> {
+    let mut b = Bouncer::new(s.clone(), rn, st0);
+    b.chatter_window = chatter_window;
+    let mut out = Vec::with_capacity(m);
+    while out.len() < m {
+        match b.next() {
+            Some(Event::Impact { side, t, u_in, u_out, .. }) => {
+                if side != want(out.len()) {
+                    return Err(Fail::Sequence);
+                }
+                out.push(RawHit { side, t, u_in, u_out });
+            }
+            Some(Event::Stick { .. }) => return Err(Fail::Sticks),
+            _ => return Err(Fail::NoImpact),
+        }
+    }
+    Ok((out, b.unconverged))
+}
+
 /// Samples per flight in the search for turning points of the relative motion.
 const GAP_SAMPLES: usize = 48;
 
@@ -121,34 +160,23 @@ pub fn eval_on<S: Solver>(s: &S, rn: f64, cycle: &Cycle, x: [f64; 2], watch: boo
     }
     let y0 = if side0 == Side::Bottom { -d } else { d };
     let st0 = VState { t: t0, piece: s.piece_of(t0.tau), y: y0, u: u0 };
-    let mut b = Bouncer::new(s.clone(), rn, st0);
+    let (raw, unconverged) = run_cycle(s, rn, CHATTER_WINDOW, st0, m, |k| cycle.sides[(k + 1) % m])?;
+    if unconverged > 0 {
+        return Err(Fail::Unconverged);
+    }
     let mut pts = Vec::with_capacity(m + 1);
     pts.push(ImpactPoint::from_impact(s, side0, &t0, -u0 / rn.max(1e-300), u0, &t0));
     let mut hits = Vec::with_capacity(m);
     let mut states = Vec::with_capacity(m + 1);
     states.push(st0);
-    let mut t_last = t0;
-    while hits.len() < m {
-        match b.next() {
-            Some(Event::Impact { side, t, u_in, u_out, .. }) => {
-                let want = cycle.sides[(hits.len() + 1) % m];
-                if side != want {
-                    return Err(Fail::Sequence);
-                }
-                pts.push(ImpactPoint::from_impact(s, side, &t, u_in, u_out, &t0));
-                let piece = s.piece_of(t.tau);
-                let v_out = u_out + s.wall_velocity(t.tau);
-                hits.push(Hit { phase: t.tau / period, side, v_out, u_in, piece });
-                states.push(VState { t, piece, y: if side == Side::Bottom { -d } else { d }, u: u_out });
-                t_last = t;
-            }
-            Some(Event::Stick { .. }) => return Err(Fail::Sticks),
-            _ => return Err(Fail::NoImpact),
-        }
+    for r in &raw {
+        pts.push(ImpactPoint::from_impact(s, r.side, &r.t, r.u_in, r.u_out, &t0));
+        let piece = s.piece_of(r.t.tau);
+        let v_out = r.u_out + s.wall_velocity(r.t.tau);
+        hits.push(Hit { phase: r.t.tau / period, side: r.side, v_out, u_in: r.u_in, piece });
+        states.push(VState { t: r.t, piece, y: if r.side == Side::Bottom { -d } else { d }, u: r.u_out });
     }
-    if b.unconverged > 0 {
-        return Err(Fail::Unconverged);
-    }
+    let t_last = raw[m - 1].t;
     let dt = t_last.since(&t0, period) / period - cycle.periods as f64;
     let f = [dt, hits[m - 1].v_out - x[1]];
     let j = cycle_product(&pts, g, rn);
