@@ -207,9 +207,10 @@ fn flight_min_gap<S: Solver>(s: &S, st: &VState, dur: f64, d: f64) -> f64 {
         let tt = dur * k as f64 / GAP_SAMPLES as f64;
         // the last sample sits on the next impact: use the state just before it
         let q = at(if k == GAP_SAMPLES { tt * (1.0 - 1e-12) } else { tt });
-        if (prev.1 < 0.0) != (q.u < 0.0) && k < GAP_SAMPLES {
+        if (prev.1 < 0.0) != (q.u < 0.0) {
             // bracketed zero of u: bisection (u is monotone between close samples)
-            let (mut lo, mut hi, ulo) = (prev.0, tt, prev.1);
+            let hi_t = if k == GAP_SAMPLES { tt * (1.0 - 1e-12) } else { tt };
+            let (mut lo, mut hi, ulo) = (prev.0, hi_t, prev.1);
             for _ in 0..60 {
                 let mid = 0.5 * (lo + hi);
                 if mid <= lo || mid >= hi {
