@@ -1,0 +1,96 @@
+//! `shallowbox map` with `[[curves]]`: the exact boundaries it draws and writes lie on their
+//! closed forms (the bouncing ball's period doubling and birth in the (Γ, r_n) plane, derived
+//! in tests/continuation.rs), and a bad entry is refused with one line naming it.
+use std::f64::consts::PI;
+use std::process::Command;
+
+mod support;
+use support::Tmp;
+
+const SPEC: &str = r#"
+ics = 2
+seed = 1
+[x]
+param = "gamma"
+min = 0.2
+max = 1.6
+n = 14
+[y]
+param = "rn"
+min = 0.5
+max = 0.9
+n = 8
+[fixed]
+profile = "sine"
+omega = 8.0
+height = 4.0
+
+[[curves]]
+kind = "period_doubling"
+label = "bouncing ball doubles"
+start = [0.7, 0.8]
+regime = "bottom_T"
+impacts = 1
+
+[[curves]]
+kind = "fold"
+label = "bouncing ball born"
+start = [0.7, 0.8]
+regime = "bottom_T"
+impacts = 1
+"#;
+
+#[test]
+fn curves_over_a_map_lie_on_their_closed_forms() {
+    let t = Tmp::new("map_curves");
+    let out = Command::new(env!("CARGO_BIN_EXE_shallowbox"))
+        .args(["map"])
+        .arg(t.spec(SPEC))
+        .arg("--out")
+        .arg(t.path("m"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(t.path("m.curves.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("label,kind,segment,gamma,rn"));
+    let (mut pd, mut fold) = (0, 0);
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        let (g, r): (f64, f64) = (f[3].parse().unwrap(), f[4].parse().unwrap());
+        let born = PI * (1.0 - r) / (1.0 + r);
+        let want = if f[1] == "fold" {
+            fold += 1;
+            born
+        } else {
+            pd += 1;
+            (born * born + (2.0 * (1.0 + r * r) / (1.0 + r).powi(2)).powi(2)).sqrt()
+        };
+        assert!((g - want).abs() < 1e-9, "{l}: closed form {want}");
+    }
+    assert!(pd > 20 && fold > 20, "{pd} and {fold} points");
+    let png = std::fs::read(t.path("m.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG"));
+}
+
+#[test]
+fn a_bad_curve_entry_is_one_line() {
+    let t = Tmp::new("map_curves_bad");
+    // the second entry's kind, and its start outside the y axis
+    let bad_kind = SPEC.replacen("kind = \"fold\"", "kind = \"cusp\"", 1);
+    let (head, tail) = SPEC.rsplit_once("start = [0.7, 0.8]").unwrap();
+    let bad_start = format!("{head}start = [0.7, 1.8]{tail}");
+    for (spec, key) in [(bad_kind, "curves[1].kind"), (bad_start, "curves[1].start[1]")] {
+        let out = Command::new(env!("CARGO_BIN_EXE_shallowbox"))
+            .args(["map"])
+            .arg(t.spec(&spec))
+            .arg("--out")
+            .arg(t.path("m"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert_eq!(out.status.code(), Some(2), "{key}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.contains(key), "{key}: {err}");
+    }
+}
