@@ -71,6 +71,12 @@ fn bouncing_ball_branch_csv_and_png() {
     let b1: Vec<&Vec<&str>> = rows.iter().filter(|r| r[col("branch")] == "1").collect();
     assert!(b1.len() > 10 && b1.iter().all(|r| r[col("parent")] == "0" && r[col("period")] == "2"));
     assert!(b1.iter().all(|r| r[col("side_2")] == "bottom"));
+    // a genuine doubled orbit: away from the doubling its two bounces differ, and it is stable
+    // just past the doubling (the bouncing ball's doubling is supercritical)
+    let v = |r: &Vec<&str>, k: &str| r[col(k)].parse::<f64>().unwrap();
+    let far: Vec<&&Vec<&str>> = b1.iter().filter(|r| (v(r, "gamma") - g_pd).abs() > 1e-3).collect();
+    assert!(!far.is_empty() && far.iter().all(|r| (v(r, "v_out_1") - v(r, "v_out_2")).abs() > 1e-6));
+    assert!(b1.iter().any(|r| r[col("stable")] == "1" && v(r, "gamma") > g_pd && v(r, "gamma") < g_pd + 0.05));
     // stable rows of branch 0 lie between the fold and the doubling; the others are flagged 0
     for r0 in rows.iter().filter(|r| r[col("branch")] == "0" && r[col("event")].is_empty()) {
         let g: f64 = r0[0].parse().unwrap();
