@@ -91,8 +91,11 @@ fn bouncing_ball_branch_csv_and_png() {
 #[test]
 fn bad_specs_are_one_line_naming_the_key() {
     let t = Tmp::new("cont_bad");
-    let cases: [(&str, &str, &str); 6] = [
+    let cases: [(&str, &str, &str); 8] = [
         ("start = 0.7", "start = 1.5", "param.start"),
+        // a fixed key bad whatever the continued parameter is named as such, with its range
+        ("rn = 0.8", "rn = nan", "fixed: rn = NaN is out of range: allowed [0, 1]"),
+        ("height = 4.0", "height = 0.5", "fixed: "),
         ("from = \"classify\"", "from = \"guess\"", "start.from"),
         ("regime = \"bottom_T\"", "regime = \"chaotic\"", "start.regime"),
         ("[steps]", "[steps]\nmax_step = 2.0", "steps.max_step"),

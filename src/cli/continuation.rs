@@ -127,11 +127,15 @@ impl ContinueSpec {
                 format!("is continued by param.name = \"{}\" and also fixed", p.name.key()),
             ));
         }
-        for (key, v) in [("param.min", p.min), ("param.start", p.start), ("param.max", p.max)] {
-            self.fixed
-                .with(p.name, v)
-                .setup()
-                .map_err(|e| Error::invalid(key, format!("gives no valid setup: {e}")))?;
+        let ends = [("param.min", p.min), ("param.start", p.start), ("param.max", p.max)];
+        let bad: Vec<_> =
+            ends.iter().filter_map(|&(key, v)| self.fixed.with(p.name, v).setup().err().map(|e| (key, e))).collect();
+        if bad.len() == ends.len() {
+            // invalid whatever the continued parameter: a fixed key is at fault
+            return Err(Error::invalid("fixed", bad[0].1.to_string()));
+        }
+        if let Some((key, e)) = bad.into_iter().next() {
+            return Err(Error::invalid(key, format!("gives no valid setup: {e}")));
         }
         let s = &self.steps;
         if s.max_points < 2 || s.max_points > 1_000_000 {
