@@ -274,7 +274,9 @@ pub struct OrbitFilter {
 /// The orbit reached from the first of the seeded initial conditions 0..ics (those of
 /// `classify_point`) whose periodic attractor passes `f`, as (cycle, start).
 pub fn classified_cycle<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, f: &OrbitFilter) -> Option<(Cycle, [f64; 2])> {
-    let cp = ClassifyParams::default();
+    // a chaotic verdict is confirmed over 16000 more impacts, as `classify` does at one point:
+    // long chaotic transients (strongly asymmetric profiles) end on the orbit sought
+    let cp = ClassifyParams { confirm: 16_000, ..ClassifyParams::default() };
     (0..ics).find_map(|k| {
         let ic = super::classify::initial_state(s, seed, k);
         let o = classify_from(s, rn, ic, &cp);
