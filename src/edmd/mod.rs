@@ -15,10 +15,10 @@
 //!   core's 1D problem (`impact::Solver`, wall frame), its horizontal motion is linear.
 //! - Wall events: `Solver::flight_cached` on a copy of the vertical state with a one-period
 //!   window (no window for static walls) and the grain's own phase cache (a `Horizon` result
-//!   schedules a re-check); the
-//!   cached state is applied when the event fires, so one grain without horizontal motion
-//!   reproduces `map::Bouncer` bit for bit wherever both search one period at a time (T at
-//!   least a tenth of the fall time across the gap, see `Config::horizon`). The flight is
+//!   schedules a re-check); the cached state is applied when the event fires, so one grain
+//!   without horizontal motion reproduces `map::Bouncer` bit for bit wherever both search one
+//!   period at a time (T at least a tenth of the fall time across the gap, see
+//!   `Config::horizon`). The flight is
 //!   deferred behind a rigorous lower bound of its time until that bound is due.
 //! - Pair times: two free grains share gravity and the walls' offset cancels, so their
 //!   separation is linear in time (a quadratic root); a free grain against one riding a wall

@@ -138,8 +138,8 @@ impl<S: Solver> System<S> {
                             // riding grain, as their contact search would; for ever for two
                             // riders, whose separation is linear in time
                             let gj = &grains[ju];
-                            let sj = now.since(&gj.t, period);
-                            let h = [ri[0] - (gj.r[0] + gj.v[0] * sj) - sx, ri[1] - (gj.r[1] + gj.v[1] * sj) - sy];
+                            let xy = gj.xy_after(now.since(&gj.t, period));
+                            let h = [ri[0] - xy[0] - sx, ri[1] - xy[1] - sy];
                             let w = [vi[0] - gj.v[0], vi[1] - gj.v[1]];
                             let span = match (i_free, free[ju]) {
                                 (false, false) => f64::INFINITY,

@@ -39,6 +39,15 @@ pub struct Grain {
     pub last_hit: PhaseTime,
 }
 
+impl Grain {
+    /// Horizontal centre (cell frame) `s` after the grain's own time: its horizontal motion is
+    /// linear, free or riding.
+    #[inline(always)]
+    pub fn xy_after(&self, s: f64) -> [f64; 2] {
+        [self.r[0] + self.v[0] * s, self.r[1] + self.v[1] * s]
+    }
+}
+
 /// The wall-side event a grain has pending.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WallKind {

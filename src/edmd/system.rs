@@ -383,8 +383,7 @@ impl<S: Solver> System<S> {
     pub fn pos_at(&self, i: usize, t: PhaseTime) -> ([f64; 3], [f64; 3]) {
         let gr = &self.grains[i];
         let s = t.since(&gr.t, self.period());
-        let x = gr.r[0] + gr.v[0] * s;
-        let y = gr.r[1] + gr.v[1] * s;
+        let [x, y] = gr.xy_after(s);
         let (z, vz) = match gr.mode {
             Mode::Free => {
                 let g = self.g();

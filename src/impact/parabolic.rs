@@ -1,6 +1,6 @@
 //! Impacts under the piecewise-parabolic drive: on each arc y″ is constant, so each wall's gap is
 //! a quadratic in time and its first root is closed-form.
-use super::quadratic::{earliest, first_contact};
+use super::quadratic::first_wall_contact;
 use super::{next_piece, step_within, Column, Flight, Solver, VState};
 use crate::wall::{Parabolic, Side, WallMotion};
 
@@ -76,12 +76,7 @@ impl Solver for ParabolicSolver {
             let span = (end - st.t.tau).max(0.0);
             let s_max = if span < left { span } else { left };
             let (y, u) = (st.y, st.u);
-            // a wall is out of reach on this arc when the grain moves away from it and is
-            // accelerated away from it: prune it without a square root
-            let sb = if u < 0.0 || a < 0.0 { first_contact(y + d, u, a, s_max) } else { None };
-            let stop = if u > 0.0 || a > 0.0 { first_contact(d - y, -u, -a, s_max) } else { None };
-            let hit = earliest(sb, stop);
-            if let Some((s, side)) = hit {
+            if let Some((s, side)) = first_wall_contact(y, u, a, d, s_max) {
                 let u_in = u + a * s;
                 st.y = if side == Side::Bottom { -d } else { d };
                 st.u = u_in;

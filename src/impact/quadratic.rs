@@ -30,6 +30,16 @@ pub fn first_contact(g0: f64, v: f64, a: f64, s_max: f64) -> Option<f64> {
     None
 }
 
+/// First contact within s_max of a centre at wall-frame height `y` ∈ [−d, d] with velocity `u` and
+/// constant acceleration `a` with either wall (gaps y + d and d − y), and that wall. A wall the
+/// grain moves away from while accelerated away from it is out of reach: pruned without a root.
+#[inline]
+pub fn first_wall_contact(y: f64, u: f64, a: f64, d: f64, s_max: f64) -> Option<(f64, Side)> {
+    let bottom = if u < 0.0 || a < 0.0 { first_contact(y + d, u, a, s_max) } else { None };
+    let top = if u > 0.0 || a > 0.0 { first_contact(d - y, -u, -a, s_max) } else { None };
+    earliest(bottom, top)
+}
+
 /// The earlier of a bottom and a top contact time (bottom on a tie), with its wall.
 #[inline]
 pub fn earliest(bottom: Option<f64>, top: Option<f64>) -> Option<(f64, Side)> {

@@ -21,7 +21,7 @@
 //!   iterations run until the bracket collapses or the monotone sequence stops moving.
 //! - The contact just left is never returned: a convex gap leaving its wall has slope > 0; a
 //!   concave one is bracketed from the right, where only the later root lies.
-use super::quadratic::{earliest, first_contact};
+use super::quadratic::{first_contact, first_wall_contact};
 use super::{next_piece, step_within, Column, Flight, PhaseCache, Solver, VState};
 use crate::math::trig::{sin_cos, sin_cos_m1};
 use crate::time::PhaseTime;
@@ -285,11 +285,8 @@ impl SineSolver {
         let d = self.col.d;
         let a = -self.col.g;
         let (y, u) = (st.y, st.u);
-        // a wall the grain leaves while accelerated away from it is out of reach
-        let sb = if u < 0.0 || a < 0.0 { first_contact(y + d, u, a, horizon) } else { None };
-        let stop = if u > 0.0 { first_contact(d - y, -u, -a, horizon) } else { None };
         st.piece = 0;
-        if let Some((s, side)) = earliest(sb, stop) {
+        if let Some((s, side)) = first_wall_contact(y, u, a, d, horizon) {
             st.y = if side == Side::Bottom { -d } else { d };
             st.u = u + a * s;
             st.t.advance(s, self.period);
@@ -437,13 +434,13 @@ impl Solver for SineSolver {
     }
     fn wall_offset(&self, tau: f64) -> f64 {
         // static walls: no sin/cos for a zero
-        if self.amp == 0.0 {
+        if self.static_walls() {
             return 0.0;
         }
         self.wall.offset(tau)
     }
     fn wall_velocity(&self, tau: f64) -> f64 {
-        if self.amp == 0.0 {
+        if self.static_walls() {
             return 0.0;
         }
         self.wall.velocity(tau)
@@ -484,14 +481,14 @@ impl Solver for SineSolver {
     }
 
     fn flight_cached(&self, st: &mut VState, horizon: f64, cache: &mut PhaseCache) -> Flight {
-        if self.amp == 0.0 {
+        if self.static_walls() {
             return self.static_flight(st, horizon);
         }
         self.flight_from(st, horizon, cache)
     }
 
     fn wall_velocity_cached(&self, tau: f64, cache: &mut PhaseCache) -> f64 {
-        if self.amp == 0.0 {
+        if self.static_walls() {
             return 0.0;
         }
         if cache.tau != tau {

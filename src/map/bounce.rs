@@ -178,18 +178,16 @@ impl<S: Solver> Iterator for Bouncer<S> {
     type Item = Event;
     #[inline]
     fn next(&mut self) -> Option<Event> {
-        // the common case first: nothing pending (a check of the tags, no moves)
-        if self.pending[0].is_none() && self.pending[1].is_none() && !self.done {
-            return Some(self.step());
+        // the tags are tested before anything is moved: mostly nothing is pending
+        if self.pending[0].is_some() {
+            return self.pending[0].take();
         }
-        if let Some(e) = self.pending[0].take() {
-            return Some(e);
-        }
-        if let Some(e) = self.pending[1].take() {
-            if matches!(e, Event::StuckForever { .. }) {
+        if self.pending[1].is_some() {
+            let e = self.pending[1].take();
+            if matches!(e, Some(Event::StuckForever { .. })) {
                 self.done = true;
             }
-            return Some(e);
+            return e;
         }
         if self.done {
             return None;
