@@ -9,6 +9,7 @@ use super::state::{Mode, Next, WallKind, NEVER};
 use super::system::{after, earlier, System};
 use crate::impact::{Flight, Solver};
 use crate::time::PhaseTime;
+use crate::wall::Side;
 
 /// Which cells to scan when predicting a grain's pair events.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -62,16 +63,6 @@ impl<S: Solver> System<S> {
         p.wall_kind = WallKind::Pending;
     }
 
-    /// End of grain `i`'s flight (a pending one is computed, without storing it).
-    pub(super) fn wall_end(&self, i: usize) -> PhaseTime {
-        let p = &self.preds[i];
-        if p.wall_kind != WallKind::Pending {
-            return p.wall_t;
-        }
-        let (mut st, mut phase) = (p.vs, p.phase);
-        self.solver.flight_cached(&mut st, self.cfg.horizon, &mut phase);
-        st.t
-    }
 
     /// Recompute grain `i`'s pair and crossing predictions and its queue entry. `exclude`: a
     /// partner it just collided with (a zero-time re-collision with it is round-off).
@@ -102,6 +93,13 @@ impl<S: Solver> System<S> {
         let (grains, free, next) = (&self.grains[..], &self.free[..], self.cells.links());
         let (preds, period, horizon) = (&self.preds[..], self.period(), self.cfg.horizon);
         let i_span = if i_free { 0.0 } else { preds[i].wall_t.since(&now, period).min(horizon) };
+        // the heights of grains riding the bottom and the top wall now (a riding i only)
+        let ride_z = if i_free {
+            [0.0; 2]
+        } else {
+            let off = self.solver.wall_offset(now.tau);
+            [self.side_y(Side::Bottom) + off, self.side_y(Side::Top) + off]
+        };
         let probe = Probe { ri, vi, now_tau: now.tau, g: self.g(), pz: self.period_or_0, exclude };
         let mut best = (best_s, best_j);
         let lanes = &mut self.lanes;
@@ -141,11 +139,22 @@ impl<S: Solver> System<S> {
                             let xy = gj.xy_after(now.since(&gj.t, period));
                             let h = [ri[0] - xy[0] - sx, ri[1] - xy[1] - sy];
                             let w = [vi[0] - gj.v[0], vi[1] - gj.v[1]];
-                            let span = match (i_free, free[ju]) {
-                                (false, false) => f64::INFINITY,
-                                (false, true) => i_span,
-                                _ => preds[ju].wall_t.since(&now, period).min(horizon),
-                            };
+                            if let (false, Mode::Ride(side)) = (i_free, gj.mode) {
+                                // two riders: both move with the walls, so their vertical
+                                // separation is fixed and the contact is the linear root (with
+                                // the heights `pos_at` gives, hoisted out of the loop)
+                                let zj = if side == Side::Bottom { ride_z[0] } else { ride_z[1] };
+                                if let Some(s) = linear([h[0], h[1], ri[2] - zj], [w[0], w[1], 0.0]) {
+                                    if !(j == exclude && s == 0.0)
+                                        && (s < best.0 || (s == best.0 && j < best.1 && s < f64::INFINITY))
+                                    {
+                                        best = (s, j);
+                                    }
+                                }
+                                j = next[ju];
+                                continue;
+                            }
+                            let span = if i_free { preds[ju].wall_t.since(&now, period).min(horizon) } else { i_span };
                             if !horizontally_apart(h, w, span) {
                                 lanes.slow.push((j, [sx, sy]));
                             }
@@ -158,6 +167,12 @@ impl<S: Solver> System<S> {
         lanes.flush(&probe, &mut best);
         for k in 0..self.lanes.slow.len() {
             let (j, shift) = self.lanes.slow[k];
+            // a free–riding pair: the free grain's flight ends the search window, so a pending
+            // flight is computed now and kept (the same call from the same state as later)
+            let f = if i_free { i } else { j as usize };
+            if self.preds[f].wall_kind == WallKind::Pending {
+                self.compute_wall(f);
+            }
             let (s, jj) = match self.pair_time(i, j as usize, ri, vi, shift, now, j == exclude) {
                 // a re-check of an undecided search is a partner-less pair event
                 Some((s, recheck)) => (s, if recheck { NONE } else { j }),
@@ -231,7 +246,9 @@ impl<S: Solver> System<S> {
                 // F − R with F the free one
                 let (f, r, sg) = if mi == Mode::Free { (i, j, 1.0) } else { (j, i, -1.0) };
                 let (zf, vf) = if f == i { (ri[2], vi[2]) } else { (rj[2], vj[2]) };
-                let (end_f, end_r) = (self.wall_end(f), self.preds[r].wall_t);
+                // f's flight is computed (`predict` did it), not pending
+                debug_assert!(self.preds[f].wall_kind != WallKind::Pending);
+                let (end_f, end_r) = (self.preds[f].wall_t, self.preds[r].wall_t);
                 let end = if earlier(end_f, end_r) { end_f } else { end_r };
                 let window = end.since(&now, self.period()).min(self.cfg.horizon);
                 match free_riding(
