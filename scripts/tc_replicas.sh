@@ -5,4 +5,5 @@
 # t_c = 1e-5 T (the default) with its standard error, events per grain per period, and how many
 # replicas ended in the compact crystal.
 # SHALLOWBOX: the binary to run (default: build this checkout).
-exec "$(dirname "$0")/study_sweeps.sh" 'maps/study_tc_replicas_*.toml' scripts/tc_replica_table.py results/study/replicas
+exec "$(dirname "$0")/study_sweeps.sh" 'maps/study_tc_replicas_*.toml' scripts/replica_table.py results/study/replicas \
+    run.tc 1e-5 results/study/tc_replicas.csv

@@ -1,9 +1,14 @@
 #!/usr/bin/env python3
-"""Summarise the t_c replica sweeps (results/study/replicas/*.csv): for each point and t_c, the
-mean c over the seed replicas and its standard error, the mean paired difference c(t_c) - c(1e-5 T)
-over the same replicas (same placement) and its standard error, events per grain per period
-(mean and largest), and the number of replicas in the compact crystal (more than 100 events per
-grain per period). Written to results/study/tc_replicas.csv and printed as a Markdown table."""
+"""Summarise seed-replica sweeps of one scene parameter:
+
+    replica_table.py DIR KEY DEFAULT OUT.csv
+    e.g. replica_table.py results/study/replicas run.tc 1e-5 results/study/tc_replicas.csv
+
+For each point (DIR/*.csv) and value of KEY: the mean c over the seed replicas and its standard
+error, the mean paired difference c(value) - c(DEFAULT) over the same replicas (same placement)
+and its standard error, events per grain per period (mean and largest), and the number of
+replicas in the compact crystal (more than 100 events per grain per period). Written to OUT.csv
+and printed as a Markdown table."""
 import csv
 import glob
 import math
@@ -11,9 +16,9 @@ import os
 import sys
 
 CRYSTAL_EPP = 100.0
-DEFAULT_TC = 1e-5
 
-d = sys.argv[1] if len(sys.argv) > 1 else "results/study/replicas"
+d, key, default, dest = sys.argv[1], sys.argv[2], float(sys.argv[3]), sys.argv[4]
+column = key.split(".")[-1]
 out_rows = []
 for path in sorted(glob.glob(os.path.join(d, "*.csv"))):
     name = os.path.basename(path)[:-4]
@@ -23,13 +28,13 @@ for path in sorted(glob.glob(os.path.join(d, "*.csv"))):
     for r in csv.DictReader(open(path)):
         t_end = float(r["t_end"])
         epp = float(r["events"]) / (int(r["n"]) * t_end)
-        runs[(float(r["run.tc"]), int(r["replica"]))] = (float(r["c"]), epp, r["truncated"])
-    tcs = sorted({k[0] for k in runs})
+        runs[(float(r[key]), int(r["replica"]))] = (float(r["c"]), epp, r["truncated"])
+    values = sorted({k[0] for k in runs})
     reps = sorted({k[1] for k in runs})
-    for tc in tcs:
-        cs = [runs[(tc, k)][0] for k in reps]
-        epps = [runs[(tc, k)][1] for k in reps]
-        diffs = [runs[(tc, k)][0] - runs[(DEFAULT_TC, k)][0] for k in reps]
+    for x in values:
+        cs = [runs[(x, k)][0] for k in reps]
+        epps = [runs[(x, k)][1] for k in reps]
+        diffs = [runs[(x, k)][0] - runs[(default, k)][0] for k in reps]
         m = len(reps)
 
         def mean_se(x):
@@ -41,7 +46,7 @@ for path in sorted(glob.glob(os.path.join(d, "*.csv"))):
         d_mean, d_se = mean_se(diffs)
         out_rows.append({
             "point": name,
-            "tc": f"{tc:g}",
+            column: f"{x:g}",
             "replicas": m,
             "c_mean": f"{c_mean:.4f}",
             "c_se": f"{c_se:.4f}",
@@ -50,10 +55,9 @@ for path in sorted(glob.glob(os.path.join(d, "*.csv"))):
             "epp_mean": f"{sum(epps) / m:.1f}",
             "epp_max": f"{max(epps):.1f}",
             "crystal_replicas": sum(e > CRYSTAL_EPP for e in epps),
-            "truncated": sum(runs[(tc, k)][2] == "true" for k in reps),
+            "truncated": sum(runs[(x, k)][2] == "true" for k in reps),
         })
 
-dest = os.path.join(os.path.dirname(d.rstrip("/")), "tc_replicas.csv")
 with open(dest + ".tmp", "w", newline="") as f:
     w = csv.DictWriter(f, fieldnames=list(out_rows[0]))
     w.writeheader()
