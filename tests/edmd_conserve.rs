@@ -198,7 +198,7 @@ fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws() {
                 // (at least press_speed) from below it: it may add energy, at most ½ v_p²
                 pressed += 1;
                 let y2 = sys.solver.rel_accel(sys.solver.piece_of(t.tau), t.tau).abs();
-                let vp2 = 0.01f64.powi(2) * y2.max(1.0);
+                let vp2 = sys.cfg.press_speed.powi(2) * y2.max(1.0);
                 assert!(after.2 <= before.2 + 0.5 * vp2 + scale, "valve energy {} → {}", before.2, after.2);
                 if c.wedge > c0.wedge {
                     wedged += 1;

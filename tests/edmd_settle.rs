@@ -11,7 +11,11 @@ const BIN: &str = env!("CARGO_BIN_EXE_shallowbox");
 
 /// 46 grains in 6σ × 4.65σ (1.65 grains/σ², the density of the clusters of the Fig. 7 sweep,
 /// whose strips reach area fractions ~1.7): the whole box is one buckled cluster. Parabolic
-/// drive of the Fig. 7 sweep (ω̃ = 3, A = 0.29σ) at extreme β, r_n = 0.5.
+/// drive of the Fig. 7 sweep (ω̃ = 3, A = 0.29σ) at extreme β, r_n = 0.5. The pressed-contact
+/// speed is the earlier default 0.01 √(gσ): there, without settling, the layer collapses
+/// against the walls (760 and 2100 wall impacts per grain per period); the default 0.1 keeps the
+/// free grains farther from the riders and softens that collapse (125 at β = 0.08), so the rule
+/// is tested where it is needed most.
 fn dense(beta: f64, settle: Option<f64>) -> String {
     let settle = settle.map_or(String::new(), |s| format!("settle_speed = {s}\n"));
     format!(
@@ -48,6 +52,7 @@ checkpoint_every = 0
 strip_width = 1.0
 tc = 1e-5
 chatter_window = 1e-9
+press_speed = 0.01
 {settle}"#
     )
 }

@@ -14,13 +14,14 @@ pub const CASES: [(&str, &str); 7] = [
     ("crystal", "fig5_parabolic_beta0.1_crystal"),
 ];
 
-/// The Fig. 5 β = 0.1 scene (`maps/fig5_beta01.toml`) started from its committed frame at
-/// t = 10⁴ T (`results/fig5/beta01/xyz/frame_010000.xyz`): the compact two-level crystal, the
-/// dense state whose events are the costliest.
+/// The Fig. 5 β = 0.1 scene (`maps/fig5_beta01.toml`) started from a compact two-level crystal
+/// (`benches/common/crystal_frame.xyz`: the t = 10⁴ T frame of that scene's run with the earlier
+/// pressed-contact speed 0.01 √(gσ), whose seed ordered into the crystal), the dense state
+/// whose events are the costliest.
 fn crystal() -> Scene {
     let root = env!("CARGO_MANIFEST_DIR");
     let text = std::fs::read_to_string(format!("{root}/maps/fig5_beta01.toml")).expect("maps/fig5_beta01.toml");
-    let frame = format!("{root}/results/fig5/beta01/xyz/frame_010000.xyz");
+    let frame = format!("{root}/benches/common/crystal_frame.xyz");
     let text = text.replace("[grains]\n", &format!("[grains]\nfrom = \"{frame}\"\n"));
     Scene::from_toml(&text, "crystal").unwrap()
 }

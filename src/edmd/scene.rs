@@ -117,8 +117,10 @@ fn settle_default() -> f64 {
     0.01
 }
 
+/// 0.1 √(gσ): the largest speed of the replica study (`scripts/press_replicas.sh`) at which c
+/// is unchanged within its standard error, at 2.4–4.6× less cost than 0.01 in the crystal.
 fn press_default() -> f64 {
-    0.01
+    0.1
 }
 
 impl Default for RunSpec {
