@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Seed replicas of the pressed-contact speed: run.press_speed against 8 replicas at two dense
+# Seed replicas of the pressed-contact speed: run.press_speed against 8 replicas at dense
 # points (maps/study_press_replicas_*.toml), then one table results/study/press_replicas.csv: per
 # point and speed, the mean c over the replicas with its standard error, the mean paired
 # difference from press_speed = 0.01 (the earlier default) with its standard error, events per
