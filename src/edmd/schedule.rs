@@ -63,7 +63,6 @@ impl<S: Solver> System<S> {
         p.wall_kind = WallKind::Pending;
     }
 
-
     /// Recompute grain `i`'s pair and crossing predictions and its queue entry. `exclude`: a
     /// partner it just collided with (a zero-time re-collision with it is round-off).
     pub(super) fn predict(&mut self, i: usize, now: PhaseTime, scan: Scan, exclude: u32) {
