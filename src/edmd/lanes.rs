@@ -69,10 +69,18 @@ impl Lanes {
             let j = self.j[k];
             // a zero-time re-collision with the partner just left is round-off
             let sk = if j == p.exclude && s[k] == 0.0 { f64::INFINITY } else { s[k] };
-            if sk < best.0 || (sk == best.0 && j < best.1 && sk < f64::INFINITY) {
+            if precedes(sk, j, *best) {
                 *best = (sk, j);
             }
         }
         self.m = 0;
     }
+}
+
+/// Whether a contact after delay `s` with partner `j` comes before `best` (delay, partner):
+/// earlier, or as early with a lower partner index, so that the pick does not depend on the
+/// order in which candidates are met.
+#[inline(always)]
+pub(super) fn precedes(s: f64, j: u32, best: (f64, u32)) -> bool {
+    s < best.0 || (s == best.0 && j < best.1 && s < f64::INFINITY)
 }

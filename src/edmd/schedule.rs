@@ -2,7 +2,7 @@
 //! its earliest pair contact (a scan of the neighbouring cells) and its next cell crossing;
 //! the earliest of the three is its queue entry.
 use super::cells::NONE;
-use super::lanes::{Probe, LANES};
+use super::lanes::{precedes, Probe, LANES};
 use super::predict::{free_riding, linear, Search};
 use super::queue::Key;
 use super::state::{Mode, Next, WallKind, NEVER};
@@ -144,9 +144,7 @@ impl<S: Solver> System<S> {
                                 // the heights `pos_at` gives, hoisted out of the loop)
                                 let zj = if side == Side::Bottom { ride_z[0] } else { ride_z[1] };
                                 if let Some(s) = linear([h[0], h[1], ri[2] - zj], [w[0], w[1], 0.0]) {
-                                    if !(j == exclude && s == 0.0)
-                                        && (s < best.0 || (s == best.0 && j < best.1 && s < f64::INFINITY))
-                                    {
+                                    if !(j == exclude && s == 0.0) && precedes(s, j, best) {
                                         best = (s, j);
                                     }
                                 }
@@ -177,7 +175,7 @@ impl<S: Solver> System<S> {
                 Some((s, recheck)) => (s, if recheck { NONE } else { j }),
                 None => (f64::INFINITY, j),
             };
-            if s < best.0 || (s == best.0 && jj < best.1 && s < f64::INFINITY) {
+            if precedes(s, jj, best) {
                 best = (s, jj);
             }
         }
@@ -222,8 +220,8 @@ impl<S: Solver> System<S> {
         self.queue.update(i as u32, Key::of(t));
     }
 
-    /// Contact time of grains i (at `ri`, `vi` at `now`) and j (image shifted by `shift`), at
-    /// least one of them riding a wall.
+    /// Contact time of grains i (at `ri`, `vi` at `now`) and j (image shifted by `shift`), one
+    /// free and one riding a wall: the conservative search of `free_riding`.
     #[inline(never)]
     #[allow(clippy::too_many_arguments)]
     pub(super) fn pair_time(
@@ -268,7 +266,8 @@ impl<S: Solver> System<S> {
                     Search::Recheck(s) => return Some((s, true)),
                 }
             }
-            _ => linear(dr, dv),
+            // two free grains are timed in the lanes, two riders in the scan
+            _ => unreachable!("pair_time is for a free and a riding grain"),
         }?;
         if just_collided && s == 0.0 {
             return None;

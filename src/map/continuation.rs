@@ -414,15 +414,7 @@ impl Problem {
                 return out;
             }
             out.push(b.clone());
-            // step control from the corrector's effort, measured by the tangent's turn
-            let c = cos(&b.tangent, &a.tangent);
-            h = if c > 0.999 {
-                (1.5 * h).min(opts.max_step)
-            } else if c < 0.99 {
-                (0.7 * h).max(opts.min_step)
-            } else {
-                h
-            };
+            h = adapt_step(cos(&b.tangent, &a.tangent), h, opts.min_step, opts.max_step);
             a = b;
         }
         if let Some(last) = out.last_mut() {
@@ -542,6 +534,19 @@ impl Problem {
             }
         }
         Ok(out)
+    }
+}
+
+/// The next pseudo-arclength step after one whose tangent turned by an angle of cosine `c`:
+/// the corrector's effort, measured by that turn, grows a straight step by 1.5 and shrinks a
+/// bent one by 0.7, within [min, max].
+pub(super) fn adapt_step(c: f64, h: f64, min: f64, max: f64) -> f64 {
+    if c > 0.999 {
+        (1.5 * h).min(max)
+    } else if c < 0.99 {
+        (0.7 * h).max(min)
+    } else {
+        h
     }
 }
 

@@ -8,6 +8,7 @@
 //! the exact Jacobian; ∂F/∂λ and all of ∂ψ are central differences of exactly evaluated functions
 //! (step 1e-6 in scaled units), which makes Newton's method linearly (not quadratically)
 //! convergent without moving its solution.
+use super::continuation::adapt_step;
 use super::cycle::{eval, Cycle, Eval, Fail, Family};
 use super::linalg::{null_vector4, solve};
 
@@ -185,14 +186,7 @@ impl Curve {
             if !inside {
                 break;
             }
-            let c = cos4(&a.tangent, &b.tangent);
-            h = if c > 0.999 {
-                (1.5 * h).min(o.max_step)
-            } else if c < 0.99 {
-                (0.7 * h).max(o.min_step)
-            } else {
-                h
-            };
+            h = adapt_step(cos4(&a.tangent, &b.tangent), h, o.min_step, o.max_step);
             a = b;
         }
         out
