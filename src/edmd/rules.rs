@@ -343,7 +343,9 @@ impl<S: Solver> System<S> {
     /// at a normal speed below `press_speed` (e.g. pushed by a wall accelerating faster than g)
     /// would start an endless series of ever smaller collisions. Instead the free grain leaves
     /// the riding one at exactly `press_speed` along the normal, and the riding one (with the
-    /// wall behind it) keeps riding. `n` points from j to i.
+    /// wall behind it) keeps riding. `n` points from j to i. The kicks stand for the enduring
+    /// frictionless contact of hard spheres (the free grain sliding on the riding one until the
+    /// normal force vanishes) and converge onto it as `press_speed` → 0 (tests/edmd_slide.rs).
     pub(super) fn pressed(&mut self, i: usize, j: usize, n: V3, t: PhaseTime) -> Option<()> {
         let (mi, mj) = (self.grains[i].mode, self.grains[j].mode);
         let (f, r, nf, side_r) = match (mi, mj) {
