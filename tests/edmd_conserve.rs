@@ -241,6 +241,17 @@ fn a_run_whose_time_stops_advancing_stops_and_names_the_grains() {
                 assert!(stall.t.periods(period) < 1.0);
                 assert!(!stall.grains.is_empty() && stall.counts.events == 10_000, "{msg}");
                 assert!(msg.contains("simulated time stopped advancing") && msg.contains("grains: "), "{msg}");
+                // the report names the contact: a free grain on a riding one at zero normal speed
+                use shallowbox::edmd::state::Mode;
+                assert!(
+                    stall.contacts.iter().any(|c| {
+                        c.modes.contains(&Mode::Free)
+                            && c.modes.iter().any(|m| matches!(m, Mode::Ride(_)))
+                            && c.normal_speed.abs() < 1e-9
+                    }),
+                    "{msg}"
+                );
+                assert!(msg.contains("touching: "), "{msg}");
                 // at most 2·10⁶ events (one stall check partly before the stall, one in it)
                 assert!(sys.counts.events <= 2_000_000 + 10_000 + 300_000, "{} events", sys.counts.events);
             }

@@ -63,7 +63,7 @@ pub mod sweep;
 pub mod system;
 
 pub use scene::Scene;
-pub use system::{Config, Counts, Stall, System, WallHit};
+pub use system::{Config, Counts, Stall, StallContact, System, WallHit};
 
 use crate::error::Result;
 use crate::impact::{AnySolver, Solver};

@@ -143,6 +143,25 @@ pub struct Stall {
     pub grains: Vec<(u32, u64)>,
     /// counters over the diagnostic events
     pub counts: Counts,
+    /// touching pairs among those grains at `t` (centres within 1 + 1e-9 σ): the grains, their
+    /// modes and the normal relative speed (positive: separating)
+    pub contacts: Vec<StallContact>,
+}
+
+/// Two grains in contact where a run stalled.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StallContact {
+    pub grains: [u32; 2],
+    pub modes: [Mode; 2],
+    pub normal_speed: f64,
+}
+
+fn mode_name(m: Mode) -> &'static str {
+    match m {
+        Mode::Free => "free",
+        Mode::Ride(Side::Bottom) => "riding the floor",
+        Mode::Ride(Side::Top) => "riding the lid",
+    }
 }
 
 impl Stall {
@@ -171,9 +190,24 @@ impl Stall {
         .map(|(name, k)| format!("{k} {name}"))
         .collect();
         let grains: Vec<String> = self.grains.iter().map(|(g, k)| format!("{g} ({k})")).collect();
+        let contacts: Vec<String> = self
+            .contacts
+            .iter()
+            .map(|c| {
+                format!(
+                    "{} ({}) and {} ({}) at normal speed {:.1e}",
+                    c.grains[0],
+                    mode_name(c.modes[0]),
+                    c.grains[1],
+                    mode_name(c.modes[1]),
+                    c.normal_speed
+                )
+            })
+            .collect();
+        let touching = if contacts.is_empty() { String::new() } else { format!("; touching: {}", contacts.join(", ")) };
         format!(
             "simulated time stopped advancing at t = {:.9} T ({STALL_EVENTS} events advanced it by less than \
-             {STALL_SPAN:e} T); the next {} events: {}; grains: {}",
+             {STALL_SPAN:e} T); the next {} events: {}; grains: {}{touching}",
             self.t.periods(period),
             c.events,
             kinds.join(", "),
@@ -520,7 +554,37 @@ impl<S: Solver> System<S> {
         grains.sort_by_key(|&(g, k)| (std::cmp::Reverse(k), g));
         grains.truncate(8);
         let counts = self.counts.since(&c0);
-        Stall { t: self.now, grains, counts }
+        let contacts = self.touching(&grains.iter().map(|g| g.0 as usize).collect::<Vec<_>>(), self.now);
+        Stall { t: self.now, grains, counts, contacts }
+    }
+
+    /// Pairs in contact at `t` (centres within 1 + 1e-9 σ) with at least one grain of `of`,
+    /// each once, at most 8, with their normal relative speed (a slow scan, for diagnostics).
+    fn touching(&self, of: &[usize], t: PhaseTime) -> Vec<StallContact> {
+        let mut found: Vec<StallContact> = Vec::new();
+        for &i in of {
+            let (ri, vi) = self.pos_at(i, t);
+            for j in 0..self.n() {
+                if j == i || (of.contains(&j) && j < i) {
+                    continue;
+                }
+                let (rj, vj) = self.pos_at(j, t);
+                let mut dr = [ri[0] - rj[0], ri[1] - rj[1], ri[2] - rj[2]];
+                dr[0] = min_image(dr[0], self.cfg.lx);
+                dr[1] = min_image(dr[1], self.cfg.ly);
+                let d = (dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2]).sqrt();
+                if d < 1.0 + 1e-9 && found.len() < 8 {
+                    let vn = (0..3).map(|a| (vi[a] - vj[a]) * dr[a]).sum::<f64>() / d;
+                    let (a, b) = (i.min(j), i.max(j));
+                    found.push(StallContact {
+                        grains: [a as u32, b as u32],
+                        modes: [self.grains[a].mode, self.grains[b].mode],
+                        normal_speed: vn,
+                    });
+                }
+            }
+        }
+        found
     }
 
     pub(super) fn cross(&mut self, i: usize, axis: u8, dir: i8, t: PhaseTime) {
