@@ -1,4 +1,4 @@
-//! EDMD events per second on one core (issue 4): the Fig. 5 scene (N = 410, parabolic β = 0.1,
+//! EDMD events per second on one core: the Fig. 5 scene (N = 410, parabolic β = 0.1,
 //! Γ = 29) and square boxes of 10⁴ and 10⁵ grains at the same areal density (0.98/σ²), walls
 //! vibrating. Each state is warmed up first (seeded), then a fixed number of events is timed.
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};

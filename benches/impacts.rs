@@ -1,4 +1,4 @@
-//! Impacts per second of the single-grain map on one core (issue 2):
+//! Impacts per second of the single-grain map on one core:
 //! A = 0.3, ω = 8, r_n = 0.8, h = 1.82; parabolic β = 0.5 and 0.2, sine.
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use shallowbox::impact::{Column, ParabolicSolver, SineSolver, Solver};

@@ -1,5 +1,5 @@
-//! `shallowbox orbit` through the real binary: a good run (CSV shape, --skip, --out), every bad
-//! input of issue 2 (non-zero exit, one stderr line naming the flag, no panic, no rows), and a
+//! `shallowbox orbit` through the real binary: a good run (CSV shape, --skip, --out), every
+//! kind of bad input (non-zero exit, one stderr line naming the flag, no panic, no rows), and a
 //! sticking run that ends with a note.
 mod common;
 

@@ -6,14 +6,17 @@ mod common;
 use approx::abs_diff_eq;
 use common::{check, parabolic_case, run_case, sine_case, Drive, Tally};
 
-// (A, ω, h, g): Γ from 0.64 (one piece) to 40, the paper's box, a taller box, no gravity
-const SINE_CASES: [(f64, f64, f64, f64); 6] = [
+// (A, ω, h, g): Γ from 0.64 (one piece) to 40, the paper's box, a taller box, no gravity, and a
+// fast small drive (Γ = 100, T = 0.063) whose flights cross the gap over ~20 periods, most of
+// them in the band out of both walls' reach that the solver passes without a search
+const SINE_CASES: [(f64, f64, f64, f64); 7] = [
     (0.3, 8.0, 1.82, 1.0),
     (0.05, 8.0, 1.82, 1.0),
     (0.01, 8.0, 1.82, 1.0),
     (1.0, 3.0, 1.95, 1.0),
     (0.1, 20.0, 1.5, 1.0),
     (0.2, 8.0, 1.8, 0.0),
+    (0.01, 100.0, 1.8, 1.0),
 ];
 
 #[test]

@@ -14,8 +14,9 @@
 //! - Particle-local times: a grain is moved only at its own events; its vertical motion is the
 //!   core's 1D problem (`impact::Solver`, wall frame), its horizontal motion is linear.
 //! - Wall events: `Solver::flight_cached` on a copy of the vertical state with a one-period
-//!   window (no window for static walls) and the grain's own phase cache (a `Horizon` result
-//!   schedules a re-check); the cached state is applied when the event fires, so one grain
+//!   window (no window for static walls; `Solver::horizon_from` rounds it up to the next joint
+//!   of the sine drive, as `map::Bouncer` does) and the grain's own phase cache (a `Horizon`
+//!   result schedules a re-check); the cached state is applied when the event fires, so one grain
 //!   without horizontal motion reproduces `map::Bouncer` bit for bit wherever both search one
 //!   period at a time (T at least a tenth of the fall time across the gap, see
 //!   `Config::horizon`). The flight is

@@ -24,7 +24,8 @@ impl<S: Solver> System<S> {
     pub(super) fn compute_wall(&mut self, i: usize) {
         let p = &mut self.preds[i];
         let mut st = p.vs;
-        let kind = match self.solver.flight_cached(&mut st, self.cfg.horizon, &mut p.phase) {
+        let horizon = self.solver.horizon_from(&st, self.cfg.horizon);
+        let kind = match self.solver.flight_cached(&mut st, horizon, &mut p.phase) {
             Flight::Impact { side, .. } => WallKind::Impact(side),
             Flight::Unconverged { side, .. } => {
                 self.counts.unconverged += 1;

@@ -116,6 +116,13 @@ pub trait Solver: Send + Sync + Clone {
     }
     /// Free flight by `dt` ≥ 0, ignoring the walls.
     fn advance(&self, st: &mut VState, dt: f64);
+    /// A search horizon of at least `span` from `st` that ends where a flight stops at no cost
+    /// (sine: the first window joint at or after `span`, whose phase's sin/cos are known, so
+    /// that neither the end state nor the next flight's start needs a sin/cos). `span` itself by
+    /// default. Callers that search one horizon at a time pass this to `flight`.
+    fn horizon_from(&self, _st: &VState, span: f64) -> f64 {
+        span
+    }
 
     /// Wall-frame state of a grain at lab height z (above the box's mid-plane) and velocity v.
     fn state_at(&self, t: PhaseTime, z: f64, v: f64) -> VState {

@@ -37,6 +37,10 @@ pub const DEFAULT_TOL: f64 = f64::EPSILON / 2.0;
 /// Impacts in a row whose phase sin/cos are turned from the previous one's before a fresh one.
 const MAX_CHAIN: u32 = 4;
 
+/// Least turn ωs (rad) of a window for its end at a joint to be taken by angle subtraction
+/// (`SineSolver::eval_to_joint`); shorter windows evaluate the tails cos − 1, sin − φ directly.
+const JOINT_TURN: f64 = 0.5;
+
 #[derive(Debug, Clone)]
 pub struct SineSolver {
     pub wall: Sine,
@@ -53,6 +57,8 @@ pub struct SineSolver {
     tol: f64,
     /// Aω⁴, the bound of |y⁗|.
     aw4: f64,
+    /// d − A: a centre with |z| below it (lab frame) can reach neither wall (0 if A ≥ d)
+    band: f64,
 }
 
 impl SineSolver {
@@ -72,7 +78,8 @@ impl SineSolver {
             (c, s)
         });
         let aw4 = amp * omega.powi(4);
-        SineSolver { wall, col, amp, omega, period, np, starts, signs, cs, tol: DEFAULT_TOL, aw4 }
+        let band = (col.d - amp).max(0.0);
+        SineSolver { wall, col, amp, omega, period, np, starts, signs, cs, tol: DEFAULT_TOL, aw4, band }
     }
 
     /// The same solver with another tolerance: iterations stop once the estimated error of the
@@ -97,6 +104,23 @@ impl SineSolver {
         let u = u0 - g * s + aw * (s0 * cm1 + c0 * sp);
         // cos and sin of the phase reached
         let (c, sn) = (c0 * cp - s0 * sp, s0 * cp + c0 * sp);
+        Pt { s, dy, u, a: -g + aw * self.omega * c, j: -aw * self.omega * self.omega * sn, c, sn }
+    }
+
+    /// [`Self::eval`] at the joint `jb` (s its time from the start): the turn φ = ωs from the
+    /// start's (cos, sin) to the joint's known ones is cos φ = c_b c₀ + s_b s₀, sin φ =
+    /// s_b c₀ − c_b s₀. Its tails cos φ − 1 and sin φ − φ carry an absolute error of a few ulps,
+    /// a relative one of at most ~1e-15 for φ ≥ `JOINT_TURN` (|cos φ − 1| ≥ 0.12 there).
+    #[inline(always)]
+    fn eval_to_joint(&self, c0: f64, s0: f64, u0: f64, s: f64, jb: usize) -> Pt {
+        let g = self.col.g;
+        let (c, sn) = self.cs[jb];
+        let cp = c * c0 + sn * s0;
+        let sp = sn * c0 - c * s0;
+        let (smx, cm1) = (sp - self.omega * s, cp - 1.0);
+        let aw = self.amp * self.omega;
+        let dy = s * (u0 - 0.5 * g * s) - self.amp * (c0 * cm1 - s0 * smx);
+        let u = u0 - g * s + aw * (s0 * cm1 + c0 * sp);
         Pt { s, dy, u, a: -g + aw * self.omega * c, j: -aw * self.omega * self.omega * sn, c, sn }
     }
 
@@ -140,6 +164,11 @@ impl SineSolver {
             let wrap = k == 2;
             let end = if wrap { self.period + self.starts[1] } else { self.starts[k + 1] };
             let span = (end - st.t.tau).max(0.0);
+            // a horizon that ends at this window's joint up to the round-off of its sum over
+            // the windows (`horizon_from`) ends there exactly
+            if (left - span).abs() <= 64.0 * f64::EPSILON * horizon {
+                left = span;
+            }
             let s_max = if span < left { span } else { left };
             let (c0, s0, chain) = if st.t.tau != self.starts[k] && cache.tau == st.t.tau {
                 (cache.cos, cache.sin, cache.chain)
@@ -147,9 +176,18 @@ impl SineSolver {
                 let (c, sn) = self.phase_cs(st);
                 (c, sn, 0)
             };
+            if span < left && (st.y + self.amp * c0).abs() < self.band && self.pass_band(st, c0, s0, span, &mut left) {
+                continue;
+            }
             let (y0, u0) = (st.y, st.u);
             let g0s = (y0 + d, d - y0);
-            let pe = self.eval(c0, s0, u0, s_max);
+            // a window that runs to its joint ends at a phase whose sin/cos are known: the
+            // turn from the start follows by angle subtraction, without a sin/cos of its own
+            let pe = if s_max == span && self.omega * span >= JOINT_TURN {
+                self.eval_to_joint(c0, s0, u0, s_max, if wrap { 1 } else { k + 1 })
+            } else {
+                self.eval(c0, s0, u0, s_max)
+            };
             let (convex, concave) =
                 if self.signs[k] >= 0 { (Side::Bottom, Side::Top) } else { (Side::Top, Side::Bottom) };
             // (time, side, u_in, the evaluated point the time was reached from, converged)
@@ -274,6 +312,70 @@ impl SineSolver {
                 return Flight::Horizon;
             }
         }
+    }
+
+    /// Windows wholly inside the band |z| < d − A (lab frame), where neither wall can be
+    /// reached since the walls move by at most A: passed on the lab parabola, each window's
+    /// end state taken at its joint, whose phase's sin/cos are known, so no trigonometry and no
+    /// search. From the window starting now (state `st`, phase cos `c0`, sin `s0`, `span` to
+    /// its end, |z| < d − A) up to the first window that reaches the band's edge or the
+    /// horizon (`left`, reduced by the time passed). False if no window was passed.
+    #[inline(never)]
+    fn pass_band(&self, st: &mut VState, c0: f64, s0: f64, span: f64, left: &mut f64) -> bool {
+        let (g, b) = (self.col.g, self.band);
+        let z0 = st.y + self.amp * c0;
+        let v0 = st.u - self.amp * self.omega * s0;
+        // the time the parabola z0 + v0 s − gs²/2 takes to reach −b or b
+        let exit = match (first_contact(z0 + b, v0, -g, f64::INFINITY), first_contact(b - z0, -v0, g, f64::INFINITY)) {
+            (Some(x), Some(y)) => x.min(y),
+            (Some(x), None) | (None, Some(x)) => x,
+            (None, None) => f64::INFINITY,
+        };
+        // the window ends from now: `span`, then the other joint `next` later, then a period
+        // after the first, and so on; the last one before both the exit and the horizon
+        let lim = exit.min(*left);
+        if !(span < lim) {
+            return false;
+        }
+        let next = match (self.np, st.piece) {
+            (1, _) => self.period,
+            (_, 1) => self.period + self.starts[1] - self.starts[2],
+            _ => self.starts[2] - self.starts[1],
+        };
+        let n = ((lim - span) / self.period).floor();
+        let (mut passed, mut other) = (span + n * self.period, false);
+        if !(passed < lim) {
+            // rounding put the n-th period's end on the limit: one window fewer
+            passed -= self.period - next;
+            other = true;
+            if !(passed < lim) || n < 1.0 {
+                passed = span + (n - 1.0).max(0.0) * self.period;
+                other = false;
+            }
+        } else if passed + next < lim && self.np > 1 {
+            passed += next;
+            other = true;
+        }
+        if !(passed < lim) {
+            return false;
+        }
+        // the clock: to the first joint, whole periods, then the other joint
+        let wrap = st.piece == 2;
+        self.step_by(st, span, span, wrap);
+        let whole = ((passed - span - if other { next } else { 0.0 }) / self.period).round();
+        st.t.n += whole as i64;
+        if other {
+            let wrap = st.piece == 2;
+            let end = if wrap { self.period + self.starts[1] } else { self.starts[st.piece + 1] };
+            let sp = end - st.t.tau;
+            self.step_by(st, sp, sp, wrap);
+        }
+        *left -= passed;
+        // at a joint: its phase's cos and sin are the solver's constants
+        let (cb, sb) = self.cs[st.piece];
+        st.y = z0 + passed * (v0 - 0.5 * g * passed) - self.amp * cb;
+        st.u = v0 - g * passed + self.amp * self.omega * sb;
+        true
     }
 
     /// The flight between walls that stand still (A = 0): y″ = −g at all times, so each gap is
@@ -497,6 +599,35 @@ impl Solver for SineSolver {
         }
         -self.amp * self.omega * cache.sin
     }
+    fn horizon_from(&self, st: &VState, span: f64) -> f64 {
+        if !span.is_finite() || self.static_walls() {
+            return span;
+        }
+        // the windows of `flight_from`: piece 0 ends at starts[1], piece 1 at starts[2], the
+        // last (wrapping) one at T + starts[1]; with one piece, each period is a window
+        let k = st.piece;
+        let end = if k == 2 { self.period + self.starts[1] } else { self.starts[k + 1] };
+        let first = (end - st.t.tau).max(0.0);
+        if span <= first {
+            return first;
+        }
+        // the window after the first end, then whole periods back to that same joint
+        let next = match (self.np, k) {
+            (1, _) => self.period,
+            (_, 1) => self.period + self.starts[1] - self.starts[2],
+            _ => self.starts[2] - self.starts[1],
+        };
+        let n = ((span - first) / self.period).floor();
+        let s = first + n * self.period;
+        if s >= span {
+            s
+        } else if s + next >= span {
+            s + next
+        } else {
+            s + self.period
+        }
+    }
+
     fn advance(&self, st: &mut VState, dt: f64) {
         let mut left = dt;
         loop {

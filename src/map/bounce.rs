@@ -82,7 +82,8 @@ impl<S: Solver> Bouncer<S> {
         let s = &self.solver;
         let mut idle = 0u64;
         loop {
-            let flight = s.flight_cached(&mut self.state, self.window, &mut self.cache);
+            let horizon = s.horizon_from(&self.state, self.window);
+            let flight = s.flight_cached(&mut self.state, horizon, &mut self.cache);
             if let Flight::Unconverged { .. } = flight {
                 self.unconverged += 1;
             }

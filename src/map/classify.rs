@@ -654,7 +654,25 @@ fn repeats_by(ring: &Recent, m: usize, k: usize, tol: f64, period: f64, vscale: 
 /// Shortest m ≤ max_cycle such that the last m impacts repeat the m before them; returns
 /// (period in box periods, m).
 fn find_cycle(ring: &Recent, tol: f64, max_cycle: usize, period: f64, vscale: f64) -> Option<(i64, usize)> {
-    for m in 1..=max_cycle.min(ring.len() / 2) {
+    let len = ring.len();
+    if len < 2 {
+        return None;
+    }
+    // the newest impact against the one m before it, with the ring's index stepped down
+    // instead of taken modulo for each m: the first test of `repeats`, which almost every m fails
+    let newest = (ring.head + len - 1) % len;
+    let a = ring.recs[newest];
+    let scale = if period.is_finite() { period } else { 1.0 };
+    for m in 1..=max_cycle.min(len / 2) {
+        let b = &ring.recs[if newest >= m { newest - m } else { newest + len - m }];
+        let mut dph = (a.t.tau - b.t.tau).abs();
+        if period.is_finite() {
+            dph = dph.min(period - dph);
+        }
+        if !(a.side == b.side && a.stick == b.stick && dph <= tol * scale && (a.u_out - b.u_out).abs() <= tol * vscale)
+        {
+            continue;
+        }
         if repeats(ring, m, tol, period, vscale) {
             // a shorter cycle that already repeats to 1e-6 is a slowly converging orbit seen
             // early through its square (multiplier near −1): wait until it resolves
