@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerate every single-grain figure in results/ from the specs in maps/ (issue 3).
+# Regenerate every single-grain figure in results/ from the specs in maps/.
 # Usage: scripts/single_grain_figures.sh        (about 5 CPU-minutes on the 2-core machine)
 set -euo pipefail
 cd "$(dirname "$0")/.."
