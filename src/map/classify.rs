@@ -427,6 +427,8 @@ impl Speeds {
 /// The last `cap` impacts of a run (a ring buffer), addressed from the newest.
 struct Recent {
     recs: Vec<Rec>,
+    /// `recs[k].u_out`, contiguous: the cycle search scans it in blocks
+    u_out: Vec<f64>,
     /// Index of the next write.
     head: usize,
     cap: usize,
@@ -434,15 +436,17 @@ struct Recent {
 
 impl Recent {
     fn new(cap: usize) -> Recent {
-        Recent { recs: Vec::with_capacity(cap), head: 0, cap }
+        Recent { recs: Vec::with_capacity(cap), u_out: Vec::with_capacity(cap), head: 0, cap }
     }
     fn push(&mut self, r: Rec) {
         if self.recs.len() < self.cap {
             self.recs.push(r);
+            self.u_out.push(r.u_out);
         } else {
             self.recs[self.head] = r;
+            self.u_out[self.head] = r.u_out;
         }
-        self.head = (self.head + 1) % self.cap;
+        self.head = if self.head + 1 == self.cap { 0 } else { self.head + 1 };
     }
     fn len(&self) -> usize {
         self.recs.len()
@@ -658,33 +662,73 @@ fn find_cycle(ring: &Recent, tol: f64, max_cycle: usize, period: f64, vscale: f6
     if len < 2 {
         return None;
     }
-    // the newest impact against the one m before it, with the ring's index stepped down
-    // instead of taken modulo for each m: the first test of `repeats`, which almost every m fails
+    // The newest impact against the one m before it is the first test of `repeats`, and
+    // almost every m fails it on the velocity: candidates are picked from the contiguous
+    // velocities four at a time, in increasing m (ring indices newest − 1 down to 0, then
+    // len − 1 down), and only they get the whole test.
     let newest = (ring.head + len - 1) % len;
     let a = ring.recs[newest];
     let scale = if period.is_finite() { period } else { 1.0 };
-    for m in 1..=max_cycle.min(len / 2) {
+    let (tol_u, tol_t) = (tol * vscale, tol * scale);
+    let m_max = max_cycle.min(len / 2);
+    let u = &ring.u_out;
+    let try_m = |m: usize| -> Option<Option<(i64, usize)>> {
         let b = &ring.recs[if newest >= m { newest - m } else { newest + len - m }];
         let mut dph = (a.t.tau - b.t.tau).abs();
         if period.is_finite() {
             dph = dph.min(period - dph);
         }
-        if !(a.side == b.side && a.stick == b.stick && dph <= tol * scale && (a.u_out - b.u_out).abs() <= tol * vscale)
-        {
-            continue;
+        if !(a.side == b.side && a.stick == b.stick && dph <= tol_t && (a.u_out - b.u_out).abs() <= tol_u) {
+            return None;
         }
-        if repeats(ring, m, tol, period, vscale) {
-            // a shorter cycle that already repeats to 1e-6 is a slowly converging orbit seen
-            // early through its square (multiplier near −1): wait until it resolves
-            if (1..m).any(|k| m.is_multiple_of(k) && repeats_by(ring, m, k, 1e-6, period, vscale, false)) {
-                return None;
+        if !repeats(ring, m, tol, period, vscale) {
+            return None;
+        }
+        // a shorter cycle that already repeats to 1e-6 is a slowly converging orbit seen
+        // early through its square (multiplier near −1): wait until it resolves
+        if (1..m).any(|k| m.is_multiple_of(k) && repeats_by(ring, m, k, 1e-6, period, vscale, false)) {
+            return Some(None);
+        }
+        if !period.is_finite() {
+            return Some(None);
+        }
+        let n = (a.t.since(&b.t, period) / period).round() as i64;
+        Some(Some((n, m)))
+    };
+    // m = first_m + (hi − idx) for idx from hi down to lo
+    let scan = |lo: usize, hi: usize, first_m: usize| -> Option<Option<(i64, usize)>> {
+        let mut top = hi + 1;
+        while top > lo {
+            let bot = top.saturating_sub(4).max(lo);
+            let close = |x: f64| (a.u_out - x).abs() <= tol_u;
+            let near = if top - bot == 4 {
+                let c = &u[bot..top];
+                close(c[0]) | close(c[1]) | close(c[2]) | close(c[3])
+            } else {
+                u[bot..top].iter().any(|&x| close(x))
+            };
+            if near {
+                for idx in (bot..top).rev() {
+                    if let Some(r) = try_m(first_m + (hi - idx)) {
+                        return Some(r);
+                    }
+                }
             }
-            if !period.is_finite() {
-                return None;
-            }
-            let (a, b) = (ring.back(0), ring.back(m));
-            let n = (a.t.since(&b.t, period) / period).round() as i64;
-            return Some((n, m));
+            top = bot;
+        }
+        None
+    };
+    // m = 1..=min(m_max, newest): indices newest − 1 down to newest − that
+    let n1 = m_max.min(newest);
+    if n1 > 0 {
+        if let Some(r) = scan(newest - n1, newest - 1, 1) {
+            return r;
+        }
+    }
+    // m = newest + 1..=m_max: indices len − 1 down to newest + len − m_max
+    if m_max > newest {
+        if let Some(r) = scan(newest + len - m_max, len - 1, newest + 1) {
+            return r;
         }
     }
     None
