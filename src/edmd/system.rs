@@ -19,7 +19,8 @@ pub struct Config {
     pub lx: f64,
     pub ly: f64,
     /// search window of a wall flight: one period T, or 1 time unit without a period; infinite
-    /// for static walls, whose flights are closed form over any time.
+    /// for static walls, whose flights are closed form over any time. Each flight rounds it up
+    /// to where the solver stops at no cost (`Solver::horizon_from`: the next joint of the sine).
     /// `map::Bouncer` searches max(T, √(4d/g)/10) (its idle limit of 100 fall times across the
     /// gap over MAX_IDLE_PERIODS): the same window unless T is below a tenth of that fall time
     pub horizon: f64,
