@@ -14,30 +14,36 @@
 //! sends it off at `press_speed` each time, a hop of height ~v_p²/(2g). As v_p → 0 those hops
 //! must converge onto the sliding motion, while every kick conserves horizontal momentum and
 //! adds at most ½v_p² of energy.
+//!
+//! The same holds under the drive, in the walls' frame: on the first arc of the parabolic
+//! profile at β = 0.9 the walls decelerate at 3g, a field of 2g towards the lid for 0.99 √(σ/g).
+//! A grain R riding the lid holds a grain F hanging at 40° below it; F slides up around R with g
+//! replaced by 2g, and the valve's speed grows by √2 so that its hops keep their height.
 use shallowbox::edmd::{Config, System};
-use shallowbox::impact::{Column, SineSolver, Solver};
+use shallowbox::impact::{Column, ParabolicSolver, SineSolver, Solver};
 use shallowbox::kernel::Material;
 use shallowbox::time::PhaseTime;
-use shallowbox::wall::Sine;
+use shallowbox::wall::{Parabolic, Sine};
 
 const THETA0_DEG: f64 = 40.0;
 /// step of the reference integration (RK4: its error is far below the valve's)
 const DT: f64 = 1e-6;
 
-/// f(θ) and f′(θ) for the start angle θ₀ (g = 1).
-fn f_and_fp(theta0: f64, th: f64) -> (f64, f64) {
+/// f(θ) and f′(θ) for the start angle θ₀ in a field of strength `a` (θ from the direction the
+/// field points away from: the top of R under gravity).
+fn f_and_fp(theta0: f64, a: f64, th: f64) -> (f64, f64) {
     let c0 = theta0.cos();
     let (s, c) = th.sin_cos();
     let den = 1.0 + s * s;
-    let f = 4.0 * (c0 - c) / den;
-    let fp = 4.0 * (s * den - (c0 - c) * 2.0 * s * c) / (den * den);
+    let f = 4.0 * a * (c0 - c) / den;
+    let fp = 4.0 * a * (s * den - (c0 - c) * 2.0 * s * c) / (den * den);
     (f, fp)
 }
 
 /// The angle at which F lets go: the root of cos θ f′/2 − sin θ f in (θ₀, π/2), by bisection.
 fn detachment_angle(theta0: f64) -> f64 {
     let h = |th: f64| {
-        let (f, fp) = f_and_fp(theta0, th);
+        let (f, fp) = f_and_fp(theta0, 1.0, th);
         th.cos() * 0.5 * fp - th.sin() * f
     };
     let (mut lo, mut hi) = (theta0 + 1e-9, std::f64::consts::FRAC_PI_2);
@@ -53,10 +59,10 @@ fn detachment_angle(theta0: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
-/// The exact motion: θ(k·DT) for k = 0..=t_end/DT (sliding, then free flight), the time and
-/// angle at which F lets go.
-fn reference(theta0: f64, t_end: f64) -> (Vec<f64>, f64, f64) {
-    let acc = |th: f64| 0.5 * f_and_fp(theta0, th).1;
+/// The exact motion in a field `a`: θ(k·DT) for k = 0..=t_end/DT (sliding, then free flight),
+/// the time and angle at which F lets go. (The let-go angle does not depend on `a`.)
+fn reference(theta0: f64, a: f64, t_end: f64) -> (Vec<f64>, f64, f64) {
+    let acc = |th: f64| 0.5 * f_and_fp(theta0, a, th).1;
     let (mut th, mut w, mut t) = (theta0, 0.0, 0.0);
     let mut out = vec![th];
     loop {
@@ -80,8 +86,8 @@ fn reference(theta0: f64, t_end: f64) -> (Vec<f64>, f64, f64) {
     while t < t_end {
         t += DT;
         x += vx * DT;
-        z += vz * DT - 0.5 * DT * DT;
-        vz -= DT;
+        z += vz * DT - 0.5 * a * DT * DT;
+        vz -= a * DT;
         out.push(x.atan2(z));
     }
     (out, t_off, th_off)
@@ -101,13 +107,23 @@ struct Slide {
     other_pairs: u64,
 }
 
-fn slide(vp: f64, theta_ref: &[f64], t_off: f64) -> Slide {
-    let s = SineSolver::new(Sine { amp: 0.0, omega: 10.0 }, Column::new(1.8, 1.0));
+/// A scene: the solver (one wall period as the search window), the field's strength `a` (g)
+/// in the walls' frame over the run, `above`: F starts above R (R on the floor, gravity) or
+/// below it (R on the lid, a field towards the lid), and the last sample time.
+struct Case<S> {
+    solver: S,
+    a: f64,
+    above: bool,
+    t_end: f64,
+}
+
+fn slide<S: Solver>(case: &Case<S>, vp: f64, theta_ref: &[f64], t_off: f64) -> Slide {
+    let s = case.solver.clone();
     let period = s.period();
     let cfg = Config {
         lx: 10.0,
         ly: 10.0,
-        horizon: f64::INFINITY,
+        horizon: if s.static_walls() { f64::INFINITY } else { period },
         tc: 0.0,
         tc_walls: false,
         v0: 0.0,
@@ -117,26 +133,39 @@ fn slide(vp: f64, theta_ref: &[f64], t_off: f64) -> Slide {
         gg: Material::smooth(0.5),
         gw: Material::smooth(0.5),
     };
+    let d = s.column().d;
     let th0 = THETA0_DEG.to_radians();
     let gap = 1.0 + 1e-12;
-    // R on the floor (z = −d), F above it at θ₀, both at rest
-    let r = [[5.0, 5.0, -0.4], [5.0 + gap * th0.sin(), 5.0, -0.4 + gap * th0.cos()]];
-    let mut sys = System::new(s, cfg, &r, &[[0.0; 3]; 2], &[[0.0; 3]; 2]);
-    let energy = |sys: &System<SineSolver>, t: PhaseTime| -> f64 {
+    // R on its wall, F touching it at θ₀ from the side the field points away from, both at
+    // rest in the walls' frame (the walls are at an extremum at t = 0)
+    let side = if case.above { 1.0 } else { -1.0 };
+    let (off, wv) = (s.wall_offset(0.0), s.wall_velocity(0.0));
+    let zr = -side * d + off;
+    let r = [[5.0, 5.0, zr], [5.0 + gap * th0.sin(), 5.0, zr + side * gap * th0.cos()]];
+    let v = [[0.0, 0.0, wv]; 2];
+    let mut sys = System::new(s, cfg, &r, &v, &[[0.0; 3]; 2]);
+    // energy in the walls' frame, where the field y″ is uniform: kinetic minus y″·y
+    let energy = |sys: &System<S>, t: PhaseTime| -> f64 {
+        let tau = t.tau;
+        let (off, wv) = (sys.solver.wall_offset(tau), sys.solver.wall_velocity(tau));
+        let y2 = sys.solver.rel_accel(sys.solver.piece_of(tau), tau);
         (0..2)
             .map(|i| {
                 let (r, v) = sys.pos_at(i, t);
-                0.5 * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + r[2]
+                let u = v[2] - wv;
+                0.5 * (v[0] * v[0] + v[1] * v[1] + u * u) - y2 * (r[2] - off)
             })
             .sum()
     };
     let e0 = energy(&sys, PhaseTime::ZERO);
     let at = |t: f64| PhaseTime { n: (t / period).floor() as i64, tau: t - period * (t / period).floor() };
-    let angle = |sys: &System<SineSolver>, t: PhaseTime| {
+    let angle = |sys: &System<S>, t: PhaseTime| {
         let (r0, _) = sys.pos_at(0, t);
         let (r1, _) = sys.pos_at(1, t);
-        (r1[0] - r0[0]).atan2(r1[2] - r0[2])
+        (r1[0] - r0[0]).atan2(side * (r1[2] - r0[2]))
     };
+    // the valve's speed in this field, and the energy each kick may add
+    let vs = vp * case.a.max(1.0).sqrt();
     let mut out = Slide {
         err_on: 0.0,
         err_off: 0.0,
@@ -146,8 +175,8 @@ fn slide(vp: f64, theta_ref: &[f64], t_off: f64) -> Slide {
         energy_excess: f64::NEG_INFINITY,
         other_pairs: 0,
     };
-    // samples every 0.005 up to 1.3 (F lands on the floor at t ≈ 1.41)
-    for k in 1..=260u32 {
+    let samples = (case.t_end / 0.005).round() as u32;
+    for k in 1..=samples {
         let t = 0.005 * k as f64;
         let until = at(t);
         // event by event, to catch each kick
@@ -166,27 +195,34 @@ fn slide(vp: f64, theta_ref: &[f64], t_off: f64) -> Slide {
         let (_, v0) = sys.pos_at(0, until);
         let (_, v1) = sys.pos_at(1, until);
         out.p_max = out.p_max.max((v0[0] + v1[0]).abs()).max((v0[1] + v1[1]).abs());
-        let allowance = 0.5 * vp * vp * sys.counts.pair_pressed as f64;
+        let allowance = 0.5 * vs * vs * sys.counts.pair_pressed as f64;
         out.energy_excess = out.energy_excess.max((energy(&sys, until) - e0).abs() - allowance);
     }
     out.other_pairs = sys.counts.pair;
     out
 }
 
-#[test]
-fn the_valve_converges_onto_the_enduring_sliding_contact() {
+/// The three valve speeds on one case: the checks and the convergence test. Returns each
+/// speed's number of kicks and the angle of its last kick.
+fn converges<S: Solver>(label: &str, case: &Case<S>) -> Vec<(u64, f64)> {
     let th0 = THETA0_DEG.to_radians();
-    let (theta_ref, t_off, th_off) = reference(th0, 1.3);
+    let (theta_ref, t_off, th_off) = reference(th0, case.a, case.t_end);
     // the integrated motion lets go where the closed form says
     let th_d = detachment_angle(th0);
-    println!("F lets go at t = {t_off:.5}, θ = {:.5}° (closed form {:.5}°)", th_off.to_degrees(), th_d.to_degrees());
+    println!(
+        "{label}: F lets go at t = {t_off:.5}, θ = {:.5}° (closed form {:.5}°)",
+        th_off.to_degrees(),
+        th_d.to_degrees()
+    );
     assert!((th_off - th_d).abs() < 1e-5, "{th_off} against {th_d}");
-    let mut errs = Vec::new();
+    assert!(t_off < case.t_end);
+    let (mut errs, mut kicks) = (Vec::new(), Vec::new());
     for vp in [0.1, 0.01, 0.001] {
-        let s = slide(vp, &theta_ref, t_off);
+        let s = slide(case, vp, &theta_ref, t_off);
+        kicks.push((s.kicks, s.last_kick.1));
         println!(
-            "press_speed {vp}: {} kicks, |θ − θ_ref| ≤ {:.2e} rad on R, {:.2e} after; last kick at t = {:.4} (θ = {:.3}°); \
-             |P| ≤ {:.1e}; |E − E₀| − ½v_p²·kicks ≤ {:.1e}",
+            "{label}, press_speed {vp}: {} kicks, |θ − θ_ref| ≤ {:.2e} rad on R, {:.2e} after; last kick at t = {:.4} \
+             (θ = {:.3}°); |P| ≤ {:.1e}; |E − E₀| − ½v_s²·kicks ≤ {:.1e}",
             s.kicks,
             s.err_on,
             s.err_off,
@@ -195,15 +231,15 @@ fn the_valve_converges_onto_the_enduring_sliding_contact() {
             s.p_max,
             s.energy_excess
         );
-        // every contact is a valve kick (F never meets R faster than v_p), and each conserves
-        // the horizontal momentum exactly; the sliding conserves energy, and the kicks change it
-        // by at most ½v_p² each
-        assert_eq!(s.other_pairs, 0);
-        assert!(s.kicks > 0);
-        assert!(s.p_max <= 1e-15, "{}", s.p_max);
-        assert!(s.energy_excess <= 1e-12, "{}", s.energy_excess);
+        // every contact is a valve kick (F never meets R faster than the valve's speed), and
+        // each conserves the horizontal momentum exactly; the sliding conserves the walls'-frame
+        // energy, and the kicks change it by at most ½v_s² each
+        assert_eq!(s.other_pairs, 0, "{label}");
+        assert!(s.kicks > 0, "{label}");
+        assert!(s.p_max <= 1e-15, "{label}: {}", s.p_max);
+        assert!(s.energy_excess <= 1e-12, "{label}: {}", s.energy_excess);
         // no kick once the exact motion has let go
-        assert!(s.last_kick.0 <= t_off, "{:?} against {t_off}", s.last_kick);
+        assert!(s.last_kick.0 <= t_off, "{label}: {:?} against {t_off}", s.last_kick);
         errs.push((vp, s.err_on, s.err_off, t_off - s.last_kick.0));
     }
     // at least first-order convergence in v_p on R; F leaves R with the error it has there.
@@ -211,10 +247,47 @@ fn the_valve_converges_onto_the_enduring_sliding_contact() {
     // it hops for ~2v_p/(αδ): the last kick comes ~√(2v_p/α) early, a gap that shrinks as √v_p
     for w in errs.windows(2) {
         let ((_, on_a, off_a, gap_a), (_, on_b, off_b, gap_b)) = (w[0], w[1]);
-        assert!(on_b <= on_a / 10.0, "{errs:?}");
-        assert!(off_b <= off_a / 5.0, "{errs:?}");
-        assert!(gap_b <= gap_a / 2.0, "{errs:?}");
+        assert!(on_b <= on_a / 10.0, "{label}: {errs:?}");
+        assert!(off_b <= off_a / 5.0, "{label}: {errs:?}");
+        assert!(gap_b <= gap_a / 2.0, "{label}: {errs:?}");
     }
     // at the smallest speed the hops follow the sliding motion to 1e-5 rad
-    assert!(errs[2].1 < 1e-5 && errs[2].2 < 1e-4, "{errs:?}");
+    assert!(errs[2].1 < 1e-5 && errs[2].2 < 1e-4, "{label}: {errs:?}");
+    kicks
+}
+
+/// Static walls, gravity: F slides off the top of R resting on the floor (it lands at
+/// t ≈ 1.41, after the last sample).
+fn resting() -> Case<SineSolver> {
+    Case {
+        solver: SineSolver::new(Sine { amp: 0.0, omega: 10.0 }, Column::new(1.8, 1.0)),
+        a: 1.0,
+        above: true,
+        t_end: 1.3,
+    }
+}
+
+#[test]
+fn the_valve_converges_onto_the_enduring_sliding_contact() {
+    converges("on the floor", &resting());
+}
+
+#[test]
+fn under_the_drive_the_valve_scales_with_the_field_and_still_converges() {
+    // parabolic β = 0.9, T = 2.2: on the first arc (0.99 long) Aα″ = −8A/(βT)² = −3g, so the
+    // walls' frame has a uniform field y″ = +2g towards the lid; F hangs below R on the lid
+    let (beta, period) = (0.9, 2.2);
+    let amp = 3.0 * (beta * period) * (beta * period) / 8.0;
+    let solver =
+        ParabolicSolver::new(Parabolic::new(amp, 2.0 * std::f64::consts::PI / period, beta), Column::new(1.8, 1.0));
+    assert!((solver.rel_accel(0, 0.0) - 2.0).abs() < 1e-12);
+    let hanging = Case { solver, a: 2.0, above: false, t_end: 0.85 };
+    let driven = converges("under the lid", &hanging);
+    // the valve's speed × √(|y″|/g) keeps its hops' height, so the kicked motion in the field
+    // 2g is the one under g with time shrunk by √2: the same kicks at the same angles
+    let still = converges("on the floor", &resting());
+    for ((k2, th2), (k1, th1)) in driven.iter().zip(&still) {
+        assert_eq!(k2, k1);
+        assert!((th2 - th1).abs() < 1e-6, "{th2} against {th1}");
+    }
 }
