@@ -195,6 +195,12 @@ impl<S: Solver> System<S> {
 
     /// Grains within 1.001σ of grain `k` at `t` that ride a wall `side` accepts.
     pub(super) fn riding_near(&self, k: usize, t: PhaseTime, accept: impl Fn(Side) -> bool) -> Vec<usize> {
+        self.near(k, t, 1.001, |j| matches!(self.grains[j].mode, Mode::Ride(s) if accept(s)))
+    }
+
+    /// Grains other than `k` whose centres lie within `reach` (σ) of k's at `t` (nearest
+    /// periodic image) and that `accept` takes, each once, from the 3 × 3 cells around k.
+    pub(super) fn near(&self, k: usize, t: PhaseTime, reach: f64, accept: impl Fn(usize) -> bool) -> Vec<usize> {
         let (rk, _) = self.pos_at(k, t);
         let [cx, cy] = self.grains[k].cell;
         let (nx, ny) = (self.cells.nx as i64, self.cells.ny as i64);
@@ -206,15 +212,13 @@ impl<S: Solver> System<S> {
                 let mut j = self.cells.head(self.cells.index(ux, uy));
                 while j != NONE {
                     let ju = j as usize;
-                    if let Mode::Ride(s) = self.grains[ju].mode {
-                        if ju != k && accept(s) && !found.contains(&ju) {
-                            let (rj, _) = self.pos_at(ju, t);
-                            let mut dr = [rj[0] - rk[0], rj[1] - rk[1], rj[2] - rk[2]];
-                            dr[0] = min_image(dr[0], self.cfg.lx);
-                            dr[1] = min_image(dr[1], self.cfg.ly);
-                            if dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2] < 1.001 * 1.001 {
-                                found.push(ju);
-                            }
+                    if ju != k && accept(ju) && !found.contains(&ju) {
+                        let (rj, _) = self.pos_at(ju, t);
+                        let mut dr = [rj[0] - rk[0], rj[1] - rk[1], rj[2] - rk[2]];
+                        dr[0] = min_image(dr[0], self.cfg.lx);
+                        dr[1] = min_image(dr[1], self.cfg.ly);
+                        if dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2] < reach * reach {
+                            found.push(ju);
                         }
                     }
                     j = self.cells.next(j);

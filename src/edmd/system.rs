@@ -560,29 +560,27 @@ impl<S: Solver> System<S> {
     }
 
     /// Pairs in contact at `t` (centres within 1 + 1e-9 σ) with at least one grain of `of`,
-    /// each once, at most 8, with their normal relative speed (a slow scan, for diagnostics).
+    /// each once, at most 8, with their normal relative speed.
     fn touching(&self, of: &[usize], t: PhaseTime) -> Vec<StallContact> {
         let mut found: Vec<StallContact> = Vec::new();
         for &i in of {
             let (ri, vi) = self.pos_at(i, t);
-            for j in 0..self.n() {
-                if j == i || (of.contains(&j) && j < i) {
-                    continue;
+            for j in self.near(i, t, 1.0 + 1e-9, |j| !(of.contains(&j) && j < i)) {
+                if found.len() == 8 {
+                    return found;
                 }
                 let (rj, vj) = self.pos_at(j, t);
                 let mut dr = [ri[0] - rj[0], ri[1] - rj[1], ri[2] - rj[2]];
                 dr[0] = min_image(dr[0], self.cfg.lx);
                 dr[1] = min_image(dr[1], self.cfg.ly);
                 let d = (dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2]).sqrt();
-                if d < 1.0 + 1e-9 && found.len() < 8 {
-                    let vn = (0..3).map(|a| (vi[a] - vj[a]) * dr[a]).sum::<f64>() / d;
-                    let (a, b) = (i.min(j), i.max(j));
-                    found.push(StallContact {
-                        grains: [a as u32, b as u32],
-                        modes: [self.grains[a].mode, self.grains[b].mode],
-                        normal_speed: vn,
-                    });
-                }
+                let vn = (0..3).map(|a| (vi[a] - vj[a]) * dr[a]).sum::<f64>() / d;
+                let (a, b) = (i.min(j), i.max(j));
+                found.push(StallContact {
+                    grains: [a as u32, b as u32],
+                    modes: [self.grains[a].mode, self.grains[b].mode],
+                    normal_speed: vn,
+                });
             }
         }
         found

@@ -162,8 +162,7 @@ impl SineSolver {
             // the last piece runs on into the next period's first (the same convexity; y″ has
             // its single extremum at the joint), so a flight across τ = T is one window
             let wrap = k == 2;
-            let end = if wrap { self.period + self.starts[1] } else { self.starts[k + 1] };
-            let span = (end - st.t.tau).max(0.0);
+            let span = (self.window_end(k) - st.t.tau).max(0.0);
             // a horizon that ends at this window's joint up to the round-off of its sum over
             // the windows (`horizon_from`) ends there exactly
             if (left - span).abs() <= 64.0 * f64::EPSILON * horizon {
@@ -176,7 +175,8 @@ impl SineSolver {
                 let (c, sn) = self.phase_cs(st);
                 (c, sn, 0)
             };
-            if span < left && (st.y + self.amp * c0).abs() < self.band && self.pass_band(st, c0, s0, span, &mut left) {
+            let z0 = st.y + self.amp * c0;
+            if span < left && z0.abs() < self.band && self.pass_band(st, z0, s0, span, &mut left) {
                 continue;
             }
             let (y0, u0) = (st.y, st.u);
@@ -317,13 +317,12 @@ impl SineSolver {
     /// Windows wholly inside the band |z| < d − A (lab frame), where neither wall can be
     /// reached since the walls move by at most A: passed on the lab parabola, each window's
     /// end state taken at its joint, whose phase's sin/cos are known, so no trigonometry and no
-    /// search. From the window starting now (state `st`, phase cos `c0`, sin `s0`, `span` to
-    /// its end, |z| < d − A) up to the first window that reaches the band's edge or the
-    /// horizon (`left`, reduced by the time passed). False if no window was passed.
+    /// search. From the window starting now (state `st` at lab height `z0`, |z0| < d − A,
+    /// phase sin `s0`, `span` to its end) up to the first window that reaches the band's edge
+    /// or the horizon (`left`, reduced by the time passed). False if no window was passed.
     #[inline(never)]
-    fn pass_band(&self, st: &mut VState, c0: f64, s0: f64, span: f64, left: &mut f64) -> bool {
+    fn pass_band(&self, st: &mut VState, z0: f64, s0: f64, span: f64, left: &mut f64) -> bool {
         let (g, b) = (self.col.g, self.band);
-        let z0 = st.y + self.amp * c0;
         let v0 = st.u - self.amp * self.omega * s0;
         // the time the parabola z0 + v0 s − gs²/2 takes to reach −b or b
         let exit = match (first_contact(z0 + b, v0, -g, f64::INFINITY), first_contact(b - z0, -v0, g, f64::INFINITY)) {
@@ -337,11 +336,7 @@ impl SineSolver {
         if !(span < lim) {
             return false;
         }
-        let next = match (self.np, st.piece) {
-            (1, _) => self.period,
-            (_, 1) => self.period + self.starts[1] - self.starts[2],
-            _ => self.starts[2] - self.starts[1],
-        };
+        let next = self.next_window(st.piece);
         let n = ((lim - span) / self.period).floor();
         let (mut passed, mut other) = (span + n * self.period, false);
         if !(passed < lim) {
@@ -365,10 +360,8 @@ impl SineSolver {
         let whole = ((passed - span - if other { next } else { 0.0 }) / self.period).round();
         st.t.n += whole as i64;
         if other {
-            let wrap = st.piece == 2;
-            let end = if wrap { self.period + self.starts[1] } else { self.starts[st.piece + 1] };
-            let sp = end - st.t.tau;
-            self.step_by(st, sp, sp, wrap);
+            let sp = self.window_end(st.piece) - st.t.tau;
+            self.step_by(st, sp, sp, st.piece == 2);
         }
         *left -= passed;
         // at a joint: its phase's cos and sin are the solver's constants
@@ -448,6 +441,28 @@ impl SineSolver {
         } else {
             let (sn, c) = sin_cos(self.omega * tau);
             PhaseCache { tau, cos: c, sin: sn, chain: 0 }
+        }
+    }
+
+    /// The end phase of the search window in piece `k`: piece 0 ends at starts[1], piece 1 at
+    /// starts[2], and the last piece runs on into the next period's first, to T + starts[1]
+    /// (with one piece, each period is a window).
+    #[inline(always)]
+    fn window_end(&self, k: usize) -> f64 {
+        if k == 2 {
+            self.period + self.starts[1]
+        } else {
+            self.starts[k + 1]
+        }
+    }
+
+    /// The length of the window that follows the one in piece `k`.
+    #[inline(always)]
+    fn next_window(&self, k: usize) -> f64 {
+        match (self.np, k) {
+            (1, _) => self.period,
+            (_, 1) => self.period + self.starts[1] - self.starts[2],
+            _ => self.starts[2] - self.starts[1],
         }
     }
 
@@ -603,20 +618,14 @@ impl Solver for SineSolver {
         if !span.is_finite() || self.static_walls() {
             return span;
         }
-        // the windows of `flight_from`: piece 0 ends at starts[1], piece 1 at starts[2], the
-        // last (wrapping) one at T + starts[1]; with one piece, each period is a window
+        // the windows of `flight_from`, ending at joints
         let k = st.piece;
-        let end = if k == 2 { self.period + self.starts[1] } else { self.starts[k + 1] };
-        let first = (end - st.t.tau).max(0.0);
+        let first = (self.window_end(k) - st.t.tau).max(0.0);
         if span <= first {
             return first;
         }
         // the window after the first end, then whole periods back to that same joint
-        let next = match (self.np, k) {
-            (1, _) => self.period,
-            (_, 1) => self.period + self.starts[1] - self.starts[2],
-            _ => self.starts[2] - self.starts[1],
-        };
+        let next = self.next_window(k);
         let n = ((span - first) / self.period).floor();
         let s = first + n * self.period;
         if s >= span {

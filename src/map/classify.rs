@@ -668,19 +668,10 @@ fn find_cycle(ring: &Recent, tol: f64, max_cycle: usize, period: f64, vscale: f6
     // len − 1 down), and only they get the whole test.
     let newest = (ring.head + len - 1) % len;
     let a = ring.recs[newest];
-    let scale = if period.is_finite() { period } else { 1.0 };
-    let (tol_u, tol_t) = (tol * vscale, tol * scale);
+    let tol_u = tol * vscale;
     let m_max = max_cycle.min(len / 2);
     let u = &ring.u_out;
     let try_m = |m: usize| -> Option<Option<(i64, usize)>> {
-        let b = &ring.recs[if newest >= m { newest - m } else { newest + len - m }];
-        let mut dph = (a.t.tau - b.t.tau).abs();
-        if period.is_finite() {
-            dph = dph.min(period - dph);
-        }
-        if !(a.side == b.side && a.stick == b.stick && dph <= tol_t && (a.u_out - b.u_out).abs() <= tol_u) {
-            return None;
-        }
         if !repeats(ring, m, tol, period, vscale) {
             return None;
         }
@@ -692,7 +683,7 @@ fn find_cycle(ring: &Recent, tol: f64, max_cycle: usize, period: f64, vscale: f6
         if !period.is_finite() {
             return Some(None);
         }
-        let n = (a.t.since(&b.t, period) / period).round() as i64;
+        let n = (a.t.since(&ring.back(m).t, period) / period).round() as i64;
         Some(Some((n, m)))
     };
     // m = first_m + (hi − idx) for idx from hi down to lo
