@@ -121,13 +121,20 @@ fn check(label: &str, d: &Drift, min_events: u64) {
 
 #[test]
 fn horizontal_momentum_is_conserved_in_a_dense_layer_with_every_rule() {
-    for profile in ["sine", "parabolic"] {
-        let d = run(&layer(800, profile, ""), 1_000_000);
-        check(profile, &d, 1_000_000);
-        assert!(d.counts.pair_pressed > 0 && d.counts.wedge > 0, "{profile}: the valve or the wedge never fired");
+    for (profile, extra) in [("sine", ""), ("parabolic", ""), ("sine", "press_speed = 0.0\n")] {
+        let label = format!("{profile} {}", extra.trim());
+        let d = run(&layer(800, profile, extra), 1_000_000);
+        check(&label, &d, 1_000_000);
+        if extra.is_empty() {
+            assert!(d.counts.pair_pressed > 0 && d.counts.wedge > 0, "{label}: the valve or the wedge never fired");
+        } else {
+            // the valve off: enduring contacts, and the valve's kicks only in contact networks
+            assert!(d.counts.lean > 1000 && d.counts.lean_network > 0, "{label}: {:?}", d.counts);
+            assert_eq!(d.counts.pair_pressed, d.counts.lean_network, "{label}");
+        }
         // a grain freed on a wall by a collision once landed a rounding error outside the gap,
         // its flight ended at once and a riding neighbour was passed through (overlap 9e-4)
-        assert!(d.counts.max_overlap < 1e-10, "{profile}: overlap {}", d.counts.max_overlap);
+        assert!(d.counts.max_overlap < 1e-10, "{label}: overlap {}", d.counts.max_overlap);
     }
 }
 
@@ -222,12 +229,14 @@ fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws() {
     })
 }
 
-/// Without the pressed-contact valve a grain resting on a wall-riding grain is in an inelastic
-/// collapse: events repeat at one instant. The run must stop and say so, naming the grains and
-/// the event kinds, instead of spinning.
+/// Without the TC model (t_c = 0, no r(v_n)) three free grains at r_n = 0.5 collapse
+/// inelastically in free flight: their collisions accumulate at one instant, which no event rule
+/// can pass. The run must stop and say so, naming the grains and the event kinds, instead of
+/// spinning.
 #[test]
 fn a_run_whose_time_stops_advancing_stops_and_names_the_grains() {
-    let sc = Scene::from_toml(&layer(800, "sine", "press_speed = 0.0\n"), "test").unwrap();
+    let text = layer(800, "sine", "tc = 0.0\n").replace("tc = 1e-5\n", "");
+    let sc = Scene::from_toml(&text, "test").unwrap();
     let st = start(&sc).unwrap();
     with_solver!(st.solver, s => {
         let period = s.period();
@@ -241,19 +250,13 @@ fn a_run_whose_time_stops_advancing_stops_and_names_the_grains() {
                 assert!(stall.t.periods(period) < 1.0);
                 assert!(!stall.grains.is_empty() && stall.counts.events == 10_000, "{msg}");
                 assert!(msg.contains("simulated time stopped advancing") && msg.contains("grains: "), "{msg}");
-                // the report names the contact: a free grain on a riding one at zero normal speed
+                // the report names the contacts: free grains touching, in collisions
+                assert!(stall.counts.pair > 0 && msg.contains("pair collisions"), "{msg}");
+                assert!(!stall.contacts.is_empty() && msg.contains("touching: "), "{msg}");
                 use shallowbox::edmd::state::Mode;
-                assert!(
-                    stall.contacts.iter().any(|c| {
-                        c.modes.contains(&Mode::Free)
-                            && c.modes.iter().any(|m| matches!(m, Mode::Ride(_)))
-                            && c.normal_speed.abs() < 1e-9
-                    }),
-                    "{msg}"
-                );
-                assert!(msg.contains("touching: "), "{msg}");
-                // at most 2·10⁶ events (one stall check partly before the stall, one in it)
-                assert!(sys.counts.events <= 2_000_000 + 10_000 + 300_000, "{} events", sys.counts.events);
+                assert!(stall.contacts.iter().all(|c| c.modes == [Mode::Free, Mode::Free]), "{msg}");
+                // at most 5·10⁶ events, and the stall is caught within two checks of it
+                assert!(sys.counts.events <= 5_000_000 + 10_000, "{} events", sys.counts.events);
             }
         }
     })
@@ -354,19 +357,20 @@ fn a_slow_wall_impact_follows_the_restitution_law() {
     }
 }
 
-/// Each valve switched off in turn, in the dense layer: the run advances through 10⁶ events, or
-/// (the pressed-contact valve off: a grain on a riding grain can collapse inelastically) stops
-/// with a stall report; it never spins.
+/// Each valve switched off in turn, in the dense layers: the run advances through 10⁶ events.
+/// With the pressed-contact valve off a free grain that the field presses into a riding one
+/// leans on it (an enduring contact) instead of collapsing onto it.
 #[test]
-fn every_valve_set_to_zero_advances_or_stops_cleanly() {
-    for (extra, advances) in [
-        ("settle_speed = 0.0\n", true),
-        ("tc = 0.0\n", true),
-        ("tc = 0.0\nsettle_speed = 0.0\n", true),
-        ("press_speed = 0.0\n", false),
+fn every_valve_set_to_zero_advances() {
+    for (profile, extra) in [
+        ("parabolic", "settle_speed = 0.0\n"),
+        ("parabolic", "tc = 0.0\n"),
+        ("parabolic", "tc = 0.0\nsettle_speed = 0.0\n"),
+        ("parabolic", "press_speed = 0.0\n"),
+        ("sine", "press_speed = 0.0\n"),
     ] {
-        let text = layer(800, "parabolic", extra)
-            .replace("tc = 1e-5\n", if extra.contains("tc =") { "" } else { "tc = 1e-5\n" });
+        let text =
+            layer(800, profile, extra).replace("tc = 1e-5\n", if extra.contains("tc =") { "" } else { "tc = 1e-5\n" });
         let sc = Scene::from_toml(&text, "test").unwrap();
         let st = start(&sc).unwrap();
         with_solver!(st.solver, s => {
@@ -374,20 +378,128 @@ fn every_valve_set_to_zero_advances_or_stops_cleanly() {
             let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
             let r = sys.run_checked(PhaseTime { n: 1000, tau: 0.0 }, 1_000_000);
             let t = sys.now.periods(period);
-            println!("{}: {:?} at t = {t:.4} T", extra.trim().replace('\n', ", "), r.as_ref().map_err(|s| s.describe(period)));
-            if advances {
-                assert_eq!(r, Ok(1_000_000), "{extra}");
-                // far from a stall (1e-9 T per 10⁶ events): with tc = 0 a dense layer costs
-                // ~2600 events per grain per period, but it moves on
-                assert!(t > 0.01, "{extra}: t = {t}");
-            } else {
-                // scene-dependent: this layer creeps on (0.03 T per 10⁶ events), the sine layer
-                // of the test above stops with a stall report
-                match r {
-                    Ok(k) => assert!(k == 1_000_000 && t > 0.01, "{extra}: {k} events, t = {t}"),
-                    Err(stall) => assert!(!stall.grains.is_empty()),
-                }
+            let c = sys.counts;
+            println!(
+                "{profile}, {}: {:?} at t = {t:.4} T; {} enduring contacts, {} networks; max overlap {:.1e}",
+                extra.trim().replace('\n', ", "),
+                r.as_ref().map_err(|s| s.describe(period)),
+                c.lean,
+                c.lean_network,
+                c.max_overlap
+            );
+            assert_eq!(r, Ok(1_000_000), "{profile} {extra}");
+            // far from a stall (1e-9 T per 10⁶ events): with tc = 0 a dense layer costs
+            // ~2600 events per grain per period, but it moves on
+            assert!(t > 0.01, "{profile} {extra}: t = {t}");
+            assert!(c.max_overlap < 1e-10, "{profile} {extra}: overlap {}", c.max_overlap);
+            if extra.starts_with("press_speed") && profile == "sine" {
+                assert!(c.lean > 1000 && c.pair_pressed == c.lean_network, "{c:?}");
             }
         })
     }
+}
+
+/// With the pressed-contact valve off, the events of enduring contacts in the dense sine layer:
+/// each start (the rest of the collision series as one plastic impulse, and a wall's plastic
+/// stop for a grain sliding into its own wall) conserves the pair's horizontal momentum and
+/// does not raise its energy; each end of a track (let-go, renewal, or the grain reaching its
+/// own wall) keeps the pair's positions and horizontal momentum, and its energy does not rise;
+/// a kick in a contact network adds at most ½v_p² at `lean::NETWORK_PRESS`.
+#[test]
+fn every_event_of_an_enduring_contact_keeps_its_conservation_laws() {
+    use shallowbox::edmd::lean::NETWORK_PRESS;
+    use shallowbox::edmd::state::{Mode, Next, WallKind};
+    let sc = Scene::from_toml(&layer(800, "sine", "press_speed = 0.0\n"), "test").unwrap();
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        let end = PhaseTime { n: 1_000_000, tau: 0.0 };
+        let (mut starts, mut ends, mut networks) = (0u64, 0u64, 0u64);
+        for _ in 0..400_000 {
+            let (i, key) = sys.queue.peek();
+            let i = i as usize;
+            let t = key.time();
+            let p = sys.preds[i];
+            let pair = if p.next == Next::Pair
+                && p.partner != u32::MAX
+                && sys.grains[p.partner as usize].stamp == p.partner_stamp
+            {
+                Some([i, p.partner as usize])
+            } else if let (Next::Wall, WallKind::LeanEnd, Mode::Lean(k)) = (p.next, p.wall_kind, sys.grains[i].mode) {
+                let l = sys.leans[k as usize].as_ref().unwrap();
+                Some([l.st.f as usize, l.st.r as usize])
+            } else {
+                None
+            };
+            let Some(k) = pair else {
+                assert!(sys.step(end));
+                continue;
+            };
+            let lean_end = p.next == Next::Wall;
+            let before = pair_laws(&sys, k, t);
+            let pos: Vec<[f64; 3]> = k.iter().map(|&g| sys.pos_at(g, t).0).collect();
+            let c0 = sys.counts;
+            assert!(sys.step(end));
+            let after = pair_laws(&sys, k, t);
+            let c = sys.counts;
+            let scale = 1e-12 * (1.0 + before.2);
+            for a in 0..2 {
+                assert!((after.0[a] - before.0[a]).abs() < scale, "momentum {a}: {:?} → {:?}", before.0, after.0);
+            }
+            if c.lean_network > c0.lean_network {
+                networks += 1;
+                let y2 = sys.solver.rel_accel(sys.solver.piece_of(t.tau), t.tau).abs();
+                let vp2 = NETWORK_PRESS.powi(2) * y2.max(1.0);
+                assert!(after.2 <= before.2 + 0.5 * vp2 + scale, "network kick: {} → {}", before.2, after.2);
+                continue;
+            }
+            assert!(after.2 <= before.2 + scale, "energy {} → {} (lean end: {lean_end})", before.2, after.2);
+            if lean_end {
+                ends += 1;
+                for (g, r0) in k.iter().zip(&pos) {
+                    let r1 = sys.pos_at(*g, t).0;
+                    for a in 0..3 {
+                        assert!((r1[a] - r0[a]).abs() < 1e-12, "grain {g} moved at the end of its contact: {r0:?} → {r1:?}");
+                    }
+                }
+            } else if c.lean > c0.lean {
+                starts += 1;
+            }
+        }
+        println!("checked {starts} enduring contacts started, {ends} track ends, {networks} network kicks");
+        assert!(starts > 1000 && ends > 100 && networks > 10);
+    })
+}
+
+/// A checkpoint taken while grains lean on riders stores each contact's start and integrates
+/// its track again on loading: the resumed run is the unbroken one bit for bit.
+#[test]
+fn a_checkpoint_inside_enduring_contacts_resumes_bit_for_bit() {
+    use shallowbox::edmd::checkpoint::{decode, encode, Dec, Enc};
+    let text = layer(800, "sine", "press_speed = 0.0\n");
+    let sc = Scene::from_toml(&text, "test").unwrap();
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let end = PhaseTime { n: 1_000_000, tau: 0.0 };
+        let mut a = System::new(s.clone(), st.cfg, &st.r, &st.v, &st.w);
+        // on to an instant with enduring contacts in progress
+        a.run_until(end, 100_000);
+        while a.leans.iter().flatten().count() < 2 {
+            a.run_until(end, 1);
+        }
+        let live = a.leans.iter().flatten().count();
+        let mut e = Enc(Vec::new());
+        encode(&a, &text, &mut e);
+        let mut b = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        decode(&mut b, &mut Dec::new(&e.0, "test"), |_| Ok(())).unwrap();
+        assert_eq!(b.leans, a.leans);
+        a.run_until(end, 200_000);
+        b.run_until(end, 200_000);
+        println!("{live} enduring contacts at the checkpoint; {} started in the next 2·10⁵ events", a.counts.lean);
+        assert_eq!(a.now, b.now);
+        assert_eq!(a.counts, b.counts);
+        for (ga, gb) in a.grains.iter().zip(&b.grains) {
+            assert!(ga == gb, "{ga:?} against {gb:?}");
+        }
+    })
 }

@@ -105,6 +105,10 @@ struct Slide {
     /// largest |E − E₀| against the kicks' allowance ½v_p² each (largest of |E − E₀| − allowance)
     energy_excess: f64,
     other_pairs: u64,
+    /// enduring contacts started (the valve off)
+    leans: u64,
+    /// time and angle at which the last one ended (F let go of R)
+    let_go: (f64, f64),
 }
 
 /// A scene: the solver (one wall period as the search window), the field's strength `a` (g)
@@ -174,16 +178,25 @@ fn slide<S: Solver>(case: &Case<S>, vp: f64, theta_ref: &[f64], t_off: f64) -> S
         p_max: 0.0,
         energy_excess: f64::NEG_INFINITY,
         other_pairs: 0,
+        leans: 0,
+        let_go: (f64::NAN, f64::NAN),
     };
     let samples = (case.t_end / 0.005).round() as u32;
     for k in 1..=samples {
         let t = 0.005 * k as f64;
         let until = at(t);
         // event by event, to catch each kick
-        while sys.step(until) {
+        loop {
+            let leaning = matches!(sys.grains[1].mode, shallowbox::edmd::state::Mode::Lean(_));
+            if !sys.step(until) {
+                break;
+            }
             if sys.counts.pair_pressed > out.kicks {
                 out.kicks = sys.counts.pair_pressed;
                 out.last_kick = (sys.now.periods(period) * period, angle(&sys, sys.now));
+            }
+            if leaning && !matches!(sys.grains[1].mode, shallowbox::edmd::state::Mode::Lean(_)) {
+                out.let_go = (sys.now.periods(period) * period, angle(&sys, sys.now));
             }
         }
         let err = (angle(&sys, until) - theta_ref[(t / DT).round() as usize]).abs();
@@ -199,6 +212,7 @@ fn slide<S: Solver>(case: &Case<S>, vp: f64, theta_ref: &[f64], t_off: f64) -> S
         out.energy_excess = out.energy_excess.max((energy(&sys, until) - e0).abs() - allowance);
     }
     out.other_pairs = sys.counts.pair;
+    out.leans = sys.counts.lean;
     out
 }
 
@@ -290,4 +304,69 @@ fn under_the_drive_the_valve_scales_with_the_field_and_still_converges() {
         assert_eq!(k2, k1);
         assert!((th2 - th1).abs() < 1e-6, "{th2} against {th1}");
     }
+}
+
+fn resting_run() -> (Slide, f64) {
+    let c = resting();
+    let (r, t_off, _) = reference(THETA0_DEG.to_radians(), c.a, c.t_end);
+    (slide(&c, 0.0, &r, t_off), t_off)
+}
+
+/// With the valve off (`press_speed = 0`) the engine follows the enduring contact itself: F
+/// leans on R once, slides on it along the exact motion and lets go at the closed-form angle, in
+/// the same time under g as under 2g shrunk by √2; horizontal momentum is exact and the sliding
+/// conserves the walls'-frame energy.
+#[test]
+fn with_the_valve_off_the_engine_slides_along_the_exact_contact() {
+    let th0 = THETA0_DEG.to_radians();
+    let th_d = detachment_angle(th0);
+    let (beta, period) = (0.9, 2.2);
+    let amp = 3.0 * (beta * period) * (beta * period) / 8.0;
+    let hanging = Case {
+        solver: ParabolicSolver::new(
+            Parabolic::new(amp, 2.0 * std::f64::consts::PI / period, beta),
+            Column::new(1.8, 1.0),
+        ),
+        a: 2.0,
+        above: false,
+        t_end: 0.85,
+    };
+    let mut let_go_times = Vec::new();
+    let runs = [
+        ("on the floor", resting_run()),
+        ("under the lid", {
+            let (r, t_off, _) = reference(th0, hanging.a, hanging.t_end);
+            (slide(&hanging, 0.0, &r, t_off), t_off)
+        }),
+    ];
+    for (label, (out, t_end)) in runs {
+        println!(
+            "{label}, press_speed 0: {} enduring contact(s), {} collisions, {} kicks; |θ − θ_ref| ≤ {:.2e} rad on R, \
+             {:.2e} after; lets go at t = {:.6} (exact {:.6}), θ = {:.7}° (closed form {:.7}°); |P| ≤ {:.1e}; \
+             |E − E₀| ≤ {:.1e}",
+            out.leans,
+            out.other_pairs,
+            out.kicks,
+            out.err_on,
+            out.err_off,
+            out.let_go.0,
+            t_end,
+            out.let_go.1.to_degrees(),
+            th_d.to_degrees(),
+            out.p_max,
+            out.energy_excess
+        );
+        assert_eq!(out.kicks, 0, "{label}");
+        assert_eq!(out.leans, 1, "{label}");
+        assert!(out.err_on < 1e-9 && out.err_off < 1e-8, "{label}: {} {}", out.err_on, out.err_off);
+        assert!((out.let_go.1 - th_d).abs() < 1e-9, "{label}: {} against {th_d}", out.let_go.1);
+        assert!((out.let_go.0 - t_end).abs() < 2.0 * DT, "{label}: {} against {t_end}", out.let_go.0);
+        assert!(out.p_max <= 1e-15, "{label}: {}", out.p_max);
+        // F starts 1e-12σ off R: the collisions that bring it onto R dissipate at most the
+        // energy of that fall, 1e-12·a per unit mass; the sliding itself conserves energy
+        let a = if label == "on the floor" { 1.0 } else { 2.0 };
+        assert!(out.energy_excess <= 1e-12 + a * 1e-12, "{label}: {}", out.energy_excess);
+        let_go_times.push(out.let_go.0);
+    }
+    assert!((let_go_times[0] - let_go_times[1] * 2f64.sqrt()).abs() < 1e-9, "{let_go_times:?}");
 }

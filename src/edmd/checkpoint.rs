@@ -4,6 +4,7 @@
 //! Payload: the scene text, the system (grains, predictions, counters, time), then the caller's
 //! own data. The queue and cell lists are rebuilt from the stored per-grain predictions; their
 //! pop order depends only on (time, grain index).
+use super::lean::{Lean, LeanStart};
 use super::state::{Grain, Mode, Next, Pred, WallKind};
 use super::system::{Counts, System};
 use crate::error::{Error, Result};
@@ -13,8 +14,9 @@ use crate::wall::Side;
 
 const MAGIC: &[u8; 7] = b"SBXEDMD";
 /// Format version this build writes and reads (4: the payload of 5 without length and checksum;
-/// 5: time-series rows without the contrasts by strip width and the first Fourier mode).
-pub const VERSION: u8 = 6;
+/// 5: time-series rows without the contrasts by strip width and the first Fourier mode; 6:
+/// without enduring contacts).
+pub const VERSION: u8 = 7;
 
 /// 64-bit FNV-1a (Fowler, Noll, Vo; offset basis and prime of the 64-bit variant). Each step is
 /// a bijection of the state for a fixed byte, so any single changed byte changes the sum.
@@ -214,6 +216,7 @@ pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
         e.u64(match g.mode {
             Mode::Free => 0,
             Mode::Ride(s) => 1 + side_code(s),
+            Mode::Lean(k) => 3 + k as u64,
         });
         e.u64(g.contact as u64 | (g.pressed as u64) << 1);
         e.u64(g.stamp);
@@ -226,6 +229,7 @@ pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
             WallKind::Release => 3,
             WallKind::Never => 4,
             WallKind::Pending => 5,
+            WallKind::LeanEnd => 6,
         });
         e.vs(&p.wall_state);
         e.f64(p.phase.tau);
@@ -243,6 +247,26 @@ pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
             Next::Pair => 1,
             Next::Cross(..) => 2,
         });
+    }
+    e.u64(sys.leans.len() as u64);
+    for l in &sys.leans {
+        match l {
+            None => e.u64(0),
+            Some(l) => {
+                e.u64(1);
+                let st = l.st;
+                e.u64(st.f as u64);
+                e.u64(st.r as u64);
+                e.u64(side_code(st.side));
+                e.t(st.t0);
+                for x in [st.c0, st.p, st.off_f, st.off_r, st.rho, st.drho] {
+                    e.f64(x[0]);
+                    e.f64(x[1]);
+                }
+                e.f64(st.h);
+                e.f64(st.span);
+            }
+        }
     }
 }
 
@@ -278,7 +302,8 @@ pub fn decode<S: Solver>(sys: &mut System<S>, d: &mut Dec, accept: impl FnOnce(&
         let cell = [d.u64()? as u32, d.u64()? as u32];
         let mode = match d.u64()? {
             0 => Mode::Free,
-            m => Mode::Ride(side_of(m - 1)),
+            m @ 1..=2 => Mode::Ride(side_of(m - 1)),
+            m => Mode::Lean((m - 3) as u32),
         };
         let flags = d.u64()?;
         let g = Grain {
@@ -300,6 +325,7 @@ pub fn decode<S: Solver>(sys: &mut System<S>, d: &mut Dec, accept: impl FnOnce(&
             2 => WallKind::Horizon,
             3 => WallKind::Release,
             5 => WallKind::Pending,
+            6 => WallKind::LeanEnd,
             _ => WallKind::Never,
         };
         let wall_state = d.vs()?;
@@ -317,6 +343,37 @@ pub fn decode<S: Solver>(sys: &mut System<S>, d: &mut Dec, accept: impl FnOnce(&
         sys.grains[k] = g;
         sys.preds[k] =
             Pred { vs, wall_t, wall_kind, wall_state, phase, pair_t, partner, partner_stamp, cross_t, cross, next };
+    }
+    let nl = d.u64()? as usize;
+    if nl > n {
+        return Err(Error::invalid(&d.what, "more enduring contacts than grains"));
+    }
+    sys.leans = Vec::with_capacity(nl);
+    for _ in 0..nl {
+        if d.u64()? == 0 {
+            sys.leans.push(None);
+            continue;
+        }
+        let (f, r, side, t0) = (d.u64()? as u32, d.u64()? as u32, side_of(d.u64()?), d.t()?);
+        let mut a = [[0.0; 2]; 6];
+        for x in a.iter_mut() {
+            *x = [d.f64()?, d.f64()?];
+        }
+        let (h, span) = (d.f64()?, d.f64()?);
+        if f as usize >= n || r as usize >= n || !(h > 0.0) {
+            return Err(Error::invalid(&d.what, "an enduring contact names no grain"));
+        }
+        let st =
+            LeanStart { f, r, side, t0, c0: a[0], p: a[1], off_f: a[2], off_r: a[3], rho: a[4], drho: a[5], h, span };
+        sys.leans.push(Some(Lean::integrate(&sys.solver, &st, sys.d())));
+    }
+    sys.n_lean = sys.leans.iter().flatten().count();
+    for g in &sys.grains {
+        if let Mode::Lean(k) = g.mode {
+            if sys.leans.get(k as usize).is_none_or(|l| l.is_none()) {
+                return Err(Error::invalid(&d.what, "a grain leans in an empty slot"));
+            }
+        }
     }
     sys.rebuild_queue_from_preds();
     Ok(())

@@ -51,6 +51,7 @@ pub mod checkpoint;
 pub mod frame;
 pub mod init;
 pub mod lanes;
+pub mod lean;
 pub mod observe;
 pub mod predict;
 pub mod queue;

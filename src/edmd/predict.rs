@@ -95,7 +95,9 @@ pub fn free_riding<S: Solver>(
     };
     let mut t = 0.0;
     let (mut f, mut fp) = eval(0.0);
-    if f <= 0.0 && fp < 0.0 {
+    // touching and not separating (at zero normal speed the bound below cannot move on): a
+    // contact now, which the collision rules resolve (a graze, or a pressed contact)
+    if f <= 0.0 && fp <= 0.0 {
         return Search::Contact(0.0);
     }
     let mut k = s.piece_of(tau0);
@@ -133,7 +135,7 @@ pub fn free_riding<S: Solver>(
         }
         t = tn;
         (f, fp) = eval(t);
-        if f <= 0.0 || (fp < 0.0 && f < 1e-13) {
+        if (f <= 0.0 && fp <= 0.0) || (fp < 0.0 && f < 1e-13) {
             return Search::Contact(t);
         }
     }

@@ -10,6 +10,7 @@
 //! | chatter → riding (`plan_stick`) | the rebound series ends within `chatter_window` | the exact limit of the series (vertical only) |
 //! | wall settling (`settle_speed`) | a grain with a pair contact meets a pushing wall slower than u_s·√(max(1, \|y″\|/g)) | plastic impact: only the wall's impulse (vertical, plus friction) |
 //! | riding pair | two riding grains touch | horizontal momentum (impulse in the plane; the walls take the vertical part); energy falls |
+//! | enduring contact (`lean`, with `press_speed = 0`) | a free grain pressed into a riding one by the field meets it at zero normal speed (below 10⁻⁹ √(gσ)) | horizontal momentum exactly (the pair's centre of mass moves uniformly in the plane); energy in a static field; the rider's wall takes the vertical part |
 //! | pressed contact (`press_speed`) | a free grain meets a riding one slower than v_p (scaled as u_s) | horizontal momentum (the rider recoils in the plane, its wall takes the vertical part); raises the wall-frame energy by at most ½v_p² |
 //! | wedge | a free grain on its wall is pressed into it by a grain riding the other wall | horizontal momentum (plastic in the plane); energy falls |
 //! | unwedge, release | a wedged grain's support is freed; a wall stops pushing | nothing changes (leaves at zero relative velocity) |
@@ -17,6 +18,7 @@
 //! A grain that never meets another only ever sees wall impacts, chatter riding and releases,
 //! exactly as the single-grain map.
 use super::cells::{min_image, NONE};
+use super::lean::{Leaning, LEAN_SPEED, NETWORK_PRESS};
 use super::schedule::Scan;
 use super::state::{Mode, WallKind, NEVER};
 use super::system::{System, WallHit};
@@ -267,6 +269,28 @@ impl<S: Solver> System<S> {
     }
 
     pub(super) fn pair_collision(&mut self, i: usize, j: usize, t: PhaseTime) {
+        // a grain met while it leans ends its enduring contact here; the partner it leaves is
+        // predicted once the collision is done
+        if self.n_lean == 0 {
+            self.collide(i, j, t);
+            return;
+        }
+        let was = [self.grains[i].mode, self.grains[j].mode];
+        let left = [self.break_lean(i, t), self.break_lean(j, t)];
+        for (k, (g, m)) in [(i, was[0]), (j, was[1])].into_iter().enumerate() {
+            self.lean_broken[k] = if matches!(m, Mode::Lean(_)) { g as u32 } else { NONE };
+        }
+        self.collide(i, j, t);
+        self.lean_broken = [NONE; 2];
+        for k in left.into_iter().flatten() {
+            if k != i && k != j {
+                self.predict(k, t, Scan::All, NONE);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn collide(&mut self, i: usize, j: usize, t: PhaseTime) {
         self.sync(i, t);
         self.sync(j, t);
         let (gi, gj) = (self.grains[i], self.grains[j]);
@@ -357,9 +381,31 @@ impl<S: Solver> System<S> {
             (Mode::Ride(s), Mode::Free) => (j, i, -n, s),
             _ => return None,
         };
-        let vs = self.cfg.press_speed * self.field_scale(self.solver.piece_of(t.tau), t.tau);
-        let (vf, vr) = (V3::from(self.grains[f].v), V3::from(self.grains[r].v));
-        let wn = (vf - vr).dot(&nf);
+        let scale = self.field_scale(self.solver.piece_of(t.tau), t.tau);
+        let mut vs = self.cfg.press_speed * scale;
+        let (mut vf, mut vr) = (V3::from(self.grains[f].v), V3::from(self.grains[r].v));
+        let mut wn = (vf - vr).dot(&nf);
+        if self.leaning() && self.lean_broken.contains(&(r as u32)) {
+            // R was carrying a leaning grain: a contact network
+            vs = NETWORK_PRESS * scale;
+            if wn > -vs {
+                self.counts.lean_network += 1;
+            }
+        } else if self.leaning() && wn > -LEAN_SPEED * scale && nf.z * side_r.normal() > 0.0 {
+            // the valve is off: the collision series has converged, the pair stays in contact
+            match self.start_lean(f, r, side_r, t, false) {
+                Leaning::Started => {
+                    self.grains[f].pressed = false;
+                    return Some(());
+                }
+                Leaning::NotPressed => {}
+                Leaning::Network => {
+                    vs = NETWORK_PRESS * scale;
+                    (vf, vr) = (V3::from(self.grains[f].v), V3::from(self.grains[r].v));
+                    wn = (vf - vr).dot(&nf);
+                }
+            }
+        }
         // the riding grain's wall must be able to take the vertical part of −J nf
         if !(wn > -vs) || vs <= 0.0 || nf.z * side_r.normal() < 0.0 {
             return None;

@@ -207,7 +207,8 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
             e_h: e.horizontal,
             e_v: e.vertical,
             e_rot: e.rotational,
-            riding: sys.grains.iter().filter(|g| g.mode != Mode::Free).count() as u64,
+            riding: (sys.grains.iter().filter(|g| matches!(g.mode, Mode::Ride(_))).count()
+                + sys.leans.iter().flatten().count()) as u64,
             n_max: prof.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
             n_min: prof.iter().cloned().fold(f64::INFINITY, f64::min),
             contrast: c,
@@ -462,6 +463,8 @@ fn write_summary<S: Solver>(out: &Path, sys: &System<S>, s: &Summary, sc: &Scene
         "pair_riding": c.pair_riding,
         "pair_graze": c.pair_graze,
         "pair_pressed_valve": c.pair_pressed,
+        "enduring_contacts": c.lean,
+        "contact_network_kicks": c.lean_network,
         "wall_bottom": c.wall_bottom,
         "wall_top": c.wall_top,
         "wall_stick": c.wall_stick,

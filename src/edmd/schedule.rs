@@ -11,6 +11,11 @@ use crate::impact::{Flight, Solver};
 use crate::time::PhaseTime;
 use crate::wall::Side;
 
+/// A free–riding or leaning pair that has just touched (a collision, a graze, a let-go) is not
+/// met again within this time (√(σ/g)): a contact found sooner is the same one, seen again
+/// through the round-off of a search that starts at zero gap and zero normal speed.
+const REGRAZE: f64 = 1e-12;
+
 /// Which cells to scan when predicting a grain's pair events.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) enum Scan {
@@ -89,6 +94,9 @@ impl<S: Solver> System<S> {
         let (best_s, best_j) = (f64::INFINITY, NONE);
         let (ri, vi) = self.pos_at(i, now);
         let i_free = self.grains[i].mode == Mode::Free;
+        let leans_live = self.n_lean > 0;
+        let i_lean = leans_live && matches!(self.grains[i].mode, Mode::Lean(_));
+        let lean_partner = if i_lean { self.lean_partner(i) } else { NONE };
         let all_free = i_free && self.n_riding == 0;
         let (grains, free, next) = (&self.grains[..], &self.free[..], self.cells.links());
         let (preds, period, horizon) = (&self.preds[..], self.period(), self.cfg.horizon);
@@ -129,6 +137,12 @@ impl<S: Solver> System<S> {
                             lanes.m = k + 1;
                             if lanes.m == LANES {
                                 lanes.flush(&probe, &mut best);
+                            }
+                        } else if leans_live && (i_lean || matches!(grains[ju].mode, Mode::Lean(_))) {
+                            // a leaning grain moves on its contact's track: searched below
+                            // (its own partner is not a candidate: the track keeps them touching)
+                            if j != lean_partner {
+                                lanes.slow.push((j, [sx, sy]));
                             }
                         } else {
                             // a pair with a rider is ruled out here when it stays horizontally
@@ -239,6 +253,16 @@ impl<S: Solver> System<S> {
         let dr = [ri[0] - rj[0] - shift[0], ri[1] - rj[1] - shift[1], ri[2] - rj[2]];
         let dv = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
         let (mi, mj) = (self.grains[i].mode, self.grains[j].mode);
+        if self.n_lean > 0 && (matches!(mi, Mode::Lean(_)) || matches!(mj, Mode::Lean(_))) {
+            let (end_i, end_j) = (self.preds[i].wall_t, self.preds[j].wall_t);
+            let end = if earlier(end_i, end_j) { end_i } else { end_j };
+            let window = end.since(&now, self.period()).min(self.cfg.horizon).max(0.0);
+            return match self.lean_pair(i, j, shift, now, window) {
+                Search::Contact(s) if !(just_collided && s <= REGRAZE) => Some((s, false)),
+                Search::Recheck(s) => Some((s, true)),
+                _ => None,
+            };
+        }
         let s = match (mi, mj) {
             (Mode::Free, Mode::Ride(side)) | (Mode::Ride(side), Mode::Free) => {
                 // F − R with F the free one
@@ -270,7 +294,7 @@ impl<S: Solver> System<S> {
             // two free grains are timed in the lanes, two riders in the scan
             _ => unreachable!("pair_time is for a free and a riding grain"),
         }?;
-        if just_collided && s == 0.0 {
+        if just_collided && s <= REGRAZE {
             return None;
         }
         Some((s, false))
@@ -280,6 +304,12 @@ impl<S: Solver> System<S> {
     pub(super) fn crossing(&self, i: usize, now: PhaseTime) -> (PhaseTime, (u8, i8)) {
         let gr = &self.grains[i];
         let p = self.period();
+        if self.n_lean > 0 && matches!(gr.mode, Mode::Lean(_)) {
+            return match self.lean_crossing(i, now) {
+                Some((s, c)) => (after(now, s, p), c),
+                None => (NEVER, (0, 1)),
+            };
+        }
         let ds = now.since(&gr.t, p).max(0.0);
         let mut best = (f64::INFINITY, (0u8, 1i8));
         for axis in 0..2 {

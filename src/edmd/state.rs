@@ -12,6 +12,9 @@ pub enum Mode {
     /// velocity and spin are frozen while riding: the friction of the chatter is applied
     /// impact by impact up to the last resolved rebound, none after.
     Ride(Side),
+    /// In an enduring contact (`lean::Lean`, its slot here): a free grain sliding on a riding
+    /// one, or the riding one it slides on.
+    Lean(u32),
 }
 
 /// A grain at its own time `t`: centre r (x, y in the frame of its cell: shifted by ±L when
@@ -60,6 +63,8 @@ pub enum WallKind {
     Never,
     /// Free flight not computed yet: `wall_t` is a lower bound on its end.
     Pending,
+    /// The end of the grain's enduring contact's track (`lean::LeanEnd`).
+    LeanEnd,
 }
 
 /// Which of its predictions sits in the queue for the grain.

@@ -4,6 +4,7 @@
 //! in `rules`.
 use super::cells::{min_image, Cells, NONE};
 use super::lanes::Lanes;
+use super::lean::Lean;
 use super::predict::piece_accel_bounds;
 use super::queue::{EventQueue, Key};
 use super::schedule::Scan;
@@ -74,6 +75,11 @@ pub struct Counts {
     pub horizon: u64,
     pub stale: u64,
     pub recheck: u64,
+    /// enduring contacts started (a free grain leaning on a riding one, `press_speed = 0`)
+    pub lean: u64,
+    /// pressed contacts with the valve off that would have leaned into a contact network, sent
+    /// off at `lean::NETWORK_PRESS` instead
+    pub lean_network: u64,
     /// largest overlap 1 − |r_ij| met at a pair collision (σ)
     pub max_overlap: f64,
     /// wall flights whose root search ran out of steps (an impact at its last estimate); not
@@ -83,7 +89,7 @@ pub struct Counts {
 
 impl Counts {
     /// The integer counters, in a fixed order (checkpoints, differences).
-    pub fn fields_mut(&mut self) -> [&mut u64; 20] {
+    pub fn fields_mut(&mut self) -> [&mut u64; 22] {
         [
             &mut self.events,
             &mut self.pair,
@@ -105,6 +111,8 @@ impl Counts {
             &mut self.horizon,
             &mut self.stale,
             &mut self.recheck,
+            &mut self.lean,
+            &mut self.lean_network,
         ]
     }
 
@@ -162,6 +170,7 @@ fn mode_name(m: Mode) -> &'static str {
         Mode::Free => "free",
         Mode::Ride(Side::Bottom) => "riding the floor",
         Mode::Ride(Side::Top) => "riding the lid",
+        Mode::Lean(_) => "in an enduring contact",
     }
 }
 
@@ -175,6 +184,8 @@ impl Stall {
             ("riding pairs", c.pair_riding),
             ("grazes", c.pair_graze),
             ("pressed contacts", c.pair_pressed),
+            ("enduring contacts", c.lean),
+            ("contact networks", c.lean_network),
             ("wall impacts", c.wall_bottom + c.wall_top),
             ("settled", c.wall_settle),
             ("chatter rides", c.ride),
@@ -238,8 +249,15 @@ pub struct System<S: Solver> {
     pub(super) period_or_0: f64,
     /// scratch lanes of `predict`
     pub(super) lanes: Lanes,
-    /// number of grains riding a wall (0: every pair is on the fast path)
+    /// number of grains riding a wall or leaning (0: every pair is on the fast path)
     pub(super) n_riding: usize,
+    /// enduring contacts in progress, by slot (`Mode::Lean` names the slot)
+    pub leans: Vec<Option<Lean>>,
+    /// the slots of `leans` in use (0: no pair scan needs to look for leaning grains)
+    pub(super) n_lean: usize,
+    /// grains whose enduring contact the event being taken has just ended (a free grain that
+    /// then meets such a rider slowly meets a contact network: `lean::NETWORK_PRESS`)
+    pub(super) lean_broken: [u32; 2],
     /// `grains[k].mode == Mode::Free`, densely (read for every candidate of a pair scan)
     pub(super) free: Vec<bool>,
 }
@@ -327,6 +345,9 @@ impl<S: Solver> System<S> {
             period_or_0: if period.is_finite() { period } else { 0.0 },
             lanes: Lanes::default(),
             n_riding: 0,
+            leans: Vec::new(),
+            n_lean: 0,
+            lean_broken: [NONE; 2],
             free: vec![true; n],
         };
         sys.rebuild();
@@ -389,6 +410,10 @@ impl<S: Solver> System<S> {
                 p
             })
             .collect();
+        for l in self.leans.iter_mut().flatten() {
+            l.st.f = inv[l.st.f as usize];
+            l.st.r = inv[l.st.r as usize];
+        }
         self.rebuild_queue_from_preds();
     }
 
@@ -425,6 +450,7 @@ impl<S: Solver> System<S> {
                 (gr.r[2] + s * (gr.v[2] - 0.5 * g * s), gr.v[2] - g * s)
             }
             Mode::Ride(side) => (self.side_y(side) + self.solver.wall_offset(t.tau), self.solver.wall_velocity(t.tau)),
+            Mode::Lean(k) => return self.lean_pos(i, k, t),
         };
         ([x, y, z], [gr.v[0], gr.v[1], vz])
     }
@@ -488,6 +514,7 @@ impl<S: Solver> System<S> {
                     self.predict(i, t, Scan::All, NONE);
                 }
                 WallKind::Release => self.release(i),
+                WallKind::LeanEnd => self.lean_end(i),
                 WallKind::Never | WallKind::Pending => unreachable!("never queued as a wall event"),
             },
             Next::Pair => {
@@ -594,13 +621,25 @@ impl<S: Solver> System<S> {
         let old = self.cells.index(self.grains[i].cell[0], self.grains[i].cell[1]);
         let gr = &mut self.grains[i];
         let mut c = gr.cell[a] as i64 + dir as i64;
+        let mut shift = 0.0;
         if c < 0 {
             c += n;
-            gr.r[a] += l;
+            shift = l;
         } else if c >= n {
             c -= n;
-            gr.r[a] -= l;
+            shift = -l;
         }
+        gr.r[a] += shift;
+        if let (Mode::Lean(k), true) = (gr.mode, shift != 0.0) {
+            // a leaning grain's position is its contact's track plus its frame's offset
+            let l = self.leans[k as usize].as_mut().expect("slot");
+            if l.st.f == i as u32 {
+                l.st.off_f[a] += shift;
+            } else {
+                l.st.off_r[a] += shift;
+            }
+        }
+        let gr = &mut self.grains[i];
         gr.cell[a] = c as u32;
         let new = self.cells.index(gr.cell[0], gr.cell[1]);
         self.cells.remove(i as u32, old);
