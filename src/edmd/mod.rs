@@ -37,7 +37,9 @@
 //!   collision (or wall impact, with `tc_walls`) is elastic and smooth; optionally a
 //!   restitution that rises to 1 below `v0` (pair and wall impacts). A free grain pushed by a
 //!   wall-riding grain slower than `press_speed` leaves it at that speed, the rider recoiling
-//!   in the plane (pressed-contact valve). A run whose time stops advancing stops (`Stall`).
+//!   in the plane (pressed-contact valve). With the valve off (`press_speed = 0`) it leans on
+//!   it instead, an enduring frictionless contact integrated along its exact equations
+//!   (`lean`). A run whose time stops advancing stops (`Stall`).
 //! - Wall settling (dense clusters): a grain with a pair contact since it last left a wall
 //!   faster than `settle_speed` that meets a pushing wall slower than that stops on it and
 //!   rides until the exact release instant; one pressed into a wall by a grain riding the

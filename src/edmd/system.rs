@@ -34,7 +34,8 @@ pub struct Config {
     /// chattering window in periods (as `map::Bouncer::chatter_window`)
     pub chatter_window: f64,
     /// pressed-contact valve: a free grain meeting a riding one slower than this leaves it at
-    /// this normal speed (√(gσ) at 1 g, times √(|y″|/g) in stronger fields); 0 disables
+    /// this normal speed (√(gσ) at 1 g, times √(|y″|/g) in stronger fields); 0 disables it, and
+    /// such a grain then leans on the riding one (`lean`)
     pub press_speed: f64,
     /// wall settling: a grain with a pair contact since its last wall impact that meets a wall
     /// pushing it slower than this (√(gσ) at 1 g, times √(|y″|/g) in stronger fields) stops on
