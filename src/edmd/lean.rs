@@ -15,12 +15,22 @@
 //! so is the energy ¼|ρ′|² + ½z′² − a z. The contact holds while N ≥ 0; while it does, R is
 //! pressed into its wall (N ≥ 0 needs a z ≤ −|q′|²: the field points towards R's wall).
 //!
-//! The track is integrated once, when the contact starts, by classical Runge–Kutta in steps of
-//! at most `h` that stop at the solver's pieces (where y″ may jump). Between nodes the state at
-//! any time is one Runge–Kutta step from the node before, so every position the engine asks for
-//! lies on the same trajectory the nodes were integrated along. The track ends where N crosses
-//! zero (let-go), where F reaches its own wall (the floor under a lid rider), or after
-//! `MAX_NODES` nodes or `span`, where a new track continues it (renewal).
+//! The track is integrated when the contact starts, by classical Runge–Kutta in steps of at
+//! most `h` (~10⁻³ of the field's and the motion's time scales) that stop at the solver's pieces
+//! (where y″ may jump), `TRACK_NODES` steps ahead: most contacts are cut short by a third grain,
+//! and where a track runs out a new one continues it (renewal). Between nodes the state at any
+//! time is one Runge–Kutta step from the node before, so every position the engine asks for
+//! lies on the trajectory the nodes were integrated along. The track ends where N crosses zero
+//! (let-go: F flies free, R rides on), where F reaches its own wall (the floor under a lid
+//! rider: an ordinary impact follows), or where it runs out. A third grain that meets F or R
+//! ends the contact at that instant (both continue with their state there) before the
+//! collision; contacts and cell crossings of leaning grains are found by conservative searches
+//! with a bound on their accelerations.
+//!
+//! One leaning pair cannot stand for a contact network: when F or R would press a third grain
+//! at once (within `NETWORK_SPAN`), or a free grain meets slowly a rider whose leaning grain a
+//! collision has just freed, the contact takes the pressed-contact valve's kick at
+//! `NETWORK_PRESS` instead (`System::pressed`).
 use super::cells::{min_image, NONE};
 use super::predict::Search;
 use super::schedule::Scan;
@@ -36,7 +46,7 @@ pub const TRACK_NODES: usize = 128;
 /// Tolerance on |ρ|² for F being at its own wall.
 pub const WALL_TOL: f64 = 1e-12;
 
-/// Nodes of one track before it is renewed.
+/// Nodes of one track at most (`TRACK_NODES` plus the pieces' boundaries), a guard.
 pub const MAX_NODES: usize = 4096;
 
 /// One node of a track: the relative state at `s` after the start.
@@ -430,9 +440,8 @@ impl<S: Solver> System<S> {
         let (vf, vr) = (gf.v, gr.v);
         let wn: f64 = (0..3).map(|a| (vf[a] - vr[a]) * n[a]).sum();
         let jmp = -wn / (1.0 + rho[0] * rho[0] + rho[1] * rho[1]);
-        let vf2 = [vf[0] + jmp * n[0], vf[1] + jmp * n[1]];
-        let vr2 = [vr[0] - jmp * n[0], vr[1] - jmp * n[1]];
-        let (mut vf2, mut vr2) = (vf2, vr2);
+        let mut vf2 = [vf[0] + jmp * n[0], vf[1] + jmp * n[1]];
+        let mut vr2 = [vr[0] - jmp * n[0], vr[1] - jmp * n[1]];
         let mut drho = [vf2[0] - vr2[0], vf2[1] - vr2[1]];
         let d = self.d();
         let r2 = rho[0] * rho[0] + rho[1] * rho[1];
@@ -570,7 +579,16 @@ impl<S: Solver> System<S> {
         let t = self.preds[i].wall_t;
         let (f, r) = self.stop_lean(k, t);
         match end {
-            LeanEnd::Renew if self.start_lean(f, r, side, t, true) == Leaning::Started => {}
+            LeanEnd::Renew => {
+                if self.start_lean(f, r, side, t, true) != Leaning::Started {
+                    // a third grain pressed at once (or, by round-off, no longer pressed): the
+                    // pair is looked at afresh, its own contact included (a network takes the
+                    // valve's kick there)
+                    self.defer_wall(f);
+                    self.predict(f, t, Scan::All, NONE);
+                    self.predict(r, t, Scan::All, NONE);
+                }
+            }
             LeanEnd::Wall => {
                 // F reaches its own wall: an ordinary impact from there
                 let other = if side == Side::Bottom { Side::Top } else { Side::Bottom };
@@ -583,7 +601,7 @@ impl<S: Solver> System<S> {
                 self.wall_impact(f, other);
                 self.predict(r, t, Scan::All, f as u32);
             }
-            _ => {
+            LeanEnd::LetGo => {
                 self.defer_wall(f);
                 self.predict(f, t, Scan::All, r as u32);
                 self.predict(r, t, Scan::All, f as u32);
