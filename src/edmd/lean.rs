@@ -651,7 +651,9 @@ impl<S: Solver> System<S> {
                 return Search::None;
             }
             if !(sn > s) {
-                return if fp < 0.0 { Search::Contact(s) } else { Search::Recheck(s) };
+                // the bound cannot move on: at a touch (zero gap and normal speed) that is a
+                // contact, which the collision rules resolve (a contact network, typically)
+                return if fp < 0.0 || f < 1e-13 { Search::Contact(s) } else { Search::Recheck(s) };
             }
             s = sn;
             (f, fp, dn, vn) = eval(s);
@@ -659,7 +661,11 @@ impl<S: Solver> System<S> {
                 return Search::Contact(s);
             }
         }
-        Search::Recheck(s)
+        if f < 1e-13 {
+            Search::Contact(s)
+        } else {
+            Search::Recheck(s)
+        }
     }
 
     /// Next cell crossing of leaning grain `i` after `now` (before its track ends, else
