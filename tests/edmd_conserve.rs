@@ -141,13 +141,13 @@ fn horizontal_momentum_is_conserved_in_a_dense_layer_with_every_rule() {
 /// Momentum, angular momentum (about the origin, I = 1/10) of grains at `t`, and their kinetic
 /// energy in the walls' frame (where a riding grain is at rest vertically: the walls do no work
 /// there; for a free pair the frame makes no difference to an energy change).
-fn pair_laws<S: Solver>(sys: &System<S>, k: [usize; 2], t: PhaseTime) -> ([f64; 3], [f64; 3], f64) {
+fn pair_laws<S: Solver>(sys: &System<S>, k: &[usize], t: PhaseTime) -> ([f64; 3], [f64; 3], f64) {
     let mut p = [0.0; 3];
     let mut l = [0.0; 3];
     let mut e = 0.0;
     // the second grain's image nearest to the first (the pair may straddle a periodic seam)
     let (r0, _) = sys.pos_at(k[0], t);
-    for &i in &k {
+    for &i in k {
         let (mut r, v) = sys.pos_at(i, t);
         let (lx, ly) = (sys.cfg.lx, sys.cfg.ly);
         r[0] -= lx * ((r[0] - r0[0]) / lx).round();
@@ -188,10 +188,10 @@ fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws() {
             let j = p.partner as usize;
             let t = key.time();
             let modes = [sys.grains[i].mode, sys.grains[j].mode];
-            let before = pair_laws(&sys, [i, j], t);
+            let before = pair_laws(&sys, &[i, j], t);
             let c0 = sys.counts;
             assert!(sys.step(end));
-            let after = pair_laws(&sys, [i, j], t);
+            let after = pair_laws(&sys, &[i, j], t);
             let c = sys.counts;
             let scale = 1e-12 * (1.0 + before.2);
             let both_free = modes == [Mode::Free, Mode::Free];
@@ -380,10 +380,11 @@ fn every_valve_set_to_zero_advances() {
             let t = sys.now.periods(period);
             let c = sys.counts;
             println!(
-                "{profile}, {}: {:?} at t = {t:.4} T; {} enduring contacts, {} networks; max overlap {:.1e}",
+                "{profile}, {}: {:?} at t = {t:.4} T; {} enduring contacts ({} shared), {} networks; max overlap {:.1e}",
                 extra.trim().replace('\n', ", "),
                 r.as_ref().map_err(|s| s.describe(period)),
                 c.lean,
+                c.lean_shared,
                 c.lean_network,
                 c.max_overlap
             );
@@ -393,7 +394,7 @@ fn every_valve_set_to_zero_advances() {
             assert!(t > 0.01, "{profile} {extra}: t = {t}");
             assert!(c.max_overlap < 1e-10, "{profile} {extra}: overlap {}", c.max_overlap);
             if extra.starts_with("press_speed") && profile == "sine" {
-                assert!(c.lean > 1000 && c.pair_pressed == c.lean_network, "{c:?}");
+                assert!(c.lean > 1000 && c.lean_shared > 10 && c.pair_pressed == c.lean_network, "{c:?}");
             }
         })
     }
@@ -424,10 +425,24 @@ fn every_event_of_an_enduring_contact_keeps_its_conservation_laws() {
                 && p.partner != u32::MAX
                 && sys.grains[p.partner as usize].stamp == p.partner_stamp
             {
-                Some([i, p.partner as usize])
+                // the pair and the grains touching either (a contact starting here may take in
+                // grains at rest on the rider: the laws hold for all of them together)
+                let j = p.partner as usize;
+                let (ri, _) = sys.pos_at(i, t);
+                let (rj, _) = sys.pos_at(j, t);
+                let touching = |g: usize| {
+                    let (rg, _) = sys.pos_at(g, t);
+                    [ri, rj].iter().any(|r| {
+                        let mut d = [rg[0] - r[0], rg[1] - r[1], rg[2] - r[2]];
+                        d[0] -= sys.cfg.lx * (d[0] / sys.cfg.lx).round();
+                        d[1] -= sys.cfg.ly * (d[1] / sys.cfg.ly).round();
+                        d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < 1.01 * 1.01
+                    })
+                };
+                Some([i, j].into_iter().chain((0..sys.n()).filter(|&g| g != i && g != j && touching(g))).collect::<Vec<usize>>())
             } else if let (Next::Wall, WallKind::LeanEnd, Mode::Lean(k)) = (p.next, p.wall_kind, sys.grains[i].mode) {
                 let l = sys.leans[k as usize].as_ref().unwrap();
-                Some([l.st.f as usize, l.st.r as usize])
+                Some(l.leaners().iter().map(|&f| f as usize).chain([l.st.r as usize]).collect())
             } else {
                 None
             };
@@ -436,11 +451,11 @@ fn every_event_of_an_enduring_contact_keeps_its_conservation_laws() {
                 continue;
             };
             let lean_end = p.next == Next::Wall;
-            let before = pair_laws(&sys, k, t);
+            let before = pair_laws(&sys, &k, t);
             let pos: Vec<[f64; 3]> = k.iter().map(|&g| sys.pos_at(g, t).0).collect();
             let c0 = sys.counts;
             assert!(sys.step(end));
-            let after = pair_laws(&sys, k, t);
+            let after = pair_laws(&sys, &k, t);
             let c = sys.counts;
             let scale = 1e-12 * (1.0 + before.2);
             for a in 0..2 {
@@ -466,7 +481,11 @@ fn every_event_of_an_enduring_contact_keeps_its_conservation_laws() {
                 starts += 1;
             }
         }
-        println!("checked {starts} enduring contacts started, {ends} track ends, {networks} network kicks");
+        println!(
+            "checked {starts} enduring contacts started ({} with two or more grains on one rider), {ends} track ends, \
+             {networks} network kicks",
+            sys.counts.lean_shared
+        );
         assert!(starts > 1000 && ends > 100 && networks > 10);
     })
 }

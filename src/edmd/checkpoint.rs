@@ -4,7 +4,7 @@
 //! Payload: the scene text, the system (grains, predictions, counters, time), then the caller's
 //! own data. The queue and cell lists are rebuilt from the stored per-grain predictions; their
 //! pop order depends only on (time, grain index).
-use super::lean::{Lean, LeanStart};
+use super::lean::{Lean, LeanStart, MAX_LEANERS};
 use super::state::{Grain, Mode, Next, Pred, WallKind};
 use super::system::{Counts, System};
 use crate::error::{Error, Result};
@@ -255,13 +255,20 @@ pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
             Some(l) => {
                 e.u64(1);
                 let st = l.st;
-                e.u64(st.f as u64);
                 e.u64(st.r as u64);
                 e.u64(side_code(st.side));
                 e.t(st.t0);
-                for x in [st.c0, st.p, st.off_f, st.off_r, st.rho, st.drho] {
+                for x in [st.c0, st.p, st.off_r] {
                     e.f64(x[0]);
                     e.f64(x[1]);
+                }
+                e.u64(st.k as u64);
+                for i in 0..st.k {
+                    e.u64(st.f[i] as u64);
+                    for x in [st.off_f[i], st.rho[i], st.drho[i]] {
+                        e.f64(x[0]);
+                        e.f64(x[1]);
+                    }
                 }
                 e.f64(st.h);
                 e.f64(st.span);
@@ -354,17 +361,28 @@ pub fn decode<S: Solver>(sys: &mut System<S>, d: &mut Dec, accept: impl FnOnce(&
             sys.leans.push(None);
             continue;
         }
-        let (f, r, side, t0) = (d.u64()? as u32, d.u64()? as u32, side_of(d.u64()?), d.t()?);
-        let mut a = [[0.0; 2]; 6];
+        let (r, side, t0) = (d.u64()? as u32, side_of(d.u64()?), d.t()?);
+        let mut a = [[0.0; 2]; 3];
         for x in a.iter_mut() {
             *x = [d.f64()?, d.f64()?];
         }
+        let k = d.u64()? as usize;
+        if k == 0 || k > MAX_LEANERS {
+            return Err(Error::invalid(&d.what, "an enduring contact with no or too many leaning grains"));
+        }
+        let (mut f, mut off_f, mut rho, mut drho) =
+            ([0u32; MAX_LEANERS], [[0.0; 2]; MAX_LEANERS], [[0.0; 2]; MAX_LEANERS], [[0.0; 2]; MAX_LEANERS]);
+        for i in 0..k {
+            f[i] = d.u64()? as u32;
+            off_f[i] = [d.f64()?, d.f64()?];
+            rho[i] = [d.f64()?, d.f64()?];
+            drho[i] = [d.f64()?, d.f64()?];
+        }
         let (h, span) = (d.f64()?, d.f64()?);
-        if f as usize >= n || r as usize >= n || !(h > 0.0) {
+        if f[..k].iter().any(|&g| g as usize >= n) || r as usize >= n || !(h > 0.0) {
             return Err(Error::invalid(&d.what, "an enduring contact names no grain"));
         }
-        let st =
-            LeanStart { f, r, side, t0, c0: a[0], p: a[1], off_f: a[2], off_r: a[3], rho: a[4], drho: a[5], h, span };
+        let st = LeanStart { r, side, k, f, t0, c0: a[0], p: a[1], off_r: a[2], off_f, rho, drho, h, span };
         sys.leans.push(Some(Lean::integrate(&sys.solver, &st, sys.d())));
     }
     sys.n_lean = sys.leans.iter().flatten().count();

@@ -1,4 +1,4 @@
-//! Enduring contact: a free grain F leaning on a grain R that rides a wall.
+//! Enduring contact: free grains F leaning on a grain R that rides a wall.
 //!
 //! When the walls' field presses a free grain into a riding one and their normal relative speed
 //! has fallen to zero (the end of the collision series, which converges in finite time), hard
@@ -14,6 +14,12 @@
 //! So horizontal momentum is exact by construction, ρ × ρ′ is conserved, and in a static field
 //! so is the energy ¼|ρ′|² + ½z′² − a z. The contact holds while N ≥ 0; while it does, R is
 //! pressed into its wall (N ≥ 0 needs a z ≤ −|q′|²: the field points towards R's wall).
+//!
+//! Up to `MAX_LEANERS` grains F_i lean on one R at once: with q_i = (ρ_i, z_i) and the centre of
+//! mass C of all of them, r_R = C − Σρ_j/(k + 1), ρ_i″ = N_i ρ_i + Σ_j N_j ρ_j, z_i″ = a + N_i z_i,
+//! and the normal forces solve (I + G)N = −(a z + |q′|²) with G_ij = ρ_i·ρ_j (k = 1 gives the
+//! pair above). The track ends where the first N_i crosses zero (that grain lets go; the others
+//! lean on in a new track).
 //!
 //! The track is integrated when the contact starts, by classical Runge–Kutta in steps of at
 //! most `h` (~10⁻³ of the field's and the motion's time scales) that stop at the solver's pieces
@@ -49,6 +55,12 @@ pub const WALL_TOL: f64 = 1e-12;
 /// Nodes of one track at most (`TRACK_NODES` plus the pieces' boundaries), a guard.
 pub const MAX_NODES: usize = 4096;
 
+/// Grains that can lean on one rider at once.
+pub const MAX_LEANERS: usize = 4;
+
+/// One vector in the plane per leaning grain (the first `k` in use).
+pub type Many = [[f64; 2]; MAX_LEANERS];
+
 /// One node of a track: the relative state at `s` after the start.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Node {
@@ -58,19 +70,19 @@ pub struct Node {
     pub piece: usize,
     /// length of the step to the next node (0 for the last)
     pub step: f64,
-    pub rho: [f64; 2],
-    pub drho: [f64; 2],
-    /// normal force per unit mass
-    pub n: f64,
+    pub rho: Many,
+    pub drho: Many,
+    /// normal forces per unit mass
+    pub n: [f64; MAX_LEANERS],
 }
 
 /// Why a track ends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LeanEnd {
-    /// the normal force vanishes: F flies free, R rides on
-    LetGo,
-    /// F reaches its own wall while still on R
-    Wall,
+    /// the normal force on leaning grain `i` vanishes: it flies free (the others lean on)
+    LetGo(usize),
+    /// leaning grain `i` reaches its own wall while still on R
+    Wall(usize),
     /// the track's length is used up: a new one continues the same contact
     Renew,
 }
@@ -86,85 +98,150 @@ pub struct Lean {
     pub n_max: f64,
 }
 
-/// What a leaning pair's track is integrated from: F (`f`) on R (`r`, riding `side`) at `t0`
-/// (a checkpoint stores this and integrates it again, to the same nodes).
+/// What a leaning contact's track is integrated from: grains `f[..k]` leaning on R (`r`, riding
+/// `side`) at `t0` (a checkpoint stores this and integrates it again, to the same nodes).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LeanStart {
-    pub f: u32,
     pub r: u32,
     pub side: Side,
+    pub k: usize,
+    pub f: [u32; MAX_LEANERS],
     pub t0: PhaseTime,
     /// centre of mass in the plane at t0 (R's cell frame) and its constant velocity
     pub c0: [f64; 2],
     pub p: [f64; 2],
-    /// shifts that take a position of F or R from R's cell frame at t0 to its own cell frame
-    /// (±L across periodic seams)
-    pub off_f: [f64; 2],
+    /// shifts that take a position of R or of each F from R's cell frame at t0 to its own cell
+    /// frame (±L across periodic seams)
     pub off_r: [f64; 2],
-    /// ρ, ρ′ at t0, and the step and span of the integration
-    pub rho: [f64; 2],
-    pub drho: [f64; 2],
+    pub off_f: Many,
+    /// ρ_i, ρ_i′ at t0, and the step and span of the integration
+    pub rho: Many,
+    pub drho: Many,
     pub h: f64,
     pub span: f64,
 }
 
-/// Relative state at one instant: ρ, ρ′, z, z′ and N.
+/// Relative state at one instant: ρ_i, ρ_i′, z_i, z_i′ and N_i.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rel {
-    pub rho: [f64; 2],
-    pub drho: [f64; 2],
-    pub z: f64,
-    pub dz: f64,
-    pub n: f64,
+    pub rho: Many,
+    pub drho: Many,
+    pub z: [f64; MAX_LEANERS],
+    pub dz: [f64; MAX_LEANERS],
+    pub n: [f64; MAX_LEANERS],
 }
 
-/// z, z′ and N for the relative state (ρ, ρ′) in the field `a`; `sn` is +1 when F sits above R
-/// (R on the floor), −1 below (R on the lid).
+/// z_i, z_i′ and N_i of `k` leaning grains at (ρ, ρ′) in the field `a`; `sn` is +1 when they sit
+/// above R (R on the floor), −1 below (R on the lid).
 #[inline]
-pub fn rel(rho: [f64; 2], drho: [f64; 2], sn: f64, a: f64) -> Rel {
-    let r2 = rho[0] * rho[0] + rho[1] * rho[1];
-    let c = (1.0 - r2).max(0.0).sqrt();
-    let z = sn * c;
-    let rd = rho[0] * drho[0] + rho[1] * drho[1];
-    let dz = if c > 0.0 { -sn * rd / c } else { 0.0 };
-    let v2 = drho[0] * drho[0] + drho[1] * drho[1] + dz * dz;
-    let n = -(a * z + v2) / (1.0 + r2);
-    Rel { rho, drho, z, dz, n }
+pub fn rel(k: usize, rho: Many, drho: Many, sn: f64, a: f64) -> Rel {
+    let mut q = Rel { rho, drho, z: [0.0; MAX_LEANERS], dz: [0.0; MAX_LEANERS], n: [0.0; MAX_LEANERS] };
+    // (I + G) N = b, G_ij = ρ_i·ρ_j: symmetric positive definite, eliminated without pivots
+    let mut m = [[0.0; MAX_LEANERS]; MAX_LEANERS];
+    let mut b = [0.0; MAX_LEANERS];
+    for i in 0..k {
+        let r2 = rho[i][0] * rho[i][0] + rho[i][1] * rho[i][1];
+        let c = (1.0 - r2).max(0.0).sqrt();
+        q.z[i] = sn * c;
+        let rd = rho[i][0] * drho[i][0] + rho[i][1] * drho[i][1];
+        q.dz[i] = if c > 0.0 { -sn * rd / c } else { 0.0 };
+        let v2 = drho[i][0] * drho[i][0] + drho[i][1] * drho[i][1] + q.dz[i] * q.dz[i];
+        b[i] = -(a * q.z[i] + v2);
+        for j in 0..k {
+            m[i][j] = rho[i][0] * rho[j][0] + rho[i][1] * rho[j][1] + if i == j { 1.0 } else { 0.0 };
+        }
+    }
+    q.n = solve(k, m, b);
+    q
+}
+
+/// x with (I + G) x = b for G_ij = ρ_i·ρ_j (`m` holds I + G): symmetric positive definite,
+/// eliminated without pivots.
+#[allow(clippy::needless_range_loop)]
+fn solve(k: usize, mut m: [[f64; MAX_LEANERS]; MAX_LEANERS], mut b: [f64; MAX_LEANERS]) -> [f64; MAX_LEANERS] {
+    for c in 0..k {
+        for i in c + 1..k {
+            let f = m[i][c] / m[c][c];
+            for j in c..k {
+                m[i][j] -= f * m[c][j];
+            }
+            b[i] -= f * b[c];
+        }
+    }
+    let mut x = [0.0; MAX_LEANERS];
+    for i in (0..k).rev() {
+        let mut y = b[i];
+        for j in i + 1..k {
+            y -= m[i][j] * x[j];
+        }
+        x[i] = y / m[i][i];
+    }
+    x
+}
+
+/// I + G for the horizontal parts ρ_i of unit normals.
+fn gram(k: usize, rho: &Many) -> [[f64; MAX_LEANERS]; MAX_LEANERS] {
+    let mut m = [[0.0; MAX_LEANERS]; MAX_LEANERS];
+    for i in 0..k {
+        for j in 0..k {
+            m[i][j] = rho[i][0] * rho[j][0] + rho[i][1] * rho[j][1] + if i == j { 1.0 } else { 0.0 };
+        }
+    }
+    m
 }
 
 #[inline]
-fn deriv(rho: [f64; 2], drho: [f64; 2], sn: f64, a: f64) -> ([f64; 2], [f64; 2]) {
-    let n = rel(rho, drho, sn, a).n;
-    (drho, [2.0 * n * rho[0], 2.0 * n * rho[1]])
+fn deriv(k: usize, rho: Many, drho: Many, sn: f64, a: f64) -> (Many, Many) {
+    let n = rel(k, rho, drho, sn, a).n;
+    let mut sum = [0.0; 2];
+    for j in 0..k {
+        sum[0] += n[j] * rho[j][0];
+        sum[1] += n[j] * rho[j][1];
+    }
+    let mut acc = [[0.0; 2]; MAX_LEANERS];
+    for i in 0..k {
+        acc[i] = [n[i] * rho[i][0] + sum[0], n[i] * rho[i][1] + sum[1]];
+    }
+    (drho, acc)
 }
 
-/// One Runge–Kutta step of length `u` from (ρ, ρ′) at phase `tau` on `piece`.
+/// One Runge–Kutta step of length `u` from (ρ, ρ′) of `k` leaning grains at phase `tau` on
+/// `piece`.
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
 pub fn rk4<S: Solver>(
     solver: &S,
     piece: usize,
     tau: f64,
-    rho: [f64; 2],
-    drho: [f64; 2],
+    k: usize,
+    rho: Many,
+    drho: Many,
     sn: f64,
     u: f64,
-) -> ([f64; 2], [f64; 2]) {
+) -> (Many, Many) {
     if u == 0.0 {
         return (rho, drho);
     }
     let a0 = solver.rel_accel(piece, tau);
     let am = solver.rel_accel(piece, tau + 0.5 * u);
     let a1 = solver.rel_accel(piece, tau + u);
-    let add = |x: [f64; 2], k: [f64; 2], c: f64| [x[0] + c * k[0], x[1] + c * k[1]];
-    let (k1x, k1v) = deriv(rho, drho, sn, a0);
-    let (k2x, k2v) = deriv(add(rho, k1x, 0.5 * u), add(drho, k1v, 0.5 * u), sn, am);
-    let (k3x, k3v) = deriv(add(rho, k2x, 0.5 * u), add(drho, k2v, 0.5 * u), sn, am);
-    let (k4x, k4v) = deriv(add(rho, k3x, u), add(drho, k3v, u), sn, a1);
+    let add = |x: Many, d: Many, c: f64| {
+        let mut y = x;
+        for i in 0..k {
+            y[i] = [x[i][0] + c * d[i][0], x[i][1] + c * d[i][1]];
+        }
+        y
+    };
+    let (k1x, k1v) = deriv(k, rho, drho, sn, a0);
+    let (k2x, k2v) = deriv(k, add(rho, k1x, 0.5 * u), add(drho, k1v, 0.5 * u), sn, am);
+    let (k3x, k3v) = deriv(k, add(rho, k2x, 0.5 * u), add(drho, k2v, 0.5 * u), sn, am);
+    let (k4x, k4v) = deriv(k, add(rho, k3x, u), add(drho, k3v, u), sn, a1);
     let c = u / 6.0;
-    let mut r = rho;
-    let mut v = drho;
-    for k in 0..2 {
-        r[k] += c * (k1x[k] + 2.0 * k2x[k] + 2.0 * k3x[k] + k4x[k]);
-        v[k] += c * (k1v[k] + 2.0 * k2v[k] + 2.0 * k3v[k] + k4v[k]);
+    let (mut r, mut v) = (rho, drho);
+    for i in 0..k {
+        for a in 0..2 {
+            r[i][a] += c * (k1x[i][a] + 2.0 * k2x[i][a] + 2.0 * k3x[i][a] + k4x[i][a]);
+            v[i][a] += c * (k1v[i][a] + 2.0 * k2v[i][a] + 2.0 * k3v[i][a] + k4v[i][a]);
+        }
     }
     (r, v)
 }
@@ -192,15 +269,16 @@ pub fn sn_of(side: Side) -> f64 {
     side.normal()
 }
 
-/// Integrate a contact from (ρ₀, ρ₀′) at `t0` for at most `span`, in steps of at most `h`.
-/// `d` is the half-gap (F's centre stays in [−d, d] in the walls' frame, R's sits at ∓d).
-/// Returns the nodes (the last one where the track ends) and why it ends.
-#[allow(clippy::too_many_arguments)]
+/// Integrate a contact of `k` leaning grains from (ρ₀, ρ₀′) at `t0` for at most `span`, in steps
+/// of at most `h`. `d` is the half-gap (each F's centre stays in [−d, d] in the walls' frame,
+/// R's sits at ∓d). Returns the nodes (the last one where the track ends) and why it ends.
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
 pub fn track<S: Solver>(
     solver: &S,
     t0: PhaseTime,
-    rho0: [f64; 2],
-    drho0: [f64; 2],
+    k: usize,
+    rho0: Many,
+    drho0: Many,
     side: Side,
     d: f64,
     h: f64,
@@ -213,20 +291,34 @@ pub fn track<S: Solver>(
     let wall_r2 = if 2.0 * d < 1.0 { 1.0 - 4.0 * d * d } else { f64::NEG_INFINITY };
     let mut piece = solver.piece_of(t0.tau);
     let mut tau = t0.tau;
-    let first = rel(rho0, drho0, sn, solver.rel_accel(piece, tau));
+    let first = rel(k, rho0, drho0, sn, solver.rel_accel(piece, tau));
     let mut nodes = vec![Node { s: 0.0, tau, piece, step: 0.0, rho: rho0, drho: drho0, n: first.n }];
-    if !(first.n >= 0.0) {
-        return (nodes, LeanEnd::LetGo);
-    }
     let r2 = |r: [f64; 2]| r[0] * r[0] + r[1] * r[1];
+    let rd = |r: [f64; 2], v: [f64; 2]| r[0] * v[0] + r[1] * v[1];
+    if let Some(i) = (0..k).find(|&i| !(first.n[i] >= 0.0)) {
+        return (nodes, LeanEnd::LetGo(i));
+    }
     // (F's height carries round-off: it is at its wall within WALL_TOL)
-    if r2(rho0) <= wall_r2 + WALL_TOL && rho0[0] * drho0[0] + rho0[1] * drho0[1] < -WALL_TOL {
-        return (nodes, LeanEnd::Wall);
+    if let Some(i) = (0..k).find(|&i| r2(rho0[i]) <= wall_r2 + WALL_TOL && rd(rho0[i], drho0[i]) < -WALL_TOL) {
+        return (nodes, LeanEnd::Wall(i));
     }
     let wall_r2 = wall_r2 - WALL_TOL;
+    // the first leaning grain whose contact has ended at (ρ, ρ′) in the field a
+    let ended = |r: &Many, v: &Many, a: f64| -> Option<LeanEnd> {
+        let st = rel(k, *r, *v, sn, a);
+        for i in 0..k {
+            if !(st.n[i] >= 0.0) || !(r2(r[i]) < 1.0) {
+                return Some(LeanEnd::LetGo(i));
+            }
+            if r2(r[i]) <= wall_r2 {
+                return Some(LeanEnd::Wall(i));
+            }
+        }
+        None
+    };
     loop {
-        let k = nodes.len() - 1;
-        let nd = nodes[k];
+        let last = nodes.len() - 1;
+        let nd = nodes[last];
         if nodes.len() >= MAX_NODES || nd.s >= span {
             return (nodes, LeanEnd::Renew);
         }
@@ -234,43 +326,52 @@ pub fn track<S: Solver>(
         let to_end = piece_end - tau;
         let u = h.min(to_end).min(span - nd.s).max(0.0);
         let at_end = u == to_end;
-        let (r1, v1) = rk4(solver, piece, tau, nd.rho, nd.drho, sn, u);
-        let a1 = solver.rel_accel(piece, tau + u);
-        let st = rel(r1, v1, sn, a1);
-        let at = |w: f64| rk4(solver, piece, tau, nd.rho, nd.drho, sn, w);
-        let rd = |(r, v): ([f64; 2], [f64; 2])| r[0] * v[0] + r[1] * v[1];
-        let mut off_wall = r2(r1) <= wall_r2;
-        // |ρ| may turn within the step (ρ·ρ′ from < 0 to > 0): F can touch its wall between
-        // the nodes, at the turning point or before it
-        let turn = if wall_r2 > 0.0 && rd((nd.rho, nd.drho)) < 0.0 && rd((r1, v1)) > 0.0 {
-            let w = bisect(0.0, u, |w| rd(at(w)) >= 0.0).0;
-            off_wall |= r2(at(w).0) <= wall_r2;
-            Some(w)
-        } else {
-            None
-        };
-        if !(st.n >= 0.0) || off_wall || !(r2(r1) < 1.0) {
-            // the first instant in (0, u] where N < 0 or F reaches its wall, by bisection on
-            // the step's length (both are continuous along the step up to the turning point)
-            let bad = |w: f64| {
-                let (r, v) = at(w);
-                let st = rel(r, v, sn, solver.rel_accel(piece, tau + w));
-                (!(st.n >= 0.0) || !(r2(r) < 1.0), r2(r) <= wall_r2)
-            };
+        let at = |w: f64| rk4(solver, piece, tau, k, nd.rho, nd.drho, sn, w);
+        let (r1, v1) = at(u);
+        let st = rel(k, r1, v1, sn, solver.rel_accel(piece, tau + u));
+        let mut bad_end = ended(&r1, &v1, solver.rel_accel(piece, tau + u)).is_some();
+        // |ρ_i| may turn within the step (ρ_i·ρ_i′ from < 0 to > 0): F_i can touch its wall
+        // between the nodes, at the turning point or before it
+        let mut turn = u;
+        if !bad_end && wall_r2 > 0.0 {
+            for i in 0..k {
+                if rd(nd.rho[i], nd.drho[i]) < 0.0 && rd(r1[i], v1[i]) > 0.0 {
+                    let w = bisect(0.0, u, |w| {
+                        let (r, v) = at(w);
+                        rd(r[i], v[i]) >= 0.0
+                    })
+                    .0;
+                    if r2(at(w).0[i]) <= wall_r2 && w < turn {
+                        turn = w;
+                        bad_end = true;
+                    }
+                }
+            }
+        }
+        if bad_end {
+            // the first instant in (0, u] where a contact ends, by bisection on the step's
+            // length (N_i and |ρ_i|² are continuous along it, up to the turning point)
             let past = |w: f64| {
-                let (b1, b2) = bad(w);
-                b1 || b2
+                let (r, v) = at(w);
+                ended(&r, &v, solver.rel_accel(piece, tau + w)).is_some()
             };
-            let hi = bisect(0.0, if past(u) { u } else { turn.unwrap_or(u) }, past).1;
-            let (b1, _) = bad(hi);
-            let end = if b1 { LeanEnd::LetGo } else { LeanEnd::Wall };
-            let (r, v) = rk4(solver, piece, tau, nd.rho, nd.drho, sn, hi);
-            let n = rel(r, v, sn, solver.rel_accel(piece, tau + hi)).n;
-            nodes[k].step = hi;
-            nodes.push(Node { s: nd.s + hi, tau: tau + hi, piece, step: 0.0, rho: r, drho: v, n });
+            let hi = bisect(0.0, if past(u) { u } else { turn }, past).1;
+            let (r, v) = at(hi);
+            let a = solver.rel_accel(piece, tau + hi);
+            let end = ended(&r, &v, a).unwrap_or(LeanEnd::Renew);
+            nodes[last].step = hi;
+            nodes.push(Node {
+                s: nd.s + hi,
+                tau: tau + hi,
+                piece,
+                step: 0.0,
+                rho: r,
+                drho: v,
+                n: rel(k, r, v, sn, a).n,
+            });
             return (nodes, end);
         }
-        nodes[k].step = u;
+        nodes[last].step = u;
         let mut next = Node { s: nd.s + u, tau: tau + u, piece, step: 0.0, rho: r1, drho: v1, n: st.n };
         if at_end {
             piece += 1;
@@ -281,11 +382,12 @@ pub fn track<S: Solver>(
             }
             next.tau = tau;
             next.piece = piece;
-            // y″ may jump at a piece boundary: the contact may end right there
-            next.n = rel(r1, v1, sn, solver.rel_accel(piece, tau)).n;
+            // y″ may jump at a piece boundary: a contact may end right there
+            let q = rel(k, r1, v1, sn, solver.rel_accel(piece, tau));
+            next.n = q.n;
             nodes.push(next);
-            if !(next.n >= 0.0) {
-                return (nodes, LeanEnd::LetGo);
+            if let Some(i) = (0..k).find(|&i| !(q.n[i] >= 0.0)) {
+                return (nodes, LeanEnd::LetGo(i));
             }
         } else {
             tau += u;
@@ -297,10 +399,10 @@ pub fn track<S: Solver>(
 impl Lean {
     /// The track from `st` (half-gap `d`).
     pub fn integrate<S: Solver>(solver: &S, st: &LeanStart, d: f64) -> Lean {
-        let (nodes, end) = track(solver, st.t0, st.rho, st.drho, st.side, d, st.h, st.span);
+        let (nodes, end) = track(solver, st.t0, st.k, st.rho, st.drho, st.side, d, st.h, st.span);
         // N between nodes stays within a few per cent of its values at them (steps of ~10⁻³ of
         // the field's and the motion's time scales)
-        let n_max = nodes.iter().fold(0.0f64, |m, nd| m.max(nd.n)) * 1.25 + 1e-12;
+        let n_max = nodes.iter().flat_map(|nd| nd.n[..st.k].iter()).fold(0.0f64, |m, &n| m.max(n)) * 1.25 + 1e-12;
         Lean { st: *st, nodes, end, n_max }
     }
 
@@ -314,8 +416,8 @@ impl Lean {
         let nd = &self.nodes[k];
         let u = (s - nd.s).clamp(0.0, nd.step);
         let sn = sn_of(self.st.side);
-        let (r, v) = rk4(solver, nd.piece, nd.tau, nd.rho, nd.drho, sn, u);
-        rel(r, v, sn, solver.rel_accel(nd.piece, nd.tau + u))
+        let (r, v) = rk4(solver, nd.piece, nd.tau, self.st.k, nd.rho, nd.drho, sn, u);
+        rel(self.st.k, r, v, sn, solver.rel_accel(nd.piece, nd.tau + u))
     }
 
     /// Time from the start to the end of the track.
@@ -323,15 +425,37 @@ impl Lean {
         self.nodes.last().map_or(0.0, |n| n.s)
     }
 
-    /// Horizontal centres and velocities of F and R `s` after the start, each in its own cell
-    /// frame: ([x_F, y_F], [vx_F, vy_F], [x_R, y_R], [vx_R, vy_R]).
-    pub fn plane_at(&self, q: &Rel, s: f64) -> ([f64; 2], [f64; 2], [f64; 2], [f64; 2]) {
-        let c = [self.st.c0[0] + self.st.p[0] * s, self.st.c0[1] + self.st.p[1] * s];
-        let xf = [c[0] + 0.5 * q.rho[0] + self.st.off_f[0], c[1] + 0.5 * q.rho[1] + self.st.off_f[1]];
-        let xr = [c[0] - 0.5 * q.rho[0] + self.st.off_r[0], c[1] - 0.5 * q.rho[1] + self.st.off_r[1]];
-        let vf = [self.st.p[0] + 0.5 * q.drho[0], self.st.p[1] + 0.5 * q.drho[1]];
-        let vr = [self.st.p[0] - 0.5 * q.drho[0], self.st.p[1] - 0.5 * q.drho[1]];
-        (xf, vf, xr, vr)
+    /// Which member grain `g` is: `None` for R, `Some(i)` for the leaning grain i.
+    pub fn member(&self, g: u32) -> Option<usize> {
+        self.st.f[..self.st.k].iter().position(|&f| f == g)
+    }
+
+    /// The leaning grains.
+    pub fn leaners(&self) -> &[u32] {
+        &self.st.f[..self.st.k]
+    }
+
+    /// Horizontal centre (in its own cell frame) and velocity of member `m` (`member`) `s`
+    /// after the start, at the relative state `q`.
+    pub fn plane_of(&self, q: &Rel, s: f64, m: Option<usize>) -> ([f64; 2], [f64; 2]) {
+        let st = &self.st;
+        let kk = (st.k + 1) as f64;
+        let (mut sr, mut sv) = ([0.0; 2], [0.0; 2]);
+        for i in 0..st.k {
+            for a in 0..2 {
+                sr[a] += q.rho[i][a];
+                sv[a] += q.drho[i][a];
+            }
+        }
+        let xr = [st.c0[0] + st.p[0] * s - sr[0] / kk, st.c0[1] + st.p[1] * s - sr[1] / kk];
+        let vr = [st.p[0] - sv[0] / kk, st.p[1] - sv[1] / kk];
+        match m {
+            None => ([xr[0] + st.off_r[0], xr[1] + st.off_r[1]], vr),
+            Some(i) => (
+                [xr[0] + q.rho[i][0] + st.off_f[i][0], xr[1] + q.rho[i][1] + st.off_f[i][1]],
+                [vr[0] + q.drho[i][0], vr[1] + q.drho[i][1]],
+            ),
+        }
     }
 }
 
@@ -369,100 +493,103 @@ impl<S: Solver> System<S> {
         self.cfg.press_speed == 0.0 && self.solver.kick(Side::Bottom) == 0.0 && self.solver.kick(Side::Top) == 0.0
     }
 
-    /// Centre and velocity at `t` of grain `i`, a member of the leaning pair in slot `k`.
+    /// Centre and velocity at `t` of grain `i`, a member of the leaning contact in slot `k`.
     #[inline(never)]
     #[cold]
     pub(super) fn lean_pos(&self, i: usize, k: u32, t: PhaseTime) -> ([f64; 3], [f64; 3]) {
         let l = self.leans[k as usize].as_ref().expect("a leaning grain's slot holds its contact");
         let s = t.since(&l.st.t0, self.period()).clamp(0.0, l.len());
         let q = l.rel_at(&self.solver, s);
-        let (xf, vf, xr, vr) = l.plane_at(&q, s);
+        let m = l.member(i as u32);
+        let (x, v) = l.plane_of(&q, s, m);
         let zr = self.side_y(l.st.side) + self.solver.wall_offset(t.tau);
         let vzr = self.solver.wall_velocity(t.tau);
-        if i as u32 == l.st.f {
-            ([xf[0], xf[1], zr + q.z], [vf[0], vf[1], vzr + q.dz])
-        } else {
-            ([xr[0], xr[1], zr], [vr[0], vr[1], vzr])
-        }
-    }
-
-    /// The other grain of `i`'s leaning pair (`NONE` if `i` does not lean).
-    pub(super) fn lean_partner(&self, i: usize) -> u32 {
-        match self.grains[i].mode {
-            Mode::Lean(k) => {
-                let l = self.leans[k as usize].as_ref().expect("slot");
-                if l.st.f == i as u32 {
-                    l.st.r
-                } else {
-                    l.st.f
-                }
-            }
-            _ => NONE,
+        match m {
+            Some(f) => ([x[0], x[1], zr + q.z[f]], [v[0], v[1], vzr + q.dz[f]]),
+            None => ([x[0], x[1], zr], [v[0], v[1], vzr]),
         }
     }
 
     /// Bound on |a + g ẑ| for grain `i` until its next wall-side event: 0 in free flight, |y″|
-    /// riding, N (plus |y″| for the rider) in a leaning pair.
+    /// riding; N for a leaning grain, kN plus |y″| for the rider of k of them.
     pub(super) fn accel_excess(&self, i: usize) -> f64 {
         match self.grains[i].mode {
             Mode::Free => 0.0,
             Mode::Ride(_) => self.accel_bound,
             Mode::Lean(k) => {
                 let l = self.leans[k as usize].as_ref().expect("slot");
-                if l.st.f == i as u32 {
-                    l.n_max
+                if l.st.r == i as u32 {
+                    l.st.k as f64 * l.n_max + self.accel_bound
                 } else {
-                    l.n_max + self.accel_bound
+                    l.n_max
                 }
             }
         }
     }
 
-    /// Free grain `f` meets grain `r` riding `side` at normal speed below `LEAN_SPEED` while
-    /// the field presses it in: start their enduring contact at `t` (both synced to `t`).
-    /// `NotPressed` (nothing changed) if the field does not press F into R; `Network` (the
-    /// pair left touching at zero normal speed, F free and R riding) if F or R is pressed at
-    /// once into a third grain, a contact network that one leaning pair cannot stand for.
-    pub(super) fn start_lean(&mut self, f: usize, r: usize, side: Side, t: PhaseTime, renew: bool) -> Leaning {
-        let (gf, gr) = (self.grains[f], self.grains[r]);
-        let raw = [min_image(gf.r[0] - gr.r[0], self.cfg.lx), min_image(gf.r[1] - gr.r[1], self.cfg.ly)];
-        let dz = gf.r[2] - gr.r[2];
-        let dist = (raw[0] * raw[0] + raw[1] * raw[1] + dz * dz).sqrt();
+    /// Free grains `fs` (the last one new, the others just freed from leaning on R) meet grain
+    /// `r` riding `side` at normal speeds below `LEAN_SPEED` while the field presses them in:
+    /// start their enduring contact at `t` (all synced to `t`). `NotPressed` (nothing changed)
+    /// if the field does not press them all into R; `Network` (all left touching R at zero
+    /// normal speed, free, R riding) if one of them or R is pressed at once into a grain outside
+    /// the contact, a network that one rider's contact cannot stand for.
+    /// `exclude`: a grain R has just touched (a grain that let go of it), not met again at once.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn start_lean(
+        &mut self,
+        fs: &[usize],
+        r: usize,
+        side: Side,
+        t: PhaseTime,
+        renew: bool,
+        exclude: u32,
+    ) -> Leaning {
+        let k = fs.len();
+        if k == 0 || k > MAX_LEANERS {
+            return Leaning::NotPressed;
+        }
+        let gr = self.grains[r];
         let sn = sn_of(side);
-        if !(dz * sn > 0.0) || !(dist > 0.0) {
-            return Leaning::NotPressed;
-        }
-        // the contact normal from R to F, with F put on R's surface (a round-off move)
-        let n = [raw[0] / dist, raw[1] / dist, dz / dist];
-        let rho = [n[0], n[1]];
-        // the rest of the collision series: the impulse J n on F, −J n_h on R (its wall takes
-        // the vertical part) that leaves no normal relative speed
-        let (vf, vr) = (gf.v, gr.v);
-        let wn: f64 = (0..3).map(|a| (vf[a] - vr[a]) * n[a]).sum();
-        let jmp = -wn / (1.0 + rho[0] * rho[0] + rho[1] * rho[1]);
-        let mut vf2 = [vf[0] + jmp * n[0], vf[1] + jmp * n[1]];
-        let mut vr2 = [vr[0] - jmp * n[0], vr[1] - jmp * n[1]];
-        let mut drho = [vf2[0] - vr2[0], vf2[1] - vr2[1]];
         let d = self.d();
-        let r2 = rho[0] * rho[0] + rho[1] * rho[1];
-        let rd = rho[0] * drho[0] + rho[1] * drho[1];
-        if 2.0 * d < 1.0 && r2 <= 1.0 - 4.0 * d * d + WALL_TOL && rd < 0.0 {
-            // F sits on its own wall and would slide on R into it: the wall stops it (plastic,
-            // as a wedge), through the contact's horizontal impulse ±Jρ and the wall's vertical
-            // one; F then slides on R along its wall
-            let j = -rd / (2.0 * r2);
-            for a in 0..2 {
-                vf2[a] += j * rho[a];
-                vr2[a] -= j * rho[a];
-            }
-            drho = [vf2[0] - vr2[0], vf2[1] - vr2[1]];
-        }
         let piece = self.solver.piece_of(t.tau);
-        if !(rel(rho, drho, sn, self.solver.rel_accel(piece, t.tau)).n > 0.0) {
-            return Leaning::NotPressed;
+        // free grains that touch R at zero normal speed on the same side lean on it too
+        let mut all: Vec<usize> = fs.to_vec();
+        let slow = LEAN_SPEED * self.field_scale(piece, t.tau);
+        for j in self.near(r, t, 1.0 + 1e-9, |j| self.grains[j].mode == Mode::Free && !fs.contains(&j)) {
+            if all.len() == MAX_LEANERS {
+                break;
+            }
+            let (rj, vj) = self.pos_at(j, t);
+            let dr =
+                [min_image(rj[0] - gr.r[0], self.cfg.lx), min_image(rj[1] - gr.r[1], self.cfg.ly), rj[2] - gr.r[2]];
+            let dist = (dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2]).sqrt();
+            let wn: f64 = (0..3).map(|a| (vj[a] - gr.v[a]) * dr[a] / dist).sum();
+            if dr[2] * sn > 0.0 && wn.abs() < slow {
+                self.sync(j, t);
+                all.insert(0, j);
+            }
         }
+        // the grains F the field does not press into R are left out (the last one, the grain
+        // that has just met R, must lean)
+        let (rho, drho, vfs, vr, raw, k) = loop {
+            match self.lean_velocities(&all, r, side) {
+                None => return Leaning::NotPressed,
+                Some((rho, drho, vfs, vr, raw)) => {
+                    let k = all.len();
+                    let q = rel(k, rho, drho, sn, self.solver.rel_accel(piece, t.tau));
+                    match (0..k).find(|&i| !(q.n[i] > 0.0)) {
+                        None => break (rho, drho, vfs, vr, raw, k),
+                        Some(i) if i + 1 < k => {
+                            all.remove(i);
+                        }
+                        Some(_) => return Leaning::NotPressed,
+                    }
+                }
+            }
+        };
+        let fs = &all[..];
         let scale = self.accel_bound.max(self.g()).max(1e-300).sqrt();
-        let speed = (drho[0] * drho[0] + drho[1] * drho[1]).sqrt();
+        let speed = (0..k).map(|i| (drho[i][0] * drho[i][0] + drho[i][1] * drho[i][1]).sqrt()).fold(0.0, f64::max);
         let mut h = 2e-3 / scale.max(speed);
         if self.period().is_finite() {
             h = h.min(self.period() / 2000.0);
@@ -470,21 +597,34 @@ impl<S: Solver> System<S> {
         // a track is integrated a short stretch at a time (most are cut short by a third
         // grain), and renewed where it runs out
         let span = (TRACK_NODES as f64 * h).min(self.cfg.horizon);
-        let c0 = [gr.r[0] + 0.5 * rho[0], gr.r[1] + 0.5 * rho[1]];
-        let off_f = [gf.r[0] - gr.r[0] - raw[0], gf.r[1] - gr.r[1] - raw[1]];
-        let p = [0.5 * (vf2[0] + vr2[0]), 0.5 * (vf2[1] + vr2[1])];
-        let start =
-            LeanStart { f: f as u32, r: r as u32, side, t0: t, c0, p, off_f, off_r: [0.0; 2], rho, drho, h, span };
-        let lean = Lean::integrate(&self.solver, &start, self.d());
+        let kk = (k + 1) as f64;
+        let (mut c0, mut p) = ([gr.r[0], gr.r[1]], [vr[0], vr[1]]);
+        let mut f = [0u32; MAX_LEANERS];
+        let mut off_f = [[0.0; 2]; MAX_LEANERS];
+        for (i, &g) in fs.iter().enumerate() {
+            f[i] = g as u32;
+            let gf = &self.grains[g];
+            off_f[i] = [gf.r[0] - gr.r[0] - raw[i][0], gf.r[1] - gr.r[1] - raw[i][1]];
+            for a in 0..2 {
+                p[a] += vfs[i][a];
+            }
+        }
+        for a in 0..2 {
+            // centre of mass: R plus each F = R + ρ_i, over k + 1 grains
+            c0[a] = gr.r[a] + (0..k).map(|i| rho[i][a]).sum::<f64>() / kk;
+            p[a] /= kk;
+        }
+        let start = LeanStart { r: r as u32, side, k, f, t0: t, c0, p, off_r: [0.0; 2], off_f, rho, drho, h, span };
+        let lean = Lean::integrate(&self.solver, &start, d);
         if lean.nodes.len() < 2 {
             return Leaning::NotPressed;
         }
         let te = after(t, lean.len(), self.period());
         self.n_lean += 1;
-        let k = match self.leans.iter().position(Option::is_none) {
-            Some(k) => {
-                self.leans[k] = Some(lean);
-                k
+        let slot = match self.leans.iter().position(Option::is_none) {
+            Some(slot) => {
+                self.leans[slot] = Some(lean);
+                slot
             }
             None => {
                 self.leans.push(Some(lean));
@@ -493,9 +633,11 @@ impl<S: Solver> System<S> {
         };
         if !renew {
             self.counts.lean += 1;
+            self.counts.lean_shared += (k > 1) as u64;
         }
-        for g in [f, r] {
-            self.set_mode(g, Mode::Lean(k as u32));
+        let members: Vec<usize> = fs.iter().copied().chain([r]).collect();
+        for &g in &members {
+            self.set_mode(g, Mode::Lean(slot as u32));
             let gg = &mut self.grains[g];
             gg.stamp += 1;
             gg.contact = true;
@@ -503,73 +645,158 @@ impl<S: Solver> System<S> {
             p.wall_t = te;
             p.wall_kind = WallKind::LeanEnd;
         }
-        for g in [f, r] {
+        for &g in &members {
             let (rg, vg) = self.pos_at(g, t);
             let gg = &mut self.grains[g];
             gg.r = rg;
             gg.v = vg;
             gg.t = t;
         }
-        self.predict(f, t, Scan::All, r as u32);
-        self.predict(r, t, Scan::All, f as u32);
+        for &g in &members {
+            self.predict(g, t, Scan::All, if g == r { exclude } else { NONE });
+        }
         let period = self.period();
-        let blocked = |g: usize, other: usize| {
+        let blocked = |g: usize| {
             let p = &self.preds[g];
-            p.next == Next::Pair && p.pair_t.since(&t, period) < NETWORK_SPAN && p.partner != other as u32
+            p.next == Next::Pair
+                && p.pair_t.since(&t, period) < NETWORK_SPAN
+                && !members.iter().any(|&m| m as u32 == p.partner)
         };
-        if blocked(f, r) || blocked(r, f) {
-            self.stop_lean(k as u32, t);
+        if members.iter().any(|&g| blocked(g)) {
+            self.stop_lean(slot as u32, t);
             if !renew {
                 self.counts.lean -= 1;
+                self.counts.lean_shared -= (k > 1) as u64;
             }
-            self.counts.lean_network += 1;
             return Leaning::Network;
         }
         Leaning::Started
     }
 
-    /// End the leaning pair in slot `k` at `t` (within its track): F flies free, R rides on,
-    /// each with its state there; neither is predicted. Returns (F, R).
-    pub(super) fn stop_lean(&mut self, k: u32, t: PhaseTime) -> (usize, usize) {
-        let (f, r, side) = {
-            let l = self.leans[k as usize].as_ref().expect("slot");
-            (l.st.f as usize, l.st.r as usize, l.st.side)
+    /// The relative states of grains `fs` on R (`r`, riding `side`) after the rest of their
+    /// collision series (and a plastic stop at its own wall for a grain sliding into it): ρ_i,
+    /// ρ_i′, each F's velocity, R's, and the raw separations in the plane. `None` if a grain is
+    /// not on the side of R away from R's wall.
+    #[allow(clippy::type_complexity)]
+    fn lean_velocities(
+        &self,
+        fs: &[usize],
+        r: usize,
+        side: Side,
+    ) -> Option<(Many, Many, [[f64; 3]; MAX_LEANERS], [f64; 3], Many)> {
+        let k = fs.len();
+        let gr = self.grains[r];
+        let sn = sn_of(side);
+        let d = self.d();
+        let (mut rho, mut raw) = ([[0.0; 2]; MAX_LEANERS], [[0.0; 2]; MAX_LEANERS]);
+        let mut vfs = [[0.0; 3]; MAX_LEANERS];
+        let mut vr = gr.v;
+        let mut nz = [0.0; MAX_LEANERS];
+        for (i, &f) in fs.iter().enumerate() {
+            let gf = self.grains[f];
+            raw[i] = [min_image(gf.r[0] - gr.r[0], self.cfg.lx), min_image(gf.r[1] - gr.r[1], self.cfg.ly)];
+            let dz = gf.r[2] - gr.r[2];
+            let dist = (raw[i][0] * raw[i][0] + raw[i][1] * raw[i][1] + dz * dz).sqrt();
+            if !(dz * sn > 0.0) || !(dist > 0.0) {
+                return None;
+            }
+            // the contact normal from R to F, with F put on R's surface (a round-off move)
+            rho[i] = [raw[i][0] / dist, raw[i][1] / dist];
+            nz[i] = dz / dist;
+            vfs[i] = gf.v;
+        }
+        let m = gram(k, &rho);
+        // the rest of the collision series: impulses J_i n_i on the F_i and −Σ J_i n_i,h on R
+        // (its wall takes the vertical part) that leave no normal relative speed, (I + G) J = −w
+        let normal = |vfs: &mut [[f64; 3]; MAX_LEANERS], vr: &mut [f64; 3]| {
+            let mut w = [0.0; MAX_LEANERS];
+            for i in 0..k {
+                let n = [rho[i][0], rho[i][1], nz[i]];
+                w[i] = -(0..3).map(|a| (vfs[i][a] - vr[a]) * n[a]).sum::<f64>();
+            }
+            let jm = solve(k, m, w);
+            for i in 0..k {
+                let n = [rho[i][0], rho[i][1], nz[i]];
+                for a in 0..3 {
+                    vfs[i][a] += jm[i] * n[a];
+                }
+                vr[0] -= jm[i] * n[0];
+                vr[1] -= jm[i] * n[1];
+            }
         };
-        let (rf, vf) = self.lean_pos(f, k, t);
-        let (rr, vr) = self.lean_pos(r, k, t);
-        self.leans[k as usize] = None;
-        self.n_lean -= 1;
-        self.set_mode(f, Mode::Free);
-        let gf = &mut self.grains[f];
-        gf.r = rf;
-        gf.v = vf;
-        gf.t = t;
-        gf.stamp += 1;
-        self.preds[f].vs = self.wall_frame(t, rf[2], vf[2]);
-        let gr = &mut self.grains[r];
-        gr.r = rr;
-        gr.v = vr;
-        gr.t = t;
-        gr.stamp += 1;
-        self.ride_wall(r, side, t);
-        (f, r)
+        normal(&mut vfs, &mut vr);
+        let mut stopped = false;
+        for i in 0..k {
+            let r2 = rho[i][0] * rho[i][0] + rho[i][1] * rho[i][1];
+            let rd = rho[i][0] * (vfs[i][0] - vr[0]) + rho[i][1] * (vfs[i][1] - vr[1]);
+            if 2.0 * d < 1.0 && r2 <= 1.0 - 4.0 * d * d + WALL_TOL && rd < 0.0 {
+                // F sits on its own wall and would slide on R into it: the wall stops it
+                // (plastic, as a wedge), through the contact's horizontal impulse ±Jρ and the
+                // wall's vertical one; F then slides on R along its wall
+                let j = -rd / (2.0 * r2);
+                for a in 0..2 {
+                    vfs[i][a] += j * rho[i][a];
+                    vr[a] -= j * rho[i][a];
+                }
+                stopped = true;
+            }
+        }
+        if stopped && k > 1 {
+            // R's recoil from those stops reaches the other contacts
+            normal(&mut vfs, &mut vr);
+        }
+        let mut drho = [[0.0; 2]; MAX_LEANERS];
+        for i in 0..k {
+            drho[i] = [vfs[i][0] - vr[0], vfs[i][1] - vr[1]];
+        }
+        Some((rho, drho, vfs, vr, raw))
     }
 
-    /// Either grain leans: end its contact at `t` (another grain is about to meet it). Returns
-    /// the partner, to be predicted once the event is done.
+    /// End the leaning contact in slot `k` at `t` (within its track): the leaning grains fly
+    /// free, R rides on, each with its state there; none is predicted. Returns the leaning
+    /// grains and R.
+    pub(super) fn stop_lean(&mut self, k: u32, t: PhaseTime) -> (Vec<usize>, usize) {
+        let (fs, r, side): (Vec<usize>, usize, Side) = {
+            let l = self.leans[k as usize].as_ref().expect("slot");
+            (l.leaners().iter().map(|&f| f as usize).collect(), l.st.r as usize, l.st.side)
+        };
+        let states: Vec<_> = fs.iter().chain([&r]).map(|&g| self.lean_pos(g, k, t)).collect();
+        self.leans[k as usize] = None;
+        self.n_lean -= 1;
+        for (&g, &(rg, vg)) in fs.iter().chain([&r]).zip(&states) {
+            let gg = &mut self.grains[g];
+            gg.r = rg;
+            gg.v = vg;
+            gg.t = t;
+            gg.stamp += 1;
+        }
+        for &f in &fs {
+            self.set_mode(f, Mode::Free);
+            let (z, vz) = (self.grains[f].r[2], self.grains[f].v[2]);
+            self.preds[f].vs = self.wall_frame(t, z, vz);
+        }
+        self.ride_wall(r, side, t);
+        (fs, r)
+    }
+
+    /// Grain `i` leans or carries leaning grains: end its contact at `t` (another grain is
+    /// about to meet it). Returns R and the leaning grains, the members other than `i` to be
+    /// predicted once the event is done.
     #[inline(never)]
-    pub(super) fn break_lean(&mut self, i: usize, t: PhaseTime) -> Option<usize> {
+    pub(super) fn break_lean(&mut self, i: usize, t: PhaseTime) -> Option<(usize, Vec<usize>)> {
         match self.grains[i].mode {
             Mode::Lean(k) => {
-                let (f, r) = self.stop_lean(k, t);
-                self.defer_wall(f);
-                Some(if f == i { r } else { f })
+                let (fs, r) = self.stop_lean(k, t);
+                for &f in &fs {
+                    self.defer_wall(f);
+                }
+                Some((r, fs))
             }
             _ => None,
         }
     }
 
-    /// The end of a leaning pair's track (the event of either grain).
+    /// The end of a leaning contact's track (the event of any of its grains).
     pub(super) fn lean_end(&mut self, i: usize) {
         let Mode::Lean(k) = self.grains[i].mode else { unreachable!("a lean end of a leaning grain") };
         let (end, side) = {
@@ -577,20 +804,17 @@ impl<S: Solver> System<S> {
             (l.end, l.st.side)
         };
         let t = self.preds[i].wall_t;
-        let (f, r) = self.stop_lean(k, t);
+        let (fs, r) = self.stop_lean(k, t);
+        // the grain whose contact ended (none at a renewal), and the others, which lean on
+        let gone = match end {
+            LeanEnd::LetGo(j) | LeanEnd::Wall(j) => Some(fs[j]),
+            LeanEnd::Renew => None,
+        };
+        let rest: Vec<usize> = fs.iter().copied().filter(|&f| Some(f) != gone).collect();
         match end {
-            LeanEnd::Renew => {
-                if self.start_lean(f, r, side, t, true) != Leaning::Started {
-                    // a third grain pressed at once (or, by round-off, no longer pressed): the
-                    // pair is looked at afresh, its own contact included (a network takes the
-                    // valve's kick there)
-                    self.defer_wall(f);
-                    self.predict(f, t, Scan::All, NONE);
-                    self.predict(r, t, Scan::All, NONE);
-                }
-            }
-            LeanEnd::Wall => {
+            LeanEnd::Wall(_) => {
                 // F reaches its own wall: an ordinary impact from there
+                let f = gone.expect("the grain at its wall");
                 let other = if side == Side::Bottom { Side::Top } else { Side::Bottom };
                 let vs = self.preds[f].vs;
                 let y = self.side_y(other);
@@ -599,13 +823,36 @@ impl<S: Solver> System<S> {
                 p.wall_kind = WallKind::Impact(other);
                 p.wall_t = t;
                 self.wall_impact(f, other);
-                self.predict(r, t, Scan::All, f as u32);
             }
-            LeanEnd::LetGo => {
+            LeanEnd::LetGo(_) => {
+                let f = gone.expect("the grain letting go");
                 self.defer_wall(f);
-                self.predict(f, t, Scan::All, r as u32);
-                self.predict(r, t, Scan::All, f as u32);
             }
+            LeanEnd::Renew => {}
+        }
+        let let_go = match (gone, end) {
+            (Some(f), LeanEnd::LetGo(_)) => f as u32,
+            _ => NONE,
+        };
+        if !rest.is_empty() && self.start_lean(&rest, r, side, t, true, let_go) == Leaning::Started {
+            if let (Some(f), LeanEnd::LetGo(_)) = (gone, end) {
+                self.predict(f, t, Scan::All, r as u32);
+            }
+            return;
+        }
+        // no contact left (or a third grain pressed at once, or by round-off no longer
+        // pressed): each grain looked at afresh, the contacts that hold included (a network
+        // takes the valve's kick there); the one that let go is not met by R again at once
+        for &f in &rest {
+            self.defer_wall(f);
+            self.predict(f, t, Scan::All, NONE);
+        }
+        match (gone, end) {
+            (Some(f), LeanEnd::LetGo(_)) => {
+                self.predict(f, t, Scan::All, r as u32);
+                self.predict(r, t, Scan::All, if rest.is_empty() { f as u32 } else { NONE });
+            }
+            _ => self.predict(r, t, Scan::All, NONE),
         }
     }
 
@@ -675,9 +922,15 @@ impl<S: Solver> System<S> {
     pub(super) fn lean_crossing(&self, i: usize, now: PhaseTime) -> Option<(f64, (u8, i8))> {
         let period = self.period();
         let end = self.preds[i].wall_t.since(&now, period);
-        // F's and R's horizontal accelerations are ±Nρ
+        // F_i's horizontal acceleration is N_i ρ_i, R's −Σ N_j ρ_j
         let amax = match self.grains[i].mode {
-            Mode::Lean(k) => self.leans[k as usize].as_ref().map_or(0.0, |l| l.n_max),
+            Mode::Lean(k) => self.leans[k as usize].as_ref().map_or(0.0, |l| {
+                if l.st.r == i as u32 {
+                    l.st.k as f64 * l.n_max
+                } else {
+                    l.n_max
+                }
+            }),
             _ => 0.0,
         };
         let gr = &self.grains[i];
@@ -734,65 +987,95 @@ mod tests {
     use crate::impact::{Column, SineSolver};
     use crate::wall::Sine;
 
+    fn one(v: [f64; 2]) -> Many {
+        let mut m = [[0.0; 2]; MAX_LEANERS];
+        m[0] = v;
+        m
+    }
+
+    fn static_box() -> SineSolver {
+        SineSolver::new(Sine { amp: 0.0, omega: 10.0 }, Column::new(3.0, 1.0))
+    }
+
     /// Static walls and gravity: F released at rest at 40° on a floor rider lets go at the
-    /// closed-form angle, with energy and ρ × ρ′ conserved along the way.
+    /// closed-form angle, with energy conserved along the way.
     #[test]
     fn a_grain_leaning_on_a_floor_rider_at_the_closed_form_angle() {
-        let s = SineSolver::new(Sine { amp: 0.0, omega: 10.0 }, Column::new(3.0, 1.0));
+        let s = static_box();
         let th0 = 40f64.to_radians();
-        // a little azimuthal velocity too: ℓ = ½ ρ × ρ′ must stay put
-        let (rho0, drho0) = ([th0.sin(), 0.0], [0.0, 0.0]);
-        let (nodes, end) = track(&s, PhaseTime::ZERO, rho0, drho0, Side::Bottom, 1.0, 1e-3, 100.0);
-        assert_eq!(end, LeanEnd::LetGo);
+        let (nodes, end) =
+            track(&s, PhaseTime::ZERO, 1, one([th0.sin(), 0.0]), one([0.0; 2]), Side::Bottom, 1.0, 1e-3, 100.0);
+        assert_eq!(end, LeanEnd::LetGo(0));
         let last = nodes.last().unwrap();
-        let q = rel(last.rho, last.drho, 1.0, -1.0);
-        let th = (q.z).acos();
+        let q = rel(1, last.rho, last.drho, 1.0, -1.0);
+        let th = (q.z[0]).acos();
         // let-go where cos θ f′/2 = sin θ f for θ′² = f = 4(cos θ₀ − cos θ)/(1 + sin²θ): 57.5596°
-        let want = {
-            let c0 = th0.cos();
-            let h = |t: f64| {
-                let (sn, c) = t.sin_cos();
-                let den = 1.0 + sn * sn;
-                let f = 4.0 * (c0 - c) / den;
-                let fp = 4.0 * (sn * den - (c0 - c) * 2.0 * sn * c) / (den * den);
-                c * 0.5 * fp - sn * f
-            };
-            let (mut lo, mut hi) = (th0 + 1e-9, std::f64::consts::FRAC_PI_2);
-            for _ in 0..200 {
-                let m = 0.5 * (lo + hi);
-                if h(m) > 0.0 {
-                    lo = m
-                } else {
-                    hi = m
-                }
-            }
-            lo
+        let c0 = th0.cos();
+        let h = |t: f64| {
+            let (sn, c) = t.sin_cos();
+            let den = 1.0 + sn * sn;
+            let f = 4.0 * (c0 - c) / den;
+            let fp = 4.0 * (sn * den - (c0 - c) * 2.0 * sn * c) / (den * den);
+            c * 0.5 * fp - sn * f
         };
+        let want = bisect(th0 + 1e-9, std::f64::consts::FRAC_PI_2, |t| h(t) <= 0.0).0;
         assert!((th - want).abs() < 1e-9, "{} against {}", th.to_degrees(), want.to_degrees());
         for nd in &nodes {
-            let q = rel(nd.rho, nd.drho, 1.0, -1.0);
-            let e = 0.25 * (nd.drho[0].powi(2) + nd.drho[1].powi(2)) + 0.5 * q.dz * q.dz + q.z;
-            assert!((e - th0.cos()).abs() < 1e-12, "energy {e}");
+            let q = rel(1, nd.rho, nd.drho, 1.0, -1.0);
+            let e = 0.25 * (nd.drho[0][0].powi(2) + nd.drho[0][1].powi(2)) + 0.5 * q.dz[0] * q.dz[0] + q.z[0];
+            assert!((e - c0).abs() < 1e-12, "energy {e}");
         }
     }
 
     /// With angular momentum ρ × ρ′ the track keeps it to round-off, and the field's direction
-    /// decides the side: a lid rider holds F below it in the field towards the lid.
+    /// decides the side: gravity pulls F off a lid rider at once.
     #[test]
     fn angular_momentum_is_conserved_and_the_lid_case_mirrors_the_floor() {
-        let s = SineSolver::new(Sine { amp: 0.0, omega: 10.0 }, Column::new(3.0, 1.0));
+        let s = static_box();
         let th0 = 30f64.to_radians();
-        let (rho0, drho0) = ([th0.sin(), 0.0], [0.0, 0.3]);
-        let (nodes, end) = track(&s, PhaseTime::ZERO, rho0, drho0, Side::Bottom, 1.0, 1e-3, 100.0);
-        assert_eq!(end, LeanEnd::LetGo);
-        let l0 = rho0[0] * drho0[1] - rho0[1] * drho0[0];
+        let (rho0, drho0) = (one([th0.sin(), 0.0]), one([0.0, 0.3]));
+        let (nodes, end) = track(&s, PhaseTime::ZERO, 1, rho0, drho0, Side::Bottom, 1.0, 1e-3, 100.0);
+        assert_eq!(end, LeanEnd::LetGo(0));
+        let l0 = rho0[0][0] * drho0[0][1] - rho0[0][1] * drho0[0][0];
         for nd in &nodes {
-            let l = nd.rho[0] * nd.drho[1] - nd.rho[1] * nd.drho[0];
+            let l = nd.rho[0][0] * nd.drho[0][1] - nd.rho[0][1] * nd.drho[0][0];
             assert!((l - l0).abs() < 1e-12, "{l} against {l0}");
-            assert!(nd.n >= -1e-9);
+            assert!(nd.n[0] >= -1e-9);
         }
-        // gravity pulls F off a lid rider at once
-        let (nodes, end) = track(&s, PhaseTime::ZERO, rho0, drho0, Side::Top, 1.0, 1e-3, 100.0);
-        assert_eq!((nodes.len(), end), (1, LeanEnd::LetGo));
+        let (nodes, end) = track(&s, PhaseTime::ZERO, 1, rho0, drho0, Side::Top, 1.0, 1e-3, 100.0);
+        assert_eq!((nodes.len(), end), (1, LeanEnd::LetGo(0)));
+    }
+
+    /// Two grains released at rest at 40° on opposite sides of a floor rider: R takes equal and
+    /// opposite pushes and stays put, so each slides on a fixed sphere and lets go where its
+    /// normal force g(3 cos θ − 2 cos θ₀) vanishes, cos θ = (2/3) cos θ₀ (48.9°), both at once;
+    /// a third grain at a right angle to them breaks the symmetry but not the momentum.
+    #[test]
+    fn two_grains_on_one_rider_slide_as_on_a_fixed_sphere() {
+        let s = static_box();
+        let th0 = 40f64.to_radians();
+        let mut rho0 = [[0.0; 2]; MAX_LEANERS];
+        rho0[0] = [th0.sin(), 0.0];
+        rho0[1] = [-th0.sin(), 0.0];
+        let (nodes, end) = track(&s, PhaseTime::ZERO, 2, rho0, [[0.0; 2]; MAX_LEANERS], Side::Bottom, 1.0, 1e-3, 100.0);
+        assert!(matches!(end, LeanEnd::LetGo(_)), "{end:?}");
+        let last = nodes.last().unwrap();
+        let want = ((2.0 / 3.0) * th0.cos()).acos();
+        for i in 0..2 {
+            let th = (1.0 - last.rho[i][0].powi(2) - last.rho[i][1].powi(2)).sqrt().acos();
+            assert!((th - want).abs() < 1e-9, "grain {i}: {} against {}", th.to_degrees(), want.to_degrees());
+        }
+        for nd in &nodes {
+            // R at rest: ρ₁ + ρ₂ stays 0
+            assert!((nd.rho[0][0] + nd.rho[1][0]).abs() < 1e-13 && (nd.n[0] - nd.n[1]).abs() < 1e-12);
+        }
+        // three grains, the third at a right angle: (I + G)N couples them; the track ends when
+        // the first lets go and every N stays non-negative until then
+        rho0[2] = [0.0, th0.sin()];
+        let (nodes, end) = track(&s, PhaseTime::ZERO, 3, rho0, [[0.0; 2]; MAX_LEANERS], Side::Bottom, 1.0, 1e-3, 100.0);
+        assert!(matches!(end, LeanEnd::LetGo(_)), "{end:?}");
+        for nd in &nodes[..nodes.len() - 1] {
+            assert!(nd.n[..3].iter().all(|&n| n >= 0.0), "{:?}", nd.n);
+        }
     }
 }

@@ -277,16 +277,21 @@ impl<S: Solver> System<S> {
             self.collide(i, j, t);
             return;
         }
-        let was = [self.grains[i].mode, self.grains[j].mode];
         let left = [self.break_lean(i, t), self.break_lean(j, t)];
-        for (k, (g, m)) in [(i, was[0]), (j, was[1])].into_iter().enumerate() {
-            self.lean_broken[k] = if matches!(m, Mode::Lean(_)) { g as u32 } else { NONE };
+        // a rider met while grains lean on it: they may be joined by the grain meeting it
+        self.lean_join = (NONE, Vec::new());
+        for (r, fs) in left.iter().flatten() {
+            if *r == i || *r == j {
+                self.lean_join = (*r as u32, fs.clone());
+            }
         }
         self.collide(i, j, t);
-        self.lean_broken = [NONE; 2];
-        for k in left.into_iter().flatten() {
-            if k != i && k != j {
-                self.predict(k, t, Scan::All, NONE);
+        self.lean_join = (NONE, Vec::new());
+        for (r, fs) in left.into_iter().flatten() {
+            for k in fs.into_iter().chain([r]) {
+                if k != i && k != j {
+                    self.predict(k, t, Scan::All, NONE);
+                }
             }
         }
     }
@@ -387,21 +392,17 @@ impl<S: Solver> System<S> {
         let mut vs = self.cfg.press_speed * scale;
         let (mut vf, mut vr) = (V3::from(self.grains[f].v), V3::from(self.grains[r].v));
         let mut wn = (vf - vr).dot(&nf);
-        if self.leaning() && self.lean_broken.contains(&(r as u32)) {
-            // R was carrying a leaning grain: a contact network
-            vs = NETWORK_PRESS * scale;
-            if wn > -vs {
-                self.counts.lean_network += 1;
-            }
-        } else if self.leaning() && wn > -LEAN_SPEED * scale && nf.z * side_r.normal() > 0.0 {
+        let mut network = false;
+        if self.leaning() && wn > -LEAN_SPEED * scale && nf.z * side_r.normal() > 0.0 {
             // the valve is off: the collision series has converged, the pair stays in contact
-            match self.start_lean(f, r, side_r, t, false) {
+            match self.lean_on(f, r, side_r, t) {
                 Leaning::Started => {
                     self.grains[f].pressed = false;
                     return Some(());
                 }
                 Leaning::NotPressed => {}
                 Leaning::Network => {
+                    network = true;
                     vs = NETWORK_PRESS * scale;
                     (vf, vr) = (V3::from(self.grains[f].v), V3::from(self.grains[r].v));
                     wn = (vf - vr).dot(&nf);
@@ -413,6 +414,7 @@ impl<S: Solver> System<S> {
             return None;
         }
         self.counts.pair_pressed += 1;
+        self.counts.lean_network += network as u64;
         if let Some(side) = self.wedged(f, nf, t) {
             self.wedge(f, r, nf, side, t);
             return Some(());
@@ -436,6 +438,19 @@ impl<S: Solver> System<S> {
         self.predict(f, t, Scan::All, r as u32);
         self.predict(r, t, Scan::All, f as u32);
         Some(())
+    }
+
+    /// Free grain `f` leans on riding grain `r` (with the grains that were leaning on `r` when
+    /// this collision freed them).
+    #[cold]
+    #[inline(never)]
+    fn lean_on(&mut self, f: usize, r: usize, side: Side, t: PhaseTime) -> Leaning {
+        let mut fs: Vec<usize> = Vec::new();
+        if self.lean_join.0 == r as u32 {
+            fs.extend(self.lean_join.1.iter().copied());
+        }
+        fs.push(f);
+        self.start_lean(&fs, r, side, t, false, NONE)
     }
 
     /// Two riding grains meet (`n` from j to i; their vertical velocities are equal, the

@@ -464,6 +464,7 @@ fn write_summary<S: Solver>(out: &Path, sys: &System<S>, s: &Summary, sc: &Scene
         "pair_graze": c.pair_graze,
         "pair_pressed_valve": c.pair_pressed,
         "enduring_contacts": c.lean,
+        "enduring_contacts_shared": c.lean_shared,
         "contact_network_kicks": c.lean_network,
         "wall_bottom": c.wall_bottom,
         "wall_top": c.wall_top,

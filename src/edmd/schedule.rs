@@ -96,7 +96,6 @@ impl<S: Solver> System<S> {
         let i_free = self.grains[i].mode == Mode::Free;
         let leans_live = self.n_lean > 0;
         let i_lean = leans_live && matches!(self.grains[i].mode, Mode::Lean(_));
-        let lean_partner = if i_lean { self.lean_partner(i) } else { NONE };
         let all_free = i_free && self.n_riding == 0;
         let (grains, free, next) = (&self.grains[..], &self.free[..], self.cells.links());
         let (preds, period, horizon) = (&self.preds[..], self.period(), self.cfg.horizon);
@@ -140,10 +139,9 @@ impl<S: Solver> System<S> {
                             }
                         } else if leans_live && (i_lean || matches!(grains[ju].mode, Mode::Lean(_))) {
                             // a leaning grain moves on its contact's track: searched below
-                            // (its own partner is not a candidate: the track keeps them touching)
-                            if j != lean_partner {
-                                lanes.slow.push((j, [sx, sy]));
-                            }
+                            // (not against the grains it leans on or that lean on it: the track
+                            // keeps them touching)
+                            lanes.slow.push((j, [sx, sy]));
                         } else {
                             // a pair with a rider is ruled out here when it stays horizontally
                             // apart: until the rider's release (or the horizon) for a free and a
@@ -179,6 +177,9 @@ impl<S: Solver> System<S> {
         lanes.flush(&probe, &mut best);
         for k in 0..self.lanes.slow.len() {
             let (j, shift) = self.lanes.slow[k];
+            if leans_live && lean_tied(&self.grains, &self.leans, i, j as usize) {
+                continue;
+            }
             // a free–riding pair: the free grain's flight ends the search window, so a pending
             // flight is computed now and kept (the same call from the same state as later)
             let f = if i_free { i } else { j as usize };
@@ -334,6 +335,20 @@ impl<S: Solver> System<S> {
         } else {
             (NEVER, best.1)
         }
+    }
+}
+
+/// Whether grains i and j are held together by a leaning contact (one leans on the other), so
+/// that no pair event is predicted between them.
+#[inline(never)]
+#[cold]
+fn lean_tied(grains: &[super::state::Grain], leans: &[Option<super::lean::Lean>], i: usize, j: usize) -> bool {
+    match (grains[i].mode, grains[j].mode) {
+        (Mode::Lean(a), Mode::Lean(b)) if a == b => {
+            let l = leans[a as usize].as_ref().expect("slot");
+            l.st.r == i as u32 || l.st.r == j as u32
+        }
+        _ => false,
     }
 }
 

@@ -78,6 +78,8 @@ pub struct Counts {
     pub recheck: u64,
     /// enduring contacts started (a free grain leaning on a riding one, `press_speed = 0`)
     pub lean: u64,
+    /// of those, started with two or more grains on one rider
+    pub lean_shared: u64,
     /// pressed contacts with the valve off that would have leaned into a contact network, sent
     /// off at `lean::NETWORK_PRESS` instead
     pub lean_network: u64,
@@ -90,7 +92,7 @@ pub struct Counts {
 
 impl Counts {
     /// The integer counters, in a fixed order (checkpoints, differences).
-    pub fn fields_mut(&mut self) -> [&mut u64; 22] {
+    pub fn fields_mut(&mut self) -> [&mut u64; 23] {
         [
             &mut self.events,
             &mut self.pair,
@@ -113,6 +115,7 @@ impl Counts {
             &mut self.stale,
             &mut self.recheck,
             &mut self.lean,
+            &mut self.lean_shared,
             &mut self.lean_network,
         ]
     }
@@ -256,9 +259,9 @@ pub struct System<S: Solver> {
     pub leans: Vec<Option<Lean>>,
     /// the slots of `leans` in use (0: no pair scan needs to look for leaning grains)
     pub(super) n_lean: usize,
-    /// grains whose enduring contact the event being taken has just ended (a free grain that
-    /// then meets such a rider slowly meets a contact network: `lean::NETWORK_PRESS`)
-    pub(super) lean_broken: [u32; 2],
+    /// while a collision is taken: a rider it has freed from its enduring contact, and the
+    /// grains that were leaning on it (they lean on with the grain that meets it)
+    pub(super) lean_join: (u32, Vec<usize>),
     /// `grains[k].mode == Mode::Free`, densely (read for every candidate of a pair scan)
     pub(super) free: Vec<bool>,
 }
@@ -348,7 +351,7 @@ impl<S: Solver> System<S> {
             n_riding: 0,
             leans: Vec::new(),
             n_lean: 0,
-            lean_broken: [NONE; 2],
+            lean_join: (NONE, Vec::new()),
             free: vec![true; n],
         };
         sys.rebuild();
@@ -412,7 +415,9 @@ impl<S: Solver> System<S> {
             })
             .collect();
         for l in self.leans.iter_mut().flatten() {
-            l.st.f = inv[l.st.f as usize];
+            for m in 0..l.st.k {
+                l.st.f[m] = inv[l.st.f[m] as usize];
+            }
             l.st.r = inv[l.st.r as usize];
         }
         self.rebuild_queue_from_preds();
@@ -634,10 +639,9 @@ impl<S: Solver> System<S> {
         if let (Mode::Lean(k), true) = (gr.mode, shift != 0.0) {
             // a leaning grain's position is its contact's track plus its frame's offset
             let l = self.leans[k as usize].as_mut().expect("slot");
-            if l.st.f == i as u32 {
-                l.st.off_f[a] += shift;
-            } else {
-                l.st.off_r[a] += shift;
+            match l.member(i as u32) {
+                Some(m) => l.st.off_f[m][a] += shift,
+                None => l.st.off_r[a] += shift,
             }
         }
         let gr = &mut self.grains[i];
