@@ -33,10 +33,11 @@
 //! collision; contacts and cell crossings of leaning grains are found by conservative searches
 //! with a bound on their accelerations.
 //!
-//! One leaning pair cannot stand for a contact network: when F or R would press a third grain
-//! at once (within `NETWORK_SPAN`), or a free grain meets slowly a rider whose leaning grain a
-//! collision has just freed, the contact takes the pressed-contact valve's kick at
-//! `NETWORK_PRESS` instead (`System::pressed`).
+//! One rider's contact cannot stand for a network across riders: when a leaning grain or its
+//! rider would press a grain outside the contact at once (within `NETWORK_SPAN`), the contact
+//! takes the pressed-contact valve's kick at `NETWORK_PRESS` instead (`System::pressed`). A free
+//! grain that meets a rider carrying leaning grains, or that rests on it at zero normal speed
+//! when a contact starts, joins them.
 use super::cells::{min_image, NONE};
 use super::predict::Search;
 use super::schedule::Scan;

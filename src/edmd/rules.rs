@@ -11,8 +11,8 @@
 //! | wall settling (`settle_speed`) | a grain with a pair contact meets a pushing wall slower than u_s·√(max(1, \|y″\|/g)) | plastic impact: only the wall's impulse (vertical, plus friction) |
 //! | riding pair | two riding grains touch | horizontal momentum (impulse in the plane; the walls take the vertical part); energy falls |
 //! | enduring contact (`lean`, with `press_speed = 0`) | a free grain pressed into a riding one by the field meets it at zero normal speed (below 10⁻⁹ √(gσ)) | horizontal momentum exactly (the pair's centre of mass moves uniformly in the plane); energy in a static field; the rider's wall takes the vertical part |
-//! | end of an enduring contact | N vanishes, the grain reaches its own wall, or a third grain meets either | nothing changes (positions and velocities continue; at its wall an ordinary impact follows) |
-//! | contact network (`press_speed = 0`) | an enduring contact would press a third grain at once, or a free grain meets a rider whose leaning grain was just freed | as the pressed contact at v_p = `lean::NETWORK_PRESS` = 0.01 |
+//! | end of an enduring contact | an N_i vanishes, a grain reaches its own wall, or a grain from outside meets a member | nothing changes (positions and velocities continue; at its wall an ordinary impact follows; the others lean on) |
+//! | contact network (`press_speed = 0`) | an enduring contact would press a grain outside it at once | as the pressed contact at v_p = `lean::NETWORK_PRESS` = 0.01 |
 //! | pressed contact (`press_speed`) | a free grain meets a riding one slower than v_p (scaled as u_s) | horizontal momentum (the rider recoils in the plane, its wall takes the vertical part); raises the wall-frame energy by at most ½v_p² |
 //! | wedge | a free grain on its wall is pressed into it by a grain riding the other wall | horizontal momentum (plastic in the plane); energy falls |
 //! | unwedge, release | a wedged grain's support is freed; a wall stops pushing | nothing changes (leaves at zero relative velocity) |
