@@ -10,10 +10,11 @@
 //!
 //! until the normal force N = x_F″ / sin θ vanishes, i.e. cos θ f′(θ)/2 = sin θ f(θ) (a closed
 //! form for the angle at which F lets go); then F flies free and R slides on at constant
-//! velocity. The engine has no enduring contact: F meets R ever more slowly, and the valve
-//! sends it off at `press_speed` each time, a hop of height ~v_p²/(2g). As v_p → 0 those hops
-//! must converge onto the sliding motion, while every kick conserves horizontal momentum and
-//! adds at most ½v_p² of energy.
+//! velocity. With the valve on, F meets R ever more slowly, and the valve sends it off at
+//! `press_speed` each time, a hop of height ~v_p²/(2g). As v_p → 0 those hops must converge onto
+//! the sliding motion, while every kick conserves horizontal momentum and adds at most ½v_p² of
+//! energy. With the valve off (`press_speed = 0`) the engine integrates the enduring contact
+//! itself and must follow the exact motion to round-off.
 //!
 //! The same holds under the drive, in the walls' frame: on the first arc of the parabolic
 //! profile at β = 0.9 the walls decelerate at 3g, a field of 2g towards the lid for 0.99 √(σ/g).
