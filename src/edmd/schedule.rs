@@ -175,11 +175,13 @@ impl<S: Solver> System<S> {
             }
         }
         lanes.flush(&probe, &mut best);
+        if leans_live {
+            // not against the grains i leans on or that lean on i
+            let (grains, leans) = (&self.grains, &self.leans);
+            self.lanes.slow.retain(|&(j, _)| !lean_tied(grains, leans, i, j as usize));
+        }
         for k in 0..self.lanes.slow.len() {
             let (j, shift) = self.lanes.slow[k];
-            if leans_live && lean_tied(&self.grains, &self.leans, i, j as usize) {
-                continue;
-            }
             // a free–riding pair: the free grain's flight ends the search window, so a pending
             // flight is computed now and kept (the same call from the same state as later)
             let f = if i_free { i } else { j as usize };
