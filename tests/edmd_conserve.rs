@@ -165,9 +165,19 @@ fn pair_laws<S: Solver>(sys: &System<S>, k: &[usize], t: PhaseTime) -> ([f64; 3]
     (p, l, e)
 }
 
+/// The next event if it is a pair collision (not a stale event or a re-check): its grains and
+/// time.
+fn next_pair_collision<S: Solver>(sys: &mut System<S>) -> Option<(usize, usize, PhaseTime)> {
+    use shallowbox::edmd::state::Next;
+    let (i, key) = sys.queue.peek();
+    let p = sys.preds[i as usize];
+    let live = p.next == Next::Pair && p.partner != u32::MAX && sys.grains[p.partner as usize].stamp == p.partner_stamp;
+    live.then(|| (i as usize, p.partner as usize, key.time()))
+}
+
 #[test]
 fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws() {
-    use shallowbox::edmd::state::{Mode, Next};
+    use shallowbox::edmd::state::Mode;
     let sc = Scene::from_toml(&layer(800, "sine", ""), "test").unwrap();
     let st = start(&sc).unwrap();
     with_solver!(st.solver, s => {
@@ -175,18 +185,10 @@ fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws() {
         let end = PhaseTime { n: 1_000_000, tau: 0.0 };
         let (mut free_pairs, mut riding, mut pressed, mut wedged) = (0u64, 0u64, 0u64, 0u64);
         for _ in 0..1_000_000 {
-            let (i, key) = sys.queue.peek();
-            let i = i as usize;
-            let p = sys.preds[i];
-            let is_pair = p.next == Next::Pair
-                && p.partner != u32::MAX
-                && sys.grains[p.partner as usize].stamp == p.partner_stamp;
-            if !is_pair {
+            let Some((i, j, t)) = next_pair_collision(&mut sys) else {
                 assert!(sys.step(end));
                 continue;
-            }
-            let j = p.partner as usize;
-            let t = key.time();
+            };
             let modes = [sys.grains[i].mode, sys.grains[j].mode];
             let before = pair_laws(&sys, &[i, j], t);
             let c0 = sys.counts;
@@ -421,13 +423,9 @@ fn every_event_of_an_enduring_contact_keeps_its_conservation_laws() {
             let i = i as usize;
             let t = key.time();
             let p = sys.preds[i];
-            let pair = if p.next == Next::Pair
-                && p.partner != u32::MAX
-                && sys.grains[p.partner as usize].stamp == p.partner_stamp
-            {
+            let pair = if let Some((i, j, t)) = next_pair_collision(&mut sys) {
                 // the pair and the grains touching either (a contact starting here may take in
                 // grains at rest on the rider: the laws hold for all of them together)
-                let j = p.partner as usize;
                 let (ri, _) = sys.pos_at(i, t);
                 let (rj, _) = sys.pos_at(j, t);
                 let touching = |g: usize| {

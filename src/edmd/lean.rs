@@ -137,8 +137,7 @@ pub struct Rel {
 #[inline]
 pub fn rel(k: usize, rho: Many, drho: Many, sn: f64, a: f64) -> Rel {
     let mut q = Rel { rho, drho, z: [0.0; MAX_LEANERS], dz: [0.0; MAX_LEANERS], n: [0.0; MAX_LEANERS] };
-    // (I + G) N = b, G_ij = ρ_i·ρ_j: symmetric positive definite, eliminated without pivots
-    let mut m = [[0.0; MAX_LEANERS]; MAX_LEANERS];
+    // (I + G) N = b, G_ij = ρ_i·ρ_j
     let mut b = [0.0; MAX_LEANERS];
     for i in 0..k {
         let r2 = rho[i][0] * rho[i][0] + rho[i][1] * rho[i][1];
@@ -148,11 +147,8 @@ pub fn rel(k: usize, rho: Many, drho: Many, sn: f64, a: f64) -> Rel {
         q.dz[i] = if c > 0.0 { -sn * rd / c } else { 0.0 };
         let v2 = drho[i][0] * drho[i][0] + drho[i][1] * drho[i][1] + q.dz[i] * q.dz[i];
         b[i] = -(a * q.z[i] + v2);
-        for j in 0..k {
-            m[i][j] = rho[i][0] * rho[j][0] + rho[i][1] * rho[j][1] + if i == j { 1.0 } else { 0.0 };
-        }
     }
-    q.n = solve(k, m, b);
+    q.n = solve(k, gram(k, &rho), b);
     q
 }
 
@@ -598,23 +594,17 @@ impl<S: Solver> System<S> {
         // a track is integrated a short stretch at a time (most are cut short by a third
         // grain), and renewed where it runs out
         let span = (TRACK_NODES as f64 * h).min(self.cfg.horizon);
-        let kk = (k + 1) as f64;
-        let (mut c0, mut p) = ([gr.r[0], gr.r[1]], [vr[0], vr[1]]);
         let mut f = [0u32; MAX_LEANERS];
         let mut off_f = [[0.0; 2]; MAX_LEANERS];
         for (i, &g) in fs.iter().enumerate() {
             f[i] = g as u32;
             let gf = &self.grains[g];
             off_f[i] = [gf.r[0] - gr.r[0] - raw[i][0], gf.r[1] - gr.r[1] - raw[i][1]];
-            for a in 0..2 {
-                p[a] += vfs[i][a];
-            }
         }
-        for a in 0..2 {
-            // centre of mass: R plus each F = R + ρ_i, over k + 1 grains
-            c0[a] = gr.r[a] + (0..k).map(|i| rho[i][a]).sum::<f64>() / kk;
-            p[a] /= kk;
-        }
+        // centre of mass and its velocity: R and each F = R + ρ_i, over k + 1 grains
+        let kk = (k + 1) as f64;
+        let c0: [f64; 2] = std::array::from_fn(|a| gr.r[a] + (0..k).map(|i| rho[i][a]).sum::<f64>() / kk);
+        let p: [f64; 2] = std::array::from_fn(|a| (0..k).fold(vr[a], |sum, i| sum + vfs[i][a]) / kk);
         let start = LeanStart { r: r as u32, side, k, f, t0: t, c0, p, off_r: [0.0; 2], off_f, rho, drho, h, span };
         let lean = Lean::integrate(&self.solver, &start, d);
         if lean.nodes.len() < 2 {
@@ -816,7 +806,7 @@ impl<S: Solver> System<S> {
             LeanEnd::Wall(_) => {
                 // F reaches its own wall: an ordinary impact from there
                 let f = gone.expect("the grain at its wall");
-                let other = if side == Side::Bottom { Side::Top } else { Side::Bottom };
+                let other = side.other();
                 let vs = self.preds[f].vs;
                 let y = self.side_y(other);
                 let p = &mut self.preds[f];
@@ -836,8 +826,8 @@ impl<S: Solver> System<S> {
             _ => NONE,
         };
         if !rest.is_empty() && self.start_lean(&rest, r, side, t, true, let_go) == Leaning::Started {
-            if let (Some(f), LeanEnd::LetGo(_)) = (gone, end) {
-                self.predict(f, t, Scan::All, r as u32);
+            if let_go != NONE {
+                self.predict(let_go as usize, t, Scan::All, r as u32);
             }
             return;
         }
@@ -848,13 +838,10 @@ impl<S: Solver> System<S> {
             self.defer_wall(f);
             self.predict(f, t, Scan::All, NONE);
         }
-        match (gone, end) {
-            (Some(f), LeanEnd::LetGo(_)) => {
-                self.predict(f, t, Scan::All, r as u32);
-                self.predict(r, t, Scan::All, if rest.is_empty() { f as u32 } else { NONE });
-            }
-            _ => self.predict(r, t, Scan::All, NONE),
+        if let_go != NONE {
+            self.predict(let_go as usize, t, Scan::All, r as u32);
         }
+        self.predict(r, t, Scan::All, if rest.is_empty() { let_go } else { NONE });
     }
 
     /// Contact time of grains i (at `now`) and j (image shifted by `shift`), at least one of

@@ -173,10 +173,7 @@ impl<S: Solver> System<S> {
         if self.solver.rel_accel(ws.piece, ws.t.tau) * side.normal() < 0.0 {
             return Settle::Ride;
         }
-        let other = match side {
-            Side::Bottom => Side::Top,
-            Side::Top => Side::Bottom,
-        };
+        let other = side.other();
         if self.grains[i].pressed && !self.riding_near(i, ws.t, |s| s == other).is_empty() {
             Settle::Wedge
         } else {

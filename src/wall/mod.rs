@@ -21,6 +21,13 @@ impl Side {
             Side::Top => "top",
         }
     }
+    /// The wall facing this one.
+    pub fn other(self) -> Side {
+        match self {
+            Side::Bottom => Side::Top,
+            Side::Top => Side::Bottom,
+        }
+    }
     /// +1 at the bottom wall (its normal points up into the box), −1 at the top.
     pub fn normal(self) -> f64 {
         match self {
