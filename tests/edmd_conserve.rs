@@ -505,10 +505,10 @@ fn a_checkpoint_inside_enduring_contacts_resumes_bit_for_bit() {
             a.run_until(end, 1);
         }
         let live = a.leans.iter().flatten().count();
-        let mut e = Enc(Vec::new());
+        let mut e = Enc::default();
         encode(&a, &text, &mut e);
         let mut b = System::new(s, st.cfg, &st.r, &st.v, &st.w);
-        decode(&mut b, &mut Dec::new(&e.0, "test"), |_| Ok(())).unwrap();
+        decode(&mut b, &mut Dec::new(&e.buf, "test"), |_| Ok(())).unwrap();
         assert_eq!(b.leans, a.leans);
         a.run_until(end, 200_000);
         b.run_until(end, 200_000);

@@ -11,6 +11,7 @@ use crate::error::{Error, Result};
 use crate::impact::{PhaseCache, Solver, VState};
 use crate::time::PhaseTime;
 use crate::wall::Side;
+use std::io::Write;
 
 const MAGIC: &[u8; 7] = b"SBXEDMD";
 /// Format version this build writes and reads (4: the payload of 5 without length and checksum;
@@ -42,15 +43,35 @@ fn header(len: usize) -> [u8; 16] {
     h
 }
 
-/// Write `payload` framed as [`seal`] does to `path` atomically, without a framed copy of it in
-/// memory (a checkpoint of 10⁵ grains is 35 MB).
-pub fn write_sealed(path: &std::path::Path, payload: &[u8]) -> Result<()> {
-    let head = header(payload.len());
-    let sum = fnv1a64_on(fnv1a64(&head), payload);
+/// Write the payload that `encode` produces, framed as [`seal`] does, to `path` atomically,
+/// without the payload in memory (a checkpoint of 10⁵ grains is 35 MB): `encode` runs twice,
+/// once for the length that the header states, then streaming through a 1 MB buffer with the
+/// running checksum. `encode` must produce the same bytes both times.
+pub fn write_streamed(path: &std::path::Path, encode: impl Fn(&mut Enc)) -> Result<()> {
+    let mut count =
+        Enc { buf: Vec::with_capacity(SPILL + 4096), spill: Some(Spill { w: None, hash: 0, len: 0, err: None }) };
+    encode(&mut count);
+    count.drain();
+    let len = count.spill.map_or(0, |s| s.len);
+    drop(count.buf);
     crate::output::write_atomic_with(path, |w| {
+        let head = header(len as usize);
         w.write_all(&head)?;
-        w.write_all(payload)?;
-        w.write_all(&sum.to_le_bytes())
+        let (hash, written) = {
+            let spill = Spill { w: Some(&mut *w), hash: fnv1a64(&head), len: 0, err: None };
+            let mut e = Enc { buf: Vec::with_capacity(SPILL + 4096), spill: Some(spill) };
+            encode(&mut e);
+            e.drain();
+            let sp = e.spill.take().expect("streaming");
+            if let Some(err) = sp.err {
+                return Err(err);
+            }
+            (sp.hash, sp.len)
+        };
+        if written != len {
+            return Err(std::io::Error::other(format!("checkpoint encoded {written} bytes after {len}")));
+        }
+        w.write_all(&hash.to_le_bytes())
     })
 }
 
@@ -92,13 +113,52 @@ pub fn unseal<'a>(file: &'a [u8], what: &str) -> Result<&'a [u8]> {
     Ok(&head[16..])
 }
 
-/// Little-endian writer.
+/// Little-endian writer: into memory (`Enc::default`, the bytes in `buf`), or streamed to a
+/// file through a buffer of `SPILL` bytes ([`write_streamed`]).
 #[derive(Default)]
-pub struct Enc(pub Vec<u8>);
+pub struct Enc<'w> {
+    pub buf: Vec<u8>,
+    spill: Option<Spill<'w>>,
+}
 
-impl Enc {
+/// Where a streaming [`Enc`] sends its full buffers: a writer (with the running checksum), or
+/// nowhere when only the length is wanted.
+struct Spill<'w> {
+    w: Option<&'w mut dyn Write>,
+    hash: u64,
+    len: u64,
+    err: Option<std::io::Error>,
+}
+
+/// Buffer of a streaming [`Enc`].
+const SPILL: usize = 1 << 20;
+
+impl<'w> Enc<'w> {
+    #[inline]
+    fn put(&mut self, b: &[u8]) {
+        self.buf.extend_from_slice(b);
+        if self.buf.len() >= SPILL && self.spill.is_some() {
+            self.drain();
+        }
+    }
+
+    fn drain(&mut self) {
+        if let Some(sp) = &mut self.spill {
+            sp.len += self.buf.len() as u64;
+            if let Some(w) = &mut sp.w {
+                sp.hash = fnv1a64_on(sp.hash, &self.buf);
+                if sp.err.is_none() {
+                    if let Err(e) = w.write_all(&self.buf) {
+                        sp.err = Some(e);
+                    }
+                }
+            }
+            self.buf.clear();
+        }
+    }
+
     pub fn u64(&mut self, x: u64) {
-        self.0.extend_from_slice(&x.to_le_bytes());
+        self.put(&x.to_le_bytes());
     }
     pub fn i64(&mut self, x: i64) {
         self.u64(x as u64);
@@ -108,7 +168,7 @@ impl Enc {
     }
     pub fn bytes(&mut self, b: &[u8]) {
         self.u64(b.len() as u64);
-        self.0.extend_from_slice(b);
+        self.put(b);
     }
     pub fn t(&mut self, t: PhaseTime) {
         self.i64(t.n);
@@ -410,15 +470,29 @@ mod tests {
     }
 
     #[test]
+    fn streamed_checkpoint_is_the_sealed_payload() {
+        // 2.4 MB, so that the 1 MB buffer is drained twice, then a tail
+        let words: Vec<u64> = (0..300_001u64).map(|i| i.wrapping_mul(0x9e37_79b9_7f4a_7c15)).collect();
+        let payload: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+        let p = std::env::temp_dir().join(format!("shallowbox_streamed_{}", std::process::id()));
+        write_streamed(&p, |e| words.iter().for_each(|&w| e.u64(w))).unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), seal(&payload));
+        // an encoder that does not repeat itself is refused, and leaves the file as it was
+        let calls = std::cell::Cell::new(0u64);
+        let r = write_streamed(&p, |e| {
+            calls.set(calls.get() + 1);
+            (0..calls.get()).for_each(|w| e.u64(w));
+        });
+        assert!(r.is_err());
+        assert_eq!(std::fs::read(&p).unwrap(), seal(&payload));
+        let _ = std::fs::remove_file(&p);
+    }
+
+    #[test]
     fn every_flipped_byte_and_every_cut_is_refused() {
         let payload: Vec<u8> = (0..200u32).map(|i| (i * 37 % 251) as u8).collect();
         let f = seal(&payload);
         assert_eq!(unseal(&f, "x").unwrap(), &payload[..]);
-        // written without the framed copy: the same bytes
-        let p = std::env::temp_dir().join(format!("shallowbox_sealed_{}", std::process::id()));
-        write_sealed(&p, &payload).unwrap();
-        assert_eq!(std::fs::read(&p).unwrap(), f);
-        let _ = std::fs::remove_file(&p);
         for i in 0..f.len() {
             let mut g = f.clone();
             g[i] ^= 0x01;

@@ -495,18 +495,10 @@ fn save<S: Solver>(
     sc: &Scene,
 ) -> Result<()> {
     write_tables(out, acc, ns, sc)?;
-    let mut e = Enc(Vec::with_capacity(checkpoint_bytes(acc, sys.n(), text)));
-    checkpoint::encode(sys, text, &mut e);
-    encode_acc(acc, &mut e);
-    checkpoint::write_sealed(ckpt, &e.0)
-}
-
-/// Room for a checkpoint, reserved at once (growing the buffer by doubling would hold two
-/// copies of a 35 MB checkpoint at 10⁵ grains): 352 B a grain were measured; the rows, the
-/// profile and the animation frames as encoded.
-fn checkpoint_bytes(a: &Acc, n: usize, text: &str) -> usize {
-    let frames: usize = a.frames.iter().map(|f| 24 + 24 * f.discs.len()).sum();
-    4096 + text.len() + 368 * n + 8 * ROW_F64 * a.rows.len() + 8 * a.profile_sum.len() + frames
+    checkpoint::write_streamed(ckpt, |e| {
+        checkpoint::encode(sys, text, e);
+        encode_acc(acc, e);
+    })
 }
 
 fn encode_acc(a: &Acc, e: &mut Enc) {

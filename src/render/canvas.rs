@@ -32,8 +32,8 @@ pub(crate) const SINGLE: Sizes = Sizes { title: 25, label: 21, tick: 18, legend:
 /// Sub-panels of a grid figure.
 pub(crate) const PANEL: Sizes = Sizes { title: 20, label: 18, tick: 16, legend: 18 };
 
-/// The temporary the PNG is encoded into before the rename; it keeps a `.png` ending because
-/// the encoder picks the format from the extension.
+/// The temporary the PNG is encoded into before the rename (with a `.png` ending, like the
+/// file it becomes).
 pub(crate) fn staging_path(path: &Path) -> PathBuf {
     let mut s = partial_path(path).into_os_string();
     s.push(".png");
@@ -65,24 +65,49 @@ where
     crate::output::check_target("output", path)?;
     let staging = staging_path(path);
     // create the staging file first, so that an unwritable place is reported as a plain I/O
-    // error rather than as the encoder's nested one
-    std::fs::File::create(&staging).map_err(|e| Error::io(staging.display(), e))?;
+    // error rather than as the encoder's
+    let file = std::fs::File::create(&staging).map_err(|e| Error::io(staging.display(), e))?;
+    let (w, h) = size;
+    let mut rgb = vec![255u8; w as usize * h as usize * 3];
     let outcome = {
-        let root = BitMapBackend::new(&staging, size).into_drawing_area();
+        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
         root.fill(&WHITE).and_then(|_| draw(&root)).and_then(|_| root.present())
     };
-    match outcome {
+    if let Err(e) = outcome {
+        drop(file);
+        let _ = std::fs::remove_file(&staging);
+        let msg = match e {
+            DrawingAreaErrorKind::BackendError(_) => "could not draw into the image".to_string(),
+            other => format!("could not draw the figure: {other}"),
+        };
+        return Err(Error::io(path.display(), msg));
+    }
+    match write_png(file, w, h, &rgb) {
         Ok(()) => crate::output::commit(&staging, path),
         Err(e) => {
-            // The backend retries the write when dropped; leave no partial file behind.
             let _ = std::fs::remove_file(&staging);
-            let msg = match e {
-                DrawingAreaErrorKind::BackendError(_) => "could not encode or write the PNG image".to_string(),
-                other => format!("could not draw the figure: {other}"),
-            };
-            Err(Error::io(path.display(), msg))
+            Err(Error::io(path.display(), format!("could not encode or write the PNG image: {e}")))
         }
     }
+}
+
+/// Encode an RGB image as PNG into `file`, compressed as it is written (no compressed copy of
+/// the image in memory: a 2000 × 2000 top view is 12 MB).
+fn write_png(file: std::fs::File, w: u32, h: u32, rgb: &[u8]) -> std::result::Result<(), png::EncodingError> {
+    use std::io::Write;
+    let mut enc = png::Encoder::new(std::io::BufWriter::with_capacity(1 << 16, file), w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_compression(png::Compression::Default);
+    enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    let mut writer = enc.write_header()?;
+    {
+        let mut stream = writer.stream_writer_with_size(1 << 16)?;
+        stream.write_all(rgb)?;
+        stream.finish()?;
+    }
+    writer.finish()?;
+    Ok(())
 }
 
 /// Draw a figure title centred at the top of `root` and return the area below it.
