@@ -407,7 +407,9 @@ fn write_tables(out: &Path, acc: &Acc, ns: usize, sc: &Scene) -> Result<()> {
 
 fn write_contrast_plot(out: &Path, acc: &Acc, name: &str, sc: &Scene) -> Result<()> {
     let pts: Vec<(f64, f64)> = acc.rows.iter().map(|r| (r.t, r.contrast)).collect();
-    let tmax = pts.last().map_or(1.0, |p| p.0).max(1e-9);
+    // the run's whole span (a run cut short, or with one sample, keeps a readable time axis)
+    let tmax = pts.last().map_or(0.0, |p| p.0).max(sc.run.periods);
+    let tmax = if tmax > 0.0 { tmax } else { 1.0 };
     let series =
         [render::Series { label: String::new(), color: [20, 60, 160], points: pts, style: render::Style::Line }];
     render::xy_plot(
