@@ -91,23 +91,72 @@ where
     }
 }
 
-/// Encode an RGB image as PNG into `file`, compressed as it is written (no compressed copy of
-/// the image in memory: a 2000 × 2000 top view is 12 MB).
-fn write_png(file: std::fs::File, w: u32, h: u32, rgb: &[u8]) -> std::result::Result<(), png::EncodingError> {
-    use std::io::Write;
+/// Encode an RGB image as PNG into `file`, compressed as it is written: rows filtered by their
+/// left neighbour (PNG's Sub filter), deflated by `fdeflate` (the fast compressor of the png
+/// crate) and framed into 64 kB IDAT chunks, so that neither the filtered nor the compressed
+/// image is held in memory (a 2000 × 2000 top view is 12 MB).
+fn write_png(file: std::fs::File, w: u32, h: u32, rgb: &[u8]) -> std::io::Result<()> {
+    let png_err = |e: png::EncodingError| match e {
+        png::EncodingError::IoError(e) => e,
+        e => std::io::Error::other(e.to_string()),
+    };
     let mut enc = png::Encoder::new(std::io::BufWriter::with_capacity(1 << 16, file), w, h);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
-    enc.set_compression(png::Compression::Default);
-    enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
-    let mut writer = enc.write_header()?;
-    {
-        let mut stream = writer.stream_writer_with_size(1 << 16)?;
-        stream.write_all(rgb)?;
-        stream.finish()?;
+    let mut writer = enc.write_header().map_err(png_err)?;
+    let mut idat = Idat { writer: &mut writer, buf: Vec::with_capacity(IDAT_BYTES), err: None };
+    let mut z = fdeflate::Compressor::new(&mut idat)?;
+    let stride = 3 * w as usize;
+    let mut row = vec![0u8; 1 + stride];
+    row[0] = 1; // Sub
+    for line in rgb.chunks_exact(stride) {
+        row[1..4].copy_from_slice(&line[..3]);
+        for i in 3..stride {
+            row[1 + i] = line[i].wrapping_sub(line[i - 3]);
+        }
+        z.write_data(&row)?;
     }
-    writer.finish()?;
-    Ok(())
+    z.finish()?;
+    idat.emit();
+    if let Some(e) = idat.err.take() {
+        return Err(png_err(e));
+    }
+    writer.finish().map_err(png_err)
+}
+
+/// Compressed bytes per IDAT chunk.
+const IDAT_BYTES: usize = 1 << 16;
+
+/// The compressor's output, framed into IDAT chunks. It never fails a write (the compressor
+/// does not expect one to): the first error is kept, and reported once the image is done.
+struct Idat<'a, W: std::io::Write> {
+    writer: &'a mut png::Writer<W>,
+    buf: Vec<u8>,
+    err: Option<png::EncodingError>,
+}
+
+impl<W: std::io::Write> Idat<'_, W> {
+    fn emit(&mut self) {
+        if !self.buf.is_empty() && self.err.is_none() {
+            if let Err(e) = self.writer.write_chunk(png::chunk::IDAT, &self.buf) {
+                self.err = Some(e);
+            }
+        }
+        self.buf.clear();
+    }
+}
+
+impl<W: std::io::Write> std::io::Write for Idat<'_, W> {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.buf.extend_from_slice(b);
+        if self.buf.len() >= IDAT_BYTES {
+            self.emit();
+        }
+        Ok(b.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
 }
 
 /// Draw a figure title centred at the top of `root` and return the area below it.
@@ -309,6 +358,37 @@ pub(crate) fn rgb(c: [u8; 3]) -> RGBColor {
 #[cfg(test)]
 mod tests {
     use super::super::{xy_plot, Axis, Series, Style};
+
+    /// An image written by `write_png` (spanning several IDAT chunks: noise barely compresses)
+    /// decodes to the same bytes.
+    #[test]
+    fn png_round_trip_is_exact() {
+        let dir = std::env::temp_dir().join(format!("shallowbox_png_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("r.png");
+        let (w, h) = (301u32, 257u32);
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let rgb: Vec<u8> = (0..3 * w * h)
+            .map(|k| {
+                // noise in the left half, flat colour bands in the right one
+                if (k / 3) % w < w / 2 {
+                    x ^= x << 13;
+                    x ^= x >> 7;
+                    x ^= x << 17;
+                    (x >> 56) as u8
+                } else {
+                    ((k / 3 / w) * 10 % 256) as u8
+                }
+            })
+            .collect();
+        super::write_png(std::fs::File::create(&path).unwrap(), w, h, &rgb).unwrap();
+        let mut dec = png::Decoder::new(std::fs::File::open(&path).unwrap()).read_info().unwrap();
+        let mut out = vec![0u8; dec.output_buffer_size()];
+        let info = dec.next_frame(&mut out).unwrap();
+        assert_eq!((info.width, info.height, info.color_type), (w, h, png::ColorType::Rgb));
+        assert_eq!(&out[..info.buffer_size()], &rgb[..]);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     /// The ink of the title band (the first rows) lies inside the figure, away from its edges.
     #[test]
