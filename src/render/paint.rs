@@ -65,19 +65,37 @@ impl Coverage {
         });
     }
 
-    /// Blend `color` into `root` by the accumulated coverage, then clear the buffer.
+    /// Blend `color` into `root` by the accumulated coverage, then clear the buffer. Runs of
+    /// fully covered pixels along a row are filled as one rectangle (the backend's row fill),
+    /// the others blended pixel by pixel: the same bytes as drawing every pixel.
     pub(crate) fn paint(&mut self, root: &Area, color: RGBColor) -> DrawResult {
+        let fill = color.filled();
         for j in 0..self.h {
-            for i in 0..self.w {
-                let a = std::mem::take(&mut self.a[j * self.w + i]);
-                if a > 0.0 {
-                    let p = (self.x0 + i as i32, self.y0 + j as i32);
-                    if a >= 1.0 {
-                        root.draw_pixel(p, &color)?;
-                    } else {
-                        root.draw_pixel(p, &color.mix(a as f64))?;
+            let y = self.y0 + j as i32;
+            let row = &mut self.a[j * self.w..(j + 1) * self.w];
+            let mut i = 0;
+            while i < row.len() {
+                let a = std::mem::take(&mut row[i]);
+                if a >= 1.0 {
+                    let start = i;
+                    i += 1;
+                    while i < row.len() && row[i] >= 1.0 {
+                        row[i] = 0.0;
+                        i += 1;
                     }
+                    let (x0, x1) = (self.x0 + start as i32, self.x0 + i as i32);
+                    if i - start == 1 {
+                        root.draw_pixel((x0, y), &color)?;
+                    } else {
+                        // the backend fills [x0, x1) × [y, y + 1)
+                        root.draw(&Rectangle::new([(x0, y), (x1, y + 1)], fill))?;
+                    }
+                    continue;
                 }
+                if a > 0.0 {
+                    root.draw_pixel((self.x0 + i as i32, y), &color.mix(a as f64))?;
+                }
+                i += 1;
             }
         }
         Ok(())
