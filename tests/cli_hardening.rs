@@ -82,6 +82,17 @@ fn scenes_with_extreme_values_are_refused_before_allocating() {
         ("init_speed = 1.0", "init_speed = 1e200", &["grains.init_speed", "[0, 1000]"][..]),
         ("strip_width = 1.0", "strip_width = 1e-9", &["run.strip_width", "strips"][..]),
         ("samples_per_period = 1", "samples_per_period = 100000", &["run.samples_per_period"][..]),
+        // no sample after t = 0, and a run that would end between two samples
+        (
+            "periods = 10000.0\nwarmup = 2000.0",
+            "periods = 0.05\nwarmup = 0.0",
+            &["run.periods × run.samples_per_period", "[1, 1e7]"][..],
+        ),
+        (
+            "periods = 10000.0\nwarmup = 2000.0",
+            "periods = 2.4\nwarmup = 0.0",
+            &["run.periods × run.samples_per_period", "2.4", "whole number"][..],
+        ),
     ] {
         assert!(base.contains(from));
         let spec = t.spec(&base.replace(from, to));

@@ -254,13 +254,25 @@ impl Scene {
         if r.samples_per_period == 0 || r.samples_per_period > 100_000 {
             return Err(Error::range("run.samples_per_period", r.samples_per_period, "[1, 100000]"));
         }
-        // every sample is a time-series row kept in memory (about 100 B)
+        // every sample is a time-series row kept in memory (about 100 B); the run ends at its
+        // last sample, so a run shorter than one sample, or between two, would end elsewhere
+        // than run.periods
         let samples = r.periods * r.samples_per_period as f64;
-        if !(samples <= 1e7) {
+        if !(samples >= 1.0 && samples <= 1e7) {
             return Err(Error::range(
                 "run.periods × run.samples_per_period",
                 crate::error::short(samples),
                 "[1, 1e7] samples (each a row of the time series kept in memory)",
+            ));
+        }
+        if (samples - samples.round()).abs() > 1e-9 * samples {
+            return Err(Error::invalid(
+                "run.periods × run.samples_per_period",
+                format!(
+                    "{} is not a whole number of samples: the run ends at a sample, so give run.periods \
+                     as a multiple of 1/run.samples_per_period",
+                    crate::error::short(samples)
+                ),
             ));
         }
         if r.animation_every > 0 {
