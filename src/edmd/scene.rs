@@ -258,7 +258,7 @@ impl Scene {
         // last sample, so a run shorter than one sample, or between two, would end elsewhere
         // than run.periods
         let samples = r.periods * r.samples_per_period as f64;
-        if !(samples >= 1.0 && samples <= 1e7) {
+        if !(1.0..=1e7).contains(&samples) {
             return Err(Error::range(
                 "run.periods × run.samples_per_period",
                 crate::error::short(samples),
