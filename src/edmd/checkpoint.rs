@@ -48,26 +48,18 @@ fn header(len: usize) -> [u8; 16] {
 /// once for the length that the header states, then streaming through a 1 MB buffer with the
 /// running checksum. `encode` must produce the same bytes both times.
 pub fn write_streamed(path: &std::path::Path, encode: impl Fn(&mut Enc)) -> Result<()> {
-    let mut count =
-        Enc { buf: Vec::with_capacity(SPILL + 4096), spill: Some(Spill { w: None, hash: 0, len: 0, err: None }) };
+    let mut count = Enc::streaming(None, 0);
     encode(&mut count);
-    count.drain();
-    let len = count.spill.map_or(0, |s| s.len);
-    drop(count.buf);
+    let (_, len, _) = count.finish();
     crate::output::write_atomic_with(path, |w| {
         let head = header(len as usize);
         w.write_all(&head)?;
-        let (hash, written) = {
-            let spill = Spill { w: Some(&mut *w), hash: fnv1a64(&head), len: 0, err: None };
-            let mut e = Enc { buf: Vec::with_capacity(SPILL + 4096), spill: Some(spill) };
-            encode(&mut e);
-            e.drain();
-            let sp = e.spill.take().expect("streaming");
-            if let Some(err) = sp.err {
-                return Err(err);
-            }
-            (sp.hash, sp.len)
-        };
+        let mut e = Enc::streaming(Some(&mut *w), fnv1a64(&head));
+        encode(&mut e);
+        let (hash, written, err) = e.finish();
+        if let Some(err) = err {
+            return Err(err);
+        }
         if written != len {
             return Err(std::io::Error::other(format!("checkpoint encoded {written} bytes after {len}")));
         }
@@ -134,6 +126,21 @@ struct Spill<'w> {
 const SPILL: usize = 1 << 20;
 
 impl<'w> Enc<'w> {
+    /// A streaming writer into `w` (none: the length alone is counted), its checksum
+    /// continued from `hash`.
+    fn streaming(w: Option<&'w mut dyn Write>, hash: u64) -> Self {
+        Enc { buf: Vec::with_capacity(SPILL + 4096), spill: Some(Spill { w, hash, len: 0, err: None }) }
+    }
+
+    /// Drain what is left: the checksum, the bytes written and the first write error.
+    fn finish(mut self) -> (u64, u64, Option<std::io::Error>) {
+        self.drain();
+        match self.spill.take() {
+            Some(sp) => (sp.hash, sp.len, sp.err),
+            None => (0, self.buf.len() as u64, None),
+        }
+    }
+
     #[inline]
     fn put(&mut self, b: &[u8]) {
         self.buf.extend_from_slice(b);

@@ -6,7 +6,7 @@ use crate::output::partial_path;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::ops::Range;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 pub(crate) type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
 pub(crate) type Chart<'a, 'b> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
@@ -32,14 +32,6 @@ pub(crate) const SINGLE: Sizes = Sizes { title: 25, label: 21, tick: 18, legend:
 /// Sub-panels of a grid figure.
 pub(crate) const PANEL: Sizes = Sizes { title: 20, label: 18, tick: 16, legend: 18 };
 
-/// The temporary the PNG is encoded into before the rename (with a `.png` ending, like the
-/// file it becomes).
-pub(crate) fn staging_path(path: &Path) -> PathBuf {
-    let mut s = partial_path(path).into_os_string();
-    s.push(".png");
-    PathBuf::from(s)
-}
-
 /// Largest image drawn: 10⁸ pixels (300 MB of RGB while encoding).
 pub(crate) const MAX_PIXELS: u64 = 100_000_000;
 
@@ -63,7 +55,7 @@ where
     init_fonts();
     check_size((size.0 as u64, size.1 as u64))?;
     crate::output::check_target("output", path)?;
-    let staging = staging_path(path);
+    let staging = partial_path(path);
     // create the staging file first, so that an unwritable place is reported as a plain I/O
     // error rather than as the encoder's
     let file = std::fs::File::create(&staging).map_err(|e| Error::io(staging.display(), e))?;
