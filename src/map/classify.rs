@@ -478,87 +478,166 @@ struct Rec {
 
 /// Classify the orbit from `state`.
 pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &ClassifyParams) -> Orbit {
-    let period = solver.period();
-    let g = solver.column().g;
-    let vscale = Speeds::of(solver).both_quarters;
-    let mut b = Bouncer::new(solver.clone(), rn, state);
-    b.chatter_window = p.chatter_window;
-    let mut ring = Recent::new(2 * p.max_cycle + 2);
-    let mut count: u64 = 0; // impacts so far
-    let rule = sum_rule(solver, rn);
-    let mut lyap = LyapunovBlocks::new();
+    Run::new(solver, rn, state, p).go(solver, rn, p).0
+}
+
+/// The state of a classification run between its calls: the grain, its recent impacts and
+/// releases, the exponents accumulated, and where the run stands (impacts so far, verdict).
+struct Run<S: Solver> {
+    b: Bouncer<S>,
+    ring: Recent,
+    count: u64,
+    lyap: LyapunovBlocks,
     // impact count at the chaotic verdict; the run goes on confirming and refining λ
-    let mut chaotic_at: Option<u64> = None;
-    let lyap_per_impact = |l: &LyapunovBlocks| l.lyapunov().exponents_per_impact().0;
-    let mut prev_pt: Option<(PhaseTime, ImpactPoint)> = None;
-    let mut releases: Vec<(Side, PhaseTime, u64)> = Vec::new();
-    let mut next_newton: u64 = 0;
-    let periodic_of = |n: i64, m: usize, sticks: bool, ring: &Recent| -> Option<Orbit> {
-        if n < 1 || n > p.max_period as i64 {
-            return None;
+    chaotic_at: Option<u64>,
+    prev_pt: Option<(PhaseTime, ImpactPoint)>,
+    releases: Vec<(Side, PhaseTime, u64)>,
+    next_newton: u64,
+}
+
+impl<S: Solver> Run<S> {
+    fn new(solver: &S, rn: f64, state: VState, p: &ClassifyParams) -> Run<S> {
+        let mut b = Bouncer::new(solver.clone(), rn, state);
+        b.chatter_window = p.chatter_window;
+        Run {
+            b,
+            ring: Recent::new(2 * p.max_cycle + 2),
+            count: 0,
+            lyap: LyapunovBlocks::new(),
+            chaotic_at: None,
+            prev_pt: None,
+            releases: Vec::new(),
+            next_newton: 0,
         }
-        let recs = ring.last(m);
-        Some(periodic_orbit(solver, rn, g, &recs, n as u32, sticks, period, vscale, rule))
-    };
-    for ev in b.by_ref() {
-        match ev {
-            Event::Impact { side, t, u_in, u_out, .. } => {
-                count += 1;
-                ring.push(Rec { side, t, u_in, u_out, stick: false });
-                // Lyapunov accumulation after the warm-up (reset across sticking); a chaotic run
-                // that is only confirming keeps the exponents of its verdict
-                let confirming = chaotic_at.is_some() && !(p.lyap_rel_se > 0.0);
-                if count >= p.warmup && !confirming {
-                    let origin = prev_pt.map_or(t, |q| q.0);
-                    let pt = ImpactPoint::from_impact(solver, side, &t, u_in, u_out, &origin);
-                    if let Some((_, q)) = prev_pt {
-                        let j = impact_jacobian(&ImpactPoint { t: 0.0, ..q }, &pt, g, rn);
-                        lyap.push_timed(j, if period.is_finite() { pt.t / period } else { pt.t });
-                    }
-                    prev_pt = Some((t, pt));
-                }
-                // confirming: cycles are looked for less often (one found later is the same cycle)
-                if count.is_multiple_of(if confirming { CONFIRM_CHECK_EVERY } else { CHECK_EVERY }) {
-                    // a repeat to 1e-10 is also one to NEWTON_TOL: one search finds the candidate
-                    if let Some((n, m)) = find_cycle(&ring, NEWTON_TOL.max(p.tol), p.max_cycle, period, vscale) {
-                        if repeats(&ring, m, p.tol, period, vscale) {
-                            if let Some(o) = periodic_of(n, m, false, &ring) {
-                                return Orbit { impacts: count, ..o };
+    }
+
+    /// Whether this run, ended as chaotic, can be taken on under the longer limits `long` to the
+    /// same end as a fresh run with them: it stopped at its verdict, without a confirmation
+    /// (which checks cycles on another schedule), before `long`'s warm-up, so that a fresh run
+    /// would have accumulated no exponent yet. Cycle checks, Newton attempts and the grain's
+    /// motion depend on the impact count alone, and the limits agree on everything else.
+    fn resumable_under(&self, short: &ClassifyParams, long: &ClassifyParams) -> bool {
+        let same = ClassifyParams {
+            warmup: long.warmup,
+            early_probe: long.early_probe,
+            probe: long.probe,
+            cap: long.cap,
+            confirm: long.confirm,
+            lyap_rel_se: long.lyap_rel_se,
+            lyap_impacts: long.lyap_impacts,
+            ..*short
+        } == *long;
+        same && short.confirm == 0 && self.chaotic_at == Some(self.count) && self.count < long.warmup
+    }
+
+    /// Forget the verdict and the exponents, as a fresh run before its warm-up has them.
+    fn reopen(&mut self) {
+        self.lyap = LyapunovBlocks::new();
+        self.prev_pt = None;
+        self.chaotic_at = None;
+    }
+
+    /// Iterate to a verdict under `p`; the run is returned with it, to be taken on.
+    fn go(self, solver: &S, rn: f64, p: &ClassifyParams) -> (Orbit, Run<S>) {
+        let period = solver.period();
+        let g = solver.column().g;
+        let vscale = Speeds::of(solver).both_quarters;
+        let rule = sum_rule(solver, rn);
+        let lyap_per_impact = |l: &LyapunovBlocks| l.lyapunov().exponents_per_impact().0;
+        let Run { mut b, mut ring, mut count, mut lyap, mut chaotic_at, mut prev_pt, mut releases, mut next_newton } =
+            self;
+        let periodic_of = |n: i64, m: usize, sticks: bool, ring: &Recent| -> Option<Orbit> {
+            if n < 1 || n > p.max_period as i64 {
+                return None;
+            }
+            let recs = ring.last(m);
+            Some(periodic_orbit(solver, rn, g, &recs, n as u32, sticks, period, vscale, rule))
+        };
+        let orbit = 'run: {
+            for ev in b.by_ref() {
+                match ev {
+                    Event::Impact { side, t, u_in, u_out, .. } => {
+                        count += 1;
+                        ring.push(Rec { side, t, u_in, u_out, stick: false });
+                        // Lyapunov accumulation after the warm-up (reset across sticking); a chaotic run
+                        // that is only confirming keeps the exponents of its verdict
+                        let confirming = chaotic_at.is_some() && !(p.lyap_rel_se > 0.0);
+                        if count >= p.warmup && !confirming {
+                            let origin = prev_pt.map_or(t, |q| q.0);
+                            let pt = ImpactPoint::from_impact(solver, side, &t, u_in, u_out, &origin);
+                            if let Some((_, q)) = prev_pt {
+                                let j = impact_jacobian(&ImpactPoint { t: 0.0, ..q }, &pt, g, rn);
+                                lyap.push_timed(j, if period.is_finite() { pt.t / period } else { pt.t });
                             }
-                        } else if count >= next_newton {
-                            // close to a cycle already: converge onto it by Newton's method
-                            let cyc = ring.last(m);
-                            if n >= 1 && n <= p.max_period as i64 && !cyc.iter().any(|r| r.stick) {
-                                if let Some(recs) = refine_cycle(solver, rn, g, &cyc, n, p, period, vscale) {
-                                    let (recs, n) = shortest_subcycle(recs, n, period, vscale);
-                                    let o = periodic_orbit(solver, rn, g, &recs, n as u32, false, period, vscale, rule);
-                                    let stable = o.multipliers.iter().all(|(re, im)| re.hypot(*im) < 1.0);
-                                    if stable {
-                                        return Orbit { impacts: count + NEWTON_ITERS as u64 * m as u64, ..o };
+                            prev_pt = Some((t, pt));
+                        }
+                        // confirming: cycles are looked for less often (one found later is the same cycle)
+                        if count.is_multiple_of(if confirming { CONFIRM_CHECK_EVERY } else { CHECK_EVERY }) {
+                            // a repeat to 1e-10 is also one to NEWTON_TOL: one search finds the candidate
+                            if let Some((n, m)) = find_cycle(&ring, NEWTON_TOL.max(p.tol), p.max_cycle, period, vscale)
+                            {
+                                if repeats(&ring, m, p.tol, period, vscale) {
+                                    if let Some(o) = periodic_of(n, m, false, &ring) {
+                                        break 'run Orbit { impacts: count, ..o };
+                                    }
+                                } else if count >= next_newton {
+                                    // close to a cycle already: converge onto it by Newton's method
+                                    let cyc = ring.last(m);
+                                    if n >= 1 && n <= p.max_period as i64 && !cyc.iter().any(|r| r.stick) {
+                                        if let Some(recs) = refine_cycle(solver, rn, g, &cyc, n, p, period, vscale) {
+                                            let (recs, n) = shortest_subcycle(recs, n, period, vscale);
+                                            let o = periodic_orbit(
+                                                solver, rn, g, &recs, n as u32, false, period, vscale, rule,
+                                            );
+                                            let stable = o.multipliers.iter().all(|(re, im)| re.hypot(*im) < 1.0);
+                                            if stable {
+                                                break 'run Orbit {
+                                                    impacts: count + NEWTON_ITERS as u64 * m as u64,
+                                                    ..o
+                                                };
+                                            }
+                                        }
+                                    }
+                                    next_newton = count + 8 * CHECK_EVERY;
+                                }
+                            }
+                        }
+                        match chaotic_at {
+                            None => {
+                                if count == p.early_probe
+                                    && lyap.steps() > 0
+                                    && lyap_per_impact(&lyap) > 5.0 * p.lyap_threshold
+                                {
+                                    chaotic_at = Some(count);
+                                } else if count == p.probe || count >= p.cap {
+                                    if lyap.steps() > 0 && lyap_per_impact(&lyap) > p.lyap_threshold {
+                                        chaotic_at = Some(count);
+                                    } else if count >= p.cap {
+                                        break 'run Orbit::bare(
+                                            Regime::Unresolved,
+                                            run_exponents(&lyap, rule, None),
+                                            false,
+                                            count,
+                                        );
                                     }
                                 }
                             }
-                            next_newton = count + 8 * CHECK_EVERY;
-                        }
-                    }
-                }
-                match chaotic_at {
-                    None => {
-                        if count == p.early_probe && lyap.steps() > 0 && lyap_per_impact(&lyap) > 5.0 * p.lyap_threshold
-                        {
-                            chaotic_at = Some(count);
-                        } else if count == p.probe || count >= p.cap {
-                            if lyap.steps() > 0 && lyap_per_impact(&lyap) > p.lyap_threshold {
-                                chaotic_at = Some(count);
-                            } else if count >= p.cap {
-                                return Orbit::bare(Regime::Unresolved, run_exponents(&lyap, rule, None), false, count);
+                            Some(c0) => {
+                                if count >= c0 + p.confirm && count.is_multiple_of(CONFIRM_CHECK_EVERY) {
+                                    if let Some(status) = refined(&lyap, count, p) {
+                                        break 'run Orbit::bare(
+                                            Regime::Chaotic,
+                                            run_exponents(&lyap, rule, Some(status)),
+                                            false,
+                                            count,
+                                        );
+                                    }
+                                }
                             }
                         }
-                    }
-                    Some(c0) => {
-                        if count >= c0 + p.confirm && count.is_multiple_of(CONFIRM_CHECK_EVERY) {
+                        if chaotic_at == Some(count) && p.confirm == 0 {
                             if let Some(status) = refined(&lyap, count, p) {
-                                return Orbit::bare(
+                                break 'run Orbit::bare(
                                     Regime::Chaotic,
                                     run_exponents(&lyap, rule, Some(status)),
                                     false,
@@ -567,49 +646,47 @@ pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &Classify
                             }
                         }
                     }
-                }
-                if chaotic_at == Some(count) && p.confirm == 0 {
-                    if let Some(status) = refined(&lyap, count, p) {
-                        return Orbit::bare(Regime::Chaotic, run_exponents(&lyap, rule, Some(status)), false, count);
-                    }
-                }
-            }
-            Event::Stick { .. } => {
-                if ring.len() > 0 {
-                    ring.back_mut(0).stick = true;
-                }
-                prev_pt = None; // the map is not smooth across riding a wall
-                                // before the verdict the exponent is that of the stretch since the last stick;
-                                // after it, the smooth stretches between sticks are accumulated (the stuck
-                                // motion itself maps a neighbourhood onto one release point)
-                if chaotic_at.is_none() {
-                    lyap = LyapunovBlocks::new();
-                }
-            }
-            Event::Release { side, t } => {
-                // the state after a release is (side, phase) only: a repeat closes a cycle
-                if let Some(&(_, t0, c0)) = releases
-                    .iter()
-                    .find(|(s, t0, _)| *s == side && (t.tau - t0.tau).abs() <= p.tol * period && t.n > t0.n)
-                {
-                    let n = t.n - t0.n;
-                    let m = (count - c0) as usize;
-                    if m >= 1 && m <= ring.len() {
-                        if let Some(o) = periodic_of(n, m, true, &ring) {
-                            return Orbit { impacts: count, ..o };
+                    Event::Stick { .. } => {
+                        if ring.len() > 0 {
+                            ring.back_mut(0).stick = true;
+                        }
+                        prev_pt = None; // the map is not smooth across riding a wall
+                                        // before the verdict the exponent is that of the stretch since the last stick;
+                                        // after it, the smooth stretches between sticks are accumulated (the stuck
+                                        // motion itself maps a neighbourhood onto one release point)
+                        if chaotic_at.is_none() {
+                            lyap = LyapunovBlocks::new();
                         }
                     }
-                }
-                releases.push((side, t, count));
-                if releases.len() > 32 {
-                    releases.remove(0);
+                    Event::Release { side, t } => {
+                        // the state after a release is (side, phase) only: a repeat closes a cycle
+                        if let Some(&(_, t0, c0)) = releases
+                            .iter()
+                            .find(|(s, t0, _)| *s == side && (t.tau - t0.tau).abs() <= p.tol * period && t.n > t0.n)
+                        {
+                            let n = t.n - t0.n;
+                            let m = (count - c0) as usize;
+                            if m >= 1 && m <= ring.len() {
+                                if let Some(o) = periodic_of(n, m, true, &ring) {
+                                    break 'run Orbit { impacts: count, ..o };
+                                }
+                            }
+                        }
+                        releases.push((side, t, count));
+                        if releases.len() > 32 {
+                            releases.remove(0);
+                        }
+                    }
+                    Event::StuckForever { .. } => {
+                        break 'run Orbit::bare(Regime::Stuck, Exponents::UNDEFINED, true, count)
+                    }
+                    Event::Idle { .. } => break,
                 }
             }
-            Event::StuckForever { .. } => return Orbit::bare(Regime::Stuck, Exponents::UNDEFINED, true, count),
-            Event::Idle { .. } => break,
-        }
+            Orbit::bare(Regime::Idle, Exponents::UNDEFINED, false, count)
+        };
+        (orbit, Run { b, ring, count, lyap, chaotic_at, prev_pt, releases, next_newton })
     }
-    Orbit::bare(Regime::Idle, Exponents::UNDEFINED, false, count)
 }
 
 /// Whether a chaotic run may stop at `count` (its confirmation done): with no target, at once;
@@ -825,21 +902,35 @@ pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &Classi
     // every initial condition is classified with the classification run's exponents; only the
     // chaotic attractor's are refined afterwards, from one run
     let short = ClassifyParams { lyap_rel_se: 0.0, ..*p };
-    let mut orbits: Vec<Orbit> = (0..ics).map(|k| classify_from(s, rn, initial_state(s, seed, k), &short)).collect();
+    let long = ClassifyParams {
+        warmup: 4 * p.warmup,
+        early_probe: 4 * p.early_probe,
+        probe: 4 * p.probe,
+        cap: 4 * p.cap,
+        confirm: 4 * p.confirm,
+        ..short
+    };
+    // the chaotic runs are kept while they can still be taken on under the longer limits
+    let (mut orbits, mut runs): (Vec<Orbit>, Vec<Option<Run<S>>>) = (0..ics)
+        .map(|k| {
+            let (o, run) = Run::new(s, rn, initial_state(s, seed, k), &short).go(s, rn, &short);
+            let keep = o.regime == Regime::Chaotic && run.resumable_under(&short, &long);
+            (o, keep.then_some(run))
+        })
+        .unzip();
     // chaotic transients: where another initial condition reached a periodic orbit, a chaotic
-    // verdict must survive a 4× longer run (warm-up, probes, cap and confirmation)
+    // verdict must survive a 4× longer run (warm-up, probes, cap and confirmation), which
+    // takes on the short run where it stopped when it can (the same run as a fresh one)
     if orbits.iter().any(|o| o.period.is_some()) {
-        let long = ClassifyParams {
-            warmup: 4 * p.warmup,
-            early_probe: 4 * p.early_probe,
-            probe: 4 * p.probe,
-            cap: 4 * p.cap,
-            confirm: 4 * p.confirm,
-            ..short
-        };
         for (k, o) in orbits.iter_mut().enumerate() {
             if o.regime == Regime::Chaotic {
-                *o = classify_from(s, rn, initial_state(s, seed, k as u64), &long);
+                *o = match runs[k].take() {
+                    Some(mut run) => {
+                        run.reopen();
+                        run.go(s, rn, &long).0
+                    }
+                    None => classify_from(s, rn, initial_state(s, seed, k as u64), &long),
+                };
             }
         }
     }
@@ -901,4 +992,74 @@ pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &Classi
         .collect();
     out.sort_by(|a, b| b.basin_fraction.partial_cmp(&a.basin_fraction).unwrap().then(a.regime.cmp(&b.regime)));
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::impact::{Column, SineSolver};
+    use crate::wall::Sine;
+
+    /// A chaotic run taken on under the 4× limits ends exactly as a fresh run under them: same
+    /// verdict, exponents, cycle and impact count, over sine points where chaos and periodic
+    /// orbits meet (long transients that end on a cycle included).
+    #[test]
+    fn resumed_long_run_is_the_fresh_one() {
+        let short = ClassifyParams::default();
+        let long = ClassifyParams {
+            warmup: 4 * short.warmup,
+            early_probe: 4 * short.early_probe,
+            probe: 4 * short.probe,
+            cap: 4 * short.cap,
+            confirm: 4 * short.confirm,
+            ..short
+        };
+        let (mut compared, mut ended_periodic) = (0, 0);
+        for i in 0..20 {
+            for j in 0..20 {
+                let amp = 0.02 + 0.48 * i as f64 / 19.0;
+                let zeta = 0.5 + 4.5 * j as f64 / 19.0;
+                let s = SineSolver::new(Sine { amp, omega: zeta / amp }, Column::new(1.8, 1.0));
+                for k in 0..4 {
+                    let st = initial_state(&s, (i * 20 + j) as u64, k);
+                    let (o, mut run) = Run::new(&s, 0.8, st, &short).go(&s, 0.8, &short);
+                    if o.regime != Regime::Chaotic || !run.resumable_under(&short, &long) {
+                        continue;
+                    }
+                    run.reopen();
+                    let resumed = run.go(&s, 0.8, &long).0;
+                    let fresh = classify_from(&s, 0.8, st, &long);
+                    assert_eq!(resumed, fresh, "A = {amp}, ζ = {zeta}, initial condition {k}");
+                    compared += 1;
+                    ended_periodic += usize::from(fresh.period.is_some());
+                }
+            }
+        }
+        assert!(compared >= 40 && ended_periodic >= 1, "{compared} runs compared, {ended_periodic} periodic");
+    }
+
+    /// A run that confirmed its verdict, or reached it after the longer warm-up, is not taken on.
+    #[test]
+    fn confirmed_or_late_runs_are_not_resumed() {
+        // a chaotic pixel of the sine map (small A, ζ near ½)
+        let s = SineSolver::new(Sine { amp: 0.048125, omega: 0.505625 / 0.048125 }, Column::new(1.8, 1.0));
+        let base = ClassifyParams::default();
+        let st = (0..32)
+            .map(|k| initial_state(&s, 7, k))
+            .find(|&st| classify_from(&s, 0.8, st, &base).regime == Regime::Chaotic)
+            .expect("a chaotic initial condition");
+        let long = ClassifyParams { warmup: 800, early_probe: 1800, probe: 4000, cap: 16000, confirm: 0, ..base };
+        let (o, run) = Run::new(&s, 0.8, st, &base).go(&s, 0.8, &base);
+        assert_eq!(o.regime, Regime::Chaotic);
+        assert!(run.resumable_under(&base, &long));
+        // after the longer warm-up
+        assert!(o.impacts >= 400 && !run.resumable_under(&base, &ClassifyParams { warmup: 400, ..long }));
+        // limits that differ in more than the run's length
+        assert!(!run.resumable_under(&base, &ClassifyParams { tol: 1e-9, ..long }));
+        // a confirmed verdict
+        let confirmed = ClassifyParams { confirm: 100, ..base };
+        let (o, run) = Run::new(&s, 0.8, st, &confirmed).go(&s, 0.8, &confirmed);
+        assert_eq!(o.regime, Regime::Chaotic);
+        assert!(!run.resumable_under(&confirmed, &ClassifyParams { confirm: 400, ..long }));
+    }
 }
