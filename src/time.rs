@@ -1,4 +1,5 @@
 //! Time kept as whole box periods plus a phase, so that phases never lose digits in long runs.
+use crate::math::round::floor;
 
 /// A time instant: `n` whole periods plus `tau` ∈ [0, T) (internal units √(σ/g)).
 /// For a wall motion without period (sawtooth) `n` stays 0 and `tau` grows.
@@ -21,7 +22,7 @@ impl PhaseTime {
         if !period.is_finite() {
             return PhaseTime { n: 0, tau: t };
         }
-        let n = (t / period).floor();
+        let n = floor(t / period);
         let mut tau = t - n * period;
         let mut n = n as i64;
         if tau >= period {
@@ -76,7 +77,7 @@ impl PhaseTime {
     pub fn advance(&mut self, dt: f64, period: f64) {
         self.tau += dt;
         if self.tau >= period {
-            let k = (self.tau / period).floor();
+            let k = floor(self.tau / period);
             if !(k < Self::FAR) || self.n > i64::MAX / 2 {
                 *self = Self::NEVER;
                 return;

@@ -1,6 +1,7 @@
 //! One grain with no horizontal velocity and no spin: the EDMD's wall impacts are the single-grain
-//! map's (`map::Bouncer`), bit for bit, for the sine and the parabolic drive, including chatter
-//! replaced by riding the wall (the 1D map as the exact special case of the 3D engine).
+//! map's (`map::Bouncer`, searching flights over the EDMD's window), bit for bit, for the sine
+//! and the parabolic drive, including chatter replaced by riding the wall (the 1D map as the
+//! exact special case of the 3D engine).
 use shallowbox::edmd::{Config, System};
 use shallowbox::impact::{Column, ParabolicSolver, SineSolver, Solver};
 use shallowbox::kernel::Material;
@@ -31,7 +32,9 @@ fn compare<S: Solver>(s: S, rn: f64, z0: f64, v0: f64, n: usize) -> u64 {
     let mut sys = System::new(s.clone(), c, &[[1.5, 1.5, z0]], &[[0.0, 0.0, v0]], &[[0.0; 3]]);
     sys.wall_log = Some(Vec::new());
     let st = s.state_at(PhaseTime::ZERO, z0, v0);
-    let mut b = Bouncer::new(s, rn, st);
+    // the EDMD searches a wall flight one period at a time (its `horizon`); the map with the
+    // same window
+    let mut b = Bouncer::new(s, rn, st).with_window(c.horizon);
     let mut hits = Vec::with_capacity(n);
     while hits.len() < n {
         match b.next() {

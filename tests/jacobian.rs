@@ -114,24 +114,32 @@ fn fd_check<S: Solver>(s: &S, rn: f64, orbit: &[Hit], h: f64, seen: &mut Vec<(Si
         // on strongly expanding flights (|J| ~ 1e3 gives |f‴| ~ |J|³a²/D² ~ 1e8; at h = 1e-6 that
         // is a measured 9e-6 |J|), and round-off ε|f|/h ≈ 1e-9 is far below 1e-6 |J| too.
         // In the tall one-wall box y ≈ ±500 carries ulp 1e-13, so there h = 1e-6 (|J| ~ 1).
-        let ht = h;
-        let hv = h * v0.abs().max(1.0);
+        // Strongly expanding flights (|J| ~ 1e4 on short top→top hops) have |f‴| large enough
+        // that even h = 1e-7 leaves ~1e-6 |J|: the differences at h and h/2 are combined by
+        // Richardson extrapolation, (4 D(h/2) − D(h))/3, whose error is O(h⁴).
         let mut col = [[0.0; 2]; 2];
         let mut ok = true;
-        for (jcol, (dt, dv)) in [(ht, 0.0), (0.0, hv)].into_iter().enumerate() {
-            let mut out = [[0.0; 2]; 2];
-            for (k, sg) in [1.0, -1.0].into_iter().enumerate() {
-                let tk = shift(a.t, sg * dt, period);
-                let (h1, piece1) = fly(s, rn, a.side, tk, v0 + sg * dv);
-                // a parabolic joint within h of either end makes the FD only O(h) accurate
-                if h1.side != b.side || piece1 != piece0 || s.piece_of(tk.tau) != s.piece_of(a.t.tau) {
-                    ok = false; // the perturbation changes the branch of the map (another wall or arc)
+        for (jcol, (ut, uv)) in [(1.0, 0.0), (0.0, v0.abs().max(1.0))].into_iter().enumerate() {
+            let mut d = [[0.0; 2]; 2]; // d[level][row]: central differences at h, h/2
+            for (level, frac) in [1.0, 0.5].into_iter().enumerate() {
+                let (dt, dv) = (h * frac * ut, h * frac * uv);
+                let mut out = [[0.0; 2]; 2];
+                for (k, sg) in [1.0, -1.0].into_iter().enumerate() {
+                    let tk = shift(a.t, sg * dt, period);
+                    let (h1, piece1) = fly(s, rn, a.side, tk, v0 + sg * dv);
+                    // a parabolic joint within h of either end makes the FD only O(h) accurate
+                    if h1.side != b.side || piece1 != piece0 || s.piece_of(tk.tau) != s.piece_of(a.t.tau) {
+                        ok = false; // the perturbation changes the branch of the map (another wall or arc)
+                    }
+                    out[k] = [h1.t.since(&a.t, period), v_out(s, &h1)];
                 }
-                out[k] = [h1.t.since(&a.t, period), v_out(s, &h1)];
+                let hh = if jcol == 0 { dt } else { dv };
+                for i in 0..2 {
+                    d[level][i] = (out[0][i] - out[1][i]) / (2.0 * hh);
+                }
             }
-            let hh = if jcol == 0 { ht } else { hv };
             for i in 0..2 {
-                col[i][jcol] = (out[0][i] - out[1][i]) / (2.0 * hh);
+                col[i][jcol] = (4.0 * d[1][i] - d[0][i]) / 3.0;
             }
         }
         if !ok {

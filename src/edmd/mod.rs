@@ -17,9 +17,9 @@
 //!   window (no window for static walls; `Solver::horizon_from` rounds it up to the next joint
 //!   of the sine drive, as `map::Bouncer` does) and the grain's own phase cache (a `Horizon`
 //!   result schedules a re-check); the cached state is applied when the event fires, so one grain
-//!   without horizontal motion reproduces `map::Bouncer` bit for bit wherever both search one
-//!   period at a time (T at least a tenth of the fall time across the gap, see
-//!   `Config::horizon`). The flight is
+//!   without horizontal motion reproduces `map::Bouncer` bit for bit when both search one
+//!   period at a time (the map searches longer windows when T is below the fall time across
+//!   the gap, see `Config::horizon`; `Bouncer::with_window` aligns them). The flight is
 //!   deferred behind a rigorous lower bound of its time until that bound is due.
 //! - Pair times: two free grains share gravity and the walls' offset cancels, so their
 //!   separation is linear in time (a quadratic root); a free grain against one riding a wall

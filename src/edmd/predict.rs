@@ -85,7 +85,7 @@ pub fn free_riding<S: Solver>(
     let eval = |t: f64| -> (f64, f64) {
         let mut tau = tau0 + t;
         if period.is_finite() && tau >= period {
-            tau -= period * (tau / period).floor();
+            tau -= period * crate::math::round::floor(tau / period);
         }
         let hx = dh[0] + dvh[0] * t;
         let hy = dh[1] + dvh[1] * t;

@@ -22,8 +22,8 @@ pub struct Config {
     /// search window of a wall flight: one period T, or 1 time unit without a period; infinite
     /// for static walls, whose flights are closed form over any time. Each flight rounds it up
     /// to where the solver stops at no cost (`Solver::horizon_from`: the next joint of the sine).
-    /// `map::Bouncer` searches max(T, √(4d/g)/10) (its idle limit of 100 fall times across the
-    /// gap over MAX_IDLE_PERIODS): the same window unless T is below a tenth of that fall time
+    /// `map::Bouncer` searches max(T, √(4d/g)), one free fall across the gap when that is
+    /// longer (`Bouncer::with_window` gives it this one)
     pub horizon: f64,
     /// TC-model duration (internal units)
     pub tc: f64,

@@ -23,6 +23,7 @@
 //!   concave one is bracketed from the right, where only the later root lies.
 use super::quadratic::{first_contact, first_wall_contact};
 use super::{next_piece, step_within, Column, Flight, PhaseCache, Solver, VState};
+use crate::math::round::{floor, round};
 use crate::math::trig::{sin_cos, sin_cos_m1};
 use crate::time::PhaseTime;
 use crate::wall::{Side, Sine, WallMotion};
@@ -337,7 +338,7 @@ impl SineSolver {
             return false;
         }
         let next = self.next_window(st.piece);
-        let n = ((lim - span) / self.period).floor();
+        let n = floor((lim - span) / self.period);
         let (mut passed, mut other) = (span + n * self.period, false);
         if !(passed < lim) {
             // rounding put the n-th period's end on the limit: one window fewer
@@ -357,7 +358,7 @@ impl SineSolver {
         // the clock: to the first joint, whole periods, then the other joint
         let wrap = st.piece == 2;
         self.step_by(st, span, span, wrap);
-        let whole = ((passed - span - if other { next } else { 0.0 }) / self.period).round();
+        let whole = round((passed - span - if other { next } else { 0.0 }) / self.period);
         st.t.n += whole as i64;
         if other {
             let sp = self.window_end(st.piece) - st.t.tau;
@@ -626,7 +627,7 @@ impl Solver for SineSolver {
         }
         // the window after the first end, then whole periods back to that same joint
         let next = self.next_window(k);
-        let n = ((span - first) / self.period).floor();
+        let n = floor((span - first) / self.period);
         let s = first + n * self.period;
         if s >= span {
             s

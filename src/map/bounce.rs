@@ -42,15 +42,21 @@ pub struct Bouncer<S: Solver> {
     cache: PhaseCache,
     /// Impacts whose root search ran out of steps (taken at its last estimate).
     pub unconverged: u64,
+    /// Search window of one flight call, and the windows without an impact that make a grain idle.
     window: f64,
+    idle_limit: u64,
 }
 
 impl<S: Solver> Bouncer<S> {
     pub fn new(solver: S, rn: f64, state: VState) -> Self {
         let p = solver.period();
         let col = solver.column();
-        let fall = if col.g > 0.0 { 100.0 * (4.0 * col.d / col.g).sqrt() } else { 0.0 };
-        let window = if p.is_finite() { p.max(fall / MAX_IDLE_PERIODS as f64) } else { 1.0 };
+        // a flight is searched one window at a time, so that one without an impact is noticed:
+        // a period, or under gravity one free fall across the gap from rest (√(4d/g)) when
+        // that is longer (a fast drive, whose flights span many periods)
+        let fall = if col.g > 0.0 { (4.0 * col.d / col.g).sqrt() } else { 0.0 };
+        let window = if p.is_finite() { p.max(fall) } else { 1.0 };
+        let idle_limit = idle_limit(&solver, window);
         Bouncer {
             solver,
             rn,
@@ -59,9 +65,18 @@ impl<S: Solver> Bouncer<S> {
             pending: [None, None],
             done: false,
             window,
+            idle_limit,
             cache: PhaseCache::default(),
             unconverged: 0,
         }
+    }
+
+    /// The same with flights searched `window` at a time (the EDMD searches one period): the
+    /// impacts are exact either way, and agree to round-off; with the same window, bit for bit.
+    pub fn with_window(mut self, window: f64) -> Self {
+        self.window = window;
+        self.idle_limit = idle_limit(&self.solver, window);
+        self
     }
 
     /// Advance to the next impact, passing over stick and release events; `None` once the grain
@@ -103,7 +118,7 @@ impl<S: Solver> Bouncer<S> {
                 }
                 Flight::Horizon => {
                     idle += 1;
-                    if idle >= MAX_IDLE_PERIODS {
+                    if idle >= self.idle_limit {
                         self.done = true;
                         let p = s.period();
                         let periods = if p.is_finite() { (idle as f64 * self.window / p).round() as u64 } else { idle };
@@ -124,6 +139,17 @@ impl<S: Solver> Bouncer<S> {
             self.state = plan.state;
         }
     }
+}
+
+/// Windows without an impact after which a grain is idle: MAX_IDLE_PERIODS periods, and under
+/// gravity at least 100 free falls across the gap from rest.
+fn idle_limit<S: Solver>(s: &S, window: f64) -> u64 {
+    let (p, col) = (s.period(), s.column());
+    if !p.is_finite() {
+        return MAX_IDLE_PERIODS;
+    }
+    let fall = if col.g > 0.0 { (4.0 * col.d / col.g).sqrt() } else { 0.0 };
+    ((MAX_IDLE_PERIODS as f64 * p).max(100.0 * fall) / window).ceil() as u64
 }
 
 /// Where chattering ends: the grain sticks at `stick`, rides the wall and leaves at `release`

@@ -227,6 +227,17 @@ fn row(prefix: &str, att: &[Attractor]) -> String {
 }
 
 /// Classify one pixel.
+/// Pixels classified in one parallel batch: from `done` to the end of the raster row (of
+/// `nx` pixels) in which the batch reaches `BATCH_PIXELS`, and not past `total`.
+fn batch_end(done: usize, nx: usize, total: usize) -> usize {
+    let want = done + BATCH_PIXELS.max(1);
+    let row_end = want.div_ceil(nx) * nx;
+    row_end.min(total)
+}
+
+/// Pixels at least in one parallel batch of a map (a few raster rows of a 400-pixel map).
+const BATCH_PIXELS: usize = 2048;
+
 fn pixel(fixed: &Fixed, spec: &MapSpec, params: &ClassifyParams, x: f64, y: f64, index: u64) -> Vec<Attractor> {
     let f = fixed.with(spec.x.param, x).with(spec.y.param, y);
     // validated before the run (corners), so a setup error here cannot happen; map it to an
@@ -303,22 +314,24 @@ pub fn run_map(
     let resumed_from = done;
     let mut file = OpenOptions::new().append(true).open(&tmp).map_err(|e| Error::io(tmp.display(), e))?;
     progress(done, total);
-    while done < total {
-        // one raster row of one panel at a time, pixels in parallel, written in order
-        let p = done / per_panel;
-        let iy = (done % per_panel) / nx;
-        let ix0 = done % nx;
-        let fixed = match (panels[p], &spec.panels) {
-            (Some(v), Some(pp)) => spec.fixed.with(pp.param, v),
+    let fixed: Vec<Fixed> = panels
+        .iter()
+        .map(|v| match (v, &spec.panels) {
+            (Some(v), Some(pp)) => spec.fixed.with(pp.param, *v),
             _ => spec.fixed.clone(),
-        };
-        let yv = spec.y.value(iy);
-        let results: Vec<(String, u8)> = (ix0..nx)
+        })
+        .collect();
+    while done < total {
+        // whole raster rows, pixels in parallel, written in order: enough rows at a time that
+        // the workers are not left waiting on the row's costliest pixel at every row's end,
+        // few enough that a kill loses little
+        let end = batch_end(done, nx, total);
+        let results: Vec<(String, u8)> = (done..end)
             .into_par_iter()
-            .map(|ix| {
-                let xv = spec.x.value(ix);
-                let index = (p * per_panel + iy * nx + ix) as u64;
-                let att = pixel(&fixed, spec, &params, xv, yv, index);
+            .map(|n| {
+                let (p, iy, ix) = (n / per_panel, (n % per_panel) / nx, n % nx);
+                let (xv, yv) = (spec.x.value(ix), spec.y.value(iy));
+                let att = pixel(&fixed[p], spec, &params, xv, yv, n as u64);
                 let pre = match panels[p] {
                     Some(v) => format!("{v},{xv},{yv},{ix},{iy},"),
                     None => format!("{xv},{yv},{ix},{iy},"),
@@ -334,7 +347,7 @@ pub fn run_map(
         }
         file.write_all(buf.as_bytes()).map_err(|e| Error::io(tmp.display(), e))?;
         file.flush().map_err(|e| Error::io(tmp.display(), e))?;
-        done += nx - ix0;
+        done = end;
         progress(done, total);
     }
     drop(file);
