@@ -405,7 +405,7 @@ fn bounce_sanity<S: Solver>(s: S, rn: f64, n: usize) {
     let mut prev = PhaseTime::ZERO;
     for _ in 0..n {
         let Some(e) = b.next() else { break };
-        if let Event::Impact { t, u_in, u_out, wall_v, side } = e {
+        if let Event::Impact { t, u_in, u_out, wall_v, side, .. } = e {
             assert!(t.since(&prev, p) >= 0.0 && t.tau >= 0.0 && t.tau < p, "{e:?}");
             assert!(u_in.is_finite() && u_out.is_finite() && wall_v.is_finite(), "{e:?}");
             assert_eq!(u_out, -rn * u_in, "{e:?}");

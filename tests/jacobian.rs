@@ -644,3 +644,45 @@ fn classify_largest_exponent_matches_twin_trajectories() {
     let at = classify_point(&s, rn, 4, 1, &p).remove(0);
     check("sine A = 0.04", twin_lyapunov(&s, rn, 2_000_000), &at);
 }
+
+/// The impact points the classification builds from the map's events (the wall's velocity and
+/// acceleration from the impact phase's sin/cos left by the solver) are those built with fresh
+/// wall evaluations, to the round-off of the phase, for the three drives; the sawtooth's kick is
+/// not taken for a wall motion. Both phases carry a few ulps of ωτ, which move Aα′ by up to
+/// Aω·δφ and Aα″ by Aω²·δφ.
+#[test]
+fn impact_points_from_events_match_fresh_evaluations() {
+    fn check<S: Solver>(s: S, name: &str, aw: f64, aw2: f64, omega: f64) {
+        let mut b = bouncer(s.clone(), 0.8, 0.1, 0.7);
+        let (mut n, mut worst) = (0, 0.0f64);
+        let origin = PhaseTime::ZERO;
+        while n < 2000 {
+            let Some(ev) = b.next() else { break };
+            let Event::Impact { side, t, u_in, u_out, wall_v, wall_a } = ev else { continue };
+            let fresh = ImpactPoint::from_impact(&s, side, &t, u_in, u_out, &origin);
+            let ours = ImpactPoint::from_event(&s, side, &t, u_in, u_out, wall_v, wall_a, &origin);
+            assert_eq!((ours.side, ours.t), (fresh.side, fresh.t));
+            let dphi = 8.0 * f64::EPSILON * (1.0 + omega * t.tau);
+            let pairs = [
+                (ours.wall_v, fresh.wall_v, aw),
+                (ours.v_out, fresh.v_out, aw),
+                (ours.v_in, fresh.v_in, aw),
+                (ours.wall_a, fresh.wall_a, aw2),
+            ];
+            for (a, f, rate) in pairs {
+                let bound = rate * dphi + 4.0 * f64::EPSILON * f.abs();
+                assert!((a - f).abs() <= bound, "{name}, impact {n}: {a:e} against {f:e}");
+                worst = worst.max((a - f).abs() / bound.max(f64::MIN_POSITIVE));
+            }
+            n += 1;
+        }
+        println!("{name}: {n} impacts, worst difference {worst:.2} of its bound");
+        assert!(n >= 100, "{name}: only {n} impacts");
+    }
+    check(sine(0.3, 8.0, 1.82), "sine", 0.3 * 8.0, 0.3 * 64.0, 8.0);
+    check(sine(0.006, 400.0, 1.8), "sine, fast drive", 0.006 * 400.0, 0.006 * 160_000.0, 400.0);
+    let p = parab(0.29, 10.0, 0.2, 1.8);
+    let (pv, pa) = (4.0 * 0.29 * 10.0 / (2.0 * std::f64::consts::PI * 0.2), 1e3);
+    check(p, "parabolic", pv, pa, 10.0);
+    check(SawtoothSolver::new(Sawtooth { v0: 1.0 }, Column::new(1.9, 0.0)), "sawtooth", 0.0, 0.0, 0.0);
+}

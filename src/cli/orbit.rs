@@ -96,7 +96,7 @@ fn write_orbit<S: Solver>(s: S, rn: f64, a: &OrbitArgs, w: &mut dyn Write) -> Re
     while n < end {
         let Some(ev) = b.next() else { break };
         let (t, side, tag, v_in, v_out, wall_v) = match ev {
-            Event::Impact { side, t, u_in, u_out, wall_v } => {
+            Event::Impact { side, t, u_in, u_out, wall_v, .. } => {
                 n += 1;
                 let base = b.solver.wall_velocity(t.tau);
                 (t, side, "", u_in + base, u_out + base, wall_v)

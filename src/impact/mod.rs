@@ -109,6 +109,11 @@ pub trait Solver: Send + Sync + Clone {
     fn wall_velocity_cached(&self, tau: f64, _cache: &mut PhaseCache) -> f64 {
         self.wall_velocity(tau)
     }
+    /// `rel_accel` from the phase's sin/cos in `cache` when it holds them (else computed and
+    /// left there).
+    fn rel_accel_cached(&self, piece: usize, tau: f64, _cache: &mut PhaseCache) -> f64 {
+        self.rel_accel(piece, tau)
+    }
     /// Whether the walls stand still, so that `flight` is closed form over any horizon (an
     /// infinite one included) and needs no window.
     fn static_walls(&self) -> bool {

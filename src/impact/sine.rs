@@ -615,6 +615,17 @@ impl Solver for SineSolver {
         }
         -self.amp * self.omega * cache.sin
     }
+    fn rel_accel_cached(&self, _piece: usize, tau: f64, cache: &mut PhaseCache) -> f64 {
+        if self.static_walls() {
+            return -self.col.g;
+        }
+        if cache.tau != tau {
+            let (s, c) = sin_cos(self.omega * tau);
+            *cache = PhaseCache { tau, cos: c, sin: s, chain: 0 };
+        }
+        // −g − Aα″ with α″ = −ω² cos ωτ
+        -self.col.g + self.amp * self.omega * self.omega * cache.cos
+    }
     fn horizon_from(&self, st: &VState, span: f64) -> f64 {
         if !span.is_finite() || self.static_walls() {
             return span;

@@ -8,8 +8,10 @@ use crate::wall::Side;
 /// What happened next to the grain. Velocities are in the wall frame (u) where named `u_*`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Event {
-    /// An impact at `side`; `u_in`, `u_out` relative to the wall, `wall_v` the wall's lab velocity.
-    Impact { side: Side, t: PhaseTime, u_in: f64, u_out: f64, wall_v: f64 },
+    /// An impact at `side`; `u_in`, `u_out` relative to the wall, `wall_v` the wall's lab velocity
+    /// (the sawtooth's kick included), `wall_a` its acceleration Aα″ (one-sided from the right
+    /// at a parabolic joint).
+    Impact { side: Side, t: PhaseTime, u_in: f64, u_out: f64, wall_v: f64, wall_a: f64 },
     /// Chattering accumulated (infinitely many impacts) at `t`: the grain now rides `side`.
     Stick { side: Side, t: PhaseTime },
     /// The wall stopped pushing at `t`: the grain leaves `side` with zero relative velocity.
@@ -109,8 +111,11 @@ impl<S: Solver> Bouncer<S> {
                     let approaching = (u_in - kick) * side.normal() < 0.0;
                     let u_out = if approaching { wall_rebound_1d(u_in, kick, self.rn) } else { kick };
                     st.u = u_out;
-                    let wall_v = s.wall_velocity_cached(st.t.tau, &mut self.cache) + kick;
-                    let ev = Event::Impact { side, t: st.t, u_in, u_out, wall_v };
+                    let tau = st.t.tau;
+                    let wall_v = s.wall_velocity_cached(tau, &mut self.cache) + kick;
+                    // y″ = −g − Aα″
+                    let wall_a = -s.column().g - s.rel_accel_cached(s.piece_of(tau), tau, &mut self.cache);
+                    let ev = Event::Impact { side, t: st.t, u_in, u_out, wall_v, wall_a };
                     if kick == 0.0 {
                         self.check_chatter(side, u_out);
                     }

@@ -556,7 +556,7 @@ impl<S: Solver> Run<S> {
         let orbit = 'run: {
             for ev in b.by_ref() {
                 match ev {
-                    Event::Impact { side, t, u_in, u_out, .. } => {
+                    Event::Impact { side, t, u_in, u_out, wall_v, wall_a } => {
                         count += 1;
                         ring.push(Rec { side, t, u_in, u_out, stick: false });
                         // Lyapunov accumulation after the warm-up (reset across sticking); a chaotic run
@@ -564,7 +564,7 @@ impl<S: Solver> Run<S> {
                         let confirming = chaotic_at.is_some() && !(p.lyap_rel_se > 0.0);
                         if count >= p.warmup && !confirming {
                             let origin = prev_pt.map_or(t, |q| q.0);
-                            let pt = ImpactPoint::from_impact(solver, side, &t, u_in, u_out, &origin);
+                            let pt = ImpactPoint::from_event(solver, side, &t, u_in, u_out, wall_v, wall_a, &origin);
                             if let Some((_, q)) = prev_pt {
                                 let j = impact_jacobian(&ImpactPoint { t: 0.0, ..q }, &pt, g, rn);
                                 lyap.push_timed(j, if period.is_finite() { pt.t / period } else { pt.t });

@@ -42,6 +42,24 @@ impl ImpactPoint {
             wall_a: -g - s.rel_accel(s.piece_of(tau), tau),
         }
     }
+
+    /// From a map's [`Event::Impact`] (its wall velocity and acceleration, taken from the
+    /// impact phase's sin/cos that the solver left, so without a sin/cos of their own).
+    #[allow(clippy::too_many_arguments)]
+    pub fn from_event<S: Solver>(
+        s: &S,
+        side: Side,
+        t: &PhaseTime,
+        u_in: f64,
+        u_out: f64,
+        wall_v: f64,
+        wall_a: f64,
+        origin: &PhaseTime,
+    ) -> Self {
+        // the event's wall velocity carries the sawtooth's kick, which is not a wall motion
+        let w = wall_v - s.kick(side);
+        ImpactPoint { t: t.since(origin, s.period()), side, v_out: u_out + w, v_in: u_in + w, wall_v: w, wall_a }
+    }
 }
 
 /// 2×2 matrix, row-major: `m[i][j]`, i the output (t, v), j the input (t, v).
@@ -149,7 +167,10 @@ impl Lyapunov {
         let v = [j[0][0] * q0 + j[0][1] * q1, j[1][0] * q0 + j[1][1] * q1];
         // J q⊥ with q⊥ = (−q1, q0)
         let w = [-j[0][0] * q1 + j[0][1] * q0, -j[1][0] * q1 + j[1][1] * q0];
-        let r11 = v[0].hypot(v[1]);
+        // |J q|: the square root of the sum of squares where neither can overflow or underflow
+        // (libm's hypot costs ~40 instructions more, a noticeable share of a chaotic run)
+        let m = v[0].abs().max(v[1].abs());
+        let r11 = if m > 1e-150 && m < 1e150 { (v[0] * v[0] + v[1] * v[1]).sqrt() } else { v[0].hypot(v[1]) };
         let r22 = (v[0] * w[1] - v[1] * w[0]) / r11;
         self.q = [v[0] / r11, v[1] / r11];
         let (a, b) = (r11.ln(), r22.abs().ln());
@@ -387,6 +408,25 @@ mod tests {
         let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
         let want = r * r * (a.v_in - a.wall_v) / (b.v_in - b.wall_v);
         assert!((det - want).abs() < 1e-14 * want.abs(), "{det} vs {want}");
+    }
+
+    /// ln R₁₁ of a step against its closed form at every scale, the extremes included (where
+    /// the sum of squares would overflow or underflow and the step falls back on hypot): a
+    /// scaled rotation k·R(θ) stretches every direction by k, so R₁₁ = k, and R₂₂ = det/R₁₁ = k.
+    #[test]
+    fn lyapunov_step_logs_at_every_scale() {
+        let (c, sn) = (0.6, 0.8);
+        for e in [-300, -200, -151, -149, -20, 0, 20, 149, 151, 200, 300] {
+            let k = 10f64.powi(e);
+            let mut l = Lyapunov::new();
+            for _ in 0..3 {
+                let (a, b) = l.push_logs([[k * c, -k * sn], [k * sn, k * c]]);
+                assert_relative_eq!(a, k.ln(), max_relative = 1e-15);
+                if e.abs() < 150 {
+                    assert_relative_eq!(b, k.ln(), max_relative = 1e-14, epsilon = 1e-15);
+                }
+            }
+        }
     }
 
     #[test]
