@@ -626,6 +626,7 @@ impl Solver for SineSolver {
         // −g − Aα″ with α″ = −ω² cos ωτ
         -self.col.g + self.amp * self.omega * self.omega * cache.cos
     }
+    #[inline(always)]
     fn horizon_from(&self, st: &VState, span: f64) -> f64 {
         if !span.is_finite() || self.static_walls() {
             return span;

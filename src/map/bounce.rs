@@ -172,13 +172,29 @@ pub struct StickPlan {
 /// `window` periods and inside the current piece, the plan of the stuck motion that replaces it.
 /// Flights are 2u/|a| with speeds shrinking by r_n, so they end after 2u/(|a|(1 − r_n)): exact on
 /// a parabolic arc (constant a), O(window²) on the sine.
+#[inline(always)]
 pub fn plan_stick<S: Solver>(s: &S, rn: f64, window: f64, st: &VState, side: Side, u_out: f64) -> Option<StickPlan> {
     let p = s.period();
     let scale = if p.is_finite() { p } else { 1.0 };
-    // cheap exit: the series needs |u| ≤ window·T·|a|(1 − r)/2 with |a| ≤ g + max|Aα″|
+    // cheap exit, taken by almost every rebound: the series needs |u| ≤ window·T·|a|(1 − r)/2
+    // with |a| ≤ g + max|Aα″|
     if u_out.abs() > 0.5 * window * scale * s.accel_bound() * (1.0 - rn) {
         return None;
     }
+    plan_stick_slow(s, rn, window, st, side, u_out, scale)
+}
+
+/// [`plan_stick`] past its cheap exit.
+#[inline(never)]
+fn plan_stick_slow<S: Solver>(
+    s: &S,
+    rn: f64,
+    window: f64,
+    st: &VState,
+    side: Side,
+    u_out: f64,
+    scale: f64,
+) -> Option<StickPlan> {
     let a = s.rel_accel(st.piece, st.t.tau);
     if a * side.normal() >= 0.0 {
         return None;
