@@ -605,6 +605,7 @@ impl Solver for SineSolver {
         self.flight_from(st, horizon, cache)
     }
 
+    #[inline(always)]
     fn wall_velocity_cached(&self, tau: f64, cache: &mut PhaseCache) -> f64 {
         if self.static_walls() {
             return 0.0;
@@ -615,6 +616,7 @@ impl Solver for SineSolver {
         }
         -self.amp * self.omega * cache.sin
     }
+    #[inline(always)]
     fn rel_accel_cached(&self, _piece: usize, tau: f64, cache: &mut PhaseCache) -> f64 {
         if self.static_walls() {
             return -self.col.g;
