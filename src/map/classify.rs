@@ -438,6 +438,7 @@ impl Recent {
     fn new(cap: usize) -> Recent {
         Recent { recs: Vec::with_capacity(cap), u_out: Vec::with_capacity(cap), head: 0, cap }
     }
+    #[inline]
     fn push(&mut self, r: Rec) {
         if self.recs.len() < self.cap {
             self.recs.push(r);

@@ -272,6 +272,9 @@ impl LyapunovBlocks {
         self.cur.duration += duration;
         self.cur_steps += 1;
         if self.cur_steps == self.len {
+            if self.blocks.capacity() == 0 {
+                self.blocks.reserve_exact(2 * BLOCKS); // at most 2·BLOCKS are ever held
+            }
             self.blocks.push(self.cur);
             self.cur = Block::default();
             self.cur_steps = 0;
