@@ -787,8 +787,15 @@ fn find_cycle(ring: &Recent, tol: f64, max_cycle: usize, period: f64, vscale: f6
         }
         None
     };
-    // m = 1..=min(m_max, newest): indices newest − 1 down to newest − that
+    // most calls have no candidate at all (a chaotic run): counted first without early exits,
+    // which the compiler turns into packed compares, before the ordered scan
+    let near = |x: &[f64]| x.iter().fold(0u32, |c, &v| c + u32::from((a.u_out - v).abs() <= tol_u));
     let n1 = m_max.min(newest);
+    let (lo2, any2) = (newest + len - m_max, m_max > newest);
+    if near(&u[newest - n1..newest]) == 0 && !(any2 && near(&u[lo2..len]) > 0) {
+        return None;
+    }
+    // m = 1..=min(m_max, newest): indices newest − 1 down to newest − that
     if n1 > 0 {
         if let Some(r) = scan(newest - n1, newest - 1, 1) {
             return r;
