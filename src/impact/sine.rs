@@ -325,12 +325,11 @@ impl SineSolver {
     fn pass_band(&self, st: &mut VState, z0: f64, s0: f64, span: f64, left: &mut f64) -> bool {
         let (g, b) = (self.col.g, self.band);
         let v0 = st.u - self.amp * self.omega * s0;
-        // the time the parabola z0 + v0 s − gs²/2 takes to reach −b or b
-        let exit = match (first_contact(z0 + b, v0, -g, f64::INFINITY), first_contact(b - z0, -v0, g, f64::INFINITY)) {
-            (Some(x), Some(y)) => x.min(y),
-            (Some(x), None) | (None, Some(x)) => x,
-            (None, None) => f64::INFINITY,
-        };
+        // the time the parabola z0 + v0 s − gs²/2 (g ≥ 0) takes to reach −b or b: rising, b if
+        // its apex gets there (before any fall to −b), else −b; not rising, −b
+        let to_bottom = || first_contact(z0 + b, v0, -g, f64::INFINITY).unwrap_or(f64::INFINITY);
+        let exit =
+            if v0 > 0.0 { first_contact(b - z0, -v0, g, f64::INFINITY).unwrap_or_else(to_bottom) } else { to_bottom() };
         // the window ends from now: `span`, then the other joint `next` later, then a period
         // after the first, and so on; the last one before both the exit and the horizon
         let lim = exit.min(*left);
