@@ -261,7 +261,12 @@ impl SineSolver {
                 if m.g1 < 0.0 {
                     hit = Some((0.0, convex, u0, p0, true));
                 }
-            } else if m.g1 < 0.0 {
+            } else if m.g1 < 0.0 && {
+                // still falling at the window's end and open there: a convex gap falls all the
+                // way and has no root (G′ only grows)
+                let end = Model::at(convex, g0s, &pe);
+                !(end.g > 0.0 && end.g1 < 0.0)
+            } {
                 // G″ = ±y″ is unimodal on a window, so its minimum over [s, s_max] is at an end:
                 // G(s+e) ≥ G(s) + G′e + ½ c e², c = that minimum ≥ 0, is a rigorous lower bound,
                 // and stepping to its root is monotone and never passes the first root
