@@ -262,10 +262,17 @@ impl SineSolver {
                     hit = Some((0.0, convex, u0, p0, true));
                 }
             } else if m.g1 < 0.0 && {
-                // still falling at the window's end and open there: a convex gap falls all the
-                // way and has no root (G′ only grows)
+                // open at the window's end and still falling there: a convex gap falls all the
+                // way and has no root (G′ only grows). Rising there: it lies above both end
+                // tangents, whose larger one is least where they cross; positive there, no root
                 let end = Model::at(convex, g0s, &pe);
-                !(end.g > 0.0 && end.g1 < 0.0)
+                let above = end.g > 0.0
+                    && (end.g1 < 0.0 || {
+                        let x = (end.g - end.g1 * s_max - m.g) / (m.g1 - end.g1);
+                        let v = m.g + m.g1 * x;
+                        v > 4.0 * f64::EPSILON * (m.g + (m.g1 * x).abs())
+                    });
+                !above
             } {
                 // G″ = ±y″ is unimodal on a window, so its minimum over [s, s_max] is at an end:
                 // G(s+e) ≥ G(s) + G′e + ½ c e², c = that minimum ≥ 0, is a rigorous lower bound,
