@@ -276,12 +276,16 @@ impl Orbit {
 impl ClassifyParams {
     /// The same with transient cap and analysis window doubled (convergence checks).
     pub fn doubled(&self) -> Self {
+        self.lengthened(2)
+    }
+    /// The same with transient cap and analysis window k times as long.
+    pub fn lengthened(&self, k: u64) -> Self {
         ClassifyParams {
-            warmup: 2 * self.warmup,
-            early_probe: 2 * self.early_probe,
-            probe: 2 * self.probe,
-            cap: 2 * self.cap,
-            confirm: 2 * self.confirm,
+            warmup: k * self.warmup,
+            early_probe: k * self.early_probe,
+            probe: k * self.probe,
+            cap: k * self.cap,
+            confirm: k * self.confirm,
             ..*self
         }
     }
@@ -554,6 +558,9 @@ impl<S: Solver> Run<S> {
             let recs = ring.last(m);
             Some(periodic_orbit(solver, rn, g, &recs, n as u32, sticks, period, vscale, rule))
         };
+        let chaotic = |l: &LyapunovBlocks, status: LyapunovStatus, count: u64| {
+            Orbit::bare(Regime::Chaotic, run_exponents(l, rule, Some(status)), false, count)
+        };
         let orbit = 'run: {
             for ev in b.by_ref() {
                 match ev {
@@ -626,24 +633,14 @@ impl<S: Solver> Run<S> {
                             Some(c0) => {
                                 if count >= c0 + p.confirm && count.is_multiple_of(CONFIRM_CHECK_EVERY) {
                                     if let Some(status) = refined(&lyap, count, p) {
-                                        break 'run Orbit::bare(
-                                            Regime::Chaotic,
-                                            run_exponents(&lyap, rule, Some(status)),
-                                            false,
-                                            count,
-                                        );
+                                        break 'run chaotic(&lyap, status, count);
                                     }
                                 }
                             }
                         }
                         if chaotic_at == Some(count) && p.confirm == 0 {
                             if let Some(status) = refined(&lyap, count, p) {
-                                break 'run Orbit::bare(
-                                    Regime::Chaotic,
-                                    run_exponents(&lyap, rule, Some(status)),
-                                    false,
-                                    count,
-                                );
+                                break 'run chaotic(&lyap, status, count);
                             }
                         }
                     }
@@ -910,14 +907,7 @@ pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &Classi
     // every initial condition is classified with the classification run's exponents; only the
     // chaotic attractor's are refined afterwards, from one run
     let short = ClassifyParams { lyap_rel_se: 0.0, ..*p };
-    let long = ClassifyParams {
-        warmup: 4 * p.warmup,
-        early_probe: 4 * p.early_probe,
-        probe: 4 * p.probe,
-        cap: 4 * p.cap,
-        confirm: 4 * p.confirm,
-        ..short
-    };
+    let long = short.lengthened(4);
     // the chaotic runs are kept while they can still be taken on under the longer limits
     let (mut orbits, mut runs): (Vec<Orbit>, Vec<Option<Run<S>>>) = (0..ics)
         .map(|k| {
@@ -1014,14 +1004,7 @@ mod tests {
     #[test]
     fn resumed_long_run_is_the_fresh_one() {
         let short = ClassifyParams::default();
-        let long = ClassifyParams {
-            warmup: 4 * short.warmup,
-            early_probe: 4 * short.early_probe,
-            probe: 4 * short.probe,
-            cap: 4 * short.cap,
-            confirm: 4 * short.confirm,
-            ..short
-        };
+        let long = short.lengthened(4);
         let (mut compared, mut ended_periodic) = (0, 0);
         for i in 0..20 {
             for j in 0..20 {
