@@ -261,19 +261,7 @@ impl SineSolver {
                 if m.g1 < 0.0 {
                     hit = Some((0.0, convex, u0, p0, true));
                 }
-            } else if m.g1 < 0.0 && {
-                // open at the window's end and still falling there: a convex gap falls all the
-                // way and has no root (G′ only grows). Rising there: it lies above both end
-                // tangents, whose larger one is least where they cross; positive there, no root
-                let end = Model::at(convex, g0s, &pe);
-                let above = end.g > 0.0
-                    && (end.g1 < 0.0 || {
-                        let x = (end.g - end.g1 * s_max - m.g) / (m.g1 - end.g1);
-                        let v = m.g + m.g1 * x;
-                        v > 4.0 * f64::EPSILON * (m.g + (m.g1 * x).abs())
-                    });
-                !above
-            } {
+            } else if m.g1 < 0.0 && !convex_gap_stays_open(&m, &Model::at(convex, g0s, &pe)) {
                 // G″ = ±y″ is unimodal on a window, so its minimum over [s, s_max] is at an end:
                 // G(s+e) ≥ G(s) + G′e + ½ c e², c = that minimum ≥ 0, is a rigorous lower bound,
                 // and stepping to its root is monotone and never passes the first root
@@ -478,6 +466,16 @@ impl SineSolver {
         }
     }
 
+    /// `cache` holding the sin/cos of phase `tau` (computed and left there if it did not).
+    #[inline(always)]
+    fn phase_cached<'c>(&self, tau: f64, cache: &'c mut PhaseCache) -> &'c PhaseCache {
+        if cache.tau != tau {
+            let (s, c) = sin_cos(self.omega * tau);
+            *cache = PhaseCache { tau, cos: c, sin: s, chain: 0 };
+        }
+        cache
+    }
+
     #[inline(always)]
     fn phase_cs(&self, st: &VState) -> (f64, f64) {
         if st.t.tau == self.starts[st.piece] {
@@ -522,6 +520,20 @@ impl Model {
             Side::Top => Model { s: p.s, g: g0.1 - p.dy, g1: -p.u, g2: -p.a, g3: -p.j },
         }
     }
+}
+
+/// Whether a convex gap, open and falling at its window's start (`start`), provably stays open
+/// up to the window's end (`end`). Open and still falling at the end: it falls all the way and
+/// has no root (G′ only grows). Rising there: it lies above both end tangents, whose larger one
+/// is least where they cross; positive there, no root.
+#[inline(always)]
+fn convex_gap_stays_open(start: &Model, end: &Model) -> bool {
+    end.g > 0.0
+        && (end.g1 < 0.0 || {
+            let x = (end.g - end.g1 * end.s - start.g) / (start.g1 - end.g1);
+            let v = start.g + start.g1 * x;
+            v > 4.0 * f64::EPSILON * (start.g + (start.g1 * x).abs())
+        })
 }
 
 /// Step to the nearer root of the cubic model: the quadratic model's root (Newton's step when it
@@ -621,23 +633,15 @@ impl Solver for SineSolver {
         if self.static_walls() {
             return 0.0;
         }
-        if cache.tau != tau {
-            let (s, c) = sin_cos(self.omega * tau);
-            *cache = PhaseCache { tau, cos: c, sin: s, chain: 0 };
-        }
-        -self.amp * self.omega * cache.sin
+        -self.amp * self.omega * self.phase_cached(tau, cache).sin
     }
     #[inline(always)]
     fn rel_accel_cached(&self, _piece: usize, tau: f64, cache: &mut PhaseCache) -> f64 {
         if self.static_walls() {
             return -self.col.g;
         }
-        if cache.tau != tau {
-            let (s, c) = sin_cos(self.omega * tau);
-            *cache = PhaseCache { tau, cos: c, sin: s, chain: 0 };
-        }
         // −g − Aα″ with α″ = −ω² cos ωτ
-        -self.col.g + self.amp * self.omega * self.omega * cache.cos
+        -self.col.g + self.amp * self.omega * self.omega * self.phase_cached(tau, cache).cos
     }
     #[inline(always)]
     fn horizon_from(&self, st: &VState, span: f64) -> f64 {

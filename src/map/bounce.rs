@@ -52,12 +52,10 @@ pub struct Bouncer<S: Solver> {
 impl<S: Solver> Bouncer<S> {
     pub fn new(solver: S, rn: f64, state: VState) -> Self {
         let p = solver.period();
-        let col = solver.column();
         // a flight is searched one window at a time, so that one without an impact is noticed:
-        // a period, or under gravity one free fall across the gap from rest (√(4d/g)) when
-        // that is longer (a fast drive, whose flights span many periods)
-        let fall = if col.g > 0.0 { (4.0 * col.d / col.g).sqrt() } else { 0.0 };
-        let window = if p.is_finite() { p.max(fall) } else { 1.0 };
+        // a period, or under gravity one free fall across the gap when that is longer (a fast
+        // drive, whose flights span many periods)
+        let window = if p.is_finite() { p.max(fall_time(&solver)) } else { 1.0 };
         let idle_limit = idle_limit(&solver, window);
         Bouncer {
             solver,
@@ -149,12 +147,21 @@ impl<S: Solver> Bouncer<S> {
 /// Windows without an impact after which a grain is idle: MAX_IDLE_PERIODS periods, and under
 /// gravity at least 100 free falls across the gap from rest.
 fn idle_limit<S: Solver>(s: &S, window: f64) -> u64 {
-    let (p, col) = (s.period(), s.column());
+    let p = s.period();
     if !p.is_finite() {
         return MAX_IDLE_PERIODS;
     }
-    let fall = if col.g > 0.0 { (4.0 * col.d / col.g).sqrt() } else { 0.0 };
-    ((MAX_IDLE_PERIODS as f64 * p).max(100.0 * fall) / window).ceil() as u64
+    ((MAX_IDLE_PERIODS as f64 * p).max(100.0 * fall_time(s)) / window).ceil() as u64
+}
+
+/// One free fall across the gap from rest, √(4d/g); 0 without gravity.
+fn fall_time<S: Solver>(s: &S) -> f64 {
+    let col = s.column();
+    if col.g > 0.0 {
+        (4.0 * col.d / col.g).sqrt()
+    } else {
+        0.0
+    }
 }
 
 /// Where chattering ends: the grain sticks at `stick`, rides the wall and leaves at `release`

@@ -226,7 +226,6 @@ fn row(prefix: &str, att: &[Attractor]) -> String {
     )
 }
 
-/// Classify one pixel.
 /// Pixels classified in one parallel batch: from `done` to the end of the raster row (of
 /// `nx` pixels) in which the batch reaches `BATCH_PIXELS`, and not past `total`.
 fn batch_end(done: usize, nx: usize, total: usize) -> usize {
@@ -238,6 +237,7 @@ fn batch_end(done: usize, nx: usize, total: usize) -> usize {
 /// Pixels at least in one parallel batch of a map (a few raster rows of a 400-pixel map).
 const BATCH_PIXELS: usize = 2048;
 
+/// Classify one pixel.
 fn pixel(fixed: &Fixed, spec: &MapSpec, params: &ClassifyParams, x: f64, y: f64, index: u64) -> Vec<Attractor> {
     let f = fixed.with(spec.x.param, x).with(spec.y.param, y);
     // validated before the run (corners), so a setup error here cannot happen; map it to an
