@@ -326,8 +326,11 @@ pub fn run_map(
         // the workers are not left waiting on the row's costliest pixel at every row's end,
         // few enough that a kill loses little
         let end = batch_end(done, nx, total);
+        // every pixel its own task: the costliest pixels (chaotic, re-run) cluster in a few
+        // columns, and ranges split only on demand leave one worker idle at a batch's end
         let results: Vec<(String, u8)> = (done..end)
             .into_par_iter()
+            .with_max_len(1)
             .map(|n| {
                 let (p, iy, ix) = (n / per_panel, (n % per_panel) / nx, n % nx);
                 let (xv, yv) = (spec.x.value(ix), spec.y.value(iy));
