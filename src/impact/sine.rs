@@ -60,6 +60,10 @@ pub struct SineSolver {
     aw4: f64,
     /// d − A: a centre with |z| below it (lab frame) can reach neither wall (0 if A ≥ d)
     band: f64,
+    /// Aω, Aω² and −Aω³ (rounded as the products are written where they are used)
+    aw: f64,
+    aw2: f64,
+    aw3n: f64,
 }
 
 impl SineSolver {
@@ -80,7 +84,9 @@ impl SineSolver {
         });
         let aw4 = amp * omega.powi(4);
         let band = (col.d - amp).max(0.0);
-        SineSolver { wall, col, amp, omega, period, np, starts, signs, cs, tol: DEFAULT_TOL, aw4, band }
+        let aw = amp * omega;
+        let (aw2, aw3n) = (aw * omega, -aw * omega * omega);
+        SineSolver { wall, col, amp, omega, period, np, starts, signs, cs, tol: DEFAULT_TOL, aw4, band, aw, aw2, aw3n }
     }
 
     /// The same solver with another tolerance: iterations stop once the estimated error of the
@@ -100,12 +106,11 @@ impl SineSolver {
         let phi = self.omega * s;
         // cos φ − 1 and sin φ − φ without cancellation for small φ
         let (sp, cp, smx, cm1) = sin_cos_m1(phi);
-        let aw = self.amp * self.omega;
         let dy = s * (u0 - 0.5 * g * s) - self.amp * (c0 * cm1 - s0 * smx);
-        let u = u0 - g * s + aw * (s0 * cm1 + c0 * sp);
+        let u = u0 - g * s + self.aw * (s0 * cm1 + c0 * sp);
         // cos and sin of the phase reached
         let (c, sn) = (c0 * cp - s0 * sp, s0 * cp + c0 * sp);
-        Pt { s, dy, u, a: -g + aw * self.omega * c, j: -aw * self.omega * self.omega * sn, c, sn }
+        Pt { s, dy, u, a: -g + self.aw2 * c, j: self.aw3n * sn, c, sn }
     }
 
     /// [`Self::eval`] at the joint `jb` (s its time from the start): the turn φ = ωs from the
@@ -119,10 +124,9 @@ impl SineSolver {
         let cp = c * c0 + sn * s0;
         let sp = sn * c0 - c * s0;
         let (smx, cm1) = (sp - self.omega * s, cp - 1.0);
-        let aw = self.amp * self.omega;
         let dy = s * (u0 - 0.5 * g * s) - self.amp * (c0 * cm1 - s0 * smx);
-        let u = u0 - g * s + aw * (s0 * cm1 + c0 * sp);
-        Pt { s, dy, u, a: -g + aw * self.omega * c, j: -aw * self.omega * self.omega * sn, c, sn }
+        let u = u0 - g * s + self.aw * (s0 * cm1 + c0 * sp);
+        Pt { s, dy, u, a: -g + self.aw2 * c, j: self.aw3n * sn, c, sn }
     }
 
     /// Whether the root of `m`'s cubic model at e from its point, taken unevaluated, is within
@@ -193,15 +197,7 @@ impl SineSolver {
                 if self.signs[k] >= 0 { (Side::Bottom, Side::Top) } else { (Side::Top, Side::Bottom) };
             // (time, side, u_in, the evaluated point the time was reached from, converged)
             let mut hit: Option<(f64, Side, f64, Pt, bool)> = None;
-            let p0 = Pt {
-                s: 0.0,
-                dy: 0.0,
-                u: u0,
-                a: -self.col.g + self.amp * self.omega * self.omega * c0,
-                j: -self.amp * self.omega * self.omega * self.omega * s0,
-                c: c0,
-                sn: s0,
-            };
+            let p0 = Pt { s: 0.0, dy: 0.0, u: u0, a: -self.col.g + self.aw2 * c0, j: self.aw3n * s0, c: c0, sn: s0 };
 
             // concave gap: a root iff the gap is closed at the window's end. Its superlevel set
             // {G ≥ 0} is an interval from the start, so the sign of G tells on which side of the
@@ -324,7 +320,7 @@ impl SineSolver {
     #[inline(never)]
     fn pass_band(&self, st: &mut VState, z0: f64, s0: f64, span: f64, left: &mut f64) -> bool {
         let (g, b) = (self.col.g, self.band);
-        let v0 = st.u - self.amp * self.omega * s0;
+        let v0 = st.u - self.aw * s0;
         // the time the parabola z0 + v0 s − gs²/2 (g ≥ 0) takes to reach −b or b: rising, b if
         // its apex gets there (before any fall to −b), else −b; not rising, −b
         let to_bottom = || first_contact(z0 + b, v0, -g, f64::INFINITY).unwrap_or(f64::INFINITY);
@@ -367,7 +363,7 @@ impl SineSolver {
         // at a joint: its phase's cos and sin are the solver's constants
         let (cb, sb) = self.cs[st.piece];
         st.y = z0 + passed * (v0 - 0.5 * g * passed) - self.amp * cb;
-        st.u = v0 - g * passed + self.amp * self.omega * sb;
+        st.u = v0 - g * passed + self.aw * sb;
         true
     }
 
@@ -633,7 +629,7 @@ impl Solver for SineSolver {
         if self.static_walls() {
             return 0.0;
         }
-        -self.amp * self.omega * self.phase_cached(tau, cache).sin
+        -self.aw * self.phase_cached(tau, cache).sin
     }
     #[inline(always)]
     fn rel_accel_cached(&self, _piece: usize, tau: f64, cache: &mut PhaseCache) -> f64 {
@@ -641,7 +637,7 @@ impl Solver for SineSolver {
             return -self.col.g;
         }
         // −g − Aα″ with α″ = −ω² cos ωτ
-        -self.col.g + self.amp * self.omega * self.omega * self.phase_cached(tau, cache).cos
+        -self.col.g + self.aw2 * self.phase_cached(tau, cache).cos
     }
     #[inline(always)]
     fn horizon_from(&self, st: &VState, span: f64) -> f64 {
