@@ -35,8 +35,19 @@ pub fn first_contact(g0: f64, v: f64, a: f64, s_max: f64) -> Option<f64> {
 /// grain moves away from while accelerated away from it is out of reach: pruned without a root.
 #[inline]
 pub fn first_wall_contact(y: f64, u: f64, a: f64, d: f64, s_max: f64) -> Option<(f64, Side)> {
-    let bottom = if u < 0.0 || a < 0.0 { first_contact(y + d, u, a, s_max) } else { None };
-    let top = if u > 0.0 || a > 0.0 { first_contact(d - y, -u, -a, s_max) } else { None };
+    // the displacement at s_max: a gap open there has no root before it when it is concave, or
+    // still closing there (monotone on the window); then no square root is taken
+    let dy = s_max * (u + 0.5 * a * s_max);
+    let bottom = if (u < 0.0 || a < 0.0) && !(y + d + dy > 0.0 && (a <= 0.0 || u + a * s_max <= 0.0)) {
+        first_contact(y + d, u, a, s_max)
+    } else {
+        None
+    };
+    let top = if (u > 0.0 || a > 0.0) && !(d - y - dy > 0.0 && (a >= 0.0 || u + a * s_max >= 0.0)) {
+        first_contact(d - y, -u, -a, s_max)
+    } else {
+        None
+    };
     earliest(bottom, top)
 }
 
@@ -77,6 +88,44 @@ mod tests {
         // tiny gap, fast approach: relative precision kept
         let s = first_contact(1e-14, -10.0, -1.0, 1.0).unwrap();
         assert!((s / 1e-15 - 1.0).abs() < 1e-12, "{s}");
+    }
+
+    /// The wall contact with its square-root-free exits agrees with the earliest root of both
+    /// gaps taken unpruned, over random states, windows (an infinite one included) and grains
+    /// on a wall; only a root within round-off of the window's end may fall on either side.
+    #[test]
+    fn wall_contact_exits_agree_with_both_roots() {
+        let mut x = 0x2545f4914f6cdd1du64;
+        let mut r = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let d = 0.4;
+        let (mut hits, mut edge) = (0, 0);
+        for k in 0..200_000 {
+            let y = match k % 10 {
+                0 => -d,
+                1 => d,
+                _ => (2.0 * r() - 1.0) * d,
+            };
+            let (u, a) = (6.0 * r() - 3.0, 40.0 * r() - 20.0);
+            let s_max = if k % 50 == 0 { f64::INFINITY } else { 2.0 * r() };
+            let reference = earliest(first_contact(y + d, u, a, s_max), first_contact(d - y, -u, -a, s_max));
+            let got = first_wall_contact(y, u, a, d, s_max);
+            if got != reference {
+                // the only admissible difference: a root at the window's end up to round-off
+                let s = reference.or(got).unwrap().0;
+                assert!(
+                    (s - s_max).abs() <= 1e-12 * s_max,
+                    "y {y} u {u} a {a} s_max {s_max}: {got:?} vs {reference:?}"
+                );
+                edge += 1;
+            }
+            hits += got.is_some() as usize;
+        }
+        assert!(hits > 50_000 && edge <= 2, "{hits} hits, {edge} at the window's end");
     }
 
     #[test]
