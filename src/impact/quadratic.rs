@@ -35,20 +35,27 @@ pub fn first_contact(g0: f64, v: f64, a: f64, s_max: f64) -> Option<f64> {
 /// grain moves away from while accelerated away from it is out of reach: pruned without a root.
 #[inline]
 pub fn first_wall_contact(y: f64, u: f64, a: f64, d: f64, s_max: f64) -> Option<(f64, Side)> {
-    // the displacement at s_max: a gap open there has no root before it when it is concave, or
-    // still closing there (monotone on the window); then no square root is taken
+    // the displacement at s_max, shared by both gaps
     let dy = s_max * (u + 0.5 * a * s_max);
-    let bottom = if (u < 0.0 || a < 0.0) && !(y + d + dy > 0.0 && (a <= 0.0 || u + a * s_max <= 0.0)) {
+    let bottom = if (u < 0.0 || a < 0.0) && !open_to_end(y + d + dy, u, a, s_max) {
         first_contact(y + d, u, a, s_max)
     } else {
         None
     };
-    let top = if (u > 0.0 || a > 0.0) && !(d - y - dy > 0.0 && (a >= 0.0 || u + a * s_max >= 0.0)) {
+    let top = if (u > 0.0 || a > 0.0) && !open_to_end(d - y - dy, -u, -a, s_max) {
         first_contact(d - y, -u, -a, s_max)
     } else {
         None
     };
     earliest(bottom, top)
+}
+
+/// Whether a gap ≥ 0 at the window's start, with slope `v`, curvature `a` and value `g_end` at
+/// the window's end `s_max`, has no root before that end: open there and either concave or still
+/// closing (monotone on the window). Then no square root is taken.
+#[inline(always)]
+fn open_to_end(g_end: f64, v: f64, a: f64, s_max: f64) -> bool {
+    g_end > 0.0 && (a <= 0.0 || v + a * s_max <= 0.0)
 }
 
 /// The earlier of a bottom and a top contact time (bottom on a tie), with its wall.
@@ -95,13 +102,9 @@ mod tests {
     /// on a wall; only a root within round-off of the window's end may fall on either side.
     #[test]
     fn wall_contact_exits_agree_with_both_roots() {
-        let mut x = 0x2545f4914f6cdd1du64;
-        let mut r = || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 11) as f64 / (1u64 << 53) as f64
-        };
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
+        let mut r = || rng.random::<f64>();
         let d = 0.4;
         let (mut hits, mut edge) = (0, 0);
         for k in 0..200_000 {

@@ -87,15 +87,13 @@ mod tests {
             f64::NEG_INFINITY,
             f64::NAN,
         ];
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        use rand::{Rng, RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
         for _ in 0..200_000 {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            let x = f64::from_bits(state);
-            xs.push(x);
+            // doubles of every magnitude (uniform bit patterns)
+            xs.push(f64::from_bits(rng.next_u64()));
             // the ranges the solvers meet: period counts up to 1e6, halves included
-            let y = ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2e6;
+            let y = (rng.random::<f64>() - 0.5) * 2e6;
             xs.push(y);
             xs.push(y.trunc() + 0.5);
         }
