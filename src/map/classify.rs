@@ -648,10 +648,11 @@ impl<S: Solver> Run<S> {
                         if ring.len() > 0 {
                             ring.back_mut(0).stick = true;
                         }
-                        prev_pt = None; // the map is not smooth across riding a wall
-                                        // before the verdict the exponent is that of the stretch since the last
-                                        // stick; after it, the smooth stretches between sticks are accumulated
-                                        // (the stuck motion itself maps a neighbourhood onto one release point)
+                        // the map is not smooth across riding a wall
+                        prev_pt = None;
+                        // before the verdict the exponent is that of the stretch since the last
+                        // stick; after it, the smooth stretches between sticks are accumulated
+                        // (the stuck motion itself maps a neighbourhood onto one release point)
                         if chaotic_at.is_none() {
                             lyap = LyapunovBlocks::new();
                         }

@@ -30,17 +30,9 @@ impl ImpactPoint {
     /// [`Event::Impact`]); the point's time is `t − origin` in internal units.
     pub fn from_impact<S: Solver>(s: &S, side: Side, t: &PhaseTime, u_in: f64, u_out: f64, origin: &PhaseTime) -> Self {
         let tau = t.tau;
-        let w = s.wall_velocity(tau);
-        let g = s.column().g;
-        ImpactPoint {
-            t: t.since(origin, s.period()),
-            side,
-            v_out: u_out + w,
-            v_in: u_in + w,
-            wall_v: w,
-            // y″ = −g − Aα″
-            wall_a: -g - s.rel_accel(s.piece_of(tau), tau),
-        }
+        // y″ = −g − Aα″
+        let wall_a = -s.column().g - s.rel_accel(s.piece_of(tau), tau);
+        Self::with_wall(s, side, t, u_in, u_out, s.wall_velocity(tau), wall_a, origin)
     }
 
     /// From a map's [`Event::Impact`] (its wall velocity and acceleration, taken from the
@@ -57,7 +49,22 @@ impl ImpactPoint {
         origin: &PhaseTime,
     ) -> Self {
         // the event's wall velocity carries the sawtooth's kick, which is not a wall motion
-        let w = wall_v - s.kick(side);
+        Self::with_wall(s, side, t, u_in, u_out, wall_v - s.kick(side), wall_a, origin)
+    }
+
+    /// The point with the wall's velocity `w` (its motion alone) and acceleration `wall_a`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn with_wall<S: Solver>(
+        s: &S,
+        side: Side,
+        t: &PhaseTime,
+        u_in: f64,
+        u_out: f64,
+        w: f64,
+        wall_a: f64,
+        origin: &PhaseTime,
+    ) -> Self {
         ImpactPoint { t: t.since(origin, s.period()), side, v_out: u_out + w, v_in: u_in + w, wall_v: w, wall_a }
     }
 }
