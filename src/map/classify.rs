@@ -7,7 +7,9 @@
 //! Lyapunov exponent of the impact map over the impacts since `warmup` decides: above
 //! `lyap_threshold` per impact the orbit is chaotic; otherwise the run goes on to `cap`. A
 //! chaotic run then goes on for `confirm` impacts looking for cycles (long transients), and, if
-//! asked, until the standard error of λ₁ is at most `lyap_rel_se`·|λ₁|.
+//! asked, until the standard error of λ₁ is at most `lyap_rel_se`·|λ₁|. At a point classified
+//! from several initial conditions, a run that follows a stable cycle found from an earlier one,
+//! and converges onto it, joins it (`Joiner`).
 use super::bounce::{Bouncer, Event};
 use super::cycle::run_cycle;
 use super::jacobian::{cycle_product, impact_jacobian, multipliers, Estimate, ImpactPoint, LyapunovBlocks};
@@ -318,6 +320,12 @@ const CONFIRM_CHECK_EVERY: u64 = 64;
 const NEWTON_TOL: f64 = 1e-4;
 /// Newton steps tried on a cycle.
 const NEWTON_ITERS: usize = 6;
+/// A run that follows a stable cycle already found from an earlier initial condition at the
+/// same point, impact by impact over two whole passes of it, each impact within this distance
+/// (phase in periods, velocity in [`Speeds::both_quarters`]) times 1 − |μ₁| (μ₁ the cycle's
+/// leading multiplier), and converging onto it, has reached it (`Joiner::push`). The
+/// neighbourhood shrinks as the cycle nears a bifurcation.
+const JOIN_TOL: f64 = 1e-3;
 
 /// Newton may land on a shorter cycle that the long one repeats (a period-1 orbit is a fixed
 /// point of the two-period map too): reduce to the shortest sub-cycle that repeats to 1e-8.
@@ -483,7 +491,7 @@ struct Rec {
 
 /// Classify the orbit from `state`.
 pub fn classify_from<S: Solver>(solver: &S, rn: f64, state: VState, p: &ClassifyParams) -> Orbit {
-    Run::new(solver, rn, state, p).go(solver, rn, p).0
+    Run::new(solver, rn, state, p).go(solver, rn, p, &[]).0
 }
 
 /// The state of a classification run between its calls: the grain, its recent impacts and
@@ -498,6 +506,89 @@ struct Run<S: Solver> {
     prev_pt: Option<(PhaseTime, ImpactPoint)>,
     releases: Vec<(Side, PhaseTime, u64)>,
     next_newton: u64,
+    /// The cycle of a periodic verdict without riding (empty otherwise).
+    cycle: Vec<Rec>,
+}
+
+/// A stable cycle without riding found from one initial condition of a point (index `from`),
+/// which a run from a later one may join.
+struct Known {
+    orbit: Orbit,
+    cycle: Vec<Rec>,
+    from: u64,
+    /// `JOIN_TOL`·(1 − |μ₁|)
+    tol: f64,
+    /// (1 + |μ₁|)/2
+    contraction: f64,
+}
+
+/// Where a run stands against one known cycle: impacts in a row that matched its points in
+/// order from its first, the largest deviation over the pass under way and over the one before.
+#[derive(Clone, Copy, Default)]
+struct Follow {
+    n: usize,
+    dev: f64,
+    prev: f64,
+}
+
+/// Whether a run is following a known cycle, and converging onto it.
+struct Joiner<'k> {
+    known: &'k [&'k Known],
+    follow: Vec<Follow>,
+    period: f64,
+    vscale: f64,
+}
+
+impl<'k> Joiner<'k> {
+    fn new(known: &'k [&'k Known], period: f64, vscale: f64) -> Joiner<'k> {
+        Joiner { known, follow: vec![Follow::default(); known.len()], period, vscale }
+    }
+
+    /// Deviation of impact `a` from the cycle's point `b` (phase in periods, velocity in the
+    /// run's unit), infinite on another wall.
+    fn deviation(&self, a: &Rec, b: &Rec) -> f64 {
+        if a.side != b.side {
+            return f64::INFINITY;
+        }
+        let mut dph = (a.t.tau - b.t.tau).abs();
+        dph = dph.min(self.period - dph);
+        (dph / self.period).max((a.u_out - b.u_out).abs() / self.vscale)
+    }
+
+    /// Take the run's newest impact; the cycle it has now reached, if any: followed for two
+    /// whole passes within the cycle's tolerance, the second's largest deviation at most
+    /// (1 + |μ₁|)/2 times the first's (a run that only passes near the cycle does not contract).
+    #[inline]
+    fn push(&mut self, r: &Rec) -> Option<&'k Known> {
+        for (k, c) in self.known.iter().enumerate() {
+            let m = c.cycle.len();
+            let mut f = self.follow[k];
+            let mut d = if f.n > 0 { self.deviation(r, &c.cycle[f.n % m]) } else { f64::INFINITY };
+            if !(d <= c.tol) {
+                // a match starts at the cycle's first point
+                f = Follow::default();
+                d = self.deviation(r, &c.cycle[0]);
+            }
+            if d <= c.tol {
+                f.n += 1;
+                f.dev = f.dev.max(d);
+                if f.n.is_multiple_of(m) {
+                    if f.n >= 2 * m && f.dev <= c.contraction * f.prev {
+                        return Some(c);
+                    }
+                    f.prev = f.dev;
+                    f.dev = 0.0;
+                }
+            }
+            self.follow[k] = f;
+        }
+        None
+    }
+
+    /// Riding a wall breaks any match.
+    fn reset(&mut self) {
+        self.follow.iter_mut().for_each(|f| *f = Follow::default());
+    }
 }
 
 impl<S: Solver> Run<S> {
@@ -513,6 +604,7 @@ impl<S: Solver> Run<S> {
             prev_pt: None,
             releases: Vec::new(),
             next_newton: 0,
+            cycle: Vec::new(),
         }
     }
 
@@ -542,15 +634,26 @@ impl<S: Solver> Run<S> {
         self.chaotic_at = None;
     }
 
-    /// Iterate to a verdict under `p`; the run is returned with it, to be taken on.
-    fn go(self, solver: &S, rn: f64, p: &ClassifyParams) -> (Orbit, Run<S>) {
+    /// Iterate to a verdict under `p`, or until the run joins one of the `known` cycles; the
+    /// run is returned with it, to be taken on.
+    fn go(self, solver: &S, rn: f64, p: &ClassifyParams, known: &[&Known]) -> (Orbit, Run<S>) {
         let period = solver.period();
         let g = solver.column().g;
         let vscale = Speeds::of(solver).both_quarters;
         let rule = sum_rule(solver, rn);
         let lyap_per_impact = |l: &LyapunovBlocks| l.lyapunov().exponents_per_impact().0;
-        let Run { mut b, mut ring, mut count, mut lyap, mut chaotic_at, mut prev_pt, mut releases, mut next_newton } =
-            self;
+        let Run {
+            mut b,
+            mut ring,
+            mut count,
+            mut lyap,
+            mut chaotic_at,
+            mut prev_pt,
+            mut releases,
+            mut next_newton,
+            mut cycle,
+        } = self;
+        let mut joiner = Joiner::new(known, period, vscale);
         let periodic_of = |n: i64, m: usize, sticks: bool, ring: &Recent| -> Option<Orbit> {
             if n < 1 || n > p.max_period as i64 {
                 return None;
@@ -566,7 +669,12 @@ impl<S: Solver> Run<S> {
                 match ev {
                     Event::Impact { side, t, u_in, u_out, wall_v, wall_a } => {
                         count += 1;
-                        ring.push(Rec { side, t, u_in, u_out, stick: false });
+                        let rec = Rec { side, t, u_in, u_out, stick: false };
+                        ring.push(rec);
+                        if let Some(k) = joiner.push(&rec) {
+                            cycle = k.cycle.clone();
+                            break 'run Orbit { impacts: count, ..k.orbit.clone() };
+                        }
                         // Lyapunov accumulation after the warm-up (reset across sticking); a chaotic run
                         // that is only confirming keeps the exponents of its verdict
                         let confirming = chaotic_at.is_some() && !(p.lyap_rel_se > 0.0);
@@ -586,6 +694,7 @@ impl<S: Solver> Run<S> {
                             {
                                 if repeats(&ring, m, p.tol, period, vscale) {
                                     if let Some(o) = periodic_of(n, m, false, &ring) {
+                                        cycle = if o.sticks { Vec::new() } else { ring.last(m) };
                                         break 'run Orbit { impacts: count, ..o };
                                     }
                                 } else if count >= next_newton {
@@ -599,6 +708,7 @@ impl<S: Solver> Run<S> {
                                             );
                                             let stable = o.multipliers.iter().all(|(re, im)| re.hypot(*im) < 1.0);
                                             if stable {
+                                                cycle = recs;
                                                 break 'run Orbit {
                                                     impacts: count + NEWTON_ITERS as u64 * m as u64,
                                                     ..o
@@ -645,6 +755,7 @@ impl<S: Solver> Run<S> {
                         }
                     }
                     Event::Stick { .. } => {
+                        joiner.reset();
                         if ring.len() > 0 {
                             ring.back_mut(0).stick = true;
                         }
@@ -684,7 +795,7 @@ impl<S: Solver> Run<S> {
             }
             Orbit::bare(Regime::Idle, Exponents::UNDEFINED, false, count)
         };
-        (orbit, Run { b, ring, count, lyap, chaotic_at, prev_pt, releases, next_newton })
+        (orbit, Run { b, ring, count, lyap, chaotic_at, prev_pt, releases, next_newton, cycle })
     }
 }
 
@@ -898,6 +1009,32 @@ pub struct Attractor {
     pub bottom_v_out: Vec<f64>,
 }
 
+/// Keep the cycle of `o`, reached from initial condition `from`, for the runs from later ones if
+/// it is a new stable cycle without riding.
+fn learn(known: &mut Vec<Known>, o: &Orbit, cycle: &[Rec], from: u64) {
+    let lead = o.multipliers.iter().map(|(re, im)| re.hypot(*im)).fold(0.0, f64::max);
+    let new = !known.iter().any(|k| {
+        k.orbit.period == o.period
+            && k.orbit.impacts_per_cycle == o.impacts_per_cycle
+            && k.orbit.top_v_out == o.top_v_out
+            && k.orbit.bottom_v_out == o.bottom_v_out
+    });
+    if o.period.is_some() && !o.sticks && !cycle.is_empty() && lead < 1.0 && new {
+        known.push(Known {
+            orbit: o.clone(),
+            cycle: cycle.to_vec(),
+            from,
+            tol: JOIN_TOL * (1.0 - lead),
+            contraction: 0.5 * (1.0 + lead),
+        });
+    }
+}
+
+/// The known cycles reached from initial conditions before `k`.
+fn before(known: &[Known], k: u64) -> Vec<&Known> {
+    known.iter().filter(|c| c.from < k).collect()
+}
+
 /// Classify from `ics` seeded initial conditions and group the outcomes into attractors (a
 /// chaotic run is re-run 4× longer when another initial condition found a periodic orbit):
 /// periodic orbits are one attractor when their regime, period, cycle length and velocities
@@ -909,27 +1046,39 @@ pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &Classi
     // chaotic attractor's are refined afterwards, from one run
     let short = ClassifyParams { lyap_rel_se: 0.0, ..*p };
     let long = short.lengthened(4);
-    // the chaotic runs are kept while they can still be taken on under the longer limits
-    let (mut orbits, mut runs): (Vec<Orbit>, Vec<Option<Run<S>>>) = (0..ics)
-        .map(|k| {
-            let (o, run) = Run::new(s, rn, initial_state(s, seed, k), &short).go(s, rn, &short);
-            let keep = o.regime == Regime::Chaotic && run.resumable_under(&short, &long);
-            (o, keep.then_some(run))
-        })
-        .unzip();
+    // the chaotic runs are kept while they can still be taken on under the longer limits. A run
+    // that follows a stable cycle found from an earlier initial condition for a whole cycle has
+    // reached it: it joins that attractor, whose values are the earlier run's (an attractor's
+    // values are its first run's)
+    let mut known: Vec<Known> = Vec::new();
+    let (mut orbits, mut runs): (Vec<Orbit>, Vec<Option<Run<S>>>) = (Vec::new(), Vec::new());
+    for k in 0..ics {
+        let (o, run) = Run::new(s, rn, initial_state(s, seed, k), &short).go(s, rn, &short, &before(&known, k));
+        learn(&mut known, &o, &run.cycle, k);
+        let keep = o.regime == Regime::Chaotic && run.resumable_under(&short, &long);
+        orbits.push(o);
+        runs.push(keep.then_some(run));
+    }
     // chaotic transients: where another initial condition reached a periodic orbit, a chaotic
     // verdict must survive a 4× longer run (warm-up, probes, cap and confirmation), which
     // takes on the short run where it stopped when it can (the same run as a fresh one)
     if orbits.iter().any(|o| o.period.is_some()) {
         for (k, o) in orbits.iter_mut().enumerate() {
             if o.regime == Regime::Chaotic {
-                *o = match runs[k].take() {
+                let (long_o, run) = match runs[k].take() {
                     Some(mut run) => {
                         run.reopen();
-                        run.go(s, rn, &long).0
+                        run.go(s, rn, &long, &before(&known, k as u64))
                     }
-                    None => classify_from(s, rn, initial_state(s, seed, k as u64), &long),
+                    None => Run::new(s, rn, initial_state(s, seed, k as u64), &long).go(
+                        s,
+                        rn,
+                        &long,
+                        &before(&known, k as u64),
+                    ),
                 };
+                learn(&mut known, &long_o, &run.cycle, k as u64);
+                *o = long_o;
             }
         }
     }
@@ -941,7 +1090,7 @@ pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &Classi
             if o.regime != Regime::Chaotic {
                 continue;
             }
-            *o = classify_from(s, rn, initial_state(s, seed, k as u64), p);
+            *o = Run::new(s, rn, initial_state(s, seed, k as u64), p).go(s, rn, p, &before(&known, k as u64)).0;
             if o.regime == Regime::Chaotic {
                 refined = Some(o.lyap);
                 break;
@@ -998,6 +1147,7 @@ mod tests {
     use super::*;
     use crate::impact::{Column, SineSolver};
     use crate::wall::Sine;
+    use approx::assert_relative_eq;
 
     /// A chaotic run taken on under the 4× limits ends exactly as a fresh run under them: same
     /// verdict, exponents, cycle and impact count, over sine points where chaos and periodic
@@ -1014,12 +1164,12 @@ mod tests {
                 let s = SineSolver::new(Sine { amp, omega: zeta / amp }, Column::new(1.8, 1.0));
                 for k in 0..4 {
                     let st = initial_state(&s, (i * 20 + j) as u64, k);
-                    let (o, mut run) = Run::new(&s, 0.8, st, &short).go(&s, 0.8, &short);
+                    let (o, mut run) = Run::new(&s, 0.8, st, &short).go(&s, 0.8, &short, &[]);
                     if o.regime != Regime::Chaotic || !run.resumable_under(&short, &long) {
                         continue;
                     }
                     run.reopen();
-                    let resumed = run.go(&s, 0.8, &long).0;
+                    let resumed = run.go(&s, 0.8, &long, &[]).0;
                     let fresh = classify_from(&s, 0.8, st, &long);
                     assert_eq!(resumed, fresh, "A = {amp}, ζ = {zeta}, initial condition {k}");
                     compared += 1;
@@ -1028,6 +1178,52 @@ mod tests {
             }
         }
         assert!(compared >= 40 && ended_periodic >= 1, "{compared} runs compared, {ended_periodic} periodic");
+    }
+
+    /// A run that reaches a stable cycle found from an earlier initial condition joins that
+    /// attractor. At this sine pixel of the 400 × 400 A–ζ map one run is still called chaotic at
+    /// the verdict of the 4× limits: a transient converging onto the period-T cycle, where a long
+    /// confirmation ends it, as it ends every run of the point. The point is then one both_T
+    /// attractor, with the values of the first initial condition's run.
+    #[test]
+    fn a_run_that_reaches_a_known_cycle_joins_it() {
+        let (amp, zeta) = (0.055625, 2.845625);
+        let s = SineSolver::new(Sine { amp, omega: zeta / amp }, Column::new(1.8, 1.0));
+        let seed = mix(1, 208 * 400 + 44);
+        let p = ClassifyParams::default();
+        let long = p.lengthened(4);
+        let confirmed = ClassifyParams { confirm: 200_000, ..long };
+        let ic = |k| initial_state(&s, seed, k);
+        assert!((0..4).any(|k| classify_from(&s, 0.8, ic(k), &long).regime == Regime::Chaotic));
+        let first = classify_from(&s, 0.8, ic(0), &p);
+        assert_eq!(first.regime, Regime::BothT);
+        for k in 0..4 {
+            let o = classify_from(&s, 0.8, ic(k), &confirmed);
+            assert_eq!(o.regime, Regime::BothT, "initial condition {k}");
+            assert_relative_eq!(o.top_v_out[0], first.top_v_out[0], max_relative = 1e-8);
+        }
+        let att = classify_point(&s, 0.8, 4, seed, &p);
+        assert_eq!(att.len(), 1, "{att:?}");
+        assert_eq!((att[0].regime, att[0].basin_fraction), (Regime::BothT, 1.0));
+        assert_eq!((&att[0].top_v_out, &att[0].bottom_v_out), (&first.top_v_out, &first.bottom_v_out));
+    }
+
+    /// Two distinct stable cycles a few 10⁻³ apart in velocity (periods 12T and 4T at this sine
+    /// pixel) stay two attractors: a run converging onto one passes close to the other, but not
+    /// within the join's neighbourhood of it.
+    #[test]
+    fn nearby_distinct_cycles_are_not_joined() {
+        let (amp, zeta) = (0.439375, 1.641875);
+        let s = SineSolver::new(Sine { amp, omega: zeta / amp }, Column::new(1.8, 1.0));
+        let seed = mix(1, 101 * 400 + 351);
+        let p = ClassifyParams::default();
+        let runs: Vec<Orbit> = (0..4).map(|k| classify_from(&s, 0.8, initial_state(&s, seed, k), &p)).collect();
+        assert_eq!((runs[2].period, runs[3].period), (Some(12), Some(4)));
+        let att = classify_point(&s, 0.8, 4, seed, &p);
+        for n in [12, 4] {
+            let a = att.iter().find(|a| a.period == Some(n)).unwrap_or_else(|| panic!("no period {n}: {att:?}"));
+            assert_eq!(a.basin_fraction, 0.25);
+        }
     }
 
     /// A run that confirmed its verdict, or reached it after the longer warm-up, is not taken on.
@@ -1041,7 +1237,7 @@ mod tests {
             .find(|&st| classify_from(&s, 0.8, st, &base).regime == Regime::Chaotic)
             .expect("a chaotic initial condition");
         let long = ClassifyParams { warmup: 800, early_probe: 1800, probe: 4000, cap: 16000, confirm: 0, ..base };
-        let (o, run) = Run::new(&s, 0.8, st, &base).go(&s, 0.8, &base);
+        let (o, run) = Run::new(&s, 0.8, st, &base).go(&s, 0.8, &base, &[]);
         assert_eq!(o.regime, Regime::Chaotic);
         assert!(run.resumable_under(&base, &long));
         // after the longer warm-up
@@ -1050,7 +1246,7 @@ mod tests {
         assert!(!run.resumable_under(&base, &ClassifyParams { tol: 1e-9, ..long }));
         // a confirmed verdict
         let confirmed = ClassifyParams { confirm: 100, ..base };
-        let (o, run) = Run::new(&s, 0.8, st, &confirmed).go(&s, 0.8, &confirmed);
+        let (o, run) = Run::new(&s, 0.8, st, &confirmed).go(&s, 0.8, &confirmed, &[]);
         assert_eq!(o.regime, Regime::Chaotic);
         assert!(!run.resumable_under(&confirmed, &ClassifyParams { confirm: 400, ..long }));
     }
