@@ -1047,9 +1047,9 @@ pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &Classi
     let short = ClassifyParams { lyap_rel_se: 0.0, ..*p };
     let long = short.lengthened(4);
     // the chaotic runs are kept while they can still be taken on under the longer limits. A run
-    // that follows a stable cycle found from an earlier initial condition for a whole cycle has
-    // reached it: it joins that attractor, whose values are the earlier run's (an attractor's
-    // values are its first run's)
+    // that converges onto a stable cycle found from an earlier initial condition (`Joiner`)
+    // joins that attractor, whose values are the earlier run's (an attractor's values are its
+    // first run's)
     let mut known: Vec<Known> = Vec::new();
     let (mut orbits, mut runs): (Vec<Orbit>, Vec<Option<Run<S>>>) = (Vec::new(), Vec::new());
     for k in 0..ics {
@@ -1065,17 +1065,13 @@ pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &Classi
     if orbits.iter().any(|o| o.period.is_some()) {
         for (k, o) in orbits.iter_mut().enumerate() {
             if o.regime == Regime::Chaotic {
+                let earlier = before(&known, k as u64);
                 let (long_o, run) = match runs[k].take() {
                     Some(mut run) => {
                         run.reopen();
-                        run.go(s, rn, &long, &before(&known, k as u64))
+                        run.go(s, rn, &long, &earlier)
                     }
-                    None => Run::new(s, rn, initial_state(s, seed, k as u64), &long).go(
-                        s,
-                        rn,
-                        &long,
-                        &before(&known, k as u64),
-                    ),
+                    None => Run::new(s, rn, initial_state(s, seed, k as u64), &long).go(s, rn, &long, &earlier),
                 };
                 learn(&mut known, &long_o, &run.cycle, k as u64);
                 *o = long_o;
