@@ -328,7 +328,10 @@ const NEWTON_ITERS: usize = 6;
 const JOIN_TOL: f64 = 1e-3;
 
 /// Newton may land on a shorter cycle that the long one repeats (a period-1 orbit is a fixed
-/// point of the two-period map too): reduce to the shortest sub-cycle that repeats to 1e-8.
+/// point of the two-period map too): reduce to the shortest sub-cycle that repeats to 1e-6, the
+/// tolerance at which the cycle search takes a shorter cycle for one still converging. The
+/// parts of a long cycle that Newton closed to `tol` agree only to about tol/|1 − μᵐ| (about
+/// 1e-8 of a period for a multiplier near −0.8); the caller converges the sub-cycle on its own.
 fn shortest_subcycle(recs: Vec<Rec>, n: i64, period: f64, vscale: f64) -> (Vec<Rec>, i64) {
     let m = recs.len();
     for k in 1..m {
@@ -339,7 +342,7 @@ fn shortest_subcycle(recs: Vec<Rec>, n: i64, period: f64, vscale: f64) -> (Vec<R
             let (a, b) = (&recs[j], &recs[j + k]);
             let mut dph = (a.t.tau - b.t.tau).abs();
             dph = dph.min(period - dph);
-            a.side == b.side && dph <= 1e-8 * period && (a.u_out - b.u_out).abs() <= 1e-8 * vscale
+            a.side == b.side && dph <= 1e-6 * period && (a.u_out - b.u_out).abs() <= 1e-6 * vscale
         });
         if same {
             return (recs[..k].to_vec(), n * k as i64 / m as i64);
@@ -544,15 +547,8 @@ impl<'k> Joiner<'k> {
         Joiner { known, follow: vec![Follow::default(); known.len()], period, vscale }
     }
 
-    /// Deviation of impact `a` from the cycle's point `b` (phase in periods, velocity in the
-    /// run's unit), infinite on another wall.
     fn deviation(&self, a: &Rec, b: &Rec) -> f64 {
-        if a.side != b.side {
-            return f64::INFINITY;
-        }
-        let mut dph = (a.t.tau - b.t.tau).abs();
-        dph = dph.min(self.period - dph);
-        (dph / self.period).max((a.u_out - b.u_out).abs() / self.vscale)
+        deviation(a, b, self.period, self.vscale)
     }
 
     /// Take the run's newest impact; the cycle it has now reached, if any: followed for two
@@ -703,6 +699,12 @@ impl<S: Solver> Run<S> {
                                     if n >= 1 && n <= p.max_period as i64 && !cyc.iter().any(|r| r.stick) {
                                         if let Some(recs) = refine_cycle(solver, rn, g, &cyc, n, p, period, vscale) {
                                             let (recs, n) = shortest_subcycle(recs, n, period, vscale);
+                                            // a shorter cycle: converged on its own, to the tolerance
+                                            let recs = if recs.len() < m {
+                                                refine_cycle(solver, rn, g, &recs, n, p, period, vscale).unwrap_or(recs)
+                                            } else {
+                                                recs
+                                            };
                                             let o = periodic_orbit(
                                                 solver, rn, g, &recs, n as u32, false, period, vscale, rule,
                                             );
@@ -1009,24 +1011,37 @@ pub struct Attractor {
     pub bottom_v_out: Vec<f64>,
 }
 
+/// Deviation of impact `a` from a cycle's point `b`: phase in periods, velocity in `vscale`;
+/// infinite on another wall.
+fn deviation(a: &Rec, b: &Rec, period: f64, vscale: f64) -> f64 {
+    if a.side != b.side {
+        return f64::INFINITY;
+    }
+    let mut dph = (a.t.tau - b.t.tau).abs();
+    dph = dph.min(period - dph);
+    (dph / period).max((a.u_out - b.u_out).abs() / vscale)
+}
+
 /// Keep the cycle of `o`, reached from initial condition `from`, for the runs from later ones if
-/// it is a new stable cycle without riding.
-fn learn(known: &mut Vec<Known>, o: &Orbit, cycle: &[Rec], from: u64) {
+/// it is a new stable cycle without riding, and no shorter cycle's repetition lies within its
+/// join neighbourhood: a cycle whose parts k impacts apart agree to that tolerance (two passes of
+/// a slowly converging shorter cycle, or a distinct cycle next to one) cannot be told apart from
+/// it by a run that comes that close.
+fn learn(known: &mut Vec<Known>, o: &Orbit, cycle: &[Rec], from: u64, period: f64, vscale: f64) {
     let lead = o.multipliers.iter().map(|(re, im)| re.hypot(*im)).fold(0.0, f64::max);
+    let tol = JOIN_TOL * (1.0 - lead);
+    let m = cycle.len();
+    let repeats_shorter = (1..m).any(|k| {
+        m.is_multiple_of(k) && (0..m).all(|j| deviation(&cycle[j], &cycle[(j + k) % m], period, vscale) <= tol)
+    });
     let new = !known.iter().any(|k| {
         k.orbit.period == o.period
             && k.orbit.impacts_per_cycle == o.impacts_per_cycle
             && k.orbit.top_v_out == o.top_v_out
             && k.orbit.bottom_v_out == o.bottom_v_out
     });
-    if o.period.is_some() && !o.sticks && !cycle.is_empty() && lead < 1.0 && new {
-        known.push(Known {
-            orbit: o.clone(),
-            cycle: cycle.to_vec(),
-            from,
-            tol: JOIN_TOL * (1.0 - lead),
-            contraction: 0.5 * (1.0 + lead),
-        });
+    if o.period.is_some() && !o.sticks && !cycle.is_empty() && lead < 1.0 && new && !repeats_shorter {
+        known.push(Known { orbit: o.clone(), cycle: cycle.to_vec(), from, tol, contraction: 0.5 * (1.0 + lead) });
     }
 }
 
@@ -1046,6 +1061,7 @@ pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &Classi
     // chaotic attractor's are refined afterwards, from one run
     let short = ClassifyParams { lyap_rel_se: 0.0, ..*p };
     let long = short.lengthened(4);
+    let (period, run_scale) = (s.period(), Speeds::of(s).both_quarters);
     // the chaotic runs are kept while they can still be taken on under the longer limits. A run
     // that converges onto a stable cycle found from an earlier initial condition (`Joiner`)
     // joins that attractor, whose values are the earlier run's (an attractor's values are its
@@ -1054,7 +1070,7 @@ pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &Classi
     let (mut orbits, mut runs): (Vec<Orbit>, Vec<Option<Run<S>>>) = (Vec::new(), Vec::new());
     for k in 0..ics {
         let (o, run) = Run::new(s, rn, initial_state(s, seed, k), &short).go(s, rn, &short, &before(&known, k));
-        learn(&mut known, &o, &run.cycle, k);
+        learn(&mut known, &o, &run.cycle, k, period, run_scale);
         let keep = o.regime == Regime::Chaotic && run.resumable_under(&short, &long);
         orbits.push(o);
         runs.push(keep.then_some(run));
@@ -1073,7 +1089,7 @@ pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &Classi
                     }
                     None => Run::new(s, rn, initial_state(s, seed, k as u64), &long).go(s, rn, &long, &earlier),
                 };
-                learn(&mut known, &long_o, &run.cycle, k as u64);
+                learn(&mut known, &long_o, &run.cycle, k as u64, period, run_scale);
                 *o = long_o;
             }
         }
@@ -1141,8 +1157,8 @@ pub fn classify_point<S: Solver>(s: &S, rn: f64, ics: u64, seed: u64, p: &Classi
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::impact::{Column, SineSolver};
-    use crate::wall::Sine;
+    use crate::impact::{Column, ParabolicSolver, SineSolver};
+    use crate::wall::{Parabolic, Sine};
     use approx::assert_relative_eq;
 
     /// A chaotic run taken on under the 4× limits ends exactly as a fresh run under them: same
@@ -1220,6 +1236,64 @@ mod tests {
             let a = att.iter().find(|a| a.period == Some(n)).unwrap_or_else(|| panic!("no period {n}: {att:?}"));
             assert_eq!(a.basin_fraction, 0.25);
         }
+    }
+
+    /// A cycle is reported at its own period. Under the 4× limits the first run at this point
+    /// (parabolic β = 0.8) is handed to Newton's method as a 42-impact, 8T candidate: the
+    /// alternating approach (multiplier −0.78 per 4T) repeats over 8T first. Newton converges
+    /// onto the 4T orbit traversed twice, whose halves then agree only to ~1e-8; it is reduced to
+    /// the 21-impact 4T cycle that the point's other runs reach, with the multiplier whose square
+    /// the 8T view had.
+    #[test]
+    fn a_doubled_cycle_is_reported_at_its_own_period() {
+        let (beta, amp, zeta) = (0.8, 0.4925, 2.5625);
+        let s = ParabolicSolver::new(Parabolic::new(amp, zeta / amp, beta), Column::new(1.8, 1.0));
+        let seed = mix(1, 7 * 90_000 + 137 * 300 + 295);
+        let long = ClassifyParams::default().lengthened(4);
+        let first = classify_from(&s, 0.8, initial_state(&s, seed, 0), &long);
+        let other = classify_from(&s, 0.8, initial_state(&s, seed, 2), &long);
+        assert_eq!((other.period, other.impacts_per_cycle), (Some(4), Some(21)));
+        assert_eq!((first.period, first.impacts_per_cycle), (Some(4), Some(21)), "{first:?}");
+        assert_relative_eq!(first.multipliers[0].0, other.multipliers[0].0, max_relative = 1e-8);
+        for (a, b) in first.top_v_out.iter().zip(&other.top_v_out) {
+            assert_relative_eq!(*a, *b, max_relative = 1e-9);
+        }
+    }
+
+    /// A cycle whose parts k impacts apart agree within its join neighbourhood (two passes of a
+    /// shorter cycle seen before they converged) is not offered for joining; the shorter cycle,
+    /// and a cycle whose halves differ by more, are.
+    #[test]
+    fn a_cycle_that_repeats_a_shorter_one_is_not_joinable() {
+        let (period, vscale) = (1.0, 2.0);
+        let rec = |k: usize, du: f64| Rec {
+            side: if k.is_multiple_of(2) { Side::Bottom } else { Side::Top },
+            t: PhaseTime { n: k as i64 / 2, tau: 0.1 + 0.4 * (k % 2) as f64 },
+            u_in: -1.0,
+            u_out: 1.0 + 0.25 * (k % 2) as f64 + du,
+            stick: false,
+        };
+        let orbit = |m: usize, mu: f64| Orbit {
+            regime: Regime::Periodic,
+            period: Some(m as u32 / 2),
+            impacts_per_cycle: Some(m as u32),
+            lyap: Exponents::UNDEFINED,
+            multipliers: vec![(mu, 0.0), (0.0, 0.0)],
+            top_v_out: vec![m as f64],
+            bottom_v_out: vec![],
+            sticks: false,
+            impacts: 0,
+        };
+        // tolerance 1e-3 · (1 − 0.6) = 4e-4 (velocities in units of vscale)
+        let doubled: Vec<Rec> = (0..4).map(|k| rec(k, if k >= 2 { 1e-4 } else { 0.0 })).collect();
+        let distinct: Vec<Rec> = (0..4).map(|k| rec(k, if k >= 2 { 1e-2 } else { 0.0 })).collect();
+        let short: Vec<Rec> = (0..2).map(|k| rec(k, 0.0)).collect();
+        let mut known = Vec::new();
+        learn(&mut known, &orbit(4, 0.6), &doubled, 0, period, vscale);
+        assert!(known.is_empty());
+        learn(&mut known, &orbit(4, 0.6), &distinct, 0, period, vscale);
+        learn(&mut known, &orbit(2, 0.6), &short, 0, period, vscale);
+        assert_eq!(known.len(), 2);
     }
 
     /// A run that confirmed its verdict, or reached it after the longer warm-up, is not taken on.
