@@ -340,9 +340,7 @@ fn shortest_subcycle(recs: Vec<Rec>, n: i64, period: f64, vscale: f64) -> (Vec<R
         }
         let same = (0..m - k).all(|j| {
             let (a, b) = (&recs[j], &recs[j + k]);
-            let mut dph = (a.t.tau - b.t.tau).abs();
-            dph = dph.min(period - dph);
-            a.side == b.side && dph <= 1e-6 * period && (a.u_out - b.u_out).abs() <= 1e-6 * vscale
+            a.side == b.side && phase_gap(a, b, period) <= 1e-6 * period && (a.u_out - b.u_out).abs() <= 1e-6 * vscale
         });
         if same {
             return (recs[..k].to_vec(), n * k as i64 / m as i64);
@@ -547,10 +545,6 @@ impl<'k> Joiner<'k> {
         Joiner { known, follow: vec![Follow::default(); known.len()], period, vscale }
     }
 
-    fn deviation(&self, a: &Rec, b: &Rec) -> f64 {
-        deviation(a, b, self.period, self.vscale)
-    }
-
     /// Take the run's newest impact; the cycle it has now reached, if any: followed for two
     /// whole passes within the cycle's tolerance, the second's largest deviation at most
     /// (1 + |μ₁|)/2 times the first's (a run that only passes near the cycle does not contract).
@@ -559,11 +553,12 @@ impl<'k> Joiner<'k> {
         for (k, c) in self.known.iter().enumerate() {
             let m = c.cycle.len();
             let mut f = self.follow[k];
-            let mut d = if f.n > 0 { self.deviation(r, &c.cycle[f.n % m]) } else { f64::INFINITY };
+            let dev = |p: &Rec| deviation(r, p, self.period, self.vscale);
+            let mut d = if f.n > 0 { dev(&c.cycle[f.n % m]) } else { f64::INFINITY };
             if !(d <= c.tol) {
                 // a match starts at the cycle's first point
                 f = Follow::default();
-                d = self.deviation(r, &c.cycle[0]);
+                d = dev(&c.cycle[0]);
             }
             if d <= c.tol {
                 f.n += 1;
@@ -833,13 +828,9 @@ fn repeats_by(ring: &Recent, m: usize, k: usize, tol: f64, period: f64, vscale: 
     let scale = if period.is_finite() { period } else { 1.0 };
     (0..m).all(|j| {
         let (a, b) = (ring.back(j), ring.back(j + k));
-        let mut dph = (a.t.tau - b.t.tau).abs();
-        if period.is_finite() {
-            dph = dph.min(period - dph);
-        }
         a.side == b.side
             && (!stick || a.stick == b.stick)
-            && dph <= tol * scale
+            && phase_gap(a, b, period) <= tol * scale
             && (a.u_out - b.u_out).abs() <= tol * vscale
     })
 }
@@ -1017,9 +1008,15 @@ fn deviation(a: &Rec, b: &Rec, period: f64, vscale: f64) -> f64 {
     if a.side != b.side {
         return f64::INFINITY;
     }
-    let mut dph = (a.t.tau - b.t.tau).abs();
-    dph = dph.min(period - dph);
-    (dph / period).max((a.u_out - b.u_out).abs() / vscale)
+    (phase_gap(a, b, period) / period).max((a.u_out - b.u_out).abs() / vscale)
+}
+
+/// Phase distance of two impacts, the shorter way round the period (the plain difference
+/// without one).
+#[inline(always)]
+fn phase_gap(a: &Rec, b: &Rec, period: f64) -> f64 {
+    let d = (a.t.tau - b.t.tau).abs();
+    d.min(period - d)
 }
 
 /// Keep the cycle of `o`, reached from initial condition `from`, for the runs from later ones if
