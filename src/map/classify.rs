@@ -645,12 +645,11 @@ impl<S: Solver> Run<S> {
             mut cycle,
         } = self;
         let mut joiner = Joiner::new(known, period, vscale);
-        let periodic_of = |n: i64, m: usize, sticks: bool, ring: &Recent| -> Option<Orbit> {
+        let periodic_of = |n: i64, recs: &[Rec], sticks: bool| -> Option<Orbit> {
             if n < 1 || n > p.max_period as i64 {
                 return None;
             }
-            let recs = ring.last(m);
-            Some(periodic_orbit(solver, rn, g, &recs, n as u32, sticks, period, vscale, rule))
+            Some(periodic_orbit(solver, rn, g, recs, n as u32, sticks, period, vscale, rule))
         };
         let chaotic = |l: &LyapunovBlocks, status: LyapunovStatus, count: u64| {
             Orbit::bare(Regime::Chaotic, run_exponents(l, rule, Some(status)), false, count)
@@ -684,8 +683,9 @@ impl<S: Solver> Run<S> {
                             if let Some((n, m)) = find_cycle(&ring, NEWTON_TOL.max(p.tol), p.max_cycle, period, vscale)
                             {
                                 if repeats(&ring, m, p.tol, period, vscale) {
-                                    if let Some(o) = periodic_of(n, m, false, &ring) {
-                                        cycle = if o.sticks { Vec::new() } else { ring.last(m) };
+                                    let recs = ring.last(m);
+                                    if let Some(o) = periodic_of(n, &recs, false) {
+                                        cycle = if o.sticks { Vec::new() } else { recs };
                                         break 'run Orbit { impacts: count, ..o };
                                     }
                                 } else if count >= next_newton {
@@ -774,7 +774,7 @@ impl<S: Solver> Run<S> {
                             let n = t.n - t0.n;
                             let m = (count - c0) as usize;
                             if m >= 1 && m <= ring.len() {
-                                if let Some(o) = periodic_of(n, m, true, &ring) {
+                                if let Some(o) = periodic_of(n, &ring.last(m), true) {
                                     break 'run Orbit { impacts: count, ..o };
                                 }
                             }
