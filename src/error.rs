@@ -24,7 +24,13 @@ pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
     pub fn range(field: &str, value: impl std::fmt::Display, allowed: &str) -> Self {
-        Error::OutOfRange { field: field.to_string(), value: value.to_string(), allowed: allowed.to_string() }
+        // a float's plain decimal form can run to hundreds of digits (1e-300): shortened
+        let v = value.to_string();
+        let v = match v.parse::<f64>() {
+            Ok(x) if v.len() > 12 && v.contains('.') && x.is_finite() => short(x),
+            _ => v,
+        };
+        Error::OutOfRange { field: field.to_string(), value: v, allowed: allowed.to_string() }
     }
     pub fn invalid(field: &str, message: impl Into<String>) -> Self {
         Error::Invalid { field: field.to_string(), message: message.into() }
@@ -44,18 +50,16 @@ pub fn check_range(field: &str, value: f64, lo: f64, lo_open: bool, hi: f64, hi_
     }
     let l = if lo_open { "(" } else { "[" };
     let r = if hi_open { ")" } else { "]" };
-    let fmt = |x: f64| {
-        if x.is_infinite() {
-            if x > 0.0 {
-                "inf".to_string()
-            } else {
-                "-inf".to_string()
-            }
-        } else {
-            format!("{x}")
-        }
-    };
-    Err(Error::range(field, short(value), &format!("{l}{}, {}{r}", fmt(lo), fmt(hi))))
+    Err(Error::range(field, short(value), &format!("{l}{}, {}{r}", short(lo), short(hi))))
+}
+
+/// Check that the key `hi_field` (value `hi`) is greater than the key `lo_field` (value `lo`),
+/// naming both when it is not.
+pub fn check_order(lo_field: &str, lo: f64, hi_field: &str, hi: f64) -> Result<()> {
+    if hi > lo {
+        return Ok(());
+    }
+    Err(Error::invalid(hi_field, format!("{} must be greater than {lo_field} = {}", short(hi), short(lo))))
 }
 
 /// A number as users read it: plain, or in exponent form when very large or small (1e300, not
@@ -65,5 +69,37 @@ pub fn short(x: f64) -> String {
         format!("{x:e}")
     } else {
         format!("{x}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_give_extreme_numbers_in_exponent_form() {
+        let e = check_range("steps.max_step", 1e-300, 1e-12, false, 1.0, false).unwrap_err();
+        assert_eq!(e.to_string(), "steps.max_step = 1e-300 is out of range: allowed [1e-12, 1]");
+        let e = check_range("x.min", 5.0, 1e308, true, f64::INFINITY, true).unwrap_err();
+        assert_eq!(e.to_string(), "x.min = 5 is out of range: allowed (1e308, inf)");
+        assert_eq!(
+            Error::range("mu_s", 1e-300f64, "[0, 1e3]").to_string(),
+            "mu_s = 1e-300 is out of range: allowed [0, 1e3]"
+        );
+        // integers and short values are left as written
+        assert_eq!(
+            Error::range("n", 123456789012345u64, "[1, 20000]").to_string(),
+            "n = 123456789012345 is out of range: allowed [1, 20000]"
+        );
+        assert_eq!(Error::range("h", 0.5, "(1, 100]").to_string(), "h = 0.5 is out of range: allowed (1, 100]");
+    }
+
+    #[test]
+    fn an_order_between_two_keys_names_both() {
+        assert!(check_order("x.min", 0.1, "x.max", 0.5).is_ok());
+        let e = check_order("x.min", 1e308, "x.max", 0.5).unwrap_err();
+        assert_eq!(e.to_string(), "x.max: 0.5 must be greater than x.min = 1e308");
+        assert!(check_order("x.min", 0.5, "x.max", 0.5).is_err());
+        assert!(check_order("x.min", 0.5, "x.max", f64::NAN).is_err());
     }
 }

@@ -273,6 +273,73 @@ fn a_map_partial_with_a_deleted_line_is_refused_on_resume() {
     assert_eq!(std::fs::read_to_string(t.path("o.csv")).unwrap(), csv);
 }
 
+/// A killed run's partial of a 4 × 4 CI-map copy, with its spec marker; the finished CSV
+/// for comparison.
+fn map_partial(t: &Tmp) -> (Vec<String>, String, String) {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/azeta_small_ci.toml"))
+        .unwrap()
+        .replace("n = 60", "n = 4");
+    let spec = t.spec(&text);
+    let out = t.path("o");
+    let args = vec!["map".to_string(), spec.display().to_string(), "--out".to_string(), out.display().to_string()];
+    let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    assert!(run_in(&t.0, &a, Duration::from_secs(30)).status.success());
+    let csv = std::fs::read_to_string(t.path("o.csv")).unwrap();
+    let m: shallowbox::map::raster::MapSpec = shallowbox::spec_file::read_spec(&spec).unwrap();
+    let marker = toml::to_string(&m).unwrap();
+    std::fs::write(t.path("o.spec.toml.partial"), &marker).unwrap();
+    std::fs::remove_file(t.path("o.csv")).unwrap();
+    (args, csv, marker)
+}
+
+#[test]
+fn a_map_partial_with_edited_values_is_refused_on_resume() {
+    let t = Tmp::new("partial_values");
+    let (args, csv, _) = map_partial(&t);
+    let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|&c| c == name).unwrap();
+    // (column, new value, the refusal's words); row 3 of the CSV is line 4
+    let edits = [
+        ("lyapunov", "NaN".to_string(), "column `lyapunov` is `NaN`"),
+        ("lyapunov_se", "inf".to_string(), "column `lyapunov_se` is `inf`"),
+        ("top_v_out", "1;x".to_string(), "column `top_v_out` is `1;x`"),
+        ("regimes", "nowhere:1".to_string(), "column `regimes`"),
+        ("regimes", "chaotic:1.5".to_string(), "column `regimes`"),
+    ];
+    for (name, value, words) in edits {
+        let mut lines: Vec<String> = csv.lines().map(String::from).collect();
+        let mut cols: Vec<String> = lines[3].split(',').map(String::from).collect();
+        cols[col(name)] = value.clone();
+        lines[3] = cols.join(",");
+        std::fs::write(t.path("o.csv.partial"), lines.join("\n") + "\n").unwrap();
+        refused(&t.0, &a, &["o.csv.partial", "corrupt at line 4", words, "--fresh"]);
+    }
+    // the dominant regime must be the first listed
+    let mut lines: Vec<String> = csv.lines().map(String::from).collect();
+    let mut cols: Vec<String> = lines[3].split(',').map(String::from).collect();
+    let other = if cols[col("dominant")] == "stuck" { "idle" } else { "stuck" };
+    cols[col("dominant")] = other.to_string();
+    lines[3] = cols.join(",");
+    std::fs::write(t.path("o.csv.partial"), lines.join("\n") + "\n").unwrap();
+    refused(&t.0, &a, &["corrupt at line 4", "column `regimes`"]);
+}
+
+#[test]
+fn a_map_partial_cut_inside_its_header_is_started_again() {
+    let t = Tmp::new("partial_header");
+    let (args, csv, marker) = map_partial(&t);
+    let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    let header = csv.lines().next().unwrap();
+    for cut in ["", &header[..10]] {
+        std::fs::write(t.path("o.spec.toml.partial"), &marker).unwrap();
+        std::fs::write(t.path("o.csv.partial"), cut).unwrap();
+        assert!(run_in(&t.0, &a, Duration::from_secs(30)).status.success());
+        assert_eq!(std::fs::read_to_string(t.path("o.csv")).unwrap(), csv, "partial {cut:?}");
+        std::fs::remove_file(t.path("o.csv")).unwrap();
+    }
+}
+
 #[test]
 fn merge_refuses_shards_of_another_seed_and_cut_rows() {
     let t = Tmp::new("merge");

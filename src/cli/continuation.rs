@@ -4,7 +4,7 @@
 use super::bifurcation::{padded_range, runs_at, BifSpec, PALETTE};
 use clap::Args;
 use serde::Deserialize;
-use shallowbox::error::{check_range, Error, Result};
+use shallowbox::error::{check_order, check_range, Error, Result};
 use shallowbox::map::classify::{ClassifyParams, Regime};
 use shallowbox::map::continuation::{Branch, EventKind, Options, Problem};
 use shallowbox::map::cycle::{classified_cycle, cycle_from_state, Cycle, Family, OrbitFilter};
@@ -119,7 +119,8 @@ impl ContinueSpec {
     pub fn check(&self) -> Result<()> {
         let p = &self.param;
         check_range("param.min", p.min, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
-        check_range("param.max", p.max, p.min, true, f64::INFINITY, true)?;
+        check_range("param.max", p.max, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+        check_order("param.min", p.min, "param.max", p.max)?;
         check_range("param.start", p.start, p.min, false, p.max, false)?;
         if self.fixed.get(p.name).is_some() {
             return Err(Error::invalid(
@@ -141,7 +142,7 @@ impl ContinueSpec {
         if s.max_points < 2 || s.max_points > 1_000_000 {
             return Err(Error::range("steps.max_points", s.max_points, "[2, 1000000]"));
         }
-        check_range("steps.max_step", s.max_step, 0.0, true, 1.0, false)?;
+        check_range("steps.max_step", s.max_step, 1e-12, false, 1.0, false)?;
         check_range("steps.min_step", s.min_step, 1e-12, false, s.max_step, false)?;
         check_range("steps.step", s.step, s.min_step, false, s.max_step, false)?;
         if s.switch_depth > 8 {

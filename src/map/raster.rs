@@ -444,7 +444,8 @@ fn read_partial(spec: &MapSpec, tmp: &Path, header: &str, codes: &mut [u8]) -> R
     let mut good_bytes = 0u64;
     let mut n = 0usize;
     let mut first = true;
-    let dom_col = header.split(',').position(|c| c == "dominant").unwrap();
+    let names: Vec<&str> = header.split(',').collect();
+    let dom_col = names.iter().position(|&c| c == "dominant").unwrap();
     let att_col = dom_col + 2;
     loop {
         line.clear();
@@ -468,6 +469,14 @@ fn read_partial(spec: &MapSpec, tmp: &Path, header: &str, codes: &mut [u8]) -> R
                 && cols.len() == header.split(',').count()
                 && line.starts_with(&pixel_prefix(spec, n))
                 && natt >= 1;
+            if let (Some(_), true) = (reg, ok) {
+                if let Some(bad) = bad_field(&cols, &names, dom_col, natt) {
+                    return Err(Error::invalid(
+                        &tmp.display().to_string(),
+                        format!("partial output is corrupt at line {}: {bad}; rerun with --fresh", n + 2),
+                    ));
+                }
+            }
             let (Some(reg), true) = (reg, ok) else {
                 return Err(Error::invalid(
                     &tmp.display().to_string(),
@@ -484,9 +493,36 @@ fn read_partial(spec: &MapSpec, tmp: &Path, header: &str, codes: &mut [u8]) -> R
         }
         good_bytes += k as u64;
     }
-    let f = OpenOptions::new().write(true).open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
+    let mut f = OpenOptions::new().write(true).open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
     f.set_len(good_bytes).map_err(|e| Error::io(tmp.display(), e))?;
+    if first {
+        // not even the header line is complete (a kill as the file was created): start it again
+        f.write_all(format!("{header}\n").as_bytes()).map_err(|e| Error::io(tmp.display(), e))?;
+    }
     Ok(n)
+}
+
+/// What is wrong with the fields of a partial row after its pixel's own columns, if anything:
+/// `regimes` must list `natt` known regimes with basin fractions in (0, 1], the first the
+/// dominant one, and every later field must be empty or finite numbers separated by `;`.
+fn bad_field(cols: &[&str], names: &[&str], dom_col: usize, natt: usize) -> Option<String> {
+    let what = |k: usize| format!("column `{}` is `{}`", names[k], cols[k]);
+    let regimes: Vec<&str> = cols[dom_col + 1].split(';').collect();
+    let regimes_ok = regimes.len() == natt
+        && regimes.iter().enumerate().all(|(k, r)| match r.split_once(':') {
+            Some((name, frac)) => {
+                regime_from_name(name).is_some()
+                    && (k > 0 || name == cols[dom_col])
+                    && frac.parse::<f64>().is_ok_and(|f| f > 0.0 && f <= 1.0)
+            }
+            None => false,
+        });
+    if !regimes_ok {
+        return Some(what(dom_col + 1));
+    }
+    (dom_col + 3..cols.len())
+        .find(|&k| !cols[k].is_empty() && !cols[k].split(';').all(|v| v.parse::<f64>().is_ok_and(f64::is_finite)))
+        .map(what)
 }
 
 /// Palette and the per-pixel category index for the figure.

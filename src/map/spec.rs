@@ -1,6 +1,6 @@
 //! Single-grain spec tables: the fixed parameters of a setup and swept parameter axes. Unknown
 //! keys are rejected by name; values are checked by the same rules as the CLI flags.
-use crate::error::{check_range, Error, Result};
+use crate::error::{check_order, check_range, Error, Result};
 use crate::units::{DriveInput, Profile, Setup, KEY_NAMES};
 use serde::{Deserialize, Serialize};
 
@@ -120,7 +120,8 @@ impl AxisSpec {
     /// Check the axis itself (`name` is its key in the spec, e.g. "x").
     pub fn check(&self, name: &str) -> Result<()> {
         check_range(&format!("{name}.min"), self.min, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
-        check_range(&format!("{name}.max"), self.max, self.min, true, f64::INFINITY, true)?;
+        check_range(&format!("{name}.max"), self.max, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+        check_order(&format!("{name}.min"), self.min, &format!("{name}.max"), self.max)?;
         if self.n == 0 || self.n > 20_000 {
             return Err(Error::range(&format!("{name}.n"), self.n, "[1, 20000]"));
         }
