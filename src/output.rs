@@ -44,6 +44,43 @@ pub fn check_target(field: &str, path: &Path) -> Result<Target> {
     }
 }
 
+/// The bytes of an input file that must be a regular file: a device, FIFO or directory in its
+/// place is refused at once (`/dev/zero` would never end).
+pub fn read_regular_bytes(path: &Path) -> Result<Vec<u8>> {
+    match std::fs::metadata(path) {
+        Ok(m) if !m.is_file() => {
+            Err(Error::invalid(&path.display().to_string(), "not a regular file (a directory, device or FIFO)"))
+        }
+        _ => std::fs::read(path).map_err(|e| Error::io(path.display(), e)),
+    }
+}
+
+/// [`read_regular_bytes`] as UTF-8 text.
+pub fn read_regular(path: &Path) -> Result<String> {
+    let bytes = read_regular_bytes(path)?;
+    String::from_utf8(bytes).map_err(|_| Error::invalid(&path.display().to_string(), "not UTF-8 text"))
+}
+
+/// Largest spec file read (a scene with an inline frame of 10⁵ grains is a few MB).
+pub const MAX_SPEC_BYTES: u64 = 64 << 20;
+
+/// The text of a spec file, which may also be a pipe (`/dev/stdin`): at most
+/// [`MAX_SPEC_BYTES`], so that a device such as `/dev/zero` is refused instead of read for ever.
+pub fn read_spec_text(path: &Path) -> Result<String> {
+    use std::io::Read;
+    let name = path.display().to_string();
+    if std::fs::metadata(path).is_ok_and(|m| m.is_dir()) {
+        return Err(Error::invalid(&name, "is a directory, not a spec file"));
+    }
+    let f = File::open(path).map_err(|e| Error::io(&name, e))?;
+    let mut bytes = Vec::new();
+    f.take(MAX_SPEC_BYTES + 1).read_to_end(&mut bytes).map_err(|e| Error::io(&name, e))?;
+    if bytes.len() as u64 > MAX_SPEC_BYTES {
+        return Err(Error::invalid(&name, "larger than 64 MB: not a spec file"));
+    }
+    String::from_utf8(bytes).map_err(|_| Error::invalid(&name, "not UTF-8 text"))
+}
+
 /// The file a rename must replace: `path` itself, or the file a symbolic link at `path` points
 /// to (so that the link stays a link).
 pub fn final_path(path: &Path) -> PathBuf {
@@ -57,6 +94,15 @@ pub fn final_path(path: &Path) -> PathBuf {
 pub fn check_prefix(field: &str, prefix: &Path, files: &[PathBuf]) -> Result<()> {
     if prefix.as_os_str().is_empty() {
         return Err(Error::invalid(field, "empty path: give a file name prefix"));
+    }
+    // `dir/`, `dir/.` or an existing directory: the files would land beside it or hidden in it
+    let text = prefix.as_os_str().to_string_lossy();
+    let stem_less = text.ends_with('/') || !matches!(prefix.file_name(), Some(n) if n != "." && n != "..");
+    if stem_less || prefix.is_dir() {
+        return Err(Error::invalid(
+            field,
+            format!("{} names a directory; give a file name prefix (as in DIR/name)", prefix.display()),
+        ));
     }
     for f in files {
         check_target(field, f)?;

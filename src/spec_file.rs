@@ -6,7 +6,7 @@ use std::path::Path;
 
 /// Read and parse a TOML spec; errors are one line naming the file, the line and the key.
 pub fn read_spec<T: DeserializeOwned>(path: &Path) -> Result<T> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))?;
+    let text = crate::output::read_spec_text(path)?;
     toml::from_str(&text).map_err(|e| {
         let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1));
         let msg = e.message().replace('\n', " ");

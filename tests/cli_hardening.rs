@@ -180,6 +180,79 @@ fn output_that_is_a_directory_is_refused_and_untouched() {
 }
 
 #[test]
+fn output_prefixes_that_name_a_directory_are_refused() {
+    let t = Tmp::new("prefix_dir");
+    let d = t.path("adir");
+    std::fs::create_dir(&d).unwrap();
+    let root = env!("CARGO_MANIFEST_DIR");
+    let map = format!("{root}/maps/azeta_small_ci.toml");
+    let traces = format!("{root}/maps/fig3_traces.toml");
+    let bif = format!("{root}/maps/fig2_right.toml");
+    let dir = d.display().to_string();
+    for out in [format!("{dir}/"), dir.clone(), format!("{dir}/."), format!("{dir}/..")] {
+        for (cmd, spec) in [("map", &map), ("trace", &traces), ("bifurcation", &bif)] {
+            refused(&t.0, &[cmd, spec, "--out", &out], &["--out", "names a directory"]);
+        }
+    }
+    // nothing beside the directory, nothing hidden in it
+    assert_eq!(files_in(&t.0), vec!["adir".to_string()]);
+    assert!(files_in(&d).is_empty());
+    // the same for a map spec's `out`
+    let text = std::fs::read_to_string(&map)
+        .unwrap()
+        .replace("out = \"results/maps/azeta_small_ci\"", &format!("out = \"{dir}/\""));
+    let spec = t.spec(&text);
+    refused(&t.0, &["map", spec.to_str().unwrap()], &["out", "names a directory"]);
+}
+
+#[test]
+fn inputs_that_are_devices_fifos_or_directories_are_refused_at_once() {
+    let t = Tmp::new("input_dev");
+    // a spec of 64 MB or more is refused, so /dev/zero ends; a directory is named as such
+    refused(&t.0, &["map", "/dev/zero"], &["/dev/zero", "larger than 64 MB"]);
+    refused(&t.0, &["edmd", "/dev/zero", "--out", t.path("e0").to_str().unwrap()], &["/dev/zero", "larger than 64 MB"]);
+    refused(&t.0, &["map", t.0.to_str().unwrap()], &["is a directory"]);
+    // a start frame and a checkpoint must be regular files
+    let scene = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/fig5_beta05.toml")).unwrap();
+    let from = scene.replace("[grains]", "[grains]\nfrom = \"/dev/zero\"");
+    let spec = t.spec(&from);
+    refused(
+        &t.0,
+        &["edmd", spec.to_str().unwrap(), "--out", t.path("e1").to_str().unwrap(), "--quiet"],
+        &["grains.from", "not a regular file"],
+    );
+    let spec = t.spec(&scene);
+    let out = t.path("e2");
+    std::fs::create_dir(&out).unwrap();
+    std::os::unix::fs::symlink("/dev/zero", out.join("checkpoint.bin")).unwrap();
+    refused(
+        &t.0,
+        &["edmd", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--resume"],
+        &["checkpoint.bin", "not a regular file"],
+    );
+}
+
+#[test]
+fn classify_and_trace_bound_their_work_and_start_velocity() {
+    let t = Tmp::new("bounds");
+    let c = ["classify", "--profile", "parabolic", "--beta", "0.1", "--amp", "0.3", "--zeta", "3", "--ics", "1"];
+    // 2^64 − 1 would wrap the confirmation's end and skip it
+    for big in ["100000001", "18446744073709551615"] {
+        let mut a = c.to_vec();
+        a.extend(["--confirm", big]);
+        refused(&t.0, &a, &["--confirm", "allowed [0, 1e8]"]);
+    }
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/fig3_traces.toml")).unwrap();
+    let v0 = text.lines().find(|l| l.starts_with("v0 ")).expect("fig3_traces.toml sets v0").to_string();
+    let spec = t.spec(&text.replace(&v0, "v0 = 1e300"));
+    refused(
+        &t.0,
+        &["trace", spec.to_str().unwrap(), "--out", t.path("tr").to_str().unwrap()],
+        &["v0 = 1e300", "[-10000, 10000]"],
+    );
+}
+
+#[test]
 fn devices_and_fifos_are_written_as_streams_not_replaced() {
     let t = Tmp::new("stream");
     // through symlinks, so that a regression replaces the link and never the device itself

@@ -58,6 +58,9 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
     if a.ics == 0 || a.ics > 10_000 {
         return Err(Error::range("--ics", a.ics, "[1, 10000]"));
     }
+    if a.confirm > 100_000_000 {
+        return Err(Error::range("--confirm", a.confirm, "[0, 1e8]"));
+    }
     if a.lyapunov_impacts < 1000 {
         return Err(Error::range("--lyapunov-impacts", a.lyapunov_impacts, "[1000, 2^64)"));
     }

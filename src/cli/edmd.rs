@@ -54,7 +54,7 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
     }
     // a finished run continues only when the scene asks for more periods (an extension)
     let extends = || {
-        let bytes = std::fs::read(out.join("checkpoint.bin")).ok()?;
+        let bytes = shallowbox::output::read_regular_bytes(&out.join("checkpoint.bin")).ok()?;
         let old = shallowbox::edmd::checkpoint::stored_scene(&bytes)?;
         let before = shallowbox::edmd::Scene::from_toml(&old, "checkpoint").ok()?;
         Some(scene.run.periods > before.run.periods)

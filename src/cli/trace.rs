@@ -85,7 +85,7 @@ impl TraceSpec {
         if self.cols == 0 || self.cols > 10 {
             return Err(Error::range("cols", self.cols, "[1, 10]"));
         }
-        check_range("v0", self.v0, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+        check_range("v0", self.v0, -1e4, false, 1e4, false)?;
         for (i, c) in self.cases.iter().enumerate() {
             let name = format!("cases[{i}] ({})", c.label);
             if c.label.is_empty() || c.label.contains([',', '\n', '"']) {

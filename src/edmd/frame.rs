@@ -22,12 +22,16 @@ pub struct FrameState {
 /// Overlaps below this (σ) are round-off of touching grains, not overlaps.
 const TOUCH_TOL: f64 = 1e-9;
 
+/// Largest speed (√(gσ)) and spin (√(g/σ)) of a grain read from a frame: ten times the bound
+/// on the scene's `init_speed` and `init_spin`, as `--v0` is ten times ζ's.
+const MAX_FRAME_SPEED: f64 = 1e4;
+
 /// Read the frame in `path` for a box `lx` × `ly` whose grain centres move in [−d, d] + `off0`
 /// at t = 0, expecting `n` grains; every defect is one error naming the file, the line and the
 /// allowed range.
 pub fn read_frame(path: &Path, lx: f64, ly: f64, d: f64, off0: f64, n: usize) -> Result<FrameState> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(&name, e))?;
+    let text = crate::output::read_regular(path).map_err(|e| Error::invalid("grains.from", e.to_string()))?;
     parse_frame(&text, &name, lx, ly, d, off0, n)
 }
 
@@ -63,6 +67,19 @@ pub fn parse_frame(text: &str, name: &str, lx: f64, ly: f64, d: f64, off0: f64, 
         };
         let v3 = |j: usize| -> Result<[f64; 3]> { Ok([num(j)?, num(j + 1)?, num(j + 2)?]) };
         let (mut r, v, w) = (v3(cols.pos)?, v3(cols.velo)?, v3(cols.omega)?);
+        for (what, x, unit) in [("speed |velo|", v, "√(gσ)"), ("spin |omega|", w, "√(g/σ)")] {
+            let m = x[0].hypot(x[1]).hypot(x[2]);
+            if !(m <= MAX_FRAME_SPEED) {
+                return Err(bad(
+                    ln,
+                    format!(
+                        "grain {}: {what} = {} {unit}, allowed [0, 1e4] (ten times the scene's init_speed bound)",
+                        k + 1,
+                        crate::error::short(m)
+                    ),
+                ));
+            }
+        }
         if let Some(j) = cols.radius {
             let rad = num(j)?;
             if (rad - 0.5).abs() > 1e-12 {
@@ -269,6 +286,9 @@ mod tests {
             (frame(&["G 1 1 0.2 0 0 0 0 0 0"]), 1, "10 columns, Properties declares 11"),
             (frame(&["G 1 1 nan 0 0 0 0 0 0 0.5"]), 1, "column 4: `nan` is not a finite number"),
             (frame(&["G 1 1 0.2 0 0 0 0 0 0 0.7"]), 1, "radius 0.7"),
+            (frame(&["G 1 1 0.2 1e200 0 0 0 0 0 0.5"]), 1, "grain 1: speed |velo| = 1e200 √(gσ), allowed [0, 1e4]"),
+            (frame(&["G 1 1 0.2 8e3 0 -8e3 0 0 0 0.5"]), 1, "speed |velo| = 11313.70849898476 "),
+            (frame(&["G 1 1 0.2 0 0 0 0 -2e4 0 0.5"]), 1, "spin |omega| = 20000 √(g/σ)"),
             (
                 "1\nLattice=\"10 0 0 0 5 0 0 0 2\" Properties=species:S:1:pos:R:3:velo:R:3\nG 1 1 0.2 0 0 0\n".into(),
                 1,

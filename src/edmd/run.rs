@@ -126,7 +126,7 @@ struct Acc {
 
 /// Run the scene in `path`, writing into `opts.out`.
 pub fn run_scene(path: &Path, opts: &RunOpts) -> Result<Summary> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))?;
+    let text = crate::output::read_spec_text(path)?;
     let mut sc = Scene::from_toml(&text, &path.display().to_string())?;
     // a start frame is named relative to the scene file
     if let (Some(f), Some(dir)) = (&sc.grains.from, path.parent()) {
@@ -154,7 +154,7 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
     let mut acc =
         Acc { frames: vec![], next: 0, rows: vec![], profile_sum: vec![0.0; ns], n_avg: 0, contrast_sum: 0.0 };
     if opts.resume && ckpt.exists() {
-        let bytes = std::fs::read(&ckpt).map_err(|e| Error::io(ckpt.display(), e))?;
+        let bytes = crate::output::read_regular_bytes(&ckpt)?;
         let name = ckpt.display().to_string();
         let mut d = Dec::new(checkpoint::unseal(&bytes, &name)?, &name);
         checkpoint::decode(

@@ -186,7 +186,7 @@ impl Scene {
     }
 
     pub fn load(path: &Path) -> Result<Scene> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))?;
+        let text = crate::output::read_spec_text(path)?;
         Scene::from_toml(&text, &path.display().to_string())
     }
 
