@@ -30,6 +30,18 @@ where
     v.try_into().map(Some).map_err(|_| D::Error::custom(format!("expected a list of {N} values, got {n}")))
 }
 
+/// As [`exact`], for a required array: `#[serde(deserialize_with = "exact_required")]`.
+pub fn exact_required<'de, D, T, const N: usize>(d: D) -> std::result::Result<[T; N], D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    use serde::de::Error as _;
+    let v = Vec::<T>::deserialize(d)?;
+    let n = v.len();
+    v.try_into().map_err(|_| D::Error::custom(format!("expected a list of {N} values, got {n}")))
+}
+
 /// As [`exact`], for an optional list of fixed-size arrays (e.g. RGB colours).
 pub fn exact_list<'de, D, T, const N: usize>(d: D) -> std::result::Result<Option<Vec<[T; N]>>, D::Error>
 where

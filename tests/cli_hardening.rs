@@ -118,6 +118,11 @@ fn specs_are_checked_whole_before_any_work() {
     go("bifurcation", bif.replace("top_range = [-32.0, 2.0]", "top_range = [2.0, -32.0]"), &["top_range[1]"]);
     let val = read("maps/validate_beta_half.toml");
     go("validate", val.replace("thresholds = [0.01, 0.05]", "thresholds = []"), &["thresholds", "0 values"]);
+    go(
+        "validate",
+        val.replace("thresholds = [0.01, 0.05]", "thresholds = [0.01, 1e308]"),
+        &["thresholds[1] = 1e308", "(0, 10]"],
+    );
     let map = read("maps/azeta_small_ci.toml");
     go("map", map.replace("[fixed]", "[fixed]\nv0_wall = 2.0"), &["v0_wall", "sawtooth only"]);
     go("map", map.replace("n = 60", "n = 20000"), &["x.n × y.n"]);
@@ -127,7 +132,16 @@ fn specs_are_checked_whole_before_any_work() {
             + &format!("\n[panels]\nparam = \"beta\"\nvalues = [{}]\ncols = 1000\n", vec!["0.5"; 1000].join(", ")),
         &["panels.cols", "image size"],
     );
-    go("map", map + "\n[classify]\ncap = 100000000000\n", &["classify.cap"]);
+    go("map", map.clone() + "\n[classify]\ncap = 100000000000\n", &["classify.cap"]);
+    go("map", map + "\n[classify]\nlyap_impacts = 0\n", &["classify.lyap_impacts = 0", "[1000, 2^64)"]);
+    let curves = read("maps/azeta_sine_curves.toml");
+    go(
+        "map",
+        curves.replacen("start = [0.1, 3.0]", "start = [0.1, 3.0, 1.0]", 1),
+        &["spec.toml:34:", "2 values, got 3"],
+    );
+    go("map", curves.replacen("impacts = 2", "impacts = 0", 1), &["curves[0].impacts = 0", "[1, 96]"]);
+    go("map", curves.replacen("color = [230, 140, 0]", "color = [230, 140]", 1), &["3 values, got 2"]);
 }
 
 fn tiny_sweep(dir: &Path) -> String {

@@ -92,7 +92,8 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
         return Err(Error::range("thresholds", format!("{} values", thresholds.len()), "1 to 100 values"));
     }
     for (i, &t) in thresholds.iter().enumerate() {
-        shallowbox::error::check_range(&format!("thresholds[{i}]"), t, 0.0, true, f64::INFINITY, true)?;
+        // relative differences: above 10 (1000%) two curves no longer describe the same quantity
+        shallowbox::error::check_range(&format!("thresholds[{i}]"), t, 0.0, true, 10.0, false)?;
     }
     let prefix = prefix_of(&a.spec, a.out.as_deref())?;
     let t0 = std::time::Instant::now();

@@ -20,8 +20,10 @@ pub struct BoundarySpec {
     /// Legend label.
     pub label: String,
     /// RGB line colour (default: black, orange, cyan by kind).
+    #[serde(default, deserialize_with = "crate::spec_file::exact")]
     pub color: Option<[u8; 3]>,
     /// (x, y) where the classifier finds the orbit.
+    #[serde(deserialize_with = "crate::spec_file::exact_required")]
     pub start: [f64; 2],
     /// Attractor filters at the start (as for `continue`).
     pub regime: Option<String>,
@@ -80,6 +82,13 @@ impl BoundarySpec {
         }
         if let Some(n) = self.ics.filter(|n| *n == 0 || *n > 10_000) {
             return Err(Error::range(&key("ics"), n, "[1, 10000]"));
+        }
+        // a cycle has at least one impact; periods and top hits as `continue` bounds them
+        if let Some(n) = self.impacts.filter(|n| *n == 0 || *n > 96) {
+            return Err(Error::range(&key("impacts"), n, "[1, 96]"));
+        }
+        if let Some(n) = self.period.filter(|n| *n == 0 || *n > 16) {
+            return Err(Error::range(&key("period"), n, "[1, 16]"));
         }
         if let Some(n) = self.max_points.filter(|n| *n < 2 || *n > 1_000_000) {
             return Err(Error::range(&key("max_points"), n, "[2, 1000000]"));

@@ -135,6 +135,10 @@ impl MapSpec {
             if c.confirm > 100_000_000 {
                 return Err(Error::range("classify.confirm", c.confirm, "[0, 1e8]"));
             }
+            // as `classify --lyapunov-impacts`: fewer impacts give no standard error worth a target
+            if c.lyap_impacts < 1000 {
+                return Err(Error::range("classify.lyap_impacts", c.lyap_impacts, "[1000, 2^64)"));
+            }
             if c.cap > 10_000_000 {
                 return Err(Error::range("classify.cap", c.cap, "[probe, 1e7] impacts"));
             }
