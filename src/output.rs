@@ -198,13 +198,30 @@ pub struct Lock {
     path: PathBuf,
 }
 
+/// Create directory `path` and its parents; where something in the way is not a directory, the
+/// error names it (instead of the system's "File exists").
+pub fn make_dir(path: &Path) -> Result<()> {
+    for a in path.ancestors().filter(|a| !a.as_os_str().is_empty()) {
+        if let Ok(m) = std::fs::metadata(a) {
+            if !m.is_dir() {
+                return Err(Error::invalid(
+                    &path.display().to_string(),
+                    format!("cannot make this directory: {} exists and is not a directory", a.display()),
+                ));
+            }
+            break;
+        }
+    }
+    std::fs::create_dir_all(path).map_err(|e| Error::io(path.display(), e))
+}
+
 /// Take the lock of output `path`, or refuse at once when another run holds it.
 pub fn lock(path: &Path) -> Result<Lock> {
     let mut s = path.as_os_str().to_owned();
     s.push(".lock");
     let lp = PathBuf::from(s);
     if let Some(dir) = lp.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
+        make_dir(dir)?;
     }
     loop {
         let f = std::fs::OpenOptions::new()

@@ -220,6 +220,31 @@ fn output_prefixes_that_name_a_directory_are_refused() {
 }
 
 #[test]
+fn an_output_directory_blocked_by_a_file_is_named_before_any_work() {
+    let t = Tmp::new("blocked_dir");
+    std::fs::write(t.path("afile"), "").unwrap();
+    let scene = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/fig5_beta05.toml")).unwrap();
+    assert!(scene.contains("xyz_every = "), "the scene writes frames");
+    let spec = t.spec(&scene);
+    let under = t.path("afile").join("sub");
+    refused(
+        &t.0,
+        &["edmd", spec.to_str().unwrap(), "--out", under.to_str().unwrap(), "--quiet"],
+        &["afile exists and is not a directory"],
+    );
+    // a file where the frames' directory goes: refused before the first event, nothing written
+    let out = t.path("run");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("xyz"), "").unwrap();
+    refused(
+        &t.0,
+        &["edmd", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"],
+        &["xyz exists and is not a directory"],
+    );
+    assert_eq!(files_in(&out), vec!["xyz".to_string()]);
+}
+
+#[test]
 fn inputs_that_are_devices_fifos_or_directories_are_refused_at_once() {
     let t = Tmp::new("input_dev");
     // a spec of 64 MB or more is refused, so /dev/zero ends; a directory is named as such

@@ -200,7 +200,7 @@ pub fn prefix_of(spec: &Path, out: Option<&Path>) -> Result<PathBuf> {
     let files: Vec<PathBuf> = ["csv", "png", "txt"].iter().map(|e| with_ext(&p, e)).collect();
     shallowbox::output::check_prefix("--out", &p, &files)?;
     if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
+        shallowbox::output::make_dir(dir)?;
     }
     Ok(p)
 }

@@ -323,7 +323,7 @@ pub fn run(a: &ContinueArgs) -> Result<()> {
         Some(d) => d.clone(),
         None => PathBuf::from(a.spec.file_stem().ok_or_else(|| Error::invalid("SPEC", "has no file name"))?),
     };
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(dir.display(), e))?;
+    shallowbox::output::make_dir(&dir)?;
     let t0 = std::time::Instant::now();
     let (prob, z0) = spec.start_problem()?;
     let branches = prob

@@ -144,7 +144,11 @@ pub fn run_scene(path: &Path, opts: &RunOpts) -> Result<Summary> {
 
 fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts: &RunOpts) -> Result<Summary> {
     let out = &opts.out;
-    std::fs::create_dir_all(out).map_err(|e| Error::io(out.display(), e))?;
+    crate::output::make_dir(out)?;
+    if sc.run.xyz_every > 0 {
+        // a file named xyz would otherwise stop the run at its first frame
+        crate::output::make_dir(&out.join("xyz"))?;
+    }
     let r = &sc.run;
     let period = sys.period();
     let spp = r.samples_per_period as u64;
@@ -235,7 +239,7 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
             acc.frames.push(AnimFrame { t: tp, c, discs: discs() });
         }
         if every(r.xyz_every) {
-            std::fs::create_dir_all(&xyz_dir).map_err(|e| Error::io(xyz_dir.display(), e))?;
+            crate::output::make_dir(&xyz_dir)?;
             let amp = with_amp(sc);
             let hz = sc.bx.height + 2.0 * amp;
             write_xyz_file(&xyz_dir.join(format!("frame_{k:06}.xyz")), &snap, sc.bx.lx, sc.bx.ly, hz, tp)?;

@@ -277,7 +277,7 @@ pub fn run_map(
     let csv = prefix.with_extension("csv");
     let png = prefix.with_extension("png");
     if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
+        crate::output::make_dir(dir)?;
     }
     let _lock = crate::output::lock(&csv)?;
     let tmp = partial_path(&csv);
