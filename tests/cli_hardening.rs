@@ -272,6 +272,13 @@ fn inputs_that_are_devices_fifos_or_directories_are_refused_at_once() {
 }
 
 #[test]
+fn negative_counts_are_refused_as_invalid_values_of_their_flag() {
+    let t = Tmp::new("negative_counts");
+    refused(&t.0, &["orbit", "--amp", "0.3", "--omega", "8", "--skip", "-1"], &["invalid value '-1' for '--skip"]);
+    refused(&t.0, &["classify", "--amp", "0.3", "--omega", "8", "--ics", "-3"], &["invalid value '-3' for '--ics"]);
+}
+
+#[test]
 fn classify_and_trace_bound_their_work_and_start_velocity() {
     let t = Tmp::new("bounds");
     let c = ["classify", "--profile", "parabolic", "--beta", "0.1", "--amp", "0.3", "--zeta", "3", "--ics", "1"];

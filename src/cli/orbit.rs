@@ -21,10 +21,10 @@ pub struct OrbitArgs {
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub v0: f64,
     /// Impacts discarded before recording.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub skip: u64,
     /// Impacts recorded.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, allow_negative_numbers = true)]
     pub impacts: u64,
     /// Output CSV (default stdout); written to FILE.partial and renamed when complete.
     #[arg(long)]
