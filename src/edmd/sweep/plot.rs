@@ -1,7 +1,7 @@
 //! Figures of a contrast sweep, drawn from its CSV (so a merged cluster run draws the same), and
 //! per-point traces (time series, top views) for the few points a spec asks them for.
 use super::spec::{FigureKind, FigureSpec, Point, Resolved, TraceSpec};
-use super::table::Table;
+use super::table::{push_num, Table};
 use crate::edmd::batch::BatchResult;
 use crate::error::{Error, Result};
 use crate::render::{self, Axis, Series, Style};
@@ -191,9 +191,14 @@ pub fn write_trace(r: &Resolved, t: &TraceSpec, pt: &Point, b: &BatchResult) -> 
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(dir.display(), e))?;
     let stem = format!("point_{:04}", pt.index);
     let periodic = pt.scene.setup().map(|s| s.period().is_finite()).unwrap_or(true);
+    // c_y is empty without y strips (as any value that is not finite)
     let mut s = String::from("t,c_x,c_y,e_horizontal,e_vertical,e_rotational,events\n");
     for q in &b.series {
-        let _ = writeln!(s, "{},{},{},{},{},{},{}", q.t, q.c, q.cy, q.e_h, q.e_v, q.e_rot, q.events);
+        let mut l = String::new();
+        for x in [q.t, q.c, q.cy, q.e_h, q.e_v, q.e_rot] {
+            push_num(&mut l, x);
+        }
+        let _ = writeln!(s, "{},{}", &l[1..], q.events);
     }
     crate::output::write_atomic(&dir.join(format!("{stem}_timeseries.csv")), s.as_bytes())?;
     let pts: Vec<(f64, f64, f64)> = b.series.iter().map(|q| (q.t, q.c, q.cy)).collect();

@@ -3,7 +3,7 @@
 //! index so its bytes depend neither on the thread count nor on sharding. Wall times go to a
 //! sidecar `*.timing.csv`.
 use super::spec::{value_text, Resolved};
-use super::table::{check_figures, header, read_csv, row, write_table};
+use super::table::{check_figures, header, push_num, read_csv, row, write_table};
 use crate::edmd::batch::{self, BatchOpts};
 use crate::error::{Error, Result};
 use crate::output::partial_path;
@@ -18,7 +18,7 @@ use std::sync::Mutex;
 
 /// Columns of the timing sidecar (and the extra columns of the partial file).
 /// events_per_cpu_second = events / cpu_seconds (the thread's own CPU time, so it does not
-/// depend on how busy the machine is; NaN where the OS gives no thread CPU time).
+/// depend on how busy the machine is; both empty where the OS gives no thread CPU time).
 pub const TIMING_COLUMNS: [&str; 3] = ["wall_seconds", "cpu_seconds", "events_per_cpu_second"];
 
 impl Resolved {
@@ -354,14 +354,13 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         if let Some(t) = r.trace.as_ref().filter(|t| t.traces(p)) {
             super::plot::write_trace(r, t, &pt, &b)?;
         }
-        let line = format!(
-            "{},{},{},{}\n",
-            row(r, p, &pt.values, &pt.scene, &b),
-            b.seconds,
-            b.cpu_seconds,
-            // empty when the point took less CPU time than the clock resolves
-            if b.cpu_seconds > 0.0 { format!("{}", b.counts.events as f64 / b.cpu_seconds) } else { String::new() }
-        );
+        let mut line = row(r, p, &pt.values, &pt.scene, &b);
+        push_num(&mut line, b.seconds);
+        // empty where the OS gives no thread CPU time
+        push_num(&mut line, b.cpu_seconds);
+        // empty when the point took less CPU time than the clock resolves
+        push_num(&mut line, if b.cpu_seconds > 0.0 { b.counts.events as f64 / b.cpu_seconds } else { f64::NAN });
+        line.push('\n');
         let mut g = sink.lock().map_err(|_| Error::invalid("sweep", "a worker panicked"))?;
         g.0.write_all(line.as_bytes()).map_err(|e| Error::io(tmp.display(), e))?;
         g.1 += 1;

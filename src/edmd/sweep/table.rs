@@ -40,7 +40,18 @@ pub fn header(r: &Resolved) -> Vec<String> {
     h
 }
 
-/// The CSV row of a finished point (without the timing columns).
+/// `,x`, or `,` alone where `x` is not finite: an undefined value is an empty field, never
+/// NaN or inf.
+pub(super) fn push_num(s: &mut String, x: f64) {
+    if x.is_finite() {
+        let _ = write!(s, ",{x}");
+    } else {
+        s.push(',');
+    }
+}
+
+/// The CSV row of a finished point (without the timing columns). A standard error needs two
+/// blocks: averaged over one sample, every `*_se` field is empty.
 pub fn row(r: &Resolved, p: u64, values: &[toml::Value], sc: &crate::edmd::Scene, b: &BatchResult) -> String {
     let mut s = String::with_capacity(256);
     let _ = write!(s, "{p}");
@@ -48,37 +59,34 @@ pub fn row(r: &Resolved, p: u64, values: &[toml::Value], sc: &crate::edmd::Scene
         let _ = write!(s, ",{}", value_text(v));
     }
     let n = sc.grains.n;
-    let _ = write!(
-        s,
-        ",{n},{},{},{},{},{},{}",
-        n as f64 / r.n_monolayer(sc),
-        r.seed_of(p),
-        b.samples,
-        b.averaged,
-        b.c.mean,
-        b.c.se
-    );
+    let se_defined = b.c.blocks >= 2;
+    let se = |x: f64| if se_defined { x } else { f64::NAN };
+    let _ = write!(s, ",{n}");
+    push_num(&mut s, n as f64 / r.n_monolayer(sc));
+    let _ = write!(s, ",{},{},{}", r.seed_of(p), b.samples, b.averaged);
+    push_num(&mut s, b.c.mean);
+    push_num(&mut s, se(b.c.se));
     if let Some(cy) = b.cy {
-        let _ = write!(s, ",{},{}", cy.mean, cy.se);
+        push_num(&mut s, cy.mean);
+        push_num(&mut s, se(cy.se));
     }
     let c = &b.counts;
-    let _ = write!(
-        s,
-        ",{},{},{},{},{},{},{},{}",
-        b.e_h,
-        b.e_v,
-        b.e_rot,
-        c.events,
-        c.pair,
-        c.wall_bottom + c.wall_top,
-        b.t_end,
-        b.truncated as u8
-    );
-    for w in &b.c_widths {
-        let _ = write!(s, ",{},{}", w.mean, w.se);
+    for x in [b.e_h, b.e_v, b.e_rot] {
+        push_num(&mut s, x);
     }
-    let _ =
-        write!(s, ",{},{},{},{},{},{}", b.c_rand, b.c.mean - b.c_rand, b.a1, b.a1_se, b.converged as u8, b.t_avg_from);
+    let _ = write!(s, ",{},{},{}", c.events, c.pair, c.wall_bottom + c.wall_top);
+    push_num(&mut s, b.t_end);
+    let _ = write!(s, ",{}", b.truncated as u8);
+    for w in &b.c_widths {
+        push_num(&mut s, w.mean);
+        push_num(&mut s, se(w.se));
+    }
+    // a1's s.e. from one block is undefined too (the estimator reports it as 0 at a1 = 0)
+    for x in [b.c_rand, b.c.mean - b.c_rand, b.a1, se(b.a1_se)] {
+        push_num(&mut s, x);
+    }
+    let _ = write!(s, ",{}", b.converged as u8);
+    push_num(&mut s, b.t_avg_from);
     s
 }
 
