@@ -1,6 +1,8 @@
-//! Sweep outputs through the real binary and the library: an undefined value (a standard error
-//! of one sample, c_y without y strips, any non-finite result) is an empty field, never NaN or
-//! inf. Tiny scenes (12σ × 4.65σ, 12 grains) keep it fast.
+//! Sweeps through the real binary and the library: an undefined value (a standard error of one
+//! sample, c_y without y strips, any non-finite result) is an empty field, never NaN or inf;
+//! output prefixes without a file name, a `[set]` key that an axis also sweeps, `max_periods`
+//! below `run.periods` and a one-value axis with min ≠ max are refused before any run. Tiny
+//! scenes (12σ × 4.65σ, 12 grains) keep it fast.
 use shallowbox::edmd::batch::{self, BatchOpts};
 use shallowbox::edmd::sweep::run::{run_sweep, Progress, SweepOpts, SweepSummary};
 use shallowbox::edmd::sweep::spec::{load, Resolved};
@@ -53,6 +55,17 @@ fn sweep(d: &Path, text: &str, extra: &[&str]) -> Output {
 
 fn ok(o: &Output) {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// Exit 2 with one error line holding every needle; returns the line.
+fn refused(o: &Output, needles: &[&str]) -> String {
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    for n in needles {
+        assert!(err.contains(n), "`{n}` not in: {err}");
+    }
+    err
 }
 
 fn read(p: &Path) -> String {
@@ -162,4 +175,70 @@ fn trace_time_series_leave_c_y_empty_without_y_strips() {
     std::fs::remove_file(d.join("tr/point_0000_contrast.png")).unwrap();
     ok(&sweep(&d, &spec("y_strips = true", 8.0, 2.0, trace), &["--plot-only"]));
     assert!(d.join("tr/point_0000_contrast.png").exists());
+}
+
+#[test]
+fn an_out_prefix_without_a_file_name_is_refused() {
+    let d = dir("prefix");
+    std::fs::create_dir_all(d.join("adir")).unwrap();
+    let text = spec("", 8.0, 2.0, "");
+    for (out, needle) in [
+        ("/", "no file name"),
+        ("res/", "no file name"),
+        (".", "no file name"),
+        ("res/..", "no file name"),
+        ("adir", "is a directory"),
+        ("./adir", "is a directory"),
+    ] {
+        let t = text.replace("out = \"out/t\"", &format!("out = \"{out}\""));
+        for extra in [&["--check"][..], &[], &["--print-out"]] {
+            refused(&sweep(&d, &t, extra), &["out", needle, out]);
+        }
+    }
+    let full = format!("{text}\n[full]\nout = \"adir\"\n");
+    refused(&sweep(&d, &full, &["--full", "--check"]), &["full.out", "is a directory"]);
+    let mut names: Vec<String> =
+        std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().to_string()).collect();
+    names.sort();
+    assert_eq!(names, ["adir", "spec.toml"]);
+    assert!(std::fs::read_dir(d.join("adir")).unwrap().next().is_none());
+}
+
+#[test]
+fn spec_conflicts_are_refused_naming_both_keys() {
+    let d = dir("conflicts");
+    let bad = |text: String, needles: &[&str]| {
+        refused(&sweep(&d, &text, &["--check"]), needles);
+        refused(&sweep(&d, &text, &[]), needles);
+        assert!(!d.join("out").exists());
+    };
+    let base = spec("", 8.0, 2.0, "");
+    // [set] of a swept key
+    bad(base.replace("blocks = 4", "blocks = 4\n[set]\n\"drive.beta\" = 0.7"), &["axis[0].key", "set.\"drive.beta\""]);
+    bad(base.replace("blocks = 4", "blocks = 4\n[set]\ndrive = { beta = 0.7 }"), &["axis[0].key", "drive.beta"]);
+    bad(
+        format!("{base}\n[[axis]]\nkey = \"grains.n_over_monolayer\"\nvalues = [0.2]\n")
+            .replace("blocks = 4", "blocks = 4\n[set]\n\"grains.n\" = 20"),
+        &["axis[1].key", "set.\"grains.n\""],
+    );
+    let full = format!("{base}\n[full]\nset = {{ \"drive.beta\" = 0.7 }}\n");
+    refused(&sweep(&d, &full, &["--full", "--check"]), &["axis[0].key", "full.set.\"drive.beta\""]);
+    ok(&sweep(&d, &full, &["--check"]));
+    // max_periods below run.periods
+    bad(spec("max_periods = 4.0", 8.0, 2.0, ""), &["max_periods = 4", "run.periods = 8"]);
+    let swept = "[[axis]]\nkey = \"run.periods\"\nvalues = [4.0, 16.0]\n";
+    bad(spec("max_periods = 10.0", 8.0, 2.0, swept), &["max_periods = 10", "run.periods = 16", "point 1"]);
+    ok(&sweep(&d, &spec("max_periods = 8.0", 8.0, 2.0, ""), &["--check"]));
+    let full = format!("{}\n[full]\nset = {{ \"run.periods\" = 16.0 }}\n", spec("max_periods = 10.0", 8.0, 2.0, ""));
+    refused(&sweep(&d, &full, &["--full", "--check"]), &["max_periods = 10", "run.periods = 16"]);
+    let full = full.replace("[full]\n", "[full]\nmax_periods = 16.0\n");
+    ok(&sweep(&d, &full, &["--full", "--check"]));
+    let zero = full.replace("max_periods = 16.0", "max_periods = 0.0");
+    refused(&sweep(&d, &zero, &["--full", "--check"]), &["full.max_periods = 0"]);
+    // one value with min ≠ max
+    bad(
+        base.replace("values = [0.3, 0.5]", "min = 0.3\nmax = 0.5\nn = 1"),
+        &["axis[0].max", "differs from min = 0.3", "n = 1"],
+    );
+    ok(&sweep(&d, &base.replace("values = [0.3, 0.5]", "min = 0.3\nmax = 0.3\nn = 1"), &["--check"]));
 }

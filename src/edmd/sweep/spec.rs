@@ -1,7 +1,7 @@
 //! Contrast-sweep specs (TOML): a base EDMD scene, overrides, axes over any scene key, figures.
 //! Every point is a complete scene; all of them are built and validated before any run.
 use crate::edmd::Scene;
-use crate::error::{check_range, Error, Result};
+use crate::error::{check_range, short, Error, Result};
 use crate::seed::mix;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
@@ -63,7 +63,8 @@ pub struct SweepSpec {
     pub figure: Vec<FigureSpec>,
     /// Per-point time series and top views (for a few points, e.g. the sawtooth scene).
     pub trace: Option<TraceSpec>,
-    /// The full-resolution variant (`--full`): replaces `out`, adds `set`, replaces axes by key.
+    /// The full-resolution variant (`--full`): replaces `out` and `max_periods`, adds `set`,
+    /// replaces axes by key.
     pub full: Option<FullSpec>,
 }
 
@@ -95,6 +96,8 @@ pub struct AxisDef {
 #[serde(deny_unknown_fields)]
 pub struct FullSpec {
     pub out: Option<String>,
+    /// The full run's `max_periods` (default: the spec's; at least the full run's run.periods).
+    pub max_periods: Option<f64>,
     #[serde(default)]
     pub set: Table,
     #[serde(default)]
@@ -243,6 +246,52 @@ fn apply_set(t: &mut Table, set: &Table, prefix: &str) -> Result<()> {
     Ok(())
 }
 
+/// The dotted keys of the values an override table sets ("drive.beta"), sub-tables flattened.
+fn set_keys(set: &Table, prefix: &str, out: &mut Vec<String>) {
+    for (k, v) in set {
+        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        match v {
+            Value::Table(sub) => set_keys(sub, &key, out),
+            _ => out.push(key),
+        }
+    }
+}
+
+/// Keys that set the same thing: grains.n_over_monolayer replaces grains.n.
+fn same_key(a: &str, b: &str) -> bool {
+    fn n(k: &str) -> &str {
+        if k == N_FRACTION_KEY {
+            "grains.n"
+        } else {
+            k
+        }
+    }
+    n(a) == n(b)
+}
+
+/// An output prefix names a file to come: PREFIX.csv next to PREFIX.timing.csv. Refused: a
+/// prefix without a file name (ending in `/`, `.` or `..`) and an existing directory.
+fn check_prefix(key: &str, out: &str) -> Result<()> {
+    if out.trim().is_empty() {
+        // an empty `out` is refused where it is used (it may be replaced by --out)
+        return Ok(());
+    }
+    let last = out.rsplit('/').next().unwrap_or("");
+    if last.is_empty() || last == "." || last == ".." {
+        return Err(Error::invalid(
+            key,
+            format!("`{out}` has no file name: give a prefix such as results/sweeps/name (for name.csv)"),
+        ));
+    }
+    if Path::new(out).is_dir() {
+        return Err(Error::invalid(
+            key,
+            format!("`{out}` is a directory: give a prefix of a file in it, e.g. {out}/sweep (for sweep.csv)"),
+        ));
+    }
+    Ok(())
+}
+
 impl AxisDef {
     fn expand(&self, name: &str) -> Result<Vec<Value>> {
         match (&self.values, self.min, self.max, self.n) {
@@ -275,6 +324,12 @@ impl AxisDef {
                 }
                 if n > 1 && hi == lo {
                     return Err(Error::invalid(&format!("{name}.max"), format!("equals min = {lo} with n = {n} > 1")));
+                }
+                if n == 1 && hi != lo {
+                    return Err(Error::invalid(
+                        &format!("{name}.max"),
+                        format!("differs from min = {lo} with n = 1 (the axis would hold min alone): give max = min, or n ≥ 2"),
+                    ));
                 }
                 Ok((0..n)
                     .map(|i| {
@@ -324,7 +379,8 @@ impl SweepSpec {
         if self.max_events_per_point == Some(0) {
             return Err(Error::range("max_events_per_point", 0, "[1, 2^64)"));
         }
-        if let Some(m) = self.max_periods {
+        let mut max_periods = self.max_periods;
+        if let Some(m) = max_periods {
             check_range("max_periods", m, 0.0, true, 1e9, false)?;
         }
         check_range("random_samples", self.random_samples as f64, 1.0, false, 1e5, false)?;
@@ -345,12 +401,28 @@ impl SweepSpec {
         apply_set(&mut base, &self.set, "")?;
         let mut defs = self.axis.clone();
         let mut out = self.out.clone();
+        if let Some(o) = &out {
+            check_prefix("out", o)?;
+        }
+        let mut set_by = Vec::new();
+        set_keys(&self.set, "", &mut set_by);
+        let mut set_by: Vec<(String, String)> = set_by.into_iter().map(|k| (format!("set.\"{k}\""), k)).collect();
         if full {
             let f = self
                 .full
                 .as_ref()
                 .ok_or_else(|| Error::invalid("full", "--full given but the spec has no [full] table"))?;
             apply_set(&mut base, &f.set, "").map_err(|e| Error::invalid("full", e.to_string()))?;
+            let mut full_keys = Vec::new();
+            set_keys(&f.set, "", &mut full_keys);
+            set_by.extend(full_keys.into_iter().map(|k| (format!("full.set.\"{k}\""), k)));
+            if let Some(m) = f.max_periods {
+                check_range("full.max_periods", m, 0.0, true, 1e9, false)?;
+                max_periods = Some(m);
+            }
+            if let Some(o) = &f.out {
+                check_prefix("full.out", o)?;
+            }
             for a in &f.axis {
                 match defs.iter_mut().find(|d| d.key == a.key) {
                     Some(d) => *d = a.clone(),
@@ -374,6 +446,13 @@ impl SweepSpec {
             }
             if !keys.insert(a.key.clone()) {
                 return Err(Error::invalid(&format!("{name}.key"), format!("`{}` is swept twice", a.key)));
+            }
+            // an axis sets its key at every point: a fixed value of it in `set` would be lost
+            if let Some((what, _)) = set_by.iter().find(|(_, k)| same_key(k, &a.key)) {
+                return Err(Error::invalid(
+                    &format!("{name}.key"),
+                    format!("`{}` is swept and also fixed by {what}: remove one of them", a.key),
+                ));
             }
             axes.push((a.key.clone(), a.expand(&name)?));
         }
@@ -401,7 +480,7 @@ impl SweepSpec {
             same_seed: self.same_seed,
             monolayer_density: self.monolayer_density,
             max_events: self.max_events_per_point,
-            max_periods: self.max_periods,
+            max_periods,
             random_samples: self.random_samples,
             base,
             axes,
@@ -479,6 +558,7 @@ impl Resolved {
         self.fraction_to_n(&mut t).map_err(|m| Error::invalid(&at(), m))?;
         let text = toml::to_string(&t).map_err(|e| Error::invalid(&at(), e.to_string()))?;
         let scene = Scene::from_toml(&text, &at()).map_err(|e| Error::invalid(&at(), one_line(e.to_string())))?;
+        self.check_max_periods(scene.run.periods, || format!(" at {}", at()))?;
         Ok(Point { index: p, values, scene })
     }
 
@@ -501,6 +581,21 @@ impl Resolved {
         set_path(t, "grains.n", &Value::Integer(n as i64))
     }
 
+    /// A point runs at least run.periods: a `max_periods` below it would never be reached.
+    fn check_max_periods(&self, periods: f64, at: impl Fn() -> String) -> Result<()> {
+        match self.max_periods {
+            Some(m) if m < periods => {
+                let swept = self.axes.iter().any(|a| a.0 == "run.periods");
+                Err(Error::range(
+                    "max_periods",
+                    short(m),
+                    &format!("[run.periods = {}, 1e9]{}", short(periods), if swept { at() } else { String::new() }),
+                ))
+            }
+            _ => Ok(()),
+        }
+    }
+
     /// N_monolayer of a scene.
     pub fn n_monolayer(&self, sc: &Scene) -> f64 {
         self.monolayer_density * sc.bx.lx * sc.bx.ly
@@ -512,8 +607,14 @@ impl Resolved {
         let mut t = self.base.clone();
         self.fraction_to_n(&mut t).map_err(|m| Error::invalid("set", m))?;
         let text = toml::to_string(&t).map_err(|e| Error::invalid("scene", e.to_string()))?;
-        if let Err(e) = toml::from_str::<Scene>(&text) {
-            return Err(Error::invalid("scene (base scene with set applied)", one_line(e.message().to_string())));
+        match toml::from_str::<Scene>(&text) {
+            Err(e) => {
+                return Err(Error::invalid("scene (base scene with set applied)", one_line(e.message().to_string())))
+            }
+            Ok(sc) if !self.axes.iter().any(|a| a.0 == "run.periods") => {
+                self.check_max_periods(sc.run.periods, String::new)?;
+            }
+            Ok(_) => {}
         }
         for (i, (key, vals)) in self.axes.iter().enumerate() {
             let mut t = self.base.clone();
