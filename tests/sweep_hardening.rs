@@ -1,8 +1,9 @@
-//! Sweeps through the real binary and the library: an undefined value (a standard error of one
-//! sample, c_y without y strips, any non-finite result) is an empty field, never NaN or inf;
-//! output prefixes without a file name, a `[set]` key that an axis also sweeps, `max_periods`
-//! below `run.periods` and a one-value axis with min ≠ max are refused before any run. Tiny
-//! scenes (12σ × 4.65σ, 12 grains) keep it fast.
+//! Bad sweep inputs and outputs through the real binary: an undefined value is an empty field,
+//! never NaN or inf; a CSV, partial file or shard holding NaN, inf or text is refused naming the
+//! file, line and column; `--plot-only` draws only from the spec's own complete CSV; no output
+//! overwrites another output or an input; output prefixes without a file name, a `[set]` key
+//! that an axis also sweeps, `max_periods` below `run.periods` and a one-value axis with
+//! min ≠ max are refused before any run. Tiny scenes (12σ × 4.65σ, 12–40 grains) keep it fast.
 use shallowbox::edmd::batch::{self, BatchOpts};
 use shallowbox::edmd::sweep::run::{run_sweep, Progress, SweepOpts, SweepSummary};
 use shallowbox::edmd::sweep::spec::{load, Resolved};
@@ -43,6 +44,8 @@ values = [0.3, 0.5]
 "#
     )
 }
+
+const FIG: &str = "\n[[figure]]\nkind = \"curves\"\nfile = \"out/c.png\"\nx = \"drive.beta\"\n";
 
 fn run_in(d: &Path, args: &[&str]) -> Output {
     Command::new(BIN).current_dir(d).args(args).output().unwrap()
@@ -85,6 +88,17 @@ fn column(text: &str, name: &str) -> Vec<String> {
     let head: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     let i = head.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}"));
     text.lines().skip(1).map(|l| l.split(',').nth(i).unwrap().to_string()).collect()
+}
+
+/// Replace field `name` of data line `k` (1 = first row) of a CSV text.
+fn edit(text: &str, k: usize, name: &str, v: &str) -> String {
+    let head: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let i = head.iter().position(|h| *h == name).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut f: Vec<&str> = lines[k].split(',').collect();
+    f[i] = v;
+    lines[k] = f.join(",");
+    lines.join("\n") + "\n"
 }
 
 fn lib_run(r: &Resolved, csv: &Path, stop: Option<usize>) -> SweepSummary {
@@ -175,6 +189,189 @@ fn trace_time_series_leave_c_y_empty_without_y_strips() {
     std::fs::remove_file(d.join("tr/point_0000_contrast.png")).unwrap();
     ok(&sweep(&d, &spec("y_strips = true", 8.0, 2.0, trace), &["--plot-only"]));
     assert!(d.join("tr/point_0000_contrast.png").exists());
+}
+
+/// The bad values a fuzzer wrote into finished rows, each refused naming file, line and column.
+const BAD: [&str; 6] = ["NaN", "inf", "-inf", "abc", "1e999", "0x1"];
+
+#[test]
+fn a_partial_row_with_nan_inf_or_text_is_not_resumed() {
+    let d = dir("resume");
+    let text = spec("", 8.0, 2.0, "");
+    std::fs::write(d.join("spec.toml"), &text).unwrap();
+    let r = load(&d.join("spec.toml")).unwrap().resolve(false).unwrap();
+    let k = d.join("k.csv");
+    assert!(!lib_run(&r, &k, Some(1)).finished);
+    let partial = d.join("k.csv.partial");
+    let saved = read(&partial);
+    let marker = read(&d.join("k.csv.spec.partial"));
+    let resume = || {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let o = SweepOpts { csv: k.clone(), shard: None, fresh: false, stop_after: None };
+        pool.install(|| run_sweep(&r, &o, &|_: Progress| {}))
+    };
+    for (col, v) in BAD.iter().map(|v| ("c", *v)).chain([
+        ("c", ""),
+        ("c_se", "-0.1"),
+        ("e_vertical", "NaN"),
+        ("events", "1.5"),
+        ("converged", "2"),
+        ("wall_seconds", ""),
+        ("cpu_seconds", "inf"),
+    ]) {
+        std::fs::write(&partial, edit(&saved, 1, col, v)).unwrap();
+        let e = resume().unwrap_err().to_string();
+        for n in ["k.csv.partial line 2", &format!("column `{col}` is `{v}`"), "--fresh"] {
+            assert!(e.contains(n), "{col} = {v}: `{n}` not in {e}");
+        }
+        assert!(!k.exists());
+    }
+    // empty where the value may be undefined: resumed
+    std::fs::write(&partial, edit(&edit(&saved, 1, "c_se", ""), 1, "cpu_seconds", "")).unwrap();
+    assert!(resume().unwrap().finished);
+    // through the binary: one line
+    std::fs::remove_file(&k).unwrap();
+    std::fs::write(&partial, edit(&saved, 1, "c", "NaN")).unwrap();
+    std::fs::write(d.join("k.csv.spec.partial"), &marker).unwrap();
+    std::fs::write(d.join("spec.toml"), &text).unwrap();
+    refused(&run_in(&d, &["sweep", "spec.toml", "--quiet", "--out", "k.csv"]), &["line 2", "column `c`", "--fresh"]);
+    assert!(!k.exists());
+}
+
+/// Two finished shards of `text` in `d` (out/t.shard-K-of-2.csv).
+fn shards(d: &Path, text: &str) -> [String; 2] {
+    for k in 0..2 {
+        ok(&sweep(d, text, &["--shard", &format!("{k}/2")]));
+    }
+    ["out/t.shard-0-of-2.csv".to_string(), "out/t.shard-1-of-2.csv".to_string()]
+}
+
+#[test]
+fn merge_refuses_shard_rows_with_nan_inf_text_or_empty_values() {
+    let d = dir("merge_rows");
+    let text = spec("", 8.0, 2.0, "");
+    let [s0, s1] = shards(&d, &text);
+    let saved = read(&d.join(&s1));
+    ok(&run_in(&d, &["merge", &s0, &s1, "--out", "m.csv", "--spec", "spec.toml"]));
+    let good = read(&d.join("m.csv"));
+    for (col, v) in BAD.iter().map(|v| ("c", *v)).chain([("c", ""), ("n_over_monolayer", ""), ("drive.beta", "NaN")]) {
+        std::fs::write(d.join(&s1), edit(&saved, 1, col, v)).unwrap();
+        for spec_args in [&["--spec", "spec.toml"][..], &[]] {
+            let o = run_in(&d, &[&["merge", &s0, &s1, "--out", "m2.csv"], spec_args].concat());
+            refused(&o, &["t.shard-1-of-2.csv line 2", &format!("column `{col}` is `{v}`")]);
+            assert!(!d.join("m2.csv").exists());
+        }
+    }
+    // the timing sidecars are checked too
+    std::fs::write(d.join(&s1), &saved).unwrap();
+    let tp = d.join("out/t.shard-1-of-2.timing.csv");
+    let timing = read(&tp);
+    std::fs::write(&tp, edit(&timing, 1, "wall_seconds", "NaN")).unwrap();
+    refused(&run_in(&d, &["merge", &s0, &s1, "--out", "m3.csv"]), &["timing.csv line 2", "wall_seconds"]);
+    std::fs::write(&tp, &timing).unwrap();
+    // restored, it merges to the same CSV
+    ok(&run_in(&d, &["merge", &s0, &s1, "--out", "m4.csv", "--spec", "spec.toml"]));
+    assert_eq!(read(&d.join("m4.csv")), good);
+}
+
+#[test]
+fn plot_only_draws_only_from_the_specs_own_complete_csv() {
+    let d = dir("plot_only");
+    let text = spec("", 8.0, 2.0, FIG);
+    let plot = |extra: &[&str]| sweep(&d, &text, &[&["--plot-only"], extra].concat());
+    // no CSV: an error naming it
+    refused(&plot(&[]), &["out/t.csv", "does not exist"]);
+    assert!(!d.join("out/c.png").exists());
+    ok(&sweep(&d, &text, &[]));
+    let csv_path = d.join("out/t.csv");
+    let csv = read(&csv_path);
+    std::fs::remove_file(d.join("out/c.png")).unwrap();
+    ok(&plot(&[]));
+    assert!(d.join("out/c.png").exists());
+    let png = std::fs::read(d.join("out/c.png")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    let cases: Vec<(String, Vec<String>)> = BAD
+        .iter()
+        .map(|v| (edit(&csv, 2, "c", v), vec!["line 3".to_string(), format!("column `c` is `{v}`")]))
+        .chain([
+            (format!("{}\n{}\n", lines[0], lines[1]), vec!["1 of 2 points".into(), "missing e.g. 1".into()]),
+            (format!("{csv}{}\n", lines[2]), vec!["point 1 appears twice".into()]),
+            (edit(&csv, 1, "drive.beta", "0.4"), vec!["point 0".into(), "other parameters".into()]),
+            (edit(&csv, 1, "seed", "12"), vec!["point 0".into(), "another seed".into()]),
+            (
+                format!("{}\n{}\n{}\n", lines[0].replace(",c_se,", ",c_err,"), lines[1], lines[2]),
+                vec!["columns".into()],
+            ),
+        ])
+        .collect();
+    for (bad, needles) in cases {
+        std::fs::write(&csv_path, &bad).unwrap();
+        let needles: Vec<&str> = needles.iter().map(String::as_str).collect();
+        refused(&plot(&[]), &needles);
+        assert_eq!(std::fs::read(d.join("out/c.png")).unwrap(), png, "the figure was redrawn");
+    }
+    // a spec with nothing to draw
+    refused(&sweep(&d, &spec("", 8.0, 2.0, ""), &["--plot-only"]), &["--plot-only", "nothing to draw"]);
+}
+
+#[test]
+fn a_figure_never_overwrites_another_output_or_an_input() {
+    let d = dir("figfile");
+    let fig = |file: &str| format!("\n[[figure]]\nkind = \"curves\"\nfile = \"{file}\"\nx = \"drive.beta\"\n");
+    let check = |tail: String, extra: &[&str], needles: &[&str]| {
+        refused(&sweep(&d, &spec("", 8.0, 2.0, &tail), &[&["--check"], extra].concat()), needles);
+        refused(&sweep(&d, &spec("", 8.0, 2.0, &tail), extra), needles);
+        assert!(!d.join("out").exists(), "output written");
+    };
+    check(fig("out/t.csv"), &[], &["figure[0].file", "the sweep's CSV"]);
+    check(fig("./out/../out/t.csv"), &[], &["figure[0].file", "the sweep's CSV"]);
+    check(fig("out/t.timing.csv"), &[], &["figure[0].file", "timing sidecar"]);
+    check(fig("out/t.csv.partial"), &[], &["figure[0].file", "partial"]);
+    check(fig("out/t.shard-1-of-4.csv"), &[], &["figure[0].file", "shard"]);
+    check(fig("x.csv"), &["--out", "x.csv"], &["figure[0].file", "the sweep's CSV"]);
+    check(fig("x.timing.csv"), &["--out", "x.csv"], &["figure[0].file", "timing sidecar"]);
+    check(fig("spec.toml"), &[], &["figure[0].file", "the spec file"]);
+    check(format!("{}{}", fig("out/a.png"), fig("out/a.png")), &[], &["figure[1].file", "figure[0].file"]);
+    check(format!("{}{}", fig("out/a.png"), fig("out/../out/a.png")), &[], &["figure[1].file", "figure[0].file"]);
+    check(format!("{}\n[trace]\ndir = \"out/tr\"\n", fig("out/tr/point_0000_contrast.png")), &[], &["trace"]);
+    // the CSV itself never replaces an input
+    refused(&sweep(&d, &spec("", 8.0, 2.0, ""), &["--out", "spec.toml"]), &["--out", "the spec file"]);
+    // and in merge: a figure over a shard or the merged CSV
+    let [s0, s1] = shards(&d, &spec("", 8.0, 2.0, ""));
+    for (file, needle) in [("m.csv", "the sweep's CSV"), ("out/t.shard-0-of-2.csv", "input shard")] {
+        std::fs::write(d.join("spec.toml"), spec("", 8.0, 2.0, &fig(file))).unwrap();
+        let before = read(&d.join(&s0));
+        refused(
+            &run_in(&d, &["merge", &s0, &s1, "--out", "m.csv", "--spec", "spec.toml"]),
+            &["figure[0].file", needle],
+        );
+        assert_eq!(read(&d.join(&s0)), before);
+        assert!(!d.join("m.csv").exists());
+    }
+}
+
+#[test]
+fn merge_out_never_overwrites_an_input() {
+    let d = dir("merge_out");
+    let [s0, s1] = shards(&d, &spec("", 8.0, 2.0, ""));
+    let before = read(&d.join(&s0));
+    let same = "./out/../out/t.shard-0-of-2.csv".to_string();
+    let timing = "out/t.shard-1-of-2.timing.csv".to_string();
+    for out in [&s0, &same, &timing] {
+        for spec_args in [&["--spec", "spec.toml"][..], &[]] {
+            let o = run_in(&d, &[&["merge", &s0, &s1, "--out", out.as_str()], spec_args].concat());
+            refused(&o, &["--out", "overwrit"]);
+            assert_eq!(read(&d.join(&s0)), before);
+        }
+    }
+    // the merged CSV's timing sidecar would replace an input
+    let o = run_in(&d, &["merge", &s0, &s1, "out/t.shard-0-of-2.timing.csv", "--out", "out/t.shard-0-of-2.csv"]);
+    refused(&o, &["--out"]);
+    // a symbolic link to an input is the input
+    std::os::unix::fs::symlink(d.join(&s1), d.join("link.csv")).unwrap();
+    refused(&run_in(&d, &["merge", &s0, &s1, "--out", "link.csv"]), &["--out", "overwrit"]);
+    assert_eq!(read(&d.join(&s0)), before);
+    ok(&run_in(&d, &["merge", &s0, &s1, "--out", "m.csv", "--spec", "spec.toml"]));
 }
 
 #[test]

@@ -2,7 +2,7 @@
 //! unsharded run writes (byte for byte), and their timing sidecars.
 use clap::Args;
 use shallowbox::edmd::sweep::plot::draw_all;
-use shallowbox::edmd::sweep::run::{check_shards, merge};
+use shallowbox::edmd::sweep::run::{check_outputs, check_shards, merge};
 use shallowbox::edmd::sweep::spec::load;
 use shallowbox::error::Result;
 use std::path::PathBuf;
@@ -29,7 +29,10 @@ pub fn run(a: &MergeArgs) -> Result<()> {
         None => None,
     };
     shallowbox::output::check_target("--out", &a.out)?;
-    if let Some(r) = &r {
+    if let (Some(r), Some(spec)) = (&r, &a.spec) {
+        let mut keep: Vec<(&str, &std::path::Path)> = vec![("the spec file", spec)];
+        keep.extend(a.inputs.iter().map(|p| ("an input shard", p.as_path())));
+        check_outputs(r, &a.out, "--out", &keep)?;
         check_shards(r, &a.inputs)?;
     }
     let s = merge(&a.inputs, &a.out, r.as_ref().map(|r| r.total()))?;

@@ -2,9 +2,11 @@
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use shallowbox::edmd::sweep::plot::{draw_all, redraw_traces};
-use shallowbox::edmd::sweep::run::{default_csv, parse_shard, run_sweep, shard_points, Progress, SweepOpts};
+use shallowbox::edmd::sweep::run::{
+    check_complete, check_outputs, default_csv, parse_shard, run_sweep, shard_points, Progress, SweepOpts,
+};
 use shallowbox::edmd::sweep::spec::load;
-use shallowbox::error::Result;
+use shallowbox::error::{Error, Result};
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Args)]
@@ -52,17 +54,18 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     let r = spec.resolve(a.full)?;
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
     if a.out.is_none() && r.out.trim().is_empty() {
-        return Err(shallowbox::error::Error::invalid("out", "empty: give an output prefix (or --out)"));
+        return Err(Error::invalid("out", "empty: give an output prefix (or --out)"));
     }
     let csv = a.out.clone().unwrap_or_else(|| default_csv(&r, shard));
-    shallowbox::output::check_target("--out", &csv)?;
+    let csv_key = if a.out.is_some() { "--out" } else { "out" };
+    shallowbox::output::check_target(csv_key, &csv)?;
+    check_outputs(&r, &csv, csv_key, &[("the spec file", &a.spec)])?;
     if let Some(p) = a.scene_of {
         if p >= r.total() {
-            return Err(shallowbox::error::Error::range("--scene-of", p, &format!("[0, {}]", r.total() - 1)));
+            return Err(Error::range("--scene-of", p, &format!("[0, {}]", r.total() - 1)));
         }
         let pt = r.point(p)?;
-        let text =
-            toml::to_string(&pt.scene).map_err(|e| shallowbox::error::Error::invalid("--scene-of", e.to_string()))?;
+        let text = toml::to_string(&pt.scene).map_err(|e| Error::invalid("--scene-of", e.to_string()))?;
         shallowbox::output::print(&format!(
             "# point {p} of {}: {}\n{text}\n",
             a.spec.display(),
@@ -84,8 +87,23 @@ pub fn run(a: &SweepArgs) -> Result<()> {
         return Ok(());
     }
     if a.plot_only {
-        let figs = if csv.exists() { draw_all(&r, &csv)? } else { vec![] };
-        for f in figs.into_iter().chain(redraw_traces(&r)?) {
+        if r.figures.is_empty() && r.trace.is_none() {
+            return Err(Error::invalid("--plot-only", "the spec has no [[figure]] and no [trace]: nothing to draw"));
+        }
+        let mut figs = vec![];
+        if !r.figures.is_empty() {
+            // the figures are drawn only from a CSV of exactly this spec's points
+            check_complete(&r, &csv, shard)?;
+            figs = draw_all(&r, &csv)?;
+        }
+        let traces = redraw_traces(&r)?;
+        if let (true, true, Some(t)) = (figs.is_empty(), traces.is_empty(), &r.trace) {
+            return Err(Error::invalid(
+                "trace.dir",
+                format!("{}: no point_PPPP_timeseries.csv to draw from (run the sweep first)", t.dir),
+            ));
+        }
+        for f in figs.into_iter().chain(traces) {
             say!("wrote {}", f.display());
         }
         return Ok(());

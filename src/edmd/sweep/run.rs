@@ -3,7 +3,7 @@
 //! index so its bytes depend neither on the thread count nor on sharding. Wall times go to a
 //! sidecar `*.timing.csv`.
 use super::spec::{value_text, Resolved};
-use super::table::{check_figures, header, push_num, read_csv, row, write_table};
+use super::table::{check_figures, header, push_num, read_csv, row, write_table, RowCheck};
 use crate::edmd::batch::{self, BatchOpts};
 use crate::error::{Error, Result};
 use crate::output::partial_path;
@@ -23,12 +23,108 @@ pub const TIMING_COLUMNS: [&str; 3] = ["wall_seconds", "cpu_seconds", "events_pe
 
 impl Resolved {
     /// Everything checked before any work: each axis key alone, then every point's scene, then
-    /// figure columns exist, then the placement of the grains for each distinct (N, box).
+    /// figure columns exist and no figure overwrites another output (of the spec's own `out`;
+    /// [`check_outputs`] adds those of another CSV), then the placement of the grains for each
+    /// distinct (N, box).
     pub fn validate(&self, points: &[u64]) -> Result<()> {
         self.check_scenes()?;
         check_figures(self)?;
+        check_outputs(self, &default_csv(self, None), "out", &[])?;
         self.check_placements(points)
     }
+}
+
+/// A path as the file it names, for comparing two outputs: absolute, `.` and `..` taken out,
+/// and its directory (and the file itself, when it exists) with links resolved.
+pub fn file_key(p: &Path) -> PathBuf {
+    use std::path::Component;
+    let abs = if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        std::env::current_dir().map(|d| d.join(p)).unwrap_or_else(|_| p.to_path_buf())
+    };
+    let mut clean = PathBuf::new();
+    for c in abs.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                clean.pop();
+            }
+            c => clean.push(c),
+        }
+    }
+    if let Ok(c) = std::fs::canonicalize(&clean) {
+        return c;
+    }
+    match (clean.parent().map(std::fs::canonicalize), clean.file_name()) {
+        (Some(Ok(dir)), Some(name)) => dir.join(name),
+        _ => clean,
+    }
+}
+
+/// The files a sweep writes for `csv`, each with what it is: the CSV, its timing sidecar, its
+/// partial file, its spec record and the partial record, its lock.
+fn outputs_of(csv: &Path) -> Vec<(PathBuf, &'static str)> {
+    let rec = spec_record(csv);
+    let mut lock = csv.as_os_str().to_owned();
+    lock.push(".lock");
+    vec![
+        (csv.to_path_buf(), "the sweep's CSV"),
+        (timing_path(csv), "the sweep's timing sidecar"),
+        (partial_path(csv), "the sweep's partial file"),
+        (partial_path(&rec), "the sweep's partial spec record"),
+        (rec, "the sweep's spec record"),
+        (PathBuf::from(lock), "the sweep's lock file"),
+    ]
+}
+
+/// No two outputs of a sweep are one file: each figure differs from every other figure, from
+/// the files written for `csv` and for the spec's own prefix (shards included), from the trace
+/// files and from the files in `keep` (inputs: the spec, the scene file, shards to merge); and
+/// `csv` (named `csv_key`) and its sidecars differ from the files in `keep`. Errors name the key.
+pub fn check_outputs(r: &Resolved, csv: &Path, csv_key: &str, keep: &[(&str, &Path)]) -> Result<()> {
+    let mut keep: Vec<(PathBuf, String)> = keep.iter().map(|(w, p)| (file_key(p), w.to_string())).collect();
+    if let Some(sf) = &r.scene_file {
+        keep.push((file_key(Path::new(sf)), format!("the scene file ({sf})")));
+    }
+    for (o, what) in outputs_of(csv) {
+        let k = file_key(&o);
+        if let Some((_, w)) = keep.iter().find(|(p, _)| *p == k) {
+            let whose = if o == csv { String::new() } else { format!(" ({what} {})", o.display()) };
+            return Err(Error::invalid(csv_key, format!("`{}`{whose} is {w}: it would be overwritten", csv.display())));
+        }
+    }
+    let mut outs: Vec<(PathBuf, String)> = Vec::new();
+    for c in [csv.to_path_buf(), default_csv(r, None)] {
+        for (o, what) in outputs_of(&c) {
+            outs.push((file_key(&o), format!("{what} {}", o.display())));
+        }
+    }
+    let prefix = file_key(Path::new(&r.out)).display().to_string();
+    let trace = r.trace.as_ref().map(|t| (file_key(Path::new(&t.dir)), t.dir.clone()));
+    let mut figs: Vec<PathBuf> = Vec::new();
+    for (k, f) in r.figures.iter().enumerate() {
+        let key = format!("figure[{k}].file");
+        let p = file_key(Path::new(&f.file));
+        let clash = |m: String| Err(Error::invalid(&key, format!("`{}` {m}", f.file)));
+        if let Some(j) = figs.iter().position(|q| *q == p) {
+            return clash(format!("is also figure[{j}].file: one would overwrite the other"));
+        }
+        if let Some((_, w)) = outs.iter().chain(&keep).find(|(q, _)| *q == p) {
+            return clash(format!("is {w}: the figure would overwrite it"));
+        }
+        if p.display().to_string().starts_with(&format!("{prefix}.shard-")) {
+            return clash(format!("is named like a shard CSV of `out` = \"{}\"", r.out));
+        }
+        if let Some((dir, name)) = &trace {
+            let traced = p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("point_"));
+            if traced && p.parent() == Some(dir.as_path()) {
+                return clash(format!("is named like a trace output in trace.dir = \"{name}\""));
+            }
+        }
+        figs.push(p);
+    }
+    Ok(())
 }
 
 /// How to run a sweep.
@@ -173,8 +269,9 @@ fn scan_partial(r: &Resolved, tmp: &Path, head: &str, members: Members) -> Resul
     let mut good = 0u64;
     let mut rows = BTreeMap::new();
     let mut first = true;
-    let ncol = head.split(',').count();
+    let check = RowCheck::new(head);
     let name = tmp.display().to_string();
+    let mut lineno = 0usize;
     loop {
         line.clear();
         let k = rd.read_line(&mut line).map_err(|e| Error::io(tmp.display(), e))?;
@@ -182,15 +279,20 @@ fn scan_partial(r: &Resolved, tmp: &Path, head: &str, members: Members) -> Resul
             break;
         }
         let l = line.trim_end_matches('\n');
+        lineno += 1;
         if first {
             if l != head {
                 return Err(Error::invalid(&name, "partial output has another header; rerun with --fresh"));
             }
             first = false;
         } else {
+            // a field that is not what its column holds (NaN, inf, text) is never resumed
+            check.check(l).map_err(|m| {
+                Error::invalid(&format!("{name} line {lineno}"), format!("{m}; rerun with --fresh to discard it"))
+            })?;
             let idx: Option<u64> = l.split(',').next().and_then(|s| s.parse().ok());
             // an edited row (another point's parameters or seed) or a repeated point is refused
-            let idx = idx.filter(|i| l.split(',').count() == ncol && members.contains(*i));
+            let idx = idx.filter(|i| members.contains(*i));
             let ok = match idx {
                 Some(i) => l.starts_with(&point_key(r, i)?) && !rows.contains_key(&i),
                 None => false,
@@ -260,6 +362,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
     let t0 = std::time::Instant::now();
     let points = shard_points(r.total(), opts.shard);
     r.validate(&points)?;
+    check_outputs(r, &opts.csv, "csv", &[])?;
     let csv = opts.csv.clone();
     let timing = timing_path(&csv);
     if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -445,6 +548,43 @@ pub fn check_shards(r: &Resolved, inputs: &[PathBuf]) -> Result<()> {
     Ok(())
 }
 
+/// Check a finished sweep's CSV against its spec before figures are drawn from it (`--plot-only`):
+/// its columns are the spec's, and it holds exactly the points of the spec's grid (of the shard,
+/// when given), each with the index, axis values, N and seed the spec gives.
+pub fn check_complete(r: &Resolved, csv: &Path, shard: Option<(u64, u64)>) -> Result<()> {
+    let name = csv.display().to_string();
+    if !csv.exists() {
+        return Err(Error::invalid(&name, "does not exist: run the sweep first (--plot-only draws from its CSV)"));
+    }
+    let (h, rows) = read_csv(csv)?;
+    if h != header(r).join(",") {
+        return Err(Error::invalid(&name, "its columns are not those of this sweep spec (another spec?)"));
+    }
+    let members = Members { total: r.total(), shard };
+    for (&idx, l) in &rows {
+        if !members.contains(idx) {
+            return Err(Error::invalid(&name, format!("point {idx} is not in this sweep ({} points)", r.total())));
+        }
+        let key = point_key(r, idx)?;
+        if !l.starts_with(&key) {
+            return Err(Error::invalid(
+                &name,
+                format!("point {idx} was run with other parameters or another seed than this spec gives (`{key}…`)"),
+            ));
+        }
+    }
+    let want = shard_points(r.total(), shard);
+    if rows.len() != want.len() {
+        let missing: Vec<String> =
+            want.iter().filter(|k| !rows.contains_key(k)).take(10).map(|k| k.to_string()).collect();
+        return Err(Error::invalid(
+            &name,
+            format!("{} of {} points present; missing e.g. {}", rows.len(), want.len(), missing.join(" ")),
+        ));
+    }
+    Ok(())
+}
+
 #[derive(Debug, Clone)]
 pub struct MergeSummary {
     pub rows: u64,
@@ -457,6 +597,24 @@ pub struct MergeSummary {
 pub fn merge(inputs: &[PathBuf], out: &Path, expect: Option<u64>) -> Result<MergeSummary> {
     if inputs.is_empty() {
         return Err(Error::invalid("merge", "no input CSVs"));
+    }
+    // the merged CSV and its sidecar overwrite no input, nor an input's sidecar or record
+    let mut ins: Vec<(PathBuf, String)> = Vec::new();
+    for p in inputs {
+        ins.push((file_key(p), format!("the input {}", p.display())));
+        for (q, what) in [(timing_path(p), "timing sidecar"), (spec_record(p), "spec record")] {
+            ins.push((file_key(&q), format!("the {what} of the input {}", p.display())));
+        }
+    }
+    for (o, what) in [(out.to_path_buf(), "--out"), (timing_path(out), "its timing sidecar")] {
+        let k = file_key(&o);
+        if let Some((_, w)) = ins.iter().find(|(q, _)| *q == k) {
+            let whose = if what == "--out" { String::new() } else { format!(" ({what} {})", o.display()) };
+            return Err(Error::invalid(
+                "--out",
+                format!("`{}`{whose} is {w}: merging would overwrite it; give another --out", out.display()),
+            ));
+        }
     }
     let mut head: Option<String> = None;
     let mut all: BTreeMap<u64, String> = BTreeMap::new();

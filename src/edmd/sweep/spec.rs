@@ -190,6 +190,9 @@ pub struct Resolved {
     pub random_samples: u64,
     pub base: Table,
     pub axes: Vec<(String, Vec<Value>)>,
+    /// The base scene's file, if it has one (an input no output may overwrite).
+    #[serde(skip)]
+    pub scene_file: Option<String>,
     #[serde(skip)]
     pub figures: Vec<FigureSpec>,
     #[serde(skip)]
@@ -484,6 +487,7 @@ impl SweepSpec {
             random_samples: self.random_samples,
             base,
             axes,
+            scene_file: self.scene_file.clone(),
             // the full variant draws next to its own CSV, never over the default-resolution figures
             figures: self
                 .figure

@@ -90,7 +90,106 @@ pub fn row(r: &Resolved, p: u64, values: &[toml::Value], sc: &crate::edmd::Scene
     s
 }
 
-/// A CSV read back: header line and rows by point index.
+/// What a column of a sweep CSV (or of its partial file or timing sidecar) may hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    /// an axis value: a number, a string or a boolean (not empty, not NaN or inf)
+    Value,
+    /// a whole number ≥ 0
+    Count,
+    /// 0 or 1
+    Flag,
+    /// a finite number
+    Number,
+    /// a finite number; empty only in a row that averaged no sample
+    Mean,
+    /// a finite number ≥ 0 (a standard error), or empty where undefined (fewer than two blocks)
+    Se,
+    /// a finite number, or empty where undefined (c_rand where no random placement was made,
+    /// the CPU time where the OS gives none)
+    Optional,
+}
+
+/// The kinds of the columns of `header`: the axis columns are those between `index` and `n`
+/// (a timing sidecar has none).
+fn kinds(header: &[&str]) -> Vec<Kind> {
+    let n_at = header.iter().position(|h| *h == "n").unwrap_or(1);
+    header
+        .iter()
+        .enumerate()
+        .map(|(i, h)| match *h {
+            _ if i == 0 => Kind::Count,
+            _ if i < n_at => Kind::Value,
+            "n" | "seed" | "samples" | "averaged" | "events" | "pair_collisions" | "wall_impacts" => Kind::Count,
+            "truncated" | "converged" => Kind::Flag,
+            "n_over_monolayer" | "wall_seconds" => Kind::Number,
+            "c" | "cy" | "e_horizontal" | "e_vertical" | "e_rotational" | "t_end" | "a1" | "t_avg_from" => Kind::Mean,
+            h if h.ends_with("_se") => Kind::Se,
+            h if h.starts_with("c_w") => Kind::Mean,
+            _ => Kind::Optional,
+        })
+        .collect()
+}
+
+/// Check the fields of one row against the column kinds: `Err` names the column, its text and
+/// what it may hold.
+fn check_fields(header: &[&str], kinds: &[Kind], line: &str) -> std::result::Result<(), String> {
+    let fields: Vec<&str> = line.split(',').collect();
+    let none_averaged = header.iter().position(|h| *h == "averaged").is_some_and(|i| fields.get(i) == Some(&"0"));
+    for ((name, kind), v) in header.iter().zip(kinds).zip(fields) {
+        let finite = v.parse::<f64>().is_ok_and(f64::is_finite);
+        let ok = match kind {
+            Kind::Value => !v.is_empty() && v.parse::<f64>().map_or(true, f64::is_finite),
+            Kind::Count => !v.is_empty() && v.bytes().all(|b| b.is_ascii_digit()),
+            Kind::Flag => v == "0" || v == "1",
+            Kind::Number => finite,
+            Kind::Mean => finite || (v.is_empty() && none_averaged),
+            Kind::Se => v.is_empty() || (finite && !v.starts_with('-')),
+            Kind::Optional => v.is_empty() || finite,
+        };
+        if !ok {
+            let allowed = match kind {
+                Kind::Value => "an axis value (a number, a string or a boolean; not empty, NaN or inf)",
+                Kind::Count => "a whole number ≥ 0",
+                Kind::Flag => "0 or 1",
+                Kind::Number => "a finite number",
+                Kind::Mean => "a finite number (empty only where no sample was averaged)",
+                Kind::Se => "a finite number ≥ 0, or empty where undefined",
+                Kind::Optional => "a finite number, or empty where undefined",
+            };
+            let shown: String = v.chars().take(40).collect();
+            let more = if shown.len() < v.len() { "…" } else { "" };
+            return Err(format!("column `{name}` is `{shown}{more}`: allowed {allowed}"));
+        }
+    }
+    Ok(())
+}
+
+/// A checker of the rows of a table with `header`: each row has its columns, and each field
+/// holds what its column may hold.
+pub(super) struct RowCheck<'a> {
+    header: Vec<&'a str>,
+    kinds: Vec<Kind>,
+}
+
+impl<'a> RowCheck<'a> {
+    pub fn new(header: &'a str) -> Self {
+        let header: Vec<&str> = header.split(',').collect();
+        let kinds = kinds(&header);
+        RowCheck { header, kinds }
+    }
+    /// `Err`: what is wrong with `line`, naming the column.
+    pub fn check(&self, line: &str) -> std::result::Result<(), String> {
+        let n = line.split(',').count();
+        if n != self.header.len() {
+            return Err(format!("{n} of {} columns", self.header.len()));
+        }
+        check_fields(&self.header, &self.kinds, line)
+    }
+}
+
+/// A CSV read back: header line and rows by point index. Every row is checked (its column
+/// count, each field's kind, no point twice); an error names the file, the line and the column.
 pub fn read_csv(path: &Path) -> Result<(String, BTreeMap<u64, String>)> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))?;
     let name = path.display().to_string();
@@ -102,20 +201,21 @@ pub fn read_csv(path: &Path) -> Result<(String, BTreeMap<u64, String>)> {
     if !text.ends_with('\n') {
         return Err(Error::invalid(&name, "the last row is cut (no line end): the file is incomplete"));
     }
-    let ncol = head.split(',').count();
+    let check = RowCheck::new(&head);
     let mut rows = BTreeMap::new();
-    for l in lines.filter(|l| !l.is_empty()) {
-        if l.split(',').count() != ncol {
-            return Err(Error::invalid(&name, format!("row `{l}` has {} of {ncol} columns", l.split(',').count())));
-        }
+    let mut line_of = BTreeMap::new();
+    for (k, l) in lines.enumerate().filter(|(_, l)| !l.is_empty()) {
+        let at = format!("{name} line {}", k + 2);
+        check.check(l).map_err(|m| Error::invalid(&at, m))?;
         let idx: u64 = l
             .split(',')
             .next()
             .and_then(|s| s.parse().ok())
-            .ok_or_else(|| Error::invalid(&name, format!("bad row `{l}`")))?;
-        if rows.insert(idx, l.to_string()).is_some_and(|old| old != l) {
-            return Err(Error::invalid(&name, format!("point {idx} appears twice with different values")));
+            .ok_or_else(|| Error::invalid(&at, "column `index` is not a point index"))?;
+        if let Some(first) = line_of.insert(idx, k + 2) {
+            return Err(Error::invalid(&at, format!("point {idx} appears twice (also on line {first})")));
         }
+        rows.insert(idx, l.to_string());
     }
     Ok((head, rows))
 }
