@@ -55,6 +55,8 @@ fn bouncing_ball_branch_csv_and_png() {
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert!(rows.iter().all(|r| r.len() == head.len()));
+    // an undefined value is an empty field, never inf or NaN (min_gap where no flight turns)
+    assert!(rows.iter().flatten().all(|f| f.is_empty() || !f.parse::<f64>().is_ok_and(|x| !x.is_finite())));
     let col = |k: &str| head.iter().position(|h| *h == k).unwrap();
     let at = |ev: &str, branch: &str| -> Vec<f64> {
         rows.iter()
@@ -137,4 +139,22 @@ fn start_from_a_given_state() {
         })
     };
     assert!(found("fold", g_fold) && found("period_doubling", g_pd), "{csv}");
+}
+
+/// A branch on which, at most of its points, no flight of the cycle turns between impacts (a
+/// top–bottom cycle at β = 0.4): there min_gap is undefined, an empty field, never `inf`.
+#[test]
+fn an_undefined_min_gap_is_an_empty_field() {
+    let t = Tmp::new("cont_gap");
+    let spec =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/continue_parabolic_beta04.toml")).unwrap();
+    let out = run(&t, &spec);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let csv = std::fs::read_to_string(t.path("out").join("branch.csv")).unwrap();
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let gap = head.iter().position(|h| *h == "min_gap").unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert!(rows.iter().any(|r| r[gap].is_empty()), "the branch has no flight without a turning point");
+    assert!(rows.iter().flatten().all(|f| f.is_empty() || !f.parse::<f64>().is_ok_and(|x| !x.is_finite())));
 }

@@ -277,11 +277,12 @@ pub fn branch_csv(key: &str, branches: &[Branch]) -> String {
             let [(a, b2), (c, d)] = p.mult;
             let ev = p.event.map_or("", |e| e.name());
             let parent = b.parent.map_or(String::new(), |x| x.to_string());
+            // no interior turning point in any flight (or gaps not watched): undefined, empty
+            let min_gap = if p.eval.min_gap.is_finite() { p.eval.min_gap.to_string() } else { String::new() };
             let _ = writeln!(
                 csv,
-                ",{a},{b2},{c},{d},{},{ev},{},{},{i},{parent},{},{}",
+                ",{a},{b2},{c},{d},{},{ev},{min_gap},{},{i},{parent},{},{}",
                 p.stable as u8,
-                p.eval.min_gap,
                 p.eval.min_u_in,
                 b.cycle.periods,
                 b.cycle.sides.len()
