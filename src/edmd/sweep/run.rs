@@ -211,6 +211,14 @@ fn marker_text(r: &Resolved, shard: Option<(u64, u64)>) -> String {
         // only when set, so that the markers of existing partial sweeps still match
         j["same_seed"] = serde_json::Value::Bool(true);
     }
+    // both change the rows (how long a point runs on, c_rand); recorded only where a spec sets
+    // them, as same_seed, so that markers written without them still match specs without them
+    if let Some(m) = r.max_periods {
+        j["max_periods"] = serde_json::json!(m);
+    }
+    if r.random_samples != 100 {
+        j["random_samples"] = serde_json::json!(r.random_samples);
+    }
     serde_json::to_string_pretty(&j).unwrap_or_default()
 }
 
