@@ -158,3 +158,28 @@ fn an_undefined_min_gap_is_an_empty_field() {
     assert!(rows.iter().any(|r| r[gap].is_empty()), "the branch has no flight without a turning point");
     assert!(rows.iter().flatten().all(|f| f.is_empty() || !f.parse::<f64>().is_ok_and(|x| !x.is_finite())));
 }
+
+/// A start from a state takes phase, z and v; the classifier's keys are refused, not ignored.
+#[test]
+fn a_state_start_refuses_the_classifiers_keys() {
+    let t = Tmp::new("cont_state_keys");
+    let spec = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/continue_sine_fig2.toml")).unwrap();
+    let start = spec.find("[start]").unwrap();
+    let steps = spec.find("[steps]").unwrap();
+    let with = |keys: &str| {
+        format!(
+            "{}[start]\nfrom = \"state\"\nphase = 0.25\nz = 0.0\nv = 1.0\n{keys}\n{}",
+            &spec[..start],
+            &spec[steps..]
+        )
+        .replace("maps/", concat!(env!("CARGO_MANIFEST_DIR"), "/maps/"))
+    };
+    for (key, line) in [("start.ics", "ics = 4"), ("start.seed", "seed = 3"), ("start.regime", "regime = \"both_T\"")] {
+        let out = run(&t, &with(line));
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{line}: {err}");
+        assert!(err.contains(key) && err.contains("from = \"classify\""), "{line}: {err}");
+    }
+    let out = run(&t, &with(""));
+    assert!(out.status.success(), "{}", text(&out.stderr));
+}

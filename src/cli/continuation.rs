@@ -49,22 +49,22 @@ pub struct StartSpec {
     pub period: Option<u32>,
     pub impacts: Option<u32>,
     pub top_hits: Option<u32>,
-    /// classify: seeded initial conditions tried in order, and their seed.
-    #[serde(default = "default_ics")]
-    pub ics: u64,
-    #[serde(default = "default_seed")]
-    pub seed: u64,
+    /// classify: seeded initial conditions tried in order (default 16), and their seed (default 1).
+    pub ics: Option<u64>,
+    pub seed: Option<u64>,
     /// state: phase τ/T ∈ [0, 1), lab height z (σ, from the box's mid-plane) and velocity v.
     pub phase: Option<f64>,
     pub z: Option<f64>,
     pub v: Option<f64>,
 }
 
-fn default_ics() -> u64 {
-    16
-}
-fn default_seed() -> u64 {
-    1
+impl StartSpec {
+    fn ics(&self) -> u64 {
+        self.ics.unwrap_or(16)
+    }
+    fn seed(&self) -> u64 {
+        self.seed.unwrap_or(1)
+    }
 }
 
 /// Step control (scaled arclength: phase in periods, velocity in 1 + Aω, parameter in |start|).
@@ -159,14 +159,29 @@ impl ContinueSpec {
                         ));
                     }
                 }
-                if st.ics == 0 || st.ics > 10_000 {
-                    return Err(Error::range("start.ics", st.ics, "[1, 10000]"));
+                if st.ics() == 0 || st.ics() > 10_000 {
+                    return Err(Error::range("start.ics", st.ics(), "[1, 10000]"));
                 }
                 if st.phase.is_some() || st.z.is_some() || st.v.is_some() {
                     return Err(Error::invalid("start.phase", "phase, z and v belong to from = \"state\""));
                 }
             }
             "state" => {
+                // the classifier's keys would be ignored: refused, as phase, z and v are above
+                let given = [
+                    ("start.regime", st.regime.is_some()),
+                    ("start.period", st.period.is_some()),
+                    ("start.impacts", st.impacts.is_some()),
+                    ("start.top_hits", st.top_hits.is_some()),
+                    ("start.ics", st.ics.is_some()),
+                    ("start.seed", st.seed.is_some()),
+                ];
+                if let Some((k, _)) = given.iter().find(|g| g.1) {
+                    return Err(Error::invalid(
+                        k,
+                        "belongs to from = \"classify\" (from = \"state\" starts from phase, z, v)",
+                    ));
+                }
                 let need = |v: Option<f64>, k: &str| v.ok_or_else(|| Error::invalid(k, "missing (from = \"state\")"));
                 check_range("start.phase", need(st.phase, "start.phase")?, 0.0, false, 1.0, true)?;
                 let setup = self.fixed.with(p.name, p.start).setup()?;
@@ -215,7 +230,7 @@ impl ContinueSpec {
                     impacts: st.impacts,
                     top_hits: st.top_hits,
                 };
-                classified_cycle(s, setup.rn, st.ics, st.seed, &f)
+                classified_cycle(s, setup.rn, st.ics(), st.seed(), &f)
             }
         });
         let (cycle, x) = found.ok_or_else(|| {
