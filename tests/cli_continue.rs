@@ -182,4 +182,27 @@ fn a_state_start_refuses_the_classifiers_keys() {
     }
     let out = run(&t, &with(""));
     assert!(out.status.success(), "{}", text(&out.stderr));
+    // at phase 0.25 the walls stand at their mean positions, at phase 0 they are raised by A:
+    // a centre 0.8σ below the mid-plane is inside the box at neither (d = 0.41σ)
+    for phase in ["0.25", "0.0"] {
+        let out = run(&t, &with("").replace("phase = 0.25\nz = 0.0", &format!("phase = {phase}\nz = -0.8")));
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "phase {phase}: {err}");
+        assert!(err.contains("start.z = -0.8"), "{err}");
+    }
+    // classifier filters within what the classifier can find
+    let classify = |keys: &str| {
+        format!("{}[start]\nfrom = \"classify\"\n{keys}\n{}", &spec[..start], &spec[steps..])
+            .replace("maps/", concat!(env!("CARGO_MANIFEST_DIR"), "/maps/"))
+    };
+    for (line, key) in [
+        ("period = 0", "start.period = 0"),
+        ("impacts = 1000", "start.impacts = 1000"),
+        ("impacts = 2\ntop_hits = 5", "start.top_hits = 5"),
+    ] {
+        let out = run(&t, &classify(line));
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{line}: {err}");
+        assert!(err.contains(key) && err.contains("out of range"), "{line}: {err}");
+    }
 }

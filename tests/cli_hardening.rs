@@ -116,12 +116,33 @@ fn specs_are_checked_whole_before_any_work() {
     let bif = read("maps/fig2_right.toml");
     go("bifurcation", bif.replace("top_range = [-32.0, 2.0]", "top_range = [-32.0, 2.0, 5.0]"), &["2 values", "got 3"]);
     go("bifurcation", bif.replace("top_range = [-32.0, 2.0]", "top_range = [2.0, -32.0]"), &["top_range[1]"]);
+    // a range beyond any velocity, or too narrow for tick labels (one was drawn as "NaN")
+    go(
+        "bifurcation",
+        bif.replace("top_range = [-32.0, 2.0]", "top_range = [-1e308, 1e308]"),
+        &["top_range[0] = -1e308", "[-10000, 10000]"],
+    );
+    go(
+        "bifurcation",
+        bif.replace("top_range = [-32.0, 2.0]", "top_range = [0.0, 1e-300]"),
+        &["top_range[1]", "by at least 1e-9"],
+    );
     let val = read("maps/validate_beta_half.toml");
     go("validate", val.replace("thresholds = [0.01, 0.05]", "thresholds = []"), &["thresholds", "0 values"]);
     go(
         "validate",
         val.replace("thresholds = [0.01, 0.05]", "thresholds = [0.01, 1e308]"),
-        &["thresholds[1] = 1e308", "(0, 10]"],
+        &["thresholds[1] = 1e308", "[1e-6, 10]"],
+    );
+    go(
+        "validate",
+        val.replace("thresholds = [0.01, 0.05]", "thresholds = [0.05, 0.01]"),
+        &["thresholds[1]", "increasing"],
+    );
+    go(
+        "validate",
+        val.replace("thresholds = [0.01, 0.05]", "thresholds = [0.05, 0.05]"),
+        &["thresholds[1]", "increasing"],
     );
     let map = read("maps/azeta_small_ci.toml");
     go("map", map.replace("[fixed]", "[fixed]\nv0_wall = 2.0"), &["v0_wall", "sawtooth only"]);
@@ -129,7 +150,16 @@ fn specs_are_checked_whole_before_any_work() {
     go(
         "map",
         map.replace("profile = \"sine\"", "profile = \"parabolic\"")
-            + &format!("\n[panels]\nparam = \"beta\"\nvalues = [{}]\ncols = 1000\n", vec!["0.5"; 1000].join(", ")),
+            + "\n[panels]\nparam = \"beta\"\nvalues = [0.5, 0.2, 0.5]\ncols = 3\n",
+        &["panels.values[2]", "given twice"],
+    );
+    go(
+        "map",
+        map.replace("profile = \"sine\"", "profile = \"parabolic\"")
+            + &format!(
+                "\n[panels]\nparam = \"beta\"\nvalues = [{}]\ncols = 1000\n",
+                (0..1000).map(|k| format!("{}", 0.3 + k as f64 * 1e-4)).collect::<Vec<_>>().join(", ")
+            ),
         &["panels.cols", "image size"],
     );
     go("map", map.clone() + "\n[classify]\ncap = 100000000000\n", &["classify.cap"]);

@@ -439,3 +439,16 @@ fn spec_conflicts_are_refused_naming_both_keys() {
     );
     ok(&sweep(&d, &base.replace("values = [0.3, 0.5]", "min = 0.3\nmax = 0.3\nn = 1"), &["--check"]));
 }
+
+#[test]
+fn shards_beyond_the_points_and_plotting_one_shard_are_refused() {
+    let d = dir("shard_bounds");
+    let text = spec("", 4.0, 1.0, FIG);
+    // two points: three shards would leave one empty
+    refused(&sweep(&d, &text, &["--shard", "2/3"]), &["--shard", "N ≤ 2"]);
+    refused(&sweep(&d, &text, &["--shard", "0/1000000", "--check"]), &["--shard", "N ≤ 2"]);
+    // a shard's CSV holds part of the points: the whole sweep's figures are drawn after a merge
+    ok(&sweep(&d, &text, &["--shard", "0/2"]));
+    refused(&sweep(&d, &text, &["--shard", "0/2", "--plot-only"]), &["--plot-only", "merge the shards"]);
+    assert!(!d.join("out/c.png").exists(), "a figure was drawn from one shard");
+}

@@ -157,15 +157,22 @@ impl BifSpec {
         }
         for (name, r) in [("top_range", self.top_range), ("bottom_range", self.bottom_range)] {
             if let Some([lo, hi]) = r {
-                shallowbox::error::check_range(
-                    &format!("{name}[0]"),
-                    lo,
-                    f64::NEG_INFINITY,
-                    true,
-                    f64::INFINITY,
-                    true,
-                )?;
-                shallowbox::error::check_range(&format!("{name}[1]"), hi, lo, true, f64::INFINITY, true)?;
+                // velocities (√(gσ)): start velocities are bounded by 1e4, and a span below
+                // 1e-9 of the range's size leaves no room for distinct tick labels
+                shallowbox::error::check_range(&format!("{name}[0]"), lo, -1e4, false, 1e4, false)?;
+                shallowbox::error::check_range(&format!("{name}[1]"), hi, -1e4, false, 1e4, false)?;
+                let floor = 1e-9 * lo.abs().max(hi.abs()).max(1.0);
+                if !(hi - lo >= floor) {
+                    return Err(shallowbox::error::Error::invalid(
+                        &format!("{name}[1]"),
+                        format!(
+                            "{} must exceed {name}[0] = {} by at least {}",
+                            shallowbox::error::short(hi),
+                            shallowbox::error::short(lo),
+                            shallowbox::error::short(floor)
+                        ),
+                    ));
+                }
             }
         }
         for (i, c) in self.curves.iter().enumerate() {

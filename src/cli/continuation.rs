@@ -162,6 +162,16 @@ impl ContinueSpec {
                 if st.ics() == 0 || st.ics() > 10_000 {
                     return Err(Error::range("start.ics", st.ics(), "[1, 10000]"));
                 }
+                // within what the classifier finds: cycles of at most 96 impacts and 16 periods
+                if let Some(n) = st.period.filter(|n| *n == 0 || *n > 16) {
+                    return Err(Error::range("start.period", n, "[1, 16]"));
+                }
+                if let Some(n) = st.impacts.filter(|n| *n == 0 || *n > 96) {
+                    return Err(Error::range("start.impacts", n, "[1, 96]"));
+                }
+                if let Some(n) = st.top_hits.filter(|n| *n > st.impacts.unwrap_or(96)) {
+                    return Err(Error::range("start.top_hits", n, "[0, start.impacts]"));
+                }
                 if st.phase.is_some() || st.z.is_some() || st.v.is_some() {
                     return Err(Error::invalid("start.phase", "phase, z and v belong to from = \"state\""));
                 }
@@ -183,10 +193,12 @@ impl ContinueSpec {
                     ));
                 }
                 let need = |v: Option<f64>, k: &str| v.ok_or_else(|| Error::invalid(k, "missing (from = \"state\")"));
-                check_range("start.phase", need(st.phase, "start.phase")?, 0.0, false, 1.0, true)?;
+                let phase = check_range("start.phase", need(st.phase, "start.phase")?, 0.0, false, 1.0, true)?;
                 let setup = self.fixed.with(p.name, p.start).setup()?;
                 let d = setup.column().d;
-                check_range("start.z", need(st.z, "start.z")?, -d - setup.amp, false, d + setup.amp, false)?;
+                // the centre between the walls as they stand at that phase
+                let off = shallowbox::with_solver!(&setup.solver(), s => s.wall_offset(phase * s.period()));
+                check_range("start.z", need(st.z, "start.z")?, off - d, false, off + d, false)?;
                 check_range("start.v", need(st.v, "start.v")?, -1e3, false, 1e3, false)?;
             }
             other => {

@@ -53,6 +53,12 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     let spec = load(&a.spec)?;
     let r = spec.resolve(a.full)?;
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
+    if let Some((_, n)) = shard.filter(|s| s.1 > r.total()) {
+        return Err(Error::range("--shard", format!("K/{n}"), &format!("N ≤ {} (the sweep's points)", r.total())));
+    }
+    if a.plot_only && shard.is_some() {
+        return Err(Error::invalid("--plot-only", "draws the whole sweep's figures: merge the shards, then draw"));
+    }
     if a.out.is_none() && r.out.trim().is_empty() {
         return Err(Error::invalid("out", "empty: give an output prefix (or --out)"));
     }

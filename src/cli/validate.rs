@@ -92,8 +92,21 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
         return Err(Error::range("thresholds", format!("{} values", thresholds.len()), "1 to 100 values"));
     }
     for (i, &t) in thresholds.iter().enumerate() {
-        // relative differences: above 10 (1000%) two curves no longer describe the same quantity
-        shallowbox::error::check_range(&format!("thresholds[{i}]"), t, 0.0, true, 10.0, false)?;
+        // relative differences: above 10 (1000%) two curves no longer describe the same quantity;
+        // below 1e-6 a difference is round-off of the classifier's orbits (their tolerance)
+        shallowbox::error::check_range(&format!("thresholds[{i}]"), t, 1e-6, false, 10.0, false)?;
+        // increasing, each once: the report's "largest difference before the first crossing"
+        // is that of the smallest threshold
+        if i > 0 && !(t > thresholds[i - 1]) {
+            return Err(Error::invalid(
+                &format!("thresholds[{i}]"),
+                format!(
+                    "{t} must be greater than thresholds[{}] = {} (increasing, each once)",
+                    i - 1,
+                    thresholds[i - 1]
+                ),
+            ));
+        }
     }
     let prefix = prefix_of(&a.spec, a.out.as_deref())?;
     let t0 = std::time::Instant::now();

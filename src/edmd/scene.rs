@@ -317,7 +317,13 @@ fn check_memory(lx: f64, ly: f64, n: usize, strip: f64) -> Result<()> {
     if !(cells < u32::MAX as f64 && (n as f64) < u32::MAX as f64 && bytes <= MAX_SCENE_BYTES) {
         return Err(Error::range(
             "box.lx × box.ly, grains.n, run.strip_width",
-            format!("{lx} × {ly}, {n}, {strip} (about {:.3e} bytes: {cells:e} cells, {strips:e} strips)", bytes),
+            format!(
+                "{} × {}, {n}, {} (about {:.3e} bytes: {cells:e} cells, {strips:e} strips)",
+                crate::error::short(lx),
+                crate::error::short(ly),
+                crate::error::short(strip),
+                bytes
+            ),
             &format!("at most {MAX_SCENE_BYTES:e} bytes (700 B per grain, 4 B per σ² cell, 16 B per strip)"),
         ));
     }

@@ -84,6 +84,12 @@ impl MapSpec {
                 if p.values.is_empty() {
                     return Err(Error::invalid("panels.values", "empty list"));
                 }
+                if let Some(k) = (1..p.values.len()).find(|&k| p.values[..k].contains(&p.values[k])) {
+                    return Err(Error::invalid(
+                        &format!("panels.values[{k}]"),
+                        format!("{} is given twice (a panel would be computed again)", p.values[k]),
+                    ));
+                }
                 if p.cols == 0 {
                     return Err(Error::range("panels.cols", 0, "[1, 100]"));
                 }
