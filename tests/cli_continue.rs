@@ -206,3 +206,27 @@ fn a_state_start_refuses_the_classifiers_keys() {
         assert!(err.contains(key) && err.contains("out of range"), "{line}: {err}");
     }
 }
+
+/// The overlay's cloud must be of the same box and drive over an overlapping range: a cloud at
+/// another r_n, or beside the branch, is refused instead of drawn under it.
+#[test]
+fn an_overlay_of_another_setup_or_range_is_refused() {
+    let t = Tmp::new("cont_overlay");
+    let root = env!("CARGO_MANIFEST_DIR");
+    let cont = std::fs::read_to_string(format!("{root}/maps/continue_sine_fig2.toml")).unwrap();
+    let bif = std::fs::read_to_string(format!("{root}/maps/fig2_left.toml")).unwrap();
+    for (edit, words) in [
+        (bif.replacen("rn = 0.8", "rn = 0.5", 1), "rn = 0.5, the continuation at rn = 0.8"),
+        (bif.replacen("min = 0.02\nmax = 0.6", "min = 5.0\nmax = 6.0", 1), "does not overlap"),
+    ] {
+        let other = t.path("other.toml");
+        std::fs::write(&other, edit).unwrap();
+        let spec = cont
+            .replace("spec = \"maps/fig2_left.toml\"", &format!("spec = \"{}\"", other.display()))
+            .replace("maps/", &format!("{root}/maps/"));
+        let out = run(&t, &spec);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{words}: {err}");
+        assert!(err.contains("overlay.spec") && err.contains(words), "{err}");
+    }
+}

@@ -192,6 +192,11 @@ impl BifSpec {
         overlay(&self.fixed, &self.curves[i].fixed)
     }
 
+    /// The setup of curve `i` with the axis parameter at `v`.
+    pub fn setup_at(&self, i: usize, v: f64) -> Result<Setup> {
+        self.curve_fixed(i).with(self.axis.param, v).setup()
+    }
+
     /// The setup of curve `i` at axis cell `j`.
     pub fn setup(&self, i: usize, j: usize) -> Result<Setup> {
         self.curve_fixed(i).with(self.axis.param, self.axis.value(j)).setup()

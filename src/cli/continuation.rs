@@ -343,6 +343,37 @@ pub fn run(a: &ContinueArgs) -> Result<()> {
                 })?,
                 None => 0,
             };
+            // the cloud must be of the same box and drive: compared at the continuation's start
+            let p = &spec.param;
+            let (mine, theirs) = (spec.fixed.with(p.name, p.start).setup()?, b.setup_at(idx, p.start)?);
+            let differ = |x: f64, y: f64| (x - y).abs() > 1e-12 * x.abs().max(y.abs());
+            let keys = [
+                ("amp", mine.amp, theirs.amp),
+                ("omega", mine.omega, theirs.omega),
+                ("beta", mine.beta, theirs.beta),
+                ("v0_wall", mine.v0_wall, theirs.v0_wall),
+                ("height", mine.height, theirs.height),
+                ("gravity", mine.gravity, theirs.gravity),
+                ("rn", mine.rn, theirs.rn),
+            ];
+            if mine.profile != theirs.profile {
+                return Err(Error::invalid("overlay.spec", "its curve has another profile than the continuation"));
+            }
+            if let Some((k, x, y)) = keys.iter().find(|(_, x, y)| differ(*x, *y)) {
+                return Err(Error::invalid(
+                    "overlay.spec",
+                    format!("its curve is computed at {k} = {y}, the continuation at {k} = {x}: another setup"),
+                ));
+            }
+            if !(b.axis.min < p.max && b.axis.max > p.min) {
+                return Err(Error::invalid(
+                    "overlay.spec",
+                    format!(
+                        "its axis [{}, {}] does not overlap the continuation's [{}, {}]",
+                        b.axis.min, b.axis.max, p.min, p.max
+                    ),
+                ));
+            }
             Some((b, idx))
         }
         None => None,
