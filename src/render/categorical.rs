@@ -65,7 +65,8 @@ pub fn categorical_map_with(
     let mut entries = entries(palette, &present(cells));
     entries.extend(xy::entries(curves.iter()));
     let (width, map_w) = legend::single_layout(legend::width(&entries, SINGLE.legend) + 10);
-    canvas::render(path, (width, 700), |root| {
+    let height = 700.max(legend::column_height(&entries, SINGLE.legend));
+    canvas::render(path, (width, height), |root| {
         let body = canvas::titled(root, title, SINGLE)?;
         let (left, _) = body.split_horizontally(map_w);
         let top = draw_panel(root, &left, "", x, y, nx, ny, cells, palette, curves, SINGLE)?;

@@ -40,6 +40,13 @@ pub(crate) fn width(entries: &[Entry], em: u32) -> u32 {
     entries.iter().map(|e| entry_width(e, em)).max().unwrap_or(0) + 12
 }
 
+/// Figure height a legend column of `entries` needs below the title: its rows and a margin
+/// for the plot's top edge, where the column starts (figures grow to it instead of cutting
+/// the column off).
+pub(crate) fn column_height(entries: &[Entry], em: u32) -> u32 {
+    canvas::title_height(SINGLE) + 40 + (entries.len() as i32 * row_height(em) + PAD) as u32
+}
+
 /// Width of the legend laid out in one row by [`draw_row`].
 pub(crate) fn row_width(entries: &[Entry], em: u32) -> u32 {
     entries.iter().map(|e| entry_width(e, em)).sum()
@@ -76,7 +83,8 @@ pub(crate) fn grid_size(n: usize, cols: usize, panel: (u32, u32), entries: &[Ent
     let cols = cols.min(n) as u64;
     let rows = (n as u64).div_ceil(cols);
     let grid_w = cols * panel.0 as u64;
-    let size = (grid_w + legend_w, canvas::title_height(SINGLE) as u64 + rows * panel.1 as u64);
+    let grid_h = canvas::title_height(SINGLE) as u64 + rows * panel.1 as u64;
+    let size = (grid_w + legend_w, grid_h.max(column_height(entries, SINGLE.legend) as u64));
     canvas::check_size(size)?;
     Ok(((size.0 as u32, size.1 as u32), grid_w as u32))
 }
@@ -166,4 +174,25 @@ fn draw_entry(root: &Area, e: &Entry, em: u32, (left, y): (i32, i32)) -> DrawRes
     }
     let f = Font::regular(em);
     text::draw(root, &e.label, (x0 + MARK_W + PAD, y), f, H::Left, V::Middle, true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn entries(n: usize) -> Vec<Entry> {
+        (0..n).map(|k| Entry { label: format!("p{k}"), color: RGBColor(0, 0, 0), mark: Mark::Line }).collect()
+    }
+
+    /// A panel grid is as tall as its panels, or as its legend column where that is taller, so
+    /// that no entry is cut off; the column's last row ends inside the figure.
+    #[test]
+    fn a_long_legend_column_makes_the_figure_taller() {
+        let ((_, h_few), _) = grid_size(1, 1, (470, 430), &entries(8)).unwrap();
+        assert_eq!(h_few, canvas::title_height(SINGLE) + 430);
+        let many = entries(68);
+        let ((_, h), _) = grid_size(1, 1, (470, 430), &many).unwrap();
+        let last_row_end = canvas::title_height(SINGLE) as i32 + 40 + 68 * row_height(SINGLE.legend);
+        assert!(h as i32 >= last_row_end && h == column_height(&many, SINGLE.legend), "{h} < {last_row_end}");
+    }
 }
