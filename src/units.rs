@@ -85,8 +85,22 @@ impl DriveInput {
                 format!("give exactly two of them to fix the drive (got {got})"),
             ));
         }
-        let pos = |v: f64, k: &str| check_range(k, v, 0.0, true, f64::INFINITY, true);
-        let nonneg = |v: f64, k: &str| check_range(k, v, 0.0, false, f64::INFINITY, true);
+        // each against its working range (as `check_drive` does once both are known), so that
+        // a refusal states the real bound
+        let cap = |k: &str| match k {
+            _ if k == n.amp => MAX_AMP,
+            _ if k == n.omega => OMEGA_RANGE.1,
+            _ if k == n.gamma => MAX_GAMMA,
+            _ => MAX_ZETA,
+        };
+        let pos = |v: f64, k: &str| {
+            if k == n.omega {
+                check_range(k, v, OMEGA_RANGE.0, false, OMEGA_RANGE.1, false)
+            } else {
+                check_range(k, v, 0.0, true, cap(k), false)
+            }
+        };
+        let nonneg = |v: f64, k: &str| check_range(k, v, 0.0, false, cap(k), false);
         let (a, w) = match (self.amp, self.omega, self.gamma, self.zeta) {
             (Some(a), Some(w), None, None) => (nonneg(a, n.amp)?, pos(w, n.omega)?),
             (Some(a), None, Some(g), None) => {

@@ -42,7 +42,10 @@ fn derived_drive_quantities_outside_their_ranges_are_refused_at_once() {
     // A and ω finite, Γ = Aω² not
     refused(d, &["orbit", "--profile", "sine", "--amp", "1e300", "--omega", "1e300"], &["--amp", "1e300", "[0, 100]"]);
     refused(d, &["orbit", "--amp", "1e-6", "--omega", "1e6"], &["--omega", "[0.01, 10000]"]);
-    refused(d, &["orbit", "--gamma", "1e9", "--zeta", "1"], &["ω (from --gamma, --zeta)", "1e9"]);
+    refused(d, &["orbit", "--gamma", "1e9", "--zeta", "1"], &["--gamma = 1e9", "(0, 1000000]"]);
+    // a drive quantity refused alone states its real working range, not (0, inf)
+    refused(d, &["orbit", "--amp", "0", "--zeta", "3"], &["--amp = 0", "(0, 100]"]);
+    refused(d, &["orbit", "--omega", "8", "--zeta", "1e4"], &["--zeta = 10000", "[0, 1000]"]);
     refused(d, &["orbit", "--amp", "50", "--omega", "500"], &["Γ = Aω² (from --amp, --omega)", "[0, 1000000]"]);
     refused(d, &["orbit", "--amp", "20", "--omega", "300"], &["Γ = Aω² (from --amp, --omega)"]);
     refused(d, &["orbit", "--amp", "1e-5", "--omega", "1e4", "--height", "100"], &["free fall"]);
