@@ -215,11 +215,16 @@ pub fn make_dir(path: &Path) -> Result<()> {
     std::fs::create_dir_all(path).map_err(|e| Error::io(path.display(), e))
 }
 
-/// Take the lock of output `path`, or refuse at once when another run holds it.
-pub fn lock(path: &Path) -> Result<Lock> {
+/// The lock file of output `path`: `path.lock`.
+pub fn lock_path(path: &Path) -> PathBuf {
     let mut s = path.as_os_str().to_owned();
     s.push(".lock");
-    let lp = PathBuf::from(s);
+    PathBuf::from(s)
+}
+
+/// Take the lock of output `path`, or refuse at once when another run holds it.
+pub fn lock(path: &Path) -> Result<Lock> {
+    let lp = lock_path(path);
     if let Some(dir) = lp.parent().filter(|d| !d.as_os_str().is_empty()) {
         make_dir(dir)?;
     }

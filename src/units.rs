@@ -86,42 +86,32 @@ impl DriveInput {
             ));
         }
         // each against its working range (as `check_drive` does once both are known), so that
-        // a refusal states the real bound
-        let cap = |k: &str| match k {
-            _ if k == n.amp => MAX_AMP,
-            _ if k == n.omega => OMEGA_RANGE.1,
-            _ if k == n.gamma => MAX_GAMMA,
-            _ => MAX_ZETA,
-        };
-        let pos = |v: f64, k: &str| {
-            if k == n.omega {
-                check_range(k, v, OMEGA_RANGE.0, false, OMEGA_RANGE.1, false)
-            } else {
-                check_range(k, v, 0.0, true, cap(k), false)
-            }
-        };
-        let nonneg = |v: f64, k: &str| check_range(k, v, 0.0, false, cap(k), false);
+        // a refusal states the real bound; `open`: 0 excluded (a divisor)
+        let amp = |v: f64, open: bool| check_range(n.amp, v, 0.0, open, MAX_AMP, false);
+        let gamma = |v: f64, open: bool| check_range(n.gamma, v, 0.0, open, MAX_GAMMA, false);
+        let zeta = |v: f64, open: bool| check_range(n.zeta, v, 0.0, open, MAX_ZETA, false);
+        let omega = |v: f64| check_range(n.omega, v, OMEGA_RANGE.0, false, OMEGA_RANGE.1, false);
         let (a, w) = match (self.amp, self.omega, self.gamma, self.zeta) {
-            (Some(a), Some(w), None, None) => (nonneg(a, n.amp)?, pos(w, n.omega)?),
+            (Some(a), Some(w), None, None) => (amp(a, false)?, omega(w)?),
             (Some(a), None, Some(g), None) => {
-                let a = pos(a, n.amp)?;
-                (a, (pos(g, n.gamma)? / a).sqrt())
+                let a = amp(a, true)?;
+                (a, (gamma(g, true)? / a).sqrt())
             }
             (Some(a), None, None, Some(z)) => {
-                let a = pos(a, n.amp)?;
-                (a, pos(z, n.zeta)? / a)
+                let a = amp(a, true)?;
+                (a, zeta(z, true)? / a)
             }
             (None, Some(w), Some(g), None) => {
-                let w = pos(w, n.omega)?;
-                (nonneg(g, n.gamma)? / (w * w), w)
+                let w = omega(w)?;
+                (gamma(g, false)? / (w * w), w)
             }
             (None, Some(w), None, Some(z)) => {
-                let w = pos(w, n.omega)?;
-                (nonneg(z, n.zeta)? / w, w)
+                let w = omega(w)?;
+                (zeta(z, false)? / w, w)
             }
             (None, None, Some(g), Some(z)) => {
-                let g = pos(g, n.gamma)?;
-                let z = pos(z, n.zeta)?;
+                let g = gamma(g, true)?;
+                let z = zeta(z, true)?;
                 (z * z / g, g / z)
             }
             _ => unreachable!("exactly two are set"),

@@ -199,7 +199,7 @@ impl BifSpec {
 
     /// The setup of curve `i` at axis cell `j`.
     pub fn setup(&self, i: usize, j: usize) -> Result<Setup> {
-        self.curve_fixed(i).with(self.axis.param, self.axis.value(j)).setup()
+        self.setup_at(i, self.axis.value(j))
     }
 }
 

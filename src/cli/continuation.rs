@@ -162,14 +162,9 @@ impl ContinueSpec {
                 if st.ics() == 0 || st.ics() > 10_000 {
                     return Err(Error::range("start.ics", st.ics(), "[1, 10000]"));
                 }
-                // within what the classifier finds: cycles of at most 96 impacts and 16 periods
-                if let Some(n) = st.period.filter(|n| *n == 0 || *n > 16) {
-                    return Err(Error::range("start.period", n, "[1, 16]"));
-                }
-                if let Some(n) = st.impacts.filter(|n| *n == 0 || *n > 96) {
-                    return Err(Error::range("start.impacts", n, "[1, 96]"));
-                }
-                if let Some(n) = st.top_hits.filter(|n| *n > st.impacts.unwrap_or(96)) {
+                OrbitFilter::check_counts(st.period, st.impacts, |k| format!("start.{k}"))?;
+                let max_cycle = ClassifyParams::default().max_cycle as u32;
+                if let Some(n) = st.top_hits.filter(|n| *n > st.impacts.unwrap_or(max_cycle)) {
                     return Err(Error::range("start.top_hits", n, "[0, start.impacts]"));
                 }
                 if st.phase.is_some() || st.z.is_some() || st.v.is_some() {

@@ -99,7 +99,7 @@ pub fn run(a: &SweepArgs) -> Result<()> {
         let mut figs = vec![];
         if !r.figures.is_empty() {
             // the figures are drawn only from a CSV of exactly this spec's points
-            check_complete(&r, &csv, shard)?;
+            check_complete(&r, &csv)?;
             figs = draw_all(&r, &csv)?;
         }
         let traces = redraw_traces(&r)?;

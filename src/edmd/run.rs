@@ -145,9 +145,10 @@ pub fn run_scene(path: &Path, opts: &RunOpts) -> Result<Summary> {
 fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts: &RunOpts) -> Result<Summary> {
     let out = &opts.out;
     crate::output::make_dir(out)?;
+    let xyz_dir = out.join("xyz");
     if sc.run.xyz_every > 0 {
-        // a file named xyz would otherwise stop the run at its first frame
-        crate::output::make_dir(&out.join("xyz"))?;
+        // before the first event: a file named xyz would otherwise stop the run at its first frame
+        crate::output::make_dir(&xyz_dir)?;
     }
     let r = &sc.run;
     let period = sys.period();
@@ -196,7 +197,6 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
     let clock = Instant::now();
     let ev0 = sys.counts.events;
     let mut done_here = 0u64;
-    let xyz_dir = out.join("xyz");
     let how = Sampling { spp, lx: sc.bx.lx, ly: sc.bx.ly, ns, max_events: None };
     let end = sample_loop(&mut sys, acc.next, total, &how, |sys, smp| -> Result<bool> {
         let Measured { k, t, snap, profile: prof, c, c_widths, a1_sq, e } = smp;
@@ -239,6 +239,7 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
             acc.frames.push(AnimFrame { t: tp, c, discs: discs() });
         }
         if every(r.xyz_every) {
+            // the last sample writes a frame even with xyz_every = 0
             crate::output::make_dir(&xyz_dir)?;
             let amp = with_amp(sc);
             let hz = sc.bx.height + 2.0 * amp;

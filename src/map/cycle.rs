@@ -5,7 +5,7 @@ use super::bounce::{Bouncer, Event, CHATTER_WINDOW};
 use super::classify::{classify_from, ClassifyParams};
 use super::jacobian::{cycle_product, ImpactPoint, Mat2};
 use super::spec::{Fixed, Param};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::impact::{Solver, VState};
 use crate::time::PhaseTime;
 use crate::units::{Profile, Setup};
@@ -269,6 +269,22 @@ pub struct OrbitFilter {
     pub impacts: Option<u32>,
     /// Top-wall impacts per cycle.
     pub top_hits: Option<u32>,
+}
+
+impl OrbitFilter {
+    /// Refuse a period or impact count the classifier can never report (cycles of at most
+    /// `max_period` periods and `max_cycle` impacts, as [`classified_cycle`] runs it), so that
+    /// such a filter is an error naming it, not an orbit never found; `key` names a field.
+    pub fn check_counts(period: Option<u32>, impacts: Option<u32>, key: impl Fn(&str) -> String) -> Result<()> {
+        let p = ClassifyParams::default();
+        if let Some(n) = period.filter(|&n| n == 0 || n > p.max_period) {
+            return Err(Error::range(&key("period"), n, &format!("[1, {}]", p.max_period)));
+        }
+        if let Some(n) = impacts.filter(|&n| n == 0 || n as usize > p.max_cycle) {
+            return Err(Error::range(&key("impacts"), n, &format!("[1, {}]", p.max_cycle)));
+        }
+        Ok(())
+    }
 }
 
 /// The orbit reached from the first of the seeded initial conditions 0..ics (those of

@@ -83,13 +83,7 @@ impl BoundarySpec {
         if let Some(n) = self.ics.filter(|n| *n == 0 || *n > 10_000) {
             return Err(Error::range(&key("ics"), n, "[1, 10000]"));
         }
-        // a cycle has at least one impact; periods and top hits as `continue` bounds them
-        if let Some(n) = self.impacts.filter(|n| *n == 0 || *n > 96) {
-            return Err(Error::range(&key("impacts"), n, "[1, 96]"));
-        }
-        if let Some(n) = self.period.filter(|n| *n == 0 || *n > 16) {
-            return Err(Error::range(&key("period"), n, "[1, 16]"));
-        }
+        OrbitFilter::check_counts(self.period, self.impacts, key)?;
         if let Some(n) = self.max_points.filter(|n| *n < 2 || *n > 1_000_000) {
             return Err(Error::range(&key("max_points"), n, "[2, 1000000]"));
         }

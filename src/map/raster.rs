@@ -475,18 +475,8 @@ fn read_partial(spec: &MapSpec, tmp: &Path, header: &str, codes: &mut [u8]) -> R
             let cols: Vec<&str> = line.trim_end().split(',').collect();
             let reg = cols.get(dom_col).and_then(|s| regime_from_name(s));
             let natt: usize = cols.get(att_col).and_then(|s| s.parse().ok()).unwrap_or(0);
-            let ok = n < codes.len()
-                && cols.len() == header.split(',').count()
-                && line.starts_with(&pixel_prefix(spec, n))
-                && natt >= 1;
-            if let (Some(_), true) = (reg, ok) {
-                if let Some(bad) = bad_field(&cols, &names, dom_col, natt) {
-                    return Err(Error::invalid(
-                        &tmp.display().to_string(),
-                        format!("partial output is corrupt at line {}: {bad}; rerun with --fresh", n + 2),
-                    ));
-                }
-            }
+            let ok =
+                n < codes.len() && cols.len() == names.len() && line.starts_with(&pixel_prefix(spec, n)) && natt >= 1;
             let (Some(reg), true) = (reg, ok) else {
                 return Err(Error::invalid(
                     &tmp.display().to_string(),
@@ -498,6 +488,12 @@ fn read_partial(spec: &MapSpec, tmp: &Path, header: &str, codes: &mut [u8]) -> R
                     ),
                 ));
             };
+            if let Some(bad) = bad_field(&cols, &names, dom_col, natt) {
+                return Err(Error::invalid(
+                    &tmp.display().to_string(),
+                    format!("partial output is corrupt at line {}: {bad}; rerun with --fresh", n + 2),
+                ));
+            }
             codes[n] = reg.index() | if natt > 1 { 0x80 } else { 0 };
             n += 1;
         }

@@ -66,15 +66,13 @@ pub fn file_key(p: &Path) -> PathBuf {
 /// partial file, its spec record and the partial record, its lock.
 fn outputs_of(csv: &Path) -> Vec<(PathBuf, &'static str)> {
     let rec = spec_record(csv);
-    let mut lock = csv.as_os_str().to_owned();
-    lock.push(".lock");
     vec![
         (csv.to_path_buf(), "the sweep's CSV"),
         (timing_path(csv), "the sweep's timing sidecar"),
         (partial_path(csv), "the sweep's partial file"),
         (partial_path(&rec), "the sweep's partial spec record"),
         (rec, "the sweep's spec record"),
-        (PathBuf::from(lock), "the sweep's lock file"),
+        (crate::output::lock_path(csv), "the sweep's lock file"),
     ]
 }
 
@@ -557,9 +555,9 @@ pub fn check_shards(r: &Resolved, inputs: &[PathBuf]) -> Result<()> {
 }
 
 /// Check a finished sweep's CSV against its spec before figures are drawn from it (`--plot-only`):
-/// its columns are the spec's, and it holds exactly the points of the spec's grid (of the shard,
-/// when given), each with the index, axis values, N and seed the spec gives.
-pub fn check_complete(r: &Resolved, csv: &Path, shard: Option<(u64, u64)>) -> Result<()> {
+/// its columns are the spec's, and it holds exactly the points of the spec's grid, each with the
+/// index, axis values, N and seed the spec gives.
+pub fn check_complete(r: &Resolved, csv: &Path) -> Result<()> {
     let name = csv.display().to_string();
     if !csv.exists() {
         return Err(Error::invalid(&name, "does not exist: run the sweep first (--plot-only draws from its CSV)"));
@@ -568,9 +566,8 @@ pub fn check_complete(r: &Resolved, csv: &Path, shard: Option<(u64, u64)>) -> Re
     if h != header(r).join(",") {
         return Err(Error::invalid(&name, "its columns are not those of this sweep spec (another spec?)"));
     }
-    let members = Members { total: r.total(), shard };
     for (&idx, l) in &rows {
-        if !members.contains(idx) {
+        if idx >= r.total() {
             return Err(Error::invalid(&name, format!("point {idx} is not in this sweep ({} points)", r.total())));
         }
         let key = point_key(r, idx)?;
@@ -581,13 +578,12 @@ pub fn check_complete(r: &Resolved, csv: &Path, shard: Option<(u64, u64)>) -> Re
             ));
         }
     }
-    let want = shard_points(r.total(), shard);
-    if rows.len() != want.len() {
+    if rows.len() as u64 != r.total() {
         let missing: Vec<String> =
-            want.iter().filter(|k| !rows.contains_key(k)).take(10).map(|k| k.to_string()).collect();
+            (0..r.total()).filter(|k| !rows.contains_key(k)).take(10).map(|k| k.to_string()).collect();
         return Err(Error::invalid(
             &name,
-            format!("{} of {} points present; missing e.g. {}", rows.len(), want.len(), missing.join(" ")),
+            format!("{} of {} points present; missing e.g. {}", rows.len(), r.total(), missing.join(" ")),
         ));
     }
     Ok(())
