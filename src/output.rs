@@ -177,6 +177,17 @@ impl Drop for Sink {
     }
 }
 
+/// `,x`, or `,` alone where `x` is not finite: in a CSV row an undefined value is an empty
+/// field, never NaN or inf.
+pub fn push_num(s: &mut String, x: f64) {
+    if x.is_finite() {
+        use std::fmt::Write as _;
+        let _ = write!(s, ",{x}");
+    } else {
+        s.push(',');
+    }
+}
+
 /// Write `text` to stdout; a closed pipe is `Error::Closed`, a full disk an error, never a panic.
 pub fn print(text: &str) -> Result<()> {
     let mut o = std::io::stdout().lock();

@@ -610,3 +610,83 @@ fn edmd_without_resume_never_overwrites_a_run() {
     assert!(run_in(&t.0, &fresh, Duration::from_secs(30)).status.success());
     assert!(!t.path("out.lock").exists());
 }
+
+/// Measures with nothing to measure are undefined, written as empty fields (CSV) and null
+/// (JSON), never 0 or NaN: in a 12σ box the 9σ strips fit once, and one grain has no first
+/// density mode. A strip width that fits fewer than two strips is refused for the contrast.
+#[test]
+fn undefined_measures_are_empty_not_zero() {
+    let t = Tmp::new("undefined");
+    let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/fig5_beta01.toml"))
+        .unwrap()
+        .replace("periods = 10000.0", "periods = 3.0")
+        .replace("warmup = 2000.0", "warmup = 1.0")
+        .replace("lx = 90.01", "lx = 12.0");
+    for (n, a1_defined) in [(1usize, false), (30, true)] {
+        let spec = t.spec(&base.replace("n = 410", &format!("n = {n}")));
+        let out = t.path(&format!("out{n}"));
+        let o = run_in(
+            &t.0,
+            &["edmd", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"],
+            Duration::from_secs(30),
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+        let mut lines = ts.lines();
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+        let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+        assert_eq!(rows.len(), 4, "{ts}");
+        for r in &rows {
+            assert_eq!(r.len(), head.len(), "{ts}");
+            assert_eq!(r[col("c_w9")], "", "{ts}");
+            for w in ["contrast", "c_w1", "c_w2", "c_w4.65"] {
+                assert!(r[col(w)].parse::<f64>().is_ok_and(f64::is_finite), "{w}: {ts}");
+            }
+            assert_eq!(!r[col("a1_sq")].is_empty(), a1_defined, "{ts}");
+        }
+        let js: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        assert!(js["mean_contrast_by_strip_width"]["c_w9"].is_null(), "{js}");
+        assert!(js["mean_contrast_by_strip_width"]["c_w2"].is_f64(), "{js}");
+        assert_eq!(js["a1"].is_f64(), a1_defined, "{js}");
+        assert_eq!(js["a1"].is_null(), !a1_defined, "{js}");
+        for f in ["timeseries.csv", "summary.json", "profile.csv"] {
+            let text = std::fs::read_to_string(out.join(f)).unwrap();
+            assert!(!text.contains("NaN") && !text.contains("inf"), "{f}: {text}");
+        }
+    }
+    let spec = t.spec(&base.replace("n = 410", "n = 30").replace("strip_width = 1.0", "strip_width = 9.0"));
+    let out = t.path("wide");
+    refused(
+        &t.0,
+        &["edmd", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"],
+        &["run.strip_width", "(0, 8]", "two strips"],
+    );
+}
+
+/// A sweep over a box where a strip width fits once writes that contrast empty, and its CSV
+/// is read back as valid by a resumed run and by --plot-only.
+#[test]
+fn a_sweep_with_an_undefined_strip_contrast_reads_back() {
+    let t = Tmp::new("sweep-undefined");
+    let text = tiny_sweep(&t.0).replace("lx = 90.0", "lx = 12.0").replace("n = 80\n", "n = 12\n");
+    let spec = t.spec(&text);
+    let o = run_in(&t.0, &["sweep", spec.to_str().unwrap(), "--quiet"], Duration::from_secs(60));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(t.path("sw.csv")).unwrap();
+    let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let (i9, i2) = (head.iter().position(|h| *h == "c_w9").unwrap(), head.iter().position(|h| *h == "c_w2").unwrap());
+    for l in csv.lines().skip(1) {
+        let f: Vec<&str> = l.split(',').collect();
+        assert_eq!((f[i9], f[i9 + 1]), ("", ""), "{csv}");
+        assert!(f[i2].parse::<f64>().is_ok_and(f64::is_finite), "{csv}");
+    }
+    for extra in [&[][..], &["--plot-only"][..]] {
+        let mut args = vec!["sweep", spec.to_str().unwrap(), "--quiet"];
+        args.extend_from_slice(extra);
+        let o = run_in(&t.0, &args, Duration::from_secs(60));
+        assert!(o.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_eq!(std::fs::read_to_string(t.path("sw.csv")).unwrap(), csv);
+}

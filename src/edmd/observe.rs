@@ -59,8 +59,12 @@ pub fn strip_profile(xs: &[f64], lx: f64, ly: f64, ns: usize) -> Vec<f64> {
     a
 }
 
-/// Contrast c = (n_max − n_min)/(n_max + n_min) of a profile (0 for an empty one).
+/// Contrast c = (n_max − n_min)/(n_max + n_min) of a profile (0 for an empty box); undefined
+/// (NaN) for fewer than two strips, where there is nothing to contrast.
 pub fn contrast(p: &[f64]) -> f64 {
+    if p.len() < 2 {
+        return f64::NAN;
+    }
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for &v in p {
         lo = lo.min(v);
@@ -80,7 +84,8 @@ pub const STRIP_WIDTHS: [f64; 4] = [1.0, 2.0, 4.65, 9.0];
 /// Column names of the [`STRIP_WIDTHS`] contrasts.
 pub const STRIP_WIDTH_NAMES: [&str; 4] = ["c_w1", "c_w2", "c_w4.65", "c_w9"];
 
-/// Contrast of the strip profile along x for each of [`STRIP_WIDTHS`] (round(lx/w) strips).
+/// Contrast of the strip profile along x for each of [`STRIP_WIDTHS`] (round(lx/w) strips):
+/// undefined (NaN) for a width that fits fewer than two strips in the box.
 pub fn contrasts_by_width(xs: &[f64], lx: f64, ly: f64) -> [f64; 4] {
     STRIP_WIDTHS.map(|w| contrast(&strip_profile(xs, lx, ly, n_strips(lx, w))))
 }
@@ -89,11 +94,12 @@ pub fn contrasts_by_width(xs: &[f64], lx: f64, ly: f64) -> [f64; 4] {
 /// centres x_j, with k₁ = 2π/lx, the unbiased estimate (|Σ e^{ik₁x_j}|² − N)/(N(N − 1)) of
 /// |⟨e^{ik₁x}⟩|². Its mean is 0 for N independent uniform positions at any N (the counting
 /// noise that raises the strip contrast at small N is removed exactly), and
-/// (sin πf/(πf))² for all grains spread evenly over a fraction f of the box.
+/// (sin πf/(πf))² for all grains spread evenly over a fraction f of the box. Undefined (NaN)
+/// for fewer than two grains.
 pub fn mode1_sq(xs: &[f64], lx: f64) -> f64 {
     let n = xs.len();
     if n < 2 {
-        return 0.0;
+        return f64::NAN;
     }
     let k = 2.0 * PI / lx;
     let (mut c, mut s) = (0.0, 0.0);
@@ -107,8 +113,11 @@ pub fn mode1_sq(xs: &[f64], lx: f64) -> f64 {
 }
 
 /// The amplitude a₁ = √max(0, m) from a mean m of [`mode1_sq`] with standard error `se`, and
-/// its standard error (se / 2a₁, or √se where a₁ = 0).
+/// its standard error (se / 2a₁, or √se where a₁ = 0); both undefined (NaN) where m is.
 pub fn mode1_amplitude(m: f64, se: f64) -> (f64, f64) {
+    if !m.is_finite() {
+        return (f64::NAN, f64::NAN);
+    }
     let a = m.max(0.0).sqrt();
     if a > 0.0 {
         (a, se / (2.0 * a))
@@ -188,6 +197,22 @@ mod tests {
         let (a, se) = mode1_amplitude(0.25, 0.01);
         assert!((a - 0.5).abs() < 1e-15 && (se - 0.01).abs() < 1e-15);
         assert_eq!(mode1_amplitude(-0.01, 0.0004), (0.0, 0.02));
+    }
+
+    /// Where a measure has nothing to measure it is undefined, not 0: a contrast over one strip
+    /// (a width that fits once in the box), the first mode of one grain and its amplitude.
+    #[test]
+    fn measures_without_a_meaning_are_undefined() {
+        assert!(contrast(&[0.7]).is_nan());
+        assert_eq!(contrast(&[0.0, 0.0]), 0.0);
+        // a 10σ box: 1σ, 2σ and 4.65σ strips fit (10, 5 and 2 of them), 9σ only once
+        let c = contrasts_by_width(&[1.0, 2.5, 6.0], 10.0, 4.65);
+        assert!(c[..3].iter().all(|v| v.is_finite() && *v > 0.0), "{c:?}");
+        assert!(c[3].is_nan(), "{c:?}");
+        assert!(mode1_sq(&[3.0], 90.0).is_nan() && mode1_sq(&[], 90.0).is_nan());
+        assert!(mode1_sq(&[3.0, 48.0], 90.0).is_finite());
+        let (a, se) = mode1_amplitude(f64::NAN, f64::NAN);
+        assert!(a.is_nan() && se.is_nan());
     }
 
     #[test]

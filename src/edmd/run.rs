@@ -9,7 +9,7 @@ use super::state::Mode;
 use super::system::System;
 use crate::error::{Error, Result};
 use crate::impact::Solver;
-use crate::output::write_atomic;
+use crate::output::{push_num, write_atomic};
 use crate::render;
 use crate::with_solver;
 use std::fmt::Write as _;
@@ -377,27 +377,16 @@ fn write_tables(out: &Path, acc: &Acc, ns: usize, sc: &Scene) -> Result<()> {
     let mut s = String::with_capacity(acc.rows.len() * 160);
     let _ = writeln!(s, "{CSV_HEADER}");
     for r in &acc.rows {
-        let _ = writeln!(
+        let _ = write!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            r.k,
-            r.t,
-            r.events,
-            r.pair,
-            r.wall,
-            r.e_h,
-            r.e_v,
-            r.e_rot,
-            r.riding,
-            r.n_max,
-            r.n_min,
-            r.contrast,
-            r.c_widths[0],
-            r.c_widths[1],
-            r.c_widths[2],
-            r.c_widths[3],
-            r.a1_sq
+            "{},{},{},{},{},{},{},{},{},{},{},{}",
+            r.k, r.t, r.events, r.pair, r.wall, r.e_h, r.e_v, r.e_rot, r.riding, r.n_max, r.n_min, r.contrast,
         );
+        // a contrast over fewer than two strips, a1² of one grain: undefined, an empty field
+        for x in [r.c_widths[0], r.c_widths[1], r.c_widths[2], r.c_widths[3], r.a1_sq] {
+            push_num(&mut s, x);
+        }
+        s.push('\n');
     }
     write_atomic(&out.join("timeseries.csv"), s.as_bytes())?;
     let w = sc.bx.lx / ns as f64;
@@ -450,7 +439,9 @@ fn write_summary<S: Solver>(out: &Path, sys: &System<S>, s: &Summary, sc: &Scene
     for (j, name) in STRIP_WIDTH_NAMES.iter().enumerate() {
         by_width.insert(name.to_string(), serde_json::json!(mean(&|r| r.c_widths[j])));
     }
-    let a1 = mean(&|r| r.a1_sq).max(0.0).sqrt();
+    // undefined (null) where each sample's is: a width fitting once in the box, one grain
+    let m1 = mean(&|r| r.a1_sq);
+    let a1 = if m1.is_finite() { m1.max(0.0).sqrt() } else { f64::NAN };
     let j = serde_json::json!({
         "n": sc.grains.n,
         "n_over_n_monolayer": sc.grains.n as f64 / (1.054 * sc.bx.lx * sc.bx.ly),

@@ -1,6 +1,6 @@
 //! Scene files (TOML) for the EDMD: box, drive, grains, materials, run settings. Unknown keys
 //! are rejected naming the key; every range error names `table.key`.
-use crate::error::{check_range, Error, Result};
+use crate::error::{check_range, short, Error, Result};
 use crate::kernel::Material;
 use crate::units::{DriveInput, Names, Profile, Setup};
 use serde::{Deserialize, Serialize};
@@ -290,7 +290,15 @@ impl Scene {
                 ));
             }
         }
-        check_range("run.strip_width", r.strip_width, 0.0, true, b.lx, false)?;
+        // at least two strips (round(lx/w) ≥ 2) for a contrast to compare
+        let w_max = b.lx / 1.5;
+        if !(r.strip_width > 0.0 && r.strip_width <= w_max) {
+            return Err(Error::range(
+                "run.strip_width",
+                short(r.strip_width),
+                &format!("(0, {}], two strips in box.lx = {} at least", short(w_max), short(b.lx)),
+            ));
+        }
         check_range("run.tc", r.tc, 0.0, false, 1.0, false)?;
         check_range("run.v0", r.v0, 0.0, false, 10.0, false)?;
         check_range("run.press_speed", r.press_speed, 0.0, false, 1.0, false)?;

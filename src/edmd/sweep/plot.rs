@@ -166,6 +166,8 @@ fn curves(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<()> {
             .iter()
             .filter(|r| cs.is_none_or(|c| r[c] == *k))
             .map(|r| (r[cx], r[cy], ce.map_or(0.0, |c| if r[c].is_finite() { r[c] } else { 0.0 })))
+            // an undefined value (an empty field) is no point
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
             .collect();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         let color = f.colors.as_ref().and_then(|c| c.get(i).copied()).unwrap_or(PALETTE[i % PALETTE.len()]);

@@ -40,15 +40,7 @@ pub fn header(r: &Resolved) -> Vec<String> {
     h
 }
 
-/// `,x`, or `,` alone where `x` is not finite: an undefined value is an empty field, never
-/// NaN or inf.
-pub(super) fn push_num(s: &mut String, x: f64) {
-    if x.is_finite() {
-        let _ = write!(s, ",{x}");
-    } else {
-        s.push(',');
-    }
-}
+pub(super) use crate::output::push_num;
 
 /// The CSV row of a finished point (without the timing columns). A standard error needs two
 /// blocks: averaged over one sample, every `*_se` field is empty.
@@ -106,7 +98,8 @@ enum Kind {
     /// a finite number ≥ 0 (a standard error), or empty where undefined (fewer than two blocks)
     Se,
     /// a finite number, or empty where undefined (c_rand where no random placement was made,
-    /// the CPU time where the OS gives none)
+    /// a contrast over fewer than two strips, a1 of one grain, the CPU time where the OS gives
+    /// none)
     Optional,
 }
 
@@ -123,9 +116,10 @@ fn kinds(header: &[&str]) -> Vec<Kind> {
             "n" | "seed" | "samples" | "averaged" | "events" | "pair_collisions" | "wall_impacts" => Kind::Count,
             "truncated" | "converged" => Kind::Flag,
             "n_over_monolayer" | "wall_seconds" => Kind::Number,
-            "c" | "cy" | "e_horizontal" | "e_vertical" | "e_rotational" | "t_end" | "a1" | "t_avg_from" => Kind::Mean,
+            "c" | "e_horizontal" | "e_vertical" | "e_rotational" | "t_end" | "t_avg_from" => Kind::Mean,
             h if h.ends_with("_se") => Kind::Se,
-            h if h.starts_with("c_w") => Kind::Mean,
+            // c_y, the contrast by strip width and a1 are undefined (empty) also where fewer
+            // than two strips fit or there is one grain
             _ => Kind::Optional,
         })
         .collect()
