@@ -7,14 +7,115 @@ use std::path::Path;
 /// Read and parse a TOML spec; errors are one line naming the file, the line and the key.
 pub fn read_spec<T: DeserializeOwned>(path: &Path) -> Result<T> {
     let text = crate::output::read_spec_text(path)?;
-    toml::from_str(&text).map_err(|e| {
-        let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1));
-        let msg = e.message().replace('\n', " ");
-        match line {
-            Some(l) => Error::invalid(&format!("{}:{l}", path.display()), msg),
-            None => Error::invalid(&path.display().to_string(), msg),
+    toml::from_str(&text).map_err(|e| spec_error(&path.display().to_string(), &text, &e))
+}
+
+/// A TOML error as one line: `origin:LINE: KEY: what is wrong`, the key dotted from the top
+/// (`grains.n`, `curves[2].color`) and Rust's type names in words (`expected usize` reads
+/// `expected a whole number ≥ 0`); the parts that cannot be located are left out.
+pub fn spec_error(origin: &str, text: &str, e: &toml::de::Error) -> Error {
+    spec_error_at(origin, text, e, true)
+}
+
+/// [`spec_error`] for a text the program composed (a scene with a sweep's values set): the key
+/// is the user's, its line is not, and is left out unless `with_line`.
+pub fn spec_error_at(origin: &str, text: &str, e: &toml::de::Error, with_line: bool) -> Error {
+    let (line, key) = match e.span() {
+        Some(s) if s.start <= text.len() => (Some(text[..s.start].matches('\n').count() + 1), key_at(text, s)),
+        _ => (None, None),
+    };
+    let field = match line.filter(|_| with_line) {
+        Some(l) => format!("{origin}:{l}"),
+        None => origin.to_string(),
+    };
+    let msg = plain_types(&e.message().replace('\n', " "));
+    Error::invalid(
+        &field,
+        match key {
+            Some(k) => format!("{k}: {msg}"),
+            None => msg,
+        },
+    )
+}
+
+/// Rust's type names in a serde message, in words.
+pub fn plain_types(msg: &str) -> String {
+    let mut m = msg.to_string();
+    for (rust, words) in [
+        ("usize", "a whole number in [0, 2^64)"),
+        ("u64", "a whole number in [0, 2^64)"),
+        ("u32", "a whole number in [0, 2^32)"),
+        ("u16", "a whole number in [0, 65535]"),
+        ("u8", "a whole number in [0, 255]"),
+        ("i64", "a whole number"),
+        ("i32", "a whole number"),
+        ("f64", "a number"),
+        ("f32", "a number"),
+    ] {
+        for end in [",", " ", ""] {
+            let from = format!("expected {rust}{end}");
+            if end.is_empty() && !m.ends_with(&from) {
+                continue;
+            }
+            m = m.replace(&from, &format!("expected {words}{end}"));
         }
-    })
+    }
+    m
+}
+
+/// The dotted key whose value (or key) holds the byte range `at` in the TOML `text`: the
+/// innermost one, with list positions as `[i]`; None if the text does not parse or no key
+/// holds it (an error about a whole table names the table).
+pub fn key_at(text: &str, at: std::ops::Range<usize>) -> Option<String> {
+    use toml::de::{DeTable, DeValue};
+    fn within(outer: &std::ops::Range<usize>, inner: &std::ops::Range<usize>) -> bool {
+        outer.start <= inner.start && inner.end <= outer.end && outer.start < outer.end
+    }
+    fn in_value(v: &DeValue, at: &std::ops::Range<usize>, path: String) -> String {
+        match v {
+            DeValue::Table(t) => in_table(t, at, &path).unwrap_or(path),
+            DeValue::Array(a) => match a.iter().enumerate().find(|(_, x)| within(&x.span(), at)) {
+                Some((i, x)) => in_value(x.get_ref(), at, format!("{path}[{i}]")),
+                None => path,
+            },
+            _ => path,
+        }
+    }
+    fn in_table(t: &DeTable, at: &std::ops::Range<usize>, prefix: &str) -> Option<String> {
+        for (k, v) in t.iter() {
+            let name = if prefix.is_empty() { k.get_ref().to_string() } else { format!("{prefix}.{}", k.get_ref()) };
+            if within(&k.span(), at) {
+                return Some(name);
+            }
+            if within(&v.span(), at) {
+                return Some(in_value(v.get_ref(), at, name));
+            }
+        }
+        // a table opened by a header spans its header only: the keys it holds are searched too
+        for (k, v) in t.iter() {
+            let name = if prefix.is_empty() { k.get_ref().to_string() } else { format!("{prefix}.{}", k.get_ref()) };
+            match v.get_ref() {
+                DeValue::Table(sub) => {
+                    if let Some(found) = in_table(sub, at, &name) {
+                        return Some(found);
+                    }
+                }
+                DeValue::Array(a) => {
+                    for (i, x) in a.iter().enumerate() {
+                        if let DeValue::Table(sub) = x.get_ref() {
+                            if let Some(found) = in_table(sub, at, &format!("{name}[{i}]")) {
+                                return Some(found);
+                            }
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+        None
+    }
+    let doc = DeTable::parse(text).ok()?;
+    in_table(doc.get_ref(), &at, "")
 }
 
 /// Deserialize an optional fixed-size array, refusing a list of another length (serde alone
@@ -87,8 +188,68 @@ pub fn changed_key(old: &serde_json::Value, new: &serde_json::Value) -> Option<S
 
 #[cfg(test)]
 mod tests {
-    use super::changed_key;
+    use super::{changed_key, spec_error};
+    use serde::Deserialize;
     use serde_json::json;
+
+    #[derive(Deserialize, Debug)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Curve {
+        color: [u8; 3],
+    }
+    #[derive(Deserialize, Debug)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Grains {
+        n: usize,
+        speed: f64,
+    }
+    #[derive(Deserialize, Debug)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Spec {
+        seed: u64,
+        #[serde(default)]
+        vals: Vec<f64>,
+        grains: Grains,
+        #[serde(default)]
+        curves: Vec<Curve>,
+    }
+
+    /// A type error names the key that holds the bad value, however deep (a header table, an
+    /// inline table, a list of tables, a list element), with its line and the type in words.
+    #[test]
+    fn type_errors_name_their_key_and_line() {
+        let good = "seed = 1\nvals = [1.0, 2.0]\n\n[grains]\nn = 4\nspeed = 1.0\n\n[[curves]]\ncolor = [1, 2, 3]\n\n[[curves]]\ncolor = [4, 5, 6]\n";
+        assert!(toml::from_str::<Spec>(good).is_ok());
+        for (from, to, key, line, words) in [
+            ("seed = 1", "seed = 1.5", "seed", 1, "a whole number in [0, 2^64)"),
+            ("seed = 1", "seed = -1", "seed", 1, "a whole number in [0, 2^64)"),
+            ("n = 4", "n = 4.5", "grains.n", 5, "a whole number in [0, 2^64)"),
+            ("speed = 1.0", "speed = \"fast\"", "grains.speed", 6, "a number"),
+            ("vals = [1.0, 2.0]", "vals = [1.0, \"x\"]", "vals[1]", 2, "a number"),
+            ("color = [4, 5, 6]", "color = [4, 5, 600]", "curves[1].color[2]", 12, "[0, 255]"),
+            (
+                "[grains]\nn = 4",
+                "grains = { n = true, speed = 1.0 }\n[other]\nn = 4",
+                "grains.n",
+                4,
+                "a whole number in [0, 2^64)",
+            ),
+        ] {
+            assert!(good.contains(from), "{from}");
+            let text = good.replacen(from, to, 1);
+            let e = toml::from_str::<Spec>(&text).unwrap_err();
+            let msg = spec_error("s.toml", &text, &e).to_string();
+            assert!(msg.starts_with(&format!("s.toml:{line}: {key}: ")), "{to}: {msg}");
+            assert!(msg.contains(words) && !msg.contains('\n'), "{to}: {msg}");
+        }
+        // an unknown key is named by itself, a missing one by its table
+        let text = good.replace("speed = 1.0", "sped = 1.0");
+        let msg = spec_error("s.toml", &text, &toml::from_str::<Spec>(&text).unwrap_err()).to_string();
+        assert!(msg.contains("grains.sped") && msg.contains("unknown field"), "{msg}");
+    }
 
     #[test]
     fn the_first_changed_key_is_named() {

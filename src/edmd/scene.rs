@@ -179,8 +179,7 @@ pub fn check_material(table: &str, m: &Material) -> Result<()> {
 impl Scene {
     /// Parse and validate a scene from TOML text; `origin` names the source in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Scene> {
-        let sc: Scene = toml::from_str(text)
-            .map_err(|e| Error::invalid(origin, e.message().to_string() + &span_note(text, e.span())))?;
+        let sc: Scene = toml::from_str(text).map_err(|e| crate::spec_file::spec_error(origin, text, &e))?;
         sc.validate()?;
         Ok(sc)
     }
@@ -344,15 +343,5 @@ fn with_note(e: Error, note: &str) -> Error {
             Error::OutOfRange { field, value, allowed: format!("{allowed} ({note})") }
         }
         other => other,
-    }
-}
-
-fn span_note(text: &str, span: Option<std::ops::Range<usize>>) -> String {
-    match span {
-        Some(s) if s.start <= text.len() => {
-            let line = text[..s.start].matches('\n').count() + 1;
-            format!(" (line {line}: `{}`)", text[s.start..s.end.min(text.len())].trim())
-        }
-        _ => String::new(),
     }
 }

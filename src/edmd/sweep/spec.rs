@@ -3,6 +3,7 @@
 use crate::edmd::Scene;
 use crate::error::{check_range, short, Error, Result};
 use crate::seed::mix;
+use crate::spec_file::{spec_error, spec_error_at};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -390,8 +391,7 @@ impl SweepSpec {
         let mut base = match (&self.scene_file, &self.scene) {
             (Some(p), None) => {
                 let text = std::fs::read_to_string(p).map_err(|e| Error::io(format!("scene_file {p}"), e))?;
-                toml::from_str::<Table>(&text)
-                    .map_err(|e| Error::invalid(&format!("scene_file {p}"), one_line(e.to_string())))?
+                toml::from_str::<Table>(&text).map_err(|e| spec_error(&format!("scene_file {p}"), &text, &e))?
             }
             (None, Some(t)) => t.clone(),
             _ => {
@@ -561,7 +561,8 @@ impl Resolved {
             .map_err(|m| Error::invalid("scene.grains", m))?;
         self.fraction_to_n(&mut t).map_err(|m| Error::invalid(&at(), m))?;
         let text = toml::to_string(&t).map_err(|e| Error::invalid(&at(), e.to_string()))?;
-        let scene = Scene::from_toml(&text, &at()).map_err(|e| Error::invalid(&at(), one_line(e.to_string())))?;
+        let scene: Scene = toml::from_str(&text).map_err(|e| spec_error_at(&at(), &text, &e, false))?;
+        scene.validate().map_err(|e| Error::invalid(&at(), one_line(e.to_string())))?;
         self.check_max_periods(scene.run.periods, || format!(" at {}", at()))?;
         Ok(Point { index: p, values, scene })
     }
@@ -612,9 +613,7 @@ impl Resolved {
         self.fraction_to_n(&mut t).map_err(|m| Error::invalid("set", m))?;
         let text = toml::to_string(&t).map_err(|e| Error::invalid("scene", e.to_string()))?;
         match toml::from_str::<Scene>(&text) {
-            Err(e) => {
-                return Err(Error::invalid("scene (base scene with set applied)", one_line(e.message().to_string())))
-            }
+            Err(e) => return Err(spec_error_at("scene (base scene with set applied)", &text, &e, false)),
             Ok(sc) if !self.axes.iter().any(|a| a.0 == "run.periods") => {
                 self.check_max_periods(sc.run.periods, String::new)?;
             }
@@ -637,7 +636,7 @@ impl Resolved {
             if key != N_FRACTION_KEY {
                 let text = toml::to_string(&t).map_err(|e| Error::invalid(&name, e.to_string()))?;
                 if let Err(e) = toml::from_str::<Scene>(&text) {
-                    return Err(Error::invalid(&name, one_line(e.message().to_string())));
+                    return Err(spec_error_at(&name, &text, &e, false));
                 }
             }
         }
