@@ -398,3 +398,34 @@ fn a_border_crossing_is_not_a_period_doubling() {
     assert!(!below.is_empty() && below.iter().all(|s| !s), "{below:?}");
     assert!(!above.is_empty() && above.iter().all(|s| *s), "{above:?}");
 }
+
+// The same orbit's branch, followed with steps from 0.02 to 0.5 (scaled arclength), meets the
+// same events at the same amplitudes: at its lower end the orbit's first hit reaches a joint
+// and the branch ends there (A ≈ 0.021749σ), where it bends back non-smoothly; a long step that
+// crossed that border and the bend in one went on along the branch's other side and reported a
+// fold and a second border that are not there.
+#[test]
+fn branch_events_do_not_depend_on_the_step() {
+    let fixed = Fixed { beta: Some(0.4), zeta: Some(3.0), rn: Some(0.8), height: Some(1.8), ..Default::default() };
+    let fam = family(Profile::Parabolic, fixed, Param::Amp);
+    let (prob, z0) = classified_start(&fam, 0.17, 2, 1, 1);
+    let run = |max_step: f64| {
+        let opts = Options { range: [0.01, 0.5], switch_depth: 1, step: 0.01, max_step, ..Default::default() };
+        let pts = prob.branch(z0, &opts).unwrap();
+        let mut ev: Vec<(EventKind, f64)> = pts.iter().filter_map(|p| p.event.map(|k| (k, p.lam))).collect();
+        ev.sort_by(|a, b| a.1.total_cmp(&b.1));
+        ev
+    };
+    let base = run(0.02);
+    let borders = base.iter().filter(|e| e.0 == EventKind::Border).count();
+    assert!(borders == 2 && base.iter().any(|e| e.0 == EventKind::PeriodDoubling), "{base:?}");
+    let low = base.iter().map(|e| e.1).fold(f64::INFINITY, f64::min);
+    assert!((low - 0.021749).abs() < 1e-6 && base[0].0 == EventKind::Border, "{base:?}");
+    for max_step in [0.05, 0.2, 0.5] {
+        let ev = run(max_step);
+        assert_eq!(ev.len(), base.len(), "max_step {max_step}: {ev:?}\nagainst {base:?}");
+        for (a, b) in ev.iter().zip(&base) {
+            assert!(a.0 == b.0 && (a.1 - b.1).abs() < 1e-9, "max_step {max_step}: {a:?} against {b:?}");
+        }
+    }
+}

@@ -7,7 +7,7 @@
 use shallowbox::edmd::batch::{self, BatchOpts};
 use shallowbox::edmd::sweep::run::{run_sweep, Progress, SweepOpts, SweepSummary};
 use shallowbox::edmd::sweep::spec::{load, Resolved};
-use shallowbox::edmd::sweep::table::row;
+use shallowbox::edmd::sweep::table::{header as sweep_header, row};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -151,7 +151,10 @@ fn a_row_never_holds_nan_or_inf() {
     let opts = BatchOpts { blocks: r.blocks, y_strips: true, random_samples: r.random_samples, ..Default::default() };
     let mut b = batch::run(&pt.scene, &opts).unwrap();
     let good = row(&r, 0, &pt.values, &pt.scene, &b);
-    assert!(!good.split(',').any(str::is_empty), "{good}");
+    // in the 12σ box 9σ strips fit once: that contrast alone is undefined
+    let head = sweep_header(&r);
+    let empty: Vec<&str> = good.split(',').zip(&head).filter(|(f, _)| f.is_empty()).map(|(_, h)| h.as_str()).collect();
+    assert_eq!(empty, ["c_w9", "c_w9_se"], "{good}");
     let ncol = good.split(',').count();
     b.c_rand = f64::NAN;
     b.e_h = f64::INFINITY;
@@ -166,8 +169,9 @@ fn a_row_never_holds_nan_or_inf() {
     let bad = row(&r, 0, &pt.values, &pt.scene, &b);
     assert_eq!(bad.split(',').count(), ncol, "{bad}");
     assert_finite_text("row", &format!("head\n{bad}"));
-    // c_rand, c − c_rand, e_horizontal, e_vertical, a1, a1_se, t_avg_from, c_w2, cy_se
-    assert_eq!(bad.split(',').filter(|f| f.is_empty()).count(), 9, "{bad}");
+    // c_rand, c − c_rand, e_horizontal, e_vertical, a1, a1_se, t_avg_from, c_w2, cy_se, and
+    // c_w9 ± s.e. as before
+    assert_eq!(bad.split(',').filter(|f| f.is_empty()).count(), 11, "{bad}");
 }
 
 #[test]

@@ -139,6 +139,8 @@ const MIN_COS: f64 = 0.95;
 const END_ROUNDS: usize = 40;
 /// Located points: stop once the bracket in scaled arclength is below this.
 const LOCATE_TOL: f64 = 1e-13;
+/// Longest step, in smallest steps, that may cross a border (change the wall sequence).
+const CROSS_STEPS: f64 = 16.0;
 
 /// The cycle map at z, its scaled residual and the rows of its Jacobian.
 type System = (Eval, [f64; 2], [[f64; 3]; 2]);
@@ -376,8 +378,17 @@ impl Problem {
                     return out;
                 }
             };
-            // border crossings (parabolic joints): located, then the branch goes on
+            // border crossings (parabolic joints): a step that changes the wall sequence is
+            // taken again, shorter, until it is at most CROSS_STEPS smallest steps long, so
+            // that it cannot pass a border and a bend beyond it (a non-smooth fold, where the
+            // branch turns back at the border) in one step and land elsewhere on the branch;
+            // then the border is located and the branch goes on
             let sb = self.sig(&b);
+            let cross = (CROSS_STEPS * opts.min_step).min(opts.step);
+            if self.joints && sb != sig && h > cross {
+                h = (0.5 * h).max(cross);
+                continue;
+            }
             let mut border: Option<[f64; 3]> = None;
             if self.joints && sb != sig {
                 let (p, _) = self.locate_end(&a, h, &sig);
