@@ -20,9 +20,15 @@ pub fn spec_error(origin: &str, text: &str, e: &toml::de::Error) -> Error {
 /// [`spec_error`] for a text the program composed (a scene with a sweep's values set): the key
 /// is the user's, its line is not, and is left out unless `with_line`.
 pub fn spec_error_at(origin: &str, text: &str, e: &toml::de::Error, with_line: bool) -> Error {
-    let (line, key) = match e.span() {
-        Some(s) if s.start <= text.len() => (Some(text[..s.start].matches('\n').count() + 1), key_at(text, s)),
-        _ => (None, None),
+    let (line, key, snippet) = match e.span() {
+        Some(s) if s.start <= text.len() => {
+            // the text the error points at, on its first line, for errors no key holds
+            // (a syntax error, a duplicate key)
+            let at = text.get(s.start..s.end.min(text.len())).unwrap_or("").lines().next().unwrap_or("").trim();
+            let at: String = at.chars().take(40).collect();
+            (Some(text[..s.start].matches('\n').count() + 1), key_at(text, s), at)
+        }
+        _ => (None, None, String::new()),
     };
     let field = match line.filter(|_| with_line) {
         Some(l) => format!("{origin}:{l}"),
@@ -33,6 +39,7 @@ pub fn spec_error_at(origin: &str, text: &str, e: &toml::de::Error, with_line: b
         &field,
         match key {
             Some(k) => format!("{k}: {msg}"),
+            None if !snippet.is_empty() => format!("{msg} at `{snippet}`"),
             None => msg,
         },
     )
@@ -245,6 +252,13 @@ mod tests {
             assert!(msg.starts_with(&format!("s.toml:{line}: {key}: ")), "{to}: {msg}");
             assert!(msg.contains(words) && !msg.contains('\n'), "{to}: {msg}");
         }
+        // where no key holds the error (a syntax error, a key given twice) the text it points at
+        let text = good.replace("speed = 1.0", "speed = 1.0\nn = 5");
+        let msg = spec_error("s.toml", &text, &toml::from_str::<Spec>(&text).unwrap_err()).to_string();
+        assert!(msg.starts_with("s.toml:7: ") && msg.contains("duplicate key") && msg.ends_with("at `n`"), "{msg}");
+        let text = good.replace("speed = 1.0", "speed = = 1.0");
+        let msg = spec_error("s.toml", &text, &toml::from_str::<Spec>(&text).unwrap_err()).to_string();
+        assert!(msg.starts_with("s.toml:6: ") && msg.contains(" at `"), "{msg}");
         // an unknown key is named by itself, a missing one by its table
         let text = good.replace("speed = 1.0", "sped = 1.0");
         let msg = spec_error("s.toml", &text, &toml::from_str::<Spec>(&text).unwrap_err()).to_string();
