@@ -168,6 +168,86 @@ fn slide_branch_is_coulomb_and_stays_short_of_sticking() {
     assert!(seen > 100);
 }
 
+/// Wall contact, both branches against COLLISIONS.md with r_n ≠ r_t (so that a threshold written
+/// with the wrong coefficient shows): the wall's normal impulse is J_n = m(1 + r_n)|g_n|, twice a
+/// pair's; the contact sticks exactly when the sticking impulse (2m/7)(1 + r_t)|g_t| is at most
+/// μ_s J_n; a sliding contact takes the Coulomb impulse |J_t| = μ_d J_n against the slip.
+#[test]
+fn wall_slide_branch_is_coulomb_with_the_wall_normal_impulse() {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(8);
+    let (mut sticks, mut slides) = (0, 0);
+    for k in 0..4000 {
+        let mu_s = 0.05 + 0.5 * rng.random::<f64>();
+        let m = Material {
+            rn: 0.2 + 0.8 * rng.random::<f64>(),
+            rt: 2.0 * rng.random::<f64>() - 1.0,
+            mu_s,
+            mu_d: mu_s * rng.random::<f64>(),
+        };
+        let (n, side) = if k % 2 == 0 { (V3::z(), 1.0) } else { (-V3::z(), -1.0) };
+        let wall = 2.0 * rng.random::<f64>() - 1.0;
+        let (mut v, w) = (rv(&mut rng, 1.0), rv(&mut rng, 1.0));
+        v.z = wall - side * (0.05 + 2.0 * rng.random::<f64>());
+        let g = v - V3::new(0.0, 0.0, wall) + 0.5 * n.cross(&w);
+        let gn = g.dot(&n) * n;
+        let gt = g - gn;
+        let jn = (1.0 + m.rn) * gn.norm();
+        let stick_impulse = (2.0 / 7.0) * (1.0 + m.rt) * gt.norm();
+        let (v2, w2, br) = collide_wall(v, w, wall, n, &m).unwrap();
+        // far from the threshold the branch is decided without round-off
+        if (stick_impulse - m.mu_s * jn).abs() > 1e-9 {
+            assert_eq!(br == Tangential::Stick, stick_impulse <= m.mu_s * jn, "{m:?}");
+        }
+        let j = v2 - v;
+        assert!((j.dot(&n) - jn).abs() < TOL, "normal impulse {} vs {jn}", j.dot(&n));
+        let jt = j - j.dot(&n) * n;
+        let g2 = v2 - V3::new(0.0, 0.0, wall) + 0.5 * n.cross(&w2);
+        let gt2 = g2 - g2.dot(&n) * n;
+        match br {
+            Tangential::Stick => {
+                sticks += 1;
+                assert!((gt2 + m.rt * gt).norm() < TOL);
+            }
+            Tangential::Slide => {
+                slides += 1;
+                assert!((jt.norm() - m.mu_d * jn).abs() < TOL, "{} vs {}", jt.norm(), m.mu_d * jn);
+                assert!((jt + jt.norm() * gt / gt.norm()).norm() < TOL, "sliding impulse opposes the slip");
+            }
+        }
+    }
+    assert!(sticks > 500 && slides > 500, "{sticks} {slides}");
+}
+
+/// Pair contact with r_n ≠ r_t: the branch is Stick exactly when the sticking impulse
+/// (m/7)(1 + r_t)|g_t| is at most μ_s times the normal impulse (m/2)(1 + r_n)|g_n|
+/// (COLLISIONS.md's threshold (7/2) μ_s (1 + r_n)/(1 + r_t) |g_n|).
+#[test]
+fn pair_stick_threshold_weighs_rt_against_rn() {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+    let (mut sticks, mut slides) = (0, 0);
+    for _ in 0..4000 {
+        let m = Material {
+            rn: 0.2 + 0.8 * rng.random::<f64>(),
+            rt: 2.0 * rng.random::<f64>() - 1.0,
+            mu_s: 0.05 + 0.5 * rng.random::<f64>(),
+            mu_d: 0.04,
+        };
+        let (v1, w1, v2, w2, n) = pair_case(&mut rng);
+        let (gn, gt) = slip(v1, w1, v2, w2, n);
+        let stick_impulse = (1.0 / 7.0) * (1.0 + m.rt) * gt.norm();
+        let jn = 0.5 * (1.0 + m.rn) * gn.norm();
+        let o = collide_pair(v1, w1, v2, w2, n, &m).unwrap();
+        if (stick_impulse - m.mu_s * jn).abs() > 1e-9 {
+            assert_eq!(o.branch == Tangential::Stick, stick_impulse <= m.mu_s * jn, "{m:?}");
+        }
+        match o.branch {
+            Tangential::Stick => sticks += 1,
+            Tangential::Slide => slides += 1,
+        }
+    }
+    assert!(sticks > 500 && slides > 500, "{sticks} {slides}");
+}
+
 #[test]
 fn conservative_limits_conserve_energy() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(6);
