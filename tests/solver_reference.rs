@@ -94,3 +94,43 @@ fn reference_matches_free_fall_between_fixed_walls() {
         }
     }
 }
+
+/// Free flight ignoring the walls, in the frame of the walls: the state is y = z − Aα(t),
+/// u = v − Aα′(t) while the lab-frame motion is the parabola z₀ + v₀t − gt²/2 whatever the wall
+/// does, so advancing by any dt (across arcs or pieces and whole periods) and returning to the
+/// lab frame gives that parabola back. Parabolic arcs of several asymmetries, the sine (one
+/// piece and several), gravity and none.
+#[test]
+fn advance_is_the_lab_frame_parabola_in_the_wall_frame() {
+    use shallowbox::impact::Solver;
+    use shallowbox::time::PhaseTime;
+    fn check_solver<S: Solver>(label: &str, s: &S) {
+        let (g, period) = (s.column().g, s.period());
+        for (k, &(t0, z0, v0)) in
+            [(0.013, 0.1, 0.7), (0.37, -0.2, -1.3), (0.81, 0.0, 2.4), (0.5, 0.3, 0.0)].iter().enumerate()
+        {
+            for frac in [0.05, 0.3, 0.77, 1.0, 2.6] {
+                let start = PhaseTime::from_time(t0 * period, period);
+                let mut st = s.state_at(start, z0, v0);
+                let dt = frac * period;
+                s.advance(&mut st, dt);
+                let (z, v) = s.lab(&st);
+                let (zw, vw) = (z0 + v0 * dt - 0.5 * g * dt * dt, v0 - g * dt);
+                let scale = 1.0 + z0.abs() + (v0 * dt).abs() + g * dt * dt;
+                assert!((z - zw).abs() < 1e-12 * scale, "{label} case {k} dt {frac} T: z {z} vs {zw}");
+                assert!(
+                    (v - vw).abs() < 1e-12 * (1.0 + v0.abs() + g * dt),
+                    "{label} case {k} dt {frac} T: v {v} vs {vw}"
+                );
+                assert!((st.t.periods(period) - (t0 + frac)).abs() < 1e-12, "{label}: the clock");
+                assert_eq!(st.piece, s.piece_of(st.t.tau), "{label}: piece of τ");
+            }
+        }
+    }
+    for &(amp, omega, beta, h, g) in &PARABOLIC_CASES {
+        check_solver(&format!("parabolic β={beta} A={amp} g={g}"), &parabolic_case(amp, omega, beta, h, g).0);
+    }
+    for &(amp, omega, h, g) in &SINE_CASES {
+        check_solver(&format!("sine A={amp} ω={omega} g={g}"), &sine_case(amp, omega, h, g).0);
+    }
+}
