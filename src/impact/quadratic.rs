@@ -131,6 +131,21 @@ mod tests {
         assert!(hits > 50_000 && edge <= 2, "{hits} hits, {edge} at the window's end");
     }
 
+    /// A closed gap at rest is a contact only if it is pushed shut: a grain touching a wall with
+    /// zero relative velocity while its acceleration points away (a grain at the top of its
+    /// flight against the lid, pulled off by gravity; one released from a wall) is leaving, and
+    /// the contact it leaves never counts; pressed into the wall it is in contact at once.
+    #[test]
+    fn a_closed_gap_at_rest_counts_only_when_pressed() {
+        assert_eq!(first_contact(0.0, 0.0, 1.0, 10.0), None);
+        assert_eq!(first_contact(0.0, 0.0, 1.0, f64::INFINITY), None);
+        assert_eq!(first_contact(0.0, 0.0, -1.0, 10.0), Some(0.0));
+        // from rest a finite gap closes only when accelerated shut, after √(2g₀/|a|)
+        assert_eq!(first_contact(0.5, 0.0, 1.0, 10.0), None);
+        let s = first_contact(0.5, 0.0, -4.0, 10.0).unwrap();
+        assert!((s - 0.5).abs() < 1e-15, "{s}");
+    }
+
     #[test]
     fn grazing_hit_and_miss() {
         // convex gap, minimum value g0 - v²/(2a) = ±1e-9
