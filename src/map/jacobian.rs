@@ -507,6 +507,30 @@ mod tests {
         assert!(LyapunovBlocks::new().estimate().is_none());
     }
 
+    /// The batch-means standard error against its textbook value: 16 complete blocks of 4 steps
+    /// of unit duration, each step a rotation scaled by e^x (which stretches every tangent
+    /// direction by e^x, so ln R₁₁ = ln |R₂₂| = x whatever the frame), x alternating block by
+    /// block between 1 + δ and 1 − δ: block rates 1 ± δ, mean 1, sample standard deviation
+    /// δ√(16/15), so the standard error of the mean is δ√(16/15)/√16 = δ/√15 (the K − 1 of an
+    /// unbiased variance, not K).
+    #[test]
+    fn block_standard_error_is_the_sample_deviation_over_root_k() {
+        let (delta, c, sn) = (0.3, 0.6, 0.8);
+        let mut l = LyapunovBlocks::new();
+        for b in 0..MIN_BLOCKS {
+            let k = f64::exp(if b % 2 == 0 { 1.0 + delta } else { 1.0 - delta });
+            for _ in 0..FIRST_BLOCK {
+                l.push_timed([[k * c, -k * sn], [k * sn, k * c]], 1.0);
+            }
+        }
+        assert_eq!(l.blocks(), MIN_BLOCKS);
+        let e = l.estimate().unwrap();
+        for (lam, se) in [(e.l1, e.l1_se), (e.l2, e.l2_se)] {
+            assert_relative_eq!(lam, 1.0, max_relative = 1e-14);
+            assert_relative_eq!(se.unwrap(), delta / 15f64.sqrt(), max_relative = 1e-12);
+        }
+    }
+
     #[test]
     fn lyapunov_of_diagonal_product() {
         let mut l = Lyapunov::new();
