@@ -215,6 +215,70 @@ mod tests {
         assert!(a.is_nan() && se.is_nan());
     }
 
+    /// Kinetic energies per grain of unit mass and moment of inertia I = mσ²/10: ½(v_x² + v_y²)
+    /// horizontal, ½v_z² vertical, ½Iω² = ω²/20 rotational, averaged over the grains.
+    #[test]
+    fn energies_are_half_m_v_squared_and_half_i_omega_squared() {
+        let v = [[3.0, 4.0, -2.0], [0.0, -1.0, 6.0]];
+        let w = [[0.0, 0.0, 10.0], [2.0, -2.0, 1.0]];
+        let e = energies(&v, &w);
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-14;
+        assert!(close(e.horizontal, 0.5 * (0.5 * 25.0 + 0.5 * 1.0)), "{e:?}");
+        assert!(close(e.vertical, 0.5 * (0.5 * 4.0 + 0.5 * 36.0)), "{e:?}");
+        assert!(close(e.rotational, 0.5 * (0.5 * 0.1 * 100.0 + 0.5 * 0.1 * 9.0)), "{e:?}");
+    }
+
+    /// A disc cut by a strip boundary puts a circular segment on the far side: with the chord at
+    /// distance r/2 from the centre (r = σ/2) the segment subtends 120° and has area
+    /// r²(π/3 − √3/4), at distance r/√2 it subtends 90° and has area r²(π/4 − 1/2) (sector minus
+    /// triangle); the rest of the disc stays in the centre's strip, across the periodic end too.
+    #[test]
+    fn a_disc_cut_by_a_strip_boundary_splits_into_circular_segments() {
+        let r: f64 = 0.5;
+        let (lx, ly) = (10.0, 2.0);
+        let seg120 = r * r * (PI / 3.0 - 3f64.sqrt() / 4.0);
+        let seg90 = r * r * (PI / 4.0 - 0.5);
+        let disc = PI * r * r;
+        for (x, left, right, seg) in [
+            (3.0 + 0.5 * r, 2, 3, seg120),
+            (3.0 + r / 2f64.sqrt(), 2, 3, seg90),
+            (7.0 - 0.5 * r, 7, 6, seg120),
+            (0.5 * r, 9, 0, seg120),
+            (lx - r / 2f64.sqrt(), 0, 9, seg90),
+        ] {
+            let p = strip_profile(&[x], lx, ly, 10);
+            let area = |k: usize| p[k] * 1.0 * ly;
+            assert!((area(left) - seg).abs() < 1e-15, "x = {x}: {} vs {seg}", area(left));
+            assert!((area(right) - (disc - seg)).abs() < 1e-15, "x = {x}: {}", area(right));
+        }
+    }
+
+    /// The unbiased first-mode estimate is exact for two configurations: all grains at one
+    /// point (density fully concentrated, |⟨e^{ik₁x}⟩|² = 1) at any N, and two grains half a
+    /// box apart (the pair term cos(k₁ lx/2) = −1).
+    #[test]
+    fn the_first_mode_of_a_point_cluster_is_one() {
+        for n in [2usize, 3, 10, 410] {
+            let xs = vec![17.3; n];
+            let m = mode1_sq(&xs, 90.0);
+            assert!((m - 1.0).abs() < 1e-12, "N = {n}: {m}");
+        }
+        let m = mode1_sq(&[10.0, 55.0], 90.0);
+        assert!((m + 1.0).abs() < 1e-12, "{m}");
+    }
+
+    /// The standard error of the mean random contrast is the sample standard deviation over
+    /// √samples: for two samples c₁, c₂ it is |c₁ − c₂|/2, i.e. |mean of two − c₁| (the first
+    /// sample alone is the one-sample mean).
+    #[test]
+    fn random_contrast_standard_error_of_two_samples() {
+        let (c1, se1) = random_contrast(100, 30.0, 4.65, 0.4, 1.0, 1).unwrap();
+        assert!(se1.is_nan());
+        let (mean2, se2) = random_contrast(100, 30.0, 4.65, 0.4, 1.0, 2).unwrap();
+        assert!(mean2 != c1);
+        assert!((se2 - (mean2 - c1).abs()).abs() < 1e-12, "{se2} vs {}", (mean2 - c1).abs());
+    }
+
     #[test]
     fn random_placements_read_a_contrast_that_falls_with_n() {
         // counting noise: for N independent discs a 1σ strip of the 90σ × 4.65σ box holds
