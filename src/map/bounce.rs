@@ -250,3 +250,46 @@ impl<S: Solver> Iterator for Bouncer<S> {
         Some(self.step())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::impact::{Column, ParabolicSolver};
+    use crate::wall::Parabolic;
+
+    /// On a constant-acceleration arc that presses the grain onto the bottom wall, a rebound at
+    /// relative speed u starts a series of flights 2u rⁿ/|a| that ends after exactly
+    /// 2u/(|a|(1 − r_n)): the grain sticks then. A series that would end past the end of the arc
+    /// (where the acceleration changes) is not collapsed: the rebounds go on as impacts.
+    #[test]
+    fn a_chattering_series_sticks_at_its_sum_only_inside_its_arc() {
+        let s = ParabolicSolver::new(Parabolic::new(0.3, 8.0, 0.4), Column::new(1.8, 1.0));
+        let (rn, window, period) = (0.8, 1e-7, s.period());
+        let k = (0..s.n_pieces())
+            .find(|&k| {
+                let mid = 0.5 * (s.piece_start(k) + s.piece_start(k + 1));
+                s.rel_accel(k, mid) < 0.0
+            })
+            .expect("an arc pressing onto the bottom wall");
+        let end = s.piece_start(k + 1);
+        let a = s.rel_accel(k, end - 1e-3 * period).abs();
+        let d = s.column().d;
+        // the time left in the arc, and a series lasting half of it or twice it
+        let left = 1e-9 * period;
+        for (factor, sticks) in [(0.5, true), (2.0, false)] {
+            let tau = end - left;
+            let st = VState { t: PhaseTime { n: 3, tau }, piece: k, y: -d, u: 0.0 };
+            let u = factor * left * a * (1.0 - rn) / 2.0;
+            let plan = plan_stick(&s, rn, window, &st, Side::Bottom, u);
+            match plan {
+                Some(p) => {
+                    assert!(sticks, "a series ending past the arc was collapsed: sticks at {:?}", p.stick);
+                    let want = tau + 2.0 * u / (a * (1.0 - rn));
+                    assert!((p.stick.tau - want).abs() <= 4.0 * f64::EPSILON * end, "{} vs {want}", p.stick.tau);
+                    assert!(p.stick.tau < end && p.stick.n == 3);
+                }
+                None => assert!(!sticks, "a series ending inside the arc at u = {u:e} did not stick"),
+            }
+        }
+    }
+}
