@@ -12,7 +12,8 @@ pub fn read_spec<T: DeserializeOwned>(path: &Path) -> Result<T> {
 
 /// A TOML error as one line: `origin:LINE: KEY: what is wrong`, the key dotted from the top
 /// (`grains.n`, `curves[2].color`) and Rust's type names in words (`expected usize` reads
-/// `expected a whole number ≥ 0`); the parts that cannot be located are left out.
+/// `expected a whole number in [0, 2^64)`); where no key holds the error, the text it points
+/// at; the parts that cannot be located are left out.
 pub fn spec_error(origin: &str, text: &str, e: &toml::de::Error) -> Error {
     spec_error_at(origin, text, e, true)
 }
@@ -89,8 +90,9 @@ pub fn key_at(text: &str, at: std::ops::Range<usize>) -> Option<String> {
         }
     }
     fn in_table(t: &DeTable, at: &std::ops::Range<usize>, prefix: &str) -> Option<String> {
+        let dotted = |k: &str| if prefix.is_empty() { k.to_string() } else { format!("{prefix}.{k}") };
         for (k, v) in t.iter() {
-            let name = if prefix.is_empty() { k.get_ref().to_string() } else { format!("{prefix}.{}", k.get_ref()) };
+            let name = dotted(k.get_ref());
             if within(&k.span(), at) {
                 return Some(name);
             }
@@ -100,7 +102,7 @@ pub fn key_at(text: &str, at: std::ops::Range<usize>) -> Option<String> {
         }
         // a table opened by a header spans its header only: the keys it holds are searched too
         for (k, v) in t.iter() {
-            let name = if prefix.is_empty() { k.get_ref().to_string() } else { format!("{prefix}.{}", k.get_ref()) };
+            let name = dotted(k.get_ref());
             match v.get_ref() {
                 DeValue::Table(sub) => {
                     if let Some(found) = in_table(sub, at, &name) {

@@ -326,9 +326,9 @@ fn check_memory(lx: f64, ly: f64, n: usize, strip: f64) -> Result<()> {
             "box.lx × box.ly, grains.n, run.strip_width",
             format!(
                 "{} × {}, {n}, {} (about {:.3e} bytes: {cells:e} cells, {strips:e} strips)",
-                crate::error::short(lx),
-                crate::error::short(ly),
-                crate::error::short(strip),
+                short(lx),
+                short(ly),
+                short(strip),
                 bytes
             ),
             &format!("at most {MAX_SCENE_BYTES:e} bytes (700 B per grain, 4 B per σ² cell, 16 B per strip)"),

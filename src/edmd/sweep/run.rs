@@ -524,44 +524,11 @@ fn point_key(r: &Resolved, idx: u64) -> Result<String> {
     Ok(key)
 }
 
-/// Check shard CSVs against the sweep they claim to come from, before merging: the header, and
-/// for every row the point's index, axis values, N, N/N_monolayer and seed (a shard of another
-/// spec or seed differs in one of them).
-pub fn check_shards(r: &Resolved, inputs: &[PathBuf]) -> Result<()> {
-    let head = header(r).join(",");
-    for p in inputs {
-        let name = p.display().to_string();
-        let (h, rows) = read_csv(p)?;
-        if h != head {
-            return Err(Error::invalid(&name, "its columns are not those of this sweep spec (another spec?)"));
-        }
-        for (idx, l) in rows {
-            if idx >= r.total() {
-                return Err(Error::invalid(&name, format!("point {idx} is not in this sweep ({} points)", r.total())));
-            }
-            let key = point_key(r, idx)?;
-            if !l.starts_with(&key) {
-                return Err(Error::invalid(
-                    &name,
-                    format!(
-                        "point {idx} was run with other parameters or another seed than this spec gives (`{key}…`)"
-                    ),
-                ));
-            }
-        }
-        check_record(r, p)?;
-    }
-    Ok(())
-}
-
-/// Check a finished sweep's CSV against its spec before figures are drawn from it (`--plot-only`):
-/// its columns are the spec's, and it holds exactly the points of the spec's grid, each with the
-/// index, axis values, N and seed the spec gives.
-pub fn check_complete(r: &Resolved, csv: &Path) -> Result<()> {
+/// Read a sweep CSV written for `r`: its columns are the spec's, and every row's point is in
+/// the spec's grid with the index, axis values, N, N/N_monolayer and seed the spec gives (a CSV
+/// of another spec or seed differs in one of them). Its rows by point index.
+fn read_rows_of(r: &Resolved, csv: &Path) -> Result<BTreeMap<u64, String>> {
     let name = csv.display().to_string();
-    if !csv.exists() {
-        return Err(Error::invalid(&name, "does not exist: run the sweep first (--plot-only draws from its CSV)"));
-    }
     let (h, rows) = read_csv(csv)?;
     if h != header(r).join(",") {
         return Err(Error::invalid(&name, "its columns are not those of this sweep spec (another spec?)"));
@@ -578,6 +545,27 @@ pub fn check_complete(r: &Resolved, csv: &Path) -> Result<()> {
             ));
         }
     }
+    Ok(rows)
+}
+
+/// Check shard CSVs against the sweep they claim to come from, before merging: their rows
+/// ([`read_rows_of`]) and their spec records.
+pub fn check_shards(r: &Resolved, inputs: &[PathBuf]) -> Result<()> {
+    for p in inputs {
+        read_rows_of(r, p)?;
+        check_record(r, p)?;
+    }
+    Ok(())
+}
+
+/// Check a finished sweep's CSV against its spec before figures are drawn from it (`--plot-only`):
+/// its rows ([`read_rows_of`]) are exactly the points of the spec's grid.
+pub fn check_complete(r: &Resolved, csv: &Path) -> Result<()> {
+    let name = csv.display().to_string();
+    if !csv.exists() {
+        return Err(Error::invalid(&name, "does not exist: run the sweep first (--plot-only draws from its CSV)"));
+    }
+    let rows = read_rows_of(r, csv)?;
     if rows.len() as u64 != r.total() {
         let missing: Vec<String> =
             (0..r.total()).filter(|k| !rows.contains_key(k)).take(10).map(|k| k.to_string()).collect();
