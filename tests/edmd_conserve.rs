@@ -252,8 +252,11 @@ fn a_run_whose_time_stops_advancing_stops_and_names_the_grains() {
                 assert!(stall.t.periods(period) < 1.0);
                 assert!(!stall.grains.is_empty() && stall.counts.events == 10_000, "{msg}");
                 assert!(msg.contains("simulated time stopped advancing") && msg.contains("grains: "), "{msg}");
-                // the report names the contacts: free grains touching, in collisions
-                assert!(stall.counts.pair > 0 && msg.contains("pair collisions"), "{msg}");
+                // the report names the contacts: free grains touching, in collisions, or in
+                // grazes once the collapse has brought their normal speeds down to round-off
+                let collisions = stall.counts.pair > 0 && msg.contains("pair collisions");
+                let grazes = stall.counts.pair_graze > 0 && msg.contains("grazes");
+                assert!(collisions || grazes, "{msg}");
                 assert!(!stall.contacts.is_empty() && msg.contains("touching: "), "{msg}");
                 use shallowbox::edmd::state::Mode;
                 assert!(stall.contacts.iter().all(|c| c.modes == [Mode::Free, Mode::Free]), "{msg}");

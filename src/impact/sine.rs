@@ -532,11 +532,25 @@ fn convex_gap_stays_open(start: &Model, end: &Model) -> bool {
         })
 }
 
-/// Step to the nearer root of the cubic model: the quadratic model's root (Newton's step when it
-/// has none), corrected by one Newton step on the cubic.
+/// Step to the nearer root of the cubic model. Near that root (|G·G″| ≤ 10⁻²·G′²) its series in
+/// t = G/G′, δ = −t − at² + (b − 2a²)t³ with a = G″/(2G′), b = G‴/(6G′): one division and no
+/// square root on the search's chain of dependent operations, which the steps' latency bounds.
+/// Farther out, the quadratic model's root (Newton's step when it has none), corrected by one
+/// Newton step on the cubic. Either way the step only proposes the next point: the sign bracket
+/// keeps the first root, and `SineSolver::converged` measures the cubic model's residual at the
+/// step, however the step was found.
 #[inline(always)]
 fn cubic_step(m: &Model) -> f64 {
-    let d = local_step(m.g, m.g1, m.g2);
+    let (g, gp, gpp) = (m.g, m.g1, m.g2);
+    let gp2 = gp * gp;
+    if (g * gpp).abs() <= 1e-2 * gp2 && gp2 > 0.0 {
+        let r = 1.0 / gp;
+        let t = g * r;
+        let a = 0.5 * gpp * r;
+        let b = m.g3 * r * (1.0 / 6.0);
+        return -t * (1.0 + t * (a - t * (b - 2.0 * a * a)));
+    }
+    let d = local_step(g, gp, gpp);
     let slope = m.g1 + d * (m.g2 + 0.5 * m.g3 * d);
     if slope != 0.0 {
         d - m.g3 * d * d * d * (1.0 / 6.0) / slope
@@ -827,6 +841,41 @@ mod tests {
         let mut rest = free.state_at(PhaseTime { n: 3, tau: 0.1 }, 0.2, 0.0);
         assert_eq!(free.flight(&mut rest, f64::INFINITY), Flight::Horizon);
         assert_eq!((rest.t, rest.y, rest.u), (PhaseTime::NEVER, 0.2, 0.0));
+    }
+
+    /// Near a root the step is the series of the cubic model's nearer root in t = G/G′ through
+    /// t³: against that root (Newton's method on the cubic, to round-off) it is off by the next
+    /// term of the series, (5ab − 5a³)t⁴, and by no more. A wrong coefficient of t² or t³ would
+    /// leave an error of order t² or t³.
+    #[test]
+    fn near_step_is_the_cubic_roots_series() {
+        let mut checked = 0;
+        for t0 in [1e-2, -1e-2, 1e-3, 3e-4, -1e-4] {
+            for a in [0.4, -0.4, 0.1, -0.1] {
+                for b in [1.0, -1.0, 0.2, -0.3] {
+                    // G′ = −1, so t = −G: the cubic t0 − δ − aδ² − bδ³ (G = t0, G″ = −2a, G‴ = −6b)
+                    let m = Model { s: 0.0, g: t0, g1: -1.0, g2: -2.0 * a, g3: -6.0 * b };
+                    let cubic = |x: f64| t0 - x - a * x * x - b * x * x * x;
+                    let mut root = t0;
+                    for _ in 0..50 {
+                        root -= cubic(root) / (-1.0 - 2.0 * a * root - 3.0 * b * root * root);
+                    }
+                    let step = cubic_step(&m);
+                    let c4 = 5.0 * a * b - 5.0 * a * a * a;
+                    let c5 = 14.0 * a.powi(4) - 21.0 * a * a * b + 3.0 * b * b;
+                    let t = t0.abs();
+                    let bound = 1.01 * c4.abs() * t.powi(4) + 2.0 * c5.abs() * t.powi(5) + 8.0 * f64::EPSILON * t;
+                    let err = (step - root).abs();
+                    assert!(err <= bound, "t = {t0}, a = {a}, b = {b}: off by {err:e} > {bound:e}");
+                    // and the t⁴ term is there: the error is not much below it where it dominates
+                    if c4.abs() * t.powi(4) > 100.0 * (c5.abs() * t.powi(5) + 8.0 * f64::EPSILON * t) {
+                        assert!(err >= 0.9 * c4.abs() * t.powi(4), "t = {t0}, a = {a}, b = {b}: {err:e}");
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked >= 10, "{checked}");
     }
 
     #[test]

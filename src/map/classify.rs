@@ -1196,9 +1196,9 @@ mod tests {
     /// attractor, with the values of the first initial condition's run.
     #[test]
     fn a_run_that_reaches_a_known_cycle_joins_it() {
-        let (amp, zeta) = (0.055625, 2.845625);
+        let (amp, zeta) = (0.461875, 2.868125);
         let s = SineSolver::new(Sine { amp, omega: zeta / amp }, Column::new(1.8, 1.0));
-        let seed = mix(1, 208 * 400 + 44);
+        let seed = mix(1, 210 * 400 + 369);
         let p = ClassifyParams::default();
         let long = p.lengthened(4);
         let confirmed = ClassifyParams { confirm: 200_000, ..long };
