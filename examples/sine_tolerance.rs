@@ -24,10 +24,10 @@ fn main() {
         }
     }
     let _ = base;
-    println!("| tolerance | max rel. error of impact time | max error of u_in (√(gσ)) | impacts/s (one core) |");
-    println!("|---|---|---|---|");
+    println!("| tolerance | max rel. error of impact time | max error of u_in (√(gσ)) | max rel. error of u_in | impacts/s (one core) |");
+    println!("|---|---|---|---|---|");
     for acc in [1e-4, 1e-7, 1e-10, 1e-13, shallowbox::impact::sine::DEFAULT_TOL, 0.0] {
-        let (mut et, mut eu) = (0.0f64, 0.0f64);
+        let (mut et, mut eu, mut eur) = (0.0f64, 0.0f64, 0.0f64);
         let mut k = 0;
         for (amp, omega, n) in [(0.3, 8.0, 20_000usize), (0.02, 25.0, 20_000), (0.45, 8.0, 20_000)] {
             let r = SineSolver::new(Sine { amp, omega }, col).with_tol(0.0);
@@ -45,6 +45,8 @@ fn main() {
                     let tb = b.t.since(&st.t, r.period());
                     et = et.max((ta - tb).abs() / ta);
                     eu = eu.max((ua - ub).abs());
+                    // the tolerance is relative to the impact speed
+                    eur = eur.max((ua - ub).abs() / ua.abs());
                 }
             }
             k += n;
@@ -68,6 +70,6 @@ fn main() {
         } else {
             format!("{acc:e}")
         };
-        println!("| {label} | {et:.1e} | {eu:.1e} | {:.2} M |", rates[2] / 1e6);
+        println!("| {label} | {et:.1e} | {eu:.1e} | {eur:.1e} | {:.2} M |", rates[2] / 1e6);
     }
 }
