@@ -532,10 +532,13 @@ fn convex_gap_stays_open(start: &Model, end: &Model) -> bool {
         })
 }
 
-/// Step to the nearer root of the cubic model. Near that root (|G·G″| ≤ 10⁻²·G′²) its series in
-/// t = G/G′, δ = −t − at² + (b − 2a²)t³ with a = G″/(2G′), b = G‴/(6G′): one division and no
-/// square root on the search's chain of dependent operations, which the steps' latency bounds.
-/// Farther out, the quadratic model's root (Newton's step when it has none), corrected by one
+/// Step to the nearer root of the cubic model. Where |G·G″| ≤ 10⁻²·G′² its series in t = G/G′,
+/// δ = −t − at² + (b − 2a²)t³ with a = G″/(2G′), b = G‴/(6G′): one division and no square root
+/// on the search's chain of dependent operations, which the steps' latency bounds. The series is
+/// off the cubic's root by (5ab − 5a³)t⁴ + (14a⁴ − 21a²b + 3b²)t⁵ + …: small near the root, and
+/// also where G″ nearly vanishes (a window's end at a joint, an inflection) as long as bt² is
+/// small; where it is not, the step lands badly and the bracket's bisection takes over.
+/// Elsewhere, the quadratic model's root (Newton's step when it has none), corrected by one
 /// Newton step on the cubic. Either way the step only proposes the next point: the sign bracket
 /// keeps the first root, and `SineSolver::converged` measures the cubic model's residual at the
 /// step, however the step was found.
@@ -845,13 +848,13 @@ mod tests {
 
     /// Near a root the step is the series of the cubic model's nearer root in t = G/G′ through
     /// t³: against that root (Newton's method on the cubic, to round-off) it is off by the next
-    /// term of the series, (5ab − 5a³)t⁴, and by no more. A wrong coefficient of t² or t³ would
-    /// leave an error of order t² or t³.
+    /// term of the series, (5ab − 5a³)t⁴, and by no more; with G″ = 0 (a = 0) by 3b²t⁵. A wrong
+    /// coefficient of t² or t³ would leave an error of order t² or t³.
     #[test]
     fn near_step_is_the_cubic_roots_series() {
         let mut checked = 0;
         for t0 in [1e-2, -1e-2, 1e-3, 3e-4, -1e-4] {
-            for a in [0.4, -0.4, 0.1, -0.1] {
+            for a in [0.4, -0.4, 0.1, -0.1, 0.0] {
                 for b in [1.0, -1.0, 0.2, -0.3] {
                     // G′ = −1, so t = −G: the cubic t0 − δ − aδ² − bδ³ (G = t0, G″ = −2a, G‴ = −6b)
                     let m = Model { s: 0.0, g: t0, g1: -1.0, g2: -2.0 * a, g3: -6.0 * b };
