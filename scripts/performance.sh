@@ -112,14 +112,19 @@ if [[ $FULL == 1 ]]; then
     timed "$TMP/map.conf" "$SB" map maps/azeta_beta_panels_confirmed.toml --fresh --out "$TMP/conf"
     row "nine β panels, confirmed" "shallowbox map maps/azeta_beta_panels_confirmed.toml --fresh" \
         "$(col 1 "$TMP/map.conf") s wall, $(col 2 "$TMP/map.conf") CPU-s, $(col 3 "$TMP/map.conf") kB"
-    sed -e 's/^n = 400/n = 2000/' -e 's/^min = 0.0$/min = 0.002/' maps/azeta_parabolic05.toml >"$TMP/big.toml"
-    for pass in fresh resume; do
-        flag=$([[ $pass == fresh ]] && echo --fresh || echo "")
-        secs=$([[ $pass == fresh ]] && echo 30 || echo 15)
-        /usr/bin/time -f '%M' -o "$TMP/big.$pass" timeout -s INT "$secs" "$SB" map "$TMP/big.toml" $flag --out "$TMP/big" >/dev/null 2>&1 || true
-    done
-    row "2000 × 2000 map memory" "(map of n = 2000, stopped, resumed)" \
-        "$(tail -1 "$TMP/big.fresh") kB running, $(tail -1 "$TMP/big.resume") kB resuming"
+    if [[ $GNU_TIME == 1 ]]; then
+        sed -e 's/^n = 400/n = 2000/' -e 's/^min = 0.0$/min = 0.002/' maps/azeta_parabolic05.toml >"$TMP/big.toml"
+        for pass in fresh resume; do
+            flag=$([[ $pass == fresh ]] && echo --fresh || echo "")
+            secs=$([[ $pass == fresh ]] && echo 30 || echo 15)
+            # stopped by SIGINT, as a user would: the map keeps its finished rows to resume from
+            /usr/bin/time -f '%M' -o "$TMP/big.$pass" timeout -s INT "$secs" "$SB" map "$TMP/big.toml" $flag --out "$TMP/big" >/dev/null 2>&1 || true
+        done
+        row "2000 × 2000 map memory" "(map of n = 2000, stopped, resumed)" \
+            "$(tail -1 "$TMP/big.fresh") kB running, $(tail -1 "$TMP/big.resume") kB resuming"
+    else
+        row "2000 × 2000 map memory" "(map of n = 2000, stopped, resumed)" "not measured: needs GNU time at /usr/bin/time"
+    fi
 fi
 echo
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
