@@ -433,6 +433,10 @@ fn classify_json_reports_exponents_with_errors() {
     let o = bin().args(["classify", "--amp", "0.3", "--zeta", "3", "--lyapunov-impacts", "10"]).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--lyapunov-impacts"));
+    let o =
+        bin().args(["classify", "--amp", "0.3", "--zeta", "3", "--lyapunov-impacts", "1000000001"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--lyapunov-impacts = 1000000001"), "{o:?}");
 }
 
 /// A chaotic transient resolved by the confirmation run: at parabolic β = 0.1, A = 0.111875σ,

@@ -93,8 +93,15 @@ fn bouncing_ball_branch_csv_and_png() {
 #[test]
 fn bad_specs_are_one_line_naming_the_key() {
     let t = Tmp::new("cont_bad");
-    let cases: [(&str, &str, &str); 8] = [
+    let cases: [(&str, &str, &str); 10] = [
         ("start = 0.7", "start = 1.5", "param.start"),
+        // the steps' order: the value written is named, with the defaults it is held against
+        ("[steps]", "[steps]\nmax_step = 1e-6", "steps.max_step: need min_step ≤ step ≤ max_step, got min_step = 1e-5"),
+        (
+            "[steps]",
+            "[steps]\nstep = 0.5",
+            "steps.step: need min_step ≤ step ≤ max_step, got min_step = 1e-5, step = 0.5",
+        ),
         // a fixed key bad whatever the continued parameter is named as such, with its range
         ("rn = 0.8", "rn = nan", "fixed: rn = NaN is out of range: allowed [0, 1]"),
         ("height = 4.0", "height = 0.5", "fixed: "),

@@ -166,7 +166,13 @@ fn specs_are_checked_whole_before_any_work() {
         &["panels.cols", "image size"],
     );
     go("map", map.clone() + "\n[classify]\ncap = 100000000000\n", &["classify.cap"]);
-    go("map", map + "\n[classify]\nlyap_impacts = 0\n", &["classify.lyap_impacts = 0", "[1000, 2^64)"]);
+    go("map", map.clone() + "\n[classify]\nlyap_impacts = 0\n", &["classify.lyap_impacts = 0", "[1000, 1e9]"]);
+    // a budget beyond any run's time would hang a pixel that has a target error to meet
+    go(
+        "map",
+        map + "\n[classify]\nlyap_impacts = 18446744073709551615\nlyap_rel_se = 1e-9\n",
+        &["classify.lyap_impacts = 18446744073709551615", "[1000, 1e9]"],
+    );
     let curves = read("maps/azeta_sine_curves.toml");
     go(
         "map",
@@ -492,6 +498,33 @@ fn a_map_partial_with_edited_values_is_refused_on_resume() {
     lines[3] = cols.join(",");
     std::fs::write(t.path("o.csv.partial"), lines.join("\n") + "\n").unwrap();
     refused(&t.0, &a, &["corrupt at line 4", "column `regimes`"]);
+    // basins are k/ics for whole k, summing to one, the largest first
+    for regimes in ["chaotic:0.75;both_T:0.75", "chaotic:0.7;both_T:0.3", "chaotic:0.25;both_T:0.75"] {
+        let mut lines: Vec<String> = csv.lines().map(String::from).collect();
+        let mut cols: Vec<String> = lines[3].split(',').map(String::from).collect();
+        cols[col("dominant")] = "chaotic".into();
+        cols[col("regimes")] = regimes.into();
+        cols[col("attractors")] = "2".into();
+        cols[col("period")] = String::new();
+        cols[col("impacts_per_cycle")] = String::new();
+        lines[3] = cols.join(",");
+        std::fs::write(t.path("o.csv.partial"), lines.join("\n") + "\n").unwrap();
+        refused(&t.0, &a, &["corrupt at line 4", &format!("column `regimes` is `{regimes}`")]);
+    }
+    // a period exactly on the rows of a periodic regime
+    let mut lines: Vec<String> = csv.lines().map(String::from).collect();
+    let mut cols: Vec<String> = lines[3].split(',').map(String::from).collect();
+    let periodic = !cols[col("period")].is_empty();
+    cols[col("period")] = if periodic { String::new() } else { "7".into() };
+    lines[3] = cols.join(",");
+    std::fs::write(t.path("o.csv.partial"), lines.join("\n") + "\n").unwrap();
+    refused(&t.0, &a, &["corrupt at line 4", "column `period` is", &format!("for a {} row", cols[col("dominant")])]);
+    // a partial converted to \r\n line endings would resume into a CSV of mixed endings
+    std::fs::write(t.path("o.csv.partial"), csv.replace('\n', "\r\n")).unwrap();
+    refused(&t.0, &a, &["o.csv.partial", "line ending at line 1", "--fresh"]);
+    std::fs::write(t.path("o.csv.partial"), &csv).unwrap();
+    assert!(run_in(&t.0, &a, Duration::from_secs(30)).status.success());
+    assert_eq!(std::fs::read_to_string(t.path("o.csv")).unwrap(), csv);
 }
 
 #[test]
@@ -605,7 +638,7 @@ fn edmd_without_resume_never_overwrites_a_run() {
     let t = Tmp::new("edmd-over");
     let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/fig5_beta01.toml"))
         .unwrap()
-        .replace("periods = 10000.0", "periods = 2.0")
+        .replace("periods = 10000.0", "periods = 3.0")
         .replace("warmup = 2000.0", "warmup = 1.0")
         .replace("n = 410", "n = 40")
         .replace("lx = 90.01", "lx = 12.0");
@@ -622,6 +655,22 @@ fn edmd_without_resume_never_overwrites_a_run() {
     let o = run_in(&t.0, &resume, Duration::from_secs(30));
     assert!(o.status.success() && String::from_utf8_lossy(&o.stderr).contains("nothing to resume"));
     assert_eq!(std::fs::read(out.join("summary.json")).unwrap(), before);
+    // a finished run is held to its scene as an unfinished one: another seed or warm-up, or
+    // fewer periods, are refused by name, and the run is left as it is
+    let changed = [
+        (base.replace("warmup = 1.0", "warmup = 1.5"), vec!["run.warmup", "the scene changed"]),
+        (base.replace("seed = ", "seed = 1"), vec!["grains.seed", "the scene changed"]),
+        (
+            base.replace("periods = 3.0", "periods = 2.0"),
+            vec!["run.periods: 2: the run in", "finished at 3 periods", "extended, not shortened"],
+        ),
+    ];
+    for (text, words) in changed {
+        std::fs::write(&spec, text).unwrap();
+        refused(&t.0, &resume, &words);
+        assert_eq!(std::fs::read(out.join("summary.json")).unwrap(), before);
+    }
+    std::fs::write(&spec, &base).unwrap();
     let mut fresh = args.to_vec();
     fresh.push("--fresh");
     assert!(run_in(&t.0, &fresh, Duration::from_secs(30)).status.success());

@@ -161,6 +161,26 @@ fn cli_shards_merge_to_the_unsharded_csv() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("missing"));
+    // without --spec the shards' records tell the split: the last shard missing is refused
+    // too, as are shards of two splits; all of them merge to the unsharded CSV
+    let bare = |names: &[String], out: &str| {
+        Command::new(BIN).current_dir(&d).arg("merge").args(names).args(["--out", out]).output().unwrap()
+    };
+    let o = bare(&shards[..2], "m3.csv");
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("shard 2/3 missing"), "{err}");
+    assert!(!d.join("m3.csv").exists());
+    let o = sweep(&d, &text, &["--shard", "1/2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mixed = [shards[0].clone(), "out/t.shard-1-of-2.csv".into(), shards[2].clone()];
+    let o = bare(&mixed, "m4.csv");
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("t.shard-1-of-2.csv: is shard 1 of 2"), "{err}");
+    let o = bare(&shards, "m5.csv");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read(d.join("one.csv")).unwrap(), std::fs::read(d.join("m5.csv")).unwrap());
     // bad --shard
     let o = sweep(&d, &text, &["--shard", "3/3"]);
     assert_eq!(o.status.code(), Some(2));

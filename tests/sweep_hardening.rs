@@ -422,6 +422,11 @@ fn spec_conflicts_are_refused_naming_both_keys() {
             .replace("blocks = 4", "blocks = 4\n[set]\n\"grains.n\" = 20"),
         &["axis[1].key", "set.\"grains.n\""],
     );
+    // a density that rounds to no grain, and two densities that round to the same N
+    let frac = |vals: &str| format!("{base}\n[[axis]]\nkey = \"grains.n_over_monolayer\"\nvalues = [{vals}]\n");
+    bad(frac("0.2, 0.001"), &["grains.n_over_monolayer = 0.001", "grains.n = round(", ") = 0"]);
+    bad(frac("0.2, 0.205"), &["axis[1] (grains.n_over_monolayer)", "values 0.2 and 0.205 both give grains.n = 12"]);
+    ok(&sweep(&d, &frac("0.2, 0.25"), &["--check"]));
     let full = format!("{base}\n[full]\nset = {{ \"drive.beta\" = 0.7 }}\n");
     refused(&sweep(&d, &full, &["--full", "--check"]), &["axis[0].key", "full.set.\"drive.beta\""]);
     ok(&sweep(&d, &full, &["--check"]));

@@ -61,8 +61,8 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
     if a.confirm > 100_000_000 {
         return Err(Error::range("--confirm", a.confirm, "[0, 1e8]"));
     }
-    if a.lyapunov_impacts < 1000 {
-        return Err(Error::range("--lyapunov-impacts", a.lyapunov_impacts, "[1000, 2^64)"));
+    if !(1000..=shallowbox::map::raster::MAX_LYAP_IMPACTS).contains(&a.lyapunov_impacts) {
+        return Err(Error::range("--lyapunov-impacts", a.lyapunov_impacts, "[1000, 1e9]"));
     }
     let p = ClassifyParams {
         lyap_rel_se: LYAPUNOV_REL_SE,

@@ -4,7 +4,7 @@
 use super::bifurcation::{padded_range, runs_at, BifSpec, PALETTE};
 use clap::Args;
 use serde::Deserialize;
-use shallowbox::error::{check_order, check_range, Error, Result};
+use shallowbox::error::{check_order, check_range, short, Error, Result};
 use shallowbox::map::classify::{ClassifyParams, Regime};
 use shallowbox::map::continuation::{Branch, EventKind, Options, Problem};
 use shallowbox::map::cycle::{classified_cycle, cycle_from_state, Cycle, Family, OrbitFilter};
@@ -143,8 +143,41 @@ impl ContinueSpec {
             return Err(Error::range("steps.max_points", s.max_points, "[2, 1000000]"));
         }
         check_range("steps.max_step", s.max_step, 1e-12, false, 1.0, false)?;
-        check_range("steps.min_step", s.min_step, 1e-12, false, s.max_step, false)?;
-        check_range("steps.step", s.step, s.min_step, false, s.max_step, false)?;
+        check_range("steps.min_step", s.min_step, 1e-12, false, 1.0, false)?;
+        check_range("steps.step", s.step, 1e-12, false, 1.0, false)?;
+        // the order of the three, any of which may be a default: all three named with their values
+        if !(s.min_step <= s.step && s.step <= s.max_step) {
+            let d = Options::default();
+            let first_bad = if s.min_step > s.max_step {
+                if s.max_step != d.max_step {
+                    "steps.max_step"
+                } else {
+                    "steps.min_step"
+                }
+            } else if s.step < s.min_step {
+                if s.step != d.step {
+                    "steps.step"
+                } else {
+                    "steps.min_step"
+                }
+            } else if s.step != d.step {
+                "steps.step"
+            } else {
+                "steps.max_step"
+            };
+            return Err(Error::invalid(
+                first_bad,
+                format!(
+                    "need min_step ≤ step ≤ max_step, got min_step = {}, step = {}, max_step = {} (defaults {}, {}, {})",
+                    short(s.min_step),
+                    short(s.step),
+                    short(s.max_step),
+                    short(d.min_step),
+                    short(d.step),
+                    short(d.max_step)
+                ),
+            ));
+        }
         if s.switch_depth > 8 {
             return Err(Error::range("steps.switch_depth", s.switch_depth, "[0, 8]"));
         }

@@ -52,17 +52,39 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
             }
         }
     }
-    // a finished run continues only when the scene asks for more periods (an extension)
-    let extends = || {
-        let bytes = shallowbox::output::read_regular_bytes(&out.join("checkpoint.bin")).ok()?;
-        let old = shallowbox::edmd::checkpoint::stored_scene(&bytes)?;
-        let before = shallowbox::edmd::Scene::from_toml(&old, "checkpoint").ok()?;
-        Some(scene.run.periods > before.run.periods)
-    };
-    if a.resume && out.join("summary.json").exists() && extends() != Some(true) {
-        // a finished run is left as it is (its summary holds the run's own timings)
-        say!("{} holds a finished run (summary.json): nothing to resume; --fresh starts over", out.display());
-        return Ok(());
+    // a finished run continues only when the scene asks for more periods (an extension); any
+    // other change is refused as for an unfinished run, naming the key
+    if a.resume && out.join("summary.json").exists() {
+        let ckpt = out.join("checkpoint.bin");
+        if let Some(old) = shallowbox::output::read_regular_bytes(&ckpt)
+            .ok()
+            .and_then(|b| shallowbox::edmd::checkpoint::stored_scene(&b))
+        {
+            let text = shallowbox::output::read_spec_text(&a.scene)?;
+            if old != text {
+                shallowbox::edmd::run::check_extension(&old, &text, &ckpt)?;
+            }
+            let before = shallowbox::edmd::Scene::from_toml(&old, &ckpt.display().to_string())?;
+            if scene.run.periods < before.run.periods {
+                return Err(shallowbox::Error::invalid(
+                    "run.periods",
+                    format!(
+                        "{}: the run in {} is finished at {} periods: it can be extended, not shortened",
+                        shallowbox::error::short(scene.run.periods),
+                        out.display(),
+                        shallowbox::error::short(before.run.periods)
+                    ),
+                ));
+            }
+            if scene.run.periods == before.run.periods {
+                // a finished run is left as it is (its summary holds the run's own timings)
+                say!("{} holds a finished run (summary.json): nothing to resume; --fresh starts over", out.display());
+                return Ok(());
+            }
+        } else {
+            say!("{} holds a finished run (summary.json): nothing to resume; --fresh starts over", out.display());
+            return Ok(());
+        }
     }
     let s = run_scene(&a.scene, &RunOpts { out: out.clone(), resume: a.resume, progress: !a.quiet, stop_after: None })?;
     say!(

@@ -290,7 +290,7 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
 /// A checkpoint written for scene text `old` may continue under `new` only if the two differ in
 /// `run.periods` alone (a longer run: the run is extended); comments and layout are no change.
 /// Otherwise an error naming the changed key.
-fn check_extension(old: &str, new: &str, ckpt: &Path) -> Result<()> {
+pub fn check_extension(old: &str, new: &str, ckpt: &Path) -> Result<()> {
     let refuse = |key: String| {
         Error::invalid(
             &key,

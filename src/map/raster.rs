@@ -40,6 +40,13 @@ fn three() -> usize {
 /// Most pixels a map (all panels together) may have: 10⁸, 100 MB of pixel codes.
 pub const MAX_PIXELS: u64 = 100_000_000;
 
+/// Initial conditions per pixel when a spec gives no `ics`.
+const DEFAULT_ICS: u64 = 4;
+
+/// Largest budget of impacts for a chaotic run's exponents (`classify.lyap_impacts`,
+/// `classify --lyapunov-impacts`): about a minute of one sine run.
+pub const MAX_LYAP_IMPACTS: u64 = 1_000_000_000;
+
 /// A regime-map spec file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -142,8 +149,9 @@ impl MapSpec {
                 return Err(Error::range("classify.confirm", c.confirm, "[0, 1e8]"));
             }
             // as `classify --lyapunov-impacts`: fewer impacts give no standard error worth a target
-            if c.lyap_impacts < 1000 {
-                return Err(Error::range("classify.lyap_impacts", c.lyap_impacts, "[1000, 2^64)"));
+            // and at most 1e9, as every other bound on a run's work (minutes per run at most)
+            if !(1000..=MAX_LYAP_IMPACTS).contains(&c.lyap_impacts) {
+                return Err(Error::range("classify.lyap_impacts", c.lyap_impacts, "[1000, 1e9]"));
             }
             if c.cap > 10_000_000 {
                 return Err(Error::range("classify.cap", c.cap, "[probe, 1e7] impacts"));
@@ -265,7 +273,7 @@ fn pixel(fixed: &Fixed, spec: &MapSpec, params: &ClassifyParams, x: f64, y: f64,
         }];
     };
     let seed = mix(spec.seed.unwrap_or(1), index);
-    let ics = spec.ics.unwrap_or(4);
+    let ics = spec.ics.unwrap_or(DEFAULT_ICS);
     with_solver!(&setup.solver(), s => classify_point(s, setup.rn, ics, seed, params))
 }
 
@@ -463,6 +471,16 @@ fn read_partial(spec: &MapSpec, tmp: &Path, header: &str, codes: &mut [u8]) -> R
         if k == 0 || !line.ends_with('\n') {
             break;
         }
+        if line.ends_with("\r\n") {
+            // rows are written with \n alone: a converted file would end up with mixed endings
+            return Err(Error::invalid(
+                &tmp.display().to_string(),
+                format!(
+                    "partial output has a \\r\\n line ending at line {}; rerun with --fresh",
+                    if first { 1 } else { n + 2 }
+                ),
+            ));
+        }
         if first {
             if line.trim_end() != header {
                 return Err(Error::invalid(
@@ -488,7 +506,7 @@ fn read_partial(spec: &MapSpec, tmp: &Path, header: &str, codes: &mut [u8]) -> R
                     ),
                 ));
             };
-            if let Some(bad) = bad_field(&cols, &names, dom_col, natt) {
+            if let Some(bad) = bad_field(&cols, &names, dom_col, natt, spec.ics.unwrap_or(DEFAULT_ICS)) {
                 return Err(Error::invalid(
                     &tmp.display().to_string(),
                     format!("partial output is corrupt at line {}: {bad}; rerun with --fresh", n + 2),
@@ -511,20 +529,35 @@ fn read_partial(spec: &MapSpec, tmp: &Path, header: &str, codes: &mut [u8]) -> R
 /// What is wrong with the fields of a partial row after its pixel's own columns, if anything:
 /// `regimes` must list `natt` known regimes with basin fractions in (0, 1], the first the
 /// dominant one, and every later field must be empty or finite numbers separated by `;`.
-fn bad_field(cols: &[&str], names: &[&str], dom_col: usize, natt: usize) -> Option<String> {
+fn bad_field(cols: &[&str], names: &[&str], dom_col: usize, natt: usize, ics: u64) -> Option<String> {
     let what = |k: usize| format!("column `{}` is `{}`", names[k], cols[k]);
     let regimes: Vec<&str> = cols[dom_col + 1].split(';').collect();
+    // the initial conditions that reached each attractor, from its basin fraction k/ics
+    let count = |frac: &str| {
+        let k = frac.parse::<f64>().ok()? * ics as f64;
+        (k.round() >= 1.0 && (k - k.round()).abs() <= 1e-9).then_some(k.round() as u64)
+    };
+    let mut counts = Vec::with_capacity(natt);
     let regimes_ok = regimes.len() == natt
         && regimes.iter().enumerate().all(|(k, r)| match r.split_once(':') {
             Some((name, frac)) => {
-                regime_from_name(name).is_some()
-                    && (k > 0 || name == cols[dom_col])
-                    && frac.parse::<f64>().is_ok_and(|f| f > 0.0 && f <= 1.0)
+                let c = count(frac);
+                counts.extend(c);
+                regime_from_name(name).is_some() && (k > 0 || name == cols[dom_col]) && c.is_some()
             }
             None => false,
-        });
+        })
+        // every initial condition counted once, the dominant attractor first (largest basin)
+        && counts.iter().sum::<u64>() == ics
+        && counts.windows(2).all(|w| w[0] >= w[1]);
     if !regimes_ok {
         return Some(what(dom_col + 1));
+    }
+    // a cycle's period and impacts per cycle are given exactly for the periodic regimes
+    let periodic = regime_from_name(cols[dom_col])
+        .is_some_and(|r| matches!(r, Regime::BottomT | Regime::BothT | Regime::Both2T | Regime::Periodic));
+    if let Some(k) = [dom_col + 3, dom_col + 4].into_iter().find(|&k| cols[k].is_empty() == periodic) {
+        return Some(format!("{} for a {} row", what(k), cols[dom_col]));
     }
     (dom_col + 3..cols.len())
         .find(|&k| !cols[k].is_empty() && !cols[k].split(';').all(|v| v.parse::<f64>().is_ok_and(f64::is_finite)))

@@ -8,7 +8,7 @@ use crate::edmd::batch::{self, BatchOpts};
 use crate::error::{Error, Result};
 use crate::output::partial_path;
 use rayon::prelude::*;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, Write};
@@ -583,6 +583,50 @@ pub struct MergeSummary {
     pub timing: Option<PathBuf>,
 }
 
+/// Without the spec: the point count of the sweep the inputs' spec records describe, when every
+/// input has one (`sweep --shard` writes it as a shard finishes). The records must agree but for
+/// their shard, name one shard count N, and together hold every shard 0..N−1 once: a missing
+/// shard, even the last, or shards of two different splits are refused by name.
+fn expect_from_records(inputs: &[PathBuf]) -> Result<Option<u64>> {
+    let mut first: Option<(String, serde_json::Value)> = None;
+    let mut shards: Vec<(u64, u64, String)> = Vec::new();
+    for p in inputs {
+        let name = p.display().to_string();
+        let Ok(text) = std::fs::read_to_string(spec_record(p)) else {
+            return Ok(None);
+        };
+        let mut v: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|_| Error::invalid(&name, format!("its spec record {} is corrupt", spec_record(p).display())))?;
+        let shard = v.as_object_mut().and_then(|o| o.remove("shard")).unwrap_or_default();
+        match shard.as_array().map(|a| a.iter().map(|x| x.as_u64()).collect::<Vec<_>>()).as_deref() {
+            Some([Some(k), Some(n)]) if k < n => shards.push((*k, *n, name.clone())),
+            _ => return Ok(None),
+        }
+        match &first {
+            None => first = Some((name, v)),
+            Some((n0, v0)) => {
+                if let Some(k) = crate::spec_file::changed_key(v0, &v) {
+                    return Err(Error::invalid(&name, format!("was run with another `{k}` than {n0}")));
+                }
+            }
+        }
+    }
+    let Some((_, v)) = first else { return Ok(None) };
+    let (_, n, name0) = &shards[0];
+    if let Some((k, m, name)) = shards.iter().find(|s| s.1 != *n) {
+        return Err(Error::invalid(name, format!("is shard {k} of {m}, {name0} one of {n}")));
+    }
+    let have: BTreeSet<u64> = shards.iter().map(|s| s.0).collect();
+    let missing: Vec<String> = (0..*n).filter(|k| !have.contains(k)).take(10).map(|k| format!("{k}/{n}")).collect();
+    if !missing.is_empty() {
+        return Err(Error::invalid("merge", format!("shard {} missing (--shard K/N of its sweep)", missing.join(" "))));
+    }
+    let total = v.get("axes").and_then(|a| a.as_array()).map(|axes| {
+        axes.iter().map(|a| a.get(1).and_then(|vals| vals.as_array()).map_or(0, |vals| vals.len() as u64)).product()
+    });
+    Ok(total)
+}
+
 /// Join shard CSVs into the CSV an unsharded run writes (and their timing sidecars, when every
 /// input has one). `expect`: the sweep's point count, checked when given; otherwise the
 /// indices must be 0..=max without gaps.
@@ -608,6 +652,10 @@ pub fn merge(inputs: &[PathBuf], out: &Path, expect: Option<u64>) -> Result<Merg
             ));
         }
     }
+    let expect = match expect {
+        Some(e) => Some(e),
+        None => expect_from_records(inputs)?,
+    };
     let mut head: Option<String> = None;
     let mut all: BTreeMap<u64, String> = BTreeMap::new();
     for p in inputs {

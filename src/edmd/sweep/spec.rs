@@ -582,8 +582,55 @@ impl Resolved {
         if !(f.is_finite() && f > 0.0) {
             return Err(format!("{N_FRACTION_KEY} = {f} is out of range: allowed (0, inf)"));
         }
-        let n = (f * self.monolayer_density * lx * ly).round().max(1.0);
+        let n = (f * self.monolayer_density * lx * ly).round();
+        if n < 1.0 {
+            return Err(format!(
+                "{N_FRACTION_KEY} = {} gives grains.n = round({} × {} × {}) = 0 in this box: allowed ≥ {}",
+                short(f),
+                short(f),
+                short(self.monolayer_density),
+                short(lx * ly),
+                short(0.5 / (self.monolayer_density * lx * ly))
+            ));
+        }
         set_path(t, "grains.n", &Value::Integer(n as i64))
+    }
+
+    /// Two values of a grains.n_over_monolayer axis that round to the same grains.n in one of the
+    /// swept boxes would run one density twice under two labels.
+    fn check_fraction_rounding(&self) -> Result<()> {
+        let Some(i) = self.axes.iter().position(|a| a.0 == N_FRACTION_KEY) else {
+            return Ok(());
+        };
+        let num = |v: &Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+        let side = |k: &str| -> Vec<f64> {
+            match self.axes.iter().find(|a| a.0 == format!("box.{k}")) {
+                Some(a) => a.1.iter().filter_map(num).collect(),
+                None => self.base.get("box").and_then(|b| b.get(k)).and_then(num).into_iter().collect(),
+            }
+        };
+        for lx in side("lx") {
+            for ly in side("ly") {
+                let mut seen: Vec<(i64, f64)> = Vec::new();
+                for f in self.axes[i].1.iter().filter_map(num) {
+                    let n = (f * self.monolayer_density * lx * ly).round() as i64;
+                    if let Some(&(_, g)) = seen.iter().find(|&&(m, _)| m == n) {
+                        return Err(Error::invalid(
+                            &format!("axis[{i}] ({N_FRACTION_KEY})"),
+                            format!(
+                                "values {} and {} both give grains.n = {n} in the {} × {} box",
+                                short(g),
+                                short(f),
+                                short(lx),
+                                short(ly)
+                            ),
+                        ));
+                    }
+                    seen.push((n, f));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// A point runs at least run.periods: a `max_periods` below it would never be reached.
@@ -650,7 +697,7 @@ impl Resolved {
                 }
             }
         }
-        Ok(())
+        self.check_fraction_rounding()
     }
 
     /// The placement of the grains for each distinct (N, box) among `points`.
