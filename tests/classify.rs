@@ -1,10 +1,10 @@
 //! Classification on points with known answers, the paper's qualitative claims about β, and the
 //! map command's reproducibility (threads, resume) and spec checking.
-use shallowbox::impact::{Column, ParabolicSolver, SineSolver, Solver};
+use shallowbox::impact::{Column, ParabolicSolver, SawtoothSolver, SineSolver, Solver};
 use shallowbox::map::classify::{classify_point, ClassifyParams, Regime};
 use shallowbox::map::{Bouncer, Event};
 use shallowbox::time::PhaseTime;
-use shallowbox::wall::{Parabolic, Sine};
+use shallowbox::wall::{Parabolic, Sawtooth, Sine};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -14,6 +14,32 @@ fn sine(amp: f64, omega: f64, h: f64, g: f64) -> SineSolver {
 
 fn dominant<S: Solver>(s: &S, rn: f64) -> shallowbox::map::classify::Attractor {
     classify_point(s, rn, 8, 7, &ClassifyParams::default()).remove(0)
+}
+
+/// MODEL.md: the sawtooth without gravity drives every grain to u* = (1 + r)V₀/(1 − r), hitting
+/// the walls in turn: a cycle of two impacts over 2·2d/u* with multipliers 1 (its time is
+/// neutral: the walls never move) and r² (u − u* shrinks by r at each hit), so λ₁ = 0 and
+/// λ₂ = 2 ln r / (4d/u*) per unit of time. It has no box period.
+#[test]
+fn sawtooth_settles_on_the_two_impact_cycle_at_the_closed_form_speed() {
+    for (r, v0, h) in [(0.8f64, 1.0f64, 1.82f64), (0.5, 2.5, 1.5), (0.95, 0.3, 1.99)] {
+        let s = SawtoothSolver::new(Sawtooth { v0 }, Column::new(h, 0.0));
+        let att = classify_point(&s, r, 8, 7, &ClassifyParams::default());
+        assert_eq!(att.len(), 1, "r = {r}: {att:?}");
+        let a = &att[0];
+        assert_eq!((a.regime, a.period, a.impacts_per_cycle, a.basin_fraction), (Regime::Periodic, None, Some(2), 1.0));
+        let u = (1.0 + r) * v0 / (1.0 - r);
+        assert_eq!((a.top_v_out.len(), a.bottom_v_out.len()), (1, 1), "{a:?}");
+        assert!((a.bottom_v_out[0] / u - 1.0).abs() < 1e-9, "r = {r}: {} against {u}", a.bottom_v_out[0]);
+        assert!((a.top_v_out[0] / u + 1.0).abs() < 1e-9, "r = {r}: {} against {}", a.top_v_out[0], -u);
+        let mu: Vec<f64> = a.multipliers.iter().map(|(re, im)| re.hypot(*im)).collect();
+        assert!((mu[0] - 1.0).abs() < 1e-9 && (mu[1] - r * r).abs() < 1e-9, "r = {r}: {mu:?}");
+        let d = 0.5 * (h - 1.0);
+        let l2 = 2.0 * r.ln() / (4.0 * d / u);
+        assert!(a.lyap.lyapunov.unwrap().abs() < 1e-8, "{:?}", a.lyap);
+        assert!((a.lyap.lyapunov2.unwrap() / l2 - 1.0).abs() < 1e-8, "{:?} against {l2}", a.lyap);
+        assert_eq!(a.lyap.sum_rule_residual, None);
+    }
 }
 
 /// MODEL.md: no gravity, sine, r = 0.8, ω = 8, h = 1.8, A = 0.0564: the symmetric period-1 orbit

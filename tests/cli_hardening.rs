@@ -527,6 +527,35 @@ fn a_map_partial_with_edited_values_is_refused_on_resume() {
     assert_eq!(std::fs::read_to_string(t.path("o.csv")).unwrap(), csv);
 }
 
+/// The sawtooth has no box period: its periodic pixels have impacts per cycle but no period,
+/// and a killed sawtooth map resumes to the bytes of an unbroken run.
+#[test]
+fn a_sawtooth_map_partial_resumes() {
+    let t = Tmp::new("partial_sawtooth");
+    let text = "title = \"sawtooth\"\nics = 2\n[x]\nparam = \"rn\"\nmin = 0.5\nmax = 0.9\nn = 4\n\
+                [y]\nparam = \"height\"\nmin = 1.3\nmax = 1.9\nn = 3\n\
+                [fixed]\nprofile = \"sawtooth\"\nv0_wall = 1.0\ngravity = 0.0\n";
+    let spec = t.spec(text);
+    let out = t.path("o");
+    let a = ["map", spec.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    assert!(run_in(&t.0, &a, Duration::from_secs(30)).status.success());
+    let csv = std::fs::read_to_string(t.path("o.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|&c| c == name).unwrap();
+    for l in csv.lines().skip(1) {
+        let c: Vec<&str> = l.split(',').collect();
+        assert_eq!((c[col("dominant")], c[col("period")], c[col("impacts_per_cycle")]), ("periodic", "", "2"), "{l}");
+    }
+    let m: shallowbox::map::raster::MapSpec = shallowbox::spec_file::read_spec(&spec).unwrap();
+    std::fs::write(t.path("o.spec.toml.partial"), toml::to_string(&m).unwrap()).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    std::fs::write(t.path("o.csv.partial"), lines[..6].join("\n") + "\n").unwrap();
+    std::fs::remove_file(t.path("o.csv")).unwrap();
+    let o = run_in(&t.0, &a, Duration::from_secs(30));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(t.path("o.csv")).unwrap(), csv);
+}
+
 #[test]
 fn a_map_partial_cut_inside_its_header_is_started_again() {
     let t = Tmp::new("partial_header");

@@ -93,20 +93,41 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
         return shallowbox::output::print(&format!("{text}\n"));
     }
     let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "{} A = {} σ, ω = {} √(g/σ), Γ = {:.4}, ζ = {:.4}{}, r_n = {}, h = {} σ: {} attractor(s) from {} initial conditions",
-        setup.profile.name(),
-        setup.amp,
-        setup.omega,
-        setup.gamma(),
-        setup.zeta(),
-        if setup.profile == shallowbox::units::Profile::Parabolic { format!(", β = {}", setup.beta) } else { String::new() },
-        setup.rn,
-        setup.height,
-        att.len(),
-        a.ics
-    );
+    let sawtooth = setup.profile == shallowbox::units::Profile::Sawtooth;
+    if sawtooth {
+        // no amplitude or frequency: the walls stand at ±h/2 and kick at V₀
+        let _ = writeln!(
+            out,
+            "sawtooth V₀ = {}, g = {}, r_n = {}, h = {} σ: {} attractor(s) from {} initial conditions",
+            setup.v0_wall,
+            setup.gravity,
+            setup.rn,
+            setup.height,
+            att.len(),
+            a.ics
+        );
+    } else {
+        let _ = writeln!(
+            out,
+            "{} A = {} σ, ω = {} √(g/σ), Γ = {:.4}, ζ = {:.4}{}, r_n = {}, h = {} σ: {} attractor(s) from {} initial conditions",
+            setup.profile.name(),
+            setup.amp,
+            setup.omega,
+            setup.gamma(),
+            setup.zeta(),
+            if setup.profile == shallowbox::units::Profile::Parabolic {
+                format!(", β = {}", setup.beta)
+            } else {
+                String::new()
+            },
+            setup.rn,
+            setup.height,
+            att.len(),
+            a.ics
+        );
+    }
+    // exponents per box period, or per unit of time for the sawtooth, which has no period
+    let unit = if sawtooth { "(1/t)" } else { "(1/T)" };
     let _ = writeln!(
         out,
         "{:<11} {:>6} {:>7} {:>6} {:>20} {:>20} {:>22}  {:<28} {:<28}",
@@ -114,8 +135,8 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
         "basin",
         "period",
         "hits",
-        "λ₁ ± SE (1/T)",
-        "λ₂ ± SE (1/T)",
+        format!("λ₁ ± SE {unit}"),
+        format!("λ₂ ± SE {unit}"),
         "|μ| (multipliers)",
         "top v_out",
         "bottom v_out"
@@ -173,6 +194,12 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
             at.regime.name(),
             l.lyapunov_impacts.unwrap_or(0),
             l.sum_rule_residual.map_or("-".into(), |x| format!("{x:.2e}"))
+        );
+    }
+    if sawtooth {
+        let _ = writeln!(
+            out,
+            "sawtooth: no box period; a cycle is named by its impacts (hits), and exponents are per unit of time t"
         );
     }
     shallowbox::output::print(&out)

@@ -204,13 +204,14 @@ impl Exponents {
         }
     }
 
-    /// Exact, from a cycle of `m` impacts and `n` periods with multipliers `mu`.
-    fn from_cycle(mu: &[(f64, f64)], m: usize, n: u32, rule: Option<f64>) -> Exponents {
+    /// Exact, from a cycle of `m` impacts over `per` periods (time units without a period)
+    /// with multipliers `mu`.
+    fn from_cycle(mu: &[(f64, f64)], m: usize, per: f64, rule: Option<f64>) -> Exponents {
         let fin = |x: f64| x.is_finite().then_some(x);
-        let ln_mod = |(re, im): (f64, f64)| re.hypot(im).ln() / n as f64;
+        let ln_mod = |(re, im): (f64, f64)| re.hypot(im).ln() / per;
         let (l1, l2) = (fin(ln_mod(mu[0])), fin(ln_mod(mu[1])));
         let sum = match (l1, l2, rule) {
-            (Some(a), Some(b), Some(c)) => fin(a + b - c * m as f64 / n as f64),
+            (Some(a), Some(b), Some(c)) => fin(a + b - c * m as f64 / per),
             _ => None,
         };
         Exponents {
@@ -297,7 +298,7 @@ impl ClassifyParams {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Orbit {
     pub regime: Regime,
-    /// Period in box periods (None unless periodic).
+    /// Period in box periods (None unless periodic, and for the sawtooth, which has none).
     pub period: Option<u32>,
     pub impacts_per_cycle: Option<u32>,
     /// Both Lyapunov exponents per box period (undefined for sticking cycles, stuck or idle).
@@ -645,11 +646,13 @@ impl<S: Solver> Run<S> {
             mut cycle,
         } = self;
         let mut joiner = Joiner::new(known, period, vscale);
-        let periodic_of = |n: i64, recs: &[Rec], sticks: bool| -> Option<Orbit> {
-            if n < 1 || n > p.max_period as i64 {
+        // a cycle of `recs` over n periods, or over `span` time units without a period
+        let periodic_of = |n: i64, recs: &[Rec], sticks: bool, span: f64| -> Option<Orbit> {
+            let counted = if period.is_finite() { n >= 1 } else { n == 0 && span > 0.0 };
+            if !counted || n > p.max_period as i64 {
                 return None;
             }
-            Some(periodic_orbit(solver, rn, g, recs, n as u32, sticks, period, vscale, rule))
+            Some(periodic_orbit(solver, rn, g, recs, n as u32, span, sticks, period, vscale, rule))
         };
         let chaotic = |l: &LyapunovBlocks, status: LyapunovStatus, count: u64| {
             Orbit::bare(Regime::Chaotic, run_exponents(l, rule, Some(status)), false, count)
@@ -684,7 +687,8 @@ impl<S: Solver> Run<S> {
                             {
                                 if repeats(&ring, m, p.tol, period, vscale) {
                                     let recs = ring.last(m);
-                                    if let Some(o) = periodic_of(n, &recs, false) {
+                                    let span = ring.back(0).t.since(&ring.back(m).t, period);
+                                    if let Some(o) = periodic_of(n, &recs, false, span) {
                                         cycle = if o.sticks { Vec::new() } else { recs };
                                         break 'run Orbit { impacts: count, ..o };
                                     }
@@ -700,8 +704,9 @@ impl<S: Solver> Run<S> {
                                             } else {
                                                 recs
                                             };
+                                            let span = n as f64 * period;
                                             let o = periodic_orbit(
-                                                solver, rn, g, &recs, n as u32, false, period, vscale, rule,
+                                                solver, rn, g, &recs, n as u32, span, false, period, vscale, rule,
                                             );
                                             let stable = o.multipliers.iter().all(|(re, im)| re.hypot(*im) < 1.0);
                                             if stable {
@@ -774,7 +779,7 @@ impl<S: Solver> Run<S> {
                             let n = t.n - t0.n;
                             let m = (count - c0) as usize;
                             if m >= 1 && m <= ring.len() {
-                                if let Some(o) = periodic_of(n, &ring.last(m), true) {
+                                if let Some(o) = periodic_of(n, &ring.last(m), true, n as f64 * period) {
                                     break 'run Orbit { impacts: count, ..o };
                                 }
                             }
@@ -836,7 +841,7 @@ fn repeats_by(ring: &Recent, m: usize, k: usize, tol: f64, period: f64, vscale: 
 }
 
 /// Shortest m ≤ max_cycle such that the last m impacts repeat the m before them; returns
-/// (period in box periods, m).
+/// (period in box periods, m), with period 0 without a box period (the sawtooth).
 fn find_cycle(ring: &Recent, tol: f64, max_cycle: usize, period: f64, vscale: f64) -> Option<(i64, usize)> {
     let len = ring.len();
     if len < 2 {
@@ -861,7 +866,8 @@ fn find_cycle(ring: &Recent, tol: f64, max_cycle: usize, period: f64, vscale: f6
             return Some(None);
         }
         if !period.is_finite() {
-            return Some(None);
+            // no box period to count (the sawtooth): a cycle of m impacts, marked n = 0
+            return Some(Some((0, m)));
         }
         let n = (a.t.since(&ring.back(m).t, period) / period).round() as i64;
         Some(Some((n, m)))
@@ -919,6 +925,7 @@ fn periodic_orbit<S: Solver>(
     g: f64,
     recs: &[Rec],
     n: u32,
+    span: f64,
     sticks: bool,
     period: f64,
     vscale: f64,
@@ -949,10 +956,12 @@ fn periodic_orbit<S: Solver>(
             recs.iter().map(|r| ImpactPoint::from_impact(s, r.side, &r.t, r.u_in, r.u_out, &origin)).collect();
         let last = recs[0];
         let mut closing = ImpactPoint::from_impact(s, last.side, &last.t, last.u_in, last.u_out, &origin);
-        closing.t = n as f64 * period;
+        // per box period, or per time unit without a period (the sawtooth: its cycle's span)
+        let per = if period.is_finite() { n as f64 } else { span };
+        closing.t = if period.is_finite() { n as f64 * period } else { span };
         pts.push(closing);
         let m = multipliers(cycle_product(&pts, g, rn));
-        (m.to_vec(), Exponents::from_cycle(&m, recs.len(), n, rule))
+        (m.to_vec(), Exponents::from_cycle(&m, recs.len(), per, rule))
     };
     let regime = match (n, top.is_empty(), bottom.is_empty()) {
         (1, true, false) => Regime::BottomT,
@@ -962,7 +971,7 @@ fn periodic_orbit<S: Solver>(
     };
     Orbit {
         regime,
-        period: Some(n),
+        period: (n > 0).then_some(n),
         impacts_per_cycle: Some(recs.len() as u32),
         lyap,
         multipliers: mults,
@@ -1011,10 +1020,13 @@ fn deviation(a: &Rec, b: &Rec, period: f64, vscale: f64) -> f64 {
     (phase_gap(a, b, period) / period).max((a.u_out - b.u_out).abs() / vscale)
 }
 
-/// Phase distance of two impacts, the shorter way round the period (the plain difference
-/// without one).
+/// Phase distance of two impacts, the shorter way round the period (none without a period).
 #[inline(always)]
 fn phase_gap(a: &Rec, b: &Rec, period: f64) -> f64 {
+    if !period.is_finite() {
+        // the sawtooth's impact map is autonomous: an impact's time does not enter the next
+        return 0.0;
+    }
     let d = (a.t.tau - b.t.tau).abs();
     d.min(period - d)
 }

@@ -465,6 +465,7 @@ fn read_partial(spec: &MapSpec, tmp: &Path, header: &str, codes: &mut [u8]) -> R
     let names: Vec<&str> = header.split(',').collect();
     let dom_col = names.iter().position(|&c| c == "dominant").unwrap();
     let att_col = dom_col + 2;
+    let box_period = spec.fixed.profile != Some(crate::units::Profile::Sawtooth);
     loop {
         line.clear();
         let k = r.read_line(&mut line).map_err(|e| Error::io(tmp.display(), e))?;
@@ -506,7 +507,7 @@ fn read_partial(spec: &MapSpec, tmp: &Path, header: &str, codes: &mut [u8]) -> R
                     ),
                 ));
             };
-            if let Some(bad) = bad_field(&cols, &names, dom_col, natt, spec.ics.unwrap_or(DEFAULT_ICS)) {
+            if let Some(bad) = bad_field(&cols, &names, dom_col, natt, spec.ics.unwrap_or(DEFAULT_ICS), box_period) {
                 return Err(Error::invalid(
                     &tmp.display().to_string(),
                     format!("partial output is corrupt at line {}: {bad}; rerun with --fresh", n + 2),
@@ -529,7 +530,7 @@ fn read_partial(spec: &MapSpec, tmp: &Path, header: &str, codes: &mut [u8]) -> R
 /// What is wrong with the fields of a partial row after its pixel's own columns, if anything:
 /// `regimes` must list `natt` known regimes with basin fractions in (0, 1], the first the
 /// dominant one, and every later field must be empty or finite numbers separated by `;`.
-fn bad_field(cols: &[&str], names: &[&str], dom_col: usize, natt: usize, ics: u64) -> Option<String> {
+fn bad_field(cols: &[&str], names: &[&str], dom_col: usize, natt: usize, ics: u64, box_period: bool) -> Option<String> {
     let what = |k: usize| format!("column `{}` is `{}`", names[k], cols[k]);
     let regimes: Vec<&str> = cols[dom_col + 1].split(';').collect();
     // the initial conditions that reached each attractor, from its basin fraction k/ics
@@ -553,10 +554,12 @@ fn bad_field(cols: &[&str], names: &[&str], dom_col: usize, natt: usize, ics: u6
     if !regimes_ok {
         return Some(what(dom_col + 1));
     }
-    // a cycle's period and impacts per cycle are given exactly for the periodic regimes
+    // a cycle's impacts per cycle, and its period where the drive has one (not the sawtooth),
+    // are given exactly for the periodic regimes
     let periodic = regime_from_name(cols[dom_col])
         .is_some_and(|r| matches!(r, Regime::BottomT | Regime::BothT | Regime::Both2T | Regime::Periodic));
-    if let Some(k) = [dom_col + 3, dom_col + 4].into_iter().find(|&k| cols[k].is_empty() == periodic) {
+    let given = [(dom_col + 3, periodic && box_period), (dom_col + 4, periodic)];
+    if let Some(&(k, _)) = given.iter().find(|&&(k, want)| cols[k].is_empty() == want) {
         return Some(format!("{} for a {} row", what(k), cols[dom_col]));
     }
     (dom_col + 3..cols.len())
