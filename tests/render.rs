@@ -451,6 +451,50 @@ fn heatmap_with_colour_bar_and_missing_cells() {
     check_png(&big, 1000, 700);
 }
 
+/// Flagged cells get an open black ring at their centre (row 0 at the bottom) and a legend
+/// entry; unflagged ones are untouched. Flagged points of a curve plot are ringed the same way.
+#[test]
+fn flagged_cells_and_points_are_ringed() {
+    let dir = TempDir::new("flags");
+    let (plain, flagged) = (dir.file("plain.png"), dir.file("flagged.png"));
+    let (x, y) = (Axis::new("β", 0.0, 1.0), Axis::new("N / N_monolayer", 0.0, 1.0));
+    let v = [0.5; 16];
+    let mut f = [false; 16];
+    f[4 + 1] = true; // column 1, row 1 from the bottom
+    heatmap(&plain, "c", &x, &y, 4, 4, &v, "c", 0.0, 1.0).unwrap();
+    heatmap_flagged(&flagged, "c", &x, &y, 4, 4, &v, Some((&f, "not converged")), "c", 0.0, 1.0).unwrap();
+    let (a, b) = (decode_png(&plain), decode_png(&flagged));
+    let c0 = a.px(a.w / 3, a.h / 2);
+    let (x0, x1, y0, y1) = b.block(c0, 100, (0, b.w)).unwrap();
+    let (cw, ch) = ((x1 + 1 - x0) as f64 / 4.0, (y1 + 1 - y0) as f64 / 4.0);
+    let (cx, cy) = ((x0 as f64 + 1.5 * cw) as usize, (y1 as f64 + 1.0 - 1.5 * ch) as usize);
+    assert!(b.dark_in(cx - 12, cx + 12, cy - 12, cy + 12) > 20, "no ring at ({cx}, {cy})");
+    assert_eq!(b.px(cx, cy), c0, "the ring is open");
+    // the cell above it and its mirror row are not ringed
+    let up = (y1 as f64 + 1.0 - 2.5 * ch) as usize;
+    assert_eq!(b.dark_in(cx - 12, cx + 12, up - 12, up + 12), 0);
+    assert_eq!(a.dark_in(cx - 12, cx + 12, cy - 12, cy + 12), 0);
+    // the legend names the flag (more dark text pixels below the colour bar than without it)
+    assert!(b.dark_in(b.w * 3 / 4, b.w, y1, b.h) > a.dark_in(a.w * 3 / 4, a.w, y1, a.h) + 30);
+    assert!(heatmap_flagged(&flagged, "c", &x, &y, 4, 4, &v, Some((&f[..3], "x")), "c", 0.0, 1.0).is_err());
+    // curves: a ring around the flagged point only
+    let pts = vec![(0.25, 0.5), (0.75, 0.5)];
+    // (unlabelled: the only blue pixels are the two markers)
+    let line = Series { label: String::new(), color: [31, 80, 200], points: pts.clone(), style: Style::Points };
+    let ring = Series { label: "flagged".into(), color: [0, 0, 0], points: vec![pts[1]], style: Style::Rings };
+    xy_plot(&plain, "c", &x, &y, std::slice::from_ref(&line)).unwrap();
+    xy_plot(&flagged, "c", &x, &y, &[line, ring]).unwrap();
+    let (a, b) = (decode_png(&plain), decode_png(&flagged));
+    let blue = [31, 80, 200];
+    let (_, _, by0, by1) = a.block(blue, 5, (0, a.w)).unwrap();
+    let py = (by0 + by1) / 2;
+    let dark = |img: &Image, x: usize| img.dark_in(x - 12, x + 12, py - 12, py + 12);
+    let right = b.block(blue, 5, (a.w / 2, a.w)).map(|q| (q.0 + q.1) / 2).unwrap();
+    let left = b.block(blue, 5, (0, a.w / 2)).map(|q| (q.0 + q.1) / 2).unwrap();
+    assert!(left < right);
+    assert!(dark(&b, right) > 20 && dark(&b, left) == 0 && dark(&a, right) == 0, "{left} {right}");
+}
+
 #[test]
 fn top_view_of_the_fig5_box_is_wide_and_to_scale() {
     let dir = TempDir::new("top");

@@ -15,6 +15,8 @@ pub(crate) enum Mark {
     Point,
     LinePoint,
     ErrorBar,
+    /// An open ring (flagged points).
+    Ring,
 }
 
 #[derive(Debug, Clone)]
@@ -164,6 +166,7 @@ fn draw_entry(root: &Area, e: &Entry, em: u32, (left, y): (i32, i32)) -> DrawRes
             }
         }
         Mark::Point => root.draw(&Circle::new((xm, y), 6, c.filled()))?,
+        Mark::Ring => root.draw(&Circle::new((xm, y), 7, c.stroke_width(2)))?,
         Mark::ErrorBar => {
             root.draw(&PathElement::new(vec![(xm, y - half), (xm, y + half)], c.stroke_width(2)))?;
             for yy in [y - half, y + half] {

@@ -13,7 +13,7 @@ pub use categorical::{
     categorical_map, categorical_map_with, categorical_panels, categorical_panels_with, check_panels_fit, CatPanel,
     Category, NO_DATA,
 };
-pub use heatmap::heatmap;
+pub use heatmap::{heatmap, heatmap_flagged};
 pub use top_view::{animated_top_view, top_view, Frame};
 pub use xy::{xy_panels, xy_plot, Series, Style, XyPanel};
 

@@ -65,6 +65,16 @@ impl Coverage {
         });
     }
 
+    /// A ring of radius `r` px and line width `width` px centred at `c`.
+    pub(crate) fn ring(&mut self, c: (f64, f64), r: f64, width: f64) {
+        let xs = Self::span(c.0 - r - width - 1.0, c.0 + r + width + 1.0, self.x0, self.w);
+        let ys = Self::span(c.1 - r - width - 1.0, c.1 + r + width + 1.0, self.y0, self.h);
+        self.cover(xs, ys, |cx, cy| {
+            let d = ((cx - c.0).powi(2) + (cy - c.1).powi(2)).sqrt();
+            (width / 2.0 + 0.5 - (d - r).abs()).clamp(0.0, 1.0)
+        });
+    }
+
     /// Blend `color` into `root` by the accumulated coverage, then clear the buffer. Runs of
     /// fully covered pixels along a row are filled as one rectangle (the backend's row fill),
     /// the others blended pixel by pixel: the same bytes as drawing every pixel.

@@ -19,6 +19,8 @@ pub enum Style {
     /// Markers with vertical error bars of the given half-widths, one per point.
     PointsWithErrors(Vec<f64>),
     LineWithPoints,
+    /// Open rings around points, to flag them (drawn over the markers of another series).
+    Rings,
 }
 
 /// One data series; an empty `label` keeps it out of the legend.
@@ -105,6 +107,7 @@ pub(crate) fn entries<'a>(series: impl Iterator<Item = &'a Series>) -> Vec<Entry
             Style::Dashed => Mark::Dashed,
             Style::PointsWithErrors(_) => Mark::ErrorBar,
             Style::LineWithPoints => Mark::LinePoint,
+            Style::Rings => Mark::Ring,
         };
         out.push(Entry { label: s.label.clone(), color, mark });
     }
@@ -158,6 +161,11 @@ pub(crate) fn paint_series(root: &Area, chart: &canvas::Chart, x: &Axis, y: &Axi
                 error_bars(&mut cov, &b, pts, e);
                 markers(&mut cov, &b, pts, 4.5);
             }
+            Style::Rings => {
+                for &p in pts.iter().filter(|&&p| b.inside(p)) {
+                    cov.ring(b.map.px(p), RING_R, 1.8);
+                }
+            }
         }
         cov.paint(root, c)?;
     }
@@ -165,6 +173,9 @@ pub(crate) fn paint_series(root: &Area, chart: &canvas::Chart, x: &Axis, y: &Axi
 }
 
 const LINE_W: f64 = 2.2;
+
+/// Radius (px) of a flagging ring: clear of a 4.5 px marker.
+const RING_R: f64 = 8.0;
 
 struct Bounds<'a> {
     x: &'a Axis,

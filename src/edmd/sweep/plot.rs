@@ -114,6 +114,9 @@ fn heatmap_panel(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<
     }
     let (nx, ny) = (xs.len(), ys.len());
     let mut vals = vec![f64::NAN; nx * ny];
+    // points whose contrast failed the two-halves test by max_periods are ringed
+    let cconv = t.column("converged").ok();
+    let mut flags = vec![false; nx * ny];
     for r in &t.rows {
         let (Ok(ix), Ok(iy)) =
             (xs.binary_search_by(|v| v.total_cmp(&r[cx])), ys.binary_search_by(|v| v.total_cmp(&r[cy])))
@@ -127,6 +130,7 @@ fn heatmap_panel(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<
             ));
         }
         vals[iy * nx + ix] = r[cz];
+        flags[iy * nx + ix] = cconv.is_some_and(|c| r[c] == 0.0);
     }
     let zs: Vec<f64> = vals.iter().copied().filter(|v| v.is_finite()).collect();
     let zmin = f.zmin.unwrap_or_else(|| zs.iter().copied().fold(f64::INFINITY, f64::min));
@@ -137,7 +141,20 @@ fn heatmap_panel(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<
     let xl = f.x_label.clone().unwrap_or_else(|| f.x.clone());
     let yl = f.y_label.clone().unwrap_or_else(|| f.y.clone().unwrap_or_default());
     let zl = f.z_label.clone().unwrap_or_else(|| zname.to_string());
-    render::heatmap(file, title, &cell_axis(&xl, &xs), &cell_axis(&yl, &ys), nx, ny, &vals, &zl, zmin, zmax)
+    let flags = cconv.map(|_| (&flags[..], "not converged"));
+    render::heatmap_flagged(
+        file,
+        title,
+        &cell_axis(&xl, &xs),
+        &cell_axis(&yl, &ys),
+        nx,
+        ny,
+        &vals,
+        flags,
+        &zl,
+        zmin,
+        zmax,
+    )
 }
 
 fn curves(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<()> {
@@ -157,7 +174,9 @@ fn curves(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<()> {
         keys.retain(|k| only.iter().any(|o| (o - k).abs() <= 1e-9 * k.abs().max(1.0)));
     }
     let slabel = f.series_label.clone().unwrap_or_else(|| f.series.clone().unwrap_or_default());
+    let cconv = t.column("converged").ok();
     let mut series = vec![];
+    let mut rings = vec![];
     let mut all_x = vec![];
     let mut all_y = vec![];
     for (i, k) in keys.iter().enumerate() {
@@ -179,6 +198,17 @@ fn curves(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<()> {
         let style =
             if ce.is_some() { Style::PointsWithErrors(pts.iter().map(|p| p.2).collect()) } else { Style::Points };
         series.push(Series { label, color, points: xy, style });
+        if let Some(c) = cconv {
+            rings.extend(
+                t.rows
+                    .iter()
+                    .filter(|r| cs.is_none_or(|s| r[s] == *k) && r[c] == 0.0 && r[cx].is_finite() && r[cy].is_finite())
+                    .map(|r| (r[cx], r[cy])),
+            );
+        }
+    }
+    if !rings.is_empty() {
+        series.push(Series { label: NOT_CONVERGED.into(), color: [0, 0, 0], points: rings, style: Style::Rings });
     }
     let xl = f.x_label.clone().unwrap_or_else(|| f.x.clone());
     let yl = f.y_label.clone().unwrap_or_else(|| f.y.clone().unwrap_or_else(|| "c".into()));
@@ -186,6 +216,9 @@ fn curves(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<()> {
     let y = padded(&yl, &all_y, f.ymin, f.ymax);
     render::xy_plot(file, title, &x, &y, &series)
 }
+
+/// Legend of the points whose contrast has not converged by max_periods (column `converged` 0).
+const NOT_CONVERGED: &str = "not converged (c's two halves differ by > 2 s.e.)";
 
 /// Per-point outputs of a traced sweep: DIR/point_PPPP_timeseries.csv, _contrast.png, _top_K.png.
 pub fn write_trace(r: &Resolved, t: &TraceSpec, pt: &Point, b: &BatchResult) -> Result<()> {
@@ -241,9 +274,12 @@ fn plot_trace(r: &Resolved, pt: &Point, dir: &Path, stem: &str, pts: &[(f64, f64
         });
     }
     let tmax = pts.last().map_or(1.0, |q| q.0).max(1e-9);
+    // which point of the sweep it is, as the top views say
+    let what = r.describe(&pt.values);
+    let what = if what == "the scene" { String::new() } else { format!(" ({what})") };
     render::xy_plot(
         &dir.join(format!("{stem}_contrast.png")),
-        &format!("{}: contrast c(t), {head}, strips {} σ", r.title, sc.run.strip_width),
+        &format!("{}: contrast c(t), {head}, strips {} σ{what}", r.title, sc.run.strip_width),
         &Axis::new(tl, 0.0, tmax),
         &Axis::new("c", 0.0, 1.0),
         &series,
