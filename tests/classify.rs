@@ -16,6 +16,24 @@ fn dominant<S: Solver>(s: &S, rn: f64) -> shallowbox::map::classify::Attractor {
     classify_point(s, rn, 8, 7, &ClassifyParams::default()).remove(0)
 }
 
+/// The paper's green, "top and bottom with period 2T", needs both walls: a grain bouncing on
+/// the floor alone with period 2T is another periodic orbit (white). In a 50σ-high box at
+/// ω = 8, r_n = 0.8 the one-wall period-1 bounce has doubled (past Γ = 1.0708), and at Γ = 1.1 a
+/// share of the initial conditions reaches the two-hit period-2T floor orbit.
+#[test]
+fn a_floor_only_period_two_orbit_is_not_the_two_wall_regime() {
+    let s = sine(1.1 / 64.0, 8.0, 50.0, 1.0);
+    let att = classify_point(&s, 0.8, 8, 1, &ClassifyParams::default());
+    let two = att.iter().find(|a| a.period == Some(2) && a.impacts_per_cycle == Some(2)).expect("the 2T floor orbit");
+    assert!(two.top_v_out.is_empty() && two.bottom_v_out.len() == 2, "{two:?}");
+    assert_eq!(two.regime, Regime::Periodic);
+    for a in &att {
+        assert!(a.top_v_out.is_empty(), "the lid 49σ up is out of reach: {a:?}");
+        assert_ne!(a.regime, Regime::Both2T);
+        assert_ne!(a.regime, Regime::BothT);
+    }
+}
+
 /// MODEL.md: the sawtooth without gravity drives every grain to u* = (1 + r)V₀/(1 − r), hitting
 /// the walls in turn: a cycle of two impacts over 2·2d/u* with multipliers 1 (its time is
 /// neutral: the walls never move) and r² (u − u* shrinks by r at each hit), so λ₁ = 0 and

@@ -3,6 +3,7 @@
 //! the walls; a lone grain is untouched; bad values are rejected naming the key.
 use shallowbox::edmd::{start, Counts, Scene, System};
 use shallowbox::impact::Solver;
+use shallowbox::kernel::Tangential;
 use shallowbox::time::PhaseTime;
 use shallowbox::with_solver;
 use std::process::Command;
@@ -130,6 +131,51 @@ fn dense_inelastic_cluster_at_extreme_beta_keeps_a_bounded_wall_rate() {
         assert!(c.wall_settle > 0, "β = {beta}: the rule never fired (the scene does not probe it)");
         assert_eq!(off.counts.wall_settle, 0);
     }
+}
+
+/// A settling impact is plastic: the normal relative speed goes to zero, so the normal impulse
+/// per unit mass is |u_in|, and Coulomb friction is bounded by that impulse: a sliding impact
+/// changes the horizontal velocity by exactly μ_d|u_in|, a sticking one by at most μ_s|u_in|
+/// (an ordinary rebound's impulse is (1 + r_n)|u_in|). Checked on every settling impact of the
+/// dense cluster at β = 0.08.
+#[test]
+fn settling_impacts_are_plastic_with_coulomb_friction_on_their_impulse() {
+    let text = dense(0.08, None);
+    let sc = Scene::from_toml(&text, "test").unwrap();
+    let (mu_s, mu_d) = (sc.grain_wall.mu_s, sc.grain_wall.mu_d);
+    let st = start(&sc).unwrap();
+    let log = with_solver!(st.solver, s => {
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        sys.wall_log = Some(Vec::new());
+        sys.run_until(PhaseTime { n: 3, tau: 0.0 }, 5_000_000);
+        sys.wall_log.take().unwrap()
+    });
+    let (mut slid, mut stuck) = (0, 0);
+    for h in log.iter().filter(|h| h.settled) {
+        assert_eq!(h.u_out, 0.0, "{h:?}");
+        let dv = (h.vh_out[0] - h.vh_in[0]).hypot(h.vh_out[1] - h.vh_in[1]);
+        match h.branch {
+            Some(Tangential::Slide) => {
+                slid += 1;
+                assert!(
+                    (dv - mu_d * h.u_in.abs()).abs() <= 1e-12 * (1.0 + dv),
+                    "{dv} against {}: {h:?}",
+                    mu_d * h.u_in.abs()
+                );
+            }
+            Some(Tangential::Stick) => {
+                stuck += 1;
+                assert!(
+                    dv <= mu_s * h.u_in.abs() * (1.0 + 1e-12) + 1e-15,
+                    "{dv} against {}: {h:?}",
+                    mu_s * h.u_in.abs()
+                );
+            }
+            None => {}
+        }
+    }
+    println!("{slid} sliding and {stuck} sticking settling impacts of {} wall impacts", log.len());
+    assert!(slid > 0 && stuck > 0, "the scene does not probe both branches: {slid} sliding, {stuck} sticking");
 }
 
 #[test]

@@ -142,12 +142,22 @@ fn wall_contact_angular_momentum_conserved() {
 #[test]
 fn slide_branch_is_coulomb_and_stays_short_of_sticking() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
-    let m = Material { rn: 0.9, rt: 0.9, mu_s: 0.1, mu_d: 0.08 };
+    // r_n ≠ r_t as well, so that a normal impulse written with r_t shows
+    for m in [
+        Material { rn: 0.9, rt: 0.9, mu_s: 0.1, mu_d: 0.08 },
+        Material { rn: 0.4, rt: 0.85, mu_s: 0.1, mu_d: 0.08 },
+        Material { rn: 0.95, rt: 0.3, mu_s: 0.12, mu_d: 0.1 },
+    ] {
+        pair_slide_is_coulomb(&mut rng, &m);
+    }
+}
+
+fn pair_slide_is_coulomb(rng: &mut Xoshiro256PlusPlus, m: &Material) {
     let mut seen = 0;
     for _ in 0..2000 {
-        let (v1, w1, v2, w2, n) = pair_case(&mut rng);
+        let (v1, w1, v2, w2, n) = pair_case(rng);
         let (gn, gt) = slip(v1, w1, v2, w2, n);
-        let o = collide_pair(v1, w1, v2, w2, n, &m).unwrap();
+        let o = collide_pair(v1, w1, v2, w2, n, m).unwrap();
         let stick_impulse = (1.0 / 7.0) * (1.0 + m.rt) * gt.norm();
         let jn = 0.5 * (1.0 + m.rn) * gn.norm();
         assert_eq!(o.branch == Tangential::Stick, stick_impulse <= m.mu_s * jn);

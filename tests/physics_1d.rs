@@ -264,3 +264,34 @@ fn sawtooth_speeds_converge_geometrically() {
         }
     }
 }
+
+/// The bound on |y″| that the conservative searches step by (`accel_bound`) is the largest
+/// relative acceleration over the period, and is reached: g + Aω² for the sine (at ωτ = π,
+/// where the wall's acceleration −Aω² cos ωτ is largest upwards), the largest arc's |−g − Aα″|
+/// for the piecewise-parabolic drive, 2Aω²/(β²π²) or 2Aω²/((1 − β)²π²) plus g.
+#[test]
+fn acceleration_bound_is_the_largest_relative_acceleration() {
+    fn check<S: Solver>(s: &S, name: &str) {
+        let t = s.period();
+        let m = (0..=20_000)
+            .map(|k| {
+                let tau = (k as f64 / 20_000.0 * t).min(t * (1.0 - 1e-15));
+                s.rel_accel(s.piece_of(tau), tau).abs()
+            })
+            .fold(0.0f64, f64::max);
+        let b = s.accel_bound();
+        assert!(b >= m * (1.0 - 1e-12), "{name}: bound {b} below max |y″| = {m}");
+        assert!(b <= m * (1.0 + 1e-6), "{name}: bound {b} far above max |y″| = {m}");
+    }
+    for (amp, omega, h) in [(0.3, 8.0, 1.82), (0.05, 3.0, 1.5), (1e-3, 100.0, 1.9)] {
+        let s = SineSolver::new(Sine { amp, omega }, Column::new(h, 1.0));
+        check(&s, "sine");
+        assert!((s.accel_bound() - (1.0 + amp * omega * omega)).abs() <= 1e-12 * s.accel_bound());
+        for beta in [0.1, 0.5, 0.83] {
+            let p = ParabolicSolver::new(Parabolic::new(amp, omega, beta), Column::new(h, 1.0));
+            check(&p, "parabolic");
+            let arc = 2.0 * amp * omega * omega / (PI * PI * beta.min(1.0 - beta).powi(2));
+            assert!((p.accel_bound() - (1.0 + arc)).abs() <= 1e-12 * p.accel_bound(), "β = {beta}");
+        }
+    }
+}

@@ -64,11 +64,14 @@ impl<S: Solver> System<S> {
         let gr = &mut self.grains[i];
         let n = V3::new(0.0, 0.0, side.normal());
         let v = V3::new(gr.v[0], gr.v[1], u_in);
+        let vh_in = [gr.v[0], gr.v[1]];
+        let mut taken = None;
         let u_out = match collide_wall(v, V3::from(gr.w), kick, n, &gw) {
             Some((v2, w2, branch)) => {
                 gr.v[0] = v2.x;
                 gr.v[1] = v2.y;
                 gr.w = [w2.x, w2.y, w2.z];
+                taken = Some(branch);
                 match branch {
                     Tangential::Stick => self.counts.wall_stick += 1,
                     Tangential::Slide => self.counts.wall_slide += 1,
@@ -100,7 +103,8 @@ impl<S: Solver> System<S> {
             gr.last_hit = t;
         }
         if let Some(log) = self.wall_log.as_mut() {
-            log.push(WallHit { grain: i as u32, side, t, u_in, u_out });
+            let vh_out = [gr.v[0], gr.v[1]];
+            log.push(WallHit { grain: i as u32, side, t, u_in, u_out, vh_in, vh_out, settled: settle, branch: taken });
         }
         if !(u_out.abs() < self.cfg.settle_speed) {
             // a real hop: the grain has left its contacts

@@ -10,7 +10,7 @@ use super::queue::{EventQueue, Key};
 use super::schedule::Scan;
 use super::state::{Grain, Mode, Next, Pred, WallKind, NEVER};
 use crate::impact::{PhaseCache, Solver, VState};
-use crate::kernel::Material;
+use crate::kernel::{Material, Tangential};
 use crate::time::PhaseTime;
 use crate::wall::Side;
 
@@ -131,7 +131,7 @@ impl Counts {
     }
 }
 
-/// One wall impact, for comparison with the single-grain map.
+/// One wall impact, for comparison with the single-grain map and checks of the wall rules.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WallHit {
     pub grain: u32,
@@ -139,6 +139,13 @@ pub struct WallHit {
     pub t: PhaseTime,
     pub u_in: f64,
     pub u_out: f64,
+    /// horizontal velocity before and after
+    pub vh_in: [f64; 2],
+    pub vh_out: [f64; 2],
+    /// the settling rule made it plastic
+    pub settled: bool,
+    /// friction's branch (None: no tangential impulse taken, the grain was leaving)
+    pub branch: Option<Tangential>,
 }
 
 /// Events in a stall check, and the least simulated time they must advance (periods; time
