@@ -238,9 +238,15 @@ pub fn run(a: &TraceArgs) -> Result<()> {
             let pts = trace(s, setup.rn, spec.z0, spec.v0, spec.transient, spec.periods, spec.samples);
             let st = s.state_at(PhaseTime::ZERO, spec.z0 + s.wall_offset(0.0), spec.v0);
             let o = classify_from(s, setup.rn, st, &ClassifyParams::default());
-            let name = match o.period {
-                Some(n) if o.regime == shallowbox::map::classify::Regime::Periodic => format!("period {n}T"),
-                _ => o.regime.name().to_string(),
+            // in words, as the maps' legends
+            use shallowbox::map::classify::Regime;
+            let name = match (o.regime, o.period) {
+                (Regime::BottomT, _) => "bottom only, period T".to_string(),
+                (Regime::BothT, _) => "top + bottom, period T".to_string(),
+                (Regime::Both2T, _) => "top + bottom, period 2T".to_string(),
+                (Regime::Periodic, Some(n)) => format!("period {n}T"),
+                (Regime::Stuck, _) => "stuck on a wall".to_string(),
+                (r, _) => r.name().to_string(),
             };
             (pts, name)
         });
@@ -262,10 +268,11 @@ pub fn run(a: &TraceArgs) -> Result<()> {
                 },
                 Series { label: String::new(), color: [60, 60, 60], points: line(|p| p.z_top), style: Style::Line },
                 Series {
+                    // a case of its own colour is named; the others share the profile's entry
                     label: if c.color.is_some() {
                         format!("grain centre ({})", c.label)
                     } else {
-                        "grain centre".into()
+                        format!("grain centre ({})", setup.profile.name())
                     },
                     color: c.color.unwrap_or([30, 80, 220]),
                     points: line(|p| p.z),

@@ -595,7 +595,7 @@ fn palette(p: Palette) -> (Vec<Category>, Box<dyn Fn(u8) -> u8>) {
                 ([214, 39, 40], "bottom only, T"),
                 ([31, 80, 200], "top + bottom, T"),
                 ([44, 160, 44], "top + bottom, 2T"),
-                ([255, 140, 0], "periodic, 3T–16T"),
+                ([255, 140, 0], "other periodic (3T–16T, or bottom only 2T)"),
                 ([20, 20, 20], "chaotic"),
                 ([150, 100, 60], "stuck on a wall"),
                 ([190, 160, 230], "unresolved"),
@@ -633,7 +633,11 @@ fn draw(spec: &MapSpec, png: &Path, codes: &[u8], curves: &[Boundary]) -> Result
     let (cats, idx) = palette(spec.palette.unwrap_or_default());
     let (nx, ny) = (spec.x.n, spec.y.n);
     let ax = |a: &AxisSpec| Axis { label: a.param.label().to_string(), min: a.min, max: a.max };
-    let title = spec.title.clone().unwrap_or_else(|| "Steady states of one grain".to_string());
+    let mut title = spec.title.clone().unwrap_or_else(|| "Steady states of one grain".to_string());
+    if spec.palette == Some(Palette::Rich) {
+        // told apart from the same map in the paper's palette
+        title.push_str(", every regime");
+    }
     let cells = |p: usize| -> Vec<u8> { codes[p * nx * ny..(p + 1) * nx * ny].iter().map(|c| idx(*c)).collect() };
     match &spec.panels {
         None => render::categorical_map_with(
