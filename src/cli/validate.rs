@@ -151,6 +151,9 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
         let mut max_below: Option<(f64, f64)> = None; // largest diff before the first threshold
         let mut d_pts = Vec::new();
         let mut v_pts = Vec::new();
+        // the reference orbit matched at the previous point: a jump to another orbit (or a gap
+        // with no match) breaks the difference's line, which compares one orbit along a branch
+        let mut prev_ref: Option<Vec<f64>> = None;
         for j in 0..nx {
             let x = tidy(spec.axis.value(j));
             let (r, cm) = (&cells[j], &cells[i * nx + j]);
@@ -181,6 +184,15 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
                     if first[0].is_none() && max_below.is_none_or(|(_, d)| m.rel_diff > d) {
                         max_below = Some((x, m.rel_diff));
                     }
+                    let cur: Vec<f64> =
+                        m.reference.top_v_out.iter().chain(&m.reference.bottom_v_out).copied().collect();
+                    let same_orbit = prev_ref.as_ref().is_some_and(|p| {
+                        p.len() == cur.len() && p.iter().zip(&cur).all(|(a, b)| (a - b).abs() <= 0.25 * b.abs())
+                    });
+                    if !same_orbit && !d_pts.is_empty() {
+                        d_pts.push((x, f64::NAN));
+                    }
+                    prev_ref = Some(cur);
                     d_pts.push((x, m.rel_diff.max(1e-12).log10()));
                     for &v in m.compared.top_v_out.iter().chain(&m.compared.bottom_v_out) {
                         v_pts.push((x, v));
@@ -202,6 +214,7 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
                     }
                 }
                 None => {
+                    prev_ref = None;
                     let _ = writeln!(csv, "{},{x},none,,,,,,,,{},{}", c.label, summary(r), summary(cm));
                     if i == 1 {
                         ref_lines.iter_mut().for_each(|l| l.push((x, f64::NAN)));
