@@ -477,7 +477,14 @@ fn draw(path: &Path, spec: &ContinueSpec, branches: &[Branch], cloud: Option<&Cl
         }
         for (i, b) in branches.iter().enumerate() {
             let color = PALETTE[i % PALETTE.len()];
-            let label = format!("branch {i}: period {}T, {} impacts", b.cycle.periods, b.cycle.sides.len());
+            let mut label = format!("branch {i}: period {}T, {} impacts", b.cycle.periods, b.cycle.sides.len());
+            // a branch too short to see at the axis' scale says where it is
+            let (lo, hi) =
+                b.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), q| (l.min(q.lam), h.max(q.lam)));
+            if lo <= hi && hi - lo < 0.01 * (p.max - p.min) {
+                let sym = p.name.label().split(' ').next().unwrap_or("");
+                let _ = write!(label, " (only {sym} = {:.5}–{:.5})", lo, hi);
+            }
             let mut first = true;
             for k in (0..b.cycle.sides.len()).filter(|&k| b.cycle.sides[(k + 1) % b.cycle.sides.len()] == side) {
                 // runs of equal stability, each drawn solid (stable) or dashed (unstable)
