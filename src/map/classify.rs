@@ -830,12 +830,13 @@ fn repeats(ring: &Recent, m: usize, tol: f64, period: f64, vscale: f64) -> bool 
 /// Whether each of the last m impacts repeats the one k impacts earlier (same wall, phase and
 /// velocity to `tol`; and the same riding flag if `stick`).
 fn repeats_by(ring: &Recent, m: usize, k: usize, tol: f64, period: f64, vscale: f64, stick: bool) -> bool {
-    let scale = if period.is_finite() { period } else { 1.0 };
+    // no phase to repeat without a period (the sawtooth)
+    let phase_tol = if period.is_finite() { tol * period } else { f64::INFINITY };
     (0..m).all(|j| {
         let (a, b) = (ring.back(j), ring.back(j + k));
         a.side == b.side
             && (!stick || a.stick == b.stick)
-            && phase_gap(a, b, period) <= tol * scale
+            && phase_gap(a, b, period) <= phase_tol
             && (a.u_out - b.u_out).abs() <= tol * vscale
     })
 }
@@ -1020,13 +1021,11 @@ fn deviation(a: &Rec, b: &Rec, period: f64, vscale: f64) -> f64 {
     (phase_gap(a, b, period) / period).max((a.u_out - b.u_out).abs() / vscale)
 }
 
-/// Phase distance of two impacts, the shorter way round the period (none without a period).
+/// Phase distance of two impacts, the shorter way round the period (the plain difference
+/// without one, which the callers accept whatever its size: the sawtooth's impact map is
+/// autonomous, an impact's time does not enter the next).
 #[inline(always)]
 fn phase_gap(a: &Rec, b: &Rec, period: f64) -> f64 {
-    if !period.is_finite() {
-        // the sawtooth's impact map is autonomous: an impact's time does not enter the next
-        return 0.0;
-    }
     let d = (a.t.tau - b.t.tau).abs();
     d.min(period - d)
 }
