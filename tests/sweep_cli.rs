@@ -257,6 +257,16 @@ fn merge_refuses_a_shard_run_with_another_spec_naming_the_key() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("shard-1-of-2") && err.contains("run.warmup"), "{err}");
     assert!(!d.join("m.csv").exists());
+    // without --spec the shards' records are held to each other
+    let o = Command::new(BIN)
+        .current_dir(&d)
+        .args(["merge", "out/t.shard-0-of-2.csv", "out/t.shard-1-of-2.csv", "--out", "m.csv"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("shard-1-of-2.csv: was run with another `base.run.warmup` than"), "{err}");
+    assert!(!d.join("m.csv").exists());
     // a shard without its record (not finished by `sweep --shard`) is refused too
     let o = sweep(&d, &text, &["--shard", "1/2", "--fresh"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
