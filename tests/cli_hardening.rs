@@ -691,7 +691,7 @@ fn edmd_without_resume_never_overwrites_a_run() {
         (base.replace("seed = ", "seed = 1"), vec!["grains.seed", "the scene changed"]),
         (
             base.replace("periods = 3.0", "periods = 2.0"),
-            vec!["run.periods: 2: the run in", "finished at 3 periods", "extended, not shortened"],
+            vec!["run.periods: 2: the run in", "is already at sample 3 (t = 3 T)", "extended, not shortened"],
         ),
     ];
     for (text, words) in changed {

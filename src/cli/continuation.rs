@@ -185,7 +185,7 @@ impl ContinueSpec {
         match st.from.as_str() {
             "classify" => {
                 if let Some(r) = &st.regime {
-                    if !Regime::ALL.iter().any(|x| x.name() == r && x.index() < 4) {
+                    if !Regime::ALL.iter().any(|x| x.name() == r && x.is_periodic()) {
                         return Err(Error::invalid(
                             "start.regime",
                             format!("\"{r}\" is not a periodic regime: bottom_T, both_T, both_2T or periodic"),

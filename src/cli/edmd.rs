@@ -52,36 +52,24 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
             }
         }
     }
-    // a finished run continues only when the scene asks for more periods (an extension); any
-    // other change is refused as for an unfinished run, naming the key
+    // a finished run is left as it is when the scene is unchanged (its summary holds the run's
+    // own timings); a longer run.periods extends it, and `run_scene` refuses any other change
+    // (a shorter run, another key) by name, as for an unfinished run
     if a.resume && out.join("summary.json").exists() {
         let ckpt = out.join("checkpoint.bin");
-        if let Some(old) = shallowbox::output::read_regular_bytes(&ckpt)
+        let stored = shallowbox::output::read_regular_bytes(&ckpt)
             .ok()
-            .and_then(|b| shallowbox::edmd::checkpoint::stored_scene(&b))
-        {
-            let text = shallowbox::output::read_spec_text(&a.scene)?;
-            if old != text {
-                shallowbox::edmd::run::check_extension(&old, &text, &ckpt)?;
+            .and_then(|b| shallowbox::edmd::checkpoint::stored_scene(&b));
+        let unchanged = match stored {
+            None => true,
+            Some(old) => {
+                let text = shallowbox::output::read_spec_text(&a.scene)?;
+                let before = shallowbox::edmd::Scene::from_toml(&old, &ckpt.display().to_string())?;
+                shallowbox::edmd::run::check_extension(&old, &text, &ckpt).is_ok()
+                    && scene.run.periods == before.run.periods
             }
-            let before = shallowbox::edmd::Scene::from_toml(&old, &ckpt.display().to_string())?;
-            if scene.run.periods < before.run.periods {
-                return Err(shallowbox::Error::invalid(
-                    "run.periods",
-                    format!(
-                        "{}: the run in {} is finished at {} periods: it can be extended, not shortened",
-                        shallowbox::error::short(scene.run.periods),
-                        out.display(),
-                        shallowbox::error::short(before.run.periods)
-                    ),
-                ));
-            }
-            if scene.run.periods == before.run.periods {
-                // a finished run is left as it is (its summary holds the run's own timings)
-                say!("{} holds a finished run (summary.json): nothing to resume; --fresh starts over", out.display());
-                return Ok(());
-            }
-        } else {
+        };
+        if unchanged {
             say!("{} holds a finished run (summary.json): nothing to resume; --fresh starts over", out.display());
             return Ok(());
         }

@@ -239,14 +239,9 @@ pub fn run(a: &TraceArgs) -> Result<()> {
             let st = s.state_at(PhaseTime::ZERO, spec.z0 + s.wall_offset(0.0), spec.v0);
             let o = classify_from(s, setup.rn, st, &ClassifyParams::default());
             // in words, as the maps' legends
-            use shallowbox::map::classify::Regime;
             let name = match (o.regime, o.period) {
-                (Regime::BottomT, _) => "bottom only, period T".to_string(),
-                (Regime::BothT, _) => "top + bottom, period T".to_string(),
-                (Regime::Both2T, _) => "top + bottom, period 2T".to_string(),
-                (Regime::Periodic, Some(n)) => format!("period {n}T"),
-                (Regime::Stuck, _) => "stuck on a wall".to_string(),
-                (r, _) => r.name().to_string(),
+                (shallowbox::map::classify::Regime::Periodic, Some(n)) => format!("period {n}T"),
+                (r, _) => r.words().to_string(),
             };
             (pts, name)
         });

@@ -81,6 +81,12 @@ fn list(v: &[f64]) -> String {
     v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(";")
 }
 
+/// Whether a velocity `v` after `prev` at the next axis point belongs to another mode (a jump of
+/// more than a quarter of it): the lines of one orbit are broken there.
+fn other_mode(prev: f64, v: f64) -> bool {
+    (prev - v).abs() > 0.25 * v.abs()
+}
+
 pub fn run(a: &ValidateArgs) -> Result<()> {
     let spec: BifSpec = read_spec(&a.spec)?;
     spec.check()?;
@@ -186,9 +192,9 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
                     }
                     let cur: Vec<f64> =
                         m.reference.top_v_out.iter().chain(&m.reference.bottom_v_out).copied().collect();
-                    let same_orbit = prev_ref.as_ref().is_some_and(|p| {
-                        p.len() == cur.len() && p.iter().zip(&cur).all(|(a, b)| (a - b).abs() <= 0.25 * b.abs())
-                    });
+                    let same_orbit = prev_ref
+                        .as_ref()
+                        .is_some_and(|p| p.len() == cur.len() && p.iter().zip(&cur).all(|(&a, &b)| !other_mode(a, b)));
                     if !same_orbit && !d_pts.is_empty() {
                         d_pts.push((x, f64::NAN));
                     }
@@ -202,7 +208,7 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
                             let line = &mut ref_lines[w];
                             if let [v] = vs[..] {
                                 // a jump to another mode breaks the line
-                                if line.last().is_some_and(|p: &(f64, f64)| (p.1 - v).abs() > 0.25 * v.abs()) {
+                                if line.last().is_some_and(|p: &(f64, f64)| other_mode(p.1, v)) {
                                     line.push((x, f64::NAN));
                                 }
                                 line.push((x, v));

@@ -73,6 +73,23 @@ impl Regime {
     pub fn index(self) -> u8 {
         Regime::ALL.iter().position(|r| *r == self).unwrap() as u8
     }
+    /// A cycle: the regimes with a period and impacts per cycle.
+    pub fn is_periodic(self) -> bool {
+        matches!(self, Regime::BottomT | Regime::BothT | Regime::Both2T | Regime::Periodic)
+    }
+    /// The regime in words, as the paper's maps name it (figure titles and legends).
+    pub fn words(self) -> &'static str {
+        match self {
+            Regime::BottomT => "bottom only, period T",
+            Regime::BothT => "top + bottom, period T",
+            Regime::Both2T => "top + bottom, period 2T",
+            Regime::Periodic => "periodic",
+            Regime::Chaotic => "chaotic",
+            Regime::Stuck => "stuck on a wall",
+            Regime::Unresolved => "unresolved",
+            Regime::Idle => "idle",
+        }
+    }
 }
 
 /// Knobs of the classification; defaults chosen from the convergence study in README.
@@ -646,7 +663,7 @@ impl<S: Solver> Run<S> {
             mut cycle,
         } = self;
         let mut joiner = Joiner::new(known, period, vscale);
-        // a cycle of `recs` over n periods, or over `span` time units without a period
+        // a cycle of `recs` over n periods, lasting `span` (n periods; measured without a period)
         let periodic_of = |n: i64, recs: &[Rec], sticks: bool, span: f64| -> Option<Orbit> {
             let counted = if period.is_finite() { n >= 1 } else { n == 0 && span > 0.0 };
             if !counted || n > p.max_period as i64 {
@@ -687,7 +704,11 @@ impl<S: Solver> Run<S> {
                             {
                                 if repeats(&ring, m, p.tol, period, vscale) {
                                     let recs = ring.last(m);
-                                    let span = ring.back(0).t.since(&ring.back(m).t, period);
+                                    let span = if period.is_finite() {
+                                        n as f64 * period
+                                    } else {
+                                        ring.back(0).t.since(&ring.back(m).t, period)
+                                    };
                                     if let Some(o) = periodic_of(n, &recs, false, span) {
                                         cycle = if o.sticks { Vec::new() } else { recs };
                                         break 'run Orbit { impacts: count, ..o };
@@ -957,9 +978,10 @@ fn periodic_orbit<S: Solver>(
             recs.iter().map(|r| ImpactPoint::from_impact(s, r.side, &r.t, r.u_in, r.u_out, &origin)).collect();
         let last = recs[0];
         let mut closing = ImpactPoint::from_impact(s, last.side, &last.t, last.u_in, last.u_out, &origin);
-        // per box period, or per time unit without a period (the sawtooth: its cycle's span)
+        // the cycle closes `span` after its first impact; exponents per box period, or per time
+        // unit without a period (the sawtooth)
         let per = if period.is_finite() { n as f64 } else { span };
-        closing.t = if period.is_finite() { n as f64 * period } else { span };
+        closing.t = span;
         pts.push(closing);
         let m = multipliers(cycle_product(&pts, g, rn));
         (m.to_vec(), Exponents::from_cycle(&m, recs.len(), per, rule))

@@ -556,8 +556,7 @@ fn bad_field(cols: &[&str], names: &[&str], dom_col: usize, natt: usize, ics: u6
     }
     // a cycle's impacts per cycle, and its period where the drive has one (not the sawtooth),
     // are given exactly for the periodic regimes
-    let periodic = regime_from_name(cols[dom_col])
-        .is_some_and(|r| matches!(r, Regime::BottomT | Regime::BothT | Regime::Both2T | Regime::Periodic));
+    let periodic = regime_from_name(cols[dom_col]).is_some_and(Regime::is_periodic);
     let given = [(dom_col + 3, periodic && box_period), (dom_col + 4, periodic)];
     if let Some(&(k, _)) = given.iter().find(|&&(k, want)| cols[k].is_empty() == want) {
         return Some(format!("{} for a {} row", what(k), cols[dom_col]));
@@ -573,9 +572,9 @@ fn palette(p: Palette) -> (Vec<Category>, Box<dyn Fn(u8) -> u8>) {
     match p {
         Palette::Paper => (
             vec![
-                cat([214, 39, 40], "bottom only, period T"),
-                cat([31, 80, 200], "top + bottom, period T"),
-                cat([44, 160, 44], "top + bottom, period 2T"),
+                cat([214, 39, 40], Regime::BottomT.words()),
+                cat([31, 80, 200], Regime::BothT.words()),
+                cat([44, 160, 44], Regime::Both2T.words()),
                 cat([255, 255, 255], "other (longer period, chaos, sticking)"),
             ],
             Box::new(|c: u8| {

@@ -59,17 +59,22 @@ pub fn heatmap_flagged(
         }
     }
     let flagged = flags.filter(|(f, _)| f.iter().any(|&b| b));
-    let any_missing = values.iter().any(|v| !v.is_finite());
+    let mut entries = vec![];
+    if values.iter().any(|v| !v.is_finite()) {
+        entries.push(Entry { label: "no data".into(), color: NO_DATA_GRAY, mark: Mark::Swatch });
+    }
+    if let Some((_, label)) = flagged {
+        entries.push(Entry { label: label.to_string(), color: BLACK, mark: Mark::Ring });
+    }
     let z = Axis::new(zlabel, zmin, zmax);
     let bar_w = 30;
     canvas::render(path, (1000, 700), |root| {
         let body = canvas::titled(root, title, SINGLE)?;
         let (bw, bh) = body.dim_in_pixel();
         let mut map_w = bw - bar_w - canvas::right_axis_width(&z, SINGLE, bh as f64 * 0.8) - 14;
-        if let Some((_, l)) = flagged {
+        if flagged.is_some() {
             // the legend, from 12 px left of the colour bar, ends inside the image
-            let e = Entry { label: l.to_string(), color: BLACK, mark: Mark::Ring };
-            let legend_w = legend::width(&[e], SINGLE.tick) + 8;
+            let legend_w = legend::width(&entries, SINGLE.tick) + 8;
             map_w = map_w.min((bw + 8).saturating_sub(legend_w));
         }
         let (left, _) = body.split_horizontally(map_w);
@@ -98,13 +103,6 @@ pub fn heatmap_flagged(
         let bar = (bx..bx + bar_w as i32, pixels.1.clone());
         canvas::fill_raster(root, bar.clone(), |_, v| color(zmin + v * (zmax - zmin), zmin, zmax))?;
         canvas::right_axis(root, bar, &z, SINGLE)?;
-        let mut entries = vec![];
-        if any_missing {
-            entries.push(Entry { label: "no data".into(), color: NO_DATA_GRAY, mark: Mark::Swatch });
-        }
-        if let Some((_, label)) = flagged {
-            entries.push(Entry { label: label.to_string(), color: BLACK, mark: Mark::Ring });
-        }
         if !entries.is_empty() {
             legend::draw(root, &entries, SINGLE.tick, (bx - 12, pixels.1.end + 12))?;
         }

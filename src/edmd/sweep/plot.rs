@@ -180,13 +180,12 @@ fn curves(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<()> {
     let mut all_x = vec![];
     let mut all_y = vec![];
     for (i, k) in keys.iter().enumerate() {
-        let mut pts: Vec<(f64, f64, f64)> = t
-            .rows
+        // the series' rows; an undefined value (an empty field) is no point
+        let rows: Vec<&Vec<f64>> =
+            t.rows.iter().filter(|r| cs.is_none_or(|c| r[c] == *k) && r[cx].is_finite() && r[cy].is_finite()).collect();
+        let mut pts: Vec<(f64, f64, f64)> = rows
             .iter()
-            .filter(|r| cs.is_none_or(|c| r[c] == *k))
             .map(|r| (r[cx], r[cy], ce.map_or(0.0, |c| if r[c].is_finite() { r[c] } else { 0.0 })))
-            // an undefined value (an empty field) is no point
-            .filter(|p| p.0.is_finite() && p.1.is_finite())
             .collect();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         let color = f.colors.as_ref().and_then(|c| c.get(i).copied()).unwrap_or(PALETTE[i % PALETTE.len()]);
@@ -199,12 +198,7 @@ fn curves(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<()> {
             if ce.is_some() { Style::PointsWithErrors(pts.iter().map(|p| p.2).collect()) } else { Style::Points };
         series.push(Series { label, color, points: xy, style });
         if let Some(c) = cconv {
-            rings.extend(
-                t.rows
-                    .iter()
-                    .filter(|r| cs.is_none_or(|s| r[s] == *k) && r[c] == 0.0 && r[cx].is_finite() && r[cy].is_finite())
-                    .map(|r| (r[cx], r[cy])),
-            );
+            rings.extend(rows.iter().filter(|r| r[c] == 0.0).map(|r| (r[cx], r[cy])));
         }
     }
     if !rings.is_empty() {

@@ -575,14 +575,12 @@ impl Resolved {
             Some(Value::Integer(i)) => i as f64,
             Some(v) => return Err(format!("{N_FRACTION_KEY} = {v} is not a number")),
         };
-        let get = |k: &str| {
-            t.get("box").and_then(|b| b.get(k)).and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
-        };
+        let get = |k: &str| t.get("box").and_then(|b| b.get(k)).and_then(number);
         let (lx, ly) = (get("lx").ok_or("box.lx missing")?, get("ly").ok_or("box.ly missing")?);
         if !(f.is_finite() && f > 0.0) {
             return Err(format!("{N_FRACTION_KEY} = {f} is out of range: allowed (0, inf)"));
         }
-        let n = (f * self.monolayer_density * lx * ly).round();
+        let n = self.n_of_fraction(f, lx, ly);
         if n < 1.0 {
             return Err(format!(
                 "{N_FRACTION_KEY} = {} gives grains.n = round({} × {} × {}) = 0 in this box: allowed ≥ {}",
@@ -596,24 +594,28 @@ impl Resolved {
         set_path(t, "grains.n", &Value::Integer(n as i64))
     }
 
+    /// grains.n for N/N_monolayer = `f` in an lx × ly box (before the check that it is ≥ 1).
+    fn n_of_fraction(&self, f: f64, lx: f64, ly: f64) -> f64 {
+        (f * self.monolayer_density * lx * ly).round()
+    }
+
     /// Two values of a grains.n_over_monolayer axis that round to the same grains.n in one of the
     /// swept boxes would run one density twice under two labels.
     fn check_fraction_rounding(&self) -> Result<()> {
         let Some(i) = self.axes.iter().position(|a| a.0 == N_FRACTION_KEY) else {
             return Ok(());
         };
-        let num = |v: &Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
         let side = |k: &str| -> Vec<f64> {
             match self.axes.iter().find(|a| a.0 == format!("box.{k}")) {
-                Some(a) => a.1.iter().filter_map(num).collect(),
-                None => self.base.get("box").and_then(|b| b.get(k)).and_then(num).into_iter().collect(),
+                Some(a) => a.1.iter().filter_map(number).collect(),
+                None => self.base.get("box").and_then(|b| b.get(k)).and_then(number).into_iter().collect(),
             }
         };
         for lx in side("lx") {
             for ly in side("ly") {
                 let mut seen: Vec<(i64, f64)> = Vec::new();
-                for f in self.axes[i].1.iter().filter_map(num) {
-                    let n = (f * self.monolayer_density * lx * ly).round() as i64;
+                for f in self.axes[i].1.iter().filter_map(number) {
+                    let n = self.n_of_fraction(f, lx, ly) as i64;
                     if let Some(&(_, g)) = seen.iter().find(|&&(m, _)| m == n) {
                         return Err(Error::invalid(
                             &format!("axis[{i}] ({N_FRACTION_KEY})"),
@@ -715,6 +717,11 @@ impl Resolved {
         }
         Ok(())
     }
+}
+
+/// A TOML number (float or integer) as f64.
+fn number(v: &Value) -> Option<f64> {
+    v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
 }
 
 /// Load a sweep spec file (unknown keys rejected by name, one-line errors).
