@@ -402,3 +402,34 @@ fn a_corrupt_or_cut_checkpoint_is_refused_on_resume_and_the_intact_one_still_mat
     assert_eq!(s.mean_contrast.to_bits(), full.mean_contrast.to_bits());
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// A scene's `title` heads its figures and changes nothing else: the same run's data files are
+/// byte-identical with and without it, its top views and animation differ; a title that is not
+/// text is refused naming it, and a changed title is a changed scene on resume.
+#[test]
+fn a_title_heads_the_figures_only() {
+    let root = tmp("title");
+    let plain = GOOD.replacen("snapshot_every = 0", "snapshot_every = 6", 1);
+    let titled = format!("title = \"Parabolic β = 0.25, Γ = 29\"\n{plain}");
+    assert_eq!(Scene::from_toml(&titled, "t").unwrap().title.as_deref(), Some("Parabolic β = 0.25, Γ = 29"));
+    assert_eq!(Scene::from_toml(&plain, "p").unwrap().title, None);
+    let e = err_of(&format!("title = 3\n{plain}"));
+    assert!(e.contains("title"), "{e}");
+    let (sp, st) = (root.join("plain.toml"), root.join("titled.toml"));
+    std::fs::write(&sp, &plain).unwrap();
+    std::fs::write(&st, &titled).unwrap();
+    let (a, b) = (root.join("a"), root.join("b"));
+    run_scene(&sp, &opts(&a, false, None)).unwrap();
+    run_scene(&st, &opts(&b, false, None)).unwrap();
+    let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
+    for f in ["timeseries.csv", "profile.csv", "xyz/frame_000016.xyz"] {
+        assert!(read(&a, f) == read(&b, f), "{f} differs with a title");
+    }
+    for f in ["top_000012.png", "contrast.png", "animation.png"] {
+        assert!(read(&a, f) != read(&b, f), "{f} is the same with a title");
+    }
+    std::fs::write(&st, titled.replacen("0.25, Γ", "0.25 (renamed), Γ", 1)).unwrap();
+    let e = run_scene(&st, &opts(&b, true, None)).unwrap_err().to_string();
+    assert!(e.starts_with("title") && e.contains("scene changed"), "{e}");
+    let _ = std::fs::remove_dir_all(&root);
+}

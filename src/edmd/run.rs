@@ -135,7 +135,10 @@ pub fn run_scene(path: &Path, opts: &RunOpts) -> Result<Summary> {
         }
     }
     let st = super::start(&sc)?;
-    let name = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "scene".into());
+    let name = sc
+        .title
+        .clone()
+        .unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "scene".into()));
     with_solver!(st.solver, s => {
         let sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
         drive(sys, &sc, &text, &name, opts)

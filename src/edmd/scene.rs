@@ -9,6 +9,9 @@ use std::path::Path;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
+    /// What the figures are titled with (default: the scene file's name).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub title: Option<String>,
     #[serde(rename = "box")]
     pub bx: BoxSpec,
     pub drive: DriveSpec,
