@@ -706,6 +706,76 @@ fn edmd_without_resume_never_overwrites_a_run() {
     assert!(!t.path("out.lock").exists());
 }
 
+/// summary.json marks a finished run and only that: a run interrupted after it went on (an
+/// extension to more periods, a start over with another scene) is resumed to its end, the same
+/// bytes as an unbroken run, and a finished run's corrupt checkpoint is refused, never taken
+/// for "nothing to resume". Interruptions are the library's `stop_after`, which leaves the
+/// files a kill after that sample leaves.
+#[test]
+fn an_interrupted_run_is_never_taken_for_a_finished_one() {
+    use shallowbox::edmd::run::{run_scene, RunOpts};
+    let t = Tmp::new("edmd-unfinished");
+    let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/fig5_beta01.toml"))
+        .unwrap()
+        .replace("periods = 10000.0", "periods = 3.0")
+        .replace("warmup = 2000.0", "warmup = 1.0")
+        .replace("checkpoint_every = 500", "checkpoint_every = 1")
+        .replace("n = 410", "n = 40")
+        .replace("lx = 90.01", "lx = 12.0");
+    let long = base.replace("periods = 3.0", "periods = 6.0");
+    let reseeded = base.replace("seed = 1", "seed = 2");
+    let spec = t.spec(&base);
+    let s = spec.to_str().unwrap();
+    let cli = |out: &str, extra: &[&str]| {
+        let mut a = vec!["edmd", s, "--out", out, "--quiet"];
+        a.extend_from_slice(extra);
+        run_in(&t.0, &a, Duration::from_secs(60))
+    };
+    let stop = |out: &str, resume: bool| {
+        let o = RunOpts { out: t.path(out), resume, progress: false, stop_after: Some(2) };
+        assert!(!run_scene(&spec, &o).unwrap().finished);
+        assert!(!t.path(out).join("summary.json").exists(), "{out}: a summary beside an unfinished run");
+    };
+    let read = |out: &str, f: &str| std::fs::read(t.path(out).join(f)).unwrap();
+    let same_run = |a: &str, b: &str| {
+        // every file of the unbroken run (an extended run also keeps the shorter run's last top view)
+        for f in files_in(&t.path(b)).iter().filter(|f| f.as_str() != "summary.json" && f.as_str() != "xyz") {
+            assert!(read(a, f) == read(b, f), "{f} of {a} differs from {b}");
+        }
+    };
+    // references: unbroken runs of the longer and of the reseeded scene
+    std::fs::write(&spec, &long).unwrap();
+    assert!(cli("ref_long", &[]).status.success());
+    std::fs::write(&spec, &reseeded).unwrap();
+    assert!(cli("ref_seed", &[]).status.success());
+    // a finished run extended, interrupted, resumed
+    std::fs::write(&spec, &base).unwrap();
+    assert!(cli("ext", &[]).status.success());
+    std::fs::write(&spec, &long).unwrap();
+    stop("ext", true);
+    let o = cli("ext", &["--resume"]);
+    assert!(o.status.success() && !String::from_utf8_lossy(&o.stderr).contains("nothing to resume"));
+    same_run("ext", "ref_long");
+    // a finished run started over with another seed, interrupted, resumed
+    std::fs::write(&spec, &base).unwrap();
+    assert!(cli("fresh", &[]).status.success());
+    std::fs::write(&spec, &reseeded).unwrap();
+    stop("fresh", false);
+    assert!(cli("fresh", &["--resume"]).status.success());
+    same_run("fresh", "ref_seed");
+    // a finished run's checkpoint with one byte changed: refused, whether extended or not
+    std::fs::write(&spec, &base).unwrap();
+    assert!(cli("bad", &[]).status.success());
+    let ck = t.path("bad").join("checkpoint.bin");
+    let mut b = std::fs::read(&ck).unwrap();
+    let mid = b.len() / 2;
+    b[mid] ^= 0x40;
+    std::fs::write(&ck, b).unwrap();
+    refused(&t.0, &["edmd", s, "--out", "bad", "--quiet", "--resume"], &["checkpoint", "corrupt"]);
+    std::fs::write(&spec, &long).unwrap();
+    refused(&t.0, &["edmd", s, "--out", "bad", "--quiet", "--resume"], &["checkpoint", "corrupt"]);
+}
+
 /// Measures with nothing to measure are undefined, written as empty fields (CSV) and null
 /// (JSON), never 0 or NaN: in a 12σ box the 9σ strips fit once, and one grain has no first
 /// density mode. A strip width that fits fewer than two strips is refused for the contrast.

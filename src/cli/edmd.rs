@@ -32,14 +32,16 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
         return Err(shallowbox::Error::invalid("--out", format!("`{}` is not a directory", out.display())));
     }
     // the scene is checked before anything is created next to the output
-    let scene = shallowbox::edmd::Scene::load(&a.scene)?;
+    shallowbox::edmd::Scene::load(&a.scene)?;
     // one run per output directory (DIR.lock next to it, removed at the end)
     let _lock = shallowbox::output::lock(&out)?;
     // never overwrite a run silently: continue it or start over, on request
     if !a.resume {
         if let Some(f) = ["checkpoint.bin", "summary.json"].iter().map(|f| out.join(f)).find(|f| f.exists()) {
             if a.fresh {
+                // the checkpoint first: a kill in between leaves the old, finished run whole
                 let _ = std::fs::remove_file(out.join("checkpoint.bin"));
+                let _ = std::fs::remove_file(out.join("summary.json"));
             } else {
                 return Err(shallowbox::Error::invalid(
                     "--out",
@@ -52,29 +54,19 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
             }
         }
     }
-    // a finished run is left as it is when the scene is unchanged (its summary holds the run's
-    // own timings); a longer run.periods extends it, and `run_scene` refuses any other change
-    // (a shorter run, another key) by name, as for an unfinished run
-    if a.resume && out.join("summary.json").exists() {
-        let ckpt = out.join("checkpoint.bin");
-        let stored = shallowbox::output::read_regular_bytes(&ckpt)
-            .ok()
-            .and_then(|b| shallowbox::edmd::checkpoint::stored_scene(&b));
-        let unchanged = match stored {
-            None => true,
-            Some(old) => {
-                let text = shallowbox::output::read_spec_text(&a.scene)?;
-                let before = shallowbox::edmd::Scene::from_toml(&old, &ckpt.display().to_string())?;
-                shallowbox::edmd::run::check_extension(&old, &text, &ckpt).is_ok()
-                    && scene.run.periods == before.run.periods
-            }
-        };
-        if unchanged {
-            say!("{} holds a finished run (summary.json): nothing to resume; --fresh starts over", out.display());
-            return Ok(());
-        }
+    // a finished run written without a checkpoint (`run.checkpoint_every = 0` and none at its
+    // end) has nothing to continue from; one with a checkpoint is decided by `run_scene`: left
+    // as it is when at its last sample and the scene is unchanged (its summary holds the run's
+    // own timings), extended by a longer run.periods, refused by name on any other change
+    if a.resume && out.join("summary.json").exists() && !out.join("checkpoint.bin").exists() {
+        say!("{} holds a finished run (summary.json): nothing to resume; --fresh starts over", out.display());
+        return Ok(());
     }
     let s = run_scene(&a.scene, &RunOpts { out: out.clone(), resume: a.resume, progress: !a.quiet, stop_after: None })?;
+    if s.untouched {
+        say!("{} holds a finished run (summary.json): nothing to resume; --fresh starts over", out.display());
+        return Ok(());
+    }
     say!(
         "{} samples, {} events ({:.2} M events/s this run), <c> = {:.4} over {} samples after warm-up; outputs in {}",
         s.samples,

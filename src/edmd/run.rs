@@ -105,6 +105,9 @@ pub struct Summary {
     pub mean_contrast: f64,
     pub averaged_samples: u64,
     pub finished: bool,
+    /// The run was finished already (its checkpoint at the last sample, its summary.json
+    /// written) and was left as it is.
+    pub untouched: bool,
 }
 
 /// One frame of the animated top view: sample time, contrast, (x, y, below mid-height).
@@ -172,6 +175,12 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
         )?;
         acc = decode_acc(&mut d, ns)?;
         d.finish()?;
+        if acc.next == total + 1 && out.join("summary.json").exists() {
+            // finished, and its summary (which holds the run's own timings) written
+            let mut s = summary(&sys, &acc, sys.counts.events, Instant::now(), true);
+            s.untouched = true;
+            return Ok(s);
+        }
         if acc.next > total + 1 {
             return Err(Error::invalid(
                 "run.periods",
@@ -185,6 +194,9 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
             ));
         }
     }
+    // summary.json marks a finished run: a run that goes on (an extension, a fresh start) has
+    // none until it finishes, so that a kill never leaves one beside a longer, unfinished run
+    crate::output::discard(&out.join("summary.json"));
     let bar = if opts.progress {
         let b = indicatif::ProgressBar::new(total);
         b.set_style(
@@ -332,6 +344,7 @@ fn summary<S: Solver>(sys: &System<S>, acc: &Acc, ev0: u64, clock: Instant, fini
         mean_contrast: if acc.n_avg > 0 { acc.contrast_sum / acc.n_avg as f64 } else { f64::NAN },
         averaged_samples: acc.n_avg,
         finished,
+        untouched: false,
     }
 }
 
