@@ -461,3 +461,35 @@ fn shards_beyond_the_points_and_plotting_one_shard_are_refused() {
     refused(&sweep(&d, &text, &["--shard", "0/2", "--plot-only"]), &["--plot-only", "merge the shards"]);
     assert!(!d.join("out/c.png").exists(), "a figure was drawn from one shard");
 }
+
+/// A finished CSV is held to the spec it was run with: a rerun of an edited spec is refused
+/// naming the changed key (its spec record, kept beside every finished CSV), not answered
+/// "complete"; a CSV without a record is checked row by row; a shard killed as it finished,
+/// with its partial record still there, keeps that record on the rerun, so that `merge --spec`
+/// takes it.
+#[test]
+fn a_finished_csv_is_held_to_its_spec() {
+    let d = dir("finished");
+    let text = spec("", 4.0, 1.0, "");
+    ok(&sweep(&d, &text, &[]));
+    let csv = d.join("out/t.csv");
+    let before = read(&csv);
+    assert!(d.join("out/t.csv.spec").exists());
+    ok(&sweep(&d, &text, &[]));
+    for (from, to, key) in [("seed = 3", "seed = 4", "`seed`"), ("periods = 4", "periods = 5", "run.periods")] {
+        assert!(text.contains(from), "{from}");
+        refused(&sweep(&d, &text.replacen(from, to, 1), &[]), &["out/t.csv", "another", key, "--fresh"]);
+        assert_eq!(read(&csv), before);
+    }
+    // without a record (a CSV from before records were kept): its rows name another seed
+    std::fs::remove_file(d.join("out/t.csv.spec")).unwrap();
+    refused(&sweep(&d, &text.replacen("seed = 3", "seed = 4", 1), &[]), &["out/t.csv", "seed"]);
+    ok(&sweep(&d, &text, &[]));
+    // a shard whose finish was cut after the CSV, before its record: the partial record is kept
+    let [s0, s1] = shards(&d, &text);
+    std::fs::rename(d.join(format!("{s0}.spec")), d.join(format!("{s0}.spec.partial"))).unwrap();
+    ok(&sweep(&d, &text, &["--shard", "0/2"]));
+    assert!(d.join(format!("{s0}.spec")).exists() && !d.join(format!("{s0}.spec.partial")).exists());
+    ok(&run_in(&d, &["merge", &s0, &s1, "--out", "m.csv", "--spec", "spec.toml"]));
+    assert_eq!(read(&d.join("m.csv")), before);
+}

@@ -326,8 +326,10 @@ pub fn run_map(
     if !fresh && same_spec && tmp.exists() {
         done = read_partial(spec, &tmp, &header, &mut codes)?;
     } else {
-        std::fs::write(&spec_path, &spec_text).map_err(|e| Error::io(spec_path.display(), e))?;
+        // the partial first: a kill in between leaves a header-only partial beside the old
+        // spec marker, which is refused as another spec's, never the old rows under the new one
         std::fs::write(&tmp, format!("{header}\n")).map_err(|e| Error::io(tmp.display(), e))?;
+        std::fs::write(&spec_path, &spec_text).map_err(|e| Error::io(spec_path.display(), e))?;
     }
     let resumed_from = done;
     let mut file = OpenOptions::new().append(true).open(&tmp).map_err(|e| Error::io(tmp.display(), e))?;

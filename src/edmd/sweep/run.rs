@@ -220,7 +220,8 @@ fn marker_text(r: &Resolved, shard: Option<(u64, u64)>) -> String {
     serde_json::to_string_pretty(&j).unwrap_or_default()
 }
 
-/// The record of what a finished shard CSV was run with (the resolved spec as JSON): X.csv.spec.
+/// The record of what a finished sweep or shard CSV was run with (the resolved spec as JSON):
+/// X.csv.spec.
 pub fn spec_record(csv: &Path) -> PathBuf {
     PathBuf::from(format!("{}.spec", csv.display()))
 }
@@ -397,6 +398,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         let _ = std::fs::remove_file(&tmp);
         let _ = std::fs::remove_file(&marker);
     } else if !tmp.exists() && csv.exists() {
+        check_finished(r, &csv, &marker, &mark)?;
         summary.finished = true;
         summary.already_complete = true;
         return Ok(summary);
@@ -499,17 +501,50 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
             format!("{} of {} points present", rows.len(), points.len()),
         ));
     }
+    // a finished CSV keeps what it was run with (for `merge --spec`, and for a rerun of an
+    // edited spec to be refused by name), written before the CSV: a kill in between leaves the
+    // partial file, and the next run finishes again
+    // (through a temporary of its own: the record's `.partial` name is the marker's)
+    let rec = spec_record(&csv);
+    let rec_tmp = PathBuf::from(format!("{}.final.tmp", rec.display()));
+    std::fs::write(&rec_tmp, &mark).map_err(|e| Error::io(rec_tmp.display(), e))?;
+    std::fs::rename(&rec_tmp, &rec).map_err(|e| Error::io(rec.display(), e))?;
     finalise(&tmp, &rows, &csv, &timing, &head)?;
     let _ = std::fs::remove_file(&tmp);
-    if opts.shard.is_some() {
-        // a finished shard keeps what it was run with, for `merge --spec` to compare
-        let rec = spec_record(&csv);
-        std::fs::rename(&marker, &rec).map_err(|e| Error::io(rec.display(), e))?;
-    } else {
-        let _ = std::fs::remove_file(&marker);
-    }
+    let _ = std::fs::remove_file(&marker);
     summary.finished = true;
     Ok(summary)
+}
+
+/// A finished CSV found where the sweep would write: it must be this spec's. Its spec record
+/// is compared key by key; a shard killed as it finished, before it kept its record, has the
+/// partial record instead, which is kept when it matches; a CSV with neither (written before
+/// records were kept for unsharded runs) is checked row by row ([`read_rows_of`]).
+fn check_finished(r: &Resolved, csv: &Path, marker: &Path, mark: &str) -> Result<()> {
+    let name = csv.display().to_string();
+    let rec = spec_record(csv);
+    let differs = |old: &str| -> Option<String> {
+        match (serde_json::from_str(old), serde_json::from_str(mark)) {
+            (Ok(o), Ok(n)) => crate::spec_file::changed_key(&o, &n),
+            _ => Some("(an unreadable spec record)".to_string()),
+        }
+    };
+    let refuse = |k: String| {
+        Error::invalid(
+            &name,
+            format!("is complete but was run with another `{k}` than this spec gives; --fresh runs it again"),
+        )
+    };
+    if let Ok(old) = std::fs::read_to_string(&rec) {
+        return differs(&old).map_or(Ok(()), |k| Err(refuse(k)));
+    }
+    if let Ok(old) = std::fs::read_to_string(marker) {
+        if let Some(k) = differs(&old) {
+            return Err(refuse(k));
+        }
+        return std::fs::rename(marker, &rec).map_err(|e| Error::io(rec.display(), e));
+    }
+    read_rows_of(r, csv).map(|_| ())
 }
 
 /// The columns a row of point `idx` starts with: index, axis values, N, N/N_monolayer, seed.
