@@ -527,6 +527,15 @@ fn top_view_of_the_fig5_box_is_wide_and_to_scale() {
     let img = decode_png(&sq);
     assert!(img.w > 800 && img.h > 800 && img.w.abs_diff(img.h) < 150, "{} × {}", img.w, img.h);
     assert!(top_view(&sq, "t", 0.0, 4.0, &[]).is_err());
+    // a title longer than the plot is wide widens the figure: its last column of the title
+    // band holds no text (nothing clipped at the edge)
+    let long = dir.file("long.png");
+    let title = "A sweep's long title: N = 1732, N/N_monolayer = 1.027, t = 1000 σ/V0, c_x = 0.56 (drive.v0_wall = 1)";
+    top_view(&long, title, 20.0, 20.0, &[(10.0, 10.0, true)]).unwrap();
+    let img = decode_png(&long);
+    let band = img.dark_in(0, img.w, 0, 45);
+    assert!(band > 500 && img.dark_in(img.w - 12, img.w, 0, 45) == 0, "{} px wide, {band} dark", img.w);
+    assert!(img.w > 1000, "{} px wide", img.w);
 }
 
 #[test]

@@ -173,6 +173,8 @@ impl Layout {
         let y = Axis::new("y (σ)", 0.0, ly);
         let mut m = Margins::new(&x, &y, s, false, (plot_w + 200, plot_h + 150));
         m.top = strip;
+        // a title longer than the plot is wide widens the figure to its right, never clipped
+        m.right = m.right.max((title_font.width(title) as u32 + 24).saturating_sub(plot_w));
         let size = (m.left + plot_w + m.right, m.top + plot_h + m.bottom);
         Layout { size, m, one_line, line_h, legend_w, lx, ly }
     }

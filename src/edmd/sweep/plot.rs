@@ -238,7 +238,8 @@ pub fn write_trace(r: &Resolved, t: &TraceSpec, pt: &Point, b: &BatchResult) -> 
     for sn in &b.snapshots {
         let tt = if periodic { format!("t = {:.0} T", sn.t) } else { format!("t = {:.0} σ/V0", sn.t) };
         let title = format!(
-            "{head}, {tt}, c_x = {:.2}{}",
+            "{}: {head}, {tt}, c_x = {:.2}{}",
+            r.title,
             sn.c,
             if what == "the scene" { String::new() } else { format!(" ({what})") }
         );
