@@ -334,6 +334,165 @@ pub fn commit(tmp: &Path, path: &Path) -> Result<()> {
     r
 }
 
+/// `NAME` → `NAME.seal`: the running checksums of an append-only partial file.
+pub fn seal_path(p: &Path) -> PathBuf {
+    let mut s = p.as_os_str().to_owned();
+    s.push(".seal");
+    PathBuf::from(s)
+}
+
+/// An append-only file of rows (the resumable `.partial` rows of `map` and `sweep`) sealed
+/// append by append: after each append's bytes are flushed, a line "LENGTH CHECKSUM" (the
+/// file's length and the 64-bit FNV-1a checksum of its bytes up to there) is appended to
+/// `NAME.seal`. On resume ([`check_seal`]) every recorded length the file reaches must give its
+/// checksum, so a changed byte is refused, and the file is cut back to the last length it
+/// reaches: rows written after the last seal line (a kill in between), or a cut file, lose only
+/// what follows that length, which is run again.
+pub struct SealedRows {
+    file: File,
+    seal: File,
+    path: PathBuf,
+    len: u64,
+    hash: u64,
+}
+
+impl SealedRows {
+    /// A new file holding `head` (any old one and its seal replaced).
+    pub fn create(path: &Path, head: &[u8]) -> Result<SealedRows> {
+        let sp = seal_path(path);
+        let _ = std::fs::remove_file(&sp);
+        let file = File::create(path).map_err(|e| Error::io(path.display(), e))?;
+        let seal = File::create(&sp).map_err(|e| Error::io(sp.display(), e))?;
+        let mut s = SealedRows { file, seal, path: path.to_path_buf(), len: 0, hash: fnv_start() };
+        s.append(head)?;
+        Ok(s)
+    }
+
+    /// The file as it is after [`check_seal`] and the rows' own reading, to be appended to: its
+    /// seal rewritten for its present length.
+    pub fn reopen(path: &Path) -> Result<SealedRows> {
+        let (len, hash) = hash_prefix(path, u64::MAX, &[])?.0;
+        let sp = seal_path(path);
+        // the earlier lengths the file still holds (checked by `check_seal`), then its own
+        let mut text = String::new();
+        if let Ok(old) = std::fs::read_to_string(&sp) {
+            for (n, h) in seal_marks(&old, &sp, path)? {
+                if n < len {
+                    text.push_str(&format!("{n} {h:016x}\n"));
+                }
+            }
+        }
+        text.push_str(&format!("{len} {hash:016x}\n"));
+        write_atomic(&sp, text.as_bytes())?;
+        let seal = std::fs::OpenOptions::new().append(true).open(&sp).map_err(|e| Error::io(sp.display(), e))?;
+        let file = std::fs::OpenOptions::new().append(true).open(path).map_err(|e| Error::io(path.display(), e))?;
+        Ok(SealedRows { file, seal, path: path.to_path_buf(), len, hash })
+    }
+
+    /// Append `bytes`, flush them, then seal them.
+    pub fn append(&mut self, bytes: &[u8]) -> Result<()> {
+        self.file.write_all(bytes).and_then(|_| self.file.flush()).map_err(|e| write_error(self.path.display(), e))?;
+        self.len += bytes.len() as u64;
+        self.hash = crate::edmd::checkpoint::fnv1a64_on(self.hash, bytes);
+        let line = format!("{} {:016x}\n", self.len, self.hash);
+        self.seal.write_all(line.as_bytes()).and_then(|_| self.seal.flush()).map_err(|e| write_error("seal", e))
+    }
+}
+
+fn fnv_start() -> u64 {
+    crate::edmd::checkpoint::fnv1a64(&[])
+}
+
+/// Keep only the sealed part of the partial rows in `path` ([`SealedRows`]): every length in
+/// its seal that the file reaches must give the recorded checksum (else one error line, "rerun
+/// with --fresh"), and the file is cut back to the last of them. A file without a seal (from
+/// before seals were kept) is left to the rows' own checks.
+pub fn check_seal(path: &Path) -> Result<()> {
+    let sp = seal_path(path);
+    let Ok(seal) = std::fs::read_to_string(&sp) else { return Ok(()) };
+    let name = path.display().to_string();
+    let bad = |what: String| Error::invalid(&name, format!("{what}; rerun with --fresh"));
+    let marks = seal_marks(&seal, &sp, path)?;
+    let size = std::fs::metadata(path).map_err(|e| Error::io(path.display(), e))?.len();
+    let reached: Vec<u64> = marks.iter().map(|m| m.0).filter(|&n| n <= size).collect();
+    let ((_, _), got) = hash_prefix(path, reached.last().copied().unwrap_or(0), &reached)?;
+    for (&(n, h), &g) in marks.iter().zip(&got) {
+        if g != h {
+            return Err(bad(format!(
+                "its rows were changed since they were written (checksum mismatch in its first {n} bytes)"
+            )));
+        }
+    }
+    let keep = reached.last().copied().unwrap_or(0);
+    if size > keep {
+        let f = std::fs::OpenOptions::new().write(true).open(path).map_err(|e| Error::io(path.display(), e))?;
+        f.set_len(keep).map_err(|e| Error::io(path.display(), e))?;
+    }
+    Ok(())
+}
+
+/// The (length, checksum) lines of the seal `sp` of `path`, ascending; a last line cut as it
+/// was written is left out, any other unreadable line is an error.
+fn seal_marks(seal: &str, sp: &Path, path: &Path) -> Result<Vec<(u64, u64)>> {
+    let mut marks: Vec<(u64, u64)> = Vec::new();
+    let lines: Vec<&str> = seal.split_inclusive('\n').collect();
+    for (i, l) in lines.iter().enumerate() {
+        let parsed = l
+            .strip_suffix('\n')
+            .and_then(|l| l.split_once(' '))
+            .and_then(|(n, h)| Some((n.parse::<u64>().ok()?, u64::from_str_radix(h, 16).ok()?)));
+        match parsed {
+            Some(m) if marks.last().is_none_or(|p| p.0 <= m.0) => marks.push(m),
+            None if i + 1 == lines.len() && !l.ends_with('\n') => {}
+            _ => {
+                return Err(Error::invalid(
+                    &path.display().to_string(),
+                    format!("its seal {} is corrupt at line {}; rerun with --fresh", sp.display(), i + 1),
+                ))
+            }
+        }
+    }
+    Ok(marks)
+}
+
+/// FNV-1a over the first `limit` bytes of `path`, streamed: ((bytes read, checksum), the
+/// checksums at each of the ascending lengths `at`).
+fn hash_prefix(path: &Path, limit: u64, at: &[u64]) -> Result<((u64, u64), Vec<u64>)> {
+    use std::io::Read;
+    let f = File::open(path).map_err(|e| Error::io(path.display(), e))?;
+    let mut r = f.take(limit);
+    let mut buf = vec![0u8; 1 << 20];
+    let (mut len, mut hash) = (0u64, fnv_start());
+    let mut got = Vec::with_capacity(at.len());
+    let mut next = at.iter().peekable();
+    loop {
+        while next.peek().is_some_and(|&&n| n == len) {
+            got.push(hash);
+            next.next();
+        }
+        let k = match r.read(&mut buf) {
+            Ok(k) => k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(Error::io(path.display(), e)),
+        };
+        if k == 0 {
+            return Ok(((len, hash), got));
+        }
+        // up to the next length asked for, or the whole chunk
+        let mut chunk = &buf[..k];
+        while !chunk.is_empty() {
+            let step = next.peek().map_or(chunk.len() as u64, |&&n| (n - len).min(chunk.len() as u64)) as usize;
+            hash = crate::edmd::checkpoint::fnv1a64_on(hash, &chunk[..step]);
+            len += step as u64;
+            chunk = &chunk[step..];
+            while next.peek().is_some_and(|&&n| n == len) {
+                got.push(hash);
+                next.next();
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -186,7 +186,10 @@ fn specs_are_checked_whole_before_any_work() {
     go("map", curves.replacen("impacts = 2", "impacts = 2.5", 1), &["curves[0].impacts:", "a whole number in [0, 2^"]);
     go("map", map_text(&read, "ics = 4", "ics = -4"), &["spec.toml:5: ics:", "a whole number in [0, 2^"]);
     let scene = read("maps/fig5_beta01.toml");
-    go("edmd", scene.replace("n = 410", "n = 41.5"), &["spec.toml:16: grains.n:", "a whole number in [0, 2^64)"]);
+    // the error names the line of the key
+    let line = scene.lines().position(|l| l.starts_with("n = 410")).unwrap() + 1;
+    let at = format!("spec.toml:{line}: grains.n:");
+    go("edmd", scene.replace("n = 410", "n = 41.5"), &[at.as_str(), "a whole number in [0, 2^64)"]);
     go(
         "edmd",
         scene.replace("samples_per_period = 1", "samples_per_period = \"one\""),
@@ -854,4 +857,62 @@ fn a_sweep_with_an_undefined_strip_contrast_reads_back() {
         assert!(o.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&o.stderr));
     }
     assert_eq!(std::fs::read_to_string(t.path("sw.csv")).unwrap(), csv);
+}
+
+/// A map's partial rows are sealed batch by batch (`NAME.partial.seal`): after a run stopped
+/// (as by a kill) after its first batch, a changed digit in a sealed row is refused by its
+/// checksum, while rows after the last seal (a kill between the rows and their seal) or a file
+/// cut inside a batch lose only what follows the last sealed length, and the map comes out the
+/// unbroken run's bytes.
+#[test]
+fn sealed_map_rows_refuse_changes_and_recover_cuts() {
+    use shallowbox::map::raster::{run_map, MapSpec};
+    let t = Tmp::new("sealed");
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/azeta_small_ci.toml")).unwrap();
+    let spec_path = t.spec(&text);
+    let spec: MapSpec = shallowbox::spec_file::read_spec(&spec_path).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let run = |prefix: &str, fresh: bool, stop: Option<usize>| {
+        pool.install(|| {
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                run_map(&spec, &t.path(prefix), fresh, &|done, total| {
+                    if stop.is_some_and(|s| done >= s && done < total) {
+                        panic!("stopped after {done} pixels");
+                    }
+                })
+            }))
+        })
+    };
+    assert!(run("ref", true, None).unwrap().is_ok());
+    let reference = std::fs::read(t.path("ref.csv")).unwrap();
+    assert!(run("k", true, Some(1)).is_err(), "the run was to stop after its first batch");
+    let (partial, seal) = (t.path("k.csv.partial"), t.path("k.csv.partial.seal"));
+    let saved = std::fs::read(&partial).unwrap();
+    let marks = std::fs::read_to_string(&seal).unwrap();
+    let marker = std::fs::read(t.path("k.spec.toml.partial")).unwrap();
+    assert_eq!(marks.lines().count(), 2, "header and first batch sealed: {marks}");
+    let restore = |rows: &[u8]| {
+        std::fs::write(&partial, rows).unwrap();
+        std::fs::write(&seal, &marks).unwrap();
+        std::fs::write(t.path("k.spec.toml.partial"), &marker).unwrap();
+    };
+    // one digit of the last sealed row changed
+    let mut flipped = saved.clone();
+    let at = flipped.len() - 2 - flipped.iter().rev().skip(1).position(|b| b.is_ascii_digit()).unwrap();
+    flipped[at] = if flipped[at] == b'7' { b'3' } else { b'7' };
+    restore(&flipped);
+    let e = run("k", false, None).unwrap().unwrap_err().to_string();
+    assert!(e.contains("k.csv.partial") && e.contains("checksum mismatch") && e.contains("--fresh"), "{e}");
+    // rows after the last seal line, and a file cut inside the sealed batch
+    let mut longer = saved.clone();
+    longer.extend_from_slice(b"0.2,1.3,99,4,chaotic,chaotic:1,1,,,1.0\n0.2,1.4");
+    let cut = saved[..saved.len() * 2 / 3].to_vec();
+    for rows in [longer, cut] {
+        restore(&rows);
+        if let Err(e) = run("k", false, None).unwrap() {
+            panic!("{e}");
+        }
+        assert!(std::fs::read(t.path("k.csv")).unwrap() == reference, "resumed map differs from the unbroken one");
+        assert!(!seal.exists() && !partial.exists());
+    }
 }

@@ -214,6 +214,18 @@ fn a_partial_row_with_nan_inf_or_text_is_not_resumed() {
         let o = SweepOpts { csv: k.clone(), shard: None, fresh: false, stop_after: None };
         pool.install(|| run_sweep(&r, &o, &|_: Progress| {}))
     };
+    // sealed (as the sweep writes it): any changed byte is refused by its checksum
+    let seal = d.join("k.csv.partial.seal");
+    assert!(seal.exists());
+    // (one digit of the last row's last field changed: the same length, so the seal reaches it)
+    let mut flipped = saved.clone().into_bytes();
+    let at = flipped.len() - 2 - flipped.iter().rev().skip(1).position(|b| b.is_ascii_digit()).unwrap();
+    flipped[at] = if flipped[at] == b'7' { b'3' } else { b'7' };
+    std::fs::write(&partial, &flipped).unwrap();
+    let e = resume().unwrap_err().to_string();
+    assert!(e.contains("k.csv.partial") && e.contains("checksum mismatch") && e.contains("--fresh"), "{e}");
+    // without its seal (a partial from before seals were kept): the rows' own checks
+    std::fs::remove_file(&seal).unwrap();
     for (col, v) in BAD.iter().map(|v| ("c", *v)).chain([
         ("c", ""),
         ("c_se", "-0.1"),

@@ -262,6 +262,14 @@ fn a_partial_with_an_edited_or_repeated_row_is_refused_on_resume() {
         },
         lines[1].replacen(row1[0], "3", 1),
     ];
+    // as written, the rows are sealed: an edit the seal reaches is refused by its checksum
+    let seal = PathBuf::from(format!("{}.seal", partial.display()));
+    assert!(seal.exists());
+    std::fs::write(&partial, format!("{}\n{}\n{}\n", lines[0], edits[0], lines[2])).unwrap();
+    let err = resume().unwrap_err().to_string();
+    assert!(err.contains("checksum mismatch") && err.contains("--fresh"), "{err}");
+    // without the seal (a partial from before seals were kept), by the rows' own checks
+    std::fs::remove_file(&seal).unwrap();
     for e in &edits {
         std::fs::write(&partial, format!("{}\n{e}\n{}\n", lines[0], lines[2])).unwrap();
         let err = resume().unwrap_err().to_string();

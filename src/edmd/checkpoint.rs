@@ -26,7 +26,7 @@ pub fn fnv1a64(b: &[u8]) -> u64 {
 }
 
 /// FNV-1a continued from state `h` over `b`: fnv1a64(a ++ b) = fnv1a64_on(fnv1a64(a), b).
-fn fnv1a64_on(mut h: u64, b: &[u8]) -> u64 {
+pub fn fnv1a64_on(mut h: u64, b: &[u8]) -> u64 {
     for &x in b {
         h ^= x as u64;
         h = h.wrapping_mul(0x0000_0100_0000_01b3);

@@ -4,7 +4,7 @@ use super::overlay::{boundaries, Boundary, BoundarySpec};
 use super::spec::{check_corners, AxisSpec, Fixed, Param};
 use crate::error::{check_range, Error, Result};
 use crate::map::classify::{classify_point, Attractor, ClassifyParams, Exponents, Regime};
-use crate::output::partial_path;
+use crate::output::{partial_path, SealedRows};
 use crate::render::{self, Axis, CatPanel, Category};
 use crate::seed::mix;
 use crate::with_solver;
@@ -323,16 +323,18 @@ pub fn run_map(
         };
         return Err(Error::invalid(&tmp.display().to_string(), format!("{what}; rerun with --fresh to discard it")));
     }
-    if !fresh && same_spec && tmp.exists() {
+    let mut file = if !fresh && same_spec && tmp.exists() {
+        crate::output::check_seal(&tmp)?;
         done = read_partial(spec, &tmp, &header, &mut codes)?;
+        SealedRows::reopen(&tmp)?
     } else {
         // the partial first: a kill in between leaves a header-only partial beside the old
         // spec marker, which is refused as another spec's, never the old rows under the new one
-        std::fs::write(&tmp, format!("{header}\n")).map_err(|e| Error::io(tmp.display(), e))?;
+        let f = SealedRows::create(&tmp, format!("{header}\n").as_bytes())?;
         std::fs::write(&spec_path, &spec_text).map_err(|e| Error::io(spec_path.display(), e))?;
-    }
+        f
+    };
     let resumed_from = done;
-    let mut file = OpenOptions::new().append(true).open(&tmp).map_err(|e| Error::io(tmp.display(), e))?;
     progress(done, total);
     let fixed: Vec<Fixed> = panels
         .iter()
@@ -368,8 +370,7 @@ pub fn run_map(
             buf.push('\n');
             codes[done + k] = code;
         }
-        file.write_all(buf.as_bytes()).map_err(|e| Error::io(tmp.display(), e))?;
-        file.flush().map_err(|e| Error::io(tmp.display(), e))?;
+        file.append(buf.as_bytes())?;
         done = end;
         progress(done, total);
     }
@@ -377,6 +378,7 @@ pub fn run_map(
     let (curves, curves_csv, notes) = spec_curves(spec, prefix)?;
     draw(spec, &png, &codes, &curves)?;
     crate::output::commit(&tmp, &csv).inspect_err(|_| crate::output::discard(&png))?;
+    let _ = std::fs::remove_file(crate::output::seal_path(&tmp));
     let _ = std::fs::remove_file(&spec_path);
     let mut counts: Vec<(Regime, usize)> = Regime::ALL.iter().map(|r| (*r, 0)).collect();
     for c in &codes {

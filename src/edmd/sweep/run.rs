@@ -70,6 +70,7 @@ fn outputs_of(csv: &Path) -> Vec<(PathBuf, &'static str)> {
         (csv.to_path_buf(), "the sweep's CSV"),
         (timing_path(csv), "the sweep's timing sidecar"),
         (partial_path(csv), "the sweep's partial file"),
+        (crate::output::seal_path(&partial_path(csv)), "the seal of the sweep's partial file"),
         (partial_path(&rec), "the sweep's partial spec record"),
         (rec, "the sweep's spec record"),
         (crate::output::lock_path(csv), "the sweep's lock file"),
@@ -420,17 +421,18 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
                 format!("{what}; rerun with --fresh to discard it"),
             ));
         }
+        crate::output::check_seal(&tmp)?;
         scan_partial(r, &tmp, &head_partial, members)?
     } else {
         std::fs::write(&marker, &mark).map_err(|e| Error::io(marker.display(), e))?;
-        std::fs::write(&tmp, format!("{head_partial}\n")).map_err(|e| Error::io(tmp.display(), e))?;
+        drop(crate::output::SealedRows::create(&tmp, format!("{head_partial}\n").as_bytes())?);
         BTreeMap::new()
     };
     summary.resumed_from = done.len() as u64;
     let pending: Vec<u64> = points.iter().copied().filter(|p| !done.contains_key(p)).collect();
     drop(done);
     let total = points.len() as u64;
-    let file = OpenOptions::new().append(true).open(&tmp).map_err(|e| Error::io(tmp.display(), e))?;
+    let file = crate::output::SealedRows::reopen(&tmp)?;
     let sink = Mutex::new((file, summary.resumed_from, 0u64, 0.0f64, 0.0f64));
     let done_count = AtomicU64::new(summary.resumed_from);
     progress(Progress { done: summary.resumed_from, total, sample: None });
@@ -473,7 +475,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         push_num(&mut line, if b.cpu_seconds > 0.0 { b.counts.events as f64 / b.cpu_seconds } else { f64::NAN });
         line.push('\n');
         let mut g = sink.lock().map_err(|_| Error::invalid("sweep", "a worker panicked"))?;
-        g.0.write_all(line.as_bytes()).map_err(|e| Error::io(tmp.display(), e))?;
+        g.0.append(line.as_bytes())?;
         g.1 += 1;
         g.2 += b.counts.events;
         g.3 += b.seconds;
@@ -511,6 +513,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
     std::fs::rename(&rec_tmp, &rec).map_err(|e| Error::io(rec.display(), e))?;
     finalise(&tmp, &rows, &csv, &timing, &head)?;
     let _ = std::fs::remove_file(&tmp);
+    let _ = std::fs::remove_file(crate::output::seal_path(&tmp));
     let _ = std::fs::remove_file(&marker);
     summary.finished = true;
     Ok(summary)
