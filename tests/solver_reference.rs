@@ -6,10 +6,11 @@ mod common;
 use approx::abs_diff_eq;
 use common::{check, parabolic_case, run_case, sine_case, Drive, Tally};
 
-// (A, ω, h, g): Γ from 0.64 (one piece) to 40, the paper's box, a taller box, no gravity, and a
-// fast small drive (Γ = 100, T = 0.063) whose flights cross the gap over ~20 periods, most of
-// them in the band out of both walls' reach that the solver passes without a search
-const SINE_CASES: [(f64, f64, f64, f64); 7] = [
+// (A, ω, h, g): Γ from 0.64 (one piece) to 40, the paper's box, a taller box, no gravity, and
+// fast small drives (Γ = 100, T = 0.063; up to Γ = 3.4·10⁴, T = 8.6·10⁻⁴) whose flights cross
+// the gap over ~20 to hundreds of periods, most of them in the band out of both walls' reach
+// that the solver passes without a search
+const SINE_CASES: [(f64, f64, f64, f64); 9] = [
     (0.3, 8.0, 1.82, 1.0),
     (0.05, 8.0, 1.82, 1.0),
     (0.01, 8.0, 1.82, 1.0),
@@ -17,6 +18,10 @@ const SINE_CASES: [(f64, f64, f64, f64); 7] = [
     (0.1, 20.0, 1.5, 1.0),
     (0.2, 8.0, 1.8, 0.0),
     (0.01, 100.0, 1.8, 1.0),
+    // the A–ζ maps' small-amplitude corner: ω = ζ/A = 1000 and 7300 (ζ = 3, 4.7), flights over
+    // hundreds of periods, within A of a wall for a few windows at each end
+    (0.003, 1000.0, 1.8, 1.0),
+    (6.4e-4, 7300.0, 1.8, 1.0),
 ];
 
 #[test]
@@ -24,7 +29,9 @@ fn sine_solver_matches_reference() {
     let mut total = Tally::default();
     for (i, &(amp, omega, h, g)) in SINE_CASES.iter().enumerate() {
         let (s, c) = sine_case(amp, omega, h, g);
-        let t = run_case(&s, &c, 0x5EED_0000 + i as u64, 1500, 150, 10);
+        // more starts at ω ≥ 1000, where more of them end at the search horizon
+        let starts = if omega >= 1000.0 { 2000 } else { 1500 };
+        let t = run_case(&s, &c, 0x5EED_0000 + i as u64, starts, 150, 10);
         check(&format!("sine A={amp} ω={omega} h={h} g={g}"), &t, 1000);
         total.impacts += t.impacts;
         total.max_rel = total.max_rel.max(t.max_rel);

@@ -487,7 +487,11 @@ fn a_finished_csv_is_held_to_its_spec() {
     let csv = d.join("out/t.csv");
     let before = read(&csv);
     assert!(d.join("out/t.csv.spec").exists());
+    // what a kill at the very end leaves (the marker, the seal) goes with the next rerun
+    std::fs::write(d.join("out/t.csv.spec.partial"), read(&d.join("out/t.csv.spec"))).unwrap();
+    std::fs::write(d.join("out/t.csv.partial.seal"), "").unwrap();
     ok(&sweep(&d, &text, &[]));
+    assert!(!d.join("out/t.csv.spec.partial").exists() && !d.join("out/t.csv.partial.seal").exists());
     for (from, to, key) in [("seed = 3", "seed = 4", "`seed`"), ("periods = 4", "periods = 5", "run.periods")] {
         assert!(text.contains(from), "{from}");
         refused(&sweep(&d, &text.replacen(from, to, 1), &[]), &["out/t.csv", "another", key, "--fresh"]);

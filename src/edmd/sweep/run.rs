@@ -539,7 +539,13 @@ fn check_finished(r: &Resolved, csv: &Path, marker: &Path, mark: &str) -> Result
         )
     };
     if let Ok(old) = std::fs::read_to_string(&rec) {
-        return differs(&old).map_or(Ok(()), |k| Err(refuse(k)));
+        if let Some(k) = differs(&old) {
+            return Err(refuse(k));
+        }
+        // what a kill at the end of the finish left behind (the CSV and its record are whole)
+        let _ = std::fs::remove_file(marker);
+        let _ = std::fs::remove_file(crate::output::seal_path(&partial_path(csv)));
+        return Ok(());
     }
     if let Ok(old) = std::fs::read_to_string(marker) {
         if let Some(k) = differs(&old) {
