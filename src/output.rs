@@ -371,16 +371,22 @@ impl SealedRows {
     /// The file as it is after [`check_seal`] and the rows' own reading, to be appended to: its
     /// seal rewritten for its present length.
     pub fn reopen(path: &Path) -> Result<SealedRows> {
-        let (len, hash) = hash_prefix(path, u64::MAX, &[])?.0;
         let sp = seal_path(path);
-        // the earlier lengths the file still holds (checked by `check_seal`), then its own
+        let marks = match std::fs::read_to_string(&sp) {
+            Ok(old) => seal_marks(&old, &sp, path)?,
+            Err(_) => Vec::new(),
+        };
+        let size = std::fs::metadata(path).map_err(|e| Error::io(path.display(), e))?.len();
+        // `check_seal` has just verified the file up to its last sealed length, where it now
+        // ends; a file without a seal is hashed here
+        let (len, hash) = match marks.iter().rev().find(|m| m.0 == size) {
+            Some(&m) => m,
+            None => hash_prefix(path, u64::MAX, &[])?.0,
+        };
+        // the earlier lengths the file still holds, then its own
         let mut text = String::new();
-        if let Ok(old) = std::fs::read_to_string(&sp) {
-            for (n, h) in seal_marks(&old, &sp, path)? {
-                if n < len {
-                    text.push_str(&format!("{n} {h:016x}\n"));
-                }
-            }
+        for (n, h) in marks.into_iter().filter(|m| m.0 < len) {
+            text.push_str(&format!("{n} {h:016x}\n"));
         }
         text.push_str(&format!("{len} {hash:016x}\n"));
         write_atomic(&sp, text.as_bytes())?;
@@ -465,11 +471,11 @@ fn hash_prefix(path: &Path, limit: u64, at: &[u64]) -> Result<((u64, u64), Vec<u
     let (mut len, mut hash) = (0u64, fnv_start());
     let mut got = Vec::with_capacity(at.len());
     let mut next = at.iter().peekable();
+    // the checksums asked for at length 0, then after each step below
+    while next.next_if(|&&n| n == 0).is_some() {
+        got.push(hash);
+    }
     loop {
-        while next.peek().is_some_and(|&&n| n == len) {
-            got.push(hash);
-            next.next();
-        }
         let k = match r.read(&mut buf) {
             Ok(k) => k,
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
@@ -485,9 +491,8 @@ fn hash_prefix(path: &Path, limit: u64, at: &[u64]) -> Result<((u64, u64), Vec<u
             hash = crate::edmd::checkpoint::fnv1a64_on(hash, &chunk[..step]);
             len += step as u64;
             chunk = &chunk[step..];
-            while next.peek().is_some_and(|&&n| n == len) {
+            while next.next_if(|&&n| n == len).is_some() {
                 got.push(hash);
-                next.next();
             }
         }
     }

@@ -665,15 +665,19 @@ fn a_map_partial_of_a_changed_spec_is_refused_naming_the_key() {
     refused(&t.0, &["map", spec3.to_str().unwrap(), "--out", out.to_str().unwrap()], &["another `ics`", "--fresh"]);
 }
 
-#[test]
-fn edmd_without_resume_never_overwrites_a_run() {
-    let t = Tmp::new("edmd-over");
-    let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/fig5_beta01.toml"))
+/// The Fig. 5 β = 0.1 scene cut to a 12σ box and 3 periods (1 of warm-up), N = 410 left as is.
+fn short_fig5_scene() -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/fig5_beta01.toml"))
         .unwrap()
         .replace("periods = 10000.0", "periods = 3.0")
         .replace("warmup = 2000.0", "warmup = 1.0")
-        .replace("n = 410", "n = 40")
-        .replace("lx = 90.01", "lx = 12.0");
+        .replace("lx = 90.01", "lx = 12.0")
+}
+
+#[test]
+fn edmd_without_resume_never_overwrites_a_run() {
+    let t = Tmp::new("edmd-over");
+    let base = short_fig5_scene().replace("n = 410", "n = 40");
     let spec = t.spec(&base);
     let out = t.path("out");
     let args = ["edmd", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"];
@@ -718,13 +722,8 @@ fn edmd_without_resume_never_overwrites_a_run() {
 fn an_interrupted_run_is_never_taken_for_a_finished_one() {
     use shallowbox::edmd::run::{run_scene, RunOpts};
     let t = Tmp::new("edmd-unfinished");
-    let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/fig5_beta01.toml"))
-        .unwrap()
-        .replace("periods = 10000.0", "periods = 3.0")
-        .replace("warmup = 2000.0", "warmup = 1.0")
-        .replace("checkpoint_every = 500", "checkpoint_every = 1")
-        .replace("n = 410", "n = 40")
-        .replace("lx = 90.01", "lx = 12.0");
+    let base =
+        short_fig5_scene().replace("checkpoint_every = 500", "checkpoint_every = 1").replace("n = 410", "n = 40");
     let long = base.replace("periods = 3.0", "periods = 6.0");
     let reseeded = base.replace("seed = 1", "seed = 2");
     let spec = t.spec(&base);
@@ -785,11 +784,7 @@ fn an_interrupted_run_is_never_taken_for_a_finished_one() {
 #[test]
 fn undefined_measures_are_empty_not_zero() {
     let t = Tmp::new("undefined");
-    let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/fig5_beta01.toml"))
-        .unwrap()
-        .replace("periods = 10000.0", "periods = 3.0")
-        .replace("warmup = 2000.0", "warmup = 1.0")
-        .replace("lx = 90.01", "lx = 12.0");
+    let base = short_fig5_scene();
     for (n, a1_defined) in [(1usize, false), (30, true)] {
         let spec = t.spec(&base.replace("n = 410", &format!("n = {n}")));
         let out = t.path(&format!("out{n}"));

@@ -58,13 +58,15 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
     // end) has nothing to continue from; one with a checkpoint is decided by `run_scene`: left
     // as it is when at its last sample and the scene is unchanged (its summary holds the run's
     // own timings), extended by a longer run.periods, refused by name on any other change
+    let finished =
+        || say!("{} holds a finished run (summary.json): nothing to resume; --fresh starts over", out.display());
     if a.resume && out.join("summary.json").exists() && !out.join("checkpoint.bin").exists() {
-        say!("{} holds a finished run (summary.json): nothing to resume; --fresh starts over", out.display());
+        finished();
         return Ok(());
     }
     let s = run_scene(&a.scene, &RunOpts { out: out.clone(), resume: a.resume, progress: !a.quiet, stop_after: None })?;
     if s.untouched {
-        say!("{} holds a finished run (summary.json): nothing to resume; --fresh starts over", out.display());
+        finished();
         return Ok(());
     }
     say!(
