@@ -484,14 +484,15 @@ fn classify_json_reports_exponents_with_errors() {
 }
 
 /// A chaotic transient resolved by the confirmation run: at parabolic β = 0.1, A = 0.111875σ,
-/// ζ = 1.45 (h = 1.8σ, r_n = 0.8) the initial condition of seed 2, index 1 looks chaotic at the
-/// 450-impact probe but lands on a period-T orbit after about 3500 impacts. Checked by the test's
+/// ζ = 1.45 (h = 1.8σ, r_n = 0.8) the initial condition of seed 5, index 0 looks chaotic at the
+/// 450-impact probe but lands on a period-T orbit within the 16000-impact confirmation (its
+/// classification ends after 9356 impacts). Checked by the test's
 /// own iteration: after 20000 impacts the post-impact states repeat with 2 impacts per period.
 #[test]
 fn confirmation_run_resolves_a_chaotic_transient() {
     use shallowbox::map::classify::{classify_from, initial_state};
     let s = ParabolicSolver::new(Parabolic::new(0.111875, 1.45 / 0.111875, 0.1), Column::new(1.8, 1.0));
-    let st = initial_state(&s, 2, 1);
+    let st = initial_state(&s, 5, 0);
     let quick = classify_from(&s, 0.8, st, &ClassifyParams::default());
     assert_eq!(quick.regime, Regime::Chaotic);
     let o = classify_from(&s, 0.8, st, &ClassifyParams { confirm: 16_000, ..Default::default() });

@@ -646,3 +646,43 @@ fn sine_search_never_runs_out_of_steps() {
         assert_eq!(b.unconverged, 0, "A={amp} ω={omega} r_n={rn}: {impacts} impacts");
     }
 }
+
+/// A long free flight under the parabolic drive follows the lab-frame parabola z₀ + v₀t − gt²/2
+/// however many periods it spans: its error is that of at most two periods' arcs (the first
+/// period start's state is the sum of the arcs' increments, later ones come from the flight's
+/// start), not one that grows with the periods. Over the maps' range at extreme β (A from
+/// 6·10⁻⁴σ, ω = ζ/A up to ~8000, so up to ~1300 periods in a unit of time); before, the sum of
+/// the arcs' rounded increments drifted by up to ~10⁻¹¹ per period, 9·10⁻⁹ over the unit.
+#[test]
+fn long_parabolic_flights_keep_to_the_lab_parabola() {
+    let g = 1.0;
+    let mut worst: f64 = 0.0;
+    for &beta in &[0.01, 0.05, 0.5, 0.95, 0.99] {
+        for &amp in &[6.38e-4, 3e-3, 0.02, 0.3] {
+            for &zeta in &[0.7, 2.3, 4.69] {
+                let s = parab(amp, zeta / amp, beta);
+                let period = s.period();
+                // the drift of one period's arcs is at most ~ their largest acceleration times
+                // an ulp of the period at each of the four ends, for the first and last periods,
+                // plus round-off of a few ulps of the speeds involved (the wall's up to
+                // accel_bound·T/2 in the wall frame)
+                let swing = s.accel_bound() * period;
+                let bound = 8.0 * swing * f64::EPSILON + 32.0 * f64::EPSILON * (1.0 + swing);
+                for k in 0..4 {
+                    let tau = period * (0.137 + 0.21 * k as f64);
+                    let (z0, v0) = (0.05, 0.3);
+                    let mut st = s.state_at(PhaseTime { n: 0, tau }, z0, v0);
+                    s.advance(&mut st, 1.0);
+                    let (z, v) = s.lab(&st);
+                    let (dz, dv) = ((z - (z0 + v0 - 0.5 * g)).abs(), (v - (v0 - g)).abs());
+                    assert!(
+                        dv <= bound && dz <= bound,
+                        "β {beta}, A {amp}, ζ {zeta}, τ₀ {tau}: |Δv| {dv:e}, |Δz| {dz:e} > {bound:e}"
+                    );
+                    worst = worst.max(dv / bound);
+                }
+            }
+        }
+    }
+    assert!(worst > 0.0);
+}

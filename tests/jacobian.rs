@@ -275,7 +275,8 @@ fn jacobian_matches_central_differences_of_the_solvers() {
     for &beta in &[0.2, 0.5, 0.8] {
         for &(amp, omega, h) in &[(0.1, 20.0, 1.8), (0.3, 8.0, 1.82), (0.15, 20.0, 1.8), (0.05, 40.0, 1.8)] {
             let s = parab(amp, omega, beta, h);
-            let mut b = bouncer(s.clone(), rn, 0.1, 0.0);
+            // thrown up at 0.5: from rest at A = 0.05σ, ω = 40 the grain sticks within 600 impacts
+            let mut b = bouncer(s.clone(), rn, 0.1, 0.5);
             skip(&mut b, 500);
             let orbit = impacts(&mut b, 400);
             run(

@@ -23,6 +23,28 @@ impl ParabolicSolver {
     }
 }
 
+impl ParabolicSolver {
+    /// At a period start crossed in flight, from the second one on: the state is the lab-frame
+    /// parabola from the flight's start (y0, u0 at phase tau0; the wall is at its top and at
+    /// rest at every period start), `crossed` period starts in. The sum of the arcs' increments
+    /// rounds their ends and accelerations, which do not add up to −gT exactly: it drifted by up
+    /// to ~10⁻¹¹ per period at β near 0 or 1, an error that grew with the periods a flight
+    /// spans (hundreds at small A and large ω); now at most one period's worth enters before
+    /// the first period start and one after the last. `lim`: y is kept in [−lim, lim] (d in a
+    /// flight, which never leaves the gap; ∞ in `advance`).
+    #[cold]
+    #[inline(never)]
+    fn lab_from_start(&self, st: &mut VState, (y0, u0, tau0): (f64, f64, f64), crossed: u32, lim: f64) {
+        let (g, period) = (self.col.g, self.bounds[4]);
+        // lab frame at the start, relative to the wall's height at a period start
+        let v0 = u0 + self.wall.velocity(tau0);
+        let z0 = y0 + (self.wall.offset(tau0) - self.wall.offset(0.0));
+        let t = (period - tau0) + (crossed as f64 - 1.0) * period;
+        st.u = v0 - g * t - self.wall.velocity(0.0);
+        st.y = (z0 + t * (v0 - 0.5 * g * t)).clamp(-lim, lim);
+    }
+}
+
 impl Solver for ParabolicSolver {
     fn period(&self) -> f64 {
         self.bounds[4]
@@ -69,6 +91,8 @@ impl Solver for ParabolicSolver {
     fn flight(&self, st: &mut VState, horizon: f64) -> Flight {
         let d = self.col.d;
         let mut left = horizon;
+        let start = (st.y, st.u, st.t.tau);
+        let mut crossed = 0u32;
         loop {
             let k = st.piece;
             let a = self.rel[k];
@@ -91,6 +115,12 @@ impl Solver for ParabolicSolver {
             st.u = u + a * s_max;
             if s_max >= span {
                 next_piece(self, st);
+                if k == 3 {
+                    crossed += 1;
+                    if crossed >= 2 {
+                        self.lab_from_start(st, start, crossed, d);
+                    }
+                }
                 left -= span;
                 if left <= 0.0 {
                     return Flight::Horizon;
@@ -104,6 +134,8 @@ impl Solver for ParabolicSolver {
 
     fn advance(&self, st: &mut VState, dt: f64) {
         let mut left = dt;
+        let start = (st.y, st.u, st.t.tau);
+        let mut crossed = 0u32;
         loop {
             let k = st.piece;
             let a = self.rel[k];
@@ -113,6 +145,12 @@ impl Solver for ParabolicSolver {
             st.u += a * s;
             if s >= span {
                 next_piece(self, st);
+                if k == 3 {
+                    crossed += 1;
+                    if crossed >= 2 {
+                        self.lab_from_start(st, start, crossed, f64::INFINITY);
+                    }
+                }
                 left -= span;
                 if left <= 0.0 {
                     return;
