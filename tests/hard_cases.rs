@@ -647,8 +647,8 @@ fn sine_search_never_runs_out_of_steps() {
     }
 }
 
-/// A long free flight under the parabolic drive follows the lab-frame parabola z₀ + v₀t − gt²/2
-/// however many periods it spans: its error is that of at most two periods' arcs (the first
+/// A long free flight under the parabolic drive, advanced or searched for impacts, follows the
+/// lab-frame parabola z₀ + v₀t − gt²/2 however many periods it spans: its error is that of at most two periods' arcs (the first
 /// period start's state is the sum of the arcs' increments, later ones come from the flight's
 /// start), not one that grows with the periods. Over the maps' range at extreme β (A from
 /// 6·10⁻⁴σ, ω = ζ/A up to ~8000, so up to ~1300 periods in a unit of time); before, the sum of
@@ -671,7 +671,8 @@ fn long_parabolic_flights_keep_to_the_lab_parabola() {
                 for k in 0..4 {
                     let tau = period * (0.137 + 0.21 * k as f64);
                     let (z0, v0) = (0.05, 0.3);
-                    let mut st = s.state_at(PhaseTime { n: 0, tau }, z0, v0);
+                    let start = s.state_at(PhaseTime { n: 0, tau }, z0, v0);
+                    let mut st = start;
                     s.advance(&mut st, 1.0);
                     let (z, v) = s.lab(&st);
                     let (dz, dv) = ((z - (z0 + v0 - 0.5 * g)).abs(), (v - (v0 - g)).abs());
@@ -680,6 +681,19 @@ fn long_parabolic_flights_keep_to_the_lab_parabola() {
                         "β {beta}, A {amp}, ζ {zeta}, τ₀ {tau}: |Δv| {dv:e}, |Δz| {dz:e} > {bound:e}"
                     );
                     worst = worst.max(dv / bound);
+                    // the impact search over the same unit of time: the grain stays between
+                    // z = −0.15σ and 0.095σ, clear of walls that move by at most 2A ≤ 0.04σ
+                    if amp <= 0.02 {
+                        let mut st = start;
+                        let f = s.flight(&mut st, 1.0);
+                        assert_eq!(f, Flight::Horizon, "β {beta}, A {amp}, ζ {zeta}: a wall was hit");
+                        let (z, v) = s.lab(&st);
+                        let (dz, dv) = ((z - (z0 + v0 - 0.5 * g)).abs(), (v - (v0 - g)).abs());
+                        assert!(
+                            dv <= bound && dz <= bound,
+                            "flight: β {beta}, A {amp}, ζ {zeta}, τ₀ {tau}: |Δv| {dv:e}, |Δz| {dz:e} > {bound:e}"
+                        );
+                    }
                 }
             }
         }

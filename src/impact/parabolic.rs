@@ -43,6 +43,72 @@ impl ParabolicSolver {
         st.u = v0 - g * t - self.wall.velocity(0.0);
         st.y = (z0 + t * (v0 - 0.5 * g * t)).clamp(-lim, lim);
     }
+
+    /// The rest of a flight that has reached its second period start (`st` there, `left` of
+    /// the horizon remaining; `start`: y, u, tau at the flight's start, in period `n0`): the
+    /// arcs, with the lab-frame parabola at every period start. Out of `flight`'s loop, which
+    /// stays that of the short flights.
+    #[cold]
+    #[inline(never)]
+    fn long_flight(&self, st: &mut VState, left: f64, start: (f64, f64, f64), n0: i64) -> Flight {
+        self.lab_from_start(st, start, (st.t.n - n0) as u32, self.col.d);
+        if left <= 0.0 {
+            return Flight::Horizon;
+        }
+        self.arcs::<true>(st, left, start, n0).unwrap_or(Flight::Horizon)
+    }
+
+    /// A flight arc by arc over `left`. `LONG`: at every period start the state is the
+    /// lab-frame parabola from `start` (in period `n0`). Else `Err` with the horizon left at
+    /// the flight's second period start, for `long_flight` to go on from.
+    #[inline(always)]
+    fn arcs<const LONG: bool>(
+        &self,
+        st: &mut VState,
+        mut left: f64,
+        start: (f64, f64, f64),
+        n0: i64,
+    ) -> Result<Flight, f64> {
+        let d = self.col.d;
+        loop {
+            let k = st.piece;
+            let a = self.rel[k];
+            let end = self.bounds[k + 1];
+            let span = (end - st.t.tau).max(0.0);
+            let s_max = if span < left { span } else { left };
+            let (y, u) = (st.y, st.u);
+            if let Some((s, side)) = first_wall_contact(y, u, a, d, s_max) {
+                let u_in = u + a * s;
+                st.y = if side == Side::Bottom { -d } else { d };
+                st.u = u_in;
+                if s >= span {
+                    next_piece(self, st);
+                } else {
+                    step_within(self, st, s);
+                }
+                return Ok(Flight::Impact { side, u_in });
+            }
+            st.y = (y + s_max * (u + 0.5 * a * s_max)).clamp(-d, d);
+            st.u = u + a * s_max;
+            if s_max >= span {
+                next_piece(self, st);
+                left -= span;
+                if k == 3 && st.t.n - n0 >= 2 {
+                    if LONG {
+                        self.lab_from_start(st, start, (st.t.n - n0) as u32, d);
+                    } else {
+                        return Err(left);
+                    }
+                }
+                if left <= 0.0 {
+                    return Ok(Flight::Horizon);
+                }
+            } else {
+                step_within(self, st, s_max);
+                return Ok(Flight::Horizon);
+            }
+        }
+    }
 }
 
 impl Solver for ParabolicSolver {
@@ -89,46 +155,10 @@ impl Solver for ParabolicSolver {
 
     #[inline]
     fn flight(&self, st: &mut VState, horizon: f64) -> Flight {
-        let d = self.col.d;
-        let mut left = horizon;
-        let start = (st.y, st.u, st.t.tau);
-        let mut crossed = 0u32;
-        loop {
-            let k = st.piece;
-            let a = self.rel[k];
-            let end = self.bounds[k + 1];
-            let span = (end - st.t.tau).max(0.0);
-            let s_max = if span < left { span } else { left };
-            let (y, u) = (st.y, st.u);
-            if let Some((s, side)) = first_wall_contact(y, u, a, d, s_max) {
-                let u_in = u + a * s;
-                st.y = if side == Side::Bottom { -d } else { d };
-                st.u = u_in;
-                if s >= span {
-                    next_piece(self, st);
-                } else {
-                    step_within(self, st, s);
-                }
-                return Flight::Impact { side, u_in };
-            }
-            st.y = (y + s_max * (u + 0.5 * a * s_max)).clamp(-d, d);
-            st.u = u + a * s_max;
-            if s_max >= span {
-                next_piece(self, st);
-                if k == 3 {
-                    crossed += 1;
-                    if crossed >= 2 {
-                        self.lab_from_start(st, start, crossed, d);
-                    }
-                }
-                left -= span;
-                if left <= 0.0 {
-                    return Flight::Horizon;
-                }
-            } else {
-                step_within(self, st, s_max);
-                return Flight::Horizon;
-            }
+        let (start, n0) = ((st.y, st.u, st.t.tau), st.t.n);
+        match self.arcs::<false>(st, horizon, start, n0) {
+            Ok(f) => f,
+            Err(left) => self.long_flight(st, left, start, n0),
         }
     }
 
