@@ -23,6 +23,24 @@ impl ParabolicSolver {
     }
 }
 
+/// A flight's start, for the lab-frame parabola of its long flights. y and u are kept apart (and
+/// the layout fixed): copied as one 16-byte pair, they would wait on the two 8-byte stores that
+/// ended the last flight (a failed store forwarding, 10% of the bench point's time).
+#[derive(Debug, Clone, Copy)]
+#[repr(C)]
+struct Start {
+    y: f64,
+    tau: f64,
+    u: f64,
+}
+
+impl Start {
+    #[inline(always)]
+    fn of(st: &VState) -> Self {
+        Start { y: st.y, tau: st.t.tau, u: st.u }
+    }
+}
+
 impl ParabolicSolver {
     /// At a period start crossed in flight, from the second one on: the state is the lab-frame
     /// parabola from the flight's start (y0, u0 at phase tau0; the wall is at its top and at
@@ -34,7 +52,8 @@ impl ParabolicSolver {
     /// flight, which never leaves the gap; ∞ in `advance`).
     #[cold]
     #[inline(never)]
-    fn lab_from_start(&self, st: &mut VState, (y0, u0, tau0): (f64, f64, f64), crossed: u32, lim: f64) {
+    fn lab_from_start(&self, st: &mut VState, start: Start, crossed: u32, lim: f64) {
+        let Start { y: y0, tau: tau0, u: u0 } = start;
         let (g, period) = (self.col.g, self.bounds[4]);
         // lab frame at the start, relative to the wall's height at a period start
         let v0 = u0 + self.wall.velocity(tau0);
@@ -45,12 +64,12 @@ impl ParabolicSolver {
     }
 
     /// The rest of a flight that has reached its second period start (`st` there, `left` of
-    /// the horizon remaining; `start`: y, u, tau at the flight's start, in period `n0`): the
+    /// the horizon remaining; `start`: the flight's start, in period `n0`): the
     /// arcs, with the lab-frame parabola at every period start. Out of `flight`'s loop, which
     /// stays that of the short flights.
     #[cold]
     #[inline(never)]
-    fn long_flight(&self, st: &mut VState, left: f64, start: (f64, f64, f64), n0: i64) -> Flight {
+    fn long_flight(&self, st: &mut VState, left: f64, start: Start, n0: i64) -> Flight {
         self.lab_from_start(st, start, (st.t.n - n0) as u32, self.col.d);
         if left <= 0.0 {
             return Flight::Horizon;
@@ -62,13 +81,7 @@ impl ParabolicSolver {
     /// lab-frame parabola from `start` (in period `n0`). Else `Err` with the horizon left at
     /// the flight's second period start, for `long_flight` to go on from.
     #[inline(always)]
-    fn arcs<const LONG: bool>(
-        &self,
-        st: &mut VState,
-        mut left: f64,
-        start: (f64, f64, f64),
-        n0: i64,
-    ) -> Result<Flight, f64> {
+    fn arcs<const LONG: bool>(&self, st: &mut VState, mut left: f64, start: Start, n0: i64) -> Result<Flight, f64> {
         let d = self.col.d;
         loop {
             let k = st.piece;
@@ -155,7 +168,7 @@ impl Solver for ParabolicSolver {
 
     #[inline]
     fn flight(&self, st: &mut VState, horizon: f64) -> Flight {
-        let (start, n0) = ((st.y, st.u, st.t.tau), st.t.n);
+        let (start, n0) = (Start::of(st), st.t.n);
         match self.arcs::<false>(st, horizon, start, n0) {
             Ok(f) => f,
             Err(left) => self.long_flight(st, left, start, n0),
@@ -164,7 +177,7 @@ impl Solver for ParabolicSolver {
 
     fn advance(&self, st: &mut VState, dt: f64) {
         let mut left = dt;
-        let start = (st.y, st.u, st.t.tau);
+        let start = Start::of(st);
         let mut crossed = 0u32;
         loop {
             let k = st.piece;
