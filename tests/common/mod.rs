@@ -1,12 +1,15 @@
 //! Independent slow reference for the first wall impact, written from MODEL.md's formulas only
 //! (no call into the crate's wall motions or solvers), shared by the solver tests.
 #![allow(dead_code)]
+// `!(err <= tol)` on purpose: a NaN fails the checks (as in the crate)
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use shallowbox::impact::{Column, Flight, ParabolicSolver, SineSolver, Solver, VState};
 use shallowbox::time::PhaseTime;
 use shallowbox::wall::{Parabolic, Side, Sine};
 use std::f64::consts::PI;
+use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Which wall, for the reference (kept apart from the crate's `Side` on purpose).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -20,8 +23,52 @@ pub enum Wall {
 pub enum Drive {
     /// α = cos ωt.
     Sine { amp: f64, omega: f64 },
-    /// The four arcs of MODEL.md's table, literally.
+    /// The four arcs of MODEL.md's table (arc k from τ_k to τ_{k+1}: 0, βT/2, βT, (1+β)T/2, T).
     Parabolic { amp: f64, omega: f64, beta: f64 },
+}
+
+/// a + b = s + e exactly (Knuth's two-sum).
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bb = s - a;
+    (s, (a - (s - bb)) + (b - bb))
+}
+
+/// a = hi + lo exactly with hi on 26 significant bits (Veltkamp's split).
+fn split(a: f64) -> (f64, f64) {
+    let c = 134_217_729.0 * a; // 2²⁷ + 1
+    let hi = c - (c - a);
+    (hi, a - hi)
+}
+
+/// a·b = p + e exactly (Dekker's product, from the halves' four exact products).
+fn two_prod(a: f64, b: f64) -> (f64, f64) {
+    let p = a * b;
+    let ((ah, al), (bh, bl)) = (split(a), split(b));
+    (p, ((ah * bh - p) + ah * bl + al * bh) + al * bl)
+}
+
+/// Σ terms with the rounding errors of the running sum carried along (Ogita–Rump–Oishi Sum2):
+/// within ε/2 of the exact sum relative, plus ~n²ε² Σ|terms| (~10⁻²⁹ for the phases here).
+fn exact_sum(terms: &[f64]) -> f64 {
+    let (mut s, mut c) = (0.0, 0.0);
+    for &t in terms {
+        let (s1, e) = two_sum(s, t);
+        s = s1;
+        c += e;
+    }
+    s + c
+}
+
+/// Where an instant falls among the parabolic arcs: arc `k`, its signed distance `x` from the
+/// arc's extremum (τ = 0, βT, βT, T for arcs 0..3), the length `l` of the half-period the arc
+/// belongs to (βT for arcs 0, 1, (1−β)T for arcs 2, 3) and the time `to_end` to the arc's end.
+#[derive(Debug, Clone, Copy)]
+pub struct ArcPoint {
+    pub k: usize,
+    pub x: f64,
+    pub l: f64,
+    pub to_end: f64,
 }
 
 impl Drive {
@@ -38,30 +85,96 @@ impl Drive {
 
     /// (A α(t), A α′(t)) for any t ≥ 0.
     pub fn wall(&self, t: f64) -> (f64, f64) {
+        self.wall_after(t, 0.0)
+    }
+
+    /// (A α, A α′) at t0 + s. For the parabolic arcs the sum, the reduction to a phase and the
+    /// distance from the arc's extremum are taken without rounding (below), so that the value
+    /// keeps its relative precision on the short arcs of β near 0 or 1, where |α′| ~ 4/(βT)
+    /// or 4/((1−β)T) turns any rounding of the time into a large error of the position.
+    pub fn wall_after(&self, t0: f64, s: f64) -> (f64, f64) {
         match *self {
             Drive::Sine { amp, omega } => {
-                let (s, c) = (omega * t).sin_cos();
-                (amp * c, -amp * omega * s)
+                let (sn, c) = (omega * (t0 + s)).sin_cos();
+                (amp * c, -amp * omega * sn)
             }
-            Drive::Parabolic { amp, omega, beta } => {
-                let tp = 2.0 * PI / omega;
-                let tau = t - (t / tp).floor() * tp;
-                let (b, c) = (beta * tp, (1.0 - beta) * tp);
-                // MODEL.md's table, α and its derivative arc by arc
-                let (a, da) = if tau <= b / 2.0 {
-                    ((b * b - 4.0 * tau * tau) / (b * b), -8.0 * tau / (b * b))
-                } else if tau <= b {
-                    ((2.0 * tau - b) * (2.0 * tau - 3.0 * b) / (b * b), (8.0 * tau - 8.0 * b) / (b * b))
-                } else if tau <= (1.0 + beta) * tp / 2.0 {
-                    let (p, q) = (2.0 * tau + (1.0 - 3.0 * beta) * tp, 2.0 * tau - (1.0 + beta) * tp);
-                    (p * q / (c * c), (2.0 * q + 2.0 * p) / (c * c))
-                } else {
-                    let (p, q) = (2.0 * tau - (3.0 - beta) * tp, (1.0 + beta) * tp - 2.0 * tau);
-                    (p * q / (c * c), (2.0 * q - 2.0 * p) / (c * c))
-                };
+            Drive::Parabolic { amp, .. } => {
+                let ArcPoint { k, x, l, .. } = self.arc_after(t0, s);
+                // MODEL.md's table in the distance x from each arc's extremum, with b = βT and
+                // c = (1−β)T: arc 0, τ = x: (b² − 4τ²)/b² = (b − 2x)(b + 2x)/b²; arc 1,
+                // τ = b + x: (2τ − b)(2τ − 3b)/b² = −(b − 2x)(b + 2x)/b²; arc 2, τ = b + x:
+                // (2τ + (1−3β)T)(2τ − (1+β)T)/c² = −(c − 2x)(c + 2x)/c²; arc 3, τ = T + x:
+                // (2τ − (3−β)T)((1+β)T − 2τ)/c² = (c − 2x)(c + 2x)/c². Each factor is a
+                // difference of at most 2l with x exact, so α is good to a few ε absolute.
+                let sign = if k == 0 || k == 3 { 1.0 } else { -1.0 };
+                let a = sign * (l - 2.0 * x) * (l + 2.0 * x) / (l * l);
+                let da = -sign * 8.0 * x / (l * l);
                 (amp * a, amp * da)
             }
         }
+    }
+
+    /// The arc holding t0 + s ≥ 0 (parabolic drive only). T = 2π/ω is taken as the period (the
+    /// value the crate uses too); βT = bh + bl and n·T = ph + pl (n the period count) are split
+    /// into pairs of f64, so the distances from the extrema and ends are exact sums of f64 terms.
+    /// The arc is chosen by comparisons rounded to an ulp: next to a joint either neighbour is
+    /// then taken, and both agree there to ½|Δα″| ulp² (α is C¹), far below any rounding.
+    pub fn arc_after(&self, t0: f64, s: f64) -> ArcPoint {
+        let (tp, bh, bl, c) = self.arcs_split();
+        // n·T = n·th + n·tl, both products exact (th, tl on 26 bits) while n < 2²⁶
+        let (th, tl) = split(tp);
+        let phase = |n: f64| {
+            let (ph, pl) = (n * th, n * tl);
+            (exact_sum(&[t0, s, -ph, -pl]), ph, pl)
+        };
+        // t0 + s ≥ 0: truncation is the floor
+        let mut n = ((t0 + s) / tp) as i64 as f64;
+        assert!(n < 6.7e7, "arc_after: {n} periods on");
+        let (mut tau, mut ph, mut pl) = phase(n);
+        if tau < 0.0 {
+            n -= 1.0;
+            (tau, ph, pl) = phase(n);
+        } else if tau >= tp {
+            n += 1.0;
+            (tau, ph, pl) = phase(n);
+        }
+        // t0 + s − n·T − (ch + cl), exactly summed
+        let from = |ch: f64, cl: f64| exact_sum(&[t0, s, -ph, -pl, -ch, -cl]);
+        if tau < 0.5 * bh {
+            ArcPoint { k: 0, x: tau, l: bh, to_end: -from(0.5 * bh, 0.5 * bl) }
+        } else if tau < bh {
+            let x = from(bh, bl);
+            ArcPoint { k: 1, x, l: bh, to_end: -x }
+        } else if tau < 0.5 * (tp + bh) {
+            // the end (T + βT)/2: T/2 and the two halves of βT, exact
+            let to_end = -exact_sum(&[t0, s, -ph, -pl, -0.5 * tp, -0.5 * bh, -0.5 * bl]);
+            ArcPoint { k: 2, x: from(bh, bl), l: c, to_end }
+        } else {
+            let x = from(tp, 0.0);
+            ArcPoint { k: 3, x, l: c, to_end: -x }
+        }
+    }
+
+    /// The parabolic drive's half-periods (βT, (1−β)T), as `arc_after` takes them: the
+    /// lengths l of arcs 0, 1 and of arcs 2, 3 (each arc is l/2 long).
+    pub fn half_periods(&self) -> (f64, f64) {
+        let (_, bh, _, c) = self.arcs_split();
+        (bh, c)
+    }
+
+    /// T = 2π/ω, βT = bh + bl exactly, and (1−β)T = T − βT rounded once.
+    fn arcs_split(&self) -> (f64, f64, f64, f64) {
+        let Drive::Parabolic { omega, beta, .. } = *self else { panic!("not a parabolic drive") };
+        let tp = 2.0 * PI / omega;
+        let (bh, bl) = two_prod(beta, tp);
+        (tp, bh, bl, exact_sum(&[tp, -bh, -bl]))
+    }
+
+    /// A α″ on arc k of the parabolic drive whose half-period length is l: ∓8A/l² (arcs 0, 3
+    /// about the top, 1, 2 about the bottom).
+    pub fn arc_accel(&self, k: usize, l: f64) -> f64 {
+        let sign = if k == 0 || k == 3 { -1.0 } else { 1.0 };
+        sign * 8.0 * self.amp() / (l * l)
     }
 
     /// max |A α″|: Aω² for the sine, 8A/(min(β, 1−β) T)² for the parabolic arcs.
@@ -74,17 +187,15 @@ impl Drive {
             }
         }
     }
-}
 
-/// A grain in flight from lab height z0 and velocity v0 at time t0, half-gap d, gravity g.
-#[derive(Debug, Clone, Copy)]
-pub struct Problem {
-    pub drive: Drive,
-    pub d: f64,
-    pub g: f64,
-    pub t0: f64,
-    pub z0: f64,
-    pub v0: f64,
+    /// max |A α′|: Aω for the sine, 4A/(min(β, 1−β) T) for the parabolic arcs (8A|x|/l² with
+    /// |x| ≤ l/2).
+    pub fn speed_bound(&self) -> f64 {
+        match *self {
+            Drive::Sine { amp, omega } => amp * omega,
+            Drive::Parabolic { amp, omega, beta } => 4.0 * amp / (beta.min(1.0 - beta) * 2.0 * PI / omega),
+        }
+    }
 }
 
 /// What the reference concluded.
@@ -99,136 +210,205 @@ pub enum RefOutcome {
     Ambiguous,
 }
 
-impl Problem {
-    /// Gap to `wall` and its slope after s: bottom z − Aα + d, top d + Aα − z (MODEL.md:
-    /// centre in [Z₋ + ½, Z₊ − ½], z(s) = z0 + v0 s − g s²/2).
-    pub fn gap(&self, wall: Wall, s: f64) -> (f64, f64) {
-        let z = self.z0 + self.v0 * s - 0.5 * self.g * s * s;
-        let v = self.v0 - self.g * s;
-        let (w, wv) = self.drive.wall(self.t0 + s);
-        match wall {
-            Wall::Bottom => (z - w + self.d, v - wv),
-            Wall::Top => (self.d + w - z, wv - v),
-        }
-    }
-
-    /// Bound M on |gap″| = |−g − Aα″|: g + max |Aα″| (the gap is C¹ with M-Lipschitz slope,
-    /// also across the parabolic joints).
-    pub fn curvature_bound(&self) -> f64 {
-        self.g + self.drive.accel_bound()
-    }
-
-    /// Magnitude of the terms the gap is summed from after s.
-    pub fn scale(&self, s: f64) -> f64 {
-        self.z0.abs() + (self.v0 * s).abs() + 0.5 * self.g * s * s + self.drive.amp() + self.d
-    }
-
-    /// Earliest contact with either wall in (0, horizon]. `leaving`: the grain starts on that
-    /// wall moving away from it (its contact at s = 0 is the one just left and never counts).
-    pub fn first_impact(&self, horizon: f64, leaving: Option<Wall>) -> RefOutcome {
-        let mut best: Option<(Wall, f64, f64)> = None;
-        let mut end = horizon;
-        for wall in [Wall::Bottom, Wall::Top] {
-            match self.first_root(wall, end, leaving == Some(wall)) {
-                Root::Found(s, rate) => {
-                    best = Some((wall, s, rate));
-                    end = s;
-                }
-                Root::None => {}
-                Root::Ambiguous => return RefOutcome::Ambiguous,
-            }
-        }
-        match best {
-            Some((wall, s, rate)) => RefOutcome::Hit { wall, s, rate, scale: self.scale(s) },
-            None => RefOutcome::Miss,
-        }
-    }
-
-    // Dense sampling made rigorous by the curvature bound M ≥ |f″| (f the gap):
-    // on a cell [a, b] of width h with f(a), f(b) > 0 there is no root if
-    //   (i)  min(f(a), f(b)) > M h²/8  (f lies above its chord minus M h²/8), or
-    //   (ii) f′(a) ≥ M h (f′ ≥ 0 on the cell, so f ≥ f(a)), or
-    //   (iii) f′(b) ≤ −M h (f′ ≤ 0 on the cell, so f ≥ f(b));
-    // a cell with f(a) > 0 ≥ f(b) and f′(a) + M h < 0 has f strictly decreasing, so its root is
-    // unique and bisection finds it to the last bit. Any other cell is halved, left half first,
-    // so the first root is never passed; a cell narrower than `H_MIN` that none of these tests
-    // decides is a tangency within ~M H_MIN² of zero and is reported as ambiguous.
-    fn first_root(&self, wall: Wall, horizon: f64, leaving: bool) -> Root {
-        let m = self.curvature_bound();
-        let mut a = 0.0;
-        let (mut fa, mut fpa) = self.gap(wall, 0.0);
-        if leaving {
-            // f(0) = 0, f′(0) > 0: f(s) ≥ f′(0) s − M s²/2 ≥ f′(0) s / 2 > 0 on (0, f′(0)/M]
-            assert!(fpa > 0.0, "a leaving start must move away from its wall");
-            a = fpa / m;
-            if a >= horizon {
-                return Root::None;
-            }
-            (fa, fpa) = self.gap(wall, a);
-            assert!(fa > 0.0, "gap {fa} after leaving: too close to round-off");
-        } else {
-            assert!(fa > 0.0, "the reference starts strictly inside the box");
-        }
-        let cell = (0.02 * self.drive.period()).min(0.01);
-        while a < horizon {
-            let b = (a + cell).min(horizon);
-            let (fb, fpb) = self.gap(wall, b);
-            match self.cell(wall, m, a, b, fa, fpa, fb, fpb) {
-                Root::None => {}
-                r => return r,
-            }
-            (a, fa, fpa) = (b, fb, fpb);
-        }
-        Root::None
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn cell(&self, wall: Wall, m: f64, a: f64, b: f64, fa: f64, fpa: f64, fb: f64, fpb: f64) -> Root {
-        let h = b - a;
-        if fb > 0.0 && (fa.min(fb) > 0.125 * m * h * h || fpa >= m * h || fpb <= -m * h) {
-            return Root::None;
-        }
-        if fb <= 0.0 && fpa + m * h < 0.0 {
-            return self.bisect(wall, a, b);
-        }
-        if h < H_MIN {
-            return Root::Ambiguous;
-        }
-        let c = a + 0.5 * h;
-        let (fc, fpc) = self.gap(wall, c);
-        if fc <= 0.0 {
-            return self.cell(wall, m, a, c, fa, fpa, fc, fpc);
-        }
-        match self.cell(wall, m, a, c, fa, fpa, fc, fpc) {
-            Root::None => self.cell(wall, m, c, b, fc, fpc, fb, fpb),
-            r => r,
-        }
-    }
-
-    fn bisect(&self, wall: Wall, mut lo: f64, mut hi: f64) -> Root {
-        loop {
-            let mid = lo + 0.5 * (hi - lo);
-            if mid <= lo || mid >= hi {
-                break;
-            }
-            if self.gap(wall, mid).0 > 0.0 {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        let s = 0.5 * (lo + hi);
-        Root::Found(s, self.gap(wall, s).1)
+/// A grain's gap to each wall over its flight, as the reference's root search sees it.
+pub trait Gap {
+    /// Gap to `wall` after s and its slope.
+    fn gap(&self, wall: Wall, s: f64) -> (f64, f64);
+    /// Bound M on |gap″| (the gap is C¹ with M-Lipschitz slope, also across the parabolic joints).
+    fn curvature_bound(&self) -> f64;
+    /// Magnitude of the terms the gap after s is summed from (its rounding is a few ε of it).
+    fn scale(&self, s: f64) -> f64;
+    /// The drive's period (the search samples the gap every fiftieth of it, or 0.01 if shorter).
+    fn period(&self) -> f64;
+    /// For a start on `wall` moving away from it: a time s₁ > 0 with the gap positive on
+    /// (0, s₁], from which the search may start. By default f(0) = 0, f′(0) > 0:
+    /// f(s) ≥ f′(0) s − M s²/2 ≥ f′(0) s / 2 > 0 on (0, f′(0)/M]. `None`: not moving away.
+    fn lift_off(&self, wall: Wall) -> Option<f64> {
+        let (_, fp) = self.gap(wall, 0.0);
+        (fp > 0.0).then(|| fp / self.curvature_bound())
     }
 }
 
-/// Narrowest cell the reference halves to (internal time units).
+/// Earliest contact with either wall in (0, horizon]. `leaving`: the grain starts on that wall
+/// moving away from it (its contact at s = 0 is the one just left and never counts). A start
+/// the gap cannot resolve (closed, or no provable lift-off) is `Ambiguous`.
+pub fn first_impact<G: Gap + ?Sized>(p: &G, horizon: f64, leaving: Option<Wall>) -> RefOutcome {
+    let mut best: Option<(Wall, f64, f64)> = None;
+    let mut end = horizon;
+    for wall in [Wall::Bottom, Wall::Top] {
+        match first_root(p, wall, end, leaving == Some(wall)) {
+            Root::Found(s, rate) => {
+                best = Some((wall, s, rate));
+                end = s;
+            }
+            Root::None => {}
+            Root::Ambiguous => return RefOutcome::Ambiguous,
+        }
+    }
+    match best {
+        Some((wall, s, rate)) => RefOutcome::Hit { wall, s, rate, scale: p.scale(s) },
+        None => RefOutcome::Miss,
+    }
+}
+
+// Dense sampling made rigorous by the curvature bound M ≥ |f″| (f the gap):
+// on a cell [a, b] of width h with f(a), f(b) > 0 there is no root if
+//   (i)  min(f(a), f(b)) > M h²/8  (f lies above its chord minus M h²/8), or
+//   (ii) f′(a) ≥ M h (f′ ≥ 0 on the cell, so f ≥ f(a)), or
+//   (iii) f′(b) ≤ −M h (f′ ≤ 0 on the cell, so f ≥ f(b));
+// a cell with f(a) > 0 ≥ f(b) and f′(a) + M h < 0 has f strictly decreasing, so its root is
+// unique and bisection finds it to the last bit. Any other cell is halved, left half first,
+// so the first root is never passed; a cell narrower than `H_MIN` (or than 10⁻⁷ of its start
+// time, so that lift-offs at tiny speeds stay resolvable) that none of these tests decides is
+// a tangency within ~M h² of zero and is reported as ambiguous.
+fn first_root<G: Gap + ?Sized>(p: &G, wall: Wall, horizon: f64, leaving: bool) -> Root {
+    let m = p.curvature_bound();
+    let mut a = 0.0;
+    let (mut fa, mut fpa) = p.gap(wall, 0.0);
+    if leaving {
+        let Some(s1) = p.lift_off(wall) else { return Root::Ambiguous };
+        a = s1;
+        if a >= horizon {
+            return Root::None;
+        }
+        (fa, fpa) = p.gap(wall, a);
+    }
+    if !(fa > 0.0) {
+        return Root::Ambiguous;
+    }
+    let cell = (0.02 * p.period()).min(0.01);
+    while a < horizon {
+        let b = (a + cell).min(horizon);
+        let (fb, fpb) = p.gap(wall, b);
+        match search_cell(p, wall, m, a, b, fa, fpa, fb, fpb) {
+            Root::None => {}
+            r => return r,
+        }
+        (a, fa, fpa) = (b, fb, fpb);
+    }
+    Root::None
+}
+
+#[allow(clippy::too_many_arguments)]
+fn search_cell<G: Gap + ?Sized>(
+    p: &G,
+    wall: Wall,
+    m: f64,
+    a: f64,
+    b: f64,
+    fa: f64,
+    fpa: f64,
+    fb: f64,
+    fpb: f64,
+) -> Root {
+    let h = b - a;
+    if fb > 0.0 && (fa.min(fb) > 0.125 * m * h * h || fpa >= m * h || fpb <= -m * h) {
+        return Root::None;
+    }
+    if fb <= 0.0 && fpa + m * h < 0.0 {
+        return bisect(p, wall, a, b);
+    }
+    let c = a + 0.5 * h;
+    if h < H_MIN.min(1e-7 * a) || !(c > a && c < b) {
+        return Root::Ambiguous;
+    }
+    let (fc, fpc) = p.gap(wall, c);
+    if fc <= 0.0 {
+        return search_cell(p, wall, m, a, c, fa, fpa, fc, fpc);
+    }
+    match search_cell(p, wall, m, a, c, fa, fpa, fc, fpc) {
+        Root::None => search_cell(p, wall, m, c, b, fc, fpc, fb, fpb),
+        r => r,
+    }
+}
+
+fn bisect<G: Gap + ?Sized>(p: &G, wall: Wall, mut lo: f64, mut hi: f64) -> Root {
+    loop {
+        let mid = lo + 0.5 * (hi - lo);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if p.gap(wall, mid).0 > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let s = 0.5 * (lo + hi);
+    Root::Found(s, p.gap(wall, s).1)
+}
+
+/// Narrowest cell the reference halves to (internal time units; or 10⁻⁷ of the cell's start
+/// time where that is narrower).
 pub const H_MIN: f64 = 1e-9;
 
 enum Root {
     Found(f64, f64),
     None,
     Ambiguous,
+}
+
+/// A grain in flight from lab height z0 and velocity v0 at time t0, half-gap d, gravity g.
+#[derive(Debug, Clone, Copy)]
+pub struct Problem {
+    pub drive: Drive,
+    pub d: f64,
+    pub g: f64,
+    pub t0: f64,
+    pub z0: f64,
+    pub v0: f64,
+}
+
+impl Problem {
+    /// Earliest contact with either wall in (0, horizon], for a start the lab-frame gap
+    /// resolves (`assert_resolvable`).
+    pub fn first_impact(&self, horizon: f64, leaving: Option<Wall>) -> RefOutcome {
+        self.assert_resolvable(horizon, leaving);
+        first_impact(self, horizon, leaving)
+    }
+
+    /// The start is strictly inside the box, or leaves `leaving` fast enough that the gap is
+    /// positive at the lift-off time f′(0)/M (if that is within the horizon).
+    pub fn assert_resolvable(&self, horizon: f64, leaving: Option<Wall>) {
+        for wall in [Wall::Bottom, Wall::Top] {
+            let (f, fp) = self.gap(wall, 0.0);
+            if leaving == Some(wall) {
+                assert!(fp > 0.0, "a leaving start must move away from its wall");
+                let s1 = fp / self.curvature_bound();
+                let f1 = self.gap(wall, s1).0;
+                assert!(s1 >= horizon || f1 > 0.0, "gap {f1} after leaving: too close to round-off");
+            } else {
+                assert!(f > 0.0, "the reference starts strictly inside the box");
+            }
+        }
+    }
+}
+
+impl Gap for Problem {
+    /// Bottom z − Aα + d, top d + Aα − z (MODEL.md: centre in [Z₋ + ½, Z₊ − ½],
+    /// z(s) = z0 + v0 s − g s²/2).
+    fn gap(&self, wall: Wall, s: f64) -> (f64, f64) {
+        let z = self.z0 + self.v0 * s - 0.5 * self.g * s * s;
+        let v = self.v0 - self.g * s;
+        let (w, wv) = self.drive.wall_after(self.t0, s);
+        match wall {
+            Wall::Bottom => (z - w + self.d, v - wv),
+            Wall::Top => (self.d + w - z, wv - v),
+        }
+    }
+
+    /// g + max |Aα″|.
+    fn curvature_bound(&self) -> f64 {
+        self.g + self.drive.accel_bound()
+    }
+
+    fn scale(&self, s: f64) -> f64 {
+        self.z0.abs() + (self.v0 * s).abs() + 0.5 * self.g * s * s + self.drive.amp() + self.d
+    }
+
+    fn period(&self) -> f64 {
+        self.drive.period()
+    }
 }
 
 /// Unit roundoff of f64.
@@ -241,6 +421,46 @@ pub const EPS: f64 = f64::EPSILON;
 /// nearly tangent.
 pub fn time_tol(s: f64, rate: f64, scale: f64) -> f64 {
     1e-12 * s + 8.0 * EPS * scale / rate.abs()
+}
+
+/// The parabolic solver's own error, beyond the rounding of the gap that `time_tol` counts:
+/// bounds (δu, δy) on its wall-frame velocity and height after a flight of length s from lab
+/// velocity v0 (the sine solver has no such term: its root search ends at round-off).
+///
+/// The solver's drive is MODEL.md's with the arcs' ends and accelerations rounded to f64 (T =
+/// 2π/ω itself is the period both take, and the solver's clock holds period starts exactly).
+/// With a = max |Aα″| + g and ε = 2⁻⁵²:
+/// - each inner joint βT/2, βT, (1+β)T/2 is within ¾ ulp(T) ≤ ¾ εT of its f64 value (half an
+///   ulp for the product, a quarter for rounding 1 + β). Crossing one leaves the velocity off
+///   by the jump of the acceleration there times that: the jumps 2·8A/(βT)²,
+///   |8A/((1−β)T)² − 8A/(βT)²|, 2·8A/((1−β)T)² at βT/2, βT, (1+β)T/2 give at most 2.5 a εT a
+///   period;
+/// - the accelerations are rounded (~2ε relative): the two arcs about one extremum cancel it, a
+///   partial arc at either end of the flight does not, ≤ 2·2ε a T/2;
+/// - from the flight's second period start on, the state is the lab-frame parabola from the
+///   start, so at any instant at most the two periods before that have entered (5 a εT) or the
+///   one since the last period start (2.5 a εT);
+/// - that parabola starts from the lab velocity the solver's own arcs give the start phase: the
+///   wall's velocity there is off by ≤ a εT/2 (the arc's centre βT within ½ ulp) plus
+///   2ε max |Aα′| (its acceleration). This offset δv₀ stays in the lab parabola: it moves the
+///   height by δv₀ s over the whole flight. (At β near 0 or 1, |Aα″| ~ 10⁶–10⁷ on the short
+///   arcs, so a start within an ulp of βT, where the solver's joint and MODEL.md's stand
+///   ~10⁻¹⁸ apart, has its lab velocity off by ~10⁻¹².) Its height there is off by
+///   ≤ max |Aα′| εT/2, which the next term covers for any flight that reaches the reset (s > T);
+/// - every update u += a s and the parabola's velocity round once: ≤ 16 of them, each
+///   ≤ ε (|u| + |a s|) with |u| ≤ |v| + max |Aα′|, |a s| ≤ 2 max |Aα′| + g s (an arc swings
+///   the wall's velocity by at most twice its bound) and |v| ≤ |v0| + g s.
+///
+/// Together δu ≤ ε (7 a T + 16 (|v0| + 2 g s + 3 max |Aα′|)), and δy ≤ δv₀ s + δu min(s, 2T)
+/// (the velocity's error over the time since the last reset), plus the height's rounding at
+/// each arc end, which the gap's scale (≥ d) counts.
+pub fn parabolic_drift(drive: &Drive, g: f64, v0: f64, s: f64) -> (f64, f64) {
+    let Drive::Parabolic { .. } = drive else { return (0.0, 0.0) };
+    let period = drive.period();
+    let a = drive.accel_bound() + g;
+    let du = EPS * (7.0 * a * period + 16.0 * (v0.abs() + 2.0 * g * s + 3.0 * drive.speed_bound()));
+    let dv0 = EPS * (0.5 * a * period + 2.0 * drive.speed_bound());
+    (du, dv0 * s + du * s.min(2.0 * period))
 }
 
 // ---- comparison harness: a solver against the reference on seeded random states ----
@@ -259,15 +479,30 @@ pub struct Tally {
     pub impacts: usize,
     pub horizons: usize,
     pub ambiguous: usize,
+    /// flights the solver ended on a wall the exact gap came within the state's resolution of
+    /// without a contact (see `judge`)
+    pub shallow: usize,
     /// max |s − s_ref| / s_ref over all impacts
     pub max_rel: f64,
-    /// the same over well-conditioned impacts (rounding term of the tolerance < 1e-13 s)
+    /// the same over well-conditioned impacts (rounding term of `time_tol` < 1e-13 s)
     pub max_rel_well: f64,
     pub n_well: usize,
+    /// the same where the solver's allowances (phase ulps, parabolic drift) are < 1e-13 s too
+    pub max_rel_sharp: f64,
+    pub n_sharp: usize,
     /// max |s − s_ref| / tolerance
     pub max_ratio: f64,
+    /// impacts after two periods or more (the parabolic solver then holds the lab parabola),
+    /// their max relative time error and max error over tolerance
+    pub n_long: usize,
+    pub max_rel_long: f64,
+    pub max_ratio_long: f64,
     /// max |u_in − u_ref| / (1 + |u_ref|)
     pub max_du: f64,
+    /// max |u_in − u_ref| / its tolerance
+    pub max_du_ratio: f64,
+    /// disagreements found, described (`judge`'s errors, when collected instead of panicking)
+    pub fails: Vec<String>,
 }
 
 pub fn wall_of(side: Side) -> Wall {
@@ -277,8 +512,228 @@ pub fn wall_of(side: Side) -> Wall {
     }
 }
 
-/// Fly `st` with the solver and with the reference; assert they agree. Returns the solver's
-/// outcome, or `None` when the reference could not decide (a tangency to ~1e-18).
+/// An f64 with its bits, so that a reported case can be rebuilt exactly.
+pub fn bits(x: f64) -> String {
+    format!("{x:.17e} (0x{:016x})", x.to_bits())
+}
+
+/// A flight's parameters and start, every float with its bits (scripts/fuzz_classify.py reads
+/// them back).
+pub fn describe(drive: &Drive, col: Column, st: &VState, horizon: f64) -> String {
+    let p = match *drive {
+        Drive::Sine { amp, omega } => format!("sine A={} ω={}", bits(amp), bits(omega)),
+        Drive::Parabolic { amp, omega, beta } => {
+            format!("parabolic A={} ω={} β={}", bits(amp), bits(omega), bits(beta))
+        }
+    };
+    format!(
+        "{p} d={} g={} | start n={} τ={} piece={} y={} u={} | horizon={}",
+        bits(col.d),
+        bits(col.g),
+        st.t.n,
+        bits(st.t.tau),
+        st.piece,
+        bits(st.y),
+        bits(st.u),
+        bits(horizon)
+    )
+}
+
+/// The distance from |x| to the next f64 (one ulp).
+fn ulp(x: f64) -> f64 {
+    f64::from_bits(x.abs().to_bits() + 1) - x.abs()
+}
+
+/// Fly `st0` with the solver for `horizon` and judge it against the reference's first impact
+/// from `reference` (a gap of the same start). `Ok(None)`: the reference could not decide (a
+/// tangency at its finest cell); `Ok(Some(..))`: they agree, the solver's outcome and end state;
+/// `Err`: what differs, with the case's parameters and start.
+///
+/// Tolerances, each side's error counted once:
+/// - impact time: `time_tol` (1e-12 relative and both sides' rounding of the gap), the phase
+///   arithmetic of the solver's clock (an ulp of the phases at either end and of T), and the
+///   parabolic solver's height error `parabolic_drift` over the gap's slope;
+/// - u_in: the slope moves by |gap″| ≤ M over the time tolerance, plus the parabolic solver's
+///   velocity error and the rounding of the slope's terms (the grain's and the wall's speeds);
+/// - at the horizon, the lab state against MODEL.md's parabola: 1e-12 of its terms plus the
+///   parabolic solver's error.
+///
+/// A solver contact on a wall whose exact gap is within the resolution of the state there
+/// (1 ulp of d: y is an f64 next to ±d, rounded at every arc or window end) is a tangency the
+/// state cannot tell from a contact and is accepted when its slope agrees (`Tally::shallow`).
+#[allow(clippy::too_many_arguments)]
+pub fn judge<S: Solver, G: Gap + ?Sized>(
+    s: &S,
+    drive: &Drive,
+    reference: &G,
+    st0: VState,
+    horizon: f64,
+    leaving: Option<Wall>,
+    tag: &str,
+    tally: &mut Tally,
+) -> Result<Option<(Flight, VState)>, String> {
+    let col = s.column();
+    let (d, g) = (col.d, col.g);
+    let period = s.period();
+    let want = first_impact(reference, horizon, leaving);
+    let mut st = st0;
+    let got = catch_unwind(AssertUnwindSafe(|| s.flight(&mut st, horizon)));
+    tally.flights += 1;
+    let ctx = |what: String, got: String| {
+        format!(
+            "[{tag}] {what}\n  {}\n  leaving {leaving:?}, ref {want:?}\n  got {got}",
+            describe(drive, col, &st0, horizon)
+        )
+    };
+    let got = match got {
+        Ok(f) => f,
+        Err(e) => {
+            let msg = e.downcast_ref::<String>().cloned().or(e.downcast_ref::<&str>().map(|s| s.to_string()));
+            return Err(ctx("PANIC".into(), format!("{msg:?}")));
+        }
+    };
+    let elapsed = st.t.since(&st0.t, period);
+    let gs = format!("{got:?} after {} → {st:?}", bits(elapsed));
+    // the lab start from MODEL.md's wall formulas
+    let (_, wv0) = drive.wall(st0.t.tau);
+    let v0 = st0.u + wv0;
+    let m = g + drive.accel_bound();
+    let phase_ulps = ulp(st.t.tau.max(st0.t.tau)) + ulp(period);
+    let u_round = |sr: f64, u: f64| 16.0 * EPS * (v0.abs() + g * sr + drive.speed_bound() + u.abs());
+    // the time tolerance of a root at sr with slope `rate`
+    let t_tol = |sr: f64, rate: f64, scale: f64| {
+        time_tol(sr, rate, scale) + phase_ulps + parabolic_drift(drive, g, v0, sr).1 / rate.abs()
+    };
+    // a contact the solver reports where the exact gap only comes within the state's resolution
+    // of the wall (a tangency it cannot tell from a contact), its slope agreeing
+    let shallow = |side: Side, u_in: f64| {
+        let (f, fp) = reference.gap(wall_of(side), elapsed);
+        let u_ref = if side == Side::Bottom { fp } else { -fp };
+        let (du_drift, _) = parabolic_drift(drive, g, v0, elapsed);
+        f.abs() <= ulp(d) + 4.0 * EPS * reference.scale(elapsed)
+            && (u_in - u_ref).abs() <= m * phase_ulps + du_drift + u_round(elapsed, u_ref)
+    };
+    match (want, got) {
+        (RefOutcome::Ambiguous, _) => {
+            tally.ambiguous += 1;
+            Ok(None)
+        }
+        (_, Flight::Unconverged { .. }) => Err(ctx("UNCONVERGED".into(), gs)),
+        (RefOutcome::Hit { wall, s: sr, rate, scale }, Flight::Impact { side, u_in }) if wall_of(side) == wall => {
+            let du_drift = parabolic_drift(drive, g, v0, sr).0;
+            let tol = t_tol(sr, rate, scale);
+            let err = (elapsed - sr).abs();
+            // the solver's u_in is the wall-frame velocity; the reference's rate is the gap slope
+            let u_ref = if wall == Wall::Bottom { rate } else { -rate };
+            let du = (u_in - u_ref).abs();
+            let du_tol = m * tol + du_drift + u_round(sr, u_ref);
+            if !(err <= tol) {
+                if elapsed < sr && shallow(side, u_in) {
+                    tally.shallow += 1;
+                    return Ok(Some((got, st)));
+                }
+                return Err(ctx(format!("TIME off by {err:e} (tol {tol:e}, rel {:e})", err / sr), gs));
+            }
+            if !(du <= du_tol) {
+                return Err(ctx(format!("U_IN off by {du:e} (tol {du_tol:e})"), gs));
+            }
+            let on_wall = st.y == if side == Side::Bottom { -d } else { d };
+            let in_period = st.t.tau >= 0.0 && st.t.tau < period;
+            if !(on_wall && in_period) || st.piece != s.piece_of(st.t.tau) {
+                return Err(ctx("END STATE".into(), gs));
+            }
+            tally.impacts += 1;
+            tally.max_rel = tally.max_rel.max(err / sr);
+            // well-conditioned: the reference's root is sharp (time_tol beyond its 1e-12 relative
+            // part < 1e-13 s), whatever the solver's own allowances
+            if time_tol(sr, rate, scale) - 1e-12 * sr < 1e-13 * sr {
+                tally.n_well += 1;
+                tally.max_rel_well = tally.max_rel_well.max(err / sr);
+            }
+            // sharp: every term of the tolerance beyond 1e-12 relative < 1e-13 s
+            if tol - 1e-12 * sr < 1e-13 * sr {
+                tally.n_sharp += 1;
+                tally.max_rel_sharp = tally.max_rel_sharp.max(err / sr);
+            }
+            tally.max_ratio = tally.max_ratio.max(err / tol);
+            if sr >= 2.0 * period {
+                tally.n_long += 1;
+                tally.max_rel_long = tally.max_rel_long.max(err / sr);
+                tally.max_ratio_long = tally.max_ratio_long.max(err / tol);
+            }
+            tally.max_du = tally.max_du.max(du / (1.0 + u_ref.abs()));
+            tally.max_du_ratio = tally.max_du_ratio.max(du / du_tol);
+            Ok(Some((got, st)))
+        }
+        (RefOutcome::Miss, Flight::Horizon) => {
+            if !((elapsed - horizon).abs() <= clock_tol(s, horizon)) {
+                return Err(ctx("HORIZON TIME".into(), gs));
+            }
+            // the state was carried to the horizon
+            if let Err(e) = check_free_flight(drive, col, &st0, &st) {
+                return Err(ctx(format!("HORIZON STATE {e}"), gs));
+            }
+            tally.horizons += 1;
+            Ok(Some((got, st)))
+        }
+        // a contact within its time tolerance of the horizon may fall on either side of it
+        (RefOutcome::Hit { s: sr, rate, scale, .. }, Flight::Horizon)
+            if (sr - horizon).abs() <= t_tol(sr, rate, scale) =>
+        {
+            Ok(Some((got, st)))
+        }
+        (RefOutcome::Miss, Flight::Impact { side, .. })
+            if (elapsed - horizon).abs()
+                <= t_tol(elapsed, reference.gap(wall_of(side), elapsed).1, reference.scale(elapsed)) =>
+        {
+            Ok(Some((got, st)))
+        }
+        (RefOutcome::Hit { s: sr, .. }, Flight::Impact { side, u_in }) if elapsed < sr && shallow(side, u_in) => {
+            tally.shallow += 1;
+            Ok(Some((got, st)))
+        }
+        (RefOutcome::Miss, Flight::Impact { side, u_in }) if shallow(side, u_in) => {
+            tally.shallow += 1;
+            Ok(Some((got, st)))
+        }
+        _ => Err(ctx("OUTCOMES DIFFER".into(), gs)),
+    }
+}
+
+/// How far a solver's clock may end from a horizon it was asked to fly or advance for: the
+/// solvers count the horizon down by each piece's span, one rounding of ≤ ½ ulp(horizon) at
+/// every piece end (n_pieces a period, one more for each partial period at either end), plus
+/// 1e-12 relative (the precision asked of every time here).
+pub fn clock_tol<S: Solver>(s: &S, horizon: f64) -> f64 {
+    1e-12 * horizon + 0.5 * ulp(horizon) * s.n_pieces() as f64 * (horizon / s.period() + 2.0)
+}
+
+/// A state `st` reached from `st0` in free flight (the walls ignored), against MODEL.md: its
+/// lab height and velocity (from MODEL.md's wall formulas) on the parabola z0 + v0 t − g t²/2,
+/// to 1e-12 of the terms each is summed from (for the velocity, also the wall's change over
+/// 1e-12 of the time, M t) plus the parabolic solver's own error (`parabolic_drift`).
+pub fn check_free_flight(drive: &Drive, col: Column, st0: &VState, st: &VState) -> Result<(), String> {
+    let (d, g) = (col.d, col.g);
+    let elapsed = st.t.since(&st0.t, drive.period());
+    let (w0, wv0) = drive.wall(st0.t.tau);
+    let (z0, v0) = (st0.y + w0, st0.u + wv0);
+    let (du_drift, dy_drift) = parabolic_drift(drive, g, v0, elapsed);
+    let (w1, wv1) = drive.wall_after(st0.t.tau, elapsed);
+    let z = z0 + v0 * elapsed - 0.5 * g * elapsed * elapsed;
+    let v = v0 - g * elapsed;
+    let z_scale = z0.abs() + (v0 * elapsed).abs() + 0.5 * g * elapsed * elapsed + drive.amp() + d;
+    let m = g + drive.accel_bound();
+    let (dz, dv) = ((st.y + w1 - z).abs(), (st.u + wv1 - v).abs());
+    let (z_tol, v_tol) = (1e-12 * z_scale + dy_drift, 1e-12 * (1.0 + v.abs() + m * elapsed) + du_drift);
+    if !(dz <= z_tol) || !(dv <= v_tol) {
+        return Err(format!("off by Δz {dz:e} (tol {z_tol:e}), Δv {dv:e} (tol {v_tol:e}) after {elapsed:e}"));
+    }
+    Ok(())
+}
+
+/// Fly `st` with the solver and with the lab-frame reference; assert they agree (`judge`).
+/// Returns the solver's outcome, or `None` when the reference could not decide (a tangency to
+/// ~1e-18).
 pub fn compare<S: Solver>(
     s: &S,
     c: &Case,
@@ -288,68 +743,34 @@ pub fn compare<S: Solver>(
     tally: &mut Tally,
 ) -> Option<Flight> {
     let d = s.column().d;
-    let period = c.drive.period();
-    let t0 = st.t;
     // lab values from MODEL.md's wall formulas (the crate's own are not used by the reference)
-    let (w, wv) = c.drive.wall(t0.tau);
-    let p = Problem { drive: c.drive, d, g: c.g, t0: t0.tau, z0: st.y + w, v0: st.u + wv };
-    let want = p.first_impact(horizon, leaving);
-    let before = *st;
-    let got = s.flight(st, horizon);
-    let elapsed = st.t.since(&t0, period);
-    tally.flights += 1;
-    let ctx =
-        || format!("{c:?}\nstart {before:?} horizon {horizon}\nref {want:?}\ngot {got:?} after {elapsed} → {st:?}");
-    match (want, got) {
-        (RefOutcome::Ambiguous, _) => {
-            tally.ambiguous += 1;
-            return None;
+    let (w, wv) = c.drive.wall(st.t.tau);
+    let p = Problem { drive: c.drive, d, g: c.g, t0: st.t.tau, z0: st.y + w, v0: st.u + wv };
+    // the harness builds starts the lab-frame gap resolves: checked here, loudly
+    p.assert_resolvable(horizon, leaving);
+    match judge(s, &c.drive, &p, *st, horizon, leaving, "reference", tally) {
+        Ok(Some((f, end))) => {
+            *st = end;
+            Some(f)
         }
-        (RefOutcome::Hit { wall, s: sr, rate, scale }, Flight::Impact { side, u_in }) => {
-            assert_eq!(wall_of(side), wall, "wrong wall\n{}", ctx());
-            let tol = time_tol(sr, rate, scale);
-            let err = (elapsed - sr).abs();
-            assert!(err <= tol, "time off by {err:e} (tol {tol:e})\n{}", ctx());
-            // the solver's u_in is the wall-frame velocity; the reference's rate is the gap slope
-            let u_ref = if wall == Wall::Bottom { rate } else { -rate };
-            // u_in moves by |y″| ≤ M over the time tolerance, plus rounding of its terms
-            let du = (u_in - u_ref).abs();
-            let du_tol = p.curvature_bound() * tol + 16.0 * EPS * (p.v0.abs() + c.g * sr + c.drive.amp() * 50.0 + 1.0);
-            assert!(du <= du_tol, "u_in off by {du:e} (tol {du_tol:e})\n{}", ctx());
-            assert_eq!(st.y, if side == Side::Bottom { -d } else { d }, "{}", ctx());
-            assert!(st.t.tau >= 0.0 && st.t.tau < period, "{}", ctx());
-            assert_eq!(st.piece, s.piece_of(st.t.tau), "{}", ctx());
-            tally.impacts += 1;
-            tally.max_rel = tally.max_rel.max(err / sr);
-            if tol - 1e-12 * sr < 1e-13 * sr {
-                tally.n_well += 1;
-                tally.max_rel_well = tally.max_rel_well.max(err / sr);
-            }
-            tally.max_ratio = tally.max_ratio.max(err / tol);
-            tally.max_du = tally.max_du.max(du / (1.0 + u_ref.abs()));
-        }
-        (RefOutcome::Miss, Flight::Horizon) => {
-            assert!((elapsed - horizon).abs() <= 1e-12 * horizon, "horizon {elapsed}\n{}", ctx());
-            // the state was carried to the horizon: lab height against MODEL.md's formulas
-            let (w1, wv1) = c.drive.wall(t0.tau + elapsed);
-            let z = p.z0 + p.v0 * elapsed - 0.5 * c.g * elapsed * elapsed;
-            let v = p.v0 - c.g * elapsed;
-            let tol = 1e-12 * p.scale(elapsed);
-            assert!((st.y + w1 - z).abs() <= tol, "z at horizon\n{}", ctx());
-            assert!(
-                (st.u + wv1 - v).abs() <= 1e-12 * (1.0 + v.abs() + p.curvature_bound() * elapsed),
-                "v at horizon\n{}",
-                ctx()
-            );
-            tally.horizons += 1;
-        }
-        // a contact within rounding of the horizon may fall on either side of it
-        (RefOutcome::Hit { s: sr, rate, scale, .. }, Flight::Horizon)
-            if (sr - horizon).abs() <= time_tol(sr, rate, scale) => {}
-        (RefOutcome::Miss, Flight::Impact { .. }) if (elapsed - horizon).abs() <= 1e-12 * horizon => {}
-        _ => panic!("outcomes differ\n{}", ctx()),
+        Ok(None) => None,
+        Err(e) => panic!("{c:?}\n{e}"),
     }
-    Some(got)
+}
+
+/// A random start (y, u) and the wall it leaves: on a wall moving away from it at a speed in
+/// [0.01, umax), or inside the box, |y| < 0.999 d and |u| < umax.
+pub fn random_start(rng: &mut Xoshiro256PlusPlus, d: f64, umax: f64, on_wall: bool) -> (f64, f64, Option<Wall>) {
+    if on_wall {
+        let speed = rng.random_range(1e-2..umax);
+        if rng.random_range(0..2) == 0 {
+            (-d, speed, Some(Wall::Bottom))
+        } else {
+            (d, -speed, Some(Wall::Top))
+        }
+    } else {
+        (rng.random_range(-0.999..0.999) * d, rng.random_range(-umax..umax), None)
+    }
 }
 
 /// `n_random` independent random states, then `n_chains` chains of `chain_len` flights, each
@@ -369,17 +790,7 @@ pub fn run_case<S: Solver>(s: &S, c: &Case, seed: u64, n_random: usize, n_chains
     for i in 0..n_random + n_chains {
         let tau = rng.random_range(0.0..period);
         let on_wall = i >= n_random || rng.random_range(0..5) == 0;
-        let (y, u, leaving) = if on_wall {
-            // on a wall, moving away from it
-            let speed = rng.random_range(1e-2..umax);
-            if rng.random_range(0..2) == 0 {
-                (-d, speed, Some(Wall::Bottom))
-            } else {
-                (d, -speed, Some(Wall::Top))
-            }
-        } else {
-            (rng.random_range(-0.999..0.999) * d, rng.random_range(-umax..umax), None)
-        };
+        let (y, u, leaving) = random_start(&mut rng, d, umax, on_wall);
         let mut st = VState { t: PhaseTime { n: 0, tau }, piece: s.piece_of(tau), y, u };
         let steps = if i >= n_random { chain_len } else { 1 };
         let mut leaving = leaving;
