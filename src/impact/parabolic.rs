@@ -41,47 +41,66 @@ impl Start {
     }
 }
 
+/// The lab-frame parabola of a flight from its start, in heights relative to the wall's at a
+/// period start, where the wall is at its top and at rest.
+#[derive(Debug, Clone, Copy)]
+struct LabParabola {
+    z0: f64,
+    v0: f64,
+    /// time from the start to its first period start
+    t1: f64,
+    /// the wall's velocity at a period start (zero up to rounding)
+    w0: f64,
+}
+
 impl ParabolicSolver {
-    /// At a period start crossed in flight, from the second one on: the state is the lab-frame
-    /// parabola from the flight's start (y0, u0 at phase tau0; the wall is at its top and at
-    /// rest at every period start), `crossed` period starts in. The sum of the arcs' increments
-    /// rounds their ends and accelerations, which do not add up to −gT exactly: it drifted by up
-    /// to ~10⁻¹¹ per period at β near 0 or 1, an error that grew with the periods a flight
-    /// spans (hundreds at small A and large ω); now at most one period's worth enters before
-    /// the first period start and one after the last. `lim`: y is kept in [−lim, lim] (d in a
-    /// flight, which never leaves the gap; ∞ in `advance`).
     #[cold]
     #[inline(never)]
-    fn lab_from_start(&self, st: &mut VState, start: Start, crossed: u32, lim: f64) {
+    fn lab_parabola(&self, start: Start) -> LabParabola {
         let Start { y: y0, tau: tau0, u: u0 } = start;
-        let (g, period) = (self.col.g, self.bounds[4]);
-        // lab frame at the start, relative to the wall's height at a period start
-        let v0 = u0 + self.wall.velocity(tau0);
-        let z0 = y0 + (self.wall.offset(tau0) - self.wall.offset(0.0));
-        let t = (period - tau0) + (crossed as f64 - 1.0) * period;
-        st.u = v0 - g * t - self.wall.velocity(0.0);
-        st.y = (z0 + t * (v0 - 0.5 * g * t)).clamp(-lim, lim);
+        LabParabola {
+            z0: y0 + (self.wall.offset(tau0) - self.wall.offset(0.0)),
+            v0: u0 + self.wall.velocity(tau0),
+            t1: self.bounds[4] - tau0,
+            w0: self.wall.velocity(0.0),
+        }
+    }
+
+    /// At a period start crossed in flight, from the second one on: the state is the lab-frame
+    /// parabola from the flight's start, `crossed` period starts in. The sum of the arcs'
+    /// increments rounds their ends and accelerations, which do not add up to −gT exactly: it
+    /// drifted by up to ~10⁻¹¹ per period at β near 0 or 1, an error that grew with the periods
+    /// a flight spans (hundreds at small A and large ω); now at most one period's worth enters
+    /// before the first period start and one after the last. `lim`: y is kept in [−lim, lim]
+    /// (d in a flight, which never leaves the gap; ∞ in `advance`).
+    #[inline]
+    fn on_parabola(&self, st: &mut VState, lab: &LabParabola, crossed: u32, lim: f64) {
+        let g = self.col.g;
+        let t = lab.t1 + (crossed as f64 - 1.0) * self.bounds[4];
+        st.u = lab.v0 - g * t - lab.w0;
+        st.y = (lab.z0 + t * (lab.v0 - 0.5 * g * t)).clamp(-lim, lim);
     }
 
     /// The rest of a flight that has reached its second period start (`st` there, `left` of
-    /// the horizon remaining; `start`: the flight's start, in period `n0`): the
-    /// arcs, with the lab-frame parabola at every period start. Out of `flight`'s loop, which
-    /// stays that of the short flights.
+    /// the horizon remaining; `start`: the flight's start, in period `n0`): the arcs, with the
+    /// lab-frame parabola at every period start. Out of `flight`'s loop, which stays that of
+    /// the short flights.
     #[cold]
     #[inline(never)]
     fn long_flight(&self, st: &mut VState, left: f64, start: Start, n0: i64) -> Flight {
-        self.lab_from_start(st, start, (st.t.n - n0) as u32, self.col.d);
+        let lab = self.lab_parabola(start);
+        self.on_parabola(st, &lab, (st.t.n - n0) as u32, self.col.d);
         if left <= 0.0 {
             return Flight::Horizon;
         }
-        self.arcs::<true>(st, left, start, n0).unwrap_or(Flight::Horizon)
+        self.arcs(st, left, n0, Some(&lab)).unwrap_or(Flight::Horizon)
     }
 
-    /// A flight arc by arc over `left`. `LONG`: at every period start the state is the
-    /// lab-frame parabola from `start` (in period `n0`). Else `Err` with the horizon left at
-    /// the flight's second period start, for `long_flight` to go on from.
+    /// A flight arc by arc over `left`, from period `n0`. With `lab`, from the second period
+    /// start on the state is that lab-frame parabola at every period start; without, `Err` with
+    /// the horizon left at the flight's second period start, for `long_flight` to go on from.
     #[inline(always)]
-    fn arcs<const LONG: bool>(&self, st: &mut VState, mut left: f64, start: Start, n0: i64) -> Result<Flight, f64> {
+    fn arcs(&self, st: &mut VState, mut left: f64, n0: i64, lab: Option<&LabParabola>) -> Result<Flight, f64> {
         let d = self.col.d;
         loop {
             let k = st.piece;
@@ -107,10 +126,9 @@ impl ParabolicSolver {
                 next_piece(self, st);
                 left -= span;
                 if k == 3 && st.t.n - n0 >= 2 {
-                    if LONG {
-                        self.lab_from_start(st, start, (st.t.n - n0) as u32, d);
-                    } else {
-                        return Err(left);
+                    match lab {
+                        Some(lab) => self.on_parabola(st, lab, (st.t.n - n0) as u32, d),
+                        None => return Err(left),
                     }
                 }
                 if left <= 0.0 {
@@ -169,7 +187,7 @@ impl Solver for ParabolicSolver {
     #[inline]
     fn flight(&self, st: &mut VState, horizon: f64) -> Flight {
         let (start, n0) = (Start::of(st), st.t.n);
-        match self.arcs::<false>(st, horizon, start, n0) {
+        match self.arcs(st, horizon, n0, None) {
             Ok(f) => f,
             Err(left) => self.long_flight(st, left, start, n0),
         }
@@ -178,6 +196,7 @@ impl Solver for ParabolicSolver {
     fn advance(&self, st: &mut VState, dt: f64) {
         let mut left = dt;
         let start = Start::of(st);
+        let mut lab = None;
         let mut crossed = 0u32;
         loop {
             let k = st.piece;
@@ -191,7 +210,8 @@ impl Solver for ParabolicSolver {
                 if k == 3 {
                     crossed += 1;
                     if crossed >= 2 {
-                        self.lab_from_start(st, start, crossed, f64::INFINITY);
+                        let lab = lab.get_or_insert_with(|| self.lab_parabola(start));
+                        self.on_parabola(st, lab, crossed, f64::INFINITY);
                     }
                 }
                 left -= span;
