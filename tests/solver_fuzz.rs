@@ -525,18 +525,16 @@ fn fuzz_advance_parabolic() {
     assert!(fails.is_empty(), "{} failures:\n{}", fails.len(), fails[..fails.len().min(30)].join("\n"));
 }
 
-/// The sine solver's `advance` sums the pieces' increments y += Δy from the start to the end,
-/// so its rounding grows with the pieces a free flight spans (its `flight` passes the band out
-/// of the walls' reach on the lab parabola and does not: `fuzz_sine`). At small A and large ω
-/// it leaves MODEL.md's parabola by more than 1e-12 of the height's terms in 21 of these 6000
-/// free flights (all over thousands of periods), at most 3.7 times that: A = 7.42975923754128739e-4
+/// The sine solver's `advance` holds the lab parabola from the second period start on, as the
+/// parabolic one does. When it summed the pieces' increments y += Δy from the start to the end,
+/// its rounding grew with the pieces a free flight spans: at small A and large ω it left
+/// MODEL.md's parabola by more than 1e-12 of the height's terms in 21 of these 6000 free flights
+/// (all over thousands of periods), at most 3.7 times that: A = 7.42975923754128739e-4
 /// (0x3f485888a5a9a2c1), ω = 5256.68115296499309 (0x40b488ae600a6c38), from τ =
 /// 2.98809757125793678e-4 (0x3f3395322273e649), y = 0.288180404098649201, u = 1.91545224125107971
 /// over 20 time units (16,732 periods): lab height off by 8.88e-10 (mpmath) where the tolerance
-/// is 2.40e-10, velocity by 9.6e-11. The parabolic solver's `advance` holds the lab parabola
-/// from the second period start on and passes (`fuzz_advance_parabolic`).
+/// is 2.40e-10, velocity by 9.6e-11.
 #[test]
-#[ignore = "SineSolver::advance drifts with the pieces it spans (see the comment)"]
 fn fuzz_advance_sine() {
     let fails = free_flights(Profile::Sine, 0xAD_5100 + env("FUZZ_SEED", 1) as u64, env("FUZZ_N", 6000));
     assert!(fails.is_empty(), "{} failures:\n{}", fails.len(), fails[..fails.len().min(30)].join("\n"));

@@ -159,6 +159,41 @@ pub trait Solver: Send + Sync + Clone {
     }
 }
 
+/// The lab-frame parabola of a free flight from a start (y, u at phase tau), in heights relative
+/// to the wall's at a period start: what a flight that spans period starts is held to from its
+/// second one on, instead of the sum of its pieces' rounded increments, which drifts with the
+/// periods spanned.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LabParabola {
+    z0: f64,
+    v0: f64,
+    /// time from the start to its first period start
+    t1: f64,
+    /// the wall's velocity at a period start
+    w0: f64,
+}
+
+impl LabParabola {
+    #[cold]
+    #[inline(never)]
+    pub(crate) fn of<S: Solver>(s: &S, y: f64, tau: f64, u: f64) -> Self {
+        LabParabola {
+            z0: y + (s.wall_offset(tau) - s.wall_offset(0.0)),
+            v0: u + s.wall_velocity(tau),
+            t1: s.period() - tau,
+            w0: s.wall_velocity(0.0),
+        }
+    }
+
+    /// The state at the flight's `crossed`-th period start (y kept in [−lim, lim]).
+    #[inline]
+    pub(crate) fn place(&self, st: &mut VState, g: f64, period: f64, crossed: u32, lim: f64) {
+        let t = self.t1 + (crossed as f64 - 1.0) * period;
+        st.u = self.v0 - g * t - self.w0;
+        st.y = (self.z0 + t * (self.v0 - 0.5 * g * t)).clamp(-lim, lim);
+    }
+}
+
 /// Move `st` to the start of the next piece (wrapping into the next period).
 #[inline]
 pub(crate) fn next_piece<S: Solver>(s: &S, st: &mut VState) {

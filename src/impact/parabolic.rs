@@ -1,7 +1,7 @@
 //! Impacts under the piecewise-parabolic drive: on each arc y″ is constant, so each wall's gap is
 //! a quadratic in time and its first root is closed-form.
 use super::quadratic::first_wall_contact;
-use super::{next_piece, step_within, Column, Flight, Solver, VState};
+use super::{next_piece, step_within, Column, Flight, LabParabola, Solver, VState};
 use crate::wall::{Parabolic, Side, WallMotion};
 
 #[derive(Debug, Clone)]
@@ -41,29 +41,10 @@ impl Start {
     }
 }
 
-/// The lab-frame parabola of a flight from its start, in heights relative to the wall's at a
-/// period start, where the wall is at its top and at rest.
-#[derive(Debug, Clone, Copy)]
-struct LabParabola {
-    z0: f64,
-    v0: f64,
-    /// time from the start to its first period start
-    t1: f64,
-    /// the wall's velocity at a period start (zero up to rounding)
-    w0: f64,
-}
-
 impl ParabolicSolver {
-    #[cold]
-    #[inline(never)]
+    #[inline]
     fn lab_parabola(&self, start: Start) -> LabParabola {
-        let Start { y: y0, tau: tau0, u: u0 } = start;
-        LabParabola {
-            z0: y0 + (self.wall.offset(tau0) - self.wall.offset(0.0)),
-            v0: u0 + self.wall.velocity(tau0),
-            t1: self.bounds[4] - tau0,
-            w0: self.wall.velocity(0.0),
-        }
+        LabParabola::of(self, start.y, start.tau, start.u)
     }
 
     /// At a period start crossed in flight, from the second one on: the state is the lab-frame
@@ -75,10 +56,7 @@ impl ParabolicSolver {
     /// (d in a flight, which never leaves the gap; ∞ in `advance`).
     #[inline]
     fn on_parabola(&self, st: &mut VState, lab: &LabParabola, crossed: u32, lim: f64) {
-        let g = self.col.g;
-        let t = lab.t1 + (crossed as f64 - 1.0) * self.bounds[4];
-        st.u = lab.v0 - g * t - lab.w0;
-        st.y = (lab.z0 + t * (lab.v0 - 0.5 * g * t)).clamp(-lim, lim);
+        lab.place(st, self.col.g, self.bounds[4], crossed, lim);
     }
 
     /// The rest of a flight that has reached its second period start (`st` there, `left` of
