@@ -159,10 +159,30 @@ pub trait Solver: Send + Sync + Clone {
     }
 }
 
-/// The lab-frame parabola of a free flight from a start (y, u at phase tau), in heights relative
-/// to the wall's at a period start: what a flight that spans period starts is held to from its
-/// second one on, instead of the sum of its pieces' rounded increments, which drifts with the
-/// periods spanned.
+/// A flight's start: what its lab-frame parabola is taken from. y and u are kept apart (and the
+/// layout fixed): copied as one 16-byte pair, they would wait on the two 8-byte stores that
+/// ended the last flight (a failed store forwarding, 10% of the parabolic bench point's time).
+#[derive(Debug, Clone, Copy)]
+#[repr(C)]
+pub(crate) struct FlightStart {
+    y: f64,
+    tau: f64,
+    u: f64,
+}
+
+impl FlightStart {
+    #[inline(always)]
+    pub(crate) fn of(st: &VState) -> Self {
+        FlightStart { y: st.y, tau: st.t.tau, u: st.u }
+    }
+}
+
+/// The lab-frame parabola of a free flight from its start, in heights relative to the wall's at
+/// a period start: what a flight that spans period starts is held to from its second one on,
+/// instead of the sum of its pieces' rounded increments, which do not add up to the parabola's
+/// and drift with the periods spanned (by up to ~10⁻¹¹ per period in the parabolic arcs at β
+/// near 0 or 1); so at most one period's worth enters before the first period start and one
+/// after the last.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct LabParabola {
     z0: f64,
@@ -176,7 +196,8 @@ pub(crate) struct LabParabola {
 impl LabParabola {
     #[cold]
     #[inline(never)]
-    pub(crate) fn of<S: Solver>(s: &S, y: f64, tau: f64, u: f64) -> Self {
+    pub(crate) fn of<S: Solver>(s: &S, start: &FlightStart) -> Self {
+        let FlightStart { y, tau, u } = *start;
         LabParabola {
             z0: y + (s.wall_offset(tau) - s.wall_offset(0.0)),
             v0: u + s.wall_velocity(tau),
@@ -185,10 +206,12 @@ impl LabParabola {
         }
     }
 
-    /// The state at the flight's `crossed`-th period start (y kept in [−lim, lim]).
+    /// The state at the flight's `crossed`-th period start (y kept in [−lim, lim]: d in a
+    /// flight, which never leaves the gap; ∞ in a free flight).
     #[inline]
-    pub(crate) fn place(&self, st: &mut VState, g: f64, period: f64, crossed: u32, lim: f64) {
-        let t = self.t1 + (crossed as f64 - 1.0) * period;
+    pub(crate) fn place<S: Solver>(&self, s: &S, st: &mut VState, crossed: i64, lim: f64) {
+        let g = s.column().g;
+        let t = self.t1 + (crossed as f64 - 1.0) * s.period();
         st.u = self.v0 - g * t - self.w0;
         st.y = (self.z0 + t * (self.v0 - 0.5 * g * t)).clamp(-lim, lim);
     }

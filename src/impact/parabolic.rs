@@ -1,7 +1,7 @@
 //! Impacts under the piecewise-parabolic drive: on each arc y″ is constant, so each wall's gap is
 //! a quadratic in time and its first root is closed-form.
 use super::quadratic::first_wall_contact;
-use super::{next_piece, step_within, Column, Flight, LabParabola, Solver, VState};
+use super::{next_piece, step_within, Column, Flight, FlightStart, LabParabola, Solver, VState};
 use crate::wall::{Parabolic, Side, WallMotion};
 
 #[derive(Debug, Clone)]
@@ -21,43 +21,6 @@ impl ParabolicSolver {
         let bound = rel.iter().fold(0.0f64, |m, a| m.max(a.abs()));
         ParabolicSolver { wall, col, rel, bounds: *wall.bounds(), bound }
     }
-}
-
-/// A flight's start, for the lab-frame parabola of its long flights. y and u are kept apart (and
-/// the layout fixed): copied as one 16-byte pair, they would wait on the two 8-byte stores that
-/// ended the last flight (a failed store forwarding, 10% of the bench point's time).
-#[derive(Debug, Clone, Copy)]
-#[repr(C)]
-struct Start {
-    y: f64,
-    tau: f64,
-    u: f64,
-}
-
-impl Start {
-    #[inline(always)]
-    fn of(st: &VState) -> Self {
-        Start { y: st.y, tau: st.t.tau, u: st.u }
-    }
-}
-
-impl ParabolicSolver {
-    #[inline]
-    fn lab_parabola(&self, start: Start) -> LabParabola {
-        LabParabola::of(self, start.y, start.tau, start.u)
-    }
-
-    /// At a period start crossed in flight, from the second one on: the state is the lab-frame
-    /// parabola from the flight's start, `crossed` period starts in. The sum of the arcs'
-    /// increments rounds their ends and accelerations, which do not add up to −gT exactly: it
-    /// drifted by up to ~10⁻¹¹ per period at β near 0 or 1, an error that grew with the periods
-    /// a flight spans (hundreds at small A and large ω); now at most one period's worth enters
-    /// before the first period start and one after the last. `lim`: y is kept in [−lim, lim]
-    /// (d in a flight, which never leaves the gap; ∞ in `advance`).
-    #[inline]
-    fn on_parabola(&self, st: &mut VState, lab: &LabParabola, crossed: u32, lim: f64) {
-        lab.place(st, self.col.g, self.bounds[4], crossed, lim);
-    }
 
     /// The rest of a flight that has reached its second period start (`st` there, `left` of
     /// the horizon remaining; `start`: the flight's start, in period `n0`): the arcs, with the
@@ -65,9 +28,9 @@ impl ParabolicSolver {
     /// the short flights.
     #[cold]
     #[inline(never)]
-    fn long_flight(&self, st: &mut VState, left: f64, start: Start, n0: i64) -> Flight {
-        let lab = self.lab_parabola(start);
-        self.on_parabola(st, &lab, (st.t.n - n0) as u32, self.col.d);
+    fn long_flight(&self, st: &mut VState, left: f64, start: FlightStart, n0: i64) -> Flight {
+        let lab = LabParabola::of(self, &start);
+        lab.place(self, st, st.t.n - n0, self.col.d);
         if left <= 0.0 {
             return Flight::Horizon;
         }
@@ -105,7 +68,7 @@ impl ParabolicSolver {
                 left -= span;
                 if k == 3 && st.t.n - n0 >= 2 {
                     match lab {
-                        Some(lab) => self.on_parabola(st, lab, (st.t.n - n0) as u32, d),
+                        Some(lab) => lab.place(self, st, st.t.n - n0, d),
                         None => return Err(left),
                     }
                 }
@@ -164,7 +127,7 @@ impl Solver for ParabolicSolver {
 
     #[inline]
     fn flight(&self, st: &mut VState, horizon: f64) -> Flight {
-        let (start, n0) = (Start::of(st), st.t.n);
+        let (start, n0) = (FlightStart::of(st), st.t.n);
         match self.arcs(st, horizon, n0, None) {
             Ok(f) => f,
             Err(left) => self.long_flight(st, left, start, n0),
@@ -173,9 +136,7 @@ impl Solver for ParabolicSolver {
 
     fn advance(&self, st: &mut VState, dt: f64) {
         let mut left = dt;
-        let start = Start::of(st);
-        let mut lab = None;
-        let mut crossed = 0u32;
+        let (start, n0, mut lab) = (FlightStart::of(st), st.t.n, None);
         loop {
             let k = st.piece;
             let a = self.rel[k];
@@ -185,12 +146,9 @@ impl Solver for ParabolicSolver {
             st.u += a * s;
             if s >= span {
                 next_piece(self, st);
-                if k == 3 {
-                    crossed += 1;
-                    if crossed >= 2 {
-                        let lab = lab.get_or_insert_with(|| self.lab_parabola(start));
-                        self.on_parabola(st, lab, crossed, f64::INFINITY);
-                    }
+                if k == 3 && st.t.n - n0 >= 2 {
+                    let lab = lab.get_or_insert_with(|| LabParabola::of(self, &start));
+                    lab.place(self, st, st.t.n - n0, f64::INFINITY);
                 }
                 left -= span;
                 if left <= 0.0 {

@@ -22,7 +22,7 @@
 //! - The contact just left is never returned: a convex gap leaving its wall has slope > 0; a
 //!   concave one is bracketed from the right, where only the later root lies.
 use super::quadratic::{first_contact, first_wall_contact};
-use super::{next_piece, step_within, Column, Flight, LabParabola, PhaseCache, Solver, VState};
+use super::{next_piece, step_within, Column, Flight, FlightStart, LabParabola, PhaseCache, Solver, VState};
 use crate::math::round::{floor, round};
 use crate::math::trig::{sin_cos, sin_cos_m1};
 use crate::time::PhaseTime;
@@ -682,10 +682,8 @@ impl Solver for SineSolver {
 
     fn advance(&self, st: &mut VState, dt: f64) {
         let mut left = dt;
-        // from the second period start on, the lab-frame parabola from the start: the sum of
-        // the pieces' rounded increments drifts with the periods spanned
-        let (y0, tau0, u0) = (st.y, st.t.tau, st.u);
-        let (mut lab, mut crossed) = (None, 0u32);
+        // from the second period start on, the lab-frame parabola from the start
+        let (start, n0, mut lab) = (FlightStart::of(st), st.t.n, None);
         loop {
             let k = st.piece;
             let span = (self.starts[k + 1] - st.t.tau).max(0.0);
@@ -696,12 +694,9 @@ impl Solver for SineSolver {
             st.u = p.u;
             if s >= span {
                 next_piece(self, st);
-                if k + 1 == self.np {
-                    crossed += 1;
-                    if crossed >= 2 {
-                        let lab = lab.get_or_insert_with(|| LabParabola::of(self, y0, tau0, u0));
-                        lab.place(st, self.col.g, self.period, crossed, f64::INFINITY);
-                    }
+                if k + 1 == self.np && st.t.n - n0 >= 2 {
+                    let lab = lab.get_or_insert_with(|| LabParabola::of(self, &start));
+                    lab.place(self, st, st.t.n - n0, f64::INFINITY);
                 }
                 left -= span;
                 if left <= 0.0 {
