@@ -25,24 +25,42 @@ impl ParabolicSolver {
     /// The rest of a flight that has reached its second period start (`st` there, `left` of
     /// the horizon remaining; `start`: the flight's start, in period `n0`): the arcs, with the
     /// lab-frame parabola at every period start. Out of `flight`'s loop, which stays that of
-    /// the short flights.
+    /// the short flights. `WALLS`: as in [`Self::arcs`].
     #[cold]
     #[inline(never)]
-    fn long_flight(&self, st: &mut VState, left: f64, start: FlightStart, n0: i64) -> Flight {
+    fn long_flight<const WALLS: bool>(&self, st: &mut VState, left: f64, start: FlightStart, n0: i64) -> Flight {
         let lab = LabParabola::of(self, &start);
-        lab.place(self, st, st.t.n - n0, self.col.d);
+        lab.place(self, st, st.t.n - n0, self.lim::<WALLS>());
         if left <= 0.0 {
             return Flight::Horizon;
         }
-        self.arcs(st, left, n0, Some(&lab)).unwrap_or(Flight::Horizon)
+        self.arcs::<WALLS>(st, left, n0, Some(&lab)).unwrap_or(Flight::Horizon)
     }
 
-    /// A flight arc by arc over `left`, from period `n0`. With `lab`, from the second period
-    /// start on the state is that lab-frame parabola at every period start; without, `Err` with
-    /// the horizon left at the flight's second period start, for `long_flight` to go on from.
+    /// How far y may go: the gap's half-width in a flight between the walls, unbounded in a
+    /// free flight.
     #[inline(always)]
-    fn arcs(&self, st: &mut VState, mut left: f64, n0: i64, lab: Option<&LabParabola>) -> Result<Flight, f64> {
-        let d = self.col.d;
+    fn lim<const WALLS: bool>(&self) -> f64 {
+        if WALLS {
+            self.col.d
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// A flight arc by arc over `left`, from period `n0`, to the first impact (`WALLS`), or
+    /// free, the walls ignored (`advance`). With `lab`, from the second period start on the
+    /// state is that lab-frame parabola at every period start; without, `Err` with the horizon
+    /// left at the flight's second period start, for `long_flight` to go on from.
+    #[inline(always)]
+    fn arcs<const WALLS: bool>(
+        &self,
+        st: &mut VState,
+        mut left: f64,
+        n0: i64,
+        lab: Option<&LabParabola>,
+    ) -> Result<Flight, f64> {
+        let d = self.lim::<WALLS>();
         loop {
             let k = st.piece;
             let a = self.rel[k];
@@ -50,16 +68,18 @@ impl ParabolicSolver {
             let span = (end - st.t.tau).max(0.0);
             let s_max = if span < left { span } else { left };
             let (y, u) = (st.y, st.u);
-            if let Some((s, side)) = first_wall_contact(y, u, a, d, s_max) {
-                let u_in = u + a * s;
-                st.y = if side == Side::Bottom { -d } else { d };
-                st.u = u_in;
-                if s >= span {
-                    next_piece(self, st);
-                } else {
-                    step_within(self, st, s);
+            if WALLS {
+                if let Some((s, side)) = first_wall_contact(y, u, a, d, s_max) {
+                    let u_in = u + a * s;
+                    st.y = if side == Side::Bottom { -d } else { d };
+                    st.u = u_in;
+                    if s >= span {
+                        next_piece(self, st);
+                    } else {
+                        step_within(self, st, s);
+                    }
+                    return Ok(Flight::Impact { side, u_in });
                 }
-                return Ok(Flight::Impact { side, u_in });
             }
             st.y = (y + s_max * (u + 0.5 * a * s_max)).clamp(-d, d);
             st.u = u + a * s_max;
@@ -128,36 +148,16 @@ impl Solver for ParabolicSolver {
     #[inline]
     fn flight(&self, st: &mut VState, horizon: f64) -> Flight {
         let (start, n0) = (FlightStart::of(st), st.t.n);
-        match self.arcs(st, horizon, n0, None) {
+        match self.arcs::<true>(st, horizon, n0, None) {
             Ok(f) => f,
-            Err(left) => self.long_flight(st, left, start, n0),
+            Err(left) => self.long_flight::<true>(st, left, start, n0),
         }
     }
 
     fn advance(&self, st: &mut VState, dt: f64) {
-        let mut left = dt;
-        let (start, n0, mut lab) = (FlightStart::of(st), st.t.n, None);
-        loop {
-            let k = st.piece;
-            let a = self.rel[k];
-            let span = self.bounds[k + 1] - st.t.tau;
-            let s = if span < left { span } else { left };
-            st.y += s * (st.u + 0.5 * a * s);
-            st.u += a * s;
-            if s >= span {
-                next_piece(self, st);
-                if k == 3 && st.t.n - n0 >= 2 {
-                    let lab = lab.get_or_insert_with(|| LabParabola::of(self, &start));
-                    lab.place(self, st, st.t.n - n0, f64::INFINITY);
-                }
-                left -= span;
-                if left <= 0.0 {
-                    return;
-                }
-            } else {
-                step_within(self, st, s);
-                return;
-            }
+        let (start, n0) = (FlightStart::of(st), st.t.n);
+        if let Err(left) = self.arcs::<false>(st, dt, n0, None) {
+            self.long_flight::<false>(st, left, start, n0);
         }
     }
 }
