@@ -127,11 +127,12 @@ fn main() {
     // start at rest on the lid's height at τ = 0, as the bare bouncer does
     let start = solver.state_at(PhaseTime::ZERO, col.d, wall.velocity(0.0));
     let period = wall.period();
+    // the window Bouncer searches a flight in: a period, or one free fall across the gap
+    let window = period.max((4.0 * col.d / col.g).sqrt());
     // `latency_floor count bare|flight|bouncer N`: one loop alone, for instruction counts
     let args: Vec<String> = std::env::args().collect();
     if args.get(1).map(String::as_str) == Some("count") {
         let m = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(1_000_000);
-        let window = period.max((4.0 * col.d / col.g).sqrt());
         let acc = match args.get(2).map(String::as_str) {
             Some("bare") => run_bare(&wall, &col, m),
             Some("flight") => run_flight(&solver, start, window, m),
@@ -168,7 +169,6 @@ fn main() {
     println!("bare bouncer = solver over the first {compared} impacts (sides, times to 1e-9 T)");
 
     let m = 2_000_000u64;
-    let window = period.max((4.0 * col.d / col.g).sqrt());
     let mut rates = [Vec::new(), Vec::new(), Vec::new()];
     let rate = |f: &dyn Fn() -> f64| {
         let t0 = Instant::now();

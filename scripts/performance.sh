@@ -64,6 +64,11 @@ done
 row "parabolic impacts/s, β = ½ (median of $ROUNDS)" "count_evals parabolic 3000000" "$(median <"$TMP/ce.parabolic") M/s"
 row "parabolic impacts/s, β = 0.2" "count_evals parabolic02 3000000" "$(median <"$TMP/ce.parabolic02") M/s"
 row "sine impacts/s" "count_evals sine 1000000" "$(median <"$TMP/ce.sine") M/s"
+# one trajectory's bound at the parabolic bench point: the bare chain of roots and rebounds
+"$EX/latency_floor" >"$TMP/floor"
+fastest() { sed -n "s/^$1: fastest \([0-9.]*\) M\/s.*/\1/p" "$TMP/floor"; }
+row "parabolic bench point: bare bouncer, the solver through Bouncer (fastest of 15 rounds)" "latency_floor" \
+    "$(fastest 'bare bouncer') and $(fastest 'through Bouncer') M/s"
 
 # regime maps, all cores
 for r in $(seq "$MAP_ROUNDS"); do
