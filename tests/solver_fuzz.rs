@@ -416,6 +416,16 @@ fn trajectory<S: Solver>(s: &S, drive: Drive, seed: u64, warm: usize, n: usize, 
                 ));
             }
         }
+        // the flight found no impact within its horizon: the map's next impact is not before it
+        if let (Some(Event::Impact { t, .. }), Some((Flight::Horizon, end))) = (ev, r) {
+            if t.since(&end.t, period) < -(1e-12 * hz + 2.0 * EPS * period) {
+                stats.t.fails.push(format!(
+                    "[trajectory-map] the map hit at {t:?}, before the flight's horizon {:?}\n  {}",
+                    end.t,
+                    describe(&drive, s.column(), &st, hz)
+                ));
+            }
+        }
         if ev.is_none() {
             return;
         }
@@ -492,8 +502,8 @@ fn run_profile(name: &str, prof: Profile, seed: u64) {
     );
     let t = &st.t;
     println!(
-        "{name}: {} flights ({} against the wall-frame gap), {} impacts, {} horizons, {} ambiguous, {} contacts below the state's resolution; max rel. time error {:.2e} ({:.2e} over the {} sharp ones), max err/tol {:.2e}, max Δu_in {:.2e} (/tol {:.2e}); {} impacts after two periods or more: max rel. time error {:.2e}, max err/tol {:.2e}; {} failures",
-        t.flights, st.wallframe, t.impacts, t.horizons, t.ambiguous, t.shallow, t.max_rel, t.max_rel_sharp, t.n_sharp, t.max_ratio, t.max_du, t.max_du_ratio, t.n_long, t.max_rel_long, t.max_ratio_long, t.fails.len()
+        "{name}: {} flights ({} against the wall-frame gap), {} impacts ({} at near-tangent roots, judged by the gap), {} horizons, {} on either side of the horizon, {} grazes flown past, {} ambiguous, {} contacts below the state's resolution; max rel. time error {:.2e} ({:.2e} over the {} sharp ones), max err/tol {:.2e}, max Δu_in {:.2e} (/tol {:.2e}); {} impacts after two periods or more: max rel. time error {:.2e}, max err/tol {:.2e}; {} failures",
+        t.flights, st.wallframe, t.impacts, t.tangent, t.horizons, t.near_horizon, t.grazes, t.ambiguous, t.shallow, t.max_rel, t.max_rel_sharp, t.n_sharp, t.max_ratio, t.max_du, t.max_du_ratio, t.n_long, t.max_rel_long, t.max_ratio_long, t.fails.len()
     );
     let mut kinds = std::collections::BTreeMap::new();
     for f in &t.fails {
@@ -585,4 +595,218 @@ fn parabolic_grazing_below_the_state_resolution() {
     let r = compare(&s, drive, st, hz, Some(Wall::Bottom), &mut stats, "grazing at a joint");
     assert!(stats.t.fails.is_empty(), "{}", stats.t.fails.join("\n"));
     assert!(matches!(r, Some((Flight::Impact { side: Side::Bottom, .. }, _))) && stats.t.shallow == 1, "{r:?}");
+}
+
+// ------------------------------------------------- the judge's checks have teeth
+
+/// A solver whose flights are the real one's passed through `f`: errors the judge must catch.
+#[derive(Clone)]
+struct Doctored<S, F> {
+    s: S,
+    f: F,
+}
+
+impl<S: Solver, F: Fn(&S, &mut VState, f64) -> Flight + Clone + Send + Sync> Solver for Doctored<S, F> {
+    fn period(&self) -> f64 {
+        self.s.period()
+    }
+    fn column(&self) -> Column {
+        self.s.column()
+    }
+    fn wall_offset(&self, tau: f64) -> f64 {
+        self.s.wall_offset(tau)
+    }
+    fn wall_velocity(&self, tau: f64) -> f64 {
+        self.s.wall_velocity(tau)
+    }
+    fn kick(&self, side: Side) -> f64 {
+        self.s.kick(side)
+    }
+    fn n_pieces(&self) -> usize {
+        self.s.n_pieces()
+    }
+    fn piece_start(&self, k: usize) -> f64 {
+        self.s.piece_start(k)
+    }
+    fn piece_of(&self, tau: f64) -> usize {
+        self.s.piece_of(tau)
+    }
+    fn piece_sign(&self, k: usize) -> i8 {
+        self.s.piece_sign(k)
+    }
+    fn accel_bound(&self) -> f64 {
+        self.s.accel_bound()
+    }
+    fn rel_accel(&self, piece: usize, tau: f64) -> f64 {
+        self.s.rel_accel(piece, tau)
+    }
+    fn flight(&self, st: &mut VState, horizon: f64) -> Flight {
+        (self.f)(&self.s, st, horizon)
+    }
+    fn advance(&self, st: &mut VState, dt: f64) {
+        self.s.advance(st, dt)
+    }
+    fn horizon_from(&self, st: &VState, span: f64) -> f64 {
+        self.s.horizon_from(st, span)
+    }
+}
+
+/// `n` parameter points of random starts (`random_states`) flown by the real solver doctored
+/// with `f`: the judge's verdicts.
+fn doctored_run<F>(prof: Profile, seed: u64, n: usize, f: F) -> Stats
+where
+    F: Fn(&dyn Fn(&mut VState, f64) -> Flight, &mut VState, f64) -> Flight + Clone + Send + Sync,
+{
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mut stats = Stats::default();
+    for _ in 0..n {
+        let drive = sample_params(&mut rng, prof);
+        run_with!(drive, s => {
+            let f = f.clone();
+            let doc = Doctored { s: s.clone(), f: move |s: &_, st: &mut VState, hz: f64| f(&|st, hz| Solver::flight(s, st, hz), st, hz) };
+            random_states(&doc, drive, &mut rng, &mut stats);
+        });
+    }
+    stats
+}
+
+/// u_in off by 10⁻⁹ relative, or the impact's phase τ by 10⁻¹⁰ relative, in every flight that
+/// ends on a wall: the judge reports nearly all of those
+/// impacts, for both solvers, and none of the undoctored ones.
+#[test]
+fn judge_catches_doctored_impacts() {
+    for prof in [Profile::Sine, Profile::Parabolic] {
+        let clean = doctored_run(prof, 0xD0C, 300, |fly, st, hz| fly(st, hz));
+        assert!(clean.t.fails.is_empty(), "{}", clean.t.fails[..clean.t.fails.len().min(3)].join("\n"));
+        let skew_u = doctored_run(prof, 0xD0C, 300, |fly, st, hz| match fly(st, hz) {
+            Flight::Impact { side, u_in } => Flight::Impact { side, u_in: u_in * (1.0 + 1e-9) },
+            other => other,
+        });
+        let late = doctored_run(prof, 0xD0C, 300, |fly, st, hz| {
+            let f = fly(st, hz);
+            if let Flight::Impact { .. } = f {
+                st.t.tau *= 1.0 + 1e-10;
+            }
+            f
+        });
+        for (what, run) in [("u_in off by 1e-9", &skew_u), ("impact phase off by 1e-10", &late)] {
+            let caught = run.t.fails.len();
+            let passed = run.t.impacts;
+            println!("{what}: {caught} impacts reported, {passed} passed ({} tangent)", run.t.tangent);
+            assert!(caught >= 200 && passed * 20 <= caught, "{what}: {caught} reported, {passed} passed");
+        }
+    }
+}
+
+/// The small-amplitude corner of β near 0 and 1 (A = 6·10⁻⁴, ζ = 5, ω ≈ 8300): the short arcs'
+/// |Aα″| ~ 10¹⁰ there. The reference decides nearly every flight (it halves its cells far
+/// enough), the solver agrees with it, and a solver with g off by 10⁻⁹ relative is reported
+/// in many of them (63–119 here): the drift allowances scale with the arcs they come from.
+#[test]
+fn extreme_beta_corner_is_judged_sharply() {
+    for beta in [0.001, 0.999] {
+        let (amp, omega) = (6e-4, 5.0 / 6e-4);
+        let drive = Drive::Parabolic { amp, omega, beta };
+        let run = |g: f64| {
+            let s = ParabolicSolver::new(Parabolic::new(amp, omega, beta), Column::new(H, g));
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(0xC0 + (beta * 1e3) as u64);
+            let mut stats = Stats::default();
+            for _ in 0..300 {
+                random_states(&s, drive, &mut rng, &mut stats);
+            }
+            stats
+        };
+        let exact = run(G);
+        let t = &exact.t;
+        println!(
+            "β = {beta}: {} flights, {} ambiguous, {} impacts, {} failures",
+            t.flights,
+            t.ambiguous,
+            t.impacts,
+            t.fails.len()
+        );
+        assert!(t.fails.is_empty(), "{}", t.fails[..t.fails.len().min(3)].join("\n"));
+        assert!(
+            t.ambiguous * 100 <= t.flights && t.impacts >= 200,
+            "β = {beta}: {} of {} undecided",
+            t.ambiguous,
+            t.flights
+        );
+        // with allowances that scaled with the whole period's |Aα″| (loose by 1/β, resp. by
+        // the short arcs' share of the period at the start) this g was reported in 1 and 0
+        // of these flights; their velocity error itself is ~10⁻⁹ per joint crossing at β = 0.999
+        let off = run(G * (1.0 + 1e-9));
+        println!("  g off by 1e-9: {} reported, {} impacts passed", off.t.fails.len(), off.t.impacts);
+        assert!(off.t.fails.len() >= 40, "β = {beta}: g off by 1e-9 reported in only {} flights", off.t.fails.len());
+    }
+}
+
+/// A free flight's velocity 10⁻⁹ off MODEL.md's parabola is reported at β = 0.001 and A =
+/// 6·10⁻⁴ (|Aα″| ~ 10¹⁰, where a tolerance that counted the wall's change over the clock's
+/// rounding as |Aα″| times the time let an error of 0.1 through), and the undoctored one is not.
+#[test]
+fn free_flight_check_catches_a_velocity_error() {
+    let (amp, omega, beta) = (6e-4, 5.0 / 6e-4, 0.001);
+    let s = ParabolicSolver::new(Parabolic::new(amp, omega, beta), Column::new(H, G));
+    let drive = Drive::Parabolic { amp, omega, beta };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(0xF1);
+    for _ in 0..50 {
+        let tau = rng.random_range(0.0..s.period());
+        let st = VState { t: PhaseTime { n: 0, tau }, piece: s.piece_of(tau), y: 0.1, u: rng.random_range(-3.0..3.0) };
+        let mut free = st;
+        s.advance(&mut free, rng.random_range(0.01..20.0));
+        check_free_flight(&drive, s.column(), &st, &free).unwrap();
+        let off = VState { u: free.u + 1e-9, ..free };
+        assert!(check_free_flight(&drive, s.column(), &st, &off).is_err(), "{st:?} → {free:?}");
+    }
+}
+
+/// A contact reported where the gap is nowhere near zero is refused however flat the gap is
+/// there: a grain thrown up from the mid-plane (A = 0.05, ω = 10, β = ½, τ = 0.1, u = 0.5) at
+/// the top of its relative motion, 0.32σ below the lid, the slope of that gap zero to rounding,
+/// claimed by a doctored solver as a contact with the lid. A time tolerance δ/|slope| once
+/// accepted it as one just beyond the horizon.
+#[test]
+fn judge_refuses_a_contact_at_a_flat_open_gap() {
+    let (amp, omega, beta) = (0.05, 10.0, 0.5);
+    let s = ParabolicSolver::new(Parabolic::new(amp, omega, beta), Column::new(H, G));
+    let drive = Drive::Parabolic { amp, omega, beta };
+    let st0 = VState { t: PhaseTime { n: 0, tau: 0.1 }, piece: s.piece_of(0.1), y: 0.0, u: 0.5 };
+    // the first turn of u from positive to negative, bisected
+    let u_after = |t: f64| {
+        let mut q = st0;
+        s.advance(&mut q, t);
+        q.u
+    };
+    let (mut lo, mut hi) = (0.0, 1e-3);
+    while u_after(hi) > 0.0 {
+        (lo, hi) = (hi, hi + 1e-3);
+    }
+    for _ in 0..80 {
+        let mid = 0.5 * (lo + hi);
+        if u_after(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let t_star = lo;
+    let mut apex = st0;
+    s.advance(&mut apex, t_star);
+    let d = s.column().d;
+    assert!(d - apex.y > 0.3 && apex.u.abs() < 1e-12, "{apex:?}");
+    let fake = Doctored {
+        s: s.clone(),
+        f: move |s: &ParabolicSolver, st: &mut VState, _hz: f64| {
+            s.advance(st, t_star);
+            let u_in = st.u;
+            st.y = d;
+            Flight::Impact { side: Side::Top, u_in }
+        },
+    };
+    for hz in [0.5 * t_star, 0.9 * t_star, 0.99 * t_star, t_star + 0.01] {
+        let mut stats = Stats::default();
+        let r = compare(&fake, drive, st0, hz, None, &mut stats, "flat open gap");
+        assert!(r.is_none() && stats.t.fails.len() == 1, "horizon {hz}: {r:?} {:?}", stats.t.fails);
+    }
 }

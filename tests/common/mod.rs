@@ -118,7 +118,9 @@ impl Drive {
     /// value the crate uses too); βT = bh + bl and n·T = ph + pl (n the period count) are split
     /// into pairs of f64, so the distances from the extrema and ends are exact sums of f64 terms.
     /// The arc is chosen by comparisons rounded to an ulp: next to a joint either neighbour is
-    /// then taken, and both agree there to ½|Δα″| ulp² (α is C¹), far below any rounding.
+    /// then taken. Both agree there to a few ε in α (α is C¹, and the arcs' half-period l is βT
+    /// rounded to its leading part bh, which moves α by up to 2ε at βT/2), far below the gap's
+    /// rounding.
     pub fn arc_after(&self, t0: f64, s: f64) -> ArcPoint {
         let (tp, bh, bl, c) = self.arcs_split();
         // n·T = n·th + n·tl, both products exact (th, tl on 26 bits) while n < 2²⁶
@@ -339,8 +341,9 @@ fn bisect<G: Gap + ?Sized>(p: &G, wall: Wall, mut lo: f64, mut hi: f64) -> Root 
 }
 
 /// Narrowest cell the reference halves to (internal time units; or 10⁻⁷ of the cell's start
-/// time where that is narrower).
-pub const H_MIN: f64 = 1e-9;
+/// time where that is narrower). A cell decides a root once f′(a) + M h < 0: at β near 0 or 1
+/// the short arcs' M ~ 10¹⁰ ask for h below 10⁻¹⁰ (at 10⁻⁹ most flights there were undecided).
+pub const H_MIN: f64 = 1e-12;
 
 enum Root {
     Found(f64, f64),
@@ -423,43 +426,90 @@ pub fn time_tol(s: f64, rate: f64, scale: f64) -> f64 {
     1e-12 * s + 8.0 * EPS * scale / rate.abs()
 }
 
+/// How far in time a root with gap slope `rate` can move when the gap is off by at most `delta`
+/// and |gap″| ≤ `m`: the first zero of |rate| x − m x²/2 − delta, 2 delta/(|rate| +
+/// √(rate² − 2 m delta)) (δ/|rate| for a steep root, at most √(2δ/m)). `None` where
+/// rate² ≤ 2 m delta: a near-tangency that the gap's resolution cannot place in time (the
+/// linear estimate δ/|rate| grows without bound there), to be judged by the gap instead.
+pub fn root_shift(rate: f64, delta: f64, m: f64) -> Option<f64> {
+    let r = rate.abs();
+    let disc = r * r - 2.0 * m * delta;
+    (disc > 0.0).then(|| 2.0 * delta / (r + disc.sqrt()))
+}
+
+/// Whether the gap to `wall` stays above −`floor` on [a, b] (floor > 0): sampled at spacing h
+/// with m h²/8 ≤ floor/2, each sample ≥ −floor/2, so that between samples (the gap lies above
+/// its chord less m h²/8) it cannot dip below −floor. False if that takes over 4096 samples.
+pub fn stays_above<G: Gap + ?Sized>(p: &G, wall: Wall, a: f64, b: f64, floor: f64) -> bool {
+    if !(b > a) {
+        return true;
+    }
+    let h = (4.0 * floor / p.curvature_bound()).sqrt();
+    let n = ((b - a) / h).ceil().max(1.0);
+    if !(n <= 4096.0) {
+        return false;
+    }
+    let n = n as usize;
+    (0..=n).all(|i| p.gap(wall, a + (b - a) * (i as f64 / n as f64)).0 >= -0.5 * floor)
+}
+
 /// The parabolic solver's own error, beyond the rounding of the gap that `time_tol` counts:
 /// bounds (δu, δy) on its wall-frame velocity and height after a flight of length s from lab
 /// velocity v0 (the sine solver has no such term: its root search ends at round-off).
 ///
 /// The solver's drive is MODEL.md's with the arcs' ends and accelerations rounded to f64 (T =
 /// 2π/ω itself is the period both take, and the solver's clock holds period starts exactly).
-/// With a = max |Aα″| + g and ε = 2⁻⁵²:
-/// - each inner joint βT/2, βT, (1+β)T/2 is within ¾ ulp(T) ≤ ¾ εT of its f64 value (half an
-///   ulp for the product, a quarter for rounding 1 + β). Crossing one leaves the velocity off
-///   by the jump of the acceleration there times that: the jumps 2·8A/(βT)²,
-///   |8A/((1−β)T)² − 8A/(βT)²|, 2·8A/((1−β)T)² at βT/2, βT, (1+β)T/2 give at most 2.5 a εT a
-///   period;
-/// - the accelerations are rounded (~2ε relative): the two arcs about one extremum cancel it, a
-///   partial arc at either end of the flight does not, ≤ 2·2ε a T/2;
+/// With the half-periods l_d = βT, l_u = (1−β)T, the arcs' |Aα″| a_d = 8A/l_d², a_u = 8A/l_u²,
+/// and ε = 2⁻⁵² (ulp(x) ≤ ε x):
+/// - the inner joints βT/2, βT, (1+β)T/2 are within ½ ulp(βT/2), ½ ulp(βT) and ¾ ulp(T) of
+///   their f64 values. Crossing one leaves the velocity off by the jump of the acceleration
+///   there times that: the jumps 2a_d, |a_u − a_d|, 2a_u give at most
+///   ε (3 a_d l_d + 3 a_u T) a period;
+/// - the accelerations are rounded (≤ 4ε relative): over a whole half-period the two arcs'
+///   changes of velocity, ∓a l/2, cancel, a partial one at either end of the flight does not,
+///   ≤ 2 · 4ε max(a_d l_d, a_u l_u)/2; the relative accelerations −g − Aα″ are rounded once
+///   more (½ ulp each), which does not cancel: ≤ ε ((a_d + g) l_d + (a_u + g) l_u) a period;
 /// - from the flight's second period start on, the state is the lab-frame parabola from the
-///   start, so at any instant at most the two periods before that have entered (5 a εT) or the
-///   one since the last period start (2.5 a εT);
-/// - that parabola starts from the lab velocity the solver's own arcs give the start phase: the
-///   wall's velocity there is off by ≤ a εT/2 (the arc's centre βT within ½ ulp) plus
-///   2ε max |Aα′| (its acceleration). This offset δv₀ stays in the lab parabola: it moves the
-///   height by δv₀ s over the whole flight. (At β near 0 or 1, |Aα″| ~ 10⁶–10⁷ on the short
-///   arcs, so a start within an ulp of βT, where the solver's joint and MODEL.md's stand
-///   ~10⁻¹⁸ apart, has its lab velocity off by ~10⁻¹².) Its height there is off by
-///   ≤ max |Aα′| εT/2, which the next term covers for any flight that reaches the reset (s > T);
+///   start, so at any instant at most the two periods before that have entered, or the one
+///   since the last period start (three periods of the last term with the partial ones);
+/// - that parabola starts from the lab velocity the solver's own arcs give the start phase τ₀:
+///   the wall's velocity a·x there is off by a times the error of x, the distance from the
+///   arc's extremum (βT within ½ ulp for arcs 1, 2, as is each difference), ≤ a ulp(l_d) +
+///   ε a l (a, l those of the arc holding τ₀, or of either arc within a few ulps of a joint),
+///   plus 4ε max |Aα′| (its acceleration). This offset δv₀ stays in the lab parabola: it moves
+///   the height by δv₀ s over the whole flight. (At β near 1 the arcs about βT ≈ T have
+///   |Aα″| ~ 10¹⁰ at small A, so a start there has its lab velocity off by up to ~10⁻⁹.) Its
+///   height there is off by ≤ max |Aα′| ε T/2, which the next term covers for any flight that
+///   reaches the reset (s > T);
 /// - every update u += a s and the parabola's velocity round once: ≤ 16 of them, each
 ///   ≤ ε (|u| + |a s|) with |u| ≤ |v| + max |Aα′|, |a s| ≤ 2 max |Aα′| + g s (an arc swings
 ///   the wall's velocity by at most twice its bound) and |v| ≤ |v0| + g s.
 ///
-/// Together δu ≤ ε (7 a T + 16 (|v0| + 2 g s + 3 max |Aα′|)), and δy ≤ δv₀ s + δu min(s, 2T)
-/// (the velocity's error over the time since the last reset), plus the height's rounding at
-/// each arc end, which the gap's scale (≥ d) counts.
-pub fn parabolic_drift(drive: &Drive, g: f64, v0: f64, s: f64) -> (f64, f64) {
-    let Drive::Parabolic { .. } = drive else { return (0.0, 0.0) };
+/// δy ≤ δv₀ s + δu min(s, 2T) (the velocity's error over the time since the last reset), plus
+/// the height's rounding at each arc end, which the gap's scale (≥ d) counts. Each term scales
+/// with the arcs it comes from, so that at β near 0 or 1 the short arcs' large accelerations
+/// enter with their short lengths.
+pub fn parabolic_drift(drive: &Drive, g: f64, tau0: f64, v0: f64, s: f64) -> (f64, f64) {
+    let Drive::Parabolic { amp, beta, .. } = *drive else { return (0.0, 0.0) };
     let period = drive.period();
-    let a = drive.accel_bound() + g;
-    let du = EPS * (7.0 * a * period + 16.0 * (v0.abs() + 2.0 * g * s + 3.0 * drive.speed_bound()));
-    let dv0 = EPS * (0.5 * a * period + 2.0 * drive.speed_bound());
+    let (ld, lu) = (beta * period, (1.0 - beta) * period);
+    let (ad, au) = (8.0 * amp / (ld * ld), 8.0 * amp / (lu * lu));
+    let joints = 3.0 * ad * ld + 3.0 * au * period;
+    let accel = 4.0 * (ad * ld).max(au * lu) + 3.0 * ((ad + g) * ld + (au + g) * lu);
+    let updates = 16.0 * (v0.abs() + 2.0 * g * s + 3.0 * drive.speed_bound());
+    let du = EPS * (2.0 * joints + accel + updates);
+    // the start's arc, or either arc next to a joint within 4 ulp(T) of τ₀
+    let near = 4.0 * ulp(period);
+    let start = [tau0 - near, tau0, tau0 + near].map(|t| {
+        let k = drive.arc_after(t.clamp(0.0, period * (1.0 - EPS)), 0.0).k;
+        if k < 2 {
+            (ad, ld)
+        } else {
+            (au, lu)
+        }
+    });
+    let (a0, l0) = start.iter().fold((0.0f64, 0.0f64), |(a, l), &(ak, lk)| (a.max(ak), l.max(lk)));
+    let dv0 = a0 * ulp(ld) + EPS * (a0 * l0 + 4.0 * drive.speed_bound());
     (du, dv0 * s + du * s.min(2.0 * period))
 }
 
@@ -482,6 +532,14 @@ pub struct Tally {
     /// flights the solver ended on a wall the exact gap came within the state's resolution of
     /// without a contact (see `judge`)
     pub shallow: usize,
+    /// impacts at a near-tangent root (`root_shift` None), judged by the gap at the solver's time
+    pub tangent: usize,
+    /// flights whose outcome and the reference's fall on either side of the horizon, the
+    /// contact within the tolerance of it
+    pub near_horizon: usize,
+    /// near-tangent contacts of the reference that the solver flew past, the gap never below
+    /// its resolution
+    pub grazes: usize,
     /// max |s − s_ref| / s_ref over all impacts
     pub max_rel: f64,
     /// the same over well-conditioned impacts (rounding term of `time_tol` < 1e-13 s)
@@ -550,17 +608,25 @@ fn ulp(x: f64) -> f64 {
 /// `Err`: what differs, with the case's parameters and start.
 ///
 /// Tolerances, each side's error counted once:
-/// - impact time: `time_tol` (1e-12 relative and both sides' rounding of the gap), the phase
-///   arithmetic of the solver's clock (an ulp of the phases at either end and of T), and the
-///   parabolic solver's height error `parabolic_drift` over the gap's slope;
-/// - u_in: the slope moves by |gap″| ≤ M over the time tolerance, plus the parabolic solver's
-///   velocity error and the rounding of the slope's terms (the grain's and the wall's speeds);
-/// - at the horizon, the lab state against MODEL.md's parabola: 1e-12 of its terms plus the
-///   parabolic solver's error.
+/// - the gap: both sides' rounding (4ε of its terms each) and the parabolic solver's height
+///   error `parabolic_drift`;
+/// - impact time: 1e-12 relative, the phase arithmetic of the solver's clock (an ulp of the
+///   phases at either end and of T), and how far that gap error moves the root (`root_shift`).
+///   A near-tangent root, which the gap error can move arbitrarily far, is judged by the gap
+///   instead: the solver's contact must lie where the reference's gap is within that error of
+///   zero, the gap not below it between the two contacts (`Tally::tangent`);
+/// - u_in: against the reference's slope at the solver's own time: the slope's change over the
+///   clock's phase ulps (|gap″| ≤ M), the parabolic solver's velocity error and the rounding of
+///   the slope's terms (the grain's and the wall's speeds);
+/// - at the horizon, the lab state against MODEL.md's parabola (`check_free_flight`).
 ///
 /// A solver contact on a wall whose exact gap is within the resolution of the state there
 /// (1 ulp of d: y is an f64 next to ±d, rounded at every arc or window end) is a tangency the
 /// state cannot tell from a contact and is accepted when its slope agrees (`Tally::shallow`).
+/// A near-tangent contact of the reference that the solver flies past is accepted when the
+/// reference's gap never goes below the gap error before the horizon (`Tally::grazes`; sampled,
+/// `stays_above`, so a span too long to sample is reported); one the solver flies past to a
+/// later impact is reported (the reference gives only its first root).
 #[allow(clippy::too_many_arguments)]
 pub fn judge<S: Solver, G: Gap + ?Sized>(
     s: &S,
@@ -600,46 +666,84 @@ pub fn judge<S: Solver, G: Gap + ?Sized>(
     let m = g + drive.accel_bound();
     let phase_ulps = ulp(st.t.tau.max(st0.t.tau)) + ulp(period);
     let u_round = |sr: f64, u: f64| 16.0 * EPS * (v0.abs() + g * sr + drive.speed_bound() + u.abs());
-    // the time tolerance of a root at sr with slope `rate`
-    let t_tol = |sr: f64, rate: f64, scale: f64| {
-        time_tol(sr, rate, scale) + phase_ulps + parabolic_drift(drive, g, v0, sr).1 / rate.abs()
+    // the gap's error after sr: both sides' rounding and the parabolic solver's height drift
+    let gap_tol = |sr: f64, scale: f64| 8.0 * EPS * scale + parabolic_drift(drive, g, st0.t.tau, v0, sr).1;
+    // the time tolerance of a root at sr with slope `rate`; None for a near-tangency
+    let t_tol =
+        |sr: f64, rate: f64, scale: f64| root_shift(rate, gap_tol(sr, scale), m).map(|x| 1e-12 * sr + phase_ulps + x);
+    // how far the instant the reference is evaluated at, t0 + elapsed, may be from the solver's
+    // own: the clock's rounding of its phases, `since`'s of the elapsed time (an ulp of it), and
+    // the reference's rounding of the phase ω(t0 + s) for the sine (≲ 2ε(t0 + s) in time)
+    let t_unc = phase_ulps + 4.0 * EPS * (st0.t.tau + elapsed);
+    // u_in against the reference's slope at the solver's time: (error, tolerance, slope)
+    let u_err = |side: Side, u_in: f64| {
+        let fp = reference.gap(wall_of(side), elapsed).1;
+        let u_ref = if side == Side::Bottom { fp } else { -fp };
+        let du_drift = parabolic_drift(drive, g, st0.t.tau, v0, elapsed).0;
+        ((u_in - u_ref).abs(), m * t_unc + du_drift + u_round(elapsed, u_ref), u_ref)
+    };
+    let u_agrees = |side: Side, u_in: f64| {
+        let (du, tol, _) = u_err(side, u_in);
+        du <= tol
+    };
+    // a contact where the reference's gap is within its error of zero, the slope agreeing
+    let at_contact = |side: Side, u_in: f64| {
+        let (f, fp) = reference.gap(wall_of(side), elapsed);
+        f.abs() <= gap_tol(elapsed, reference.scale(elapsed)) + fp.abs() * t_unc && u_agrees(side, u_in)
     };
     // a contact the solver reports where the exact gap only comes within the state's resolution
     // of the wall (a tangency it cannot tell from a contact), its slope agreeing
     let shallow = |side: Side, u_in: f64| {
-        let (f, fp) = reference.gap(wall_of(side), elapsed);
-        let u_ref = if side == Side::Bottom { fp } else { -fp };
-        let (du_drift, _) = parabolic_drift(drive, g, v0, elapsed);
-        f.abs() <= ulp(d) + 4.0 * EPS * reference.scale(elapsed)
-            && (u_in - u_ref).abs() <= m * phase_ulps + du_drift + u_round(elapsed, u_ref)
+        let f = reference.gap(wall_of(side), elapsed).0;
+        f.abs() <= ulp(d) + 4.0 * EPS * reference.scale(elapsed) && u_agrees(side, u_in)
+    };
+    let end_on_wall = |side: Side, st: &VState| {
+        st.y == if side == Side::Bottom { -d } else { d }
+            && st.t.tau >= 0.0
+            && st.t.tau < period
+            && st.piece == s.piece_of(st.t.tau)
+    };
+    let at_horizon = |st: &VState| {
+        if !((elapsed - horizon).abs() <= clock_tol(s, horizon)) {
+            return Err("HORIZON TIME".to_string());
+        }
+        // the state was carried to the horizon
+        check_free_flight(drive, col, &st0, st).map_err(|e| format!("HORIZON STATE {e}"))
     };
     match (want, got) {
+        (_, Flight::Unconverged { .. }) => Err(ctx("UNCONVERGED".into(), gs)),
         (RefOutcome::Ambiguous, _) => {
             tally.ambiguous += 1;
             Ok(None)
         }
-        (_, Flight::Unconverged { .. }) => Err(ctx("UNCONVERGED".into(), gs)),
         (RefOutcome::Hit { wall, s: sr, rate, scale }, Flight::Impact { side, u_in }) if wall_of(side) == wall => {
-            let du_drift = parabolic_drift(drive, g, v0, sr).0;
-            let tol = t_tol(sr, rate, scale);
             let err = (elapsed - sr).abs();
-            // the solver's u_in is the wall-frame velocity; the reference's rate is the gap slope
-            let u_ref = if wall == Wall::Bottom { rate } else { -rate };
-            let du = (u_in - u_ref).abs();
-            let du_tol = m * tol + du_drift + u_round(sr, u_ref);
+            let Some(tol) = t_tol(sr, rate, scale) else {
+                // near-tangent: the solver's contact where the gap is within its error of zero,
+                // and not past a stretch where the reference's gap went below that
+                let floor = gap_tol(sr.max(elapsed), scale.max(reference.scale(elapsed)));
+                if !(at_contact(side, u_in) && (elapsed <= sr || stays_above(reference, wall, sr, elapsed, floor))) {
+                    return Err(ctx(format!("TANGENT CONTACT off by {err:e} (gap error {floor:e})"), gs));
+                }
+                if !end_on_wall(side, &st) {
+                    return Err(ctx("END STATE".into(), gs));
+                }
+                tally.tangent += 1;
+                tally.impacts += 1;
+                return Ok(Some((got, st)));
+            };
             if !(err <= tol) {
-                if elapsed < sr && shallow(side, u_in) {
+                if elapsed < sr && shallow(side, u_in) && end_on_wall(side, &st) {
                     tally.shallow += 1;
                     return Ok(Some((got, st)));
                 }
                 return Err(ctx(format!("TIME off by {err:e} (tol {tol:e}, rel {:e})", err / sr), gs));
             }
+            let (du, du_tol, u_ref) = u_err(side, u_in);
             if !(du <= du_tol) {
                 return Err(ctx(format!("U_IN off by {du:e} (tol {du_tol:e})"), gs));
             }
-            let on_wall = st.y == if side == Side::Bottom { -d } else { d };
-            let in_period = st.t.tau >= 0.0 && st.t.tau < period;
-            if !(on_wall && in_period) || st.piece != s.piece_of(st.t.tau) {
+            if !end_on_wall(side, &st) {
                 return Err(ctx("END STATE".into(), gs));
             }
             tally.impacts += 1;
@@ -666,33 +770,43 @@ pub fn judge<S: Solver, G: Gap + ?Sized>(
             Ok(Some((got, st)))
         }
         (RefOutcome::Miss, Flight::Horizon) => {
-            if !((elapsed - horizon).abs() <= clock_tol(s, horizon)) {
-                return Err(ctx("HORIZON TIME".into(), gs));
-            }
-            // the state was carried to the horizon
-            if let Err(e) = check_free_flight(drive, col, &st0, &st) {
-                return Err(ctx(format!("HORIZON STATE {e}"), gs));
-            }
+            at_horizon(&st).map_err(|e| ctx(e, gs.clone()))?;
             tally.horizons += 1;
             Ok(Some((got, st)))
         }
-        // a contact within its time tolerance of the horizon may fall on either side of it
-        (RefOutcome::Hit { s: sr, rate, scale, .. }, Flight::Horizon)
-            if (sr - horizon).abs() <= t_tol(sr, rate, scale) =>
-        {
+        // the reference's contact at or after the horizon within its time tolerance, or a
+        // near-tangent one the gap never goes below its error for before the horizon
+        (RefOutcome::Hit { wall, s: sr, rate, scale }, Flight::Horizon) => {
+            let near = t_tol(sr, rate, scale).map(|tol| (sr - horizon).abs() <= tol + clock_tol(s, horizon));
+            let passed = || {
+                near.is_none()
+                    && stays_above(reference, wall, sr, horizon, gap_tol(horizon, scale.max(reference.scale(horizon))))
+            };
+            if near != Some(true) && !passed() {
+                return Err(ctx("OUTCOMES DIFFER".into(), gs));
+            }
+            at_horizon(&st).map_err(|e| ctx(e, gs.clone()))?;
+            if near == Some(true) {
+                tally.near_horizon += 1;
+            } else {
+                tally.grazes += 1;
+            }
             Ok(Some((got, st)))
         }
-        (RefOutcome::Miss, Flight::Impact { side, .. })
-            if (elapsed - horizon).abs()
-                <= t_tol(elapsed, reference.gap(wall_of(side), elapsed).1, reference.scale(elapsed)) =>
+        // a contact just beyond the horizon, within the clock's rounding of it
+        (RefOutcome::Miss, Flight::Impact { side, u_in })
+            if elapsed <= horizon + clock_tol(s, horizon) && at_contact(side, u_in) && end_on_wall(side, &st) =>
         {
+            tally.near_horizon += 1;
             Ok(Some((got, st)))
         }
-        (RefOutcome::Hit { s: sr, .. }, Flight::Impact { side, u_in }) if elapsed < sr && shallow(side, u_in) => {
+        (RefOutcome::Hit { s: sr, .. }, Flight::Impact { side, u_in })
+            if elapsed < sr && shallow(side, u_in) && end_on_wall(side, &st) =>
+        {
             tally.shallow += 1;
             Ok(Some((got, st)))
         }
-        (RefOutcome::Miss, Flight::Impact { side, u_in }) if shallow(side, u_in) => {
+        (RefOutcome::Miss, Flight::Impact { side, u_in }) if shallow(side, u_in) && end_on_wall(side, &st) => {
             tally.shallow += 1;
             Ok(Some((got, st)))
         }
@@ -709,22 +823,23 @@ pub fn clock_tol<S: Solver>(s: &S, horizon: f64) -> f64 {
 }
 
 /// A state `st` reached from `st0` in free flight (the walls ignored), against MODEL.md: its
-/// lab height and velocity (from MODEL.md's wall formulas) on the parabola z0 + v0 t − g t²/2,
-/// to 1e-12 of the terms each is summed from (for the velocity, also the wall's change over
-/// 1e-12 of the time, M t) plus the parabolic solver's own error (`parabolic_drift`).
+/// lab height and velocity on the parabola z0 + v0 t − g t²/2, to 1e-12 of the terms each is
+/// summed from plus the parabolic solver's own error (`parabolic_drift`). The state is taken
+/// to the lab with MODEL.md's wall at the solver's own phase, so that the clock's rounding (an
+/// ulp of a phase, which the wall's velocity turns into |Aα″| times that) does not enter; the
+/// clock itself is checked against the horizon apart (`clock_tol`).
 pub fn check_free_flight(drive: &Drive, col: Column, st0: &VState, st: &VState) -> Result<(), String> {
     let (d, g) = (col.d, col.g);
     let elapsed = st.t.since(&st0.t, drive.period());
     let (w0, wv0) = drive.wall(st0.t.tau);
     let (z0, v0) = (st0.y + w0, st0.u + wv0);
-    let (du_drift, dy_drift) = parabolic_drift(drive, g, v0, elapsed);
-    let (w1, wv1) = drive.wall_after(st0.t.tau, elapsed);
+    let (du_drift, dy_drift) = parabolic_drift(drive, g, st0.t.tau, v0, elapsed);
+    let (w1, wv1) = drive.wall(st.t.tau);
     let z = z0 + v0 * elapsed - 0.5 * g * elapsed * elapsed;
     let v = v0 - g * elapsed;
     let z_scale = z0.abs() + (v0 * elapsed).abs() + 0.5 * g * elapsed * elapsed + drive.amp() + d;
-    let m = g + drive.accel_bound();
     let (dz, dv) = ((st.y + w1 - z).abs(), (st.u + wv1 - v).abs());
-    let (z_tol, v_tol) = (1e-12 * z_scale + dy_drift, 1e-12 * (1.0 + v.abs() + m * elapsed) + du_drift);
+    let (z_tol, v_tol) = (1e-12 * z_scale + dy_drift, 1e-12 * (1.0 + v0.abs() + g * elapsed) + du_drift);
     if !(dz <= z_tol) || !(dv <= v_tol) {
         return Err(format!("off by Δz {dz:e} (tol {z_tol:e}), Δv {dv:e} (tol {v_tol:e}) after {elapsed:e}"));
     }
