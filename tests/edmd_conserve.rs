@@ -183,7 +183,7 @@ fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws() {
     with_solver!(st.solver, s => {
         let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
         let end = PhaseTime { n: 1_000_000, tau: 0.0 };
-        let (mut free_pairs, mut riding, mut pressed, mut wedged) = (0u64, 0u64, 0u64, 0u64);
+        let (mut free_pairs, mut riding, mut pressed, mut wedged, mut tc_pairs) = (0u64, 0u64, 0u64, 0u64, 0u64);
         for _ in 0..1_000_000 {
             let Some((i, j, t)) = next_pair_collision(&mut sys) else {
                 assert!(sys.step(end));
@@ -191,11 +191,29 @@ fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws() {
             };
             let modes = [sys.grains[i].mode, sys.grains[j].mode];
             let before = pair_laws(&sys, &[i, j], t);
+            let (ri, vi) = sys.pos_at(i, t);
+            let (rj, vj) = sys.pos_at(j, t);
+            let spins = [sys.grains[i].w, sys.grains[j].w];
             let c0 = sys.counts;
             assert!(sys.step(end));
             let after = pair_laws(&sys, &[i, j], t);
+            let (vi2, vj2) = (sys.pos_at(i, t).1, sys.pos_at(j, t).1);
             let c = sys.counts;
             let scale = 1e-12 * (1.0 + before.2);
+            // the contact normal from j to i (nearest image across the periodic seams)
+            let mut dr = [ri[0] - rj[0], ri[1] - rj[1], ri[2] - rj[2]];
+            dr[0] -= sys.cfg.lx * (dr[0] / sys.cfg.lx).round();
+            dr[1] -= sys.cfg.ly * (dr[1] / sys.cfg.ly).round();
+            let dist = (dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2]).sqrt();
+            let n = dr.map(|x| x / dist);
+            let dot = |a: [f64; 3], b: [f64; 3], c: [f64; 3]| (0..3).map(|k| (a[k] - b[k]) * c[k]).sum::<f64>();
+            let tc = c.pair_tc > c0.pair_tc;
+            if tc {
+                tc_pairs += 1;
+                // the TC model: elastic and smooth, so the energy is kept and the spins stay
+                assert!((after.2 - before.2).abs() <= scale, "TC collision: energy {} → {}", before.2, after.2);
+                assert!([sys.grains[i].w, sys.grains[j].w] == spins, "TC collision changed a spin");
+            }
             let both_free = modes == [Mode::Free, Mode::Free];
             // horizontal momentum always (walls are smooth here); all of it for two free grains
             let axes = if both_free { 3 } else { 2 };
@@ -212,6 +230,15 @@ fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws() {
                 if c.wedge > c0.wedge {
                     wedged += 1;
                     assert!(after.2 <= before.2 + scale, "wedge raised the energy");
+                } else {
+                    // exactly v_p along the normal from the riding grain to the free one,
+                    // (v_f − v_r)·n_rf = (v_i − v_j)·n whichever is which; the riding one's wall
+                    // takes the vertical part (its v_z unchanged)
+                    let (vr, vr2) = if modes[0] == Mode::Free { (vj, vj2) } else { (vi, vi2) };
+                    let wn = dot(vi2, vj2, n);
+                    let vp = vp2.sqrt();
+                    assert!((wn - vp).abs() <= 1e-12 * (1.0 + vp + before.2.sqrt()), "valve: separation {wn} against v_p {vp}");
+                    assert!(vr2[2] == vr[2], "valve: the riding grain's v_z changed");
                 }
                 continue;
             }
@@ -224,10 +251,18 @@ fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws() {
                 }
             } else if c.pair_riding > c0.pair_riding {
                 riding += 1;
+                // in the plane, frictionless: the normal relative speed w = Δv_h·n reverses to
+                // −e w (e = r(|w|), 1 under the TC model); vertical velocities and spins stay
+                let nh = [n[0], n[1], 0.0];
+                let (w, w2) = (dot(vi, vj, nh), dot(vi2, vj2, nh));
+                let e = if tc { 1.0 } else { sys.cfg.gg.at_speed(-w, sys.cfg.v0).rn };
+                assert!((w2 + e * w).abs() <= 1e-12 * (1.0 + w.abs()), "riding pair: w {w} → {w2}, e = {e}");
+                assert!(vi2[2] == vi[2] && vj2[2] == vj[2], "riding pair: a vertical velocity changed");
+                assert!([sys.grains[i].w, sys.grains[j].w] == spins, "riding pair: a spin changed");
             }
         }
-        println!("checked {free_pairs} free pairs, {riding} riding pairs, {pressed} pressed ({wedged} wedged)");
-        assert!(free_pairs > 1000 && riding > 100 && pressed > 100);
+        println!("checked {free_pairs} free pairs, {riding} riding pairs, {pressed} pressed ({wedged} wedged), {tc_pairs} under the TC model");
+        assert!(free_pairs > 1000 && riding > 100 && pressed > 100 && tc_pairs > 100);
     })
 }
 
