@@ -5,6 +5,7 @@ use shallowbox::edmd::{start, Counts, Scene, System};
 use shallowbox::impact::Solver;
 use shallowbox::kernel::Tangential;
 use shallowbox::time::PhaseTime;
+use shallowbox::wall::Side;
 use shallowbox::with_solver;
 use std::process::Command;
 
@@ -176,6 +177,62 @@ fn settling_impacts_are_plastic_with_coulomb_friction_on_their_impulse() {
     }
     println!("{slid} sliding and {stuck} sticking settling impacts of {} wall impacts", log.len());
     assert!(slid > 0 && stuck > 0, "the scene does not probe both branches: {slid} sliding, {stuck} sticking");
+}
+
+/// Every wall impact with friction in the dense cluster at β = 0.08 (rough walls): the wall's
+/// impulse acts at the contact point, ½σ from the centre towards the wall, so with I = mσ²/10
+/// the spin changes by Δω = −5 n̂ × Δv_h (angular momentum about the contact point kept) and not
+/// about n̂; a sliding impact's friction opposes the incoming slip g = v_h − ½ (ω × n̂)_h and
+/// has the size μ_d times the normal impulse |u_out − u_in| (per unit mass); a sticking one at
+/// most μ_s times it. The tolerances are the rounding of the differences taken.
+#[test]
+fn wall_friction_acts_at_the_contact_point_against_the_slip() {
+    let text = dense(0.08, None);
+    let sc = Scene::from_toml(&text, "test").unwrap();
+    let (mu_s, mu_d) = (sc.grain_wall.mu_s, sc.grain_wall.mu_d);
+    let st = start(&sc).unwrap();
+    let log = with_solver!(st.solver, s => {
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        sys.wall_log = Some(Vec::new());
+        sys.run_until(PhaseTime { n: 3, tau: 0.0 }, 5_000_000);
+        sys.wall_log.take().unwrap()
+    });
+    let (mut slid, mut stuck) = (0, 0);
+    for h in log.iter().filter(|h| h.branch.is_some()) {
+        let nz = if h.side == Side::Bottom { 1.0 } else { -1.0 };
+        let dv = [h.vh_out[0] - h.vh_in[0], h.vh_out[1] - h.vh_in[1]];
+        let dw = [h.w_out[0] - h.w_in[0], h.w_out[1] - h.w_in[1], h.w_out[2] - h.w_in[2]];
+        // −5 n̂ × Δv with n̂ = (0, 0, nz): (5 nz Δv_y, −5 nz Δv_x, 0)
+        let want = [5.0 * nz * dv[1], -5.0 * nz * dv[0], 0.0];
+        let size = 1.0 + h.w_in.iter().chain(&h.w_out).fold(0.0f64, |m, x| m.max(x.abs()));
+        for a in 0..3 {
+            assert!((dw[a] - want[a]).abs() <= 1e-12 * size, "spin {a}: Δω {dw:?} against {want:?}: {h:?}");
+        }
+        let jn = (h.u_out - h.u_in).abs();
+        let dvn = dv[0].hypot(dv[1]);
+        match h.branch {
+            Some(Tangential::Slide) => {
+                slid += 1;
+                // the slip at the contact point: v_h − ½ (ω × n̂)_h = v_h − ½ nz (ω_y, −ω_x)
+                let g = [h.vh_in[0] - 0.5 * nz * h.w_in[1], h.vh_in[1] + 0.5 * nz * h.w_in[0]];
+                let gn = g[0].hypot(g[1]);
+                let cross = dv[0] * g[1] - dv[1] * g[0];
+                let along = dv[0] * g[0] + dv[1] * g[1];
+                assert!(
+                    along < 0.0 && cross.abs() <= 1e-12 * (1.0 + dvn * gn),
+                    "friction not against the slip {g:?}: {h:?}"
+                );
+                assert!((dvn - mu_d * jn).abs() <= 1e-12 * (1.0 + dvn), "{dvn} against μ_d J = {}: {h:?}", mu_d * jn);
+            }
+            Some(Tangential::Stick) => {
+                stuck += 1;
+                assert!(dvn <= mu_s * jn * (1.0 + 1e-12) + 1e-15, "{dvn} against μ_s J = {}: {h:?}", mu_s * jn);
+            }
+            None => {}
+        }
+    }
+    println!("{slid} sliding and {stuck} sticking wall impacts checked of {}", log.len());
+    assert!(slid > 1000 && stuck > 100, "{slid} sliding, {stuck} sticking");
 }
 
 #[test]

@@ -64,7 +64,7 @@ impl<S: Solver> System<S> {
         let gr = &mut self.grains[i];
         let n = V3::new(0.0, 0.0, side.normal());
         let v = V3::new(gr.v[0], gr.v[1], u_in);
-        let vh_in = [gr.v[0], gr.v[1]];
+        let (vh_in, w_in) = ([gr.v[0], gr.v[1]], gr.w);
         let mut taken = None;
         let u_out = match collide_wall(v, V3::from(gr.w), kick, n, &gw) {
             Some((v2, w2, branch)) => {
@@ -104,7 +104,20 @@ impl<S: Solver> System<S> {
         }
         if let Some(log) = self.wall_log.as_mut() {
             let vh_out = [gr.v[0], gr.v[1]];
-            log.push(WallHit { grain: i as u32, side, t, u_in, u_out, vh_in, vh_out, settled: settle, branch: taken });
+            let w_out = gr.w;
+            log.push(WallHit {
+                grain: i as u32,
+                side,
+                t,
+                u_in,
+                u_out,
+                vh_in,
+                vh_out,
+                w_in,
+                w_out,
+                settled: settle,
+                branch: taken,
+            });
         }
         if !(u_out.abs() < self.cfg.settle_speed) {
             // a real hop: the grain has left its contacts

@@ -142,6 +142,9 @@ pub struct WallHit {
     /// horizontal velocity before and after
     pub vh_in: [f64; 2],
     pub vh_out: [f64; 2],
+    /// spin before and after
+    pub w_in: [f64; 3],
+    pub w_out: [f64; 3],
     /// the settling rule made it plastic
     pub settled: bool,
     /// friction's branch (None: no tangential impulse taken, the grain was leaving)
