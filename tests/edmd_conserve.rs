@@ -165,16 +165,6 @@ fn pair_laws<S: Solver>(sys: &System<S>, k: &[usize], t: PhaseTime) -> ([f64; 3]
     (p, l, e)
 }
 
-/// The next event if it is a pair collision (not a stale event or a re-check): its grains and
-/// time.
-fn next_pair_collision<S: Solver>(sys: &mut System<S>) -> Option<(usize, usize, PhaseTime)> {
-    use shallowbox::edmd::state::Next;
-    let (i, key) = sys.queue.peek();
-    let p = sys.preds[i as usize];
-    let live = p.next == Next::Pair && p.partner != u32::MAX && sys.grains[p.partner as usize].stamp == p.partner_stamp;
-    live.then(|| (i as usize, p.partner as usize, key.time()))
-}
-
 #[test]
 fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws() {
     use shallowbox::edmd::state::Mode;
@@ -185,7 +175,7 @@ fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws() {
         let end = PhaseTime { n: 1_000_000, tau: 0.0 };
         let (mut free_pairs, mut riding, mut pressed, mut wedged, mut tc_pairs) = (0u64, 0u64, 0u64, 0u64, 0u64);
         for _ in 0..1_000_000 {
-            let Some((i, j, t)) = next_pair_collision(&mut sys) else {
+            let Some((i, j, t)) = sys.next_pair() else {
                 assert!(sys.step(end));
                 continue;
             };
@@ -461,7 +451,7 @@ fn every_event_of_an_enduring_contact_keeps_its_conservation_laws() {
             let i = i as usize;
             let t = key.time();
             let p = sys.preds[i];
-            let pair = if let Some((i, j, t)) = next_pair_collision(&mut sys) {
+            let pair = if let Some((i, j, t)) = sys.next_pair() {
                 // the pair and the grains touching either (a contact starting here may take in
                 // grains at rest on the rider: the laws hold for all of them together)
                 let (ri, _) = sys.pos_at(i, t);

@@ -300,3 +300,71 @@ fn pressed_grain_pinned_against_the_other_wall_does_not_stop_time() {
         assert!(w.overlap < 1e-10, "overlap {}", w.overlap);
     }
 }
+
+/// The wedge, event by event in that scene (β = 0.02, settle_speed = 0, so that only the wedge
+/// is left): a free grain pressed into its wall by a riding grain on the other takes its wall's
+/// vertical velocity exactly and meets the riding one plastically in the plane (their normal
+/// relative speed along n_rf goes to zero if they were approaching, stays if not), with equal and
+/// opposite horizontal impulses (their horizontal momentum kept), spins untouched, and no energy
+/// gained in the wall's frame.
+#[test]
+fn a_wedge_is_plastic_in_the_plane_and_takes_the_walls_velocity() {
+    use shallowbox::edmd::state::Mode;
+    let text = dense(0.02, Some(0.0))
+        .replace("seed = 3", "seed = 2")
+        .replace("rn = 0.5", "rn = 0.2")
+        .replace("mu_s = 0.17", "mu_s = 0.3")
+        .replace("mu_d = 0.10", "mu_d = 0.2");
+    let sc = Scene::from_toml(&text, "test").unwrap();
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        let end = PhaseTime { n: 1_000_000, tau: 0.0 };
+        let (lx, ly) = (sys.cfg.lx, sys.cfg.ly);
+        let mut wedges = 0;
+        for _ in 0..2_000_000 {
+            let pair = sys.next_pair();
+            let c0 = sys.counts;
+            let Some((i, j, t)) = pair else {
+                assert!(sys.step(end));
+                continue;
+            };
+            let modes = [sys.grains[i].mode, sys.grains[j].mode];
+            let ((ri, vi), (rj, vj)) = (sys.pos_at(i, t), sys.pos_at(j, t));
+            let spins = [sys.grains[i].w, sys.grains[j].w];
+            assert!(sys.step(end));
+            if sys.counts.wedge == c0.wedge {
+                continue;
+            }
+            wedges += 1;
+            let (vi2, vj2) = (sys.pos_at(i, t).1, sys.pos_at(j, t).1);
+            let wall_v = sys.solver.wall_velocity(t.tau);
+            // f the grain that was free, r the riding one, n from r to f (nearest image)
+            let (f, vf, vf2, vr, vr2, sgn) =
+                if modes[0] == Mode::Free { (i, vi, vi2, vj, vj2, 1.0) } else { (j, vj, vj2, vi, vi2, -1.0) };
+            let mut dr = [ri[0] - rj[0], ri[1] - rj[1], ri[2] - rj[2]];
+            dr[0] -= lx * (dr[0] / lx).round();
+            dr[1] -= ly * (dr[1] / ly).round();
+            let dist = (dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2]).sqrt();
+            let n = dr.map(|x| sgn * x / dist);
+            assert!(matches!(sys.grains[f].mode, Mode::Ride(_)), "the wedged grain rides its wall");
+            assert!(vf2[2] == wall_v && vr2[2] == vr[2], "vertical: {vf:?} → {vf2:?} (wall {wall_v}), rider {vr:?} → {vr2:?}");
+            // the normal relative speed with f already on its wall's vertical velocity
+            let wn = (vf[0] - vr[0]) * n[0] + (vf[1] - vr[1]) * n[1] + (wall_v - vr[2]) * n[2];
+            let wn2 = (0..3).map(|k| (vf2[k] - vr2[k]) * n[k]).sum::<f64>();
+            let size = 1.0 + vf.iter().chain(&vr).fold(0.0f64, |m, x| m.max(x.abs()));
+            let want = if wn < 0.0 { 0.0 } else { wn };
+            assert!((wn2 - want).abs() <= 1e-12 * size, "normal speed {wn} → {wn2}");
+            for a in 0..2 {
+                let (p0, p1) = (vf[a] + vr[a], vf2[a] + vr2[a]);
+                assert!((p1 - p0).abs() <= 1e-12 * size, "horizontal momentum {a}: {p0} → {p1}");
+            }
+            assert!([sys.grains[i].w, sys.grains[j].w] == spins, "a wedge changed a spin");
+            // kinetic energy in the wall's frame (spins unchanged)
+            let ke = |v: [f64; 3]| 0.5 * (v[0] * v[0] + v[1] * v[1] + (v[2] - wall_v).powi(2));
+            assert!(ke(vf2) + ke(vr2) <= ke(vf) + ke(vr) + 1e-12 * size * size, "a wedge gained energy");
+        }
+        println!("{wedges} wedges checked, t = {:?}", sys.now);
+        assert!(wedges >= 10, "the scene no longer probes the wedge: {wedges}");
+    })
+}

@@ -454,6 +454,16 @@ impl<S: Solver> System<S> {
         self.grains.len()
     }
 
+    /// The next event if it is a live pair collision (not a stale one, a wall event or a cell
+    /// crossing): its grain, its partner and its time. For checks event by event.
+    pub fn next_pair(&mut self) -> Option<(usize, usize, PhaseTime)> {
+        let (i, key) = self.queue.peek();
+        let p = self.preds[i as usize];
+        let live =
+            p.next == Next::Pair && p.partner != NONE && self.grains[p.partner as usize].stamp == p.partner_stamp;
+        live.then(|| (i as usize, p.partner as usize, key.time()))
+    }
+
     /// Centre (x, y in the cell frame, z lab) and velocity of grain `i` at time `t` ≥ its own.
     #[inline(always)]
     pub fn pos_at(&self, i: usize, t: PhaseTime) -> ([f64; 3], [f64; 3]) {
