@@ -256,6 +256,47 @@ fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws() {
     })
 }
 
+/// Riding freezes a grain's horizontal velocity and spin: from the wall impact that put it on
+/// its wall (the chatter's friction applied impact by impact up to there, none after) to its
+/// next own event (a release, a crossing, a collision), they are the impact's outcome bit for
+/// bit, unless a collision with another grain acted on it in between. Checked on every landing
+/// of the dense layer over 10⁶ events.
+#[test]
+fn a_riding_grain_keeps_its_landing_velocity_and_spin() {
+    use shallowbox::edmd::state::Mode;
+    let sc = Scene::from_toml(&layer(800, "sine", ""), "test").unwrap();
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        sys.wall_log = Some(Vec::new());
+        let end = PhaseTime { n: 1_000_000, tau: 0.0 };
+        let mut landed: Vec<Option<([f64; 2], [f64; 3])>> = vec![None; sys.n()];
+        let (mut checked, mut landings) = (0u64, 0u64);
+        for _ in 0..1_000_000 {
+            let i = sys.queue.peek().0 as usize;
+            if let (Some((vh, w)), Mode::Ride(_)) = (landed[i], sys.grains[i].mode) {
+                let g = &sys.grains[i];
+                assert!([g.v[0], g.v[1]] == vh && g.w == w, "grain {i} rides with v {:?}, w {:?}; it landed with {vh:?}, {w:?}", g.v, g.w);
+                checked += 1;
+            }
+            let pair = sys.next_pair();
+            assert!(sys.step(end));
+            if let Some((a, b, _)) = pair {
+                landed[a] = None;
+                landed[b] = None;
+            }
+            for h in sys.wall_log.as_mut().unwrap().drain(..) {
+                let k = h.grain as usize;
+                let rides = matches!(sys.grains[k].mode, Mode::Ride(_));
+                landings += rides as u64;
+                landed[k] = rides.then_some((h.vh_out, h.w_out));
+            }
+        }
+        println!("{landings} landings, {checked} events of riding grains checked");
+        assert!(landings > 1000 && checked > 1000, "{landings} landings, {checked} checked");
+    })
+}
+
 /// Without the TC model (t_c = 0, no r(v_n)) three free grains at r_n = 0.5 collapse
 /// inelastically in free flight: their collisions accumulate at one instant, which no event rule
 /// can pass. The run must stop and say so, naming the grains and the event kinds, instead of
