@@ -167,8 +167,14 @@ fn pair_laws<S: Solver>(sys: &System<S>, k: &[usize], t: PhaseTime) -> ([f64; 3]
 
 #[test]
 fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws() {
+    for profile in ["sine", "parabolic"] {
+        every_pair_event_in_a_dense_layer_keeps_its_conservation_laws_in(profile);
+    }
+}
+
+fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws_in(profile: &str) {
     use shallowbox::edmd::state::Mode;
-    let sc = Scene::from_toml(&layer(800, "sine", ""), "test").unwrap();
+    let sc = Scene::from_toml(&layer(800, profile, ""), "test").unwrap();
     let st = start(&sc).unwrap();
     with_solver!(st.solver, s => {
         let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
@@ -263,8 +269,14 @@ fn every_pair_event_in_a_dense_layer_keeps_its_conservation_laws() {
 /// of the dense layer over 10⁶ events.
 #[test]
 fn a_riding_grain_keeps_its_landing_velocity_and_spin() {
+    for profile in ["sine", "parabolic"] {
+        a_riding_grain_keeps_its_landing_velocity_and_spin_in(profile);
+    }
+}
+
+fn a_riding_grain_keeps_its_landing_velocity_and_spin_in(profile: &str) {
     use shallowbox::edmd::state::Mode;
-    let sc = Scene::from_toml(&layer(800, "sine", ""), "test").unwrap();
+    let sc = Scene::from_toml(&layer(800, profile, ""), "test").unwrap();
     let st = start(&sc).unwrap();
     with_solver!(st.solver, s => {
         let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
