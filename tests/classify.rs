@@ -1,7 +1,7 @@
 //! Classification on points with known answers, the paper's qualitative claims about β, and the
 //! map command's reproducibility (threads, resume) and spec checking.
 use shallowbox::impact::{Column, ParabolicSolver, SawtoothSolver, SineSolver, Solver};
-use shallowbox::map::classify::{classify_point, ClassifyParams, Regime};
+use shallowbox::map::classify::{classify_from, classify_point, initial_state, ClassifyParams, Regime};
 use shallowbox::map::{Bouncer, Event};
 use shallowbox::time::PhaseTime;
 use shallowbox::wall::{Parabolic, Sawtooth, Sine};
@@ -592,4 +592,62 @@ fn confirmation_converges_the_beta_01_map() {
     let confirmed = changed(&ClassifyParams { confirm: 16_000, ..Default::default() });
     println!("β = 0.1, {n}×{n}: {plain} pixels change without confirmation, {confirmed} with");
     assert!(confirmed * 3 <= plain && (confirmed as f64) <= 0.01 * (n * n) as f64, "{plain} vs {confirmed}");
+}
+
+/// Every periodic attractor a point reports is linearly stable, max |μ| < 1: Newton's method
+/// can land on an unstable cycle next to a stable one (here a both_T cycle with |μ| ≈ 1.0014
+/// at the CI map's pixel (50, 50), sine A = 0.4208σ, ζ = 4.2875), which must not be taken as an
+/// attractor. The criterion itself is the oracle.
+#[test]
+fn reported_periodic_attractors_are_linearly_stable() {
+    let (amp, zeta) = (0.42083333333333334, 4.2875);
+    let s = SineSolver::new(Sine { amp, omega: zeta / amp }, Column::new(1.8, 1.0));
+    let att = classify_point(&s, 0.8, 4, shallowbox::seed::mix(1, 50 * 60 + 50), &ClassifyParams::default());
+    assert!(att.iter().any(|a| a.regime.is_periodic()), "{att:?}");
+    for a in &att {
+        let mu = a.multipliers.iter().map(|(re, im)| re.hypot(*im)).fold(0.0, f64::max);
+        assert!(!a.regime.is_periodic() || mu < 1.0, "{:?} reported with |μ| = {mu}", a.regime);
+    }
+}
+
+/// The chaotic attractor's standard error of λ₁ merges its K independent runs as the mean of K
+/// estimates: √(Σ SEᵢ²)/K, each SEᵢ that of the run alone (parabolic β = 0.1, A = 0.3σ, ω = 10,
+/// four initial conditions all chaotic). The same arithmetic on identical runs: 1e-12.
+#[test]
+fn merged_standard_error_of_the_exponent_is_that_of_a_mean() {
+    let s = ParabolicSolver::new(Parabolic::new(0.3, 10.0, 0.1), Column::new(1.8, 1.0));
+    let p = ClassifyParams::default();
+    let att = classify_point(&s, 0.8, 4, 3, &p);
+    let ses: Vec<f64> = (0..4)
+        .map(|i| classify_from(&s, 0.8, initial_state(&s, 3, i), &p))
+        .filter(|o| o.regime == Regime::Chaotic)
+        .map(|o| o.lyap.lyapunov_se.unwrap())
+        .collect();
+    assert_eq!(ses.len(), 4, "not all four runs chaotic: {att:?}");
+    let chaotic = att.iter().find(|a| a.regime == Regime::Chaotic).unwrap();
+    let want = ses.iter().map(|x| x * x).sum::<f64>().sqrt() / ses.len() as f64;
+    let got = chaotic.lyap.lyapunov_se.unwrap();
+    assert!((got - want).abs() <= 1e-12 * want, "{got} against √(Σ SEᵢ²)/K = {want}");
+}
+
+/// Joining a cycle an earlier initial condition found is a shortcut, not a verdict: each
+/// regime's basin at this point (sine A = 0.2109σ, ζ = 2.708, 16 initial conditions, where a
+/// chaotic transient passes near the both_T cycle) equals the share of initial conditions whose
+/// own run, under the lengthened limits the point continues chaotic runs with, reaches it.
+/// Fractions are multiples of 1/16: exact.
+#[test]
+fn joining_a_known_cycle_does_not_change_a_basin() {
+    let (amp, zeta) = (0.2109375, 2.7078125);
+    let s = SineSolver::new(Sine { amp, omega: zeta / amp }, Column::new(1.8, 1.0));
+    let seed = shallowbox::seed::mix(7, 78 * 160 + 67);
+    let p = ClassifyParams::default();
+    let att = classify_point(&s, 0.8, 16, seed, &p);
+    let own: Vec<Regime> =
+        (0..16).map(|k| classify_from(&s, 0.8, initial_state(&s, seed, k), &p.lengthened(4)).regime).collect();
+    assert!(own.contains(&Regime::Chaotic) && own.contains(&Regime::BothT), "{own:?}");
+    for r in [Regime::BothT, Regime::Chaotic] {
+        let got: f64 = att.iter().filter(|a| a.regime == r).map(|a| a.basin_fraction).sum();
+        let want = own.iter().filter(|x| **x == r).count() as f64 / 16.0;
+        assert_eq!(got, want, "{r:?}: basin {got} against {want} of the runs alone");
+    }
 }
