@@ -292,4 +292,22 @@ mod tests {
             }
         }
     }
+
+    /// The series' sum exactly, where it is representable: walls at rest under g = 4 (y″ = −4),
+    /// r_n = ½ and a rebound at u = 2⁻⁴⁰ give 2u/(|a|(1 − r_n)) = 2⁻⁴⁰, so the grain sticks at
+    /// τ + 2⁻⁴⁰ bit for bit (τ = 2⁻³⁰, so that the sum keeps 42 bits of the series: a sum off by
+    /// 10⁻⁷ relative would show); and, the bottom never letting go under gravity, for good.
+    #[test]
+    fn a_chattering_series_sticks_at_its_exact_sum() {
+        use crate::impact::SineSolver;
+        use crate::wall::Sine;
+        let s = SineSolver::new(Sine { amp: 0.0, omega: 1.0 }, Column::new(1.8, 4.0));
+        let d = s.column().d;
+        let tau = 2f64.powi(-30);
+        let st = VState { t: PhaseTime { n: 2, tau }, piece: s.piece_of(tau), y: -d, u: 0.0 };
+        let u = 2f64.powi(-40);
+        let p = plan_stick(&s, 0.5, CHATTER_WINDOW, &st, Side::Bottom, u).expect("the series collapses");
+        assert_eq!(p.stick, PhaseTime { n: 2, tau: tau + 2f64.powi(-40) });
+        assert_eq!(p.release, None);
+    }
 }
