@@ -1,7 +1,7 @@
 //! Wall settling (`run.settle_speed`): a dense, strongly inelastic layer on a violently
 //! asymmetric drive keeps a bounded wall-impact rate instead of an inelastic collapse against
 //! the walls; a lone grain is untouched; bad values are rejected naming the key.
-use shallowbox::edmd::{start, Counts, Scene, System};
+use shallowbox::edmd::{start, Counts, Scene, System, WallHit};
 use shallowbox::impact::Solver;
 use shallowbox::kernel::Tangential;
 use shallowbox::time::PhaseTime;
@@ -134,16 +134,10 @@ fn dense_inelastic_cluster_at_extreme_beta_keeps_a_bounded_wall_rate() {
     }
 }
 
-/// A settling impact is plastic: the normal relative speed goes to zero, so the normal impulse
-/// per unit mass is |u_in|, and Coulomb friction is bounded by that impulse: a sliding impact
-/// changes the horizontal velocity by exactly μ_d|u_in|, a sticking one by at most μ_s|u_in|
-/// (an ordinary rebound's impulse is (1 + r_n)|u_in|). Checked on every settling impact of the
-/// dense cluster at β = 0.08.
-#[test]
-fn settling_impacts_are_plastic_with_coulomb_friction_on_their_impulse() {
-    let text = dense(0.08, None);
-    let sc = Scene::from_toml(&text, "test").unwrap();
-    let (mu_s, mu_d) = (sc.grain_wall.mu_s, sc.grain_wall.mu_d);
+/// The wall impacts of the dense cluster at `beta` over its first 3 periods, and the walls'
+/// friction coefficients (μ_s, μ_d).
+fn dense_wall_log(beta: f64) -> (Vec<WallHit>, f64, f64) {
+    let sc = Scene::from_toml(&dense(beta, None), "test").unwrap();
     let st = start(&sc).unwrap();
     let log = with_solver!(st.solver, s => {
         let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
@@ -151,6 +145,17 @@ fn settling_impacts_are_plastic_with_coulomb_friction_on_their_impulse() {
         sys.run_until(PhaseTime { n: 3, tau: 0.0 }, 5_000_000);
         sys.wall_log.take().unwrap()
     });
+    (log, sc.grain_wall.mu_s, sc.grain_wall.mu_d)
+}
+
+/// A settling impact is plastic: the normal relative speed goes to zero, so the normal impulse
+/// per unit mass is |u_in|, and Coulomb friction is bounded by that impulse: a sliding impact
+/// changes the horizontal velocity by exactly μ_d|u_in|, a sticking one by at most μ_s|u_in|
+/// (an ordinary rebound's impulse is (1 + r_n)|u_in|). Checked on every settling impact of the
+/// dense cluster at β = 0.08.
+#[test]
+fn settling_impacts_are_plastic_with_coulomb_friction_on_their_impulse() {
+    let (log, mu_s, mu_d) = dense_wall_log(0.08);
     let (mut slid, mut stuck) = (0, 0);
     for h in log.iter().filter(|h| h.settled) {
         assert_eq!(h.u_out, 0.0, "{h:?}");
@@ -187,16 +192,7 @@ fn settling_impacts_are_plastic_with_coulomb_friction_on_their_impulse() {
 /// most μ_s times it. The tolerances are the rounding of the differences taken.
 #[test]
 fn wall_friction_acts_at_the_contact_point_against_the_slip() {
-    let text = dense(0.08, None);
-    let sc = Scene::from_toml(&text, "test").unwrap();
-    let (mu_s, mu_d) = (sc.grain_wall.mu_s, sc.grain_wall.mu_d);
-    let st = start(&sc).unwrap();
-    let log = with_solver!(st.solver, s => {
-        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
-        sys.wall_log = Some(Vec::new());
-        sys.run_until(PhaseTime { n: 3, tau: 0.0 }, 5_000_000);
-        sys.wall_log.take().unwrap()
-    });
+    let (log, mu_s, mu_d) = dense_wall_log(0.08);
     let (mut slid, mut stuck) = (0, 0);
     for h in log.iter().filter(|h| h.branch.is_some()) {
         let nz = if h.side == Side::Bottom { 1.0 } else { -1.0 };
@@ -281,6 +277,16 @@ fn settle_speed_out_of_range_is_one_clear_error() {
     std::fs::remove_dir_all(&d).ok();
 }
 
+/// The dense cluster at β = 0.02, r_n = 0.2 (seed 2, rougher walls) where a free grain gets
+/// pinned by the pressed-contact valve between riders on the other wall.
+fn pinned(settle: Option<f64>) -> String {
+    dense(0.02, settle)
+        .replace("seed = 3", "seed = 2")
+        .replace("rn = 0.5", "rn = 0.2")
+        .replace("mu_s = 0.17", "mu_s = 0.3")
+        .replace("mu_d = 0.10", "mu_d = 0.2")
+}
+
 #[test]
 fn pressed_grain_pinned_against_the_other_wall_does_not_stop_time() {
     // Regression: a free grain on the top wall between grains riding the bottom was kicked by
@@ -288,11 +294,7 @@ fn pressed_grain_pinned_against_the_other_wall_does_not_stop_time() {
     // (before the wedge rule this scene, β = 0.02, r_n = 0.2, froze at t = 0.54 T). With
     // settle_speed = 0 only the wedge is left.
     for settle in [None, Some(0.0)] {
-        let text = dense(0.02, settle)
-            .replace("seed = 3", "seed = 2")
-            .replace("rn = 0.5", "rn = 0.2")
-            .replace("mu_s = 0.17", "mu_s = 0.3")
-            .replace("mu_d = 0.10", "mu_d = 0.2");
+        let text = pinned(settle);
         let w = measure(&text, 1, 9, 10_000_000);
         println!("settle {settle:?}: t = {:.3} T, {} events, {} wedged", w.t_end, w.counts.events, w.counts.wedge);
         assert!(w.t_end >= 10.0, "stalled at t = {} T after {} events", w.t_end, w.counts.events);
@@ -310,11 +312,7 @@ fn pressed_grain_pinned_against_the_other_wall_does_not_stop_time() {
 #[test]
 fn a_wedge_is_plastic_in_the_plane_and_takes_the_walls_velocity() {
     use shallowbox::edmd::state::Mode;
-    let text = dense(0.02, Some(0.0))
-        .replace("seed = 3", "seed = 2")
-        .replace("rn = 0.5", "rn = 0.2")
-        .replace("mu_s = 0.17", "mu_s = 0.3")
-        .replace("mu_d = 0.10", "mu_d = 0.2");
+    let text = pinned(Some(0.0));
     let sc = Scene::from_toml(&text, "test").unwrap();
     let st = start(&sc).unwrap();
     with_solver!(st.solver, s => {
