@@ -651,3 +651,46 @@ fn joining_a_known_cycle_does_not_change_a_basin() {
         assert_eq!(got, want, "{r:?}: basin {got} against {want} of the runs alone");
     }
 }
+
+/// The chaos verdict against the running largest exponent per impact, computed here from the
+/// same trajectory with the public Jacobian (`lyapunov_run`, over the map steps from the warm-up
+/// on): above 5× the threshold at `early_probe` the run is chaotic there; otherwise above the
+/// threshold at `probe`, or at `cap`; below it at `cap` the run is unresolved. Each threshold is
+/// set 1% to either side of the exponent that decides it.
+#[test]
+fn chaos_verdict_is_the_running_exponent_against_the_threshold() {
+    let s = ParabolicSolver::new(Parabolic::new(0.3, 10.0, 0.1), Column::new(1.8, 1.0));
+    let rn = 0.8;
+    let base = ClassifyParams { cap: 2000, ..ClassifyParams::default() };
+    let st = initial_state(&s, 7, 0);
+    // λ₁ per impact over the steps from impact `warmup` to impact `count`
+    let running = |count: u64| {
+        let mut b = Bouncer::new(s.clone(), rn, st);
+        b.chatter_window = base.chatter_window;
+        for _ in 1..base.warmup {
+            b.next_impact().expect("an impact");
+        }
+        match shallowbox::map::jacobian::lyapunov_run(&mut b, count - base.warmup) {
+            shallowbox::map::jacobian::LyapunovRun::Smooth(l) => l.exponents_per_impact().0,
+            _ => panic!("the chaotic orbit sticks"),
+        }
+    };
+    let (l_early, l_probe, l_cap) = (running(base.early_probe), running(base.probe), running(base.cap));
+    println!(
+        "λ₁ per impact at {}, {}, {}: {l_early:.5}, {l_probe:.5}, {l_cap:.5}",
+        base.early_probe, base.probe, base.cap
+    );
+    assert!(l_early > 0.05 && l_probe > 0.05 && l_cap > 0.05);
+    let verdict = |thr: f64| {
+        let o = classify_from(&s, rn, st, &ClassifyParams { lyap_threshold: thr, ..base });
+        (o.regime, o.impacts)
+    };
+    assert_eq!(verdict(0.99 * l_early / 5.0), (Regime::Chaotic, base.early_probe));
+    assert!(1.01 * l_early / 5.0 < 0.99 * l_probe);
+    assert_eq!(verdict(1.01 * l_early / 5.0), (Regime::Chaotic, base.probe));
+    // not chaotic at the probe: the verdict waits for the cap (here the exponent has risen)
+    assert!(l_cap > 1.02 * l_probe && l_early / 5.0 < l_probe);
+    assert_eq!(verdict(1.01 * l_probe), (Regime::Chaotic, base.cap));
+    let above_both = 1.01 * l_probe.max(l_cap).max(l_early / 5.0);
+    assert_eq!(verdict(above_both), (Regime::Unresolved, base.cap));
+}
