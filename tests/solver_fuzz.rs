@@ -810,3 +810,45 @@ fn judge_refuses_a_contact_at_a_flat_open_gap() {
         assert!(r.is_none() && stats.t.fails.len() == 1, "horizon {hz}: {r:?} {:?}", stats.t.fails);
     }
 }
+
+/// Gaps given in closed form: the floor's touches zero at s = 1.003 without crossing (a
+/// tangency no cell width decides), the lid's closes at `lid`.
+struct TangentFloor {
+    lid: f64,
+}
+
+impl Gap for TangentFloor {
+    fn gap(&self, wall: Wall, s: f64) -> (f64, f64) {
+        match wall {
+            Wall::Bottom => ((s - 1.003) * (s - 1.003), 2.0 * (s - 1.003)),
+            Wall::Top => (self.lid - s, -1.0),
+        }
+    }
+    fn curvature_bound(&self) -> f64 {
+        2.0
+    }
+    fn scale(&self, _s: f64) -> f64 {
+        1.0
+    }
+    fn period(&self) -> f64 {
+        1.0
+    }
+}
+
+/// The reference's answer past one wall's undecided tangency: the other wall's contact before
+/// it is the first contact (the floor's gap is proven open up to the tangency), one after it is
+/// undecided, and with no other contact the flight is undecided, not a miss.
+#[test]
+fn reference_answers_the_contact_before_the_other_walls_tangency() {
+    match first_impact(&TangentFloor { lid: 0.5 }, 2.0, None) {
+        RefOutcome::Hit { wall, s, rate, .. } => {
+            assert_eq!(wall, Wall::Top);
+            assert!((s - 0.5).abs() <= 1e-15 && rate == -1.0, "{s} {rate}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(first_impact(&TangentFloor { lid: 1.5 }, 2.0, None), RefOutcome::Ambiguous);
+    assert_eq!(first_impact(&TangentFloor { lid: 5.0 }, 2.0, None), RefOutcome::Ambiguous);
+    // a horizon before the tangency decides the floor: the lid's contact, or none
+    assert_eq!(first_impact(&TangentFloor { lid: 5.0 }, 0.9, None), RefOutcome::Miss);
+}

@@ -233,10 +233,13 @@ pub trait Gap {
 
 /// Earliest contact with either wall in (0, horizon]. `leaving`: the grain starts on that wall
 /// moving away from it (its contact at s = 0 is the one just left and never counts). A start
-/// the gap cannot resolve (closed, or no provable lift-off) is `Ambiguous`.
+/// the gap cannot resolve (closed, or no provable lift-off) is `Ambiguous`. Where one wall's
+/// search is undecided from some time on, the other wall's first contact before that time is
+/// still the answer (that gap is proven open up to it); one at or after it is `Ambiguous`.
 pub fn first_impact<G: Gap + ?Sized>(p: &G, horizon: f64, leaving: Option<Wall>) -> RefOutcome {
     let mut best: Option<(Wall, f64, f64)> = None;
     let mut end = horizon;
+    let mut undecided = f64::INFINITY;
     for wall in [Wall::Bottom, Wall::Top] {
         match first_root(p, wall, end, leaving == Some(wall)) {
             Root::Found(s, rate) => {
@@ -244,12 +247,16 @@ pub fn first_impact<G: Gap + ?Sized>(p: &G, horizon: f64, leaving: Option<Wall>)
                 end = s;
             }
             Root::None => {}
-            Root::Ambiguous => return RefOutcome::Ambiguous,
+            Root::Ambiguous(from) => {
+                undecided = from;
+                end = from;
+            }
         }
     }
     match best {
-        Some((wall, s, rate)) => RefOutcome::Hit { wall, s, rate, scale: p.scale(s) },
-        None => RefOutcome::Miss,
+        Some((wall, s, rate)) if s < undecided => RefOutcome::Hit { wall, s, rate, scale: p.scale(s) },
+        _ if undecided.is_finite() => RefOutcome::Ambiguous,
+        _ => RefOutcome::Miss,
     }
 }
 
@@ -268,7 +275,7 @@ fn first_root<G: Gap + ?Sized>(p: &G, wall: Wall, horizon: f64, leaving: bool) -
     let mut a = 0.0;
     let (mut fa, mut fpa) = p.gap(wall, 0.0);
     if leaving {
-        let Some(s1) = p.lift_off(wall) else { return Root::Ambiguous };
+        let Some(s1) = p.lift_off(wall) else { return Root::Ambiguous(0.0) };
         a = s1;
         if a >= horizon {
             return Root::None;
@@ -276,7 +283,7 @@ fn first_root<G: Gap + ?Sized>(p: &G, wall: Wall, horizon: f64, leaving: bool) -
         (fa, fpa) = p.gap(wall, a);
     }
     if !(fa > 0.0) {
-        return Root::Ambiguous;
+        return Root::Ambiguous(0.0);
     }
     let cell = (0.02 * p.period()).min(0.01);
     while a < horizon {
@@ -312,7 +319,8 @@ fn search_cell<G: Gap + ?Sized>(
     }
     let c = a + 0.5 * h;
     if h < H_MIN.min(1e-7 * a) || !(c > a && c < b) {
-        return Root::Ambiguous;
+        // the cells before `a` were cleared (left halves first): the gap is open up to it
+        return Root::Ambiguous(a);
     }
     let (fc, fpc) = p.gap(wall, c);
     if fc <= 0.0 {
@@ -348,7 +356,8 @@ pub const H_MIN: f64 = 1e-12;
 enum Root {
     Found(f64, f64),
     None,
-    Ambiguous,
+    /// Undecided from this time on (no contact before it).
+    Ambiguous(f64),
 }
 
 /// A grain in flight from lab height z0 and velocity v0 at time t0, half-gap d, gravity g.
