@@ -27,7 +27,8 @@ impl Error {
         // a float's plain decimal form can run to hundreds of digits (1e-300): shortened
         let v = value.to_string();
         let v = match v.parse::<f64>() {
-            Ok(x) if v.len() > 12 && v.contains('.') && x.is_finite() => short(x),
+            // (more digits than any 64-bit integer: a float's integer part, as 1e300 prints)
+            Ok(x) if v.len() > 12 && (v.contains('.') || v.len() > 20) && x.is_finite() => short(x),
             _ => v,
         };
         Error::OutOfRange { field: field.to_string(), value: v, allowed: allowed.to_string() }
@@ -47,6 +48,9 @@ pub fn check_range(field: &str, value: f64, lo: f64, lo_open: bool, hi: f64, hi_
         && (if hi_open { value < hi } else { value <= hi });
     if ok {
         return Ok(value);
+    }
+    if lo == f64::NEG_INFINITY && hi == f64::INFINITY {
+        return Err(Error::range(field, short(value), "finite numbers"));
     }
     let l = if lo_open { "(" } else { "[" };
     let r = if hi_open { ")" } else { "]" };

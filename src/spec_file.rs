@@ -21,8 +21,10 @@ pub fn spec_error(origin: &str, text: &str, e: &toml::de::Error) -> Error {
 /// [`spec_error`] for a text the program composed (a scene with a sweep's values set): the key
 /// is the user's, its line is not, and is left out unless `with_line`.
 pub fn spec_error_at(origin: &str, text: &str, e: &toml::de::Error, with_line: bool) -> Error {
+    // an error of the whole document (a missing top-level key) belongs to no key or line
+    let whole = |s: &std::ops::Range<usize>| s.start == 0 && (s.end == 0 || s.end >= text.trim_end().len());
     let (line, key, snippet) = match e.span() {
-        Some(s) if s.start <= text.len() => {
+        Some(s) if s.start <= text.len() && !whole(&s) => {
             // the text the error points at, on its first line, for errors no key holds
             // (a syntax error, a duplicate key)
             let at = text.get(s.start..s.end.min(text.len())).unwrap_or("").lines().next().unwrap_or("").trim();

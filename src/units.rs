@@ -203,9 +203,17 @@ impl Setup {
             Profile::Sawtooth => {
                 v0 = check_range(n.v0_wall, v0_wall.unwrap_or(1.0), 0.0, false, MAX_WALL_SPEED, false)?;
                 if drive != DriveInput::default() {
+                    let given =
+                        [(drive.amp, n.amp), (drive.omega, n.omega), (drive.gamma, n.gamma), (drive.zeta, n.zeta)]
+                            .iter()
+                            .find(|(v, _)| v.is_some())
+                            .map_or(n.amp, |(_, name)| *name);
                     return Err(Error::invalid(
-                        n.amp,
-                        "the sawtooth takes no drive amplitude or frequency; give its wall speed with --v0-wall",
+                        given,
+                        format!(
+                            "the sawtooth takes no drive amplitude or frequency; give its wall speed with {}",
+                            n.v0_wall
+                        ),
                     ));
                 }
             }

@@ -81,7 +81,7 @@ fn scenes_with_extreme_values_are_refused_before_allocating() {
     let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/fig5_beta01.toml")).unwrap();
     for (from, to, needles) in [
         ("amp = 0.29", "amp = 1e10", &["drive.amp", "1e10"][..]),
-        ("lx = 90.01", "lx = 1e12", &["box.lx", "bytes"][..]),
+        ("lx = 90.01", "lx = 1e12", &["box.lx", "[3, 10000]"][..]),
         ("init_speed = 1.0", "init_speed = 1e200", &["grains.init_speed", "[0, 1000]"][..]),
         ("strip_width = 1.0", "strip_width = 1e-9", &["run.strip_width", "strips"][..]),
         ("samples_per_period = 1", "samples_per_period = 100000", &["run.samples_per_period"][..]),
@@ -103,6 +103,17 @@ fn scenes_with_extreme_values_are_refused_before_allocating() {
         refused(&t.0, &["edmd", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"], needles);
         assert!(!out.exists(), "{to}: a refused scene created its output directory");
     }
+    // sides within bounds, and grains that fit the box but not the memory
+    let big =
+        base.replace("lx = 90.01", "lx = 1e4").replace("ly = 4.65", "ly = 1e4").replace("n = 410", "n = 150000000");
+    let spec = t.spec(&big);
+    let out = t.path("out");
+    refused(
+        &t.0,
+        &["edmd", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"],
+        &["box.lx × box.ly, grains.n", "bytes"],
+    );
+    assert!(!out.exists());
 }
 
 #[test]
@@ -910,4 +921,111 @@ fn sealed_map_rows_refuse_changes_and_recover_cuts() {
         assert!(std::fs::read(t.path("k.csv")).unwrap() == reference, "resumed map differs from the unbroken one");
         assert!(!seal.exists() && !partial.exists());
     }
+}
+
+/// Flag values that start with a minus sign in any float form are values, not flags; a value
+/// that is not a finite number is told the real range (or that it must be finite); an error
+/// names the flag or key the user gave, with the values involved.
+#[test]
+fn errors_name_what_the_user_gave() {
+    let t = Tmp::new("names");
+    let orbit = |extra: &[&str]| {
+        let mut a = vec!["orbit", "--amp", "0.3", "--omega", "8", "--impacts", "2"];
+        a.extend_from_slice(extra);
+        a.into_iter().map(String::from).collect::<Vec<_>>()
+    };
+    for v in [["--z0", "-1e-3"], ["--z0", "-.1"], ["--v0", "-1e-3"], ["--v0", "-.5"]] {
+        let a = orbit(&v);
+        let o = run_in(&t.0, &args(&a), Duration::from_secs(10));
+        assert!(o.status.success(), "{v:?}: {}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(String::from_utf8_lossy(&o.stdout).lines().count(), 3, "{v:?}");
+    }
+    let a = orbit(&["--z0", "nan"]);
+    refused(&t.0, &args(&a), &["--z0 = NaN", "[-0.41, 0.41]"]);
+    let a = orbit(&["--v0", "-inf"]);
+    refused(&t.0, &args(&a), &["--v0 = -inf", "[-10000, 10000]"]);
+    let a = orbit(&["--profile", "sine", "--beta", "0.5"]);
+    refused(&t.0, &args(&a), &["--beta", "parabolic profile only"]);
+    refused(
+        &t.0,
+        &["orbit", "--profile", "sawtooth", "--gamma", "3", "--zeta", "1"],
+        &["error: --gamma:", "--v0-wall"],
+    );
+    // a map spec: a non-finite axis end, and the classification's limits in order
+    let map = |extra: &str| {
+        format!(
+            "x = {{ param = \"amp\", min = 0.01, max = 0.3, n = 4 }}\ny = {{ param = \"zeta\", min = 1, max = {extra}\nfixed = {{ profile = \"sine\", height = 1.8 }}\n"
+        )
+    };
+    let spec = t.spec(&map("nan, n = 4 }"));
+    refused(
+        &t.0,
+        &["map", spec.to_str().unwrap(), "--out", t.path("m").to_str().unwrap()],
+        &["y.max = NaN", "finite numbers"],
+    );
+    let spec = t.spec(&(map("3, n = 4 }") + "[classify]\nwarmup = 100000\n"));
+    refused(
+        &t.0,
+        &["map", spec.to_str().unwrap(), "--out", t.path("m").to_str().unwrap()],
+        &["classify.warmup: 100000 is more than classify.probe = 1000"],
+    );
+    let spec = t.spec(&(map("3, n = 4 }") + "[classify]\ntol = 1e300\n"));
+    refused(
+        &t.0,
+        &["map", spec.to_str().unwrap(), "--out", t.path("m").to_str().unwrap()],
+        &["classify.tol = 1e300 is"],
+    );
+    // a missing top-level table belongs to no key or line
+    let spec = t.spec("[grains]\nn = 3\n");
+    refused(
+        &t.0,
+        &["edmd", spec.to_str().unwrap(), "--out", t.path("e").to_str().unwrap()],
+        &["spec.toml: missing field `box`"],
+    );
+}
+
+/// Curves and cases name their CSV rows: two with one label are refused.
+#[test]
+fn duplicate_curve_and_case_labels_are_refused() {
+    let t = Tmp::new("labels");
+    let read = |f: &str| std::fs::read_to_string(format!("{}/maps/{f}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let bif = read("fig2_left.toml");
+    assert!(bif.contains("label = \"sine\""));
+    let spec = t.spec(&bif.replace("label = \"sine\"", "label = \"parabolic β = ½\""));
+    refused(
+        &t.0,
+        &["bifurcation", spec.to_str().unwrap(), "--out", t.path("b").to_str().unwrap()],
+        &["curves[1].label", "also curves[0]'s"],
+    );
+    let tr = read("fig3_traces.toml");
+    assert!(tr.contains("label = \"β = 0.3\""));
+    let spec = t.spec(&tr.replace("label = \"β = 0.3\"", "label = \"β = 0.1\""));
+    refused(
+        &t.0,
+        &["trace", spec.to_str().unwrap(), "--out", t.path("t").to_str().unwrap()],
+        &["cases[2].label", "also cases[1]'s"],
+    );
+}
+
+fn args(a: &[String]) -> Vec<&str> {
+    a.iter().map(|s| s.as_str()).collect()
+}
+
+/// `edmd --resume` where there is nothing to resume runs from the start, and says so.
+#[test]
+fn resume_without_a_checkpoint_says_it_starts_over() {
+    let t = Tmp::new("resume0");
+    let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/fig5_beta01.toml")).unwrap();
+    assert!(base.contains("periods = 10000.0\nwarmup = 2000.0"));
+    let spec = t.spec(&base.replace("periods = 10000.0\nwarmup = 2000.0", "periods = 1.0\nwarmup = 0.0"));
+    let out = t.path("out");
+    let o = run_in(
+        &t.0,
+        &["edmd", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--resume"],
+        Duration::from_secs(60),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("no checkpoint to resume; the run starts from t = 0"), "{err}");
+    assert!(out.join("summary.json").exists());
 }

@@ -28,7 +28,7 @@ pub struct BifurcationArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Worker threads (default: all cores); the output does not depend on it.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub threads: Option<usize>,
 }
 
@@ -180,6 +180,15 @@ impl BifSpec {
                 return Err(Error::invalid(
                     &format!("curves[{i}].label"),
                     "must be non-empty, without commas, quotes or newlines",
+                ));
+            }
+            if let Some(j) = self.curves[..i].iter().position(|o| o.label == c.label) {
+                return Err(Error::invalid(
+                    &format!("curves[{i}].label"),
+                    format!(
+                        "\"{}\" is also curves[{j}]'s: each curve needs its own label (it names the curve's CSV rows)",
+                        c.label
+                    ),
                 ));
             }
             check_corners(&self.curve_fixed(i), &[("axis", self.axis)])

@@ -11,20 +11,20 @@ pub struct ClassifyArgs {
     #[command(flatten)]
     pub drive: DriveArgs,
     /// Number of seeded initial conditions.
-    #[arg(long, default_value_t = 8, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 8, allow_hyphen_values = true)]
     pub ics: u64,
     /// Seed of the initial conditions.
-    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
     pub seed: u64,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
     /// Impacts at which a chaotic run stops refining λ₁ if its standard error is still above 1%
     /// of |λ₁|.
-    #[arg(long, default_value_t = 10_000_000, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 10_000_000, allow_hyphen_values = true)]
     pub lyapunov_impacts: u64,
     /// Impacts a chaotic run goes on after its verdict, looking for a cycle (long transients).
-    #[arg(long, default_value_t = CONFIRM, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = CONFIRM, allow_hyphen_values = true)]
     pub confirm: u64,
 }
 

@@ -64,6 +64,10 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
         finished();
         return Ok(());
     }
+    if a.resume && !out.join("checkpoint.bin").exists() {
+        // a job script may resume whatever it finds; the user is told it found nothing
+        say!("{}: no checkpoint to resume; the run starts from t = 0", out.display());
+    }
     let s = run_scene(&a.scene, &RunOpts { out: out.clone(), resume: a.resume, progress: !a.quiet, stop_after: None })?;
     if s.untouched {
         finished();

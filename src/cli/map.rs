@@ -23,7 +23,7 @@ pub struct MapArgs {
     #[arg(long, value_enum)]
     pub palette: Option<PaletteArg>,
     /// Worker threads (default: all cores). The output does not depend on it.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub threads: Option<usize>,
     /// Start over instead of resuming a killed run of the same spec.
     #[arg(long)]

@@ -15,16 +15,16 @@ pub struct OrbitArgs {
     #[command(flatten)]
     pub drive: DriveArgs,
     /// Centre height above the box's mid-plane at t = 0 (σ), in [−(h−1)/2, (h−1)/2].
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub z0: f64,
     /// Lab-frame velocity at t = 0 (√(gσ)).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub v0: f64,
     /// Impacts discarded before recording.
-    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
     pub skip: u64,
     /// Impacts recorded.
-    #[arg(long, default_value_t = 100, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 100, allow_hyphen_values = true)]
     pub impacts: u64,
     /// Output CSV (default stdout); written to FILE.partial and renamed when complete.
     #[arg(long)]
@@ -44,14 +44,9 @@ pub fn run(a: &OrbitArgs) -> Result<()> {
     }
     // ten times the fastest wall allowed (ζ ≤ 1e3)
     check_range("--v0", a.v0, -1e4, false, 1e4, false)?;
-    check_range("--z0", a.z0, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
     let d = 0.5 * (setup.height - 1.0);
     if !(a.z0 >= -d && a.z0 <= d) {
-        return Err(Error::range(
-            "--z0",
-            a.z0,
-            &format!("[{}, {}] (h − σ)/2 either side of the box's mid-plane", -d, d),
-        ));
+        return Err(Error::range("--z0", a.z0, &z0_range(d)));
     }
     let any = setup.solver();
     if let Some(p) = &a.out {
@@ -70,11 +65,7 @@ pub fn run(a: &OrbitArgs) -> Result<()> {
 fn write_orbit<S: Solver>(s: S, rn: f64, a: &OrbitArgs, w: &mut dyn Write) -> Result<Option<String>> {
     let d = s.column().d;
     if !(a.z0 >= -d && a.z0 <= d) {
-        return Err(Error::range(
-            "--z0",
-            a.z0,
-            &format!("[{}, {}] (h − σ)/2 either side of the box's mid-plane", -d, d),
-        ));
+        return Err(Error::range("--z0", a.z0, &z0_range(d)));
     }
     // z0 is measured from the box's mid-plane at t = 0, i.e. it is the wall-frame height
     let off = s.wall_offset(0.0);
@@ -129,4 +120,11 @@ fn write_orbit<S: Solver>(s: S, rn: f64, a: &OrbitArgs, w: &mut dyn Write) -> Re
         }
     }
     Ok(note)
+}
+
+/// The range of --z0 for half-gap d, d shown to 12 digits (the sum (h − σ)/2 rounds to
+/// 0.41000000000000003 at h = 1.82).
+fn z0_range(d: f64) -> String {
+    let d = format!("{d:.12}").trim_end_matches('0').trim_end_matches('.').to_string();
+    format!("[-{d}, {d}] (h − σ)/2 either side of the box's mid-plane")
 }

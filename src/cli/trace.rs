@@ -94,6 +94,15 @@ impl TraceSpec {
                     "must be non-empty, without commas, quotes or newlines",
                 ));
             }
+            if let Some(j) = self.cases[..i].iter().position(|o| o.label == c.label) {
+                return Err(Error::invalid(
+                    &format!("cases[{i}].label"),
+                    format!(
+                        "\"{}\" is also cases[{j}]'s: each case needs its own label (it names the case's CSV rows)",
+                        c.label
+                    ),
+                ));
+            }
             let s = overlay(&self.fixed, &c.fixed).setup().map_err(|e| Error::invalid(&name, e.to_string()))?;
             if !s.period().is_finite() {
                 return Err(Error::invalid(

@@ -139,8 +139,17 @@ impl MapSpec {
             if !(c.tol > 0.0 && c.tol < 1e-3) {
                 return Err(Error::range("classify.tol", c.tol, "(0, 1e-3)"));
             }
-            if c.cap < c.probe || c.probe < c.warmup {
-                return Err(Error::invalid("classify.cap", "need warmup ≤ probe ≤ cap"));
+            if c.probe < c.warmup {
+                return Err(Error::invalid(
+                    "classify.warmup",
+                    format!("{} is more than classify.probe = {}: need warmup ≤ probe ≤ cap", c.warmup, c.probe),
+                ));
+            }
+            if c.cap < c.probe {
+                return Err(Error::invalid(
+                    "classify.cap",
+                    format!("{} is less than classify.probe = {}: need warmup ≤ probe ≤ cap", c.cap, c.probe),
+                ));
             }
             if !(c.lyap_rel_se >= 0.0 && c.lyap_rel_se < 1.0) {
                 return Err(Error::range("classify.lyap_rel_se", c.lyap_rel_se, "[0, 1)"));
