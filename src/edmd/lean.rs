@@ -971,8 +971,10 @@ fn pick(best: Option<(f64, (u8, i8))>, s: f64, axis: u8, dir: i8) -> Option<(f64
 
 #[cfg(test)]
 mod tests {
+    use super::super::system::Config;
     use super::*;
     use crate::impact::{Column, SineSolver};
+    use crate::kernel::Material;
     use crate::wall::Sine;
 
     fn one(v: [f64; 2]) -> Many {
@@ -1065,5 +1067,171 @@ mod tests {
         for nd in &nodes[..nodes.len() - 1] {
             assert!(nd.n[..3].iter().all(|&n| n >= 0.0), "{:?}", nd.n);
         }
+    }
+
+    /// Round-off bound for the wall stop's checks: every quantity is O(1) and comes from the
+    /// inputs through a few dozen floating-point operations, each good to an ulp of 1 (~10⁻¹⁶);
+    /// 10⁻¹⁴ leaves room for that and lies 10¹³ below the O(0.1) changes the stop makes.
+    const TIGHT: f64 = 1e-14;
+
+    /// Static walls and gravity in a box of inner height h = 1.8σ: d = 0.4, so 2d = 0.8 < 1 and a
+    /// grain on the lid that touches a floor rider sits at z = 0.8 above it, |ρ| = 0.6. Grains at
+    /// lab positions `r` with velocities `v` (the first is the rider), and the index of each in
+    /// the system (which labels grains in spatial order).
+    fn shallow(r: &[[f64; 3]], v: &[[f64; 3]]) -> (System<SineSolver>, Vec<usize>) {
+        let s = SineSolver::new(Sine { amp: 0.0, omega: 10.0 }, Column::new(1.8, 1.0));
+        let cfg = Config {
+            lx: 10.0,
+            ly: 10.0,
+            horizon: 1.0,
+            tc: 0.0,
+            tc_walls: false,
+            v0: 0.0,
+            chatter_window: 1e-9,
+            press_speed: 0.0,
+            settle_speed: 0.0,
+            gg: Material::smooth(0.5),
+            gw: Material::smooth(0.5),
+        };
+        let sys = System::new(s, cfg, r, v, &vec![[0.0; 3]; r.len()]);
+        let id = r.iter().map(|p| sys.grains.iter().position(|g| g.r == *p).expect("each grain")).collect();
+        (sys, id)
+    }
+
+    fn unit(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+        let q = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        let l = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
+        [q[0] / l, q[1] / l, q[2] / l]
+    }
+
+    fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+        a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    }
+
+    /// The end of the collision series of one free grain on a floor rider along the unit normal
+    /// n = (ρ, n_z), in closed form: J = −(v_F − v_R)·n/(1 + |ρ|²), J n on F and −J ρ on R (its
+    /// wall takes the vertical part), which leaves no normal relative speed.
+    fn series_end(n: [f64; 3], vf: [f64; 3], vr: [f64; 3]) -> ([f64; 3], [f64; 3]) {
+        let rel = [vf[0] - vr[0], vf[1] - vr[1], vf[2] - vr[2]];
+        let j = -dot(rel, n) / (1.0 + n[0] * n[0] + n[1] * n[1]);
+        ([vf[0] + j * n[0], vf[1] + j * n[1], vf[2] + j * n[2]], [vr[0] - j * n[0], vr[1] - j * n[1], vr[2]])
+    }
+
+    /// Kinetic energy in the walls' frame of a rider at rest vertically (its wall holds it) and
+    /// free grains with velocities `vfs` (before a contact).
+    fn energy_before(vfs: &[[f64; 3]], vr: [f64; 3]) -> f64 {
+        0.5 * (vr[0] * vr[0] + vr[1] * vr[1]) + vfs.iter().map(|v| 0.5 * dot(*v, *v)).sum::<f64>()
+    }
+
+    /// Kinetic energy in the walls' frame of the contact that starts from `lean_velocities`' state:
+    /// each F's horizontal velocity and the z′ its contact on R implies, R's horizontal one.
+    fn energy_of_contact(k: usize, rho: &Many, drho: &Many, vfs: &[[f64; 3]; MAX_LEANERS], vr: [f64; 3]) -> f64 {
+        let q = rel(k, *rho, *drho, 1.0, -1.0);
+        let plane = |v: [f64; 3]| 0.5 * (v[0] * v[0] + v[1] * v[1]);
+        plane(vr) + (0..k).map(|i| plane(vfs[i]) + 0.5 * q.dz[i] * q.dz[i]).sum::<f64>()
+    }
+
+    fn close(a: [f64; 3], b: [f64; 3]) -> bool {
+        (0..3).all(|c| (a[c] - b[c]).abs() < TIGHT)
+    }
+
+    /// A floor rider R and a grain F on the lid touching it (h = 1.8σ, |ρ|² = 1 − 4d² = 0.36):
+    /// F would slide on R into the lid after the collision series, and the lid stops it
+    /// plastically through equal and opposite horizontal impulses ±jρ on F and R, j =
+    /// −ρ·(v_F − v_R)/(2|ρ|²). Horizontal momentum is kept, F's relative velocity along ρ
+    /// vanishes (it slides on R along the lid, z′ = 0), the tangential motion is untouched and
+    /// energy is lost, not gained. A grain below its wall, or on it but moving away from it,
+    /// keeps the series' state.
+    #[test]
+    fn a_grain_sliding_into_its_own_wall_is_stopped_there() {
+        let (rr, rf) = ([5.0, 5.0, -0.4], [5.6, 5.0, 0.4]);
+        let vr = [0.2, -0.1, 0.0];
+        let vf = [-1.0, 0.3, -0.1];
+        let (sys, id) = shallow(&[rr, rf], &[vr, vf]);
+        let n = unit(rr, rf);
+        let (rho, drho, vfs, vr1, _) = sys.lean_velocities(&[id[1]], id[0], Side::Bottom).expect("F above R");
+        let r2 = rho[0][0] * rho[0][0] + rho[0][1] * rho[0][1];
+        assert!((r2 - 0.36).abs() < TIGHT, "|ρ|² = {r2}");
+        // the premise: after the series alone F would slide on R into the lid
+        let (vf0, vr0) = series_end(n, vf, vr);
+        let rd0 = n[0] * (vf0[0] - vr0[0]) + n[1] * (vf0[1] - vr0[1]);
+        assert!(rd0 < -0.1, "ρ·(v_F − v_R) = {rd0} after the series");
+        // the stop: ±jρ on top of the series' state
+        let j = -rd0 / (2.0 * r2);
+        let want_f = [vf0[0] + j * n[0], vf0[1] + j * n[1], vf0[2]];
+        let want_r = [vr0[0] - j * n[0], vr0[1] - j * n[1], vr0[2]];
+        assert!(close(vfs[0], want_f), "F {:?} against {want_f:?}", vfs[0]);
+        assert!(close(vr1, want_r), "R {vr1:?} against {want_r:?}");
+        // horizontal momentum of F and R as before the contact
+        for c in 0..2 {
+            assert!((vfs[0][c] + vr1[c] - vf[c] - vr[c]).abs() < TIGHT, "momentum along {c}");
+        }
+        // F slides on R along its wall: no relative velocity along ρ, z′ = 0, and the relative
+        // velocity across ρ kept
+        let rd = rho[0][0] * drho[0][0] + rho[0][1] * drho[0][1];
+        let q = rel(1, rho, drho, 1.0, -1.0);
+        assert!(rd.abs() < TIGHT && q.dz[0].abs() < TIGHT, "ρ·ρ′ = {rd}, z′ = {}", q.dz[0]);
+        let across = |d: [f64; 2]| rho[0][0] * d[1] - rho[0][1] * d[0];
+        assert!((across(drho[0]) - across([vf0[0] - vr0[0], vf0[1] - vr0[1]])).abs() < TIGHT);
+        // energy: the stop is plastic; on top of the series' loss the relative motion along ρ̂
+        // (reduced mass ½) loses (ρ·ρ′)²/(4|ρ|²) and the lid takes F's vertical motion, ½z′²
+        let (e0, e1) = (energy_before(&[vf], vr), energy_before(&[vf0], vr0));
+        let e2 = energy_of_contact(1, &rho, &drho, &vfs, vr1);
+        let lost = rd0 * rd0 / (4.0 * r2) + 0.5 * (vf0[2] - vr0[2]).powi(2);
+        assert!(e1 <= e0 + TIGHT && e2 <= e1 + TIGHT, "energy {e0} → {e1} → {e2}");
+        assert!((e1 - e2 - lost).abs() < TIGHT, "the stop takes {} against {lost}", e1 - e2);
+
+        // F below the lid (z = 0.79 above R, |ρ|² = 0.3759): it slides on R, the series alone
+        let rf = [5.0 + (1.0f64 - 0.79 * 0.79).sqrt(), 5.0, 0.39];
+        let (sys, id) = shallow(&[rr, rf], &[vr, vf]);
+        let (vf0, vr0) = series_end(unit(rr, rf), vf, vr);
+        let (rho, drho, vfs, vr1, _) = sys.lean_velocities(&[id[1]], id[0], Side::Bottom).unwrap();
+        assert!(close(vfs[0], vf0) && close(vr1, vr0), "F {:?} against {vf0:?}, R {vr1:?} against {vr0:?}", vfs[0]);
+        assert!(rho[0][0] * drho[0][0] + rho[0][1] * drho[0][1] < -0.1);
+
+        // F on the lid moving away from it (down) after the series: left to the series too
+        let rf = [5.6, 5.0, 0.4];
+        let vf = [0.2, 0.3, -0.5];
+        let (sys, id) = shallow(&[rr, rf], &[vr, vf]);
+        let (vf0, vr0) = series_end(unit(rr, rf), vf, vr);
+        let (rho, drho, vfs, vr1, _) = sys.lean_velocities(&[id[1]], id[0], Side::Bottom).unwrap();
+        assert!(close(vfs[0], vf0) && close(vr1, vr0), "F {:?} against {vf0:?}, R {vr1:?} against {vr0:?}", vfs[0]);
+        assert!(rho[0][0] * drho[0][0] + rho[0][1] * drho[0][1] > 0.1);
+    }
+
+    /// Two grains on a floor rider, F₁ on the lid sliding into it, F₂ below the lid with ρ₁·ρ₂ ≠ 0:
+    /// R's recoil from F₁'s stop changes F₂'s normal speed, and the collision series taken again
+    /// brings every normal relative speed back to zero; horizontal momentum is kept and no energy
+    /// is gained.
+    #[test]
+    fn a_stop_at_the_wall_reaches_the_other_grains_on_the_rider() {
+        let (rr, r1, r2) = ([5.0, 5.0, -0.4], [5.6, 5.0, 0.4], [4.52, 5.64, 0.2]);
+        let (vr, v1, v2) = ([0.0; 3], [-1.0, 0.0, 0.0], [0.2, -0.3, -0.1]);
+        let (sys, id) = shallow(&[rr, r1, r2], &[vr, v1, v2]);
+        let n = [unit(rr, r1), unit(rr, r2)];
+        // the premise: after the series alone (I + G)J = −w, by Cramer's rule, F₁ would slide
+        // into the lid
+        let g12 = n[0][0] * n[1][0] + n[0][1] * n[1][1];
+        let m = [1.0 + n[0][0].powi(2) + n[0][1].powi(2), 1.0 + n[1][0].powi(2) + n[1][1].powi(2)];
+        let w = [-dot([v1[0] - vr[0], v1[1] - vr[1], v1[2]], n[0]), -dot([v2[0] - vr[0], v2[1] - vr[1], v2[2]], n[1])];
+        let det = m[0] * m[1] - g12 * g12;
+        let jj = [(w[0] * m[1] - g12 * w[1]) / det, (m[0] * w[1] - g12 * w[0]) / det];
+        let vr0 = [vr[0] - jj[0] * n[0][0] - jj[1] * n[1][0], vr[1] - jj[0] * n[0][1] - jj[1] * n[1][1]];
+        let rd0 = n[0][0] * (v1[0] + jj[0] * n[0][0] - vr0[0]) + n[0][1] * (v1[1] + jj[0] * n[0][1] - vr0[1]);
+        assert!(rd0 < -0.1 && g12.abs() > 0.1, "ρ₁·(v₁ − v_R) = {rd0}, ρ₁·ρ₂ = {g12}");
+        let (rho, drho, vfs, vr1, _) = sys.lean_velocities(&[id[1], id[2]], id[0], Side::Bottom).unwrap();
+        // F₁ on its wall, F₂ not
+        let r2s = [0, 1].map(|i| rho[i][0] * rho[i][0] + rho[i][1] * rho[i][1]);
+        assert!((r2s[0] - 0.36).abs() < TIGHT && r2s[1] > 0.36 + 0.1, "|ρ|² = {r2s:?}");
+        for (i, ni) in n.iter().enumerate() {
+            let wn = dot([vfs[i][0] - vr1[0], vfs[i][1] - vr1[1], vfs[i][2] - vr1[2]], *ni);
+            assert!(wn.abs() < TIGHT, "grain {i}: normal relative speed {wn}");
+        }
+        for c in 0..2 {
+            assert!((vfs[0][c] + vfs[1][c] + vr1[c] - v1[c] - v2[c] - vr[c]).abs() < TIGHT, "momentum along {c}");
+        }
+        assert_eq!(vr1[2], vr[2], "R's wall takes the vertical parts");
+        let (e0, e2) = (energy_before(&[v1, v2], vr), energy_of_contact(2, &rho, &drho, &vfs, vr1));
+        assert!(e2 <= e0 + TIGHT, "energy {e0} → {e2}");
     }
 }
