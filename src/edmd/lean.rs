@@ -33,6 +33,13 @@
 //! collision; contacts and cell crossings of leaning grains are found by conservative searches
 //! with a bound on their accelerations.
 //!
+//! The contact starts from the end of the collision series (every normal relative speed zero)
+//! and, for 2d < 1, the plastic stop of each leaning grain that sits on its own wall and would
+//! slide on R into it, solved jointly with the other contacts (`wall_stops`): the stopped grain
+//! slides on R along its wall, every impulse pushes (a grain that R's recoil would pull off is
+//! left out of the contact), horizontal momentum is exact, R's vertical velocity (its wall's)
+//! is untouched, and energy is lost, never gained.
+//!
 //! One rider's contact cannot stand for a network across riders: when a leaning grain or its
 //! rider would press a grain outside the contact at once (within `NETWORK_SPAN`), the contact
 //! takes the pressed-contact valve's kick at `NETWORK_PRESS` instead (`System::pressed`). A free
@@ -152,10 +159,10 @@ pub fn rel(k: usize, rho: Many, drho: Many, sn: f64, a: f64) -> Rel {
     q
 }
 
-/// x with (I + G) x = b for G_ij = ρ_i·ρ_j (`m` holds I + G): symmetric positive definite,
-/// eliminated without pivots.
+/// x with m x = b in the first `k` rows and columns, for m symmetric positive definite (I + G
+/// with G_ij = ρ_i·ρ_j, or the wall stops' matrix), eliminated without pivots.
 #[allow(clippy::needless_range_loop)]
-fn solve(k: usize, mut m: [[f64; MAX_LEANERS]; MAX_LEANERS], mut b: [f64; MAX_LEANERS]) -> [f64; MAX_LEANERS] {
+fn solve<const M: usize>(k: usize, mut m: [[f64; M]; M], mut b: [f64; M]) -> [f64; M] {
     for c in 0..k {
         for i in c + 1..k {
             let f = m[i][c] / m[c][c];
@@ -165,7 +172,7 @@ fn solve(k: usize, mut m: [[f64; MAX_LEANERS]; MAX_LEANERS], mut b: [f64; MAX_LE
             b[i] -= f * b[c];
         }
     }
-    let mut x = [0.0; MAX_LEANERS];
+    let mut x = [0.0; M];
     for i in (0..k).rev() {
         let mut y = b[i];
         for j in i + 1..k {
@@ -571,10 +578,10 @@ impl<S: Solver> System<S> {
         let (rho, drho, vfs, vr, raw, k) = loop {
             match self.lean_velocities(&all, r, side) {
                 None => return Leaning::NotPressed,
-                Some((rho, drho, vfs, vr, raw)) => {
+                Some((rho, drho, vfs, vr, raw, off)) => {
                     let k = all.len();
                     let q = rel(k, rho, drho, sn, self.solver.rel_accel(piece, t.tau));
-                    match (0..k).find(|&i| !(q.n[i] > 0.0)) {
+                    match (0..k).find(|&i| off[i] || !(q.n[i] > 0.0)) {
                         None => break (rho, drho, vfs, vr, raw, k),
                         Some(i) if i + 1 < k => {
                             all.remove(i);
@@ -666,15 +673,27 @@ impl<S: Solver> System<S> {
 
     /// The relative states of grains `fs` on R (`r`, riding `side`) after the rest of their
     /// collision series (and a plastic stop at its own wall for a grain sliding into it): ρ_i,
-    /// ρ_i′, each F's velocity, R's, and the raw separations in the plane. `None` if a grain is
-    /// not on the side of R away from R's wall.
+    /// ρ_i′, each F's velocity, R's, the raw separations in the plane, and the grains that R's
+    /// recoil from the stops takes R away from (they do not lean; the others do). `None` if a
+    /// grain is not on the side of R away from R's wall.
+    ///
+    /// The series leaves every normal relative speed zero. A grain on its own wall that would
+    /// then slide on R into it is stopped there plastically, jointly with the other contacts
+    /// (`wall_stops`; in closed form for one grain): it slides on R along its wall
+    /// (ρ_i·(v_F − v_R)_h = 0, z_i′ = 0), the other leaners keep zero normal relative speed,
+    /// every impulse pushes, horizontal momentum is exact (impulses in ± pairs), R's vertical
+    /// velocity is kept and energy falls. A grain whose contact would have to pull takes no
+    /// impulse there and keeps the series' state (its wall's stop aside), separating from R.
+    /// (For one grain the wall's vertical impulse is left out of F's returned velocity, which
+    /// keeps the series' vertical part: the track takes only the horizontal parts, z′ following
+    /// from ρ, ρ′.)
     #[allow(clippy::type_complexity)]
     fn lean_velocities(
         &self,
         fs: &[usize],
         r: usize,
         side: Side,
-    ) -> Option<(Many, Many, [[f64; 3]; MAX_LEANERS], [f64; 3], Many)> {
+    ) -> Option<(Many, Many, [[f64; 3]; MAX_LEANERS], [f64; 3], Many, [bool; MAX_LEANERS])> {
         let k = fs.len();
         let gr = self.grains[r];
         let sn = sn_of(side);
@@ -716,31 +735,40 @@ impl<S: Solver> System<S> {
             }
         };
         normal(&mut vfs, &mut vr);
-        let mut stopped = false;
-        for i in 0..k {
-            let r2 = rho[i][0] * rho[i][0] + rho[i][1] * rho[i][1];
-            let rd = rho[i][0] * (vfs[i][0] - vr[0]) + rho[i][1] * (vfs[i][1] - vr[1]);
+        let mut off = [false; MAX_LEANERS];
+        if k == 1 {
+            // one grain: the joint solve of `wall_stops` in closed form
+            let r2 = rho[0][0] * rho[0][0] + rho[0][1] * rho[0][1];
+            let rd = rho[0][0] * (vfs[0][0] - vr[0]) + rho[0][1] * (vfs[0][1] - vr[1]);
             if 2.0 * d < 1.0 && r2 <= 1.0 - 4.0 * d * d + WALL_TOL && rd < 0.0 {
                 // F sits on its own wall and would slide on R into it: the wall stops it
                 // (plastic, as a wedge), through the contact's horizontal impulse ±Jρ and the
                 // wall's vertical one; F then slides on R along its wall
                 let j = -rd / (2.0 * r2);
                 for a in 0..2 {
-                    vfs[i][a] += j * rho[i][a];
-                    vr[a] -= j * rho[i][a];
+                    vfs[0][a] += j * rho[0][a];
+                    vr[a] -= j * rho[0][a];
                 }
-                stopped = true;
             }
-        }
-        if stopped && k > 1 {
-            // R's recoil from those stops reaches the other contacts
-            normal(&mut vfs, &mut vr);
+        } else {
+            let mut wall = [false; MAX_LEANERS];
+            let mut into = false;
+            for i in 0..k {
+                let r2 = rho[i][0] * rho[i][0] + rho[i][1] * rho[i][1];
+                let rd = rho[i][0] * (vfs[i][0] - vr[0]) + rho[i][1] * (vfs[i][1] - vr[1]);
+                wall[i] = 2.0 * d < 1.0 && r2 <= 1.0 - 4.0 * d * d + WALL_TOL;
+                into |= wall[i] && rd < 0.0;
+            }
+            if into {
+                // the stops, R's recoil from them and the other contacts, jointly
+                off = wall_stops(k, &rho, &nz, sn, wall, &mut vfs, &mut vr);
+            }
         }
         let mut drho = [[0.0; 2]; MAX_LEANERS];
         for i in 0..k {
             drho[i] = [vfs[i][0] - vr[0], vfs[i][1] - vr[1]];
         }
-        Some((rho, drho, vfs, vr, raw))
+        Some((rho, drho, vfs, vr, raw, off))
     }
 
     /// End the leaning contact in slot `k` at `t` (within its track): the leaning grains fly
@@ -962,6 +990,142 @@ impl<S: Solver> System<S> {
     }
 }
 
+/// Contact rows of the wall stops' joint solve at most: one per grain on R, one per grain on its
+/// own wall.
+const STOP_ROWS: usize = 2 * MAX_LEANERS;
+
+/// The wall stops of `k` grains on R (unit normals (ρ_i, z_i) from R, z_i on the side `sn`),
+/// from the end of their collision series (velocities `vfs`, `vr`, changed in place); `wall`
+/// marks the grains on their own wall. Returns the grains whose contact with R is left
+/// without impulse, separating from R (or grazing it).
+///
+/// Unit masses, R moving only in the plane (its wall takes the vertical part of its
+/// impulses). Impulses: J_i ≥ 0 along n_i = (ρ_i, z_i) on F_i and −J_i ρ_i on R; for a grain on
+/// its wall, W_i ≥ 0 from the wall along (0, −sn) on F_i. Rates: w_i = n_i·(v_i − v_R) (the
+/// contact's normal speed) and g_i = −sn (v_iz − v_Rz) (F_i leaving its wall; R's vertical
+/// velocity is the walls'). Then
+///
+///   Δw_i = (1 + |ρ_i|²) J_i + Σ_{l≠i} ρ_i·ρ_l J_l − |z_i| W_i,   Δg_i = −|z_i| J_i + W_i,
+///
+/// a symmetric matrix A = [[I + G, −Z], [−Z, I]] (G_il = ρ_i·ρ_l, Z = diag |z_i|), positive
+/// definite: its Schur complement I + G − Z² = diag(|ρ_i|² on the wall, 1 off it) + G is (|ρ_i| ≥
+/// √(1 − 4d²) > 0). Eliminating an active W_i (g_i = 0) leaves F_i's contact acting along (ρ_i,
+/// 0) with diagonal 2|ρ_i|², couplings ρ_i·ρ_l and rate ρ_i·(v_i − v_R)_h; for one grain that is
+/// the closed-form stop J = −ρ·(v_F − v_R)_h/(2|ρ|²). The plastic contact law is the linear
+/// complementarity problem x = (J, W) ≥ 0, r = c + A x ≥ 0, xᵀr = 0 (c the rates now), and
+/// A positive definite gives it exactly one solution, found here by trying every active set
+/// (at most 2^8, each a small solve; the one that violates the signs least, none but
+/// round-off). It conserves horizontal momentum exactly (±J_i ρ_i in pairs), leaves R's
+/// vertical velocity, and loses energy: ΔE = xᵀc + ½xᵀAx = xᵀr − ½xᵀAx = −½xᵀAx ≤ 0.
+/// A grain with J_i and W_i active slides on R along its wall (v_iz = v_Rz, ρ_i·(v_i − v_R)_h =
+/// 0); with J_i active alone it leans on R off its wall; with J_i inactive R's recoil takes R
+/// away from it: it keeps the series' state except its wall's stop, if any, and does not lean.
+#[allow(clippy::needless_range_loop)]
+fn wall_stops(
+    k: usize,
+    rho: &Many,
+    nz: &[f64; MAX_LEANERS],
+    sn: f64,
+    wall: [bool; MAX_LEANERS],
+    vfs: &mut [[f64; 3]; MAX_LEANERS],
+    vr: &mut [f64; 3],
+) -> [bool; MAX_LEANERS] {
+    // rows 0..k the contacts with R, then one per grain on its wall (`of` its grain)
+    let mut of = [0usize; STOP_ROWS];
+    let mut n = k;
+    for i in 0..k {
+        of[i] = i;
+        if wall[i] {
+            of[n] = i;
+            n += 1;
+        }
+    }
+    let mut a = [[0.0; STOP_ROWS]; STOP_ROWS];
+    let mut c = [0.0; STOP_ROWS];
+    for p in 0..n {
+        let i = of[p];
+        c[p] = if p < k {
+            (0..3).map(|x| (vfs[i][x] - vr[x]) * [rho[i][0], rho[i][1], nz[i]][x]).sum::<f64>()
+        } else {
+            -sn * (vfs[i][2] - vr[2])
+        };
+        for q in 0..n {
+            let l = of[q];
+            a[p][q] = match (p < k, q < k) {
+                (true, true) => rho[i][0] * rho[l][0] + rho[i][1] * rho[l][1] + if i == l { 1.0 } else { 0.0 },
+                (false, false) => {
+                    if i == l {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                }
+                _ => {
+                    if i == l {
+                        -nz[i].abs()
+                    } else {
+                        0.0
+                    }
+                }
+            };
+        }
+    }
+    // the active set: rows in `set`, solved for x ≥ 0 with r = 0 there and r ≥ 0 elsewhere
+    let (mut best, mut worst) = ([0.0; STOP_ROWS], f64::INFINITY);
+    let mut best_set = 0u32;
+    for set in (0..1u32 << n).rev() {
+        let idx: Vec<usize> = (0..n).filter(|&p| set >> p & 1 == 1).collect();
+        let mut m = [[0.0; STOP_ROWS]; STOP_ROWS];
+        let mut b = [0.0; STOP_ROWS];
+        for (u, &p) in idx.iter().enumerate() {
+            b[u] = -c[p];
+            for (v, &q) in idx.iter().enumerate() {
+                m[u][v] = a[p][q];
+            }
+        }
+        let y = solve(idx.len(), m, b);
+        let mut x = [0.0; STOP_ROWS];
+        for (u, &p) in idx.iter().enumerate() {
+            x[p] = y[u];
+        }
+        let mut bad = 0.0f64;
+        for p in 0..n {
+            let r = c[p] + (0..n).map(|q| a[p][q] * x[q]).sum::<f64>();
+            bad = bad.max(if set >> p & 1 == 1 { -x[p] } else { -r });
+        }
+        if bad < worst {
+            (best, worst, best_set) = (x, bad, set);
+            if bad <= 0.0 {
+                break;
+            }
+        }
+    }
+    for p in 0..n {
+        let i = of[p];
+        if p < k {
+            let nrm = [rho[i][0], rho[i][1], nz[i]];
+            for x in 0..3 {
+                vfs[i][x] += best[p] * nrm[x];
+            }
+            vr[0] -= best[p] * rho[i][0];
+            vr[1] -= best[p] * rho[i][1];
+        } else {
+            vfs[i][2] -= sn * best[p];
+        }
+    }
+    let mut off = [false; MAX_LEANERS];
+    for p in 0..n {
+        let i = of[p];
+        if p < k {
+            off[i] = best_set >> p & 1 == 0;
+        } else if best_set >> p & 1 == 1 {
+            // at its wall: its vertical velocity the walls' (a round-off move)
+            vfs[i][2] = vr[2];
+        }
+    }
+    off
+}
+
 fn pick(best: Option<(f64, (u8, i8))>, s: f64, axis: u8, dir: i8) -> Option<(f64, (u8, i8))> {
     match best {
         Some(b) if b.0 <= s => Some(b),
@@ -1149,7 +1313,7 @@ mod tests {
         let vf = [-1.0, 0.3, -0.1];
         let (sys, id) = shallow(&[rr, rf], &[vr, vf]);
         let n = unit(rr, rf);
-        let (rho, drho, vfs, vr1, _) = sys.lean_velocities(&[id[1]], id[0], Side::Bottom).expect("F above R");
+        let (rho, drho, vfs, vr1, _, _) = sys.lean_velocities(&[id[1]], id[0], Side::Bottom).expect("F above R");
         let r2 = rho[0][0] * rho[0][0] + rho[0][1] * rho[0][1];
         assert!((r2 - 0.36).abs() < TIGHT, "|ρ|² = {r2}");
         // the premise: after the series alone F would slide on R into the lid
@@ -1185,7 +1349,7 @@ mod tests {
         let rf = [5.0 + (1.0f64 - 0.79 * 0.79).sqrt(), 5.0, 0.39];
         let (sys, id) = shallow(&[rr, rf], &[vr, vf]);
         let (vf0, vr0) = series_end(unit(rr, rf), vf, vr);
-        let (rho, drho, vfs, vr1, _) = sys.lean_velocities(&[id[1]], id[0], Side::Bottom).unwrap();
+        let (rho, drho, vfs, vr1, _, _) = sys.lean_velocities(&[id[1]], id[0], Side::Bottom).unwrap();
         assert!(close(vfs[0], vf0) && close(vr1, vr0), "F {:?} against {vf0:?}, R {vr1:?} against {vr0:?}", vfs[0]);
         assert!(rho[0][0] * drho[0][0] + rho[0][1] * drho[0][1] < -0.1);
 
@@ -1194,44 +1358,130 @@ mod tests {
         let vf = [0.2, 0.3, -0.5];
         let (sys, id) = shallow(&[rr, rf], &[vr, vf]);
         let (vf0, vr0) = series_end(unit(rr, rf), vf, vr);
-        let (rho, drho, vfs, vr1, _) = sys.lean_velocities(&[id[1]], id[0], Side::Bottom).unwrap();
+        let (rho, drho, vfs, vr1, _, _) = sys.lean_velocities(&[id[1]], id[0], Side::Bottom).unwrap();
         assert!(close(vfs[0], vf0) && close(vr1, vr0), "F {:?} against {vf0:?}, R {vr1:?} against {vr0:?}", vfs[0]);
         assert!(rho[0][0] * drho[0][0] + rho[0][1] * drho[0][1] > 0.1);
     }
 
-    /// Two grains on a floor rider, F₁ on the lid sliding into it, F₂ below the lid with ρ₁·ρ₂ ≠ 0:
-    /// R's recoil from F₁'s stop changes F₂'s normal speed, and the collision series taken again
-    /// brings every normal relative speed back to zero; horizontal momentum is kept and no energy
-    /// is gained.
+    /// The end of the collision series of two free grains on a floor rider along the unit
+    /// normals `n` ((I + G)J = −w by Cramer's rule), and the series' impulses.
+    fn series_end2(n: [[f64; 3]; 2], vf: [[f64; 3]; 2], vr: [f64; 3]) -> ([[f64; 3]; 2], [f64; 3], [f64; 2]) {
+        let g12 = n[0][0] * n[1][0] + n[0][1] * n[1][1];
+        let m = [1.0 + n[0][0].powi(2) + n[0][1].powi(2), 1.0 + n[1][0].powi(2) + n[1][1].powi(2)];
+        let rel = |v: [f64; 3]| [v[0] - vr[0], v[1] - vr[1], v[2] - vr[2]];
+        let w = [-dot(rel(vf[0]), n[0]), -dot(rel(vf[1]), n[1])];
+        let det = m[0] * m[1] - g12 * g12;
+        let jj = [(w[0] * m[1] - g12 * w[1]) / det, (m[0] * w[1] - g12 * w[0]) / det];
+        let vf0 = [0, 1].map(|i| std::array::from_fn(|c| vf[i][c] + jj[i] * n[i][c]));
+        let vr0 = [vr[0] - jj[0] * n[0][0] - jj[1] * n[1][0], vr[1] - jj[0] * n[0][1] - jj[1] * n[1][1], vr[2]];
+        (vf0, vr0, jj)
+    }
+
+    /// Two grains on a floor rider, F₁ on the lid sliding into it, F₂ below the lid with ρ₁·ρ₂ =
+    /// −0.288: F₁'s stop pushes R towards F₂, whose contact takes an impulse too, and the
+    /// lid's stop of F₁ and the two contacts are solved jointly. F₁ then slides on R along the
+    /// lid (its vertical velocity the walls', ρ₁·(v₁ − v_R)_h = 0), F₂ leans on at zero normal
+    /// speed, every impulse (recovered from the velocity changes) pushes, horizontal momentum
+    /// is kept, R's vertical velocity too, no energy is gained, and the contact starts: its
+    /// track does not end at once at the lid.
     #[test]
     fn a_stop_at_the_wall_reaches_the_other_grains_on_the_rider() {
         let (rr, r1, r2) = ([5.0, 5.0, -0.4], [5.6, 5.0, 0.4], [4.52, 5.64, 0.2]);
         let (vr, v1, v2) = ([0.0; 3], [-1.0, 0.0, 0.0], [0.2, -0.3, -0.1]);
-        let (sys, id) = shallow(&[rr, r1, r2], &[vr, v1, v2]);
+        let (mut sys, id) = shallow(&[rr, r1, r2], &[vr, v1, v2]);
         let n = [unit(rr, r1), unit(rr, r2)];
-        // the premise: after the series alone (I + G)J = −w, by Cramer's rule, F₁ would slide
-        // into the lid
+        // the premise: after the series alone F₁ would slide into the lid
         let g12 = n[0][0] * n[1][0] + n[0][1] * n[1][1];
-        let m = [1.0 + n[0][0].powi(2) + n[0][1].powi(2), 1.0 + n[1][0].powi(2) + n[1][1].powi(2)];
-        let w = [-dot([v1[0] - vr[0], v1[1] - vr[1], v1[2]], n[0]), -dot([v2[0] - vr[0], v2[1] - vr[1], v2[2]], n[1])];
-        let det = m[0] * m[1] - g12 * g12;
-        let jj = [(w[0] * m[1] - g12 * w[1]) / det, (m[0] * w[1] - g12 * w[0]) / det];
-        let vr0 = [vr[0] - jj[0] * n[0][0] - jj[1] * n[1][0], vr[1] - jj[0] * n[0][1] - jj[1] * n[1][1]];
-        let rd0 = n[0][0] * (v1[0] + jj[0] * n[0][0] - vr0[0]) + n[0][1] * (v1[1] + jj[0] * n[0][1] - vr0[1]);
-        assert!(rd0 < -0.1 && g12.abs() > 0.1, "ρ₁·(v₁ − v_R) = {rd0}, ρ₁·ρ₂ = {g12}");
-        let (rho, drho, vfs, vr1, _) = sys.lean_velocities(&[id[1], id[2]], id[0], Side::Bottom).unwrap();
+        let (vfs0, vr0, _) = series_end2(n, [v1, v2], vr);
+        let rd0 = n[0][0] * (vfs0[0][0] - vr0[0]) + n[0][1] * (vfs0[0][1] - vr0[1]);
+        assert!(rd0 < -0.1 && g12 < -0.1, "ρ₁·(v₁ − v_R) = {rd0}, ρ₁·ρ₂ = {g12}");
+        let (rho, drho, vfs, vr1, _, off) = sys.lean_velocities(&[id[1], id[2]], id[0], Side::Bottom).unwrap();
+        assert_eq!(off[..2], [false, false], "both lean");
         // F₁ on its wall, F₂ not
         let r2s = [0, 1].map(|i| rho[i][0] * rho[i][0] + rho[i][1] * rho[i][1]);
         assert!((r2s[0] - 0.36).abs() < TIGHT && r2s[1] > 0.36 + 0.1, "|ρ|² = {r2s:?}");
-        for (i, ni) in n.iter().enumerate() {
-            let wn = dot([vfs[i][0] - vr1[0], vfs[i][1] - vr1[1], vfs[i][2] - vr1[2]], *ni);
-            assert!(wn.abs() < TIGHT, "grain {i}: normal relative speed {wn}");
+        // F₁ slides on R along the lid: no relative velocity along ρ₁, vertical velocity the
+        // walls' (R's), z₁′ = 0
+        let q = rel(2, rho, drho, 1.0, -1.0);
+        let rd1 = rho[0][0] * drho[0][0] + rho[0][1] * drho[0][1];
+        assert!(rd1.abs() < TIGHT && q.dz[0].abs() < TIGHT, "ρ₁·ρ₁′ = {rd1}, z₁′ = {}", q.dz[0]);
+        assert_eq!(vfs[0][2], vr1[2], "F₁ moves along its wall");
+        // F₂ at zero normal relative speed
+        let wn = dot([vfs[1][0] - vr1[0], vfs[1][1] - vr1[1], vfs[1][2] - vr1[2]], n[1]);
+        assert!(wn.abs() < TIGHT, "F₂: normal relative speed {wn}");
+        // the impulses, from the velocity changes (from the start, and from the series' end):
+        // F₂ takes J₂ n₂, F₁ J₁ n₁ from R and W₁ ≥ 0 down from the lid, R −J₁ρ₁ − J₂ρ₂ in the plane
+        let dv = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+        for (f0, r0, what) in [([v1, v2], vr, "in all"), (vfs0, vr0, "after the series")] {
+            let d2 = dv(vfs[1], f0[1]);
+            let j2 = dot(d2, n[1]);
+            let d1 = dv(vfs[0], f0[0]);
+            let j1 = (d1[0] * n[0][0] + d1[1] * n[0][1]) / r2s[0];
+            let w1 = j1 * n[0][2] - d1[2];
+            assert!(j1 > 0.1 && j2 > 0.01 && w1 > 0.1, "{what}: J₁ = {j1}, J₂ = {j2}, W₁ = {w1}");
+            assert!(close(d2, [j2 * n[1][0], j2 * n[1][1], j2 * n[1][2]]), "{what}: F₂ takes {d2:?}");
+            assert!(close(d1, [j1 * n[0][0], j1 * n[0][1], d1[2]]), "{what}: F₁ takes {d1:?}");
+            let want_r = [r0[0] - j1 * n[0][0] - j2 * n[1][0], r0[1] - j1 * n[0][1] - j2 * n[1][1], r0[2]];
+            assert!(close(vr1, want_r), "{what}: R {vr1:?} against {want_r:?}");
         }
         for c in 0..2 {
             assert!((vfs[0][c] + vfs[1][c] + vr1[c] - v1[c] - v2[c] - vr[c]).abs() < TIGHT, "momentum along {c}");
         }
         assert_eq!(vr1[2], vr[2], "R's wall takes the vertical parts");
-        let (e0, e2) = (energy_before(&[v1, v2], vr), energy_of_contact(2, &rho, &drho, &vfs, vr1));
-        assert!(e2 <= e0 + TIGHT, "energy {e0} → {e2}");
+        // energy: the velocities are the contact's own (F₁'s z′ = 0, F₂'s normal speed 0)
+        let (e0, e1) = (energy_before(&[v1, v2], vr), energy_before(&[vfs0[0], vfs0[1]], vr0));
+        let e2 = energy_of_contact(2, &rho, &drho, &vfs, vr1);
+        assert!((e2 - energy_before(&vfs[..2], vr1)).abs() < TIGHT, "{e2} against the velocities'");
+        assert!(e1 <= e0 + TIGHT && e2 < e1, "energy {e0} → {e1} → {e2}");
+        // the contact starts: its track leaves F₁ on R off the lid rather than ending there
+        let (nodes, end) = track(&sys.solver, PhaseTime::ZERO, 2, rho, drho, Side::Bottom, sys.d(), 1e-3, 0.05);
+        assert!(nodes.len() > 1 && end == LeanEnd::Renew, "{} nodes, {end:?}", nodes.len());
+        assert!(nodes[0].n[..2].iter().all(|&n| n > 0.0), "N = {:?}", nodes[0].n);
+        let started = sys.start_lean(&[id[2], id[1]], id[0], Side::Bottom, PhaseTime::ZERO, false, NONE);
+        assert_eq!(started, Leaning::Started);
+        let l = sys.leans.iter().flatten().next().expect("the contact");
+        assert_eq!((l.leaners(), l.nodes.len() > 1), (&[id[2] as u32, id[1] as u32][..], true));
+    }
+
+    /// F₁ on the lid sliding into it as above, F₂ on the same side of R with ρ₁·ρ₂ = 0.12 > 0:
+    /// F₁'s stop pushes R away from F₂, whose contact would have to pull. It takes no impulse
+    /// (the active set drops it): F₂ keeps the series' state, separates from R and does not lean;
+    /// F₁ is stopped as if alone on R after the series. `start_lean` leaves F₂ out (with its
+    /// state from before) and F₁ leans alone.
+    #[test]
+    fn a_grain_that_the_stops_recoil_pulls_off_the_rider_does_not_lean() {
+        let zr2 = (1.0f64 - 0.85).sqrt();
+        let (rr, r1, r2) = ([5.0, 5.0, -0.4], [5.6, 5.0, 0.4], [5.2, 4.1, -0.4 + zr2]);
+        let (vr, v1, v2) = ([0.0; 3], [-1.0, 0.0, 0.0], [0.1, 0.2, -0.1]);
+        let (mut sys, id) = shallow(&[rr, r1, r2], &[vr, v1, v2]);
+        let n = [unit(rr, r1), unit(rr, r2)];
+        let g12 = n[0][0] * n[1][0] + n[0][1] * n[1][1];
+        let (vfs0, vr0, jj) = series_end2(n, [v1, v2], vr);
+        let rd0 = n[0][0] * (vfs0[0][0] - vr0[0]) + n[0][1] * (vfs0[0][1] - vr0[1]);
+        assert!(rd0 < -0.1 && (g12 - 0.12).abs() < TIGHT && jj[1] > 0.0, "{rd0}, ρ₁·ρ₂ = {g12}, J = {jj:?}");
+        let (rho, drho, vfs, vr1, _, off) = sys.lean_velocities(&[id[1], id[2]], id[0], Side::Bottom).unwrap();
+        assert_eq!(off[..2], [false, true], "F₂ does not lean");
+        // F₂: the series' state, now separating from R
+        assert!(close(vfs[1], vfs0[1]), "F₂ {:?} against {:?}", vfs[1], vfs0[1]);
+        let wn = dot([vfs[1][0] - vr1[0], vfs[1][1] - vr1[1], vfs[1][2] - vr1[2]], n[1]);
+        assert!(wn > 0.01, "F₂'s normal relative speed {wn}");
+        // F₁: the one-grain stop on top of the series, along its wall
+        let j = -rd0 / (2.0 * 0.36);
+        let want_f = [vfs0[0][0] + j * n[0][0], vfs0[0][1] + j * n[0][1], vr0[2]];
+        let want_r = [vr0[0] - j * n[0][0], vr0[1] - j * n[0][1], vr0[2]];
+        assert!(j > 0.1 && close(vfs[0], want_f) && close(vr1, want_r), "F₁ {:?}, R {vr1:?}", vfs[0]);
+        let rd1 = rho[0][0] * drho[0][0] + rho[0][1] * drho[0][1];
+        assert!(rd1.abs() < TIGHT, "ρ₁·ρ₁′ = {rd1}");
+        for c in 0..2 {
+            assert!((vfs[0][c] + vfs[1][c] + vr1[c] - v1[c] - v2[c] - vr[c]).abs() < TIGHT, "momentum along {c}");
+        }
+        let e2 = energy_before(&vfs[..2], vr1);
+        assert!(e2 < energy_before(&[vfs0[0], vfs0[1]], vr0), "energy {e2}");
+        // the contact: F₁ alone (F₂, not the grain that has just met R, is left out)
+        let started = sys.start_lean(&[id[2], id[1]], id[0], Side::Bottom, PhaseTime::ZERO, false, NONE);
+        assert_eq!(started, Leaning::Started);
+        let l = sys.leans.iter().flatten().next().expect("the contact");
+        assert_eq!(l.leaners(), &[id[1] as u32][..]);
+        assert_eq!((sys.grains[id[2]].v, sys.grains[id[2]].mode), (v2, Mode::Free), "F₂ as it was");
     }
 }
