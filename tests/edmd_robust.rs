@@ -154,3 +154,131 @@ fn static_walls_need_no_horizon_rechecks() {
         assert!(c.wall_bottom > 1000 && c.wall_top > 1000 && c.pair > 1000);
     })
 }
+
+/// A dense sine layer at Γ = 0.9 whose grains lean on riders (press_speed = 0), let go and fly
+/// over a period and more: no pair may pass through another unseen. Checked over every pair
+/// every 0.01 T for 5 T. Once a grain let go of its rider, the pair was left out until either
+/// had another event (a rider riding for good has none): 0.022σ by 4 T; and a free grain whose
+/// flight ran past the search horizon (to the sine's next joint) was timed against riders only
+/// up to the horizon: 0.073σ by 4 T.
+#[test]
+fn grains_that_let_go_or_fly_long_meet_their_riders_again() {
+    let text = r#"
+[box]
+lx = 12.0
+ly = 6.0
+height = 1.65
+[drive]
+profile = "sine"
+omega = 20.0
+gamma = 0.9
+[grains]
+n = 84
+seed = 766
+init_speed = 1.0
+init_spin = 0.0
+[grain_grain]
+rn = 1.0
+rt = 1.0
+mu_s = 0.5
+mu_d = 0.3
+[grain_wall]
+rn = 0.05
+rt = -1.0
+mu_s = 0.0
+mu_d = 0.0
+[run]
+periods = 5.0
+warmup = 0.0
+samples_per_period = 1
+snapshot_every = 0
+xyz_every = 0
+checkpoint_every = 0
+strip_width = 1.0
+tc = 1e-07
+chatter_window = 1e-09
+press_speed = 0.0
+"#;
+    let sc = Scene::from_toml(text, "test").unwrap();
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let period = s.period();
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        let mut worst = (0.0f64, 0.0);
+        for k in 1..=500 {
+            let t = PhaseTime::from_time(0.01 * k as f64 * period, period);
+            sys.run_checked(t, 10_000_000).expect("no stall");
+            let o = sys.max_overlap_at(t);
+            if o > worst.0 {
+                worst = (o, t.periods(period));
+            }
+        }
+        println!("{:?}; worst overlap {:e} at {:.3} T", sys.counts, worst.0, worst.1);
+        assert!(sys.counts.lean > 10, "the scene no longer probes enduring contacts");
+        assert!(worst.0 < 1e-10, "overlap {:e} at {:.3} T", worst.0, worst.1);
+        assert!(sys.counts.max_overlap < 1e-10);
+    });
+}
+
+/// A grain pressed onto an elastic wall (r_n = 1: no settling, and no chatter sum) by a free
+/// neighbour bounces ever faster: its time creeps on by 1.6·10⁻⁹ T per 10⁶ events, which the
+/// least advance of 10⁻⁹ T let through for ever. At more than 10⁸ events per grain and period
+/// the run stops with a stall naming the grain, within a few 10⁶ events.
+#[test]
+fn a_creeping_zeno_series_is_a_stall() {
+    let text = r#"
+[box]
+lx = 20.0
+ly = 4.65
+height = 1.95
+[drive]
+profile = "parabolic"
+beta = 0.01
+omega = 3.0
+gamma = 0.9
+[grains]
+n = 192
+seed = 786
+init_speed = 1.0
+init_spin = 0.0
+[grain_grain]
+rn = 0.2
+rt = 0.91
+mu_s = 0.1
+mu_d = 0.06
+[grain_wall]
+rn = 1.0
+rt = 0.5
+mu_s = 0.1
+mu_d = 0.06
+[run]
+periods = 4.0
+warmup = 0.0
+samples_per_period = 1
+snapshot_every = 0
+xyz_every = 0
+checkpoint_every = 0
+strip_width = 1.0
+tc = 0.0
+v0 = 0.01
+chatter_window = 1e-09
+press_speed = 1.0
+settle_speed = 1.0
+"#;
+    let sc = Scene::from_toml(text, "test").unwrap();
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let period = s.period();
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        let end = PhaseTime { n: 4, tau: 0.0 };
+        let stall = sys.run_checked(end, 5_000_000).expect_err("the series creeps");
+        let msg = stall.describe(period);
+        println!("{msg}");
+        let t = stall.t.periods(period);
+        assert!((t - 1.0034573).abs() < 1e-6, "stalled at {t} T");
+        // caught by the rate, not by the least advance
+        assert!(stall.advanced > shallowbox::edmd::STALL_SPAN && stall.advanced < 1e-8, "{}", stall.advanced);
+        assert_eq!(stall.grains[0].0, 52, "{msg}");
+        assert!(sys.counts.events < 4_000_000);
+    });
+}

@@ -67,7 +67,9 @@ pub mod sweep;
 pub mod system;
 
 pub use scene::Scene;
-pub use system::{Config, Counts, Stall, StallContact, System, WallHit};
+pub use system::{
+    stall_span, Config, Counts, Stall, StallContact, System, WallHit, STALL_EVENTS, STALL_RATE, STALL_SPAN,
+};
 
 use crate::error::Result;
 use crate::impact::{AnySolver, Solver};

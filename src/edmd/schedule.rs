@@ -98,7 +98,9 @@ impl<S: Solver> System<S> {
         let i_lean = leans_live && matches!(self.grains[i].mode, Mode::Lean(_));
         let all_free = i_free && self.n_riding == 0;
         let (grains, free, next) = (&self.grains[..], &self.free[..], self.cells.links());
-        let (preds, period, horizon) = (&self.preds[..], self.period(), self.cfg.horizon);
+        // a free grain's flight, searched one horizon at a time, may run past `cfg.horizon`
+        // to where its solver stops at no cost: pairs are timed up to that bound
+        let (preds, period, horizon) = (&self.preds[..], self.period(), self.solver.horizon_bound(self.cfg.horizon));
         let i_span = if i_free { 0.0 } else { preds[i].wall_t.since(&now, period).min(horizon) };
         // the heights of grains riding the bottom and the top wall now (a riding i only)
         let ride_z = if i_free {
@@ -259,9 +261,10 @@ impl<S: Solver> System<S> {
         if self.n_lean > 0 && (matches!(mi, Mode::Lean(_)) || matches!(mj, Mode::Lean(_))) {
             let (end_i, end_j) = (self.preds[i].wall_t, self.preds[j].wall_t);
             let end = if earlier(end_i, end_j) { end_i } else { end_j };
-            let window = end.since(&now, self.period()).min(self.cfg.horizon).max(0.0);
+            let window = end.since(&now, self.period()).min(self.solver.horizon_bound(self.cfg.horizon)).max(0.0);
             return match self.lean_pair(i, j, shift, now, window) {
-                Search::Contact(s) if !(just_collided && s <= REGRAZE) => Some((s, false)),
+                Search::Contact(s) if just_collided && s <= REGRAZE => Some((self.retouch(dv), true)),
+                Search::Contact(s) => Some((s, false)),
                 Search::Recheck(s) => Some((s, true)),
                 _ => None,
             };
@@ -275,7 +278,9 @@ impl<S: Solver> System<S> {
                 debug_assert!(self.preds[f].wall_kind != WallKind::Pending);
                 let (end_f, end_r) = (self.preds[f].wall_t, self.preds[r].wall_t);
                 let end = if earlier(end_f, end_r) { end_f } else { end_r };
-                let window = end.since(&now, self.period()).min(self.cfg.horizon);
+                // up to the free grain's next wall event (its impact, or where its flight's
+                // horizon, rounded up by its solver, ends): it is timed afresh there
+                let window = end.since(&now, self.period()).min(self.solver.horizon_bound(self.cfg.horizon));
                 match free_riding(
                     &self.solver,
                     [sg * dr[0], sg * dr[1]],
@@ -298,9 +303,27 @@ impl<S: Solver> System<S> {
             _ => unreachable!("pair_time is for a free and a riding grain"),
         }?;
         if just_collided && s <= REGRAZE {
-            return None;
+            return Some((self.retouch(dv), true));
         }
         Some((s, false))
+    }
+
+    /// When the search of a pair that has just touched finds that contact again (within
+    /// `REGRAZE`), the pair is searched again after this delay instead of being left out until
+    /// one of the two has another event: after a let-go the gap opens only at third order, so a
+    /// search from the contact cannot see past it, and a grain that rides on for good could
+    /// otherwise be met again unseen. The delay, 10⁻³ of the time the field or the relative
+    /// motion takes to change the contact (at most T/2000), is far shorter than any re-contact
+    /// of a pair that is separating; a pair still touching then is a contact, and is resolved.
+    fn retouch(&self, dv: [f64; 3]) -> f64 {
+        let speed = (dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]).sqrt();
+        let scale = self.accel_bound.max(self.g()).max(1e-300).sqrt();
+        let h = 1e-3 / scale.max(speed);
+        if self.period().is_finite() {
+            h.min(self.period() / 2000.0)
+        } else {
+            h
+        }
     }
 
     /// Next cell crossing of grain i after `now`: (time, (axis, direction)).

@@ -155,12 +155,21 @@ pub struct WallHit {
 /// units without a period): a run below that rate has stopped.
 pub const STALL_EVENTS: u64 = 1_000_000;
 pub const STALL_SPAN: f64 = 1e-9;
+/// Events per grain and period (time unit) above which a run counts as stalled even though
+/// its time still creeps on: a Zeno series that no rule sums (say a grain pressed onto an
+/// elastic wall, bouncing ever faster) takes 10¹⁴ and more; the densest clusters run take
+/// 10³–10⁴ on average, so at this rate a period would take 10⁴–10⁵ times theirs.
+pub const STALL_RATE: f64 = 1e8;
 
 /// Simulated time stopped advancing: what the next events were.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Stall {
     /// time reached
     pub t: PhaseTime,
+    /// periods (time units) the `STALL_EVENTS` events before it advanced
+    pub advanced: f64,
+    /// grains in the run
+    pub n: usize,
     /// grains in the diagnostic events (as the event's grain or its partner), with their number
     /// of events, most first (at most 8)
     pub grains: Vec<(u32, u64)>,
@@ -232,9 +241,12 @@ impl Stall {
             .collect();
         let touching = if contacts.is_empty() { String::new() } else { format!("; touching: {}", contacts.join(", ")) };
         format!(
-            "simulated time stopped advancing at t = {:.9} T ({STALL_EVENTS} events advanced it by less than \
-             {STALL_SPAN:e} T); the next {} events: {}; grains: {}{touching}",
+            "simulated time stopped advancing at t = {:.9} T ({STALL_EVENTS} events advanced it by {:.3e} T, less \
+             than {:.3e} T: over {STALL_RATE:e} events per grain and period); the next {} events: {}; grains: \
+             {}{touching}",
             self.t.periods(period),
+            self.advanced,
+            stall_span(self.n),
             c.events,
             kinds.join(", "),
             grains.join(", ")
@@ -277,6 +289,11 @@ pub struct System<S: Solver> {
 }
 
 #[inline(always)]
+/// The least time (periods) `STALL_EVENTS` events of `n` grains must advance.
+pub fn stall_span(n: usize) -> f64 {
+    STALL_SPAN.max(STALL_EVENTS as f64 / (n.max(1) as f64 * STALL_RATE))
+}
+
 pub(super) fn earlier(a: PhaseTime, b: PhaseTime) -> bool {
     a.n < b.n || (a.n == b.n && a.tau < b.tau)
 }
@@ -570,9 +587,11 @@ impl<S: Solver> System<S> {
     }
 
     /// [`Self::run_until`] that stops with a [`Stall`] instead of spinning: when
-    /// `STALL_EVENTS` events in a row advance simulated time by less than `STALL_SPAN`.
+    /// `STALL_EVENTS` events in a row advance simulated time by less than `STALL_SPAN`, or at
+    /// more than `STALL_RATE` events per grain and period.
     pub fn run_checked(&mut self, until: PhaseTime, max_events: u64) -> Result<u64, Box<Stall>> {
         let unit = if self.period().is_finite() { self.period() } else { 1.0 };
+        let least = stall_span(self.n());
         let mut taken = 0;
         while taken < max_events {
             let chunk = (max_events - taken).min(STALL_EVENTS);
@@ -582,8 +601,11 @@ impl<S: Solver> System<S> {
             if k < chunk {
                 break;
             }
-            if k == STALL_EVENTS && self.now.since(&t0, self.period()) < STALL_SPAN * unit {
-                return Err(Box::new(self.diagnose_stall()));
+            let advanced = self.now.since(&t0, self.period());
+            if k == STALL_EVENTS && advanced < least * unit {
+                let mut stall = self.diagnose_stall();
+                stall.advanced = advanced / unit;
+                return Err(Box::new(stall));
             }
         }
         Ok(taken)
@@ -609,7 +631,7 @@ impl<S: Solver> System<S> {
         grains.truncate(8);
         let counts = self.counts.since(&c0);
         let contacts = self.touching(&grains.iter().map(|g| g.0 as usize).collect::<Vec<_>>(), self.now);
-        Stall { t: self.now, grains, counts, contacts }
+        Stall { t: self.now, advanced: 0.0, n: self.n(), grains, counts, contacts }
     }
 
     /// Pairs in contact at `t` (centres within 1 + 1e-9 σ) with at least one grain of `of`,

@@ -128,6 +128,11 @@ pub trait Solver: Send + Sync + Clone {
     fn horizon_from(&self, _st: &VState, span: f64) -> f64 {
         span
     }
+    /// The longest [`Self::horizon_from`] can return for `span`, from any state: a flight
+    /// searched one horizon at a time may run this long before its next event.
+    fn horizon_bound(&self, span: f64) -> f64 {
+        span
+    }
 
     /// Wall-frame state of a grain at lab height z (above the box's mid-plane) and velocity v.
     fn state_at(&self, t: PhaseTime, z: f64, v: f64) -> VState {
