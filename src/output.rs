@@ -22,7 +22,9 @@ pub fn check_target(field: &str, path: &Path) -> Result<Target> {
     if path.as_os_str().is_empty() {
         return Err(Error::invalid(field, "empty path: give a file name"));
     }
-    let special = path.starts_with("/dev") || path.starts_with("/proc");
+    // a link to `/dev/stdout` or `/proc/self/fd/1` names an open file as much as the path itself
+    let target = final_path(path);
+    let special = is_special(path) || is_special(&target);
     match std::fs::metadata(path) {
         Ok(m) if m.is_dir() => {
             Err(Error::invalid(field, format!("{} is a directory; give a file name", path.display())))
@@ -30,9 +32,10 @@ pub fn check_target(field: &str, path: &Path) -> Result<Target> {
         // /dev/stdout and /proc/self/fd/N name an open file: write into it, never rename over it
         Ok(m) if m.is_file() && !special => Ok(Target::File),
         Ok(_) => Ok(Target::Stream),
-        Err(_) if special => Err(Error::invalid(field, format!("{} does not exist", path.display()))),
+        Err(_) if special => Err(Error::invalid(field, format!("{} does not exist", target.display()))),
         Err(_) => {
-            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            // a dangling link: its target is created, in the target's directory
+            if let Some(dir) = target.parent().filter(|d| !d.as_os_str().is_empty()) {
                 if let Ok(m) = std::fs::metadata(dir) {
                     if !m.is_dir() {
                         return Err(Error::invalid(field, format!("{} is not a directory", dir.display())));
@@ -81,13 +84,35 @@ pub fn read_spec_text(path: &Path) -> Result<String> {
     String::from_utf8(bytes).map_err(|_| Error::invalid(&name, "not UTF-8 text"))
 }
 
+/// A path under `/dev` or `/proc`: an open file or a device, never replaced.
+fn is_special(path: &Path) -> bool {
+    path.starts_with("/dev") || path.starts_with("/proc")
+}
+
 /// The file a rename must replace: `path` itself, or the file a symbolic link at `path` points
-/// to (so that the link stays a link).
+/// to (so that the link stays a link), followed link by link (a relative target read from the
+/// link's directory) also where the last one does not exist yet: a dangling link gets its target
+/// created. A link is not followed into `/dev` or `/proc` (`/dev/stdout` and `/proc/self/fd/1`
+/// name the open file, not the path they point to).
 pub fn final_path(path: &Path) -> PathBuf {
-    match std::fs::symlink_metadata(path) {
-        Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()),
-        _ => path.to_path_buf(),
+    let mut p = path.to_path_buf();
+    // as the system does, give up on a chain of more than 40 links (a loop)
+    for _ in 0..40 {
+        if is_special(&p) {
+            break;
+        }
+        match std::fs::symlink_metadata(&p) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let Ok(t) = std::fs::read_link(&p) else { break };
+                p = match p.parent() {
+                    Some(d) if t.is_relative() => d.join(t),
+                    _ => t,
+                };
+            }
+            _ => break,
+        }
     }
+    p
 }
 
 /// Check an output prefix and the files named after it (`files`), before any work.
@@ -296,13 +321,31 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// [`write_atomic`] of what `write` puts into a buffered writer, for outputs too large to hold
 /// in memory twice (checkpoints, XYZ frames of 10⁵ grains).
 pub fn write_atomic_with(path: &Path, write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
+    write_atomic_staged(path, partial_path, write)
+}
+
+/// `dir/name` → `dir/name.final.tmp`: the temporary of an output whose `.partial` name holds
+/// something else (a sweep's resumable rows, its spec marker).
+pub fn final_tmp_path(p: &Path) -> PathBuf {
+    let mut s = p.as_os_str().to_owned();
+    s.push(".final.tmp");
+    PathBuf::from(s)
+}
+
+/// [`write_atomic_with`] through the temporary `stage(file)` instead of `file.partial` (`file`
+/// the regular file written: `path`, or where the link at `path` points).
+pub fn write_atomic_staged(
+    path: &Path,
+    stage: impl Fn(&Path) -> PathBuf,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
     if check_target("output", path)? == Target::Stream {
         let f = std::fs::OpenOptions::new().append(true).open(path).map_err(|e| Error::io(path.display(), e))?;
         let mut w = BufWriter::with_capacity(1 << 16, f);
         return write(&mut w).and_then(|_| w.flush()).map_err(|e| write_error(path.display(), e));
     }
     let path = final_path(path);
-    let tmp = partial_path(&path);
+    let tmp = stage(&path);
     let written = File::create(&tmp).and_then(|f| {
         let mut w = BufWriter::with_capacity(1 << 16, f);
         write(&mut w)?;
@@ -528,6 +571,22 @@ mod tests {
         write_atomic(&d.join("link.csv"), b"new").unwrap();
         assert!(std::fs::symlink_metadata(d.join("link.csv")).unwrap().file_type().is_symlink());
         assert_eq!(std::fs::read(d.join("real.csv")).unwrap(), b"new");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_dangling_link_gets_its_target_created() {
+        let d = dir("dangling");
+        std::fs::create_dir(d.join("sub")).unwrap();
+        // relative to the link's directory, through a second link
+        std::os::unix::fs::symlink("sub/real.csv", d.join("mid")).unwrap();
+        std::os::unix::fs::symlink("mid", d.join("link.csv")).unwrap();
+        assert_eq!(check_target("--out", &d.join("link.csv")).unwrap(), Target::File);
+        write_atomic(&d.join("link.csv"), b"new").unwrap();
+        assert!(std::fs::symlink_metadata(d.join("link.csv")).unwrap().file_type().is_symlink());
+        assert!(std::fs::symlink_metadata(d.join("mid")).unwrap().file_type().is_symlink());
+        assert_eq!(std::fs::read(d.join("sub/real.csv")).unwrap(), b"new");
+        assert!(!d.join("sub/real.csv.partial").exists());
         let _ = std::fs::remove_dir_all(&d);
     }
 

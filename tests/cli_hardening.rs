@@ -1029,3 +1029,78 @@ fn resume_without_a_checkpoint_says_it_starts_over() {
     assert!(err.contains("no checkpoint to resume; the run starts from t = 0"), "{err}");
     assert!(out.join("summary.json").exists());
 }
+/// The two shards of `tiny_sweep` in `t` (sw.shard-K-of-2.csv) and the spec's path.
+fn tiny_shards(t: &Tmp) -> (String, [String; 2]) {
+    let spec = t.spec(&tiny_sweep(&t.0));
+    let s = spec.to_str().unwrap().to_string();
+    for k in 0..2 {
+        let o = run_in(&t.0, &["sweep", &s, "--quiet", "--shard", &format!("{k}/2")], Duration::from_secs(60));
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    (s, ["sw.shard-0-of-2.csv".to_string(), "sw.shard-1-of-2.csv".to_string()])
+}
+
+fn is_link(p: &Path) -> bool {
+    std::fs::symlink_metadata(p).unwrap().file_type().is_symlink()
+}
+
+#[test]
+fn merge_out_follows_links_and_streams_into_fifos_and_devices() {
+    use std::os::unix::fs::{symlink, FileTypeExt};
+    let t = Tmp::new("merge_stream");
+    let (spec, [s0, s1]) = tiny_shards(&t);
+    let merge = |out: &str, extra: &[&str]| {
+        run_in(&t.0, &[&["merge", s0.as_str(), s1.as_str(), "--out", out], extra].concat(), Duration::from_secs(30))
+    };
+    let ok = |o: &Output| assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    ok(&merge("ref.csv", &[]));
+    let want = std::fs::read_to_string(t.path("ref.csv")).unwrap();
+    let want_timing = std::fs::read_to_string(t.path("ref.timing.csv")).unwrap();
+    std::fs::create_dir(t.path("lk")).unwrap();
+    // a link to a file: the file is replaced, the link stays; the sidecar sits beside the link
+    std::fs::write(t.path("lk/real.csv"), "old\n").unwrap();
+    symlink("real.csv", t.path("lk/lfile")).unwrap();
+    ok(&merge("lk/lfile", &[]));
+    assert!(is_link(&t.path("lk/lfile")), "the link was replaced");
+    assert_eq!(std::fs::read_to_string(t.path("lk/real.csv")).unwrap(), want);
+    assert_eq!(std::fs::read_to_string(t.path("lk/lfile.timing.csv")).unwrap(), want_timing);
+    // a dangling link: its target is created
+    symlink("new.csv", t.path("lk/dangling")).unwrap();
+    ok(&merge("lk/dangling", &[]));
+    assert!(is_link(&t.path("lk/dangling")));
+    assert_eq!(std::fs::read_to_string(t.path("lk/new.csv")).unwrap(), want);
+    // a FIFO gets the CSV and stays a FIFO; a stream has no timing sidecar
+    let fifo = t.path("lk/fifo");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let reader = {
+        let f = fifo.clone();
+        std::thread::spawn(move || {
+            let mut s = String::new();
+            std::fs::File::open(&f).unwrap().read_to_string(&mut s).unwrap();
+            s
+        })
+    };
+    let o = merge("lk/fifo", &[]);
+    ok(&o);
+    assert_eq!(reader.join().unwrap(), want);
+    assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo(), "the FIFO was replaced");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no timing sidecar: --out is a stream"));
+    // stdout and a device, each through a link: streamed into, the link kept
+    symlink("/proc/self/fd/1", t.path("lk/so")).unwrap();
+    symlink("/dev/null", t.path("lk/null")).unwrap();
+    let o = merge("lk/so", &[]);
+    ok(&o);
+    assert_eq!(String::from_utf8_lossy(&o.stdout), want);
+    ok(&merge("lk/null", &[]));
+    // with --spec the figures are drawn from the rows streamed out
+    let o = merge("lk/so", &["--spec", &spec]);
+    ok(&o);
+    assert_eq!(String::from_utf8_lossy(&o.stdout), want);
+    assert!(t.path("fig/fig6_contrast_map.png").exists());
+    assert!(is_link(&t.path("lk/so")) && is_link(&t.path("lk/null")), "a link was replaced");
+    assert_eq!(
+        files_in(&t.path("lk")),
+        ["dangling", "dangling.timing.csv", "fifo", "lfile", "lfile.timing.csv", "new.csv", "null", "real.csv", "so"],
+        "a sidecar or temporary beside a stream"
+    );
+}

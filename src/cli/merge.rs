@@ -1,7 +1,7 @@
 //! `shallowbox merge A.csv B.csv ... --out FILE`: join shard CSVs of a sweep into the CSV an
 //! unsharded run writes (byte for byte), and their timing sidecars.
 use clap::Args;
-use shallowbox::edmd::sweep::plot::draw_all;
+use shallowbox::edmd::sweep::plot::{draw_all, draw_all_text};
 use shallowbox::edmd::sweep::run::{check_outputs, check_shards, merge};
 use shallowbox::edmd::sweep::spec::load;
 use shallowbox::error::Result;
@@ -12,7 +12,8 @@ pub struct MergeArgs {
     /// Shard CSVs (any order).
     #[arg(required = true)]
     pub inputs: Vec<PathBuf>,
-    /// Merged CSV.
+    /// Merged CSV (a FIFO, device or `/dev/stdout` is written as a stream, with no timing
+    /// sidecar).
     #[arg(long)]
     pub out: PathBuf,
     /// The sweep spec: check that every point is present, then draw its figures.
@@ -37,11 +38,19 @@ pub fn run(a: &MergeArgs) -> Result<()> {
     }
     let s = merge(&a.inputs, &a.out, r.as_ref().map(|r| r.total()))?;
     say!("{} points from {} files → {}", s.rows, a.inputs.len(), a.out.display());
-    if let Some(t) = s.timing {
+    if let Some(t) = &s.timing {
         say!("timing → {}", t.display());
     }
+    if s.timing_dropped {
+        say!("no timing sidecar: --out is a stream (the wall times stay in the shards' .timing.csv)");
+    }
     if let Some(r) = r {
-        for f in draw_all(&r, &a.out)? {
+        // a stream cannot be read back: the figures are drawn from the rows just written to it
+        let figs = match &s.streamed {
+            Some(text) => draw_all_text(&r, &a.out.display().to_string(), text)?,
+            None => draw_all(&r, &a.out)?,
+        };
+        for f in figs {
             say!("wrote {}", f.display());
         }
     }

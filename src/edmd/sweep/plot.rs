@@ -52,7 +52,18 @@ pub fn draw_all(r: &Resolved, csv: &Path) -> Result<Vec<PathBuf>> {
     if r.figures.is_empty() {
         return Ok(vec![]);
     }
-    let t = Table::read(csv)?;
+    draw_table(r, &Table::read(csv)?)
+}
+
+/// [`draw_all`] from the text of a CSV (`name` in errors), for a CSV written to a stream.
+pub fn draw_all_text(r: &Resolved, name: &str, text: &str) -> Result<Vec<PathBuf>> {
+    if r.figures.is_empty() {
+        return Ok(vec![]);
+    }
+    draw_table(r, &Table::parse(name, text)?)
+}
+
+fn draw_table(r: &Resolved, t: &Table) -> Result<Vec<PathBuf>> {
     let mut out = vec![];
     for f in &r.figures {
         let file = PathBuf::from(&f.file);
@@ -61,9 +72,9 @@ pub fn draw_all(r: &Resolved, csv: &Path) -> Result<Vec<PathBuf>> {
         }
         let title = f.title.clone().unwrap_or_else(|| r.title.clone());
         match f.kind {
-            FigureKind::Heatmap => heatmap(&t, f, &file, &title)?,
+            FigureKind::Heatmap => heatmap(t, f, &file, &title)?,
             FigureKind::Curves => match &f.y2 {
-                None => curves(&t, f, &file, &title)?,
+                None => curves(t, f, &file, &title)?,
                 Some(y2) => {
                     let second = FigureSpec {
                         y: Some(y2.clone()),
@@ -74,7 +85,7 @@ pub fn draw_all(r: &Resolved, csv: &Path) -> Result<Vec<PathBuf>> {
                         ..f.clone()
                     };
                     let t2 = f.y2_title.clone().unwrap_or_else(|| y2.clone());
-                    pair(&file, |a| curves(&t, f, a, &title), |b| curves(&t, &second, b, &t2))?
+                    pair(&file, |a| curves(t, f, a, &title), |b| curves(t, &second, b, &t2))?
                 }
             },
         }

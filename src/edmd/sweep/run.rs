@@ -3,7 +3,7 @@
 //! index so its bytes depend neither on the thread count nor on sharding. Wall times go to a
 //! sidecar `*.timing.csv`.
 use super::spec::{value_text, Resolved};
-use super::table::{check_figures, header, push_num, read_csv, row, write_table, RowCheck};
+use super::table::{check_figures, header, push_num, read_csv, row, table_text, write_table, RowCheck};
 use crate::edmd::batch::{self, BatchOpts};
 use crate::error::{Error, Result};
 use crate::output::partial_path;
@@ -625,6 +625,11 @@ pub fn check_complete(r: &Resolved, csv: &Path) -> Result<()> {
 pub struct MergeSummary {
     pub rows: u64,
     pub timing: Option<PathBuf>,
+    /// The merged CSV's text where `out` is a stream (a FIFO, device or `/dev/stdout`), which
+    /// cannot be read back: figures are drawn from it. No timing sidecar is written then.
+    pub streamed: Option<String>,
+    /// Every input had a timing sidecar, but `out` is a stream: none was written.
+    pub timing_dropped: bool,
 }
 
 /// Without the spec: the point count of the sweep the inputs' spec records describe, when every
@@ -741,13 +746,9 @@ pub fn merge(inputs: &[PathBuf], out: &Path, expect: Option<u64>) -> Result<Merg
         }
         _ => {}
     }
-    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
-    }
-    write_table(out, head.as_deref().unwrap_or("index"), all.values())?;
-    // timing sidecars
+    // timing sidecars, read before anything is written
     let sides: Vec<PathBuf> = inputs.iter().map(|p| timing_path(p)).collect();
-    let mut timing = None;
+    let mut times = None;
     if sides.iter().all(|s| s.exists()) {
         let mut th = None;
         let mut trows = BTreeMap::new();
@@ -756,9 +757,24 @@ pub fn merge(inputs: &[PathBuf], out: &Path, expect: Option<u64>) -> Result<Merg
             th.get_or_insert(h);
             trows.extend(rows);
         }
+        times = Some(table_text(th.as_deref().unwrap_or("index"), trows.values()));
+    }
+    let stream = crate::output::check_target("--out", out)? == crate::output::Target::Stream;
+    let text = table_text(head.as_deref().unwrap_or("index"), all.values());
+    if !stream {
+        if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
+        }
+    }
+    write_table(out, &text)?;
+    // the sidecar sits beside a file (beside the link where `out` is one); a stream has no
+    // "beside" (`/proc/self/fd/1.timing.csv`), so its wall times are left in the shards' sidecars
+    let mut timing = None;
+    let timing_dropped = stream && times.is_some();
+    if let (false, Some(t)) = (stream, times) {
         let tp = timing_path(out);
-        write_table(&tp, th.as_deref().unwrap_or("index"), trows.values())?;
+        write_table(&tp, &t).inspect_err(|_| crate::output::discard(out))?;
         timing = Some(tp);
     }
-    Ok(MergeSummary { rows: n, timing })
+    Ok(MergeSummary { rows: n, timing, streamed: stream.then_some(text), timing_dropped })
 }

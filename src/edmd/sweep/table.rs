@@ -5,7 +5,7 @@ use crate::edmd::batch::BatchResult;
 use crate::error::{check_range, Error, Result};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Column names of the CSV.
 pub fn header(r: &Resolved) -> Vec<String> {
@@ -185,8 +185,22 @@ impl<'a> RowCheck<'a> {
 /// A CSV read back: header line and rows by point index. Every row is checked (its column
 /// count, each field's kind, no point twice); an error names the file, the line and the column.
 pub fn read_csv(path: &Path) -> Result<(String, BTreeMap<u64, String>)> {
+    let (head, rows) = read_csv_lines(path)?;
+    Ok((head, rows.into_iter().map(|(k, (_, l))| (k, l)).collect()))
+}
+
+/// Rows of a CSV by point index, each with its line number: (line, row).
+pub type NumberedRows = BTreeMap<u64, (usize, String)>;
+
+/// [`read_csv`] with the line number of each row.
+pub fn read_csv_lines(path: &Path) -> Result<(String, NumberedRows)> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))?;
-    let name = path.display().to_string();
+    parse_csv_lines(&path.display().to_string(), &text)
+}
+
+/// [`read_csv_lines`] of the text of a CSV (`name` in errors).
+pub fn parse_csv_lines(name: &str, text: &str) -> Result<(String, NumberedRows)> {
+    let name = name.to_string();
     let mut lines = text.lines();
     let head = lines.next().ok_or_else(|| Error::invalid(&name, "empty file"))?.to_string();
     if !head.starts_with("index,") {
@@ -196,8 +210,7 @@ pub fn read_csv(path: &Path) -> Result<(String, BTreeMap<u64, String>)> {
         return Err(Error::invalid(&name, "the last row is cut (no line end): the file is incomplete"));
     }
     let check = RowCheck::new(&head);
-    let mut rows = BTreeMap::new();
-    let mut line_of = BTreeMap::new();
+    let mut rows = NumberedRows::new();
     for (k, l) in lines.enumerate().filter(|(_, l)| !l.is_empty()) {
         let at = format!("{name} line {}", k + 2);
         check.check(l).map_err(|m| Error::invalid(&at, m))?;
@@ -206,16 +219,16 @@ pub fn read_csv(path: &Path) -> Result<(String, BTreeMap<u64, String>)> {
             .next()
             .and_then(|s| s.parse().ok())
             .ok_or_else(|| Error::invalid(&at, "column `index` is not a point index"))?;
-        if let Some(first) = line_of.insert(idx, k + 2) {
+        if let Some((first, _)) = rows.get(&idx) {
             return Err(Error::invalid(&at, format!("point {idx} appears twice (also on line {first})")));
         }
-        rows.insert(idx, l.to_string());
+        rows.insert(idx, (k + 2, l.to_string()));
     }
     Ok((head, rows))
 }
 
-/// Write `header` and `rows` (sorted) to `path` atomically via `path.final.tmp`.
-pub fn write_table<'a>(path: &Path, header: &str, rows: impl Iterator<Item = &'a String>) -> Result<()> {
+/// The text of a table: `header` and `rows` (sorted), one line each.
+pub fn table_text<'a>(header: &str, rows: impl Iterator<Item = &'a String>) -> String {
     let mut s = String::with_capacity(1 << 16);
     s.push_str(header);
     s.push('\n');
@@ -223,9 +236,14 @@ pub fn write_table<'a>(path: &Path, header: &str, rows: impl Iterator<Item = &'a
         s.push_str(r);
         s.push('\n');
     }
-    let tmp = PathBuf::from(format!("{}.final.tmp", path.display()));
-    std::fs::write(&tmp, s.as_bytes()).map_err(|e| Error::io(tmp.display(), e))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path.display(), e))
+    s
+}
+
+/// Write `text` to `path` as every output is written ([`crate::output::write_atomic`]), through
+/// `path.final.tmp`: a regular file is replaced atomically, a link's target is replaced (the
+/// link stays), a FIFO or device is written in place.
+pub fn write_table(path: &Path, text: &str) -> Result<()> {
+    crate::output::write_atomic_staged(path, crate::output::final_tmp_path, |w| w.write_all(text.as_bytes()))
 }
 
 pub(super) fn col(name: &str, header: &[String], fig: usize, key: &str) -> Result<usize> {
@@ -322,11 +340,19 @@ pub(super) struct Table {
 
 impl Table {
     pub fn read(csv: &Path) -> Result<Table> {
-        let (head, rows) = read_csv(csv)?;
+        let (head, rows) = read_csv_lines(csv)?;
+        Ok(Table::of(&head, &rows))
+    }
+    /// The table of the text of a CSV (`name` in errors).
+    pub fn parse(name: &str, text: &str) -> Result<Table> {
+        let (head, rows) = parse_csv_lines(name, text)?;
+        Ok(Table::of(&head, &rows))
+    }
+    fn of(head: &str, rows: &NumberedRows) -> Table {
         let header: Vec<String> = head.split(',').map(String::from).collect();
         let rows =
-            rows.values().map(|l| l.split(',').map(|s| s.parse::<f64>().unwrap_or(f64::NAN)).collect()).collect();
-        Ok(Table { header, rows })
+            rows.values().map(|(_, l)| l.split(',').map(|s| s.parse::<f64>().unwrap_or(f64::NAN)).collect()).collect();
+        Table { header, rows }
     }
     pub fn column(&self, name: &str) -> Result<usize> {
         col(name, &self.header, 0, "column")
