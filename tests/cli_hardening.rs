@@ -1104,3 +1104,33 @@ fn merge_out_follows_links_and_streams_into_fifos_and_devices() {
         "a sidecar or temporary beside a stream"
     );
 }
+
+#[test]
+fn a_sweep_out_that_is_a_stream_is_refused_and_a_dangling_link_followed() {
+    use std::os::unix::fs::symlink;
+    let t = Tmp::new("sweep_stream");
+    let spec = t.spec(&tiny_sweep(&t.0));
+    let s = spec.to_str().unwrap();
+    std::fs::create_dir(t.path("lk")).unwrap();
+    assert!(Command::new("mkfifo").arg(t.path("lk/fifo")).status().unwrap().success());
+    symlink("/dev/null", t.path("lk/null")).unwrap();
+    symlink("/proc/self/fd/1", t.path("lk/so")).unwrap();
+    for out in ["lk/fifo", "lk/null", "lk/so"] {
+        for extra in [&[][..], &["--plot-only"], &["--check"], &["--print-out"]] {
+            let args = [&["sweep", s, "--quiet", "--out", out], extra].concat();
+            refused(&t.0, &args, &["--out", out, "a sweep resumes from its CSV", "regular file"]);
+        }
+    }
+    assert_eq!(files_in(&t.path("lk")), ["fifo", "null", "so"]);
+    assert!(is_link(&t.path("lk/null")) && is_link(&t.path("lk/so")));
+    // a dangling link is followed: its target is the CSV, and the run is complete afterwards
+    symlink("real.csv", t.path("lk/dangling.csv")).unwrap();
+    let o = run_in(&t.0, &["sweep", s, "--quiet", "--out", "lk/dangling.csv"], Duration::from_secs(60));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(is_link(&t.path("lk/dangling.csv")), "the link was replaced");
+    let csv = std::fs::read_to_string(t.path("lk/real.csv")).unwrap();
+    assert!(csv.starts_with("index,") && csv.lines().count() == 3, "{csv}");
+    let o = run_in(&t.0, &["sweep", s, "--quiet", "--out", "lk/dangling.csv"], Duration::from_secs(60));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is complete"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(t.path("lk/real.csv")).unwrap(), csv);
+}

@@ -3,7 +3,8 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use shallowbox::edmd::sweep::plot::{draw_all, redraw_traces};
 use shallowbox::edmd::sweep::run::{
-    check_complete, check_outputs, default_csv, parse_shard, run_sweep, shard_points, Progress, SweepOpts,
+    check_complete, check_csv_target, check_outputs, default_csv, parse_shard, run_sweep, shard_points, Progress,
+    SweepOpts,
 };
 use shallowbox::edmd::sweep::spec::load;
 use shallowbox::error::{Error, Result};
@@ -64,7 +65,7 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     }
     let csv = a.out.clone().unwrap_or_else(|| default_csv(&r, shard));
     let csv_key = if a.out.is_some() { "--out" } else { "out" };
-    shallowbox::output::check_target(csv_key, &csv)?;
+    check_csv_target(csv_key, &csv)?;
     check_outputs(&r, &csv, csv_key, &[("the spec file", &a.spec)])?;
     if let Some(p) = a.scene_of {
         if p >= r.total() {

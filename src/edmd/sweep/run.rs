@@ -126,6 +126,22 @@ pub fn check_outputs(r: &Resolved, csv: &Path, csv_key: &str, keep: &[(&str, &Pa
     Ok(())
 }
 
+/// A sweep's CSV (named `key` in errors) is a regular file, a new one, or a link to either: it is
+/// read back to resume or redraw, so a FIFO, device or `/dev`, `/proc` path is refused before
+/// any work (reading a FIFO would wait for a writer for ever).
+pub fn check_csv_target(key: &str, csv: &Path) -> Result<()> {
+    match crate::output::check_target(key, csv)? {
+        crate::output::Target::File => Ok(()),
+        crate::output::Target::Stream => Err(Error::invalid(
+            key,
+            format!(
+                "{} is a stream (a FIFO, device or /dev, /proc path): a sweep resumes from its CSV, which must be a regular file (or a link to one)",
+                csv.display()
+            ),
+        )),
+    }
+}
+
 /// How to run a sweep.
 #[derive(Debug, Clone, Default)]
 pub struct SweepOpts {
@@ -329,8 +345,10 @@ fn finalise(tmp: &Path, rows: &BTreeMap<u64, (u64, u32)>, csv: &Path, timing: &P
     use std::io::BufWriter;
     use std::os::unix::fs::FileExt;
     let src = File::open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
+    // a link stays a link: the file it points to is replaced (created, where it dangles)
+    let (csv, timing) = (&crate::output::final_path(csv), &crate::output::final_path(timing));
     let open = |p: &Path| -> Result<(PathBuf, BufWriter<File>)> {
-        let t = PathBuf::from(format!("{}.final.tmp", p.display()));
+        let t = crate::output::final_tmp_path(p);
         let f = File::create(&t).map_err(|e| Error::io(t.display(), e))?;
         Ok((t, BufWriter::with_capacity(1 << 16, f)))
     };
@@ -370,6 +388,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
     let t0 = std::time::Instant::now();
     let points = shard_points(r.total(), opts.shard);
     r.validate(&points)?;
+    check_csv_target("csv", &opts.csv)?;
     check_outputs(r, &opts.csv, "csv", &[])?;
     let csv = opts.csv.clone();
     let timing = timing_path(&csv);

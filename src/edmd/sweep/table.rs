@@ -184,6 +184,7 @@ impl<'a> RowCheck<'a> {
 
 /// A CSV read back: header line and rows by point index. Every row is checked (its column
 /// count, each field's kind, no point twice); an error names the file, the line and the column.
+/// The CSV must be a regular file (or a link to one): a FIFO or device is refused, never read.
 pub fn read_csv(path: &Path) -> Result<(String, BTreeMap<u64, String>)> {
     let (head, rows) = read_csv_lines(path)?;
     Ok((head, rows.into_iter().map(|(k, (_, l))| (k, l)).collect()))
@@ -194,7 +195,7 @@ pub type NumberedRows = BTreeMap<u64, (usize, String)>;
 
 /// [`read_csv`] with the line number of each row.
 pub fn read_csv_lines(path: &Path) -> Result<(String, NumberedRows)> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))?;
+    let text = crate::output::read_regular(path)?;
     parse_csv_lines(&path.display().to_string(), &text)
 }
 
