@@ -509,3 +509,32 @@ fn a_finished_csv_is_held_to_its_spec() {
     ok(&run_in(&d, &["merge", &s0, &s1, "--out", "m.csv", "--spec", "spec.toml"]));
     assert_eq!(read(&d.join("m.csv")), before);
 }
+
+#[test]
+fn a_figure_linked_to_an_output_is_that_output() {
+    let d = dir("figlink");
+    let fig = |file: &str| format!("\n[[figure]]\nkind = \"curves\"\nfile = \"{file}\"\nx = \"drive.beta\"\n");
+    std::fs::create_dir_all(d.join("out")).unwrap();
+    // links to outputs not written yet: the CSV, its timing sidecar, through a second link
+    std::os::unix::fs::symlink("t.csv", d.join("out/alias.png")).unwrap();
+    std::os::unix::fs::symlink("alias.png", d.join("out/alias2.png")).unwrap();
+    std::os::unix::fs::symlink("../out/t.timing.csv", d.join("out/time.png")).unwrap();
+    for (file, needle) in [
+        ("out/alias.png", "the sweep's CSV"),
+        ("out/alias2.png", "the sweep's CSV"),
+        ("out/time.png", "timing sidecar"),
+    ] {
+        let text = spec("", 8.0, 2.0, &fig(file));
+        for extra in [&["--check"][..], &[]] {
+            refused(&sweep(&d, &text, extra), &["figure[0].file", file, needle]);
+        }
+    }
+    let mut left: Vec<String> =
+        std::fs::read_dir(d.join("out")).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
+    left.sort();
+    assert_eq!(left, ["alias.png", "alias2.png", "time.png"], "an output was written");
+    // two figures through links to one file
+    std::os::unix::fs::symlink("a.png", d.join("out/b.png")).unwrap();
+    let text = spec("", 8.0, 2.0, &format!("{}{}", fig("out/a.png"), fig("out/b.png")));
+    refused(&sweep(&d, &text, &["--check"]), &["figure[1].file", "figure[0].file"]);
+}

@@ -35,8 +35,24 @@ impl Resolved {
 }
 
 /// A path as the file it names, for comparing two outputs: absolute, `.` and `..` taken out,
-/// and its directory (and the file itself, when it exists) with links resolved.
+/// a link at it followed to its target (existing or not), and its directory (and the file
+/// itself, when it exists) with links resolved.
 pub fn file_key(p: &Path) -> PathBuf {
+    let clean = absolute_clean(p);
+    // a link names the file it points to, also before that file exists
+    let target = crate::output::final_path(&clean);
+    let clean = if target != clean { absolute_clean(&target) } else { clean };
+    if let Ok(c) = std::fs::canonicalize(&clean) {
+        return c;
+    }
+    match (clean.parent().map(std::fs::canonicalize), clean.file_name()) {
+        (Some(Ok(dir)), Some(name)) => dir.join(name),
+        _ => clean,
+    }
+}
+
+/// `p` made absolute, with `.` and `..` taken out.
+fn absolute_clean(p: &Path) -> PathBuf {
     use std::path::Component;
     let abs = if p.is_absolute() {
         p.to_path_buf()
@@ -53,13 +69,7 @@ pub fn file_key(p: &Path) -> PathBuf {
             c => clean.push(c),
         }
     }
-    if let Ok(c) = std::fs::canonicalize(&clean) {
-        return c;
-    }
-    match (clean.parent().map(std::fs::canonicalize), clean.file_name()) {
-        (Some(Ok(dir)), Some(name)) => dir.join(name),
-        _ => clean,
-    }
+    clean
 }
 
 /// The files a sweep writes for `csv`, each with what it is: the CSV, its timing sidecar, its
