@@ -276,3 +276,38 @@ fn merge_refuses_a_shard_run_with_another_spec_naming_the_key() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no spec record"));
 }
+
+#[test]
+fn contradictory_flags_are_refused_naming_both() {
+    let d = dir("flags");
+    let text = spec(4.0, AXES);
+    for (extra, needles) in [
+        (&["--print-out", "--scene-of", "1"][..], &["--print-out", "--scene-of"][..]),
+        (&["--check", "--scene-of", "1"], &["--check", "--scene-of"]),
+        (&["--scene-of", "1", "--plot-only"], &["--scene-of", "--plot-only"]),
+        (&["--scene-of", "1", "--fresh"], &["--scene-of", "--fresh"]),
+        (&["--check", "--plot-only"], &["--check", "--plot-only"]),
+        (&["--print-out", "--plot-only"], &["--print-out", "--plot-only"]),
+        (&["--plot-only", "--fresh"], &["--plot-only", "--fresh"]),
+        (&["--scene-of", "1", "--shard", "0/2"], &["--scene-of", "point 1", "--shard 0/2"]),
+    ] {
+        let o = sweep(&d, &text, extra);
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {err}");
+        assert!(err.starts_with("error: ") && err.trim_end().lines().count() == 1, "{extra:?}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{extra:?}: `{n}` not in {err}");
+        }
+        assert!(o.stdout.is_empty(), "{extra:?}: {}", String::from_utf8_lossy(&o.stdout));
+    }
+    // a point of the shard is printed
+    let o = sweep(&d, &text, &["--scene-of", "2", "--shard", "0/2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("# point 2 of"));
+    // merge: --full picks the [full] variant of --spec
+    let o = Command::new(BIN).current_dir(&d).args(["merge", "a.csv", "--out", "m.csv", "--full"]).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.starts_with("error: --full") && err.contains("--spec") && err.trim_end().lines().count() == 1, "{err}");
+    assert!(!d.join("out").exists() && !d.join("m.csv").exists());
+}

@@ -4,7 +4,7 @@ use clap::Args;
 use shallowbox::edmd::sweep::plot::{draw_all, draw_all_text};
 use shallowbox::edmd::sweep::run::{check_outputs, check_shards, merge};
 use shallowbox::edmd::sweep::spec::load;
-use shallowbox::error::Result;
+use shallowbox::error::{Error, Result};
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Args)]
@@ -25,6 +25,12 @@ pub struct MergeArgs {
 }
 
 pub fn run(a: &MergeArgs) -> Result<()> {
+    if a.full && a.spec.is_none() {
+        return Err(Error::invalid(
+            "--full",
+            "picks the [full] variant of the spec given with --spec: give --spec SPEC",
+        ));
+    }
     let r = match &a.spec {
         Some(p) => Some(load(p)?.resolve(a.full)?),
         None => None,

@@ -24,7 +24,7 @@ pub struct SweepArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Discard a partial run of this output instead of resuming it.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "plot_only")]
     pub fresh: bool,
     /// Use the spec's [full] variant (full resolution; output prefix `out`_full by default).
     #[arg(long)]
@@ -39,14 +39,14 @@ pub struct SweepArgs {
     /// Check the whole spec (every point's scene and placement, the figures, the outputs) and
     /// exit: 0 when a run would start, 2 with the usual one-line error otherwise. For job
     /// scripts, before they submit.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "plot_only")]
     pub check: bool,
     /// Print the path of the CSV this invocation writes (PREFIX.csv, or PREFIX.shard-K-of-N.csv
     /// with --shard; with --full the [full] variant's prefix) after the checks of --check, and exit.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "plot_only")]
     pub print_out: bool,
     /// Print the scene of point P (TOML, its seed included) for `shallowbox edmd`, and exit.
-    #[arg(long, value_name = "P")]
+    #[arg(long, value_name = "P", conflicts_with_all = ["check", "print_out", "plot_only", "fresh"])]
     pub scene_of: Option<u64>,
 }
 
@@ -70,6 +70,12 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     if let Some(p) = a.scene_of {
         if p >= r.total() {
             return Err(Error::range("--scene-of", p, &format!("[0, {}]", r.total() - 1)));
+        }
+        if let Some((k, n)) = shard.filter(|&(k, n)| p % n != k) {
+            return Err(Error::invalid(
+                "--scene-of",
+                format!("point {p} is not in --shard {k}/{n} (its points have index % {n} == {k})"),
+            ));
         }
         let pt = r.point(p)?;
         let text = toml::to_string(&pt.scene).map_err(|e| Error::invalid("--scene-of", e.to_string()))?;
