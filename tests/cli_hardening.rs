@@ -221,6 +221,7 @@ fn tiny_sweep(dir: &Path) -> String {
         .replace("periods = 500.0", "periods = 2.0")
         .replace("warmup = 150.0", "warmup = 1.0")
         .replace("min = 0.08\nmax = 0.92\nn = 13", "values = [0.3, 0.5]")
+        .replace("only = [0.22, 0.5, 0.78]", "only = [0.3, 0.5]")
         .replace("min = 0.4\nmax = 1.2\nn = 17", "min = 0.2\nmax = 0.2\nn = 1")
         .replace("max_periods = 1000.0", "max_periods = 4.0")
         .replace("n = 410\n", "n = 80\n")
@@ -236,8 +237,8 @@ fn sweep_figure_and_output_errors_come_before_the_runs() {
         refused(&t.0, &["sweep", spec.to_str().unwrap(), "--quiet"], needles);
         assert_eq!(files_in(&t.0), vec!["spec.toml".to_string()]);
     };
-    go(base.replace("zmin = 0.0", "zmin = 2.0"), &["figure.zmax", "zmin"]);
-    go(base.replace("ymin = 0.0", "ymin = 2.0"), &["figure.ymax"]);
+    go(base.replace("zmin = 0.0", "zmin = 2.0"), &["error: figure[0].zmax", "zmin"]);
+    go(base.replace("ymin = 0.0", "ymin = 2.0"), &["error: figure[3].ymax"]);
     go(base.replace("values = [0.3, 0.5]", "values = [0.5, 0.5]"), &["drive.beta", "twice"]);
     let out_line = base.lines().find(|l| l.starts_with("out = ")).unwrap().to_string();
     go(base.replace(&out_line, "out = \"\""), &["out", "empty"]);

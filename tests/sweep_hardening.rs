@@ -538,3 +538,45 @@ fn a_figure_linked_to_an_output_is_that_output() {
     let text = spec("", 8.0, 2.0, &format!("{}{}", fig("out/a.png"), fig("out/b.png")));
     refused(&sweep(&d, &text, &["--check"]), &["figure[1].file", "figure[0].file"]);
 }
+
+#[test]
+fn figures_that_draw_nothing_are_refused_naming_the_field() {
+    let d = dir("figfields");
+    let curves = |keys: &str| {
+        format!(
+            "{FIG}\n[[figure]]\nkind = \"curves\"\nfile = \"out/d.png\"\nx = \"drive.beta\"\n{keys}\n\n[[axis]]\nkey = \"grains.n\"\nvalues = [10, 12, 14]\n"
+        )
+    };
+    for (keys, needles) in [
+        (
+            "series = \"grains.n\"\nonly = [10, 13]",
+            &["error: figure[1].only[1]: 13 is not a value of axis grains.n (values: 10 12 14)"][..],
+        ),
+        ("series = \"grains.n\"\nonly = []", &["error: figure[1].only: empty"]),
+        ("series = \"c\"", &["error: figure[1].series: `c` is not an axis", "drive.beta grains.n"]),
+        ("only = [10]", &["error: figure[1].only", "series"]),
+        (
+            "series = \"grains.n\"\ncolors = [[0, 0, 0], [1, 1, 1]]",
+            &["error: figure[1].colors: 2 colours for 3 curves"],
+        ),
+        (
+            "series = \"grains.n\"\nonly = [12, 14]\ncolors = [[0, 0, 0]]",
+            &["error: figure[1].colors: 1 colour for 2 curves"],
+        ),
+        ("colors = []", &["error: figure[1].colors: 0 colours for the one curve"]),
+        // the figure's own index, once
+        ("y = \"nope\"", &["error: figure[1].y: no column `nope`"]),
+        ("ymin = 1.0\nymax = 0.5", &["error: figure[1].ymax", "ymin"]),
+    ] {
+        let text = spec("", 8.0, 2.0, &curves(keys));
+        for extra in [&["--check"][..], &[]] {
+            let err = refused(&sweep(&d, &text, extra), needles);
+            assert!(!err.contains("figure[0]") && !err.contains("]: figure["), "{err}");
+        }
+        assert!(!d.join("out").exists(), "output written");
+    }
+    // the same keys drawing what exists pass
+    for keys in ["series = \"grains.n\"\nonly = [10, 14.0]\ncolors = [[0, 0, 0], [1, 1, 1]]", "colors = [[0, 0, 0]]"] {
+        ok(&sweep(&d, &spec("", 8.0, 2.0, &curves(keys)), &["--check"]));
+    }
+}

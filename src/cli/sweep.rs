@@ -88,8 +88,8 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     }
     if a.check || a.print_out {
         r.validate(&shard_points(r.total(), shard))?;
-        for f in &r.figures {
-            shallowbox::output::check_target("figure.file", std::path::Path::new(&f.file))?;
+        for (k, f) in r.figures.iter().enumerate() {
+            shallowbox::output::check_target(&format!("figure[{k}].file"), std::path::Path::new(&f.file))?;
         }
         if a.print_out {
             shallowbox::output::print(&format!("{}\n", csv.display()))?;

@@ -253,13 +253,15 @@ pub(super) fn col(name: &str, header: &[String], fig: usize, key: &str) -> Resul
     })
 }
 
-/// The figure's columns exist (checked before a sweep runs).
-pub fn check_figure(f: &FigureSpec, header: &[String]) -> Result<()> {
-    let i = 0;
+/// Figure `i` reads columns the CSV has, and what it draws exists: a curves figure's `series`
+/// is an axis, each value in `only` one of that axis's values, and `colors` has a colour for
+/// every curve (checked before a sweep runs). Errors name the key as `figure[i].key`.
+pub fn check_figure(i: usize, f: &FigureSpec, header: &[String], axes: &[(String, Vec<toml::Value>)]) -> Result<()> {
+    let key = |k: &str| format!("figure[{i}].{k}");
     col(&f.x, header, i, "x")?;
     match f.kind {
         FigureKind::Heatmap => {
-            let y = f.y.as_deref().ok_or_else(|| Error::invalid("figure.y", "a heatmap needs y"))?;
+            let y = f.y.as_deref().ok_or_else(|| Error::invalid(&key("y"), "a heatmap needs y"))?;
             col(y, header, i, "y")?;
             col(f.z.as_deref().unwrap_or("c"), header, i, "z")?;
             if let Some(z2) = &f.z2 {
@@ -272,44 +274,122 @@ pub fn check_figure(f: &FigureSpec, header: &[String]) -> Result<()> {
             if !e.is_empty() {
                 col(e, header, i, "err")?;
             }
-            if let Some(s) = &f.series {
-                col(s, header, i, "series")?;
-            }
             if let Some(y2) = &f.y2 {
                 col(y2, header, i, "y2")?;
             }
             if let Some(e) = f.y2_err.as_deref().filter(|e| !e.is_empty()) {
                 col(e, header, i, "y2_err")?;
             }
+            check_curves(i, f, header, axes)?;
         }
     }
     if f.file.is_empty() {
-        return Err(Error::invalid("figure.file", "empty"));
+        return Err(Error::invalid(&key("file"), "empty"));
     }
-    crate::output::check_target("figure.file", Path::new(&f.file))?;
+    crate::output::check_target(&key("file"), Path::new(&f.file))?;
     for (lo_key, lo, hi_key, hi) in [
-        ("figure.zmin", f.zmin, "figure.zmax", f.zmax),
-        ("figure.y2min", f.y2min, "figure.y2max", f.y2max),
-        ("figure.z2min", f.z2min, "figure.z2max", f.z2max),
-        ("figure.ymin", f.ymin, "figure.ymax", f.ymax),
+        ("zmin", f.zmin, "zmax", f.zmax),
+        ("y2min", f.y2min, "y2max", f.y2max),
+        ("z2min", f.z2min, "z2max", f.z2max),
+        ("ymin", f.ymin, "ymax", f.ymax),
     ] {
+        let (lo_key, hi_key) = (key(lo_key), key(hi_key));
         if let Some(a) = lo {
-            check_range(lo_key, a, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+            check_range(&lo_key, a, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
         }
         if let Some(b) = hi {
             match lo {
-                Some(a) => check_range(hi_key, b, a, true, f64::INFINITY, true).map(|_| ()),
-                None => check_range(hi_key, b, f64::NEG_INFINITY, true, f64::INFINITY, true).map(|_| ()),
+                Some(a) => check_range(&hi_key, b, a, true, f64::INFINITY, true).map(|_| ()),
+                None => check_range(&hi_key, b, f64::NEG_INFINITY, true, f64::INFINITY, true).map(|_| ()),
             }
-            .map_err(|e| Error::invalid(hi_key, format!("{e} (must exceed {lo_key})")))?;
-        }
-    }
-    if let Some(o) = &f.only {
-        for (k, v) in o.iter().enumerate() {
-            check_range(&format!("figure.only[{k}]"), *v, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+            .map_err(|e| Error::invalid(&hi_key, format!("{e} (must exceed {lo_key})")))?;
         }
     }
     Ok(())
+}
+
+/// The curves of a curves figure: `series` names an axis (one curve per value), `only` picks
+/// values of it, and `colors` covers every curve drawn.
+fn check_curves(i: usize, f: &FigureSpec, header: &[String], axes: &[(String, Vec<toml::Value>)]) -> Result<()> {
+    let key = |k: &str| format!("figure[{i}].{k}");
+    let names = || axes.iter().map(|a| a.0.as_str()).collect::<Vec<_>>().join(" ");
+    let axis = match &f.series {
+        None => None,
+        Some(s) => {
+            col(s, header, i, "series")?;
+            let a = axes.iter().find(|a| a.0 == *s).ok_or_else(|| {
+                Error::invalid(
+                    &key("series"),
+                    format!("`{s}` is not an axis of this sweep (axes: {}): one curve per value of an axis", names()),
+                )
+            })?;
+            Some(a)
+        }
+    };
+    // the curves drawn: one per value of the series axis (those in `only`), or one
+    let curves = match (&f.only, axis) {
+        (Some(_), None) => {
+            return Err(Error::invalid(
+                &key("only"),
+                "picks values of `series`: give series (an axis), or leave only out",
+            ))
+        }
+        (Some(o), Some((name, values))) => {
+            if o.is_empty() {
+                return Err(Error::invalid(
+                    &key("only"),
+                    format!("empty: no curve would be drawn; give values of axis {name}, or leave only out"),
+                ));
+            }
+            let numbers: Vec<Option<f64>> = values.iter().map(number_of).collect();
+            let mut picked: Vec<usize> = Vec::new();
+            for (k, v) in o.iter().enumerate() {
+                check_range(&format!("{}[{k}]", key("only")), *v, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+                // as the figure matches them: to 1e-9 relative
+                let at = numbers.iter().position(|x| x.is_some_and(|x| (v - x).abs() <= 1e-9 * x.abs().max(1.0)));
+                let Some(at) = at else {
+                    let mut shown: Vec<String> = values.iter().take(20).map(value_text).collect();
+                    if values.len() > 20 {
+                        shown.push("…".into());
+                    }
+                    return Err(Error::invalid(
+                        &format!("{}[{k}]", key("only")),
+                        format!("{v} is not a value of axis {name} (values: {})", shown.join(" ")),
+                    ));
+                };
+                if !picked.contains(&at) {
+                    picked.push(at);
+                }
+            }
+            picked.len()
+        }
+        (None, Some((_, values))) => values.len(),
+        (None, None) => 1,
+    };
+    if let Some(c) = f.colors.as_ref().filter(|c| c.len() < curves) {
+        let of = match axis {
+            Some((name, _)) => format!("{curves} curves (one per value of {name} drawn)"),
+            None => "the one curve".to_string(),
+        };
+        return Err(Error::invalid(
+            &key("colors"),
+            format!(
+                "{} colour{} for {of}: give one colour per curve, in order",
+                c.len(),
+                if c.len() == 1 { "" } else { "s" }
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// An axis value as a number, as the figures read it from the CSV (a string or boolean is none).
+fn number_of(v: &toml::Value) -> Option<f64> {
+    match v {
+        toml::Value::Float(x) => Some(*x),
+        toml::Value::Integer(n) => Some(*n as f64),
+        _ => None,
+    }
 }
 
 /// Every figure of the spec reads columns the CSV has, and a heatmap over two axes has every
@@ -317,7 +397,7 @@ pub fn check_figure(f: &FigureSpec, header: &[String]) -> Result<()> {
 pub fn check_figures(r: &Resolved) -> Result<()> {
     let header = header(r);
     for (k, f) in r.figures.iter().enumerate() {
-        check_figure(f, &header).map_err(|e| Error::invalid(&format!("figure[{k}]"), e.to_string()))?;
+        check_figure(k, f, &header, &r.axes)?;
         // a heatmap over two axes needs every other axis fixed, or cells would hold several points
         let keys: Vec<&str> = r.axes.iter().map(|(k, _)| k.as_str()).collect();
         let y = f.y.as_deref().unwrap_or("");
