@@ -580,3 +580,43 @@ fn figures_that_draw_nothing_are_refused_naming_the_field() {
         ok(&sweep(&d, &spec("", 8.0, 2.0, &curves(keys)), &["--check"]));
     }
 }
+
+#[test]
+fn merge_checks_rows_against_the_shard_records() {
+    let d = dir("merge_records");
+    let text = spec("", 8.0, 2.0, "\n[[axis]]\nkey = \"grains.n\"\nvalues = [10, 12]\n");
+    let [s0, s1] = shards(&d, &text);
+    let saved = read(&d.join(&s0));
+    ok(&run_in(&d, &["merge", &s0, &s1, "--out", "m.csv"]));
+    let good = read(&d.join("m.csv"));
+    // an axis value, N, N/N_monolayer or seed changed; a point moved to another index or shard
+    let cases: Vec<(String, &str)> = vec![
+        (edit(&saved, 1, "drive.beta", "0.4"), "line 2: the row of point 0 is not the point its spec record"),
+        (edit(&saved, 2, "grains.n", "14"), "line 3: the row of point 2 is not the point"),
+        (edit(&saved, 1, "n", "11"), "line 2: the row of point 0"),
+        (edit(&saved, 1, "n_over_monolayer", "0.5"), "line 2: the row of point 0"),
+        (edit(&saved, 2, "seed", "12"), "line 3: the row of point 2"),
+        (edit(&saved, 2, "index", "3"), "line 3: point 3 is not one of shard 0 of 2"),
+    ];
+    for (bad, needle) in cases {
+        std::fs::write(d.join(&s0), &bad).unwrap();
+        let o = run_in(&d, &["merge", &s0, &s1, "--out", "m2.csv"]);
+        refused(&o, &["out/t.shard-0-of-2.csv", needle, "t.shard-0-of-2.csv.spec"]);
+        assert!(!d.join("m2.csv").exists());
+    }
+    // records that agree but do not describe a sweep are named
+    std::fs::write(d.join(&s0), &saved).unwrap();
+    let recs = [d.join("out/t.shard-0-of-2.csv.spec"), d.join("out/t.shard-1-of-2.csv.spec")];
+    let records = recs.clone().map(|r| read(&r));
+    for (r, text) in recs.iter().zip(&records) {
+        let bad = text.replace("\n  \"seed\": 3,", "\n  \"seed\": \"three\",");
+        assert_ne!(&bad, text);
+        std::fs::write(r, bad).unwrap();
+    }
+    refused(&run_in(&d, &["merge", &s0, &s1, "--out", "m2.csv"]), &["t.shard-0-of-2.csv", "spec record", "corrupt"]);
+    for (r, text) in recs.iter().zip(&records) {
+        std::fs::write(r, text).unwrap();
+    }
+    ok(&run_in(&d, &["merge", &s0, &s1, "--out", "m3.csv"]));
+    assert_eq!(read(&d.join("m3.csv")), good);
+}

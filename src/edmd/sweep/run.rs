@@ -661,6 +661,101 @@ pub struct MergeSummary {
     pub timing_dropped: bool,
 }
 
+/// What a shard's spec record gives its rows (the fields of [`marker_text`]).
+#[derive(serde::Deserialize)]
+struct Record {
+    seed: u64,
+    blocks: usize,
+    y_strips: bool,
+    monolayer_density: f64,
+    max_events_per_point: Option<u64>,
+    base: toml::Table,
+    axes: Vec<(String, Vec<toml::Value>)>,
+    shard: Option<(u64, u64)>,
+    #[serde(default)]
+    same_seed: bool,
+    max_periods: Option<f64>,
+    #[serde(default = "default_random_samples")]
+    random_samples: u64,
+}
+
+fn default_random_samples() -> u64 {
+    100
+}
+
+/// The sweep (and shard) the spec record of `csv` describes, where it has one: all its rows
+/// depend on (no title, figures or trace).
+fn record_sweep(csv: &Path) -> Result<Option<(Resolved, Members)>> {
+    let rec = spec_record(csv);
+    let Ok(text) = std::fs::read_to_string(&rec) else { return Ok(None) };
+    let corrupt =
+        || Error::invalid(&csv.display().to_string(), format!("its spec record {} is corrupt", rec.display()));
+    let v: Record = serde_json::from_str(&text).map_err(|_| corrupt())?;
+    if v.axes.iter().any(|a| a.1.is_empty()) || v.shard.is_some_and(|(k, n)| k >= n) {
+        return Err(corrupt());
+    }
+    let r = Resolved {
+        title: String::new(),
+        out: String::new(),
+        seed: v.seed,
+        blocks: v.blocks,
+        y_strips: v.y_strips,
+        same_seed: v.same_seed,
+        monolayer_density: v.monolayer_density,
+        max_events: v.max_events_per_point,
+        max_periods: v.max_periods,
+        random_samples: v.random_samples,
+        base: v.base,
+        axes: v.axes,
+        scene_file: None,
+        figures: Vec::new(),
+        trace: None,
+    };
+    let members = Members { total: r.total(), shard: v.shard };
+    Ok(Some((r, members)))
+}
+
+/// The rows of an input to merge, each checked against the spec record next to it where there
+/// is one: the columns it gives, every row a point of its shard with the index, axis values, N,
+/// N/N_monolayer and seed it gives. An error names the file and the line.
+fn read_input(p: &Path) -> Result<(String, BTreeMap<u64, String>)> {
+    let (h, rows) = super::table::read_csv_lines(p)?;
+    let name = p.display().to_string();
+    if let Some((r, members)) = record_sweep(p)? {
+        let rec = spec_record(p);
+        if h != header(&r).join(",") {
+            return Err(Error::invalid(
+                &name,
+                format!("its columns are not those its spec record {} gives", rec.display()),
+            ));
+        }
+        for (&idx, (line, l)) in &rows {
+            let at = format!("{name} line {line}");
+            if !members.contains(idx) {
+                let of = match members.shard {
+                    Some((k, n)) => format!("shard {k} of {n} of the {} points", members.total),
+                    None => format!("the {} points", members.total),
+                };
+                return Err(Error::invalid(
+                    &at,
+                    format!("point {idx} is not one of {of} its spec record {} gives", rec.display()),
+                ));
+            }
+            let key = point_key(&r, idx).map_err(|e| Error::invalid(&at, format!("its spec record: {e}")))?;
+            if !l.starts_with(&key) {
+                return Err(Error::invalid(
+                    &at,
+                    format!(
+                        "the row of point {idx} is not the point its spec record {} gives (`{key}…`)",
+                        rec.display()
+                    ),
+                ));
+            }
+        }
+    }
+    Ok((h, rows.into_iter().map(|(k, (_, l))| (k, l)).collect()))
+}
+
 /// Without the spec: the point count of the sweep the inputs' spec records describe, when every
 /// input has one (`sweep --shard` writes it as a shard finishes). The records must agree but for
 /// their shard, name one shard count N, and together hold every shard 0..N−1 once: a missing
@@ -737,7 +832,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path, expect: Option<u64>) -> Result<Merg
     let mut head: Option<String> = None;
     let mut all: BTreeMap<u64, String> = BTreeMap::new();
     for p in inputs {
-        let (h, rows) = read_csv(p)?;
+        let (h, rows) = read_input(p)?;
         match &head {
             None => head = Some(h),
             Some(h0) if *h0 != h => {
