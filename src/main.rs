@@ -60,7 +60,14 @@ fn main() -> ExitCode {
         Err(e) => {
             // one line, as for every other bad input (clap adds usage and a --help hint)
             let text = e.render().to_string();
-            let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("error: bad arguments");
+            let mut lines = text.lines().skip_while(|l| l.trim().is_empty());
+            let mut first = lines.next().unwrap_or("error: bad arguments").trim_end().to_string();
+            if first.ends_with(':') {
+                // a list that follows on indented lines (the missing required arguments)
+                let items: Vec<&str> =
+                    lines.take_while(|l| l.starts_with(' ') && !l.trim().is_empty()).map(str::trim).collect();
+                first = format!("{first} {}", items.join(", "));
+            }
             say!("{} (see --help)", first.trim_end());
             return ExitCode::from(2);
         }

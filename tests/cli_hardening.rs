@@ -1135,3 +1135,11 @@ fn a_sweep_out_that_is_a_stream_is_refused_and_a_dangling_link_followed() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("is complete"), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read_to_string(t.path("lk/real.csv")).unwrap(), csv);
 }
+
+/// A missing required argument is named on the one error line.
+#[test]
+fn missing_required_arguments_are_named() {
+    let t = Tmp::new("required");
+    refused(&t.0, &["merge", "a.csv"], &["required arguments were not provided: --out <OUT>"]);
+    refused(&t.0, &["edmd"], &["required arguments were not provided: <SCENE>"]);
+}
