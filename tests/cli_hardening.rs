@@ -252,6 +252,14 @@ fn sweep_figure_and_output_errors_come_before_the_runs() {
             assert!(!text.contains(bad), "{f} holds {bad}:\n{text}");
         }
     }
+    // the finished sweep run again with other axis values, or another scene key: the key is
+    // named as the spec file writes it
+    let spec = t.spec(
+        &base.replace("values = [0.3, 0.5]", "values = [0.3, 0.6]").replace("only = [0.3, 0.5]", "only = [0.3, 0.6]"),
+    );
+    refused(&t.0, &["sweep", spec.to_str().unwrap(), "--quiet"], &["another `axis[0].values`", "--fresh"]);
+    let spec = t.spec(&base.replace("warmup = 1.0", "warmup = 0.5"));
+    refused(&t.0, &["sweep", spec.to_str().unwrap(), "--quiet"], &["another `run.warmup`"]);
 }
 
 #[test]

@@ -265,7 +265,7 @@ fn merge_refuses_a_shard_run_with_another_spec_naming_the_key() {
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr).to_string();
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("shard-1-of-2.csv: was run with another `base.run.warmup` than"), "{err}");
+    assert!(err.contains("shard-1-of-2.csv: was run with another `run.warmup` than"), "{err}");
     assert!(!d.join("m.csv").exists());
     // a shard without its record (not finished by `sweep --shard`) is refused too
     let o = sweep(&d, &text, &["--shard", "1/2", "--fresh"]);

@@ -221,6 +221,25 @@ pub fn shard_points(total: u64, shard: Option<(u64, u64)>) -> Vec<u64> {
     }
 }
 
+/// A key of a sweep's record (its partial run's marker, its spec record) as the spec file
+/// names it: an axis is `axis[i].key` or `axis[i].values`, a key of the scene is the scene's own
+/// (`run.periods`, whether the scene file or `[set]` gave it).
+fn spec_key(k: &str) -> String {
+    if let Some(rest) = k.strip_prefix("axes[") {
+        if let Some((i, tail)) = rest.split_once(']') {
+            return match tail {
+                "[0]" => format!("axis[{i}].key"),
+                t if t.starts_with("[1]") => format!("axis[{i}].values"),
+                _ => format!("axis[{i}]"),
+            };
+        }
+    }
+    match k {
+        "axes" => "axis (the number of axes)".to_string(),
+        _ => k.strip_prefix("base.").unwrap_or(k).to_string(),
+    }
+}
+
 fn marker_text(r: &Resolved, shard: Option<(u64, u64)>) -> String {
     let mut j = serde_json::json!({
         "seed": r.seed,
@@ -273,7 +292,7 @@ fn check_record(r: &Resolved, csv: &Path) -> Result<()> {
         .map(unshard)
         .map_err(|_| Error::invalid(&name, format!("its spec record {} is corrupt", rec.display())))?;
     let new = serde_json::from_str(&marker_text(r, None)).map(unshard).unwrap_or_default();
-    match crate::spec_file::changed_key(&old, &new) {
+    match crate::spec_file::changed_key(&old, &new).map(|k| spec_key(&k)) {
         None => Ok(()),
         Some(k) => {
             Err(Error::invalid(&name, format!("was run with another `{k}` than this spec gives (another spec?)")))
@@ -438,7 +457,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         let old = std::fs::read_to_string(&marker).unwrap_or_default();
         if old != mark {
             let key = match (serde_json::from_str(&old), serde_json::from_str(&mark)) {
-                (Ok(o), Ok(n)) => crate::spec_file::changed_key(&o, &n),
+                (Ok(o), Ok(n)) => crate::spec_file::changed_key(&o, &n).map(|k| spec_key(&k)),
                 _ => None,
             };
             let what = match key {
@@ -557,7 +576,7 @@ fn check_finished(r: &Resolved, csv: &Path, marker: &Path, mark: &str) -> Result
     let rec = spec_record(csv);
     let differs = |old: &str| -> Option<String> {
         match (serde_json::from_str(old), serde_json::from_str(mark)) {
-            (Ok(o), Ok(n)) => crate::spec_file::changed_key(&o, &n),
+            (Ok(o), Ok(n)) => crate::spec_file::changed_key(&o, &n).map(|k| spec_key(&k)),
             _ => Some("(an unreadable spec record)".to_string()),
         }
     };
@@ -778,7 +797,7 @@ fn expect_from_records(inputs: &[PathBuf]) -> Result<Option<u64>> {
         match &first {
             None => first = Some((name, v)),
             Some((n0, v0)) => {
-                if let Some(k) = crate::spec_file::changed_key(v0, &v) {
+                if let Some(k) = crate::spec_file::changed_key(v0, &v).map(|k| spec_key(&k)) {
                     return Err(Error::invalid(&name, format!("was run with another `{k}` than {n0}")));
                 }
             }
