@@ -150,7 +150,7 @@ fn a_partial_run_of_another_spec_is_not_mixed_in() {
     assert!(e.contains("another `seed`") && e.contains("--fresh"), "{e}");
     let r3 = resolved(&d, &SPEC.replace("periods = 16.0", "periods = 17.0"));
     let e = pool.install(|| run_sweep(&r3, &o, &none)).unwrap_err().to_string();
-    assert!(e.contains("another `base.run.periods`"), "{e}");
+    assert!(e.contains("another `run.periods`"), "{e}");
     // how long points run on and how many placements give c_rand change rows too
     for (add, key) in [("max_periods = 64.0", "max_periods"), ("random_samples = 7", "random_samples")] {
         let rk = resolved(&d, &SPEC.replacen("seed = 11", &format!("seed = 11\n{add}"), 1));
