@@ -72,12 +72,17 @@ pub const KEY_NAMES: Names = Names {
 
 impl DriveInput {
     /// Amplitude A (σ) and angular frequency ω (√(g/σ)) from exactly two of A, ω, Γ, ζ.
-    pub fn resolve(&self, n: &Names) -> Result<(f64, f64)> {
-        let given: Vec<&str> = [(self.amp, n.amp), (self.omega, n.omega), (self.gamma, n.gamma), (self.zeta, n.zeta)]
+    /// The names of the drive parameters given, in the order A, ω, Γ, ζ.
+    pub fn given(&self, n: &Names) -> Vec<&'static str> {
+        [(self.amp, n.amp), (self.omega, n.omega), (self.gamma, n.gamma), (self.zeta, n.zeta)]
             .iter()
             .filter(|(v, _)| v.is_some())
             .map(|(_, k)| *k)
-            .collect();
+            .collect()
+    }
+
+    pub fn resolve(&self, n: &Names) -> Result<(f64, f64)> {
+        let given = self.given(n);
         if given.len() != 2 {
             let got = if given.is_empty() { "none".to_string() } else { given.join(", ") };
             return Err(Error::invalid(
@@ -139,12 +144,7 @@ pub const MAX_FALL_PERIODS: f64 = 1e4;
 /// The derived drive quantities against their working ranges. A value computed from the given
 /// ones names them, e.g. `Γ = Aω² (from --amp, --omega)`.
 fn check_drive(d: DriveInput, amp: f64, omega: f64, height: f64, gravity: f64, n: &Names) -> Result<()> {
-    let given: Vec<&str> = [(d.amp, n.amp), (d.omega, n.omega), (d.gamma, n.gamma), (d.zeta, n.zeta)]
-        .iter()
-        .filter(|(v, _)| v.is_some())
-        .map(|(_, k)| *k)
-        .collect();
-    let from = given.join(", ");
+    let from = d.given(n).join(", ");
     let name = |key: &str, sym: &str, set: Option<f64>| {
         if set.is_some() {
             key.to_string()
@@ -202,12 +202,7 @@ impl Setup {
         match profile {
             Profile::Sawtooth => {
                 v0 = check_range(n.v0_wall, v0_wall.unwrap_or(1.0), 0.0, false, MAX_WALL_SPEED, false)?;
-                if drive != DriveInput::default() {
-                    let given =
-                        [(drive.amp, n.amp), (drive.omega, n.omega), (drive.gamma, n.gamma), (drive.zeta, n.zeta)]
-                            .iter()
-                            .find(|(v, _)| v.is_some())
-                            .map_or(n.amp, |(_, name)| *name);
+                if let Some(&given) = drive.given(n).first() {
                     return Err(Error::invalid(
                         given,
                         format!(

@@ -961,29 +961,15 @@ fn errors_name_what_the_user_gave() {
         &["error: --gamma:", "--v0-wall"],
     );
     // a map spec: a non-finite axis end, and the classification's limits in order
-    let map = |extra: &str| {
-        format!(
-            "x = {{ param = \"amp\", min = 0.01, max = 0.3, n = 4 }}\ny = {{ param = \"zeta\", min = 1, max = {extra}\nfixed = {{ profile = \"sine\", height = 1.8 }}\n"
-        )
+    let map = |y_max: &str, extra: &str, needles: &[&str]| {
+        let spec = t.spec(&format!(
+            "x = {{ param = \"amp\", min = 0.01, max = 0.3, n = 4 }}\ny = {{ param = \"zeta\", min = 1, max = {y_max}, n = 4 }}\nfixed = {{ profile = \"sine\", height = 1.8 }}\n{extra}"
+        ));
+        refused(&t.0, &["map", spec.to_str().unwrap(), "--out", t.path("m").to_str().unwrap()], needles);
     };
-    let spec = t.spec(&map("nan, n = 4 }"));
-    refused(
-        &t.0,
-        &["map", spec.to_str().unwrap(), "--out", t.path("m").to_str().unwrap()],
-        &["y.max = NaN", "finite numbers"],
-    );
-    let spec = t.spec(&(map("3, n = 4 }") + "[classify]\nwarmup = 100000\n"));
-    refused(
-        &t.0,
-        &["map", spec.to_str().unwrap(), "--out", t.path("m").to_str().unwrap()],
-        &["classify.warmup: 100000 is more than classify.probe = 1000"],
-    );
-    let spec = t.spec(&(map("3, n = 4 }") + "[classify]\ntol = 1e300\n"));
-    refused(
-        &t.0,
-        &["map", spec.to_str().unwrap(), "--out", t.path("m").to_str().unwrap()],
-        &["classify.tol = 1e300 is"],
-    );
+    map("nan", "", &["y.max = NaN", "finite numbers"]);
+    map("3", "[classify]\nwarmup = 100000\n", &["classify.warmup: 100000 is more than classify.probe = 1000"]);
+    map("3", "[classify]\ntol = 1e300\n", &["classify.tol = 1e300 is"]);
     // a missing top-level table belongs to no key or line
     let spec = t.spec("[grains]\nn = 3\n");
     refused(

@@ -175,22 +175,9 @@ impl BifSpec {
                 }
             }
         }
+        let labels: Vec<&str> = self.curves.iter().map(|c| c.label.as_str()).collect();
         for (i, c) in self.curves.iter().enumerate() {
-            if c.label.is_empty() || c.label.contains([',', '\n', '"']) {
-                return Err(Error::invalid(
-                    &format!("curves[{i}].label"),
-                    "must be non-empty, without commas, quotes or newlines",
-                ));
-            }
-            if let Some(j) = self.curves[..i].iter().position(|o| o.label == c.label) {
-                return Err(Error::invalid(
-                    &format!("curves[{i}].label"),
-                    format!(
-                        "\"{}\" is also curves[{j}]'s: each curve needs its own label (it names the curve's CSV rows)",
-                        c.label
-                    ),
-                ));
-            }
+            super::check_label("curves", "curve", &labels, i)?;
             check_corners(&self.curve_fixed(i), &[("axis", self.axis)])
                 .map_err(|e| Error::invalid(&format!("curves[{i}] ({})", c.label), e.to_string()))?;
         }

@@ -11,6 +11,29 @@ pub mod sweep;
 pub mod trace;
 pub mod validate;
 
+/// Label `i` of a spec's list `list` of `what`s (curves, cases), `labels` all of them: it names
+/// that entry's CSV rows, so it is non-empty, has no comma, quote or newline, and no earlier
+/// entry has it.
+pub fn check_label(list: &str, what: &str, labels: &[&str], i: usize) -> shallowbox::error::Result<()> {
+    use shallowbox::error::Error;
+    let label = labels[i];
+    if label.is_empty() || label.contains([',', '\n', '"']) {
+        return Err(Error::invalid(
+            &format!("{list}[{i}].label"),
+            "must be non-empty, without commas, quotes or newlines",
+        ));
+    }
+    if let Some(j) = labels[..i].iter().position(|&o| o == label) {
+        return Err(Error::invalid(
+            &format!("{list}[{i}].label"),
+            format!(
+                "\"{label}\" is also {list}[{j}]'s: each {what} needs its own label (it names the {what}'s CSV rows)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// A rayon pool with `threads` workers (default: all cores).
 pub fn thread_pool(threads: Option<usize>) -> shallowbox::error::Result<rayon::ThreadPool> {
     let mut b = rayon::ThreadPoolBuilder::new();

@@ -86,23 +86,10 @@ impl TraceSpec {
             return Err(Error::range("cols", self.cols, "[1, 10]"));
         }
         check_range("v0", self.v0, -1e4, false, 1e4, false)?;
+        let labels: Vec<&str> = self.cases.iter().map(|c| c.label.as_str()).collect();
         for (i, c) in self.cases.iter().enumerate() {
             let name = format!("cases[{i}] ({})", c.label);
-            if c.label.is_empty() || c.label.contains([',', '\n', '"']) {
-                return Err(Error::invalid(
-                    &format!("cases[{i}].label"),
-                    "must be non-empty, without commas, quotes or newlines",
-                ));
-            }
-            if let Some(j) = self.cases[..i].iter().position(|o| o.label == c.label) {
-                return Err(Error::invalid(
-                    &format!("cases[{i}].label"),
-                    format!(
-                        "\"{}\" is also cases[{j}]'s: each case needs its own label (it names the case's CSV rows)",
-                        c.label
-                    ),
-                ));
-            }
+            super::check_label("cases", "case", &labels, i)?;
             let s = overlay(&self.fixed, &c.fixed).setup().map_err(|e| Error::invalid(&name, e.to_string()))?;
             if !s.period().is_finite() {
                 return Err(Error::invalid(

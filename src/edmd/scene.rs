@@ -216,7 +216,7 @@ impl Scene {
     pub fn validate(&self) -> Result<()> {
         let b = &self.bx;
         for (key, side) in [("box.lx", b.lx), ("box.ly", b.ly)] {
-            check_range(key, side, 3.0, false, MAX_SIDE, false).map_err(|e| {
+            check_range(key, side, 3.0, false, crate::render::MAX_TOP_VIEW_SIDE, false).map_err(|e| {
                 with_note(
                     e,
                     "at least 3σ: the cell grid needs 3 cells of ≥ σ; at most 10⁴σ, the largest top view drawn",
@@ -321,9 +321,6 @@ pub const MAX_FRAME_GRAINS: f64 = 1e7;
 /// Largest memory a scene may need, estimated before anything is allocated: 8 GB, 100× the
 /// 10⁵-grain scene (65 MB measured).
 pub const MAX_SCENE_BYTES: f64 = 8e9;
-
-/// Longest box side (σ): the top views are drawn to scale, at least 0.5 px per σ.
-pub const MAX_SIDE: f64 = 1e4;
 
 /// Refuse a scene whose cell grid, grains or density strips would not fit: about 700 B per grain
 /// (648 B measured at 10⁵), 4 B per cell of ≥ σ, 16 B per strip; cell and grain indices are u32.

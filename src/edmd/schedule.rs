@@ -98,9 +98,7 @@ impl<S: Solver> System<S> {
         let i_lean = leans_live && matches!(self.grains[i].mode, Mode::Lean(_));
         let all_free = i_free && self.n_riding == 0;
         let (grains, free, next) = (&self.grains[..], &self.free[..], self.cells.links());
-        // a free grain's flight, searched one horizon at a time, may run past `cfg.horizon`
-        // to where its solver stops at no cost: pairs are timed up to that bound
-        let (preds, period, horizon) = (&self.preds[..], self.period(), self.solver.horizon_bound(self.cfg.horizon));
+        let (preds, period, horizon) = (&self.preds[..], self.period(), self.pair_horizon());
         let i_span = if i_free { 0.0 } else { preds[i].wall_t.since(&now, period).min(horizon) };
         // the heights of grains riding the bottom and the top wall now (a riding i only)
         let ride_z = if i_free {
@@ -261,7 +259,7 @@ impl<S: Solver> System<S> {
         if self.n_lean > 0 && (matches!(mi, Mode::Lean(_)) || matches!(mj, Mode::Lean(_))) {
             let (end_i, end_j) = (self.preds[i].wall_t, self.preds[j].wall_t);
             let end = if earlier(end_i, end_j) { end_i } else { end_j };
-            let window = end.since(&now, self.period()).min(self.solver.horizon_bound(self.cfg.horizon)).max(0.0);
+            let window = end.since(&now, self.period()).min(self.pair_horizon()).max(0.0);
             return match self.lean_pair(i, j, shift, now, window) {
                 Search::Contact(s) if just_collided && s <= REGRAZE => Some((self.retouch(dv), true)),
                 Search::Contact(s) => Some((s, false)),
@@ -280,7 +278,7 @@ impl<S: Solver> System<S> {
                 let end = if earlier(end_f, end_r) { end_f } else { end_r };
                 // up to the free grain's next wall event (its impact, or where its flight's
                 // horizon, rounded up by its solver, ends): it is timed afresh there
-                let window = end.since(&now, self.period()).min(self.solver.horizon_bound(self.cfg.horizon));
+                let window = end.since(&now, self.period()).min(self.pair_horizon());
                 match free_riding(
                     &self.solver,
                     [sg * dr[0], sg * dr[1]],
@@ -306,6 +304,13 @@ impl<S: Solver> System<S> {
             return Some((self.retouch(dv), true));
         }
         Some((s, false))
+    }
+
+    /// The longest a pair with a free grain is timed for: a free grain's flight, searched one
+    /// horizon at a time, may run past `cfg.horizon` to where its solver stops at no cost.
+    #[inline(always)]
+    fn pair_horizon(&self) -> f64 {
+        self.solver.horizon_bound(self.cfg.horizon)
     }
 
     /// When the search of a pair that has just touched finds that contact again (within

@@ -166,10 +166,10 @@ pub const STALL_RATE: f64 = 1e8;
 pub struct Stall {
     /// time reached
     pub t: PhaseTime,
-    /// periods (time units) the `STALL_EVENTS` events before it advanced
+    /// periods (time units) the `STALL_EVENTS` events before it advanced, and the least they
+    /// had to ([`stall_span`])
     pub advanced: f64,
-    /// grains in the run
-    pub n: usize,
+    pub least: f64,
     /// grains in the diagnostic events (as the event's grain or its partner), with their number
     /// of events, most first (at most 8)
     pub grains: Vec<(u32, u64)>,
@@ -246,7 +246,7 @@ impl Stall {
              {}{touching}",
             self.t.periods(period),
             self.advanced,
-            stall_span(self.n),
+            self.least,
             c.events,
             kinds.join(", "),
             grains.join(", ")
@@ -288,12 +288,12 @@ pub struct System<S: Solver> {
     pub(super) free: Vec<bool>,
 }
 
-#[inline(always)]
 /// The least time (periods) `STALL_EVENTS` events of `n` grains must advance.
 pub fn stall_span(n: usize) -> f64 {
     STALL_SPAN.max(STALL_EVENTS as f64 / (n.max(1) as f64 * STALL_RATE))
 }
 
+#[inline(always)]
 pub(super) fn earlier(a: PhaseTime, b: PhaseTime) -> bool {
     a.n < b.n || (a.n == b.n && a.tau < b.tau)
 }
@@ -603,16 +603,15 @@ impl<S: Solver> System<S> {
             }
             let advanced = self.now.since(&t0, self.period());
             if k == STALL_EVENTS && advanced < least * unit {
-                let mut stall = self.diagnose_stall();
-                stall.advanced = advanced / unit;
-                return Err(Box::new(stall));
+                return Err(Box::new(self.diagnose_stall(advanced / unit, least)));
             }
         }
         Ok(taken)
     }
 
-    /// The next 10⁴ events of a stalled run, by grain and kind.
-    fn diagnose_stall(&mut self) -> Stall {
+    /// The next 10⁴ events of a stalled run, by grain and kind; the run's last `STALL_EVENTS`
+    /// events advanced it by `advanced` periods, under the `least` required.
+    fn diagnose_stall(&mut self, advanced: f64, least: f64) -> Stall {
         let c0 = self.counts;
         let mut per: std::collections::HashMap<u32, u64> = std::collections::HashMap::new();
         for _ in 0..10_000 {
@@ -631,7 +630,7 @@ impl<S: Solver> System<S> {
         grains.truncate(8);
         let counts = self.counts.since(&c0);
         let contacts = self.touching(&grains.iter().map(|g| g.0 as usize).collect::<Vec<_>>(), self.now);
-        Stall { t: self.now, advanced: 0.0, n: self.n(), grains, counts, contacts }
+        Stall { t: self.now, advanced, least, grains, counts, contacts }
     }
 
     /// Pairs in contact at `t` (centres within 1 + 1e-9 σ) with at least one grain of `of`,

@@ -656,7 +656,6 @@ impl Solver for SineSolver {
         // −g − Aα″ with α″ = −ω² cos ωτ
         -self.col.g + self.aw2 * self.phase_cached(tau, cache).cos
     }
-    #[inline(always)]
     /// At most one period past `span`: the first window ends within T + (its start's offset
     /// into the period), then whole periods and at most one more window follow.
     fn horizon_bound(&self, span: f64) -> f64 {
@@ -667,6 +666,7 @@ impl Solver for SineSolver {
         }
     }
 
+    #[inline(always)]
     fn horizon_from(&self, st: &VState, span: f64) -> f64 {
         if !span.is_finite() || self.static_walls() {
             return span;

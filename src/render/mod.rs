@@ -14,7 +14,7 @@ pub use categorical::{
     Category, NO_DATA,
 };
 pub use heatmap::{heatmap, heatmap_flagged};
-pub use top_view::{animated_top_view, top_view, Frame};
+pub use top_view::{animated_top_view, top_view, Frame, MAX_SIDE as MAX_TOP_VIEW_SIDE};
 pub use xy::{xy_panels, xy_plot, Series, Style, XyPanel};
 
 use crate::error::{Error, Result};

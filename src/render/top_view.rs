@@ -24,9 +24,12 @@ fn frame_scale(lx: f64, ly: f64) -> f64 {
     (900.0 / lx.max(ly)).clamp(4.0, 20.0).min(4000.0 / lx.max(ly)).max(0.5)
 }
 
+/// Longest box side (σ) drawn: to scale, at least 0.5 px per σ.
+pub const MAX_SIDE: f64 = 1e4;
+
 fn check_box(lx: f64, ly: f64) -> Result<()> {
     for (name, v) in [("lx", lx), ("ly", ly)] {
-        if !(v.is_finite() && v > 0.0 && v <= 1e4) {
+        if !(v.is_finite() && v > 0.0 && v <= MAX_SIDE) {
             return Err(Error::range(name, v, "(0, 10000] σ"));
         }
     }
