@@ -221,11 +221,11 @@ press_speed = 0.0
 }
 
 /// A grain pressed onto an elastic wall (r_n = 1: no settling, and no chatter sum) by a free
-/// neighbour bounces ever faster: its time creeps on by 1.6·10⁻⁹ T per 10⁶ events, which the
-/// least advance of 10⁻⁹ T let through for ever. At more than 10⁸ events per grain and period
-/// the run stops with a stall naming the grain, within a few 10⁶ events.
+/// neighbour bounces ever faster, creeping by 1.6·10⁻⁹ T per 10⁶ events. The series converges:
+/// its rebounds fall below 10⁻⁹ √(gσ), where the grain rests on its wall (the wall-rest rule),
+/// and the run goes on at a few 10³ events per grain and period.
 #[test]
-fn a_creeping_zeno_series_is_a_stall() {
+fn a_grain_pressed_onto_an_elastic_wall_comes_to_rest() {
     let text = r#"
 [box]
 lx = 20.0
@@ -270,15 +270,132 @@ settle_speed = 1.0
     with_solver!(st.solver, s => {
         let period = s.period();
         let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
-        let end = PhaseTime { n: 4, tau: 0.0 };
-        let stall = sys.run_checked(end, 5_000_000).expect_err("the series creeps");
+        // the series stalled the run at 1.0034573 T
+        let end = PhaseTime::from_time(1.05 * period, period);
+        sys.run_checked(PhaseTime::from_time(1.003 * period, period), 5_000_000).expect("no stall");
+        sys.wall_log = Some(Vec::new());
+        // the rule's speed at the strongest field (g = 1)
+        let slow = shallowbox::edmd::lean::LEAN_SPEED * sys.solver.accel_bound().sqrt();
+        let mut rested = false;
+        while sys.run_checked(end, 1).expect("no stall") == 1 {
+            for h in sys.wall_log.as_mut().unwrap().drain(..) {
+                // the series' end: grain 52 rests on its wall, with no settling (r_n = 1)
+                if h.grain == 52 && !h.settled && h.u_out.abs() < slow {
+                    assert_eq!(sys.grains[52].mode, shallowbox::edmd::state::Mode::Ride(h.side));
+                    rested = true;
+                }
+            }
+            assert!(sys.counts.events < 3_000_000, "stuck at {} T", sys.now.periods(period));
+        }
+        println!("{:?}", sys.counts);
+        assert!(rested, "grain 52 did not come to rest");
+        assert!(sys.now.periods(period) > 1.04, "{}", sys.now.periods(period));
+    });
+}
+
+/// A grain that hops at round-off height on an elastic floor (r_n = 1, u = 10⁻¹⁰ √(gσ), no
+/// pair contact, so no rule ends it) makes 5·10⁹ impacts per unit time: simulated time still
+/// advances, but at over 10⁸ events per grain and time unit the run stops with a stall naming
+/// the grain, after 10⁶ events.
+#[test]
+fn a_run_at_over_1e8_events_per_grain_and_period_is_a_stall() {
+    let sc = scene("sine", "amp = 0.0\nomega = 6.283185307179586", 1, 1.0, 0.0);
+    let mut st = start(&sc).unwrap();
+    let d = 0.5 * (sc.bx.height - 1.0);
+    st.r[0][2] = -d;
+    st.v[0] = [0.0, 0.0, 1e-10];
+    with_solver!(st.solver, s => {
+        let period = s.period();
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        let stall = sys.run_checked(PhaseTime { n: 1, tau: 0.0 }, 5_000_000).expect_err("the hops stall the run");
         let msg = stall.describe(period);
         println!("{msg}");
-        let t = stall.t.periods(period);
-        assert!((t - 1.0034573).abs() < 1e-6, "stalled at {t} T");
-        // caught by the rate, not by the least advance
-        assert!(stall.advanced > shallowbox::edmd::STALL_SPAN && stall.advanced < 1e-8, "{}", stall.advanced);
-        assert_eq!(stall.grains[0].0, 52, "{msg}");
-        assert!(sys.counts.events < 4_000_000);
+        // caught by the rate, not by the least advance: 10⁶ hops of 2·10⁻¹⁰ each
+        assert!((stall.advanced - 2e-4).abs() < 1e-6, "{}", stall.advanced);
+        assert!(stall.advanced > shallowbox::edmd::STALL_SPAN && stall.advanced < stall.least, "{msg}");
+        assert_eq!(stall.grains[0].0, 0, "{msg}");
+        assert!(sys.counts.events < 1_100_000);
+    });
+}
+
+/// Wall rest: a grain with pair contacts that meets an elastic wall (r_n = 1) pushing it, at a
+/// normal speed within round-off of zero, rests on it. Before the rule its rebound of
+/// 1.4·10⁻¹⁷ met the wall again at once, for ever (a stall at t = 3.396 T). The rule changes
+/// only the normal speed, by under 10⁻⁹ √(gσ) (energy ≤ ½·10⁻¹⁸ gσ): the tangential velocity
+/// and spin are those of the ordinary rough rebound, and the grain then rides at the wall's
+/// velocity.
+#[test]
+fn a_grain_at_rest_on_an_elastic_wall_rides_it() {
+    let text = r#"
+[box]
+lx = 8.0
+ly = 4.65
+height = 1.9
+[drive]
+profile = "sine"
+omega = 5.0
+gamma = 0.9
+[grains]
+n = 64
+seed = 202
+init_speed = 1.0
+init_spin = 0.0
+[grain_grain]
+rn = 0.05
+rt = -1.0
+mu_s = 1.0
+mu_d = 0.6
+[grain_wall]
+rn = 1.0
+rt = 0.91
+mu_s = 1.0
+mu_d = 0.6
+[run]
+periods = 4.0
+warmup = 0.0
+samples_per_period = 1
+snapshot_every = 0
+xyz_every = 0
+checkpoint_every = 0
+strip_width = 1.0
+tc = 1e-05
+tc_walls = true
+v0 = 0.1
+chatter_window = 1e-09
+"#;
+    use shallowbox::edmd::state::Mode;
+    let sc = Scene::from_toml(text, "test").unwrap();
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let period = s.period();
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        // the rule's speed at the strongest field (g = 1)
+        let slow = shallowbox::edmd::lean::LEAN_SPEED * sys.solver.accel_bound().sqrt();
+        sys.wall_log = Some(Vec::new());
+        let end = PhaseTime { n: 4, tau: 0.0 };
+        let mut rests = 0;
+        loop {
+            let done = sys.run_checked(end, 1).expect("no stall");
+            for h in sys.wall_log.as_mut().unwrap().drain(..) {
+                if h.settled || h.u_out.abs() >= slow {
+                    continue;
+                }
+                // a rebound at round-off speed: the grain now rides that wall
+                let g = &sys.grains[h.grain as usize];
+                assert_eq!(g.mode, Mode::Ride(h.side), "grain {} after u_in = {:e}", h.grain, h.u_in);
+                assert_eq!([g.v[0], g.v[1]], h.vh_out);
+                assert_eq!(g.w, h.w_out);
+                assert!(h.u_in.abs() < slow && h.u_in * h.side.normal() < 0.0, "{h:?}");
+                rests += 1;
+            }
+            if done == 0 {
+                break;
+            }
+            assert!(sys.counts.events < 1_000_000, "stuck at {} T", sys.now.periods(period));
+        }
+        println!("{:?}; {rests} wall rests", sys.counts);
+        assert!(sys.now.periods(period) > 3.99, "ended at {} T", sys.now.periods(period));
+        assert!(rests > 0, "the scene no longer reaches a wall rest");
+        assert!(sys.counts.max_overlap < 1e-10);
     });
 }

@@ -9,6 +9,7 @@
 //! | wall impact (`collide_wall`) | a free grain meets a wall | horizontal momentum with smooth walls; the wall takes the rest |
 //! | chatter → riding (`plan_stick`) | the rebound series ends within `chatter_window` | the exact limit of the series (vertical only) |
 //! | wall settling (`settle_speed`) | a grain with a pair contact meets a pushing wall slower than u_s·√(max(1, \|y″\|/g)) | plastic impact: only the wall's impulse (vertical, plus friction) |
+//! | wall rest | a grain with a pair contact rebounds off a pushing wall slower than 10⁻⁹ √(gσ) (scaled as u_s) and no chatter series ends there (r_n = 1, or r(v_n) → 1) | everything but that normal speed (energy within ½·10⁻¹⁸ gσ); it rides from the impact |
 //! | riding pair | two riding grains touch | horizontal momentum (impulse in the plane; the walls take the vertical part); energy falls |
 //! | enduring contact (`lean`, with `press_speed = 0`) | a free grain pressed into a riding one by the field meets it at zero normal speed (below 10⁻⁹ √(gσ)) | horizontal momentum exactly (the pair's centre of mass moves uniformly in the plane); energy in a static field; the rider's wall takes the vertical part; the start (the series' end, and the plastic stop of a grain sliding on the rider into its own wall) only loses energy |
 //! | end of an enduring contact | an N_i vanishes, a grain reaches its own wall, or a grain from outside meets a member | nothing changes (positions and velocities continue; at its wall an ordinary impact follows; the others lean on) |
@@ -133,8 +134,20 @@ impl<S: Solver> System<S> {
         }
         // with u_out = 0 (settling) plan_stick rides from `t` on and leaves where the wall stops
         // pushing (`Solver::release_after`)
-        let plan =
+        let mut plan =
             if kick == 0.0 { plan_stick(&self.solver, gw.rn, self.cfg.chatter_window, &vs, side, u_out) } else { None };
+        if plan.is_none()
+            && kick == 0.0
+            && self.grains[i].contact
+            && u_out.abs() < LEAN_SPEED * self.field_scale(ws.piece, t.tau)
+        {
+            // wall rest: a rebound at round-off speed (reached through pair contacts) off a
+            // wall that pushes. Its next impact would come at once, and with r_n = 1 (or
+            // r(v_n) → 1) the series never ends. The grain rests on the wall, as at the end of
+            // a chatter series; the speed dropped is below 10⁻⁹ √(gσ), an energy of at most
+            // ½·10⁻¹⁸ gσ. A lone grain never has `contact`, so the single-grain map is untouched
+            plan = plan_stick(&self.solver, gw.rn, self.cfg.chatter_window, &vs, side, 0.0);
+        }
         match plan {
             Some(plan) => {
                 self.counts.ride += 1;

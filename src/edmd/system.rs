@@ -156,8 +156,9 @@ pub struct WallHit {
 pub const STALL_EVENTS: u64 = 1_000_000;
 pub const STALL_SPAN: f64 = 1e-9;
 /// Events per grain and period (time unit) above which a run counts as stalled even though
-/// its time still creeps on: a Zeno series that no rule sums (say a grain pressed onto an
-/// elastic wall, bouncing ever faster) takes 10¹⁴ and more; the densest clusters run take
+/// its time still creeps on: a series that no rule sums (say a lone grain hopping on an
+/// elastic floor at 10⁻¹⁰ √(gσ), 5·10⁹ impacts per unit time) takes far more; the densest
+/// clusters run take
 /// 10³–10⁴ on average, so at this rate a period would take 10⁴–10⁵ times theirs.
 pub const STALL_RATE: f64 = 1e8;
 
