@@ -399,3 +399,72 @@ chatter_window = 1e-09
         assert!(sys.counts.max_overlap < 1e-10);
     });
 }
+
+/// A free grain sliding over a rider (`press_speed = 0`) reaches the point where its normal
+/// force vanishes and touches the rider at zero normal speed: a graze, which changes nothing.
+/// Taken as a collision (TC-elastic here) it freed the rider for an impulse of 10⁻¹⁷, its wall
+/// put it back at once, and the pair met again at the same instant, for ever (a stall at
+/// t = 1.862 T). Frictionless grains and walls: every rule conserves horizontal momentum, and
+/// no pair may overlap (checked every 0.01 T).
+#[test]
+fn a_grain_leaving_its_rider_at_zero_normal_speed_grazes_it() {
+    let text = r#"
+[box]
+lx = 20.0
+ly = 6.0
+height = 1.5
+[drive]
+profile = "sine"
+omega = 35.0
+gamma = 0.9
+[grains]
+n = 132
+seed = 409
+init_speed = 1.0
+init_spin = 0.0
+[grain_grain]
+rn = 0.2
+rt = 0.91
+mu_s = 0.0
+mu_d = 0.0
+[grain_wall]
+rn = 0.05
+rt = 0.0
+mu_s = 0.0
+mu_d = 0.0
+[run]
+periods = 4.0
+warmup = 0.0
+samples_per_period = 1
+snapshot_every = 0
+xyz_every = 0
+checkpoint_every = 0
+strip_width = 1.0
+tc = 1e-07
+v0 = 0.0
+chatter_window = 1e-09
+press_speed = 0.0
+"#;
+    let sc = Scene::from_toml(text, "test").unwrap();
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let period = s.period();
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        let momentum = |sys: &System<_>, t| {
+            sys.snapshot(t).iter().fold([0.0f64; 2], |p, (_, v, _)| [p[0] + v[0], p[1] + v[1]])
+        };
+        let p0 = momentum(&sys, sys.now);
+        let speed: f64 = st.v.iter().map(|v| v[0].abs() + v[1].abs()).sum();
+        let mut worst = 0.0f64;
+        for k in 1..=400 {
+            let t = PhaseTime::from_time(0.01 * k as f64 * period, period);
+            sys.run_checked(t, 10_000_000).expect("no stall");
+            worst = worst.max(sys.max_overlap_at(t));
+            let p = momentum(&sys, t);
+            assert!((p[0] - p0[0]).abs() < 1e-12 * speed && (p[1] - p0[1]).abs() < 1e-12 * speed, "{p:?} against {p0:?} at {} T", t.periods(period));
+        }
+        println!("{:?}; worst overlap {worst:e}", sys.counts);
+        assert!(sys.counts.lean > 100 && sys.counts.pair_graze > 0, "the scene no longer reaches the graze");
+        assert!(worst < 1e-10 && sys.counts.max_overlap < 1e-10, "{worst:e}");
+    });
+}

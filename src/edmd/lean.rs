@@ -473,7 +473,12 @@ pub const LEAN_SPEED: f64 = 1e-9;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Leaning {
     Started,
+    /// the field does not press the new grain into R (its normal force would not be positive,
+    /// or R's recoil from a wall stop takes R away from it): it is leaving R; nothing changed
     NotPressed,
+    /// no enduring contact could be set up (more than `MAX_LEANERS` grains on R, a grain not
+    /// on R's far side, or a track too short to integrate); nothing changed
+    Declined,
     Network,
 }
 
@@ -534,7 +539,8 @@ impl<S: Solver> System<S> {
     /// Free grains `fs` (the last one new, the others just freed from leaning on R) meet grain
     /// `r` riding `side` at normal speeds below `LEAN_SPEED` while the field presses them in:
     /// start their enduring contact at `t` (all synced to `t`). `NotPressed` (nothing changed)
-    /// if the field does not press them all into R; `Network` (all left touching R at zero
+    /// if the field does not press the new grain into R; `Declined` (nothing changed) if the
+    /// contact cannot be set up for another reason; `Network` (all left touching R at zero
     /// normal speed, free, R riding) if one of them or R is pressed at once into a grain outside
     /// the contact, a network that one rider's contact cannot stand for.
     /// `exclude`: a grain R has just touched (a grain that let go of it), not met again at once.
@@ -550,7 +556,7 @@ impl<S: Solver> System<S> {
     ) -> Leaning {
         let k = fs.len();
         if k == 0 || k > MAX_LEANERS {
-            return Leaning::NotPressed;
+            return Leaning::Declined;
         }
         let gr = self.grains[r];
         let sn = sn_of(side);
@@ -577,7 +583,7 @@ impl<S: Solver> System<S> {
         // that has just met R, must lean)
         let (rho, drho, vfs, vr, raw, k) = loop {
             match self.lean_velocities(&all, r, side) {
-                None => return Leaning::NotPressed,
+                None => return Leaning::Declined,
                 Some((rho, drho, vfs, vr, raw, off)) => {
                     let k = all.len();
                     let q = rel(k, rho, drho, sn, self.solver.rel_accel(piece, t.tau));
@@ -615,7 +621,7 @@ impl<S: Solver> System<S> {
         let start = LeanStart { r: r as u32, side, k, f, t0: t, c0, p, off_r: [0.0; 2], off_f, rho, drho, h, span };
         let lean = Lean::integrate(&self.solver, &start, d);
         if lean.nodes.len() < 2 {
-            return Leaning::NotPressed;
+            return Leaning::Declined;
         }
         let te = after(t, lean.len(), self.period());
         self.n_lean += 1;

@@ -5,7 +5,7 @@
 //! | pair collision (`collide_pair`) | two grains touch approaching | pair momentum, angular momentum about the contact; energy falls (COLLISIONS.md) |
 //! | TC model (`tc`, `tc_walls`) | either grain collided within t_c (pair collisions; wall impacts too with `tc_walls`) | as a pair collision, elastic and smooth: energy too |
 //! | restitution r(v_n) (`v0`) | a pair impact slower than v₀, or a wall impact of a grain with a pair contact since its last real hop | as the collision it modifies (r ∈ [r_n, 1]: energy never rises) |
-//! | graze | a predicted contact is found receding | nothing changes |
+//! | graze | a predicted contact is found receding, or (`press_speed = 0`) a free grain touches a riding one at zero normal speed (below 10⁻⁹ √(gσ)) where the field no longer presses it in | nothing changes |
 //! | wall impact (`collide_wall`) | a free grain meets a wall | horizontal momentum with smooth walls; the wall takes the rest |
 //! | chatter → riding (`plan_stick`) | the rebound series ends within `chatter_window` | the exact limit of the series (vertical only) |
 //! | wall settling (`settle_speed`) | a grain with a pair contact meets a pushing wall slower than u_s·√(max(1, \|y″\|/g)) | plastic impact: only the wall's impulse (vertical, plus friction) |
@@ -427,7 +427,16 @@ impl<S: Solver> System<S> {
                     self.grains[f].pressed = false;
                     return Some(());
                 }
-                Leaning::NotPressed => {}
+                Leaning::NotPressed => {
+                    // a contact at zero normal speed that the field does not press: F is
+                    // leaving R (its normal force has vanished), a graze. A collision here
+                    // would only free R, which its wall puts back at once, in a zero-time loop
+                    self.counts.pair_graze += 1;
+                    self.predict(f, t, Scan::All, r as u32);
+                    self.predict(r, t, Scan::All, f as u32);
+                    return Some(());
+                }
+                Leaning::Declined => {}
                 Leaning::Network => {
                     network = true;
                     vs = NETWORK_PRESS * scale;
