@@ -115,6 +115,19 @@ pub fn final_path(path: &Path) -> PathBuf {
     p
 }
 
+/// [`final_path`] of an output about to be written: where it is a link (dangling, perhaps into
+/// a directory not made yet), the target's directory is made, as a command makes the directory
+/// of a plain output path.
+pub fn final_file(path: &Path) -> Result<PathBuf> {
+    let p = final_path(path);
+    if p != path {
+        if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            make_dir(dir)?;
+        }
+    }
+    Ok(p)
+}
+
 /// Check an output prefix and the files named after it (`files`), before any work.
 pub fn check_prefix(field: &str, prefix: &Path, files: &[PathBuf]) -> Result<()> {
     if prefix.as_os_str().is_empty() {
@@ -163,7 +176,7 @@ impl Sink {
                 Ok(Sink::Stream { w: BufWriter::with_capacity(1 << 16, f), path: p.to_path_buf() })
             }
             Target::File => {
-                let p = final_path(p);
+                let p = final_file(p)?;
                 let tmp = partial_path(&p);
                 let f = File::create(&tmp).map_err(|e| Error::io(tmp.display(), e))?;
                 Ok(Sink::File { w: Some(BufWriter::with_capacity(1 << 16, f)), tmp, path: p })
@@ -344,7 +357,7 @@ pub fn write_atomic_staged(
         let mut w = BufWriter::with_capacity(1 << 16, f);
         return write(&mut w).and_then(|_| w.flush()).map_err(|e| write_error(path.display(), e));
     }
-    let path = final_path(path);
+    let path = final_file(path)?;
     let tmp = stage(&path);
     let written = File::create(&tmp).and_then(|f| {
         let mut w = BufWriter::with_capacity(1 << 16, f);
@@ -362,7 +375,9 @@ pub fn write_atomic_staged(
 /// bytes into the stream; `tmp` is gone afterwards either way.
 pub fn commit(tmp: &Path, path: &Path) -> Result<()> {
     let r = match check_target("output", path) {
-        Ok(Target::File) => std::fs::rename(tmp, final_path(path)).map_err(|e| Error::io(path.display(), e)),
+        Ok(Target::File) => {
+            final_file(path).and_then(|p| std::fs::rename(tmp, p).map_err(|e| Error::io(path.display(), e)))
+        }
         Ok(Target::Stream) => (|| {
             let mut src = File::open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
             let mut dst =

@@ -1064,6 +1064,14 @@ fn merge_out_follows_links_and_streams_into_fifos_and_devices() {
     ok(&merge("lk/dangling", &[]));
     assert!(is_link(&t.path("lk/dangling")));
     assert_eq!(std::fs::read_to_string(t.path("lk/new.csv")).unwrap(), want);
+    // one into directories not made yet: they are made, as for a plain path
+    symlink("sub/dir/new.csv", t.path("lk/deep")).unwrap();
+    ok(&merge("lk/deep", &[]));
+    assert!(is_link(&t.path("lk/deep")));
+    assert_eq!(std::fs::read_to_string(t.path("lk/sub/dir/new.csv")).unwrap(), want);
+    std::fs::remove_dir_all(t.path("lk/sub")).unwrap();
+    std::fs::remove_file(t.path("lk/deep")).unwrap();
+    std::fs::remove_file(t.path("lk/deep.timing.csv")).unwrap();
     // a FIFO gets the CSV and stays a FIFO; a stream has no timing sidecar
     let fifo = t.path("lk/fifo");
     assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
@@ -1128,6 +1136,12 @@ fn a_sweep_out_that_is_a_stream_is_refused_and_a_dangling_link_followed() {
     let o = run_in(&t.0, &["sweep", s, "--quiet", "--out", "lk/dangling.csv"], Duration::from_secs(60));
     assert!(String::from_utf8_lossy(&o.stderr).contains("is complete"), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read_to_string(t.path("lk/real.csv")).unwrap(), csv);
+    // a dangling link into directories not made yet: they are made, as for a plain path
+    symlink("sub/dir/real.csv", t.path("lk/deep.csv")).unwrap();
+    let o = run_in(&t.0, &["sweep", s, "--quiet", "--out", "lk/deep.csv"], Duration::from_secs(60));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(is_link(&t.path("lk/deep.csv")));
+    assert_eq!(std::fs::read_to_string(t.path("lk/sub/dir/real.csv")).unwrap(), csv);
 }
 
 /// A missing required argument is named on the one error line.

@@ -375,7 +375,7 @@ fn finalise(tmp: &Path, rows: &BTreeMap<u64, (u64, u32)>, csv: &Path, timing: &P
     use std::os::unix::fs::FileExt;
     let src = File::open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
     // a link stays a link: the file it points to is replaced (created, where it dangles)
-    let (csv, timing) = (&crate::output::final_path(csv), &crate::output::final_path(timing));
+    let (csv, timing) = (&crate::output::final_file(csv)?, &crate::output::final_file(timing)?);
     let open = |p: &Path| -> Result<(PathBuf, BufWriter<File>)> {
         let t = crate::output::final_tmp_path(p);
         let f = File::create(&t).map_err(|e| Error::io(t.display(), e))?;
