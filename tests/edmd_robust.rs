@@ -222,7 +222,7 @@ press_speed = 0.0
 
 /// A grain pressed onto an elastic wall (r_n = 1: no settling, and no chatter sum) by a free
 /// neighbour bounces ever faster, creeping by 1.6·10⁻⁹ T per 10⁶ events. The series converges:
-/// its rebounds fall below 10⁻⁹ √(gσ), where the grain rests on its wall (the wall-rest rule),
+/// its rebounds fall below 10⁻⁸ √(gσ), where the grain rests on its wall (the wall-rest rule),
 /// and the run goes on at a few 10³ events per grain and period.
 #[test]
 fn a_grain_pressed_onto_an_elastic_wall_comes_to_rest() {
@@ -275,7 +275,7 @@ settle_speed = 1.0
         sys.run_checked(PhaseTime::from_time(1.003 * period, period), 5_000_000).expect("no stall");
         sys.wall_log = Some(Vec::new());
         // the rule's speed at the strongest field (g = 1)
-        let slow = shallowbox::edmd::lean::LEAN_SPEED * sys.solver.accel_bound().sqrt();
+        let slow = shallowbox::edmd::rules::REST_SPEED * sys.solver.accel_bound().sqrt();
         let mut rested = false;
         while sys.run_checked(end, 1).expect("no stall") == 1 {
             for h in sys.wall_log.as_mut().unwrap().drain(..) {
@@ -321,8 +321,8 @@ fn a_run_at_over_1e8_events_per_grain_and_period_is_a_stall() {
 /// Wall rest: a grain with pair contacts that meets an elastic wall (r_n = 1) pushing it, at a
 /// normal speed within round-off of zero, rests on it. Before the rule its rebound of
 /// 1.4·10⁻¹⁷ met the wall again at once, for ever (a stall at t = 3.396 T). The rule changes
-/// only the normal speed, by under 10⁻⁹ √(gσ) (energy ≤ ½·10⁻¹⁸ gσ): the tangential velocity
-/// and spin are those of the ordinary rough rebound, and the grain then rides at the wall's
+/// only the normal speed, by under 10⁻⁸ √(gσ) per √g of field: the tangential velocity and
+/// spin are those of the ordinary rough rebound, and the grain then rides at the wall's
 /// velocity.
 #[test]
 fn a_grain_at_rest_on_an_elastic_wall_rides_it() {
@@ -370,7 +370,7 @@ chatter_window = 1e-09
         let period = s.period();
         let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
         // the rule's speed at the strongest field (g = 1)
-        let slow = shallowbox::edmd::lean::LEAN_SPEED * sys.solver.accel_bound().sqrt();
+        let slow = shallowbox::edmd::rules::REST_SPEED * sys.solver.accel_bound().sqrt();
         sys.wall_log = Some(Vec::new());
         let end = PhaseTime { n: 4, tau: 0.0 };
         let mut rests = 0;
@@ -466,5 +466,114 @@ press_speed = 0.0
         println!("{:?}; worst overlap {worst:e}", sys.counts);
         assert!(sys.counts.lean > 100 && sys.counts.pair_graze > 0, "the scene no longer reaches the graze");
         assert!(worst < 1e-10 && sys.counts.max_overlap < 1e-10, "{worst:e}");
+    });
+}
+
+/// Two free grains leave one rider at zero normal speed at once (`press_speed = 0`, Γ = 100):
+/// each graze re-timed the rider against the other grain, still touching, at once, and the two
+/// grazes alternated for ever (a stall at t = 1.655 T). A pair that touches at zero normal speed
+/// and is leaving (the field does not press it in) is timed again a little later, whichever
+/// grain's search finds it. Frictionless grains and walls: horizontal momentum is kept.
+#[test]
+fn two_grains_leaving_one_rider_at_zero_normal_speed_both_part() {
+    let text = r#"
+[box]
+lx = 20.0
+ly = 6.0
+height = 1.95
+[drive]
+profile = "parabolic"
+beta = 0.01
+omega = 20.0
+gamma = 100.0
+[grains]
+n = 216
+seed = 632
+init_speed = 1.0
+init_spin = 0.0
+[grain_grain]
+rn = 0.05
+rt = 1.0
+mu_s = 0.0
+mu_d = 0.0
+[grain_wall]
+rn = 0.5
+rt = 0.0
+mu_s = 0.0
+mu_d = 0.0
+[run]
+periods = 2.0
+warmup = 0.0
+samples_per_period = 1
+snapshot_every = 0
+xyz_every = 0
+checkpoint_every = 0
+strip_width = 1.0
+tc = 1e-07
+v0 = 0.0
+chatter_window = 1e-09
+press_speed = 0.0
+settle_speed = 0.1
+"#;
+    let sc = Scene::from_toml(text, "test").unwrap();
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let period = s.period();
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        let momentum = |sys: &System<_>, t| {
+            sys.snapshot(t).iter().fold([0.0f64; 2], |p, (_, v, _)| [p[0] + v[0], p[1] + v[1]])
+        };
+        let p0 = momentum(&sys, sys.now);
+        let speed: f64 = st.v.iter().map(|v| v[0].abs() + v[1].abs()).sum();
+        for k in 1..=17 {
+            let t = PhaseTime::from_time(0.1 * k as f64 * period, period);
+            sys.run_checked(t, 10_000_000).expect("no stall");
+            let p = momentum(&sys, t);
+            assert!((p[0] - p0[0]).abs() < 1e-12 * speed && (p[1] - p0[1]).abs() < 1e-12 * speed, "{p:?} against {p0:?}");
+            assert!(sys.max_overlap_at(t) < 1e-10, "{}", sys.max_overlap_at(t));
+        }
+        println!("{:?}", sys.counts);
+        assert!(sys.counts.lean > 100 && sys.counts.pair_graze > 0);
+        assert!(sys.counts.max_overlap < 1e-10);
+    });
+}
+
+/// One grain that hops at round-off height on an elastic floor (u = 10⁻¹⁰ √(gσ), 5·10⁹
+/// impacts per period) among 100 that run: the run as a whole stays under 10⁸ events per grain
+/// and period, but a probe of the next 10⁴ events finds one grain taking nearly all of them, far
+/// faster than that, and the run stops with a stall naming it.
+#[test]
+fn one_grain_spinning_among_many_is_a_stall() {
+    let sc = scene("sine", "amp = 0.0\nomega = 6.283185307179586", 100, 1.0, 0.0);
+    let mut st = start(&sc).unwrap();
+    let d = 0.5 * (sc.bx.height - 1.0);
+    // the grain with the most room around it in the plane
+    let room = |i: usize| {
+        (0..st.r.len())
+            .filter(|&j| j != i)
+            .map(|j| {
+                let dx = shallowbox::edmd::cells::min_image(st.r[i][0] - st.r[j][0], sc.bx.lx);
+                let dy = shallowbox::edmd::cells::min_image(st.r[i][1] - st.r[j][1], sc.bx.ly);
+                dx * dx + dy * dy
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let g = (0..st.r.len()).max_by(|&a, &b| room(a).total_cmp(&room(b))).unwrap();
+    assert!(room(g) > 1.0);
+    st.r[g][2] = -d;
+    st.v[g] = [0.0, 0.0, 1e-10];
+    with_solver!(st.solver, s => {
+        let period = s.period();
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        let stall = sys.run_checked(PhaseTime { n: 10, tau: 0.0 }, 5_000_000).expect_err("the hops stall the run");
+        let msg = stall.describe(period);
+        println!("{msg}");
+        // the hopper (the system numbers grains in its own order)
+        let k = stall.spinning.expect("one grain spins").0 as usize;
+        assert!((sys.grains[k].r[2] + d).abs() < 1e-15 && sys.grains[k].v[2].abs() <= 1e-10, "{msg}");
+        assert!(msg.starts_with(&format!("grain {k} spins at t = ")), "{msg}");
+        // the whole run was within the rate: 10⁶ events took longer than 10⁶/(100·10⁸) T
+        assert!(sys.now.periods(period) > shallowbox::edmd::stall_span(100), "{msg}");
+        assert!(sys.counts.events < 1_100_000);
     });
 }

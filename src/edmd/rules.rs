@@ -9,7 +9,7 @@
 //! | wall impact (`collide_wall`) | a free grain meets a wall | horizontal momentum with smooth walls; the wall takes the rest |
 //! | chatter → riding (`plan_stick`) | the rebound series ends within `chatter_window` | the exact limit of the series (vertical only) |
 //! | wall settling (`settle_speed`) | a grain with a pair contact meets a pushing wall slower than u_s·√(max(1, \|y″\|/g)) | plastic impact: only the wall's impulse (vertical, plus friction) |
-//! | wall rest | a grain with a pair contact rebounds off a pushing wall slower than 10⁻⁹ √(gσ) (scaled as u_s) and no chatter series ends there (r_n = 1, or r(v_n) → 1) | everything but that normal speed (energy within ½·10⁻¹⁸ gσ); it rides from the impact |
+//! | wall rest (`REST_SPEED`) | a grain with a pair contact rebounds off a pushing wall slower than 10⁻⁸ √(gσ) (scaled as u_s: a hop below 5·10⁻¹⁷σ) and no chatter series ends there (r_n = 1, or r(v_n) → 1) | everything but that normal speed (energy within ½·10⁻¹⁶ gσ per g of field); it rides from the impact |
 //! | riding pair | two riding grains touch | horizontal momentum (impulse in the plane; the walls take the vertical part); energy falls |
 //! | enduring contact (`lean`, with `press_speed = 0`) | a free grain pressed into a riding one by the field meets it at zero normal speed (below 10⁻⁹ √(gσ)) | horizontal momentum exactly (the pair's centre of mass moves uniformly in the plane); energy in a static field; the rider's wall takes the vertical part; the start (the series' end, and the plastic stop of a grain sliding on the rider into its own wall) only loses energy |
 //! | end of an enduring contact | an N_i vanishes, a grain reaches its own wall, or a grain from outside meets a member | nothing changes (positions and velocities continue; at its wall an ordinary impact follows; the others lean on) |
@@ -30,6 +30,12 @@ use crate::kernel::{collide_pair, collide_wall, wall_rebound_1d, Material, Tange
 use crate::map::plan_stick;
 use crate::time::PhaseTime;
 use crate::wall::Side;
+
+/// Below this rebound speed (√(gσ) at 1 g, times √(|y″|/g)) off a wall that pushes, a grain
+/// with a pair contact rests on the wall (wall rest): its hop, of height u²/(2|y″|) ≤ 5·10⁻¹⁷σ,
+/// is below the round-off of a position in the gap. The energy dropped is ½u², at most
+/// ½·10⁻¹⁶ gσ per g of field.
+pub const REST_SPEED: f64 = 1e-8;
 
 /// What the wall settling rule makes of a slow wall impact (`System::settles`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -139,13 +145,13 @@ impl<S: Solver> System<S> {
         if plan.is_none()
             && kick == 0.0
             && self.grains[i].contact
-            && u_out.abs() < LEAN_SPEED * self.field_scale(ws.piece, t.tau)
+            && u_out.abs() < REST_SPEED * self.field_scale(ws.piece, t.tau)
         {
-            // wall rest: a rebound at round-off speed (reached through pair contacts) off a
-            // wall that pushes. Its next impact would come at once, and with r_n = 1 (or
-            // r(v_n) → 1) the series never ends. The grain rests on the wall, as at the end of
-            // a chatter series; the speed dropped is below 10⁻⁹ √(gσ), an energy of at most
-            // ½·10⁻¹⁸ gσ. A lone grain never has `contact`, so the single-grain map is untouched
+            // wall rest: a rebound (reached through pair contacts) off a wall that pushes, too
+            // slow for its hop to show in a position. With r_n = 1 (or r(v_n) → 1) the series
+            // never ends: 10⁹ and more impacts per period, or none apart at all. The grain
+            // rests on the wall, as at the end of a chatter series. A lone grain never has
+            // `contact`, so the single-grain map is untouched
             plan = plan_stick(&self.solver, gw.rn, self.cfg.chatter_window, &vs, side, 0.0);
         }
         match plan {
@@ -429,11 +435,13 @@ impl<S: Solver> System<S> {
                 }
                 Leaning::NotPressed => {
                     // a contact at zero normal speed that the field does not press: F is
-                    // leaving R (its normal force has vanished), a graze. A collision here
-                    // would only free R, which its wall puts back at once, in a zero-time loop
+                    // leaving R (its normal force has vanished). What is left of the approach
+                    // is stopped as by the valve at v_p = 0 (R recoils in the plane, its wall
+                    // takes the vertical part) and the two part on their own. A collision here
+                    // would free R for a vanishing impulse, its wall would put it back at once
+                    // and the pair would meet again at the same instant, for ever
                     self.counts.pair_graze += 1;
-                    self.predict(f, t, Scan::All, r as u32);
-                    self.predict(r, t, Scan::All, f as u32);
+                    self.stop_approach(f, r, nf, wn.min(0.0), 0.0, t);
                     return Some(());
                 }
                 Leaning::Declined => {}
@@ -455,8 +463,16 @@ impl<S: Solver> System<S> {
             self.wedge(f, r, nf, side, t);
             return Some(());
         }
-        // impulse J nf on f and −J nf on r, whose wall takes the vertical part: r recoils in
-        // the plane only, so the normal separation speed gains J(1 + |nf_h|²)
+        self.stop_approach(f, r, nf, wn, vs, t);
+        Some(())
+    }
+
+    /// Free grain `f` meets grain `r` riding its wall at normal speed `wn` (`nf` from r to f):
+    /// impulse J nf on f and −J nf on r, whose wall takes the vertical part, so that they part
+    /// at normal speed `vs`. r recoils in the plane only, so the normal separation speed gains
+    /// J(1 + |nf_h|²); horizontal momentum is kept, and r keeps riding.
+    fn stop_approach(&mut self, f: usize, r: usize, nf: V3, wn: f64, vs: f64, t: PhaseTime) {
+        let vf = V3::from(self.grains[f].v);
         let nh = V3::new(nf.x, nf.y, 0.0);
         let jmp = (vs - wn) / (1.0 + nh.norm_squared());
         let v2 = vf + jmp * nf;
@@ -473,7 +489,6 @@ impl<S: Solver> System<S> {
         self.defer_wall(f);
         self.predict(f, t, Scan::All, r as u32);
         self.predict(r, t, Scan::All, f as u32);
-        Some(())
     }
 
     /// Free grain `f` leans on riding grain `r` (with the grains that were leaning on `r` when

@@ -3,6 +3,7 @@
 //! the earliest of the three is its queue entry.
 use super::cells::NONE;
 use super::lanes::{precedes, Probe, LANES};
+use super::lean::LEAN_SPEED;
 use super::predict::{free_riding, linear, Search};
 use super::queue::Key;
 use super::state::{Mode, Next, WallKind, NEVER};
@@ -267,10 +268,12 @@ impl<S: Solver> System<S> {
                 _ => None,
             };
         }
+        let sg;
         let s = match (mi, mj) {
             (Mode::Free, Mode::Ride(side)) | (Mode::Ride(side), Mode::Free) => {
                 // F − R with F the free one
-                let (f, r, sg) = if mi == Mode::Free { (i, j, 1.0) } else { (j, i, -1.0) };
+                let (f, r);
+                (f, r, sg) = if mi == Mode::Free { (i, j, 1.0) } else { (j, i, -1.0) };
                 let (zf, vf) = if f == i { (ri[2], vi[2]) } else { (rj[2], vj[2]) };
                 // f's flight is computed (`predict` did it), not pending
                 debug_assert!(self.preds[f].wall_kind != WallKind::Pending);
@@ -300,10 +303,35 @@ impl<S: Solver> System<S> {
             // two free grains are timed in the lanes, two riders in the scan
             _ => unreachable!("pair_time is for a free and a riding grain"),
         }?;
-        if just_collided && s <= REGRAZE {
+        if s <= REGRAZE && (just_collided || self.leaving_rider(dr, dv, sg, now)) {
             return Some((self.retouch(dv), true));
         }
         Some((s, false))
+    }
+
+    /// With enduring contacts on (`press_speed = 0`): does a free grain F found touching a rider
+    /// R (`dr`, `dv`: i − j, `sg` = +1 if i is F) at zero normal speed (below `LEAN_SPEED`,
+    /// scaled) leave it, the field not pressing it in? Without a contact force F − R = q moves
+    /// with q·q″ = y″q_z, against −|q′|² on the sphere |q| = σ: F leaves where
+    /// y″q_z + |q′|² ≥ 0 (the normal force of its enduring contact would not be positive).
+    /// Such a pair, like one that has just let go, is timed again after `retouch`: its gap opens
+    /// at second order or slower, which a search from the contact cannot resolve, and met now it
+    /// would only graze again.
+    #[cold]
+    #[inline(never)]
+    fn leaving_rider(&self, dr: [f64; 3], dv: [f64; 3], sg: f64, now: PhaseTime) -> bool {
+        if !self.leaning() {
+            return false;
+        }
+        let norm = (dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2]).sqrt();
+        let wn = (dr[0] * dv[0] + dr[1] * dv[1] + dr[2] * dv[2]) / norm;
+        let piece = self.solver.piece_of(now.tau);
+        if !(wn.abs() < LEAN_SPEED * self.field_scale(piece, now.tau)) {
+            return false;
+        }
+        let qz = sg * dr[2] / norm;
+        let v2 = dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2];
+        self.solver.rel_accel(piece, now.tau) * qz + v2 >= 0.0
     }
 
     /// The longest a pair with a free grain is timed for: a free grain's flight, searched one

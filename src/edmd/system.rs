@@ -161,6 +161,9 @@ pub const STALL_SPAN: f64 = 1e-9;
 /// clusters run take
 /// 10³–10⁴ on average, so at this rate a period would take 10⁴–10⁵ times theirs.
 pub const STALL_RATE: f64 = 1e8;
+/// Events of the probe, taken where `STALL_EVENTS` events advance time by less than one grain
+/// at `STALL_RATE` would: does one grain take most of them, faster than `STALL_RATE`?
+pub const SPIN_PROBE: u64 = 10_000;
 
 /// Simulated time stopped advancing: what the next events were.
 #[derive(Debug, Clone, PartialEq)]
@@ -179,6 +182,10 @@ pub struct Stall {
     /// touching pairs among those grains at `t` (centres within 1 + 1e-9 σ): the grains, their
     /// modes and the normal relative speed (positive: separating)
     pub contacts: Vec<StallContact>,
+    /// one grain spinning alone, where the whole run's rate is within bounds: that grain and
+    /// its share of `SPIN_PROBE` events, which advanced time by `advanced` (`least`: the least
+    /// its events had to take at `STALL_RATE`)
+    pub spinning: Option<(u32, u64)>,
 }
 
 /// Two grains in contact where a run stalled.
@@ -241,6 +248,19 @@ impl Stall {
             })
             .collect();
         let touching = if contacts.is_empty() { String::new() } else { format!("; touching: {}", contacts.join(", ")) };
+        if let Some((g, k)) = self.spinning {
+            return format!(
+                "grain {g} spins at t = {:.9} T: it took {k} of {SPIN_PROBE} events, which advanced time by {:.3e} T, \
+                 less than {:.3e} T: over {STALL_RATE:e} events per period for one grain; the next {} events: {}; \
+                 grains: {}{touching}",
+                self.t.periods(period),
+                self.advanced,
+                self.least,
+                c.events,
+                kinds.join(", "),
+                grains.join(", ")
+            );
+        }
         format!(
             "simulated time stopped advancing at t = {:.9} T ({STALL_EVENTS} events advanced it by {:.3e} T, less \
              than {:.3e} T: over {STALL_RATE:e} events per grain and period); the next {} events: {}; grains: \
@@ -606,8 +626,53 @@ impl<S: Solver> System<S> {
             if k == STALL_EVENTS && advanced < least * unit {
                 return Err(Box::new(self.diagnose_stall(advanced / unit, least)));
             }
+            // the whole run is within the rate, but as fast as one grain at the limit: one
+            // grain may be spinning alone (say hopping on an elastic wall) among many that run
+            if k == STALL_EVENTS && advanced < unit * STALL_EVENTS as f64 / STALL_RATE {
+                let (k, stall) = self.probe_spin(until, max_events - taken);
+                taken += k;
+                if let Some(stall) = stall {
+                    return Err(Box::new(stall));
+                }
+            }
         }
         Ok(taken)
+    }
+
+    /// Run `SPIN_PROBE` events (up to `until`, at most `most_events`) counting each grain's (as the event's grain or
+    /// its partner): a [`Stall`] if one grain took most of them at more than `STALL_RATE`
+    /// events per period. Returns the events taken.
+    #[cold]
+    #[inline(never)]
+    fn probe_spin(&mut self, until: PhaseTime, most_events: u64) -> (u64, Option<Stall>) {
+        let unit = if self.period().is_finite() { self.period() } else { 1.0 };
+        let t0 = self.now;
+        let mut per: std::collections::HashMap<u32, u64> = std::collections::HashMap::new();
+        let mut k = 0;
+        while k < SPIN_PROBE.min(most_events) {
+            let (i, _) = self.queue.peek();
+            let p = &self.preds[i as usize];
+            let partner = if p.next == Next::Pair && p.partner != NONE { Some(p.partner) } else { None };
+            if !self.step(until) {
+                break;
+            }
+            k += 1;
+            *per.entry(i).or_default() += 1;
+            if let Some(j) = partner {
+                *per.entry(j).or_default() += 1;
+            }
+        }
+        let Some((&g, &most)) = per.iter().max_by_key(|&(&g, &c)| (c, std::cmp::Reverse(g))) else {
+            return (k, None);
+        };
+        let advanced = self.now.since(&t0, self.period()) / unit;
+        let least = most as f64 / STALL_RATE;
+        if k < SPIN_PROBE || 2 * most < k || !(advanced < least) {
+            return (k, None);
+        }
+        let mut stall = self.diagnose_stall(advanced, least);
+        stall.spinning = Some((g, most));
+        (k, Some(stall))
     }
 
     /// The next 10⁴ events of a stalled run, by grain and kind; the run's last `STALL_EVENTS`
@@ -631,7 +696,7 @@ impl<S: Solver> System<S> {
         grains.truncate(8);
         let counts = self.counts.since(&c0);
         let contacts = self.touching(&grains.iter().map(|g| g.0 as usize).collect::<Vec<_>>(), self.now);
-        Stall { t: self.now, advanced, least, grains, counts, contacts }
+        Stall { t: self.now, advanced, least, grains, counts, contacts, spinning: None }
     }
 
     /// Pairs in contact at `t` (centres within 1 + 1e-9 σ) with at least one grain of `of`,
