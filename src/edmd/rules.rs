@@ -5,7 +5,8 @@
 //! | pair collision (`collide_pair`) | two grains touch approaching | pair momentum, angular momentum about the contact; energy falls (COLLISIONS.md) |
 //! | TC model (`tc`, `tc_walls`) | either grain collided within t_c (pair collisions; wall impacts too with `tc_walls`) | as a pair collision, elastic and smooth: energy too |
 //! | restitution r(v_n) (`v0`) | a pair impact slower than v₀, or a wall impact of a grain with a pair contact since its last real hop | as the collision it modifies (r ∈ [r_n, 1]: energy never rises) |
-//! | graze | a predicted contact is found receding, or (`press_speed = 0`) a free grain touches a riding one at zero normal speed (below 10⁻⁹ √(gσ)) where the field no longer presses it in | nothing changes |
+//! | graze | a predicted contact is found receding | nothing changes |
+//! | zero-speed graze (`press_speed = 0`) | a free grain touches a riding one at zero normal speed (below 10⁻⁹ √(gσ), scaled) where the field no longer presses it in (y″q_z + \|q′\|² ≥ 0) | as the pressed contact at v_p = 0: horizontal momentum; removes what is left of the approach (energy within ½·10⁻¹⁸ gσ); the pair is timed again after the let-go delay |
 //! | wall impact (`collide_wall`) | a free grain meets a wall | horizontal momentum with smooth walls; the wall takes the rest |
 //! | chatter → riding (`plan_stick`) | the rebound series ends within `chatter_window` | the exact limit of the series (vertical only) |
 //! | wall settling (`settle_speed`) | a grain with a pair contact meets a pushing wall slower than u_s·√(max(1, \|y″\|/g)) | plastic impact: only the wall's impulse (vertical, plus friction) |
