@@ -445,28 +445,9 @@ v0 = 0.0
 chatter_window = 1e-09
 press_speed = 0.0
 "#;
-    let sc = Scene::from_toml(text, "test").unwrap();
-    let st = start(&sc).unwrap();
-    with_solver!(st.solver, s => {
-        let period = s.period();
-        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
-        let momentum = |sys: &System<_>, t| {
-            sys.snapshot(t).iter().fold([0.0f64; 2], |p, (_, v, _)| [p[0] + v[0], p[1] + v[1]])
-        };
-        let p0 = momentum(&sys, sys.now);
-        let speed: f64 = st.v.iter().map(|v| v[0].abs() + v[1].abs()).sum();
-        let mut worst = 0.0f64;
-        for k in 1..=400 {
-            let t = PhaseTime::from_time(0.01 * k as f64 * period, period);
-            sys.run_checked(t, 10_000_000).expect("no stall");
-            worst = worst.max(sys.max_overlap_at(t));
-            let p = momentum(&sys, t);
-            assert!((p[0] - p0[0]).abs() < 1e-12 * speed && (p[1] - p0[1]).abs() < 1e-12 * speed, "{p:?} against {p0:?} at {} T", t.periods(period));
-        }
-        println!("{:?}; worst overlap {worst:e}", sys.counts);
-        assert!(sys.counts.lean > 100 && sys.counts.pair_graze > 0, "the scene no longer reaches the graze");
-        assert!(worst < 1e-10 && sys.counts.max_overlap < 1e-10, "{worst:e}");
-    });
+    let (counts, worst) = run_frictionless(text, 0.01, 400);
+    assert!(counts.lean > 100 && counts.pair_graze > 0, "the scene no longer reaches the graze");
+    assert!(worst < 1e-10 && counts.max_overlap < 1e-10, "{worst:e}");
 }
 
 /// Two free grains leave one rider at zero normal speed at once (`press_speed = 0`, Γ = 100):
@@ -515,6 +496,15 @@ chatter_window = 1e-09
 press_speed = 0.0
 settle_speed = 0.1
 "#;
+    let (counts, worst) = run_frictionless(text, 0.1, 17);
+    assert!(counts.lean > 100 && counts.pair_graze > 0, "the scene no longer reaches the graze");
+    assert!(worst < 1e-10 && counts.max_overlap < 1e-10, "{worst:e}");
+}
+
+/// Run a scene of frictionless grains and walls for `steps` steps of `step` periods, checking
+/// at each step that no stall came, that horizontal momentum is kept (to 10⁻¹² of the sum of
+/// the initial horizontal speeds) and the largest overlap; the counters and that overlap.
+fn run_frictionless(text: &str, step: f64, steps: usize) -> (shallowbox::edmd::Counts, f64) {
     let sc = Scene::from_toml(text, "test").unwrap();
     let st = start(&sc).unwrap();
     with_solver!(st.solver, s => {
@@ -525,17 +515,18 @@ settle_speed = 0.1
         };
         let p0 = momentum(&sys, sys.now);
         let speed: f64 = st.v.iter().map(|v| v[0].abs() + v[1].abs()).sum();
-        for k in 1..=17 {
-            let t = PhaseTime::from_time(0.1 * k as f64 * period, period);
+        let mut worst = 0.0f64;
+        for k in 1..=steps {
+            let t = PhaseTime::from_time(step * k as f64 * period, period);
             sys.run_checked(t, 10_000_000).expect("no stall");
+            worst = worst.max(sys.max_overlap_at(t));
             let p = momentum(&sys, t);
-            assert!((p[0] - p0[0]).abs() < 1e-12 * speed && (p[1] - p0[1]).abs() < 1e-12 * speed, "{p:?} against {p0:?}");
-            assert!(sys.max_overlap_at(t) < 1e-10, "{}", sys.max_overlap_at(t));
+            let off = (p[0] - p0[0]).abs().max((p[1] - p0[1]).abs());
+            assert!(off < 1e-12 * speed, "{p:?} against {p0:?} at {} T", t.periods(period));
         }
-        println!("{:?}", sys.counts);
-        assert!(sys.counts.lean > 100 && sys.counts.pair_graze > 0);
-        assert!(sys.counts.max_overlap < 1e-10);
-    });
+        println!("{:?}; worst overlap {worst:e}", sys.counts);
+        (sys.counts, worst)
+    })
 }
 
 /// One grain that hops at round-off height on an elastic floor (u = 10⁻¹⁰ √(gσ), 5·10⁹

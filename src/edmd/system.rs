@@ -248,30 +248,18 @@ impl Stall {
             })
             .collect();
         let touching = if contacts.is_empty() { String::new() } else { format!("; touching: {}", contacts.join(", ")) };
-        if let Some((g, k)) = self.spinning {
-            return format!(
-                "grain {g} spins at t = {:.9} T: it took {k} of {SPIN_PROBE} events, which advanced time by {:.3e} T, \
-                 less than {:.3e} T: over {STALL_RATE:e} events per period for one grain; the next {} events: {}; \
-                 grains: {}{touching}",
-                self.t.periods(period),
-                self.advanced,
-                self.least,
-                c.events,
-                kinds.join(", "),
-                grains.join(", ")
-            );
-        }
-        format!(
-            "simulated time stopped advancing at t = {:.9} T ({STALL_EVENTS} events advanced it by {:.3e} T, less \
-             than {:.3e} T: over {STALL_RATE:e} events per grain and period); the next {} events: {}; grains: \
-             {}{touching}",
-            self.t.periods(period),
-            self.advanced,
-            self.least,
-            c.events,
-            kinds.join(", "),
-            grains.join(", ")
-        )
+        let (t, adv, least) = (self.t.periods(period), self.advanced, self.least);
+        let what = match self.spinning {
+            Some((g, k)) => format!(
+                "grain {g} spins at t = {t:.9} T: it took {k} of {SPIN_PROBE} events, which advanced time by \
+                 {adv:.3e} T, less than {least:.3e} T: over {STALL_RATE:e} events per period for one grain"
+            ),
+            None => format!(
+                "simulated time stopped advancing at t = {t:.9} T ({STALL_EVENTS} events advanced it by {adv:.3e} T, \
+                 less than {least:.3e} T: over {STALL_RATE:e} events per grain and period)"
+            ),
+        };
+        format!("{what}; the next {} events: {}; grains: {}{touching}", c.events, kinds.join(", "), grains.join(", "))
     }
 }
 
