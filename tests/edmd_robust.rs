@@ -568,3 +568,62 @@ fn one_grain_spinning_among_many_is_a_stall() {
         assert!(sys.counts.events < 1_100_000);
     });
 }
+
+/// A grain freed from riding its lid by a slow collision leaves from the lid itself. Here the
+/// drive's amplitude is 13σ, so the lab height the freed grain's wall-frame state is rebuilt
+/// from carries a round-off of 10⁻¹⁵σ: starting that far inside the gap in a field of
+/// 1.5·10⁴ g, a grain that left at 7·10⁻⁷ came back at 4.5·10⁻⁶ √(gσ), settled, was freed by
+/// the same neighbour, and the cycle repeated at one instant (a stall at 0.0014 T).
+#[test]
+fn a_rider_freed_slowly_leaves_from_its_wall() {
+    let text = r#"
+[box]
+lx = 8.0
+ly = 4.65
+height = 1.9
+[drive]
+profile = "parabolic"
+beta = 0.02
+omega = 1.5
+gamma = 29.0
+[grains]
+n = 57
+seed = 505
+init_speed = 1.0
+init_spin = 0.0
+[grain_grain]
+rn = 0.2
+rt = 0.91
+mu_s = 0.5
+mu_d = 0.3
+[grain_wall]
+rn = 0.91
+rt = -1.0
+mu_s = 0.0
+mu_d = 0.0
+[run]
+periods = 1.0
+warmup = 0.0
+samples_per_period = 1
+snapshot_every = 0
+xyz_every = 0
+checkpoint_every = 0
+strip_width = 1.0
+tc = 0.0
+v0 = 0.01
+chatter_window = 1e-09
+press_speed = 0.0
+settle_speed = 1.0
+"#;
+    let sc = Scene::from_toml(text, "test").unwrap();
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let period = s.period();
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        let end = PhaseTime::from_time(0.002 * period, period);
+        sys.run_checked(end, 10_000_000).expect("no stall");
+        println!("{:?}", sys.counts);
+        assert!(sys.now.periods(period) > 0.00199, "{}", sys.now.periods(period));
+        assert!(sys.counts.events < 1_000_000 && sys.counts.max_overlap < 1e-10);
+    });
+}

@@ -11,6 +11,7 @@
 //! | chatter → riding (`plan_stick`) | the rebound series ends within `chatter_window` | the exact limit of the series (vertical only) |
 //! | wall settling (`settle_speed`) | a grain with a pair contact meets a pushing wall slower than u_s·√(max(1, \|y″\|/g)) | plastic impact: only the wall's impulse (vertical, plus friction) |
 //! | wall rest (`REST_SPEED`) | a grain with a pair contact rebounds off a pushing wall slower than 10⁻⁸ √(gσ) (scaled as u_s: a hop below 5·10⁻¹⁷σ) and no chatter series ends there (r_n = 1, or r(v_n) → 1) | everything but that normal speed (energy within ½·10⁻¹⁶ gσ per g of field); it rides from the impact |
+//! | leaving from the wall (`leave_wall`) | a rider freed by a collision slower than the round-off of its lab height could make it (2\|y″\|ε ≥ u²) | everything: it only puts the grain at its wall exactly (y = ±d), where it rode |
 //! | riding pair | two riding grains touch | horizontal momentum (impulse in the plane; the walls take the vertical part); energy falls |
 //! | enduring contact (`lean`, with `press_speed = 0`) | a free grain pressed into a riding one by the field meets it at zero normal speed (below 10⁻⁹ √(gσ)) | horizontal momentum exactly (the pair's centre of mass moves uniformly in the plane); energy in a static field; the rider's wall takes the vertical part; the start (the series' end, and the plastic stop of a grain sliding on the rider into its own wall) only loses energy |
 //! | end of an enduring contact | an N_i vanishes, a grain reaches its own wall, or a grain from outside meets a member | nothing changes (positions and velocities continue; at its wall an ordinary impact follows; the others lean on) |
@@ -390,12 +391,15 @@ impl<S: Solver> System<S> {
             }
         }
         let was_riding = [gi.mode != Mode::Free, gj.mode != Mode::Free];
-        for k in [i, j] {
+        for (k, mode) in [(i, gi.mode), (j, gj.mode)] {
             self.set_mode(k, Mode::Free);
             let gr = &mut self.grains[k];
             gr.stamp += 1;
             let (z, vz) = (gr.r[2], gr.v[2]);
             self.preds[k].vs = self.wall_frame(t, z, vz);
+            if let Mode::Ride(side) = mode {
+                self.leave_wall(k, side);
+            }
         }
         self.defer_wall(i);
         self.defer_wall(j);
@@ -591,6 +595,24 @@ impl<S: Solver> System<S> {
         self.predict(r, t, Scan::All, f as u32);
     }
 
+    /// A grain that rode wall `side` and leaves it slower than the round-off of its height
+    /// could make it leaves from the wall itself (y = ±d exactly). Its wall-frame state is
+    /// rebuilt from its lab height, which carries the round-off of the wall's offset (an ulp of
+    /// 1.8·10⁻¹⁵σ at A = 13σ): starting that far inside the gap, a grain leaving at u falls back
+    /// with √(u² + 2|y″|ε), and where that is mostly round-off it came back faster than it left
+    /// (a rebound of 7·10⁻⁷ returned at 4.5·10⁻⁶ √(gσ) in a field of 1.5·10⁴ g, settled,
+    /// was freed again, and the cycle repeated at one instant). Faster grains keep the
+    /// rebuilt height, on which their motion does not depend.
+    fn leave_wall(&mut self, k: usize, side: Side) {
+        let y = self.side_y(side);
+        let vs = self.preds[k].vs;
+        let inside = (vs.y - y) * side.normal();
+        let a = self.solver.rel_accel(vs.piece, vs.t.tau).abs();
+        if inside > 0.0 && 2.0 * a * inside >= vs.u * vs.u {
+            self.preds[k].vs.y = y;
+        }
+    }
+
     /// Free the wedged grains (riding a wall that does not push them) in contact with grain
     /// `k`, which a collision has just freed from riding: their support is gone, so they leave
     /// their wall with zero relative velocity at `t`.
@@ -598,12 +620,16 @@ impl<S: Solver> System<S> {
         let a = self.solver.rel_accel(self.solver.piece_of(t.tau), t.tau);
         let found = self.riding_near(k, t, |s| a * s.normal() >= 0.0);
         for j in found {
+            let mode = self.grains[j].mode;
             self.sync(j, t);
             self.set_mode(j, Mode::Free);
             let gr = &mut self.grains[j];
             gr.stamp += 1;
             let (z, vz) = (gr.r[2], gr.v[2]);
             self.preds[j].vs = self.wall_frame(t, z, vz);
+            if let Mode::Ride(side) = mode {
+                self.leave_wall(j, side);
+            }
             self.compute_wall(j);
             self.predict(j, t, Scan::All, NONE);
         }
