@@ -627,3 +627,63 @@ settle_speed = 1.0
         assert!(sys.counts.events < 1_000_000 && sys.counts.max_overlap < 1e-10);
     });
 }
+
+/// Wall rest with settling off (`settle_speed = 0`): the rebound of a grain with a pair contact
+/// is tested against the rest speed with the contact it had when it met the wall. The impact
+/// itself clears `contact` (with `settle_speed = 0` every rebound counts as a real hop), and
+/// tested after that the rule never fired: a grain rebounding off its elastic floor at
+/// 2.6·10⁻⁹ down to 1.3·10⁻¹⁰ √(gσ), between TC-elastic collisions with two neighbours, never
+/// rested (a stall at 0.272 T).
+#[test]
+fn a_grain_rests_on_an_elastic_floor_with_settling_off() {
+    let text = r#"
+[box]
+lx = 8.0
+ly = 6.0
+height = 1.2
+[drive]
+profile = "sine"
+omega = 3.0
+gamma = 0.5
+[grains]
+n = 48
+seed = 910
+init_speed = 1.0
+init_spin = 0.0
+[grain_grain]
+rn = 0.1
+rt = 1.0
+mu_s = 1.0
+mu_d = 0.6
+[grain_wall]
+rn = 1.0
+rt = -1.0
+mu_s = 0.0
+mu_d = 0.0
+[run]
+periods = 4.0
+warmup = 0.0
+samples_per_period = 1
+snapshot_every = 0
+xyz_every = 0
+checkpoint_every = 0
+strip_width = 1.0
+tc = 1e-7
+v0 = 0.0
+chatter_window = 1e-09
+press_speed = 1.0
+settle_speed = 0.0
+"#;
+    let sc = Scene::from_toml(text, "test").unwrap();
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let period = s.period();
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        sys.run_checked(PhaseTime { n: 4, tau: 0.0 }, 10_000_000).expect("no stall");
+        println!("{:?}", sys.counts);
+        assert!(sys.now.periods(period) > 3.99, "{}", sys.now.periods(period));
+        // no settling and no chatter sum on an elastic wall: every ride is a wall rest
+        assert!(sys.counts.ride > 0 && sys.counts.wall_settle == 0);
+        assert!(sys.counts.max_overlap < 1e-10);
+    });
+}

@@ -11,7 +11,7 @@
 //! | chatter → riding (`plan_stick`) | the rebound series ends within `chatter_window` | the exact limit of the series (vertical only) |
 //! | wall settling (`settle_speed`) | a grain with a pair contact meets a pushing wall slower than u_s·√(max(1, \|y″\|/g)) | plastic impact: only the wall's impulse (vertical, plus friction) |
 //! | wall rest (`REST_SPEED`) | a grain with a pair contact rebounds off a pushing wall slower than 10⁻⁸ √(gσ) (scaled as u_s: a hop below 5·10⁻¹⁷σ) and no chatter series ends there (r_n = 1, or r(v_n) → 1) | everything but that normal speed (energy within ½·10⁻¹⁶ gσ per g of field); it rides from the impact |
-//! | leaving from the wall (`leave_wall`) | a rider freed by a collision slower than the round-off of its lab height could make it (2\|y″\|ε ≥ u²) | everything but round-off: it puts the grain back at its wall exactly (y = ±d), where it rode, taking out the energy the round-off would add |
+//! | leaving from the wall (`leave_wall`) | a rider freed by a collision slower than the round-off of its lab height could make it (2\|y″\|δ ≥ u², δ > 4ε·d: a drive's amplitude well above σ) | everything but round-off: it puts the grain back at its wall exactly (y = ±d), where it rode, taking out the energy the round-off would add |
 //! | riding pair | two riding grains touch | horizontal momentum (impulse in the plane; the walls take the vertical part); energy falls |
 //! | enduring contact (`lean`, with `press_speed = 0`) | a free grain pressed into a riding one by the field meets it at zero normal speed (below 10⁻⁹ √(gσ)) | horizontal momentum exactly (the pair's centre of mass moves uniformly in the plane); energy in a static field; the rider's wall takes the vertical part; the start (the series' end, and the plastic stop of a grain sliding on the rider into its own wall) only loses energy |
 //! | end of an enduring contact | an N_i vanishes, a grain reaches its own wall, or a grain from outside meets a member | nothing changes (positions and velocities continue; at its wall an ordinary impact follows; the others lean on) |
@@ -57,7 +57,8 @@ impl<S: Solver> System<S> {
         self.sync(i, t);
         let u_in = ws.u;
         let kick = self.solver.kick(side);
-        let how = if kick == 0.0 && self.grains[i].contact { self.settles(i, &ws, side) } else { Settle::No };
+        let had_contact = self.grains[i].contact;
+        let how = if kick == 0.0 && had_contact { self.settles(i, &ws, side) } else { Settle::No };
         let settle = how != Settle::No;
         // a settling impact is plastic: no normal rebound, friction with the impulse of r_n = 0
         // r(v_n) only for a grain in a contact network: a lone grain keeps the single-grain
@@ -144,10 +145,7 @@ impl<S: Solver> System<S> {
         // pushing (`Solver::release_after`)
         let mut plan =
             if kick == 0.0 { plan_stick(&self.solver, gw.rn, self.cfg.chatter_window, &vs, side, u_out) } else { None };
-        if plan.is_none()
-            && kick == 0.0
-            && self.grains[i].contact
-            && u_out.abs() < REST_SPEED * self.field_scale(ws.piece, t.tau)
+        if plan.is_none() && kick == 0.0 && had_contact && u_out.abs() < REST_SPEED * self.field_scale(ws.piece, t.tau)
         {
             // wall rest: a rebound (reached through pair contacts) off a wall that pushes, too
             // slow for its hop to show in a position. With r_n = 1 (or r(v_n) → 1) the series
@@ -597,18 +595,21 @@ impl<S: Solver> System<S> {
 
     /// A grain that rode wall `side` and leaves it slower than the round-off of its height
     /// could make it leaves from the wall itself (y = ±d exactly). Its wall-frame state is
-    /// rebuilt from its lab height, which carries the round-off of the wall's offset (an ulp of
-    /// 1.8·10⁻¹⁵σ at A = 13σ): starting that far inside the gap, a grain leaving at u falls back
-    /// with √(u² + 2|y″|ε), and where that is mostly round-off it came back faster than it left
-    /// (a rebound of 7·10⁻⁷ returned at 4.5·10⁻⁶ √(gσ) in a field of 1.5·10⁴ g, settled,
-    /// was freed again, and the cycle repeated at one instant). Faster grains keep the
-    /// rebuilt height, on which their motion does not depend.
+    /// rebuilt from its lab height, which carries the round-off of the wall's offset: an ulp of
+    /// 1.8·10⁻¹⁵σ at A = 13σ, against the few 10⁻¹⁷σ of a position in the gap that the
+    /// zero-speed thresholds allow for. Starting ε inside the gap, a grain leaving at u falls
+    /// back with √(u² + 2|y″|ε); where that is mostly round-off it came back faster than it
+    /// left (a rebound of 7·10⁻⁷ returned at 4.5·10⁻⁶ √(gσ) in a field of 1.5·10⁴ g, settled,
+    /// was freed again, and the cycle repeated at one instant). A height within 4ε·d of the
+    /// wall (ε the machine epsilon: the round-off of a drive of amplitude up to about σ) or a
+    /// faster grain is kept as rebuilt.
     fn leave_wall(&mut self, k: usize, side: Side) {
         let y = self.side_y(side);
         let vs = self.preds[k].vs;
         let inside = (vs.y - y) * side.normal();
+        let ulp = f64::EPSILON * self.d();
         let a = self.solver.rel_accel(vs.piece, vs.t.tau).abs();
-        if inside > 0.0 && 2.0 * a * inside >= vs.u * vs.u {
+        if inside > 4.0 * ulp && 2.0 * a * inside >= vs.u * vs.u {
             self.preds[k].vs.y = y;
         }
     }
