@@ -607,9 +607,9 @@ impl<S: Solver> System<S> {
         let y = self.side_y(side);
         let vs = self.preds[k].vs;
         let inside = (vs.y - y) * side.normal();
-        let ulp = f64::EPSILON * self.d();
-        let a = self.solver.rel_accel(vs.piece, vs.t.tau).abs();
-        if inside > 4.0 * ulp && 2.0 * a * inside >= vs.u * vs.u {
+        if inside > 4.0 * f64::EPSILON * self.d()
+            && 2.0 * self.solver.rel_accel(vs.piece, vs.t.tau).abs() * inside >= vs.u * vs.u
+        {
             self.preds[k].vs.y = y;
         }
     }
