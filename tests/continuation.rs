@@ -8,7 +8,7 @@ use shallowbox::units::Profile;
 use shallowbox::wall::Side;
 use std::f64::consts::PI;
 
-/// Tolerance of a located bifurcation in the parameter (the 1e-10).
+/// Tolerance of a located bifurcation in the parameter.
 const LOC: f64 = 1e-10;
 
 fn events(pts: &[BranchPoint], kind: EventKind) -> Vec<f64> {
