@@ -983,23 +983,16 @@ fn errors_name_what_the_user_gave() {
 #[test]
 fn duplicate_curve_and_case_labels_are_refused() {
     let t = Tmp::new("labels");
-    let read = |f: &str| std::fs::read_to_string(format!("{}/maps/{f}", env!("CARGO_MANIFEST_DIR"))).unwrap();
-    let bif = read("fig2_left.toml");
-    assert!(bif.contains("label = \"sine\""));
-    let spec = t.spec(&bif.replace("label = \"sine\"", "label = \"parabolic β = ½\""));
-    refused(
-        &t.0,
-        &["bifurcation", spec.to_str().unwrap(), "--out", t.path("b").to_str().unwrap()],
-        &["curves[1].label", "also curves[0]'s"],
-    );
-    let tr = read("fig3_traces.toml");
-    assert!(tr.contains("label = \"β = 0.3\""));
-    let spec = t.spec(&tr.replace("label = \"β = 0.3\"", "label = \"β = 0.1\""));
-    refused(
-        &t.0,
-        &["trace", spec.to_str().unwrap(), "--out", t.path("t").to_str().unwrap()],
-        &["cases[2].label", "also cases[1]'s"],
-    );
+    // the committed spec `file` with label `from` renamed `to`, run by `command`
+    let duplicated = |command: &str, file: &str, from: &str, to: &str, expect: &[&str]| {
+        let text = std::fs::read_to_string(format!("{}/maps/{file}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+        let (from, to) = (format!("label = \"{from}\""), format!("label = \"{to}\""));
+        assert!(text.contains(&from));
+        let spec = t.spec(&text.replace(&from, &to));
+        refused(&t.0, &[command, spec.to_str().unwrap(), "--out", t.path(command).to_str().unwrap()], expect);
+    };
+    duplicated("bifurcation", "fig2_left.toml", "sine", "parabolic β = ½", &["curves[1].label", "also curves[0]'s"]);
+    duplicated("trace", "fig3_traces.toml", "β = 0.3", "β = 0.1", &["cases[2].label", "also cases[1]'s"]);
 }
 
 fn args(a: &[String]) -> Vec<&str> {

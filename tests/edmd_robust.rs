@@ -445,7 +445,7 @@ v0 = 0.0
 chatter_window = 1e-09
 press_speed = 0.0
 "#;
-    let (counts, worst) = run_frictionless(text, 0.01, 400);
+    let (counts, worst) = run_smooth_walls(text, 0.01, 400);
     assert!(counts.lean > 100 && counts.pair_graze > 0, "the scene no longer reaches the graze");
     assert!(worst < 1e-10 && counts.max_overlap < 1e-10, "{worst:e}");
 }
@@ -496,15 +496,16 @@ chatter_window = 1e-09
 press_speed = 0.0
 settle_speed = 0.1
 "#;
-    let (counts, worst) = run_frictionless(text, 0.1, 17);
+    let (counts, worst) = run_smooth_walls(text, 0.1, 17);
     assert!(counts.lean > 100 && counts.pair_graze > 0, "the scene no longer reaches the graze");
     assert!(worst < 1e-10 && counts.max_overlap < 1e-10, "{worst:e}");
 }
 
-/// Run a scene of frictionless grains and walls for `steps` steps of `step` periods, checking
-/// at each step that no stall came, that horizontal momentum is kept (to 10⁻¹² of the sum of
-/// the initial horizontal speeds) and the largest overlap; the counters and that overlap.
-fn run_frictionless(text: &str, step: f64, steps: usize) -> (shallowbox::edmd::Counts, f64) {
+/// Run a scene with smooth walls (every rule then keeps horizontal momentum) for `steps` steps
+/// of `step` periods, checking at each step that no stall came, that horizontal momentum is
+/// kept (to 10⁻¹² of the sum of the initial horizontal speeds) and the largest overlap; the
+/// counters and that overlap.
+fn run_smooth_walls(text: &str, step: f64, steps: usize) -> (shallowbox::edmd::Counts, f64) {
     let sc = Scene::from_toml(text, "test").unwrap();
     let st = start(&sc).unwrap();
     with_solver!(st.solver, s => {
@@ -615,17 +616,9 @@ chatter_window = 1e-09
 press_speed = 0.0
 settle_speed = 1.0
 "#;
-    let sc = Scene::from_toml(text, "test").unwrap();
-    let st = start(&sc).unwrap();
-    with_solver!(st.solver, s => {
-        let period = s.period();
-        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
-        let end = PhaseTime::from_time(0.002 * period, period);
-        sys.run_checked(end, 10_000_000).expect("no stall");
-        println!("{:?}", sys.counts);
-        assert!(sys.now.periods(period) > 0.00199, "{}", sys.now.periods(period));
-        assert!(sys.counts.events < 1_000_000 && sys.counts.max_overlap < 1e-10);
-    });
+    // smooth walls: horizontal momentum is kept throughout
+    let (counts, worst) = run_smooth_walls(text, 0.0002, 10);
+    assert!(counts.events < 1_000_000 && counts.max_overlap < 1e-10 && worst < 1e-10);
 }
 
 /// Wall rest with settling off (`settle_speed = 0`): the rebound of a grain with a pair contact
@@ -674,16 +667,9 @@ chatter_window = 1e-09
 press_speed = 1.0
 settle_speed = 0.0
 "#;
-    let sc = Scene::from_toml(text, "test").unwrap();
-    let st = start(&sc).unwrap();
-    with_solver!(st.solver, s => {
-        let period = s.period();
-        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
-        sys.run_checked(PhaseTime { n: 4, tau: 0.0 }, 10_000_000).expect("no stall");
-        println!("{:?}", sys.counts);
-        assert!(sys.now.periods(period) > 3.99, "{}", sys.now.periods(period));
-        // no settling and no chatter sum on an elastic wall: every ride is a wall rest
-        assert!(sys.counts.ride > 0 && sys.counts.wall_settle == 0);
-        assert!(sys.counts.max_overlap < 1e-10);
-    });
+    // smooth walls: horizontal momentum is kept throughout
+    let (counts, worst) = run_smooth_walls(text, 0.1, 40);
+    // no settling and no chatter sum on an elastic wall: every ride is a wall rest
+    assert!(counts.ride > 0 && counts.wall_settle == 0);
+    assert!(counts.max_overlap < 1e-10 && worst < 1e-10);
 }

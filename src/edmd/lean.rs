@@ -796,9 +796,7 @@ impl<S: Solver> System<S> {
             gg.stamp += 1;
         }
         for &f in &fs {
-            self.set_mode(f, Mode::Free);
-            let (z, vz) = (self.grains[f].r[2], self.grains[f].v[2]);
-            self.preds[f].vs = self.wall_frame(t, z, vz);
+            self.set_free(f, t);
         }
         self.ride_wall(r, side, t);
         (fs, r)

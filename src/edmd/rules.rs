@@ -389,15 +389,9 @@ impl<S: Solver> System<S> {
             }
         }
         let was_riding = [gi.mode != Mode::Free, gj.mode != Mode::Free];
-        for (k, mode) in [(i, gi.mode), (j, gj.mode)] {
-            self.set_mode(k, Mode::Free);
-            let gr = &mut self.grains[k];
-            gr.stamp += 1;
-            let (z, vz) = (gr.r[2], gr.v[2]);
-            self.preds[k].vs = self.wall_frame(t, z, vz);
-            if let Mode::Ride(side) = mode {
-                self.leave_wall(k, side);
-            }
+        for k in [i, j] {
+            self.grains[k].stamp += 1;
+            self.set_free(k, t);
         }
         self.defer_wall(i);
         self.defer_wall(j);
@@ -593,6 +587,19 @@ impl<S: Solver> System<S> {
         self.predict(r, t, Scan::All, f as u32);
     }
 
+    /// Grain `k`, synced to `t`, flies free from there: its wall-frame state is rebuilt from its
+    /// lab state, and a grain that rode a wall leaves from it (`leave_wall`).
+    #[inline(always)]
+    pub(super) fn set_free(&mut self, k: usize, t: PhaseTime) {
+        let was = self.grains[k].mode;
+        self.set_mode(k, Mode::Free);
+        let (z, vz) = (self.grains[k].r[2], self.grains[k].v[2]);
+        self.preds[k].vs = self.wall_frame(t, z, vz);
+        if let Mode::Ride(side) = was {
+            self.leave_wall(k, side);
+        }
+    }
+
     /// A grain that rode wall `side` and leaves it slower than the round-off of its height
     /// could make it leaves from the wall itself (y = ±d exactly). Its wall-frame state is
     /// rebuilt from its lab height, which carries the round-off of the wall's offset: an ulp of
@@ -621,16 +628,9 @@ impl<S: Solver> System<S> {
         let a = self.solver.rel_accel(self.solver.piece_of(t.tau), t.tau);
         let found = self.riding_near(k, t, |s| a * s.normal() >= 0.0);
         for j in found {
-            let mode = self.grains[j].mode;
             self.sync(j, t);
-            self.set_mode(j, Mode::Free);
-            let gr = &mut self.grains[j];
-            gr.stamp += 1;
-            let (z, vz) = (gr.r[2], gr.v[2]);
-            self.preds[j].vs = self.wall_frame(t, z, vz);
-            if let Mode::Ride(side) = mode {
-                self.leave_wall(j, side);
-            }
+            self.grains[j].stamp += 1;
+            self.set_free(j, t);
             self.compute_wall(j);
             self.predict(j, t, Scan::All, NONE);
         }

@@ -268,12 +268,11 @@ impl<S: Solver> System<S> {
                 _ => None,
             };
         }
-        let sg;
+        // F − R with F the free one: +1 if i is F
+        let sg = if mi == Mode::Free { 1.0 } else { -1.0 };
         let s = match (mi, mj) {
             (Mode::Free, Mode::Ride(side)) | (Mode::Ride(side), Mode::Free) => {
-                // F − R with F the free one
-                let (f, r);
-                (f, r, sg) = if mi == Mode::Free { (i, j, 1.0) } else { (j, i, -1.0) };
+                let (f, r) = if mi == Mode::Free { (i, j) } else { (j, i) };
                 let (zf, vf) = if f == i { (ri[2], vi[2]) } else { (rj[2], vj[2]) };
                 // f's flight is computed (`predict` did it), not pending
                 debug_assert!(self.preds[f].wall_kind != WallKind::Pending);

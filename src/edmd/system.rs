@@ -627,29 +627,15 @@ impl<S: Solver> System<S> {
         Ok(taken)
     }
 
-    /// Run `SPIN_PROBE` events (up to `until`, at most `most_events`) counting each grain's (as the event's grain or
-    /// its partner): a [`Stall`] if one grain took most of them at more than `STALL_RATE`
-    /// events per period. Returns the events taken.
+    /// Run `SPIN_PROBE` events (up to `until`, at most `most_events`) counting each grain's:
+    /// a [`Stall`] if one grain took most of them at more than `STALL_RATE` events per period.
+    /// Returns the events taken.
     #[cold]
     #[inline(never)]
     fn probe_spin(&mut self, until: PhaseTime, most_events: u64) -> (u64, Option<Stall>) {
         let unit = if self.period().is_finite() { self.period() } else { 1.0 };
         let t0 = self.now;
-        let mut per: std::collections::HashMap<u32, u64> = std::collections::HashMap::new();
-        let mut k = 0;
-        while k < SPIN_PROBE.min(most_events) {
-            let (i, _) = self.queue.peek();
-            let p = &self.preds[i as usize];
-            let partner = if p.next == Next::Pair && p.partner != NONE { Some(p.partner) } else { None };
-            if !self.step(until) {
-                break;
-            }
-            k += 1;
-            *per.entry(i).or_default() += 1;
-            if let Some(j) = partner {
-                *per.entry(j).or_default() += 1;
-            }
-        }
+        let (k, per) = self.tally(until, SPIN_PROBE.min(most_events));
         let Some((&g, &most)) = per.iter().max_by_key(|&(&g, &c)| (c, std::cmp::Reverse(g))) else {
             return (k, None);
         };
@@ -663,22 +649,32 @@ impl<S: Solver> System<S> {
         (k, Some(stall))
     }
 
+    /// Run up to `n` events (none later than `until`), counting each grain's (as the event's
+    /// grain or its partner): the events taken and the counts.
+    fn tally(&mut self, until: PhaseTime, n: u64) -> (u64, std::collections::HashMap<u32, u64>) {
+        let mut per: std::collections::HashMap<u32, u64> = std::collections::HashMap::new();
+        let mut k = 0;
+        while k < n {
+            let (i, _) = self.queue.peek();
+            let p = &self.preds[i as usize];
+            let partner = if p.next == Next::Pair && p.partner != NONE { Some(p.partner) } else { None };
+            if !self.step(until) {
+                break;
+            }
+            k += 1;
+            *per.entry(i).or_default() += 1;
+            if let Some(j) = partner {
+                *per.entry(j).or_default() += 1;
+            }
+        }
+        (k, per)
+    }
+
     /// The next 10⁴ events of a stalled run, by grain and kind; the run's last `STALL_EVENTS`
     /// events advanced it by `advanced` periods, under the `least` required.
     fn diagnose_stall(&mut self, advanced: f64, least: f64) -> Stall {
         let c0 = self.counts;
-        let mut per: std::collections::HashMap<u32, u64> = std::collections::HashMap::new();
-        for _ in 0..10_000 {
-            let (i, _) = self.queue.peek();
-            *per.entry(i).or_default() += 1;
-            let p = &self.preds[i as usize];
-            if p.next == Next::Pair && p.partner != NONE {
-                *per.entry(p.partner).or_default() += 1;
-            }
-            if !self.step(NEVER) {
-                break;
-            }
-        }
+        let (_, per) = self.tally(NEVER, 10_000);
         let mut grains: Vec<(u32, u64)> = per.into_iter().collect();
         grains.sort_by_key(|&(g, k)| (std::cmp::Reverse(k), g));
         grains.truncate(8);
