@@ -222,8 +222,8 @@ press_speed = 0.0
 
 /// A grain pressed onto an elastic wall (r_n = 1: no settling, and no chatter sum) by a free
 /// neighbour bounces ever faster, creeping by 1.6·10⁻⁹ T per 10⁶ events. The series converges:
-/// its rebounds fall below 10⁻⁸ √(gσ), where the grain rests on its wall (the wall-rest rule),
-/// and the run goes on at a few 10³ events per grain and period.
+/// its rebounds fall below the rest speed (`System::rest_speed`), where the grain rests on its
+/// wall (the wall-rest rule), and the run goes on at a few 10³ events per grain and period.
 #[test]
 fn a_grain_pressed_onto_an_elastic_wall_comes_to_rest() {
     let text = r#"
@@ -274,13 +274,12 @@ settle_speed = 1.0
         let end = PhaseTime::from_time(1.05 * period, period);
         sys.run_checked(PhaseTime::from_time(1.003 * period, period), 5_000_000).expect("no stall");
         sys.wall_log = Some(Vec::new());
-        // the rule's speed at the strongest field (g = 1)
-        let slow = shallowbox::edmd::rules::REST_SPEED * sys.solver.accel_bound().sqrt();
         let mut rested = false;
         while sys.run_checked(end, 1).expect("no stall") == 1 {
-            for h in sys.wall_log.as_mut().unwrap().drain(..) {
+            let hits: Vec<_> = sys.wall_log.as_mut().unwrap().drain(..).collect();
+            for h in hits {
                 // the series' end: grain 52 rests on its wall, with no settling (r_n = 1)
-                if h.grain == 52 && !h.settled && h.u_out.abs() < slow {
+                if h.grain == 52 && !h.settled && h.u_out.abs() < sys.rest_speed(h.side, h.t) {
                     assert_eq!(sys.grains[52].mode, shallowbox::edmd::state::Mode::Ride(h.side));
                     rested = true;
                 }
@@ -369,14 +368,15 @@ chatter_window = 1e-09
     with_solver!(st.solver, s => {
         let period = s.period();
         let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
-        // the rule's speed at the strongest field (g = 1)
-        let slow = shallowbox::edmd::rules::REST_SPEED * sys.solver.accel_bound().sqrt();
         sys.wall_log = Some(Vec::new());
         let end = PhaseTime { n: 4, tau: 0.0 };
         let mut rests = 0;
         loop {
             let done = sys.run_checked(end, 1).expect("no stall");
-            for h in sys.wall_log.as_mut().unwrap().drain(..) {
+            let hits: Vec<_> = sys.wall_log.as_mut().unwrap().drain(..).collect();
+            for h in hits {
+                // the rule's speed at this impact
+                let slow = sys.rest_speed(h.side, h.t);
                 if h.settled || h.u_out.abs() >= slow {
                     continue;
                 }
@@ -398,6 +398,105 @@ chatter_window = 1e-09
         assert!(rests > 0, "the scene no longer reaches a wall rest");
         assert!(sys.counts.max_overlap < 1e-10);
     });
+}
+
+/// The wall rest allows for the round-off of the lab height. Under the sine drive at Γ = 29,
+/// ω̃ = 1.5 the amplitude is 12.9σ, so the lid stands at 13.3σ at τ = 0, where an ulp of a lab
+/// height is 1.8·10⁻¹⁵σ, and pushes a grain at it with 28 g. A grain with a pair contact has
+/// its wall-frame height rebuilt from its lab height at each collision, so a hop of 3·10⁻⁷
+/// √(gσ) there (1.6·10⁻¹⁵σ high, under one ulp) is round-off: it rests at its first rebound,
+/// and rides the lid while the lid pushes. Before, the rest speed was 10⁻⁸ √(gσ) per √g of field
+/// (5.3·10⁻⁸ here), and such a grain in a dense layer (r_n = 1 lid, h = 1.9σ) hopped 3·10⁸ times
+/// a period until the run stopped ("grain 20 spins"). The same hop of a grain without a pair
+/// contact is the single-grain map's, kept bit for bit: it hops on, elastically, and the run
+/// stops as a stall; one 10 times faster (a hop 100 times higher) hops on with a contact too.
+#[test]
+fn a_hop_below_the_round_off_of_the_lab_height_is_a_wall_rest() {
+    use shallowbox::edmd::state::Mode;
+    use shallowbox::wall::Side;
+    let text = r#"
+[box]
+lx = 8.0
+ly = 8.0
+height = 1.8
+[drive]
+profile = "sine"
+omega = 1.5
+gamma = 29.0
+[grains]
+n = 1
+seed = 1
+[grain_grain]
+rn = 1.0
+rt = -1.0
+mu_s = 0.0
+mu_d = 0.0
+[grain_wall]
+rn = 1.0
+rt = -1.0
+mu_s = 0.0
+mu_d = 0.0
+[run]
+periods = 1.0
+warmup = 0.0
+samples_per_period = 1
+snapshot_every = 0
+xyz_every = 0
+checkpoint_every = 0
+strip_width = 1.0
+tc = 0.0
+v0 = 0.0
+chatter_window = 1e-09
+"#;
+    let sc = Scene::from_toml(text, "test").unwrap();
+    let d = 0.5 * (sc.bx.height - 1.0);
+    // (contact, hop speed) → the wall hits up to 0.05 T, the grain's mode, and a stall
+    let run = |contact: bool, u: f64| {
+        let mut st = start(&sc).unwrap();
+        with_solver!(st.solver, s => {
+            let period = s.period();
+            // at the lid at τ = 0 (its highest, at rest), moving into it at u
+            st.r[0] = [4.0, 4.0, d + s.wall_offset(0.0)];
+            st.v[0] = [0.0, 0.0, s.wall_velocity(0.0) + u];
+            let field = s.rel_accel(s.piece_of(0.0), 0.0);
+            assert!((field - 28.0).abs() < 1e-9, "{field}");
+            let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+            sys.grains[0].contact = contact;
+            sys.wall_log = Some(Vec::new());
+            let res = sys.run_checked(PhaseTime { n: 0, tau: 0.05 * period }, 2_000_000);
+            let rest = sys.rest_speed(Side::Top, PhaseTime { n: 0, tau: 0.0 });
+            let hits = sys.wall_log.take().unwrap();
+            // the time of the next event
+            let next = sys.queue.peek().1.time().periods(period);
+            (hits, sys.grains[0].mode, res.is_err(), rest, next)
+        })
+    };
+    let old = shallowbox::edmd::rules::REST_SPEED * 28f64.sqrt();
+
+    let (hits, mode, stalled, rest, next) = run(true, 3e-7);
+    // 2·28·4ε·(13.3 + 0.4): 8.3·10⁻⁷, against the old 5.3·10⁻⁸
+    assert!((rest - 8.3e-7).abs() < 0.05e-7 && old < 3e-7 && 3e-7 < rest, "{rest:e}");
+    // riding on until the lid lets go, where 1 + ζ cos ωτ turns negative (0.2445 T)
+    assert!(!stalled && (next - 0.2445).abs() < 1e-3, "next event at {next} T");
+    assert_eq!(hits.len(), 1, "{hits:?}");
+    let h = &hits[0];
+    // an elastic rebound, then at rest on the lid
+    assert_eq!(h.side, Side::Top);
+    assert!((h.u_in - 3e-7).abs() < 1e-12 && (h.u_out + h.u_in).abs() < 1e-15, "{h:?}");
+    assert_eq!(mode, Mode::Ride(Side::Top));
+
+    // no pair contact: the single-grain map's elastic hops, for ever (a stall)
+    let (hits, mode, stalled, _, next) = run(false, 3e-7);
+    assert!(stalled && mode == Mode::Free && next < 0.01, "{next}");
+    assert!(hits.len() > 100_000);
+    assert!(hits.iter().all(|h| h.side == Side::Top && (h.u_out + h.u_in).abs() < 1e-15 && h.u_in > 2.9e-7));
+
+    // ten times faster, with a pair contact: a hop 100 times higher, resolved, hops on (10⁶
+    // hops to 0.05 T, within the stall check's rate)
+    let (hits, mode, stalled, _, _) = run(true, 3e-6);
+    assert!(!stalled && mode == Mode::Free, "{mode:?}");
+    assert!(hits.len() > 100_000);
+    assert!(hits.iter().all(|h| h.side == Side::Top && h.u_out.abs() > rest));
 }
 
 /// A free grain sliding over a rider (`press_speed = 0`) reaches the point where its normal
@@ -556,10 +655,25 @@ fn one_grain_spinning_among_many_is_a_stall() {
     st.v[g] = [0.0, 0.0, 1e-10];
     with_solver!(st.solver, s => {
         let period = s.period();
-        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
-        let stall = sys.run_checked(PhaseTime { n: 10, tau: 0.0 }, 5_000_000).expect_err("the hops stall the run");
+        let end = PhaseTime { n: 10, tau: 0.0 };
+        let fresh = || System::new(s.clone(), st.cfg, &st.r, &st.v, &st.w);
+        let mut sys = fresh();
+        let stall = sys.run_checked(end, 5_000_000).expect_err("the hops stall the run");
         let msg = stall.describe(period);
         println!("{msg}");
+        // the checks' windows run on from call to call: the same stop, at the same event,
+        // however the run is sliced
+        for slice in [1_000_000, 1] {
+            let mut other = fresh();
+            let got = loop {
+                match other.run_checked(end, slice) {
+                    Err(stall) => break stall,
+                    Ok(k) => assert!(k == slice && other.counts.events < 2_000_000, "{slice}: {k}"),
+                }
+            };
+            assert_eq!(got.describe(period), msg, "slices of {slice} events");
+            assert_eq!(other.counts.events, sys.counts.events);
+        }
         // the hopper (the system numbers grains in its own order)
         let k = stall.spinning.expect("one grain spins").0 as usize;
         assert!((sys.grains[k].r[2] + d).abs() < 1e-15 && sys.grains[k].v[2].abs() <= 1e-10, "{msg}");

@@ -361,6 +361,8 @@ pub fn decode<S: Solver>(sys: &mut System<S>, d: &mut Dec, accept: impl FnOnce(&
         .map_err(|_| Error::invalid(&d.what, "unreadable scene text; start over with --fresh"))?;
     accept(text)?;
     sys.now = d.t()?;
+    // the stall checks start a new window at the restored time
+    sys.watch = Default::default();
     let mut c = Counts::default();
     for f in c.fields_mut() {
         *f = d.u64()?;

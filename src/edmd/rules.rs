@@ -10,7 +10,7 @@
 //! | wall impact (`collide_wall`) | a free grain meets a wall | horizontal momentum with smooth walls; the wall takes the rest |
 //! | chatter → riding (`plan_stick`) | the rebound series ends within `chatter_window` | the exact limit of the series (vertical only) |
 //! | wall settling (`settle_speed`) | a grain with a pair contact meets a pushing wall slower than u_s·√(max(1, \|y″\|/g)) | plastic impact: only the wall's impulse (vertical, plus friction) |
-//! | wall rest (`REST_SPEED`) | a grain with a pair contact rebounds off a pushing wall slower than 10⁻⁸ √(gσ) (scaled as u_s: a hop below 5·10⁻¹⁷σ) and no chatter series ends there (r_n = 1, or r(v_n) → 1) | everything but that normal speed (energy within ½·10⁻¹⁶ gσ per g of field); it rides from the impact |
+//! | wall rest (`rest_speed`) | a grain with a pair contact rebounds off a pushing wall so slowly that its hop u²/(2\|y″\|) is below 4 ulps of its lab height, 4ε(\|z\| + d) (and at least below 10⁻⁸ √(gσ), scaled as u_s), and no chatter series ends there (r_n = 1, or r(v_n) → 1) | everything but that normal speed (energy within \|y″\|·4ε(\|z\| + d)); it rides from the impact |
 //! | leaving from the wall (`leave_wall`) | a rider freed by a collision slower than the round-off of its lab height could make it (2\|y″\|δ ≥ u², δ > 4ε·d: a drive's amplitude well above σ) | everything but round-off: it puts the grain back at its wall exactly (y = ±d), where it rode, taking out the energy the round-off would add |
 //! | riding pair | two riding grains touch | horizontal momentum (impulse in the plane; the walls take the vertical part); energy falls |
 //! | enduring contact (`lean`, with `press_speed = 0`) | a free grain pressed into a riding one by the field meets it at zero normal speed (below 10⁻⁹ √(gσ)) | horizontal momentum exactly (the pair's centre of mass moves uniformly in the plane); energy in a static field; the rider's wall takes the vertical part; the start (the series' end, and the plastic stop of a grain sliding on the rider into its own wall) only loses energy |
@@ -33,11 +33,15 @@ use crate::map::plan_stick;
 use crate::time::PhaseTime;
 use crate::wall::Side;
 
-/// Below this rebound speed (√(gσ) at 1 g, times √(|y″|/g)) off a wall that pushes, a grain
-/// with a pair contact rests on the wall (wall rest): its hop, of height u²/(2|y″|) ≤ 5·10⁻¹⁷σ,
-/// is below the round-off of a position in the gap. The energy dropped is ½u², at most
-/// ½·10⁻¹⁶ gσ per g of field.
+/// The least wall-rest speed (√(gσ) at 1 g, times √(|y″|/g)): a hop of height u²/(2|y″|) ≤
+/// 5·10⁻¹⁷σ, below the round-off of a position in the gap (`System::rest_speed`).
 pub const REST_SPEED: f64 = 1e-8;
+
+/// The round-off of a lab height z that the wall rest allows for, in units of ε(|z| + d): a
+/// grain with pair contacts has its wall-frame height rebuilt from its lab height z at each of
+/// them, and the wall's offset is subtracted from z, so a hop lower than a few ulps of |z| + d
+/// is not resolved.
+const REST_ULPS: f64 = 4.0;
 
 /// What the wall settling rule makes of a slow wall impact (`System::settles`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -145,10 +149,9 @@ impl<S: Solver> System<S> {
         // pushing (`Solver::release_after`)
         let mut plan =
             if kick == 0.0 { plan_stick(&self.solver, gw.rn, self.cfg.chatter_window, &vs, side, u_out) } else { None };
-        if plan.is_none() && kick == 0.0 && had_contact && u_out.abs() < REST_SPEED * self.field_scale(ws.piece, t.tau)
-        {
+        if plan.is_none() && kick == 0.0 && had_contact && u_out * u_out < self.rest_speed_sq(ws.piece, t.tau, z) {
             // wall rest: a rebound (reached through pair contacts) off a wall that pushes, too
-            // slow for its hop to show in a position. With r_n = 1 (or r(v_n) → 1) the series
+            // slow for its hop to show in a lab height. With r_n = 1 (or r(v_n) → 1) the series
             // never ends: 10⁹ and more impacts per period, or none apart at all. The grain
             // rests on the wall, as at the end of a chatter series. A lone grain never has
             // `contact`, so the single-grain map is untouched
@@ -215,6 +218,28 @@ impl<S: Solver> System<S> {
         } else {
             Settle::No
         }
+    }
+
+    /// The wall-rest speed of a rebound off `side` at `t` (√(gσ)): a grain with a pair contact
+    /// whose rebound off a wall that pushes it is slower rests on that wall (wall rest).
+    pub fn rest_speed(&self, side: Side, t: PhaseTime) -> f64 {
+        let z = self.side_y(side) + self.solver.wall_offset(t.tau);
+        self.rest_speed_sq(self.solver.piece_of(t.tau), t.tau, z).sqrt()
+    }
+
+    /// The square of [`Self::rest_speed`] at lab height `z`: the speed u whose hop, of height
+    /// u²/(2|y″|), is `REST_ULPS` ulps of |z| + d, the round-off of a wall-frame height rebuilt
+    /// from z; at least `REST_SPEED` scaled with the field (a hop of 5·10⁻¹⁷σ). At the
+    /// committed drives (|z| < σ) the first is 4.4·10⁻⁸ √(gσ) at 1 g; with an amplitude of
+    /// 13σ, 1.6·10⁻⁷.
+    #[inline]
+    pub(super) fn rest_speed_sq(&self, piece: usize, tau: f64, z: f64) -> f64 {
+        let field = self.solver.rel_accel(piece, tau).abs();
+        let hop = REST_ULPS * f64::EPSILON * (z.abs() + self.d());
+        // (REST_SPEED · field_scale)²
+        let g = self.g();
+        let scale_sq = if g > 0.0 { (field / g).max(1.0) } else { 1.0 };
+        (2.0 * field * hop).max(REST_SPEED * REST_SPEED * scale_sq)
     }
 
     /// √(|y″|/g), at least 1: the factor by which the contact speeds `settle_speed` and

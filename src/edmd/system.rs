@@ -13,6 +13,7 @@ use crate::impact::{PhaseCache, Solver, VState};
 use crate::kernel::{Material, Tangential};
 use crate::time::PhaseTime;
 use crate::wall::Side;
+use std::collections::HashMap;
 
 /// Constants of a run, in internal units (σ, m, √(σ/g)).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -295,6 +296,18 @@ pub struct System<S: Solver> {
     pub(super) lean_join: (u32, Vec<usize>),
     /// `grains[k].mode == Mode::Free`, densely (read for every candidate of a pair scan)
     pub(super) free: Vec<bool>,
+    /// the stall checks' window (`run_checked`)
+    pub(super) watch: Watch,
+}
+
+/// The window of `System::run_checked`'s stall checks, kept from call to call: the time it
+/// began at (the run's time when a call first ran events in it) and the events taken since;
+/// while the spin probe runs, its events by grain.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Watch {
+    from: Option<PhaseTime>,
+    events: u64,
+    probe: Option<HashMap<u32, u64>>,
 }
 
 /// The least time (periods) `STALL_EVENTS` events of `n` grains must advance.
@@ -389,6 +402,7 @@ impl<S: Solver> System<S> {
             n_lean: 0,
             lean_join: (NONE, Vec::new()),
             free: vec![true; n],
+            watch: Watch::default(),
         };
         sys.rebuild();
         sys.reorder();
@@ -597,62 +611,75 @@ impl<S: Solver> System<S> {
 
     /// [`Self::run_until`] that stops with a [`Stall`] instead of spinning: when
     /// `STALL_EVENTS` events in a row advance simulated time by less than `STALL_SPAN`, or at
-    /// more than `STALL_RATE` events per grain and period.
+    /// more than `STALL_RATE` events per grain and period, or for one grain (the spin probe).
+    /// The windows of these checks run on across calls, so a run is checked alike however its
+    /// caller slices it (one event per call, 10⁶, or the whole budget).
     pub fn run_checked(&mut self, until: PhaseTime, max_events: u64) -> Result<u64, Box<Stall>> {
         let unit = if self.period().is_finite() { self.period() } else { 1.0 };
         let least = stall_span(self.n());
         let mut taken = 0;
         while taken < max_events {
-            let chunk = (max_events - taken).min(STALL_EVENTS);
-            let t0 = self.now;
-            let k = self.run_until(until, chunk);
-            taken += k;
-            if k < chunk {
-                break;
-            }
-            let advanced = self.now.since(&t0, self.period());
-            if k == STALL_EVENTS && advanced < least * unit {
-                return Err(Box::new(self.diagnose_stall(advanced / unit, least)));
-            }
-            // the whole run is within the rate, but as fast as one grain at the limit: one
-            // grain may be spinning alone (say hopping on an elastic wall) among many that run
-            if k == STALL_EVENTS && advanced < unit * STALL_EVENTS as f64 / STALL_RATE {
-                let (k, stall) = self.probe_spin(until, max_events - taken);
-                taken += k;
-                if let Some(stall) = stall {
-                    return Err(Box::new(stall));
+            let t0 = *self.watch.from.get_or_insert(self.now);
+            let probing = self.watch.probe.is_some();
+            let size = if probing { SPIN_PROBE } else { STALL_EVENTS };
+            let want = (size - self.watch.events).min(max_events - taken);
+            let k = match self.watch.probe.take() {
+                Some(mut per) => {
+                    let k = self.tally(until, want, &mut per);
+                    self.watch.probe = Some(per);
+                    k
                 }
+                None => self.run_until(until, want),
+            };
+            taken += k;
+            self.watch.events += k;
+            if self.watch.events == size {
+                let per = self.watch.probe.take();
+                // the next window starts now
+                self.watch = Watch::default();
+                let advanced = self.now.since(&t0, self.period()) / unit;
+                match per {
+                    Some(per) => {
+                        if let Some(stall) = self.spinning(advanced, &per) {
+                            return Err(Box::new(stall));
+                        }
+                    }
+                    None if advanced < least => return Err(Box::new(self.diagnose_stall(advanced, least))),
+                    // the whole run is within the rate, but as fast as one grain at the limit:
+                    // one grain may be spinning alone (say hopping on an elastic wall) among
+                    // many that run
+                    None if advanced < STALL_EVENTS as f64 / STALL_RATE => {
+                        self.watch.probe = Some(HashMap::new());
+                    }
+                    None => {}
+                }
+            }
+            if k < want {
+                break;
             }
         }
         Ok(taken)
     }
 
-    /// Run `SPIN_PROBE` events (up to `until`, at most `most_events`) counting each grain's:
-    /// a [`Stall`] if one grain took most of them at more than `STALL_RATE` events per period.
-    /// Returns the events taken.
+    /// The spin probe's verdict on its `SPIN_PROBE` events, which advanced time by `advanced`
+    /// periods, counted by grain in `per`: a [`Stall`] if one grain took most of them at more
+    /// than `STALL_RATE` events per period.
     #[cold]
     #[inline(never)]
-    fn probe_spin(&mut self, until: PhaseTime, most_events: u64) -> (u64, Option<Stall>) {
-        let unit = if self.period().is_finite() { self.period() } else { 1.0 };
-        let t0 = self.now;
-        let (k, per) = self.tally(until, SPIN_PROBE.min(most_events));
-        let Some((&g, &most)) = per.iter().max_by_key(|&(&g, &c)| (c, std::cmp::Reverse(g))) else {
-            return (k, None);
-        };
-        let advanced = self.now.since(&t0, self.period()) / unit;
+    fn spinning(&mut self, advanced: f64, per: &HashMap<u32, u64>) -> Option<Stall> {
+        let (&g, &most) = per.iter().max_by_key(|&(&g, &c)| (c, std::cmp::Reverse(g)))?;
         let least = most as f64 / STALL_RATE;
-        if k < SPIN_PROBE || 2 * most < k || !(advanced < least) {
-            return (k, None);
+        if 2 * most < SPIN_PROBE || !(advanced < least) {
+            return None;
         }
         let mut stall = self.diagnose_stall(advanced, least);
         stall.spinning = Some((g, most));
-        (k, Some(stall))
+        Some(stall)
     }
 
-    /// Run up to `n` events (none later than `until`), counting each grain's (as the event's
-    /// grain or its partner): the events taken and the counts.
-    fn tally(&mut self, until: PhaseTime, n: u64) -> (u64, std::collections::HashMap<u32, u64>) {
-        let mut per: std::collections::HashMap<u32, u64> = std::collections::HashMap::new();
+    /// Run up to `n` events (none later than `until`), counting each grain's in `per` (as the
+    /// event's grain or its partner): the events taken.
+    fn tally(&mut self, until: PhaseTime, n: u64, per: &mut HashMap<u32, u64>) -> u64 {
         let mut k = 0;
         while k < n {
             let (i, _) = self.queue.peek();
@@ -667,14 +694,15 @@ impl<S: Solver> System<S> {
                 *per.entry(j).or_default() += 1;
             }
         }
-        (k, per)
+        k
     }
 
     /// The next 10⁴ events of a stalled run, by grain and kind; the run's last `STALL_EVENTS`
     /// events advanced it by `advanced` periods, under the `least` required.
     fn diagnose_stall(&mut self, advanced: f64, least: f64) -> Stall {
         let c0 = self.counts;
-        let (_, per) = self.tally(NEVER, 10_000);
+        let mut per = HashMap::new();
+        self.tally(NEVER, 10_000, &mut per);
         let mut grains: Vec<(u32, u64)> = per.into_iter().collect();
         grains.sort_by_key(|&(g, k)| (std::cmp::Reverse(k), g));
         grains.truncate(8);
