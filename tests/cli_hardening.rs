@@ -1144,3 +1144,71 @@ fn missing_required_arguments_are_named() {
     refused(&t.0, &["merge", "a.csv"], &["required arguments were not provided: --out <OUT>"]);
     refused(&t.0, &["edmd"], &["required arguments were not provided: <SCENE>"]);
 }
+
+/// A run that stops on a stall stops at the same event whether it ran unbroken or was resumed
+/// from a checkpoint on the way: each sample interval is checked on its own. Here a chain of
+/// free grains collapsed at `tc = 0` grazes for ever at one instant (grain 13 "spins", in the
+/// interval after the ninth of 200 samples a period); the interrupted run stopped after five
+/// samples, with no regular checkpoints (no relabelling) on the way. Both write the same
+/// checkpoint and the same stall line.
+#[test]
+fn a_resumed_run_stalls_where_the_unbroken_one_does() {
+    use shallowbox::edmd::run::{run_scene, RunOpts};
+    let t = Tmp::new("edmd-stall-resume");
+    let spec = t.spec(
+        r#"
+[box]
+lx = 20.0
+ly = 6.0
+height = 1.65
+[drive]
+profile = "parabolic"
+beta = 0.2
+omega = 3.0
+gamma = 10.0
+[grains]
+n = 124
+seed = 389
+init_speed = 1.0
+init_spin = 0.0
+[grain_grain]
+rn = 0.1
+rt = -1.0
+mu_s = 0.0
+mu_d = 0.0
+[grain_wall]
+rn = 1.0
+rt = 0.0
+mu_s = 0.0
+mu_d = 0.0
+[run]
+periods = 1.0
+warmup = 0.0
+samples_per_period = 200
+snapshot_every = 0
+xyz_every = 0
+checkpoint_every = 0
+strip_width = 1.0
+tc = 0.0
+v0 = 0.0
+chatter_window = 1e-09
+press_speed = 0.0
+settle_speed = 0.1
+"#,
+    );
+    let opts = |out: &str, resume: bool, stop_after: Option<u64>| RunOpts {
+        out: t.path(out),
+        resume,
+        progress: false,
+        stop_after,
+    };
+    // the stall line without the checkpoint's path
+    let line = |e: shallowbox::Error| e.to_string().split(" (state saved in").next().unwrap().to_string();
+    let whole = line(run_scene(&spec, &opts("whole", false, None)).unwrap_err());
+    assert!(!run_scene(&spec, &opts("split", false, Some(5))).unwrap().finished);
+    let split = line(run_scene(&spec, &opts("split", true, None)).unwrap_err());
+    assert_eq!(split, whole);
+    assert!(whole.contains("spins at t = 0.0466"), "{whole}");
+    let ck = |out: &str| std::fs::read(t.path(out).join("checkpoint.bin")).unwrap();
+    assert!(ck("split") == ck("whole"), "the checkpoints differ");
+}

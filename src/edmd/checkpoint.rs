@@ -362,7 +362,7 @@ pub fn decode<S: Solver>(sys: &mut System<S>, d: &mut Dec, accept: impl FnOnce(&
     accept(text)?;
     sys.now = d.t()?;
     // the stall checks start a new window at the restored time
-    sys.watch = Default::default();
+    sys.restart_checks();
     let mut c = Counts::default();
     for f in c.fields_mut() {
         *f = d.u64()?;

@@ -74,6 +74,9 @@ pub fn sample_loop<S: Solver, E>(
             Ok(_) => return Ok(End::Budget),
             Err(st) => return Ok(End::Stalled(st)),
         }
+        // each sample interval is checked on its own, so that a run resumed from a checkpoint
+        // (written at a sample instant) stops where the unbroken run does
+        sys.restart_checks();
         let snap = sys.snapshot(t);
         let xs: Vec<f64> = snap.iter().map(|s| s.0[0]).collect();
         let profile = strip_profile(&xs, how.lx, how.ly, how.ns);

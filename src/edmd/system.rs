@@ -440,6 +440,8 @@ impl<S: Solver> System<S> {
     /// neighbours sit close in memory; partners in pending events are relabelled too. The
     /// dynamics is unchanged except for the index order that breaks exact ties.
     pub fn reorder(&mut self) {
+        // the spin probe counts events by grain index
+        self.restart_checks();
         let n = self.grains.len();
         let nx = self.cells.nx as u64;
         let tiles_x = nx.div_ceil(8);
@@ -659,6 +661,12 @@ impl<S: Solver> System<S> {
             }
         }
         Ok(taken)
+    }
+
+    /// Start the stall checks' windows afresh at the current time (a run resumed here from a
+    /// checkpoint starts them so).
+    pub fn restart_checks(&mut self) {
+        self.watch = Watch::default();
     }
 
     /// The spin probe's verdict on its `SPIN_PROBE` events, which advanced time by `advanced`
