@@ -499,6 +499,70 @@ chatter_window = 1e-09
     assert!(hits.iter().all(|h| h.side == Side::Top && h.u_out.abs() > rest));
 }
 
+/// A rider freed at rest leaves from its wall where its rebuilt height lies within the
+/// round-off of its lab height. Under the sine drive at Γ = 100, ω̃ = 1.5 (amplitude 44σ) a
+/// grain pressed at 44 g onto one riding the lid at 15.7σ met it at 1.5·10⁻⁷ √(gσ), elastic
+/// under the TC model, and freed it 2.5·10⁻¹⁶σ inside the gap (an ulp of the lab height is
+/// 3.6·10⁻¹⁵σ); the rider fell back through that round-off at the same speed and settled,
+/// while the grain on it, falling as far, met it again: every 8·10⁻¹⁰ T for ever, a stall at
+/// 0.1945 T ("grain 45 spins"). Put back on its wall, the freed rider meets it at once and the
+/// series of the pair converges.
+#[test]
+fn a_rider_freed_at_rest_under_a_large_amplitude_leaves_from_its_wall() {
+    let text = r#"
+[box]
+lx = 8.0
+ly = 4.65
+height = 1.95
+[drive]
+profile = "sine"
+omega = 1.5
+gamma = 100.0
+[grains]
+n = 57
+seed = 622
+init_speed = 1.0
+init_spin = 0.0
+[grain_grain]
+rn = 0.91
+rt = -1.0
+mu_s = 0.17
+mu_d = 0.102
+[grain_wall]
+rn = 0.05
+rt = 1.0
+mu_s = 0.17
+mu_d = 0.102
+[run]
+periods = 4.0
+warmup = 0.0
+samples_per_period = 1
+snapshot_every = 0
+xyz_every = 0
+checkpoint_every = 0
+strip_width = 1.0
+tc = 0.0001
+v0 = 0.01
+chatter_window = 1e-09
+press_speed = 0.0
+settle_speed = 0.1
+"#;
+    let sc = Scene::from_toml(text, "test").unwrap();
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let period = s.period();
+        let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+        let end = PhaseTime::from_time(0.25 * period, period);
+        match sys.run_checked(end, 20_000_000) {
+            Ok(_) => {}
+            Err(stall) => panic!("{}", stall.describe(period)),
+        }
+        println!("{:?}", sys.counts);
+        assert!(sys.queue.peek().1.time().periods(period) >= 0.25);
+        assert!(sys.counts.max_overlap < 1e-10);
+    });
+}
+
 /// A free grain sliding over a rider (`press_speed = 0`) reaches the point where its normal
 /// force vanishes and touches the rider at zero normal speed: a graze, which changes nothing.
 /// Taken as a collision (TC-elastic here) it freed the rider for an impulse of 10⁻¹⁷, its wall

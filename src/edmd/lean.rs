@@ -541,8 +541,9 @@ impl<S: Solver> System<S> {
     /// start their enduring contact at `t` (all synced to `t`). `NotPressed` (nothing changed)
     /// if the field does not press the new grain into R; `Declined` (nothing changed) if the
     /// contact cannot be set up for another reason; `Network` (all left touching R at zero
-    /// normal speed, free, R riding) if one of them or R is pressed at once into a grain outside
-    /// the contact, a network that one rider's contact cannot stand for.
+    /// normal speed, free, R riding, each with its events predicted afresh) if one of them or R
+    /// is pressed at once into a grain outside the contact, a network that one rider's contact
+    /// cannot stand for.
     /// `exclude`: a grain R has just touched (a grain that let go of it), not met again at once.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn start_lean(
@@ -667,10 +668,19 @@ impl<S: Solver> System<S> {
                 && !members.iter().any(|&m| m as u32 == p.partner)
         };
         if members.iter().any(|&g| blocked(g)) {
-            self.stop_lean(slot as u32, t);
+            let (fs, r) = self.stop_lean(slot as u32, t);
             if !renew {
                 self.counts.lean -= 1;
                 self.counts.lean_shared -= (k > 1) as u64;
+            }
+            // every member moves on its own again from its state now: its flight and its
+            // events afresh (those predicted on the track, its end included, are void), the
+            // free grains that joined the contact from around R as well as the caller's
+            for &f in &fs {
+                self.defer_wall(f);
+            }
+            for &g in fs.iter().chain([&r]) {
+                self.predict(g, t, Scan::All, if g == r { exclude } else { NONE });
             }
             return Leaning::Network;
         }
@@ -1487,5 +1497,53 @@ mod tests {
         let l = sys.leans.iter().flatten().next().expect("the contact");
         assert_eq!(l.leaners(), &[id[1] as u32][..]);
         assert_eq!((sys.grains[id[2]].v, sys.grains[id[2]].mode), (v2, Mode::Free), "F₂ as it was");
+    }
+
+    /// A contact network: R on the floor with F₁ and F₂ resting on it from the lid, on either
+    /// side (ρ = ±0.6 along x), and a third grain X on the floor beside F₂, which F₂, sliding
+    /// off R, presses at once. `start_lean` for F₁ takes in F₂ (it touches R at zero normal
+    /// speed), finds F₂ pressed into X outside the contact and gives it up (`Network`). Every
+    /// member then moves on its own: none keeps the end of the track as its wall event, and
+    /// each has its events predicted as a free grain (F₁, F₂) or a rider (R). F₂, which the
+    /// caller does not see, kept the track's end and was later taken for a leaning grain at
+    /// that end (a panic in a dense driven layer at `press_speed = 0`).
+    #[test]
+    fn a_contact_given_up_for_a_network_leaves_no_grain_on_its_track() {
+        let (rr, r1, r2, rx) = ([5.0, 5.0, -0.4], [5.6, 5.0, 0.4], [4.4, 5.0, 0.4], [3.8, 5.0, -0.4]);
+        let (mut sys, id) = shallow(&[rr, r1, r2, rx], &[[0.0; 3]; 4]);
+        let (r, f1, f2, x) = (id[0], id[1], id[2], id[3]);
+        // R and X ride the floor
+        for g in [r, x] {
+            sys.ride_wall(g, Side::Bottom, PhaseTime::ZERO);
+        }
+        for g in [r, x] {
+            sys.predict(g, PhaseTime::ZERO, Scan::All, NONE);
+        }
+        let started = sys.start_lean(&[f1], r, Side::Bottom, PhaseTime::ZERO, false, NONE);
+        assert_eq!(started, Leaning::Network);
+        assert_eq!(sys.n_lean, 0);
+        assert_eq!(sys.grains[r].mode, Mode::Ride(Side::Bottom));
+        for g in [f1, f2] {
+            assert_eq!(sys.grains[g].mode, Mode::Free, "grain {g}");
+        }
+        for g in [r, f1, f2, x] {
+            assert_ne!(sys.preds[g].wall_kind, WallKind::LeanEnd, "grain {g} keeps the track's end");
+        }
+        // the free members are timed as free grains (their flights computed or bounded)
+        for g in [f1, f2] {
+            let k = sys.preds[g].wall_kind;
+            assert!(matches!(k, WallKind::Impact(_) | WallKind::Horizon | WallKind::Pending), "grain {g}: {k:?}");
+        }
+        // and the scene runs on, no grain ever holding a track's end without its contact
+        let on_track = |sys: &System<SineSolver>, g: usize| matches!(sys.grains[g].mode, Mode::Lean(_));
+        let mut taken = 0;
+        let end = PhaseTime::from_time(2.0, sys.period());
+        while taken < 10_000 && sys.run_until(end, 1) == 1 {
+            taken += 1;
+            for g in 0..sys.n() {
+                assert!(sys.preds[g].wall_kind != WallKind::LeanEnd || on_track(&sys, g), "grain {g} at event {taken}");
+            }
+        }
+        assert!(taken > 10, "{taken} events");
     }
 }

@@ -93,6 +93,7 @@ pub fn free_riding<S: Solver>(
         let dzp = vf - g * t - s.wall_velocity(tau);
         (hx * hx + hy * hy + dz * dz - 1.0, 2.0 * (hx * dvh[0] + hy * dvh[1] + dz * dzp))
     };
+    let undecided = |s: f64, f: f64| undecided_at(tau0, s, f);
     let mut t = 0.0;
     let (mut f, mut fp) = eval(0.0);
     // touching and not separating (at zero normal speed the bound below cannot move on): a
@@ -131,7 +132,7 @@ pub fn free_riding<S: Solver>(
             return Search::None;
         }
         if !(tn > t) {
-            return if fp < 0.0 { Search::Contact(t) } else { Search::Recheck(t) };
+            return if fp < 0.0 { Search::Contact(t) } else { undecided(t, f) };
         }
         t = tn;
         (f, fp) = eval(t);
@@ -139,7 +140,22 @@ pub fn free_riding<S: Solver>(
             return Search::Contact(t);
         }
     }
-    Search::Recheck(t)
+    undecided(t, f)
+}
+
+/// A free–riding search that stopped at s without deciding, with the pair at f = |Δr|² − 1
+/// there: a re-check from s, or, where the clock cannot tell s from the start (τ₀ + s = τ₀:
+/// the re-check would come at this very instant, and the same search stop there again) and
+/// the pair touches (f < 10⁻¹³, as a contact found approaching), a contact at s, which the
+/// collision rules resolve at its zero normal speed (a graze, the valve, or an enduring
+/// contact). Without that a grain touching a rider at a normal speed of 3.5·10⁻¹⁶, pressed
+/// back onto it by a field of 100 g, was re-checked at one instant for ever.
+fn undecided_at(tau0: f64, s: f64, f: f64) -> Search {
+    if tau0 + s == tau0 && f < 1e-13 {
+        Search::Contact(s)
+    } else {
+        Search::Recheck(s)
+    }
 }
 
 /// Bounds on |y″| = |g + Aα″| on each piece of the solver: y″ is affine in cos ωτ (sine) or
@@ -171,6 +187,35 @@ pub fn piece_accel_bounds<S: Solver>(s: &S) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::impact::{Column, SineSolver};
+    use crate::wall::Sine;
+
+    /// A free grain touching a floor rider (|Δr|² − 1 = −2·10⁻¹⁵) in a dense layer under the sine
+    /// drive at Γ = 100 (amplitude 44σ, the floor near its lowest, pressing at up to 101 g):
+    /// the bound's steps shrink below the clock's resolution at τ₀ = 2.125 and the search stops
+    /// undecided at 1.7·10⁻¹⁶, which τ₀ does not resolve. Taken as a re-check, it came at the
+    /// same instant and stopped there again (with the same states, for ever: a stall at
+    /// 1.61 T); it is a contact there, for the collision rules.
+    #[test]
+    fn an_undecided_search_the_clock_cannot_resolve_is_a_contact() {
+        let col = Column::new(1.95, 1.0);
+        let s = SineSolver::new(Sine { amp: 100.0 / 2.25, omega: 1.5 }, col);
+        let m_z = piece_accel_bounds(&s);
+        let (d, tau0) = (col.d, 2.125053483939469);
+        let (dh, dvh) = ([0.7603733579609735, 0.08306591151359743], [0.01119337838646925, -0.05100473821783294]);
+        let (zf, vf) = (-4.422830343369317e1, 3.0581219510896234);
+        let got = free_riding(&s, dh, dvh, zf, vf, 1.0, -d, tau0, &m_z, d, 0.11321417584906124);
+        match got {
+            Search::Contact(t) => assert!(t > 0.0 && tau0 + t == tau0, "{t:e}"),
+            other => panic!("{other:?}"),
+        }
+        // the same pair 10⁻³σ further apart: still undecided at first, but at a delay the
+        // clock resolves, a re-check (or a contact found) there
+        let far = [dh[0] * (1.0 + 1e-3), dh[1] * (1.0 + 1e-3)];
+        let got = free_riding(&s, far, dvh, zf, vf, 1.0, -d, tau0, &m_z, d, 0.11321417584906124);
+        assert!(!matches!(got, Search::Contact(t) | Search::Recheck(t) if tau0 + t == tau0), "{got:?}");
+    }
+
     #[test]
     fn head_on_and_miss() {
         let s = linear([2.0, 0.0, 0.0], [-1.0, 0.0, 0.0]).unwrap();

@@ -11,7 +11,7 @@
 //! | chatter → riding (`plan_stick`) | the rebound series ends within `chatter_window` | the exact limit of the series (vertical only) |
 //! | wall settling (`settle_speed`) | a grain with a pair contact meets a pushing wall slower than u_s·√(max(1, \|y″\|/g)) | plastic impact: only the wall's impulse (vertical, plus friction) |
 //! | wall rest (`rest_speed`) | a grain with a pair contact rebounds off a pushing wall so slowly that its hop u²/(2\|y″\|) is below 4 ulps of its lab height, 4ε(\|z\| + d) (and at least below 10⁻⁸ √(gσ), scaled as u_s), and no chatter series ends there (r_n = 1, or r(v_n) → 1) | everything but that normal speed (energy within \|y″\|·4ε(\|z\| + d)); it rides from the impact |
-//! | leaving from the wall (`leave_wall`) | a rider freed by a collision slower than the round-off of its lab height could make it (2\|y″\|δ ≥ u², δ > 4ε·d: a drive's amplitude well above σ) | everything but round-off: it puts the grain back at its wall exactly (y = ±d), where it rode, taking out the energy the round-off would add |
+//! | leaving from the wall (`leave_wall`) | a rider freed by a collision slower than the round-off of its lab height could make it (2\|y″\|δ ≥ u², and δ > 4ε·d, or δ ≤ 4ε(\|z\| + d) where that exceeds 16ε·d: a drive's amplitude well above σ) | everything but round-off: it puts the grain back at its wall exactly (y = ±d), where it rode, taking out the energy the round-off would add |
 //! | riding pair | two riding grains touch | horizontal momentum (impulse in the plane; the walls take the vertical part); energy falls |
 //! | enduring contact (`lean`, with `press_speed = 0`) | a free grain pressed into a riding one by the field meets it at zero normal speed (below 10⁻⁹ √(gσ)) | horizontal momentum exactly (the pair's centre of mass moves uniformly in the plane); energy in a static field; the rider's wall takes the vertical part; the start (the series' end, and the plastic stop of a grain sliding on the rider into its own wall) only loses energy |
 //! | end of an enduring contact | an N_i vanishes, a grain reaches its own wall, or a grain from outside meets a member | nothing changes (positions and velocities continue; at its wall an ordinary impact follows; the others lean on) |
@@ -632,16 +632,28 @@ impl<S: Solver> System<S> {
     /// zero-speed thresholds allow for. Starting ε inside the gap, a grain leaving at u falls
     /// back with √(u² + 2|y″|ε); where that is mostly round-off it came back faster than it
     /// left (a rebound of 7·10⁻⁷ returned at 4.5·10⁻⁶ √(gσ) in a field of 1.5·10⁴ g, settled,
-    /// was freed again, and the cycle repeated at one instant). A height within 4ε·d of the
-    /// wall (ε the machine epsilon: the round-off of a drive of amplitude up to about σ) or a
-    /// faster grain is kept as rebuilt.
+    /// was freed again, and the cycle repeated at one instant). So is a height inside the
+    /// round-off of the lab height, `REST_ULPS` ulps of |z| + d, where that round-off is over
+    /// four times the gap's (|z| + d > 4d: an amplitude above 3d): a rider freed at rest by a
+    /// grain pressed onto it at 44 g under a lid at 15.7σ started 2.5·10⁻¹⁶σ inside, fell
+    /// back at 1.5·10⁻⁷ √(gσ) and settled while the grain on it, falling as far, met it
+    /// again at that speed, elastic under the TC model, every 8·10⁻¹⁰ T for ever. A height
+    /// within 4ε·d of the wall (ε the machine epsilon: the round-off of a drive of amplitude up
+    /// to about σ) or a faster grain is kept as rebuilt.
     fn leave_wall(&mut self, k: usize, side: Side) {
         let y = self.side_y(side);
         let vs = self.preds[k].vs;
         let inside = (vs.y - y) * side.normal();
-        if inside > 4.0 * f64::EPSILON * self.d()
-            && 2.0 * self.solver.rel_accel(vs.piece, vs.t.tau).abs() * inside >= vs.u * vs.u
-        {
+        let d = self.d();
+        let gap_ulps = 4.0 * f64::EPSILON * d;
+        if !(inside > 0.0) || 2.0 * self.solver.rel_accel(vs.piece, vs.t.tau).abs() * inside < vs.u * vs.u {
+            return;
+        }
+        let round_off = inside > gap_ulps || {
+            let lab = REST_ULPS * f64::EPSILON * ((y + self.solver.wall_offset(vs.t.tau)).abs() + d);
+            lab > 4.0 * gap_ulps && inside <= lab
+        };
+        if round_off {
             self.preds[k].vs.y = y;
         }
     }
