@@ -1546,4 +1546,36 @@ mod tests {
         }
         assert!(taken > 10, "{taken} events");
     }
+
+    /// A floor rider between two others, touching both (a row along x sliding at 0.3 √(gσ)) and
+    /// moving towards one faster by an ulp of its velocity: at rest against them. Under the TC model
+    /// riding pairs are elastic, and a rider so placed (there a floor rider between two lid
+    /// riders) met its two neighbours in turn at one instant for ever (a stall in a dense
+    /// driven layer at `tc = 1e-5`). They are not met now, and the run goes on; a real
+    /// approach is met.
+    #[test]
+    fn riders_at_rest_against_each_other_are_not_met_for_ever() {
+        let (ra, rb, rc) = ([5.0, 5.0, -0.4], [4.0, 5.0, -0.4], [6.0, 5.0, -0.4]);
+        // the row slides along x at 0.3 √(gσ); the middle grain faster by u
+        let run = |u: f64| {
+            let v = [0.3, 0.2, 0.0];
+            let (mut sys, id) = shallow(&[ra, rb, rc], &[[v[0] + u, v[1], 0.0], v, v]);
+            for &g in &id {
+                sys.ride_wall(g, Side::Bottom, PhaseTime::ZERO);
+            }
+            for &g in &id {
+                sys.predict(g, PhaseTime::ZERO, Scan::All, NONE);
+            }
+            let end = PhaseTime::from_time(1.0, sys.period());
+            let res = sys.run_checked(end, 2_000_000);
+            (res.is_ok(), sys.counts)
+        };
+        // faster by one ulp of 0.3, 5.6·10⁻¹⁷: round-off
+        let ulp = f64::from_bits(0.3f64.to_bits() + 1) - 0.3;
+        let (ok, c) = run(ulp);
+        assert!(ok && c.pair_riding == 0, "{c:?}");
+        // an approach well above round-off is a riding pair collision
+        let (ok, c) = run(1e-3);
+        assert!(ok && c.pair_riding > 0, "{c:?}");
+    }
 }

@@ -17,6 +17,21 @@ use crate::wall::Side;
 /// through the round-off of a search that starts at zero gap and zero normal speed.
 const REGRAZE: f64 = 1e-12;
 
+/// Two riders touching whose approach h·w (in the plane: their vertical motion is the walls')
+/// lies within the round-off of their velocities, 4ε(|v_i| + |v_j|) (L¹ norms of the
+/// horizontal parts, |h| ≤ 1): at rest against each other, not a collision. Whether such a
+/// pair approaches is decided by round-off, and a rider between two such neighbours (a floor
+/// rider between two lid riders) met them in turn at one instant for ever, elastic under the
+/// TC model. Not meeting them lets the pair close at most at that round-off speed.
+#[inline]
+fn still(h: [f64; 2], w: [f64; 2], vj: [f64; 3]) -> bool {
+    let b = h[0] * w[0] + h[1] * w[1];
+    // |v_i| from v_j and w = v_i − v_j
+    let vi = [w[0] + vj[0], w[1] + vj[1]];
+    let scale = vi[0].abs() + vi[1].abs() + vj[0].abs() + vj[1].abs();
+    b > -4.0 * f64::EPSILON * scale
+}
+
 /// Which cells to scan when predicting a grain's pair events.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) enum Scan {
@@ -158,7 +173,10 @@ impl<S: Solver> System<S> {
                                 // the heights `pos_at` gives, hoisted out of the loop)
                                 let zj = if side == Side::Bottom { ride_z[0] } else { ride_z[1] };
                                 if let Some(s) = linear([h[0], h[1], ri[2] - zj], [w[0], w[1], 0.0]) {
-                                    if !(j == exclude && s == 0.0) && precedes(s, j, best) {
+                                    if !(j == exclude && s == 0.0)
+                                        && precedes(s, j, best)
+                                        && !(s == 0.0 && still(h, w, gj.v))
+                                    {
                                         best = (s, j);
                                     }
                                 }
