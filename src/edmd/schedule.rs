@@ -24,10 +24,10 @@ const REGRAZE: f64 = 1e-12;
 /// rider between two lid riders) met them in turn at one instant for ever, elastic under the
 /// TC model. Not meeting them lets the pair close at most at that round-off speed.
 #[inline]
-fn still(h: [f64; 2], w: [f64; 2], vj: [f64; 3]) -> bool {
+fn still(h: [f64; 2], w: [f64; 2], vi: [f64; 3]) -> bool {
     let b = h[0] * w[0] + h[1] * w[1];
-    // |v_i| from v_j and w = v_i − v_j
-    let vi = [w[0] + vj[0], w[1] + vj[1]];
+    // |v_j| from v_i and w = v_i − v_j
+    let vj = [vi[0] - w[0], vi[1] - w[1]];
     let scale = vi[0].abs() + vi[1].abs() + vj[0].abs() + vj[1].abs();
     b > -4.0 * f64::EPSILON * scale
 }
@@ -175,7 +175,7 @@ impl<S: Solver> System<S> {
                                 if let Some(s) = linear([h[0], h[1], ri[2] - zj], [w[0], w[1], 0.0]) {
                                     if !(j == exclude && s == 0.0)
                                         && precedes(s, j, best)
-                                        && !(s == 0.0 && still(h, w, gj.v))
+                                        && !(s == 0.0 && still(h, w, vi))
                                     {
                                         best = (s, j);
                                     }
