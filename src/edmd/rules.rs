@@ -235,11 +235,8 @@ impl<S: Solver> System<S> {
     #[inline]
     pub(super) fn rest_speed_sq(&self, piece: usize, tau: f64, z: f64) -> f64 {
         let field = self.solver.rel_accel(piece, tau).abs();
-        let hop = REST_ULPS * f64::EPSILON * (z.abs() + self.d());
-        // (REST_SPEED · field_scale)²
-        let g = self.g();
-        let scale_sq = if g > 0.0 { (field / g).max(1.0) } else { 1.0 };
-        (2.0 * field * hop).max(REST_SPEED * REST_SPEED * scale_sq)
+        // the larger of the hop over the round-off and (REST_SPEED · field_scale)²
+        (2.0 * field * self.lab_round_off(z)).max(REST_SPEED * REST_SPEED * self.field_scale_sq(field))
     }
 
     /// √(|y″|/g), at least 1: the factor by which the contact speeds `settle_speed` and
@@ -248,11 +245,24 @@ impl<S: Solver> System<S> {
     /// gravity).
     #[inline]
     pub(super) fn field_scale(&self, piece: usize, tau: f64) -> f64 {
+        self.field_scale_sq(self.solver.rel_accel(piece, tau).abs()).sqrt()
+    }
+
+    /// The square of [`Self::field_scale`] at |y″| = `field`: |y″|/g, at least 1.
+    #[inline]
+    fn field_scale_sq(&self, field: f64) -> f64 {
         let g = self.g();
         if !(g > 0.0) {
             return 1.0;
         }
-        (self.solver.rel_accel(piece, tau).abs() / g).max(1.0).sqrt()
+        (field / g).max(1.0)
+    }
+
+    /// The round-off of a wall-frame height rebuilt from lab height `z`: `REST_ULPS` ulps of
+    /// |z| + d (the wall's offset is subtracted from z).
+    #[inline]
+    fn lab_round_off(&self, z: f64) -> f64 {
+        REST_ULPS * f64::EPSILON * (z.abs() + self.d())
     }
 
     /// Grains within 1.001σ of grain `k` at `t` that ride a wall `side` accepts.
@@ -650,7 +660,7 @@ impl<S: Solver> System<S> {
             return;
         }
         let round_off = inside > gap_ulps || {
-            let lab = REST_ULPS * f64::EPSILON * ((y + self.solver.wall_offset(vs.t.tau)).abs() + d);
+            let lab = self.lab_round_off(y + self.solver.wall_offset(vs.t.tau));
             lab > 4.0 * gap_ulps && inside <= lab
         };
         if round_off {
