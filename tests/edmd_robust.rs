@@ -695,8 +695,9 @@ fn run_smooth_walls(text: &str, step: f64, steps: usize) -> (shallowbox::edmd::C
 
 /// One grain that hops at round-off height on an elastic floor (u = 10⁻¹⁰ √(gσ), 5·10⁹
 /// impacts per period) among 100 that run: the run as a whole stays under 10⁸ events per grain
-/// and period, but a probe of the next 10⁴ events finds one grain taking nearly all of them, far
-/// faster than that, and the run stops with a stall naming it.
+/// and period, but probes of 10⁴ events find one grain taking nearly all of them, far faster
+/// than that, `SPIN_STRIKES` times in a row 10⁶ events apart, and the run stops with a stall
+/// naming it.
 #[test]
 fn one_grain_spinning_among_many_is_a_stall() {
     let sc = scene("sine", "amp = 0.0\nomega = 6.283185307179586", 100, 1.0, 0.0);
@@ -722,7 +723,7 @@ fn one_grain_spinning_among_many_is_a_stall() {
         let end = PhaseTime { n: 10, tau: 0.0 };
         let fresh = || System::new(s.clone(), st.cfg, &st.r, &st.v, &st.w);
         let mut sys = fresh();
-        let stall = sys.run_checked(end, 5_000_000).expect_err("the hops stall the run");
+        let stall = sys.run_checked(end, 50_000_000).expect_err("the hops stall the run");
         let msg = stall.describe(period);
         println!("{msg}");
         // the checks' windows run on from call to call: the same stop, at the same event,
@@ -732,7 +733,7 @@ fn one_grain_spinning_among_many_is_a_stall() {
             let got = loop {
                 match other.run_checked(end, slice) {
                     Err(stall) => break stall,
-                    Ok(k) => assert!(k == slice && other.counts.events < 2_000_000, "{slice}: {k}"),
+                    Ok(k) => assert!(k == slice && other.counts.events < 20_000_000, "{slice}: {k}"),
                 }
             };
             assert_eq!(got.describe(period), msg, "slices of {slice} events");
@@ -742,9 +743,30 @@ fn one_grain_spinning_among_many_is_a_stall() {
         let k = stall.spinning.expect("one grain spins").0 as usize;
         assert!((sys.grains[k].r[2] + d).abs() < 1e-15 && sys.grains[k].v[2].abs() <= 1e-10, "{msg}");
         assert!(msg.starts_with(&format!("grain {k} spins at t = ")), "{msg}");
+        let strikes = shallowbox::edmd::SPIN_STRIKES;
+        assert_eq!(stall.spinning.unwrap().2, strikes);
+        assert!(msg.contains(&format!("in each of {strikes} probes in a row")), "{msg}");
         // the whole run was within the rate: 10⁶ events took longer than 10⁶/(100·10⁸) T
-        assert!(sys.now.periods(period) > shallowbox::edmd::stall_span(100), "{msg}");
-        assert!(sys.counts.events < 1_100_000);
+        assert!(sys.now.periods(period) > strikes as f64 * shallowbox::edmd::stall_span(100), "{msg}");
+        // the verdict came at the last probe, not later
+        let per_strike = shallowbox::edmd::STALL_EVENTS + shallowbox::edmd::SPIN_PROBE;
+        assert!(sys.counts.events < (strikes as u64 + 1) * per_strike + 10_000, "{}", sys.counts.events);
+        assert!(sys.counts.events > strikes as u64 * per_strike, "{}", sys.counts.events);
+        // a checkpoint amid the probes in a row keeps their count: resumed from it (the
+        // windows restarting there, as at a sample), the run stops where the unbroken run
+        // restarted at the same event does
+        use shallowbox::edmd::checkpoint::{decode, encode, Dec, Enc};
+        let mut a = fresh();
+        a.run_checked(end, 4 * per_strike + per_strike / 2).unwrap();
+        let mut e = Enc::default();
+        encode(&a, "", &mut e);
+        a.restart_checks();
+        let mut b = fresh();
+        decode(&mut b, &mut Dec::new(&e.buf, "test"), |_| Ok(())).unwrap();
+        let (sa, sb) = (a.run_checked(end, 50_000_000).unwrap_err(), b.run_checked(end, 50_000_000).unwrap_err());
+        assert_eq!(sb.describe(period), sa.describe(period));
+        assert_eq!(b.counts.events, a.counts.events);
+        assert_eq!(sa.spinning.unwrap().2, strikes);
     });
 }
 
@@ -850,4 +872,106 @@ settle_speed = 0.0
     // no settling and no chatter sum on an elastic wall: every ride is a wall rest
     assert!(counts.ride > 0 && counts.wall_settle == 0);
     assert!(counts.max_overlap < 1e-10 && worst < 1e-10);
+}
+
+/// A grain chattering on an elastic floor at over 10⁸ events a period for a while is not a
+/// stall when it stops again. Under a parabolic drive of β = 0.99 the floor accelerates upward
+/// at 10²g through the short piece, the last hundredth of each period; there it presses the
+/// grains of a layer (grain–wall r_n = 1, TC model at t_c = 10⁻⁷) so hard that one of them
+/// bounces between the floor and its neighbours every few 10⁻⁹ T (2·10⁶ events of the layer
+/// within 10⁻² T), and the piece ends. A probe of 10⁴ events finds one grain taking most of
+/// them faster than 10⁸ a period, which once stopped the run as "grain 13 spins" at 1.9946 T;
+/// the run goes on through both bursts to 2 T (5·10⁶ events).
+#[test]
+fn a_grain_chattering_through_the_short_piece_of_a_drive_is_not_a_stall() {
+    let text = r#"
+[box]
+lx = 8.0
+ly = 4.65
+height = 1.65
+gravity = 1.0
+[drive]
+profile = "parabolic"
+beta = 0.99
+omega = 5.0
+gamma = 1.5
+[grains]
+n = 48
+seed = 366
+init_speed = 1.0
+init_spin = 0.0
+[grain_grain]
+rn = 0.2
+rt = 0.91
+mu_s = 0.5
+mu_d = 0.3
+[grain_wall]
+rn = 1.0
+rt = -1.0
+mu_s = 0.5
+mu_d = 0.3
+[run]
+periods = 2.0
+warmup = 0.0
+samples_per_period = 1
+snapshot_every = 0
+xyz_every = 0
+checkpoint_every = 0
+strip_width = 1.0
+tc = 1e-07
+tc_walls = false
+v0 = 0.0
+chatter_window = 1e-09
+press_speed = 0.0
+"#;
+    let sc = Scene::from_toml(text, "test").unwrap();
+    let st = start(&sc).unwrap();
+    with_solver!(st.solver, s => {
+        let period = s.period();
+        let end = PhaseTime { n: 2, tau: 0.0 };
+        let fresh = || System::new(s.clone(), st.cfg, &st.r, &st.v, &st.w);
+        let mut sys = fresh();
+        match sys.run_checked(end, 50_000_000) {
+            Ok(k) => assert!(k < 50_000_000, "{k}"),
+            Err(stall) => panic!("{}", stall.describe(period)),
+        }
+        assert!(sys.now.periods(period) > 1.999, "{}", sys.now.periods(period));
+        // the bursts are there: windows of 10⁶ events within 10⁻² T, and in a probe of the
+        // 10⁴ events after one, one grain taking most of them faster than 10⁸ a period
+        let mut other = fresh();
+        let (mut slow, mut spinning) = (0, 0);
+        while earlier(other.now, end) {
+            let t0 = other.now;
+            if other.run_until(end, shallowbox::edmd::STALL_EVENTS) < shallowbox::edmd::STALL_EVENTS {
+                break;
+            }
+            if other.now.since(&t0, period) / period >= 1e-2 {
+                continue;
+            }
+            slow += 1;
+            let t1 = other.now;
+            let mut per = std::collections::HashMap::<u32, u64>::new();
+            for _ in 0..shallowbox::edmd::SPIN_PROBE {
+                let (i, _) = other.queue.peek();
+                let p = other.preds[i as usize];
+                *per.entry(i).or_default() += 1;
+                if p.next == shallowbox::edmd::state::Next::Pair && p.partner != u32::MAX {
+                    *per.entry(p.partner).or_default() += 1;
+                }
+                other.run_until(end, 1);
+            }
+            let most = *per.values().max().unwrap();
+            let adv = other.now.since(&t1, period) / period;
+            if 2 * most >= shallowbox::edmd::SPIN_PROBE && adv < most as f64 / shallowbox::edmd::STALL_RATE {
+                spinning += 1;
+            }
+        }
+        assert!(slow >= 2 && spinning >= 1, "{slow} slow windows, {spinning} probes spinning");
+        // the same trajectory (the probes only look)
+        assert_eq!(other.counts.events, sys.counts.events);
+    });
+}
+
+fn earlier(a: PhaseTime, b: PhaseTime) -> bool {
+    a.n < b.n || (a.n == b.n && a.tau < b.tau)
 }

@@ -16,8 +16,8 @@ use std::io::Write;
 const MAGIC: &[u8; 7] = b"SBXEDMD";
 /// Format version this build writes and reads (4: the payload of 5 without length and checksum;
 /// 5: time-series rows without the contrasts by strip width and the first Fourier mode; 6:
-/// without enduring contacts).
-pub const VERSION: u8 = 7;
+/// without enduring contacts; 7: without the stall checks' count of spin probes in a row).
+pub const VERSION: u8 = 8;
 
 /// 64-bit FNV-1a (Fowler, Noll, Vo; offset basis and prime of the 64-bit variant). Each step is
 /// a bijection of the state for a fixed byte, so any single changed byte changes the sum.
@@ -267,6 +267,7 @@ fn side_of(c: u64) -> Side {
 pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
     e.bytes(scene_text.as_bytes());
     e.t(sys.now);
+    e.u64(sys.watch.strikes as u64);
     let mut c = sys.counts;
     for f in c.fields_mut() {
         e.u64(*f);
@@ -361,8 +362,11 @@ pub fn decode<S: Solver>(sys: &mut System<S>, d: &mut Dec, accept: impl FnOnce(&
         .map_err(|_| Error::invalid(&d.what, "unreadable scene text; start over with --fresh"))?;
     accept(text)?;
     sys.now = d.t()?;
-    // the stall checks start a new window at the restored time
+    // the stall checks start a new window at the restored time, with the spin probes found
+    // positive in a row before it
     sys.restart_checks();
+    let strikes = d.u64()?;
+    sys.watch.strikes = u32::try_from(strikes).map_err(|_| d.bad())?;
     let mut c = Counts::default();
     for f in c.fields_mut() {
         *f = d.u64()?;

@@ -68,7 +68,8 @@ pub mod system;
 
 pub use scene::Scene;
 pub use system::{
-    stall_span, Config, Counts, Stall, StallContact, System, WallHit, SPIN_PROBE, STALL_EVENTS, STALL_RATE, STALL_SPAN,
+    stall_span, Config, Counts, Stall, StallContact, System, WallHit, SPIN_PROBE, SPIN_STRIKES, STALL_EVENTS,
+    STALL_RATE, STALL_SPAN,
 };
 
 use crate::error::Result;

@@ -165,6 +165,13 @@ pub const STALL_RATE: f64 = 1e8;
 /// Events of the probe, taken where `STALL_EVENTS` events advance time by less than one grain
 /// at `STALL_RATE` would: does one grain take most of them, faster than `STALL_RATE`?
 pub const SPIN_PROBE: u64 = 10_000;
+/// Probes in a row that must find a grain spinning, each after a window of `STALL_EVENTS`
+/// events, before the run stops (about 10⁷ events, seconds of a run): a grain can chatter that
+/// fast for a while and stop, as grains pressed onto an elastic floor while it accelerates at
+/// 10²g do through the short piece of a strongly asymmetric drive (2·10⁶ events of a layer of
+/// 48 within a hundredth of a period). A probe in which time did not advance by `STALL_SPAN`
+/// stops the run at once: that is one instant, not a rate.
+pub const SPIN_STRIKES: u32 = 10;
 
 /// Simulated time stopped advancing: what the next events were.
 #[derive(Debug, Clone, PartialEq)]
@@ -185,8 +192,9 @@ pub struct Stall {
     pub contacts: Vec<StallContact>,
     /// one grain spinning alone, where the whole run's rate is within bounds: that grain and
     /// its share of `SPIN_PROBE` events, which advanced time by `advanced` (`least`: the least
-    /// its events had to take at `STALL_RATE`)
-    pub spinning: Option<(u32, u64)>,
+    /// its events had to take at `STALL_RATE`), in the last of this many probes in a row that
+    /// found a grain spinning (1: a probe at one instant)
+    pub spinning: Option<(u32, u64, u32)>,
 }
 
 /// Two grains in contact where a run stalled.
@@ -251,10 +259,17 @@ impl Stall {
         let touching = if contacts.is_empty() { String::new() } else { format!("; touching: {}", contacts.join(", ")) };
         let (t, adv, least) = (self.t.periods(period), self.advanced, self.least);
         let what = match self.spinning {
-            Some((g, k)) => format!(
-                "grain {g} spins at t = {t:.9} T: it took {k} of {SPIN_PROBE} events, which advanced time by \
-                 {adv:.3e} T, less than {least:.3e} T: over {STALL_RATE:e} events per period for one grain"
-            ),
+            Some((g, k, probes)) => {
+                let row = if probes > 1 {
+                    format!(", in each of {probes} probes in a row {STALL_EVENTS} events apart")
+                } else {
+                    String::new()
+                };
+                format!(
+                    "grain {g} spins at t = {t:.9} T: it took {k} of {SPIN_PROBE} events, which advanced time by \
+                     {adv:.3e} T, less than {least:.3e} T: over {STALL_RATE:e} events per period for one grain{row}"
+                )
+            }
             None => format!(
                 "simulated time stopped advancing at t = {t:.9} T ({STALL_EVENTS} events advanced it by {adv:.3e} T, \
                  less than {least:.3e} T: over {STALL_RATE:e} events per grain and period)"
@@ -302,12 +317,14 @@ pub struct System<S: Solver> {
 
 /// The window of `System::run_checked`'s stall checks, kept from call to call: the time it
 /// began at (the run's time when a call first ran events in it) and the events taken since;
-/// while the spin probe runs, its events by grain.
+/// while the spin probe runs, its events by grain; and the spin probes in a row so far that
+/// found a grain spinning (kept when a window restarts, and in checkpoints).
 #[derive(Debug, Clone, Default)]
 pub(super) struct Watch {
     from: Option<PhaseTime>,
     events: u64,
     probe: Option<HashMap<u32, u64>>,
+    pub(super) strikes: u32,
 }
 
 /// The least time (periods) `STALL_EVENTS` events of `n` grains must advance.
@@ -318,6 +335,16 @@ pub fn stall_span(n: usize) -> f64 {
 #[inline(always)]
 pub(super) fn earlier(a: PhaseTime, b: PhaseTime) -> bool {
     a.n < b.n || (a.n == b.n && a.tau < b.tau)
+}
+
+/// The spin probe's finding on its `SPIN_PROBE` events, which advanced time by `advanced`
+/// periods, counted by grain in `per`: the grain that took most of them, and how many, if it
+/// took over half at more than `STALL_RATE` events per period.
+#[cold]
+#[inline(never)]
+fn spinner(advanced: f64, per: &HashMap<u32, u64>) -> Option<(u32, u64)> {
+    let (&g, &most) = per.iter().max_by_key(|&(&g, &c)| (c, std::cmp::Reverse(g)))?;
+    (2 * most >= SPIN_PROBE && advanced < most as f64 / STALL_RATE).then_some((g, most))
 }
 
 #[inline(always)]
@@ -638,14 +665,20 @@ impl<S: Solver> System<S> {
             if self.watch.events == size {
                 let per = self.watch.probe.take();
                 // the next window starts now
-                self.watch = Watch::default();
+                self.restart_checks();
                 let advanced = self.now.since(&t0, self.period()) / unit;
                 match per {
-                    Some(per) => {
-                        if let Some(stall) = self.spinning(advanced, &per) {
-                            return Err(Box::new(stall));
+                    Some(per) => match spinner(advanced, &per) {
+                        Some((g, most)) => {
+                            self.watch.strikes += 1;
+                            if self.watch.strikes >= SPIN_STRIKES || advanced < STALL_SPAN {
+                                let mut stall = self.diagnose_stall(advanced, most as f64 / STALL_RATE);
+                                stall.spinning = Some((g, most, self.watch.strikes));
+                                return Err(Box::new(stall));
+                            }
                         }
-                    }
+                        None => self.watch.strikes = 0,
+                    },
                     None if advanced < least => return Err(Box::new(self.diagnose_stall(advanced, least))),
                     // the whole run is within the rate, but as fast as one grain at the limit:
                     // one grain may be spinning alone (say hopping on an elastic wall) among
@@ -653,7 +686,7 @@ impl<S: Solver> System<S> {
                     None if advanced < STALL_EVENTS as f64 / STALL_RATE => {
                         self.watch.probe = Some(HashMap::new());
                     }
-                    None => {}
+                    None => self.watch.strikes = 0,
                 }
             }
             if k < want {
@@ -664,25 +697,10 @@ impl<S: Solver> System<S> {
     }
 
     /// Start the stall checks' windows afresh at the current time (a run resumed here from a
-    /// checkpoint starts them so).
+    /// checkpoint starts them so). The spin probes found positive in a row so far are kept:
+    /// they count the probes, not the events of a window.
     pub fn restart_checks(&mut self) {
-        self.watch = Watch::default();
-    }
-
-    /// The spin probe's verdict on its `SPIN_PROBE` events, which advanced time by `advanced`
-    /// periods, counted by grain in `per`: a [`Stall`] if one grain took most of them at more
-    /// than `STALL_RATE` events per period.
-    #[cold]
-    #[inline(never)]
-    fn spinning(&mut self, advanced: f64, per: &HashMap<u32, u64>) -> Option<Stall> {
-        let (&g, &most) = per.iter().max_by_key(|&(&g, &c)| (c, std::cmp::Reverse(g)))?;
-        let least = most as f64 / STALL_RATE;
-        if 2 * most < SPIN_PROBE || !(advanced < least) {
-            return None;
-        }
-        let mut stall = self.diagnose_stall(advanced, least);
-        stall.spinning = Some((g, most));
-        Some(stall)
+        self.watch = Watch { strikes: self.watch.strikes, ..Watch::default() };
     }
 
     /// Run up to `n` events (none later than `until`), counting each grain's in `per` (as the
