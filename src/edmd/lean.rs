@@ -60,6 +60,19 @@ pub const TRACK_NODES: usize = 128;
 /// Tolerance on |ρ|² for F being at its own wall.
 pub const WALL_TOL: f64 = 1e-12;
 
+/// Whether a grain at height `dz` above R (along the normal of R's wall, `sn`), its centre at
+/// `dist` from R's, sits on R's far side, where it can lean: its height over R, as a fraction
+/// z of the distance, must hold z² > `WALL_TOL`. A track keeps a leaning grain's height as
+/// √(1 − |ρ|²), so beside R at R's wall level (z² within round-off of 0) that height and its
+/// rate −ρ·ρ′/z are all round-off: a grain hopping on the floor beside a floor rider, 1.5·10⁻⁸σ
+/// above it, came out of such a track 10⁻⁶σ inside a third grain. Such a grain meets R as a
+/// free grain instead.
+#[inline]
+pub fn on_far_side(dz: f64, dist: f64, sn: f64) -> bool {
+    let z = dz * sn;
+    z > 0.0 && z * z > WALL_TOL * dist * dist
+}
+
 /// Nodes of one track at most (`TRACK_NODES` plus the pieces' boundaries), a guard.
 pub const MAX_NODES: usize = 4096;
 
@@ -575,7 +588,7 @@ impl<S: Solver> System<S> {
                 [min_image(rj[0] - gr.r[0], self.cfg.lx), min_image(rj[1] - gr.r[1], self.cfg.ly), rj[2] - gr.r[2]];
             let dist = (dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2]).sqrt();
             let wn: f64 = (0..3).map(|a| (vj[a] - gr.v[a]) * dr[a] / dist).sum();
-            if dr[2] * sn > 0.0 && wn.abs() < slow {
+            if on_far_side(dr[2], dist, sn) && wn.abs() < slow {
                 self.sync(j, t);
                 all.insert(0, j);
             }
@@ -723,7 +736,7 @@ impl<S: Solver> System<S> {
             raw[i] = [min_image(gf.r[0] - gr.r[0], self.cfg.lx), min_image(gf.r[1] - gr.r[1], self.cfg.ly)];
             let dz = gf.r[2] - gr.r[2];
             let dist = (raw[i][0] * raw[i][0] + raw[i][1] * raw[i][1] + dz * dz).sqrt();
-            if !(dz * sn > 0.0) || !(dist > 0.0) {
+            if !on_far_side(dz, dist, sn) || !(dist > 0.0) {
                 return None;
             }
             // the contact normal from R to F, with F put on R's surface (a round-off move)
@@ -1545,6 +1558,44 @@ mod tests {
             }
         }
         assert!(taken > 10, "{taken} events");
+    }
+
+    /// A grain beside a floor rider at the rider's own height (1.5·10⁻⁸σ above it, on the
+    /// floor), touching it at zero normal speed, does not lean on it: its height on a track,
+    /// √(1 − |ρ|²), would be all round-off. It stays free when another grain starts leaning on
+    /// the rider (it used to join them, and a third grain later found it 10⁻⁶σ inside): R,
+    /// pushed into it, presses it, a contact network. On its own it starts no contact. A grain
+    /// 10⁻³σ above the rider's level still leans with the other.
+    #[test]
+    fn a_grain_beside_its_rider_at_the_riders_height_does_not_lean() {
+        let side = |z: f64| [5.0, 5.0 + (1.0 - z * z).sqrt(), -0.4 + z];
+        let setup = |z: f64| {
+            // F₁ leans on R from the side away from the other grain, so R's recoil presses R
+            // into it
+            let (rr, f1) = ([5.0, 5.0, -0.4], [5.0, 4.4, 0.4]);
+            // the grain beside R falls onto the floor (its normal speed on R, nearly horizontal,
+            // below `LEAN_SPEED`)
+            let vz = if z < 1e-6 { -0.05 } else { 0.0 };
+            let (mut sys, id) = shallow(&[rr, f1, side(z)], &[[0.0; 3], [0.0; 3], [0.0, 0.0, vz]]);
+            assert_eq!(sys.grains[id[2]].mode, Mode::Free);
+            sys.ride_wall(id[0], Side::Bottom, PhaseTime::ZERO);
+            sys.predict(id[0], PhaseTime::ZERO, Scan::All, NONE);
+            (sys, id)
+        };
+        let (mut sys, id) = setup(1.5e-8);
+        let (r, f1, f2) = (id[0], id[1], id[2]);
+        // R, pushed by F₁, presses the grain beside it at once: a contact network, which takes
+        // the valve's kick, with every grain free
+        assert_eq!(sys.start_lean(&[f1], r, Side::Bottom, PhaseTime::ZERO, false, NONE), Leaning::Network);
+        assert_eq!(sys.n_lean, 0);
+        assert_eq!(sys.grains[f2].mode, Mode::Free);
+        let (mut sys, _) = setup(1.5e-8);
+        assert_eq!(sys.start_lean(&[f2], r, Side::Bottom, PhaseTime::ZERO, false, NONE), Leaning::Declined);
+        // well above the rider's level it joins
+        let (mut sys, _) = setup(1e-3);
+        assert_eq!(sys.start_lean(&[f1], r, Side::Bottom, PhaseTime::ZERO, false, NONE), Leaning::Started);
+        let Mode::Lean(k) = sys.grains[r].mode else { panic!("R leans") };
+        assert_eq!(sys.leans[k as usize].as_ref().unwrap().leaners().len(), 2);
     }
 
     /// A floor rider between two others, touching both (a row along x sliding at 0.3 √(gσ)) and

@@ -168,8 +168,8 @@ pub const SPIN_PROBE: u64 = 10_000;
 /// Probes in a row that must find a grain spinning, each after a window of `STALL_EVENTS`
 /// events, before the run stops (about 10⁷ events, seconds of a run): a grain can chatter that
 /// fast for a while and stop, as grains pressed onto an elastic floor while it accelerates at
-/// 10²g do through the short piece of a strongly asymmetric drive (2·10⁶ events of a layer of
-/// 48 within a hundredth of a period). A probe in which time did not advance by `STALL_SPAN`
+/// 10²g do through the short piece of a strongly asymmetric drive (10⁶–2·10⁶ events of a
+/// layer of 48 within a hundredth of a period). A probe in which time did not advance by `STALL_SPAN`
 /// stops the run at once: that is one instant, not a rate.
 pub const SPIN_STRIKES: u32 = 10;
 
