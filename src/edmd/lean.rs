@@ -60,17 +60,22 @@ pub const TRACK_NODES: usize = 128;
 /// Tolerance on |ρ|² for F being at its own wall.
 pub const WALL_TOL: f64 = 1e-12;
 
+/// Least z² for a grain whose height over R is a fraction z of σ to lean on R (`on_far_side`),
+/// and below which a leaning grain leaves the contact (the track's let-go). A track keeps a
+/// leaning grain's height as z = √(1 − |ρ|²), whose round-off is ε/(2z) (ε the round-off of
+/// |ρ|² ≈ 1) and that of its rate −ρ·ρ′/z about ε|ρ′|/z²: at z² = 10⁻⁸ (z = 10⁻⁴) that is
+/// 10⁻¹²σ, the engine's overlap standard. Nearer R's own height (beside R, on R's wall) both
+/// are round-off: a grain hopping on an elastic floor beside a floor rider, 1.5·10⁻⁸σ above
+/// it, was taken into a contact and came out of it 1.1·10⁻⁶σ inside a third grain.
+pub const FAR_SIDE_Z2: f64 = 1e-8;
+
 /// Whether a grain at height `dz` above R (along the normal of R's wall, `sn`), its centre at
-/// `dist` from R's, sits on R's far side, where it can lean: its height over R, as a fraction
-/// z of the distance, must hold z² > `WALL_TOL`. A track keeps a leaning grain's height as
-/// √(1 − |ρ|²), so beside R at R's wall level (z² within round-off of 0) that height and its
-/// rate −ρ·ρ′/z are all round-off: a grain hopping on the floor beside a floor rider, 1.5·10⁻⁸σ
-/// above it, came out of such a track 10⁻⁶σ inside a third grain. Such a grain meets R as a
-/// free grain instead.
+/// `dist` from R's, sits on R's far side, where it can lean: z² > `FAR_SIDE_Z2` for its height
+/// z·dist. Such a grain beside R meets R as a free grain instead.
 #[inline]
 pub fn on_far_side(dz: f64, dist: f64, sn: f64) -> bool {
     let z = dz * sn;
-    z > 0.0 && z * z > WALL_TOL * dist * dist
+    z > 0.0 && z * z > FAR_SIDE_Z2 * dist * dist
 }
 
 /// Nodes of one track at most (`TRACK_NODES` plus the pieces' boundaries), a guard.
@@ -324,7 +329,7 @@ pub fn track<S: Solver>(
     let ended = |r: &Many, v: &Many, a: f64| -> Option<LeanEnd> {
         let st = rel(k, *r, *v, sn, a);
         for i in 0..k {
-            if !(st.n[i] >= 0.0) || !(r2(r[i]) < 1.0) {
+            if !(st.n[i] >= 0.0) || !(r2(r[i]) < 1.0 - FAR_SIDE_Z2) {
                 return Some(LeanEnd::LetGo(i));
             }
             if r2(r[i]) <= wall_r2 {
