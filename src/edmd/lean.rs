@@ -1569,8 +1569,8 @@ mod tests {
     /// floor), touching it at zero normal speed, does not lean on it: its height on a track,
     /// √(1 − |ρ|²), would be all round-off. It stays free when another grain starts leaning on
     /// the rider (it used to join them, and a third grain later found it 10⁻⁶σ inside): R,
-    /// pushed into it, presses it, a contact network. On its own it starts no contact. A grain
-    /// 10⁻³σ above the rider's level still leans with the other.
+    /// pushed into it, presses it, a contact network. On its own it starts no contact, nor
+    /// 5·10⁻⁵σ above the rider's level. A grain 10⁻³σ above it still leans with the other.
     #[test]
     fn a_grain_beside_its_rider_at_the_riders_height_does_not_lean() {
         let side = |z: f64| [5.0, 5.0 + (1.0 - z * z).sqrt(), -0.4 + z];
@@ -1595,6 +1595,9 @@ mod tests {
         assert_eq!(sys.n_lean, 0);
         assert_eq!(sys.grains[f2].mode, Mode::Free);
         let (mut sys, _) = setup(1.5e-8);
+        assert_eq!(sys.start_lean(&[f2], r, Side::Bottom, PhaseTime::ZERO, false, NONE), Leaning::Declined);
+        // nor at 5·10⁻⁵σ, where its height on a track would carry 2·10⁻¹²σ of round-off
+        let (mut sys, _) = setup(5e-5);
         assert_eq!(sys.start_lean(&[f2], r, Side::Bottom, PhaseTime::ZERO, false, NONE), Leaning::Declined);
         // well above the rider's level it joins
         let (mut sys, _) = setup(1e-3);
