@@ -1209,6 +1209,10 @@ settle_speed = 0.1
     let split = line(run_scene(&spec, &opts("split", true, None)).unwrap_err());
     assert_eq!(split, whole);
     assert!(whole.contains("spins at t = 0.0466"), "{whole}");
+    // at tc = 0, with the chain touching at normal speeds of round-off, the line names the
+    // collapse and its remedy
+    assert!(whole.contains("at tc = 0 this is the inelastic collapse of hard spheres"), "{whole}");
+    assert!(whole.contains("set run.tc > 0"), "{whole}");
     let ck = |out: &str| std::fs::read(t.path(out).join("checkpoint.bin")).unwrap();
     assert!(ck("split") == ck("whole"), "the checkpoints differ");
 }

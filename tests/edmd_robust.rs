@@ -743,6 +743,8 @@ fn one_grain_spinning_among_many_is_a_stall() {
         let k = stall.spinning.expect("one grain spins").0 as usize;
         assert!((sys.grains[k].r[2] + d).abs() < 1e-15 && sys.grains[k].v[2].abs() <= 1e-10, "{msg}");
         assert!(msg.starts_with(&format!("grain {k} spins at t = ")), "{msg}");
+        // tc = 0 here, but time advances: a rate, not a collapse
+        assert!(!stall.collapse && !msg.contains("inelastic collapse"), "{msg}");
         let strikes = shallowbox::edmd::SPIN_STRIKES;
         assert_eq!(stall.spinning.unwrap().2, strikes);
         assert!(msg.contains(&format!("in each of {strikes} probes in a row")), "{msg}");

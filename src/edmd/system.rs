@@ -195,6 +195,9 @@ pub struct Stall {
     /// its events had to take at `STALL_RATE`), in the last of this many probes in a row that
     /// found a grain spinning (1: a probe at one instant)
     pub spinning: Option<(u32, u64, u32)>,
+    /// the TC model is off (`tc = 0`), time stands still and grains touch at normal speeds of
+    /// round-off: the inelastic collapse of hard spheres, which the TC model exists for
+    pub collapse: bool,
 }
 
 /// Two grains in contact where a run stalled.
@@ -275,7 +278,18 @@ impl Stall {
                  less than {least:.3e} T: over {STALL_RATE:e} events per grain and period)"
             ),
         };
-        format!("{what}; the next {} events: {}; grains: {}{touching}", c.events, kinds.join(", "), grains.join(", "))
+        let remedy = if self.collapse {
+            "; at tc = 0 this is the inelastic collapse of hard spheres, ever more collisions at vanishing normal \
+             speeds, which the TC model resolves: set run.tc > 0 (default 1e-5)"
+        } else {
+            ""
+        };
+        format!(
+            "{what}; the next {} events: {}; grains: {}{touching}{remedy}",
+            c.events,
+            kinds.join(", "),
+            grains.join(", ")
+        )
     }
 }
 
@@ -734,7 +748,11 @@ impl<S: Solver> System<S> {
         grains.truncate(8);
         let counts = self.counts.since(&c0);
         let contacts = self.touching(&grains.iter().map(|g| g.0 as usize).collect::<Vec<_>>(), self.now);
-        Stall { t: self.now, advanced, least, grains, counts, contacts, spinning: None }
+        // |w| below 10⁻¹² √(gσ) per √g of the field: normal speeds of round-off
+        let still = 1e-12 * self.field_scale(self.solver.piece_of(self.now.tau), self.now.tau);
+        let collapse =
+            self.cfg.tc == 0.0 && advanced < STALL_SPAN && contacts.iter().any(|c| c.normal_speed.abs() < still);
+        Stall { t: self.now, advanced, least, grains, counts, contacts, spinning: None, collapse }
     }
 
     /// Pairs in contact at `t` (centres within 1 + 1e-9 σ) with at least one grain of `of`,
