@@ -907,21 +907,36 @@ impl<S: Solver> System<S> {
     /// Contact time of grains i (at `now`) and j (image shifted by `shift`), at least one of
     /// them leaning, within `window`: a conservative search on f(s) = |Δr|² − 1, whose
     /// f″ ≥ −2|Δr| A with A ≥ |Δa| from `accel_excess` (both grains' gravity cancels).
+    /// `dr0`, `dv0`: their separation (i − j − shift) and relative velocity at `now`, as the
+    /// caller has them (a leaning grain's state at any instant costs a Runge–Kutta step).
     #[inline(never)]
-    pub(super) fn lean_pair(&self, i: usize, j: usize, shift: [f64; 2], now: PhaseTime, window: f64) -> Search {
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn lean_pair(
+        &self,
+        i: usize,
+        j: usize,
+        shift: [f64; 2],
+        now: PhaseTime,
+        window: f64,
+        dr0: [f64; 3],
+        dv0: [f64; 3],
+    ) -> Search {
         let period = self.period();
         let amax = self.accel_excess(i) + self.accel_excess(j);
+        let of = |dr: [f64; 3], dv: [f64; 3]| {
+            let d2 = dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2];
+            let v2 = dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2];
+            (d2 - 1.0, 2.0 * (dr[0] * dv[0] + dr[1] * dv[1] + dr[2] * dv[2]), d2.sqrt(), v2.sqrt())
+        };
         let eval = |s: f64| {
             let t = after(now, s, period);
             let (ri, vi) = self.pos_at(i, t);
             let (rj, vj) = self.pos_at(j, t);
             let dr = [ri[0] - rj[0] - shift[0], ri[1] - rj[1] - shift[1], ri[2] - rj[2]];
             let dv = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
-            let d2 = dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2];
-            let v2 = dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2];
-            (d2 - 1.0, 2.0 * (dr[0] * dv[0] + dr[1] * dv[1] + dr[2] * dv[2]), d2.sqrt(), v2.sqrt())
+            of(dr, dv)
         };
-        let (mut f, mut fp, mut dn, mut vn) = eval(0.0);
+        let (mut f, mut fp, mut dn, mut vn) = of(dr0, dv0);
         if f <= 0.0 && fp <= 0.0 {
             return Search::Contact(0.0);
         }

@@ -279,7 +279,7 @@ impl<S: Solver> System<S> {
             let (end_i, end_j) = (self.preds[i].wall_t, self.preds[j].wall_t);
             let end = if earlier(end_i, end_j) { end_i } else { end_j };
             let window = end.since(&now, self.period()).min(self.pair_horizon()).max(0.0);
-            return match self.lean_pair(i, j, shift, now, window) {
+            return match self.lean_pair(i, j, shift, now, window, dr, dv) {
                 Search::Contact(s) if just_collided && s <= REGRAZE => Some((self.retouch(dv), true)),
                 Search::Contact(s) => Some((s, false)),
                 Search::Recheck(s) => Some((s, true)),
