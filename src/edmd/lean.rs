@@ -122,6 +122,27 @@ pub struct Lean {
     pub end: LeanEnd,
     /// bound on N over the track (for conservative searches against F and R)
     pub n_max: f64,
+    /// the relative state last asked for (`rel_at`), kept for the next question at the same s
+    pub memo: Memo,
+}
+
+/// The relative state of a track at one s (its bits), for `Lean::rel_at`: its members' positions
+/// at one instant are asked for in turn (the scans of the grains around them), and each costs a
+/// Runge–Kutta step. A cache, not state: every `Memo` equals every other, and a copy of a track
+/// starts with none.
+#[derive(Debug, Default)]
+pub struct Memo(std::cell::Cell<Option<(u64, Rel)>>);
+
+impl Clone for Memo {
+    fn clone(&self) -> Self {
+        Memo::default()
+    }
+}
+
+impl PartialEq for Memo {
+    fn eq(&self, _: &Memo) -> bool {
+        true
+    }
 }
 
 /// What a leaning contact's track is integrated from: grains `f[..k]` leaning on R (`r`, riding
@@ -425,11 +446,22 @@ impl Lean {
         // N between nodes stays within a few per cent of its values at them (steps of ~10⁻³ of
         // the field's and the motion's time scales)
         let n_max = nodes.iter().flat_map(|nd| nd.n[..st.k].iter()).fold(0.0f64, |m, &n| m.max(n)) * 1.25 + 1e-12;
-        Lean { st: *st, nodes, end, n_max }
+        Lean { st: *st, nodes, end, n_max, memo: Memo::default() }
     }
 
     /// The relative state `s` after the start (clamped to the track), with the field there.
     pub fn rel_at<S: Solver>(&self, solver: &S, s: f64) -> Rel {
+        if let Some((bits, q)) = self.memo.0.get() {
+            if bits == s.to_bits() {
+                return q;
+            }
+        }
+        let q = self.rel_uncached(solver, s);
+        self.memo.0.set(Some((s.to_bits(), q)));
+        q
+    }
+
+    fn rel_uncached<S: Solver>(&self, solver: &S, s: f64) -> Rel {
         let k = match self.nodes.binary_search_by(|n| n.s.partial_cmp(&s).unwrap_or(std::cmp::Ordering::Less)) {
             Ok(k) => k,
             Err(0) => 0,
@@ -1619,6 +1651,24 @@ mod tests {
         assert_eq!(sys.start_lean(&[f1], r, Side::Bottom, PhaseTime::ZERO, false, NONE), Leaning::Started);
         let Mode::Lean(k) = sys.grains[r].mode else { panic!("R leans") };
         assert_eq!(sys.leans[k as usize].as_ref().unwrap().leaners().len(), 2);
+    }
+
+    /// A track's cached relative state is the one it would compute afresh, whatever was asked
+    /// before, and the cache is no part of a track's value.
+    #[test]
+    fn a_tracks_cached_state_is_its_computed_state() {
+        let (mut sys, id) = shallow(&[[5.0, 5.0, -0.4], [5.0, 4.4, 0.4]], &[[0.0; 3], [0.0, 0.1, 0.0]]);
+        sys.ride_wall(id[0], Side::Bottom, PhaseTime::ZERO);
+        sys.predict(id[0], PhaseTime::ZERO, Scan::All, NONE);
+        assert_eq!(sys.start_lean(&[id[1]], id[0], Side::Bottom, PhaseTime::ZERO, false, NONE), Leaning::Started);
+        let l = sys.leans.iter().flatten().next().unwrap();
+        let (a, b) = (0.3 * l.len(), 0.7 * l.len());
+        for s in [a, a, b, a, b, b] {
+            assert_eq!(l.rel_at(&sys.solver, s), l.rel_uncached(&sys.solver, s), "s = {s}");
+        }
+        let copy = l.clone();
+        assert!(copy.memo.0.get().is_none() && l.memo.0.get().is_some());
+        assert_eq!(&copy, l);
     }
 
     /// A floor rider between two others, touching both (a row along x sliding at 0.3 √(gσ)) and
