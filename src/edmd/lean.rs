@@ -71,7 +71,7 @@ pub const FAR_SIDE_Z2: f64 = 1e-8;
 
 /// Whether a grain at height `dz` above R (along the normal of R's wall, `sn`), its centre at
 /// `dist` from R's, sits on R's far side, where it can lean: z² > `FAR_SIDE_Z2` for its height
-/// z·dist. Such a grain beside R meets R as a free grain instead.
+/// z·dist (so dist > 0; false for NaN). Such a grain beside R meets R as a free grain instead.
 #[inline]
 pub fn on_far_side(dz: f64, dist: f64, sn: f64) -> bool {
     let z = dz * sn;
@@ -773,7 +773,8 @@ impl<S: Solver> System<S> {
             raw[i] = [min_image(gf.r[0] - gr.r[0], self.cfg.lx), min_image(gf.r[1] - gr.r[1], self.cfg.ly)];
             let dz = gf.r[2] - gr.r[2];
             let dist = (raw[i][0] * raw[i][0] + raw[i][1] * raw[i][1] + dz * dz).sqrt();
-            if !on_far_side(dz, dist, sn) || !(dist > 0.0) {
+            // (on R's far side, dist ≥ z > 0)
+            if !on_far_side(dz, dist, sn) {
                 return None;
             }
             // the contact normal from R to F, with F put on R's surface (a round-off move)
