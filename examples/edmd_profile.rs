@@ -2,7 +2,8 @@
 //! `benches/edmd.rs` (`benches/common`), warmed up the same way, then a fixed number of events in
 //! `measured` (callgrind: `--collect-atstart=no --toggle-collect='*measured*'`).
 //!
-//! Usage: edmd_profile [fig5|sine|n1e4|n1e5] [events] [repeats]: with repeats, each repeat runs
+//! Usage: edmd_profile CASE [events] [repeats] (CASE: a key of `benches/common`, or `crystal0`, the
+//! crystal with the enduring contacts of `press_speed = 0`): with repeats, each repeat runs
 //! a clone of the warmed state (as the bench does) and the fastest is reported.
 use shallowbox::edmd::{start, System};
 use shallowbox::impact::Solver;

@@ -19,10 +19,18 @@ pub const CASES: [(&str, &str); 7] = [
 /// pressed-contact speed 0.01 √(gσ), whose seed ordered into the crystal), the dense state
 /// whose events are the costliest.
 fn crystal() -> Scene {
+    crystal_at("0.1")
+}
+
+/// The crystal of [`crystal`] with the pressed-contact speed `press` (√(gσ)); at "0.0" its
+/// contacts are the enduring ones of `src/edmd/lean.rs`.
+fn crystal_at(press: &str) -> Scene {
     let root = env!("CARGO_MANIFEST_DIR");
     let text = std::fs::read_to_string(format!("{root}/maps/fig5_beta01.toml")).expect("maps/fig5_beta01.toml");
     let frame = format!("{root}/benches/common/crystal_frame.xyz");
     let text = text.replace("[grains]\n", &format!("[grains]\nfrom = \"{frame}\"\n"));
+    assert!(text.contains("press_speed = 0.1\n"), "maps/fig5_beta01.toml sets press_speed = 0.1");
+    let text = text.replace("press_speed = 0.1\n", &format!("press_speed = {press}\n"));
     Scene::from_toml(&text, "crystal").unwrap()
 }
 
@@ -67,6 +75,8 @@ pub fn case(key: &str) -> Option<(Scene, i64)> {
         "anchor0.1" => (anchor(107.8681), 1),
         "anchor0.3" => (anchor(62.2777), 1),
         "crystal" => (crystal(), 1),
+        // not benched (it is ~5× slower per event): for profiling the enduring contacts
+        "crystal0" => (crystal_at("0.0"), 0),
         _ => return None,
     })
 }

@@ -122,16 +122,16 @@ pub struct Lean {
     pub end: LeanEnd,
     /// bound on N over the track (for conservative searches against F and R)
     pub n_max: f64,
-    /// the relative state last asked for (`rel_at`), kept for the next question at the same s
+    /// the relative state last asked for (`place_at`), kept for the next question at the same s
     pub memo: Memo,
 }
 
-/// The relative state of a track at one s (its bits), for `Lean::rel_at`: its members' positions
+/// The relative state of a track at one s (its bits), for `Lean::place_at`: its members' positions
 /// at one instant are asked for in turn (the scans of the grains around them), and each costs a
 /// Runge–Kutta step. A cache, not state: every `Memo` equals every other, and a copy of a track
 /// starts with none.
 #[derive(Debug, Default)]
-pub struct Memo(std::cell::Cell<Option<(u64, Rel)>>);
+pub struct Memo(std::cell::Cell<Option<(u64, Place)>>);
 
 impl Clone for Memo {
     fn clone(&self) -> Self {
@@ -178,24 +178,43 @@ pub struct Rel {
     pub n: [f64; MAX_LEANERS],
 }
 
-/// z_i, z_i′ and N_i of `k` leaning grains at (ρ, ρ′) in the field `a`; `sn` is +1 when they sit
-/// above R (R on the floor), −1 below (R on the lid).
+/// Where the leaning grains are at one instant: ρ_i, ρ_i′, z_i and z_i′ (a [`Rel`] without the
+/// normal forces, which placing the grains does not need).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Place {
+    pub rho: Many,
+    pub drho: Many,
+    pub z: [f64; MAX_LEANERS],
+    pub dz: [f64; MAX_LEANERS],
+}
+
+/// z_i and z_i′ of `k` leaning grains at (ρ, ρ′); `sn` is +1 when they sit above R (R on the
+/// floor), −1 below (R on the lid).
 #[inline]
-pub fn rel(k: usize, rho: Many, drho: Many, sn: f64, a: f64) -> Rel {
-    let mut q = Rel { rho, drho, z: [0.0; MAX_LEANERS], dz: [0.0; MAX_LEANERS], n: [0.0; MAX_LEANERS] };
-    // (I + G) N = b, G_ij = ρ_i·ρ_j
-    let mut b = [0.0; MAX_LEANERS];
+pub fn place(k: usize, rho: Many, drho: Many, sn: f64) -> Place {
+    let mut q = Place { rho, drho, z: [0.0; MAX_LEANERS], dz: [0.0; MAX_LEANERS] };
     for i in 0..k {
         let r2 = rho[i][0] * rho[i][0] + rho[i][1] * rho[i][1];
         let c = (1.0 - r2).max(0.0).sqrt();
         q.z[i] = sn * c;
         let rd = rho[i][0] * drho[i][0] + rho[i][1] * drho[i][1];
         q.dz[i] = if c > 0.0 { -sn * rd / c } else { 0.0 };
-        let v2 = drho[i][0] * drho[i][0] + drho[i][1] * drho[i][1] + q.dz[i] * q.dz[i];
-        b[i] = -(a * q.z[i] + v2);
     }
-    q.n = solve(k, gram(k, &rho), b);
     q
+}
+
+/// z_i, z_i′ and N_i of `k` leaning grains at (ρ, ρ′) in the field `a`; `sn` is +1 when they sit
+/// above R (R on the floor), −1 below (R on the lid).
+#[inline]
+pub fn rel(k: usize, rho: Many, drho: Many, sn: f64, a: f64) -> Rel {
+    let p = place(k, rho, drho, sn);
+    // (I + G) N = b, G_ij = ρ_i·ρ_j
+    let mut b = [0.0; MAX_LEANERS];
+    for i in 0..k {
+        let v2 = drho[i][0] * drho[i][0] + drho[i][1] * drho[i][1] + p.dz[i] * p.dz[i];
+        b[i] = -(a * p.z[i] + v2);
+    }
+    Rel { rho, drho, z: p.z, dz: p.dz, n: solve(k, gram(k, &rho), b) }
 }
 
 /// x with m x = b in the first `k` rows and columns, for m symmetric positive definite (I + G
@@ -449,19 +468,19 @@ impl Lean {
         Lean { st: *st, nodes, end, n_max, memo: Memo::default() }
     }
 
-    /// The relative state `s` after the start (clamped to the track), with the field there.
-    pub fn rel_at<S: Solver>(&self, solver: &S, s: f64) -> Rel {
+    /// Where the leaning grains are `s` after the start (clamped to the track).
+    pub fn place_at<S: Solver>(&self, solver: &S, s: f64) -> Place {
         if let Some((bits, q)) = self.memo.0.get() {
             if bits == s.to_bits() {
                 return q;
             }
         }
-        let q = self.rel_uncached(solver, s);
+        let q = self.place_uncached(solver, s);
         self.memo.0.set(Some((s.to_bits(), q)));
         q
     }
 
-    fn rel_uncached<S: Solver>(&self, solver: &S, s: f64) -> Rel {
+    fn place_uncached<S: Solver>(&self, solver: &S, s: f64) -> Place {
         let k = match self.nodes.binary_search_by(|n| n.s.partial_cmp(&s).unwrap_or(std::cmp::Ordering::Less)) {
             Ok(k) => k,
             Err(0) => 0,
@@ -471,7 +490,7 @@ impl Lean {
         let u = (s - nd.s).clamp(0.0, nd.step);
         let sn = sn_of(self.st.side);
         let (r, v) = rk4(solver, nd.piece, nd.tau, self.st.k, nd.rho, nd.drho, sn, u);
-        rel(self.st.k, r, v, sn, solver.rel_accel(nd.piece, nd.tau + u))
+        place(self.st.k, r, v, sn)
     }
 
     /// Time from the start to the end of the track.
@@ -491,7 +510,7 @@ impl Lean {
 
     /// Horizontal centre (in its own cell frame) and velocity of member `m` (`member`) `s`
     /// after the start, at the relative state `q`.
-    pub fn plane_of(&self, q: &Rel, s: f64, m: Option<usize>) -> ([f64; 2], [f64; 2]) {
+    pub fn plane_of(&self, q: &Place, s: f64, m: Option<usize>) -> ([f64; 2], [f64; 2]) {
         let st = &self.st;
         let kk = (st.k + 1) as f64;
         let (mut sr, mut sv) = ([0.0; 2], [0.0; 2]);
@@ -558,7 +577,7 @@ impl<S: Solver> System<S> {
     pub(super) fn lean_pos(&self, i: usize, k: u32, t: PhaseTime) -> ([f64; 3], [f64; 3]) {
         let l = self.leans[k as usize].as_ref().expect("a leaning grain's slot holds its contact");
         let s = t.since(&l.st.t0, self.period()).clamp(0.0, l.len());
-        let q = l.rel_at(&self.solver, s);
+        let q = l.place_at(&self.solver, s);
         let m = l.member(i as u32);
         let (x, v) = l.plane_of(&q, s, m);
         let zr = self.side_y(l.st.side) + self.solver.wall_offset(t.tau);
@@ -1665,7 +1684,7 @@ mod tests {
         let l = sys.leans.iter().flatten().next().unwrap();
         let (a, b) = (0.3 * l.len(), 0.7 * l.len());
         for s in [a, a, b, a, b, b] {
-            assert_eq!(l.rel_at(&sys.solver, s), l.rel_uncached(&sys.solver, s), "s = {s}");
+            assert_eq!(l.place_at(&sys.solver, s), l.place_uncached(&sys.solver, s), "s = {s}");
         }
         let copy = l.clone();
         assert!(copy.memo.0.get().is_none() && l.memo.0.get().is_some());
