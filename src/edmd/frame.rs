@@ -8,7 +8,7 @@
 //! periods, phase 0, fit any drive of the same amplitude and height: every profile starts at its
 //! top, α(0) = 1).
 use super::cells::{min_image, Cells, NONE};
-use crate::error::{Error, Result};
+use crate::error::{short, Error, Result};
 use std::path::Path;
 
 /// Positions, velocities and spins of the grains of one frame.
@@ -75,7 +75,7 @@ pub fn parse_frame(text: &str, name: &str, lx: f64, ly: f64, d: f64, off0: f64, 
                     format!(
                         "grain {}: {what} = {} {unit}, allowed [0, 1e4] (ten times the scene's init_speed bound)",
                         k + 1,
-                        crate::error::short(m)
+                        short(m)
                     ),
                 ));
             }
@@ -83,14 +83,14 @@ pub fn parse_frame(text: &str, name: &str, lx: f64, ly: f64, d: f64, off0: f64, 
         if let Some(j) = cols.radius {
             let rad = num(j)?;
             if (rad - 0.5).abs() > 1e-12 {
-                return Err(bad(ln, format!("radius {rad}: the EDMD's grains have radius 0.5σ")));
+                return Err(bad(ln, format!("radius {}: the EDMD's grains have radius 0.5σ", short(rad))));
             }
         }
         for (ax, len) in [(0usize, lx), (1, ly)] {
             if !(r[ax] >= 0.0 && r[ax] <= len) {
                 return Err(bad(
                     ln,
-                    format!("grain {} at {} = {}: outside the box [0, {len}]σ", k + 1, ["x", "y"][ax], r[ax]),
+                    format!("grain {} at {} = {}: outside the box [0, {len}]σ", k + 1, ["x", "y"][ax], short(r[ax])),
                 ));
             }
             if r[ax] == len {
@@ -105,7 +105,7 @@ pub fn parse_frame(text: &str, name: &str, lx: f64, ly: f64, d: f64, off0: f64, 
                     "grain {} at z = {}: outside the gap [{}, {}]σ at t = 0 (grain centres move in ±{d}σ about \
                      the wall offset {off0}σ)",
                     k + 1,
-                    r[2],
+                    short(r[2]),
                     off0 - d,
                     off0 + d
                 ),
@@ -119,7 +119,7 @@ pub fn parse_frame(text: &str, name: &str, lx: f64, ly: f64, d: f64, off0: f64, 
     if let Some((ln, extra)) = lines.enumerate().find(|(_, l)| !l.trim().is_empty()) {
         return Err(bad(
             n + 3 + ln,
-            format!("`{}…`: more lines than the {n} grains (one frame per file)", &extra[..extra.len().min(20)]),
+            format!("`{}…`: more lines than the {n} grains (one frame per file)", extra.chars().take(20).collect::<String>()),
         ));
     }
     if let Some((a, b, dist)) = first_overlap(&st.r, lx, ly) {
@@ -303,6 +303,12 @@ mod tests {
             ("x\n".into(), 1, "`x` is not a grain count"),
             (String::new(), 1, "empty file"),
             (format!("{}G 1 1 0.2 0 0 0 0 0 0 0.5\n", frame(&[ok])), 1, "more lines than the 1 grains"),
+            // an extra line is quoted by characters, not bytes
+            (format!("{}Gééééééééééééééééééééé\n", frame(&[ok])), 1, "`Gééééééééééééééééééé…`: more lines"),
+            // extreme coordinates in exponent form
+            (frame(&["G 1e300 1 0.2 0 0 0 0 0 0 0.5"]), 1, "at x = 1e300: outside the box"),
+            (frame(&["G 1 -1e-300 0.2 0 0 0 0 0 0 0.5"]), 1, "at y = -1e-300: outside the box"),
+            (frame(&["G 1 1 2e30 0 0 0 0 0 0 0.5"]), 1, "at z = 2e30: outside the gap"),
         ];
         for (text, n, want) in cases {
             let e = err(&text, n);
