@@ -311,3 +311,35 @@ fn contradictory_flags_are_refused_naming_both() {
     assert!(err.starts_with("error: --full") && err.contains("--spec") && err.trim_end().lines().count() == 1, "{err}");
     assert!(!d.join("out").exists() && !d.join("m.csv").exists());
 }
+
+/// A point that stalls is kept, flagged truncated, with a warning on stderr; where stderr is
+/// full the warning is lost, not the sweep (`eprintln!` there panicked the worker).
+#[test]
+fn a_stalled_point_is_kept_whether_or_not_its_warning_can_be_written() {
+    // plastic grains without a TC window: the inelastic collapse of hard spheres, at once
+    let text = spec(4.0, "[[axis]]\nkey = \"grains.n\"\nvalues = [30]\n")
+        .replace("tc = 1e-5, chatter_window = 1e-9", "tc = 0.0, chatter_window = 0.0")
+        .replace("grain_grain = { rn = 0.91", "grain_grain = { rn = 0.0");
+    for full in [false, true] {
+        let d = dir(if full { "stall-full" } else { "stall" });
+        let p = d.join("spec.toml");
+        std::fs::write(&p, &text).unwrap();
+        let mut c = Command::new(BIN);
+        c.current_dir(&d).arg("sweep").arg(&p).arg("--quiet");
+        if full {
+            c.stderr(std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap());
+        }
+        let o = c.output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(0), "{err}");
+        if !full {
+            assert!(err.contains("warning: point 0:") && err.contains("tc = 0"), "{err}");
+        }
+        let csv = std::fs::read_to_string(d.join("out/t.csv")).unwrap();
+        let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+        let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+        assert_eq!(row[col("truncated")], "1", "{csv}");
+        assert!(row[col("t_end")].parse::<f64>().unwrap() < 4.0, "{csv}");
+    }
+}

@@ -510,7 +510,8 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         let b = batch::run_observed(&pt.scene, &popts, &observe)?;
         if let Some(why) = &b.stall {
             // the point is kept, flagged truncated; its averages cover the samples taken
-            eprintln!("warning: point {p}: {why}");
+            // a full or closed stderr loses the warning, not the point (the row says truncated)
+            let _ = writeln!(std::io::stderr(), "warning: point {p}: {why}");
         }
         if let Some(t) = r.trace.as_ref().filter(|t| t.traces(p)) {
             super::plot::write_trace(r, t, &pt, &b)?;
