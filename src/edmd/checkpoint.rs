@@ -4,6 +4,7 @@
 //! Payload: the scene text, the system (grains, predictions, counters, time), then the caller's
 //! own data. The queue and cell lists are rebuilt from the stored per-grain predictions; their
 //! pop order depends only on (time, grain index).
+use super::cells::NONE;
 use super::lean::{Lean, LeanStart, MAX_LEANERS};
 use super::state::{Grain, Mode, Next, Pred, WallKind};
 use super::system::{Counts, System};
@@ -420,6 +421,30 @@ pub fn decode<S: Solver>(sys: &mut System<S>, d: &mut Dec, accept: impl FnOnce(&
             1 => Next::Pair,
             _ => Next::Cross(cross.0, cross.1),
         };
+        // a checkpoint whose checksum holds can still be of another layout or made by hand:
+        // what indexes the state is checked, so that no such file can panic the run
+        let (nx, ny) = (sys.cells.nx, sys.cells.ny);
+        if cell[0] as usize >= nx || cell[1] as usize >= ny {
+            return Err(Error::invalid(
+                &d.what,
+                format!(
+                    "grain {k} in cell ({}, {}) outside the {nx} × {ny} cells; start over with --fresh",
+                    cell[0], cell[1]
+                ),
+            ));
+        }
+        if partner != NONE && partner as usize >= n || cross.0 > 1 || !(cross.1 == 1 || cross.1 == -1) {
+            return Err(Error::invalid(
+                &d.what,
+                format!("grain {k}: a prediction names no grain or cell face; start over with --fresh"),
+            ));
+        }
+        if !g.r.iter().chain(&g.v).chain(&g.w).all(|x| x.is_finite()) {
+            return Err(Error::invalid(
+                &d.what,
+                format!("grain {k}: a position, velocity or spin is not finite; start over with --fresh"),
+            ));
+        }
         sys.grains[k] = g;
         sys.preds[k] =
             Pred { vs, wall_t, wall_kind, wall_state, phase, pair_t, partner, partner_stamp, cross_t, cross, next };
@@ -499,6 +524,54 @@ mod tests {
         assert!(r.is_err());
         assert_eq!(std::fs::read(&p).unwrap(), seal(&payload));
         let _ = std::fs::remove_file(&p);
+    }
+
+    /// A payload that passes its checksum but names a cell, a grain or a face that does not
+    /// exist, or holds a non-finite position, is refused in one line (a cell index of 10⁶
+    /// panicked the cell lists).
+    #[test]
+    fn a_checkpoint_naming_what_does_not_exist_is_refused() {
+        use super::super::system::Config;
+        use crate::impact::{Column, SineSolver};
+        use crate::kernel::Material;
+        use crate::wall::Sine;
+        let s = SineSolver::new(Sine { amp: 0.0, omega: 10.0 }, Column::new(1.8, 1.0));
+        let cfg = Config {
+            lx: 10.0,
+            ly: 10.0,
+            horizon: 1.0,
+            tc: 0.0,
+            tc_walls: false,
+            v0: 0.0,
+            chatter_window: 1e-9,
+            press_speed: 0.1,
+            settle_speed: 0.0,
+            gg: Material::smooth(0.5),
+            gw: Material::smooth(0.5),
+        };
+        let r = [[2.0, 2.0, 0.0], [5.0, 5.0, 0.1]];
+        let v = [[0.3, 0.1, 0.2], [-0.2, 0.0, -0.1]];
+        let sys = System::new(s, cfg, &r, &v, &[[0.0; 3]; 2]);
+        let load = |from: &System<SineSolver>| {
+            let mut e = Enc::default();
+            encode(from, "scene", &mut e);
+            let mut to = sys.clone();
+            decode(&mut to, &mut Dec::new(&e.buf, "ck"), |_| Ok(())).map(|_| to)
+        };
+        let back = load(&sys).unwrap();
+        assert_eq!(back.grains, sys.grains);
+        let mut bad = sys.clone();
+        bad.grains[0].cell[0] = 1_000_000;
+        assert!(load(&bad).unwrap_err().to_string().contains("grain 0 in cell (1000000, "));
+        let mut bad = sys.clone();
+        bad.preds[1].partner = 7;
+        assert!(load(&bad).unwrap_err().to_string().contains("grain 1: a prediction names no grain"));
+        let mut bad = sys.clone();
+        bad.preds[1].cross = (2, 1);
+        assert!(load(&bad).unwrap_err().to_string().contains("cell face"));
+        let mut bad = sys.clone();
+        bad.grains[0].r[1] = f64::NAN;
+        assert!(load(&bad).unwrap_err().to_string().contains("grain 0: a position, velocity or spin is not finite"));
     }
 
     #[test]
