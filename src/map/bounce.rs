@@ -30,6 +30,11 @@ pub const CHATTER_WINDOW: f64 = 1e-9;
 /// 100 free-fall times across the gap (√(4d/g)), so a fast drive cannot end a long flight.
 pub const MAX_IDLE_PERIODS: u64 = 1000;
 
+/// Without gravity a grain that moves in the lab frame keeps its speed, so it meets a wall for
+/// certain: it is idle only at rest (between walls that cannot reach it), or where crossing the
+/// gap at its speed would take longer than this many periods (a speed of ~10⁻⁸ √(gσ) per ω).
+pub const MAX_FREE_PERIODS: u64 = 10_000_000;
+
 /// Iterator over the grain's events, from a starting state. Generic over the solver (no `dyn`).
 #[derive(Debug, Clone)]
 pub struct Bouncer<S: Solver> {
@@ -47,6 +52,8 @@ pub struct Bouncer<S: Solver> {
     /// Search window of one flight call, and the windows without an impact that make a grain idle.
     window: f64,
     idle_limit: u64,
+    /// Windows without an impact after which a grain moving without gravity is idle.
+    free_limit: u64,
 }
 
 impl<S: Solver> Bouncer<S> {
@@ -57,6 +64,7 @@ impl<S: Solver> Bouncer<S> {
         // drive, whose flights span many periods)
         let window = if p.is_finite() { p.max(fall_time(&solver)) } else { 1.0 };
         let idle_limit = idle_limit(&solver, window);
+        let free_limit = free_limit(&solver, window);
         Bouncer {
             solver,
             rn,
@@ -66,6 +74,7 @@ impl<S: Solver> Bouncer<S> {
             done: false,
             window,
             idle_limit,
+            free_limit,
             cache: PhaseCache::default(),
             unconverged: 0,
         }
@@ -76,6 +85,7 @@ impl<S: Solver> Bouncer<S> {
     pub fn with_window(mut self, window: f64) -> Self {
         self.window = window;
         self.idle_limit = idle_limit(&self.solver, window);
+        self.free_limit = free_limit(&self.solver, window);
         self
     }
 
@@ -96,6 +106,7 @@ impl<S: Solver> Bouncer<S> {
     fn step(&mut self) -> Event {
         let s = &self.solver;
         let mut idle = 0u64;
+        let since = self.state.t;
         loop {
             let horizon = s.horizon_from(&self.state, self.window);
             let flight = s.flight_cached(&mut self.state, horizon, &mut self.cache);
@@ -122,10 +133,14 @@ impl<S: Solver> Bouncer<S> {
                 Flight::Horizon => {
                     idle += 1;
                     if idle >= self.idle_limit {
+                        // without gravity a moving grain is on its way to a wall
+                        if s.column().g == 0.0 && idle < self.free_limit && s.lab(&self.state).1 != 0.0 {
+                            continue;
+                        }
                         self.done = true;
                         let p = s.period();
                         let periods = if p.is_finite() { (idle as f64 * self.window / p).round() as u64 } else { idle };
-                        return Event::Idle { t: self.state.t, periods };
+                        return Event::Idle { t: since, periods };
                     }
                 }
             }
@@ -152,6 +167,16 @@ fn idle_limit<S: Solver>(s: &S, window: f64) -> u64 {
         return MAX_IDLE_PERIODS;
     }
     ((MAX_IDLE_PERIODS as f64 * p).max(100.0 * fall_time(s)) / window).ceil() as u64
+}
+
+/// Windows without an impact after which a grain moving without gravity is idle:
+/// MAX_FREE_PERIODS periods (MAX_IDLE_PERIODS windows where the walls have no period).
+fn free_limit<S: Solver>(s: &S, window: f64) -> u64 {
+    let p = s.period();
+    if !p.is_finite() {
+        return MAX_IDLE_PERIODS;
+    }
+    ((MAX_FREE_PERIODS as f64 * p) / window).ceil() as u64
 }
 
 /// One free fall across the gap from rest, √(4d/g); 0 without gravity.
@@ -256,6 +281,49 @@ mod tests {
     use super::*;
     use crate::impact::{Column, ParabolicSolver};
     use crate::wall::Parabolic;
+
+    /// Without gravity a grain moving in the lab frame keeps its speed and meets a wall for
+    /// certain, however many periods its crossing takes (it was declared idle after 1000): the
+    /// first impact is where the line z = vt meets the lid at d + A cos ωt, found here by a fine
+    /// scan and bisection. A grain at rest between walls that cannot reach it is idle, with the
+    /// time it has been so since.
+    #[test]
+    fn without_gravity_a_moving_grain_meets_a_wall_and_a_resting_one_is_idle() {
+        use crate::impact::SineSolver;
+        use crate::wall::Sine;
+        let (amp, omega, v) = (0.01, 100.0, 0.01);
+        let s = SineSolver::new(Sine { amp, omega }, Column::new(3.0, 0.0));
+        let period = s.period();
+        let gap = |t: f64| v * t - (1.0 + amp * (omega * t).cos());
+        let mut t = 0.0;
+        while gap(t + 1e-3) < 0.0 {
+            t += 1e-3;
+        }
+        let (mut lo, mut hi) = (t, t + 1e-3);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if gap(mid) < 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        assert!(hi / period > 1500.0, "a crossing of {} periods", hi / period);
+        let mut b = Bouncer::new(s.clone(), 0.8, s.state_at(PhaseTime::ZERO, 0.0, v));
+        match b.next_impact() {
+            Some(Event::Impact { side: Side::Top, t, u_in, .. }) => {
+                let at = t.n as f64 * period + t.tau;
+                assert!((at - hi).abs() < 1e-9 * hi, "impact at {at}, the line meets the lid at {hi}");
+                // wall-frame speed in: the grain's v less the lid's velocity there
+                assert!((u_in - (v + amp * omega * (omega * hi).sin())).abs() < 1e-9, "u_in {u_in}");
+            }
+            e => panic!("{e:?}"),
+        }
+        let start = PhaseTime { n: 3, tau: 0.25 * period };
+        let mut b = Bouncer::new(s.clone(), 0.8, s.state_at(start, 0.2, 0.0));
+        assert_eq!(b.next(), Some(Event::Idle { t: start, periods: MAX_IDLE_PERIODS }));
+        assert_eq!(b.next(), None);
+    }
 
     /// On a constant-acceleration arc that presses the grain onto the bottom wall, a rebound at
     /// relative speed u starts a series of flights 2u rⁿ/|a| that ends after exactly
