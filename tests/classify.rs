@@ -389,6 +389,29 @@ fn lyapunov_standard_errors_match_the_spread_of_runs() {
     assert!(chi2 > 0.25 && chi2 < 2.5, "χ²/n = {chi2}");
 }
 
+/// At small r_n a cycle's multipliers are μ₁ of order 1 and μ₂ = r_n^{2m}/μ₁: μ₂ keeps its
+/// relative precision, so λ₂ and the sum rule hold however small r_n (taken from the product
+/// matrix's determinant, μ₂ stuck at 3.7e-20 for every r_n ≤ 1e-5 and the sum rule's residual
+/// reached 7.4 at r_n = 1e-6 and 63 at 1e-12).
+#[test]
+fn a_cycles_second_multiplier_keeps_its_precision_at_small_restitution() {
+    let s = sine(0.5912822956221974, 51.9835718990228, 3.0, 1.0);
+    for rn in [1e-3, 1e-6, 1e-12] {
+        let at = classify_point(&s, rn, 2, 1, &ClassifyParams::default()).remove(0);
+        assert_eq!(at.regime, Regime::BothT, "r_n = {rn}");
+        let m = at.impacts_per_cycle.unwrap() as i32;
+        let (mu1, mu2) = (at.multipliers[0].0, at.multipliers[1].0);
+        assert_eq!((at.multipliers[0].1, at.multipliers[1].1), (0.0, 0.0));
+        let det = rn.powi(2 * m);
+        // to the closure of the cycle found (its u_in after m impacts against its first)
+        assert!((mu1 * mu2 / det - 1.0).abs() < 1e-9, "r_n = {rn}: μ₁μ₂ = {} against {det}", mu1 * mu2);
+        let e = &at.lyap;
+        let n = at.period.unwrap() as f64;
+        assert!((e.lyapunov2.unwrap() - mu2.abs().ln() / n).abs() < 1e-12);
+        assert!(e.sum_rule_residual.unwrap().abs() < 1e-9, "r_n = {rn}: {:?}", e.sum_rule_residual);
+    }
+}
+
 /// A periodic attractor's exponents are the logs of its multipliers' moduli over its period
 /// (standard errors 0), agree with a long finite run, and obey the sum rule exactly:
 /// λ₁ + λ₂ = 2 ln r_n · impacts per period.

@@ -119,7 +119,10 @@ pub fn parse_frame(text: &str, name: &str, lx: f64, ly: f64, d: f64, off0: f64, 
     if let Some((ln, extra)) = lines.enumerate().find(|(_, l)| !l.trim().is_empty()) {
         return Err(bad(
             n + 3 + ln,
-            format!("`{}…`: more lines than the {n} grains (one frame per file)", extra.chars().take(20).collect::<String>()),
+            format!(
+                "`{}…`: more lines than the {n} grains (one frame per file)",
+                extra.chars().take(20).collect::<String>()
+            ),
         ));
     }
     if let Some((a, b, dist)) = first_overlap(&st.r, lx, ly) {

@@ -12,7 +12,9 @@
 //! and converges onto it, joins it (`Joiner`).
 use super::bounce::{Bouncer, Event};
 use super::cycle::run_cycle;
-use super::jacobian::{cycle_product, impact_jacobian, multipliers, Estimate, ImpactPoint, LyapunovBlocks};
+use super::jacobian::{
+    cycle_det, cycle_product, impact_jacobian, multipliers_with_det, Estimate, ImpactPoint, LyapunovBlocks,
+};
 use crate::impact::{Solver, VState};
 use crate::seed::mix;
 use crate::time::PhaseTime;
@@ -983,7 +985,7 @@ fn periodic_orbit<S: Solver>(
         let per = if period.is_finite() { n as f64 } else { span };
         closing.t = span;
         pts.push(closing);
-        let m = multipliers(cycle_product(&pts, g, rn));
+        let m = multipliers_with_det(cycle_product(&pts, g, rn), cycle_det(&pts, g, rn));
         (m.to_vec(), Exponents::from_cycle(&m, recs.len(), per, rule))
     };
     let regime = match (n, top.is_empty(), bottom.is_empty()) {

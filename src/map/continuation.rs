@@ -11,7 +11,7 @@
 //! round-off, so the difference is good to ~1e-9 relative, which slows Newton's quadratic
 //! convergence to a fast linear one but does not move the solution).
 use super::cycle::{eval, has_joints, Cycle, Eval, Fail, Family};
-use super::jacobian::{multipliers, Mat2};
+use super::jacobian::{multipliers_with_det, Mat2};
 use super::linalg::{null_vector, solve};
 use crate::impact::Solver;
 use crate::with_solver;
@@ -254,7 +254,7 @@ impl Problem {
         }
         let e = self.residual(&z, self.watch)?;
         let (x, lam) = self.unscale(&z);
-        let mult = multipliers(e.mono);
+        let mult = multipliers_with_det(e.mono, e.det);
         let stable = mult.iter().all(|(re, im)| re.hypot(*im) < 1.0);
         Ok(BranchPoint { lam, x, eval: e, mult, stable, event: None, z, tangent: t })
     }

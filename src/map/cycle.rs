@@ -3,7 +3,7 @@
 //! of the non-smooth events (flight gaps, impact velocities) that end such an orbit.
 use super::bounce::{Bouncer, Event, CHATTER_WINDOW};
 use super::classify::{classify_from, ClassifyParams};
-use super::jacobian::{cycle_product, ImpactPoint, Mat2};
+use super::jacobian::{cycle_det, cycle_product, ImpactPoint, Mat2};
 use super::spec::{Fixed, Param};
 use crate::error::{Error, Result};
 use crate::impact::{Solver, VState};
@@ -83,6 +83,9 @@ pub struct Eval {
     pub fx: Mat2,
     /// Monodromy ∂(t_m, v_m)/∂(t₀, v₀) (the cycle product of the exact impact Jacobians).
     pub mono: Mat2,
+    /// Its determinant, from the impacts' closed-form determinants ([`cycle_det`]): exact to a
+    /// few ulps where the matrix's own loses its digits (small r_n).
+    pub det: f64,
     /// The m impacts after the start; the last closes the cycle.
     pub hits: Vec<Hit>,
     /// Smallest interior gap (σ) of any flight to either wall at a turning point of the relative
@@ -189,7 +192,7 @@ pub fn eval_on<S: Solver>(s: &S, rn: f64, cycle: &Cycle, x: [f64; 2], watch: boo
             min_gap = min_gap.min(flight_min_gap(s, &states[k], dur, d));
         }
     }
-    Ok(Eval { f, fx, mono: j, hits, min_gap, min_u_in, period })
+    Ok(Eval { f, fx, mono: j, det: cycle_det(&pts, g, rn), hits, min_gap, min_u_in, period })
 }
 
 /// Smallest gap (σ) to a wall at the interior turning points of one flight from `st` (just after

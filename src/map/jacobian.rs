@@ -112,12 +112,33 @@ pub fn cycle_product(points: &[ImpactPoint], g: f64, rn: f64) -> Mat2 {
     m
 }
 
+/// det(J_n ⋯ J_1) along `points` as the product of each impact's closed-form determinant
+/// −r_n (v_out,k − W_k)/(V_{k+1} − W_{k+1}): accurate to a few ulps per impact however small
+/// (for a cycle it telescopes to r_n^{2m}), where the determinant of the product matrix loses
+/// every digit below ε·|M|² (at r_n = 10⁻⁶ a period-1 cycle's 10⁻²⁴ came out 10⁻²¹). On a moving
+/// wall v_out,k − W_k is the rebound −r_n (v_in,k − W_k), taken so: as a difference of the lab
+/// velocities it would keep only ε|W_k| of a relative speed r_n|u_in| (sawtooth walls, W = 0,
+/// kick through v_out).
+pub fn cycle_det(points: &[ImpactPoint], g: f64, rn: f64) -> f64 {
+    points.windows(2).fold(1.0, |det, w| {
+        let (prev, next) = (&w[0], &w[1]);
+        let u_out = if prev.wall_v == 0.0 { prev.v_out } else { -rn * (prev.v_in - prev.wall_v) };
+        let v_arr = prev.v_out - g * (next.t - prev.t);
+        det * (-rn * u_out / (v_arr - next.wall_v))
+    })
+}
+
 /// Eigenvalues of `m` as (re, im) pairs, larger modulus first; a complex pair has im > 0 first.
 /// Real ones are computed without cancellation (μ₁ = (tr + sgn(tr)√Δ)/2, μ₂ = det/μ₁), so a
 /// period doubling reads as a real multiplier through −1, a saddle-node as one through +1.
 pub fn multipliers(m: Mat2) -> [(f64, f64); 2] {
+    multipliers_with_det(m, m[0][0] * m[1][1] - m[0][1] * m[1][0])
+}
+
+/// [`multipliers`] of `m` whose determinant `det` is known more accurately than its entries
+/// give it (a cycle product: [`cycle_det`]); μ₂ = det/μ₁ then keeps its relative precision.
+pub fn multipliers_with_det(m: Mat2, det: f64) -> [(f64, f64); 2] {
     let tr = m[0][0] + m[1][1];
-    let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
     // discriminant of μ² − tr μ + det, as (a − d)² + 4bc to avoid cancelling tr² against 4 det
     let disc = (m[0][0] - m[1][1]).powi(2) + 4.0 * m[0][1] * m[1][0];
     if disc >= 0.0 {
