@@ -264,19 +264,27 @@ pub fn make_dir(path: &Path) -> Result<()> {
     std::fs::create_dir_all(path).map_err(|e| Error::io(path.display(), e))
 }
 
-/// The lock file of output `path`: `path.lock`.
+/// The lock file of output `path`: `path.lock`, with `path` in its canonical spelling (absolute,
+/// links resolved, a trailing `/` or `/.` dropped), so that every spelling of one output takes
+/// one lock. Where neither `path` nor its directory exists yet, `path` as given.
 pub fn lock_path(path: &Path) -> PathBuf {
-    let mut s = path.as_os_str().to_owned();
+    let canonical = std::fs::canonicalize(path).ok().or_else(|| {
+        let name = path.file_name()?;
+        let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        std::fs::canonicalize(dir).ok().map(|d| d.join(name))
+    });
+    let mut s = canonical.unwrap_or_else(|| path.to_path_buf()).into_os_string();
     s.push(".lock");
     PathBuf::from(s)
 }
 
-/// Take the lock of output `path`, or refuse at once when another run holds it.
+/// Take the lock of output `path`, or refuse at once when another run holds it (under any
+/// spelling of the path).
 pub fn lock(path: &Path) -> Result<Lock> {
-    let lp = lock_path(path);
-    if let Some(dir) = lp.parent().filter(|d| !d.as_os_str().is_empty()) {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         make_dir(dir)?;
     }
+    let lp = lock_path(path);
     loop {
         let f = std::fs::OpenOptions::new()
             .create(true)
@@ -316,6 +324,15 @@ impl Drop for Lock {
         let _ = std::fs::remove_file(&self.path);
         drop(self.file.take());
     }
+}
+
+/// `prefix.ext`: the extension appended to the whole prefix (`beta0.5` → `beta0.5.csv`, where
+/// `Path::with_extension` would take `.5` for an extension and replace it).
+pub fn with_ext(prefix: &Path, ext: &str) -> PathBuf {
+    let mut s = prefix.as_os_str().to_owned();
+    s.push(".");
+    s.push(ext);
+    PathBuf::from(s)
 }
 
 /// `dir/name` → `dir/name.partial`.
@@ -614,6 +631,19 @@ mod tests {
         drop(l);
         assert!(!d.join("o.csv.lock").exists());
         let _again = lock(&p).unwrap();
+        // one output directory, spelled four ways (a link to it among them), takes one lock,
+        // beside it and not inside it
+        let out = d.join("run");
+        std::fs::create_dir_all(&out).unwrap();
+        std::os::unix::fs::symlink(&out, d.join("alias")).unwrap();
+        let held = lock(&out).unwrap();
+        for other in [d.join("run/"), d.join("run/."), d.join("alias"), d.join("./run")] {
+            let e = lock(&other).err().map(|e| e.to_string()).unwrap_or_default();
+            assert!(e.contains("another run is writing this output"), "{}: {e}", other.display());
+        }
+        assert!(d.join("run.lock").exists() && !out.join(".lock").exists() && !out.join("..lock").exists());
+        drop(held);
+        assert!(!d.join("run.lock").exists());
         let _ = std::fs::remove_dir_all(&d);
     }
 

@@ -446,6 +446,26 @@ fn closed_pipe_ends_quietly_and_a_full_stdout_is_an_error_not_a_panic() {
     }
 }
 
+/// A map's output prefix is a name, dots and all: `beta0.5` writes `beta0.5.csv` (it wrote
+/// `beta0.csv`, the same file as `beta0.7`'s, as the prefix's `.5` was taken for an extension).
+#[test]
+fn a_map_prefix_with_a_dot_keeps_it() {
+    let t = Tmp::new("dotprefix");
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/azeta_small_ci.toml"))
+        .unwrap()
+        .replace("n = 60", "n = 3");
+    let spec = t.spec(&text);
+    for name in ["beta0.5", "beta0.7"] {
+        let out = t.path(name);
+        let o = run_in(&t.0, &["map", spec.to_str().unwrap(), "--out", out.to_str().unwrap()], Duration::from_secs(30));
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    for f in ["beta0.5.csv", "beta0.5.png", "beta0.7.csv", "beta0.7.png"] {
+        assert!(t.path(f).is_file(), "{f} missing");
+    }
+    assert!(!t.path("beta0.csv").exists() && !t.path("beta0.png").exists());
+}
+
 #[test]
 fn a_map_partial_with_a_deleted_line_is_refused_on_resume() {
     let t = Tmp::new("partial");

@@ -10,6 +10,7 @@ use shallowbox::impact::Solver;
 use shallowbox::map::classify::initial_state;
 use shallowbox::map::spec::{check_corners, AxisSpec, Fixed};
 use shallowbox::map::{Bouncer, Event};
+pub use shallowbox::output::with_ext;
 use shallowbox::output::write_atomic;
 use shallowbox::render::{xy_panels, Axis, Series, Style, XyPanel};
 use shallowbox::seed::mix;
@@ -216,14 +217,6 @@ pub fn prefix_of(spec: &Path, out: Option<&Path>) -> Result<PathBuf> {
 /// `x` rounded to 11 significant digits, so axis values print as written (0.171, not 0.17099…).
 pub fn tidy(x: f64) -> f64 {
     format!("{x:.10e}").parse().unwrap_or(x)
-}
-
-/// `PREFIX` + `.ext`.
-pub fn with_ext(prefix: &Path, ext: &str) -> PathBuf {
-    let mut s = prefix.as_os_str().to_owned();
-    s.push(".");
-    s.push(ext);
-    PathBuf::from(s)
 }
 
 /// Distinct recorded post-impact velocities of one run at one wall, with how often each came.

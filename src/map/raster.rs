@@ -133,7 +133,11 @@ impl MapSpec {
         }
         if let Some(o) = &self.out {
             let o = Path::new(o);
-            crate::output::check_prefix("out", o, &[o.with_extension("csv"), o.with_extension("png")])?;
+            crate::output::check_prefix(
+                "out",
+                o,
+                &[crate::output::with_ext(o, "csv"), crate::output::with_ext(o, "png")],
+            )?;
         }
         if let Some(c) = &self.classify {
             if !(c.tol > 0.0 && c.tol < 1e-3) {
@@ -294,17 +298,21 @@ pub fn run_map(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<MapSummary> {
     spec.validate()?;
-    crate::output::check_prefix("--out", prefix, &[prefix.with_extension("csv"), prefix.with_extension("png")])?;
+    crate::output::check_prefix(
+        "--out",
+        prefix,
+        &[crate::output::with_ext(prefix, "csv"), crate::output::with_ext(prefix, "png")],
+    )?;
     let t0 = std::time::Instant::now();
     let params = spec.classify.unwrap_or_default();
-    let csv = prefix.with_extension("csv");
-    let png = prefix.with_extension("png");
+    let csv = crate::output::with_ext(prefix, "csv");
+    let png = crate::output::with_ext(prefix, "png");
     if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
         crate::output::make_dir(dir)?;
     }
     let _lock = crate::output::lock(&csv)?;
     let tmp = partial_path(&csv);
-    let spec_path = partial_path(&prefix.with_extension("spec.toml"));
+    let spec_path = partial_path(&crate::output::with_ext(prefix, "spec.toml"));
     let spec_text = toml::to_string(spec).map_err(|e| Error::invalid("spec", e.to_string()))?;
     let header = spec.header();
     let (nx, ny) = (spec.x.n, spec.y.n);
@@ -449,7 +457,7 @@ fn spec_curves(spec: &MapSpec, prefix: &Path) -> Result<Curves> {
             ));
         }
     }
-    let path = prefix.with_extension("curves.csv");
+    let path = crate::output::with_ext(prefix, "curves.csv");
     crate::output::write_atomic(&path, text.as_bytes())?;
     Ok((found, Some(path), notes))
 }
