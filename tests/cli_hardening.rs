@@ -321,6 +321,32 @@ fn an_output_directory_blocked_by_a_file_is_named_before_any_work() {
         &["xyz exists and is not a directory"],
     );
     assert_eq!(files_in(&out), vec!["xyz".to_string()]);
+    // so without frames along the way (the last sample writes one), and with a table's name,
+    // or its partial file's, taken by a directory: refused before any work, which a failing
+    // write at the first checkpoint or the end would lose
+    let no_frames = t.spec(&scene.replace("xyz_every = 5000", "xyz_every = 0"));
+    refused(
+        &t.0,
+        &["edmd", no_frames.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"],
+        &["xyz exists and is not a directory"],
+    );
+    for taken in ["timeseries.csv", "profile.csv", "checkpoint.bin.partial", "contrast.png"] {
+        let out = t.path(&format!("taken-{taken}"));
+        std::fs::create_dir_all(out.join(taken)).unwrap();
+        refused(
+            &t.0,
+            &["edmd", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"],
+            &["--out", taken, "is a directory"],
+        );
+        assert_eq!(files_in(&out), vec![taken.to_string()]);
+    }
+    // a title too long for any figure
+    let long = t.spec(&format!("title = \"{}\"\n{}", "x".repeat(20_000), scene.replace("title = ", "# title = ")));
+    refused(
+        &t.0,
+        &["edmd", long.to_str().unwrap(), "--out", t.path("long").to_str().unwrap(), "--quiet"],
+        &["title", "20000 characters", "at most 200"],
+    );
 }
 
 #[test]
@@ -751,6 +777,16 @@ fn edmd_without_resume_never_overwrites_a_run() {
     fresh.push("--fresh");
     assert!(run_in(&t.0, &fresh, Duration::from_secs(30)).status.success());
     assert!(!t.path("out.lock").exists());
+    // --fresh leaves nothing of the run before it: a shorter run keeps no top view or frame of
+    // the longer one's last sample, and files of the user's own stay
+    assert!(out.join("top_000003.png").exists() && out.join("xyz/frame_000003.xyz").exists());
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    std::fs::write(out.join("top_3.png"), "mine").unwrap();
+    std::fs::write(&spec, base.replace("periods = 3.0", "periods = 2.0")).unwrap();
+    assert!(run_in(&t.0, &fresh, Duration::from_secs(30)).status.success());
+    assert!(!out.join("top_000003.png").exists() && !out.join("xyz/frame_000003.xyz").exists());
+    assert!(out.join("top_000002.png").exists() && out.join("xyz/frame_000002.xyz").exists());
+    assert!(out.join("notes.txt").exists() && out.join("top_3.png").exists());
 }
 
 /// summary.json marks a finished run and only that: a run interrupted after it went on (an

@@ -39,9 +39,7 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
     if !a.resume {
         if let Some(f) = ["checkpoint.bin", "summary.json"].iter().map(|f| out.join(f)).find(|f| f.exists()) {
             if a.fresh {
-                // the checkpoint first: a kill in between leaves the old, finished run whole
-                let _ = std::fs::remove_file(out.join("checkpoint.bin"));
-                let _ = std::fs::remove_file(out.join("summary.json"));
+                remove_run(&out);
             } else {
                 return Err(shallowbox::Error::invalid(
                     "--out",
@@ -83,4 +81,28 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
         out.display()
     );
     Ok(())
+}
+
+/// Remove the files a run writes into `out` (`--fresh`), so that none of an earlier, longer run
+/// is left beside the new one: the checkpoint first and then the summary (a kill in between
+/// leaves the old, finished run whole), then the tables, figures, top views `top_NNNNNN.png`
+/// and frames `xyz/frame_NNNNNN.xyz`. Other files are left alone.
+fn remove_run(out: &std::path::Path) {
+    for f in ["checkpoint.bin", "summary.json", "timeseries.csv", "profile.csv", "contrast.png", "animation.png"] {
+        let _ = std::fs::remove_file(out.join(f));
+    }
+    let numbered = |name: &str, head: &str, tail: &str| {
+        name.strip_prefix(head)
+            .and_then(|r| r.strip_suffix(tail))
+            .is_some_and(|k| k.len() >= 6 && k.bytes().all(|b| b.is_ascii_digit()))
+    };
+    for (dir, head, tail) in [(out.to_path_buf(), "top_", ".png"), (out.join("xyz"), "frame_", ".xyz")] {
+        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            if numbered(&name, head, tail) && e.file_type().is_ok_and(|t| t.is_file()) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
 }

@@ -151,11 +151,16 @@ pub fn run_scene(path: &Path, opts: &RunOpts) -> Result<Summary> {
 fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts: &RunOpts) -> Result<Summary> {
     let out = &opts.out;
     crate::output::make_dir(out)?;
-    let xyz_dir = out.join("xyz");
-    if sc.run.xyz_every > 0 {
-        // before the first event: a file named xyz would otherwise stop the run at its first frame
-        crate::output::make_dir(&xyz_dir)?;
+    // before the first event, so that a name taken (a directory where a table goes, a file
+    // named xyz) cannot stop the run at its first sample or at its end: the fixed outputs and
+    // their partial files, and the frames' directory (the last sample always writes a frame)
+    for f in ["checkpoint.bin", "timeseries.csv", "profile.csv", "contrast.png", "animation.png", "summary.json"] {
+        let p = out.join(f);
+        crate::output::check_target("--out", &p)?;
+        crate::output::check_target("--out", &crate::output::partial_path(&p))?;
     }
+    let xyz_dir = out.join("xyz");
+    crate::output::make_dir(&xyz_dir)?;
     let r = &sc.run;
     let period = sys.period();
     let spp = r.samples_per_period as u64;
@@ -508,11 +513,12 @@ fn save<S: Solver>(
     ns: usize,
     sc: &Scene,
 ) -> Result<()> {
-    write_tables(out, acc, ns, sc)?;
+    // the checkpoint first: a table that cannot be written then loses no work
     checkpoint::write_streamed(ckpt, |e| {
         checkpoint::encode(sys, text, e);
         encode_acc(acc, e);
-    })
+    })?;
+    write_tables(out, acc, ns, sc)
 }
 
 fn encode_acc(a: &Acc, e: &mut Enc) {

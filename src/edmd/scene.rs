@@ -6,6 +6,9 @@ use crate::units::{DriveInput, Names, Profile, Setup};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// Longest scene title (characters): it heads every figure of the run.
+pub const MAX_TITLE: usize = 200;
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
@@ -310,6 +313,16 @@ impl Scene {
         check_range("run.press_speed", r.press_speed, 0.0, false, 1.0, false)?;
         check_range("run.settle_speed", r.settle_speed, 0.0, false, 1.0, false)?;
         check_range("run.chatter_window", r.chatter_window, 0.0, false, 0.01, false)?;
+        if let Some(t) = &self.title {
+            // it heads every figure, whose width follows it
+            let n = t.chars().count();
+            if n > MAX_TITLE {
+                return Err(Error::invalid(
+                    "title",
+                    format!("{n} characters; allowed at most {MAX_TITLE} (it heads every figure)"),
+                ));
+            }
+        }
         check_memory(b.lx, b.ly, g.n, r.strip_width)
     }
 }
