@@ -343,3 +343,29 @@ fn a_stalled_point_is_kept_whether_or_not_its_warning_can_be_written() {
         assert!(row[col("t_end")].parse::<f64>().unwrap() < 4.0, "{csv}");
     }
 }
+
+/// A finished sweep is rerun only to say so: its CSV must still hold every point (with a row
+/// deleted since, it was called complete and its figures drawn from seven points of eight).
+#[test]
+fn a_finished_csv_missing_a_row_is_not_complete() {
+    let d = dir("deleted-row");
+    let text = spec(4.0, AXES);
+    let o = sweep(&d, &text, &["--threads", "2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = sweep(&d, &text, &[]);
+    assert!(o.status.success() && String::from_utf8_lossy(&o.stderr).contains("is complete"));
+    let csv = d.join("out/t.csv");
+    let full = std::fs::read_to_string(&csv).unwrap();
+    let mut lines: Vec<&str> = full.lines().collect();
+    lines.remove(3);
+    std::fs::write(&csv, lines.join("\n") + "\n").unwrap();
+    let o = sweep(&d, &text, &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("7 of 8 points present (missing e.g. 2)") && err.contains("--fresh"), "{err}");
+    assert!(!err.contains("is complete"), "{err}");
+    let o = sweep(&d, &text, &["--fresh"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), full);
+}

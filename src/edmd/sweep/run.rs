@@ -448,6 +448,25 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         let _ = std::fs::remove_file(&marker);
     } else if !tmp.exists() && csv.exists() {
         check_finished(r, &csv, &marker, &mark)?;
+        // and it holds every point it was run for, each once (a row deleted since is missing)
+        let members = Members { total: r.total(), shard: opts.shard };
+        let rows = read_rows_of(r, &csv)?;
+        let want = (0..r.total()).filter(|&i| members.contains(i)).count();
+        if rows.len() != want || rows.keys().any(|&i| !members.contains(i)) {
+            let missing: Vec<String> = (0..r.total())
+                .filter(|&k| members.contains(k) && !rows.contains_key(&k))
+                .take(10)
+                .map(|k| k.to_string())
+                .collect();
+            return Err(Error::invalid(
+                &csv.display().to_string(),
+                format!(
+                    "{} of {want} points present (missing e.g. {}): not the CSV this sweep wrote; --fresh runs it again",
+                    rows.len(),
+                    missing.join(" ")
+                ),
+            ));
+        }
         summary.finished = true;
         summary.already_complete = true;
         return Ok(summary);
