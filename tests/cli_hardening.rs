@@ -740,6 +740,31 @@ fn short_fig5_scene() -> String {
         .replace("lx = 90.01", "lx = 12.0")
 }
 
+/// A scene read from a pipe is read once: `edmd /dev/stdin` runs it (the scene was read twice,
+/// the second time empty: "missing field `box`").
+#[test]
+fn edmd_reads_its_scene_from_a_pipe() {
+    use std::io::Write;
+    let t = Tmp::new("edmd-pipe");
+    let scene = short_fig5_scene().replace("n = 410", "n = 40");
+    let file = t.spec(&scene);
+    let mut c = Command::new(BIN)
+        .current_dir(&t.0)
+        .args(["edmd", "/dev/stdin", "--out", "piped", "--quiet"])
+        .stdin(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    c.stdin.take().unwrap().write_all(scene.as_bytes()).unwrap();
+    let o = c.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = run_in(&t.0, &["edmd", file.to_str().unwrap(), "--out", "filed", "--quiet"], Duration::from_secs(30));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["timeseries.csv", "profile.csv"] {
+        assert_eq!(std::fs::read(t.path("piped").join(f)).unwrap(), std::fs::read(t.path("filed").join(f)).unwrap());
+    }
+}
+
 #[test]
 fn edmd_without_resume_never_overwrites_a_run() {
     let t = Tmp::new("edmd-over");

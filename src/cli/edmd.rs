@@ -1,7 +1,7 @@
 //! `shallowbox edmd SCENE.toml`: run a many-grain scene (EDMD) with progress, checkpoints and
 //! exact resume.
 use clap::Args;
-use shallowbox::edmd::run::{run_scene, RunOpts};
+use shallowbox::edmd::run::{run_scene_text, RunOpts};
 use shallowbox::error::Result;
 use std::path::PathBuf;
 
@@ -31,8 +31,10 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
     if out.as_os_str().is_empty() || out.exists() && !out.is_dir() {
         return Err(shallowbox::Error::invalid("--out", format!("`{}` is not a directory", out.display())));
     }
-    // the scene is checked before anything is created next to the output
-    shallowbox::edmd::Scene::load(&a.scene)?;
+    // the scene is read once (a pipe can be read only once) and checked before anything is
+    // created next to the output
+    let text = shallowbox::output::read_spec_text(&a.scene)?;
+    shallowbox::edmd::Scene::from_toml(&text, &a.scene.display().to_string())?;
     // one run per output directory (DIR.lock next to it, removed at the end)
     let _lock = shallowbox::output::lock(&out)?;
     // never overwrite a run silently: continue it or start over, on request
@@ -53,7 +55,7 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
         }
     }
     // a finished run written without a checkpoint (`run.checkpoint_every = 0` and none at its
-    // end) has nothing to continue from; one with a checkpoint is decided by `run_scene`: left
+    // end) has nothing to continue from; one with a checkpoint is decided by `run_scene_text`: left
     // as it is when at its last sample and the scene is unchanged (its summary holds the run's
     // own timings), extended by a longer run.periods, refused by name on any other change
     let finished =
@@ -66,7 +68,8 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
         // a job script may resume whatever it finds; the user is told it found nothing
         say!("{}: no checkpoint to resume; the run starts from t = 0", out.display());
     }
-    let s = run_scene(&a.scene, &RunOpts { out: out.clone(), resume: a.resume, progress: !a.quiet, stop_after: None })?;
+    let opts = RunOpts { out: out.clone(), resume: a.resume, progress: !a.quiet, stop_after: None };
+    let s = run_scene_text(&a.scene, &text, &opts)?;
     if s.untouched {
         finished();
         return Ok(());

@@ -129,8 +129,13 @@ struct Acc {
 
 /// Run the scene in `path`, writing into `opts.out`.
 pub fn run_scene(path: &Path, opts: &RunOpts) -> Result<Summary> {
-    let text = crate::output::read_spec_text(path)?;
-    let mut sc = Scene::from_toml(&text, &path.display().to_string())?;
+    run_scene_text(path, &crate::output::read_spec_text(path)?, opts)
+}
+
+/// Run the scene `text` read from `path` (read once: a pipe can be read only once), writing
+/// into `opts.out`; `path` names it in errors and places a relative start frame.
+pub fn run_scene_text(path: &Path, text: &str, opts: &RunOpts) -> Result<Summary> {
+    let mut sc = Scene::from_toml(text, &path.display().to_string())?;
     // a start frame is named relative to the scene file
     if let (Some(f), Some(dir)) = (&sc.grains.from, path.parent()) {
         if std::path::Path::new(f).is_relative() {
@@ -144,7 +149,7 @@ pub fn run_scene(path: &Path, opts: &RunOpts) -> Result<Summary> {
         .unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "scene".into()));
     with_solver!(st.solver, s => {
         let sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
-        drive(sys, &sc, &text, &name, opts)
+        drive(sys, &sc, text, &name, opts)
     })
 }
 
