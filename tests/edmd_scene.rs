@@ -180,9 +180,12 @@ fn opts(out: &Path, resume: bool, stop: Option<u64>) -> RunOpts {
 #[test]
 fn a_finished_run_extends_to_the_longer_run() {
     let root = tmp("extend");
-    let long = GOOD.replacen("periods = 12.0", "periods = 20.0", 1);
+    // an animation frame every 5 samples: the 12-period run's last, sample 24, takes one only
+    // for being the last
+    let good = GOOD.replacen("animation_every = 4", "animation_every = 5", 1);
+    let long = good.replacen("periods = 12.0", "periods = 20.0", 1);
     let (s12, s20) = (root.join("s12.toml"), root.join("s20.toml"));
-    std::fs::write(&s12, GOOD).unwrap();
+    std::fs::write(&s12, &good).unwrap();
     std::fs::write(&s20, format!("# the same scene, run longer\n{long}")).unwrap();
     let (a, b) = (root.join("a"), root.join("b"));
     let full = run_scene(&s20, &opts(&a, false, None)).unwrap();
@@ -191,10 +194,10 @@ fn a_finished_run_extends_to_the_longer_run() {
     assert!(ext.finished);
     assert_eq!(ext.events, full.events);
     let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
-    for f in ["timeseries.csv", "profile.csv", "xyz/frame_000040.xyz"] {
+    for f in ["timeseries.csv", "profile.csv", "xyz/frame_000040.xyz", "animation.png", "checkpoint.bin"] {
         assert!(read(&a, f) == read(&b, f), "{f} differs from the unbroken run");
     }
-    // the extended run holds the 12-period run's last frame as well
+    // the extended run holds the 12-period run's last frame as well (it was reported)
     assert!(b.join("xyz/frame_000024.xyz").exists());
     let e = run_scene(&s12, &opts(&b, true, None)).unwrap_err().to_string();
     assert!(e.starts_with("run.periods") && e.contains("extended, not shortened"), "{e}");

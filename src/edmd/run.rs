@@ -178,13 +178,23 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
         let bytes = crate::output::read_regular_bytes(&ckpt)?;
         let name = ckpt.display().to_string();
         let mut d = Dec::new(checkpoint::unseal(&bytes, &name)?, &name);
-        checkpoint::decode(
-            &mut sys,
-            &mut d,
-            |old| if old == text { Ok(()) } else { check_extension(old, text, &ckpt) },
-        )?;
+        let mut old_periods = r.periods;
+        checkpoint::decode(&mut sys, &mut d, |old| {
+            if old == text {
+                return Ok(());
+            }
+            check_extension(old, text, &ckpt)?;
+            old_periods = Scene::from_toml(old, &name)?.run.periods;
+            Ok(())
+        })?;
         acc = decode_acc(&mut d, ns)?;
         d.finish()?;
+        let old_total = (old_periods * spp as f64).round() as u64;
+        if acc.next == old_total + 1 && old_total < total {
+            // a finished run extended: its last sample took an animation frame whatever the
+            // interval, which the longer run does not
+            unforce_last(&mut acc, r, old_total);
+        }
         if acc.next == total + 1 && out.join("summary.json").exists() {
             // finished, and its summary (which holds the run's own timings) written
             let mut s = summary(&sys, &acc, sys.counts.events, Instant::now(), true);
@@ -310,6 +320,16 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
     let s = summary(&sys, &acc, ev0, clock, true);
     write_summary(out, &sys, &s, sc, &acc)?;
     Ok(s)
+}
+
+/// Drop the animation frame that sample `k`, the last of a finished run, took only for being the
+/// last, so that the run extended past it animates and checkpoints as the run started with the
+/// longer time. Its top view and frame (written beyond their intervals too) stay: they were
+/// reported.
+fn unforce_last(acc: &mut Acc, r: &super::scene::RunSpec, k: u64) {
+    if r.animation_every > 0 && !k.is_multiple_of(r.animation_every as u64) {
+        acc.frames.pop();
+    }
 }
 
 /// A checkpoint written for scene text `old` may continue under `new` only if the two differ in
