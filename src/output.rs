@@ -250,18 +250,25 @@ pub struct Lock {
 /// Create directory `path` and its parents; where something in the way is not a directory, the
 /// error names it (instead of the system's "File exists").
 pub fn make_dir(path: &Path) -> Result<()> {
+    check_dir(&path.display().to_string(), path)?;
+    std::fs::create_dir_all(path).map_err(|e| Error::io(path.display(), e))
+}
+
+/// Whether directory `path` is there or can be made, without making it: refused (naming `field`)
+/// where something in the way is not a directory.
+pub fn check_dir(field: &str, path: &Path) -> Result<()> {
     for a in path.ancestors().filter(|a| !a.as_os_str().is_empty()) {
         if let Ok(m) = std::fs::metadata(a) {
             if !m.is_dir() {
                 return Err(Error::invalid(
-                    &path.display().to_string(),
-                    format!("cannot make this directory: {} exists and is not a directory", a.display()),
+                    field,
+                    format!("cannot make directory {}: {} exists and is not a directory", path.display(), a.display()),
                 ));
             }
             break;
         }
     }
-    std::fs::create_dir_all(path).map_err(|e| Error::io(path.display(), e))
+    Ok(())
 }
 
 /// The lock file of output `path`: `path.lock`, with `path` in its canonical spelling (absolute,

@@ -369,3 +369,21 @@ fn a_finished_csv_missing_a_row_is_not_complete() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read_to_string(&csv).unwrap(), full);
 }
+
+/// A trace directory blocked by a file is refused before any point runs, by `--check` too,
+/// naming `trace.dir` (the traced point's work was lost to a raw "File exists").
+#[test]
+fn a_trace_directory_blocked_by_a_file_is_refused_before_any_point() {
+    let d = dir("trace-blocked");
+    std::fs::create_dir_all(d.join("swt")).unwrap();
+    std::fs::write(d.join("swt/trace"), "a file").unwrap();
+    let text = format!("{}\n[trace]\ndir = \"swt/trace\"\npoints = [0]\n", spec(4.0, AXES));
+    for extra in [&["--check"][..], &[]] {
+        let o = sweep(&d, &text, extra);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.contains("trace.dir") && err.contains("swt/trace exists and is not a directory"), "{err}");
+        assert!(!d.join("out").exists(), "a point ran");
+    }
+}

@@ -228,7 +228,7 @@ const NOT_CONVERGED: &str = "not converged (c's two halves differ by > 2 s.e.)";
 /// Per-point outputs of a traced sweep: DIR/point_PPPP_timeseries.csv, _contrast.png, _top_K.png.
 pub fn write_trace(r: &Resolved, t: &TraceSpec, pt: &Point, b: &BatchResult) -> Result<()> {
     let dir = PathBuf::from(&t.dir);
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(dir.display(), e))?;
+    crate::output::make_dir(&dir)?;
     let stem = format!("point_{:04}", pt.index);
     let periodic = pt.scene.setup().map(|s| s.period().is_finite()).unwrap_or(true);
     // c_y is empty without y strips (as any value that is not finite)

@@ -110,6 +110,10 @@ pub fn check_outputs(r: &Resolved, csv: &Path, csv_key: &str, keep: &[(&str, &Pa
         }
     }
     let prefix = file_key(Path::new(&r.out)).display().to_string();
+    if let Some(t) = &r.trace {
+        // before any point runs: the traced points' files go there
+        crate::output::check_dir("trace.dir", Path::new(&t.dir))?;
+    }
     let trace = r.trace.as_ref().map(|t| (file_key(Path::new(&t.dir)), t.dir.clone()));
     let mut figs: Vec<PathBuf> = Vec::new();
     for (k, f) in r.figures.iter().enumerate() {
