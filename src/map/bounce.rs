@@ -52,8 +52,8 @@ pub struct Bouncer<S: Solver> {
     /// Search window of one flight call, and the windows without an impact that make a grain idle.
     window: f64,
     idle_limit: u64,
-    /// Windows without an impact after which a grain moving without gravity is idle.
-    free_limit: u64,
+    /// Time without an impact after which a grain moving without gravity is idle.
+    free_span: f64,
 }
 
 impl<S: Solver> Bouncer<S> {
@@ -64,7 +64,7 @@ impl<S: Solver> Bouncer<S> {
         // drive, whose flights span many periods)
         let window = if p.is_finite() { p.max(fall_time(&solver)) } else { 1.0 };
         let idle_limit = idle_limit(&solver, window);
-        let free_limit = free_limit(&solver, window);
+        let free_span = free_span(&solver, window);
         Bouncer {
             solver,
             rn,
@@ -74,7 +74,7 @@ impl<S: Solver> Bouncer<S> {
             done: false,
             window,
             idle_limit,
-            free_limit,
+            free_span,
             cache: PhaseCache::default(),
             unconverged: 0,
         }
@@ -85,7 +85,7 @@ impl<S: Solver> Bouncer<S> {
     pub fn with_window(mut self, window: f64) -> Self {
         self.window = window;
         self.idle_limit = idle_limit(&self.solver, window);
-        self.free_limit = free_limit(&self.solver, window);
+        self.free_span = free_span(&self.solver, window);
         self
     }
 
@@ -107,8 +107,10 @@ impl<S: Solver> Bouncer<S> {
         let s = &self.solver;
         let mut idle = 0u64;
         let since = self.state.t;
+        // the search span, and the time passed without an impact
+        let (mut span, mut waited) = (self.window, 0.0);
         loop {
-            let horizon = s.horizon_from(&self.state, self.window);
+            let horizon = s.horizon_from(&self.state, span);
             let flight = s.flight_cached(&mut self.state, horizon, &mut self.cache);
             if let Flight::Unconverged { .. } = flight {
                 self.unconverged += 1;
@@ -132,14 +134,21 @@ impl<S: Solver> Bouncer<S> {
                 }
                 Flight::Horizon => {
                     idle += 1;
+                    waited += horizon;
                     if idle >= self.idle_limit {
-                        // without gravity a moving grain is on its way to a wall
-                        if s.column().g == 0.0 && idle < self.free_limit && s.lab(&self.state).1 != 0.0 {
+                        // without gravity a moving grain is on its way to a wall: searched on
+                        // in spans that double, so that a slow crossing takes few searches
+                        if s.column().g == 0.0 && waited < self.free_span && s.lab(&self.state).1 != 0.0 {
+                            span = (2.0 * span).min(self.free_span - waited).max(self.window);
                             continue;
                         }
                         self.done = true;
                         let p = s.period();
-                        let periods = if p.is_finite() { (idle as f64 * self.window / p).round() as u64 } else { idle };
+                        let periods = match (p.is_finite(), span > self.window) {
+                            (true, true) => (waited / p).round() as u64,
+                            (true, false) => (idle as f64 * self.window / p).round() as u64,
+                            (false, _) => idle,
+                        };
                         return Event::Idle { t: since, periods };
                     }
                 }
@@ -169,14 +178,11 @@ fn idle_limit<S: Solver>(s: &S, window: f64) -> u64 {
     ((MAX_IDLE_PERIODS as f64 * p).max(100.0 * fall_time(s)) / window).ceil() as u64
 }
 
-/// Windows without an impact after which a grain moving without gravity is idle:
-/// MAX_FREE_PERIODS periods (MAX_IDLE_PERIODS windows where the walls have no period).
-fn free_limit<S: Solver>(s: &S, window: f64) -> u64 {
+/// Time without an impact after which a grain moving without gravity is idle: MAX_FREE_PERIODS
+/// periods (as many windows where the walls have no period).
+fn free_span<S: Solver>(s: &S, window: f64) -> f64 {
     let p = s.period();
-    if !p.is_finite() {
-        return MAX_IDLE_PERIODS;
-    }
-    ((MAX_FREE_PERIODS as f64 * p) / window).ceil() as u64
+    MAX_FREE_PERIODS as f64 * if p.is_finite() { p } else { window }
 }
 
 /// One free fall across the gap from rest, √(4d/g); 0 without gravity.
