@@ -882,9 +882,9 @@ settle_speed = 0.0
 /// grains of a layer (grain–wall r_n = 1, TC model at t_c = 10⁻⁷) so hard that one of them
 /// bounces between the floor and its neighbours every few 10⁻⁹ T, 10⁶ events of the layer
 /// within 10⁻² T, and the piece ends. A probe of 10⁴ events finds one grain taking most of
-/// them faster than 10⁸ a period, which on its own stopped the run as "grain 1 spins" at
-/// 0.9962 T (of eight seeds of this layer, five stopped so); the run goes on through every
-/// burst to 4 T (6.9·10⁶ events), its overlaps at round-off.
+/// them faster than 10⁸ a period, which on its own stopped such runs (seed 1 as "grain 1
+/// spins" at 0.9962 T; seed 3, here, has such a probe in its first 2 T); the run goes on
+/// through every burst to 4 T (7.0·10⁶ events), its overlaps at round-off.
 #[test]
 fn a_grain_chattering_through_the_short_piece_of_a_drive_is_not_a_stall() {
     let text = r#"
@@ -900,7 +900,7 @@ omega = 5.0
 gamma = 1.5
 [grains]
 n = 48
-seed = 1
+seed = 3
 init_speed = 1.0
 init_spin = 0.0
 [grain_grain]

@@ -24,7 +24,9 @@
 //! The track is integrated when the contact starts, by classical Runge–Kutta in steps of at
 //! most `h` (~10⁻³ of the field's and the motion's time scales) that stop at the solver's pieces
 //! (where y″ may jump), `TRACK_NODES` steps ahead: most contacts are cut short by a third grain,
-//! and where a track runs out a new one continues it (renewal). Between nodes the state at any
+//! and where a track runs out a new one continues it from its last node (renewal: no grain
+//! moves, and the conservative searches' bound on N is that of the stretch ahead). Between
+//! nodes the state at any
 //! time is one Runge–Kutta step from the node before, so every position the engine asks for
 //! lies on the trajectory the nodes were integrated along. The track ends where N crosses zero
 //! (let-go: F flies free, R rides on), where F reaches its own wall (the floor under a lid
@@ -54,8 +56,11 @@ use crate::impact::{Solver, VState};
 use crate::time::PhaseTime;
 use crate::wall::Side;
 
-/// Steps integrated ahead at a time.
-pub const TRACK_NODES: usize = 128;
+/// Steps integrated ahead at a time: most contacts end within them, so a longer track is mostly
+/// integrated for nothing (at 128, 32% more instructions in the crystal at `press_speed = 0`);
+/// at 16 a few collisions came up to 5·10⁻¹¹σ deep in 40 T of that crystal, against 5·10⁻¹³
+/// at 32 and 128.
+pub const TRACK_NODES: usize = 32;
 
 /// Tolerance on |ρ|² for F being at its own wall.
 pub const WALL_TOL: f64 = 1e-12;
@@ -668,12 +673,7 @@ impl<S: Solver> System<S> {
             }
         };
         let fs = &all[..];
-        let scale = self.accel_bound.max(self.g()).max(1e-300).sqrt();
-        let speed = (0..k).map(|i| (drho[i][0] * drho[i][0] + drho[i][1] * drho[i][1]).sqrt()).fold(0.0, f64::max);
-        let mut h = 2e-3 / scale.max(speed);
-        if self.period().is_finite() {
-            h = h.min(self.period() / 2000.0);
-        }
+        let h = self.lean_step(k, &drho);
         // a track is integrated a short stretch at a time (most are cut short by a third
         // grain), and renewed where it runs out
         let span = (TRACK_NODES as f64 * h).min(self.cfg.horizon);
@@ -857,6 +857,63 @@ impl<S: Solver> System<S> {
         Some((rho, drho, vfs, vr, raw, off))
     }
 
+    /// The step of a track of `k` leaning grains at relative velocities `drho`: ~10⁻³ of the
+    /// field's time scale and of the time the motion takes to cross σ (and of the period).
+    fn lean_step(&self, k: usize, drho: &Many) -> f64 {
+        let scale = self.accel_bound.max(self.g()).max(1e-300).sqrt();
+        let speed = (0..k).map(|i| (drho[i][0] * drho[i][0] + drho[i][1] * drho[i][1]).sqrt()).fold(0.0, f64::max);
+        let h = 2e-3 / scale.max(speed);
+        if self.period().is_finite() {
+            h.min(self.period() / 2000.0)
+        } else {
+            h
+        }
+    }
+
+    /// Continue the contact in slot `k`, whose track has run out at `t`, on a new track from
+    /// the old one's end state: its ρ_i, ρ_i′ and its centre of mass's motion, so that no grain
+    /// moves. (Started afresh from the grains' positions, each leaning grain would be put back
+    /// on R's surface, a round-off move of its height of order ε/z, 10⁻¹²σ and more near R's
+    /// equator, at every renewal.) The members are predicted afresh on the new track. False,
+    /// with nothing changed, where the new track would end at once (a normal force vanishing,
+    /// a grain at its wall, right at the renewal).
+    fn renew_lean(&mut self, k: u32, t: PhaseTime) -> bool {
+        let l = self.leans[k as usize].as_ref().expect("slot");
+        let last = *l.nodes.last().expect("a track has nodes");
+        let s = l.len();
+        let mut st = l.st;
+        st.t0 = t;
+        st.c0 = [st.c0[0] + st.p[0] * s, st.c0[1] + st.p[1] * s];
+        st.rho = last.rho;
+        st.drho = last.drho;
+        st.h = self.lean_step(st.k, &st.drho);
+        st.span = (TRACK_NODES as f64 * st.h).min(self.cfg.horizon);
+        let lean = Lean::integrate(&self.solver, &st, self.d());
+        if lean.nodes.len() < 2 {
+            return false;
+        }
+        let te = after(t, lean.len(), self.period());
+        let members: Vec<usize> = lean.leaners().iter().map(|&f| f as usize).chain([st.r as usize]).collect();
+        self.leans[k as usize] = Some(lean);
+        for &g in &members {
+            self.grains[g].stamp += 1;
+            let p = &mut self.preds[g];
+            p.wall_t = te;
+            p.wall_kind = WallKind::LeanEnd;
+        }
+        for &g in &members {
+            let (rg, vg) = self.pos_at(g, t);
+            let gg = &mut self.grains[g];
+            gg.r = rg;
+            gg.v = vg;
+            gg.t = t;
+        }
+        for &g in &members {
+            self.predict(g, t, Scan::All, NONE);
+        }
+        true
+    }
+
     /// End the leaning contact in slot `k` at `t` (within its track): the leaning grains fly
     /// free, R rides on, each with its state there; none is predicted. Returns the leaning
     /// grains and R.
@@ -907,6 +964,9 @@ impl<S: Solver> System<S> {
             (l.end, l.st.side)
         };
         let t = self.preds[i].wall_t;
+        if end == LeanEnd::Renew && self.renew_lean(k, t) {
+            return;
+        }
         let (fs, r) = self.stop_lean(k, t);
         // the grain whose contact ended (none at a renewal), and the others, which lean on
         let gone = match end {
@@ -1671,6 +1731,52 @@ mod tests {
         assert_eq!(sys.start_lean(&[f1], r, Side::Bottom, PhaseTime::ZERO, false, NONE), Leaning::Started);
         let Mode::Lean(k) = sys.grains[r].mode else { panic!("R leans") };
         assert_eq!(sys.leans[k as usize].as_ref().unwrap().leaners().len(), 2);
+    }
+
+    /// Where a track runs out, the contact goes on from the track's own end: the new track
+    /// starts at the old one's last node, bit for bit, so no grain moves (started afresh from
+    /// the grains' positions, a leaning grain was put back on R's surface, a round-off move of
+    /// its height of order ε/z at every renewal); and through the renewals of a long slide the
+    /// grain lets go at the closed-form angle (57.5596° from 40°, static field).
+    #[test]
+    fn a_renewed_track_goes_on_from_the_old_ones_end() {
+        let th0 = 40f64.to_radians();
+        let (r0, f0) = ([5.0, 5.0, -0.4], [5.0 + th0.sin(), 5.0, -0.4 + th0.cos()]);
+        let (mut sys, id) = shallow(&[r0, f0], &[[0.0; 3], [0.0; 3]]);
+        let (r, f) = (id[0], id[1]);
+        sys.ride_wall(r, Side::Bottom, PhaseTime::ZERO);
+        sys.predict(r, PhaseTime::ZERO, Scan::All, NONE);
+        assert_eq!(sys.start_lean(&[f], r, Side::Bottom, PhaseTime::ZERO, false, NONE), Leaning::Started);
+        let Mode::Lean(k) = sys.grains[f].mode else { panic!("F leans") };
+        let mut renewals = 0;
+        let th = loop {
+            let l = sys.leans[k as usize].as_ref().expect("the contact holds");
+            let (end, last, te) = (l.end, *l.nodes.last().unwrap(), sys.preds[f].wall_t);
+            let before: Vec<_> = [f, r].iter().map(|&g| sys.pos_at(g, te)).collect();
+            while sys.now != te
+                || sys.grains[f].mode == Mode::Lean(k) && sys.leans[k as usize].as_ref().unwrap().st.t0 != te
+            {
+                assert!(sys.step(PhaseTime { n: 10, tau: 0.0 }), "the track's end is an event");
+                if !matches!(sys.grains[f].mode, Mode::Lean(_)) {
+                    break;
+                }
+            }
+            if end != LeanEnd::Renew {
+                assert_eq!(end, LeanEnd::LetGo(0));
+                break rel(1, last.rho, last.drho, 1.0, -1.0).z[0].acos();
+            }
+            renewals += 1;
+            let l = sys.leans[k as usize].as_ref().expect("renewed in its slot");
+            assert_eq!((l.st.t0, l.nodes[0].rho, l.nodes[0].drho), (te, last.rho, last.drho));
+            let after: Vec<_> = [f, r].iter().map(|&g| sys.pos_at(g, te)).collect();
+            for (a, b) in before.iter().zip(&after) {
+                for x in 0..3 {
+                    assert!((a.0[x] - b.0[x]).abs() <= 1e-15 && (a.1[x] - b.1[x]).abs() <= 1e-15, "{a:?} {b:?}");
+                }
+            }
+        };
+        assert!(renewals >= 10, "{renewals} renewals");
+        assert!((th.to_degrees() - 57.5595949).abs() < 1e-6, "let go at {}°", th.to_degrees());
     }
 
     /// A track's cached relative state is the one it would compute afresh, whatever was asked
