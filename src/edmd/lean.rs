@@ -710,22 +710,7 @@ impl<S: Solver> System<S> {
             self.counts.lean_shared += (k > 1) as u64;
         }
         let members: Vec<usize> = fs.iter().copied().chain([r]).collect();
-        for &g in &members {
-            self.set_mode(g, Mode::Lean(slot as u32));
-            let gg = &mut self.grains[g];
-            gg.stamp += 1;
-            gg.contact = true;
-            let p = &mut self.preds[g];
-            p.wall_t = te;
-            p.wall_kind = WallKind::LeanEnd;
-        }
-        for &g in &members {
-            let (rg, vg) = self.pos_at(g, t);
-            let gg = &mut self.grains[g];
-            gg.r = rg;
-            gg.v = vg;
-            gg.t = t;
-        }
+        self.put_on_track(&members, slot as u32, t, te);
         for &g in &members {
             self.predict(g, t, Scan::All, if g == r { exclude } else { NONE });
         }
@@ -857,6 +842,28 @@ impl<S: Solver> System<S> {
         Some((rho, drho, vfs, vr, raw, off))
     }
 
+    /// Grains `members` of the contact in slot `k` follow its track from `t` to its end `te`:
+    /// their mode, the end as their next wall-side event, their state synced to `t`, and their
+    /// stamps moved on (events other grains predicted with them are void). None is predicted.
+    fn put_on_track(&mut self, members: &[usize], k: u32, t: PhaseTime, te: PhaseTime) {
+        for &g in members {
+            self.set_mode(g, Mode::Lean(k));
+            let gg = &mut self.grains[g];
+            gg.stamp += 1;
+            gg.contact = true;
+            let p = &mut self.preds[g];
+            p.wall_t = te;
+            p.wall_kind = WallKind::LeanEnd;
+        }
+        for &g in members {
+            let (rg, vg) = self.pos_at(g, t);
+            let gg = &mut self.grains[g];
+            gg.r = rg;
+            gg.v = vg;
+            gg.t = t;
+        }
+    }
+
     /// The step of a track of `k` leaning grains at relative velocities `drho`: ~10⁻³ of the
     /// field's time scale and of the time the motion takes to cross σ (and of the period).
     fn lean_step(&self, k: usize, drho: &Many) -> f64 {
@@ -895,19 +902,7 @@ impl<S: Solver> System<S> {
         let te = after(t, lean.len(), self.period());
         let members: Vec<usize> = lean.leaners().iter().map(|&f| f as usize).chain([st.r as usize]).collect();
         self.leans[k as usize] = Some(lean);
-        for &g in &members {
-            self.grains[g].stamp += 1;
-            let p = &mut self.preds[g];
-            p.wall_t = te;
-            p.wall_kind = WallKind::LeanEnd;
-        }
-        for &g in &members {
-            let (rg, vg) = self.pos_at(g, t);
-            let gg = &mut self.grains[g];
-            gg.r = rg;
-            gg.v = vg;
-            gg.t = t;
-        }
+        self.put_on_track(&members, k, t, te);
         for &g in &members {
             self.predict(g, t, Scan::All, NONE);
         }
