@@ -263,6 +263,16 @@ fn a_scene_starts_from_a_written_frame() {
     std::fs::write(&s2, from.replacen("periods = 0.5", "periods = 5.0", 1)).unwrap();
     let c = root.join("c");
     assert!(run_scene(&s2, &opts(&c, false, None)).unwrap().events > 0);
+    // a run from the frame, stopped and resumed after the frame is gone: its state is the
+    // checkpoint's, so the frame is not needed (it was read again, and the resume refused)
+    let e = root.join("e");
+    assert!(!run_scene(&s2, &opts(&e, false, Some(4))).unwrap().finished);
+    std::fs::rename(root.join("states/end.xyz"), root.join("states/moved.xyz")).unwrap();
+    assert!(run_scene(&s2, &opts(&e, true, None)).unwrap().finished);
+    for f in ["timeseries.csv", "profile.csv", "checkpoint.bin"] {
+        assert!(std::fs::read(c.join(f)).unwrap() == std::fs::read(e.join(f)).unwrap(), "{f} differs");
+    }
+    std::fs::rename(root.join("states/moved.xyz"), root.join("states/end.xyz")).unwrap();
     // a frame with one grain too few, and one with two grains put on top of each other
     let lines: Vec<&str> = last.lines().collect();
     let short = format!("79\n{}\n", lines[1..lines.len() - 1].join("\n"));

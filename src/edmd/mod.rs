@@ -87,6 +87,14 @@ pub struct Start {
 
 /// Build the constants and initial state of a validated scene.
 pub fn start(sc: &Scene) -> Result<Start> {
+    start_from(sc, true)
+}
+
+/// [`start`], with `state = false` for a run resumed from a checkpoint, which holds its whole
+/// state: the grains are then only put on a grid (overlapping at high density, at rest), to be
+/// replaced by the checkpoint's, so that a start frame is not read again (it may have moved or
+/// changed since) and no placement is drawn.
+pub fn start_from(sc: &Scene, state: bool) -> Result<Start> {
     let setup = sc.setup()?;
     let solver = setup.solver();
     let period = setup.period();
@@ -108,6 +116,17 @@ pub fn start(sc: &Scene) -> Result<Start> {
     };
     let off0 = with_solver!(&solver, s => s.wall_offset(0.0));
     let g = &sc.grains;
+    if !state {
+        let nx = (g.n as f64 * sc.bx.lx / sc.bx.ly).sqrt().ceil().max(1.0) as usize;
+        let ny = g.n.div_ceil(nx).max(1);
+        let r = (0..g.n)
+            .map(|k| {
+                let (i, j) = (k % nx, k / nx);
+                [(i as f64 + 0.5) * sc.bx.lx / nx as f64, (j as f64 + 0.5) * sc.bx.ly / ny as f64, off0]
+            })
+            .collect();
+        return Ok(Start { solver, cfg, r, v: vec![[0.0; 3]; g.n], w: vec![[0.0; 3]; g.n] });
+    }
     if let Some(f) = &g.from {
         let st = frame::read_frame(std::path::Path::new(f), sc.bx.lx, sc.bx.ly, d, off0, g.n)?;
         return Ok(Start { solver, cfg, r: st.r, v: st.v, w: st.w });

@@ -142,7 +142,9 @@ pub fn run_scene_text(path: &Path, text: &str, opts: &RunOpts) -> Result<Summary
             sc.grains.from = Some(dir.join(f).display().to_string());
         }
     }
-    let st = super::start(&sc)?;
+    // a resumed run's state is its checkpoint's: no start frame is read, no placement drawn
+    let resuming = opts.resume && opts.out.join("checkpoint.bin").exists();
+    let st = super::start_from(&sc, !resuming)?;
     let name = sc
         .title
         .clone()
