@@ -280,9 +280,7 @@ pub fn lock_path(path: &Path) -> PathBuf {
         let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
         std::fs::canonicalize(dir).ok().map(|d| d.join(name))
     });
-    let mut s = canonical.unwrap_or_else(|| path.to_path_buf()).into_os_string();
-    s.push(".lock");
-    PathBuf::from(s)
+    suffixed(&canonical.unwrap_or_else(|| path.to_path_buf()), ".lock")
 }
 
 /// Take the lock of output `path`, or refuse at once when another run holds it (under any
@@ -336,16 +334,18 @@ impl Drop for Lock {
 /// `prefix.ext`: the extension appended to the whole prefix (`beta0.5` → `beta0.5.csv`, where
 /// `Path::with_extension` would take `.5` for an extension and replace it).
 pub fn with_ext(prefix: &Path, ext: &str) -> PathBuf {
-    let mut s = prefix.as_os_str().to_owned();
-    s.push(".");
-    s.push(ext);
-    PathBuf::from(s)
+    suffixed(prefix, &format!(".{ext}"))
 }
 
 /// `dir/name` → `dir/name.partial`.
 pub fn partial_path(p: &Path) -> PathBuf {
+    suffixed(p, ".partial")
+}
+
+/// `p` with `tail` appended to its last component.
+fn suffixed(p: &Path, tail: &str) -> PathBuf {
     let mut s = p.as_os_str().to_owned();
-    s.push(".partial");
+    s.push(tail);
     PathBuf::from(s)
 }
 
@@ -364,9 +364,7 @@ pub fn write_atomic_with(path: &Path, write: impl FnOnce(&mut dyn Write) -> std:
 /// `dir/name` → `dir/name.final.tmp`: the temporary of an output whose `.partial` name holds
 /// something else (a sweep's resumable rows, its spec marker).
 pub fn final_tmp_path(p: &Path) -> PathBuf {
-    let mut s = p.as_os_str().to_owned();
-    s.push(".final.tmp");
-    PathBuf::from(s)
+    suffixed(p, ".final.tmp")
 }
 
 /// [`write_atomic_with`] through the temporary `stage(file)` instead of `file.partial` (`file`
@@ -418,9 +416,7 @@ pub fn commit(tmp: &Path, path: &Path) -> Result<()> {
 
 /// `NAME` → `NAME.seal`: the running checksums of an append-only partial file.
 pub fn seal_path(p: &Path) -> PathBuf {
-    let mut s = p.as_os_str().to_owned();
-    s.push(".seal");
-    PathBuf::from(s)
+    suffixed(p, ".seal")
 }
 
 /// An append-only file of rows (the resumable `.partial` rows of `map` and `sweep`) sealed

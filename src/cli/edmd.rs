@@ -1,7 +1,7 @@
 //! `shallowbox edmd SCENE.toml`: run a many-grain scene (EDMD) with progress, checkpoints and
 //! exact resume.
 use clap::Args;
-use shallowbox::edmd::run::{run_scene_text, RunOpts};
+use shallowbox::edmd::run::{run_scene_text, RunOpts, RUN_FILES};
 use shallowbox::error::Result;
 use std::path::PathBuf;
 
@@ -86,12 +86,11 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
     Ok(())
 }
 
-/// Remove the files a run writes into `out` (`--fresh`), so that none of an earlier, longer run
-/// is left beside the new one: the checkpoint first and then the summary (a kill in between
-/// leaves the old, finished run whole), then the tables, figures, top views `top_NNNNNN.png`
-/// and frames `xyz/frame_NNNNNN.xyz`. Other files are left alone.
+/// Remove the files a run writes into `out` (`--fresh`, in `RUN_FILES`' order), so that none of
+/// an earlier, longer run is left beside the new one, top views and frames included. Other files
+/// are left alone.
 fn remove_run(out: &std::path::Path) {
-    for f in ["checkpoint.bin", "summary.json", "timeseries.csv", "profile.csv", "contrast.png", "animation.png"] {
+    for f in RUN_FILES {
         let _ = std::fs::remove_file(out.join(f));
     }
     let numbered = |name: &str, head: &str, tail: &str| {

@@ -1,6 +1,6 @@
 //! `shallowbox trace SPEC.toml`: the grain's height z(t) and both walls' contact levels over a
 //! few periods after a transient, one panel per case (profile, β, …), from one initial condition.
-use super::bifurcation::{overlay, padded_range, prefix_of, with_ext, CurveSpec};
+use super::bifurcation::{overlay, padded_range, prefix_of, CurveSpec};
 use clap::Args;
 use serde::Deserialize;
 use shallowbox::error::{check_range, Error, Result};
@@ -8,6 +8,7 @@ use shallowbox::impact::{Solver, VState};
 use shallowbox::map::classify::{classify_from, ClassifyParams};
 use shallowbox::map::spec::Fixed;
 use shallowbox::map::{Bouncer, Event};
+use shallowbox::output::with_ext;
 use shallowbox::output::write_atomic;
 use shallowbox::render::{xy_panels, Axis, Series, Style, XyPanel};
 use shallowbox::spec_file::read_spec;

@@ -6,10 +6,11 @@
 //! attractors are matched by regime, period, impacts per cycle and number of velocities per wall
 //! (both_T preferred, then any periodic pair), and among matching pairs the closest is taken
 //! (nearest-neighbour identification of "the same attractor").
-use super::bifurcation::{prefix_of, tidy, with_ext, BifSpec, BifurcationArgs};
+use super::bifurcation::{prefix_of, tidy, BifSpec, BifurcationArgs};
 use rayon::prelude::*;
 use shallowbox::error::{Error, Result};
 use shallowbox::map::classify::{classify_point, Attractor, ClassifyParams, Regime};
+use shallowbox::output::with_ext;
 use shallowbox::output::write_atomic;
 use shallowbox::render::{xy_panels, Axis, Series, Style, XyPanel};
 use shallowbox::seed::mix;

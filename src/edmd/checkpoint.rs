@@ -378,6 +378,7 @@ pub fn decode<S: Solver>(sys: &mut System<S>, d: &mut Dec, accept: impl FnOnce(&
     if n != sys.grains.len() {
         return Err(Error::invalid(&d.what, "grain count differs from the scene"));
     }
+    let (nx, ny) = (sys.cells.nx, sys.cells.ny);
     for k in 0..n {
         let (t, r, v, w) = (d.t()?, d.a3()?, d.a3()?, d.a3()?);
         let cell = [d.u64()? as u32, d.u64()? as u32];
@@ -423,7 +424,6 @@ pub fn decode<S: Solver>(sys: &mut System<S>, d: &mut Dec, accept: impl FnOnce(&
         };
         // a checkpoint whose checksum holds can still be of another layout or made by hand:
         // what indexes the state is checked, so that no such file can panic the run
-        let (nx, ny) = (sys.cells.nx, sys.cells.ny);
         if cell[0] as usize >= nx || cell[1] as usize >= ny {
             return Err(Error::invalid(
                 &d.what,
@@ -531,27 +531,12 @@ mod tests {
     /// panicked the cell lists).
     #[test]
     fn a_checkpoint_naming_what_does_not_exist_is_refused() {
-        use super::super::system::Config;
-        use crate::impact::{Column, SineSolver};
-        use crate::kernel::Material;
-        use crate::wall::Sine;
-        let s = SineSolver::new(Sine { amp: 0.0, omega: 10.0 }, Column::new(1.8, 1.0));
-        let cfg = Config {
-            lx: 10.0,
-            ly: 10.0,
-            horizon: 1.0,
-            tc: 0.0,
-            tc_walls: false,
-            v0: 0.0,
-            chatter_window: 1e-9,
-            press_speed: 0.1,
-            settle_speed: 0.0,
-            gg: Material::smooth(0.5),
-            gw: Material::smooth(0.5),
-        };
-        let r = [[2.0, 2.0, 0.0], [5.0, 5.0, 0.1]];
-        let v = [[0.3, 0.1, 0.2], [-0.2, 0.0, -0.1]];
-        let sys = System::new(s, cfg, &r, &v, &[[0.0; 3]; 2]);
+        use crate::impact::SineSolver;
+        // two grains between static walls, 10σ × 10σ
+        let (sys, _) = super::super::lean::tests::shallow(
+            &[[2.0, 2.0, 0.0], [5.0, 5.0, 0.1]],
+            &[[0.3, 0.1, 0.2], [-0.2, 0.0, -0.1]],
+        );
         let load = |from: &System<SineSolver>| {
             let mut e = Enc::default();
             encode(from, "scene", &mut e);

@@ -127,11 +127,11 @@ pub struct Lean {
     pub end: LeanEnd,
     /// bound on N over the track (for conservative searches against F and R)
     pub n_max: f64,
-    /// the relative state last asked for (`place_at`), kept for the next question at the same s
+    /// the placing last asked for (`place_at`), kept for the next question at the same s
     pub memo: Memo,
 }
 
-/// The relative state of a track at one s (its bits), for `Lean::place_at`: its members' positions
+/// The placing of a track's grains at one s (its bits), for `Lean::place_at`: its members' positions
 /// at one instant are asked for in turn (the scans of the grains around them), and each costs a
 /// Runge–Kutta step. A cache, not state: every `Memo` equals every other, and a copy of a track
 /// starts with none.
@@ -1288,7 +1288,7 @@ fn pick(best: Option<(f64, (u8, i8))>, s: f64, axis: u8, dir: i8) -> Option<(f64
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::super::system::Config;
     use super::*;
     use crate::impact::{Column, SineSolver};
@@ -1396,7 +1396,7 @@ mod tests {
     /// grain on the lid that touches a floor rider sits at z = 0.8 above it, |ρ| = 0.6. Grains at
     /// lab positions `r` with velocities `v` (the first is the rider), and the index of each in
     /// the system (which labels grains in spatial order).
-    fn shallow(r: &[[f64; 3]], v: &[[f64; 3]]) -> (System<SineSolver>, Vec<usize>) {
+    pub(in crate::edmd) fn shallow(r: &[[f64; 3]], v: &[[f64; 3]]) -> (System<SineSolver>, Vec<usize>) {
         let s = SineSolver::new(Sine { amp: 0.0, omega: 10.0 }, Column::new(1.8, 1.0));
         let cfg = Config {
             lx: 10.0,

@@ -127,6 +127,12 @@ struct Acc {
     contrast_sum: f64,
 }
 
+/// The files of fixed name a run writes into its directory, the checkpoint first and then the
+/// summary (the order `--fresh` removes them in: a kill in between leaves a finished run whole);
+/// beside them the top views `top_NNNNNN.png` and, in `xyz/`, the frames `frame_NNNNNN.xyz`.
+pub const RUN_FILES: [&str; 6] =
+    ["checkpoint.bin", "summary.json", "timeseries.csv", "profile.csv", "contrast.png", "animation.png"];
+
 /// Run the scene in `path`, writing into `opts.out`.
 pub fn run_scene(path: &Path, opts: &RunOpts) -> Result<Summary> {
     run_scene_text(path, &crate::output::read_spec_text(path)?, opts)
@@ -161,7 +167,7 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
     // before the first event, so that a name taken (a directory where a table goes, a file
     // named xyz) cannot stop the run at its first sample or at its end: the fixed outputs and
     // their partial files, and the frames' directory (the last sample always writes a frame)
-    for f in ["checkpoint.bin", "timeseries.csv", "profile.csv", "contrast.png", "animation.png", "summary.json"] {
+    for f in RUN_FILES {
         let p = out.join(f);
         crate::output::check_target("--out", &p)?;
         crate::output::check_target("--out", &crate::output::partial_path(&p))?;
@@ -185,8 +191,7 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
             if old == text {
                 return Ok(());
             }
-            check_extension(old, text, &ckpt)?;
-            old_periods = Scene::from_toml(old, &name)?.run.periods;
+            old_periods = check_extension(old, text, &ckpt)?;
             Ok(())
         })?;
         acc = decode_acc(&mut d, ns)?;
@@ -336,8 +341,8 @@ fn unforce_last(acc: &mut Acc, r: &super::scene::RunSpec, k: u64) {
 
 /// A checkpoint written for scene text `old` may continue under `new` only if the two differ in
 /// `run.periods` alone (a longer run: the run is extended); comments and layout are no change.
-/// Otherwise an error naming the changed key.
-pub fn check_extension(old: &str, new: &str, ckpt: &Path) -> Result<()> {
+/// Otherwise an error naming the changed key. The run's `run.periods` in `old`.
+pub fn check_extension(old: &str, new: &str, ckpt: &Path) -> Result<f64> {
     let refuse = |key: String| {
         Error::invalid(
             &key,
@@ -354,7 +359,7 @@ pub fn check_extension(old: &str, new: &str, ckpt: &Path) -> Result<()> {
     let (a, b) = (serde_json::to_value(&before), serde_json::to_value(&same));
     match (a, b) {
         (Ok(a), Ok(b)) => match crate::spec_file::changed_key(&a, &b) {
-            None => Ok(()),
+            None => Ok(before.run.periods),
             Some(k) => Err(refuse(k)),
         },
         _ => Err(refuse("(the scene)".into())),

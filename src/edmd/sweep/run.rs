@@ -454,20 +454,12 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         check_finished(r, &csv, &marker, &mark)?;
         // and it holds every point it was run for, each once (a row deleted since is missing)
         let members = Members { total: r.total(), shard: opts.shard };
-        let rows = read_rows_of(r, &csv)?;
-        let want = (0..r.total()).filter(|&i| members.contains(i)).count();
-        if rows.len() != want || rows.keys().any(|&i| !members.contains(i)) {
-            let missing: Vec<String> = (0..r.total())
-                .filter(|&k| members.contains(k) && !rows.contains_key(&k))
-                .take(10)
-                .map(|k| k.to_string())
-                .collect();
+        if let Some((n, want, missing)) = gaps(&read_rows_of(r, &csv)?, &members) {
             return Err(Error::invalid(
                 &csv.display().to_string(),
                 format!(
-                    "{} of {want} points present (missing e.g. {}): not the CSV this sweep wrote; --fresh runs it again",
-                    rows.len(),
-                    missing.join(" ")
+                    "{n} of {want} points present (missing e.g. {missing}): not the CSV this sweep wrote; --fresh runs \
+                     it again"
                 ),
             ));
         }
@@ -681,16 +673,26 @@ pub fn check_complete(r: &Resolved, csv: &Path) -> Result<()> {
     if !csv.exists() {
         return Err(Error::invalid(&name, "does not exist: run the sweep first (--plot-only draws from its CSV)"));
     }
-    let rows = read_rows_of(r, csv)?;
-    if rows.len() as u64 != r.total() {
-        let missing: Vec<String> =
-            (0..r.total()).filter(|k| !rows.contains_key(k)).take(10).map(|k| k.to_string()).collect();
-        return Err(Error::invalid(
-            &name,
-            format!("{} of {} points present; missing e.g. {}", rows.len(), r.total(), missing.join(" ")),
-        ));
+    let members = Members { total: r.total(), shard: None };
+    if let Some((n, want, missing)) = gaps(&read_rows_of(r, csv)?, &members) {
+        return Err(Error::invalid(&name, format!("{n} of {want} points present; missing e.g. {missing}")));
     }
     Ok(())
+}
+
+/// Whether `rows` are not exactly the points of `members`: the rows present, the points
+/// wanted and up to ten of the missing indices.
+fn gaps<T>(rows: &BTreeMap<u64, T>, members: &Members) -> Option<(usize, usize, String)> {
+    let want = (0..members.total).filter(|&i| members.contains(i)).count();
+    if rows.len() == want && rows.keys().all(|&i| members.contains(i)) {
+        return None;
+    }
+    let missing: Vec<String> = (0..members.total)
+        .filter(|&k| members.contains(k) && !rows.contains_key(&k))
+        .take(10)
+        .map(|k| k.to_string())
+        .collect();
+    Some((rows.len(), want, missing.join(" ")))
 }
 
 #[derive(Debug, Clone)]
