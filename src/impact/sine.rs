@@ -627,6 +627,10 @@ impl Solver for SineSolver {
         self.amp == 0.0
     }
     fn rel_accel(&self, _piece: usize, tau: f64) -> f64 {
+        // static walls: no sin/cos for a zero (as `rel_accel_cached`)
+        if self.static_walls() {
+            return -self.col.g;
+        }
         -self.col.g - self.wall.accel(tau)
     }
 
