@@ -148,6 +148,64 @@ pub fn check_prefix(field: &str, prefix: &Path, files: &[PathBuf]) -> Result<()>
     Ok(())
 }
 
+/// A path as the file it names, for comparing two outputs: absolute, `.` and `..` taken out,
+/// a link at it followed to its target (existing or not), and its directory (and the file
+/// itself, when it exists) with links resolved.
+pub fn file_key(p: &Path) -> PathBuf {
+    let clean = absolute_clean(p);
+    // a link names the file it points to, also before that file exists
+    let target = final_path(&clean);
+    let clean = if target != clean { absolute_clean(&target) } else { clean };
+    if let Ok(c) = std::fs::canonicalize(&clean) {
+        return c;
+    }
+    match (clean.parent().map(std::fs::canonicalize), clean.file_name()) {
+        (Some(Ok(dir)), Some(name)) => dir.join(name),
+        _ => clean,
+    }
+}
+
+/// `p` made absolute, with `.` and `..` taken out.
+fn absolute_clean(p: &Path) -> PathBuf {
+    use std::path::Component;
+    let abs = if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        std::env::current_dir().map(|d| d.join(p)).unwrap_or_else(|_| p.to_path_buf())
+    };
+    let mut clean = PathBuf::new();
+    for c in abs.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                clean.pop();
+            }
+            c => clean.push(c),
+        }
+    }
+    clean
+}
+
+/// Refuse (naming `field`) an output that is one of the `inputs` (what each is, and its path):
+/// writing it would destroy the input, and so would its temporary (`.partial`, created empty)
+/// or its lock (removed at the end). Compared as the files the paths name (`file_key`).
+pub fn check_apart(field: &str, outputs: &[PathBuf], inputs: &[(&str, &Path)]) -> Result<()> {
+    let ins: Vec<(PathBuf, &str, &Path)> = inputs.iter().map(|(w, p)| (file_key(p), *w, *p)).collect();
+    for o in outputs {
+        for f in [o.clone(), partial_path(o), lock_path(o)] {
+            let k = file_key(&f);
+            if let Some((_, what, p)) = ins.iter().find(|(q, ..)| *q == k) {
+                let via = if f == *o { String::new() } else { format!(" (through {})", f.display()) };
+                return Err(Error::invalid(
+                    field,
+                    format!("`{}`{via} is {what} ({}): it would be overwritten", o.display(), p.display()),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// An error of writing `path`; a reader that closed the pipe is `Error::Closed`, not a failure.
 pub fn write_error(path: impl std::fmt::Display, e: std::io::Error) -> Error {
     if e.kind() == std::io::ErrorKind::BrokenPipe {

@@ -225,6 +225,8 @@ fn an_overlay_of_another_setup_or_range_is_refused() {
     for (edit, words) in [
         (bif.replacen("rn = 0.8", "rn = 0.5", 1), "rn = 0.5, the continuation at rn = 0.8"),
         (bif.replacen("min = 0.02\nmax = 0.6", "min = 5.0\nmax = 6.0", 1), "does not overlap"),
+        // the overlay's own errors name the key and the overlay's file
+        (bif.replacen("\nn = ", "\nn = 0 #", 1), "other.toml: axis.n = 0 is out of range"),
     ] {
         let other = t.path("other.toml");
         std::fs::write(&other, edit).unwrap();
@@ -236,4 +238,52 @@ fn an_overlay_of_another_setup_or_range_is_refused() {
         assert_eq!(out.status.code(), Some(2), "{words}: {err}");
         assert!(err.contains("overlay.spec") && err.contains(words), "{err}");
     }
+    for (path, words) in [("", "empty path"), ("nowhere/fig.toml", "nowhere/fig.toml: No such file")] {
+        let spec = cont.replace("spec = \"maps/fig2_left.toml\"", &format!("spec = \"{path}\""));
+        let out = run(&t, &spec);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.starts_with("error: overlay.spec: ") && err.contains(words), "{err}");
+    }
+}
+
+/// A branch is followed only inside [min, max]: a step that leaves the range ends the branch at
+/// the range's end, and the events that step met beyond it (here a period doubling at
+/// A ≈ 0.6031σ, and the doubled branch it would start) are not reported.
+#[test]
+fn no_point_or_event_lies_beyond_the_parameter_range() {
+    let t = Tmp::new("cont_range");
+    let spec = r#"
+[fixed]
+profile = "sine"
+omega = 8.0
+rn = 0.8
+height = 1.82
+[param]
+name = "amp"
+start = 0.42
+min = 0.30
+max = 0.60
+[start]
+from = "classify"
+[steps]
+max_points = 200
+max_step = 0.05
+switch_depth = 1
+"#;
+    let out = run(&t, spec);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let csv = std::fs::read_to_string(t.path("out").join("branch.csv")).unwrap();
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let (amp, event) = (0, head.iter().position(|h| *h == "event").unwrap());
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    for r in &rows {
+        let a: f64 = r[amp].parse().unwrap();
+        // the range end is located to round-off
+        assert!((0.30 - 1e-12..=0.60 + 1e-12).contains(&a), "a point at A = {a}: {r:?}");
+    }
+    assert!(rows.iter().any(|r| r[event] == "range_end"), "the branch ends at the range's end");
+    assert!(!rows.iter().any(|r| r[event] == "period_doubling"), "no period doubling inside [0.30, 0.60]");
+    assert!(!text(&out.stdout).contains("period_doubling"), "{}", text(&out.stdout));
 }

@@ -1297,3 +1297,70 @@ settle_speed = 0.1
     let ck = |out: &str| std::fs::read(t.path(out).join("checkpoint.bin")).unwrap();
     assert!(ck("split") == ck("whole"), "the checkpoints differ");
 }
+
+/// An output named like an input (the spec file, a continuation's overlay, a scene) is refused
+/// before any work, naming `--out`, and the input is left as it was: by default a bifurcation
+/// writes its spec's stem, so a spec named `d.csv` would be replaced by the diagram's CSV.
+#[test]
+fn an_output_that_is_an_input_is_refused_and_the_input_kept() {
+    let t = Tmp::new("out_is_input");
+    let maps = concat!(env!("CARGO_MANIFEST_DIR"), "/maps/");
+    let copy = |from: &str, to: &str| {
+        let p = t.path(to);
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::copy(format!("{maps}{from}"), &p).unwrap();
+        p
+    };
+    let cases: [(&str, &str, &[&str]); 6] = [
+        ("fig2_left.toml", "d.csv", &["bifurcation", "d.csv"]),
+        ("azeta_small_ci.toml", "q.csv", &["map", "q.csv", "--out", "q"]),
+        ("fig3_traces.toml", "tr.png", &["trace", "tr.png", "--out", "tr"]),
+        ("validate_beta_half.toml", "v.txt", &["validate", "v.txt", "--out", "v"]),
+        ("continue_sine_fig2.toml", "cd/branch.csv", &["continue", "cd/branch.csv", "--out", "cd"]),
+        ("scene_sawtooth.toml", "e/summary.json", &["edmd", "e/summary.json", "--out", "e", "--quiet"]),
+    ];
+    for (from, to, args) in cases {
+        let p = copy(from, to);
+        let before = std::fs::read(&p).unwrap();
+        refused(&t.0, args, &["--out", to, "it would be overwritten"]);
+        assert_eq!(std::fs::read(&p).unwrap(), before, "{to} changed");
+    }
+    // through an output's temporary: `x.csv.partial` is created empty when x.csv is written
+    copy("fig2_left.toml", "x.csv.partial");
+    refused(&t.0, &["bifurcation", "x.csv.partial", "--out", "x"], &["through x.csv.partial"]);
+}
+
+/// The diagrams, traces, validations and continuations take their CSV's lock while they write, as
+/// maps do: a second run on the same output is refused at once instead of sharing (and cutting)
+/// the first one's temporary files. The lock is held here by the test itself.
+#[test]
+fn a_second_run_on_the_same_figure_output_is_refused() {
+    let t = Tmp::new("figure_lock");
+    let maps = concat!(env!("CARGO_MANIFEST_DIR"), "/maps/");
+    std::fs::create_dir_all(t.path("c")).unwrap();
+    for (spec, lock, out) in [
+        ("fig2_left.toml", "o.csv.lock", "o"),
+        ("fig3_traces.toml", "o.csv.lock", "o"),
+        ("validate_beta_half.toml", "o.csv.lock", "o"),
+        ("continue_sine_fig2.toml", "c/branch.csv.lock", "c"),
+    ] {
+        let held = std::fs::File::create(t.path(lock)).unwrap();
+        held.lock().unwrap();
+        let command = match spec {
+            s if s.starts_with("fig2") => "bifurcation",
+            s if s.starts_with("fig3") => "trace",
+            s if s.starts_with("validate") => "validate",
+            _ => "continue",
+        };
+        // run from the crate's root: the continuation's overlay names a committed spec
+        let o = run_in(
+            Path::new(env!("CARGO_MANIFEST_DIR")),
+            &[command, &format!("{maps}{spec}"), "--out", t.path(out).to_str().unwrap()],
+            Duration::from_secs(10),
+        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{command}: {err}");
+        assert!(err.contains("another run is writing this output"), "{command}: {err}");
+        drop(held);
+    }
+}

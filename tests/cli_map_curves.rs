@@ -73,6 +73,32 @@ fn curves_over_a_map_lie_on_their_closed_forms() {
     assert!(png.starts_with(b"\x89PNG"));
 }
 
+/// Entries may share a label (one legend entry for curves of one kind from several starts):
+/// the segments of a label are numbered on from one entry to the next, so that the CSV still
+/// tells each polyline apart.
+#[test]
+fn entries_that_share_a_label_have_distinct_segments() {
+    let t = Tmp::new("map_curves_shared");
+    let spec = SPEC.replace("label = \"bouncing ball born\"", "label = \"bouncing ball doubles\"");
+    let out = Command::new(env!("CARGO_BIN_EXE_shallowbox"))
+        .args(["map"])
+        .arg(t.spec(&spec))
+        .arg("--out")
+        .arg(t.path("m"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(t.path("m.curves.csv")).unwrap();
+    let mut segments: [std::collections::BTreeSet<&str>; 2] = Default::default();
+    for l in csv.lines().skip(1) {
+        let f: Vec<&str> = l.split(',').collect();
+        assert_eq!(f[0], "bouncing ball doubles");
+        segments[usize::from(f[1] == "fold")].insert(f[2]);
+    }
+    assert!(!segments[0].is_empty() && !segments[1].is_empty(), "{segments:?}");
+    assert!(segments[0].is_disjoint(&segments[1]), "one segment number for two polylines: {segments:?}");
+}
+
 #[test]
 fn a_bad_curve_entry_is_one_line() {
     let t = Tmp::new("map_curves_bad");
@@ -80,7 +106,23 @@ fn a_bad_curve_entry_is_one_line() {
     let bad_kind = SPEC.replacen("kind = \"fold\"", "kind = \"cusp\"", 1);
     let (head, tail) = SPEC.rsplit_once("start = [0.7, 0.8]").unwrap();
     let bad_start = format!("{head}start = [0.7, 1.8]{tail}");
-    for (spec, key) in [(bad_kind, "curves[1].kind"), (bad_start, "curves[1].start[1]")] {
+    // filters no orbit can pass, a start on the edge of
+    // the model's domain (A = 0 at a fixed ζ: ω = ζ/A is infinite) and a border where the sine's wall
+    // motion has no joints: each refused before the map runs, not noted after it
+    let hits = SPEC.replacen("impacts = 1", "impacts = 1\ntop_hits = 2", 1);
+    let edge = SPEC
+        .replace("param = \"gamma\"\nmin = 0.2\nmax = 1.6", "param = \"amp\"\nmin = 0.0\nmax = 0.5")
+        .replace("omega = 8.0", "zeta = 2.0")
+        .replacen("start = [0.7, 0.8]", "start = [0.0, 0.8]", 1)
+        .replacen("start = [0.7, 0.8]", "start = [0.3, 0.8]", 1);
+    let border = SPEC.replacen("kind = \"fold\"", "kind = \"border\"", 1);
+    for (spec, key) in [
+        (bad_kind, "curves[1].kind"),
+        (bad_start, "curves[1].start[1]"),
+        (hits, "curves[0].top_hits = 2 is out of range: allowed [0, curves[0].impacts]"),
+        (edge, "curves[0].start: (0, 0.8) is outside the model's domain"),
+        (border, "curves[1].kind: border"),
+    ] {
         let out = Command::new(env!("CARGO_BIN_EXE_shallowbox"))
             .args(["map"])
             .arg(t.spec(&spec))
@@ -92,5 +134,6 @@ fn a_bad_curve_entry_is_one_line() {
         assert_eq!(out.status.code(), Some(2), "{key}: {err}");
         assert_eq!(err.trim_end().lines().count(), 1, "{err}");
         assert!(err.contains(key), "{key}: {err}");
+        assert!(!t.path("m.csv").exists() && !t.path("m.csv.partial").exists(), "{key}: the map ran");
     }
 }

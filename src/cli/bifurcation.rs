@@ -10,7 +10,7 @@ use shallowbox::impact::Solver;
 use shallowbox::map::classify::initial_state;
 use shallowbox::map::spec::{check_corners, AxisSpec, Fixed};
 use shallowbox::map::{Bouncer, Event};
-use shallowbox::output::{with_ext, write_atomic};
+use shallowbox::output::{with_ext, write_atomic, Lock};
 use shallowbox::render::{xy_panels, Axis, Series, Style, XyPanel};
 use shallowbox::seed::mix;
 use shallowbox::spec_file::read_spec;
@@ -199,18 +199,22 @@ impl BifSpec {
     }
 }
 
-/// Output prefix: `--out`, or the spec's file stem in the working directory.
-pub fn prefix_of(spec: &Path, out: Option<&Path>) -> Result<PathBuf> {
+/// Output prefix: `--out`, or the spec's file stem in the working directory; with the lock of
+/// its CSV, held while the run writes (one run per output). Refused where an output would be
+/// the spec file itself.
+pub fn prefix_of(spec: &Path, out: Option<&Path>) -> Result<(PathBuf, Lock)> {
     let p = match out {
         Some(p) => p.to_path_buf(),
         None => PathBuf::from(spec.file_stem().ok_or_else(|| Error::invalid("SPEC", "has no file name"))?),
     };
     let files: Vec<PathBuf> = ["csv", "png", "txt"].iter().map(|e| with_ext(&p, e)).collect();
     shallowbox::output::check_prefix("--out", &p, &files)?;
+    shallowbox::output::check_apart("--out", &files, &[("the spec file", spec)])?;
     if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
         shallowbox::output::make_dir(dir)?;
     }
-    Ok(p)
+    let lock = shallowbox::output::lock(&files[0])?;
+    Ok((p, lock))
 }
 
 /// `x` rounded to 11 significant digits, so axis values print as written (0.171, not 0.17099…).
@@ -286,7 +290,7 @@ pub fn runs_at(spec: &BifSpec, i: usize, j: usize) -> Result<Vec<Run>> {
 pub fn run(a: &BifurcationArgs) -> Result<()> {
     let spec: BifSpec = read_spec(&a.spec)?;
     spec.check()?;
-    let prefix = prefix_of(&a.spec, a.out.as_deref())?;
+    let (prefix, _lock) = prefix_of(&a.spec, a.out.as_deref())?;
     let t0 = std::time::Instant::now();
     let nc = spec.curves.len();
     let nx = spec.axis.n;

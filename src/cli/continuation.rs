@@ -195,11 +195,7 @@ impl ContinueSpec {
                 if st.ics() == 0 || st.ics() > 10_000 {
                     return Err(Error::range("start.ics", st.ics(), "[1, 10000]"));
                 }
-                OrbitFilter::check_counts(st.period, st.impacts, |k| format!("start.{k}"))?;
-                let max_cycle = ClassifyParams::default().max_cycle as u32;
-                if let Some(n) = st.top_hits.filter(|n| *n > st.impacts.unwrap_or(max_cycle)) {
-                    return Err(Error::range("start.top_hits", n, "[0, start.impacts]"));
-                }
+                OrbitFilter::check_counts(st.period, st.impacts, st.top_hits, |k| format!("start.{k}"))?;
                 if st.phase.is_some() || st.z.is_some() || st.v.is_some() {
                     return Err(Error::invalid("start.phase", "phase, z and v belong to from = \"state\""));
                 }
@@ -350,10 +346,25 @@ pub fn branch_csv(key: &str, branches: &[Branch]) -> String {
 pub fn run(a: &ContinueArgs) -> Result<()> {
     let spec: ContinueSpec = read_spec(&a.spec)?;
     spec.check()?;
+    // the outputs, checked before the overlay is read
+    let dir = match &a.out {
+        Some(d) => d.clone(),
+        None => PathBuf::from(a.spec.file_stem().ok_or_else(|| Error::invalid("SPEC", "has no file name"))?),
+    };
+    let (csv_path, png_path) = (dir.join("branch.csv"), dir.join("branch.png"));
+    let overlay_spec = spec.overlay.as_ref().map(|o| Path::new(&o.spec));
+    let mut inputs = vec![("the spec file", a.spec.as_path())];
+    inputs.extend(overlay_spec.map(|p| ("overlay.spec", p)));
+    shallowbox::output::check_apart("--out", &[csv_path.clone(), png_path.clone()], &inputs)?;
     let overlay = match &spec.overlay {
         Some(o) => {
-            let b: BifSpec = read_spec(&o.spec)?;
-            b.check()?;
+            // errors of the overlay's own spec name the key and its file
+            if o.spec.as_os_str().is_empty() {
+                return Err(Error::invalid("overlay.spec", "empty path: give a bifurcation spec file"));
+            }
+            // (the reader's errors name the file already; the check's do not)
+            let b: BifSpec = read_spec(&o.spec).map_err(|e| Error::invalid("overlay.spec", e.to_string()))?;
+            b.check().map_err(|e| Error::invalid("overlay.spec", format!("{}: {e}", o.spec.display())))?;
             if b.axis.param != spec.param.name {
                 return Err(Error::invalid(
                     "overlay.spec",
@@ -406,11 +417,9 @@ pub fn run(a: &ContinueArgs) -> Result<()> {
         }
         None => None,
     };
-    let dir = match &a.out {
-        Some(d) => d.clone(),
-        None => PathBuf::from(a.spec.file_stem().ok_or_else(|| Error::invalid("SPEC", "has no file name"))?),
-    };
     shallowbox::output::make_dir(&dir)?;
+    // one run per output (the CSV's lock, held while the run writes)
+    let _lock = shallowbox::output::lock(&csv_path)?;
     let t0 = std::time::Instant::now();
     let (prob, z0) = spec.start_problem()?;
     let branches = prob
@@ -418,13 +427,11 @@ pub fn run(a: &ContinueArgs) -> Result<()> {
         .map_err(|e| Error::invalid("start", format!("the branch could not be started ({e:?})")))?;
     let secs = t0.elapsed().as_secs_f64();
     let key = spec.param.name.key();
-    let csv_path = dir.join("branch.csv");
     write_atomic(&csv_path, branch_csv(key, &branches).as_bytes())?;
     let cloud = match &overlay {
         Some((b, i)) => Some(cloud_of(b, *i)?),
         None => None,
     };
-    let png_path = dir.join("branch.png");
     draw(&png_path, &spec, &branches, cloud.as_ref()).inspect_err(|_| shallowbox::output::discard(&csv_path))?;
     let points: usize = branches.iter().map(|b| b.points.len()).sum();
     say!("{} branch(es), {points} points in {secs:.3} s", branches.len());

@@ -41,6 +41,9 @@ pub fn run(a: &MapArgs) -> Result<()> {
         (None, Some(o)) => PathBuf::from(o),
         (None, None) => a.spec.with_extension(""),
     };
+    let outputs: Vec<PathBuf> =
+        ["csv", "png", "curves.csv", "spec.toml"].iter().map(|e| shallowbox::output::with_ext(&prefix, e)).collect();
+    shallowbox::output::check_apart("--out", &outputs, &[("the spec file", &a.spec)])?;
     let pool = super::thread_pool(a.threads)?;
     let bar = ProgressBar::new(0);
     bar.set_style(
@@ -65,6 +68,14 @@ pub fn run(a: &MapArgs) -> Result<()> {
         (s.pixels - s.resumed_from) as f64 / s.seconds.max(1e-9),
         counts.join(", ")
     );
+    if s.curve_seconds > 0.0 {
+        say!(
+            "{} curve entr{} in {:.1} s",
+            spec.curves.len(),
+            if spec.curves.len() == 1 { "y" } else { "ies" },
+            s.curve_seconds
+        );
+    }
     for n in &s.notes {
         say!("{n}");
     }

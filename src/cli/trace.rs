@@ -225,7 +225,7 @@ pub fn trace<S: Solver>(s: &S, rn: f64, z0: f64, v0: f64, transient: u64, period
 pub fn run(a: &TraceArgs) -> Result<()> {
     let spec: TraceSpec = read_spec(&a.spec)?;
     spec.check()?;
-    let prefix = prefix_of(&a.spec, a.out.as_deref())?;
+    let (prefix, _lock) = prefix_of(&a.spec, a.out.as_deref())?;
     let mut csv = String::from("case,t,z,z_bottom,z_top,kind\n");
     let mut panels = Vec::new();
     let mut all_z = Vec::new();

@@ -115,7 +115,7 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
             ));
         }
     }
-    let prefix = prefix_of(&a.spec, a.out.as_deref())?;
+    let (prefix, _lock) = prefix_of(&a.spec, a.out.as_deref())?;
     let t0 = std::time::Instant::now();
     let (nc, nx) = (spec.curves.len(), spec.axis.n);
     let p = ClassifyParams::default();

@@ -389,11 +389,17 @@ impl Problem {
                 h = (0.5 * h).max(cross);
                 continue;
             }
+            // events are kept only inside the parameter range (a step that leaves the range
+            // ends the branch at its end, below, and may have met events beyond it)
+            let [lo, hi] = opts.range;
+            let inside = |p: &BranchPoint| p.lam >= lo && p.lam <= hi;
             let mut border: Option<[f64; 3]> = None;
             if self.joints && sb != sig {
                 let (p, _) = self.locate_end(&a, h, &sig);
                 border = Some(p.z);
-                out.push(BranchPoint { event: Some(EventKind::Border), ..p });
+                if inside(&p) {
+                    out.push(BranchPoint { event: Some(EventKind::Border), ..p });
+                }
                 sig = sb;
             }
             // smooth events, in the order met along the step
@@ -412,11 +418,11 @@ impl Problem {
             if let Some(zb) = border {
                 found.retain(|p| sub(&p.z, &zb).iter().any(|d| d.abs() > 1e-9));
             }
+            found.retain(inside);
             found.sort_by(|p, q| dot(&sub(&p.z, &a.z), &a.tangent).total_cmp(&dot(&sub(&q.z, &a.z), &a.tangent)));
             out.extend(found);
             // range end
-            let [lo, hi] = opts.range;
-            if !(b.lam >= lo && b.lam <= hi) {
+            if !inside(&b) {
                 let bound = if b.lam < lo { lo } else { hi };
                 let f = |p: &BranchPoint| p.lam - bound;
                 if let Ok(p) = self.locate(&a, h, a.lam - bound, b.lam - bound, &f) {

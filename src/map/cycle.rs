@@ -278,13 +278,22 @@ impl OrbitFilter {
     /// Refuse a period or impact count the classifier can never report (cycles of at most
     /// `max_period` periods and `max_cycle` impacts, as [`classified_cycle`] runs it), so that
     /// such a filter is an error naming it, not an orbit never found; `key` names a field.
-    pub fn check_counts(period: Option<u32>, impacts: Option<u32>, key: impl Fn(&str) -> String) -> Result<()> {
+    pub fn check_counts(
+        period: Option<u32>,
+        impacts: Option<u32>,
+        top_hits: Option<u32>,
+        key: impl Fn(&str) -> String,
+    ) -> Result<()> {
         let p = ClassifyParams::default();
         if let Some(n) = period.filter(|&n| n == 0 || n > p.max_period) {
             return Err(Error::range(&key("period"), n, &format!("[1, {}]", p.max_period)));
         }
         if let Some(n) = impacts.filter(|&n| n == 0 || n as usize > p.max_cycle) {
             return Err(Error::range(&key("impacts"), n, &format!("[1, {}]", p.max_cycle)));
+        }
+        // no cycle has more hits at the lid than impacts
+        if let Some(n) = top_hits.filter(|&n| n > impacts.unwrap_or(p.max_cycle as u32)) {
+            return Err(Error::range(&key("top_hits"), n, &format!("[0, {}]", key("impacts"))));
         }
         Ok(())
     }

@@ -58,6 +58,24 @@ impl BoundarySpec {
         })
     }
 
+    /// Checks of the entry at its start in one panel (`fixed` the panel's parameters), before
+    /// any work: the start is inside the model's domain, and a border is asked for only where
+    /// the walls' motion has joints (the parabolic profile).
+    pub fn check_in(&self, i: usize, fixed: &Fixed, x: &AxisSpec, y: &AxisSpec) -> Result<()> {
+        let [x0, y0] = self.start;
+        let fam = Family { fixed: fixed.with(y.param, y0), params: vec![x.param] };
+        let setup = fam.setup(&[x0]).map_err(|e| {
+            Error::invalid(&format!("curves[{i}].start"), format!("({x0}, {y0}) is outside the model's domain: {e}"))
+        })?;
+        if self.event() == Some(EventKind::Border) && setup.profile != crate::units::Profile::Parabolic {
+            return Err(Error::invalid(
+                &format!("curves[{i}].kind"),
+                "border: only the parabolic profile's wall motion has joints to cross",
+            ));
+        }
+        Ok(())
+    }
+
     /// Checks before any work; `i` is the entry's index, axes the map's.
     pub fn check(&self, i: usize, x: &AxisSpec, y: &AxisSpec) -> Result<()> {
         let key = |k: &str| format!("curves[{i}].{k}");
@@ -83,7 +101,7 @@ impl BoundarySpec {
         if let Some(n) = self.ics.filter(|n| *n == 0 || *n > 10_000) {
             return Err(Error::range(&key("ics"), n, "[1, 10000]"));
         }
-        OrbitFilter::check_counts(self.period, self.impacts, key)?;
+        OrbitFilter::check_counts(self.period, self.impacts, self.top_hits, key)?;
         if let Some(n) = self.max_points.filter(|n| *n < 2 || *n > 1_000_000) {
             return Err(Error::range(&key("max_points"), n, "[2, 1000000]"));
         }

@@ -127,10 +127,12 @@ impl MapSpec {
                 _ => self.fixed.clone(),
             };
             check_corners(&f, &[("x", self.x), ("y", self.y)])?;
+            for (i, c) in self.curves.iter().enumerate() {
+                c.check(i, &self.x, &self.y)?;
+                c.check_in(i, &f, &self.x, &self.y)?;
+            }
         }
-        for (i, c) in self.curves.iter().enumerate() {
-            c.check(i, &self.x, &self.y)?;
-        }
+
         if let Some(o) = &self.out {
             let o = Path::new(o);
             crate::output::check_prefix(
@@ -212,7 +214,9 @@ pub struct MapSummary {
     pub resumed_from: usize,
     /// Pixel count per dominant regime.
     pub counts: Vec<(Regime, usize)>,
+    /// Time of the pixels (the rate's), and of the exact boundaries after them.
     pub seconds: f64,
+    pub curve_seconds: f64,
     /// The exact boundaries' CSV, if the spec has `[[curves]]`, and notes on entries that drew
     /// nothing in some panel.
     pub curves_csv: Option<PathBuf>,
@@ -392,7 +396,9 @@ pub fn run_map(
         progress(done, total);
     }
     drop(file);
+    let (seconds, t1) = (t0.elapsed().as_secs_f64(), std::time::Instant::now());
     let (curves, curves_csv, notes) = spec_curves(spec, prefix)?;
+    let curve_seconds = if spec.curves.is_empty() { 0.0 } else { t1.elapsed().as_secs_f64() };
     draw(spec, &png, &codes, &curves)?;
     crate::output::commit(&tmp, &csv).inspect_err(|_| crate::output::discard(&png))?;
     let _ = std::fs::remove_file(crate::output::seal_path(&tmp));
@@ -402,16 +408,7 @@ pub fn run_map(
         counts[(c & 0x7f) as usize].1 += 1;
     }
     counts.retain(|c| c.1 > 0);
-    Ok(MapSummary {
-        csv,
-        png,
-        pixels: total,
-        resumed_from,
-        counts,
-        seconds: t0.elapsed().as_secs_f64(),
-        curves_csv,
-        notes,
-    })
+    Ok(MapSummary { csv, png, pixels: total, resumed_from, counts, seconds, curve_seconds, curves_csv, notes })
 }
 
 /// The spec's `[[curves]]` in every panel, written to PREFIX.curves.csv (panel value if any,
@@ -438,13 +435,20 @@ fn spec_curves(spec: &MapSpec, prefix: &Path) -> Result<Curves> {
     }
     text.push_str(&format!("label,kind,segment,{},{}\n", spec.x.param.key(), spec.y.param.key()));
     let mut notes = Vec::new();
+    // entries may share a label (one legend entry for one kind of curve from several starts):
+    // their segments are numbered on from one entry to the next, so every polyline of a label
+    // in a panel has its own number
+    let mut next_segment: std::collections::HashMap<(usize, &str), usize> = std::collections::HashMap::new();
     for b in &found {
         let e = &spec.curves[b.entry];
         let pre = match values[b.panel] {
             Some(v) => format!("{v},"),
             None => String::new(),
         };
-        for (k, seg) in b.segments.iter().enumerate() {
+        let first = next_segment.entry((b.panel, e.label.as_str())).or_insert(0);
+        let base = *first;
+        *first += b.segments.len();
+        for (k, seg) in b.segments.iter().enumerate().map(|(k, s)| (base + k, s)) {
             for (x, y) in seg {
                 text.push_str(&format!("{pre}{},{},{k},{x},{y}\n", e.label, e.kind));
             }

@@ -6,7 +6,7 @@ use super::spec::{value_text, Resolved};
 use super::table::{check_figures, header, push_num, read_csv, row, table_text, write_table, RowCheck};
 use crate::edmd::batch::{self, BatchOpts};
 use crate::error::{Error, Result};
-use crate::output::partial_path;
+use crate::output::{file_key, partial_path};
 use rayon::prelude::*;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
@@ -32,44 +32,6 @@ impl Resolved {
         check_outputs(self, &default_csv(self, None), "out", &[])?;
         self.check_placements(points)
     }
-}
-
-/// A path as the file it names, for comparing two outputs: absolute, `.` and `..` taken out,
-/// a link at it followed to its target (existing or not), and its directory (and the file
-/// itself, when it exists) with links resolved.
-pub fn file_key(p: &Path) -> PathBuf {
-    let clean = absolute_clean(p);
-    // a link names the file it points to, also before that file exists
-    let target = crate::output::final_path(&clean);
-    let clean = if target != clean { absolute_clean(&target) } else { clean };
-    if let Ok(c) = std::fs::canonicalize(&clean) {
-        return c;
-    }
-    match (clean.parent().map(std::fs::canonicalize), clean.file_name()) {
-        (Some(Ok(dir)), Some(name)) => dir.join(name),
-        _ => clean,
-    }
-}
-
-/// `p` made absolute, with `.` and `..` taken out.
-fn absolute_clean(p: &Path) -> PathBuf {
-    use std::path::Component;
-    let abs = if p.is_absolute() {
-        p.to_path_buf()
-    } else {
-        std::env::current_dir().map(|d| d.join(p)).unwrap_or_else(|_| p.to_path_buf())
-    };
-    let mut clean = PathBuf::new();
-    for c in abs.components() {
-        match c {
-            Component::CurDir => {}
-            Component::ParentDir => {
-                clean.pop();
-            }
-            c => clean.push(c),
-        }
-    }
-    clean
 }
 
 /// The files a sweep writes for `csv`, each with what it is: the CSV, its timing sidecar, its
