@@ -88,3 +88,26 @@ fn parabolic_with_sticking_matches_the_map() {
     let rides = compare(s, 0.5, 0.0, 0.0, 5_000);
     assert!(rides > 10, "riding exercised: {rides}");
 }
+
+/// Without gravity, under the parabolic drive at β = 0.999 and ω = 1000, a flight spans tens of
+/// thousands of one-period search windows. Both the map and the EDMD go on from the lab-frame
+/// line of the flight's start at every window's end, and they agree bit for bit. Between two
+/// impacts the lab velocity stays constant to the rounding of one window's arcs. Before, the
+/// windows' rounded wall-frame increments added up: the first impact arrived with
+/// v_in = 1 − 1.1e-8, and in a box of h = 100σ one impact came 14 periods late.
+#[test]
+fn parabolic_without_gravity_keeps_its_lab_speed_and_matches_the_map() {
+    let s = ParabolicSolver::new(Parabolic::new(0.001, 1000.0, 0.999), Column::new(1.82, 0.0));
+    compare(s.clone(), 0.8, 0.0, 1.0, 40);
+    // one window's arcs: four rounded increments of at most max|y″|·T each
+    let bound = 4.0 * s.accel_bound() * s.period() * f64::EPSILON;
+    let st = s.state_at(PhaseTime::ZERO, 0.0, 1.0);
+    let mut b = Bouncer::new(s.clone(), 0.8, st);
+    let mut v_lab = 1.0;
+    for k in 0..40 {
+        let Some(Event::Impact { u_in, u_out, wall_v, .. }) = b.next_impact() else { panic!("impact {k}") };
+        let v_in = u_in + wall_v;
+        assert!((v_in - v_lab).abs() <= bound, "impact {k}: v_in {v_in}, flew at {v_lab} (bound {bound:e})");
+        v_lab = u_out + wall_v;
+    }
+}

@@ -618,7 +618,17 @@ impl<S: Solver> System<S> {
                 WallKind::Impact(side) => self.wall_impact(i, side),
                 WallKind::Horizon => {
                     self.counts.horizon += 1;
-                    self.preds[i].vs = self.preds[i].wall_state;
+                    // without gravity, under a periodic drive, the search goes on from the
+                    // grain's lab-frame line, not from the searched state, whose wall-frame
+                    // velocity carries the arcs' rounded increments of every window before
+                    // (as `map::Bouncer` does)
+                    self.preds[i].vs =
+                        if self.g() == 0.0 && self.period().is_finite() && self.grains[i].mode == Mode::Free {
+                            let (r, v) = self.pos_at(i, t);
+                            self.wall_frame(t, r[2], v[2])
+                        } else {
+                            self.preds[i].wall_state
+                        };
                     self.defer_wall(i);
                     self.predict(i, t, Scan::All, NONE);
                 }

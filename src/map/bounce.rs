@@ -107,11 +107,24 @@ impl<S: Solver> Bouncer<S> {
         let s = &self.solver;
         let mut idle = 0u64;
         let since = self.state.t;
+        // without gravity, under a periodic drive, a flight searched window after window goes
+        // on from the lab-frame line of its start, z₀ + v₀t, at every window's end: the arcs'
+        // rounded increments of the wall-frame velocity would otherwise add up over the windows
+        // (the solver holds the lab parabola within one search only)
+        let line = (s.column().g == 0.0 && s.period().is_finite()).then(|| (since, s.lab(&self.state)));
         // the search span, and the time passed without an impact
         let (mut span, mut waited) = (self.window, 0.0);
         loop {
             let horizon = s.horizon_from(&self.state, span);
             let flight = s.flight_cached(&mut self.state, horizon, &mut self.cache);
+            if let (Flight::Horizon, Some((t0, (z0, v0)))) = (&flight, line) {
+                // (as the EDMD places a free grain at a re-check: `System::wall_frame`)
+                let dt = self.state.t.since(&t0, s.period());
+                let d = s.column().d;
+                let mut st = s.state_at(self.state.t, z0 + dt * v0, v0);
+                st.y = st.y.clamp(-d, d);
+                self.state = st;
+            }
             if let Flight::Unconverged { .. } = flight {
                 self.unconverged += 1;
             }
