@@ -225,9 +225,11 @@ fn a_scene_starts_from_a_written_frame() {
     let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
     let rows: Vec<Vec<f64>> = ts.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
     assert!(rows.iter().all(|r| r[col("c_w1")] == r[col("contrast")]));
-    let xs: Vec<f64> = last.lines().skip(2).map(|l| l.split_whitespace().nth(1).unwrap().parse().unwrap()).collect();
+    let xs: Vec<f64> = last.lines().skip(2).map(|l| l.split_whitespace().nth(2).unwrap().parse().unwrap()).collect();
+    // (the frame lists the grains by label, the sample sums them in the engine's order: equal
+    // to the rounding of a sum of 80 unit phasors)
     let want = shallowbox::edmd::observe::mode1_sq(&xs, 20.0);
-    assert_eq!(rows[24][col("a1_sq")], want);
+    assert!((rows[24][col("a1_sq")] - want).abs() <= 1e-14, "{} against {want}", rows[24][col("a1_sq")]);
     assert!(rows.iter().all(|r| r[col("c_w9")] <= 1.0 && r[col("c_w2")] >= 0.0));
     std::fs::create_dir_all(root.join("states")).unwrap();
     std::fs::write(root.join("states/end.xyz"), &last).unwrap();
@@ -242,20 +244,18 @@ fn a_scene_starts_from_a_written_frame() {
     let b = root.join("b");
     run_scene(&s2, &opts(&b, false, None)).unwrap();
     let back = std::fs::read_to_string(b.join("xyz/frame_000000.xyz")).unwrap();
-    // the same grains (the engine may relabel them): all values exact but z, which passes
-    // through the wall frame (z − wall offset) and back, so within a rounding error
-    let grains = |s: &str| {
-        let mut g: Vec<Vec<f64>> =
-            s.lines().skip(2).map(|l| l.split_whitespace().skip(1).map(|x| x.parse().unwrap()).collect()).collect();
-        g.sort_by(|a, b| a.partial_cmp(b).unwrap());
-        g
+    // the same grains line for line, with their ids (the engine relabels them in spatial
+    // order, the frames keep the start's labels): all values exact but z, which passes through
+    // the wall frame (z − wall offset) and back, so within a rounding error
+    let grains = |s: &str| -> Vec<Vec<f64>> {
+        s.lines().skip(2).map(|l| l.split_whitespace().skip(1).map(|x| x.parse().unwrap()).collect()).collect()
     };
     let (gb, gl) = (grains(&back), grains(&last));
     assert_eq!(gb.len(), 80);
     assert_eq!(gl.len(), 80);
     for (p, q) in gb.iter().zip(&gl) {
-        for k in 0..10 {
-            let tol = if k == 2 { 4.0 * f64::EPSILON } else { 0.0 };
+        for k in 0..11 {
+            let tol = if k == 3 { 4.0 * f64::EPSILON } else { 0.0 };
             assert!((p[k] - q[k]).abs() <= tol, "column {k}: {p:?} against {q:?}");
         }
     }

@@ -17,8 +17,9 @@ use std::io::Write;
 const MAGIC: &[u8; 7] = b"SBXEDMD";
 /// Format version this build writes and reads (4: the payload of 5 without length and checksum;
 /// 5: time-series rows without the contrasts by strip width and the first Fourier mode; 6:
-/// without enduring contacts; 7: without the stall checks' count of spin probes in a row).
-pub const VERSION: u8 = 8;
+/// without enduring contacts; 7: without the stall checks' count of spin probes in a row; 8:
+/// without the grains' labels).
+pub const VERSION: u8 = 9;
 
 /// 64-bit FNV-1a (Fowler, Noll, Vo; offset basis and prime of the 64-bit variant). Each step is
 /// a bijection of the state for a fixed byte, so any single changed byte changes the sum.
@@ -317,6 +318,9 @@ pub fn encode<S: Solver>(sys: &System<S>, scene_text: &str, e: &mut Enc) {
             Next::Cross(..) => 2,
         });
     }
+    for &id in &sys.ids {
+        e.u64(id as u64);
+    }
     e.u64(sys.leans.len() as u64);
     for l in &sys.leans {
         match l {
@@ -448,6 +452,18 @@ pub fn decode<S: Solver>(sys: &mut System<S>, d: &mut Dec, accept: impl FnOnce(&
         sys.grains[k] = g;
         sys.preds[k] =
             Pred { vs, wall_t, wall_kind, wall_state, phase, pair_t, partner, partner_stamp, cross_t, cross, next };
+    }
+    // the labels: each of 0..n once
+    let mut seen = vec![false; n];
+    for k in 0..n {
+        let id = d.u64()?;
+        if id >= n as u64 || std::mem::replace(&mut seen[id as usize], true) {
+            return Err(Error::invalid(
+                &d.what,
+                format!("grain {k}: its label is out of range or taken twice; start over with --fresh"),
+            ));
+        }
+        sys.ids[k] = id as u32;
     }
     let nl = d.u64()? as usize;
     if nl > n {

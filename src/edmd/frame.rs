@@ -50,6 +50,8 @@ pub fn parse_frame(text: &str, name: &str, lx: f64, ly: f64, d: f64, off0: f64, 
     let cols = columns(comment).map_err(|m| bad(2, m))?;
     let mut st = FrameState { r: Vec::with_capacity(n), v: Vec::with_capacity(n), w: Vec::with_capacity(n) };
     let mut fields: Vec<&str> = Vec::with_capacity(cols.width);
+    // the `id` column, when the frame has one (OVITO's particle identifier)
+    let mut ids: Vec<u64> = Vec::new();
     for k in 0..n {
         let ln = k + 3;
         let line = lines.next().ok_or_else(|| bad(ln, format!("the file ends after {k} of {n} grains")))?;
@@ -112,6 +114,10 @@ pub fn parse_frame(text: &str, name: &str, lx: f64, ly: f64, d: f64, off0: f64, 
             ));
         }
         r[2] = off0 + z.clamp(-d, d);
+        if let Some(j) = cols.id {
+            // (a malformed id only forgoes the ordering by id, below)
+            ids.push(fields[j].parse().unwrap_or(0));
+        }
         st.r.push(r);
         st.v.push(v);
         st.w.push(w);
@@ -127,6 +133,20 @@ pub fn parse_frame(text: &str, name: &str, lx: f64, ly: f64, d: f64, off0: f64, 
     }
     if let Some((a, b, dist)) = first_overlap(&st.r, lx, ly) {
         return Err(bad(b + 3, format!("grains {} and {} overlap (centre distance {dist:.12}σ < 1σ)", a + 1, b + 1)));
+    }
+    // ids 1..N (each once, as the EDMD writes them and OVITO keeps them): grain k is the one
+    // with id k + 1, whatever the line order; any other ids leave the grains in line order
+    let mut at = vec![usize::MAX; n];
+    let by_id = ids.len() == n
+        && ids.iter().enumerate().all(|(line, &id)| {
+            (1..=n as u64).contains(&id) && std::mem::replace(&mut at[id as usize - 1], line) == usize::MAX
+        });
+    if by_id {
+        st = FrameState {
+            r: at.iter().map(|&l| st.r[l]).collect(),
+            v: at.iter().map(|&l| st.v[l]).collect(),
+            w: at.iter().map(|&l| st.w[l]).collect(),
+        };
     }
     Ok(st)
 }
@@ -174,6 +194,7 @@ struct Columns {
     velo: usize,
     omega: usize,
     radius: Option<usize>,
+    id: Option<usize>,
 }
 
 /// Column positions from `Properties=name:type:count:…`.
@@ -183,7 +204,7 @@ fn columns(comment: &str) -> std::result::Result<Columns, String> {
     if !parts.len().is_multiple_of(3) || parts.is_empty() {
         return Err(format!("Properties={p} is not a list of name:type:count"));
     }
-    let (mut width, mut pos, mut velo, mut omega, mut radius) = (0usize, None, None, None, None);
+    let (mut width, mut pos, mut velo, mut omega, mut radius, mut id) = (0usize, None, None, None, None, None);
     for c in parts.chunks(3) {
         let count: usize = c[2].parse().map_err(|_| format!("Properties={p}: `{}` is not a column count", c[2]))?;
         let real3 = c[1] == "R" && count == 3;
@@ -192,6 +213,7 @@ fn columns(comment: &str) -> std::result::Result<Columns, String> {
             "velo" if real3 => velo = Some(width),
             "omega" if real3 => omega = Some(width),
             "radius" if c[1] == "R" && count == 1 => radius = Some(width),
+            "id" if c[1] == "I" && count == 1 => id = Some(width),
             "pos" | "velo" | "omega" | "radius" => {
                 return Err(format!(
                     "Properties={p}: column `{}` should be of type R with {} values",
@@ -206,7 +228,7 @@ fn columns(comment: &str) -> std::result::Result<Columns, String> {
     let need = |c: Option<usize>, what: &str| {
         c.ok_or(format!("Properties={p} has no `{what}:R:3` column (needed: pos, velo, omega)"))
     };
-    Ok(Columns { width, pos: need(pos, "pos")?, velo: need(velo, "velo")?, omega: need(omega, "omega")?, radius })
+    Ok(Columns { width, pos: need(pos, "pos")?, velo: need(velo, "velo")?, omega: need(omega, "omega")?, radius, id })
 }
 
 /// The first pair (by the second grain's index) closer than 1 − `TOUCH_TOL`, by cells.
@@ -258,13 +280,21 @@ mod tests {
             ([2.0 + 1e-13, 1.0, -0.2], [1e-300, 0.0, -7.25], [0.0, 3.0, 0.125]),
             ([9.75, 4.9, 0.1], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]),
         ];
-        let text = super::super::run::xyz_frame(&snap, 10.0, 5.0, 2.4, 3.0);
+        // written in label order (grain 2 is labelled 0, …), read back by id into label order
+        let order = [2u32, 0, 1];
+        let text = super::super::run::xyz_frame(&snap, &order, 10.0, 5.0, 2.4, 3.0);
         let st = parse_frame(&text, "f", 10.0, 5.0, 0.4, 0.2, 3).unwrap();
-        for (k, s) in snap.iter().enumerate() {
+        for (k, &i) in order.iter().enumerate() {
+            let s = &snap[i as usize];
             assert_eq!(st.r[k], s.0);
             assert_eq!(st.v[k], s.1);
             assert_eq!(st.w[k], s.2);
         }
+        // lines in another order, with their ids, read back by id
+        let mut lines: Vec<&str> = text.lines().collect();
+        lines[2..].reverse();
+        let st2 = parse_frame(&lines.join("\n"), "f", 10.0, 5.0, 0.4, 0.2, 3).unwrap();
+        assert_eq!((st2.r.clone(), st2.v.clone(), st2.w.clone()), (st.r.clone(), st.v.clone(), st.w.clone()));
         // OVITO may reorder or add columns: names decide, not positions
         let other = "2\nProperties=id:I:1:omega:R:3:pos:R:3:velo:R:3 Lattice=\"10 0 0 0 5 0 0 0 3\"\n\
                      7 1 2 3 4.0 2.5 0.2 -1 -2 -3\n8 0 0 0 1 1 0.2 0 0 0\n";

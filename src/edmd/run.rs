@@ -285,7 +285,8 @@ fn drive<S: Solver>(mut sys: System<S>, sc: &Scene, text: &str, name: &str, opts
             crate::output::make_dir(&xyz_dir)?;
             let amp = with_amp(sc);
             let hz = sc.bx.height + 2.0 * amp;
-            write_xyz_file(&xyz_dir.join(format!("frame_{k:06}.xyz")), &snap, sc.bx.lx, sc.bx.ly, hz, tp)?;
+            let order = sys.by_label();
+            write_xyz_file(&xyz_dir.join(format!("frame_{k:06}.xyz")), &snap, &order, sc.bx.lx, sc.bx.ly, hz, tp)?;
         }
         acc.next += 1;
         done_here += 1;
@@ -385,17 +386,21 @@ fn summary<S: Solver>(sys: &System<S>, acc: &Acc, ev0: u64, clock: Instant, fini
     }
 }
 
-/// An extended-XYZ frame (OVITO: species, positions, velocities, spins, radius).
-pub fn xyz_frame(snap: &[([f64; 3], [f64; 3], [f64; 3])], lx: f64, ly: f64, hz: f64, t: f64) -> String {
+/// An extended-XYZ frame (OVITO: species, id, positions, velocities, spins, radius), the grains
+/// in the order `order` (their labels: `System::by_label`), each with its id 1, 2, … in that
+/// order: OVITO's particle identifier, the same grain's from frame to frame.
+pub fn xyz_frame(snap: &[([f64; 3], [f64; 3], [f64; 3])], order: &[u32], lx: f64, ly: f64, hz: f64, t: f64) -> String {
     let mut s = Vec::with_capacity(snap.len() * 120 + 300);
-    let _ = write_xyz(&mut s, snap, lx, ly, hz, t);
+    let _ = write_xyz(&mut s, snap, order, lx, ly, hz, t);
     String::from_utf8(s).unwrap_or_default()
 }
 
 /// [`xyz_frame`] written to `w` line by line (no copy of the frame in memory).
+#[allow(clippy::too_many_arguments)]
 fn write_xyz(
     w: &mut (impl std::io::Write + ?Sized),
     snap: &[([f64; 3], [f64; 3], [f64; 3])],
+    order: &[u32],
     lx: f64,
     ly: f64,
     hz: f64,
@@ -405,11 +410,25 @@ fn write_xyz(
     writeln!(
         w,
         "Lattice=\"{lx} 0.0 0.0 0.0 {ly} 0.0 0.0 0.0 {hz}\" Origin=\"0.0 0.0 {}\" \
-         Properties=species:S:1:pos:R:3:velo:R:3:omega:R:3:radius:R:1 Time={t} pbc=\"T T F\"",
+         Properties=species:S:1:id:I:1:pos:R:3:velo:R:3:omega:R:3:radius:R:1 Time={t} pbc=\"T T F\"",
         -0.5 * hz
     )?;
-    for (r, v, s) in snap {
-        writeln!(w, "G {} {} {} {} {} {} {} {} {} 0.5", r[0], r[1], r[2], v[0], v[1], v[2], s[0], s[1], s[2])?;
+    for (id, &i) in order.iter().enumerate() {
+        let (r, v, s) = &snap[i as usize];
+        writeln!(
+            w,
+            "G {} {} {} {} {} {} {} {} {} {} 0.5",
+            id + 1,
+            r[0],
+            r[1],
+            r[2],
+            v[0],
+            v[1],
+            v[2],
+            s[0],
+            s[1],
+            s[2]
+        )?;
     }
     Ok(())
 }
@@ -418,12 +437,13 @@ fn write_xyz(
 fn write_xyz_file(
     path: &Path,
     snap: &[([f64; 3], [f64; 3], [f64; 3])],
+    order: &[u32],
     lx: f64,
     ly: f64,
     hz: f64,
     t: f64,
 ) -> Result<()> {
-    crate::output::write_atomic_with(path, |w| write_xyz(w, snap, lx, ly, hz, t))
+    crate::output::write_atomic_with(path, |w| write_xyz(w, snap, order, lx, ly, hz, t))
 }
 
 fn write_tables(out: &Path, acc: &Acc, ns: usize, sc: &Scene) -> Result<()> {

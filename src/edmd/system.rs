@@ -327,6 +327,10 @@ pub struct System<S: Solver> {
     pub(super) free: Vec<bool>,
     /// the stall checks' window (`run_checked`)
     pub(super) watch: Watch,
+    /// each grain's label: its index in the starting state (the placement, or the start frame's
+    /// line), kept through the relabellings in spatial order (`reorder`); frames list the
+    /// grains by label, so that a grain keeps its line and its id from frame to frame
+    pub ids: Vec<u32>,
 }
 
 /// The window of `System::run_checked`'s stall checks, kept from call to call: the time it
@@ -444,6 +448,7 @@ impl<S: Solver> System<S> {
             lean_join: (NONE, Vec::new()),
             free: vec![true; n],
             watch: Watch::default(),
+            ids: (0..n as u32).collect(),
         };
         sys.rebuild();
         sys.reorder();
@@ -497,6 +502,7 @@ impl<S: Solver> System<S> {
             inv[old as usize] = new as u32;
         }
         self.grains = perm.iter().map(|&o| self.grains[o as usize]).collect();
+        self.ids = perm.iter().map(|&o| self.ids[o as usize]).collect();
         self.preds = perm
             .iter()
             .map(|&o| {
@@ -827,6 +833,15 @@ impl<S: Solver> System<S> {
 
     /// Lab centres (x ∈ [0, lx), y ∈ [0, ly), z), velocities and spins at time `t` (≥ every
     /// grain's own time), without changing the state.
+    /// The grains' indices in label order (`ids`): entry k is the grain labelled k.
+    pub fn by_label(&self) -> Vec<u32> {
+        let mut order = vec![0u32; self.ids.len()];
+        for (i, &id) in self.ids.iter().enumerate() {
+            order[id as usize] = i as u32;
+        }
+        order
+    }
+
     pub fn snapshot(&self, t: PhaseTime) -> Vec<([f64; 3], [f64; 3], [f64; 3])> {
         (0..self.n())
             .map(|i| {

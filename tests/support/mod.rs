@@ -55,6 +55,7 @@ impl Tmp {
         Tmp(p)
     }
     /// Write `text` as `spec.toml` in the directory.
+    #[allow(dead_code)]
     pub fn spec(&self, text: &str) -> PathBuf {
         let p = self.0.join("spec.toml");
         std::fs::write(&p, text).unwrap();
