@@ -102,7 +102,9 @@ fn write_orbit<S: Solver>(s: S, rn: f64, a: &OrbitArgs, w: &mut dyn Write) -> Re
                 (t, side, tag, wv, wv, wv)
             }
             Event::Idle { t, periods } => {
-                note = Some(format!("note: no impact for {periods} periods after t = {}; stopping", t.periods(period)));
+                // (a drive without a period counts time units: `Event::Idle`)
+                let unit = if period.is_finite() { "periods" } else { "time units" };
+                note = Some(format!("note: no impact for {periods} {unit} after t = {}; stopping", t.periods(period)));
                 break;
             }
         };
