@@ -40,16 +40,21 @@ regime = "bottom_T"
 impacts = 1
 "#;
 
-#[test]
-fn curves_over_a_map_lie_on_their_closed_forms() {
-    let t = Tmp::new("map_curves");
-    let out = Command::new(env!("CARGO_BIN_EXE_shallowbox"))
+/// `shallowbox map` of `spec` into `t`'s `m.*`.
+fn map(t: &Tmp, spec: &str) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_shallowbox"))
         .args(["map"])
-        .arg(t.spec(SPEC))
+        .arg(t.spec(spec))
         .arg("--out")
         .arg(t.path("m"))
         .output()
-        .unwrap();
+        .unwrap()
+}
+
+#[test]
+fn curves_over_a_map_lie_on_their_closed_forms() {
+    let t = Tmp::new("map_curves");
+    let out = map(&t, SPEC);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let csv = std::fs::read_to_string(t.path("m.curves.csv")).unwrap();
     let mut lines = csv.lines();
@@ -80,13 +85,7 @@ fn curves_over_a_map_lie_on_their_closed_forms() {
 fn entries_that_share_a_label_have_distinct_segments() {
     let t = Tmp::new("map_curves_shared");
     let spec = SPEC.replace("label = \"bouncing ball born\"", "label = \"bouncing ball doubles\"");
-    let out = Command::new(env!("CARGO_BIN_EXE_shallowbox"))
-        .args(["map"])
-        .arg(t.spec(&spec))
-        .arg("--out")
-        .arg(t.path("m"))
-        .output()
-        .unwrap();
+    let out = map(&t, &spec);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let csv = std::fs::read_to_string(t.path("m.curves.csv")).unwrap();
     let mut segments: [std::collections::BTreeSet<&str>; 2] = Default::default();
@@ -106,9 +105,9 @@ fn a_bad_curve_entry_is_one_line() {
     let bad_kind = SPEC.replacen("kind = \"fold\"", "kind = \"cusp\"", 1);
     let (head, tail) = SPEC.rsplit_once("start = [0.7, 0.8]").unwrap();
     let bad_start = format!("{head}start = [0.7, 1.8]{tail}");
-    // filters no orbit can pass, a start on the edge of
-    // the model's domain (A = 0 at a fixed ζ: ω = ζ/A is infinite) and a border where the sine's wall
-    // motion has no joints: each refused before the map runs, not noted after it
+    // filters no orbit can pass, a start on the edge of the model's domain (A = 0 at a fixed ζ:
+    // ω = ζ/A is infinite) and a border where the sine's wall motion has no joints: each refused
+    // before the map runs, not noted after it
     let hits = SPEC.replacen("impacts = 1", "impacts = 1\ntop_hits = 2", 1);
     let edge = SPEC
         .replace("param = \"gamma\"\nmin = 0.2\nmax = 1.6", "param = \"amp\"\nmin = 0.0\nmax = 0.5")
@@ -123,13 +122,7 @@ fn a_bad_curve_entry_is_one_line() {
         (edge, "curves[0].start: (0, 0.8) is outside the model's domain"),
         (border, "curves[1].kind: border"),
     ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_shallowbox"))
-            .args(["map"])
-            .arg(t.spec(&spec))
-            .arg("--out")
-            .arg(t.path("m"))
-            .output()
-            .unwrap();
+        let out = map(&t, &spec);
         let err = String::from_utf8_lossy(&out.stderr).to_string();
         assert_eq!(out.status.code(), Some(2), "{key}: {err}");
         assert_eq!(err.trim_end().lines().count(), 1, "{err}");
