@@ -116,6 +116,9 @@ impl MapSpec {
             }
             None => vec![None],
         };
+        for (i, c) in self.curves.iter().enumerate() {
+            c.check(i, &self.x, &self.y)?;
+        }
         for v in panels {
             let f = match (v, &self.panels) {
                 (Some(v), Some(p)) => {
@@ -128,11 +131,9 @@ impl MapSpec {
             };
             check_corners(&f, &[("x", self.x), ("y", self.y)])?;
             for (i, c) in self.curves.iter().enumerate() {
-                c.check(i, &self.x, &self.y)?;
                 c.check_in(i, &f, &self.x, &self.y)?;
             }
         }
-
         if let Some(o) = &self.out {
             let o = Path::new(o);
             crate::output::check_prefix(
