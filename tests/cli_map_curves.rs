@@ -59,10 +59,15 @@ fn curves_over_a_map_lie_on_their_closed_forms() {
     let csv = std::fs::read_to_string(t.path("m.curves.csv")).unwrap();
     let mut lines = csv.lines();
     assert_eq!(lines.next(), Some("label,kind,segment,gamma,rn"));
-    let (mut pd, mut fold) = (0, 0);
+    let (mut pd, mut fold, mut on_edge) = (0, 0, 0);
     for l in lines {
         let f: Vec<&str> = l.split(',').collect();
         let (g, r): (f64, f64) = (f[3].parse().unwrap(), f[4].parse().unwrap());
+        // inside the map's box, the curves' ends on its edge (located there, not a step beyond)
+        let near = |x: f64, e: f64| (x - e).abs() <= 1e-12;
+        assert!((0.2..=1.6).contains(&g) || near(g, 0.2) || near(g, 1.6), "{l}: outside the map");
+        assert!((0.5..=0.9).contains(&r) || near(r, 0.5) || near(r, 0.9), "{l}: outside the map");
+        on_edge += usize::from(near(g, 0.2) || near(g, 1.6) || near(r, 0.5) || near(r, 0.9));
         let born = PI * (1.0 - r) / (1.0 + r);
         let want = if f[1] == "fold" {
             fold += 1;
@@ -74,6 +79,7 @@ fn curves_over_a_map_lie_on_their_closed_forms() {
         assert!((g - want).abs() < 1e-9, "{l}: closed form {want}");
     }
     assert!(pd > 20 && fold > 20, "{pd} and {fold} points");
+    assert_eq!(on_edge, 4, "each curve's two ends on the box's edge");
     let png = std::fs::read(t.path("m.png")).unwrap();
     assert!(png.starts_with(b"\x89PNG"));
 }

@@ -182,14 +182,45 @@ impl Curve {
                 _ => break,
             };
             let inside = (0..2).all(|i| b.lam[i] >= o.range[i][0] && b.lam[i] <= o.range[i][1]);
-            out.push(b.clone());
             if !inside {
+                // the curve ends where it leaves the range: its point on the range's edge
+                // (the step's point is kept where that cannot be found)
+                out.push(self.edge_point(&a, &b, o).unwrap_or(b));
                 break;
             }
+            out.push(b.clone());
             h = adapt_step(cos4(&a.tangent, &b.tangent), h, o.min_step, o.max_step);
             a = b;
         }
         out
+    }
+
+    /// Where the curve from `a` (inside the range) to `b` (outside) crosses the range's edge: the
+    /// step's point interpolated to the first edge crossed, corrected on the curve with that
+    /// parameter held at the edge; None if the corrector fails or lands outside the other range.
+    fn edge_point(&self, a: &CurvePoint, b: &CurvePoint, o: &CurveOptions) -> Option<CurvePoint> {
+        // (fraction of the step, parameter, edge) of the first edge crossed
+        let mut first: Option<(f64, usize, f64)> = None;
+        for i in 0..2 {
+            for edge in o.range[i] {
+                let (da, db) = (a.lam[i] - edge, b.lam[i] - edge);
+                if da * db < 0.0 || (db == 0.0 && da != 0.0) {
+                    let f = da / (da - db);
+                    if first.is_none_or(|(g, ..)| f < g) {
+                        first = Some((f, i, edge));
+                    }
+                }
+            }
+        }
+        let (f, i, edge) = first?;
+        let mut zp: [f64; 4] = std::array::from_fn(|k| a.z[k] + f * (b.z[k] - a.z[k]));
+        zp[2 + i] = edge / self.ls[i];
+        let mut held = [0.0; 4];
+        held[2 + i] = 1.0;
+        let z = self.correct(&zp, &held).ok()?;
+        let p = self.point(z, &a.tangent).ok()?;
+        let j = 1 - i;
+        (p.lam[j] >= o.range[j][0] && p.lam[j] <= o.range[j][1]).then_some(p)
     }
 
     /// The whole curve through the converged z0, both directions, in arclength order.
