@@ -54,6 +54,8 @@ pub struct Bouncer<S: Solver> {
     idle_limit: u64,
     /// Time without an impact after which a grain moving without gravity is idle.
     free_span: f64,
+    /// No gravity under a periodic drive: flights go on from their lab-frame line (`step`).
+    free_line: bool,
 }
 
 impl<S: Solver> Bouncer<S> {
@@ -65,6 +67,7 @@ impl<S: Solver> Bouncer<S> {
         let window = if p.is_finite() { p.max(fall_time(&solver)) } else { 1.0 };
         let idle_limit = idle_limit(&solver, window);
         let free_span = free_span(&solver, window);
+        let free_line = solver.column().g == 0.0 && p.is_finite();
         Bouncer {
             solver,
             rn,
@@ -77,6 +80,7 @@ impl<S: Solver> Bouncer<S> {
             free_span,
             cache: PhaseCache::default(),
             unconverged: 0,
+            free_line,
         }
     }
 
@@ -111,20 +115,12 @@ impl<S: Solver> Bouncer<S> {
         // on from the lab-frame line of its start, z₀ + v₀t, at every window's end: the arcs'
         // rounded increments of the wall-frame velocity would otherwise add up over the windows
         // (the solver holds the lab parabola within one search only)
-        let line = (s.column().g == 0.0 && s.period().is_finite()).then(|| (since, s.lab(&self.state)));
+        let start = if self.free_line { Some(self.state) } else { None };
         // the search span, and the time passed without an impact
         let (mut span, mut waited) = (self.window, 0.0);
         loop {
             let horizon = s.horizon_from(&self.state, span);
             let flight = s.flight_cached(&mut self.state, horizon, &mut self.cache);
-            if let (Flight::Horizon, Some((t0, (z0, v0)))) = (&flight, line) {
-                // (as the EDMD places a free grain at a re-check: `System::wall_frame`)
-                let dt = self.state.t.since(&t0, s.period());
-                let d = s.column().d;
-                let mut st = s.state_at(self.state.t, z0 + dt * v0, v0);
-                st.y = st.y.clamp(-d, d);
-                self.state = st;
-            }
             if let Flight::Unconverged { .. } = flight {
                 self.unconverged += 1;
             }
@@ -146,6 +142,9 @@ impl<S: Solver> Bouncer<S> {
                     return ev;
                 }
                 Flight::Horizon => {
+                    if let Some(st0) = start {
+                        onto_line(s, &mut self.state, &st0);
+                    }
                     idle += 1;
                     waited += horizon;
                     if idle >= self.idle_limit {
@@ -179,6 +178,20 @@ impl<S: Solver> Bouncer<S> {
             self.state = plan.state;
         }
     }
+}
+
+/// `state` at a search window's end put back on the lab-frame line z₀ + v₀t of the flight's
+/// start `st0` (no gravity), as the EDMD places a free grain at a re-check
+/// (`System::wall_frame`).
+#[cold]
+#[inline(never)]
+fn onto_line<S: Solver>(s: &S, state: &mut VState, st0: &VState) {
+    let (z0, v0) = s.lab(st0);
+    let dt = state.t.since(&st0.t, s.period());
+    let d = s.column().d;
+    let mut st = s.state_at(state.t, z0 + dt * v0, v0);
+    st.y = st.y.clamp(-d, d);
+    *state = st;
 }
 
 /// Windows without an impact after which a grain is idle: MAX_IDLE_PERIODS periods, and under
