@@ -36,7 +36,7 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
     let text = shallowbox::output::read_spec_text(&a.scene)?;
     shallowbox::edmd::Scene::from_toml(&text, &a.scene.display().to_string())?;
     // the run's files (--fresh removes them) are never the scene itself
-    let files: Vec<PathBuf> = shallowbox::edmd::run::RUN_FILES.iter().map(|f| out.join(f)).collect();
+    let files: Vec<PathBuf> = RUN_FILES.iter().map(|f| out.join(f)).collect();
     shallowbox::output::check_apart("--out", &files, &[("the scene file", &a.scene)])?;
     // one run per output directory (DIR.lock next to it, removed at the end)
     let _lock = shallowbox::output::lock(&out)?;

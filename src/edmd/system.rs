@@ -594,9 +594,7 @@ impl<S: Solver> System<S> {
     /// land a rounding error outside, and its flight would then end at once with a spurious
     /// impact of a receding grain.
     pub(super) fn wall_frame(&self, t: PhaseTime, z: f64, v: f64) -> VState {
-        let mut vs = self.solver.state_at(t, z, v);
-        vs.y = vs.y.clamp(-self.d(), self.d());
-        vs
+        self.solver.state_in_gap(t, z, v)
     }
 
     /// Move grain `i`'s own time to `t`.
@@ -624,17 +622,14 @@ impl<S: Solver> System<S> {
                 WallKind::Impact(side) => self.wall_impact(i, side),
                 WallKind::Horizon => {
                     self.counts.horizon += 1;
-                    // without gravity, under a periodic drive, the search goes on from the
-                    // grain's lab-frame line, not from the searched state, whose wall-frame
-                    // velocity carries the arcs' rounded increments of every window before
-                    // (as `map::Bouncer` does)
-                    self.preds[i].vs =
-                        if self.g() == 0.0 && self.period().is_finite() && self.grains[i].mode == Mode::Free {
-                            let (r, v) = self.pos_at(i, t);
-                            self.wall_frame(t, r[2], v[2])
-                        } else {
-                            self.preds[i].wall_state
-                        };
+                    // the search goes on from the grain's own line where the searched state
+                    // would drift (`Solver::windows_on_lab_line`, as `map::Bouncer` does)
+                    self.preds[i].vs = if self.solver.windows_on_lab_line() && self.grains[i].mode == Mode::Free {
+                        let (r, v) = self.pos_at(i, t);
+                        self.wall_frame(t, r[2], v[2])
+                    } else {
+                        self.preds[i].wall_state
+                    };
                     self.defer_wall(i);
                     self.predict(i, t, Scan::All, NONE);
                 }

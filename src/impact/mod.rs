@@ -138,6 +138,21 @@ pub trait Solver: Send + Sync + Clone {
     fn state_at(&self, t: PhaseTime, z: f64, v: f64) -> VState {
         VState { t, piece: self.piece_of(t.tau), y: z - self.wall_offset(t.tau), u: v - self.wall_velocity(t.tau) }
     }
+    /// [`Self::state_at`] with y kept in the gap [−d, d] (a lab height from a parabola may round
+    /// a hair beyond a wall).
+    fn state_in_gap(&self, t: PhaseTime, z: f64, v: f64) -> VState {
+        let mut vs = self.state_at(t, z, v);
+        let d = self.column().d;
+        vs.y = vs.y.clamp(-d, d);
+        vs
+    }
+    /// Whether a flight searched window after window must go on from its lab-frame line at every
+    /// window's end (no gravity under a periodic drive: the flight is a line z₀ + v₀t, while the
+    /// searched state's wall-frame velocity carries the rounded increments of the arcs of every
+    /// window before). The single-grain map and the EDMD both do, alike.
+    fn windows_on_lab_line(&self) -> bool {
+        self.column().g == 0.0 && self.period().is_finite()
+    }
     /// Lab-frame height and velocity of a state.
     fn lab(&self, st: &VState) -> (f64, f64) {
         (st.y + self.wall_offset(st.t.tau), st.u + self.wall_velocity(st.t.tau))

@@ -54,7 +54,7 @@ pub struct Bouncer<S: Solver> {
     idle_limit: u64,
     /// Time without an impact after which a grain moving without gravity is idle.
     free_span: f64,
-    /// No gravity under a periodic drive: flights go on from their lab-frame line (`step`).
+    /// `Solver::windows_on_lab_line`: flights go on from their lab-frame line (`step`).
     free_line: bool,
 }
 
@@ -67,7 +67,7 @@ impl<S: Solver> Bouncer<S> {
         let window = if p.is_finite() { p.max(fall_time(&solver)) } else { 1.0 };
         let idle_limit = idle_limit(&solver, window);
         let free_span = free_span(&solver, window);
-        let free_line = solver.column().g == 0.0 && p.is_finite();
+        let free_line = solver.windows_on_lab_line();
         Bouncer {
             solver,
             rn,
@@ -111,10 +111,9 @@ impl<S: Solver> Bouncer<S> {
         let s = &self.solver;
         let mut idle = 0u64;
         let since = self.state.t;
-        // without gravity, under a periodic drive, a flight searched window after window goes
-        // on from the lab-frame line of its start, z₀ + v₀t, at every window's end: the arcs'
-        // rounded increments of the wall-frame velocity would otherwise add up over the windows
-        // (the solver holds the lab parabola within one search only)
+        // where the searched state would drift, a flight searched window after window goes on
+        // from the lab-frame line of its start at every window's end
+        // (`Solver::windows_on_lab_line`; the solver holds the lab parabola within one search only)
         let start = if self.free_line { Some(self.state) } else { None };
         // the search span, and the time passed without an impact
         let (mut span, mut waited) = (self.window, 0.0);
@@ -188,10 +187,7 @@ impl<S: Solver> Bouncer<S> {
 fn onto_line<S: Solver>(s: &S, state: &mut VState, st0: &VState) {
     let (z0, v0) = s.lab(st0);
     let dt = state.t.since(&st0.t, s.period());
-    let d = s.column().d;
-    let mut st = s.state_at(state.t, z0 + dt * v0, v0);
-    st.y = st.y.clamp(-d, d);
-    *state = st;
+    *state = s.state_in_gap(state.t, z0 + dt * v0, v0);
 }
 
 /// Windows without an impact after which a grain is idle: MAX_IDLE_PERIODS periods, and under
