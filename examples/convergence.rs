@@ -1,5 +1,5 @@
 //! Map convergence: share of pixels whose dominant regime is unchanged when the warm-up, probes,
-//! cap and chaotic confirmation all double, and the CPU time of each map.
+//! cap and chaotic confirmation all double, the changes by kind, and the CPU time of each map.
 //! `cargo run --release --example convergence -- [PROFILE…] [--confirm N]`, PROFILE one of sine,
 //! 0.5, 0.9, 0.1 (default: all four), N the chaotic confirmation in impacts (default 0).
 use rayon::prelude::*;
@@ -42,6 +42,15 @@ fn report<S: Solver, F: Fn(f64, f64) -> S + Sync>(name: &str, make: F, p: &Class
         n * n,
         100.0 * same as f64 / (n * n) as f64
     );
+    // the changes by kind: a transient that ends within the longer budget shows as chaotic → a cycle
+    let mut flips = std::collections::BTreeMap::new();
+    for (x, y) in a.iter().zip(&b).filter(|(x, y)| x != y) {
+        *flips.entry((x.name(), y.name())).or_insert(0) += 1;
+    }
+    let list: Vec<String> = flips.iter().map(|((x, y), k)| format!("{x} → {y}: {k}")).collect();
+    if !list.is_empty() {
+        println!("  changed: {}", list.join(", "));
+    }
 }
 
 fn main() {

@@ -570,9 +570,13 @@ fn sawtooth_fixed_walls_give_a_neutral_time_direction() {
 /// λ₁ per box period by twin trajectories, without the Jacobian: from each impact of a long
 /// orbit a twin displaced by ε·e in (t, v) flies to its next impact; the separation there is
 /// renormalised to ε (e its new direction) at every impact. Pairs across a stick, or where the
-/// twin hits the other wall, restart e. Returns (λ₁, its standard error from 100 equal blocks,
-/// the steps used).
+/// twin hits the other wall, restart e. Every release gives the grain a random separating speed
+/// of at most 10⁻¹² (noise in the limit of none): the state after a release is the release
+/// phase alone, so without it the orbit would repeat one chaotic stretch, a path round-off chose,
+/// for good. Returns (λ₁, its standard error from 100 equal blocks, the steps used).
 fn twin_lyapunov<S: Solver>(s: &S, rn: f64, n: usize) -> (f64, f64, usize) {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
     let period = s.period();
     let mut b = bouncer(s.clone(), rn, 0.1, 0.0);
     skip(&mut b, 2000);
@@ -587,6 +591,10 @@ fn twin_lyapunov<S: Solver>(s: &S, rn: f64, n: usize) -> (f64, f64, usize) {
             Event::Impact { side, t, u_in, u_out, .. } => Hit { side, t, u_in, u_out },
             Event::Stick { .. } => {
                 prev = None;
+                continue;
+            }
+            Event::Release { side, .. } => {
+                b.state.u = side.normal() * 1e-12 * rng.random::<f64>();
                 continue;
             }
             _ => continue,
@@ -686,4 +694,36 @@ fn impact_points_from_events_match_fresh_evaluations() {
     let (pv, pa) = (4.0 * 0.29 * 10.0 / (2.0 * std::f64::consts::PI * 0.2), 1e3);
     check(p, "parabolic", pv, pa, 10.0);
     check(SawtoothSolver::new(Sawtooth { v0: 1.0 }, Column::new(1.9, 0.0)), "sawtooth", 0.0, 0.0, 0.0);
+}
+
+/// Where the chaotic motion sticks and is released again, λ₁ is a property of the motion, not
+/// of round-off: at the sine point A = 0.04σ, ζ = 2 (r_n = 0.8, h = 1.8σ) a change of A by one
+/// ulp either way gives, without the release jitter, floating-point orbits that repeat one
+/// stretch between two releases for good (1043 T, 1124 T, and 3440 T through two release states),
+/// and λ₁ = 0.7036 ± 0.0062, 0.7631 ± 0.0050 and 0.7349 ± 0.0035 per period: ten standard errors
+/// apart. With the jitter the three agree within three combined standard errors.
+#[test]
+fn chaotic_exponent_with_sticking_does_not_depend_on_the_last_bit_of_the_amplitude() {
+    use shallowbox::map::classify::{classify_point, ClassifyParams, Regime};
+    let p = ClassifyParams { lyap_rel_se: 0.01, ..Default::default() };
+    let amp: f64 = 0.04;
+    let at: Vec<(f64, f64)> = [amp, f64::from_bits(amp.to_bits() + 1), f64::from_bits(amp.to_bits() - 1)]
+        .iter()
+        .map(|&a| {
+            let s = sine(a, 2.0 / a, 1.8);
+            let at = classify_point(&s, 0.8, 8, 1, &p).remove(0);
+            assert_eq!(at.regime, Regime::Chaotic);
+            let (l1, se) = (at.lyap.lyapunov.unwrap(), at.lyap.lyapunov_se.unwrap());
+            println!("A = {a:e}: λ₁ = {l1:.5} ± {se:.5}");
+            assert!(se <= 0.01 * l1);
+            (l1, se)
+        })
+        .collect();
+    for i in 0..3 {
+        for j in 0..i {
+            let (a, b) = (at[i], at[j]);
+            let z = (a.0 - b.0).abs() / a.1.hypot(b.1);
+            assert!(z < 3.0, "{a:?} and {b:?}: {z:.1} combined standard errors apart");
+        }
+    }
 }

@@ -3,7 +3,8 @@
 //! A run iterates the map from one initial condition. Every `CHECK_EVERY` impacts it looks for
 //! the shortest cycle of m ≤ `max_cycle` impacts whose post-impact states (wall, phase, velocity)
 //! repeat to `tol`; a release from a wall at the phase of an earlier release is an exact cycle
-//! too (the state after a release is fixed). With no cycle by `probe` impacts, the largest
+//! too (the state after a release is fixed), and where that cycle is too long to report the
+//! grain leaves with a tiny seeded speed instead (`jitter_release`). With no cycle by `probe` impacts, the largest
 //! Lyapunov exponent of the impact map over the impacts since `warmup` decides: above
 //! `lyap_threshold` per impact the orbit is chaotic; otherwise the run goes on to `cap`. A
 //! chaotic run then goes on for `confirm` impacts looking for cycles (long transients), and, if
@@ -529,6 +530,8 @@ struct Run<S: Solver> {
     next_newton: u64,
     /// The cycle of a periodic verdict without riding (empty otherwise).
     cycle: Vec<Rec>,
+    /// Seed of the run's release delays, from its initial state.
+    key: u64,
 }
 
 /// A stable cycle without riding found from one initial condition of a point (index `from`),
@@ -616,6 +619,7 @@ impl<S: Solver> Run<S> {
             releases: Vec::new(),
             next_newton: 0,
             cycle: Vec::new(),
+            key: mix(mix(state.y.to_bits(), state.u.to_bits()), mix(state.t.tau.to_bits(), state.t.n as u64)),
         }
     }
 
@@ -663,6 +667,7 @@ impl<S: Solver> Run<S> {
             mut releases,
             mut next_newton,
             mut cycle,
+            key,
         } = self;
         let mut joiner = Joiner::new(known, period, vscale);
         // a cycle of `recs` over n periods, lasting `span` (n periods; measured without a period)
@@ -677,7 +682,7 @@ impl<S: Solver> Run<S> {
             Orbit::bare(Regime::Chaotic, run_exponents(l, rule, Some(status)), false, count)
         };
         let orbit = 'run: {
-            for ev in b.by_ref() {
+            while let Some(ev) = b.next() {
                 match ev {
                     Event::Impact { side, t, u_in, u_out, wall_v, wall_a } => {
                         count += 1;
@@ -806,6 +811,19 @@ impl<S: Solver> Run<S> {
                                     break 'run Orbit { impacts: count, ..o };
                                 }
                             }
+                            // too long a cycle to report: from here the floating-point orbit
+                            // would repeat its last stretch bit for bit, a path that round-off
+                            // chose where the stretch is chaotic; the release is jittered instead
+                            jitter_release(&mut b, side, key, count, vscale);
+                            // refining λ: the releases are regeneration points, and the
+                            // stretches between them the blocks of its standard error
+                            if p.lyap_rel_se > 0.0 && count >= p.warmup {
+                                if lyap.is_regenerative() {
+                                    lyap.cut();
+                                } else {
+                                    lyap = LyapunovBlocks::regenerative();
+                                }
+                            }
                         }
                         releases.push((side, t, count));
                         if releases.len() > 32 {
@@ -820,8 +838,28 @@ impl<S: Solver> Run<S> {
             }
             Orbit::bare(Regime::Idle, Exponents::UNDEFINED, false, count)
         };
-        (orbit, Run { b, ring, count, lyap, chaotic_at, prev_pt, releases, next_newton, cycle })
+        (orbit, Run { b, ring, count, lyap, chaotic_at, prev_pt, releases, next_newton, cycle, key })
     }
+}
+
+/// Largest relative speed of a repeated release, in units of the run's velocity scale
+/// ([`Speeds::both_quarters`]; see [`jitter_release`]).
+pub const RELEASE_JITTER: f64 = 1e-12;
+
+/// A release at the phase of an earlier one on the same wall closes a cycle: the state after a
+/// release is that phase alone. Where the cycle is too long to report (beyond `max_period`), the
+/// stretch between the two releases is chaotic, and its floating-point path is one that
+/// round-off picked (a change of A by one ulp gives another period and other impacts); iterated
+/// on, the run would repeat that one stretch bit for bit, so that its exponents would sample a
+/// single chaotic stretch and their block errors would shrink as 1/N. The grain leaves with a
+/// relative speed `RELEASE_JITTER`·u·`vscale` away from the wall instead (u in (0, 1], seeded by
+/// the run's initial state and the impact count, so that runs stay reproducible): the limit of
+/// infinitesimal noise, in which the stretches are independent samples of the chaotic motion
+/// between stickings. (A delay of the release would not do: the grain leaves the wall tangentially,
+/// with zero relative velocity and acceleration, so a delay δ moves it by O(δ²) only.)
+fn jitter_release<S: Solver>(b: &mut Bouncer<S>, side: Side, key: u64, count: u64, vscale: f64) {
+    let u = ((mix(key, count) >> 11) + 1) as f64 * (1.0 / (1u64 << 53) as f64);
+    b.state.u = side.normal() * RELEASE_JITTER * u * vscale;
 }
 
 /// Whether a chaotic run may stop at `count` (its confirmation done): with no target, at once;

@@ -250,6 +250,8 @@ pub struct Estimate {
 
 /// Complete blocks needed before a standard error is given.
 pub const MIN_BLOCKS: usize = 16;
+/// The same for a regenerative run, whose blocks do not grow until 2·BLOCKS are complete.
+pub const REGENERATIVE_MIN_BLOCKS: usize = 32;
 /// Blocks kept: when 2·BLOCKS are complete, neighbours merge and the block length doubles.
 const BLOCKS: usize = 32;
 /// Steps per block at the start (a short run of 64 steps has a standard error).
@@ -300,20 +302,38 @@ impl LyapunovBlocks {
         self.cur.duration += duration;
         self.cur_steps += 1;
         if self.cur_steps == self.len {
-            if self.blocks.capacity() == 0 {
-                self.blocks.reserve_exact(2 * BLOCKS); // at most 2·BLOCKS are ever held
+            self.close();
+        }
+    }
+    /// The same for a regenerative run: blocks are the stretches between [`Self::cut`]s (points
+    /// where the state is the same every time), not runs of a fixed number of steps, so that
+    /// they are independent however long the correlations within a stretch.
+    pub fn regenerative() -> Self {
+        LyapunovBlocks { len: u64::MAX, ..Self::new() }
+    }
+    pub fn is_regenerative(&self) -> bool {
+        self.len == u64::MAX
+    }
+    /// A regeneration point of a [`Self::regenerative`] run: the stretch under way is a block.
+    pub fn cut(&mut self) {
+        if self.cur_steps > 0 {
+            self.close();
+        }
+    }
+    fn close(&mut self) {
+        if self.blocks.capacity() == 0 {
+            self.blocks.reserve_exact(2 * BLOCKS); // at most 2·BLOCKS are ever held
+        }
+        self.blocks.push(self.cur);
+        self.cur = Block::default();
+        self.cur_steps = 0;
+        if self.blocks.len() == 2 * BLOCKS {
+            for k in 0..BLOCKS {
+                let (x, y) = (self.blocks[2 * k], self.blocks[2 * k + 1]);
+                self.blocks[k] = Block { l1: x.l1 + y.l1, l2: x.l2 + y.l2, duration: x.duration + y.duration };
             }
-            self.blocks.push(self.cur);
-            self.cur = Block::default();
-            self.cur_steps = 0;
-            if self.blocks.len() == 2 * BLOCKS {
-                for k in 0..BLOCKS {
-                    let (x, y) = (self.blocks[2 * k], self.blocks[2 * k + 1]);
-                    self.blocks[k] = Block { l1: x.l1 + y.l1, l2: x.l2 + y.l2, duration: x.duration + y.duration };
-                }
-                self.blocks.truncate(BLOCKS);
-                self.len *= 2;
-            }
+            self.blocks.truncate(BLOCKS);
+            self.len = self.len.saturating_mul(2);
         }
     }
     /// The running sums (all steps, including the incomplete block).
@@ -347,7 +367,7 @@ impl LyapunovBlocks {
     /// SE² = Σ(aᵢ − λτᵢ)² / (K(K − 1) τ̄²).
     fn se(&self, f: impl Fn(&Block) -> f64) -> Option<f64> {
         let k = self.blocks.len();
-        if k < MIN_BLOCKS {
+        if k < if self.is_regenerative() { REGENERATIVE_MIN_BLOCKS } else { MIN_BLOCKS } {
             return None;
         }
         let a: f64 = self.blocks.iter().map(&f).sum();
@@ -550,6 +570,42 @@ mod tests {
             assert_relative_eq!(lam, 1.0, max_relative = 1e-14);
             assert_relative_eq!(se.unwrap(), delta / 15f64.sqrt(), max_relative = 1e-12);
         }
+    }
+
+    /// A regenerative run's blocks are the stretches between cuts, whatever their lengths: 32
+    /// stretches alternating between 3 steps of growth e^(1+δ) and 7 of e^(1−δ) (a unit duration
+    /// each) give λ = (3(1+δ) + 7(1−δ))/10 over all steps, and the ratio estimator's error over
+    /// the 32 stretches, SE² = Σ(aᵢ − λτᵢ)²/(K(K−1)τ̄²) with τ̄ = 5; fixed blocks of 4 steps would
+    /// cut across them. Below 32 stretches there is no standard error.
+    #[test]
+    fn regenerative_blocks_are_the_stretches_between_cuts() {
+        let delta = 0.3;
+        let mut l = LyapunovBlocks::regenerative();
+        let (mut a, mut t) = (vec![], vec![]);
+        for b in 0..REGENERATIVE_MIN_BLOCKS {
+            let (n, g): (u32, f64) = if b % 2 == 0 { (3, 1.0 + delta) } else { (7, 1.0 - delta) };
+            for _ in 0..n {
+                // a rotation scaled by e^g: both growth rates are g whatever the frame
+                l.push_timed([[g.exp() * 0.6, -g.exp() * 0.8], [g.exp() * 0.8, g.exp() * 0.6]], 1.0);
+            }
+            a.push(n as f64 * g);
+            t.push(n as f64);
+            assert_eq!(l.estimate().unwrap().l1_se, None, "an error from {} stretches", b);
+            l.cut();
+        }
+        assert_eq!(l.blocks(), REGENERATIVE_MIN_BLOCKS);
+        let e = l.estimate().unwrap();
+        let lam = a.iter().sum::<f64>() / t.iter().sum::<f64>();
+        assert_relative_eq!(lam, (3.0 * (1.0 + delta) + 7.0 * (1.0 - delta)) / 10.0, max_relative = 1e-15);
+        assert_relative_eq!(e.l1, lam, max_relative = 1e-13);
+        assert_relative_eq!(e.l2, lam, max_relative = 1e-13);
+        let k = a.len() as f64;
+        let ss: f64 = a.iter().zip(&t).map(|(ai, ti)| (ai - lam * ti).powi(2)).sum();
+        let want = (ss / (k * (k - 1.0))).sqrt() / 5.0;
+        assert_relative_eq!(e.l1_se.unwrap(), want, max_relative = 1e-12);
+        // an empty stretch is no block
+        l.cut();
+        assert_eq!(l.blocks(), REGENERATIVE_MIN_BLOCKS);
     }
 
     #[test]
