@@ -643,6 +643,8 @@ fn classify_largest_exponent_matches_twin_trajectories() {
         );
         assert_eq!(at.regime, Regime::Chaotic);
         assert_eq!(e.lyapunov_status, LyapunovStatus::Converged);
+        // the parabolic point never sticks; the sine point's motion is reset by sticking
+        assert_eq!(e.lyapunov_stretches.is_some(), name.starts_with("sine"), "{name}: {e:?}");
         assert!(se <= 0.002 * l1 && twin_se <= 0.002 * twin, "{se} {twin_se}");
         assert_relative_eq!(l1, twin, max_relative = 0.01);
     };
@@ -716,6 +718,8 @@ fn chaotic_exponent_with_sticking_does_not_depend_on_the_last_bit_of_the_amplitu
             let (l1, se) = (at.lyap.lyapunov.unwrap(), at.lyap.lyapunov_se.unwrap());
             println!("A = {a:e}: λ₁ = {l1:.5} ± {se:.5}");
             assert!(se <= 0.01 * l1);
+            // the errors' blocks are the stretches between releases, at least 32 of them
+            assert!(at.lyap.lyapunov_stretches.is_some_and(|k| k >= 32), "{:?}", at.lyap);
             (l1, se)
         })
         .collect();

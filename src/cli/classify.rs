@@ -190,9 +190,10 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
         };
         let _ = writeln!(
             out,
-            "{}: exponents from {} impacts ({how}); λ₁ + λ₂ − 2 ln r_n × impacts per period = {}",
+            "{}: exponents from {} impacts{} ({how}); λ₁ + λ₂ − 2 ln r_n × impacts per period = {}",
             at.regime.name(),
             l.lyapunov_impacts.unwrap_or(0),
+            l.lyapunov_stretches.map_or(String::new(), |k| format!(" in {k} stretches between stickings")),
             l.sum_rule_residual.map_or("-".into(), |x| format!("{x:.2e}"))
         );
     }

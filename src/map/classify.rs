@@ -190,6 +190,9 @@ pub struct Exponents {
     pub sum_rule_residual: Option<f64>,
     /// Map steps behind a run's estimate (None from a cycle).
     pub lyapunov_impacts: Option<u64>,
+    /// Where the motion is reset by sticking: the stretches between releases behind the
+    /// estimate, the blocks of its standard error (None elsewhere).
+    pub lyapunov_stretches: Option<u64>,
     pub lyapunov_status: LyapunovStatus,
 }
 
@@ -201,6 +204,7 @@ impl Exponents {
         lyapunov2_se: None,
         sum_rule_residual: None,
         lyapunov_impacts: None,
+        lyapunov_stretches: None,
         lyapunov_status: LyapunovStatus::Undefined,
     };
 
@@ -220,6 +224,7 @@ impl Exponents {
             lyapunov2_se: e.l2_se.filter(|_| l2.is_some()),
             sum_rule_residual: sum,
             lyapunov_impacts: Some(e.steps),
+            lyapunov_stretches: e.stretches,
             lyapunov_status: status,
         }
     }
@@ -241,6 +246,7 @@ impl Exponents {
             lyapunov2_se: l2.map(|_| 0.0),
             sum_rule_residual: sum,
             lyapunov_impacts: None,
+            lyapunov_stretches: None,
             lyapunov_status: if l1.is_some() { LyapunovStatus::Cycle } else { LyapunovStatus::Undefined },
         }
     }
@@ -263,6 +269,7 @@ impl Exponents {
             lyapunov2_se: se(|e| e.lyapunov2_se),
             sum_rule_residual: mean(|e| e.sum_rule_residual),
             lyapunov_impacts: list.iter().map(|e| e.lyapunov_impacts).sum(),
+            lyapunov_stretches: list.iter().map(|e| e.lyapunov_stretches).sum(),
             lyapunov_status: if lyapunov.is_some() && list.iter().all(|e| e.lyapunov_status == LyapunovStatus::ShortRun)
             {
                 LyapunovStatus::ShortRun

@@ -246,6 +246,8 @@ pub struct Estimate {
     /// Map steps and total duration behind the estimate.
     pub steps: u64,
     pub duration: f64,
+    /// Stretches between regeneration points behind a regenerative run's blocks (None otherwise).
+    pub stretches: Option<u64>,
 }
 
 /// Complete blocks needed before a standard error is given.
@@ -274,6 +276,8 @@ pub struct LyapunovBlocks {
     cur: Block,
     cur_steps: u64,
     blocks: Vec<Block>,
+    /// Stretches closed by [`Self::cut`].
+    cuts: u64,
 }
 
 impl Default for LyapunovBlocks {
@@ -290,6 +294,7 @@ impl LyapunovBlocks {
             cur: Block::default(),
             cur_steps: 0,
             blocks: Vec::with_capacity(2 * BLOCKS),
+            cuts: 0,
         }
     }
     /// One impact's Jacobian and the flight's duration (box periods, or 1 for per-impact rates).
@@ -318,6 +323,7 @@ impl LyapunovBlocks {
     pub fn cut(&mut self) {
         if self.cur_steps > 0 {
             self.close();
+            self.cuts += 1;
         }
     }
     fn close(&mut self) {
@@ -361,6 +367,7 @@ impl LyapunovBlocks {
             l2_se: self.se(|b| b.l2),
             steps: self.acc.steps,
             duration: dur,
+            stretches: self.is_regenerative().then_some(self.cuts),
         })
     }
     /// Standard error of the ratio estimator λ = Σaᵢ/Στᵢ over K blocks (delta method):
@@ -595,6 +602,7 @@ mod tests {
         }
         assert_eq!(l.blocks(), REGENERATIVE_MIN_BLOCKS);
         let e = l.estimate().unwrap();
+        assert_eq!(e.stretches, Some(REGENERATIVE_MIN_BLOCKS as u64));
         let lam = a.iter().sum::<f64>() / t.iter().sum::<f64>();
         assert_relative_eq!(lam, (3.0 * (1.0 + delta) + 7.0 * (1.0 - delta)) / 10.0, max_relative = 1e-15);
         assert_relative_eq!(e.l1, lam, max_relative = 1e-13);
