@@ -497,6 +497,25 @@ fn classify_json_reports_exponents_with_errors() {
     assert!(!out.contains("NaN") && !out.contains("inf"));
     let out = run(&["--lyapunov-impacts", "1500"]);
     assert!(out.contains("\"budget_reached\""), "{out}");
+    // this point never sticks; at sine A = 0.04σ, ζ = 2 the motion is reset by sticking, and the
+    // stretches between releases are counted, with a word where too few give no error
+    assert!(out.contains("\"lyapunov_stretches\": null"), "{out}");
+    let sine = |extra: &[&str]| {
+        let o =
+            bin().args(["classify", "--amp", "0.04", "--zeta", "2", "--height", "1.8"]).args(extra).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let out = sine(&["--json"]);
+    let k: u64 = out
+        .split("\"lyapunov_stretches\": ")
+        .nth(1)
+        .and_then(|r| r.split(|c: char| !c.is_ascii_digit()).next())
+        .and_then(|d| d.parse().ok())
+        .unwrap_or(0);
+    assert!(k >= 32 && out.contains("\"converged\""), "{out}");
+    let out = sine(&["--lyapunov-impacts", "20000", "--confirm", "0"]);
+    assert!(out.contains("stretches between stickings, too few for a standard error (from 32)"), "{out}");
     let o = bin().args(["classify", "--amp", "0.3", "--zeta", "3", "--lyapunov-impacts", "10"]).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--lyapunov-impacts"));

@@ -3,6 +3,7 @@ use super::args::DriveArgs;
 use clap::Args;
 use shallowbox::error::{Error, Result};
 use shallowbox::map::classify::{classify_point, Attractor, ClassifyParams, LyapunovStatus};
+use shallowbox::map::jacobian::REGENERATIVE_MIN_BLOCKS;
 use shallowbox::with_solver;
 use std::fmt::Write as _;
 
@@ -193,7 +194,14 @@ pub fn run(a: &ClassifyArgs) -> Result<()> {
             "{}: exponents from {} impacts{} ({how}); λ₁ + λ₂ − 2 ln r_n × impacts per period = {}",
             at.regime.name(),
             l.lyapunov_impacts.unwrap_or(0),
-            l.lyapunov_stretches.map_or(String::new(), |k| format!(" in {k} stretches between stickings")),
+            l.lyapunov_stretches.map_or(String::new(), |k| {
+                let few = if l.lyapunov_se.is_none() {
+                    format!(", too few for a standard error (from {REGENERATIVE_MIN_BLOCKS})")
+                } else {
+                    String::new()
+                };
+                format!(" in {k} stretches between stickings{few}")
+            }),
             l.sum_rule_residual.map_or("-".into(), |x| format!("{x:.2e}"))
         );
     }

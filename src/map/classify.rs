@@ -4,13 +4,13 @@
 //! the shortest cycle of m ≤ `max_cycle` impacts whose post-impact states (wall, phase, velocity)
 //! repeat to `tol`; a release from a wall at the phase of an earlier release is an exact cycle
 //! too (the state after a release is fixed), and where that cycle is too long to report the
-//! grain leaves with a tiny seeded speed instead (`jitter_release`). With no cycle by `probe` impacts, the largest
-//! Lyapunov exponent of the impact map over the impacts since `warmup` decides: above
-//! `lyap_threshold` per impact the orbit is chaotic; otherwise the run goes on to `cap`. A
-//! chaotic run then goes on for `confirm` impacts looking for cycles (long transients), and, if
-//! asked, until the standard error of λ₁ is at most `lyap_rel_se`·|λ₁|. At a point classified
-//! from several initial conditions, a run that follows a stable cycle found from an earlier one,
-//! and converges onto it, joins it (`Joiner`).
+//! grain leaves with a tiny seeded speed instead (`jitter_release`). With no cycle by `probe`
+//! impacts, the largest Lyapunov exponent of the impact map over the impacts since `warmup`
+//! decides: above `lyap_threshold` per impact the orbit is chaotic; otherwise the run goes on to
+//! `cap`. A chaotic run then goes on for `confirm` impacts looking for cycles (long
+//! transients), and, if asked, until the standard error of λ₁ is at most `lyap_rel_se`·|λ₁|. At
+//! a point classified from several initial conditions, a run that follows a stable cycle found
+//! from an earlier one, and converges onto it, joins it (`Joiner`).
 use super::bounce::{Bouncer, Event};
 use super::cycle::run_cycle;
 use super::jacobian::{
@@ -537,7 +537,7 @@ struct Run<S: Solver> {
     next_newton: u64,
     /// The cycle of a periodic verdict without riding (empty otherwise).
     cycle: Vec<Rec>,
-    /// Seed of the run's release delays, from its initial state.
+    /// Seed of the run's release jitter, from its initial state.
     key: u64,
 }
 
@@ -862,8 +862,10 @@ pub const RELEASE_JITTER: f64 = 1e-12;
 /// relative speed `RELEASE_JITTER`·u·`vscale` away from the wall instead (u in (0, 1], seeded by
 /// the run's initial state and the impact count, so that runs stay reproducible): the limit of
 /// infinitesimal noise, in which the stretches are independent samples of the chaotic motion
-/// between stickings. (A delay of the release would not do: the grain leaves the wall tangentially,
-/// with zero relative velocity and acceleration, so a delay δ moves it by O(δ²) only.)
+/// between stickings. The rule adds at most ½(`RELEASE_JITTER`·`vscale`)² of kinetic energy per
+/// unit mass at such a release and changes nothing else. (A delay of the release would not do:
+/// the grain leaves the wall tangentially, with zero relative velocity and acceleration, so a
+/// delay δ moves it by O(δ²) only.)
 fn jitter_release<S: Solver>(b: &mut Bouncer<S>, side: Side, key: u64, count: u64, vscale: f64) {
     let u = ((mix(key, count) >> 11) + 1) as f64 * (1.0 / (1u64 << 53) as f64);
     b.state.u = side.normal() * RELEASE_JITTER * u * vscale;
