@@ -232,6 +232,12 @@ fn map_bytes_do_not_depend_on_threads() {
     assert_eq!(one, two);
     assert_eq!(String::from_utf8_lossy(&one).lines().count(), 1 + 24 * 16);
     assert!(d.join("one.png").exists());
+    // confirmed chaos: the runs that stick at small A go on through jittered releases, whose
+    // speeds are seeded per run, not per thread
+    let s = spec(&d, &format!("{SMALL}\n[classify]\nconfirm = 4000\n"));
+    let one = run_map(&s, &d.join("one_c"), &["--threads", "1"]);
+    let two = run_map(&s, &d.join("two_c"), &["--threads", "2"]);
+    assert_eq!(one, two);
 }
 
 #[test]
