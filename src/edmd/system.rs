@@ -826,8 +826,6 @@ impl<S: Solver> System<S> {
         self.predict(i, t, Scan::Edge(axis, dir), NONE);
     }
 
-    /// Lab centres (x ∈ [0, lx), y ∈ [0, ly), z), velocities and spins at time `t` (≥ every
-    /// grain's own time), without changing the state.
     /// The grains' indices in label order (`ids`): entry k is the grain labelled k.
     pub fn by_label(&self) -> Vec<u32> {
         let mut order = vec![0u32; self.ids.len()];
@@ -837,6 +835,8 @@ impl<S: Solver> System<S> {
         order
     }
 
+    /// Lab centres (x ∈ [0, lx), y ∈ [0, ly), z), velocities and spins at time `t` (≥ every
+    /// grain's own time), without changing the state.
     pub fn snapshot(&self, t: PhaseTime) -> Vec<([f64; 3], [f64; 3], [f64; 3])> {
         (0..self.n())
             .map(|i| {

@@ -851,7 +851,7 @@ impl<S: Solver> Run<S> {
 
 /// Largest relative speed of a repeated release, in units of the run's velocity scale
 /// ([`Speeds::both_quarters`]; see [`jitter_release`]).
-pub const RELEASE_JITTER: f64 = 1e-12;
+const RELEASE_JITTER: f64 = 1e-12;
 
 /// A release at the phase of an earlier one on the same wall closes a cycle: the state after a
 /// release is that phase alone. Where the cycle is too long to report (beyond `max_period`), the

@@ -215,8 +215,9 @@ pub struct MapSummary {
     pub resumed_from: usize,
     /// Pixel count per dominant regime.
     pub counts: Vec<(Regime, usize)>,
-    /// Time of the pixels (the rate's), and of the exact boundaries after them.
+    /// Time of the pixels (the rate's).
     pub seconds: f64,
+    /// Time of the exact boundaries, after the pixels (0 without `[[curves]]`).
     pub curve_seconds: f64,
     /// The exact boundaries' CSV, if the spec has `[[curves]]`, and notes on entries that drew
     /// nothing in some panel.
