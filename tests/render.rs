@@ -556,6 +556,17 @@ fn unwritable_path_is_an_io_error_not_a_panic() {
 
 #[test]
 fn init_fonts_is_idempotent() {
+    // registering the fonts again (every renderer calls it) changes nothing: text still renders,
+    // and a figure drawn after it has the same bytes as one drawn before
+    let dir = TempDir::new("fonts-twice");
+    let (first, second) = (dir.file("first.png"), dir.file("second.png"));
+    init_fonts();
+    top_view(&first, "Title text", 20.0, 20.0, &[(10.0, 10.0, true)]).unwrap();
     init_fonts();
     init_fonts();
+    top_view(&second, "Title text", 20.0, 20.0, &[(10.0, 10.0, true)]).unwrap();
+    let img = decode_png(&second);
+    let title = img.dark_in(0, img.w, 0, 45);
+    assert!(title > 100, "{title} dark pixels in the title band");
+    assert_eq!(std::fs::read(&first).unwrap(), std::fs::read(&second).unwrap());
 }
