@@ -925,7 +925,15 @@ fn undefined_measures_are_empty_not_zero() {
     refused(
         &t.0,
         &["edmd", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"],
-        &["run.strip_width", "(0, 8]", "two strips"],
+        &["run.strip_width", "[0.001, 8]", "two strips"],
+    );
+    // strips far finer than a grain are refused as well
+    let spec = t.spec(&base.replace("n = 410", "n = 30").replace("strip_width = 1.0", "strip_width = 1e-6"));
+    let out = t.path("fine");
+    refused(
+        &t.0,
+        &["edmd", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"],
+        &["run.strip_width = 1e-6", "[0.001, 8]", "a thousandth of a grain"],
     );
 }
 

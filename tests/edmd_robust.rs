@@ -983,3 +983,64 @@ press_speed = 0.0
 fn earlier(a: PhaseTime, b: PhaseTime) -> bool {
     a.n < b.n || (a.n == b.n && a.tau < b.tau)
 }
+
+/// The chattering window: 0 is refused by name (a grain would never ride, and any inelastic
+/// series of rebounds under gravity would stall the run), and a window too small for the
+/// series to end in (1e-300 periods) stalls with a line that names `run.chatter_window`.
+#[test]
+fn a_chattering_window_that_never_ends_a_series_is_named() {
+    // the Fig. 5 materials and drive (β = 0.1) in a small box
+    let with = |w: &str| {
+        format!(
+            r#"
+[box]
+lx = 12.0
+ly = 4.65
+height = 1.8
+[drive]
+profile = "parabolic"
+beta = 0.1
+omega = 10.0
+amp = 0.29
+[grains]
+n = 40
+seed = 1
+[grain_grain]
+rn = 0.91
+rt = 0.91
+mu_s = 0.17
+mu_d = 0.10
+[grain_wall]
+rn = 0.91
+rt = 0.91
+mu_s = 0.17
+mu_d = 0.10
+[run]
+periods = 20.0
+warmup = 0.0
+samples_per_period = 1
+snapshot_every = 0
+xyz_every = 0
+checkpoint_every = 0
+strip_width = 1.0
+tc = 1e-5
+chatter_window = {w}
+"#
+        )
+    };
+    let e = Scene::from_toml(&with("0.0"), "test").unwrap_err().to_string();
+    assert!(e.contains("run.chatter_window = 0 is out of range: allowed (0, 0.01]"), "{e}");
+    let run = |w: &str| {
+        let st = start(&Scene::from_toml(&with(w), "test").unwrap()).unwrap();
+        with_solver!(st.solver, s => {
+            let period = s.period();
+            let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
+            sys.run_checked(PhaseTime { n: 20, tau: 0.0 }, 20_000_000).map_err(|stall| stall.describe(period))
+        })
+    };
+    let msg = run("1e-300").expect_err("the rebounds stall the run");
+    assert!(msg.contains("wall impacts"), "{msg}");
+    assert!(msg.contains("run.chatter_window = 1e-300 periods, so raise it"), "{msg}");
+    // the default window runs the same scene through
+    assert!(run("1e-9").is_ok());
+}

@@ -18,7 +18,8 @@ pub fn place(n: usize, lx: f64, ly: f64, d: f64, offset0: f64, seed: u64) -> Res
             "grains.n",
             n,
             &format!(
-                "[1, {cap}] (the box {lx}σ × {ly}σ × {h}σ cannot hold more hard spheres than close packing allows)"
+                "[1, {cap}] (an upper bound: the box {lx}σ × {ly}σ × {h}σ cannot hold more hard spheres than close \
+                 packing allows; the random placement fits fewer)"
             ),
         ));
     }

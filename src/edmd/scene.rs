@@ -245,7 +245,8 @@ impl Scene {
                 "grains.n",
                 g.n,
                 &format!(
-                    "[1, {cap}] (more hard spheres than close packing fits in {}σ × {}σ × {}σ)",
+                    "[1, {cap}] (an upper bound: more hard spheres than close packing fits in {}σ × {}σ × {}σ; \
+                     the random placement fits fewer, and refuses what it cannot place)",
                     b.lx, b.ly, b.height
                 ),
             ));
@@ -299,20 +300,28 @@ impl Scene {
                 ));
             }
         }
-        // at least two strips (round(lx/w) ≥ 2) for a contrast to compare
+        // at least two strips (round(lx/w) ≥ 2) for a contrast to compare; strips far finer than
+        // a grain resolve nothing of the profile and only multiply its values (one per strip and
+        // sample in profile.csv and the checkpoint)
         let w_max = b.lx / 1.5;
-        if !(r.strip_width > 0.0 && r.strip_width <= w_max) {
+        if !(r.strip_width >= MIN_STRIP && r.strip_width <= w_max) {
             return Err(Error::range(
                 "run.strip_width",
                 short(r.strip_width),
-                &format!("(0, {}], two strips in box.lx = {} at least", short(w_max), short(b.lx)),
+                &format!(
+                    "[{}, {}]: two strips in box.lx = {} at least, none narrower than a thousandth of a grain",
+                    short(MIN_STRIP),
+                    short(w_max),
+                    short(b.lx)
+                ),
             ));
         }
         check_range("run.tc", r.tc, 0.0, false, 1.0, false)?;
         check_range("run.v0", r.v0, 0.0, false, 10.0, false)?;
         check_range("run.press_speed", r.press_speed, 0.0, false, 1.0, false)?;
         check_range("run.settle_speed", r.settle_speed, 0.0, false, 1.0, false)?;
-        check_range("run.chatter_window", r.chatter_window, 0.0, false, 0.01, false)?;
+        // at 0 a grain never rides: any inelastic series of rebounds under gravity stalls
+        check_range("run.chatter_window", r.chatter_window, 0.0, true, 0.01, false)?;
         if let Some(t) = &self.title {
             // it heads every figure, whose width follows it
             let n = t.chars().count();
@@ -326,6 +335,9 @@ impl Scene {
         check_memory(b.lx, b.ly, g.n, r.strip_width)
     }
 }
+
+/// Narrowest density strip (σ).
+pub const MIN_STRIP: f64 = 1e-3;
 
 /// Most frames of an animated top view, and most grains over all its frames (170 MB kept).
 pub const MAX_FRAMES: f64 = 5000.0;

@@ -198,6 +198,9 @@ pub struct Stall {
     /// the TC model is off (`tc = 0`), time stands still and grains touch at normal speeds of
     /// round-off: the inelastic collapse of hard spheres, which the TC model exists for
     pub collapse: bool,
+    /// wall impacts are most of the diagnostic events: rebounds whose series did not end in
+    /// riding within the chattering window, whose value (periods) this is
+    pub chatter: Option<f64>,
 }
 
 /// Two grains in contact where a run stalled.
@@ -281,8 +284,15 @@ impl Stall {
         let remedy = if self.collapse {
             "; at tc = 0 this is the inelastic collapse of hard spheres, ever more collisions at vanishing normal \
              speeds, which the TC model resolves: set run.tc > 0 (default 1e-5)"
+                .to_string()
+        } else if let Some(w) = self.chatter {
+            format!(
+                "; rebounds on a wall that never end: a grain rides the wall once its series of rebounds ends within \
+                 run.chatter_window = {} periods, so raise it (default 1e-9)",
+                crate::error::short(w)
+            )
         } else {
-            ""
+            String::new()
         };
         format!(
             "{what}; the next {} events: {}; grains: {}{touching}{remedy}",
@@ -763,7 +773,11 @@ impl<S: Solver> System<S> {
         let still = 1e-12 * self.field_scale(self.solver.piece_of(self.now.tau), self.now.tau);
         let collapse =
             self.cfg.tc == 0.0 && advanced < STALL_SPAN && contacts.iter().any(|c| c.normal_speed.abs() < still);
-        Stall { t: self.now, advanced, least, grains, counts, contacts, spinning: None, collapse }
+        // (inelastic walls at constant r_n: the series the window ends converges)
+        let chatter =
+            (self.cfg.gw.rn < 1.0 && self.cfg.v0 == 0.0 && 2 * (counts.wall_bottom + counts.wall_top) >= counts.events)
+                .then_some(self.cfg.chatter_window);
+        Stall { t: self.now, advanced, least, grains, counts, contacts, spinning: None, collapse, chatter }
     }
 
     /// Pairs in contact at `t` (centres within 1 + 1e-9 σ) with at least one grain of `of`,
