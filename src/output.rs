@@ -47,14 +47,39 @@ pub fn check_target(field: &str, path: &Path) -> Result<Target> {
     }
 }
 
-/// The bytes of an input file that must be a regular file: a device, FIFO or directory in its
-/// place is refused at once (`/dev/zero` would never end).
-pub fn read_regular_bytes(path: &Path) -> Result<Vec<u8>> {
+/// Refuse an input that must be a regular file where a directory, device or FIFO stands in its
+/// place, before it is opened: `/dev/zero` would never end, and opening a FIFO waits for a
+/// writer.
+pub fn refuse_irregular(path: &Path) -> Result<()> {
     match std::fs::metadata(path) {
         Ok(m) if !m.is_file() => {
             Err(Error::invalid(&path.display().to_string(), "not a regular file (a directory, device or FIFO)"))
         }
-        _ => std::fs::read(path).map_err(|e| Error::io(path.display(), e)),
+        _ => Ok(()),
+    }
+}
+
+/// An input file that must be a regular file, opened for reading ([`refuse_irregular`]).
+pub fn open_regular(path: &Path) -> Result<File> {
+    refuse_irregular(path)?;
+    File::open(path).map_err(|e| Error::io(path.display(), e))
+}
+
+/// The bytes of an input file that must be a regular file ([`refuse_irregular`]).
+pub fn read_regular_bytes(path: &Path) -> Result<Vec<u8>> {
+    refuse_irregular(path)?;
+    std::fs::read(path).map_err(|e| Error::io(path.display(), e))
+}
+
+/// The text of a file that an output keeps beside it (a seal, a spec record or marker, a trace
+/// read back for its figure): `None` where there is none; anything but a regular file of UTF-8
+/// text in its place, or a file that cannot be read, is an error that names it (never taken for
+/// a missing file).
+pub fn read_side(path: &Path) -> Result<Option<String>> {
+    // (a dangling link is no file either)
+    match std::fs::metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        _ => read_regular(path).map(Some),
     }
 }
 
@@ -312,6 +337,43 @@ pub fn make_dir(path: &Path) -> Result<()> {
     std::fs::create_dir_all(path).map_err(|e| Error::io(path.display(), e))
 }
 
+/// Longest file name a directory entry may have (bytes; Linux's NAME_MAX).
+const NAME_MAX: usize = 255;
+
+/// Refuse (naming `field`) outputs whose files cannot be made: one of `files` (every name the
+/// output's run creates, temporaries included) with a longer name than a file may have, or a
+/// directory for them (the
+/// nearest one that exists of `dir`'s ancestors) in which no file can be created, as found by
+/// creating and removing one there. Run before any work, so that a run does not fail at its
+/// first output, or `--check` pass for a job that cannot write.
+pub fn check_writable(field: &str, dir: &Path, files: &[PathBuf]) -> Result<()> {
+    for f in files {
+        let n = f.file_name().map_or(0, |n| n.len());
+        if n > NAME_MAX {
+            return Err(Error::invalid(
+                field,
+                format!(
+                    "the run would write {}, a file name {n} bytes long, over the {NAME_MAX} a file name may have; \
+                     give a shorter name",
+                    f.display()
+                ),
+            ));
+        }
+    }
+    let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+    let there = dir.ancestors().find(|a| !a.as_os_str().is_empty() && a.is_dir()).unwrap_or(Path::new("."));
+    let probe = there.join(format!(".shallowbox-write-check-{}", std::process::id()));
+    match std::fs::OpenOptions::new().write(true).create_new(true).open(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        // one left by a killed process of the same id: the directory is writable
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Ok(()),
+        Err(e) => Err(Error::invalid(field, format!("cannot create files in {}: {e}", there.display()))),
+    }
+}
+
 /// Whether directory `path` is there or can be made, without making it: refused (naming `field`)
 /// where something in the way is not a directory.
 pub fn check_dir(field: &str, path: &Path) -> Result<()> {
@@ -497,6 +559,8 @@ impl SealedRows {
     pub fn create(path: &Path, head: &[u8]) -> Result<SealedRows> {
         let sp = seal_path(path);
         let _ = std::fs::remove_file(&sp);
+        // rows go into a regular file only (a FIFO would wait for a reader)
+        refuse_irregular(path)?;
         let file = File::create(path).map_err(|e| Error::io(path.display(), e))?;
         let seal = File::create(&sp).map_err(|e| Error::io(sp.display(), e))?;
         let mut s = SealedRows { file, seal, path: path.to_path_buf(), len: 0, hash: fnv_start() };
@@ -508,9 +572,9 @@ impl SealedRows {
     /// seal rewritten for its present length.
     pub fn reopen(path: &Path) -> Result<SealedRows> {
         let sp = seal_path(path);
-        let marks = match std::fs::read_to_string(&sp) {
-            Ok(old) => seal_marks(&old, &sp, path)?,
-            Err(_) => Vec::new(),
+        let marks = match read_side(&sp)? {
+            Some(old) => seal_marks(&old, &sp, path)?,
+            None => Vec::new(),
         };
         let size = std::fs::metadata(path).map_err(|e| Error::io(path.display(), e))?.len();
         // `check_seal` has just verified the file up to its last sealed length, where it now
@@ -550,12 +614,18 @@ fn fnv_start() -> u64 {
 /// with --fresh"), and the file is cut back to the last of them. A file without a seal (from
 /// before seals were kept) is left to the rows' own checks.
 pub fn check_seal(path: &Path) -> Result<()> {
+    refuse_irregular(path)?;
     let sp = seal_path(path);
-    let Ok(seal) = std::fs::read_to_string(&sp) else { return Ok(()) };
+    let Some(seal) = read_side(&sp)? else { return Ok(()) };
     let name = path.display().to_string();
     let bad = |what: String| Error::invalid(&name, format!("{what}; rerun with --fresh"));
     let marks = seal_marks(&seal, &sp, path)?;
     let size = std::fs::metadata(path).map_err(|e| Error::io(path.display(), e))?.len();
+    // the first seal line follows the first append (the header): an empty seal leaves that
+    // line unsealed (a kill in between), never a row
+    if marks.is_empty() && size > 0 && holds_a_row(path)? {
+        return Err(bad(format!("its seal {} is empty but the file holds rows", sp.display())));
+    }
     let reached: Vec<u64> = marks.iter().map(|m| m.0).filter(|&n| n <= size).collect();
     let ((_, _), got) = hash_prefix(path, reached.last().copied().unwrap_or(0), &reached)?;
     for (&(n, h), &g) in marks.iter().zip(&got) {
@@ -571,6 +641,19 @@ pub fn check_seal(path: &Path) -> Result<()> {
         f.set_len(keep).map_err(|e| Error::io(path.display(), e))?;
     }
     Ok(())
+}
+
+/// Whether the file at `path` holds more than its first line (a newline before its last byte).
+/// (A first line of 1 MB or more is no header: that counts as rows.)
+fn holds_a_row(path: &Path) -> Result<bool> {
+    use std::io::Read;
+    const HEAD: u64 = 1 << 20;
+    let mut buf = Vec::new();
+    open_regular(path)?.take(HEAD).read_to_end(&mut buf).map_err(|e| Error::io(path.display(), e))?;
+    Ok(match buf.iter().position(|&b| b == b'\n') {
+        Some(i) => i + 1 < buf.len(),
+        None => buf.len() as u64 == HEAD,
+    })
 }
 
 /// The (length, checksum) lines of the seal `sp` of `path`, ascending; a last line cut as it
@@ -601,7 +684,7 @@ fn seal_marks(seal: &str, sp: &Path, path: &Path) -> Result<Vec<(u64, u64)>> {
 /// checksums at each of the ascending lengths `at`).
 fn hash_prefix(path: &Path, limit: u64, at: &[u64]) -> Result<((u64, u64), Vec<u64>)> {
     use std::io::Read;
-    let f = File::open(path).map_err(|e| Error::io(path.display(), e))?;
+    let f = open_regular(path)?;
     let mut r = f.take(limit);
     let mut buf = vec![0u8; 1 << 20];
     let (mut len, mut hash) = (0u64, fnv_start());

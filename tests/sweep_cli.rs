@@ -318,7 +318,7 @@ fn contradictory_flags_are_refused_naming_both() {
 fn a_stalled_point_is_kept_whether_or_not_its_warning_can_be_written() {
     // plastic grains without a TC window: the inelastic collapse of hard spheres, at once
     let text = spec(4.0, "[[axis]]\nkey = \"grains.n\"\nvalues = [30]\n")
-        .replace("tc = 1e-5, chatter_window = 1e-9", "tc = 0.0, chatter_window = 0.0")
+        .replace("tc = 1e-5", "tc = 0.0")
         .replace("grain_grain = { rn = 0.91", "grain_grain = { rn = 0.0");
     for full in [false, true] {
         let d = dir(if full { "stall-full" } else { "stall" });
@@ -385,5 +385,165 @@ fn a_trace_directory_blocked_by_a_file_is_refused_before_any_point() {
         assert_eq!(err.trim_end().lines().count(), 1, "{err}");
         assert!(err.contains("trace.dir") && err.contains("swt/trace exists and is not a directory"), "{err}");
         assert!(!d.join("out").exists(), "a point ran");
+    }
+}
+
+/// Run `args` in `d`, killed after `secs` (a read without end or a FIFO's open would hang):
+/// the exit code and stderr, or None on the timeout.
+fn run_bounded(d: &Path, args: &[&str], secs: u64) -> Option<(Option<i32>, String)> {
+    let mut child = Command::new(BIN)
+        .current_dir(d)
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            let mut err = String::new();
+            std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+            return Some((st.code(), err));
+        }
+        if t0.elapsed() > Duration::from_secs(secs) {
+            let _ = child.kill();
+            let _ = child.wait();
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn mkfifo(p: &Path) {
+    let _ = std::fs::remove_file(p);
+    assert!(Command::new("mkfifo").arg(p).status().unwrap().success(), "mkfifo {}", p.display());
+}
+
+/// A partial run's files that are not regular files (a link to `/dev/zero`, which never ends,
+/// or a FIFO, whose open waits for a writer) are refused at once in one line naming the file,
+/// as is a seal emptied under rows: none is read without end, waited on, or taken for missing.
+#[test]
+fn partial_files_that_are_not_regular_files_are_refused_at_once() {
+    let d = dir("irregular");
+    let text = spec(4.0, "[[axis]]\nkey = \"drive.beta\"\nvalues = [0.3, 0.6]\n");
+    let o = sweep(&d, &text, &["--out", "a.csv"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let a = std::fs::read_to_string(d.join("a.csv")).unwrap();
+    let record = std::fs::read(d.join("a.csv.spec")).unwrap();
+    // a partial run of b.csv: its marker (the finished record's text), header and first row
+    let (part, marker, seal) = (d.join("b.csv.partial"), d.join("b.csv.spec.partial"), d.join("b.csv.partial.seal"));
+    let setup = |partial_text: &str| {
+        for f in [&part, &marker, &seal] {
+            let _ = std::fs::remove_file(f);
+        }
+        std::fs::write(&part, partial_text).unwrap();
+        std::fs::write(&marker, &record).unwrap();
+    };
+    let first_two: String = a.lines().take(2).map(|l| format!("{l}\n")).collect();
+    let args = ["sweep", "spec.toml", "--quiet", "--out", "b.csv"];
+    let expect = |what: &str, needle: &str| {
+        let (code, err) = run_bounded(&d, &args, 30).unwrap_or_else(|| panic!("{what}: no end within 30 s"));
+        assert_eq!(code, Some(2), "{what}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{what}: {err}");
+        assert!(err.contains(needle), "{what}: `{needle}` not in {err}");
+    };
+    setup(&first_two);
+    let _ = std::fs::remove_file(&part);
+    std::os::unix::fs::symlink("/dev/zero", &part).unwrap();
+    expect("partial linked to /dev/zero", "b.csv.partial: not a regular file");
+    setup(&first_two);
+    mkfifo(&part);
+    expect("partial a FIFO", "b.csv.partial: not a regular file");
+    setup(&first_two);
+    mkfifo(&marker);
+    expect("marker a FIFO", "b.csv.spec.partial: not a regular file");
+    setup(&first_two);
+    mkfifo(&seal);
+    expect("seal a FIFO", "b.csv.partial.seal: not a regular file");
+    setup(&first_two);
+    std::fs::write(&seal, "").unwrap();
+    expect("seal emptied", "is empty but the file holds rows");
+    // the same files, regular and whole, resume to the unbroken CSV
+    for f in [&part, &marker, &seal] {
+        let _ = std::fs::remove_file(f);
+    }
+    let o = sweep(&d, &text, &["--out", "b.csv"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(d.join("b.csv")).unwrap(), a);
+}
+
+/// Points that `trace.points` names only after they were run (a rerun of a finished sweep, or
+/// a resume) are traced then, with the bytes a sweep that traced them from the start writes;
+/// `--plot-only` redraws the traces of the spec's points only.
+#[test]
+fn points_named_in_the_trace_after_their_run_are_traced() {
+    let d = dir("retrace");
+    let with = |points: &str, out: &str| {
+        format!(
+            "{}\n[trace]\ndir = \"{out}/trace\"\npoints = [{points}]\nsnapshot_every = 2\n",
+            spec(4.0, "[[axis]]\nkey = \"drive.beta\"\nvalues = [0.3, 0.6, 0.9]\n")
+        )
+    };
+    let o = sweep(&d, &with("1", "late"), &["--out", "late/sw.csv"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!d.join("late/trace/point_0000_timeseries.csv").exists());
+    let o = sweep(&d, &with("0, 1", "late"), &["--out", "late/sw.csv"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let said = String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
+    assert!(said.contains("traced 1 points run earlier"), "{said}");
+    let o = sweep(&d, &with("0, 1", "early"), &["--out", "early/sw.csv"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let names = |p: &str| {
+        let mut v: Vec<String> = std::fs::read_dir(d.join(p))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(names("late/trace"), names("early/trace"));
+    assert!(names("early/trace").iter().any(|n| n.starts_with("point_0000_top_")), "{:?}", names("early/trace"));
+    for f in names("early/trace") {
+        let (x, y) = (d.join("late/trace").join(&f), d.join("early/trace").join(&f));
+        assert_eq!(std::fs::read(x).unwrap(), std::fs::read(y).unwrap(), "{f}");
+    }
+    assert_eq!(std::fs::read(d.join("late/sw.csv")).unwrap(), std::fs::read(d.join("early/sw.csv")).unwrap());
+    // a trace of another spec's point in the directory is not drawn
+    std::fs::copy(d.join("early/trace/point_0000_timeseries.csv"), d.join("early/trace/point_0002_timeseries.csv"))
+        .unwrap();
+    let o = sweep(&d, &with("0, 1", "early"), &["--out", "early/sw.csv", "--plot-only"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!d.join("early/trace/point_0002_contrast.png").exists());
+    let said = String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
+    assert!(said.contains("point_0000_contrast.png") && !said.contains("point_0002"), "{said}");
+}
+
+/// `--check` (and the run itself) refuse, naming `out`, an output whose files the run could not
+/// create: a name that with its side files' suffixes is longer than a file name may be, or a
+/// directory where no file can be made.
+#[test]
+fn outputs_that_cannot_be_written_are_refused_by_check() {
+    let d = dir("unwritable");
+    let axes = "[[axis]]\nkey = \"drive.beta\"\nvalues = [0.3]\n";
+    // the longest side file is NAME.csv.partial.seal.partial: 25 bytes after the name
+    let named = |n: usize| spec(4.0, axes).replace("out = \"out/t\"", &format!("out = \"o/{}\"", "a".repeat(n)));
+    let o = sweep(&d, &named(230), &["--check"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for extra in [&["--check"][..], &[]] {
+        let o = sweep(&d, &named(231), extra);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.starts_with("error: out:") && err.contains("a file name 256 bytes long"), "{err}");
+        assert!(!d.join("o").exists(), "created its directory");
+    }
+    // a directory in which even root cannot create a file (where the system has one)
+    let ro = Path::new("/sys/kernel");
+    if ro.is_dir() && std::fs::File::create(ro.join("shallowbox-probe")).is_err() {
+        let text = spec(4.0, axes).replace("out = \"out/t\"", "out = \"/sys/kernel/sb/t\"");
+        let o = sweep(&d, &text, &["--check"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.starts_with("error: out: cannot create files in /sys/kernel"), "{err}");
     }
 }

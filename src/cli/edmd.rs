@@ -38,6 +38,7 @@ pub fn run(a: &EdmdArgs) -> Result<()> {
     // the run's files (--fresh removes them) are never the scene itself
     let files: Vec<PathBuf> = RUN_FILES.iter().map(|f| out.join(f)).collect();
     shallowbox::output::check_apart("--out", &files, &[("the scene file", &a.scene)])?;
+    shallowbox::output::check_writable("--out", &out, &[shallowbox::output::lock_path(&out)])?;
     // one run per output directory (DIR.lock next to it, removed at the end)
     let _lock = shallowbox::output::lock(&out)?;
     // never overwrite a run silently: continue it or start over, on request

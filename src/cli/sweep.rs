@@ -144,6 +144,9 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     let opts = SweepOpts { csv, shard, fresh: a.fresh, stop_after: None };
     let s = pool.install(|| run_sweep(&r, &opts, &progress))?;
     bar.finish_and_clear();
+    if s.retraced > 0 {
+        say!("traced {} points run earlier without the trace that trace.points now asks for", s.retraced);
+    }
     if s.already_complete {
         say!("{} is complete (no partial run); use --fresh to run again", s.csv.display());
     } else {

@@ -10,7 +10,7 @@ use crate::seed::mix;
 use crate::with_solver;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::fs::{File, OpenOptions};
+use std::fs::OpenOptions;
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 
@@ -313,6 +313,15 @@ pub fn run_map(
     let params = spec.classify.unwrap_or_default();
     let csv = crate::output::with_ext(prefix, "csv");
     let png = crate::output::with_ext(prefix, "png");
+    // every file the run creates: the rows, their seal (rewritten through a stage on resume),
+    // the spec marker, the figure's stage, the lock
+    let files = [
+        partial_path(&crate::output::seal_path(&partial_path(&csv))),
+        partial_path(&crate::output::with_ext(prefix, "spec.toml")),
+        partial_path(&png),
+        crate::output::lock_path(&csv),
+    ];
+    crate::output::check_writable("--out", prefix.parent().unwrap_or(Path::new("")), &files)?;
     if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
         crate::output::make_dir(dir)?;
     }
@@ -329,11 +338,12 @@ pub fn run_map(
 
     // resume: same spec, complete lines only
     let mut done = 0usize;
-    let same_spec = std::fs::read_to_string(&spec_path).map(|s| s == spec_text).unwrap_or(false);
+    let same_spec = !fresh && tmp.exists() && crate::output::read_side(&spec_path)?.is_some_and(|s| s == spec_text);
     if !fresh && !same_spec && tmp.exists() {
         // a partial run of a changed spec: say which key changed instead of discarding it
-        let old: Option<serde_json::Value> = std::fs::read_to_string(&spec_path)
+        let old: Option<serde_json::Value> = crate::output::read_side(&spec_path)
             .ok()
+            .flatten()
             .and_then(|t| toml::from_str::<toml::Value>(&t).ok())
             .and_then(|v| serde_json::to_value(v).ok());
         let new = toml::from_str::<toml::Value>(&spec_text).ok().and_then(|v| serde_json::to_value(v).ok());
@@ -354,6 +364,8 @@ pub fn run_map(
         // the partial first: a kill in between leaves a header-only partial beside the old
         // spec marker, which is refused as another spec's, never the old rows under the new one
         let f = SealedRows::create(&tmp, format!("{header}\n").as_bytes())?;
+        // (whatever stood there is replaced: writing into a FIFO would wait for a reader)
+        let _ = std::fs::remove_file(&spec_path);
         std::fs::write(&spec_path, &spec_text).map_err(|e| Error::io(spec_path.display(), e))?;
         f
     };
@@ -483,8 +495,7 @@ fn pixel_prefix(spec: &MapSpec, n: usize) -> String {
 /// complete row must be the next pixel in raster order with the header's column count, or the
 /// partial file is refused (a deleted or edited line would otherwise lose or repeat a pixel).
 fn read_partial(spec: &MapSpec, tmp: &Path, header: &str, codes: &mut [u8]) -> Result<usize> {
-    let f = File::open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
-    let mut r = BufReader::new(f);
+    let mut r = BufReader::new(crate::output::open_regular(tmp)?);
     let mut line = String::new();
     let mut good_bytes = 0u64;
     let mut n = 0usize;

@@ -225,7 +225,18 @@ fn curves(t: &Table, f: &FigureSpec, file: &Path, title: &str) -> Result<()> {
 /// Legend of the points whose contrast has not converged by max_periods (column `converged` 0).
 const NOT_CONVERGED: &str = "not converged (c's two halves differ by > 2 s.e.)";
 
-/// Per-point outputs of a traced sweep: DIR/point_PPPP_timeseries.csv, _contrast.png, _top_K.png.
+/// The time series of point `p`'s trace, in `t.dir`.
+fn trace_csv(t: &TraceSpec, p: u64) -> PathBuf {
+    PathBuf::from(&t.dir).join(format!("point_{p:04}_timeseries.csv"))
+}
+
+/// Whether point `p` has its trace (its time series, which [`write_trace`] writes last).
+pub fn traced(t: &TraceSpec, p: u64) -> bool {
+    trace_csv(t, p).is_file()
+}
+
+/// Per-point outputs of a traced sweep: DIR/point_PPPP_timeseries.csv, _contrast.png, _top_K.png;
+/// the time series last, so that its presence marks a whole trace.
 pub fn write_trace(r: &Resolved, t: &TraceSpec, pt: &Point, b: &BatchResult) -> Result<()> {
     let dir = PathBuf::from(&t.dir);
     crate::output::make_dir(&dir)?;
@@ -240,7 +251,6 @@ pub fn write_trace(r: &Resolved, t: &TraceSpec, pt: &Point, b: &BatchResult) -> 
         }
         let _ = writeln!(s, "{},{}", &l[1..], q.events);
     }
-    crate::output::write_atomic(&dir.join(format!("{stem}_timeseries.csv")), s.as_bytes())?;
     let pts: Vec<(f64, f64, f64)> = b.series.iter().map(|q| (q.t, q.c, q.cy)).collect();
     plot_trace(r, pt, &dir, &stem, &pts)?;
     let sc = &pt.scene;
@@ -256,7 +266,7 @@ pub fn write_trace(r: &Resolved, t: &TraceSpec, pt: &Point, b: &BatchResult) -> 
         );
         render::top_view(&dir.join(format!("{stem}_top_{:06}.png", sn.k)), &title, sc.bx.lx, sc.bx.ly, &sn.discs)?;
     }
-    Ok(())
+    crate::output::write_atomic(&trace_csv(t, pt.index), s.as_bytes())
 }
 
 /// The contrast time series of a traced point (x strips, and y strips when measured).
@@ -297,10 +307,11 @@ pub fn redraw_traces(r: &Resolved) -> Result<Vec<PathBuf>> {
     let Some(t) = &r.trace else { return Ok(vec![]) };
     let dir = PathBuf::from(&t.dir);
     let mut out = vec![];
-    for p in 0..r.total() {
+    // the points the spec traces (a trace left in the directory by another spec is not redrawn)
+    for p in (0..r.total()).filter(|&p| t.traces(p)) {
         let stem = format!("point_{p:04}");
-        let csv = dir.join(format!("{stem}_timeseries.csv"));
-        let Ok(text) = std::fs::read_to_string(&csv) else { continue };
+        let csv = trace_csv(t, p);
+        let Some(text) = crate::output::read_side(&csv)? else { continue };
         let pts: Vec<(f64, f64, f64)> = text
             .lines()
             .skip(1)

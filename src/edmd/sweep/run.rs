@@ -54,6 +54,19 @@ fn outputs_of(csv: &Path) -> Vec<(PathBuf, &'static str)> {
 /// files and from the files in `keep` (inputs: the spec, the scene file, shards to merge); and
 /// `csv` (named `csv_key`) and its sidecars differ from the files in `keep`. Errors name the key.
 pub fn check_outputs(r: &Resolved, csv: &Path, csv_key: &str, keep: &[(&str, &Path)]) -> Result<()> {
+    // every file the run creates: the rows and their seal (rewritten through a stage on
+    // resume), the spec marker and record, the final files' temporaries, the lock
+    let (part, rec) = (partial_path(csv), spec_record(csv));
+    let files = [
+        partial_path(&crate::output::seal_path(&part)),
+        part,
+        partial_path(&rec),
+        crate::output::final_tmp_path(&rec),
+        crate::output::final_tmp_path(csv),
+        crate::output::final_tmp_path(&timing_path(csv)),
+        crate::output::lock_path(csv),
+    ];
+    crate::output::check_writable(csv_key, csv.parent().unwrap_or(Path::new("")), &files)?;
     let mut keep: Vec<(PathBuf, String)> = keep.iter().map(|(w, p)| (file_key(p), w.to_string())).collect();
     if let Some(sf) = &r.scene_file {
         keep.push((file_key(Path::new(sf)), format!("the scene file ({sf})")));
@@ -147,8 +160,10 @@ pub struct SweepSummary {
     pub point_cpu_seconds: f64,
     pub seconds: f64,
     pub finished: bool,
-    /// the CSV existed and no partial run: nothing was run
+    /// the CSV existed and no partial run: no row was run
     pub already_complete: bool,
+    /// points done before whose trace the spec asks for and did not have: run again for it
+    pub retraced: u64,
 }
 
 /// Default CSV of a sweep: PREFIX.csv, or PREFIX.shard-K-of-N.csv for a shard.
@@ -242,7 +257,7 @@ pub fn spec_record(csv: &Path) -> PathBuf {
 fn check_record(r: &Resolved, csv: &Path) -> Result<()> {
     let name = csv.display().to_string();
     let rec = spec_record(csv);
-    let text = std::fs::read_to_string(&rec).map_err(|_| {
+    let text = crate::output::read_side(&rec)?.ok_or_else(|| {
         Error::invalid(
             &name,
             format!("no spec record {} next to it (a shard that `sweep --shard` did not finish?)", rec.display()),
@@ -282,8 +297,7 @@ impl Members {
 /// Complete rows of a partial file, by index: (byte offset, length) — 12 bytes per point, so
 /// resuming and sorting a long sweep stays small. A torn last line is cut off the file.
 fn scan_partial(r: &Resolved, tmp: &Path, head: &str, members: Members) -> Result<BTreeMap<u64, (u64, u32)>> {
-    let f = File::open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
-    let mut rd = BufReader::new(f);
+    let mut rd = BufReader::new(crate::output::open_regular(tmp)?);
     let mut line = String::new();
     let mut good = 0u64;
     let mut rows = BTreeMap::new();
@@ -339,7 +353,7 @@ fn scan_partial(r: &Resolved, tmp: &Path, head: &str, members: Members) -> Resul
 fn finalise(tmp: &Path, rows: &BTreeMap<u64, (u64, u32)>, csv: &Path, timing: &Path, head: &str) -> Result<()> {
     use std::io::BufWriter;
     use std::os::unix::fs::FileExt;
-    let src = File::open(tmp).map_err(|e| Error::io(tmp.display(), e))?;
+    let src = crate::output::open_regular(tmp)?;
     // a link stays a link: the file it points to is replaced (created, where it dangles)
     let (csv, timing) = (&crate::output::final_file(csv)?, &crate::output::final_file(timing)?);
     let open = |p: &Path| -> Result<(PathBuf, BufWriter<File>)> {
@@ -378,6 +392,22 @@ pub struct Progress {
     pub sample: Option<(u64, u64, u64, u64)>,
 }
 
+/// Trace the points of `points` that the spec traces and that have no trace yet (a resumed or
+/// finished sweep whose `trace.points` now names points run without one): each is run again for
+/// its trace alone, and its row, the same whenever the point is run, stays as it is. The count
+/// of points traced so.
+fn retrace(r: &Resolved, points: &[u64], bopts: &BatchOpts) -> Result<u64> {
+    let Some(t) = &r.trace else { return Ok(0) };
+    let missing: Vec<u64> = points.iter().copied().filter(|&p| t.traces(p) && !super::plot::traced(t, p)).collect();
+    missing.par_iter().with_max_len(1).try_for_each(|&p| -> Result<()> {
+        let pt = r.point(p)?;
+        let popts = BatchOpts { keep_series: true, snapshots: Some(t.snapshot_every), ..bopts.clone() };
+        let b = batch::run_observed(&pt.scene, &popts, &|_, _, _| {})?;
+        super::plot::write_trace(r, t, &pt, &b)
+    })?;
+    Ok(missing.len() as u64)
+}
+
 /// Run (or resume) a sweep; `progress` after every point and every sample.
 pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + Sync)) -> Result<SweepSummary> {
     let t0 = std::time::Instant::now();
@@ -408,6 +438,16 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         seconds: 0.0,
         finished: false,
         already_complete: false,
+        retraced: 0,
+    };
+    let bopts = BatchOpts {
+        blocks: r.blocks,
+        y_strips: r.y_strips,
+        keep_series: false,
+        snapshots: None,
+        max_events: r.max_events,
+        max_periods: r.max_periods,
+        random_samples: r.random_samples,
     };
     if opts.fresh {
         let _ = std::fs::remove_file(&tmp);
@@ -427,11 +467,12 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         }
         summary.finished = true;
         summary.already_complete = true;
+        summary.retraced = retrace(r, &points, &bopts)?;
         return Ok(summary);
     }
     let members = Members { total: r.total(), shard: opts.shard };
     let done = if tmp.exists() {
-        let old = std::fs::read_to_string(&marker).unwrap_or_default();
+        let old = crate::output::read_side(&marker)?.unwrap_or_default();
         if old != mark {
             let key = match (serde_json::from_str(&old), serde_json::from_str(&mark)) {
                 (Ok(o), Ok(n)) => crate::spec_file::changed_key(&o, &n).map(|k| spec_key(&k)),
@@ -449,6 +490,8 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
         crate::output::check_seal(&tmp)?;
         scan_partial(r, &tmp, &head_partial, members)?
     } else {
+        // (whatever stood there is replaced: writing into a FIFO would wait for a reader)
+        let _ = std::fs::remove_file(&marker);
         std::fs::write(&marker, &mark).map_err(|e| Error::io(marker.display(), e))?;
         drop(crate::output::SealedRows::create(&tmp, format!("{head_partial}\n").as_bytes())?);
         BTreeMap::new()
@@ -463,15 +506,6 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
     progress(Progress { done: summary.resumed_from, total, sample: None });
     let started = AtomicUsize::new(0);
     let stopped = AtomicU64::new(0);
-    let bopts = BatchOpts {
-        blocks: r.blocks,
-        y_strips: r.y_strips,
-        keep_series: false,
-        snapshots: None,
-        max_events: r.max_events,
-        max_periods: r.max_periods,
-        random_samples: r.random_samples,
-    };
     pending.par_iter().with_max_len(1).try_for_each(|&p| -> Result<()> {
         if opts.stop_after.is_some_and(|m| started.fetch_add(1, Ordering::SeqCst) >= m) {
             stopped.store(1, Ordering::SeqCst);
@@ -523,6 +557,8 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
     }
     // all points are in the partial file: sort into the final CSV and the timing sidecar
     let rows = scan_partial(r, &tmp, &head_partial, members)?;
+    // points done before this invocation that the spec traces now (trace.points changed)
+    summary.retraced = retrace(r, &points, &bopts)?;
     if rows.len() != points.len() {
         return Err(Error::invalid(
             &tmp.display().to_string(),
@@ -564,7 +600,7 @@ fn check_finished(r: &Resolved, csv: &Path, marker: &Path, mark: &str) -> Result
             format!("is complete but was run with another `{k}` than this spec gives; --fresh runs it again"),
         )
     };
-    if let Ok(old) = std::fs::read_to_string(&rec) {
+    if let Some(old) = crate::output::read_side(&rec)? {
         if let Some(k) = differs(&old) {
             return Err(refuse(k));
         }
@@ -573,7 +609,7 @@ fn check_finished(r: &Resolved, csv: &Path, marker: &Path, mark: &str) -> Result
         let _ = std::fs::remove_file(crate::output::seal_path(&partial_path(csv)));
         return Ok(());
     }
-    if let Ok(old) = std::fs::read_to_string(marker) {
+    if let Some(old) = crate::output::read_side(marker)? {
         if let Some(k) = differs(&old) {
             return Err(refuse(k));
         }
@@ -694,7 +730,7 @@ fn default_random_samples() -> u64 {
 /// depend on (no title, figures or trace).
 fn record_sweep(csv: &Path) -> Result<Option<(Resolved, Members)>> {
     let rec = spec_record(csv);
-    let Ok(text) = std::fs::read_to_string(&rec) else { return Ok(None) };
+    let Some(text) = crate::output::read_side(&rec)? else { return Ok(None) };
     let corrupt =
         || Error::invalid(&csv.display().to_string(), format!("its spec record {} is corrupt", rec.display()));
     let v: Record = serde_json::from_str(&text).map_err(|_| corrupt())?;
@@ -772,7 +808,7 @@ fn expect_from_records(inputs: &[PathBuf]) -> Result<Option<u64>> {
     let mut shards: Vec<(u64, u64, String)> = Vec::new();
     for p in inputs {
         let name = p.display().to_string();
-        let Ok(text) = std::fs::read_to_string(spec_record(p)) else {
+        let Some(text) = crate::output::read_side(&spec_record(p))? else {
             return Ok(None);
         };
         let mut v: serde_json::Value = serde_json::from_str(&text)

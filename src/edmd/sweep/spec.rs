@@ -390,7 +390,8 @@ impl SweepSpec {
         check_range("random_samples", self.random_samples as f64, 1.0, false, 1e5, false)?;
         let mut base = match (&self.scene_file, &self.scene) {
             (Some(p), None) => {
-                let text = std::fs::read_to_string(p).map_err(|e| Error::io(format!("scene_file {p}"), e))?;
+                let text = crate::output::read_spec_text(std::path::Path::new(p))
+                    .map_err(|e| Error::invalid("scene_file", e.to_string()))?;
                 toml::from_str::<Table>(&text).map_err(|e| spec_error(&format!("scene_file {p}"), &text, &e))?
             }
             (None, Some(t)) => t.clone(),
