@@ -12,7 +12,7 @@ pub fn read_spec<T: DeserializeOwned>(path: &Path) -> Result<T> {
 
 /// A TOML error as one line: `origin:LINE: KEY: what is wrong`, the key dotted from the top
 /// (`grains.n`, `curves[2].color`) and Rust's type names in words (`expected usize` reads
-/// `expected a whole number in [0, 2^64)`); where no key holds the error, the text it points
+/// `expected a non-negative whole number`); where no key holds the error, the text it points
 /// at; the parts that cannot be located are left out.
 pub fn spec_error(origin: &str, text: &str, e: &toml::de::Error) -> Error {
     spec_error_at(origin, text, e, true)
@@ -52,9 +52,10 @@ pub fn spec_error_at(origin: &str, text: &str, e: &toml::de::Error, with_line: b
 pub fn plain_types(msg: &str) -> String {
     let mut m = msg.to_string();
     for (rust, words) in [
-        ("usize", "a whole number in [0, 2^64)"),
-        ("u64", "a whole number in [0, 2^64)"),
-        ("u32", "a whole number in [0, 2^32)"),
+        // (the key's own range, which is narrower, is checked once the value has parsed)
+        ("usize", "a non-negative whole number"),
+        ("u64", "a non-negative whole number"),
+        ("u32", "a non-negative whole number"),
         ("u16", "a whole number in [0, 65535]"),
         ("u8", "a whole number in [0, 255]"),
         ("i64", "a whole number"),
@@ -235,9 +236,9 @@ mod tests {
         let good = "seed = 1\nvals = [1.0, 2.0]\n\n[grains]\nn = 4\nspeed = 1.0\n\n[[curves]]\ncolor = [1, 2, 3]\n\n[[curves]]\ncolor = [4, 5, 6]\n";
         assert!(toml::from_str::<Spec>(good).is_ok());
         for (from, to, key, line, words) in [
-            ("seed = 1", "seed = 1.5", "seed", 1, "a whole number in [0, 2^64)"),
-            ("seed = 1", "seed = -1", "seed", 1, "a whole number in [0, 2^64)"),
-            ("n = 4", "n = 4.5", "grains.n", 5, "a whole number in [0, 2^64)"),
+            ("seed = 1", "seed = 1.5", "seed", 1, "a non-negative whole number"),
+            ("seed = 1", "seed = -1", "seed", 1, "a non-negative whole number"),
+            ("n = 4", "n = 4.5", "grains.n", 5, "a non-negative whole number"),
             ("speed = 1.0", "speed = \"fast\"", "grains.speed", 6, "a number"),
             ("vals = [1.0, 2.0]", "vals = [1.0, \"x\"]", "vals[1]", 2, "a number"),
             ("color = [4, 5, 6]", "color = [4, 5, 600]", "curves[1].color[2]", 12, "[0, 255]"),
@@ -246,7 +247,7 @@ mod tests {
                 "grains = { n = true, speed = 1.0 }\n[other]\nn = 4",
                 "grains.n",
                 4,
-                "a whole number in [0, 2^64)",
+                "a non-negative whole number",
             ),
         ] {
             assert!(good.contains(from), "{from}");

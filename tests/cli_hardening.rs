@@ -194,17 +194,21 @@ fn specs_are_checked_whole_before_any_work() {
     go("map", curves.replacen("color = [230, 140, 0]", "color = [230, 140]", 1), &["3 values, got 2"]);
     // a value of the wrong type is named by its key (in its table, in a list of tables)
     go("map", curves.replacen("start = [0.1, 3.0]", "start = [0.1, 3.0, 1.0]", 1), &["spec.toml:34: curves[0].start:"]);
-    go("map", curves.replacen("impacts = 2", "impacts = 2.5", 1), &["curves[0].impacts:", "a whole number in [0, 2^"]);
-    go("map", map_text(&read, "ics = 4", "ics = -4"), &["spec.toml:5: ics:", "a whole number in [0, 2^"]);
+    go(
+        "map",
+        curves.replacen("impacts = 2", "impacts = 2.5", 1),
+        &["curves[0].impacts:", "a non-negative whole number"],
+    );
+    go("map", map_text(&read, "ics = 4", "ics = -4"), &["spec.toml:5: ics:", "a non-negative whole number"]);
     let scene = read("maps/fig5_beta01.toml");
     // the error names the line of the key
     let line = scene.lines().position(|l| l.starts_with("n = 410")).unwrap() + 1;
     let at = format!("spec.toml:{line}: grains.n:");
-    go("edmd", scene.replace("n = 410", "n = 41.5"), &[at.as_str(), "a whole number in [0, 2^64)"]);
+    go("edmd", scene.replace("n = 410", "n = 41.5"), &[at.as_str(), "a non-negative whole number"]);
     go(
         "edmd",
         scene.replace("samples_per_period = 1", "samples_per_period = \"one\""),
-        &["run.samples_per_period:", "a whole number in [0, 2^32)"],
+        &["run.samples_per_period:", "a non-negative whole number"],
     );
 }
 
