@@ -66,7 +66,10 @@ pub fn check_outputs(r: &Resolved, csv: &Path, csv_key: &str, keep: &[(&str, &Pa
         crate::output::final_tmp_path(&timing_path(csv)),
         crate::output::lock_path(csv),
     ];
-    crate::output::check_writable(csv_key, csv.parent().unwrap_or(Path::new("")), &files)?;
+    // (a stream, such as /dev/stdout, is written in place: no file is made beside it)
+    if crate::output::check_target(csv_key, csv)? == crate::output::Target::File {
+        crate::output::check_writable(csv_key, csv.parent().unwrap_or(Path::new("")), &files)?;
+    }
     let mut keep: Vec<(PathBuf, String)> = keep.iter().map(|(w, p)| (file_key(p), w.to_string())).collect();
     if let Some(sf) = &r.scene_file {
         keep.push((file_key(Path::new(sf)), format!("the scene file ({sf})")));
