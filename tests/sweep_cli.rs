@@ -545,5 +545,9 @@ fn outputs_that_cannot_be_written_are_refused_by_check() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{err}");
         assert!(err.starts_with("error: out: cannot create files in /sys/kernel"), "{err}");
+        // the spec's `out` is not written where --out names another file
+        let o = sweep(&d, &text, &["--out", "w.csv"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(d.join("w.csv").exists());
     }
 }

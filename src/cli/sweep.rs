@@ -3,8 +3,8 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use shallowbox::edmd::sweep::plot::{draw_all, redraw_traces};
 use shallowbox::edmd::sweep::run::{
-    check_complete, check_csv_target, check_outputs, default_csv, parse_shard, run_sweep, shard_points, Progress,
-    SweepOpts,
+    check_complete, check_csv_target, check_csv_writable, check_outputs, default_csv, parse_shard, run_sweep,
+    shard_points, Progress, SweepOpts,
 };
 use shallowbox::edmd::sweep::spec::load;
 use shallowbox::error::{Error, Result};
@@ -88,6 +88,9 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     }
     if a.check || a.print_out {
         r.validate(&shard_points(r.total(), shard))?;
+        if a.check {
+            check_csv_writable(csv_key, &csv)?;
+        }
         for (k, f) in r.figures.iter().enumerate() {
             shallowbox::output::check_target(&format!("figure[{k}].file"), std::path::Path::new(&f.file))?;
         }
@@ -121,6 +124,8 @@ pub fn run(a: &SweepArgs) -> Result<()> {
         }
         return Ok(());
     }
+    // (as the run checks it, but naming the key or flag the CSV came from)
+    check_csv_writable(csv_key, &csv)?;
     let pool = super::thread_pool(a.threads)?;
     let bar = if a.quiet { ProgressBar::hidden() } else { ProgressBar::new(0) };
     bar.set_style(

@@ -49,13 +49,11 @@ fn outputs_of(csv: &Path) -> Vec<(PathBuf, &'static str)> {
     ]
 }
 
-/// No two outputs of a sweep are one file: each figure differs from every other figure, from
-/// the files written for `csv` and for the spec's own prefix (shards included), from the trace
-/// files and from the files in `keep` (inputs: the spec, the scene file, shards to merge); and
-/// `csv` (named `csv_key`) and its sidecars differ from the files in `keep`. Errors name the key.
-pub fn check_outputs(r: &Resolved, csv: &Path, csv_key: &str, keep: &[(&str, &Path)]) -> Result<()> {
-    // every file the run creates: the rows and their seal (rewritten through a stage on
-    // resume), the spec marker and record, the final files' temporaries, the lock
+/// Refuse, naming `csv_key`, a sweep CSV whose files the run could not create
+/// ([`crate::output::check_writable`]): every file the run creates beside it (the rows and their
+/// seal, rewritten through a stage on resume; the spec marker and record; the final files'
+/// temporaries; the lock), in a directory where a file can be made.
+pub fn check_csv_writable(csv_key: &str, csv: &Path) -> Result<()> {
     let (part, rec) = (partial_path(csv), spec_record(csv));
     let files = [
         partial_path(&crate::output::seal_path(&part)),
@@ -66,10 +64,14 @@ pub fn check_outputs(r: &Resolved, csv: &Path, csv_key: &str, keep: &[(&str, &Pa
         crate::output::final_tmp_path(&timing_path(csv)),
         crate::output::lock_path(csv),
     ];
-    // (a stream, such as /dev/stdout, is written in place: no file is made beside it)
-    if crate::output::check_target(csv_key, csv)? == crate::output::Target::File {
-        crate::output::check_writable(csv_key, csv.parent().unwrap_or(Path::new("")), &files)?;
-    }
+    crate::output::check_writable(csv_key, csv.parent().unwrap_or(Path::new("")), &files)
+}
+
+/// No two outputs of a sweep are one file: each figure differs from every other figure, from
+/// the files written for `csv` and for the spec's own prefix (shards included), from the trace
+/// files and from the files in `keep` (inputs: the spec, the scene file, shards to merge); and
+/// `csv` (named `csv_key`) and its sidecars differ from the files in `keep`. Errors name the key.
+pub fn check_outputs(r: &Resolved, csv: &Path, csv_key: &str, keep: &[(&str, &Path)]) -> Result<()> {
     let mut keep: Vec<(PathBuf, String)> = keep.iter().map(|(w, p)| (file_key(p), w.to_string())).collect();
     if let Some(sf) = &r.scene_file {
         keep.push((file_key(Path::new(sf)), format!("the scene file ({sf})")));
@@ -418,6 +420,7 @@ pub fn run_sweep(r: &Resolved, opts: &SweepOpts, progress: &(dyn Fn(Progress) + 
     r.validate(&points)?;
     check_csv_target("csv", &opts.csv)?;
     check_outputs(r, &opts.csv, "csv", &[])?;
+    check_csv_writable("csv", &opts.csv)?;
     let csv = opts.csv.clone();
     let timing = timing_path(&csv);
     if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
