@@ -237,10 +237,10 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
         for (k, &t) in thresholds.iter().enumerate() {
             match first[k] {
                 Some(x) => {
-                    let _ = writeln!(report, "  first {key} with relative difference > {}%: {x}", 100.0 * t);
+                    let _ = writeln!(report, "  first {key} with relative difference > {}%: {x}", percent(t));
                 }
                 None => {
-                    let _ = writeln!(report, "  relative difference stays ≤ {}% over the matched points", 100.0 * t);
+                    let _ = writeln!(report, "  relative difference stays ≤ {}% over the matched points", percent(t));
                 }
             }
         }
@@ -281,7 +281,7 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
     let grays = [[120, 120, 120], [230, 140, 0], [140, 60, 170], [0, 160, 170]];
     for (k, &t) in thresholds.iter().enumerate() {
         panels_d.push(Series {
-            label: format!("{}% threshold", 100.0 * t),
+            label: format!("{}% threshold", percent(t)),
             color: grays[k % grays.len()],
             points: vec![(spec.axis.min, t.log10()), (spec.axis.max, t.log10())],
             style: Style::Line,
@@ -318,4 +318,22 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
         t0.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// A relative threshold as a percentage, as written (1e-6 is 0.0001%, not the 0.00009999999999999999
+/// that 100 × 1e-6 rounds to): ten significant digits.
+fn percent(t: f64) -> String {
+    let p: f64 = format!("{:.9e}", 100.0 * t).parse().unwrap_or(100.0 * t);
+    format!("{p}")
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn thresholds_read_as_written() {
+        // 100 × 1e-6 and 100 × 0.07 round to 0.00009999999999999999 and 7.000000000000001
+        for (t, p) in [(1e-6, "0.0001"), (0.07, "7"), (0.01, "1"), (10.0, "1000"), (0.125, "12.5")] {
+            assert_eq!(super::percent(t), p);
+        }
+    }
 }
