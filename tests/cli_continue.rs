@@ -287,3 +287,61 @@ switch_depth = 1
     assert!(!rows.iter().any(|r| r[event] == "period_doubling"), "no period doubling inside [0.30, 0.60]");
     assert!(!text(&out.stdout).contains("period_doubling"), "{}", text(&out.stdout));
 }
+
+/// Without gravity the period-T orbit of two hits loses stability to a pair of mirror-image
+/// orbits (a symmetry-breaking pitchfork: a multiplier through +1 while the branch goes on in
+/// A). That is a branch point, not a fold, and it is reported: no change of stability along a
+/// branch passes without an event. The existence fold stays a fold, at its closed form.
+#[test]
+fn a_stability_change_at_plus_one_without_a_turn_is_a_branch_point() {
+    let t = Tmp::new("cont_pitchfork");
+    let spec = r#"
+[fixed]
+profile = "sine"
+omega = 8.0
+rn = 0.8
+height = 1.8
+gravity = 0.0
+[param]
+name = "amp"
+start = 0.1
+min = 0.01
+max = 0.3
+[start]
+from = "classify"
+regime = "both_T"
+[steps]
+max_step = 0.02
+"#;
+    let out = run(&t, spec);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let csv = std::fs::read_to_string(t.path("out").join("branch.csv")).unwrap();
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |k: &str| head.iter().position(|h| *h == k).unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let events: Vec<(&str, f64)> =
+        rows.iter().filter(|r| !r[col("event")].is_empty()).map(|r| (r[col("event")], r[0].parse().unwrap())).collect();
+    // the fold: A = d/√(π²K²+4), K = (1 + r)/(1 − r), d = h − σ (tests/continuation.rs)
+    let k = 1.8 / 0.2;
+    let fold = 0.8 / (PI * PI * k * k + 4.0).sqrt();
+    let folds: Vec<f64> = events.iter().filter(|e| e.0 == "fold").map(|e| e.1).collect();
+    assert_eq!(folds.len(), 1, "{events:?}");
+    assert!((folds[0] - fold).abs() < 1e-12, "{} against {fold}", folds[0]);
+    let bps: Vec<&Vec<&str>> = rows.iter().filter(|r| r[col("event")] == "branch_point").collect();
+    assert_eq!(bps.len(), 1, "{events:?}");
+    let (a_bp, mu1): (f64, f64) = (bps[0][0].parse().unwrap(), bps[0][col("mu1_re")].parse().unwrap());
+    assert!((0.2754..0.2774).contains(&a_bp) && (mu1 - 1.0).abs() < 1e-3, "A = {a_bp}, μ₁ = {mu1}");
+    // along the branch the stability flag changes only next to an event
+    let pts: Vec<&Vec<&str>> = rows.iter().filter(|r| r[col("branch")] == "0").collect();
+    for w in pts.windows(2) {
+        if w[0][col("stable")] != w[1][col("stable")] {
+            assert!(
+                !w[0][col("event")].is_empty() || !w[1][col("event")].is_empty(),
+                "stability changes between A = {} and {} with no event",
+                w[0][0],
+                w[1][0]
+            );
+        }
+    }
+}

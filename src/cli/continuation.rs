@@ -296,6 +296,7 @@ fn event_color(k: EventKind) -> Option<[u8; 3]> {
     match k {
         EventKind::PeriodDoubling => Some([0, 0, 0]),
         EventKind::Fold => Some([230, 140, 0]),
+        EventKind::BranchPoint => Some([0, 150, 70]),
         EventKind::NeimarkSacker => Some([140, 60, 170]),
         EventKind::Grazing => Some([0, 170, 180]),
         EventKind::Chatter => Some([150, 90, 40]),
@@ -541,6 +542,7 @@ fn draw(path: &Path, spec: &ContinueSpec, branches: &[Branch], cloud: Option<&Cl
         for kind in [
             EventKind::PeriodDoubling,
             EventKind::Fold,
+            EventKind::BranchPoint,
             EventKind::NeimarkSacker,
             EventKind::Grazing,
             EventKind::Chatter,

@@ -21,8 +21,12 @@ use crate::with_solver;
 pub enum EventKind {
     /// A real multiplier through −1.
     PeriodDoubling,
-    /// A real multiplier through +1 (the branch turns back in the parameter).
+    /// A real multiplier through +1 where the branch turns back in the parameter.
     Fold,
+    /// A real multiplier through +1 where the branch goes on in the parameter: other branches
+    /// meet it there (a symmetry-breaking pitchfork, or a transcritical point), and it changes
+    /// stability.
+    BranchPoint,
     /// A complex pair through the unit circle (det M = 1 while complex).
     NeimarkSacker,
     /// A flight touches a wall with zero relative velocity: the wall sequence changes.
@@ -44,6 +48,7 @@ impl EventKind {
         match self {
             EventKind::PeriodDoubling => "period_doubling",
             EventKind::Fold => "fold",
+            EventKind::BranchPoint => "branch_point",
             EventKind::NeimarkSacker => "neimark_sacker",
             EventKind::Grazing => "grazing",
             EventKind::Chatter => "chatter",
@@ -284,7 +289,12 @@ impl Problem {
             if !(s > s0.min(s1) && s < s0.max(s1)) {
                 s = 0.5 * (s0 + s1);
             }
-            let p = self.at_arclength(a, s)?;
+            // the corrector failing inside the bracket (a singular point, as a branch point
+            // is): the last point found there, else the failure
+            let p = match self.at_arclength(a, s) {
+                Ok(p) => p,
+                Err(e) => return best.ok_or(e),
+            };
             let fp = f(&p);
             let done = fp == 0.0 || (s1 - s0).abs() < LOCATE_TOL;
             if (fp < 0.0) == (f1 < 0.0) {
@@ -407,9 +417,20 @@ impl Problem {
             let mut found: Vec<BranchPoint> = Vec::new();
             for (k, kind) in [EventKind::PeriodDoubling, EventKind::Fold, EventKind::NeimarkSacker].iter().enumerate() {
                 if ta[k].is_finite() && tb[k].is_finite() && (ta[k] < 0.0) != (tb[k] < 0.0) {
-                    if let Ok(p) = self.locate(&a, h, ta[k], tb[k], &|p: &BranchPoint| p.tests()[k]) {
-                        found.push(BranchPoint { event: Some(*kind), ..p });
-                    }
+                    // +1 without a turn in the parameter (the tangent's parameter component
+                    // keeps its sign): a branch point, not a fold
+                    let turns = (a.tangent[2] > 0.0) != (b.tangent[2] > 0.0);
+                    let kind = if *kind == EventKind::Fold && !turns { EventKind::BranchPoint } else { *kind };
+                    // at a branch point the corrector's system is singular: where it fails
+                    // there, the event is the step's end nearer the crossing (it is never dropped)
+                    let p = self.locate(&a, h, ta[k], tb[k], &|p: &BranchPoint| p.tests()[k]).unwrap_or_else(|_| {
+                        if ta[k].abs() <= tb[k].abs() {
+                            a.clone()
+                        } else {
+                            b.clone()
+                        }
+                    });
+                    found.push(BranchPoint { event: Some(kind), ..p });
                 }
             }
             // a test function that changes sign at the border itself does so by a jump of the
