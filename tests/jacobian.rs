@@ -731,3 +731,26 @@ fn chaotic_exponent_with_sticking_does_not_depend_on_the_last_bit_of_the_amplitu
         }
     }
 }
+
+/// A cycle through riding the wall that is too long to report as periodic (1424 T: parabolic
+/// β = 0.001, A = 0.001σ, ζ = 5, r_n = 0.01, h = 1.9999σ), whose stretch between releases comes
+/// back the same after the release jitter: no chaos (its positive exponent was that of the
+/// stretch alone, the riding that contracts every neighbourhood onto one release point left out)
+/// but a superstable cycle, reported periodic with its period and the floating-point orbit's
+/// velocities, one attractor from every initial condition.
+#[test]
+fn a_long_cycle_through_riding_that_the_jitter_does_not_change_is_periodic() {
+    use shallowbox::map::classify::{classify_point, ClassifyParams, Regime};
+    let (amp, zeta) = (0.001, 5.0);
+    let s = parab(amp, zeta / amp, 0.001, 1.9999);
+    let att = classify_point(&s, 0.01, 8, 1, &ClassifyParams::default());
+    assert_eq!(att.len(), 1, "{att:?}");
+    let a = &att[0];
+    assert_eq!((a.regime, a.period, a.basin_fraction), (Regime::Periodic, Some(1424), 1.0), "{a:?}");
+    assert!(a.lyap.lyapunov.is_none(), "{:?}", a.lyap);
+    // the cycle reported is the floating-point orbit's own (its stretch from an unjittered
+    // release), the same bit for bit from other initial conditions
+    let other = classify_point(&s, 0.01, 8, 7, &ClassifyParams::default());
+    assert_eq!(other.len(), 1, "{other:?}");
+    assert_eq!((&other[0].top_v_out, &other[0].bottom_v_out), (&a.top_v_out, &a.bottom_v_out));
+}

@@ -539,6 +539,11 @@ struct Run<S: Solver> {
     cycle: Vec<Rec>,
     /// Seed of the run's release jitter, from its initial state.
     key: u64,
+    /// The last stretch between two releases at one phase that was too long to report (its
+    /// wall, periods, impacts and the sum of its last impacts' velocities), and how many
+    /// stretches in a row since, each after a jittered release, repeated it.
+    long: Option<(Side, i64, usize, f64)>,
+    long_repeats: u32,
 }
 
 /// A stable cycle without riding found from one initial condition of a point (index `from`),
@@ -627,6 +632,8 @@ impl<S: Solver> Run<S> {
             next_newton: 0,
             cycle: Vec::new(),
             key: mix(mix(state.y.to_bits(), state.u.to_bits()), mix(state.t.tau.to_bits(), state.t.n as u64)),
+            long: None,
+            long_repeats: 0,
         }
     }
 
@@ -675,6 +682,8 @@ impl<S: Solver> Run<S> {
             mut next_newton,
             mut cycle,
             key,
+            mut long,
+            mut long_repeats,
         } = self;
         let mut joiner = Joiner::new(known, period, vscale);
         // a cycle of `recs` over n periods, lasting `span` (n periods; measured without a period)
@@ -818,10 +827,47 @@ impl<S: Solver> Run<S> {
                                     break 'run Orbit { impacts: count, ..o };
                                 }
                             }
+                            // a stretch that comes back the same after a jittered release, twice
+                            // in a row, is no chaotic stretch: the jitter did not grow along it,
+                            // and the motion is a cycle through riding the wall (superstable: the
+                            // release forgets the state), however long. Its next stretch goes
+                            // unjittered, the floating-point cycle itself, and is reported
+                            // (the stretch from the latest release at this phase: the shortest)
+                            let (n, m) = releases
+                                .iter()
+                                .rev()
+                                .find(|(s, t0, _)| *s == side && (t.tau - t0.tau).abs() <= p.tol * period && t.n > t0.n)
+                                .map_or((n, m), |&(_, t0, c0)| (t.n - t0.n, (count - c0) as usize));
+                            let k = m.min(ring.len());
+                            let sum: f64 = (0..k).map(|j| ring.back(j).u_out).sum();
+                            let same = long.is_some_and(|(s0, n0, m0, sum0)| {
+                                s0 == side && n0 == n && m0 == m && (sum - sum0).abs() <= NEWTON_TOL * vscale * k as f64
+                            });
+                            long_repeats = if same { long_repeats + 1 } else { 0 };
+                            long = Some((side, n, m, sum));
+                            let cycle_through_riding = period.is_finite() && n >= 1 && m >= 1 && m <= ring.len();
+                            if long_repeats > LONG_REPEATS && cycle_through_riding {
+                                let o = periodic_orbit(
+                                    solver,
+                                    rn,
+                                    g,
+                                    &ring.last(m),
+                                    n as u32,
+                                    n as f64 * period,
+                                    true,
+                                    period,
+                                    vscale,
+                                    rule,
+                                );
+                                break 'run Orbit { impacts: count, ..o };
+                            }
                             // too long a cycle to report: from here the floating-point orbit
                             // would repeat its last stretch bit for bit, a path that round-off
                             // chose where the stretch is chaotic; the release is jittered instead
-                            jitter_release(&mut b, side, key, count, vscale);
+                            // (but for the stretch that checks a cycle through riding, above)
+                            if !(long_repeats == LONG_REPEATS && cycle_through_riding) {
+                                jitter_release(&mut b, side, key, count, vscale);
+                            }
                             // refining λ: the releases are regeneration points, and the
                             // stretches between them the blocks of its standard error
                             if p.lyap_rel_se > 0.0 && count >= p.warmup {
@@ -845,9 +891,18 @@ impl<S: Solver> Run<S> {
             }
             Orbit::bare(Regime::Idle, Exponents::UNDEFINED, false, count)
         };
-        (orbit, Run { b, ring, count, lyap, chaotic_at, prev_pt, releases, next_newton, cycle, key })
+        (
+            orbit,
+            Run { b, ring, count, lyap, chaotic_at, prev_pt, releases, next_newton, cycle, key, long, long_repeats },
+        )
     }
 }
+
+/// Stretches in a row, after jittered releases, that must repeat the one before them (wall,
+/// periods, impacts, and their velocities to `NEWTON_TOL` each) for a cycle through riding that
+/// is too long to report as periodic to be reported all the same, from one more stretch that
+/// follows an unjittered release.
+const LONG_REPEATS: u32 = 2;
 
 /// Largest relative speed of a repeated release, in units of the run's velocity scale
 /// ([`Speeds::both_quarters`]; see [`jitter_release`]).
