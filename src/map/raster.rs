@@ -632,7 +632,7 @@ fn palette(p: Palette) -> (Vec<Category>, Box<dyn Fn(u8) -> u8>) {
                 ([214, 39, 40], "bottom only, T"),
                 ([31, 80, 200], "top + bottom, T"),
                 ([44, 160, 44], "top + bottom, 2T"),
-                ([255, 140, 0], "other periodic (3T–16T, or bottom only 2T)"),
+                ([255, 140, 0], "other periodic (3T or longer, or bottom only 2T)"),
                 ([20, 20, 20], "chaotic"),
                 ([150, 100, 60], "stuck on a wall"),
                 ([190, 160, 230], "unresolved"),
