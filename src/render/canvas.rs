@@ -183,11 +183,24 @@ impl Ticks {
         let span = max - min;
         let raw = span / target.max(1) as f64;
         let mag = 10f64.powf(raw.log10().floor());
-        let step =
+        let mut step =
             [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * mag).find(|&st| st >= raw * (1.0 - 1e-9)).unwrap_or(10.0 * mag);
-        let first = (min / step - 1e-9).ceil() as i64;
-        let last = (max / step + 1e-9).floor() as i64;
-        let values = (first..=last).map(|k| k as f64 * step).collect();
+        let at = |step: f64| {
+            let first = (min / step - 1e-9).ceil() as i64;
+            let last = (max / step + 1e-9).floor() as i64;
+            (first..=last).map(|k| k as f64 * step).collect::<Vec<f64>>()
+        };
+        let mut values = at(step);
+        // a range just inside two nice values ([0.001, 0.999]) would get one tick: the next
+        // smaller nice steps (5 → 2 → 1 × 10ᵏ) until two fit
+        for _ in 0..6 {
+            if values.len() >= 2 || !(span > 0.0) {
+                break;
+            }
+            let m = step / 10f64.powf(step.log10().floor());
+            step *= if m > 4.0 { 0.4 } else { 0.5 };
+            values = at(step);
+        }
         let decimals = (-(step.log10() + 1e-9).floor()).max(0.0) as usize;
         Ticks { values, decimals }
     }
@@ -350,6 +363,19 @@ pub(crate) fn rgb(c: [u8; 3]) -> RGBColor {
 #[cfg(test)]
 mod tests {
     use super::super::{xy_plot, Axis, Series, Style};
+    use super::Ticks;
+
+    /// Ticks at 1, 2, 5 × 10ᵏ inside the range; a range just inside two such values gets the
+    /// next smaller step rather than one tick.
+    #[test]
+    fn ticks_are_nice_and_never_alone() {
+        let labels = |t: &Ticks| t.values.iter().map(|&v| t.label(v)).collect::<Vec<_>>();
+        assert_eq!(labels(&Ticks::new(0.0, 0.5, 5)), ["0.0", "0.1", "0.2", "0.3", "0.4", "0.5"]);
+        assert_eq!(labels(&Ticks::new(0.5, 5.0, 4)), ["2", "4"]);
+        // [0.001, 0.999] with three steps wanted: 0.5 alone before, now steps of 0.2
+        assert_eq!(labels(&Ticks::new(0.001, 0.999, 3)), ["0.2", "0.4", "0.6", "0.8"]);
+        assert_eq!(labels(&Ticks::new(0.01, 0.9999, 3)), ["0.2", "0.4", "0.6", "0.8"]);
+    }
 
     /// An image written by `write_png` (spanning several IDAT chunks: noise barely compresses)
     /// decodes to the same bytes.
