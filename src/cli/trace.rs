@@ -266,7 +266,12 @@ pub fn run(a: &TraceArgs) -> Result<()> {
                     } else {
                         format!("grain centre ({})", setup.profile.name())
                     },
-                    color: c.color.unwrap_or([30, 80, 220]),
+                    // (by profile, so that the entries the legend lists apart are told apart)
+                    color: c.color.unwrap_or(match setup.profile {
+                        shallowbox::units::Profile::Sine => [210, 40, 40],
+                        shallowbox::units::Profile::Parabolic => [30, 80, 220],
+                        shallowbox::units::Profile::Sawtooth => [20, 140, 60],
+                    }),
                     points: line(|p| p.z),
                     style: Style::Line,
                 },
