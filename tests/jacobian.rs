@@ -754,3 +754,20 @@ fn a_long_cycle_through_riding_that_the_jitter_does_not_change_is_periodic() {
     assert_eq!(other.len(), 1, "{other:?}");
     assert_eq!((&other[0].top_v_out, &other[0].bottom_v_out), (&a.top_v_out, &a.bottom_v_out));
 }
+
+/// λ₁ ≥ λ₂ in every report: over a finite run two close exponents can come out of the QR steps
+/// in the other order (an unresolved sawtooth run without gravity at r_n = 0.9999 gave
+/// λ₁ = −0.163 below λ₂ = −0.134), and are then given in order, each with its own error.
+#[test]
+fn the_first_exponent_reported_is_the_larger() {
+    use shallowbox::map::classify::{classify_point, ClassifyParams};
+    let s = SawtoothSolver::new(Sawtooth { v0: 1.0 }, Column::new(1.8, 0.0));
+    let att = classify_point(&s, 0.9999, 8, 1, &ClassifyParams::default());
+    assert!(!att.is_empty());
+    for a in &att {
+        if let (Some(l1), Some(l2)) = (a.lyap.lyapunov, a.lyap.lyapunov2) {
+            assert!(l1 >= l2, "{:?}: λ₁ = {l1} below λ₂ = {l2}", a.regime);
+        }
+    }
+    assert!(att.iter().any(|a| a.lyap.lyapunov.is_some() && a.lyap.lyapunov2.is_some()), "{att:?}");
+}

@@ -217,11 +217,18 @@ impl Exponents {
             (Some(a), Some(b), Some(c)) => fin(a + b - c * e.steps as f64 / e.duration),
             _ => None,
         };
+        let (s1, s2) = (e.l1_se.filter(|_| l1.is_some()), e.l2_se.filter(|_| l2.is_some()));
+        // λ₁ is the larger: the QR steps' first direction converges onto the largest exponent,
+        // but over a finite run two close exponents can come out in the other order
+        let ((l1, s1), (l2, s2)) = match (l1, l2) {
+            (Some(a), Some(b)) if b > a => ((l2, s2), (l1, s1)),
+            _ => ((l1, s1), (l2, s2)),
+        };
         Exponents {
             lyapunov: l1,
-            lyapunov_se: e.l1_se.filter(|_| l1.is_some()),
+            lyapunov_se: s1,
             lyapunov2: l2,
-            lyapunov2_se: e.l2_se.filter(|_| l2.is_some()),
+            lyapunov2_se: s2,
             sum_rule_residual: sum,
             lyapunov_impacts: Some(e.steps),
             lyapunov_stretches: e.stretches,
