@@ -167,3 +167,37 @@ fn a_grain_riding_the_bottom_sits_on_its_contact_level_until_release() {
     }
     assert!(on_wall > 100, "{on_wall} samples riding");
 }
+
+/// Cases without a colour take their profile's, so that the legend's entries for two profiles
+/// ("grain centre (sine)", "grain centre (parabolic)") are told apart in the figure.
+#[test]
+fn profiles_without_a_colour_are_drawn_in_colours_of_their_own() {
+    let t = Tmp::new("trace_colours");
+    let spec = t.spec(
+        r#"
+transient = 100
+periods = 3
+samples = 200
+[fixed]
+gamma = 18.56
+zeta = 2.32
+[[cases]]
+label = "sine"
+fixed = { profile = "sine" }
+[[cases]]
+label = "b 0.5"
+fixed = { profile = "parabolic", beta = 0.5 }
+"#,
+    );
+    let out = run(&spec, &t.path("tr"));
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let f = std::fs::File::open(t.path("tr.png")).unwrap();
+    let mut r = png::Decoder::new(std::io::BufReader::new(f)).read_info().unwrap();
+    let mut rgb = vec![0; r.output_buffer_size()];
+    let info = r.next_frame(&mut rgb).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    let count = |c: [u8; 3]| rgb[..info.buffer_size()].chunks(3).filter(|p| *p == c).count();
+    // sine red, parabolic blue (each its curve and its legend swatch)
+    let (red, blue) = (count([210, 40, 40]), count([30, 80, 220]));
+    assert!(red > 100 && blue > 100, "{red} red and {blue} blue pixels");
+}
