@@ -342,10 +342,9 @@ const NAME_MAX: usize = 255;
 
 /// Refuse (naming `field`) outputs whose files cannot be made: one of `files` (every name the
 /// output's run creates, temporaries included) with a longer name than a file may have, or a
-/// directory for them (the
-/// nearest one that exists of `dir`'s ancestors) in which no file can be created, as found by
-/// creating and removing one there. Run before any work, so that a run does not fail at its
-/// first output, or `--check` pass for a job that cannot write.
+/// directory for them (the nearest one that exists of `dir`'s ancestors) in which no file can
+/// be created, as found by creating and removing one there. Run before any work, so that a run
+/// does not fail at its first output, or `--check` pass for a job that cannot write.
 pub fn check_writable(field: &str, dir: &Path, files: &[PathBuf]) -> Result<()> {
     for f in files {
         let n = f.file_name().map_or(0, |n| n.len());

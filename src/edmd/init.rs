@@ -12,17 +12,7 @@ const CLEAR: f64 = 1.0 + 1e-9;
 /// walls are displaced by `offset0`) of `n` grains whose centres move in [−d, d] + offset0.
 pub fn place(n: usize, lx: f64, ly: f64, d: f64, offset0: f64, seed: u64) -> Result<Vec<[f64; 3]>> {
     let h = 2.0 * d + 1.0;
-    let cap = capacity_bound(lx, ly, d);
-    if n > cap {
-        return Err(Error::range(
-            "grains.n",
-            n,
-            &format!(
-                "[1, {cap}] (an upper bound: the box {lx}σ × {ly}σ × {h}σ cannot hold more hard spheres than close \
-                 packing allows; the random placement fits fewer)"
-            ),
-        ));
-    }
+    check_capacity(n, lx, ly, d, h)?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let dz = d - 1e-9;
     if let Some(r) = rsa(n, lx, ly, dz, &mut rng) {
@@ -43,6 +33,23 @@ pub fn place(n: usize, lx: f64, ly: f64, d: f64, offset0: f64, seed: u64) -> Res
 }
 
 /// Upper bound on the grain count: N π/6 ≤ 0.7405 × the box volume (close packing).
+/// Refuse, naming `grains.n`, more grains than [`capacity_bound`] lets into the box (centres in
+/// [−d, d] across the gap; `h`, the box height, as the user gave it for the message).
+pub fn check_capacity(n: usize, lx: f64, ly: f64, d: f64, h: f64) -> Result<()> {
+    let cap = capacity_bound(lx, ly, d);
+    if n <= cap {
+        return Ok(());
+    }
+    Err(Error::range(
+        "grains.n",
+        n,
+        &format!(
+            "[1, {cap}] (an upper bound: more hard spheres than close packing fits in {lx}σ × {ly}σ × {h}σ; the \
+             random placement fits fewer, and refuses what it cannot place)"
+        ),
+    ))
+}
+
 pub fn capacity_bound(lx: f64, ly: f64, d: f64) -> usize {
     let h = 2.0 * d + 1.0;
     (0.7405 * lx * ly * h / (std::f64::consts::PI / 6.0)).floor() as usize

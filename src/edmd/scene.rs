@@ -239,18 +239,7 @@ impl Scene {
         if g.n == 0 {
             return Err(Error::range("grains.n", 0, "[1, capacity of the box]"));
         }
-        let cap = super::init::capacity_bound(b.lx, b.ly, 0.5 * (b.height - 1.0));
-        if g.n > cap {
-            return Err(Error::range(
-                "grains.n",
-                g.n,
-                &format!(
-                    "[1, {cap}] (an upper bound: more hard spheres than close packing fits in {}σ × {}σ × {}σ; \
-                     the random placement fits fewer, and refuses what it cannot place)",
-                    b.lx, b.ly, b.height
-                ),
-            ));
-        }
+        super::init::check_capacity(g.n, b.lx, b.ly, 0.5 * (b.height - 1.0), b.height)?;
         // the fastest wall allowed (ζ, V₀ ≤ 1e3): rms speeds and spins above it only overflow energies
         check_range("grains.init_speed", g.init_speed, 0.0, false, 1e3, false)?;
         check_range("grains.init_spin", g.init_spin, 0.0, false, 1e3, false)?;

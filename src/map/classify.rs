@@ -823,10 +823,10 @@ impl<S: Solver> Run<S> {
                     }
                     Event::Release { side, t } => {
                         // the state after a release is (side, phase) only: a repeat closes a cycle
-                        if let Some(&(_, t0, c0)) = releases
-                            .iter()
-                            .find(|(s, t0, _)| *s == side && (t.tau - t0.tau).abs() <= p.tol * period && t.n > t0.n)
-                        {
+                        let same_release = |&&(s, t0, _): &&(Side, PhaseTime, u64)| {
+                            s == side && (t.tau - t0.tau).abs() <= p.tol * period && t.n > t0.n
+                        };
+                        if let Some(&(_, t0, c0)) = releases.iter().find(same_release) {
                             let n = t.n - t0.n;
                             let m = (count - c0) as usize;
                             if m >= 1 && m <= ring.len() {
@@ -842,9 +842,8 @@ impl<S: Solver> Run<S> {
                             // (the stretch from the latest release at this phase: the shortest)
                             let (n, m) = releases
                                 .iter()
-                                .rev()
-                                .find(|(s, t0, _)| *s == side && (t.tau - t0.tau).abs() <= p.tol * period && t.n > t0.n)
-                                .map_or((n, m), |&(_, t0, c0)| (t.n - t0.n, (count - c0) as usize));
+                                .rfind(same_release)
+                                .map_or((n, m), |&(_, t1, c1)| (t.n - t1.n, (count - c1) as usize));
                             let k = m.min(ring.len());
                             let sum: f64 = (0..k).map(|j| ring.back(j).u_out).sum();
                             let same = long.is_some_and(|(s0, n0, m0, sum0)| {

@@ -338,13 +338,13 @@ pub fn run_map(
 
     // resume: same spec, complete lines only
     let mut done = 0usize;
-    let same_spec = !fresh && tmp.exists() && crate::output::read_side(&spec_path)?.is_some_and(|s| s == spec_text);
+    let marker = if !fresh && tmp.exists() { crate::output::read_side(&spec_path)? } else { None };
+    let same_spec = marker.as_deref() == Some(spec_text.as_str());
     if !fresh && !same_spec && tmp.exists() {
         // a partial run of a changed spec: say which key changed instead of discarding it
-        let old: Option<serde_json::Value> = crate::output::read_side(&spec_path)
-            .ok()
-            .flatten()
-            .and_then(|t| toml::from_str::<toml::Value>(&t).ok())
+        let old: Option<serde_json::Value> = marker
+            .as_deref()
+            .and_then(|t| toml::from_str::<toml::Value>(t).ok())
             .and_then(|v| serde_json::to_value(v).ok());
         let new = toml::from_str::<toml::Value>(&spec_text).ok().and_then(|v| serde_json::to_value(v).ok());
         let what = match (old, new) {
