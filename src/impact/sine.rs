@@ -321,6 +321,12 @@ impl SineSolver {
     fn pass_band(&self, st: &mut VState, z0: f64, s0: f64, span: f64, left: &mut f64) -> bool {
         let (g, b) = (self.col.g, self.band);
         let v0 = st.u - self.aw * s0;
+        // a parabola outside the band at this window's end has left it within the window (it
+        // starts inside): nothing to pass, and no root needed to tell
+        let ze = z0 + span * (v0 - 0.5 * g * span);
+        if !(ze.abs() < b) {
+            return false;
+        }
         // the time the parabola z0 + v0 s − gs²/2 (g ≥ 0) takes to reach −b or b: rising, b if
         // its apex gets there (before any fall to −b), else −b; not rising, −b
         let to_bottom = || first_contact(z0 + b, v0, -g, f64::INFINITY).unwrap_or(f64::INFINITY);
