@@ -551,3 +551,37 @@ fn outputs_that_cannot_be_written_are_refused_by_check() {
         assert!(d.join("w.csv").exists());
     }
 }
+
+/// `merge` refuses, naming `--out`, a merged CSV whose temporaries (NAME.csv.final.tmp, and the
+/// timing sidecar's where the shards have one) would have longer names than a file may, before
+/// writing anything; one byte shorter merges.
+#[test]
+fn merge_refuses_an_out_whose_files_cannot_be_named() {
+    let d = dir("merge_long");
+    std::fs::write(d.join("s0.csv"), "index,a\n0,1\n").unwrap();
+    std::fs::write(d.join("s1.csv"), "index,a\n1,2\n").unwrap();
+    let merge = |out: &str| {
+        Command::new(BIN).current_dir(&d).args(["merge", "s0.csv", "s1.csv", "--out", out]).output().unwrap()
+    };
+    // NAME.csv.final.tmp: 14 bytes after NAME
+    let o = merge(&format!("{}.csv", "m".repeat(242)));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.starts_with("error: --out:") && err.contains("a file name 256 bytes long"), "{err}");
+    let ok = format!("{}.csv", "m".repeat(241));
+    let o = merge(&ok);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(d.join(&ok)).unwrap(), "index,a\n0,1\n1,2\n");
+    // with timing sidecars the sidecar's temporary (NAME.timing.csv.final.tmp, 21 bytes after NAME) is the longest
+    std::fs::write(d.join("s0.timing.csv"), "index,wall\n0,1\n").unwrap();
+    std::fs::write(d.join("s1.timing.csv"), "index,wall\n1,1\n").unwrap();
+    let o = merge(&format!("{}.csv", "t".repeat(235)));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("a file name 256 bytes long"), "{err}");
+    assert!(!std::fs::read_dir(&d).unwrap().any(|e| e.unwrap().file_name().to_string_lossy().starts_with("ttt")));
+    let ok = format!("{}.csv", "t".repeat(234));
+    assert!(merge(&ok).status.success());
+    assert!(d.join(format!("{}.timing.csv", "t".repeat(234))).exists());
+}

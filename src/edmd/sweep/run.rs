@@ -933,6 +933,14 @@ pub fn merge(inputs: &[PathBuf], out: &Path, expect: Option<u64>) -> Result<Merg
         times = Some(table_text(th.as_deref().unwrap_or("index"), trows.values()));
     }
     let stream = crate::output::check_target("--out", out)? == crate::output::Target::Stream;
+    if !stream {
+        // the merged CSV and its sidecar are written through temporaries beside them
+        let mut files = vec![crate::output::final_tmp_path(out)];
+        if times.is_some() {
+            files.push(crate::output::final_tmp_path(&timing_path(out)));
+        }
+        crate::output::check_writable("--out", out.parent().unwrap_or(Path::new("")), &files)?;
+    }
     let text = table_text(head.as_deref().unwrap_or("index"), all.values());
     if !stream {
         if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
