@@ -60,37 +60,47 @@ fn sawtooth_settles_on_the_two_impact_cycle_at_the_closed_form_speed() {
     }
 }
 
-/// MODEL.md: no gravity, sine, r = 0.8, ω = 8, h = 1.8, A = 0.0564: the symmetric period-1 orbit
-/// has speed u = K A ω cos φ with π K A cos φ + 2 A sin φ = d (larger u attracting).
+/// MODEL.md: no gravity, sine, r = 0.8, ω = 8, h = 1.8: the symmetric period-1 orbit has speed
+/// u = K A ω cos φ with π K A cos φ + 2 A sin φ = d (larger u attracting), here at A = 0.0564σ,
+/// 0.1σ and 0.2σ. The cycle is converged past the repeat tolerance (1e-10) to the round-off of
+/// the cycle map: the velocities agree with the closed form to a few ulps, top and bottom alike.
 #[test]
 fn no_gravity_orbit_is_both_t_with_the_exact_speed() {
-    let (r, w, h, a) = (0.8f64, 8.0, 1.8, 0.0564);
+    let (r, w, h) = (0.8f64, 8.0, 1.8);
     let k = (1.0 + r) / (1.0 - r);
     let d = h - 1.0;
-    // larger-u root: φ closest to 0 solving π K A cos φ + 2 A sin φ = d, by bisection on [-π/2, 0]
-    let f = |p: f64| std::f64::consts::PI * k * a * p.cos() + 2.0 * a * p.sin() - d;
-    let (mut lo, mut hi) = (-std::f64::consts::FRAC_PI_2, 0.0);
-    // f(0) > 0 and f(-π/2) < 0 for these numbers; the larger cos φ is nearer 0
-    assert!(f(hi) > 0.0 && f(lo) < 0.0);
-    for _ in 0..200 {
-        let m = 0.5 * (lo + hi);
-        if f(m) > 0.0 {
-            hi = m
-        } else {
-            lo = m
+    for (a, u_paper) in [(0.0564, Some(2.27511)), (0.1, None), (0.2, None)] {
+        // larger-u root: φ closest to 0 solving π K A cos φ + 2 A sin φ = d, by bisection on [-π/2, 0]
+        let f = |p: f64| std::f64::consts::PI * k * a * p.cos() + 2.0 * a * p.sin() - d;
+        let (mut lo, mut hi) = (-std::f64::consts::FRAC_PI_2, 0.0);
+        // f(0) > 0 and f(-π/2) < 0 for these numbers; the larger cos φ is nearer 0
+        assert!(f(hi) > 0.0 && f(lo) < 0.0);
+        for _ in 0..200 {
+            let m = 0.5 * (lo + hi);
+            if f(m) > 0.0 {
+                hi = m
+            } else {
+                lo = m
+            }
         }
+        let u = k * a * w * (0.5 * (lo + hi)).cos();
+        if let Some(up) = u_paper {
+            assert!((u - up).abs() < 1e-5, "u = {u}");
+        }
+        let at = dominant(&sine(a, w, h, 0.0), r);
+        assert_eq!(at.regime, Regime::BothT, "A = {a}");
+        if u_paper.is_some() {
+            assert_eq!(at.basin_fraction, 1.0);
+        }
+        assert_eq!((at.top_v_out.len(), at.bottom_v_out.len()), (1, 1));
+        // 16 ulps of u (about 7e-15): the cycle map's round-off, far below the 1e-10 to which
+        // the orbit repeats when it is handed to Newton's method
+        let ulps = 16.0 * f64::EPSILON * u;
+        assert!((at.bottom_v_out[0] - u).abs() <= ulps, "A = {a}: {:?} vs {u}", at.bottom_v_out);
+        assert!((at.top_v_out[0] + u).abs() <= ulps, "A = {a}: {:?} vs {u}", at.top_v_out);
+        // a stable orbit: both multipliers inside the unit circle
+        assert!(at.multipliers.iter().all(|(re, im)| re.hypot(*im) < 1.0));
     }
-    let u = k * a * w * (0.5 * (lo + hi)).cos();
-    assert!((u - 2.27511).abs() < 1e-5, "u = {u}");
-    let at = dominant(&sine(a, w, h, 0.0), r);
-    assert_eq!(at.regime, Regime::BothT);
-    assert_eq!(at.basin_fraction, 1.0);
-    assert_eq!((at.top_v_out.len(), at.bottom_v_out.len()), (1, 1));
-    // classification stops once the orbit repeats to 1e-10; velocities are then that close
-    assert!((at.bottom_v_out[0] - u).abs() < 1e-8, "{:?} vs {u}", at.bottom_v_out);
-    assert!((at.top_v_out[0] + u).abs() < 1e-8, "{:?} vs {u}", at.top_v_out);
-    // a stable orbit: both multipliers inside the unit circle
-    assert!(at.multipliers.iter().all(|(re, im)| re.hypot(*im) < 1.0));
 }
 
 /// MODEL.md: one bottom wall only (a lid out of reach), sine, r = 0.8: the period-1 high bounce

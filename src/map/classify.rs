@@ -388,7 +388,9 @@ fn shortest_subcycle(recs: Vec<Rec>, n: i64, period: f64, vscale: f64) -> (Vec<R
 /// repeats, by Newton's method on the cycle map (t, v) ↦ P^m(t, v) − (nT, 0) with the exact
 /// Jacobian (the m impacts by `cycle::run_cycle`, shared with the continuation). Returns the m
 /// impacts following a start that closes to `tol` with the same walls in the same order, or None
-/// (no convergence, sticking, another wall sequence).
+/// (no convergence, sticking, another wall sequence). The start that first closes to `tol` is
+/// off the cycle by about its residual; one more step (quadratic convergence) takes it to the
+/// round-off of the cycle map, and is kept where it closes better with the same walls.
 #[allow(clippy::too_many_arguments)]
 fn refine_cycle<S: Solver>(
     s: &S,
@@ -406,22 +408,34 @@ fn refine_cycle<S: Solver>(
     let side0 = start.side;
     let mut x_t = start.t;
     let mut x_v = start.u_out + s.wall_velocity(start.t.tau);
-    for _ in 0..NEWTON_ITERS {
+    // the start closed to `tol` (its residual, in periods and velocity units, and its impacts)
+    let mut closed: Option<(f64, Vec<Rec>)> = None;
+    for _ in 0..NEWTON_ITERS + 1 {
         let u = x_v - s.wall_velocity(x_t.tau);
         let y = if side0 == Side::Bottom { -d } else { d };
         if u * side0.normal() <= 0.0 {
-            return None;
+            return closed.map(|c| c.1);
         }
         let st = VState { t: x_t, piece: s.piece_of(x_t.tau), y, u };
-        let (raw, _) = run_cycle(s, rn, p.chatter_window, st, m, |k| cyc[k].side).ok()?;
+        let Ok((raw, _)) = run_cycle(s, rn, p.chatter_window, st, m, |k| cyc[k].side) else {
+            return closed.map(|c| c.1);
+        };
         let mut recs = Vec::with_capacity(m + 1);
         recs.push(Rec { side: side0, t: x_t, u_in: start.u_in, u_out: u, stick: false });
         recs.extend(raw.iter().map(|r| Rec { side: r.side, t: r.t, u_in: r.u_in, u_out: r.u_out, stick: false }));
         let last = recs[m];
         let ft = last.t.since(&x_t, period) - n as f64 * period;
         let fv = last.u_out + s.wall_velocity(last.t.tau) - x_v;
+        let res = (ft.abs() / period).max(fv.abs() / vscale);
+        if let Some((r0, c)) = closed {
+            // the step after closing: kept if it closes better (not NaN, same walls)
+            return Some(if res < r0 { recs[1..].to_vec() } else { c });
+        }
         if ft.abs() <= p.tol * period && fv.abs() <= p.tol * vscale {
-            return Some(recs[1..].to_vec());
+            if res == 0.0 {
+                return Some(recs[1..].to_vec());
+            }
+            closed = Some((res, recs[1..].to_vec()));
         }
         let origin = x_t;
         let pts: Vec<ImpactPoint> =
@@ -431,12 +445,12 @@ fn refine_cycle<S: Solver>(
         let (a, b2, c, e) = (j[0][0] - 1.0, j[0][1], j[1][0], j[1][1] - 1.0);
         let det = a * e - b2 * c;
         if !(det.abs() > 1e-300) || !det.is_finite() {
-            return None;
+            return closed.map(|c| c.1);
         }
         let dt = (-ft * e + fv * b2) / det;
         let dv = (-fv * a + ft * c) / det;
         if !(dt.abs() < 0.1 * period && dv.abs() < 0.1 * vscale) {
-            return None;
+            return closed.map(|c| c.1);
         }
         x_t.tau += dt;
         if x_t.tau < 0.0 {
@@ -448,7 +462,7 @@ fn refine_cycle<S: Solver>(
         }
         x_v += dv;
     }
-    None
+    closed.map(|c| c.1)
 }
 
 /// Velocity scales of a drive (√(gσ)): 1 plus the wall speed at a quarter period. Both are
