@@ -570,3 +570,34 @@ fn init_fonts_is_idempotent() {
     assert!(title > 100, "{title} dark pixels in the title band");
     assert_eq!(std::fs::read(&first).unwrap(), std::fs::read(&second).unwrap());
 }
+
+/// A dense cloud on a grid of x values a little coarser than the pixels (a bifurcation diagram's
+/// parameter axis at ~1.4 px per value) leaves no pixel column white inside it; on a grid of
+/// ~5 px per value the columns stay apart.
+#[test]
+fn dense_clouds_on_a_parameter_grid_have_no_white_columns() {
+    let dir = TempDir::new("xy-columns");
+    let c = [30, 60, 220];
+    let columns = |nx: usize, name: &str| {
+        // nx values of x in [0.1, 0.9], each with 800 values of y filling [0.3, 0.7]
+        let pts: Vec<(f64, f64)> = (0..nx)
+            .flat_map(|i| (0..800).map(move |k| (0.1 + 0.8 * i as f64 / (nx - 1) as f64, 0.3 + 0.4 * k as f64 / 799.0)))
+            .collect();
+        assert!(pts.len() > 100_000, "single pixels, not blocks");
+        let series = [Series { label: "cloud".into(), color: c, points: pts, style: Style::Points }];
+        let p = dir.file(name);
+        xy_plot(&p, "cloud", &Axis::new("A (σ)", 0.0, 1.0), &Axis::new("v (√(gσ))", 0.0, 1.0), &series).unwrap();
+        let img = check_png(&p, 1000, 700);
+        // the cloud's columns, read along the middle of its band (y = 0.5)
+        let (x0, x1, y0, y1) = img.block(c, 50, (0, img.w)).expect("the cloud");
+        let y = (y0 + y1) / 2;
+        let filled: Vec<bool> = (x0..=x1).map(|x| img.px(x, y) == c).collect();
+        (filled.len() as f64 / nx as f64, filled.iter().filter(|&&f| !f).count(), filled.len())
+    };
+    let (step, white, _) = columns(560, "fine.png");
+    assert!(step > 1.0 && step < 2.0, "{step} px per value");
+    assert_eq!(white, 0, "white columns in a cloud at {step:.2} px per value");
+    let (step, white, n) = columns(150, "coarse.png");
+    assert!(step > 4.0, "{step} px per value");
+    assert!(white > n / 2, "{white} of {n} columns white at {step:.2} px per value");
+}

@@ -189,7 +189,10 @@ impl Bounds<'_> {
     }
 }
 
-/// 2 × 2 blocks up to 10⁵ points, single pixels beyond (bifurcation diagrams).
+/// 2 × 2 blocks up to 10⁵ points, single pixels beyond (bifurcation diagrams). Where the points
+/// stand on a grid of x values (a parameter axis) a little coarser than the pixels, each block
+/// is as wide as the grid's step (up to 3 px), so that a dense cloud shows no pixel columns left
+/// white between the grid's values; a sparser grid keeps its columns apart.
 fn dense_points(
     root: &Area,
     rect: &(Range<i32>, Range<i32>),
@@ -199,11 +202,12 @@ fn dense_points(
     n: usize,
 ) -> DrawResult {
     let block = if n <= 100_000 { 2 } else { 1 };
+    let wide = column_width(b, pts).filter(|&w| w > block).unwrap_or(block);
     for &p in pts.iter().filter(|&&p| b.inside(p)) {
         let (fx, fy) = b.map.px(p);
-        let (px, py) = ((fx - block as f64 / 2.0).round() as i32, (fy - block as f64 / 2.0).round() as i32);
+        let (px, py) = ((fx - wide as f64 / 2.0).round() as i32, (fy - block as f64 / 2.0).round() as i32);
         for dy in 0..block {
-            for dx in 0..block {
+            for dx in 0..wide {
                 let q = (px + dx, py + dy);
                 if rect.0.contains(&q.0) && rect.1.contains(&q.1) {
                     root.draw_pixel(q, &c)?;
@@ -212,6 +216,22 @@ fn dense_points(
         }
     }
     Ok(())
+}
+
+/// The whole number of pixels (2 or 3) that covers the step of the grid of x values the points
+/// inside stand on, where that median step is over 1 px and at most 3 px; None for fewer than
+/// 8 distinct values, a finer grid or a coarser one.
+fn column_width(b: &Bounds, pts: &[(f64, f64)]) -> Option<i32> {
+    let mut xs: Vec<f64> = pts.iter().filter(|&&p| b.inside(p)).map(|p| p.0).collect();
+    xs.sort_unstable_by(f64::total_cmp);
+    xs.dedup();
+    if xs.len() < 8 {
+        return None;
+    }
+    let mut gaps: Vec<f64> = xs.windows(2).map(|w| ((w[1] - w[0]) * b.map.scale().0).abs()).collect();
+    let mid = gaps.len() / 2;
+    let (_, &mut step, _) = gaps.select_nth_unstable_by(mid, f64::total_cmp);
+    (step > 1.0 && step <= 3.0).then(|| step.ceil() as i32)
 }
 
 fn markers(cov: &mut Coverage, b: &Bounds, pts: &[(f64, f64)], r: f64) {
