@@ -37,7 +37,8 @@ fn a_floor_only_period_two_orbit_is_not_the_two_wall_regime() {
 /// MODEL.md: the sawtooth without gravity drives every grain to u* = (1 + r)V₀/(1 − r), hitting
 /// the walls in turn: a cycle of two impacts over 2·2d/u* with multipliers 1 (its time is
 /// neutral: the walls never move) and r² (u − u* shrinks by r at each hit), so λ₁ = 0 and
-/// λ₂ = 2 ln r / (4d/u*) per unit of time. It has no box period.
+/// λ₂ = 2 ln r / (4d/u*) per unit of time. It has no box period. The cycle is converged past the
+/// repeat tolerance, so its speed is the closed form's to a few ulps.
 #[test]
 fn sawtooth_settles_on_the_two_impact_cycle_at_the_closed_form_speed() {
     for (r, v0, h) in [(0.8f64, 1.0f64, 1.82f64), (0.5, 2.5, 1.5), (0.95, 0.3, 1.99)] {
@@ -48,8 +49,12 @@ fn sawtooth_settles_on_the_two_impact_cycle_at_the_closed_form_speed() {
         assert_eq!((a.regime, a.period, a.impacts_per_cycle, a.basin_fraction), (Regime::Periodic, None, Some(2), 1.0));
         let u = (1.0 + r) * v0 / (1.0 - r);
         assert_eq!((a.top_v_out.len(), a.bottom_v_out.len()), (1, 1), "{a:?}");
-        assert!((a.bottom_v_out[0] / u - 1.0).abs() < 1e-9, "r = {r}: {} against {u}", a.bottom_v_out[0]);
-        assert!((a.top_v_out[0] / u + 1.0).abs() < 1e-9, "r = {r}: {} against {}", a.top_v_out[0], -u);
+        // the cycle map's round-off (16 ulps of u) over 1 − r², its contraction per cycle, which
+        // sets how far its fixed point moves; the run alone repeats to 1e-10 (u off by up to
+        // ~1e-10·r/(1 − r))
+        let ulps = 16.0 * f64::EPSILON * u / (1.0 - r * r);
+        assert!((a.bottom_v_out[0] - u).abs() <= ulps, "r = {r}: {} against {u}", a.bottom_v_out[0]);
+        assert!((a.top_v_out[0] + u).abs() <= ulps, "r = {r}: {} against {}", a.top_v_out[0], -u);
         let mu: Vec<f64> = a.multipliers.iter().map(|(re, im)| re.hypot(*im)).collect();
         assert!((mu[0] - 1.0).abs() < 1e-9 && (mu[1] - r * r).abs() < 1e-9, "r = {r}: {mu:?}");
         let d = 0.5 * (h - 1.0);

@@ -465,6 +465,54 @@ fn refine_cycle<S: Solver>(
     closed.map(|c| c.1)
 }
 
+/// A cycle of a drive without a phase (the sawtooth: its walls stand still between kicks, so a
+/// cycle is one of velocities alone) converged past the repeat tolerance: the secant step on
+/// v ↦ Pᵐ(v) − v from the cycle's start and its image (exact where, as for the sawtooth's
+/// u ↦ r_n u + (1 + r_n)V₀, the cycle map is affine), then kept only if it closes better than
+/// both with the same walls. Returns the m impacts after the start and their duration.
+fn polish_phaseless<S: Solver>(
+    s: &S,
+    rn: f64,
+    p: &ClassifyParams,
+    cyc: &[Rec],
+    vscale: f64,
+) -> Option<(Vec<Rec>, f64)> {
+    let m = cyc.len();
+    let start = cyc[m - 1];
+    let (side0, d, period) = (start.side, s.column().d, s.period());
+    let y = if side0 == Side::Bottom { -d } else { d };
+    // the cycle from lab velocity v at the start's time: its impacts, residual and duration
+    let run = |v: f64| -> Option<(Vec<Rec>, f64, f64)> {
+        let u = v - s.wall_velocity(start.t.tau);
+        if !(u * side0.normal() > 0.0) {
+            return None;
+        }
+        let st = VState { t: start.t, piece: s.piece_of(start.t.tau), y, u };
+        let (raw, _) = run_cycle(s, rn, p.chatter_window, st, m, |k| cyc[k].side).ok()?;
+        let recs: Vec<Rec> =
+            raw.iter().map(|r| Rec { side: r.side, t: r.t, u_in: r.u_in, u_out: r.u_out, stick: false }).collect();
+        let last = recs[m - 1];
+        let f = last.u_out + s.wall_velocity(last.t.tau) - v;
+        let span = last.t.since(&start.t, period);
+        (f.is_finite() && span > 0.0).then_some((recs, f, span))
+    };
+    let v0 = start.u_out + s.wall_velocity(start.t.tau);
+    let (r0, f0, span0) = run(v0)?;
+    if f0 == 0.0 {
+        return Some((r0, span0));
+    }
+    let v1 = v0 + f0;
+    let (r1, f1, span1) = run(v1)?;
+    let mut best = if f1.abs() < f0.abs() { (r1, f1, span1) } else { (r0, f0, span0) };
+    if f1 != f0 {
+        let v = v1 - f1 * (v1 - v0) / (f1 - f0);
+        if let Some(c) = run(v).filter(|c| c.1.abs() < best.1.abs()) {
+            best = c;
+        }
+    }
+    (best.1.abs() <= p.tol * vscale).then_some((best.0, best.2))
+}
+
 /// Velocity scales of a drive (√(gσ)): 1 plus the wall speed at a quarter period. Both are
 /// 1 + Aω for the sine and 1 for the sawtooth (its walls stand still between kicks); for the
 /// parabolic profile they are 1 plus speeds on its arcs, below its peak speed 4A/(min(β, 1−β)T),
@@ -748,10 +796,11 @@ impl<S: Solver> Run<S> {
                             {
                                 if repeats(&ring, m, p.tol, period, vscale) {
                                     let recs = ring.last(m);
-                                    let span = if period.is_finite() {
-                                        n as f64 * period
+                                    let (recs, span) = if period.is_finite() {
+                                        (recs, n as f64 * period)
                                     } else {
-                                        ring.back(0).t.since(&ring.back(m).t, period)
+                                        let span = ring.back(0).t.since(&ring.back(m).t, period);
+                                        polish_phaseless(solver, rn, p, &recs, vscale).unwrap_or((recs, span))
                                     };
                                     if let Some(o) = periodic_of(n, &recs, false, span) {
                                         cycle = if o.sticks { Vec::new() } else { recs };
