@@ -144,6 +144,24 @@ const MIN_COS: f64 = 0.95;
 const END_ROUNDS: usize = 40;
 /// Located points: stop once the bracket in scaled arclength is below this.
 const LOCATE_TOL: f64 = 1e-13;
+/// Whether a cycle's impacts repeat with a shorter period (k impacts, k a proper divisor of m):
+/// the same walls, phases within `tol` (modulo a period) and velocities within `tol`·(1 + |v|).
+fn repeats_shorter(hits: &[crate::map::cycle::Hit], tol: f64) -> bool {
+    let m = hits.len();
+    (1..m).filter(|k| m % k == 0).any(|k| {
+        (0..m - k).all(|j| {
+            let (p, q) = (&hits[j], &hits[j + k]);
+            let dp = (p.phase - q.phase).abs();
+            p.side == q.side && dp.min(1.0 - dp) <= tol && (p.v_out - q.v_out).abs() <= tol * (1.0 + p.v_out.abs())
+        })
+    })
+}
+
+/// A doubled branch that reaches a border where its cycle is, to this tolerance, its parent's
+/// traversed twice has met its parent on the parent's border (a border-collision doubling):
+/// beyond it the branch only retraces itself with its impacts relabelled, so it ends there.
+const MEETS_PARENT: f64 = 1e-6;
+
 /// Longest step, in smallest steps, that may cross a border (change the wall sequence).
 const CROSS_STEPS: f64 = 16.0;
 
@@ -383,6 +401,22 @@ impl Problem {
                         a = p;
                         (p, why) = self.locate_end(&a, h, &sig);
                     }
+                    // or a border the arclength steps cannot cross: across a joint the branch's
+                    // tangent can turn so far (the multipliers jump) that no hyperplane normal
+                    // to the tangent on this side meets the branch on the other. Where the
+                    // branch goes on in the parameter, a point at a fixed parameter just beyond
+                    // the border, converged from its last point here, is on the other side
+                    let meets_parent = repeats_shorter(&p.eval.hits, MEETS_PARENT);
+                    if let Some(b) =
+                        self.hop_border(&p, &sig, opts).filter(|_| !meets_parent && out.len() + 2 <= opts.max_points)
+                    {
+                        out.push(BranchPoint { event: Some(EventKind::Border), ..p });
+                        out.push(b.clone());
+                        sig = self.sig(&b);
+                        h = opts.min_step;
+                        a = b;
+                        continue;
+                    }
                     let kind = self.end_kind(&p, why);
                     out.push(BranchPoint { event: Some(kind), ..p });
                     return out;
@@ -407,8 +441,12 @@ impl Problem {
             if self.joints && sb != sig {
                 let (p, _) = self.locate_end(&a, h, &sig);
                 border = Some(p.z);
+                let meets_parent = repeats_shorter(&p.eval.hits, MEETS_PARENT);
                 if inside(&p) {
                     out.push(BranchPoint { event: Some(EventKind::Border), ..p });
+                }
+                if meets_parent {
+                    return out;
                 }
                 sig = sb;
             }
@@ -459,6 +497,36 @@ impl Problem {
             last.event = Some(EventKind::Stopped);
         }
         out
+    }
+
+    /// The branch beyond a border next to `a` (an impact of `a` on a joint of the wall motion),
+    /// where arclength steps fail: Newton's method at a fixed parameter 1, 4 or 16 smallest
+    /// steps on in the direction the branch runs, from `a`'s start. Taken only if it converges
+    /// close to `a` (its start within 0.05 in scaled units), with another wall-motion piece
+    /// sequence (the other side) and inside the range, and not a shorter cycle run more than once
+    /// (a doubled branch that ends on its parent's border meets its parent traversed twice
+    /// there); its tangent runs on in the parameter.
+    fn hop_border(&self, a: &BranchPoint, sig: &[usize], opts: &Options) -> Option<BranchPoint> {
+        if !self.joints || !self.at_joint(a) || a.tangent[2] == 0.0 {
+            return None;
+        }
+        let dir = a.tangent[2].signum();
+        let [lo, hi] = opts.range;
+        for k in [1.0, 4.0, 16.0] {
+            let lam = a.lam + dir * k * opts.min_step * self.ls;
+            if !(lam >= lo && lam <= hi) {
+                return None;
+            }
+            let Ok(z) = self.converge_at(a.x, lam) else { continue };
+            if !(sub(&z, &a.z)[..2].iter().all(|d| d.abs() <= 0.05)) {
+                continue;
+            }
+            let Ok(b) = self.point(z, &[0.0, 0.0, dir]) else { continue };
+            if self.sig(&b) != sig && b.tangent[2] * dir > 0.0 && !repeats_shorter(&b.eval.hits, 1e-9) {
+                return Some(b);
+            }
+        }
+        None
     }
 
     /// Which non-smooth event ends the branch at its last good point `p`, failing beyond with `why`.
