@@ -148,7 +148,7 @@ const LOCATE_TOL: f64 = 1e-13;
 /// the same walls, phases within `tol` (modulo a period) and velocities within `tol`·(1 + |v|).
 fn repeats_shorter(hits: &[crate::map::cycle::Hit], tol: f64) -> bool {
     let m = hits.len();
-    (1..m).filter(|k| m % k == 0).any(|k| {
+    (1..m).filter(|&k| m.is_multiple_of(k)).any(|k| {
         (0..m - k).all(|j| {
             let (p, q) = (&hits[j], &hits[j + k]);
             let dp = (p.phase - q.phase).abs();
