@@ -351,46 +351,55 @@ max_step = 0.02
 /// multipliers jump from real to a complex pair), crosses it and goes on to A = 0.13399σ, where
 /// it ends on its parent's border: there its cycle is the parent's traversed twice. Beyond the
 /// first border the pair has |μ| = r_n⁴ = 0.4096 (the cycle map's determinant is r_n⁸ over four
-/// impacts), and every point on it is a stable 2T cycle.
+/// impacts), and every point on it is a stable 2T cycle. β = 0.3, 0.6 and 0.7 have the same
+/// bubble between their parent's doubling and its border.
 #[test]
 fn a_doubled_branch_crosses_a_border_and_ends_on_its_parents() {
-    let t = Tmp::new("cont_doubled_border");
-    let spec =
+    let base =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/continue_parabolic_beta04.toml")).unwrap();
-    let out = run(&t, &spec);
-    assert!(out.status.success(), "{}", text(&out.stderr));
-    let csv = std::fs::read_to_string(t.path("out").join("branch.csv")).unwrap();
-    let mut lines = csv.lines();
-    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
-    let (amp, ev, br, re, im) = (col("amp"), col("event"), col("branch"), col("mu1_re"), col("mu1_im"));
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-    let num = |r: &Vec<&str>, k: usize| r[k].parse::<f64>().unwrap();
-    // the parent's border, where the doubled branch must end
-    let parent_border = rows
-        .iter()
-        .filter(|r| r[br] == "0" && r[ev] == "border")
-        .map(|r| num(r, amp))
-        .find(|a| *a > 0.13)
-        .expect("the parent's border near 0.134σ");
-    let doubled: Vec<&Vec<&str>> = rows.iter().filter(|r| r[br] == "1").collect();
-    let events: Vec<(&str, f64)> = doubled.iter().filter(|r| !r[ev].is_empty()).map(|r| (r[ev], num(r, amp))).collect();
-    assert_eq!(events.len(), 3, "{events:?}");
-    assert_eq!(events[0].0, "period_doubling");
-    assert!((events[0].1 - 0.0820555).abs() < 1e-6, "{events:?}");
-    assert_eq!(events[1].0, "border");
-    assert!((events[1].1 - 0.0822586).abs() < 1e-6, "{events:?}");
-    assert_eq!(events[2].0, "border");
-    assert!((events[2].1 - parent_border).abs() < 1e-7, "{events:?} against the parent's {parent_border}");
-    // past the first border: a complex pair of modulus r_n⁴, a stable cycle
-    let beyond: Vec<&&Vec<&str>> = doubled.iter().filter(|r| num(r, amp) > 0.0823 && num(r, amp) < 0.13).collect();
-    assert!(beyond.len() > 10, "{} points between the borders", beyond.len());
-    for r in &beyond {
-        if num(r, im) != 0.0 {
-            let m = num(r, re).hypot(num(r, im));
-            assert!((m - 0.8f64.powi(4)).abs() < 1e-9, "|μ| = {m} at A = {}", num(r, amp));
+    for beta in ["0.4", "0.3", "0.6", "0.7"] {
+        let t = Tmp::new(&format!("cont_doubled_border_{beta}"));
+        let out = run(&t, &base.replace("beta = 0.4", &format!("beta = {beta}")));
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let csv = std::fs::read_to_string(t.path("out").join("branch.csv")).unwrap();
+        let mut lines = csv.lines();
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+        let (amp, ev, br, re, im) = (col("amp"), col("event"), col("branch"), col("mu1_re"), col("mu1_im"));
+        let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+        let num = |r: &Vec<&str>, k: usize| r[k].parse::<f64>().unwrap();
+        let doubled: Vec<&Vec<&str>> = rows.iter().filter(|r| r[br] == "1").collect();
+        let events: Vec<(&str, f64)> =
+            doubled.iter().filter(|r| !r[ev].is_empty()).map(|r| (r[ev], num(r, amp))).collect();
+        let (first, near, last) = (events[0], events[1], events[events.len() - 1]);
+        assert_eq!(first.0, "period_doubling", "β = {beta}: {events:?}");
+        assert!(near.0 == "border" && near.1 > first.1 && near.1 - first.1 < 4e-4, "β = {beta}: {events:?}");
+        // the parent's border after its doubling, where the doubled branch must end
+        let parent_border = rows
+            .iter()
+            .filter(|r| r[br] == "0" && r[ev] == "border")
+            .map(|r| num(r, amp))
+            .find(|a| *a > first.1)
+            .expect("the parent's border after its doubling");
+        assert_eq!(last.0, "border", "β = {beta}: {events:?}");
+        assert!((last.1 - parent_border).abs() < 1e-7, "β = {beta}: {events:?} against the parent's {parent_border}");
+        if beta == "0.4" {
+            assert_eq!(events.len(), 3, "{events:?}");
+            assert!((first.1 - 0.0820555).abs() < 1e-6 && (near.1 - 0.0822586).abs() < 1e-6, "{events:?}");
         }
-        assert_eq!(r[col("stable")], "1");
+        // past the first border: a complex pair of modulus r_n⁴, a stable cycle
+        let beyond: Vec<&&Vec<&str>> =
+            doubled.iter().filter(|r| num(r, amp) > near.1 + 1e-4 && num(r, amp) < parent_border - 1e-3).collect();
+        assert!(beyond.len() > 10, "β = {beta}: {} points between the borders", beyond.len());
+        for r in &beyond {
+            if num(r, im) != 0.0 {
+                let m = num(r, re).hypot(num(r, im));
+                assert!((m - 0.8f64.powi(4)).abs() < 1e-9, "β = {beta}: |μ| = {m} at A = {}", num(r, amp));
+            }
+        }
+        assert!(beyond.iter().any(|r| num(r, im) != 0.0), "β = {beta}");
+        if beta == "0.4" {
+            assert!(beyond.iter().all(|r| r[col("stable")] == "1"));
+        }
     }
-    assert!(beyond.iter().any(|r| num(r, im) != 0.0));
 }

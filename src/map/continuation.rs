@@ -160,7 +160,7 @@ fn repeats_shorter(hits: &[crate::map::cycle::Hit], tol: f64) -> bool {
 /// A doubled branch that reaches a border where its cycle is, to this tolerance, its parent's
 /// traversed twice has met its parent on the parent's border (a border-collision doubling):
 /// beyond it the branch only retraces itself with its impacts relabelled, so it ends there.
-const MEETS_PARENT: f64 = 1e-6;
+const MEETS_PARENT: f64 = 1e-4;
 
 /// Longest step, in smallest steps, that may cross a border (change the wall sequence).
 const CROSS_STEPS: f64 = 16.0;
@@ -417,7 +417,9 @@ impl Problem {
                         a = b;
                         continue;
                     }
-                    let kind = self.end_kind(&p, why);
+                    // a doubled branch ending where its cycle has become its parent's traversed
+                    // twice ends on its parent's border, where the steps stall short of it
+                    let kind = if meets_parent { EventKind::Border } else { self.end_kind(&p, why) };
                     out.push(BranchPoint { event: Some(kind), ..p });
                     return out;
                 }
