@@ -344,6 +344,22 @@ max_step = 0.02
             );
         }
     }
+    // without gravity only A/d shapes the motion (d = h − σ): the branch point of a box of
+    // another height lies at the same A/d, to the precision it is located with (1e-8)
+    let other = Tmp::new("cont_pitchfork_h15");
+    let out = run(&other, &spec.replace("height = 1.8", "height = 1.5").replace("start = 0.1", "start = 0.0625"));
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let csv = std::fs::read_to_string(other.path("out").join("branch.csv")).unwrap();
+    let bp15: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect::<Vec<&str>>())
+        .filter(|r| r[col("event")] == "branch_point")
+        .map(|r| r[0].parse().unwrap())
+        .collect();
+    assert_eq!(bp15.len(), 1, "{bp15:?}");
+    let (c18, c15) = (a_bp / 0.8, bp15[0] / 0.5);
+    assert!((c15 / c18 - 1.0).abs() < 1e-8, "A/d = {c18} at h = 1.8σ against {c15} at 1.5σ");
 }
 
 /// β = 0.4, ζ = 3: the branch born at the period doubling of the top–bottom cycle at

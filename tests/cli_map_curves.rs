@@ -136,3 +136,71 @@ fn a_bad_curve_entry_is_one_line() {
         assert!(!t.path("m.csv").exists() && !t.path("m.csv.partial").exists(), "{key}: the map ran");
     }
 }
+
+/// Without gravity only A/d and r_n shape the motion (d = h − σ; ω sets the time scale alone),
+/// so every boundary of the symmetric period-T orbit in the (A, h) plane is a line A = c·(h − σ):
+/// its birth in a fold at c = 1/√(π²K² + 4), K = (1 + r)/(1 − r) (tests/continuation.rs), and
+/// its symmetry breaking at a branch point (a multiplier +1 where the branch passes on), whose
+/// c has no closed form but is one number along the whole curve.
+#[test]
+fn a_branch_point_curve_without_gravity_is_a_line_through_contact() {
+    let t = Tmp::new("map_curves_branch_point");
+    let spec = r#"
+ics = 2
+seed = 1
+[x]
+param = "amp"
+min = 0.02
+max = 0.4
+n = 8
+[y]
+param = "height"
+min = 1.4
+max = 2.2
+n = 8
+[fixed]
+profile = "sine"
+omega = 8.0
+rn = 0.8
+gravity = 0.0
+
+[[curves]]
+kind = "fold"
+label = "symmetric period T born"
+start = [0.1, 1.8]
+regime = "both_T"
+impacts = 2
+
+[[curves]]
+kind = "branch_point"
+label = "symmetric period T breaks its symmetry"
+start = [0.1, 1.8]
+regime = "both_T"
+impacts = 2
+"#;
+    let out = map(&t, spec);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(t.path("m.curves.csv")).unwrap();
+    let (mut fold, mut bp) = (vec![], vec![]);
+    for l in csv.lines().skip(1) {
+        let f: Vec<&str> = l.split(',').collect();
+        let (a, h): (f64, f64) = (f[3].parse().unwrap(), f[4].parse().unwrap());
+        match f[1] {
+            "fold" => fold.push(a / (h - 1.0)),
+            "branch_point" => bp.push(a / (h - 1.0)),
+            k => panic!("{k}"),
+        }
+    }
+    let k = 1.8f64 / 0.2;
+    let c_fold = 1.0 / (PI * PI * k * k + 4.0).sqrt();
+    assert!(fold.len() > 20 && fold.iter().all(|c| (c / c_fold - 1.0).abs() < 1e-10), "{fold:?} against {c_fold}");
+    // the branch points, located row by row, on one line to 1e-7, nine in ten to 1e-8; the point
+    // on the 1-parameter branch at h = 1.8σ lies near A = 0.2767σ (tests/cli_continue.rs)
+    assert!(bp.len() > 100, "{} points", bp.len());
+    bp.sort_by(f64::total_cmp);
+    let c = bp[bp.len() / 2];
+    assert!((0.2754 / 0.8..0.2774 / 0.8).contains(&c), "{c}");
+    assert!(bp.iter().all(|x| (x / c - 1.0).abs() < 1e-7), "off the line A = {c}(h − σ): {bp:?}");
+    let off = bp.iter().filter(|x| (*x / c - 1.0).abs() > 1e-8).count();
+    assert!(off * 10 <= bp.len(), "{off} of {} points off the line by over 1e-8", bp.len());
+}

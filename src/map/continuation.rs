@@ -275,6 +275,12 @@ impl Problem {
         if dot(&t, prev) < 0.0 {
             t = t.map(|x| -x);
         }
+        self.point_along(z, t)
+    }
+
+    /// The branch point at z given its tangent `t` (where the system's null space is not one
+    /// line, at a branch point, the tangent of a neighbour).
+    fn point_along(&self, z: [f64; 3], t: [f64; 3]) -> std::result::Result<BranchPoint, Fail> {
         let e = self.residual(&z, self.watch)?;
         let (x, lam) = self.unscale(&z);
         let mult = multipliers_with_det(e.mono, e.det);
@@ -463,13 +469,12 @@ impl Problem {
                     let kind = if *kind == EventKind::Fold && !turns { EventKind::BranchPoint } else { *kind };
                     // at a branch point the corrector's system is singular: where it fails
                     // there, the event is the step's end nearer the crossing (it is never dropped)
-                    let p = self.locate(&a, h, ta[k], tb[k], &|p: &BranchPoint| p.tests()[k]).unwrap_or_else(|_| {
-                        if ta[k].abs() <= tb[k].abs() {
-                            a.clone()
-                        } else {
-                            b.clone()
-                        }
-                    });
+                    let p = if kind == EventKind::BranchPoint {
+                        self.locate_branch_point(&a, &b)
+                    } else {
+                        self.locate(&a, h, ta[k], tb[k], &|p: &BranchPoint| p.tests()[k]).ok()
+                    };
+                    let p = p.unwrap_or_else(|| if ta[k].abs() <= tb[k].abs() { a.clone() } else { b.clone() });
                     found.push(BranchPoint { event: Some(kind), ..p });
                 }
             }
@@ -499,6 +504,66 @@ impl Problem {
             last.event = Some(EventKind::Stopped);
         }
         out
+    }
+
+    /// A branch point between `a` and `b` (the fold test 1 − tr M + det M changes sign without a
+    /// turn in the parameter). There the pseudo-arclength corrector is singular, so it is
+    /// located on the branch at fixed parameters instead (Newton's method at fixed λ is regular
+    /// on either side): the test's sign is bisected in λ, from the bracket's chord, until the
+    /// bracket is 1e-13 of the parameter's scale or Newton fails next to the point; the point
+    /// is then the root of the test's chord over the last bracket. None without a bracket.
+    fn locate_branch_point(&self, a: &BranchPoint, b: &BranchPoint) -> Option<BranchPoint> {
+        // Newton's basin shrinks with the distance to the point (F_x is singular there), so it
+        // starts from the chord between the bracket's ends, whose error is of second order
+        let at = |lam: f64, lo: &BranchPoint, hi: &BranchPoint| -> Option<BranchPoint> {
+            let w = (lam - lo.lam) / (hi.lam - lo.lam);
+            let x = [lo.x[0] + w * (hi.x[0] - lo.x[0]), lo.x[1] + w * (hi.x[1] - lo.x[1])];
+            let z = self.converge_at(x, lam).ok()?;
+            self.point_along(z, a.tangent).ok()
+        };
+        let (mut lo, mut hi) = (a.clone(), b.clone());
+        let (mut flo, fhi) = (lo.tests()[1], hi.tests()[1]);
+        if !(flo.is_finite() && fhi.is_finite()) || (flo < 0.0) == (fhi < 0.0) {
+            return None;
+        }
+        for _ in 0..200 {
+            if !((hi.lam - lo.lam).abs() > 1e-13 * self.ls) {
+                break;
+            }
+            let mid = 0.5 * (lo.lam + hi.lam);
+            // Newton failing at the middle, next to the point: the middle between the chord's
+            // root and the end farther from it, where F_x is better conditioned
+            let p = at(mid, &lo, &hi).or_else(|| {
+                let fhi = hi.tests()[1];
+                let root = lo.lam + (flo / (flo - fhi)).clamp(0.0, 1.0) * (hi.lam - lo.lam);
+                let far = if (root - lo.lam).abs() >= (hi.lam - root).abs() { lo.lam } else { hi.lam };
+                at(0.5 * (root + far), &lo, &hi)
+            });
+            let Some(p) = p else { break };
+            let fp = p.tests()[1];
+            if fp == 0.0 {
+                return Some(p);
+            }
+            if (fp < 0.0) == (flo < 0.0) {
+                (lo, flo) = (p, fp);
+            } else {
+                hi = p;
+            }
+        }
+        // within a few 1e-5 of the point Newton's method fails (F_x's smallest singular value
+        // falls to the residual's round-off over the step); the test is smooth along the
+        // branch, so its root is the chord's between the last ends converged, to the second
+        // order in the bracket, and the state there the chord's between theirs
+        let fhi = hi.tests()[1];
+        let w = if fhi != flo { (flo / (flo - fhi)).clamp(0.0, 1.0) } else { 0.5 };
+        let lam = lo.lam + w * (hi.lam - lo.lam);
+        if let Some(p) = at(lam, &lo, &hi) {
+            return Some(p);
+        }
+        let near = if w <= 0.5 { lo.clone() } else { hi.clone() };
+        let mix = |p: f64, q: f64| p + w * (q - p);
+        let z = [mix(lo.z[0], hi.z[0]), mix(lo.z[1], hi.z[1]), mix(lo.z[2], hi.z[2])];
+        Some(BranchPoint { lam, x: self.unscale(&z).0, z, ..near })
     }
 
     /// The branch beyond a border next to `a` (an impact of `a` on a joint of the wall motion),

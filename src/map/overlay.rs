@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BoundarySpec {
-    /// period_doubling, fold, grazing or border (parabolic profile only).
+    /// period_doubling, fold, branch_point, grazing or border (parabolic profile only).
     pub kind: String,
     /// Legend label.
     pub label: String,
@@ -45,6 +45,7 @@ impl BoundarySpec {
             "fold" => Some(EventKind::Fold),
             "grazing" => Some(EventKind::Grazing),
             "border" => Some(EventKind::Border),
+            "branch_point" => Some(EventKind::BranchPoint),
             _ => None,
         }
     }
@@ -54,6 +55,7 @@ impl BoundarySpec {
             Some(EventKind::Fold) => [230, 140, 0],
             Some(EventKind::Grazing) => [0, 200, 220],
             Some(EventKind::Border) => [230, 0, 230],
+            Some(EventKind::BranchPoint) => [0, 150, 70],
             _ => [0, 0, 0],
         })
     }
@@ -82,7 +84,7 @@ impl BoundarySpec {
         if self.event().is_none() {
             return Err(Error::invalid(
                 &key("kind"),
-                format!("\"{}\": allowed period_doubling, fold, grazing or border", self.kind),
+                format!("\"{}\": allowed period_doubling, fold, branch_point, grazing or border", self.kind),
             ));
         }
         if self.label.is_empty() || self.label.contains([',', '\n', '"']) {
@@ -150,6 +152,8 @@ fn boundary(b: &BoundarySpec, entry: usize, panel: usize, fixed: &Fixed, x: &Axi
         max_points: b.max_points.unwrap_or(1000),
         ..Default::default()
     };
+    // branch points, like grazing and borders, are located row by row: at a branch point the
+    // fold's equations (a multiplier +1) are singular, since the branch itself passes on
     let kind = match want {
         EventKind::Fold => CurveKind::Fold,
         EventKind::PeriodDoubling => CurveKind::PeriodDoubling,
