@@ -48,7 +48,8 @@ fn every_committed_spec_is_within_the_working_ranges() {
         let name = p.file_name().unwrap().to_string_lossy().to_string();
         let text = std::fs::read_to_string(&p).unwrap();
         let doc: toml::Table = toml::from_str(&text).unwrap();
-        if name.starts_with("azeta_") {
+        // map specs (two axes, `[x]` and `[y]`), named after their plane: azeta_, ah_, ...
+        if doc.contains_key("x") && doc.contains_key("y") {
             let m: MapSpec = read_spec(&p).unwrap();
             m.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
         } else if name.starts_with("fig5_") || name.starts_with("scene_") {
