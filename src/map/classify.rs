@@ -403,7 +403,6 @@ fn refine_cycle<S: Solver>(
     vscale: f64,
 ) -> Option<Vec<Rec>> {
     let m = cyc.len();
-    let d = s.column().d;
     let start = cyc[m - 1];
     let side0 = start.side;
     let mut x_t = start.t;
@@ -411,18 +410,10 @@ fn refine_cycle<S: Solver>(
     // the start closed to `tol` (its residual, in periods and velocity units, and its impacts)
     let mut closed: Option<(f64, Vec<Rec>)> = None;
     for _ in 0..NEWTON_ITERS + 1 {
-        let u = x_v - s.wall_velocity(x_t.tau);
-        let y = if side0 == Side::Bottom { -d } else { d };
-        if u * side0.normal() <= 0.0 {
-            return closed.map(|c| c.1);
-        }
-        let st = VState { t: x_t, piece: s.piece_of(x_t.tau), y, u };
-        let Ok((raw, _)) = run_cycle(s, rn, p.chatter_window, st, m, |k| cyc[k].side) else {
-            return closed.map(|c| c.1);
-        };
+        let Some((u, raw)) = cycle_impacts(s, rn, p, cyc, x_t, x_v) else { return closed.map(|c| c.1) };
         let mut recs = Vec::with_capacity(m + 1);
         recs.push(Rec { side: side0, t: x_t, u_in: start.u_in, u_out: u, stick: false });
-        recs.extend(raw.iter().map(|r| Rec { side: r.side, t: r.t, u_in: r.u_in, u_out: r.u_out, stick: false }));
+        recs.extend(raw);
         let last = recs[m];
         let ft = last.t.since(&x_t, period) - n as f64 * period;
         let fv = last.u_out + s.wall_velocity(last.t.tau) - x_v;
@@ -465,6 +456,30 @@ fn refine_cycle<S: Solver>(
     closed.map(|c| c.1)
 }
 
+/// The m impacts after a start on the wall of `cyc`'s last impact at time `t` with lab velocity
+/// `v`, with `cyc`'s walls in its order (`cycle::run_cycle`), and the start's velocity u
+/// relative to the wall; None where the grain would not leave the wall, sticks or meets another
+/// wall sequence.
+fn cycle_impacts<S: Solver>(
+    s: &S,
+    rn: f64,
+    p: &ClassifyParams,
+    cyc: &[Rec],
+    t: PhaseTime,
+    v: f64,
+) -> Option<(f64, Vec<Rec>)> {
+    let side0 = cyc[cyc.len() - 1].side;
+    let d = s.column().d;
+    let u = v - s.wall_velocity(t.tau);
+    if !(u * side0.normal() > 0.0) {
+        return None;
+    }
+    let y = if side0 == Side::Bottom { -d } else { d };
+    let st = VState { t, piece: s.piece_of(t.tau), y, u };
+    let (raw, _) = run_cycle(s, rn, p.chatter_window, st, cyc.len(), |k| cyc[k].side).ok()?;
+    Some((u, raw.iter().map(|r| Rec { side: r.side, t: r.t, u_in: r.u_in, u_out: r.u_out, stick: false }).collect()))
+}
+
 /// A cycle of a drive without a phase (the sawtooth: its walls stand still between kicks, so a
 /// cycle is one of velocities alone) converged past the repeat tolerance: the secant step on
 /// v ↦ Pᵐ(v) − v from the cycle's start and its image (exact where, as for the sawtooth's
@@ -478,19 +493,10 @@ fn polish_phaseless<S: Solver>(
     vscale: f64,
 ) -> Option<(Vec<Rec>, f64)> {
     let m = cyc.len();
-    let start = cyc[m - 1];
-    let (side0, d, period) = (start.side, s.column().d, s.period());
-    let y = if side0 == Side::Bottom { -d } else { d };
+    let (start, period) = (cyc[m - 1], s.period());
     // the cycle from lab velocity v at the start's time: its impacts, residual and duration
     let run = |v: f64| -> Option<(Vec<Rec>, f64, f64)> {
-        let u = v - s.wall_velocity(start.t.tau);
-        if !(u * side0.normal() > 0.0) {
-            return None;
-        }
-        let st = VState { t: start.t, piece: s.piece_of(start.t.tau), y, u };
-        let (raw, _) = run_cycle(s, rn, p.chatter_window, st, m, |k| cyc[k].side).ok()?;
-        let recs: Vec<Rec> =
-            raw.iter().map(|r| Rec { side: r.side, t: r.t, u_in: r.u_in, u_out: r.u_out, stick: false }).collect();
+        let (_, recs) = cycle_impacts(s, rn, p, cyc, start.t, v)?;
         let last = recs[m - 1];
         let f = last.u_out + s.wall_velocity(last.t.tau) - v;
         let span = last.t.since(&start.t, period);
