@@ -522,7 +522,7 @@ impl Problem {
             self.point_along(z, a.tangent).ok()
         };
         let (mut lo, mut hi) = (a.clone(), b.clone());
-        let (mut flo, fhi) = (lo.tests()[1], hi.tests()[1]);
+        let (mut flo, mut fhi) = (lo.tests()[1], hi.tests()[1]);
         if !(flo.is_finite() && fhi.is_finite()) || (flo < 0.0) == (fhi < 0.0) {
             return None;
         }
@@ -534,7 +534,6 @@ impl Problem {
             // Newton failing at the middle, next to the point: the middle between the chord's
             // root and the end farther from it, where F_x is better conditioned
             let p = at(mid, &lo, &hi).or_else(|| {
-                let fhi = hi.tests()[1];
                 let root = lo.lam + (flo / (flo - fhi)).clamp(0.0, 1.0) * (hi.lam - lo.lam);
                 let far = if (root - lo.lam).abs() >= (hi.lam - root).abs() { lo.lam } else { hi.lam };
                 at(0.5 * (root + far), &lo, &hi)
@@ -547,14 +546,13 @@ impl Problem {
             if (fp < 0.0) == (flo < 0.0) {
                 (lo, flo) = (p, fp);
             } else {
-                hi = p;
+                (hi, fhi) = (p, fp);
             }
         }
         // within a few 1e-5 of the point Newton's method fails (F_x's smallest singular value
         // falls to the residual's round-off over the step); the test is smooth along the
         // branch, so its root is the chord's between the last ends converged, to the second
         // order in the bracket, and the state there the chord's between theirs
-        let fhi = hi.tests()[1];
         let w = if fhi != flo { (flo / (flo - fhi)).clamp(0.0, 1.0) } else { 0.5 };
         let lam = lo.lam + w * (hi.lam - lo.lam);
         if let Some(p) = at(lam, &lo, &hi) {
