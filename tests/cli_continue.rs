@@ -17,6 +17,23 @@ fn text(b: &[u8]) -> String {
     String::from_utf8(b.to_vec()).unwrap()
 }
 
+/// The branch.csv a run wrote into `t`.
+fn branch_csv(t: &Tmp) -> String {
+    std::fs::read_to_string(t.path("out").join("branch.csv")).unwrap()
+}
+
+/// A CSV's header and rows, split on commas.
+fn table(csv: &str) -> (Vec<&str>, Vec<Vec<&str>>) {
+    let mut lines = csv.lines();
+    let head = lines.next().unwrap().split(',').collect();
+    (head, lines.map(|l| l.split(',').collect()).collect())
+}
+
+/// The index of column `name` in `head`.
+fn col(head: &[&str], name: &str) -> usize {
+    head.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}"))
+}
+
 /// The period-1 bouncing ball on a sine, found by the classifier, followed in Γ.
 const BALL: &str = r#"
 [fixed]
@@ -42,9 +59,8 @@ fn bouncing_ball_branch_csv_and_png() {
     let t = Tmp::new("cont_ball");
     let out = run(&t, BALL);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    let csv = std::fs::read_to_string(t.path("out").join("branch.csv")).unwrap();
-    let mut lines = csv.lines();
-    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let csv = branch_csv(&t);
+    let (head, rows) = table(&csv);
     // the doubled branch has two impacts per cycle
     assert_eq!(
         head,
@@ -53,11 +69,10 @@ fn bouncing_ball_branch_csv_and_png() {
             "mu2_im", "stable", "event", "min_gap", "min_u_in", "branch", "parent", "period", "impacts"
         ]
     );
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert!(rows.iter().all(|r| r.len() == head.len()));
     // an undefined value is an empty field, never inf or NaN (min_gap where no flight turns)
     assert!(rows.iter().flatten().all(|f| f.is_empty() || !f.parse::<f64>().is_ok_and(|x| !x.is_finite())));
-    let col = |k: &str| head.iter().position(|h| *h == k).unwrap();
+    let col = |k: &str| col(&head, k);
     let at = |ev: &str, branch: &str| -> Vec<f64> {
         rows.iter()
             .filter(|r| r[col("event")] == ev && r[col("branch")] == branch)
@@ -135,7 +150,7 @@ fn start_from_a_given_state() {
     );
     let out = run(&t, &spec);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    let csv = std::fs::read_to_string(t.path("out").join("branch.csv")).unwrap();
+    let csv = branch_csv(&t);
     let r = 0.8f64;
     let g_fold = PI * (1.0 - r) / (1.0 + r);
     let g_pd = (g_fold.powi(2) + (2.0 * (1.0 + r * r) / (1.0 + r).powi(2)).powi(2)).sqrt();
@@ -157,11 +172,9 @@ fn an_undefined_min_gap_is_an_empty_field() {
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/continue_parabolic_beta04.toml")).unwrap();
     let out = run(&t, &spec);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    let csv = std::fs::read_to_string(t.path("out").join("branch.csv")).unwrap();
-    let mut lines = csv.lines();
-    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let gap = head.iter().position(|h| *h == "min_gap").unwrap();
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let csv = branch_csv(&t);
+    let (head, rows) = table(&csv);
+    let gap = col(&head, "min_gap");
     assert!(rows.iter().any(|r| r[gap].is_empty()), "the branch has no flight without a turning point");
     assert!(rows.iter().flatten().all(|f| f.is_empty() || !f.parse::<f64>().is_ok_and(|x| !x.is_finite())));
 }
@@ -273,11 +286,9 @@ switch_depth = 1
 "#;
     let out = run(&t, spec);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    let csv = std::fs::read_to_string(t.path("out").join("branch.csv")).unwrap();
-    let mut lines = csv.lines();
-    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let (amp, event) = (0, head.iter().position(|h| *h == "event").unwrap());
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let csv = branch_csv(&t);
+    let (head, rows) = table(&csv);
+    let (amp, event) = (0, col(&head, "event"));
     for r in &rows {
         let a: f64 = r[amp].parse().unwrap();
         // the range end is located to round-off
@@ -315,11 +326,9 @@ max_step = 0.02
 "#;
     let out = run(&t, spec);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    let csv = std::fs::read_to_string(t.path("out").join("branch.csv")).unwrap();
-    let mut lines = csv.lines();
-    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |k: &str| head.iter().position(|h| *h == k).unwrap();
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let csv = branch_csv(&t);
+    let (head, rows) = table(&csv);
+    let col = |k: &str| col(&head, k);
     let events: Vec<(&str, f64)> =
         rows.iter().filter(|r| !r[col("event")].is_empty()).map(|r| (r[col("event")], r[0].parse().unwrap())).collect();
     // the fold: A = d/√(π²K²+4), K = (1 + r)/(1 − r), d = h − σ (tests/continuation.rs)
@@ -349,14 +358,9 @@ max_step = 0.02
     let other = Tmp::new("cont_pitchfork_h15");
     let out = run(&other, &spec.replace("height = 1.8", "height = 1.5").replace("start = 0.1", "start = 0.0625"));
     assert!(out.status.success(), "{}", text(&out.stderr));
-    let csv = std::fs::read_to_string(other.path("out").join("branch.csv")).unwrap();
-    let bp15: Vec<f64> = csv
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').collect::<Vec<&str>>())
-        .filter(|r| r[col("event")] == "branch_point")
-        .map(|r| r[0].parse().unwrap())
-        .collect();
+    let csv = branch_csv(&other);
+    let bp15: Vec<f64> =
+        table(&csv).1.iter().filter(|r| r[col("event")] == "branch_point").map(|r| r[0].parse().unwrap()).collect();
     assert_eq!(bp15.len(), 1, "{bp15:?}");
     let (c18, c15) = (a_bp / 0.8, bp15[0] / 0.5);
     assert!((c15 / c18 - 1.0).abs() < 1e-8, "A/d = {c18} at h = 1.8σ against {c15} at 1.5σ");
@@ -377,12 +381,10 @@ fn a_doubled_branch_crosses_a_border_and_ends_on_its_parents() {
         let t = Tmp::new(&format!("cont_doubled_border_{beta}"));
         let out = run(&t, &base.replace("beta = 0.4", &format!("beta = {beta}")));
         assert!(out.status.success(), "{}", text(&out.stderr));
-        let csv = std::fs::read_to_string(t.path("out").join("branch.csv")).unwrap();
-        let mut lines = csv.lines();
-        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-        let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+        let csv = branch_csv(&t);
+        let (head, rows) = table(&csv);
+        let col = |name: &str| col(&head, name);
         let (amp, ev, br, re, im) = (col("amp"), col("event"), col("branch"), col("mu1_re"), col("mu1_im"));
-        let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
         let num = |r: &Vec<&str>, k: usize| r[k].parse::<f64>().unwrap();
         let doubled: Vec<&Vec<&str>> = rows.iter().filter(|r| r[br] == "1").collect();
         let events: Vec<(&str, f64)> =
