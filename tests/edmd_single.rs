@@ -7,7 +7,7 @@ use shallowbox::impact::{Column, ParabolicSolver, SineSolver, Solver};
 use shallowbox::kernel::Material;
 use shallowbox::map::{Bouncer, Event};
 use shallowbox::time::PhaseTime;
-use shallowbox::wall::{Parabolic, Sine};
+use shallowbox::wall::{Parabolic, Sine, WallMotion};
 
 fn cfg<S: Solver>(s: &S, rn: f64) -> Config {
     let m = Material { rn, rt: 0.5, mu_s: 0.3, mu_d: 0.2 };
@@ -109,5 +109,69 @@ fn parabolic_without_gravity_keeps_its_lab_speed_and_matches_the_map() {
         let v_in = u_in + wall_v;
         assert!((v_in - v_lab).abs() <= bound, "impact {k}: v_in {v_in}, flew at {v_lab} (bound {bound:e})");
         v_lab = u_out + wall_v;
+    }
+}
+
+/// The first wall contact of the lab parabola z₀ + v₀t − gt²/2 with walls at ±d around the
+/// drive's closed-form offset: a scan in steps of T/4096, then bisection to adjacent doubles.
+/// Independent of the solvers' arcs. Returns the time and the lab velocity there.
+fn first_contact(w: &Parabolic, d: f64, g: f64, z0: f64, v0: f64) -> (f64, f64) {
+    let p = w.period();
+    let outside = |t: f64| {
+        let y = z0 + v0 * t - 0.5 * g * t * t - w.offset(t - (t / p).floor() * p);
+        (y - d).max(-d - y) >= 0.0
+    };
+    let step = p / 4096.0;
+    let mut a = 0.0;
+    while !outside(a + step) {
+        a += step;
+    }
+    let (mut lo, mut hi) = (a, a + step);
+    loop {
+        let m = 0.5 * (lo + hi);
+        if m <= lo || m >= hi {
+            return (hi, v0 - g * hi);
+        }
+        if outside(m) {
+            hi = m;
+        } else {
+            lo = m;
+        }
+    }
+}
+
+/// Under gravity at extreme β (ω = 1000, A = 0.001σ) a grain thrown from near the floor at
+/// 2√(gσ) reaches the lid after 72 periods, 72 one-period search windows of the EDMD. It goes on
+/// from its own lab parabola at every window's end, as the map does, so its impact lands where
+/// the closed form puts it, to the rounding of the root and of the lab velocity rebuilt from
+/// the wall frame. Before, each window went on from the searched state and the up-stroke's or
+/// down-stroke's rounded arcs added up: at β = 0.999 the impact came 1.5·10⁻⁹ late with v_in off
+/// by 1.4·10⁻⁸, at β = 0.99 1.5·10⁻¹¹ early, at β = 0.01 and 0.001 4·10⁻¹⁴ and 4·10⁻¹³ late.
+#[test]
+fn long_flights_under_gravity_land_where_the_closed_form_does() {
+    let (z0, v0, h) = (-0.4, 2.0, 1.82);
+    for beta in [0.999, 0.99, 0.5, 0.01, 0.001] {
+        let w = Parabolic::new(0.001, 1000.0, beta);
+        let s = ParabolicSolver::new(w, Column::new(h, 1.0));
+        let (t_ref, v_ref) = first_contact(&w, 0.5 * (h - 1.0), 1.0, z0, v0);
+        let mut sys = System::new(s.clone(), cfg(&s, 0.8), &[[1.5, 1.5, z0]], &[[0.0, 0.0, v0]], &[[0.0; 3]]);
+        sys.wall_log = Some(Vec::new());
+        let far = PhaseTime { n: i64::MAX / 4, tau: 0.0 };
+        while sys.wall_log.as_ref().unwrap().is_empty() {
+            assert!(sys.step(far), "β = {beta}: EDMD ran out of events");
+        }
+        let e = sys.wall_log.as_ref().unwrap()[0];
+        assert!(e.t.n > 70, "β = {beta}: a flight over many windows ({} periods)", e.t.n);
+        let t = e.t.n as f64 * s.period() + e.t.tau;
+        let v = e.u_in + w.velocity(e.t.tau);
+        // the root's rounding (a few ulps of t), and the lab velocity's: u_in + wall velocity
+        let wall_speed = 4.0 * w.amp / (beta.min(1.0 - beta) * s.period());
+        assert!((t - t_ref).abs() <= 8.0 * f64::EPSILON * t_ref, "β = {beta}: t {t} against {t_ref}");
+        assert!(
+            (v - v_ref).abs() <= 8.0 * f64::EPSILON * (v_ref.abs() + wall_speed),
+            "β = {beta}: v_in {v} against {v_ref}"
+        );
+        // and the map, searching the same windows, agrees bit for bit
+        compare(s, 0.8, z0, v0, 200);
     }
 }

@@ -414,7 +414,10 @@ fn exponents_sum_to_two_ln_rn_per_impact() {
         cases.push(("parabolic β=0.1 A=0.3 ζ=2 (chaotic)".into(), sum_rule(&mut b, rn, n)));
     }
     {
-        let mut b = bouncer(parab(0.15, 20.0, 0.9, 1.8), rn, 0.1, 0.0);
+        // the motion settles on a period-1 cycle through both walls, but from some starts only
+        // after a chaotic transient that can stick first (4 of the 12 starts z0 = 0.10σ, 0.11σ,
+        // …, 0.21σ within 10⁶ impacts, z0 = 0.1σ after 2·10⁴): this one reaches the cycle
+        let mut b = bouncer(parab(0.15, 20.0, 0.9, 1.8), rn, 0.12, 0.0);
         skip(&mut b, 2000);
         cases.push(("parabolic β=0.9 A=0.15 ζ=3 (regular)".into(), sum_rule(&mut b, rn, n)));
     }

@@ -632,7 +632,7 @@ impl<S: Solver> System<S> {
                 WallKind::Impact(side) => self.wall_impact(i, side),
                 WallKind::Horizon => {
                     self.counts.horizon += 1;
-                    // the search goes on from the grain's own line where the searched state
+                    // the search goes on from the grain's own parabola where the searched state
                     // would drift (`Solver::windows_on_lab_line`, as `map::Bouncer` does)
                     self.preds[i].vs = if self.solver.windows_on_lab_line() && self.grains[i].mode == Mode::Free {
                         let (r, v) = self.pos_at(i, t);

@@ -146,10 +146,12 @@ pub trait Solver: Send + Sync + Clone {
         vs.y = vs.y.clamp(-d, d);
         vs
     }
-    /// Whether a flight searched window after window must go on from its lab-frame line at every
-    /// window's end (no gravity under a periodic drive: the flight is a line z₀ + v₀t, while the
-    /// searched state's wall-frame velocity carries the rounded increments of the arcs of every
-    /// window before). The single-grain map and the EDMD both do, alike.
+    /// Whether a flight searched window after window must go on from its lab-frame parabola
+    /// z₀ + v₀t − gt²/2 at every window's end, where the searched state would drift: without
+    /// gravity under a periodic drive (the flight is a line, while the searched state's
+    /// wall-frame velocity carries the rounded increments of the arcs of every window before),
+    /// and under any gravity for a solver that steps arcs (`ParabolicSolver`). The single-grain
+    /// map and the EDMD both do, alike.
     fn windows_on_lab_line(&self) -> bool {
         self.column().g == 0.0 && self.period().is_finite()
     }

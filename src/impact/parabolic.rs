@@ -107,6 +107,13 @@ impl Solver for ParabolicSolver {
     fn period(&self) -> f64 {
         self.bounds[4]
     }
+    /// Under gravity too: the arcs' rounded ends and accelerations do not add up to −gT over a
+    /// period (by up to ~10⁻¹⁰ in velocity at β near 0 or 1), so a state carried from window to
+    /// window drifts, while the sine solver's, the closed form of each step, moves by round-off
+    /// only.
+    fn windows_on_lab_line(&self) -> bool {
+        self.period().is_finite()
+    }
     fn column(&self) -> Column {
         self.col
     }

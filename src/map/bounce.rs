@@ -54,7 +54,7 @@ pub struct Bouncer<S: Solver> {
     idle_limit: u64,
     /// Time without an impact after which a grain moving without gravity is idle.
     free_span: f64,
-    /// `Solver::windows_on_lab_line`: flights go on from their lab-frame line (`step`).
+    /// `Solver::windows_on_lab_line`: flights go on from their lab-frame parabola (`step`).
     free_line: bool,
 }
 
@@ -112,7 +112,7 @@ impl<S: Solver> Bouncer<S> {
         let mut idle = 0u64;
         let since = self.state.t;
         // where the searched state would drift, a flight searched window after window goes on
-        // from the lab-frame line of its start at every window's end
+        // from the lab-frame parabola of its start at every window's end
         // (`Solver::windows_on_lab_line`; the solver holds the lab parabola within one search only)
         let start = if self.free_line { Some(self.state) } else { None };
         // the search span, and the time passed without an impact
@@ -179,15 +179,16 @@ impl<S: Solver> Bouncer<S> {
     }
 }
 
-/// `state` at a search window's end put back on the lab-frame line z₀ + v₀t of the flight's
-/// start `st0` (no gravity), as the EDMD places a free grain at a re-check
-/// (`System::wall_frame`).
+/// `state` at a search window's end put back on the lab-frame parabola z₀ + v₀t − gt²/2 of the
+/// flight's start `st0`, as the EDMD places a free grain at a re-check (`System::pos_at`,
+/// `System::wall_frame`).
 #[cold]
 #[inline(never)]
 fn onto_line<S: Solver>(s: &S, state: &mut VState, st0: &VState) {
     let (z0, v0) = s.lab(st0);
     let dt = state.t.since(&st0.t, s.period());
-    *state = s.state_in_gap(state.t, z0 + dt * v0, v0);
+    let g = s.column().g;
+    *state = s.state_in_gap(state.t, z0 + dt * (v0 - 0.5 * g * dt), v0 - g * dt);
 }
 
 /// Windows without an impact after which a grain is idle: MAX_IDLE_PERIODS periods, and under
