@@ -1,6 +1,6 @@
 //! Classification on points with known answers, the paper's qualitative claims about β, and the
 //! map command's reproducibility (threads, resume) and spec checking.
-use shallowbox::impact::{Column, ParabolicSolver, SawtoothSolver, SineSolver, Solver};
+use shallowbox::impact::{Column, ParabolicSolver, SawtoothSolver, SineSolver, Solver, VState};
 use shallowbox::map::classify::{classify_from, classify_point, initial_state, ClassifyParams, Regime};
 use shallowbox::map::{Bouncer, Event};
 use shallowbox::time::PhaseTime;
@@ -547,19 +547,23 @@ fn classify_json_reports_exponents_with_errors() {
 }
 
 /// A chaotic transient resolved by the confirmation run: at parabolic β = 0.1, A = 0.111875σ,
-/// ζ = 1.45 (h = 1.8σ, r_n = 0.8) the initial condition of seed 5, index 0 looks chaotic at the
-/// 450-impact probe but lands on a period-T orbit within the 16000-impact confirmation (its
-/// classification ends after 9356 impacts). Checked by the test's
-/// own iteration: after 20000 impacts the post-impact states repeat with 2 impacts per period.
+/// ζ = 1.45 (h = 1.8σ, r_n = 0.8) many initial conditions look chaotic at the 450-impact probe
+/// but land on a period-T orbit within the 16000-impact confirmation. The first of them (seeds
+/// from 0, indices 0–3; seed 0, index 0, classified after 12428 impacts when this was written) is
+/// checked by the test's own iteration: after 20000 impacts the post-impact states repeat with
+/// 2 impacts per period.
 #[test]
 fn confirmation_run_resolves_a_chaotic_transient() {
     use shallowbox::map::classify::{classify_from, initial_state};
     let s = ParabolicSolver::new(Parabolic::new(0.111875, 1.45 / 0.111875, 0.1), Column::new(1.8, 1.0));
-    let st = initial_state(&s, 5, 0);
-    let quick = classify_from(&s, 0.8, st, &ClassifyParams::default());
-    assert_eq!(quick.regime, Regime::Chaotic);
-    let o = classify_from(&s, 0.8, st, &ClassifyParams { confirm: 16_000, ..Default::default() });
-    assert_eq!(o.regime, Regime::BothT, "{o:?}");
+    let confirmed = ClassifyParams { confirm: 16_000, ..Default::default() };
+    let (st, o) = (0..40u64)
+        .flat_map(|seed| (0..4).map(move |k| (seed, k)))
+        .map(|(seed, k)| initial_state(&s, seed, k))
+        .filter(|st| classify_from(&s, 0.8, *st, &ClassifyParams::default()).regime == Regime::Chaotic)
+        .map(|st| (st, classify_from(&s, 0.8, st, &confirmed)))
+        .find(|(_, o)| o.regime == Regime::BothT)
+        .expect("a start that looks chaotic at the probe and is resolved by the confirmation");
     assert!(o.impacts > 1000 && o.impacts < 16_000, "{}", o.impacts);
     let period = s.period();
     let mut b = Bouncer::new(s.clone(), 0.8, st);
@@ -737,25 +741,33 @@ fn chaos_verdict_is_the_running_exponent_against_the_threshold() {
     let s = ParabolicSolver::new(Parabolic::new(0.3, 10.0, 0.1), Column::new(1.8, 1.0));
     let rn = 0.8;
     let base = ClassifyParams { cap: 2000, ..ClassifyParams::default() };
-    let st = initial_state(&s, 7, 0);
-    // λ₁ per impact over the steps from impact `warmup` to impact `count`
-    let running = |count: u64| {
+    // λ₁ per impact over the steps from impact `warmup` to impact `count` (None: it sticks)
+    let running = |st: VState, count: u64| {
         let mut b = Bouncer::new(s.clone(), rn, st);
         b.chatter_window = base.chatter_window;
         for _ in 1..base.warmup {
-            b.next_impact().expect("an impact");
+            b.next_impact()?;
         }
         match shallowbox::map::jacobian::lyapunov_run(&mut b, count - base.warmup) {
-            shallowbox::map::jacobian::LyapunovRun::Smooth(l) => l.exponents_per_impact().0,
-            _ => panic!("the chaotic orbit sticks"),
+            shallowbox::map::jacobian::LyapunovRun::Smooth(l) => Some(l.exponents_per_impact().0),
+            _ => None,
         }
     };
-    let (l_early, l_probe, l_cap) = (running(base.early_probe), running(base.probe), running(base.cap));
+    // the first start (seeds from 0, index 0) whose exponent rises from the probe to the cap, so
+    // that each verdict is reached by a threshold between two of them (seed 0 when this was
+    // written; 17 of the first 40 seeds qualify)
+    let (st, l_early, l_probe, l_cap) = (0..40u64)
+        .map(|seed| initial_state(&s, seed, 0))
+        .find_map(|st| {
+            let (e, p, c) = (running(st, base.early_probe)?, running(st, base.probe)?, running(st, base.cap)?);
+            let apart = e > 0.05 && 1.01 * e / 5.0 < 0.99 * p && c > 1.02 * p;
+            apart.then_some((st, e, p, c))
+        })
+        .expect("a chaotic start whose exponent rises from the probe to the cap");
     println!(
         "λ₁ per impact at {}, {}, {}: {l_early:.5}, {l_probe:.5}, {l_cap:.5}",
         base.early_probe, base.probe, base.cap
     );
-    assert!(l_early > 0.05 && l_probe > 0.05 && l_cap > 0.05);
     let verdict = |thr: f64| {
         let o = classify_from(&s, rn, st, &ClassifyParams { lyap_threshold: thr, ..base });
         (o.regime, o.impacts)

@@ -883,7 +883,7 @@ settle_speed = 0.0
 /// bounces between the floor and its neighbours every few 10⁻⁹ T, 10⁶ events of the layer
 /// within 10⁻² T, and the piece ends. A probe of 10⁴ events finds one grain taking most of
 /// them faster than 10⁸ a period, which on its own stopped such runs (seed 1 as "grain 1
-/// spins" at 0.9962 T; seed 3, here, has such a probe in its first 2 T); the run goes on
+/// spins" at 0.9962 T; seed 3, here, has such a probe within its 4 T); the run goes on
 /// through every burst to 4 T (7.0·10⁶ events), its overlaps at round-off.
 #[test]
 fn a_grain_chattering_through_the_short_piece_of_a_drive_is_not_a_stall() {
@@ -940,9 +940,7 @@ press_speed = 0.0
         assert!(sys.now.periods(period) > 3.999, "{}", sys.now.periods(period));
         assert!(sys.counts.max_overlap < 1e-11, "{:e}", sys.counts.max_overlap);
         println!("4 T in {} events, largest overlap {:e}", sys.counts.events, sys.counts.max_overlap);
-        let end = PhaseTime { n: 2, tau: 0.0 };
-        let mut sys = fresh();
-        sys.run_checked(end, 50_000_000).unwrap();
+        let end = PhaseTime { n: 4, tau: 0.0 };
         // the bursts are there: windows of 10⁶ events within 10⁻² T, and in a probe of the
         // 10⁴ events after one, one grain taking most of them faster than 10⁸ a period
         let mut other = fresh();
@@ -986,7 +984,9 @@ fn earlier(a: PhaseTime, b: PhaseTime) -> bool {
 
 /// The chattering window: 0 is refused by name (a grain would never ride, and any inelastic
 /// series of rebounds under gravity would stall the run), and a window too small for the
-/// series to end in (1e-300 periods) stalls with a line that names `run.chatter_window`.
+/// series to end in (1e-300 periods) stalls with a line that names `run.chatter_window`, once
+/// a grain's series of rebounds on the floor would end (within 100 periods: at 10 T when this
+/// was written; the instant moves with the trajectory's rounding).
 #[test]
 fn a_chattering_window_that_never_ends_a_series_is_named() {
     // the Fig. 5 materials and drive (β = 0.1) in a small box
@@ -1016,7 +1016,7 @@ rt = 0.91
 mu_s = 0.17
 mu_d = 0.10
 [run]
-periods = 20.0
+periods = 100.0
 warmup = 0.0
 samples_per_period = 1
 snapshot_every = 0
@@ -1035,7 +1035,7 @@ chatter_window = {w}
         with_solver!(st.solver, s => {
             let period = s.period();
             let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
-            sys.run_checked(PhaseTime { n: 20, tau: 0.0 }, 20_000_000).map_err(|stall| stall.describe(period))
+            sys.run_checked(PhaseTime { n: 100, tau: 0.0 }, 20_000_000).map_err(|stall| stall.describe(period))
         })
     };
     let msg = run("1e-300").expect_err("the rebounds stall the run");

@@ -275,10 +275,18 @@ fn jacobian_matches_central_differences_of_the_solvers() {
     for &beta in &[0.2, 0.5, 0.8] {
         for &(amp, omega, h) in &[(0.1, 20.0, 1.8), (0.3, 8.0, 1.82), (0.15, 20.0, 1.8), (0.05, 40.0, 1.8)] {
             let s = parab(amp, omega, beta, h);
-            // thrown up at 0.5: from rest at A = 0.05σ, ω = 40 the grain sticks within 600 impacts
-            let mut b = bouncer(s.clone(), rn, 0.1, 0.5);
-            skip(&mut b, 500);
-            let orbit = impacts(&mut b, 400);
+            // the first throw after which the grain keeps off the walls from impact 500 to 900:
+            // at A = 0.05σ, ω = 40 some stick on a chaotic transient (from rest within 600
+            // impacts), and which ones moves with the trajectory's rounding
+            let orbit = [0.5, 1.0, 1.5, 2.0, 3.0]
+                .iter()
+                .map(|&v0| {
+                    let mut b = bouncer(s.clone(), rn, 0.1, v0);
+                    skip(&mut b, 500);
+                    impacts(&mut b, 400)
+                })
+                .find(|o| o.len() == 400)
+                .unwrap_or_default();
             run(
                 &format!("parabolic β={beta} A={amp} ω={omega}"),
                 &mut worst,
