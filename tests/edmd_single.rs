@@ -9,6 +9,9 @@ use shallowbox::map::{Bouncer, Event};
 use shallowbox::time::PhaseTime;
 use shallowbox::wall::{Parabolic, Sine, WallMotion};
 
+mod common;
+use common::{Drive, Problem, RefOutcome};
+
 fn cfg<S: Solver>(s: &S, rn: f64) -> Config {
     let m = Material { rn, rt: 0.5, mu_s: 0.3, mu_d: 0.2 };
     Config {
@@ -112,34 +115,6 @@ fn parabolic_without_gravity_keeps_its_lab_speed_and_matches_the_map() {
     }
 }
 
-/// The first wall contact of the lab parabola z₀ + v₀t − gt²/2 with walls at ±d around the
-/// drive's closed-form offset: a scan in steps of T/4096, then bisection to adjacent doubles.
-/// Independent of the solvers' arcs. Returns the time and the lab velocity there.
-fn first_contact(w: &Parabolic, d: f64, g: f64, z0: f64, v0: f64) -> (f64, f64) {
-    let p = w.period();
-    let outside = |t: f64| {
-        let y = z0 + v0 * t - 0.5 * g * t * t - w.offset(t - (t / p).floor() * p);
-        (y - d).max(-d - y) >= 0.0
-    };
-    let step = p / 4096.0;
-    let mut a = 0.0;
-    while !outside(a + step) {
-        a += step;
-    }
-    let (mut lo, mut hi) = (a, a + step);
-    loop {
-        let m = 0.5 * (lo + hi);
-        if m <= lo || m >= hi {
-            return (hi, v0 - g * hi);
-        }
-        if outside(m) {
-            hi = m;
-        } else {
-            lo = m;
-        }
-    }
-}
-
 /// Under gravity at extreme β (ω = 1000, A = 0.001σ) a grain thrown from near the floor at
 /// 2√(gσ) reaches the lid after 72 periods, 72 one-period search windows of the EDMD. It goes on
 /// from its own lab parabola at every window's end, as the map does, so its impact lands where
@@ -153,7 +128,14 @@ fn long_flights_under_gravity_land_where_the_closed_form_does() {
     for beta in [0.999, 0.99, 0.5, 0.01, 0.001] {
         let w = Parabolic::new(0.001, 1000.0, beta);
         let s = ParabolicSolver::new(w, Column::new(h, 1.0));
-        let (t_ref, v_ref) = first_contact(&w, 0.5 * (h - 1.0), 1.0, z0, v0);
+        // the independent reference (MODEL.md's wall, summed without rounding, and the lab
+        // parabola), over 100 periods
+        let drive = Drive::Parabolic { amp: 0.001, omega: 1000.0, beta };
+        let p = Problem { drive, d: 0.5 * (h - 1.0), g: 1.0, t0: 0.0, z0, v0 };
+        let RefOutcome::Hit { s: t_ref, .. } = p.first_impact(100.0 * drive.period(), None) else {
+            panic!("β = {beta}: no reference contact")
+        };
+        let v_ref = v0 - t_ref;
         let mut sys = System::new(s.clone(), cfg(&s, 0.8), &[[1.5, 1.5, z0]], &[[0.0, 0.0, v0]], &[[0.0; 3]]);
         sys.wall_log = Some(Vec::new());
         let far = PhaseTime { n: i64::MAX / 4, tau: 0.0 };
