@@ -633,8 +633,8 @@ impl<S: Solver> System<S> {
                 WallKind::Horizon => {
                     self.counts.horizon += 1;
                     // the search goes on from the grain's own parabola where the searched state
-                    // would drift (`Solver::windows_on_lab_line`, as `map::Bouncer` does)
-                    self.preds[i].vs = if self.solver.windows_on_lab_line() && self.grains[i].mode == Mode::Free {
+                    // would drift (`Solver::windows_on_lab_parabola`, as `map::Bouncer` does)
+                    self.preds[i].vs = if self.solver.windows_on_lab_parabola() && self.grains[i].mode == Mode::Free {
                         let (r, v) = self.pos_at(i, t);
                         self.wall_frame(t, r[2], v[2])
                     } else {

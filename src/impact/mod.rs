@@ -152,7 +152,7 @@ pub trait Solver: Send + Sync + Clone {
     /// wall-frame velocity carries the rounded increments of the arcs of every window before),
     /// and under any gravity for a solver that steps arcs (`ParabolicSolver`). The single-grain
     /// map and the EDMD both do, alike.
-    fn windows_on_lab_line(&self) -> bool {
+    fn windows_on_lab_parabola(&self) -> bool {
         self.column().g == 0.0 && self.period().is_finite()
     }
     /// Lab-frame height and velocity of a state.

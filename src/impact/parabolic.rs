@@ -111,7 +111,7 @@ impl Solver for ParabolicSolver {
     /// period (by up to ~10⁻¹⁰ in velocity at β near 0 or 1), so a state carried from window to
     /// window drifts, while the sine solver's, the closed form of each step, moves by round-off
     /// only.
-    fn windows_on_lab_line(&self) -> bool {
+    fn windows_on_lab_parabola(&self) -> bool {
         self.period().is_finite()
     }
     fn column(&self) -> Column {

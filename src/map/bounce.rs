@@ -54,8 +54,8 @@ pub struct Bouncer<S: Solver> {
     idle_limit: u64,
     /// Time without an impact after which a grain moving without gravity is idle.
     free_span: f64,
-    /// `Solver::windows_on_lab_line`: flights go on from their lab-frame parabola (`step`).
-    free_line: bool,
+    /// `Solver::windows_on_lab_parabola`: flights go on from their lab-frame parabola (`step`).
+    on_lab_parabola: bool,
 }
 
 impl<S: Solver> Bouncer<S> {
@@ -67,7 +67,7 @@ impl<S: Solver> Bouncer<S> {
         let window = if p.is_finite() { p.max(fall_time(&solver)) } else { 1.0 };
         let idle_limit = idle_limit(&solver, window);
         let free_span = free_span(&solver, window);
-        let free_line = solver.windows_on_lab_line();
+        let on_lab_parabola = solver.windows_on_lab_parabola();
         Bouncer {
             solver,
             rn,
@@ -80,7 +80,7 @@ impl<S: Solver> Bouncer<S> {
             free_span,
             cache: PhaseCache::default(),
             unconverged: 0,
-            free_line,
+            on_lab_parabola,
         }
     }
 
@@ -113,8 +113,8 @@ impl<S: Solver> Bouncer<S> {
         let since = self.state.t;
         // where the searched state would drift, a flight searched window after window goes on
         // from the lab-frame parabola of its start at every window's end
-        // (`Solver::windows_on_lab_line`; the solver holds the lab parabola within one search only)
-        let start = if self.free_line { Some(self.state) } else { None };
+        // (`Solver::windows_on_lab_parabola`; the solver holds the lab parabola within one search only)
+        let start = if self.on_lab_parabola { Some(self.state) } else { None };
         // the search span, and the time passed without an impact
         let (mut span, mut waited) = (self.window, 0.0);
         loop {
@@ -142,7 +142,7 @@ impl<S: Solver> Bouncer<S> {
                 }
                 Flight::Horizon => {
                     if let Some(st0) = start {
-                        onto_line(s, &mut self.state, &st0);
+                        onto_lab_parabola(s, &mut self.state, &st0);
                     }
                     idle += 1;
                     waited += horizon;
@@ -184,7 +184,7 @@ impl<S: Solver> Bouncer<S> {
 /// `System::wall_frame`).
 #[cold]
 #[inline(never)]
-fn onto_line<S: Solver>(s: &S, state: &mut VState, st0: &VState) {
+fn onto_lab_parabola<S: Solver>(s: &S, state: &mut VState, st0: &VState) {
     let (z0, v0) = s.lab(st0);
     let dt = state.t.since(&st0.t, s.period());
     let g = s.column().g;
