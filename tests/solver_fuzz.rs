@@ -1,7 +1,9 @@
 //! Seeded fuzz of the exact wall-impact solvers against the slow reference of tests/common,
 //! over the A–ζ regime maps' parameters (h = 1.8, g = 1, A from 6·10⁻⁴ to 0.5, ζ ∈ [0.5, 5],
 //! ω = ζ/A, so T from 7.5·10⁻⁴ to 2π and flights over up to thousands of periods; parabolic β from
-//! 0.001 to 0.999), from random states inside the box and on a wall, from arc or window
+//! 0.001 to 0.999) and over the command line's whole working range (A from 10⁻³ to 100σ, ω from
+//! 10⁻² to 10⁴ with Γ ≤ 10⁶ and ζ ≤ 10³, h up to 100σ, with and without gravity: `Range`),
+//! from random states inside the box and on a wall, from arc or window
 //! boundaries (and an ulp either side), from grazing starts on a wall (|u| from 10⁻¹² to
 //! 10⁻³), and from states of real bounce-map trajectories, whose next flight is also checked
 //! against the map's own.
@@ -24,6 +26,7 @@ use shallowbox::impact::{Column, Flight, ParabolicSolver, SineSolver, Solver, VS
 use shallowbox::map::classify::initial_state;
 use shallowbox::map::{Bouncer, Event};
 use shallowbox::time::PhaseTime;
+use shallowbox::units::{MAX_AMP, MAX_GAMMA, MAX_HEIGHT, MAX_ZETA, OMEGA_RANGE};
 use shallowbox::wall::{Parabolic, Side, Sine};
 use std::f64::consts::PI;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -216,9 +219,10 @@ struct Stats {
 /// The reference for a start: the lab-frame gap when it resolves the start (strictly inside
 /// the box by more than 10⁻⁹, or leaving a wall with f′(0)²/2M ≥ 10⁻¹⁰, far above its
 /// rounding), else the wall-frame gap (then `true`).
-fn reference(drive: Drive, d: f64, st: &VState, leaving: Option<Wall>) -> (Box<dyn Gap>, bool) {
+fn reference(drive: Drive, col: Column, st: &VState, leaving: Option<Wall>) -> (Box<dyn Gap>, bool) {
     let (w, wv) = drive.wall(st.t.tau);
-    let lab = Problem { drive, d, g: G, t0: st.t.tau, z0: st.y + w, v0: st.u + wv };
+    let (d, g) = (col.d, col.g);
+    let lab = Problem { drive, d, g, t0: st.t.tau, z0: st.y + w, v0: st.u + wv };
     let resolvable = match leaving {
         Some(_) => st.u * st.u / (2.0 * lab.curvature_bound()) >= 1e-10,
         None => (st.y + d).min(d - st.y) > 1e-9,
@@ -226,21 +230,25 @@ fn reference(drive: Drive, d: f64, st: &VState, leaving: Option<Wall>) -> (Box<d
     if resolvable {
         (Box::new(lab), false)
     } else {
-        (Box::new(WallFrame::new(drive, d, G, st.t.tau, st.y, st.u)), true)
+        (Box::new(WallFrame::new(drive, d, g, st.t.tau, st.y, st.u)), true)
     }
 }
 
-/// One flight judged against the reference; a failure is recorded, never panics.
+/// One flight judged against the reference for the box and gravity `col` (the solver's own but
+/// in a test of the judge, whose solver is given another gravity); a failure is recorded, never
+/// panics.
+#[allow(clippy::too_many_arguments)]
 fn compare<S: Solver>(
     s: &S,
     drive: Drive,
+    col: Column,
     st0: VState,
     horizon: f64,
     leaving: Option<Wall>,
     stats: &mut Stats,
     tag: &str,
 ) -> Option<(Flight, VState)> {
-    let (r, wall_frame) = reference(drive, s.column().d, &st0, leaving);
+    let (r, wall_frame) = reference(drive, col, &st0, leaving);
     stats.wallframe += wall_frame as usize;
     match judge(s, &drive, &*r, st0, horizon, leaving, tag, &mut stats.t) {
         Ok(r) => r,
@@ -261,18 +269,49 @@ enum Profile {
 
 const BETAS: [f64; 7] = [0.01, 0.05, 0.1, 0.5, 0.9, 0.95, 0.99];
 
-/// A point of the maps' range: A log-uniform on [6·10⁻⁴, 0.05] a third of the time (the
-/// small-amplitude corner, flights over hundreds of periods), else uniform on (0, 0.5] (kept
-/// ≥ 6·10⁻⁴); ζ uniform on [0.5, 5]; β one of `BETAS` or uniform on [0.001, 0.999].
-fn sample_params(rng: &mut Xoshiro256PlusPlus, prof: Profile) -> Drive {
-    let amp = match rng.random_range(0..3) {
-        0 => 10f64.powf(rng.random_range((6e-4f64).log10()..(0.05f64).log10())),
-        _ => 0.5 * (1.0 - rng.random::<f64>()), // (0, 0.5]
-    }
-    .max(6e-4);
-    let zeta = rng.random_range(0.5..=5.0);
-    let omega = zeta / amp;
-    match prof {
+/// Where parameter points are drawn from.
+#[derive(Clone, Copy)]
+enum Range {
+    /// The A–ζ maps' box and drive: h = 1.8σ, g = 1; A log-uniform on [6·10⁻⁴, 0.05] a third
+    /// of the time (the small-amplitude corner, flights over hundreds of periods), else uniform
+    /// on (0, 0.5] (kept ≥ 6·10⁻⁴); ζ uniform on [0.5, 5].
+    Maps,
+    /// The working ranges the command line accepts (`shallowbox::units`): A log-uniform on
+    /// [10⁻³, 100]σ and ω on [10⁻², 10⁴], redrawn until Γ ≤ 10⁶ and ζ ≤ 10³; h = 1.8σ half the
+    /// time, else 1 + h′ with h′ log-uniform on [10⁻³, 99]σ; g = 1, or 0 a quarter of the time.
+    Working,
+}
+
+/// A parameter point of `range`, with β one of `BETAS` or uniform on [0.001, 0.999].
+fn sample_params(rng: &mut Xoshiro256PlusPlus, prof: Profile, range: Range) -> (Drive, Column) {
+    let (amp, omega, col) = match range {
+        Range::Maps => {
+            let amp = match rng.random_range(0..3) {
+                0 => 10f64.powf(rng.random_range((6e-4f64).log10()..(0.05f64).log10())),
+                _ => 0.5 * (1.0 - rng.random::<f64>()), // (0, 0.5]
+            }
+            .max(6e-4);
+            let zeta = rng.random_range(0.5..=5.0);
+            (amp, zeta / amp, Column::new(H, G))
+        }
+        Range::Working => {
+            let (amp, omega) = loop {
+                let amp = 10f64.powf(rng.random_range(-3.0..=MAX_AMP.log10()));
+                let omega = 10f64.powf(rng.random_range(OMEGA_RANGE.0.log10()..=OMEGA_RANGE.1.log10()));
+                if amp * omega * omega <= MAX_GAMMA && amp * omega <= MAX_ZETA {
+                    break (amp, omega);
+                }
+            };
+            let h = if rng.random_range(0..2) == 0 {
+                H
+            } else {
+                1.0 + 10f64.powf(rng.random_range(-3.0..=(MAX_HEIGHT - 1.0).log10()))
+            };
+            let g = if rng.random_range(0..4) == 0 { 0.0 } else { G };
+            (amp, omega, Column::new(h, g))
+        }
+    };
+    let drive = match prof {
         Profile::Sine => Drive::Sine { amp, omega },
         Profile::Parabolic => {
             let beta = if rng.random_range(0..2) == 0 {
@@ -282,12 +321,13 @@ fn sample_params(rng: &mut Xoshiro256PlusPlus, prof: Profile) -> Drive {
             };
             Drive::Parabolic { amp, omega, beta }
         }
-    }
+    };
+    (drive, col)
 }
 
 macro_rules! run_with {
-    ($drive:expr, $s:ident => $body:expr) => {{
-        let col = Column::new(H, G);
+    ($drive:expr, $col:expr, $s:ident => $body:expr) => {{
+        let col = $col;
         match $drive {
             Drive::Sine { amp, omega } => {
                 let $s = &SineSolver::new(Sine { amp, omega }, col);
@@ -302,15 +342,31 @@ macro_rules! run_with {
 }
 
 /// A search horizon: short (within a period), two periods, the map's window (a period or one
-/// free fall across the gap, √(4d/g)), or long (5 and 20 time units).
-fn horizon(rng: &mut Xoshiro256PlusPlus, period: f64, d: f64) -> f64 {
+/// free fall across the gap), or long (5 and 20 time units).
+fn horizon(rng: &mut Xoshiro256PlusPlus, period: f64, col: Column) -> f64 {
     match rng.random_range(0..6) {
         0 => rng.random_range(0.01..0.5) * period,
         1 => 2.0 * period,
-        2 => period.max((4.0 * d / G).sqrt()),
+        2 => map_window(period, col),
         3 => 20.0,
         _ => 5.0,
     }
+}
+
+/// The bounce map's search window: a period or one free fall across the gap, √(4d/g), whichever
+/// is longer (a period without gravity).
+fn map_window(period: f64, col: Column) -> f64 {
+    if col.g > 0.0 {
+        period.max((4.0 * col.d / col.g).sqrt())
+    } else {
+        period
+    }
+}
+
+/// Largest start speed relative to the walls' motion: 3√(gσ), or twice the speed of a fall
+/// across the gap, 2√(4gd), in a taller box.
+fn start_speed(col: Column) -> f64 {
+    3.0f64.max(2.0 * (4.0 * col.g * col.d).sqrt())
 }
 
 /// A start phase: a piece boundary or an ulp either side of it with probability `p_joint`,
@@ -330,18 +386,18 @@ fn start_phase<S: Solver>(s: &S, rng: &mut Xoshiro256PlusPlus, p_joint: f64) -> 
 
 /// Random states inside the box or leaving a wall, a quarter of them at piece boundaries, each
 /// followed by up to two rebounds (u → −r u, r ∈ [0.3, 1)) from the wall it hits.
-fn random_states<S: Solver>(s: &S, drive: Drive, rng: &mut Xoshiro256PlusPlus, stats: &mut Stats) {
-    let d = s.column().d;
+fn random_states<S: Solver>(s: &S, drive: Drive, col: Column, rng: &mut Xoshiro256PlusPlus, stats: &mut Stats) {
+    let d = col.d;
     let period = s.period();
-    let umax = 3.0 + 2.0 * drive.amp() * 2.0 * PI / period;
+    let umax = start_speed(col) + 2.0 * drive.amp() * 2.0 * PI / period;
     let kind = rng.random_range(0..4);
     let tau = start_phase(s, rng, if kind == 3 { 1.0 } else { 0.0 });
     let on_wall = kind >= 2 || rng.random_range(0..3) == 0;
     let (y, u, mut leaving) = random_start(rng, d, umax, on_wall);
     let mut st = VState { t: PhaseTime { n: 0, tau }, piece: s.piece_of(tau), y, u };
-    let hz = horizon(rng, period, d);
+    let hz = horizon(rng, period, col);
     for _ in 0..3 {
-        match compare(s, drive, st, hz, leaving, stats, "random") {
+        match compare(s, drive, col, st, hz, leaving, stats, "random") {
             Some((Flight::Impact { side, u_in }, end)) => {
                 st = end;
                 st.u = -rng.random_range(0.3..1.0) * u_in;
@@ -362,8 +418,8 @@ fn grazing<S: Solver>(s: &S, rng: &mut Xoshiro256PlusPlus, drive: Drive, stats: 
     let speed = 10f64.powf(rng.random_range(-12.0..-3.0));
     let (y, u, w) = if rng.random_range(0..2) == 0 { (-d, speed, Wall::Bottom) } else { (d, -speed, Wall::Top) };
     let st = VState { t: PhaseTime { n: 0, tau }, piece: s.piece_of(tau), y, u };
-    let hz = horizon(rng, s.period(), d);
-    compare(s, drive, st, hz, Some(w), stats, "grazing");
+    let hz = horizon(rng, s.period(), s.column());
+    compare(s, drive, s.column(), st, hz, Some(w), stats, "grazing");
 }
 
 /// States from real runs: the bounce map with r_n = 0.8 `warm` impacts on from `initial_state`,
@@ -387,8 +443,8 @@ fn trajectory<S: Solver>(s: &S, drive: Drive, seed: u64, warm: usize, n: usize, 
         } else {
             None
         };
-        let hz = s.horizon_from(&st, period.max((4.0 * d / G).sqrt()));
-        let r = compare(s, drive, st, hz, leaving, stats, "trajectory");
+        let hz = s.horizon_from(&st, map_window(period, s.column()));
+        let r = compare(s, drive, s.column(), st, hz, leaving, stats, "trajectory");
         let unconverged = b.unconverged;
         let Ok(ev) = catch_unwind(AssertUnwindSafe(|| b.next())) else {
             stats.t.fails.push(format!("[trajectory-map] PANIC\n  {}", describe(&drive, s.column(), &st, hz)));
@@ -407,7 +463,7 @@ fn trajectory<S: Solver>(s: &S, drive: Drive, seed: u64, warm: usize, n: usize, 
             let el = end.t.since(&st.t, period);
             let dt = t.since(&end.t, period).abs();
             let t_tol = 1e-12 * el + 2.0 * EPS * period;
-            let m = G + drive.accel_bound();
+            let m = s.column().g + drive.accel_bound();
             if side != s2 || dt > t_tol || (u_in - u2).abs() > m * t_tol + 1e-12 * (1.0 + u2.abs()) {
                 stats.t.fails.push(format!(
                     "[trajectory-map] map and flight differ: map {side:?} {t:?} u_in {u_in:e}, flight {s2:?} {:?} u_in {u2:e}\n  {}",
@@ -432,22 +488,22 @@ fn trajectory<S: Solver>(s: &S, drive: Drive, seed: u64, warm: usize, n: usize, 
     }
 }
 
-fn fuzz(prof: Profile, seed: u64, n_random: usize, n_graze: usize, n_traj: usize) -> Stats {
+fn fuzz(prof: Profile, range: Range, seed: u64, n_random: usize, n_graze: usize, n_traj: usize) -> Stats {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let mut stats = Stats::default();
     for _ in 0..n_random {
-        let drive = sample_params(&mut rng, prof);
-        run_with!(drive, s => random_states(s, drive, &mut rng, &mut stats));
+        let (drive, col) = sample_params(&mut rng, prof, range);
+        run_with!(drive, col, s => random_states(s, drive, col, &mut rng, &mut stats));
     }
     for _ in 0..n_graze {
-        let drive = sample_params(&mut rng, prof);
-        run_with!(drive, s => grazing(s, &mut rng, drive, &mut stats));
+        let (drive, col) = sample_params(&mut rng, prof, range);
+        run_with!(drive, col, s => grazing(s, &mut rng, drive, &mut stats));
     }
     for _ in 0..n_traj {
-        let drive = sample_params(&mut rng, prof);
+        let (drive, col) = sample_params(&mut rng, prof, range);
         let seed = rng.random::<u64>();
         let warm = rng.random_range(100..400);
-        run_with!(drive, s => trajectory(s, drive, seed, warm, 30, &mut stats));
+        run_with!(drive, col, s => trajectory(s, drive, seed, warm, 30, &mut stats));
     }
     stats
 }
@@ -455,19 +511,19 @@ fn fuzz(prof: Profile, seed: u64, n_random: usize, n_graze: usize, n_traj: usize
 /// Free flights (`advance`, the walls ignored) from `n` random starts over random horizons, each
 /// at its own parameter point: the time reached and the lab state on MODEL.md's parabola
 /// (`check_free_flight`). Returns the failures.
-fn free_flights(prof: Profile, seed: u64, n: usize) -> Vec<String> {
+fn free_flights(prof: Profile, range: Range, seed: u64, n: usize) -> Vec<String> {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let mut fails = Vec::new();
     for _ in 0..n {
-        let drive = sample_params(&mut rng, prof);
-        run_with!(drive, s => {
+        let (drive, col) = sample_params(&mut rng, prof, range);
+        run_with!(drive, col, s => {
             let d = s.column().d;
             let period = s.period();
             let tau = start_phase(s, &mut rng, 0.25);
             let on_wall = rng.random_range(0..3) == 0;
-            let (y, u, _) = random_start(&mut rng, d, 3.0 + 2.0 * drive.speed_bound(), on_wall);
+            let (y, u, _) = random_start(&mut rng, d, start_speed(s.column()) + 2.0 * drive.speed_bound(), on_wall);
             let st = VState { t: PhaseTime { n: 0, tau }, piece: s.piece_of(tau), y, u };
-            let hz = horizon(&mut rng, period, d);
+            let hz = horizon(&mut rng, period, s.column());
             let mut free = st;
             s.advance(&mut free, hz);
             let dt = free.t.since(&st.t, period);
@@ -492,9 +548,10 @@ fn env(var: &str, default: usize) -> usize {
 
 /// Run a profile with its fixed seed (or `FUZZ_SEED`'s), print what was covered and the worst
 /// errors, and fail on any disagreement.
-fn run_profile(name: &str, prof: Profile, seed: u64) {
+fn run_profile(name: &str, prof: Profile, range: Range, seed: u64) {
     let st = fuzz(
         prof,
+        range,
         seed.wrapping_add(env("FUZZ_SEED", 1) as u64),
         env("FUZZ_N", 6000),
         env("FUZZ_G", 3000),
@@ -521,17 +578,40 @@ fn run_profile(name: &str, prof: Profile, seed: u64) {
 
 #[test]
 fn fuzz_sine() {
-    run_profile("sine", Profile::Sine, 0x51_0000);
+    run_profile("sine", Profile::Sine, Range::Maps, 0x51_0000);
 }
 
 #[test]
 fn fuzz_parabolic() {
-    run_profile("parabolic", Profile::Parabolic, 0x9A_0000);
+    run_profile("parabolic", Profile::Parabolic, Range::Maps, 0x9A_0000);
+}
+
+/// Beyond the maps: the whole working range of the command line, in amplitude (10⁻³ to 100σ),
+/// frequency (10⁻² to 10⁴, Γ up to 10⁶, ζ up to 10³), box height (up to 100σ) and gravity
+/// (none a quarter of the time), with the same starts, reference and tolerances.
+#[test]
+fn fuzz_sine_working_range() {
+    run_profile("sine, working range", Profile::Sine, Range::Working, 0x51_5700);
+}
+
+#[test]
+fn fuzz_parabolic_working_range() {
+    run_profile("parabolic, working range", Profile::Parabolic, Range::Working, 0x9A_5700);
+}
+
+/// Free flights over the working range (see `fuzz_sine_working_range`), both solvers.
+#[test]
+fn fuzz_advance_working_range() {
+    for (prof, seed) in [(Profile::Sine, 0xAD_5757), (Profile::Parabolic, 0xAD_9A57)] {
+        let fails = free_flights(prof, Range::Working, seed + env("FUZZ_SEED", 1) as u64, env("FUZZ_N", 6000));
+        assert!(fails.is_empty(), "{} failures:\n{}", fails.len(), fails[..fails.len().min(30)].join("\n"));
+    }
 }
 
 #[test]
 fn fuzz_advance_parabolic() {
-    let fails = free_flights(Profile::Parabolic, 0xAD_0000 + env("FUZZ_SEED", 1) as u64, env("FUZZ_N", 6000));
+    let fails =
+        free_flights(Profile::Parabolic, Range::Maps, 0xAD_0000 + env("FUZZ_SEED", 1) as u64, env("FUZZ_N", 6000));
     assert!(fails.is_empty(), "{} failures:\n{}", fails.len(), fails[..fails.len().min(30)].join("\n"));
 }
 
@@ -546,7 +626,7 @@ fn fuzz_advance_parabolic() {
 /// is 2.40e-10, velocity by 9.6e-11.
 #[test]
 fn fuzz_advance_sine() {
-    let fails = free_flights(Profile::Sine, 0xAD_5100 + env("FUZZ_SEED", 1) as u64, env("FUZZ_N", 6000));
+    let fails = free_flights(Profile::Sine, Range::Maps, 0xAD_5100 + env("FUZZ_SEED", 1) as u64, env("FUZZ_N", 6000));
     assert!(fails.is_empty(), "{} failures:\n{}", fails.len(), fails[..fails.len().min(30)].join("\n"));
 }
 
@@ -565,7 +645,7 @@ fn parabolic_long_flight_keeps_to_the_reference() {
     let tau = f64::from_bits(0x3f395141421eba92);
     let st = s.state_at(PhaseTime { n: 0, tau }, 0.0, 1.2);
     let mut stats = Stats::default();
-    let r = compare(&s, drive, st, 5.0, None, &mut stats, "long flight");
+    let r = compare(&s, drive, s.column(), st, 5.0, None, &mut stats, "long flight");
     assert!(stats.t.fails.is_empty(), "{}", stats.t.fails.join("\n"));
     let Some((Flight::Impact { side: Side::Top, .. }, end)) = r else { panic!("{r:?}") };
     assert!(end.t.n > 400, "{end:?}");
@@ -592,7 +672,7 @@ fn parabolic_grazing_below_the_state_resolution() {
     };
     assert!((sr - 4.84e-3).abs() < 1e-5, "{sr}");
     let mut stats = Stats::default();
-    let r = compare(&s, drive, st, hz, Some(Wall::Bottom), &mut stats, "grazing at a joint");
+    let r = compare(&s, drive, s.column(), st, hz, Some(Wall::Bottom), &mut stats, "grazing at a joint");
     assert!(stats.t.fails.is_empty(), "{}", stats.t.fails.join("\n"));
     assert!(matches!(r, Some((Flight::Impact { side: Side::Bottom, .. }, _))) && stats.t.shallow == 1, "{r:?}");
 }
@@ -653,36 +733,38 @@ impl<S: Solver, F: Fn(&S, &mut VState, f64) -> Flight + Clone + Send + Sync> Sol
 
 /// `n` parameter points of random starts (`random_states`) flown by the real solver doctored
 /// with `f`: the judge's verdicts.
-fn doctored_run<F>(prof: Profile, seed: u64, n: usize, f: F) -> Stats
+fn doctored_run<F>(prof: Profile, range: Range, seed: u64, n: usize, f: F) -> Stats
 where
     F: Fn(&dyn Fn(&mut VState, f64) -> Flight, &mut VState, f64) -> Flight + Clone + Send + Sync,
 {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let mut stats = Stats::default();
     for _ in 0..n {
-        let drive = sample_params(&mut rng, prof);
-        run_with!(drive, s => {
+        let (drive, col) = sample_params(&mut rng, prof, range);
+        run_with!(drive, col, s => {
             let f = f.clone();
             let doc = Doctored { s: s.clone(), f: move |s: &_, st: &mut VState, hz: f64| f(&|st, hz| Solver::flight(s, st, hz), st, hz) };
-            random_states(&doc, drive, &mut rng, &mut stats);
+            random_states(&doc, drive, col, &mut rng, &mut stats);
         });
     }
     stats
 }
 
 /// u_in off by 10⁻⁹ relative, or the impact's phase τ by 10⁻¹⁰ relative, in every flight that
-/// ends on a wall: the judge reports nearly all of those
-/// impacts, for both solvers, and none of the undoctored ones.
+/// ends on a wall: the judge reports nearly all of those impacts, for both solvers, over the
+/// maps' range and over the working range, and none of the undoctored ones.
 #[test]
 fn judge_catches_doctored_impacts() {
-    for prof in [Profile::Sine, Profile::Parabolic] {
-        let clean = doctored_run(prof, 0xD0C, 300, |fly, st, hz| fly(st, hz));
+    for (prof, range) in
+        [Profile::Sine, Profile::Parabolic].into_iter().flat_map(|p| [(p, Range::Maps), (p, Range::Working)])
+    {
+        let clean = doctored_run(prof, range, 0xD0C, 300, |fly, st, hz| fly(st, hz));
         assert!(clean.t.fails.is_empty(), "{}", clean.t.fails[..clean.t.fails.len().min(3)].join("\n"));
-        let skew_u = doctored_run(prof, 0xD0C, 300, |fly, st, hz| match fly(st, hz) {
+        let skew_u = doctored_run(prof, range, 0xD0C, 300, |fly, st, hz| match fly(st, hz) {
             Flight::Impact { side, u_in } => Flight::Impact { side, u_in: u_in * (1.0 + 1e-9) },
             other => other,
         });
-        let late = doctored_run(prof, 0xD0C, 300, |fly, st, hz| {
+        let late = doctored_run(prof, range, 0xD0C, 300, |fly, st, hz| {
             let f = fly(st, hz);
             if let Flight::Impact { .. } = f {
                 st.t.tau *= 1.0 + 1e-10;
@@ -712,7 +794,7 @@ fn extreme_beta_corner_is_judged_sharply() {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(0xC0 + (beta * 1e3) as u64);
             let mut stats = Stats::default();
             for _ in 0..300 {
-                random_states(&s, drive, &mut rng, &mut stats);
+                random_states(&s, drive, Column::new(H, G), &mut rng, &mut stats);
             }
             stats
         };
@@ -806,7 +888,7 @@ fn judge_refuses_a_contact_at_a_flat_open_gap() {
     };
     for hz in [0.5 * t_star, 0.9 * t_star, 0.99 * t_star, t_star + 0.01] {
         let mut stats = Stats::default();
-        let r = compare(&fake, drive, st0, hz, None, &mut stats, "flat open gap");
+        let r = compare(&fake, drive, s.column(), st0, hz, None, &mut stats, "flat open gap");
         assert!(r.is_none() && stats.t.fails.len() == 1, "horizon {hz}: {r:?} {:?}", stats.t.fails);
     }
 }
