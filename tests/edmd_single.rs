@@ -1,13 +1,13 @@
 //! One grain with no horizontal velocity and no spin: the EDMD's wall impacts are the single-grain
 //! map's (`map::Bouncer`, searching flights over the EDMD's window), bit for bit, for the sine
 //! and the parabolic drive, including chatter replaced by riding the wall (the 1D map as the
-//! exact special case of the 3D engine).
+//! exact special case of the 3D engine), over the command line's whole working range.
 use shallowbox::edmd::{Config, System};
 use shallowbox::impact::{Column, ParabolicSolver, SineSolver, Solver};
 use shallowbox::kernel::Material;
 use shallowbox::map::{Bouncer, Event};
 use shallowbox::time::PhaseTime;
-use shallowbox::wall::{Parabolic, Sine, WallMotion};
+use shallowbox::wall::{Parabolic, Side, Sine, WallMotion};
 
 mod common;
 use common::{Drive, Problem, RefOutcome};
@@ -29,8 +29,13 @@ fn cfg<S: Solver>(s: &S, rn: f64) -> Config {
     }
 }
 
-/// Compare the first `n` impacts; returns how many chatter-to-riding switches occurred.
-fn compare<S: Solver>(s: S, rn: f64, z0: f64, v0: f64, n: usize) -> u64 {
+/// A wall impact: side, time, u_in, u_out.
+type Hit = (Side, PhaseTime, f64, f64);
+
+/// The first `n` impacts of the map and of the EDMD from one grain at lab height `z0` with
+/// velocity `v0` at t = 0 (fewer where the map's grain sticks for good or idles), and the
+/// EDMD's chatter-to-riding switches; no horizontal motion or spin appears in the EDMD.
+fn impacts<S: Solver>(s: S, rn: f64, z0: f64, v0: f64, n: usize) -> (Vec<Hit>, Vec<Hit>, u64) {
     let c = cfg(&s, rn);
     let mut sys = System::new(s.clone(), c, &[[1.5, 1.5, z0]], &[[0.0, 0.0, v0]], &[[0.0; 3]]);
     sys.wall_log = Some(Vec::new());
@@ -50,17 +55,24 @@ fn compare<S: Solver>(s: S, rn: f64, z0: f64, v0: f64, n: usize) -> u64 {
     while sys.wall_log.as_ref().unwrap().len() < hits.len() {
         assert!(sys.step(far), "EDMD ran out of events");
     }
-    let log = sys.wall_log.as_ref().unwrap();
-    for (k, (h, e)) in hits.iter().zip(log.iter()).enumerate() {
-        assert_eq!(e.side, h.0, "impact {k}");
-        assert_eq!(e.t, h.1, "impact {k}: time");
-        assert_eq!(e.u_in.to_bits(), h.2.to_bits(), "impact {k}: u_in");
-        assert_eq!(e.u_out.to_bits(), h.3.to_bits(), "impact {k}: u_out");
-    }
-    // no horizontal motion or spin appeared
+    let log = sys.wall_log.take().unwrap().iter().map(|e| (e.side, e.t, e.u_in, e.u_out)).collect();
     let g = &sys.grains[0];
     assert_eq!((g.v[0], g.v[1], g.w), (0.0, 0.0, [0.0; 3]));
-    sys.counts.ride
+    (hits, log, sys.counts.ride)
+}
+
+/// Whether two impacts are the same, bit for bit.
+fn same(a: &Hit, b: &Hit) -> bool {
+    a.0 == b.0 && a.1 == b.1 && a.2.to_bits() == b.2.to_bits() && a.3.to_bits() == b.3.to_bits()
+}
+
+/// Compare the first `n` impacts; returns how many chatter-to-riding switches occurred.
+fn compare<S: Solver>(s: S, rn: f64, z0: f64, v0: f64, n: usize) -> u64 {
+    let (hits, log, rides) = impacts(s, rn, z0, v0, n);
+    for (k, (h, e)) in hits.iter().zip(log.iter()).enumerate() {
+        assert!(same(h, e), "impact {k}: map {h:?}, EDMD {e:?}");
+    }
+    rides
 }
 
 #[test]
@@ -156,4 +168,88 @@ fn long_flights_under_gravity_land_where_the_closed_form_does() {
         // and the map, searching the same windows, agrees bit for bit
         compare(s, 0.8, z0, v0, 200);
     }
+}
+
+/// Over the command line's working range (A from 10⁻³ to 100σ and ω from 10⁻² to 10⁴,
+/// log-uniform, with Γ ≤ 10⁶ and ζ ≤ 10³; h = 1.8σ or up to 100σ; r_n from 0 to 1; no gravity
+/// at a quarter of the points; both drives, β from 0.001 to 0.999), one grain in the EDMD makes
+/// the map's impacts bit for bit, from a start whose lab and wall-frame forms convert into each
+/// other exactly (both programs then start from the same state; a start given in the lab frame
+/// is a rounding away from the map's wall-frame one, and a flight over more than one window,
+/// which goes on from the lab parabola of its start, lands an ulp or so apart). The one
+/// exception: without gravity, a flight that has searched `MAX_IDLE_PERIODS` windows without an
+/// impact is searched on by the map in windows that double, by the EDMD a period at a time,
+/// and the two land to within the rounding of the flight time (1000–50,000 periods here); that
+/// trajectory is compared no further.
+#[test]
+fn one_grain_matches_the_map_over_the_working_range() {
+    use rand::{RngExt, SeedableRng};
+    use rand_xoshiro::Xoshiro256PlusPlus;
+    use shallowbox::map::bounce::MAX_IDLE_PERIODS;
+    use shallowbox::units::{MAX_AMP, MAX_GAMMA, MAX_HEIGHT, MAX_ZETA, OMEGA_RANGE};
+    // a start (z, v) at t = 0 that the wall-frame conversion and back leaves as it is
+    fn exact<S: Solver>(s: &S, mut z: f64, mut v: f64) -> (f64, f64) {
+        for _ in 0..20 {
+            let (z1, v1) = s.lab(&s.state_at(PhaseTime::ZERO, z, v));
+            if (z1, v1) == (z, v) {
+                return (z, v);
+            }
+            (z, v) = (z1, v1);
+        }
+        panic!("no start that converts exactly near z = {z}, v = {v}")
+    }
+    // (impacts compared bit for bit, long free flights compared to round-off)
+    fn check<S: Solver>(s: S, rn: f64, z: f64, v: f64, what: &str) -> (usize, usize) {
+        let (z, v) = exact(&s, z, v);
+        let (p, m) = (s.period(), s.column().g + s.accel_bound());
+        let free = s.column().g == 0.0;
+        let (hits, log, _) = impacts(s, rn, z, v, 300);
+        assert_eq!(hits.len(), log.len(), "{what}");
+        let mut from = PhaseTime::ZERO;
+        for (k, (h, e)) in hits.iter().zip(&log).enumerate() {
+            let flight = h.1.since(&from, p);
+            if free && flight >= MAX_IDLE_PERIODS as f64 * p {
+                let dt = e.1.since(&h.1, p).abs();
+                assert!(
+                    e.0 == h.0 && dt <= 1e-15 * flight && (e.2 - h.2).abs() <= m * dt + 1e-12 * h.2.abs(),
+                    "{what}, impact {k} after a free flight of {} periods: map {h:?}, EDMD {e:?}",
+                    flight / p
+                );
+                return (k, 1);
+            }
+            assert!(same(h, e), "{what}, impact {k}: map {h:?}, EDMD {e:?}");
+            from = h.1;
+        }
+        (hits.len(), 0)
+    }
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(0x0E_D51);
+    let (mut compared, mut long_free, mut points) = (0, 0, 0);
+    for _ in 0..400 {
+        let (amp, omega) = loop {
+            let amp = 10f64.powf(rng.random_range(-3.0..=MAX_AMP.log10()));
+            let omega = 10f64.powf(rng.random_range(OMEGA_RANGE.0.log10()..=OMEGA_RANGE.1.log10()));
+            if amp * omega * omega <= MAX_GAMMA && amp * omega <= MAX_ZETA {
+                break (amp, omega);
+            }
+        };
+        let h = if rng.random_range(0..2) == 0 {
+            1.8
+        } else {
+            1.0 + 10f64.powf(rng.random_range(-3.0..=(MAX_HEIGHT - 1.0).log10()))
+        };
+        let col = Column::new(h, if rng.random_range(0..4) == 0 { 0.0 } else { 1.0 });
+        let (rn, beta) = (rng.random_range(0.0..=1.0), rng.random_range(0.001..0.999));
+        let (z, v) = (rng.random_range(-0.99..0.99) * col.d, rng.random_range(-3.0..3.0));
+        let what = format!("A = {amp:e}, ω = {omega:e}, h = {h:e}, g = {}, r_n = {rn}, z = {z:e}, v = {v:e}", col.g);
+        let (k, l) = if rng.random_range(0..2) == 0 {
+            check(SineSolver::new(Sine { amp, omega }, col), rn, z, v, &format!("sine {what}"))
+        } else {
+            check(ParabolicSolver::new(Parabolic::new(amp, omega, beta), col), rn, z, v, &format!("β = {beta}, {what}"))
+        };
+        compared += k;
+        long_free += l;
+        points += (k > 0) as usize;
+    }
+    println!("{points} points, {compared} impacts bit for bit, {long_free} long free flights to round-off");
+    assert!(points >= 300 && compared >= 50_000 && long_free >= 1, "coverage: {points} points, {compared} impacts");
 }

@@ -19,7 +19,9 @@
 //!   result schedules a re-check); the cached state is applied when the event fires, so one grain
 //!   without horizontal motion reproduces `map::Bouncer` bit for bit when both search one
 //!   period at a time (the map searches longer windows when T is below the fall time across
-//!   the gap, see `Config::horizon`; `Bouncer::with_window` aligns them). The flight is
+//!   the gap, see `Config::horizon`; `Bouncer::with_window` aligns them), from the same start,
+//!   but for a flight without gravity that outlasts the map's idle limit, which the map searches
+//!   on in doubling windows. The flight is
 //!   deferred behind a rigorous lower bound of its time until that bound is due.
 //! - Pair times: two free grains share gravity and the walls' offset cancels, so their
 //!   separation is linear in time (a quadratic root); a free grain against one riding a wall
