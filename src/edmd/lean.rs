@@ -618,7 +618,8 @@ impl<S: Solver> System<S> {
     /// normal speed, free, R riding, each with its events predicted afresh) if one of them or R
     /// is pressed at once into a grain outside the contact, a network that one rider's contact
     /// cannot stand for.
-    /// `exclude`: a grain R has just touched (a grain that let go of it), not met again at once.
+    /// `exclude`: a grain R has just touched (a grain that let go of it), neither met again at
+    /// once nor joined to the contact.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn start_lean(
         &mut self,
@@ -637,10 +638,14 @@ impl<S: Solver> System<S> {
         let sn = sn_of(side);
         let d = self.d();
         let piece = self.solver.piece_of(t.tau);
-        // free grains that touch R at zero normal speed on the same side lean on it too
+        // free grains that touch R at zero normal speed on the same side lean on it too, but for
+        // the one that has just let go of R: its normal force has just crossed zero, and taken
+        // back at once on the round-off of that crossing it would let go again at the same
+        // instant, for ever (it meets R again, if at all, through its own pair search)
         let mut all: Vec<usize> = fs.to_vec();
         let slow = LEAN_SPEED * self.field_scale(piece, t.tau);
-        for j in self.near(r, t, 1.0 + 1e-9, |j| self.grains[j].mode == Mode::Free && !fs.contains(&j)) {
+        let joins = |j: usize| self.grains[j].mode == Mode::Free && !fs.contains(&j) && j as u32 != exclude;
+        for j in self.near(r, t, 1.0 + 1e-9, joins) {
             if all.len() == MAX_LEANERS {
                 break;
             }
@@ -1822,5 +1827,34 @@ pub(super) mod tests {
         // an approach well above round-off is a riding pair collision
         let (ok, c) = run(1e-3);
         assert!(ok && c.pair_riding > 0, "{c:?}");
+    }
+
+    /// The grain that has just let go of R (`exclude`) is not joined back into the contact that
+    /// goes on without it: at a let-go its normal force has just crossed zero, and taken back on
+    /// the round-off of that crossing it let go again at the same instant, for ever (a run at
+    /// `press_speed = 0`, parabolic β = 0.93, stalled so at t = 350.9 T with two grains on one
+    /// floor rider). Both F₁ and F₂ rest touching a floor rider, pressed in by gravity: without
+    /// `exclude` both lean on it, with F₁ excluded only F₂ does and F₁ stays free.
+    #[test]
+    fn the_grain_that_let_go_is_not_joined_back_at_once() {
+        let (th1, th2) = (50f64.to_radians(), 20f64.to_radians());
+        let r0 = [5.0, 5.0, -0.4];
+        let f1 = [5.0 + th1.sin(), 5.0, -0.4 + th1.cos()];
+        let f2 = [5.0 - th2.sin(), 5.0, -0.4 + th2.cos()];
+        for exclude in [false, true] {
+            let (mut sys, id) = shallow(&[r0, f1, f2], &[[0.0; 3]; 3]);
+            let (r, f1, f2) = (id[0], id[1], id[2]);
+            sys.ride_wall(r, Side::Bottom, PhaseTime::ZERO);
+            sys.predict(r, PhaseTime::ZERO, Scan::All, NONE);
+            let ex = if exclude { f1 as u32 } else { NONE };
+            assert_eq!(sys.start_lean(&[f2], r, Side::Bottom, PhaseTime::ZERO, true, ex), Leaning::Started);
+            let Mode::Lean(k) = sys.grains[f2].mode else { panic!("F₂ leans") };
+            let leaners = sys.leans[k as usize].as_ref().unwrap().leaners().to_vec();
+            if exclude {
+                assert_eq!((leaners, sys.grains[f1].mode), (vec![f2 as u32], Mode::Free));
+            } else {
+                assert_eq!(leaners, vec![f1 as u32, f2 as u32]);
+            }
+        }
     }
 }

@@ -187,6 +187,9 @@ pub struct Stall {
     pub grains: Vec<(u32, u64)>,
     /// counters over the diagnostic events
     pub counts: Counts,
+    /// of the diagnostic events, the ends (and renewals) of enduring contacts' tracks, which
+    /// `Counts` has no counter for
+    pub lean_ends: u64,
     /// touching pairs among those grains at `t` (centres within 1 + 1e-9 σ): the grains, their
     /// modes and the normal relative speed (positive: separating)
     pub contacts: Vec<StallContact>,
@@ -232,6 +235,7 @@ impl Stall {
             ("pressed contacts", c.pair_pressed),
             ("enduring contacts", c.lean),
             ("contact networks", c.lean_network),
+            ("enduring-contact track ends", self.lean_ends),
             ("wall impacts", c.wall_bottom + c.wall_top),
             ("settled", c.wall_settle),
             ("chatter rides", c.ride),
@@ -689,7 +693,7 @@ impl<S: Solver> System<S> {
             let want = (size - self.watch.events).min(max_events - taken);
             let k = match self.watch.probe.take() {
                 Some(mut per) => {
-                    let k = self.tally(until, want, &mut per);
+                    let k = self.tally(until, want, &mut per, &mut 0);
                     self.watch.probe = Some(per);
                     k
                 }
@@ -740,16 +744,18 @@ impl<S: Solver> System<S> {
 
     /// Run up to `n` events (none later than `until`), counting each grain's in `per` (as the
     /// event's grain or its partner): the events taken.
-    fn tally(&mut self, until: PhaseTime, n: u64, per: &mut HashMap<u32, u64>) -> u64 {
+    fn tally(&mut self, until: PhaseTime, n: u64, per: &mut HashMap<u32, u64>, lean_ends: &mut u64) -> u64 {
         let mut k = 0;
         while k < n {
             let (i, _) = self.queue.peek();
             let p = &self.preds[i as usize];
             let partner = if p.next == Next::Pair && p.partner != NONE { Some(p.partner) } else { None };
+            let lean_end = p.next == Next::Wall && p.wall_kind == WallKind::LeanEnd;
             if !self.step(until) {
                 break;
             }
             k += 1;
+            *lean_ends += lean_end as u64;
             *per.entry(i).or_default() += 1;
             if let Some(j) = partner {
                 *per.entry(j).or_default() += 1;
@@ -763,7 +769,8 @@ impl<S: Solver> System<S> {
     fn diagnose_stall(&mut self, advanced: f64, least: f64) -> Stall {
         let c0 = self.counts;
         let mut per = HashMap::new();
-        self.tally(NEVER, 10_000, &mut per);
+        let mut lean_ends = 0;
+        self.tally(NEVER, 10_000, &mut per, &mut lean_ends);
         let mut grains: Vec<(u32, u64)> = per.into_iter().collect();
         grains.sort_by_key(|&(g, k)| (std::cmp::Reverse(k), g));
         grains.truncate(8);
@@ -777,7 +784,7 @@ impl<S: Solver> System<S> {
         let chatter =
             (self.cfg.gw.rn < 1.0 && self.cfg.v0 == 0.0 && 2 * (counts.wall_bottom + counts.wall_top) >= counts.events)
                 .then_some(self.cfg.chatter_window);
-        Stall { t: self.now, advanced, least, grains, counts, contacts, spinning: None, collapse, chatter }
+        Stall { t: self.now, advanced, least, grains, counts, lean_ends, contacts, spinning: None, collapse, chatter }
     }
 
     /// Pairs in contact at `t` (centres within 1 + 1e-9 σ) with at least one grain of `of`,
