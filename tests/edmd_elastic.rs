@@ -1,14 +1,29 @@
 //! Elastic smooth spheres (r_n = 1, r_t = −1) between static walls: energy and horizontal
 //! momentum conserved to round-off over 10⁶ pair collisions, no overlap beyond 1e-10σ, and
-//! equipartition between horizontal and vertical degrees of freedom.
+//! equipartition between horizontal and vertical degrees of freedom; perfectly rough elastic
+//! spheres and walls (r_t = 1): energy, spins included.
 use shallowbox::edmd::init::{gaussian, place};
-use shallowbox::edmd::{Config, System};
+use shallowbox::edmd::{Config, Counts, System};
 use shallowbox::impact::{Column, SineSolver, Solver};
 use shallowbox::kernel::Material;
 use shallowbox::time::PhaseTime;
 use shallowbox::wall::Sine;
 
 fn elastic_system(n: usize, lx: f64, ly: f64, h: f64, g: f64, seed: u64, vz0: bool) -> System<SineSolver> {
+    elastic_system_of(n, lx, ly, h, g, seed, vz0, Material::smooth(1.0))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn elastic_system_of(
+    n: usize,
+    lx: f64,
+    ly: f64,
+    h: f64,
+    g: f64,
+    seed: u64,
+    vz0: bool,
+    m: Material,
+) -> System<SineSolver> {
     // A = 0: static walls
     let s = SineSolver::new(Sine { amp: 0.0, omega: 10.0 }, Column::new(h, g));
     let d = 0.5 * (h - 1.0);
@@ -22,8 +37,8 @@ fn elastic_system(n: usize, lx: f64, ly: f64, h: f64, g: f64, seed: u64, vz0: bo
         chatter_window: 1e-9,
         press_speed: 0.01,
         settle_speed: 0.01,
-        gg: Material::smooth(1.0),
-        gw: Material::smooth(1.0),
+        gg: m,
+        gw: m,
     };
     let r = place(n, lx, ly, d, 0.0, seed).unwrap();
     let mut v = gaussian(n, 1.0, seed + 1);
@@ -51,7 +66,13 @@ fn invariants(sys: &System<SineSolver>, t: PhaseTime) -> (f64, [f64; 2]) {
 }
 
 fn conservation(g: f64) {
-    let mut sys = elastic_system(400, 30.0, 12.0, 1.8, g, 11, true);
+    conservation_of(g, Material::smooth(1.0), true);
+}
+
+/// Energy (and with smooth walls, which take no horizontal impulse, horizontal momentum) over
+/// 10⁶ pair collisions of 400 grains of material `m`, grains and walls alike; the run's counts.
+fn conservation_of(g: f64, m: Material, momentum: bool) -> Counts {
+    let mut sys = elastic_system_of(400, 30.0, 12.0, 1.8, g, 11, true, m);
     let t0 = PhaseTime::ZERO;
     let (e0, p0) = invariants(&sys, t0);
     let far = PhaseTime { n: i64::MAX / 4, tau: 0.0 };
@@ -77,10 +98,11 @@ fn conservation(g: f64) {
         worst_overlap
     );
     assert!(((e1 - e0) / scale).abs() < 1e-10, "energy drift {}", (e1 - e0) / scale);
-    assert!((p1[0] - p0[0]).abs() < 1e-9 && (p1[1] - p0[1]).abs() < 1e-9);
+    assert!(!momentum || (p1[0] - p0[0]).abs() < 1e-9 && (p1[1] - p0[1]).abs() < 1e-9);
     assert!(sys.counts.max_overlap < 1e-10, "overlap {}", sys.counts.max_overlap);
     assert!(worst_overlap < 1e-10, "overlap {worst_overlap}");
     assert_eq!(sys.counts.pair_tc, 0);
+    sys.counts
 }
 
 #[test]
@@ -116,4 +138,18 @@ fn equipartition_between_static_walls() {
     // samples 1 period apart are ~10 collisions per grain apart: ~3e4 nearly independent
     // samples of each degree; the ratio's noise is ~1%
     assert!((ratio - 1.0).abs() < 0.03, "T_v/T_h = {ratio}");
+}
+
+/// Perfectly rough elastic spheres and walls (r_n = r_t = 1, always sticking): every
+/// collision reverses the normal and the tangential relative velocity of the contact points,
+/// which keeps the kinetic energy of translation and rotation (COLLISIONS.md), so between static
+/// walls the total energy is conserved, the spins taking their share; the rough walls take
+/// horizontal impulse, so momentum is not.
+#[test]
+fn elastic_rough_conserve_energy_with_and_without_gravity() {
+    for g in [0.0, 1.0] {
+        let c = conservation_of(g, Material { rn: 1.0, rt: 1.0, mu_s: 1e9, mu_d: 0.3 }, false);
+        // every collision on the rough branch that exchanges energy with the spins
+        assert!(c.pair_stick == c.pair && c.wall_stick == c.wall_bottom + c.wall_top && c.wall_stick > 0, "{c:?}");
+    }
 }
