@@ -179,7 +179,7 @@ fn long_flights_under_gravity_land_where_the_closed_form_does() {
 /// which goes on from the lab parabola of its start, lands an ulp or so apart). The one
 /// exception: without gravity, a flight that has searched `MAX_IDLE_PERIODS` windows without an
 /// impact is searched on by the map in windows that double, by the EDMD a period at a time,
-/// and the two land to within the rounding of the flight time (1000–50,000 periods here); that
+/// and the two land to within the rounding of the flight time (1,100–10,100 periods here); that
 /// trajectory is compared no further.
 #[test]
 fn one_grain_matches_the_map_over_the_working_range() {
