@@ -186,7 +186,6 @@ fn one_grain_matches_the_map_over_the_working_range() {
     use rand::{RngExt, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
     use shallowbox::map::bounce::MAX_IDLE_PERIODS;
-    use shallowbox::units::{MAX_AMP, MAX_GAMMA, MAX_HEIGHT, MAX_ZETA, OMEGA_RANGE};
     // a start (z, v) at t = 0 that the wall-frame conversion and back leaves as it is
     fn exact<S: Solver>(s: &S, mut z: f64, mut v: f64) -> (f64, f64) {
         for _ in 0..20 {
@@ -225,19 +224,8 @@ fn one_grain_matches_the_map_over_the_working_range() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(0x0E_D51);
     let (mut compared, mut long_free, mut points) = (0, 0, 0);
     for _ in 0..400 {
-        let (amp, omega) = loop {
-            let amp = 10f64.powf(rng.random_range(-3.0..=MAX_AMP.log10()));
-            let omega = 10f64.powf(rng.random_range(OMEGA_RANGE.0.log10()..=OMEGA_RANGE.1.log10()));
-            if amp * omega * omega <= MAX_GAMMA && amp * omega <= MAX_ZETA {
-                break (amp, omega);
-            }
-        };
-        let h = if rng.random_range(0..2) == 0 {
-            1.8
-        } else {
-            1.0 + 10f64.powf(rng.random_range(-3.0..=(MAX_HEIGHT - 1.0).log10()))
-        };
-        let col = Column::new(h, if rng.random_range(0..4) == 0 { 0.0 } else { 1.0 });
+        let (amp, omega, h, g) = common::working_range_point(&mut rng);
+        let col = Column::new(h, g);
         let (rn, beta) = (rng.random_range(0.0..=1.0), rng.random_range(0.001..0.999));
         let (z, v) = (rng.random_range(-0.99..0.99) * col.d, rng.random_range(-3.0..3.0));
         let what = format!("A = {amp:e}, ω = {omega:e}, h = {h:e}, g = {}, r_n = {rn}, z = {z:e}, v = {v:e}", col.g);

@@ -17,8 +17,8 @@
 mod common;
 
 use common::{
-    check_free_flight, clock_tol, describe, first_impact, judge, random_start, wall_of, Drive, Gap, Problem,
-    RefOutcome, Tally, Wall, EPS,
+    check_free_flight, clock_tol, describe, first_impact, judge, random_start, wall_of, working_range_point, Drive,
+    Gap, Problem, RefOutcome, Tally, Wall, EPS,
 };
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -26,7 +26,6 @@ use shallowbox::impact::{Column, Flight, ParabolicSolver, SineSolver, Solver, VS
 use shallowbox::map::classify::initial_state;
 use shallowbox::map::{Bouncer, Event};
 use shallowbox::time::PhaseTime;
-use shallowbox::units::{MAX_AMP, MAX_GAMMA, MAX_HEIGHT, MAX_ZETA, OMEGA_RANGE};
 use shallowbox::wall::{Parabolic, Side, Sine};
 use std::f64::consts::PI;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -276,9 +275,7 @@ enum Range {
     /// of the time (the small-amplitude corner, flights over hundreds of periods), else uniform
     /// on (0, 0.5] (kept ≥ 6·10⁻⁴); ζ uniform on [0.5, 5].
     Maps,
-    /// The working ranges the command line accepts (`shallowbox::units`): A log-uniform on
-    /// [10⁻³, 100]σ and ω on [10⁻², 10⁴], redrawn until Γ ≤ 10⁶ and ζ ≤ 10³; h = 1.8σ half the
-    /// time, else 1 + h′ with h′ log-uniform on [10⁻³, 99]σ; g = 1, or 0 a quarter of the time.
+    /// The working ranges the command line accepts (`common::working_range_point`).
     Working,
 }
 
@@ -295,19 +292,7 @@ fn sample_params(rng: &mut Xoshiro256PlusPlus, prof: Profile, range: Range) -> (
             (amp, zeta / amp, Column::new(H, G))
         }
         Range::Working => {
-            let (amp, omega) = loop {
-                let amp = 10f64.powf(rng.random_range(-3.0..=MAX_AMP.log10()));
-                let omega = 10f64.powf(rng.random_range(OMEGA_RANGE.0.log10()..=OMEGA_RANGE.1.log10()));
-                if amp * omega * omega <= MAX_GAMMA && amp * omega <= MAX_ZETA {
-                    break (amp, omega);
-                }
-            };
-            let h = if rng.random_range(0..2) == 0 {
-                H
-            } else {
-                1.0 + 10f64.powf(rng.random_range(-3.0..=(MAX_HEIGHT - 1.0).log10()))
-            };
-            let g = if rng.random_range(0..4) == 0 { 0.0 } else { G };
+            let (amp, omega, h, g) = working_range_point(rng);
             (amp, omega, Column::new(h, g))
         }
     };

@@ -958,3 +958,25 @@ pub fn parabolic_case(amp: f64, omega: f64, beta: f64, h: f64, g: f64) -> (Parab
         Case { drive: Drive::Parabolic { amp, omega, beta }, h, g },
     )
 }
+
+/// A point of the command line's working ranges (`shallowbox::units`): A log-uniform on
+/// [10⁻³, 100]σ and ω on [10⁻², 10⁴], redrawn until Γ ≤ 10⁶ and ζ ≤ 10³; h = 1.8σ half the time,
+/// else 1 + h′ with h′ log-uniform on [10⁻³, 99]σ; g = 1, or 0 a quarter of the time. Returns
+/// (A, ω, h, g).
+pub fn working_range_point(rng: &mut Xoshiro256PlusPlus) -> (f64, f64, f64, f64) {
+    use shallowbox::units::{MAX_AMP, MAX_GAMMA, MAX_HEIGHT, MAX_ZETA, OMEGA_RANGE};
+    let (amp, omega) = loop {
+        let amp = 10f64.powf(rng.random_range(-3.0..=MAX_AMP.log10()));
+        let omega = 10f64.powf(rng.random_range(OMEGA_RANGE.0.log10()..=OMEGA_RANGE.1.log10()));
+        if amp * omega * omega <= MAX_GAMMA && amp * omega <= MAX_ZETA {
+            break (amp, omega);
+        }
+    };
+    let h = if rng.random_range(0..2) == 0 {
+        1.8
+    } else {
+        1.0 + 10f64.powf(rng.random_range(-3.0..=(MAX_HEIGHT - 1.0).log10()))
+    };
+    let g = if rng.random_range(0..4) == 0 { 0.0 } else { 1.0 };
+    (amp, omega, h, g)
+}
