@@ -1,6 +1,6 @@
 //! Physics of the single-grain map against exact results (MODEL.md "Exact checks"): elastic
 //! conservation, the no-gravity period-1 orbit, long-run phase keeping, β = ½ versus the sine,
-//! and the sawtooth's geometric approach to u*.
+//! the sawtooth's geometric approach to u*, and without gravity the mirror symmetry of β and 1 − β.
 mod common;
 
 use approx::abs_diff_eq;
@@ -293,5 +293,55 @@ fn acceleration_bound_is_the_largest_relative_acceleration() {
             let arc = 2.0 * amp * omega * omega / (PI * PI * beta.min(1.0 - beta).powi(2));
             assert!((p.accel_bound() - (1.0 + arc)).abs() <= 1e-12 * p.accel_bound(), "β = {beta}");
         }
+    }
+}
+
+/// Without gravity the box turned upside down (z → −z) is the box of the mirrored drive
+/// −α(τ; β) = α(τ + (1 − β)T; 1 − β) (MODEL.md's arcs: the fall over βT becomes the rise, and
+/// each arc's curvature stays with its length). So from the mirrored start every impact is the
+/// mirror of one at β: the other wall, the time shifted by (1 − β)T, u_in negated. Checked over
+/// 2000 impacts at a stable period-T orbit (where round-off does not grow; 6.8e-14 of T and of
+/// 1 + Aω) and over the first 12 of a chaotic run (2e-13 and 4.5e-13), at β = 0.3, 0.1 and 0.02;
+/// with the shift βT instead, the first impact is off by a third of a period.
+#[test]
+fn without_gravity_beta_and_one_minus_beta_are_mirror_images() {
+    let col = Column::new(1.8, 0.0);
+    let run = |beta: f64, amp: f64, omega: f64, tau: f64, z: f64, v: f64, n: usize| {
+        let s = ParabolicSolver::new(Parabolic::new(amp, omega, beta), col);
+        let p = s.period();
+        let tau = tau.rem_euclid(p);
+        let mut b = Bouncer::new(s.clone(), 0.8, s.state_at(PhaseTime { n: 0, tau }, z, v));
+        let mut hits = Vec::new();
+        while hits.len() < n {
+            match b.next() {
+                Some(Event::Impact { side, t, u_in, .. }) => hits.push((side, t.n as f64 * p + t.tau, u_in)),
+                Some(Event::Stick { .. } | Event::Release { .. }) => {}
+                e => panic!("β = {beta}: {e:?} after {} impacts", hits.len()),
+            }
+        }
+        (hits, p)
+    };
+    // (β, A, ω, impacts compared, tolerance): Γ = 30 and ζ = 2 at β = 0.3 is a period-T orbit
+    // of both walls (stable); at β = 0.1 and 0.02 the motion is chaotic
+    for (beta, amp, omega, n, tol) in
+        [(0.3, 2.0 / 15.0, 15.0, 2000, 1e-9), (0.1, 0.1, 20.0, 12, 1e-8), (0.02, 0.1, 20.0, 12, 1e-8)]
+    {
+        let (tau0, z0, v0) = (0.137, 0.05, 0.7);
+        let (a, p) = run(beta, amp, omega, tau0, z0, v0, n);
+        let shift = (1.0 - beta) * p;
+        let (m, _) = run(1.0 - beta, amp, omega, tau0 + shift, -z0, -v0, n);
+        // each run's impact times from its own start: the same flights, so the same times
+        let tau_m = (tau0 + shift).rem_euclid(p);
+        let mut worst: f64 = 0.0;
+        for (k, (x, y)) in a.iter().zip(&m).enumerate() {
+            let dt = ((y.1 - tau_m) - (x.1 - tau0)).abs() / p;
+            let du = (x.2 + y.2).abs() / (1.0 + amp * omega);
+            worst = worst.max(dt).max(du);
+            assert!(
+                x.0 != y.0 && dt <= tol && du <= tol,
+                "β = {beta}, impact {k}: {x:?} against {y:?} (Δt {dt:e} T, Δu {du:e})"
+            );
+        }
+        println!("β = {beta}: {n} impacts mirrored to {worst:.1e}");
     }
 }
