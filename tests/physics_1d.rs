@@ -1,6 +1,7 @@
 //! Physics of the single-grain map against exact results (MODEL.md "Exact checks"): elastic
 //! conservation, the no-gravity period-1 orbit, long-run phase keeping, β = ½ versus the sine,
-//! the sawtooth's geometric approach to u*, and without gravity the mirror symmetry of β and 1 − β.
+//! the sawtooth's geometric approach to u*, and without gravity the mirror symmetries of the drives
+//! (β against 1 − β; the sine against itself half a period on).
 mod common;
 
 use approx::abs_diff_eq;
@@ -296,6 +297,47 @@ fn acceleration_bound_is_the_largest_relative_acceleration() {
     }
 }
 
+/// The map's first `n` impacts (r_n = 0.8) from lab height `z` and velocity `v` at phase `tau`:
+/// wall, time from the period start before the run's start, u_in; and the period.
+fn impacts_from<S: Solver>(s: S, tau: f64, z: f64, v: f64, n: usize) -> (Vec<(Side, f64, f64)>, f64) {
+    let p = s.period();
+    let mut b = Bouncer::new(s.clone(), 0.8, s.state_at(PhaseTime { n: 0, tau }, z, v));
+    let mut hits = Vec::new();
+    while hits.len() < n {
+        match b.next() {
+            Some(Event::Impact { side, t, u_in, .. }) => hits.push((side, t.n as f64 * p + t.tau, u_in)),
+            Some(Event::Stick { .. } | Event::Release { .. }) => {}
+            e => panic!("{e:?} after {} impacts", hits.len()),
+        }
+    }
+    (hits, p)
+}
+
+/// Whether the impacts `m` of a run started at phase `tau_m` are the mirror images of `a`, started
+/// at `tau_a` (the other wall, the same times from each start, u_in negated) to 10⁻⁹ of the
+/// period and of the speed `scale`; the largest deviation.
+fn mirrored(
+    a: &[(Side, f64, f64)],
+    tau_a: f64,
+    m: &[(Side, f64, f64)],
+    tau_m: f64,
+    p: f64,
+    scale: f64,
+    what: &str,
+) -> f64 {
+    let mut worst: f64 = 0.0;
+    for (k, (x, y)) in a.iter().zip(m).enumerate() {
+        let dt = ((y.1 - tau_m) - (x.1 - tau_a)).abs() / p;
+        let du = (x.2 + y.2).abs() / scale;
+        worst = worst.max(dt).max(du);
+        assert!(
+            x.0 != y.0 && dt <= 1e-9 && du <= 1e-9,
+            "{what}, impact {k}: {x:?} against {y:?} (Δt {dt:e} T, Δu {du:e})"
+        );
+    }
+    worst
+}
+
 /// Without gravity the box turned upside down (z → −z) is the box of the mirrored drive
 /// −α(τ; β) = α(τ + (1 − β)T; 1 − β) (MODEL.md's arcs: the fall over βT becomes the rise, and
 /// each arc's curvature stays with its length). So from the mirrored start every impact is the
@@ -306,42 +348,33 @@ fn acceleration_bound_is_the_largest_relative_acceleration() {
 #[test]
 fn without_gravity_beta_and_one_minus_beta_are_mirror_images() {
     let col = Column::new(1.8, 0.0);
-    let run = |beta: f64, amp: f64, omega: f64, tau: f64, z: f64, v: f64, n: usize| {
-        let s = ParabolicSolver::new(Parabolic::new(amp, omega, beta), col);
-        let p = s.period();
-        let tau = tau.rem_euclid(p);
-        let mut b = Bouncer::new(s.clone(), 0.8, s.state_at(PhaseTime { n: 0, tau }, z, v));
-        let mut hits = Vec::new();
-        while hits.len() < n {
-            match b.next() {
-                Some(Event::Impact { side, t, u_in, .. }) => hits.push((side, t.n as f64 * p + t.tau, u_in)),
-                Some(Event::Stick { .. } | Event::Release { .. }) => {}
-                e => panic!("β = {beta}: {e:?} after {} impacts", hits.len()),
-            }
-        }
-        (hits, p)
-    };
-    // (β, A, ω, impacts compared, tolerance): Γ = 30 and ζ = 2 at β = 0.3 is a period-T orbit
-    // of both walls (stable); at β = 0.1 and 0.02 the motion is chaotic
-    for (beta, amp, omega, n, tol) in
-        [(0.3, 2.0 / 15.0, 15.0, 2000, 1e-9), (0.1, 0.1, 20.0, 12, 1e-8), (0.02, 0.1, 20.0, 12, 1e-8)]
-    {
+    let solver = |beta: f64, amp: f64, omega: f64| ParabolicSolver::new(Parabolic::new(amp, omega, beta), col);
+    // (β, A, ω, impacts compared): Γ = 30 and ζ = 2 at β = 0.3 is a period-T orbit of both walls
+    // (stable); at β = 0.1 and 0.02 the motion is chaotic
+    for (beta, amp, omega, n) in [(0.3, 2.0 / 15.0, 15.0, 2000), (0.1, 0.1, 20.0, 12), (0.02, 0.1, 20.0, 12)] {
         let (tau0, z0, v0) = (0.137, 0.05, 0.7);
-        let (a, p) = run(beta, amp, omega, tau0, z0, v0, n);
-        let shift = (1.0 - beta) * p;
-        let (m, _) = run(1.0 - beta, amp, omega, tau0 + shift, -z0, -v0, n);
-        // each run's impact times from its own start: the same flights, so the same times
-        let tau_m = (tau0 + shift).rem_euclid(p);
-        let mut worst: f64 = 0.0;
-        for (k, (x, y)) in a.iter().zip(&m).enumerate() {
-            let dt = ((y.1 - tau_m) - (x.1 - tau0)).abs() / p;
-            let du = (x.2 + y.2).abs() / (1.0 + amp * omega);
-            worst = worst.max(dt).max(du);
-            assert!(
-                x.0 != y.0 && dt <= tol && du <= tol,
-                "β = {beta}, impact {k}: {x:?} against {y:?} (Δt {dt:e} T, Δu {du:e})"
-            );
-        }
+        let (a, p) = impacts_from(solver(beta, amp, omega), tau0, z0, v0, n);
+        let tau_m = (tau0 + (1.0 - beta) * p).rem_euclid(p);
+        let (m, _) = impacts_from(solver(1.0 - beta, amp, omega), tau_m, -z0, -v0, n);
+        let worst = mirrored(&a, tau0, &m, tau_m, p, 1.0 + amp * omega, &format!("β = {beta}"));
         println!("β = {beta}: {n} impacts mirrored to {worst:.1e}");
+    }
+}
+
+/// The sine drive without gravity is its own mirror half a period on: −cos ωτ = cos ω(τ + T/2).
+/// From the mirrored start half a period later every impact is the mirror of one from the
+/// start (other wall, same flight times, u_in negated): 2000 impacts of the paper's period-T
+/// orbit of both walls (A = 0.3σ, ω = 8, h = 1.82σ; to 7.2e-14) and the first 8 of a chaotic run
+/// (A = 0.05σ, ω = 40), whose round-off grows about fourfold an impact (7e-12 after 8).
+#[test]
+fn without_gravity_the_sine_drive_is_its_own_mirror_half_a_period_on() {
+    let col = Column::new(1.82, 0.0);
+    for (amp, omega, n) in [(0.3, 8.0, 2000), (0.05, 40.0, 8)] {
+        let (tau0, z0, v0) = (0.137, 0.05, 0.7);
+        let (a, p) = impacts_from(SineSolver::new(Sine { amp, omega }, col), tau0, z0, v0, n);
+        let tau_m = (tau0 + 0.5 * p).rem_euclid(p);
+        let (m, _) = impacts_from(SineSolver::new(Sine { amp, omega }, col), tau_m, -z0, -v0, n);
+        let worst = mirrored(&a, tau0, &m, tau_m, p, 1.0 + amp * omega, &format!("sine A = {amp}"));
+        println!("sine A = {amp}, ω = {omega}: {n} impacts mirrored to {worst:.1e}");
     }
 }
