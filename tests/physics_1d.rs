@@ -1,7 +1,7 @@
 //! Physics of the single-grain map against exact results (MODEL.md "Exact checks"): elastic
 //! conservation, the no-gravity period-1 orbit, long-run phase keeping, β = ½ versus the sine,
 //! the sawtooth's geometric approach to u*, and without gravity the mirror symmetries of the drives
-//! (β against 1 − β; the sine against itself half a period on).
+//! (β against 1 − β; the sine against itself half a period on), and the scaling of g with ω².
 mod common;
 
 use approx::abs_diff_eq;
@@ -376,5 +376,38 @@ fn without_gravity_the_sine_drive_is_its_own_mirror_half_a_period_on() {
         let (m, _) = impacts_from(SineSolver::new(Sine { amp, omega }, col), tau_m, -z0, -v0, n);
         let worst = mirrored(&a, tau0, &m, tau_m, p, 1.0 + amp * omega, &format!("sine A = {amp}"));
         println!("sine A = {amp}, ω = {omega}: {n} impacts mirrored to {worst:.1e}");
+    }
+}
+
+/// Gravity sets only the time scale: with g → k²g and ω → kω (A and h kept) the motion is the
+/// same in units of the period, every time divided by k and every velocity multiplied by k.
+/// At A = 0.3σ, ω = 8, h = 1.82σ (the sine's period-T orbit of both walls, and the parabolic
+/// period-2T orbit at β = 0.4 of README's first command), 2000 impacts agree in phase and in
+/// u_in/k: bit for bit at k = 2 (every scaling exact), to 2.3e-13 at k = 3 (1e-12 asked).
+#[test]
+fn gravity_and_frequency_scale_together() {
+    for k in [2.0, 3.0] {
+        for sine in [true, false] {
+            let run = |omega: f64, g: f64| {
+                let col = Column::new(1.82, g);
+                let (z, v) = (0.05, 0.7 * g.sqrt());
+                if sine {
+                    impacts_from(SineSolver::new(Sine { amp: 0.3, omega }, col), 0.0, z, v, 2000)
+                } else {
+                    impacts_from(ParabolicSolver::new(Parabolic::new(0.3, omega, 0.4), col), 0.0, z, v, 2000)
+                }
+            };
+            let ((a, p), (b, q)) = (run(8.0, 1.0), run(8.0 * k, k * k));
+            let mut worst: f64 = 0.0;
+            for (i, (x, y)) in a.iter().zip(&b).enumerate() {
+                let (dt, du) = ((x.1 / p - y.1 / q).abs(), (x.2 - y.2 / k).abs() / (1.0 + 0.3 * 8.0));
+                worst = worst.max(dt).max(du);
+                assert!(
+                    x.0 == y.0 && dt <= 1e-12 && du <= 1e-12,
+                    "k = {k}, sine {sine}, impact {i}: {x:?} against {y:?}"
+                );
+            }
+            println!("k = {k}, {}: 2000 impacts alike to {worst:.1e}", if sine { "sine" } else { "parabolic" });
+        }
     }
 }
