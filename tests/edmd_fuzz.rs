@@ -80,7 +80,8 @@ fn random_scenes_run_without_stalls_and_keep_their_laws() {
         with_solver!(st.solver, s => {
             let period = s.period();
             let mut sys = System::new(s, st.cfg, &st.r, &st.v, &st.w);
-            let (p0, _) = momentum(&sys.snapshot(sys.now));
+            // Σ|p| of the latest snapshot is the drift's scale
+            let (p0, mut scale) = momentum(&sys.snapshot(sys.now));
             let end = PhaseTime::from_time(20.0 * period, period);
             let mut drift = 0.0f64;
             while sys.now.periods(period) < 20.0 {
@@ -92,12 +93,12 @@ fn random_scenes_run_without_stalls_and_keep_their_laws() {
                 assert!(sys.counts.events < 20_000_000, "scene {k}: {} events by {} T\n{text}", sys.counts.events, sys.now.periods(period));
                 let snap = sys.snapshot(sys.now);
                 assert!(snap.iter().all(|(r, v, w)| r.iter().chain(v).chain(w).all(|x| x.is_finite())), "scene {k}: a state is not finite\n{text}");
-                let (p, _) = momentum(&snap);
+                let (p, sum_abs) = momentum(&snap);
+                scale = sum_abs;
                 drift = drift.max((p[0] - p0[0]).abs()).max((p[1] - p0[1]).abs());
             }
             assert!(sys.queue.peek().1.time().periods(period) >= 20.0, "scene {k}: ended at {} T\n{text}", sys.now.periods(period));
             assert!(sys.counts.max_overlap < 1e-9, "scene {k}: overlap {}\n{text}", sys.counts.max_overlap);
-            let (_, scale) = momentum(&sys.snapshot(sys.now));
             if smooth {
                 assert!(drift <= 1e-10 * scale.max(1.0), "scene {k}: horizontal momentum drifts by {drift:e} of Σ|p| = {scale}\n{text}");
                 smooth_runs += 1;

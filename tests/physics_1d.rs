@@ -1,6 +1,6 @@
 //! Physics of the single-grain map against exact results (MODEL.md "Exact checks"): elastic
 //! conservation, the no-gravity period-1 orbit, long-run phase keeping, β = ½ versus the sine,
-//! the sawtooth's geometric approach to u*, and without gravity the mirror symmetries of the drives
+//! the sawtooth's geometric approach to u*, the mirror symmetries of the drives without gravity
 //! (β against 1 − β; the sine against itself half a period on), and the scaling of g with ω².
 mod common;
 
@@ -297,41 +297,32 @@ fn acceleration_bound_is_the_largest_relative_acceleration() {
     }
 }
 
-/// The map's first `n` impacts (r_n = 0.8) from lab height `z` and velocity `v` at phase `tau`:
-/// wall, time from the period start before the run's start, u_in; and the period.
-fn impacts_from<S: Solver>(s: S, tau: f64, z: f64, v: f64, n: usize) -> (Vec<(Side, f64, f64)>, f64) {
+/// The map's first `n` impacts (r_n = 0.8) from lab height `z` and velocity `v` at phase `tau`,
+/// and the period.
+fn impacts_from<S: Solver>(s: S, tau: f64, z: f64, v: f64, n: usize) -> (Vec<Hit>, f64) {
     let p = s.period();
-    let mut b = Bouncer::new(s.clone(), 0.8, s.state_at(PhaseTime { n: 0, tau }, z, v));
-    let mut hits = Vec::new();
-    while hits.len() < n {
-        match b.next() {
-            Some(Event::Impact { side, t, u_in, .. }) => hits.push((side, t.n as f64 * p + t.tau, u_in)),
-            Some(Event::Stick { .. } | Event::Release { .. }) => {}
-            e => panic!("{e:?} after {} impacts", hits.len()),
-        }
-    }
+    let st = s.state_at(PhaseTime { n: 0, tau }, z, v);
+    let mut b = Bouncer::new(s, 0.8, st);
+    let hits = (0..n).map(|k| next_hit(&mut b).unwrap_or_else(|| panic!("the run ended after {k} impacts"))).collect();
     (hits, p)
+}
+
+/// A hit's time from the start of the period its run started in.
+fn time_of(h: &Hit, p: f64) -> f64 {
+    h.t.n as f64 * p + h.t.tau
 }
 
 /// Whether the impacts `m` of a run started at phase `tau_m` are the mirror images of `a`, started
 /// at `tau_a` (the other wall, the same times from each start, u_in negated) to 10⁻⁹ of the
 /// period and of the speed `scale`; the largest deviation.
-fn mirrored(
-    a: &[(Side, f64, f64)],
-    tau_a: f64,
-    m: &[(Side, f64, f64)],
-    tau_m: f64,
-    p: f64,
-    scale: f64,
-    what: &str,
-) -> f64 {
+fn mirrored(a: &[Hit], tau_a: f64, m: &[Hit], tau_m: f64, p: f64, scale: f64, what: &str) -> f64 {
     let mut worst: f64 = 0.0;
     for (k, (x, y)) in a.iter().zip(m).enumerate() {
-        let dt = ((y.1 - tau_m) - (x.1 - tau_a)).abs() / p;
-        let du = (x.2 + y.2).abs() / scale;
+        let dt = ((time_of(y, p) - tau_m) - (time_of(x, p) - tau_a)).abs() / p;
+        let du = (x.u_in + y.u_in).abs() / scale;
         worst = worst.max(dt).max(du);
         assert!(
-            x.0 != y.0 && dt <= 1e-9 && du <= 1e-9,
+            x.side != y.side && dt <= 1e-9 && du <= 1e-9,
             "{what}, impact {k}: {x:?} against {y:?} (Δt {dt:e} T, Δu {du:e})"
         );
     }
@@ -400,10 +391,11 @@ fn gravity_and_frequency_scale_together() {
             let ((a, p), (b, q)) = (run(8.0, 1.0), run(8.0 * k, k * k));
             let mut worst: f64 = 0.0;
             for (i, (x, y)) in a.iter().zip(&b).enumerate() {
-                let (dt, du) = ((x.1 / p - y.1 / q).abs(), (x.2 - y.2 / k).abs() / (1.0 + 0.3 * 8.0));
+                let dt = (time_of(x, p) / p - time_of(y, q) / q).abs();
+                let du = (x.u_in - y.u_in / k).abs() / (1.0 + 0.3 * 8.0);
                 worst = worst.max(dt).max(du);
                 assert!(
-                    x.0 == y.0 && dt <= 1e-12 && du <= 1e-12,
+                    x.side == y.side && dt <= 1e-12 && du <= 1e-12,
                     "k = {k}, sine {sine}, impact {i}: {x:?} against {y:?}"
                 );
             }

@@ -21,8 +21,8 @@
 //!   period at a time (the map searches longer windows when T is below the fall time across
 //!   the gap, see `Config::horizon`; `Bouncer::with_window` aligns them), from the same start,
 //!   but for a flight without gravity that outlasts the map's idle limit, which the map searches
-//!   on in doubling windows. The flight is
-//!   deferred behind a rigorous lower bound of its time until that bound is due.
+//!   on in doubling windows. The flight is deferred behind a rigorous lower bound of its time
+//!   until that bound is due.
 //! - Pair times: two free grains share gravity and the walls' offset cancels, so their
 //!   separation is linear in time (a quadratic root); a free grain against one riding a wall
 //!   uses a conservative search with per-piece curvature bounds.
