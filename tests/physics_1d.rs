@@ -1,7 +1,8 @@
 //! Physics of the single-grain map against exact results (MODEL.md "Exact checks"): elastic
 //! conservation, the no-gravity period-1 orbit, long-run phase keeping, β = ½ versus the sine,
-//! the sawtooth's geometric approach to u*, the mirror symmetries of the drives without gravity
-//! (β against 1 − β; the sine against itself half a period on), and the scaling of g with ω².
+//! the sawtooth's geometric approach to u* and its closed-form flights under gravity, the mirror
+//! symmetries of the drives without gravity (β against 1 − β; the sine against itself half a
+//! period on), and the scaling of g with ω².
 mod common;
 
 use approx::abs_diff_eq;
@@ -262,6 +263,63 @@ fn sawtooth_speeds_converge_geometrically() {
             assert!(abs_diff_eq!(got, want, epsilon = 1e-12 * want), "r={rn} k={k}: {got} vs {want}");
             assert_eq!(h.u_out.signum(), h.side.normal(), "leaves into the box");
             assert!(abs_diff_eq!(h.u_in.abs(), ustar + rk / rn * (u0 - ustar), epsilon = 1e-12 * want) || rn == 0.0);
+        }
+    }
+}
+
+/// Sawtooth with gravity (the command line's default g = 1): the walls stand at ±d, so every
+/// flight is the parabola y = y₀ + ws − gs²/2 and the map is closed form. From the bottom with
+/// w > 0 the grain reaches the lid iff w² > 4gd, after 4d/(w + √(w² − 4gd)) at √(w² − 4gd),
+/// else it falls back after 2w/g at −w; from the lid with w < 0 it lands after
+/// 4d/(√(w² + 4gd) − w) at −√(w² + 4gd); each wall approaches at V₀ (kick +V₀ at the bottom,
+/// −V₀ at the top), u′ = kick − r(u − kick). Two runs from rest at mid-height: V₀ = 0.1σ-units,
+/// whose grain hops on the floor alone (v* = (1 + r)V₀/(1 − r) = 0.9 has its apex v*²/2g below
+/// the lid), its flights of ~1.8 √(σ/g) longer than one search window; and V₀ = 2 (v* = 18), top
+/// and bottom in turn. 300 impacts each, times, walls and velocities against the closed form.
+#[test]
+fn sawtooth_with_gravity_flies_parabolas_between_fixed_walls() {
+    let (rn, g, h) = (0.8, 1.0, 1.82);
+    for (v0w, floor_only) in [(0.1, true), (2.0, false)] {
+        let s = SawtoothSolver::new(Sawtooth { v0: v0w }, Column::new(h, g));
+        let d = s.column().d;
+        let mut b = Bouncer::new(s.clone(), rn, s.state_at(PhaseTime::ZERO, 0.0, 0.0));
+        // the first fall from rest at mid-height
+        let (mut side, mut dt, mut u_in) = (Side::Bottom, (2.0 * d / g).sqrt(), -(2.0 * g * d).sqrt());
+        let mut prev_t = 0.0;
+        let mut tops = 0;
+        for k in 0..300 {
+            let hit = next_hit(&mut b).unwrap_or_else(|| panic!("V0 = {v0w}: the run ended at {k}"));
+            let kick = side.normal() * v0w;
+            let u_out = kick - rn * (u_in - kick);
+            let scale = u_out.abs().max(1.0);
+            assert_eq!(hit.side, side, "V0 = {v0w}, impact {k}");
+            let t = hit.t.since(&PhaseTime::ZERO, b.solver.period());
+            for (what, got, want) in [("time", t - prev_t, dt), ("u_in", hit.u_in, u_in), ("u_out", hit.u_out, u_out)] {
+                let err = (got - want).abs() / scale;
+                assert!(err <= 1e-12, "V0 = {v0w}, impact {k}: {what} {got} against {want}");
+            }
+            prev_t = t;
+            tops += (side == Side::Top) as u32;
+            // the next flight, launched at w = u_out from `side`
+            let w = u_out;
+            (side, dt, u_in) = match side {
+                Side::Bottom if w * w > 4.0 * g * d => {
+                    let q = (w * w - 4.0 * g * d).sqrt();
+                    (Side::Top, 4.0 * d / (w + q), q)
+                }
+                Side::Bottom => (Side::Bottom, 2.0 * w / g, -w),
+                Side::Top => {
+                    let q = (w * w + 4.0 * g * d).sqrt();
+                    (Side::Bottom, 4.0 * d / (q - w), -q)
+                }
+            };
+        }
+        if floor_only {
+            let vstar = (1.0 + rn) * v0w / (1.0 - rn);
+            assert_eq!(tops, 0, "V0 = {v0w}: the apex {} stays below the lid", vstar * vstar / (2.0 * g));
+            assert!((dt - 2.0 * vstar / g).abs() <= 1e-9, "V0 = {v0w}: flights settle at 2v*/g, {dt}");
+        } else {
+            assert_eq!(tops, 150, "V0 = {v0w}: top and bottom in turn");
         }
     }
 }
