@@ -295,4 +295,21 @@ mod tests {
         assert!(DriveInput { amp: Some(0.1), omega: Some(0.0), ..Default::default() }.resolve(n).is_err());
         assert!(DriveInput { amp: Some(f64::NAN), omega: Some(1.0), ..Default::default() }.resolve(n).is_err());
     }
+
+    /// A free fall from rest across the gap h − σ takes √(2(h − σ)/g), which is
+    /// ω√(2(h − σ)/g)/2π periods: a setup is refused just above MAX_FALL_PERIODS of them, with
+    /// the count in its message, and taken just below.
+    #[test]
+    fn a_free_fall_may_span_at_most_max_fall_periods() {
+        let (amp, omega, height) = (0.01, 100.0, 1.8);
+        // the gravity whose free fall spans `periods` periods
+        let gravity = |periods: f64| 2.0 * (height - 1.0) * (omega / (2.0 * std::f64::consts::PI * periods)).powi(2);
+        let setup = |periods: f64| {
+            let drive = DriveInput { amp: Some(amp), omega: Some(omega), ..Default::default() };
+            Setup::new(Profile::Sine, drive, None, None, height, gravity(periods), 0.8, &FLAG_NAMES)
+        };
+        assert!(setup(0.99 * MAX_FALL_PERIODS).is_ok());
+        let e = setup(1.01 * MAX_FALL_PERIODS).unwrap_err().to_string();
+        assert!(e.contains("1.0100e4") && e.contains("periods in one free fall across the gap"), "{e}");
+    }
 }
