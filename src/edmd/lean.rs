@@ -1340,6 +1340,34 @@ pub(super) mod tests {
         }
     }
 
+    /// Under a sine drive the field a(τ) = −g + Aω² cos ωτ changes along a step, and the track's
+    /// Runge–Kutta steps take it at the step's start, middle and end: over half a time unit
+    /// (1.5 rad of drive phase) a leaner's state is fourth order in the step, its error falling
+    /// about sixteenfold at each halving, against 2048 steps. (A field taken at the wrong
+    /// instants passes every test with static walls, and the parabolic arcs' constant fields.)
+    #[test]
+    fn in_a_driven_field_the_track_is_fourth_order_in_its_step() {
+        // Aω² = 0.45 < g: one piece, the leaner always pressed onto the floor rider
+        let s = SineSolver::new(Sine { amp: 0.05, omega: 3.0 }, Column::new(1.8, 1.0));
+        let (rho0, drho0) = (one([0.3, 0.1]), one([-0.2, 0.4]));
+        let span = 0.5;
+        let run = |n: usize| {
+            let u = span / n as f64;
+            let (mut rho, mut drho) = (rho0, drho0);
+            for k in 0..n {
+                (rho, drho) = rk4(&s, 0, k as f64 * u, 1, rho, drho, 1.0, u);
+            }
+            [rho[0][0], rho[0][1], drho[0][0], drho[0][1]]
+        };
+        let exact = run(2048);
+        let err = |n: usize| run(n).iter().zip(&exact).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let (e8, e16, e32) = (err(8), err(16), err(32));
+        for (coarse, fine) in [(e8, e16), (e16, e32)] {
+            let ratio = coarse / fine;
+            assert!((12.0..=20.0).contains(&ratio), "errors {e8:e}, {e16:e}, {e32:e}: ratio {ratio}");
+        }
+    }
+
     /// With angular momentum ρ × ρ′ the track keeps it to round-off, and the field's direction
     /// decides the side: gravity pulls F off a lid rider at once.
     #[test]
