@@ -3,7 +3,7 @@
 use approx::assert_abs_diff_eq;
 use shallowbox::impact::{Column, Flight, ParabolicSolver, SawtoothSolver, SineSolver, Solver, VState};
 use shallowbox::map::jacobian::{
-    cycle_product, impact_jacobian, lyapunov_of, lyapunov_run, multipliers, ImpactPoint, LyapunovRun,
+    cycle_det, cycle_product, impact_jacobian, lyapunov_of, lyapunov_run, multipliers, ImpactPoint, LyapunovRun,
 };
 use shallowbox::map::{Bouncer, Event};
 use shallowbox::time::PhaseTime;
@@ -302,6 +302,47 @@ fn jacobian_matches_central_differences_of_the_solvers() {
     }
     // central differences with h = 1e-6 leave ~1e-9 (round-off) + ~1e-10 (truncation)
     assert!(worst < 1e-6, "max relative FD discrepancy {worst:e}");
+}
+
+/// `cycle_det`, the determinant of a chain of impacts as the product of each impact's closed
+/// form −r_n (v_out,k − W_k)/(V_{k+1} − W_{k+1}), is the determinant of the chain's product
+/// matrix: over chains of one to four impacts along runs on moving walls (sine and parabolic,
+/// with top–bottom and same-wall flights), where the product's own determinant is accurate at
+/// r_n = 0.8 (it loses digits only as ε|M|² against r_n^{2m}). So it carries the sign of an odd
+/// chain too, which a cycle's second multiplier μ₂ = det/μ₁ takes.
+#[test]
+fn cycle_det_is_the_determinant_of_the_product_matrix() {
+    let rn = 0.8;
+    let mut checked = [0usize; 2];
+    let mut check = |s: &dyn Fn(&Hit, &PhaseTime) -> ImpactPoint, g: f64, orbit: &[Hit]| {
+        let origin = orbit[0].t;
+        let pts: Vec<ImpactPoint> = orbit.iter().map(|h| s(h, &origin)).collect();
+        for m in 1..=4 {
+            for w in pts.windows(m + 1) {
+                let p = cycle_product(w, g, rn);
+                let want = p[0][0] * p[1][1] - p[0][1] * p[1][0];
+                let got = cycle_det(w, g, rn);
+                let scale = p.iter().flatten().map(|x| x * x).sum::<f64>();
+                assert!((got - want).abs() <= 1e-12 * scale, "{m} impacts: {got} against det M = {want}");
+                checked[(m + 1) % 2] += (want.abs() > 1e-3 * scale) as usize;
+            }
+        }
+    };
+    for &(amp, omega, h) in &[(0.06, 8.0, 1.82), (0.42, 8.0, 1.82), (0.3, 8.0, 1.82)] {
+        let s = sine(amp, omega, h);
+        let mut b = bouncer(s.clone(), rn, 0.1, 0.0);
+        skip(&mut b, 500);
+        check(&|h: &Hit, o: &PhaseTime| point(&s, h, o), 1.0, &impacts(&mut b, 200));
+    }
+    for &beta in &[0.2, 0.5, 0.8] {
+        let s = parab(0.3, 8.0, beta, 1.82);
+        let mut b = bouncer(s.clone(), rn, 0.1, 1.0);
+        skip(&mut b, 500);
+        check(&|h: &Hit, o: &PhaseTime| point(&s, h, o), 1.0, &impacts(&mut b, 200));
+    }
+    // chains of an odd and of an even number of impacts, each with a determinant well above the
+    // round-off of the product's
+    assert!(checked[0] >= 1000 && checked[1] >= 1000, "chains checked (odd, even): {checked:?}");
 }
 
 /// One bottom wall, sine: the period-1 high bounce (flight time T, v = ±gT/2) leaves at phase φ
