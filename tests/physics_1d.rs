@@ -272,10 +272,11 @@ fn sawtooth_speeds_converge_geometrically() {
 /// w > 0 the grain reaches the lid iff w² > 4gd, after 4d/(w + √(w² − 4gd)) at √(w² − 4gd),
 /// else it falls back after 2w/g at −w; from the lid with w < 0 it lands after
 /// 4d/(√(w² + 4gd) − w) at −√(w² + 4gd); each wall approaches at V₀ (kick +V₀ at the bottom,
-/// −V₀ at the top), u′ = kick − r(u − kick). Two runs from rest at mid-height: V₀ = 0.1σ-units,
+/// −V₀ at the top), u′ = kick − r(u − kick). Two runs from rest at mid-height: V₀ = 0.1√(gσ),
 /// whose grain hops on the floor alone (v* = (1 + r)V₀/(1 − r) = 0.9 has its apex v*²/2g below
-/// the lid), its flights of ~1.8 √(σ/g) longer than one search window; and V₀ = 2 (v* = 18), top
-/// and bottom in turn. 300 impacts each, times, walls and velocities against the closed form.
+/// the lid), its flights of ~1.8 √(σ/g) longer than one search window; and V₀ = 2√(gσ)
+/// (v* = 18), top and bottom in turn. 300 impacts each: times, walls and velocities against the
+/// closed form.
 #[test]
 fn sawtooth_with_gravity_flies_parabolas_between_fixed_walls() {
     let (rn, g, h) = (0.8, 1.0, 1.82);
