@@ -428,28 +428,30 @@ fn tc_counts_wall_impacts_when_asked_and_slow_pairs_follow_the_restitution_law()
 /// single-grain map.
 #[test]
 fn a_slow_wall_impact_follows_the_restitution_law() {
+    use shallowbox::edmd::{Config, WallHit};
+    use shallowbox::impact::{Column, SawtoothSolver};
+    use shallowbox::wall::Sawtooth;
+    // the first wall impact, before `until`, of one grain at mid-height falling at `vz`, in
+    // contact or not
+    fn first_hit<S: Solver>(s: S, cfg: Config, vz: f64, contact: bool, until: f64) -> WallHit {
+        let mut sys = System::new(s, cfg, &[[5.0, 5.0, 0.0]], &[[0.0, 0.0, vz]], &[[0.0; 3]]);
+        sys.wall_log = Some(Vec::new());
+        sys.grains[0].contact = contact;
+        sys.run_until(PhaseTime { n: 0, tau: until }, 100);
+        sys.wall_log.as_ref().unwrap()[0]
+    }
     let cases = [(2.0, true, 1.0 - 0.5 * 0.5f64.powf(0.75)), (2.0, false, 0.5), (0.0, true, 0.5), (0.5, true, 0.5)];
     for (v0, contact, want) in cases {
         let (s, cfg) = static_box(0.0, false, v0, 0.5);
-        let mut sys = System::new(s, cfg, &[[5.0, 5.0, 0.0]], &[[0.0, 0.0, -1.0]], &[[0.0; 3]]);
-        sys.wall_log = Some(Vec::new());
-        sys.grains[0].contact = contact;
-        sys.run_until(PhaseTime { n: 0, tau: 0.5 }, 100);
-        let hit = sys.wall_log.as_ref().unwrap()[0];
+        let hit = first_hit(s, cfg, -1.0, contact, 0.5);
         approx::assert_relative_eq!(hit.u_in, -1.0, max_relative = 1e-15);
         approx::assert_relative_eq!(hit.u_out, want, max_relative = 1e-14);
     }
     // sawtooth walls approach at V₀: the normal impact speed is |u_in − V₀|, here 1.5 for a grain
     // falling at 0.5 onto the floor rising at 1, so u_out = V₀ + r(1.5)·1.5 with r below v₀ = 2
-    use shallowbox::impact::{Column, SawtoothSolver};
-    use shallowbox::wall::Sawtooth;
     let (_, cfg) = static_box(0.0, false, 2.0, 0.5);
-    let s = SawtoothSolver::new(Sawtooth { v0: 1.0 }, Column::new(1.8, 0.0));
-    let mut sys = System::new(s, cfg, &[[5.0, 5.0, 0.0]], &[[0.0, 0.0, -0.5]], &[[0.0; 3]]);
-    sys.wall_log = Some(Vec::new());
-    sys.grains[0].contact = true;
-    sys.run_until(PhaseTime { n: 0, tau: 1.0 }, 100);
-    let hit = sys.wall_log.as_ref().unwrap()[0];
+    let saw = SawtoothSolver::new(Sawtooth { v0: 1.0 }, Column::new(1.8, 0.0));
+    let hit = first_hit(saw, cfg, -0.5, true, 1.0);
     approx::assert_relative_eq!(hit.u_in, -0.5, max_relative = 1e-15);
     let r = 1.0 - 0.5 * (1.5f64 / 2.0).powf(0.75);
     approx::assert_relative_eq!(hit.u_out, 1.0 + r * 1.5, max_relative = 1e-14);
