@@ -294,7 +294,7 @@ fn sawtooth_with_gravity_flies_parabolas_between_fixed_walls() {
             let u_out = kick - rn * (u_in - kick);
             let scale = u_out.abs().max(1.0);
             assert_eq!(hit.side, side, "V0 = {v0w}, impact {k}");
-            let t = hit.t.since(&PhaseTime::ZERO, b.solver.period());
+            let t = hit.t.as_time(b.solver.period());
             for (what, got, want) in [("time", t - prev_t, dt), ("u_in", hit.u_in, u_in), ("u_out", hit.u_out, u_out)] {
                 let err = (got - want).abs() / scale;
                 assert!(err <= 1e-12, "V0 = {v0w}, impact {k}: {what} {got} against {want}");
@@ -366,18 +366,13 @@ fn impacts_from<S: Solver>(s: S, tau: f64, z: f64, v: f64, n: usize) -> (Vec<Hit
     (hits, p)
 }
 
-/// A hit's time from the start of the period its run started in.
-fn time_of(h: &Hit, p: f64) -> f64 {
-    h.t.n as f64 * p + h.t.tau
-}
-
 /// Whether the impacts `m` of a run started at phase `tau_m` are the mirror images of `a`, started
 /// at `tau_a` (the other wall, the same times from each start, u_in negated) to 10⁻⁹ of the
 /// period and of the speed `scale`; the largest deviation.
 fn mirrored(a: &[Hit], tau_a: f64, m: &[Hit], tau_m: f64, p: f64, scale: f64, what: &str) -> f64 {
     let mut worst: f64 = 0.0;
     for (k, (x, y)) in a.iter().zip(m).enumerate() {
-        let dt = ((time_of(y, p) - tau_m) - (time_of(x, p) - tau_a)).abs() / p;
+        let dt = ((y.t.as_time(p) - tau_m) - (x.t.as_time(p) - tau_a)).abs() / p;
         let du = (x.u_in + y.u_in).abs() / scale;
         worst = worst.max(dt).max(du);
         assert!(
@@ -450,7 +445,7 @@ fn gravity_and_frequency_scale_together() {
             let ((a, p), (b, q)) = (run(8.0, 1.0), run(8.0 * k, k * k));
             let mut worst: f64 = 0.0;
             for (i, (x, y)) in a.iter().zip(&b).enumerate() {
-                let dt = (time_of(x, p) / p - time_of(y, q) / q).abs();
+                let dt = (x.t.as_time(p) / p - y.t.as_time(q) / q).abs();
                 let du = (x.u_in - y.u_in / k).abs() / (1.0 + 0.3 * 8.0);
                 worst = worst.max(dt).max(du);
                 assert!(
