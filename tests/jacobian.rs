@@ -312,11 +312,9 @@ fn jacobian_matches_central_differences_of_the_solvers() {
 /// chain too, which a cycle's second multiplier μ₂ = det/μ₁ takes.
 #[test]
 fn cycle_det_is_the_determinant_of_the_product_matrix() {
-    let rn = 0.8;
+    let (rn, g) = (0.8, 1.0);
     let mut checked = [0usize; 2];
-    let mut check = |s: &dyn Fn(&Hit, &PhaseTime) -> ImpactPoint, g: f64, orbit: &[Hit]| {
-        let origin = orbit[0].t;
-        let pts: Vec<ImpactPoint> = orbit.iter().map(|h| s(h, &origin)).collect();
+    let mut check = |pts: &[ImpactPoint]| {
         for m in 1..=4 {
             for w in pts.windows(m + 1) {
                 let p = cycle_product(w, g, rn);
@@ -332,13 +330,15 @@ fn cycle_det_is_the_determinant_of_the_product_matrix() {
         let s = sine(amp, omega, h);
         let mut b = bouncer(s.clone(), rn, 0.1, 0.0);
         skip(&mut b, 500);
-        check(&|h: &Hit, o: &PhaseTime| point(&s, h, o), 1.0, &impacts(&mut b, 200));
+        let hits = impacts(&mut b, 200);
+        check(&hits.iter().map(|h| point(&s, h, &hits[0].t)).collect::<Vec<_>>());
     }
     for &beta in &[0.2, 0.5, 0.8] {
         let s = parab(0.3, 8.0, beta, 1.82);
         let mut b = bouncer(s.clone(), rn, 0.1, 1.0);
         skip(&mut b, 500);
-        check(&|h: &Hit, o: &PhaseTime| point(&s, h, o), 1.0, &impacts(&mut b, 200));
+        let hits = impacts(&mut b, 200);
+        check(&hits.iter().map(|h| point(&s, h, &hits[0].t)).collect::<Vec<_>>());
     }
     // chains of an odd and of an even number of impacts, each with a determinant well above the
     // round-off of the product's
